@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+project(agv_station VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(AGV_WERROR "Treat warnings as errors" OFF)
+option(AGV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(AGV_BUILD_TESTS "Build the unit tests" ON)
+option(AGV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Warnings for our own targets only; third-party headers come in as system headers.
+add_library(agv_warnings INTERFACE)
+target_compile_options(agv_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
+if(AGV_WERROR)
+  target_compile_options(agv_warnings INTERFACE -Werror)
+endif()
+if(AGV_SANITIZE)
+  target_compile_options(agv_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
+  target_link_options(agv_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(octomap REQUIRED)
+find_package(CLI11 QUIET)
+find_package(Threads REQUIRED)
+
+# OctoMap's config exports plain variables; wrap them in an imported target so that its headers
+# are system headers and -Werror stays usable.
+if(NOT TARGET agv_octomap)
+  add_library(agv_octomap INTERFACE)
+  target_include_directories(agv_octomap SYSTEM INTERFACE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(agv_octomap INTERFACE ${OCTOMAP_LIBRARIES})
+endif()
+
+add_subdirectory(control)
+add_subdirectory(sim)
+add_subdirectory(server)
+
+if(AGV_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,67 @@
+#pragma once
+// Formation over a communication graph, eq. (9): slots in the leader's body frame, a graph with
+// adjacency A (a_ij > 0: i receives from j) and leader reception C, checked for a spanning tree
+// rooted at the leader.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "control/geometry.hpp"
+
+namespace agv {
+
+enum class FormationShape { triangle, line_abreast, column, wedge, diamond, custom };
+
+const char* to_string(FormationShape s);
+std::optional<FormationShape> parse_formation_shape(const std::string& s);
+
+/// Slot offsets in the leader's body frame (x forward, y left) for `followers` followers, spaced
+/// `spacing_m` apart. Slot k belongs to the k-th follower. Triangle with two followers is
+/// (-d·√3/2, +d/2), (-d·√3/2, -d/2): an equilateral triangle of side d behind the leader.
+std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, double spacing_m);
+
+/// Communication graph over N vehicles (index 0..N-1, one of them the leader).
+class FormationGraph {
+ public:
+  /// `adjacency` is N×N, a_ij > 0 when i receives from j; the leader's row must be zero.
+  /// Returns an error message when the matrix is malformed or has no spanning tree rooted at the
+  /// leader (a follower that no directed path from the leader reaches).
+  static std::optional<FormationGraph> create(std::vector<std::vector<double>> adjacency,
+                                              std::size_t leader, std::string* error);
+  /// Star: every follower receives from the leader (the paper's Fig. 4 for N = 3).
+  static FormationGraph star(std::size_t n, std::size_t leader);
+  /// From the follower-only adjacency (paper's ζ, followers in index order skipping the leader)
+  /// and the leader reception C = diag(b_i).
+  static std::optional<FormationGraph> from_followers(
+      const std::vector<std::vector<double>>& follower_adjacency,
+      const std::vector<double>& leader_reception, std::size_t n, std::size_t leader,
+      std::string* error);
+
+  std::size_t size() const { return a_.size(); }
+  std::size_t leader() const { return leader_; }
+  double a(std::size_t i, std::size_t j) const { return a_[i][j]; }
+  /// b_i of C: weight with which i hears the leader directly.
+  double leader_reception(std::size_t i) const { return a_[i][leader_]; }
+  /// Neighbours j of i (a_ij > 0), ascending.
+  const std::vector<std::size_t>& neighbours(std::size_t i) const { return neighbours_[i]; }
+  /// Laplacian L = D - A.
+  std::vector<std::vector<double>> laplacian() const;
+
+ private:
+  std::vector<std::vector<double>> a_;
+  std::vector<std::vector<std::size_t>> neighbours_;
+  std::size_t leader_ = 0;
+};
+
+/// Eq. (9) with body-frame slots: u_f,i = Σ_j a_ij (p_j + R(θ_L)(s_i − s_j) − p_i), where s_k is
+/// vehicle k's slot (the leader's slot is the origin). Divided by Σ_j a_ij so that the term is a
+/// position error in metres whatever the weights (our normalisation; equal to eq. (9) for the
+/// paper's 0/1 star).
+Vec2 formation_error(const FormationGraph& g, std::size_t i, const std::vector<Vec2>& positions,
+                     const std::vector<Vec2>& slots, double leader_heading_rad);
+
+/// World position of vehicle i's slot relative to the leader's pose.
+Vec2 slot_position(const Pose2& leader, Vec2 slot_body);
+
+}  // namespace agv

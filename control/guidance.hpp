@@ -1,0 +1,117 @@
+#pragma once
+// The guidance module (NOTES.md on eq. 13): composes path following (leader), slot tracking
+// (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that the
+// sliding-mode controller (eq. 6-8) tracks.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "control/geometry.hpp"
+#include "control/kinematics.hpp"
+#include "control/smc.hpp"
+#include "control/vfh.hpp"
+
+namespace agv {
+
+struct GuidanceParams {
+  double lookahead_m = 0.8;           ///< carrot distance along the path, leader (our choice)
+  double goal_tolerance_m = 0.15;     ///< leader holds within this of the last waypoint
+  double stop_gain_per_s = 0.8;       ///< v_r <= gain·(remaining path) near the goal
+  double formation_gain_per_s = 0.8;  ///< k_f: slot error (m) → velocity (m/s)
+  double repulsion_gain_mps = 1.0;    ///< k_c: repulsion (eq. 10 units) → velocity (m/s)
+  double capture_enter_m = 0.4;       ///< enter tracking mode when slot/path error is below
+  double capture_leave_m = 0.8;       ///< leave tracking mode when above (hysteresis)
+  double slot_tolerance_m = 0.05;     ///< follower holds when within this of its slot, leader held
+  double hold_heading_tolerance_rad = 0.05;
+  double turn_in_place_radps = 1.0;   ///< yaw rate when VFH+ finds no free direction
+  double min_speed_mps = 0.05;        ///< below this, a desired velocity means "stand"
+  double follower_speed_margin = 1.0; ///< followers may drive up to v_max (catch up)
+
+  std::vector<std::string> validate() const;
+};
+
+/// The leader's mission path: waypoints followed in order from the vehicle's start.
+class WaypointPath {
+ public:
+  WaypointPath() = default;
+  explicit WaypointPath(std::vector<Vec2> waypoints);
+  bool empty() const { return points_.empty(); }
+  const std::vector<Vec2>& points() const { return points_; }
+  /// Closest point on the path to p, at or after segment `from_segment` (progress never goes
+  /// back). Returns the arc length s of that point.
+  double project(Vec2 p, std::size_t& segment) const;
+  Vec2 point_at(double s) const;
+  /// Unit tangent at arc length s.
+  Vec2 tangent_at(double s) const;
+  double length() const { return cumulative_.empty() ? 0.0 : cumulative_.back(); }
+
+ private:
+  std::vector<Vec2> points_;
+  std::vector<double> cumulative_;
+};
+
+enum class GuidanceMode {
+  idle,       ///< no mission
+  approach,   ///< heading guidance: desired velocity → VFH+ → reference heading
+  track,      ///< full pose tracking of the path point / slot by the SMC
+  avoid,      ///< VFH+ deflects the desired direction or repulsion acts
+  blocked,    ///< no free direction: stop and turn in place
+  hold,       ///< at goal / in slot: stand still
+};
+const char* to_string(GuidanceMode m);
+
+/// What one vehicle knows at a decision instant (one snapshot for all vehicles).
+struct GuidanceInput {
+  Pose2 pose{};
+  Twist velocity{};
+  bool is_leader = false;
+  // leader
+  const WaypointPath* path = nullptr;
+  // follower
+  Vec2 formation_error{};      ///< eq. (9) term, metres (slot − position)
+  Pose2 slot_pose{};           ///< slot position and the leader's heading
+  Twist leader_velocity{};     ///< feed-forward
+  bool leader_holding = false;
+  // both
+  Vec2 repulsion{};            ///< eq. (12) sum
+  double speed_mps = 0.6;      ///< mission speed
+  // VFH+
+  VfhInput vfh{};              ///< ranges/angles/grid; target is filled in by guidance
+};
+
+struct GuidanceOutput {
+  Twist command{};             ///< after the SMC and saturation
+  GuidanceMode mode = GuidanceMode::idle;
+  TrackingReference reference{};
+  Vec2 desired_velocity{};     ///< before VFH+
+  double target_rad = 0.0;     ///< VFH+ target (robot frame)
+  std::optional<double> steering_rad;  ///< VFH+ output (robot frame)
+  PoseError error{};
+  bool goal_reached = false;   ///< leader: within goal tolerance of its last waypoint
+  bool no_free_direction = false;
+};
+
+/// Per-vehicle guidance state: mode hysteresis, path progress, the VFH+ object.
+class Guidance {
+ public:
+  Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
+           const VfhParams& vfh);
+  void step(const GuidanceInput& in, double dt_s, GuidanceOutput& out);
+  const VfhResult& vfh_result() const { return vfh_result_; }
+  void reset();
+
+ private:
+  GuidanceParams g_;
+  SmcParams smc_;
+  DriveParams drive_;
+  Vfh vfh_;
+  VfhResult vfh_result_;
+  std::size_t segment_ = 0;
+  bool tracking_ = false;
+  bool goal_reached_ = false;
+  double previous_reference_heading_ = 0.0;
+  bool has_previous_heading_ = false;
+};
+
+}  // namespace agv

@@ -1,0 +1,43 @@
+#pragma once
+// Differential-drive kinematics: wheel mapping (eq. 1, as NOTES.md reads it) and the unicycle
+// model (eq. 2), integrated exactly along the arc.
+#include <string>
+#include <vector>
+
+#include "control/geometry.hpp"
+
+namespace agv {
+
+/// Geometry and limits of one vehicle. Defaults: TurtleBot3 Waffle geometry (paper §5.1) and the
+/// paper's operating limits (Table 4).
+struct DriveParams {
+  double wheel_radius_m = 0.033;        ///< r, paper §5.1
+  double track_m = 0.287;               ///< b, wheel separation, paper §5.1
+  double max_speed_mps = 1.0;           ///< operating speed, paper Table 4
+  double min_turning_radius_m = 0.1;    ///< paper Table 4; gives max yaw rate v_max / r_min
+  double max_wheel_speed_radps = 0.0;   ///< 0 = derived: (v_max + omega_max·b/2) / r (our choice)
+
+  /// Yaw-rate limit implied by the minimum turning radius: v_max / r_min (paper Table 4 note).
+  double max_yaw_rate_radps() const { return max_speed_mps / min_turning_radius_m; }
+  /// Wheel angular-speed limit, derived when not set.
+  double wheel_speed_limit_radps() const;
+  /// Empty when valid; otherwise one message per problem ("track_m must be > 0").
+  std::vector<std::string> validate() const;
+};
+
+struct WheelSpeeds {
+  double right_radps = 0.0;
+  double left_radps = 0.0;
+};
+
+/// Eq. (1), corrected: v_R = v + ω·b/2, v_L = v − ω·b/2, wheel rate = v_wheel / r.
+WheelSpeeds wheel_speeds(const Twist& body, const DriveParams& p);
+/// Inverse of eq. (1).
+Twist body_twist(const WheelSpeeds& w, const DriveParams& p);
+/// Applies the speed, yaw-rate and wheel limits by scaling v and ω by one common factor, so the
+/// commanded curvature ω/v is preserved.
+Twist saturate(const Twist& cmd, const DriveParams& p);
+/// Eq. (2) integrated exactly over dt for constant (v, ω): an arc, or a line when ω = 0.
+Pose2 integrate(const Pose2& pose, const Twist& cmd, double dt_s);
+
+}  // namespace agv

@@ -1,0 +1,35 @@
+#pragma once
+// Inter-vehicle repulsion, eq. (10)-(12): artificial potential field between vehicles.
+#include <cstddef>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "control/geometry.hpp"
+
+namespace agv {
+
+struct RepulsionParams {
+  double r_in_m = 0.15;   ///< rigid-body radius, paper Table 3
+  double r_out_m = 1.0;   ///< repulsion range, paper Table 3
+  double k = -2.0;        ///< decay coefficient (1/m), paper Table 3
+  std::vector<std::string> validate() const;
+};
+
+/// Eq. (10)-(11) for one pair at distance d: e^{k·d} for d <= r_out, the value at 2·r_in below
+/// 2·r_in (saturated instead of the paper's zero, see NOTES.md), 0 beyond r_out.
+double repulsion_magnitude(double distance_m, const RepulsionParams& p);
+
+struct RepulsionResult {
+  std::vector<Vec2> force;         ///< u_c,i: sum over neighbours within r_out
+  std::vector<double> magnitude;   ///< |u_c,i| (the paper's Fig. 11)
+  std::vector<std::pair<std::size_t, std::size_t>> contacts;  ///< pairs closer than 2·r_in (i<j)
+  double min_distance_m = 0.0;     ///< smallest pairwise distance seen within r_out (inf if none)
+};
+
+/// Eq. (12) over every pair within r_out (sensing, not the communication graph). Uses a uniform
+/// hash grid of cell r_out, so the cost is O(N·k) for k neighbours, not O(N²).
+void compute_repulsion(const std::vector<Vec2>& positions, const RepulsionParams& p,
+                       RepulsionResult& out);
+
+}  // namespace agv

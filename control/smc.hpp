@@ -1,0 +1,59 @@
+#pragma once
+// Pose error (eq. 3-5) and the sliding-mode tracking law (eq. 6-8).
+#include <string>
+#include <vector>
+
+#include "control/geometry.hpp"
+
+namespace agv {
+
+/// Pose error in the vehicle's body frame, eq. (3)/(4); e_theta wrapped to (-pi, pi].
+struct PoseError {
+  double ex_m = 0.0;
+  double ey_m = 0.0;
+  double etheta_rad = 0.0;
+};
+
+PoseError pose_error(const Pose2& actual, const Pose2& reference);
+
+/// Reaching-law switching function.
+enum class SwitchingLaw {
+  sign,        ///< sgn(s): the paper's constant-rate reaching law, eq. (7)
+  saturation,  ///< sat(s/phi): boundary layer against discrete-time chattering (NOTES.md)
+};
+
+struct SmcParams {
+  double k1 = 2.0;                 ///< eq. (7) gain on s1, m/s; paper §5.1
+  double k2 = 2.0;                 ///< eq. (7) gain on s2, rad/s; paper §5.1
+  double k_y = 1.0;                ///< lateral gain in arctan(k_y·v_r·e_y); 1 = paper eq. (6)
+  SwitchingLaw law = SwitchingLaw::saturation;  ///< our default; sign = paper
+  double phi1_m = 0.1;             ///< boundary layer width for s1 (>= k1·dt recommended)
+  double phi2_rad = 0.1;           ///< boundary layer width for s2 (>= k2·dt recommended)
+  double min_denominator = 0.2;    ///< guard for 1 + (∂α/∂e_y)·e_x in eq. (8), our choice
+
+  std::vector<std::string> validate() const;
+};
+
+/// What the controller tracks: the reference vehicle of eq. (3)-(8).
+struct TrackingReference {
+  Pose2 pose{};            ///< (x_r, y_r, θ_r)
+  double v_mps = 0.0;      ///< v_r
+  double omega_radps = 0.0;  ///< ω_r
+  double dv_mps2 = 0.0;    ///< dv_r/dt
+};
+
+/// The two sliding surfaces of eq. (6).
+struct SlidingSurface {
+  double s1 = 0.0;
+  double s2 = 0.0;
+};
+
+SlidingSurface sliding_surface(const PoseError& e, double v_r, const SmcParams& p);
+
+/// Eq. (8): ω first (second row), then v = e_y·ω + v_r·cos e_θ + k1·sw(s1).
+Twist smc_control(const PoseError& e, const TrackingReference& ref, const SmcParams& p);
+
+/// Switching function value for `s` with boundary width `phi` under `law` (sgn(0) = 0).
+double switching(double s, double phi, SwitchingLaw law);
+
+}  // namespace agv

@@ -1,0 +1,91 @@
+#pragma once
+// VFH+ obstacle avoidance (paper §4.3) in three variants behind one pipeline. Every variant
+// returns all stage histograms and the chosen direction, or none when no direction is free.
+//   matlab  - MATLAB Navigation Toolbox controllerVFH semantics, exactly (../shared/vfh-golden)
+//   paper   - Steps 1-4 of §4.3 as printed, certainty values read from the grid
+//   classic - Ulrich & Borenstein 1998 on the grid's active window
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "control/geometry.hpp"
+#include "control/grid_view.hpp"
+
+namespace agv {
+
+enum class VfhVariant { matlab, paper, classic };
+
+const char* to_string(VfhVariant v);
+std::optional<VfhVariant> parse_vfh_variant(const std::string& s);
+
+/// Parameters. Defaults: the paper's Table 2 where it gives a value, MATLAB's controllerVFH
+/// defaults otherwise (named per field).
+struct VfhParams {
+  VfhVariant variant = VfhVariant::matlab;
+  int sectors = 360;                        ///< NumAngularSectors; paper Table 2: f = 1°
+  double distance_min_m = 0.05;             ///< DistanceLimits(1), MATLAB default
+  double distance_max_m = 4.0;              ///< DistanceLimits(2) = lidar range L, Table 2
+  double robot_radius_m = 0.15;             ///< RobotRadius = r_in, paper Table 3 (our choice)
+  double safety_distance_m = 0.01;          ///< SafetyDistance d_safe, Table 2
+  double min_turning_radius_m = 0.1;        ///< MinTurningRadius, Table 4
+  double target_weight = 7.0;               ///< μ1, Table 2
+  double current_weight = 2.0;              ///< μ2, Table 2
+  double previous_weight = 2.0;             ///< μ3, Table 2
+  double threshold_low = 3.0;               ///< HistogramThresholds(1), MATLAB default
+  double threshold_high = 10.0;             ///< HistogramThresholds(2), MATLAB default
+  double narrow_opening_rad = 0.8;          ///< NarrowOpeningThreshold, MATLAB default
+  // paper / classic variants (grid based)
+  double paper_threshold = 0.0;             ///< M in Step 3; 0 = derive (see vfh.cpp)
+  int window_cells = 0;                     ///< active window edge, cells; 0 = 2·D_max/res + 1
+
+  std::vector<std::string> validate() const;
+};
+
+/// One call's input. Ranges/angles are the lidar scan in the robot frame (0 ahead, CCW positive);
+/// NaN range = no return. The grid and pose are read by the `paper` and `classic` variants.
+struct VfhInput {
+  std::span<const double> ranges;
+  std::span<const double> angles;
+  double target_rad = 0.0;     ///< desired direction, robot frame
+  Pose2 pose{};                ///< vehicle pose in the world (grid variants)
+  GridView grid{};             ///< shared certainty grid (grid variants)
+};
+
+struct VfhResult {
+  std::optional<double> steering_rad;   ///< chosen direction, robot frame; empty = none free
+  std::vector<double> polar;            ///< polar obstacle density per sector
+  std::vector<std::uint8_t> binary;     ///< 1 = blocked, after hysteresis
+  std::vector<std::uint8_t> masked;     ///< 1 = blocked, after the turning-circle mask
+};
+
+/// Sector midpoints in radians, [-pi, pi) index order, MATLAB's layout (see vfh-golden README §6).
+std::vector<double> vfh_sector_angles(int sectors);
+
+/// The stateful controller of one vehicle: keeps the previous binary histogram (hysteresis) and
+/// the previous direction, like one MATLAB controllerVFH object.
+class Vfh {
+ public:
+  explicit Vfh(const VfhParams& params);
+  /// Runs the pipeline once. Results are written into `out` (reused buffers, no allocation after
+  /// the first call).
+  void step(const VfhInput& in, VfhResult& out);
+  VfhResult step(const VfhInput& in) { VfhResult r; step(in, r); return r; }
+  void reset();
+  const VfhParams& params() const { return params_; }
+  const std::vector<double>& sector_angles() const { return sector_angles_; }
+
+ private:
+  VfhParams params_;
+  std::vector<double> sector_angles_;
+  std::vector<std::uint8_t> previous_binary_;
+  double previous_direction_ = 0.0;
+  // scratch buffers owned by the implementation
+  std::vector<double> scratch_r_, scratch_t_;
+  void step_matlab(const VfhInput& in, VfhResult& out);
+  void step_paper(const VfhInput& in, VfhResult& out);
+  void step_classic(const VfhInput& in, VfhResult& out);
+};
+
+}  // namespace agv

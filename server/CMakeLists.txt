@@ -1,0 +1,17 @@
+# agv::server: everything at the edge (scenario files, CSV, CLI); the executable is thin.
+file(GLOB AGV_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER AGV_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(agv_server STATIC ${AGV_SERVER_SOURCES})
+add_library(agv::server ALIAS agv_server)
+target_include_directories(agv_server PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(agv_server PUBLIC AGV_VERSION="${PROJECT_VERSION}"
+  AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(agv_server PUBLIC agv::sim nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE agv_warnings)
+
+add_executable(agv-station main.cpp)
+target_link_libraries(agv-station PRIVATE agv::server agv_warnings)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(agv-station PRIVATE CLI11::CLI11)
+endif()
+set_target_properties(agv-station PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,2 @@
+#include <cstdio>
+int main() { std::puts("agv-station: under construction"); return 0; }

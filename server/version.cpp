@@ -1,0 +1,1 @@
+namespace agv { const char* version() { return AGV_VERSION; } }

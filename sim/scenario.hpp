@@ -1,0 +1,81 @@
+#pragma once
+// A scenario: everything a run is a pure function of (world, vehicles, mission, parameters,
+// seed). Plain data; loading and validation from JSON live in server/scenario_loader.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "control/formation.hpp"
+#include "control/guidance.hpp"
+#include "control/kinematics.hpp"
+#include "control/repulsion.hpp"
+#include "control/smc.hpp"
+#include "control/vfh.hpp"
+#include "sim/occupancy_grid.hpp"
+#include "sim/world.hpp"
+
+namespace agv {
+
+struct LidarParams {
+  int beams = 360;                  ///< 1° resolution, paper Table 2
+  double range_max_m = 4.0;         ///< L, paper Table 2
+  double range_min_m = 0.05;        ///< our choice (matches VFH+ DistanceLimits(1))
+  double noise_stddev_m = 0.0;      ///< Gaussian range noise, seeded; 0 = exact
+  double period_s = 0.1;            ///< 10 Hz scans (our choice)
+  std::vector<std::string> validate() const;
+};
+
+struct SimParams {
+  double control_period_s = 0.05;   ///< 20 Hz control (our choice; paper does not say)
+  double duration_s = 120.0;        ///< hard stop
+  double settle_time_s = 15.0;      ///< after the leader's goal: time for followers to settle
+  std::vector<std::string> validate() const;
+};
+
+/// Everything tunable, grouped per module; each group has in-class defaults with sources.
+struct Parameters {
+  DriveParams drive{};
+  SmcParams smc{};
+  VfhParams vfh{};
+  RepulsionParams repulsion{};
+  GuidanceParams guidance{};
+  LidarParams lidar{};
+  GridParams grid{};
+  SimParams sim{};
+  std::vector<std::string> validate() const;  ///< prefixed with the group ("smc.k1 must ...")
+};
+
+struct VehicleSpec {
+  std::string id;
+  Pose2 initial_pose{};
+  double body_radius_m = 0.15;      ///< r_in, paper Table 3
+};
+
+struct FormationSpec {
+  FormationShape shape = FormationShape::triangle;
+  double spacing_m = 1.5;           ///< > r_out so that neighbours feel no repulsion (our choice)
+  std::vector<Vec2> offsets;        ///< custom: one per follower, leader body frame
+};
+
+struct MissionSpec {
+  std::string leader;               ///< vehicle id
+  std::vector<std::string> followers;  ///< vehicle ids; slot k ↔ followers[k]
+  FormationSpec formation{};
+  /// Adjacency over [leader, followers...] in that order, a_ij > 0: i receives from j. Empty =
+  /// star (every follower hears the leader), the paper's Fig. 4.
+  std::vector<std::vector<double>> adjacency;
+  std::vector<Vec2> waypoints;
+  double speed_mps = 0.6;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  World world{};
+  std::vector<VehicleSpec> vehicles;
+  MissionSpec mission{};
+  Parameters params{};
+  std::uint64_t seed = 1;
+};
+
+}  // namespace agv

@@ -1,0 +1,68 @@
+#pragma once
+// The simulated world: bounds, static obstacles (circles, polygons, walls) and dynamic obstacles
+// moving along paths. Geometry only; no I/O.
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "control/geometry.hpp"
+
+namespace agv {
+
+struct Bounds {
+  double min_x_m = -10.0, min_y_m = -10.0, max_x_m = 10.0, max_y_m = 10.0;
+  bool contains(Vec2 p) const {
+    return p.x >= min_x_m && p.x <= max_x_m && p.y >= min_y_m && p.y <= max_y_m;
+  }
+};
+
+struct Circle {
+  Vec2 center{};
+  double radius_m = 0.5;
+};
+/// Simple polygon, vertices in order (either orientation), implicitly closed.
+struct Polygon {
+  std::vector<Vec2> vertices;
+};
+/// A wall: segment a–b with a thickness (0 = infinitely thin line).
+struct Wall {
+  Vec2 a{}, b{};
+  double thickness_m = 0.1;
+};
+
+using Shape = std::variant<Circle, Polygon, Wall>;
+
+struct StaticObstacle {
+  std::string id;
+  Shape shape;
+};
+
+/// A disc moving along a polyline at constant speed; ping-pong or loop at the end.
+struct DynamicObstacle {
+  std::string id;
+  double radius_m = 0.3;
+  std::vector<Vec2> path;       ///< at least one point
+  double speed_mps = 0.5;
+  double start_time_s = 0.0;    ///< stands at path[0] until then
+  bool loop = false;            ///< false = ping-pong between the ends
+  Vec2 position_at(double t_s) const;
+};
+
+struct World {
+  Bounds bounds{};
+  std::vector<StaticObstacle> obstacles;
+  std::vector<DynamicObstacle> dynamic_obstacles;
+};
+
+/// Ray cast against one shape: distance along the unit direction `dir` from `origin` to the first
+/// hit, if any within max_range.
+std::optional<double> ray_cast(const Shape& s, Vec2 origin, Vec2 dir, double max_range);
+std::optional<double> ray_cast_circle(Vec2 center, double radius, Vec2 origin, Vec2 dir,
+                                      double max_range);
+/// Signed clearance from point p to the shape's surface (negative inside).
+double clearance(const Shape& s, Vec2 p);
+/// Axis-aligned bounding circle of a shape, for coarse culling.
+Circle bounding_circle(const Shape& s);
+
+}  // namespace agv

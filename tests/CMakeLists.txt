@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per library folder; files are picked up by glob so that adding a test
+# file needs no CMake edit.
+foreach(area control sim server)
+  file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
+  if(_tests)
+    add_executable(agv_${area}_tests ${_tests})
+    target_link_libraries(agv_${area}_tests PRIVATE agv::${area} agv::server GTest::gtest_main
+      agv_warnings)
+    target_compile_definitions(agv_${area}_tests PRIVATE
+      AGV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+      AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+      AGV_BINARY="$<TARGET_FILE:agv-station>")
+    gtest_discover_tests(agv_${area}_tests DISCOVERY_TIMEOUT 60
+      PROPERTIES LABELS ${area})
+  endif()
+endforeach()
+
+if(AGV_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB _benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  if(_benches)
+    add_executable(agv_bench ${_benches})
+    target_link_libraries(agv_bench PRIVATE agv::server benchmark::benchmark_main agv_warnings)
+    target_compile_definitions(agv_bench PRIVATE
+      AGV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+      AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+  endif()
+endif()
