@@ -19,7 +19,15 @@ std::optional<FormationShape> parse_formation_shape(const std::string& s);
 /// Slot offsets in the leader's body frame (x forward, y left) for `followers` followers, spaced
 /// `spacing_m` apart. Slot k belongs to the k-th follower. Triangle with two followers is
 /// (-d·√3/2, +d/2), (-d·√3/2, -d/2): an equilateral triangle of side d behind the leader.
+/// Every two slots, and every slot and the leader (origin), are at least `spacing_m` apart.
+/// Returns no slots for `custom` (the caller supplies offsets) or a spacing that is not > 0.
 std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, double spacing_m);
+
+/// Slots indexed by vehicle (0..n-1) from slots indexed by follower (followers in index order,
+/// skipping the leader); the leader's entry is the origin. Throws std::invalid_argument unless
+/// follower_slots.size() == n-1 and leader < n.
+std::vector<Vec2> vehicle_slots(const std::vector<Vec2>& follower_slots, std::size_t n,
+                                std::size_t leader);
 
 /// Communication graph over N vehicles (index 0..N-1, one of them the leader).
 class FormationGraph {
@@ -29,7 +37,8 @@ class FormationGraph {
   /// leader (a follower that no directed path from the leader reaches).
   static std::optional<FormationGraph> create(std::vector<std::vector<double>> adjacency,
                                               std::size_t leader, std::string* error);
-  /// Star: every follower receives from the leader (the paper's Fig. 4 for N = 3).
+  /// Star: every follower receives from the leader (the paper's Fig. 4 for N = 3). Throws
+  /// std::invalid_argument when leader >= n.
   static FormationGraph star(std::size_t n, std::size_t leader);
   /// From the follower-only adjacency (paper's ζ, followers in index order skipping the leader)
   /// and the leader reception C = diag(b_i).
@@ -55,9 +64,11 @@ class FormationGraph {
 };
 
 /// Eq. (9) with body-frame slots: u_f,i = Σ_j a_ij (p_j + R(θ_L)(s_i − s_j) − p_i), where s_k is
-/// vehicle k's slot (the leader's slot is the origin). Divided by Σ_j a_ij so that the term is a
+/// vehicle k's slot, `slots` indexed by vehicle (see vehicle_slots; the leader's entry is ignored
+/// and taken as the origin). Divided by Σ_j a_ij so that the term is a
 /// position error in metres whatever the weights (our normalisation; equal to eq. (9) for the
-/// paper's 0/1 star).
+/// paper's 0/1 star). Zero for a vehicle with no neighbours (the leader). Throws
+/// std::invalid_argument unless i < N and positions and slots both have N entries.
 Vec2 formation_error(const FormationGraph& g, std::size_t i, const std::vector<Vec2>& positions,
                      const std::vector<Vec2>& slots, double leader_heading_rad);
 

@@ -65,8 +65,11 @@ Pose2 integrate(const Pose2& pose, const Twist& cmd, double dt_s) {
     fx = 1.0 - dth * dth / 6.0;
     fy = 0.5 * dth;
   } else {
+    // 1 − cos x written as 2·sin²(x/2): the direct difference cancels catastrophically for small
+    // x (at x = 1e-6 it kept only ~4 significant digits).
+    const double h = std::sin(0.5 * dth);
     fx = std::sin(dth) / dth;
-    fy = (1.0 - std::cos(dth)) / dth;
+    fy = 2.0 * h * h / dth;
   }
   const double d = v * dt_s;
   const double c = std::cos(pose.theta), s = std::sin(pose.theta);

@@ -15,7 +15,7 @@ struct DriveParams {
   double track_m = 0.287;               ///< b, wheel separation, paper §5.1
   double max_speed_mps = 1.0;           ///< operating speed, paper Table 4
   double min_turning_radius_m = 0.1;    ///< paper Table 4; gives max yaw rate v_max / r_min
-  double max_wheel_speed_radps = 0.0;   ///< 0 = derived: (v_max + omega_max·b/2) / r (our choice)
+  double max_wheel_speed_radps = 0.0;   ///< 0 = derived: v_max / r, rim <= v_max (our choice)
 
   /// Yaw-rate limit implied by the minimum turning radius: v_max / r_min (paper Table 4 note).
   double max_yaw_rate_radps() const { return max_speed_mps / min_turning_radius_m; }

@@ -28,7 +28,10 @@ struct RepulsionResult {
 };
 
 /// Eq. (12) over every pair within r_out (sensing, not the communication graph). Uses a uniform
-/// hash grid of cell r_out, so the cost is O(N·k) for k neighbours, not O(N²).
+/// hash grid of cell r_out, so the cost is O(N·k) for k neighbours, not O(N²). Each vehicle's
+/// terms are summed in ascending order of the other vehicle's index, so the result is
+/// bit-identical to the plain double loop. Coincident vehicles are pushed apart along x (the lower
+/// index towards +x); vehicles with a non-finite position take no part.
 void compute_repulsion(const std::vector<Vec2>& positions, const RepulsionParams& p,
                        RepulsionResult& out);
 

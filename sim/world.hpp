@@ -46,6 +46,8 @@ struct DynamicObstacle {
   double speed_mps = 0.5;
   double start_time_s = 0.0;    ///< stands at path[0] until then
   bool loop = false;            ///< false = ping-pong between the ends
+  /// Loop adds the closing segment path.back() → path[0]; ping-pong reverses at each end. A
+  /// single point, zero length, or speed <= 0 stands still at path[0].
   Vec2 position_at(double t_s) const;
 };
 
@@ -56,11 +58,14 @@ struct World {
 };
 
 /// Ray cast against one shape: distance along the unit direction `dir` from `origin` to the first
-/// hit, if any within max_range.
+/// hit, if any within max_range (inclusive). An origin inside the shape or on its surface hits at
+/// 0 (a lidar inside an obstacle reads 0). Non-finite shape data or query: no hit. A Wall is the
+/// rectangle of width thickness_m around a–b with flat ends (thickness 0 = the segment).
 std::optional<double> ray_cast(const Shape& s, Vec2 origin, Vec2 dir, double max_range);
 std::optional<double> ray_cast_circle(Vec2 center, double radius, Vec2 origin, Vec2 dir,
                                       double max_range);
-/// Signed clearance from point p to the shape's surface (negative inside).
+/// Signed clearance from point p to the shape's surface (negative inside); +inf for non-finite
+/// input.
 double clearance(const Shape& s, Vec2 p);
 /// Axis-aligned bounding circle of a shape, for coarse culling.
 Circle bounding_circle(const Shape& s);

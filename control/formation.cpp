@@ -1,0 +1,252 @@
+#include "control/formation.hpp"
+
+#include <cmath>
+#include <deque>
+#include <stdexcept>
+
+namespace agv {
+
+namespace {
+
+constexpr double kSqrt3 = 1.7320508075688772;  // √3
+constexpr double kSqrt1_2 = 0.70710678118654752;  // 1/√2
+/// Half-angle of the wedge's arms from the leader's rear axis. Two vehicles at distance m·d on
+/// opposite arms are at least 2·d·sin(35°) = 1.147·d apart; anything >= 30° keeps them >= d.
+constexpr double kWedgeHalfAngleRad = 35.0 * kPi / 180.0;
+
+void set_error(std::string* error, std::string message) {
+  if (error) *error = std::move(message);
+}
+
+}  // namespace
+
+const char* to_string(FormationShape s) {
+  switch (s) {
+    case FormationShape::triangle: return "triangle";
+    case FormationShape::line_abreast: return "line_abreast";
+    case FormationShape::column: return "column";
+    case FormationShape::wedge: return "wedge";
+    case FormationShape::diamond: return "diamond";
+    case FormationShape::custom: return "custom";
+  }
+  return "unknown";
+}
+
+std::optional<FormationShape> parse_formation_shape(const std::string& s) {
+  for (FormationShape f : {FormationShape::triangle, FormationShape::line_abreast,
+                           FormationShape::column, FormationShape::wedge, FormationShape::diamond,
+                           FormationShape::custom})
+    if (s == to_string(f)) return f;
+  return std::nullopt;
+}
+
+// Every shape places its slots on a lattice (or two rays) whose points are >= d apart, leader
+// included; docs/algorithms-core.md gives each formula and the argument.
+std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, double spacing_m) {
+  std::vector<Vec2> out;
+  if (!std::isfinite(spacing_m) || spacing_m <= 0.0 || shape == FormationShape::custom)
+    return out;
+  const double d = spacing_m;
+  out.reserve(followers);
+  switch (shape) {
+    case FormationShape::triangle:
+      // Rows of a triangular lattice behind the leader: row k has k+1 slots, left (+y) to right.
+      for (std::size_t k = 1; out.size() < followers; ++k) {
+        const double x = -static_cast<double>(k) * d * kSqrt3 / 2.0;
+        for (std::size_t m = 0; m <= k && out.size() < followers; ++m)
+          out.push_back({x, (0.5 * static_cast<double>(k) - static_cast<double>(m)) * d});
+      }
+      break;
+    case FormationShape::line_abreast:
+      // +d, −d, +2d, −2d, ... beside the leader.
+      for (std::size_t k = 0; k < followers; ++k) {
+        const double m = static_cast<double>(k / 2 + 1);
+        out.push_back({0.0, (k % 2 == 0 ? m : -m) * d});
+      }
+      break;
+    case FormationShape::column:
+      for (std::size_t k = 1; k <= followers; ++k) out.push_back({-static_cast<double>(k) * d, 0.0});
+      break;
+    case FormationShape::wedge: {
+      // A V opening backwards; the m-th vehicle of each arm at m·d from the leader, left first.
+      const double cx = -std::cos(kWedgeHalfAngleRad), cy = std::sin(kWedgeHalfAngleRad);
+      for (std::size_t k = 0; k < followers; ++k) {
+        const double m = static_cast<double>(k / 2 + 1) * d;
+        out.push_back({m * cx, (k % 2 == 0 ? 1.0 : -1.0) * m * cy});
+      }
+      break;
+    }
+    case FormationShape::diamond:
+      // Square rhombus of side d, leader at the front vertex; further diamonds are stacked behind,
+      // each one's front vertex the previous one's tail. Order per diamond: left, right, tail.
+      for (std::size_t q = 0; out.size() < followers; ++q) {
+        const double x0 = -static_cast<double>(q) * d * 2.0 * kSqrt1_2;
+        const Vec2 members[3] = {{x0 - d * kSqrt1_2, d * kSqrt1_2},
+                                 {x0 - d * kSqrt1_2, -d * kSqrt1_2},
+                                 {x0 - 2.0 * d * kSqrt1_2, 0.0}};
+        for (const Vec2& m : members)
+          if (out.size() < followers) out.push_back(m);
+      }
+      break;
+    case FormationShape::custom:
+      break;
+  }
+  return out;
+}
+
+std::vector<Vec2> vehicle_slots(const std::vector<Vec2>& follower_slots, std::size_t n,
+                                std::size_t leader) {
+  if (leader >= n || follower_slots.size() + 1 != n)
+    throw std::invalid_argument("vehicle_slots: need n-1 follower slots and leader < n");
+  std::vector<Vec2> out(n);
+  for (std::size_t i = 0, k = 0; i < n; ++i)
+    if (i != leader) out[i] = follower_slots[k++];
+  return out;
+}
+
+std::optional<FormationGraph> FormationGraph::create(std::vector<std::vector<double>> adjacency,
+                                                     std::size_t leader, std::string* error) {
+  const std::size_t n = adjacency.size();
+  if (n == 0) {
+    set_error(error, "the adjacency matrix is empty");
+    return std::nullopt;
+  }
+  if (leader >= n) {
+    set_error(error, "leader index " + std::to_string(leader) + " is out of range for " +
+                         std::to_string(n) + " vehicles");
+    return std::nullopt;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (adjacency[i].size() != n) {
+      set_error(error, "adjacency row " + std::to_string(i) + " has " +
+                           std::to_string(adjacency[i].size()) + " entries, expected " +
+                           std::to_string(n) + " (the matrix must be square)");
+      return std::nullopt;
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      const double a = adjacency[i][j];
+      if (!std::isfinite(a) || a < 0.0) {
+        set_error(error, "a[" + std::to_string(i) + "][" + std::to_string(j) +
+                             "] must be a finite weight >= 0");
+        return std::nullopt;
+      }
+    }
+    if (adjacency[i][i] != 0.0) {
+      set_error(error, "a[" + std::to_string(i) + "][" + std::to_string(i) +
+                           "] must be 0: a vehicle does not receive from itself");
+      return std::nullopt;
+    }
+  }
+  for (std::size_t j = 0; j < n; ++j) {
+    if (adjacency[leader][j] != 0.0) {
+      set_error(error, "the leader (vehicle " + std::to_string(leader) +
+                           ") must not receive from anyone, but a[" + std::to_string(leader) +
+                           "][" + std::to_string(j) + "] > 0");
+      return std::nullopt;
+    }
+  }
+  // Spanning tree rooted at the leader: information flows j → i where a_ij > 0.
+  std::vector<bool> reached(n, false);
+  std::deque<std::size_t> queue{leader};
+  reached[leader] = true;
+  while (!queue.empty()) {
+    const std::size_t j = queue.front();
+    queue.pop_front();
+    for (std::size_t i = 0; i < n; ++i)
+      if (!reached[i] && adjacency[i][j] > 0.0) {
+        reached[i] = true;
+        queue.push_back(i);
+      }
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (!reached[i]) {
+      set_error(error, "vehicle " + std::to_string(i) +
+                           " is not reachable from the leader: the topology has no spanning tree "
+                           "rooted at the leader");
+      return std::nullopt;
+    }
+
+  FormationGraph g;
+  g.leader_ = leader;
+  g.neighbours_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j)
+      if (adjacency[i][j] > 0.0) g.neighbours_[i].push_back(j);
+  g.a_ = std::move(adjacency);
+  return g;
+}
+
+FormationGraph FormationGraph::star(std::size_t n, std::size_t leader) {
+  if (n == 0 || leader >= n) throw std::invalid_argument("FormationGraph::star: leader >= n");
+  std::vector<std::vector<double>> a(n, std::vector<double>(n, 0.0));
+  for (std::size_t i = 0; i < n; ++i)
+    if (i != leader) a[i][leader] = 1.0;
+  return *create(std::move(a), leader, nullptr);  // a star always has the spanning tree
+}
+
+std::optional<FormationGraph> FormationGraph::from_followers(
+    const std::vector<std::vector<double>>& follower_adjacency,
+    const std::vector<double>& leader_reception, std::size_t n, std::size_t leader,
+    std::string* error) {
+  if (n == 0 || leader >= n) {
+    set_error(error, "leader index " + std::to_string(leader) + " is out of range for " +
+                         std::to_string(n) + " vehicles");
+    return std::nullopt;
+  }
+  const std::size_t f = n - 1;
+  if (follower_adjacency.size() != f || leader_reception.size() != f) {
+    set_error(error, "expected a " + std::to_string(f) + "x" + std::to_string(f) +
+                         " follower adjacency and " + std::to_string(f) +
+                         " leader-reception weights");
+    return std::nullopt;
+  }
+  // Vehicle index of the p-th follower (followers in index order, skipping the leader).
+  auto vehicle = [leader](std::size_t p) { return p < leader ? p : p + 1; };
+  std::vector<std::vector<double>> a(n, std::vector<double>(n, 0.0));
+  for (std::size_t p = 0; p < f; ++p) {
+    if (follower_adjacency[p].size() != f) {
+      set_error(error, "follower adjacency row " + std::to_string(p) + " has " +
+                           std::to_string(follower_adjacency[p].size()) + " entries, expected " +
+                           std::to_string(f));
+      return std::nullopt;
+    }
+    for (std::size_t q = 0; q < f; ++q) a[vehicle(p)][vehicle(q)] = follower_adjacency[p][q];
+    a[vehicle(p)][leader] = leader_reception[p];
+  }
+  return create(std::move(a), leader, error);
+}
+
+std::vector<std::vector<double>> FormationGraph::laplacian() const {
+  const std::size_t n = size();
+  std::vector<std::vector<double>> l(n, std::vector<double>(n, 0.0));
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      l[i][j] = -a_[i][j];
+      l[i][i] += a_[i][j];
+    }
+  return l;
+}
+
+// Eq. (9) with body-frame slots, normalised by Σ_j a_ij (see the header).
+Vec2 formation_error(const FormationGraph& g, std::size_t i, const std::vector<Vec2>& positions,
+                     const std::vector<Vec2>& slots, double leader_heading_rad) {
+  const std::size_t n = g.size();
+  if (i >= n || positions.size() != n || slots.size() != n)
+    throw std::invalid_argument("formation_error: need i < N and N positions and N slots");
+  auto slot = [&](std::size_t k) { return k == g.leader() ? Vec2{} : slots[k]; };
+  Vec2 sum{};
+  double weight = 0.0;
+  for (std::size_t j : g.neighbours(i)) {
+    const double a = g.a(i, j);
+    sum += a * (positions[j] + rotate(slot(i) - slot(j), leader_heading_rad) - positions[i]);
+    weight += a;
+  }
+  return weight > 0.0 ? Vec2{sum.x / weight, sum.y / weight} : Vec2{};
+}
+
+Vec2 slot_position(const Pose2& leader, Vec2 slot_body) {
+  return leader.position() + rotate(slot_body, leader.theta);
+}
+
+}  // namespace agv
