@@ -1,9 +1,27 @@
 #pragma once
 // The shared occupancy grid, fed by every vehicle's lidar. OctoMap (a single z slice) is the map
 // of record; a dense 2D log-odds grid is the fast path for per-scan updates and VFH+ window
-// reads (see docs/benchmarks.md for the numbers behind this choice).
+// reads (see docs/benchmarks-grid.md for the numbers behind this choice).
+//
+// Scan semantics (each decision is explained in docs/benchmarks-grid.md):
+//  - Per beam, the cells from the origin to the end point are found by an exact grid traversal
+//    (Amanatides & Woo 1987). Cells before the end cell get the miss update; the end cell gets
+//    the hit update for a real return, and nothing for a beam without one (OctoMap's
+//    computeRayKeys also stops before the end cell).
+//  - NaN, +inf or a range beyond max_range_m = no return: free space up to max_range_m only.
+//    A range <= 0 (or -inf, or a non-finite angle) is an invalid reading: the beam is ignored.
+//  - Per scan the free and occupied cell sets are collected first, occupied winning, and each
+//    cell is updated once (OctoMap's insertPointCloud semantics), unless dedupe_per_scan = false.
+//  - Segments are clipped to the grid (= the world Bounds): a beam leaving the bounds marks free
+//    up to the boundary and nothing beyond; a scan from outside marks from where it enters.
+//  - Non-finite origin, heading or max range: the whole scan is ignored. Beams beyond
+//    min(ranges.size(), angles.size()) are ignored; beams beyond skip.size() are not skipped.
+//  - Log-odds are float, clamped to [logodds(clamp_min), logodds(clamp_max)] after every update,
+//    exactly as OctoMap's OcTreeNode does, so a synced OctoMap holds the identical value.
+// Not thread-safe (neither is OctoMap): one owner calls every member.
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -22,7 +40,17 @@ struct GridParams {
   double clamp_max = 0.97;
   double occupied_threshold = 0.5; ///< OctoMap default
   double octomap_sync_period_s = 1.0;  ///< how often dirty cells are pushed into OctoMap
+  /// Collect each scan's free/occupied cells and update each once, occupied winning (OctoMap's
+  /// insertPointCloud). false = update per beam visit (cells near the origin get many misses).
+  bool dedupe_per_scan = true;
   std::vector<std::string> validate() const;
+};
+
+/// Cell indices of the dense grid, (0, 0) = lower-left cell.
+struct CellIndex {
+  int ix = 0;
+  int iy = 0;
+  friend constexpr bool operator==(CellIndex, CellIndex) = default;
 };
 
 /// One lidar scan in the world frame, as the grid consumes it.
@@ -38,6 +66,13 @@ struct ScanInsert {
 
 class OccupancyGrid {
  public:
+  /// Largest grid accepted (cells), so that a typo in the bounds cannot allocate gigabytes.
+  static constexpr long kMaxCells = 1L << 24;
+
+  /// The grid covers `bounds` snapped outwards to multiples of the resolution, so that each
+  /// dense cell is exactly one OctoMap voxel of the z = 0 slice. Throws std::invalid_argument
+  /// when params.validate() fails, the bounds are empty or non-finite, the grid would exceed
+  /// kMaxCells or leave OctoMap's key range (±32768 cells around 0).
   OccupancyGrid(const Bounds& bounds, const GridParams& params);
   ~OccupancyGrid();
   OccupancyGrid(const OccupancyGrid&) = delete;
@@ -45,8 +80,12 @@ class OccupancyGrid {
 
   /// Integrates one scan into the dense grid (ray traversal, hit and miss log-odds updates).
   void insert_scan(const ScanInsert& scan);
-  /// Pushes the cells changed since the last sync into OctoMap (the map of record).
+  /// Pushes the cells changed since the last sync into OctoMap (the map of record), with
+  /// setNodeValue(dense log-odds), so OctoMap then holds exactly the dense value. The caller
+  /// (the stepper) calls it every params().octomap_sync_period_s.
   void sync_octomap();
+  std::size_t dirty_cell_count() const;   ///< cells changed since the last sync
+  std::size_t known_cell_count() const;   ///< cells observed at least once
   /// Dense certainty view: occupancy probability per cell, 0 for unknown (never observed).
   GridView view() const;
   double probability(Vec2 p) const;  ///< 0.5 for unknown; outside → 0.5
@@ -56,10 +95,20 @@ class OccupancyGrid {
   int height() const { return height_; }
   double resolution() const { return params_.resolution_m; }
   Vec2 origin() const { return origin_; }
+  const GridParams& params() const { return params_; }
+  /// Dense cell containing p (floor((p - origin) / resolution), as a GridView reader computes
+  /// it); empty outside the grid or for non-finite p.
+  std::optional<CellIndex> cell_of(Vec2 p) const;
+  Vec2 cell_center(CellIndex c) const;
+  /// Log-odds of a cell; empty when never observed.
+  std::optional<float> log_odds(CellIndex c) const;
 
   /// OctoMap access for export (.bt) and tests. Not thread-safe, like OctoMap itself.
   std::size_t octomap_leaf_count() const;
   double octomap_probability(Vec2 p) const;  ///< 0.5 when the node is unknown
+  /// Syncs, then writes the tree as .bt (OctoMap's binary, maximum-likelihood format) with
+  /// writeBinaryConst: writeBinary would first convert the map of record to maximum likelihood
+  /// and prune it, destroying the log-odds that must equal the dense grid's.
   bool write_octomap_binary(const std::string& path);
 
  private:

@@ -1,0 +1,377 @@
+#include "sim/occupancy_grid.hpp"
+
+#include <octomap/octomap.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace agv {
+
+namespace {
+
+// OctoMap's own conversions (octomap_utils.h), repeated so that the dense grid computes the same
+// float log-odds and the same probability from them.
+float to_log_odds(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }
+double to_probability(double log_odds) { return 1.0 - 1.0 / (1.0 + std::exp(log_odds)); }
+
+bool finite(Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); }
+
+bool open_unit(double p) { return std::isfinite(p) && p > 0.0 && p < 1.0; }
+
+// Bounds snapped outwards to the resolution: a value within 1e-9 cells of a multiple counts as
+// that multiple, so that -10 / 0.05 gives -200 and not -201 through rounding.
+long snap_down(double v, double res) {
+  const double q = v / res;
+  const double r = std::round(q);
+  return std::abs(q - r) <= 1e-9 * std::max(1.0, std::abs(q)) ? static_cast<long>(r)
+                                                                : static_cast<long>(std::floor(q));
+}
+long snap_up(double v, double res) {
+  const double q = v / res;
+  const double r = std::round(q);
+  return std::abs(q - r) <= 1e-9 * std::max(1.0, std::abs(q)) ? static_cast<long>(r)
+                                                                : static_cast<long>(std::ceil(q));
+}
+
+constexpr std::uint8_t kKnown = 1;
+constexpr std::uint8_t kDirty = 2;
+constexpr long kKeyCentre = 32768;  // OcTree (16 levels): key = floor(x / res) + 32768
+
+}  // namespace
+
+std::vector<std::string> GridParams::validate() const {
+  std::vector<std::string> e;
+  if (!(std::isfinite(resolution_m) && resolution_m > 0.0))
+    e.push_back("resolution_m must be finite and > 0");
+  if (!open_unit(prob_hit) || !(prob_hit > 0.5))
+    e.push_back("prob_hit must be in (0.5, 1): a hit has to raise the occupancy");
+  if (!open_unit(prob_miss) || !(prob_miss < 0.5))
+    e.push_back("prob_miss must be in (0, 0.5): a miss has to lower the occupancy");
+  if (!open_unit(clamp_min)) e.push_back("clamp_min must be in (0, 1)");
+  if (!open_unit(clamp_max)) e.push_back("clamp_max must be in (0, 1)");
+  if (open_unit(clamp_min) && open_unit(clamp_max) && !(clamp_min < clamp_max))
+    e.push_back("clamp_min must be < clamp_max");
+  if (!open_unit(occupied_threshold)) e.push_back("occupied_threshold must be in (0, 1)");
+  if (!(std::isfinite(octomap_sync_period_s) && octomap_sync_period_s > 0.0))
+    e.push_back("octomap_sync_period_s must be finite and > 0");
+  return e;
+}
+
+struct OccupancyGrid::Impl {
+  explicit Impl(double res) : tree(res) {}
+
+  octomap::OcTree tree;
+  long key_x0 = 0, key_y0 = 0;  // global cell index (floor(x / res)) of dense cell (0, 0)
+  int w = 0, h = 0;
+  float hit = 0.f, miss = 0.f, lo_min = 0.f, lo_max = 0.f;
+  bool dedupe = true;
+
+  std::vector<float> log_odds;      // valid where flags & kKnown
+  std::vector<float> certainty;     // probability where known, 0 where never observed
+  std::vector<std::uint8_t> flags;  // kKnown | kDirty
+  std::vector<std::uint32_t> dirty; // cells with kDirty, in first-change order
+  std::size_t known = 0;
+
+  // Per-scan dedupe: stamp[c] = epoch << 1 | occupied for a cell collected in the current scan
+  // (one uint32 array: no char stores in the hot loop, which would alias every other member).
+  std::vector<std::uint32_t> stamp;
+  std::vector<std::uint32_t> touched;  // cells + 1 slots; the first n_touched are this scan's
+  std::uint32_t epoch = 0;             // < 2^31
+
+  bool changed = false;  // any cell changed during the current insert_scan
+
+  std::uint32_t index(int ix, int iy) const {
+    return static_cast<std::uint32_t>(iy) * static_cast<std::uint32_t>(w) +
+           static_cast<std::uint32_t>(ix);
+  }
+
+  void update(std::uint32_t c, float delta) {
+    std::uint8_t& f = flags[c];
+    const bool was_known = (f & kKnown) != 0;
+    const float old = was_known ? log_odds[c] : 0.f;  // OctoMap creates nodes at log-odds 0
+    // Add, then clamp: OccupancyOcTreeBase::updateNodeLogOdds.
+    const float v = std::clamp(old + delta, lo_min, lo_max);
+    if (was_known && v == old) return;
+    log_odds[c] = v;
+    certainty[c] = static_cast<float>(to_probability(v));
+    if (!was_known) ++known;
+    if ((f & kDirty) == 0) dirty.push_back(c);
+    f = static_cast<std::uint8_t>(f | kKnown | kDirty);
+    changed = true;
+  }
+
+  // One beam from s to e in grid coordinates (cell units, origin at the grid's lower-left
+  // corner); calls visit(cell, occupied) for each cell. `is_hit`: the end is a real return.
+  template <class Visit>
+  void trace(double sx, double sy, double ex, double ey, bool is_hit, Visit&& visit) const {
+    double dx = ex - sx, dy = ey - sy;
+    if (!(std::isfinite(sx) && std::isfinite(sy) && std::isfinite(dx) && std::isfinite(dy)))
+      return;
+    // Liang–Barsky clip of s + t·d, t in [0, 1], to the closed box [0, w] × [0, h].
+    double t0 = 0.0, t1 = 1.0;
+    const double p[4] = {-dx, dx, -dy, dy};
+    const double q[4] = {sx, static_cast<double>(w) - sx, sy, static_cast<double>(h) - sy};
+    for (int k = 0; k < 4; ++k) {
+      if (p[k] == 0.0) {
+        if (q[k] < 0.0) return;  // parallel to this edge and outside
+      } else {
+        const double r = q[k] / p[k];
+        if (p[k] < 0.0)
+          t0 = std::max(t0, r);
+        else
+          t1 = std::min(t1, r);
+      }
+    }
+    if (t0 > t1) return;
+    // The end point is inside the grid unless the far end was clipped away; within 1e-9 of
+    // the beam (far below a cell) counts as inside, so a return exactly on the far edge is
+    // not lost to rounding.
+    const bool end_inside = t1 >= 1.0 - 1e-9;
+    const double ax = sx + t0 * dx, ay = sy + t0 * dy;
+    const double bx = sx + t1 * dx, by = sy + t1 * dy;
+    dx = bx - ax;
+    dy = by - ay;
+
+    // Clamping puts points on the far edges (u == w) into the last cell.
+    auto cell = [](double u, int n) {
+      return std::clamp(static_cast<int>(std::floor(u)), 0, n - 1);
+    };
+    int ix = cell(ax, w), iy = cell(ay, h);
+    const int jx = cell(bx, w), jy = cell(by, h);
+
+    // Amanatides & Woo: t at which the segment crosses the next x (y) cell boundary, and the t
+    // step per cell. Each axis steps only towards the end cell and at most |jx - ix| (|jy - iy|)
+    // times, so the walk ends exactly on the end cell and never leaves the box spanned by both
+    // cells, whatever the rounding. The loop body is branch-free: on diagonal beams the x/y
+    // choice is a coin flip that a branch predictor loses about half the time.
+    // tdx = 0 when dx = 0: then nx = 0, x never steps, and 0 · tdx stays 0 (not 0 · inf).
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    const double tdx = dx != 0.0 ? 1.0 / std::abs(dx) : 0.0;
+    const double tdy = dy != 0.0 ? 1.0 / std::abs(dy) : 0.0;
+    double tmx = dx > 0.0 ? (ix + 1 - ax) * tdx : dx < 0.0 ? (ax - ix) * tdx : inf;
+    double tmy = dy > 0.0 ? (iy + 1 - ay) * tdy : dy < 0.0 ? (ay - iy) * tdy : inf;
+    int nx = std::abs(jx - ix), ny = std::abs(jy - iy);
+    const long dcx = jx > ix ? 1 : -1, dcy = jy > iy ? w : -w;
+    long c = static_cast<long>(index(ix, iy));
+    for (int k = nx + ny; k > 0; --k) {
+      visit(static_cast<std::uint32_t>(c), false);
+      const bool xs = (ny == 0) | ((nx != 0) & (tmx < tmy));
+      c += xs ? dcx : dcy;
+      nx -= xs ? 1 : 0;
+      ny -= xs ? 0 : 1;
+      tmx += xs ? tdx : 0.0;
+      tmy += xs ? 0.0 : tdy;
+    }
+    // Here c is the end cell (jx, jy). It is occupied for a real return inside the grid; a
+    // no-return beam leaves it alone (computeRayKeys excludes it too); a clipped beam passed
+    // through it, so it is free.
+    if (end_inside) {
+      if (is_hit) visit(static_cast<std::uint32_t>(c), true);
+    } else {
+      visit(static_cast<std::uint32_t>(c), false);
+    }
+  }
+};
+
+OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : params_(params) {
+  if (const auto errors = params.validate(); !errors.empty())
+    throw std::invalid_argument("GridParams: " + errors.front());
+  if (!(std::isfinite(bounds.min_x_m) && std::isfinite(bounds.min_y_m) &&
+        std::isfinite(bounds.max_x_m) && std::isfinite(bounds.max_y_m)) ||
+      !(bounds.max_x_m > bounds.min_x_m && bounds.max_y_m > bounds.min_y_m))
+    throw std::invalid_argument("OccupancyGrid: bounds must be finite and non-empty");
+  const double res = params.resolution_m;
+  const double lim = static_cast<double>(kMaxCells);
+  if (std::abs(bounds.min_x_m / res) > lim || std::abs(bounds.max_x_m / res) > lim ||
+      std::abs(bounds.min_y_m / res) > lim || std::abs(bounds.max_y_m / res) > lim)
+    throw std::invalid_argument("OccupancyGrid: bounds too large for the resolution");
+  const long x0 = snap_down(bounds.min_x_m, res);
+  const long y0 = snap_down(bounds.min_y_m, res);
+  const long x1 = std::max(snap_up(bounds.max_x_m, res), x0 + 1);
+  const long y1 = std::max(snap_up(bounds.max_y_m, res), y0 + 1);
+  if ((x1 - x0) * (y1 - y0) > kMaxCells)
+    throw std::invalid_argument("OccupancyGrid: more than kMaxCells cells");
+  if (x0 < -kKeyCentre || y0 < -kKeyCentre || x1 > kKeyCentre || y1 > kKeyCentre)
+    throw std::invalid_argument("OccupancyGrid: bounds leave OctoMap's key range");
+
+  impl_ = std::make_unique<Impl>(res);
+  Impl& m = *impl_;
+  m.key_x0 = x0;
+  m.key_y0 = y0;
+  m.w = width_ = static_cast<int>(x1 - x0);
+  m.h = height_ = static_cast<int>(y1 - y0);
+  origin_ = {static_cast<double>(x0) * res, static_cast<double>(y0) * res};
+  m.hit = to_log_odds(params.prob_hit);
+  m.miss = to_log_odds(params.prob_miss);
+  m.lo_min = to_log_odds(params.clamp_min);
+  m.lo_max = to_log_odds(params.clamp_max);
+  m.dedupe = params.dedupe_per_scan;
+  // Same parameters in the tree, so that its own clamping in setNodeValue is a no-op.
+  m.tree.setProbHit(params.prob_hit);
+  m.tree.setProbMiss(params.prob_miss);
+  m.tree.setClampingThresMin(params.clamp_min);
+  m.tree.setClampingThresMax(params.clamp_max);
+  m.tree.setOccupancyThres(params.occupied_threshold);
+
+  const auto n = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
+  m.log_odds.assign(n, 0.f);
+  m.certainty.assign(n, 0.f);
+  m.flags.assign(n, 0);
+  if (m.dedupe) {
+    m.stamp.assign(n, 0);
+    m.touched.assign(n + 1, 0);
+  }
+}
+
+OccupancyGrid::~OccupancyGrid() = default;
+
+void OccupancyGrid::insert_scan(const ScanInsert& scan) {
+  Impl& m = *impl_;
+  if (!finite(scan.origin) || !std::isfinite(scan.heading_rad) ||
+      !(std::isfinite(scan.max_range_m) && scan.max_range_m > 0.0))
+    return;
+  if (m.dedupe && ++m.epoch == (1u << 31)) {  // wrapped after 2^31 scans: forget all stamps
+    std::fill(m.stamp.begin(), m.stamp.end(), 0u);
+    m.epoch = 1;
+  }
+  m.changed = false;
+
+  // The dedupe collector works on locals so that the compiler keeps them in registers.
+  const std::uint32_t tag = m.epoch << 1;
+  std::uint32_t* const stamp = m.stamp.data();
+  std::uint32_t* const touched = m.touched.data();
+  std::size_t n_touched = 0;
+  // Branch-free: `touched` has a slot per cell plus one, so the write always happens and the
+  // count only advances for a cell first seen in this scan. Occupied wins over free, as in
+  // OctoMap's computeUpdate.
+  const auto collect = [&](std::uint32_t c, bool occupied) {
+    const std::uint32_t old = stamp[c];
+    const bool first = (old | 1u) != (tag | 1u);
+    touched[n_touched] = c;
+    n_touched += first ? 1u : 0u;
+    stamp[c] = tag | (first ? 0u : (old & 1u)) | (occupied ? 1u : 0u);
+  };
+  const auto apply = [&m](std::uint32_t c, bool occupied) {
+    m.update(c, occupied ? m.hit : m.miss);
+  };
+
+  // Divide (not multiply by 1/res) so the start cell is the one cell_of() and a GridView
+  // reader compute, to the last bit.
+  const double res = params_.resolution_m;
+  const double sx = (scan.origin.x - origin_.x) / res;
+  const double sy = (scan.origin.y - origin_.y) / res;
+  const std::size_t n = std::min(scan.ranges.size(), scan.angles.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i < scan.skip.size() && scan.skip[i] != 0) continue;
+    const double a = scan.angles[i];
+    const double r = scan.ranges[i];
+    if (!std::isfinite(a)) continue;
+    bool hit = true;
+    double len = r;
+    if (std::isnan(r) || r > scan.max_range_m) {  // no return (+inf included): free only
+      hit = false;
+      len = scan.max_range_m;
+    } else if (!(r > 0.0)) {
+      continue;  // zero / negative range: an invalid reading, not evidence of free space
+    }
+    const double th = scan.heading_rad + a;
+    const double l = len / res;
+    const double ex = sx + l * std::cos(th), ey = sy + l * std::sin(th);
+    if (m.dedupe)
+      m.trace(sx, sy, ex, ey, hit, collect);
+    else
+      m.trace(sx, sy, ex, ey, hit, apply);
+  }
+
+  if (m.dedupe) {
+    for (std::size_t k = 0; k < n_touched; ++k) {
+      const std::uint32_t c = touched[k];
+      m.update(c, (stamp[c] & 1u) != 0 ? m.hit : m.miss);
+    }
+  }
+  if (m.changed) ++revision_;
+}
+
+void OccupancyGrid::sync_octomap() {
+  Impl& m = *impl_;
+  if (m.dirty.empty()) return;
+  const auto kz = static_cast<octomap::key_type>(kKeyCentre);  // the z = 0 slice, [0, res)
+  // Eager setNodeValue updates the 16 ancestors of each cell (~0.37 µs a cell here); lazy
+  // costs ~0.06 µs a cell plus one updateInnerOccupancy over the whole tree (~10 ns a leaf).
+  // Break-even near dirty = leaves / 30 (BM_GridOctomapSetNodeValue, docs/benchmarks-grid.md).
+  const bool lazy = m.dirty.size() * 32 >= m.known;
+  for (const std::uint32_t c : m.dirty) {
+    const long ix = static_cast<long>(c % static_cast<std::uint32_t>(m.w));
+    const long iy = static_cast<long>(c / static_cast<std::uint32_t>(m.w));
+    const octomap::OcTreeKey key(static_cast<octomap::key_type>(m.key_x0 + ix + kKeyCentre),
+                                 static_cast<octomap::key_type>(m.key_y0 + iy + kKeyCentre), kz);
+    m.tree.setNodeValue(key, m.log_odds[c], lazy);
+    m.flags[c] = static_cast<std::uint8_t>(m.flags[c] & ~kDirty);
+  }
+  m.dirty.clear();
+  if (lazy) m.tree.updateInnerOccupancy();
+}
+
+std::size_t OccupancyGrid::dirty_cell_count() const { return impl_->dirty.size(); }
+std::size_t OccupancyGrid::known_cell_count() const { return impl_->known; }
+
+GridView OccupancyGrid::view() const {
+  GridView v;
+  v.resolution_m = params_.resolution_m;
+  v.origin_x_m = origin_.x;
+  v.origin_y_m = origin_.y;
+  v.width = width_;
+  v.height = height_;
+  v.certainty = impl_->certainty.data();
+  return v;
+}
+
+std::optional<CellIndex> OccupancyGrid::cell_of(Vec2 p) const {
+  if (!finite(p)) return std::nullopt;
+  const double u = std::floor((p.x - origin_.x) / params_.resolution_m);
+  const double v = std::floor((p.y - origin_.y) / params_.resolution_m);
+  if (!(u >= 0.0 && v >= 0.0 && u < width_ && v < height_)) return std::nullopt;
+  return CellIndex{static_cast<int>(u), static_cast<int>(v)};
+}
+
+Vec2 OccupancyGrid::cell_center(CellIndex c) const {
+  return {origin_.x + (c.ix + 0.5) * params_.resolution_m,
+          origin_.y + (c.iy + 0.5) * params_.resolution_m};
+}
+
+std::optional<float> OccupancyGrid::log_odds(CellIndex c) const {
+  if (c.ix < 0 || c.iy < 0 || c.ix >= width_ || c.iy >= height_) return std::nullopt;
+  const std::uint32_t i = impl_->index(c.ix, c.iy);
+  if ((impl_->flags[i] & kKnown) == 0) return std::nullopt;
+  return impl_->log_odds[i];
+}
+
+double OccupancyGrid::probability(Vec2 p) const {
+  const auto c = cell_of(p);
+  if (!c) return 0.5;
+  const auto lo = log_odds(*c);
+  return lo ? to_probability(*lo) : 0.5;
+}
+
+std::size_t OccupancyGrid::octomap_leaf_count() const { return impl_->tree.getNumLeafNodes(); }
+
+double OccupancyGrid::octomap_probability(Vec2 p) const {
+  // Only the grid's own cells are ever written, so outside it OctoMap is unknown too.
+  const auto c = cell_of(p);
+  if (!c) return 0.5;
+  const Impl& m = *impl_;
+  const octomap::OcTreeKey key(static_cast<octomap::key_type>(m.key_x0 + c->ix + kKeyCentre),
+                               static_cast<octomap::key_type>(m.key_y0 + c->iy + kKeyCentre),
+                               static_cast<octomap::key_type>(kKeyCentre));
+  const octomap::OcTreeNode* node = m.tree.search(key);
+  return node != nullptr ? node->getOccupancy() : 0.5;
+}
+
+bool OccupancyGrid::write_octomap_binary(const std::string& path) {
+  sync_octomap();
+  return impl_->tree.writeBinaryConst(path);
+}
+
+}  // namespace agv
