@@ -15,6 +15,14 @@ namespace {
 // float log-odds and the same probability from them.
 float to_log_odds(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }
 double to_probability(double log_odds) { return 1.0 - 1.0 / (1.0 + std::exp(log_odds)); }
+}  // namespace
+
+// VFH+'s certainty value c (Borenstein & Koren: evidence of an obstacle, 0 for free space): the
+// occupancy probability's excess over the 0.5 prior, scaled to [0, 1]. Free and unknown cells
+// read 0, so they add nothing to m = c²(a − b·d²).
+double certainty_of(double probability) { return std::max(0.0, 2.0 * probability - 1.0); }
+
+namespace {
 
 bool finite(Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); }
 
@@ -69,7 +77,7 @@ struct OccupancyGrid::Impl {
   bool dedupe = true;
 
   std::vector<float> log_odds;      // valid where flags & kKnown
-  std::vector<float> certainty;     // probability where known, 0 where never observed
+  std::vector<float> certainty;     // certainty of occupancy: max(0, 2p - 1); 0 = free or unknown
   std::vector<std::uint8_t> flags;  // kKnown | kDirty
   std::vector<std::uint32_t> dirty; // cells with kDirty, in first-change order
   std::size_t known = 0;
@@ -95,7 +103,7 @@ struct OccupancyGrid::Impl {
     const float v = std::clamp(old + delta, lo_min, lo_max);
     if (was_known && v == old) return;
     log_odds[c] = v;
-    certainty[c] = static_cast<float>(to_probability(v));
+    certainty[c] = static_cast<float>(certainty_of(to_probability(v)));
     if (!was_known) ++known;
     if ((f & kDirty) == 0) dirty.push_back(c);
     f = static_cast<std::uint8_t>(f | kKnown | kDirty);

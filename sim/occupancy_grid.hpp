@@ -64,6 +64,9 @@ struct ScanInsert {
   std::span<const std::uint8_t> skip;
 };
 
+/// VFH+ certainty value of a cell with occupancy probability p: max(0, 2p − 1).
+double certainty_of(double probability);
+
 class OccupancyGrid {
  public:
   /// Largest grid accepted (cells), so that a typo in the bounds cannot allocate gigabytes.
@@ -86,7 +89,8 @@ class OccupancyGrid {
   void sync_octomap();
   std::size_t dirty_cell_count() const;   ///< cells changed since the last sync
   std::size_t known_cell_count() const;   ///< cells observed at least once
-  /// Dense certainty view: occupancy probability per cell, 0 for unknown (never observed).
+  /// Dense certainty view: certainty_of(probability) per cell, i.e. 0 for free and unknown cells
+  /// and 2p − 1 for cells more likely occupied than not.
   GridView view() const;
   double probability(Vec2 p) const;  ///< 0.5 for unknown; outside → 0.5
   std::uint64_t revision() const { return revision_; }  ///< bumps on every change

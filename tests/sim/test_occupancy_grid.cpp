@@ -123,7 +123,8 @@ TEST(OccupancyGrid, NoReturnMarksFreeUpToMaxRangeAndNothingOccupied) {
     EXPECT_FALSE(known(g, 12, 10)) << r;
     EXPECT_EQ(g.known_cell_count(), 10u) << r;
     const GridView v = g.view();
-    for (int i = 0; i < v.width * v.height; ++i) EXPECT_LT(v.certainty[i], 0.5f);
+    // Free cells carry no obstacle evidence: certainty exactly 0.
+    for (int i = 0; i < v.width * v.height; ++i) EXPECT_EQ(v.certainty[i], 0.0f);
   }
 }
 
@@ -348,7 +349,8 @@ TEST(OccupancyGrid, RandomGarbageScansStayInBounds) {
     }
     g.insert_scan(s.insert());
   }
-  const double lo = 0.12 - kTol, hi = 0.97 + kTol;
+  // Certainty 2p − 1 of the clamped probability: at most 2·0.97 − 1 = 0.94.
+  const double lo = 0.0, hi = 2 * 0.97 - 1 + kTol;
   const GridView v = g.view();
   for (int iy = 0; iy < v.height; ++iy) {
     for (int ix = 0; ix < v.width; ++ix) {
@@ -460,8 +462,13 @@ TEST(OccupancyGrid, ViewIsConsistentWithProbabilityLookups) {
       ASSERT_TRUE(cell.has_value());
       ASSERT_EQ(*cell, (CellIndex{ix, iy}));
       if (known(g, ix, iy)) {
-        EXPECT_FLOAT_EQ(v.at(ix, iy), static_cast<float>(g.probability(c)));
-        if (v.at(ix, iy) > 0.5f) ++occupied;
+        EXPECT_FLOAT_EQ(v.at(ix, iy), static_cast<float>(certainty_of(g.probability(c))));
+        if (g.probability(c) > 0.5) {
+          ++occupied;
+          EXPECT_GT(v.at(ix, iy), 0.0f);
+        } else {
+          EXPECT_EQ(v.at(ix, iy), 0.0f);
+        }
       } else {
         EXPECT_EQ(v.at(ix, iy), 0.0f);
         EXPECT_EQ(g.probability(c), 0.5);
