@@ -1,0 +1,145 @@
+// TEMPORARY: stand-ins for the parameter structs' validate() methods, written by the scenario
+// loader's helper so that agv::server links before the modules' own implementations land.
+// Delete this file (or merge its checks) once control/smc.cpp, vfh.cpp, repulsion.cpp,
+// guidance.cpp and sim/ define these; they will then be duplicate symbols.
+// DriveParams::validate is NOT here: it already exists in control/kinematics.cpp.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "sim/scenario.hpp"
+
+namespace agv {
+namespace {
+
+struct Checker {
+  std::vector<std::string> e;
+  void positive(double v, const char* name) {
+    if (!std::isfinite(v) || v <= 0.0) e.push_back(std::string(name) + " must be > 0");
+  }
+  void non_negative(double v, const char* name) {
+    if (!std::isfinite(v) || v < 0.0) e.push_back(std::string(name) + " must be >= 0");
+  }
+  void open_range(double v, double lo, double hi, const char* name) {
+    if (!std::isfinite(v) || v <= lo || v >= hi)
+      e.push_back(std::string(name) + " must be in (" + std::to_string(lo) + ", " + std::to_string(hi) + ")");
+  }
+  void less(double a, double b, const char* name_a, const char* name_b) {
+    if (std::isfinite(a) && std::isfinite(b) && !(a < b))
+      e.push_back(std::string(name_a) + " must be < " + name_b);
+  }
+};
+
+void prefixed(std::vector<std::string>& out, const char* group, const std::vector<std::string>& in) {
+  for (const auto& m : in) out.push_back(std::string(group) + "." + m);
+}
+
+}  // namespace
+
+std::vector<std::string> SmcParams::validate() const {
+  Checker c;
+  c.positive(k1, "k1");
+  c.positive(k2, "k2");
+  c.positive(k_y, "k_y");
+  c.positive(phi1_m, "phi1_m");
+  c.positive(phi2_rad, "phi2_rad");
+  c.positive(min_denominator, "min_denominator");
+  return c.e;
+}
+
+std::vector<std::string> VfhParams::validate() const {
+  Checker c;
+  if (sectors <= 0) c.e.emplace_back("sectors must be > 0");
+  c.non_negative(distance_min_m, "distance_min_m");
+  c.positive(distance_max_m, "distance_max_m");
+  c.less(distance_min_m, distance_max_m, "distance_min_m", "distance_max_m");
+  c.non_negative(robot_radius_m, "robot_radius_m");
+  c.non_negative(safety_distance_m, "safety_distance_m");
+  c.non_negative(min_turning_radius_m, "min_turning_radius_m");
+  c.non_negative(target_weight, "target_weight");
+  c.non_negative(current_weight, "current_weight");
+  c.non_negative(previous_weight, "previous_weight");
+  c.non_negative(threshold_low, "threshold_low");
+  c.non_negative(threshold_high, "threshold_high");
+  if (std::isfinite(threshold_low) && std::isfinite(threshold_high) && threshold_low > threshold_high)
+    c.e.emplace_back("threshold_low must be <= threshold_high");
+  c.positive(narrow_opening_rad, "narrow_opening_rad");
+  c.non_negative(paper_threshold, "paper_threshold");
+  if (window_cells < 0) c.e.emplace_back("window_cells must be >= 0 (0 = derived)");
+  return c.e;
+}
+
+std::vector<std::string> RepulsionParams::validate() const {
+  Checker c;
+  c.positive(r_in_m, "r_in_m");
+  c.positive(r_out_m, "r_out_m");
+  c.less(2.0 * r_in_m, r_out_m, "2*r_in_m", "r_out_m");
+  if (!std::isfinite(k) || k >= 0.0) c.e.emplace_back("k must be < 0 (a decay)");
+  return c.e;
+}
+
+std::vector<std::string> GuidanceParams::validate() const {
+  Checker c;
+  c.positive(lookahead_m, "lookahead_m");
+  c.positive(goal_tolerance_m, "goal_tolerance_m");
+  c.positive(stop_gain_per_s, "stop_gain_per_s");
+  c.positive(formation_gain_per_s, "formation_gain_per_s");
+  c.non_negative(repulsion_gain_mps, "repulsion_gain_mps");
+  c.positive(capture_enter_m, "capture_enter_m");
+  c.positive(capture_leave_m, "capture_leave_m");
+  if (std::isfinite(capture_enter_m) && std::isfinite(capture_leave_m) && capture_leave_m < capture_enter_m)
+    c.e.emplace_back("capture_leave_m must be >= capture_enter_m");
+  c.positive(slot_tolerance_m, "slot_tolerance_m");
+  c.positive(hold_heading_tolerance_rad, "hold_heading_tolerance_rad");
+  c.positive(turn_in_place_radps, "turn_in_place_radps");
+  c.non_negative(min_speed_mps, "min_speed_mps");
+  c.positive(follower_speed_margin, "follower_speed_margin");
+  return c.e;
+}
+
+std::vector<std::string> LidarParams::validate() const {
+  Checker c;
+  if (beams <= 0) c.e.emplace_back("beams must be > 0");
+  c.positive(range_max_m, "range_max_m");
+  c.non_negative(range_min_m, "range_min_m");
+  c.less(range_min_m, range_max_m, "range_min_m", "range_max_m");
+  c.non_negative(noise_stddev_m, "noise_stddev_m");
+  c.positive(period_s, "period_s");
+  return c.e;
+}
+
+std::vector<std::string> GridParams::validate() const {
+  Checker c;
+  c.positive(resolution_m, "resolution_m");
+  c.open_range(prob_hit, 0.5, 1.0, "prob_hit");
+  c.open_range(prob_miss, 0.0, 0.5, "prob_miss");
+  c.open_range(clamp_min, 0.0, 1.0, "clamp_min");
+  c.open_range(clamp_max, 0.0, 1.0, "clamp_max");
+  c.less(clamp_min, clamp_max, "clamp_min", "clamp_max");
+  c.open_range(occupied_threshold, 0.0, 1.0, "occupied_threshold");
+  c.positive(octomap_sync_period_s, "octomap_sync_period_s");
+  return c.e;
+}
+
+std::vector<std::string> SimParams::validate() const {
+  Checker c;
+  c.positive(control_period_s, "control_period_s");
+  c.positive(duration_s, "duration_s");
+  c.non_negative(settle_time_s, "settle_time_s");
+  return c.e;
+}
+
+std::vector<std::string> Parameters::validate() const {
+  std::vector<std::string> out;
+  prefixed(out, "drive", drive.validate());
+  prefixed(out, "smc", smc.validate());
+  prefixed(out, "vfh", vfh.validate());
+  prefixed(out, "repulsion", repulsion.validate());
+  prefixed(out, "guidance", guidance.validate());
+  prefixed(out, "lidar", lidar.validate());
+  prefixed(out, "grid", grid.validate());
+  prefixed(out, "sim", sim.validate());
+  return out;
+}
+
+}  // namespace agv
