@@ -4,6 +4,7 @@
 //   matlab  - MATLAB Navigation Toolbox controllerVFH semantics, exactly (../shared/vfh-golden)
 //   paper   - Steps 1-4 of §4.3 as printed, certainty values read from the grid
 //   classic - Ulrich & Borenstein 1998 on the grid's active window
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -40,11 +41,17 @@ struct VfhParams {
   double paper_threshold = 0.0;             ///< M in Step 3; 0 = derive (see vfh.cpp)
   int window_cells = 0;                     ///< active window edge, cells; 0 = 2·D_max/res + 1
 
+  static constexpr int kMaxSectors = 7200;        ///< validate() bound (0.05° sectors)
+  static constexpr int kMaxWindowCells = 4001;    ///< validate() bound on window_cells
+
   std::vector<std::string> validate() const;
+  /// M actually used by the paper variant: paper_threshold, or 0.75·D_max² when it is 0.
+  double paper_threshold_value() const;
 };
 
 /// One call's input. Ranges/angles are the lidar scan in the robot frame (0 ahead, CCW positive);
-/// NaN range = no return. The grid and pose are read by the `paper` and `classic` variants.
+/// NaN range = no return; if the spans differ in length the extra entries are ignored. The grid
+/// and pose are read by the `paper` and `classic` variants.
 struct VfhInput {
   std::span<const double> ranges;
   std::span<const double> angles;
@@ -63,10 +70,14 @@ struct VfhResult {
 /// Sector midpoints in radians, [-pi, pi) index order, MATLAB's layout (see vfh-golden README §6).
 std::vector<double> vfh_sector_angles(int sectors);
 
+/// Occupied-cell certainty above which a classic-variant cell can block a turning circle.
+inline constexpr double kClassicOccupied = 0.5;
+
 /// The stateful controller of one vehicle: keeps the previous binary histogram (hysteresis) and
 /// the previous direction, like one MATLAB controllerVFH object.
 class Vfh {
  public:
+  /// Throws std::invalid_argument when params.validate() reports errors.
   explicit Vfh(const VfhParams& params);
   /// Runs the pipeline once. Results are written into `out` (reused buffers, no allocation after
   /// the first call).
@@ -82,10 +93,31 @@ class Vfh {
   std::vector<std::uint8_t> previous_binary_;
   double previous_direction_ = 0.0;
   // scratch buffers owned by the implementation
-  std::vector<double> scratch_r_, scratch_t_;
+  std::vector<double> scratch_r_, scratch_t_;  // kept readings (range, wrapped angle)
+  std::size_t kept_ = 0;
+  std::vector<double> candidates_, costs_, narrow_, wide_right_;
+  std::vector<double> paper_dist_;
+  std::vector<long> paper_reading_;
+  double half_span_ = 0.0;           // d = π − π/N, the last midpoint
+  double index_scale_ = 0.0;         // (N − 1)/2
+  double angular_difference_ = 0.0;  // |m_1 − m_0|, MATLAB's AngularDifference
+  double asin_max_ = 0.0;            // asin(1 − eps)
+
   void step_matlab(const VfhInput& in, VfhResult& out);
   void step_paper(const VfhInput& in, VfhResult& out);
   void step_classic(const VfhInput& in, VfhResult& out);
+  void keep_readings(const VfhInput& in);
+  void hysteresis(VfhResult& out) const;
+  void turning_mask(VfhResult& out) const;
+  double cost(double c, double target) const;
+  double smallest_within(double best_cost, double tolerance) const;
+  std::optional<double> select_matlab(double target, const VfhResult& out);
+  bool direction_free_matlab(double c, const VfhResult& out) const;
+  std::optional<double> select_classic(double target, const VfhResult& out);
+  double paper_sector_centre(int l) const;
+  void add_circular(double lo, double hi, double w, VfhResult& out) const;
+  int first_sector_at_or_above(double x) const;  ///< smallest k with m_k ≥ x (N if none)
+  int first_sector_above(double x) const;        ///< smallest k with m_k > x (N if none)
 };
 
 }  // namespace agv
