@@ -37,27 +37,6 @@ void prefixed(std::vector<std::string>& out, const char* group, const std::vecto
 }  // namespace
 
 
-std::vector<std::string> VfhParams::validate() const {
-  Checker c;
-  if (sectors <= 0) c.e.emplace_back("sectors must be > 0");
-  c.non_negative(distance_min_m, "distance_min_m");
-  c.positive(distance_max_m, "distance_max_m");
-  c.less(distance_min_m, distance_max_m, "distance_min_m", "distance_max_m");
-  c.non_negative(robot_radius_m, "robot_radius_m");
-  c.non_negative(safety_distance_m, "safety_distance_m");
-  c.non_negative(min_turning_radius_m, "min_turning_radius_m");
-  c.non_negative(target_weight, "target_weight");
-  c.non_negative(current_weight, "current_weight");
-  c.non_negative(previous_weight, "previous_weight");
-  c.non_negative(threshold_low, "threshold_low");
-  c.non_negative(threshold_high, "threshold_high");
-  if (std::isfinite(threshold_low) && std::isfinite(threshold_high) && threshold_low > threshold_high)
-    c.e.emplace_back("threshold_low must be <= threshold_high");
-  c.positive(narrow_opening_rad, "narrow_opening_rad");
-  c.non_negative(paper_threshold, "paper_threshold");
-  if (window_cells < 0) c.e.emplace_back("window_cells must be >= 0 (0 = derived)");
-  return c.e;
-}
 
 
 std::vector<std::string> GuidanceParams::validate() const {
