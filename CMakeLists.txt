@@ -23,6 +23,11 @@ endif()
 add_library(agv_warnings INTERFACE)
 target_compile_options(agv_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
   -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 reports -Wrestrict false positives inside libstdc++ for `"literal" + std::string`
+  # (GCC bug 105329); the warning is fixed in GCC 13.
+  target_compile_options(agv_warnings INTERFACE -Wno-restrict)
+endif()
 if(AGV_WERROR)
   target_compile_options(agv_warnings INTERFACE -Werror)
 endif()
@@ -35,7 +40,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(octomap REQUIRED)
-find_package(CLI11 QUIET)
+find_package(CLI11 2 REQUIRED)
 find_package(Threads REQUIRED)
 
 # OctoMap's config exports plain variables; wrap them in an imported target so that its headers

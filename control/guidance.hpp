@@ -19,7 +19,7 @@ struct GuidanceParams {
   double goal_tolerance_m = 0.15;     ///< leader holds within this of the last waypoint
   double stop_gain_per_s = 0.8;       ///< v_r <= gain·(remaining path) near the goal
   double formation_gain_per_s = 0.8;  ///< k_f: slot error (m) → velocity (m/s)
-  double repulsion_gain_mps = 1.0;    ///< k_c: repulsion (eq. 10 units) → velocity (m/s)
+  double repulsion_gain_mps = 2.0;    ///< k_c: repulsion (eq. 10 units) → velocity (m/s)
   double capture_enter_m = 0.4;       ///< enter tracking mode when slot/path error is below
   double capture_leave_m = 0.8;       ///< leave tracking mode when above (hysteresis)
   double slot_tolerance_m = 0.05;     ///< follower holds when within this of its slot, leader held
@@ -70,8 +70,9 @@ struct GuidanceInput {
   const WaypointPath* path = nullptr;
   // follower
   Vec2 formation_error{};      ///< eq. (9) term, metres (slot − position)
-  Pose2 slot_pose{};           ///< slot position and the leader's heading
-  Twist leader_velocity{};     ///< feed-forward
+  Pose2 slot_pose{};           ///< slot position (position + formation error), leader heading
+  Vec2 slot_velocity{};        ///< world velocity of the slot (feed-forward)
+  double leader_omega_radps = 0.0;  ///< the formation's yaw rate (feed-forward ω_r)
   bool leader_holding = false;
   // both
   Vec2 repulsion{};            ///< eq. (12) sum
@@ -110,8 +111,6 @@ class Guidance {
   std::size_t segment_ = 0;
   bool tracking_ = false;
   bool goal_reached_ = false;
-  double previous_reference_heading_ = 0.0;
-  bool has_previous_heading_ = false;
 };
 
 }  // namespace agv

@@ -28,7 +28,7 @@ struct VfhParams {
   int sectors = 360;                        ///< NumAngularSectors; paper Table 2: f = 1°
   double distance_min_m = 0.05;             ///< DistanceLimits(1), MATLAB default
   double distance_max_m = 4.0;              ///< DistanceLimits(2) = lidar range L, Table 2
-  double robot_radius_m = 0.15;             ///< RobotRadius = r_in, paper Table 3 (our choice)
+  double robot_radius_m = 0.22;             ///< RobotRadius: the vfh-golden "paper" family (TurtleBot3 Waffle footprint)
   double safety_distance_m = 0.01;          ///< SafetyDistance d_safe, Table 2
   double min_turning_radius_m = 0.1;        ///< MinTurningRadius, Table 4
   double target_weight = 7.0;               ///< μ1, Table 2

@@ -10,8 +10,5 @@ target_link_libraries(agv_server PUBLIC agv::sim nlohmann_json::nlohmann_json Th
   PRIVATE agv_warnings)
 
 add_executable(agv-station main.cpp)
-target_link_libraries(agv-station PRIVATE agv::server agv_warnings)
-if(TARGET CLI11::CLI11)
-  target_link_libraries(agv-station PRIVATE CLI11::CLI11)
-endif()
+target_link_libraries(agv-station PRIVATE agv::server CLI11::CLI11 agv_warnings)
 set_target_properties(agv-station PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

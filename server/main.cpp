@@ -1,2 +1,59 @@
-#include <cstdio>
-int main() { std::puts("agv-station: under construction"); return 0; }
+// agv-station: one executable, git-style subcommands. Thin: parsing here, work in agv::server.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+
+#include "server/simulate_command.hpp"
+#include "server/vfh_cases.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"agv-station: ground station and simulator for formations of differential-drive AGVs"};
+  app.set_version_flag("--version", std::string("agv-station ") + AGV_VERSION);
+  app.require_subcommand(1);
+
+  agv::SimulateOptions sim;
+  std::uint64_t seed = 0;
+  double duration = 0.0, noise = 0.0;
+  bool no_progress = false;
+  auto* simulate = app.add_subcommand(
+      "simulate", "Run a scenario headless as fast as possible; last stdout line is a JSON summary");
+  simulate->add_option("--scenario", sim.scenario_path, "Scenario file (JSON), e.g. sim/scenarios/paper.json")
+      ->required();
+  simulate->add_option("--csv", sim.csv_path, "Write telemetry CSV (one row per vehicle per tick)");
+  auto* seed_opt = simulate->add_option("--seed", seed, "Override the scenario's seed");
+  auto* dur_opt = simulate->add_option("--duration", duration, "Override the run's maximum duration, s")
+                      ->check(CLI::PositiveNumber);
+  auto* noise_opt = simulate->add_option("--noise", noise, "Lidar range noise standard deviation, m")
+                        ->check(CLI::NonNegativeNumber);
+  simulate->add_flag("--no-progress", no_progress, "Never print the progress line");
+
+  std::string cases_path, variant_name = "matlab";
+  auto* vfh = app.add_subcommand(
+      "vfh", "Run VFH+ on cases in the vfh-golden JSONL format; one JSON line out per case");
+  vfh->add_option("--cases", cases_path, "Cases file (JSONL); - for standard input")->required();
+  vfh->add_option("--variant", variant_name, "matlab | paper | classic")
+      ->check(CLI::IsMember({"matlab", "paper", "classic"}));
+
+  CLI11_PARSE(app, argc, argv);
+
+  if (*simulate) {
+    if (*seed_opt) sim.seed = seed;
+    if (*dur_opt) sim.duration_s = duration;
+    if (*noise_opt) sim.noise_stddev_m = noise;
+    sim.progress = !no_progress && isatty(STDERR_FILENO);
+    return agv::run_simulate(sim, std::cout, std::cerr);
+  }
+  if (*vfh) {
+    const auto variant = agv::parse_vfh_variant(variant_name).value_or(agv::VfhVariant::matlab);
+    if (cases_path == "-") return agv::run_vfh_cases(std::cin, std::cout, std::cerr, variant);
+    std::ifstream in(cases_path);
+    if (!in) {
+      std::cerr << "agv-station vfh: cannot read " << cases_path << "\n";
+      return 1;
+    }
+    return agv::run_vfh_cases(in, std::cout, std::cerr, variant);
+  }
+  return 0;
+}

@@ -103,7 +103,8 @@ struct OccupancyGrid::Impl {
     const float v = std::clamp(old + delta, lo_min, lo_max);
     if (was_known && v == old) return;
     log_odds[c] = v;
-    certainty[c] = static_cast<float>(certainty_of(to_probability(v)));
+    // certainty_of() is 0 for p <= 0.5, i.e. log-odds <= 0: most updates (misses) need no exp().
+    certainty[c] = v > 0.f ? static_cast<float>(certainty_of(to_probability(v))) : 0.f;
     if (!was_known) ++known;
     if ((f & kDirty) == 0) dirty.push_back(c);
     f = static_cast<std::uint8_t>(f | kKnown | kDirty);

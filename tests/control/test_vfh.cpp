@@ -236,6 +236,7 @@ TEST(Vfh, MatlabThreeReadingsGiveZeroDensity) {
   // README §5: exactly three kept readings → density all zero; four → not.
   VfhParams p;
   p.sectors = 36;
+  p.robot_radius_m = 0.15;  // R + d_s = 0.16
   std::vector<double> r = {1.0, 1.0, 1.0, 9.0}, t = {-0.1, 0.0, 0.1, 0.0};  // 9 m is filtered
   Vfh vfh(p);
   VfhInput in;

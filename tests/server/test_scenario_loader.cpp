@@ -241,7 +241,7 @@ TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
   ASSERT_TRUE(r.scenario) << format_problems(r.problems);
   ASSERT_EQ(r.scenario->world.obstacles.size(), 1u);
   EXPECT_EQ(r.scenario->world.obstacles[0].id, "obstacle-0");  // generated id
-  EXPECT_DOUBLE_EQ(r.scenario->world.bounds.max_x_m, 26.0);    // bounds kept from the base
+  EXPECT_DOUBLE_EQ(r.scenario->world.bounds.max_x_m, 32.0);    // bounds kept from the base
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -311,9 +311,9 @@ TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
   EXPECT_ONLY_PROBLEM(parse_scenario_json(j), "/params/smc/k2", "must be a finite number");
   // And -1e999 inside an array.
   std::string t2 = paper_json().dump();
-  const std::string wp = "[20.0,0.0]";
+  const std::string wp = "[28.0,0.0]";
   ASSERT_NE(t2.find(wp), std::string::npos);
-  t2.replace(t2.find(wp), wp.size(), "[20.0,-1e999]");
+  t2.replace(t2.find(wp), wp.size(), "[28.0,-1e999]");
   EXPECT_ONLY_PROBLEM(parse_scenario(t2), "/mission/waypoints/1/1", "not a finite");
 }
 
@@ -409,14 +409,14 @@ TEST(ScenarioErrors, VehicleOverlappingDynamicObstacleStart) {
 }
 
 TEST(ScenarioErrors, VehicleOutsideTheBounds) {
-  // max_x 26: a centre at 25.9 with r 0.15 reaches 26.05.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({25.9, 0.0, 0.0})), "/vehicles/2/pose",
-                      "outside the bounds (x in [-8, 26], y in [-9, 9])");
-  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({25.85, 0.0, 0.0})).problems.empty());
+  // max_x 32: a centre at 31.9 with r 0.15 reaches 32.05.
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({31.9, 0.0, 0.0})), "/vehicles/2/pose",
+                      "outside the bounds (x in [-8, 32], y in [-9, 9])");
+  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({31.85, 0.0, 0.0})).problems.empty());
 }
 
 TEST(ScenarioErrors, WaypointOutsideTheBounds) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({30.0, 0.0})), "/mission/waypoints/1",
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({33.0, 0.0})), "/mission/waypoints/1",
                       "outside the bounds");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints", json::array()), "/mission/waypoints", "at least one waypoint");
 }

@@ -1,0 +1,278 @@
+#include "control/guidance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace agv {
+
+namespace {
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+Vec2 unit(double angle) { return {std::cos(angle), std::sin(angle)}; }
+
+}  // namespace
+
+std::vector<std::string> GuidanceParams::validate() const {
+  std::vector<std::string> e;
+  auto positive = [&](double v, const char* name) {
+    if (!finite_positive(v)) e.push_back(std::string(name) + " must be a finite number > 0");
+  };
+  auto non_negative = [&](double v, const char* name) {
+    if (!std::isfinite(v) || v < 0.0) e.push_back(std::string(name) + " must be a finite number >= 0");
+  };
+  positive(lookahead_m, "lookahead_m");
+  positive(goal_tolerance_m, "goal_tolerance_m");
+  positive(stop_gain_per_s, "stop_gain_per_s");
+  positive(formation_gain_per_s, "formation_gain_per_s");
+  non_negative(repulsion_gain_mps, "repulsion_gain_mps");
+  positive(capture_enter_m, "capture_enter_m");
+  positive(capture_leave_m, "capture_leave_m");
+  if (finite_positive(capture_enter_m) && finite_positive(capture_leave_m) &&
+      capture_leave_m < capture_enter_m)
+    e.emplace_back("capture_leave_m must be >= capture_enter_m (hysteresis)");
+  positive(slot_tolerance_m, "slot_tolerance_m");
+  positive(hold_heading_tolerance_rad, "hold_heading_tolerance_rad");
+  positive(turn_in_place_radps, "turn_in_place_radps");
+  non_negative(min_speed_mps, "min_speed_mps");
+  positive(follower_speed_margin, "follower_speed_margin");
+  return e;
+}
+
+const char* to_string(GuidanceMode m) {
+  switch (m) {
+    case GuidanceMode::idle: return "idle";
+    case GuidanceMode::approach: return "approach";
+    case GuidanceMode::track: return "track";
+    case GuidanceMode::avoid: return "avoid";
+    case GuidanceMode::blocked: return "blocked";
+    case GuidanceMode::hold: return "hold";
+  }
+  return "idle";
+}
+
+// ---------------------------------------------------------------------------------------------
+// WaypointPath
+
+WaypointPath::WaypointPath(std::vector<Vec2> waypoints) : points_(std::move(waypoints)) {
+  cumulative_.reserve(points_.size());
+  double s = 0.0;
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    if (i > 0) s += norm(points_[i] - points_[i - 1]);
+    cumulative_.push_back(s);
+  }
+}
+
+double WaypointPath::project(Vec2 p, std::size_t& segment) const {
+  if (points_.size() < 2) {
+    segment = 0;
+    return 0.0;
+  }
+  const std::size_t last_segment = points_.size() - 2;
+  segment = std::min(segment, last_segment);
+  // Look at the current segment and the next one only: progress never goes back, and a path
+  // that later passes near itself cannot capture the projection early.
+  double best_d2 = std::numeric_limits<double>::infinity();
+  double best_s = cumulative_[segment];
+  std::size_t best_seg = segment;
+  for (std::size_t k = segment; k <= std::min(segment + 1, last_segment); ++k) {
+    const Vec2 a = points_[k], b = points_[k + 1];
+    const Vec2 ab = b - a;
+    const double len2 = squared_norm(ab);
+    double t = len2 > 0.0 ? dot(p - a, ab) / len2 : 0.0;
+    t = std::clamp(t, 0.0, 1.0);
+    const Vec2 q = a + t * ab;
+    const double d2 = squared_norm(p - q);
+    // On equal distance (a corner) prefer the later segment so the vehicle moves on.
+    if (d2 <= best_d2) {
+      best_d2 = d2;
+      best_seg = k;
+      best_s = cumulative_[k] + t * std::sqrt(len2);
+    }
+  }
+  segment = best_seg;
+  return best_s;
+}
+
+Vec2 WaypointPath::point_at(double s) const {
+  if (points_.empty()) return {};
+  if (s <= 0.0) return points_.front();
+  if (s >= length()) return points_.back();
+  const auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), s);
+  const std::size_t k = static_cast<std::size_t>(it - cumulative_.begin());  // s < cumulative_[k]
+  const double seg_len = cumulative_[k] - cumulative_[k - 1];
+  const double t = seg_len > 0.0 ? (s - cumulative_[k - 1]) / seg_len : 0.0;
+  return points_[k - 1] + t * (points_[k] - points_[k - 1]);
+}
+
+Vec2 WaypointPath::tangent_at(double s) const {
+  if (points_.size() < 2) return {1.0, 0.0};
+  std::size_t k = 1;
+  while (k + 1 < points_.size() && cumulative_[k] <= s) ++k;
+  // Skip zero-length segments.
+  Vec2 d = points_[k] - points_[k - 1];
+  while (squared_norm(d) == 0.0 && k + 1 < points_.size()) {
+    ++k;
+    d = points_[k] - points_[k - 1];
+  }
+  const Vec2 u = normalized(d);
+  return squared_norm(u) > 0.0 ? u : Vec2{1.0, 0.0};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Guidance
+
+Guidance::Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
+                   const VfhParams& vfh)
+    : g_(g), smc_(smc), drive_(drive), vfh_(vfh) {}
+
+void Guidance::reset() {
+  vfh_.reset();
+  segment_ = 0;
+  tracking_ = false;
+  goal_reached_ = false;
+}
+
+void Guidance::step(const GuidanceInput& in, double /*dt_s*/, GuidanceOutput& out) {
+  out = GuidanceOutput{};
+  const Pose2& pose = in.pose;
+  const Vec2 p = pose.position();
+
+  // 1. Desired planar velocity and the pose-tracking reference (used in track mode).
+  Vec2 desired{};
+  TrackingReference track_ref{};
+  double track_error_m = 0.0;   // the error that decides capture (path lateral / slot distance)
+  bool hold = false;
+  double hold_heading = pose.theta;
+
+  if (in.is_leader) {
+    if (in.path == nullptr || in.path->points().size() < 2) {
+      out.mode = GuidanceMode::idle;
+      return;
+    }
+    const WaypointPath& path = *in.path;
+    const double s = path.project(p, segment_);
+    const Vec2 goal = path.points().back();
+    const double remaining = std::max(path.length() - s, norm(goal - p));
+    if (goal_reached_ || norm(goal - p) < g_.goal_tolerance_m) {
+      goal_reached_ = true;
+      hold = true;
+    }
+    const double v_des = std::min(in.speed_mps, g_.stop_gain_per_s * remaining);
+    const Vec2 carrot = path.point_at(std::min(s + g_.lookahead_m, path.length()));
+    const Vec2 to_carrot = carrot - p;
+    const Vec2 dir = squared_norm(to_carrot) > 1e-12 ? normalized(to_carrot) : path.tangent_at(s);
+    desired = v_des * dir;
+    const Vec2 foot = path.point_at(s);
+    const Vec2 tangent = path.tangent_at(s);
+    track_error_m = norm(p - foot);
+    track_ref.pose = {foot.x, foot.y, std::atan2(tangent.y, tangent.x)};
+    track_ref.v_mps = v_des;
+    track_ref.omega_radps = 0.0;  // piecewise-linear path
+  } else {
+    const Vec2 e = in.formation_error;  // eq. (9), metres from the vehicle to its slot
+    track_error_m = norm(e);
+    if (in.leader_holding && track_error_m < g_.slot_tolerance_m) {
+      hold = true;
+      hold_heading = in.slot_pose.theta;
+    }
+    desired = in.slot_velocity + g_.formation_gain_per_s * e;
+    if (in.leader_holding && !hold) {
+      // The slot stands still: creep in at a floor speed, because ever smaller speeds converge
+      // ever more slowly and the lateral term of eq. (6) vanishes with v_r (NOTES.md).
+      const double sp = norm(desired);
+      const double floor = std::min(2.0 * g_.min_speed_mps + 1e-9, 0.1);
+      if (sp > 0.0 && sp < floor) desired = (floor / sp) * desired;
+    }
+    track_ref.pose = in.slot_pose;
+    const Vec2 heading = unit(in.slot_pose.theta);
+    track_ref.v_mps = dot(in.slot_velocity, heading);
+    track_ref.omega_radps = in.leader_omega_radps;
+  }
+
+  // Repulsion (eq. 12) joins as a velocity term, eq. (13) read as NOTES.md does.
+  desired += g_.repulsion_gain_mps * in.repulsion;
+  const double v_cap = in.is_leader ? std::min(in.speed_mps, drive_.max_speed_mps)
+                                    : drive_.max_speed_mps * g_.follower_speed_margin;
+  const double speed = norm(desired);
+  if (speed > v_cap) desired = (v_cap / speed) * desired;
+  out.desired_velocity = desired;
+  out.goal_reached = goal_reached_;
+
+  // 2. VFH+ on the desired direction (always run, so every tick has its histograms).
+  out.target_rad = speed > 0.0 ? wrap_angle(std::atan2(desired.y, desired.x) - pose.theta) : 0.0;
+  VfhInput vin = in.vfh;
+  vin.target_rad = out.target_rad;
+  vin.pose = pose;
+  vfh_.step(vin, vfh_result_);
+  out.steering_rad = vfh_result_.steering_rad;
+
+  if (hold) {
+    // Stand still; turn to the hold heading with the SMC's heading row (v_r = 0, e_x = e_y = 0).
+    tracking_ = false;
+    out.mode = GuidanceMode::hold;
+    out.reference.pose = {pose.x, pose.y, hold_heading};
+    out.error = pose_error(pose, out.reference.pose);
+    if (std::abs(out.error.etheta_rad) > g_.hold_heading_tolerance_rad) {
+      Twist c = smc_control(out.error, out.reference, smc_);
+      c.v_mps = 0.0;
+      out.command = saturate(c, drive_);
+    }
+    return;
+  }
+
+  const double speed_now = norm(desired);
+  if (speed_now < g_.min_speed_mps) {
+    tracking_ = false;
+    out.mode = GuidanceMode::hold;
+    out.reference.pose = pose;
+    return;
+  }
+
+  if (!out.steering_rad) {
+    // No free direction: stop and turn in place towards the target (MathWorks' TurtleBot
+    // example does the same); the simulator records the event.
+    tracking_ = false;
+    out.no_free_direction = true;
+    out.mode = GuidanceMode::blocked;
+    out.reference.pose = pose;
+    out.command = {0.0, out.target_rad >= 0.0 ? g_.turn_in_place_radps : -g_.turn_in_place_radps};
+    out.command = saturate(out.command, drive_);
+    return;
+  }
+
+  const double steering = *out.steering_rad;
+  const bool deflected = std::abs(wrap_angle(steering - out.target_rad)) > 1e-3;
+  const bool repelled = squared_norm(in.repulsion) > 0.0;
+
+  // 3. Mode with hysteresis: full pose tracking near the path/slot with nothing in the way;
+  //    otherwise heading guidance along the VFH+ direction.
+  // Once the leader holds, the slot stands still and eq. (6)-(8) cannot remove a lateral error
+  // (v_r = 0): creep in with heading guidance instead.
+  const bool creeping = !in.is_leader && in.leader_holding;
+  if (tracking_ && (track_error_m > g_.capture_leave_m || deflected || repelled || creeping))
+    tracking_ = false;
+  if (!tracking_ && track_error_m < g_.capture_enter_m && !deflected && !repelled && !creeping)
+    tracking_ = true;
+
+  if (tracking_) {
+    out.mode = GuidanceMode::track;
+    out.reference = track_ref;
+    out.error = pose_error(pose, track_ref.pose);
+    out.command = saturate(smc_control(out.error, track_ref, smc_), drive_);
+    return;
+  }
+
+  out.mode = (deflected || repelled) ? GuidanceMode::avoid : GuidanceMode::approach;
+  out.reference.pose = {pose.x, pose.y, wrap_angle(pose.theta + steering)};
+  out.reference.v_mps = speed_now;
+  out.reference.omega_radps = in.is_leader ? 0.0 : in.leader_omega_radps;
+  out.error = pose_error(pose, out.reference.pose);
+  Twist c = smc_control(out.error, out.reference, smc_);
+  // VFH+ picks forward directions; do not let v_r·cos(e_θ) reverse the vehicle: turn first.
+  c.v_mps = std::max(0.0, c.v_mps);
+  out.command = saturate(c, drive_);
+}
+
+}  // namespace agv

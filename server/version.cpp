@@ -1,1 +1,0 @@
-namespace agv { const char* version() { return AGV_VERSION; } }

@@ -1,0 +1,99 @@
+#pragma once
+// A 2D lidar: beams over 360° in the robot frame, ray-cast against the world's static and dynamic
+// obstacles and the other vehicles. A beam with no return within range is NaN.
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "control/geometry.hpp"
+#include "sim/scenario.hpp"
+#include "sim/world.hpp"
+
+namespace agv {
+
+/// What a beam hit.
+enum class BeamHit : std::uint8_t { none = 0, obstacle = 1, vehicle = 2 };
+
+struct LidarScan {
+  std::vector<double> ranges;       ///< metres; NaN = no return
+  std::vector<BeamHit> hit;         ///< what each beam hit
+  std::vector<double> vfh_ranges;   ///< ranges with returns on fleet vehicles removed (NaN)
+  std::vector<std::uint8_t> vehicle_mask;  ///< 1 where the beam hit a fleet vehicle
+};
+
+/// A disc the lidar can see (dynamic obstacle or vehicle) at this instant.
+struct Disc {
+  Vec2 center{};
+  double radius_m = 0.0;
+};
+
+class Lidar {
+ public:
+  explicit Lidar(const LidarParams& p);
+  const std::vector<double>& angles() const { return angles_; }  ///< robot frame, [-pi, pi)
+  /// Scans from `pose`. `statics` are indices into world.obstacles worth testing (culled by the
+  /// caller), `moving` the dynamic obstacles' discs, `vehicles` the other vehicles' discs.
+  /// `noise` gives standard-normal samples when noise is enabled.
+  template <class Noise>
+  void scan(const Pose2& pose, const World& world, std::span<const std::size_t> statics,
+            std::span<const Disc> moving, std::span<const Disc> vehicles, Noise&& noise,
+            LidarScan& out) const;
+
+ private:
+  LidarParams p_;
+  std::vector<double> angles_;
+  std::vector<double> cos_, sin_;
+};
+
+template <class Noise>
+void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::size_t> statics,
+                 std::span<const Disc> moving, std::span<const Disc> vehicles, Noise&& noise,
+                 LidarScan& out) const {
+  const std::size_t n = angles_.size();
+  out.ranges.assign(n, 0.0);
+  out.hit.assign(n, BeamHit::none);
+  out.vfh_ranges.assign(n, 0.0);
+  out.vehicle_mask.assign(n, 0);
+  const Vec2 o = pose.position();
+  const double c0 = std::cos(pose.theta), s0 = std::sin(pose.theta);
+  const double max_r = p_.range_max_m;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec2 dir{c0 * cos_[k] - s0 * sin_[k], s0 * cos_[k] + c0 * sin_[k]};
+    double best = max_r;
+    BeamHit what = BeamHit::none;
+    for (std::size_t idx : statics) {
+      if (auto d = ray_cast(world.obstacles[idx].shape, o, dir, best); d && *d < best) {
+        best = *d;
+        what = BeamHit::obstacle;
+      }
+    }
+    for (const Disc& m : moving) {
+      if (auto d = ray_cast_circle(m.center, m.radius_m, o, dir, best); d && *d < best) {
+        best = *d;
+        what = BeamHit::obstacle;
+      }
+    }
+    for (const Disc& v : vehicles) {
+      if (auto d = ray_cast_circle(v.center, v.radius_m, o, dir, best); d && *d < best) {
+        best = *d;
+        what = BeamHit::vehicle;
+      }
+    }
+    double r = std::numeric_limits<double>::quiet_NaN();
+    if (what != BeamHit::none) {
+      r = best;
+      if (p_.noise_stddev_m > 0.0) r += p_.noise_stddev_m * noise();
+      if (r < p_.range_min_m || r > max_r) {
+        r = std::numeric_limits<double>::quiet_NaN();
+        what = BeamHit::none;
+      }
+    }
+    out.ranges[k] = r;
+    out.hit[k] = what;
+    out.vehicle_mask[k] = what == BeamHit::vehicle ? 1 : 0;
+    out.vfh_ranges[k] = what == BeamHit::vehicle ? std::numeric_limits<double>::quiet_NaN() : r;
+  }
+}
+
+}  // namespace agv

@@ -1,0 +1,397 @@
+#include "sim/simulator.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "control/neighbour_grid.hpp"
+
+namespace agv {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+/// Standard normal sample from a 64-bit engine by Box–Muller, written out so that the sequence
+/// does not depend on the standard library's distribution implementation.
+double standard_normal(std::mt19937_64& rng) {
+  const double u1 = (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+  const double u2 = static_cast<double>(rng() >> 11) * 0x1.0p-53;          // [0, 1)
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+}
+
+void hash_double(std::uint64_t& h, double v) {
+  const auto bits = std::bit_cast<std::uint64_t>(v);
+  h = fnv1a(&bits, sizeof bits, h);
+}
+
+double steps_ratio(double a, double b) { return std::max(1.0, std::round(a / b)); }
+
+}  // namespace
+
+std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+const char* to_string(VehicleRole r) {
+  switch (r) {
+    case VehicleRole::leader: return "leader";
+    case VehicleRole::follower: return "follower";
+    case VehicleRole::idle: return "idle";
+  }
+  return "idle";
+}
+
+const char* to_string(EventKind k) {
+  switch (k) {
+    case EventKind::collision_vehicle: return "collision_vehicle";
+    case EventKind::collision_obstacle: return "collision_obstacle";
+    case EventKind::no_free_direction: return "no_free_direction";
+    case EventKind::goal_reached: return "goal_reached";
+    case EventKind::mode_change: return "mode_change";
+    case EventKind::finished: return "finished";
+  }
+  return "finished";
+}
+
+Simulator::Simulator(Scenario scenario)
+    : scenario_(std::move(scenario)), lidar_(scenario_.params.lidar) {
+  const Parameters& prm = scenario_.params;
+  if (auto problems = prm.validate(); !problems.empty())
+    throw std::invalid_argument("invalid parameters: " + problems.front());
+  if (scenario_.vehicles.empty()) throw std::invalid_argument("scenario has no vehicles");
+
+  grid_ = std::make_unique<OccupancyGrid>(scenario_.world.bounds, prm.grid);
+  lidar_every_ = static_cast<std::uint64_t>(steps_ratio(prm.lidar.period_s, prm.sim.control_period_s));
+  sync_every_ = static_cast<std::uint64_t>(
+      steps_ratio(prm.grid.octomap_sync_period_s, prm.sim.control_period_s));
+
+  const std::size_t n = scenario_.vehicles.size();
+  std::unordered_map<std::string, std::size_t> index;
+  for (std::size_t i = 0; i < n; ++i) {
+    const VehicleSpec& v = scenario_.vehicles[i];
+    if (!index.emplace(v.id, i).second) throw std::invalid_argument("duplicate vehicle id " + v.id);
+    VehicleState s;
+    s.id = v.id;
+    s.body_radius_m = v.body_radius_m;
+    s.pose = v.initial_pose;
+    states_.push_back(s);
+    guidance_.emplace_back(prm.guidance, prm.smc, prm.drive, prm.vfh);
+    rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
+  }
+  scans_.resize(n);
+  graph_node_.assign(n, -1);
+
+  // Mission: graph nodes are [leader, followers...].
+  const MissionSpec& m = scenario_.mission;
+  auto lookup = [&](const std::string& id) {
+    auto it = index.find(id);
+    if (it == index.end()) throw std::invalid_argument("mission names unknown vehicle " + id);
+    return it->second;
+  };
+  leader_ = lookup(m.leader);
+  mission_index_.push_back(leader_);
+  for (const auto& f : m.followers) mission_index_.push_back(lookup(f));
+  for (std::size_t k = 0; k < mission_index_.size(); ++k) {
+    graph_node_[mission_index_[k]] = static_cast<int>(k);
+    states_[mission_index_[k]].role = k == 0 ? VehicleRole::leader : VehicleRole::follower;
+  }
+  const std::size_t nodes = mission_index_.size();
+  if (m.adjacency.empty()) {
+    graph_ = FormationGraph::star(nodes, 0);
+  } else {
+    std::string err;
+    graph_ = FormationGraph::create(m.adjacency, 0, &err);
+    if (!graph_) throw std::invalid_argument("topology: " + err);
+  }
+  std::vector<Vec2> follower_slots =
+      m.formation.shape == FormationShape::custom
+          ? m.formation.offsets
+          : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
+  if (follower_slots.size() != m.followers.size())
+    throw std::invalid_argument("formation offsets must give one slot per follower");
+  slots_.push_back({0.0, 0.0});
+  slots_.insert(slots_.end(), follower_slots.begin(), follower_slots.end());
+
+  std::vector<Vec2> pts;
+  pts.push_back(states_[leader_].pose.position());
+  pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
+  path_ = WaypointPath(std::move(pts));
+
+  obstacle_contact_.assign(n, 0);
+  blocked_.assign(n, 0);
+  metrics_.min_inter_agv_distance_m = kInf;
+  metrics_.min_obstacle_clearance_m = kInf;
+  metrics_.state_hash = fnv1a(scenario_.name.data(), scenario_.name.size());
+  sense(true);  // a first scan before the first decision
+  update_metrics_and_events();
+}
+
+Simulator::~Simulator() = default;
+
+std::vector<Disc> Simulator::dynamic_obstacles() const {
+  std::vector<Disc> out;
+  out.reserve(scenario_.world.dynamic_obstacles.size());
+  for (const auto& d : scenario_.world.dynamic_obstacles)
+    out.push_back({d.position_at(time_s_), d.radius_m});
+  return out;
+}
+
+void Simulator::sense(bool lidar_due) {
+  if (!lidar_due) return;
+  const std::size_t n = states_.size();
+  const World& w = scenario_.world;
+  const double range = scenario_.params.lidar.range_max_m;
+  const std::vector<Disc> moving = dynamic_obstacles();
+
+  std::vector<Vec2> pos(n);
+  double max_radius = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    pos[i] = states_[i].pose.position();
+    max_radius = std::max(max_radius, states_[i].body_radius_m);
+  }
+  NeighbourGrid grid;
+  grid.build(pos, range + max_radius);
+
+  std::vector<std::size_t> statics;
+  std::vector<Disc> near_moving, near_vehicles;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2 o = pos[i];
+    statics.clear();
+    for (std::size_t k = 0; k < w.obstacles.size(); ++k) {
+      const Circle bc = bounding_circle(w.obstacles[k].shape);
+      if (norm(bc.center - o) <= range + bc.radius_m) statics.push_back(k);
+    }
+    near_moving.clear();
+    for (const Disc& d : moving)
+      if (norm(d.center - o) <= range + d.radius_m) near_moving.push_back(d);
+    near_vehicles.clear();
+    grid.query(o, range + max_radius, [&](std::size_t j) {
+      if (j != i) near_vehicles.push_back({pos[j], states_[j].body_radius_m});
+    });
+    auto& rng = rng_[i];
+    lidar_.scan(states_[i].pose, w, statics, near_moving, near_vehicles,
+                [&rng] { return standard_normal(rng); }, scans_[i]);
+  }
+  // All scans come from one snapshot; they enter the shared grid in vehicle order. Returns on
+  // fleet vehicles are skipped: vehicles are handled by repulsion, and would smear the map.
+  for (std::size_t i = 0; i < n; ++i) {
+    ScanInsert ins;
+    ins.origin = pos[i];
+    ins.heading_rad = states_[i].pose.theta;
+    ins.ranges = scans_[i].ranges;
+    ins.angles = lidar_.angles();
+    ins.max_range_m = range;
+    ins.skip = scans_[i].vehicle_mask;
+    grid_->insert_scan(ins);
+  }
+}
+
+void Simulator::step() {
+  if (finished_) return;
+  step_events_.clear();
+  const Parameters& prm = scenario_.params;
+  const double dt = prm.sim.control_period_s;
+  const std::size_t n = states_.size();
+
+  // 1. Snapshot quantities shared by every decision.
+  std::vector<Vec2> pos(n);
+  for (std::size_t i = 0; i < n; ++i) pos[i] = states_[i].pose.position();
+  compute_repulsion(pos, prm.repulsion, repulsion_);
+
+  const VehicleState& lead = states_[leader_];
+  const std::size_t nodes = mission_index_.size();
+  std::vector<Vec2> node_pos(nodes);
+  for (std::size_t k = 0; k < nodes; ++k) node_pos[k] = pos[mission_index_[k]];
+  const bool leader_holding = lead.mode == GuidanceMode::hold;
+  const Vec2 lead_dir{std::cos(lead.pose.theta), std::sin(lead.pose.theta)};
+
+  // 2. Decide (all from the snapshot).
+  std::vector<Twist> commands(n);
+  const GridView view = grid_->view();
+  for (std::size_t i = 0; i < n; ++i) {
+    VehicleState& s = states_[i];
+    const int node = graph_node_[i];
+    s.repulsion = repulsion_.force[i];
+    s.repulsion_magnitude = repulsion_.magnitude[i];
+    if (node < 0) {  // not in the mission: stands still
+      s.mode = GuidanceMode::idle;
+      commands[i] = {};
+      continue;
+    }
+    GuidanceInput in;
+    in.pose = s.pose;
+    in.velocity = s.command;
+    in.is_leader = node == 0;
+    in.path = &path_;
+    in.repulsion = s.repulsion;
+    in.speed_mps = scenario_.mission.speed_mps;
+    in.vfh.ranges = scans_[i].vfh_ranges;
+    in.vfh.angles = lidar_.angles();
+    in.vfh.grid = view;
+    if (!in.is_leader) {
+      const auto k = static_cast<std::size_t>(node);
+      const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
+      in.formation_error = e;
+      const Vec2 slot = pos[i] + e;
+      in.slot_pose = {slot.x, slot.y, lead.pose.theta};
+      // Slot velocity: the leader's velocity plus ω × (slot offset), eq. (9) differentiated.
+      const Vec2 r = rotate(slots_[k], lead.pose.theta);
+      in.slot_velocity = lead.command.v_mps * lead_dir +
+                         lead.command.omega_radps * Vec2{-r.y, r.x};
+      in.leader_omega_radps = lead.command.omega_radps;
+      in.leader_holding = leader_holding;
+      s.slot = slot;
+      s.formation_error_m = norm(e);
+    }
+    GuidanceOutput out;
+    guidance_[i].step(in, dt, out);
+    if (out.mode != s.mode && s.mode != GuidanceMode::idle)
+      step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
+                              std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
+    s.mode = out.mode;
+    s.vfh_target_rad = out.target_rad;
+    s.vfh_steering_rad = out.steering_rad;
+    commands[i] = out.command;
+    if (out.no_free_direction && !blocked_[i]) {
+      step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
+      ++metrics_.no_free_direction_events;
+    }
+    blocked_[i] = out.no_free_direction ? 1 : 0;
+    if (in.is_leader && out.goal_reached && !metrics_.goal_reached) {
+      metrics_.goal_reached = true;
+      goal_time_s_ = time_s_;
+      step_events_.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
+    }
+  }
+
+  // 3. Integrate all.
+  for (std::size_t i = 0; i < n; ++i) {
+    VehicleState& s = states_[i];
+    s.command = commands[i];
+    s.wheels = wheel_speeds(s.command, prm.drive);
+    s.pose = integrate(s.pose, s.command, dt);
+  }
+  ++steps_;
+  time_s_ = static_cast<double>(steps_) * dt;
+
+  // 4. Sense the new state (lidar at its own rate), then metrics and events.
+  sense(steps_ % lidar_every_ == 0);
+  if (steps_ % sync_every_ == 0) grid_->sync_octomap();
+  update_metrics_and_events();
+
+  // 5. End of run.
+  bool settled = metrics_.goal_reached;
+  for (std::size_t k = 1; k < mission_index_.size() && settled; ++k)
+    settled = states_[mission_index_[k]].mode == GuidanceMode::hold;
+  const bool settle_timeout = goal_time_s_ && time_s_ - *goal_time_s_ >= prm.sim.settle_time_s;
+  if (settled || settle_timeout || time_s_ >= prm.sim.duration_s - 1e-9) {
+    finished_ = true;
+    grid_->sync_octomap();
+    double final_err = 0.0;
+    for (std::size_t k = 1; k < mission_index_.size(); ++k)
+      final_err = std::max(final_err, states_[mission_index_[k]].formation_error_m);
+    metrics_.final_formation_error_m = final_err;
+    step_events_.push_back({time_s_, EventKind::finished, "", "",
+                            settled ? "settled" : (settle_timeout ? "settle_timeout" : "duration")});
+  }
+}
+
+void Simulator::update_metrics_and_events() {
+  const std::size_t n = states_.size();
+  const World& w = scenario_.world;
+  const std::vector<Disc> moving = dynamic_obstacles();
+
+  // Obstacle clearance and collisions with obstacles.
+  for (std::size_t i = 0; i < n; ++i) {
+    VehicleState& s = states_[i];
+    const Vec2 p = s.pose.position();
+    double best = kInf;
+    std::string best_id;
+    for (const auto& o : w.obstacles) {
+      const double c = clearance(o.shape, p) - s.body_radius_m;
+      if (c < best) { best = c; best_id = o.id; }
+    }
+    for (std::size_t k = 0; k < moving.size(); ++k) {
+      const double c = norm(moving[k].center - p) - moving[k].radius_m - s.body_radius_m;
+      if (c < best) { best = c; best_id = w.dynamic_obstacles[k].id; }
+    }
+    s.nearest_obstacle_m = best;
+    metrics_.min_obstacle_clearance_m = std::min(metrics_.min_obstacle_clearance_m, best);
+    const bool contact = best < 0.0;
+    if (contact && !obstacle_contact_[i]) {
+      ++metrics_.collisions;
+      step_events_.push_back({time_s_, EventKind::collision_obstacle, s.id, best_id, ""});
+    }
+    obstacle_contact_[i] = contact ? 1 : 0;
+  }
+
+  // Vehicle–vehicle distances and collisions (hash grid, not all pairs).
+  std::vector<Vec2> pos(n);
+  double max_r = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    pos[i] = states_[i].pose.position();
+    max_r = std::max(max_r, states_[i].body_radius_m);
+  }
+  const double reach = std::max(2.0 * max_r, scenario_.params.repulsion.r_out_m);
+  NeighbourGrid grid;
+  grid.build(pos, reach);
+  std::vector<std::pair<std::size_t, std::size_t>> contacts;
+  for (std::size_t i = 0; i < n; ++i) {
+    grid.query(pos[i], reach, [&](std::size_t j) {
+      if (j <= i) return;
+      const double d = norm(pos[i] - pos[j]);
+      metrics_.min_inter_agv_distance_m = std::min(metrics_.min_inter_agv_distance_m, d);
+      if (d < states_[i].body_radius_m + states_[j].body_radius_m) contacts.emplace_back(i, j);
+    });
+  }
+  for (const auto& c : contacts) {
+    if (std::find(vehicle_contacts_.begin(), vehicle_contacts_.end(), c) == vehicle_contacts_.end()) {
+      ++metrics_.collisions;
+      step_events_.push_back(
+          {time_s_, EventKind::collision_vehicle, states_[c.first].id, states_[c.second].id, ""});
+    }
+  }
+  vehicle_contacts_ = std::move(contacts);
+
+  // Formation error statistics while the mission moves (before the leader's goal).
+  if (!metrics_.goal_reached) {
+    for (std::size_t k = 1; k < mission_index_.size(); ++k) {
+      const double e = states_[mission_index_[k]].formation_error_m;
+      formation_sq_sum_ += e * e;
+      ++formation_samples_;
+    }
+  }
+  metrics_.formation_rms_error_m =
+      formation_samples_ ? std::sqrt(formation_sq_sum_ / static_cast<double>(formation_samples_)) : 0.0;
+
+  // State hash: every vehicle's pose and command, bit for bit, every tick.
+  std::uint64_t h = metrics_.state_hash;
+  for (const VehicleState& s : states_) {
+    hash_double(h, s.pose.x);
+    hash_double(h, s.pose.y);
+    hash_double(h, s.pose.theta);
+    hash_double(h, s.command.v_mps);
+    hash_double(h, s.command.omega_radps);
+  }
+  metrics_.state_hash = h;
+  metrics_.sim_time_s = time_s_;
+  metrics_.steps = steps_;
+}
+
+}  // namespace agv

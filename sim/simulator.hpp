@@ -1,0 +1,136 @@
+#pragma once
+// Deterministic fixed-step multi-AGV simulator: every vehicle senses and decides from one
+// snapshot, then all integrate (RVO2/Box2D style). A run is a pure function of the scenario
+// (world, vehicles, mission, parameters, seed); the state hash proves it bit for bit.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "control/formation.hpp"
+#include "control/guidance.hpp"
+#include "control/repulsion.hpp"
+#include "sim/lidar.hpp"
+#include "sim/occupancy_grid.hpp"
+#include "sim/scenario.hpp"
+
+namespace agv {
+
+enum class VehicleRole { leader, follower, idle };
+const char* to_string(VehicleRole r);
+
+/// One vehicle after a step: pose, command and what its guidance saw and decided.
+struct VehicleState {
+  std::string id;
+  VehicleRole role = VehicleRole::idle;
+  double body_radius_m = 0.15;
+  Pose2 pose{};
+  Twist command{};                  ///< applied over the last step (after saturation)
+  WheelSpeeds wheels{};
+  GuidanceMode mode = GuidanceMode::idle;
+  double vfh_target_rad = 0.0;      ///< robot frame
+  std::optional<double> vfh_steering_rad;  ///< robot frame; empty = no free direction
+  Vec2 repulsion{};                 ///< u_c (eq. 12)
+  double repulsion_magnitude = 0.0;
+  double formation_error_m = 0.0;   ///< |slot − position| for followers, 0 for the leader
+  Vec2 slot{};                      ///< where a follower is steering to (world)
+  double nearest_obstacle_m = 0.0;  ///< body surface to the nearest obstacle surface
+};
+
+enum class EventKind { collision_vehicle, collision_obstacle, no_free_direction, goal_reached,
+                       mode_change, finished };
+const char* to_string(EventKind k);
+
+struct SimEvent {
+  double time_s = 0.0;
+  EventKind kind = EventKind::finished;
+  std::string vehicle;
+  std::string other;    ///< other vehicle or obstacle id
+  std::string detail;
+};
+
+/// Running metrics of a run (the summary of `agv-station simulate`).
+struct RunMetrics {
+  bool goal_reached = false;
+  int collisions = 0;
+  double min_inter_agv_distance_m = 0.0;   ///< centre to centre
+  double min_obstacle_clearance_m = 0.0;   ///< body surface to obstacle surface
+  double formation_rms_error_m = 0.0;      ///< over followers and ticks with a moving mission
+  double final_formation_error_m = 0.0;    ///< max over followers at the end
+  int no_free_direction_events = 0;
+  double sim_time_s = 0.0;
+  std::uint64_t steps = 0;
+  std::uint64_t state_hash = 0;
+};
+
+class Simulator {
+ public:
+  /// The scenario must be valid (server/scenario_loader validates files); throws
+  /// std::invalid_argument with the reason otherwise.
+  explicit Simulator(Scenario scenario);
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  /// Advances one control period.
+  void step();
+  /// Leader at goal and followers settled (or settle time / duration exhausted).
+  bool finished() const { return finished_; }
+  double time() const { return time_s_; }
+  std::uint64_t steps() const { return steps_; }
+
+  const Scenario& scenario() const { return scenario_; }
+  const std::vector<VehicleState>& vehicles() const { return states_; }
+  /// Events recorded in the last step.
+  const std::vector<SimEvent>& step_events() const { return step_events_; }
+  const RunMetrics& metrics() const { return metrics_; }
+  std::uint64_t state_hash() const { return metrics_.state_hash; }
+  const OccupancyGrid& grid() const { return *grid_; }
+  OccupancyGrid& grid() { return *grid_; }
+  /// Positions of the dynamic obstacles now.
+  std::vector<Disc> dynamic_obstacles() const;
+  /// The last lidar scan and VFH+ histograms of vehicle i (for dashboards).
+  const LidarScan& scan(std::size_t i) const { return scans_[i]; }
+  const VfhResult& vfh(std::size_t i) const { return guidance_[i].vfh_result(); }
+  const FormationGraph& graph() const { return *graph_; }
+
+ private:
+  void sense(bool lidar_due);
+  void update_metrics_and_events();
+
+  Scenario scenario_;
+  std::unique_ptr<OccupancyGrid> grid_;
+  std::optional<FormationGraph> graph_;
+  Lidar lidar_;
+  WaypointPath path_;
+  std::vector<VehicleState> states_;
+  std::vector<Guidance> guidance_;
+  std::vector<LidarScan> scans_;
+  std::vector<std::mt19937_64> rng_;
+  std::vector<std::size_t> mission_index_;   ///< vehicle index of [leader, followers...]
+  std::vector<int> graph_node_;              ///< vehicle → graph node or -1
+  std::vector<Vec2> slots_;                  ///< per graph node, leader body frame
+  std::size_t leader_ = 0;
+  RepulsionResult repulsion_;
+  std::vector<SimEvent> step_events_;
+  std::vector<std::pair<std::size_t, std::size_t>> vehicle_contacts_;  ///< pairs in contact now
+  std::vector<std::uint8_t> obstacle_contact_;
+  std::vector<std::uint8_t> blocked_;
+  RunMetrics metrics_;
+  double time_s_ = 0.0;
+  std::uint64_t steps_ = 0;
+  std::uint64_t lidar_every_ = 1;
+  std::uint64_t sync_every_ = 1;
+  double formation_sq_sum_ = 0.0;
+  std::uint64_t formation_samples_ = 0;
+  std::optional<double> goal_time_s_;
+  bool finished_ = false;
+};
+
+/// FNV-1a over raw bytes, continued from `h` (the state hash's primitive).
+std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ULL);
+
+}  // namespace agv

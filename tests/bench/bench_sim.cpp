@@ -1,0 +1,70 @@
+// Whole-simulator cost: the paper scenario at full fidelity, and step cost versus fleet size.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <string>
+
+#include "server/scenario_loader.hpp"
+#include "sim/simulator.hpp"
+
+namespace agv {
+namespace {
+
+// Paper scenario end to end; reports the real-time factor (simulated s per wall s).
+void BM_SimPaperScenario(benchmark::State& state) {
+  ScenarioLoad l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  if (!l.scenario) {
+    state.SkipWithError("paper.json did not load");
+    return;
+  }
+  double sim_s = 0.0;
+  for (auto _ : state) {
+    Simulator sim(*l.scenario);
+    while (!sim.finished()) sim.step();
+    sim_s += sim.time();
+    benchmark::DoNotOptimize(sim.state_hash());
+  }
+  state.counters["sim_s_per_wall_s"] =
+      benchmark::Counter(sim_s, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SimPaperScenario)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// N vehicles in a line-abreast formation crossing a field of obstacles; measures one step (with
+// the lidar's share amortised: the lidar runs every other step at the defaults).
+Scenario fleet(int n) {
+  Scenario s;
+  s.name = "fleet" + std::to_string(n);
+  const int cols = static_cast<int>(std::ceil(std::sqrt(n)));
+  const double span = 1.6 * cols;
+  s.world.bounds = {-span - 10, -span - 10, span + 60, span + 10};
+  for (int k = 0; k < n; ++k) {
+    const double x = -1.6 * (k / cols), y = 1.6 * (k % cols) - 0.8 * cols;
+    s.vehicles.push_back({"v" + std::to_string(k), {x, y, 0.0}, 0.15});
+  }
+  for (int k = 0; k < 20; ++k)
+    s.world.obstacles.push_back(
+        {"o" + std::to_string(k), Circle{{6.0 + 2.5 * (k % 10), -span / 2 + span * (k / 10)}, 0.4}});
+  s.mission.leader = "v0";
+  for (int k = 1; k < n; ++k) s.mission.followers.push_back("v" + std::to_string(k));
+  s.mission.formation.shape = FormationShape::line_abreast;
+  s.mission.waypoints = {{50, 0}};
+  s.params.sim.duration_s = 1e4;
+  return s;
+}
+
+void BM_SimStepFleet(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  Simulator sim(fleet(n));
+  for (int k = 0; k < 20; ++k) sim.step();  // warm up: first scans, grid allocated
+  for (auto _ : state) sim.step();
+  const double dt = sim.scenario().params.sim.control_period_s;
+  state.counters["vehicles"] = n;
+  state.counters["rtf"] = benchmark::Counter(dt, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["us_per_vehicle"] = benchmark::Counter(
+      n * 1e-6, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_SimStepFleet)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)
+    ->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+}  // namespace
+}  // namespace agv
