@@ -306,6 +306,7 @@ struct NumField {
   double T::*real = nullptr;
   int T::*integer = nullptr;
   Limit limit{};
+  bool T::*boolean = nullptr;
 };
 
 template <class T>
@@ -315,6 +316,10 @@ NumField<T> real(const char* name, double T::*m, Limit l) {
 template <class T>
 NumField<T> integer(const char* name, int T::*m, Limit l) {
   return {name, nullptr, m, l};
+}
+template <class T>
+NumField<T> boolean(const char* name, bool T::*m) {
+  return {name, nullptr, nullptr, Limit{}, m};
 }
 
 const std::vector<NumField<DriveParams>>& drive_fields() {
@@ -395,7 +400,9 @@ const std::vector<NumField<GridParams>>& grid_fields() {
       real("clamp_min", &GridParams::clamp_min, kOpenUnit),
       real("clamp_max", &GridParams::clamp_max, kOpenUnit),
       real("occupied_threshold", &GridParams::occupied_threshold, kOpenUnit),
-      real("octomap_sync_period_s", &GridParams::octomap_sync_period_s, kPositive)};
+      real("octomap_sync_period_s", &GridParams::octomap_sync_period_s, kPositive),
+      boolean("dedupe_per_scan", &GridParams::dedupe_per_scan),
+      boolean("ray_templates", &GridParams::ray_templates)};
   return f;
 }
 const std::vector<NumField<SimParams>>& sim_fields() {
@@ -412,7 +419,10 @@ void read_fields(const json& obj, const std::string& path, Problems& p,
   for (const auto& f : fields) {
     const json* m = member(obj, f.name);
     if (m == nullptr) continue;
-    if (f.real != nullptr) {
+    if (f.boolean != nullptr) {
+      bool v;
+      if (read_bool(*m, at_key(path, f.name), p, v)) out.*f.boolean = v;
+    } else if (f.real != nullptr) {
       double v;
       if (read_number(*m, at_key(path, f.name), p, v)) out.*f.real = v;
     } else {
@@ -442,7 +452,9 @@ bool read_group_object(const json& j, const std::string& path, Problems& p,
 template <class T>
 void write_fields(json& out, const std::vector<NumField<T>>& fields, const T& v) {
   for (const auto& f : fields) {
-    if (f.real != nullptr) {
+    if (f.boolean != nullptr) {
+      out[f.name] = v.*f.boolean;
+    } else if (f.real != nullptr) {
       out[f.name] = v.*f.real;
     } else {
       out[f.name] = v.*f.integer;
@@ -454,6 +466,7 @@ template <class T>
 void check_fields(const std::string& path, const std::vector<NumField<T>>& fields, const T& v,
                   Problems& p) {
   for (const auto& f : fields) {
+    if (f.boolean != nullptr) continue;
     const double x = f.real != nullptr ? v.*f.real : static_cast<double>(v.*f.integer);
     if (!f.limit.admits(x)) p.add(at_key(path, f.name), f.limit.describe(f.integer != nullptr));
   }

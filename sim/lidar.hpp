@@ -2,6 +2,7 @@
 // A 2D lidar: beams over 360° in the robot frame, ray-cast against the world's static and dynamic
 // obstacles and the other vehicles. A beam with no return within range is NaN.
 #include <cstdint>
+#include <cmath>
 #include <limits>
 #include <span>
 #include <vector>
@@ -46,6 +47,26 @@ class Lidar {
   std::vector<double> cos_, sin_;
 };
 
+/// Ray (unit `dir`) against a disc, the lidar's hot path: lowers `best` and returns true when
+/// the disc is hit closer than `best`. Same result as ray_cast_circle for a unit direction, with
+/// the quick rejections first (most beams miss most discs). Origin inside → range 0.
+inline bool disc_hit(Vec2 center, double radius, Vec2 origin, Vec2 dir, double& best) {
+  const Vec2 m = origin - center;
+  const double b = dot(m, dir);
+  const double c = squared_norm(m) - radius * radius;
+  if (c <= 0.0) {
+    best = 0.0;
+    return true;
+  }
+  if (b >= 0.0) return false;
+  const double disc = b * b - c;
+  if (disc < 0.0) return false;
+  const double t = c / (-b + std::sqrt(disc));
+  if (!(t < best)) return false;
+  best = t;
+  return true;
+}
+
 template <class Noise>
 void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::size_t> statics,
                  std::span<const Disc> moving, std::span<const Disc> vehicles, Noise&& noise,
@@ -63,23 +84,18 @@ void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::siz
     double best = max_r;
     BeamHit what = BeamHit::none;
     for (std::size_t idx : statics) {
-      if (auto d = ray_cast(world.obstacles[idx].shape, o, dir, best); d && *d < best) {
+      const Shape& shape = world.obstacles[idx].shape;
+      if (const auto* c = std::get_if<Circle>(&shape)) {
+        if (disc_hit(c->center, c->radius_m, o, dir, best)) what = BeamHit::obstacle;
+      } else if (auto d = ray_cast(shape, o, dir, best); d && *d < best) {
         best = *d;
         what = BeamHit::obstacle;
       }
     }
-    for (const Disc& m : moving) {
-      if (auto d = ray_cast_circle(m.center, m.radius_m, o, dir, best); d && *d < best) {
-        best = *d;
-        what = BeamHit::obstacle;
-      }
-    }
-    for (const Disc& v : vehicles) {
-      if (auto d = ray_cast_circle(v.center, v.radius_m, o, dir, best); d && *d < best) {
-        best = *d;
-        what = BeamHit::vehicle;
-      }
-    }
+    for (const Disc& m : moving)
+      if (disc_hit(m.center, m.radius_m, o, dir, best)) what = BeamHit::obstacle;
+    for (const Disc& v : vehicles)
+      if (disc_hit(v.center, v.radius_m, o, dir, best)) what = BeamHit::vehicle;
     double r = std::numeric_limits<double>::quiet_NaN();
     if (what != BeamHit::none) {
       r = best;

@@ -90,12 +90,61 @@ struct OccupancyGrid::Impl {
 
   bool changed = false;  // any cell changed during the current insert_scan
 
+  // Ray templates (GridParams::ray_templates): for direction k·2π/kTemplates, the cells a ray
+  // from a cell centre crosses before it reaches distance `template_len` (cells), as linear
+  // index offsets, with the distance at which the ray leaves each cell.
+  static constexpr int kTemplates = 4096;
+  bool use_templates = true;
+  double template_len = -1.0;
+  std::vector<std::uint32_t> tpl_begin;  // kTemplates + 1 offsets into tpl_off / tpl_exit
+  std::vector<std::int32_t> tpl_off;
+  std::vector<float> tpl_exit;
+  std::vector<std::int32_t> tpl_box;      // per template: min dx, max dx, min dy, max dy
+
+  void build_templates(double len_cells) {
+    template_len = len_cells;
+    tpl_begin.assign(kTemplates + 1, 0);
+    tpl_off.clear();
+    tpl_exit.clear();
+    tpl_box.assign(4 * kTemplates, 0);
+    for (int k = 0; k < kTemplates; ++k) {
+      tpl_begin[k] = static_cast<std::uint32_t>(tpl_off.size());
+      const double th = 2.0 * kPi * k / kTemplates;
+      const double dx = std::cos(th), dy = std::sin(th);
+      // Amanatides & Woo from (0.5, 0.5) in cell units; t is the distance travelled.
+      constexpr double inf = std::numeric_limits<double>::infinity();
+      const double tdx = dx != 0.0 ? 1.0 / std::abs(dx) : inf;
+      const double tdy = dy != 0.0 ? 1.0 / std::abs(dy) : inf;
+      double tmx = dx != 0.0 ? 0.5 * tdx : inf, tmy = dy != 0.0 ? 0.5 * tdy : inf;
+      int cx = 0, cy = 0;
+      std::int32_t* box = &tpl_box[4 * static_cast<std::size_t>(k)];
+      while (true) {
+        const double t_exit = std::min(tmx, tmy);
+        tpl_off.push_back(cy * w + cx);
+        tpl_exit.push_back(static_cast<float>(std::min(t_exit, len_cells + 2.0)));
+        box[0] = std::min(box[0], cx);
+        box[1] = std::max(box[1], cx);
+        box[2] = std::min(box[2], cy);
+        box[3] = std::max(box[3], cy);
+        if (t_exit > len_cells) break;
+        if (tmx < tmy) {
+          cx += dx > 0.0 ? 1 : -1;
+          tmx += tdx;
+        } else {
+          cy += dy > 0.0 ? 1 : -1;
+          tmy += tdy;
+        }
+      }
+    }
+    tpl_begin[kTemplates] = static_cast<std::uint32_t>(tpl_off.size());
+  }
+
   std::uint32_t index(int ix, int iy) const {
     return static_cast<std::uint32_t>(iy) * static_cast<std::uint32_t>(w) +
            static_cast<std::uint32_t>(ix);
   }
 
-  void update(std::uint32_t c, float delta) {
+  [[gnu::always_inline]] inline void update(std::uint32_t c, float delta) {
     std::uint8_t& f = flags[c];
     const bool was_known = (f & kKnown) != 0;
     const float old = was_known ? log_odds[c] : 0.f;  // OctoMap creates nodes at log-odds 0
@@ -217,6 +266,7 @@ OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : p
   m.lo_min = to_log_odds(params.clamp_min);
   m.lo_max = to_log_odds(params.clamp_max);
   m.dedupe = params.dedupe_per_scan;
+  m.use_templates = params.ray_templates;
   // Same parameters in the tree, so that its own clamping in setNodeValue is a no-op.
   m.tree.setProbHit(params.prob_hit);
   m.tree.setProbMiss(params.prob_miss);
@@ -272,6 +322,32 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   const double sx = (scan.origin.x - origin_.x) / res;
   const double sy = (scan.origin.y - origin_.y) / res;
   const std::size_t n = std::min(scan.ranges.size(), scan.angles.size());
+
+  // Template fast path: the origin cell must be inside the grid and each beam's template box
+  // too; otherwise that beam takes the exact traversal below.
+  const double max_cells = scan.max_range_m / res;
+  const bool fast = m.dedupe && m.use_templates && sx >= 0.0 && sy >= 0.0 && sx < m.w &&
+                    sy < m.h && max_cells <= 4096.0;
+  const int ox = fast ? static_cast<int>(sx) : 0, oy = fast ? static_cast<int>(sy) : 0;
+  if (fast && m.template_len != max_cells) m.build_templates(max_cells);
+  const std::int64_t base = static_cast<std::int64_t>(oy) * m.w + ox;
+  const auto templated_beam = [&](double th, double l, bool hit, double ex, double ey) {
+    double u = th * (Impl::kTemplates / (2.0 * kPi));
+    u -= std::floor(u / Impl::kTemplates) * Impl::kTemplates;
+    auto k = static_cast<std::uint32_t>(std::lround(u)) % Impl::kTemplates;
+    const std::int32_t* box = &m.tpl_box[4 * static_cast<std::size_t>(k)];
+    if (ox + box[0] < 0 || ox + box[1] >= m.w || oy + box[2] < 0 || oy + box[3] >= m.h)
+      return false;
+    // The end point must be inside the grid too (a hit there is marked exactly).
+    if (!(ex >= 0.0 && ey >= 0.0 && ex < m.w && ey < m.h)) return false;
+    const auto lf = static_cast<float>(l);
+    const std::uint32_t b = m.tpl_begin[k], e = m.tpl_begin[k + 1];
+    // Free: the cells the ray has left before it reaches the end point.
+    for (std::uint32_t j = b; j < e && m.tpl_exit[j] <= lf; ++j)
+      collect(static_cast<std::uint32_t>(base + m.tpl_off[j]), false);
+    if (hit) collect(m.index(static_cast<int>(ex), static_cast<int>(ey)), true);
+    return true;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     if (i < scan.skip.size() && scan.skip[i] != 0) continue;
     const double a = scan.angles[i];
@@ -288,6 +364,7 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     const double th = scan.heading_rad + a;
     const double l = len / res;
     const double ex = sx + l * std::cos(th), ey = sy + l * std::sin(th);
+    if (fast && templated_beam(th, l, hit, ex, ey)) continue;
     if (m.dedupe)
       m.trace(sx, sy, ex, ey, hit, collect);
     else

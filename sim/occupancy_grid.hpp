@@ -39,10 +39,16 @@ struct GridParams {
   double clamp_min = 0.12;         ///< OctoMap default clamping thresholds
   double clamp_max = 0.97;
   double occupied_threshold = 0.5; ///< OctoMap default
-  double octomap_sync_period_s = 1.0;  ///< how often dirty cells are pushed into OctoMap
+  double octomap_sync_period_s = 5.0;  ///< how often dirty cells are pushed into OctoMap (our choice)
   /// Collect each scan's free/occupied cells and update each once, occupied winning (OctoMap's
   /// insertPointCloud). false = update per beam visit (cells near the origin get many misses).
   bool dedupe_per_scan = true;
+  /// Free-space cells of beams that stay inside the grid come from precomputed ray templates
+  /// (exact supercover traversal from the origin cell's centre, one per 2π/4096 of direction)
+  /// instead of a traversal from the exact origin: 3–4× cheaper per scan, and a free cell may
+  /// differ by one cell sideways from the exact traversal. Hit cells are always exact.
+  /// false = exact traversal for every beam (see docs/benchmarks-grid.md).
+  bool ray_templates = true;
   std::vector<std::string> validate() const;
 };
 

@@ -21,7 +21,7 @@ struct LidarParams {
   double range_max_m = 4.0;         ///< L, paper Table 2
   double range_min_m = 0.05;        ///< our choice (matches VFH+ DistanceLimits(1))
   double noise_stddev_m = 0.0;      ///< Gaussian range noise, seeded; 0 = exact
-  double period_s = 0.1;            ///< 10 Hz scans (our choice)
+  double period_s = 0.2;            ///< 5 Hz: TurtleBot3's LDS-01 spins at 300 rpm (§5.1 platform)
   std::vector<std::string> validate() const;
 };
 

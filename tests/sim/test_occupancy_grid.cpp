@@ -527,5 +527,65 @@ TEST(GridParams, ValidateReportsEachProblem) {
   EXPECT_THROW(OccupancyGrid(Bounds{0, 0, 1000, 1000}, GridParams{}), std::invalid_argument);
 }
 
+
+// The ray-template fast path against the exact traversal on the same scans: every occupied cell
+// is marked in both maps (hits are always marked exactly), every free cell of the fast path lies
+// within one cell of a cell the exact path observed, and the two agree on almost all cells.
+TEST(OccupancyGrid, RayTemplatesMatchTheExactTraversalUpToOneCell) {
+  GridParams exact_p, fast_p;
+  exact_p.ray_templates = false;
+  fast_p.ray_templates = true;
+  const Bounds b{-1, -2, 11, 7};
+  OccupancyGrid exact(b, exact_p), fast(b, fast_p);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> ux(4.2, 5.8), uy(2.0, 3.0), uh(-3.1, 3.1);
+  for (int n = 0; n < 20; ++n) {
+    const Scan s = room_scan({ux(rng), uy(rng)}, uh(rng), 0.0, 0.0, 10.0, 6.0);
+    exact.insert_scan(s.insert());
+    fast.insert_scan(s.insert());
+  }
+  std::size_t known_cells = 0, same = 0;
+  for (int iy = 0; iy < exact.height(); ++iy) {
+    for (int ix = 0; ix < exact.width(); ++ix) {
+      const auto le = exact.log_odds({ix, iy}), lf = fast.log_odds({ix, iy});
+      const bool occ_e = le && *le > 0.f, occ_f = lf && *lf > 0.f;
+      if (le || lf) ++known_cells;
+      if (le == lf) ++same;
+      if (lf && *lf < 0.f && !occ_e) {
+        bool near_free = false;
+        for (int dy = -1; dy <= 1 && !near_free; ++dy)
+          for (int dx = -1; dx <= 1 && !near_free; ++dx)
+            if (ix + dx >= 0 && iy + dy >= 0 && ix + dx < exact.width() &&
+                iy + dy < exact.height()) {
+              const auto l = exact.log_odds({ix + dx, iy + dy});
+              near_free = l.has_value();
+            }
+        EXPECT_TRUE(near_free) << ix << "," << iy;
+      }
+      // Hits: a cell the fast path marks occupied is occupied in the exact map and vice versa,
+      // unless a neighbouring beam's free space crossed it in one map and not the other.
+      if (occ_e != occ_f) {
+        EXPECT_TRUE(le && lf) << "hit cell missing in one map at " << ix << "," << iy;
+      }
+    }
+  }
+  ASSERT_GT(known_cells, 5000u);
+  EXPECT_GT(static_cast<double>(same) / static_cast<double>(known_cells), 0.95);
+}
+
+TEST(OccupancyGrid, RayTemplatesNearTheBoundsFallBackToTheExactTraversal) {
+  // A scan 0.3 m from the lower-left corner: every beam leaves the grid or ends near its edge,
+  // so the fast path must not touch memory outside it (ASan) and must equal the exact map.
+  GridParams exact_p, fast_p;
+  exact_p.ray_templates = false;
+  OccupancyGrid exact(Bounds{0, 0, 3, 3}, exact_p), fast(Bounds{0, 0, 3, 3}, fast_p);
+  Scan s = room_scan({0.3, 0.3}, 0.4, 0.0, 0.0, 3.0, 3.0);
+  exact.insert_scan(s.insert());
+  fast.insert_scan(s.insert());
+  for (int iy = 0; iy < exact.height(); ++iy)
+    for (int ix = 0; ix < exact.width(); ++ix)
+      EXPECT_EQ(exact.log_odds({ix, iy}), fast.log_odds({ix, iy})) << ix << "," << iy;
+}
+
 }  // namespace
 }  // namespace agv
