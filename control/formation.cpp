@@ -41,7 +41,7 @@ std::optional<FormationShape> parse_formation_shape(const std::string& s) {
 }
 
 // Every shape places its slots on a lattice (or two rays) whose points are >= d apart, leader
-// included; docs/algorithms-core.md gives each formula and the argument.
+// included; docs/algorithms.md gives each formula and the argument.
 std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, double spacing_m) {
   std::vector<Vec2> out;
   if (!std::isfinite(spacing_m) || spacing_m <= 0.0 || shape == FormationShape::custom)

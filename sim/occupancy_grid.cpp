@@ -386,7 +386,7 @@ void OccupancyGrid::sync_octomap() {
   const auto kz = static_cast<octomap::key_type>(kKeyCentre);  // the z = 0 slice, [0, res)
   // Eager setNodeValue updates the 16 ancestors of each cell (~0.37 µs a cell here); lazy
   // costs ~0.06 µs a cell plus one updateInnerOccupancy over the whole tree (~10 ns a leaf).
-  // Break-even near dirty = leaves / 30 (BM_GridOctomapSetNodeValue, docs/benchmarks-grid.md).
+  // Break-even near dirty = leaves / 30 (BM_GridOctomapSetNodeValue, docs/benchmarks.md).
   const bool lazy = m.dirty.size() * 32 >= m.known;
   for (const std::uint32_t c : m.dirty) {
     const long ix = static_cast<long>(c % static_cast<std::uint32_t>(m.w));

@@ -1,9 +1,9 @@
 #pragma once
 // The shared occupancy grid, fed by every vehicle's lidar. OctoMap (a single z slice) is the map
 // of record; a dense 2D log-odds grid is the fast path for per-scan updates and VFH+ window
-// reads (see docs/benchmarks-grid.md for the numbers behind this choice).
+// reads (see docs/benchmarks.md for the numbers behind this choice).
 //
-// Scan semantics (each decision is explained in docs/benchmarks-grid.md):
+// Scan semantics (each decision is explained in docs/benchmarks.md):
 //  - Per beam, the cells from the origin to the end point are found by an exact grid traversal
 //    (Amanatides & Woo 1987). Cells before the end cell get the miss update; the end cell gets
 //    the hit update for a real return, and nothing for a beam without one (OctoMap's
@@ -47,7 +47,7 @@ struct GridParams {
   /// (exact supercover traversal from the origin cell's centre, one per 2π/4096 of direction)
   /// instead of a traversal from the exact origin: 3–4× cheaper per scan, and a free cell may
   /// differ by one cell sideways from the exact traversal. Hit cells are always exact.
-  /// false = exact traversal for every beam (see docs/benchmarks-grid.md).
+  /// false = exact traversal for every beam (see docs/benchmarks.md).
   bool ray_templates = true;
   std::vector<std::string> validate() const;
 };

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-// Conventions fixed here (docs/algorithms-core.md, "World geometry"):
+// Conventions fixed here (docs/algorithms.md, "World geometry"):
 // - A ray whose origin is inside a shape or on its surface hits at distance 0: a lidar inside an
 //   obstacle sees range 0, so VFH+ treats the sector as blocked instead of seeing through.
 // - A shape with non-finite data, or a non-finite query, is treated as absent: ray casts miss and

@@ -1,5 +1,5 @@
 // Shared occupancy grid: OctoMap ray-cast insertion vs the dense 2D path, OctoMap sync, and the
-// VFH+ window read. Numbers and the decision they support: docs/benchmarks-grid.md.
+// VFH+ window read. Numbers and the decision they support: docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 #include <octomap/octomap.h>
 

@@ -1,4 +1,4 @@
-// VFH+ step() cost per call for each variant. Target (docs/algorithms-vfh.md): matlab variant,
+// VFH+ step() cost per call for each variant. Target (docs/algorithms.md): matlab variant,
 // 360 readings × 360 sectors, ≤ 20 µs per call on one core.
 #include <benchmark/benchmark.h>
 
