@@ -37,6 +37,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(octomap REQUIRED)
 find_package(CLI11 QUIET)
 find_package(Threads REQUIRED)
+find_package(SQLiteCpp REQUIRED)
 
 # OctoMap's config exports plain variables; wrap them in an imported target so that its headers
 # are system headers and -Werror stays usable.

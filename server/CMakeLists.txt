@@ -8,6 +8,11 @@ target_compile_definitions(agv_server PUBLIC AGV_VERSION="${PROJECT_VERSION}"
   AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(agv_server PUBLIC agv::sim nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE agv_warnings)
+# The run store: SQLite through SQLiteCpp (public: tests inspect the file directly), and the
+# migrations/*.sql files compiled in.
+target_link_libraries(agv_server PUBLIC SQLiteCpp)
+include(${CMAKE_CURRENT_SOURCE_DIR}/migrations_embed.cmake)
+agv_embed_migrations(agv_server ${PROJECT_SOURCE_DIR}/migrations)
 
 add_executable(agv-station main.cpp)
 target_link_libraries(agv-station PRIVATE agv::server agv_warnings)
