@@ -146,10 +146,14 @@ Simulator::~Simulator() = default;
 
 std::vector<Disc> Simulator::dynamic_obstacles() const {
   std::vector<Disc> out;
-  out.reserve(scenario_.world.dynamic_obstacles.size());
+  dynamic_obstacles(out);
+  return out;
+}
+
+void Simulator::dynamic_obstacles(std::vector<Disc>& out) const {
+  out.clear();
   for (const auto& d : scenario_.world.dynamic_obstacles)
     out.push_back({d.position_at(time_s_), d.radius_m});
-  return out;
 }
 
 void Simulator::sense(bool lidar_due) {
@@ -157,19 +161,22 @@ void Simulator::sense(bool lidar_due) {
   const std::size_t n = states_.size();
   const World& w = scenario_.world;
   const double range = scenario_.params.lidar.range_max_m;
-  const std::vector<Disc> moving = dynamic_obstacles();
+  std::vector<Disc>& moving = moving_;
+  dynamic_obstacles(moving);
 
-  std::vector<Vec2> pos(n);
+  std::vector<Vec2>& pos = pos_;
+  pos.resize(n);
   double max_radius = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     pos[i] = states_[i].pose.position();
     max_radius = std::max(max_radius, states_[i].body_radius_m);
   }
-  NeighbourGrid grid;
+  NeighbourGrid& grid = neighbours_;
   grid.build(pos, range + max_radius);
 
-  std::vector<std::size_t> statics;
-  std::vector<Disc> near_moving, near_vehicles;
+  std::vector<std::size_t>& statics = statics_;
+  std::vector<Disc>& near_moving = near_moving_;
+  std::vector<Disc>& near_vehicles = near_vehicles_;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec2 o = pos[i];
     statics.clear();
@@ -210,19 +217,22 @@ void Simulator::step() {
   const std::size_t n = states_.size();
 
   // 1. Snapshot quantities shared by every decision.
-  std::vector<Vec2> pos(n);
+  std::vector<Vec2>& pos = pos_;
+  pos.resize(n);
   for (std::size_t i = 0; i < n; ++i) pos[i] = states_[i].pose.position();
   compute_repulsion(pos, prm.repulsion, repulsion_);
 
   const VehicleState& lead = states_[leader_];
   const std::size_t nodes = mission_index_.size();
-  std::vector<Vec2> node_pos(nodes);
+  std::vector<Vec2>& node_pos = node_pos_;
+  node_pos.resize(nodes);
   for (std::size_t k = 0; k < nodes; ++k) node_pos[k] = pos[mission_index_[k]];
   const bool leader_holding = lead.mode == GuidanceMode::hold;
   const Vec2 lead_dir{std::cos(lead.pose.theta), std::sin(lead.pose.theta)};
 
   // 2. Decide (all from the snapshot).
-  std::vector<Twist> commands(n);
+  std::vector<Twist>& commands = commands_;
+  commands.assign(n, Twist{});
   const GridView view = grid_->view();
   for (std::size_t i = 0; i < n; ++i) {
     VehicleState& s = states_[i];
@@ -315,7 +325,8 @@ void Simulator::step() {
 void Simulator::update_metrics_and_events() {
   const std::size_t n = states_.size();
   const World& w = scenario_.world;
-  const std::vector<Disc> moving = dynamic_obstacles();
+  std::vector<Disc>& moving = moving_;
+  dynamic_obstacles(moving);
 
   // Obstacle clearance and collisions with obstacles.
   for (std::size_t i = 0; i < n; ++i) {
@@ -342,16 +353,18 @@ void Simulator::update_metrics_and_events() {
   }
 
   // Vehicle–vehicle distances and collisions (hash grid, not all pairs).
-  std::vector<Vec2> pos(n);
+  std::vector<Vec2>& pos = pos_;
+  pos.resize(n);
   double max_r = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     pos[i] = states_[i].pose.position();
     max_r = std::max(max_r, states_[i].body_radius_m);
   }
   const double reach = std::max(2.0 * max_r, scenario_.params.repulsion.r_out_m);
-  NeighbourGrid grid;
+  NeighbourGrid& grid = neighbours_;
   grid.build(pos, reach);
-  std::vector<std::pair<std::size_t, std::size_t>> contacts;
+  std::vector<std::pair<std::size_t, std::size_t>>& contacts = contacts_;
+  contacts.clear();
   for (std::size_t i = 0; i < n; ++i) {
     grid.query(pos[i], reach, [&](std::size_t j) {
       if (j <= i) return;
@@ -367,7 +380,7 @@ void Simulator::update_metrics_and_events() {
           {time_s_, EventKind::collision_vehicle, states_[c.first].id, states_[c.second].id, ""});
     }
   }
-  vehicle_contacts_ = std::move(contacts);
+  vehicle_contacts_.swap(contacts);
 
   // Formation error statistics while the mission moves (before the leader's goal).
   if (!metrics_.goal_reached) {

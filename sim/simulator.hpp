@@ -12,6 +12,7 @@
 
 #include "control/formation.hpp"
 #include "control/guidance.hpp"
+#include "control/neighbour_grid.hpp"
 #include "control/repulsion.hpp"
 #include "sim/lidar.hpp"
 #include "sim/occupancy_grid.hpp"
@@ -92,6 +93,7 @@ class Simulator {
   OccupancyGrid& grid() { return *grid_; }
   /// Positions of the dynamic obstacles now.
   std::vector<Disc> dynamic_obstacles() const;
+  void dynamic_obstacles(std::vector<Disc>& out) const;
   /// The last lidar scan and VFH+ histograms of vehicle i (for dashboards).
   const LidarScan& scan(std::size_t i) const { return scans_[i]; }
   const VfhResult& vfh(std::size_t i) const { return guidance_[i].vfh_result(); }
@@ -128,6 +130,13 @@ class Simulator {
   std::uint64_t formation_samples_ = 0;
   std::optional<double> goal_time_s_;
   bool finished_ = false;
+  // Scratch buffers reused every step (no allocation in the steady state).
+  std::vector<Vec2> pos_, node_pos_;
+  std::vector<Twist> commands_;
+  std::vector<Disc> moving_, near_moving_, near_vehicles_;
+  std::vector<std::size_t> statics_;
+  std::vector<std::pair<std::size_t, std::size_t>> contacts_;
+  NeighbourGrid neighbours_;
 };
 
 /// FNV-1a over raw bytes, continued from `h` (the state hash's primitive).
