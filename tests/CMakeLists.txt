@@ -13,6 +13,7 @@ foreach(area control sim server)
       AGV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
       AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
       AGV_BINARY="$<TARGET_FILE:agv-station>")
+    add_dependencies(agv_${area}_tests agv-station)  # some tests run the executable
     gtest_discover_tests(agv_${area}_tests DISCOVERY_TIMEOUT 60
       PROPERTIES LABELS ${area})
   endif()
