@@ -34,6 +34,11 @@ endif()
 if(AGV_SANITIZE)
   target_compile_options(agv_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
     -fno-sanitize-recover=undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # The sanitizers' instrumentation makes GCC report -Wmaybe-uninitialized inside libstdc++
+    # (std::regex, std::function); the same code is warning-free in the plain -Werror build.
+    target_compile_options(agv_warnings INTERFACE -Wno-maybe-uninitialized)
+  endif()
   target_link_options(agv_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
