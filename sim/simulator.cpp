@@ -89,6 +89,7 @@ Simulator::Simulator(Scenario scenario)
     VehicleState s;
     s.id = v.id;
     s.body_radius_m = v.body_radius_m;
+    max_body_radius_m_ = std::max(max_body_radius_m_, v.body_radius_m);
     s.pose = v.initial_pose;
     states_.push_back(s);
     guidance_.emplace_back(prm.guidance, prm.smc, prm.drive, prm.vfh);
@@ -144,6 +145,12 @@ Simulator::Simulator(Scenario scenario)
 
 Simulator::~Simulator() = default;
 
+const std::vector<Vec2>& Simulator::refresh_positions() {
+  pos_.resize(states_.size());
+  for (std::size_t i = 0; i < states_.size(); ++i) pos_[i] = states_[i].pose.position();
+  return pos_;
+}
+
 std::vector<Disc> Simulator::dynamic_obstacles() const {
   std::vector<Disc> out;
   dynamic_obstacles(out);
@@ -164,13 +171,8 @@ void Simulator::sense(bool lidar_due) {
   std::vector<Disc>& moving = moving_;
   dynamic_obstacles(moving);
 
-  std::vector<Vec2>& pos = pos_;
-  pos.resize(n);
-  double max_radius = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    pos[i] = states_[i].pose.position();
-    max_radius = std::max(max_radius, states_[i].body_radius_m);
-  }
+  const std::vector<Vec2>& pos = refresh_positions();
+  const double max_radius = max_body_radius_m_;
   NeighbourGrid& grid = neighbours_;
   grid.build(pos, range + max_radius);
 
@@ -217,9 +219,7 @@ void Simulator::step() {
   const std::size_t n = states_.size();
 
   // 1. Snapshot quantities shared by every decision.
-  std::vector<Vec2>& pos = pos_;
-  pos.resize(n);
-  for (std::size_t i = 0; i < n; ++i) pos[i] = states_[i].pose.position();
+  const std::vector<Vec2>& pos = refresh_positions();
   compute_repulsion(pos, prm.repulsion, repulsion_);
 
   const VehicleState& lead = states_[leader_];
@@ -353,14 +353,8 @@ void Simulator::update_metrics_and_events() {
   }
 
   // Vehicle–vehicle distances and collisions (hash grid, not all pairs).
-  std::vector<Vec2>& pos = pos_;
-  pos.resize(n);
-  double max_r = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    pos[i] = states_[i].pose.position();
-    max_r = std::max(max_r, states_[i].body_radius_m);
-  }
-  const double reach = std::max(2.0 * max_r, scenario_.params.repulsion.r_out_m);
+  const std::vector<Vec2>& pos = refresh_positions();
+  const double reach = std::max(2.0 * max_body_radius_m_, scenario_.params.repulsion.r_out_m);
   NeighbourGrid& grid = neighbours_;
   grid.build(pos, reach);
   std::vector<std::pair<std::size_t, std::size_t>>& contacts = contacts_;

@@ -101,6 +101,8 @@ class Simulator {
 
  private:
   void sense(bool lidar_due);
+  /// Every vehicle's position now, in pos_.
+  const std::vector<Vec2>& refresh_positions();
   void update_metrics_and_events();
 
   Scenario scenario_;
@@ -116,6 +118,7 @@ class Simulator {
   std::vector<int> graph_node_;              ///< vehicle → graph node or -1
   std::vector<Vec2> slots_;                  ///< per graph node, leader body frame
   std::size_t leader_ = 0;
+  double max_body_radius_m_ = 0.0;
   RepulsionResult repulsion_;
   std::vector<SimEvent> step_events_;
   std::vector<std::pair<std::size_t, std::size_t>> vehicle_contacts_;  ///< pairs in contact now
