@@ -14,6 +14,21 @@ target_link_libraries(agv_server PUBLIC SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/migrations_embed.cmake)
 agv_embed_migrations(agv_server ${PROJECT_SOURCE_DIR}/migrations)
 
+# The REST API's OpenAPI document, compiled in (GET /api/v1/openapi.json).
+set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
+add_custom_command(
+  OUTPUT ${_openapi_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json -DOUT=${_openapi_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
+  COMMENT "Embedding server/openapi.json"
+  VERBATIM)
+target_sources(agv_server PRIVATE ${_openapi_cpp})
+# HTTP + WebSocket (Beast/Asio, header-only) live in http_server.cpp alone; spdlog for logs.
+find_package(Boost 1.81 REQUIRED)
+find_package(spdlog REQUIRED)
+target_link_libraries(agv_server PUBLIC Boost::headers spdlog::spdlog)
+
 add_executable(agv-station main.cpp)
 target_link_libraries(agv-station PRIVATE agv::server CLI11::CLI11 agv_warnings)
 set_target_properties(agv-station PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

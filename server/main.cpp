@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "server/serve_command.hpp"
 #include "server/simulate_command.hpp"
 #include "server/vfh_cases.hpp"
 
@@ -36,7 +37,35 @@ int main(int argc, char** argv) {
   vfh->add_option("--variant", variant_name, "matlab | paper | classic")
       ->check(CLI::IsMember({"matlab", "paper", "classic"}));
 
+  agv::ServeOptions serve_opt;
+  std::string speed_text = "1";
+  auto* serve = app.add_subcommand(
+      "serve", "Run the ground station: embedded simulator, REST API + WebSocket stream, SQLite run store, web/");
+  serve->add_option("--http", serve_opt.http, "Listen on HOST:PORT (port 0: any free port)")
+      ->capture_default_str();
+  serve->add_option("--db", serve_opt.db, "SQLite database file (created if missing)")->capture_default_str();
+  serve->add_option("--web", serve_opt.web, "Static files root served at / (default: the checkout's web/)");
+  serve->add_option("--scenario", serve_opt.scenario,
+                    "Scenario shown idle at start and default for missions (default: sim/scenarios/paper.json); "
+                    "every *.json beside it is registered too");
+  serve->add_option("--token", serve_opt.token,
+                    "Bearer token for mutating routes (default: $AGV_STATION_TOKEN, else generated once and "
+                    "stored 0600 as agv-station.token beside the database)");
+  serve->add_option("--speed", speed_text, "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
+      ->capture_default_str();
+  serve->add_option("--allow-origin", serve_opt.allow_origins,
+                    "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
+
   CLI11_PARSE(app, argc, argv);
+
+  if (*serve) {
+    serve_opt.speed = agv::parse_speed(speed_text);
+    if (serve_opt.speed < 0.0) {
+      std::cerr << "agv-station serve: --speed must be a number >= 0 or max, got " << speed_text << "\n";
+      return 2;
+    }
+    return agv::run_serve(serve_opt);
+  }
 
   if (*simulate) {
     if (*seed_opt) sim.seed = seed;

@@ -1,0 +1,573 @@
+#include "server/run_manager.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "server/simulate_command.hpp"
+
+namespace agv {
+
+namespace {
+
+using json = nlohmann::json;
+using clock_type = std::chrono::steady_clock;
+
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// A scenario problem path ("/mission/leader", "/params/smc/k1") as a pointer into a mission
+// definition body located at `prefix` ("/mission" for POST /runs, "" for POST /missions).
+std::string mission_pointer(const std::string& prefix, const std::string& path) {
+  if (path.rfind("/mission", 0) == 0 && (path.size() == 8 || path[8] == '/')) return prefix + path.substr(8);
+  return prefix + path;
+}
+
+SampleRow sample_of(const std::string& run_id, double t_s, const VehicleState& s) {
+  SampleRow r;
+  r.run_id = run_id;
+  r.t_s = t_s;
+  r.vehicle_id = s.id;
+  r.x_m = s.pose.x;
+  r.y_m = s.pose.y;
+  r.theta_rad = s.pose.theta;
+  r.v_mps = s.command.v_mps;
+  r.omega_radps = s.command.omega_radps;
+  r.wheel_right_radps = s.wheels.right_radps;
+  r.wheel_left_radps = s.wheels.left_radps;
+  r.vfh_target_rad = s.vfh_target_rad;
+  r.vfh_steering_rad = s.vfh_steering_rad;
+  r.repulsion_x = s.repulsion.x;
+  r.repulsion_y = s.repulsion.y;
+  r.repulsion_magnitude = s.repulsion_magnitude;
+  r.formation_error_m = s.formation_error_m;
+  r.slot_x_m = s.slot.x;
+  r.slot_y_m = s.slot.y;
+  r.nearest_obstacle_m = s.nearest_obstacle_m;
+  r.mode = to_string(s.mode);
+  return r;
+}
+
+const char* kB64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+}  // namespace
+
+std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id) {
+  auto g = std::make_shared<GridSnapshot>();
+  const GridView v = grid.view();
+  g->revision = grid.revision();
+  g->run_id = run_id;
+  g->resolution_m = v.resolution_m;
+  g->origin_x_m = v.origin_x_m;
+  g->origin_y_m = v.origin_y_m;
+  g->width = v.width;
+  g->height = v.height;
+  const std::size_t n = static_cast<std::size_t>(v.width) * static_cast<std::size_t>(v.height);
+  g->cells.resize(n);
+  for (std::size_t i = 0; i < n && v.certainty != nullptr; ++i) {
+    const float c = std::clamp(v.certainty[i], 0.0F, 1.0F);
+    g->cells[i] = static_cast<std::uint8_t>(std::lround(c * 255.0F));
+  }
+  return g;
+}
+
+std::string rle_base64(const std::vector<std::uint8_t>& cells) {
+  std::string raw;
+  for (std::size_t i = 0; i < cells.size();) {
+    std::size_t j = i + 1;
+    while (j < cells.size() && j - i < 256 && cells[j] == cells[i]) ++j;
+    raw.push_back(static_cast<char>(j - i - 1));
+    raw.push_back(static_cast<char>(cells[i]));
+    i = j;
+  }
+  std::string out;
+  out.reserve((raw.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < raw.size(); i += 3) {
+    std::uint32_t n = static_cast<std::uint32_t>(static_cast<unsigned char>(raw[i])) << 16;
+    if (i + 1 < raw.size()) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(raw[i + 1])) << 8;
+    if (i + 2 < raw.size()) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(raw[i + 2]));
+    out.push_back(kB64[(n >> 18) & 63]);
+    out.push_back(kB64[(n >> 12) & 63]);
+    out.push_back(i + 1 < raw.size() ? kB64[(n >> 6) & 63] : '=');
+    out.push_back(i + 2 < raw.size() ? kB64[n & 63] : '=');
+  }
+  return out;
+}
+
+std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& text) {
+  if (text.size() % 4 != 0) return std::nullopt;
+  std::string raw;
+  for (std::size_t i = 0; i < text.size(); i += 4) {
+    std::uint32_t n = 0;
+    int pad = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      const char c = text[i + k];
+      std::uint32_t d = 0;
+      if (c == '=') {
+        ++pad;
+      } else {
+        const char* p = std::char_traits<char>::find(kB64, 64, c);
+        if (p == nullptr || pad > 0) return std::nullopt;
+        d = static_cast<std::uint32_t>(p - kB64);
+      }
+      n = (n << 6) | d;
+    }
+    raw.push_back(static_cast<char>((n >> 16) & 255));
+    if (pad < 2) raw.push_back(static_cast<char>((n >> 8) & 255));
+    if (pad < 1) raw.push_back(static_cast<char>(n & 255));
+  }
+  if (raw.size() % 2 != 0) return std::nullopt;
+  std::vector<std::uint8_t> cells;
+  for (std::size_t i = 0; i < raw.size(); i += 2)
+    cells.insert(cells.end(), static_cast<std::size_t>(static_cast<unsigned char>(raw[i])) + 1,
+                 static_cast<std::uint8_t>(raw[i + 1]));
+  return cells;
+}
+
+json grid_json(const GridSnapshot& g) {
+  return {{"run_id", g.run_id.empty() ? json() : json(g.run_id)},
+          {"revision", g.revision},
+          {"resolution_m", g.resolution_m},
+          {"origin", {{"x_m", g.origin_x_m}, {"y_m", g.origin_y_m}}},
+          {"size", {{"width", g.width}, {"height", g.height}}},
+          {"encoding", "u8-rle-base64"},
+          {"encoding_note", "base64 of (count-1, value) byte pairs; row-major from the lower-left cell; "
+                            "certainty = value / 255"},
+          {"cells", rle_base64(g.cells)}};
+}
+
+
+json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id) {
+  json j;
+  j["id"] = v.id;
+  j["role"] = to_string(v.role);
+  j["source"] = "sim";
+  j["pose"] = {{"x_m", v.pose.x}, {"y_m", v.pose.y}, {"theta_rad", v.pose.theta}};
+  j["velocity"] = {{"v_mps", v.command.v_mps}, {"omega_radps", v.command.omega_radps}};
+  j["link"] = {{"state", "up"}, {"kind", "simulated"}};
+  j["last_seen_ms"] = last_seen_ms;
+  j["mode"] = to_string(v.mode);
+  j["formation_error_m"] = v.formation_error_m;
+  j["run_id"] = run_id.empty() ? json() : json(run_id);
+  return j;
+}
+
+std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
+                                               SampleWriter& writer, std::string* error) {
+  std::unique_ptr<RunManager> m(new RunManager(options, store, writer));
+  ScenarioLoad def = load_scenario_file(options.default_scenario_path);
+  if (!def.scenario) {
+    if (error) *error = options.default_scenario_path + " is not a valid scenario:\n" + format_problems(def.problems);
+    return nullptr;
+  }
+  m->default_scenario_ = def.scenario->name;
+  if (!options.scenario_dir.empty()) {
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(options.scenario_dir, ec)) {
+      if (entry.path().extension() != ".json") continue;
+      ScenarioLoad l = load_scenario_file(entry.path().string());
+      if (l.scenario) m->registry_.emplace(l.scenario->name, std::move(*l.scenario));
+    }
+  }
+  // Database scenarios override files of the same name (they were PUT later).
+  for (const ScenarioRecord& r : store.list_scenarios()) {
+    ScenarioLoad l = parse_scenario_json(r.definition);
+    if (l.scenario) m->registry_[r.name] = std::move(*l.scenario);
+  }
+  m->registry_[m->default_scenario_] = *def.scenario;
+  m->publish_idle(*def.scenario);
+  m->thread_ = std::thread([p = m.get()] { p->thread_main(); });
+  return m;
+}
+
+RunManager::RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer)
+    : options_(options), store_(store), writer_(writer) {}
+
+RunManager::~RunManager() { stop(); }
+
+std::shared_ptr<const Snapshot> RunManager::snapshot() const {
+  std::lock_guard lock(snapshot_mutex_);
+  return snapshot_;
+}
+
+std::vector<LiveEvent> RunManager::events_since(std::uint64_t after, std::size_t max, std::uint64_t* gap) const {
+  std::lock_guard lock(events_mutex_);
+  std::vector<LiveEvent> out;
+  if (gap) *gap = 0;
+  if (events_.empty()) return out;
+  const std::uint64_t first = events_.front().id;
+  if (after + 1 < first && gap) *gap = first - after - 1;
+  const std::uint64_t start = std::max(after + 1, first);
+  for (std::uint64_t id = start; id < next_event_id_ && out.size() < max; ++id)
+    out.push_back(events_[static_cast<std::size_t>(id - first)]);
+  return out;
+}
+
+std::uint64_t RunManager::last_event_id() const {
+  std::lock_guard lock(events_mutex_);
+  return next_event_id_ - 1;
+}
+
+void RunManager::push_event(LiveEvent e) {
+  std::lock_guard lock(events_mutex_);
+  e.id = next_event_id_++;
+  if (e.wall_ms == 0) e.wall_ms = now_ms();
+  events_.push_back(std::move(e));
+  while (events_.size() > std::max<std::size_t>(options_.event_ring, 1)) events_.pop_front();
+}
+
+std::vector<std::string> RunManager::scenario_names() const {
+  std::lock_guard lock(registry_mutex_);
+  std::vector<std::string> names;
+  for (const auto& [name, s] : registry_) names.push_back(name);
+  return names;
+}
+
+std::optional<Scenario> RunManager::scenario(const std::string& name) const {
+  std::lock_guard lock(registry_mutex_);
+  auto it = registry_.find(name);
+  if (it == registry_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::vector<ScenarioProblem> RunManager::put_scenario(const std::string& name, const json& doc) {
+  if (!doc.is_object()) return {{"", "must be a JSON object (a scenario document)"}};
+  json d = doc;
+  if (d.contains("name") && d["name"] != name)
+    return {{"/name", "must equal the name in the URL (" + name + ") or be left out"}};
+  d["name"] = name;
+  ScenarioLoad l = parse_scenario_json(d);
+  if (!l.scenario) return l.problems;
+  if (!store_.put_scenario(name, scenario_to_json(*l.scenario)))
+    return {{"", "could not store the scenario: " + store_.last_error()}};
+  std::lock_guard lock(registry_mutex_);
+  registry_[name] = std::move(*l.scenario);
+  return {};
+}
+
+ScenarioLoad RunManager::resolve_mission(const json& mission, const std::string& prefix) const {
+  ScenarioLoad out;
+  if (!mission.is_object()) {
+    out.problems.push_back({prefix, "must be a JSON object (a mission definition)"});
+    return out;
+  }
+  std::string name = default_scenario_;
+  if (auto it = mission.find("scenario"); it != mission.end()) {
+    if (!it->is_string()) {
+      out.problems.push_back({prefix + "/scenario", "must be a string (a scenario name)"});
+      return out;
+    }
+    name = it->get<std::string>();
+  }
+  std::optional<Scenario> base = scenario(name);
+  if (!base) {
+    out.problems.push_back({prefix + "/scenario", "unknown scenario \"" + name + "\""});
+    return out;
+  }
+  json block = json::object();
+  json doc = json::object();
+  for (auto it = mission.begin(); it != mission.end(); ++it) {
+    const std::string& k = it.key();
+    if (k == "scenario" || k == "name" || k == "description") continue;
+    if (k == "params" || k == "seed") {
+      doc[k] = it.value();
+    } else {
+      block[k] = it.value();
+    }
+  }
+  if (auto it = mission.find("name"); it != mission.end() && !it->is_string())
+    out.problems.push_back({prefix + "/name", "must be a string"});
+  if (auto it = mission.find("description"); it != mission.end() && !it->is_string())
+    out.problems.push_back({prefix + "/description", "must be a string"});
+  doc["mission"] = std::move(block);
+  ScenarioLoad l;
+  try {
+    l = parse_scenario_json(doc, &*base);
+  } catch (const std::exception& e) {
+    l.problems.push_back({"", e.what()});
+  }
+  for (auto& p : l.problems) out.problems.push_back({mission_pointer(prefix, p.path), p.message});
+  if (out.problems.empty()) out.scenario = std::move(l.scenario);
+  return out;
+}
+
+DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
+                                    const std::optional<std::string>& key) {
+  ScenarioLoad l = resolve_mission(mission, pointer_prefix);
+  if (!l.scenario) {
+    DispatchResult r;
+    r.kind = DispatchResult::Kind::invalid;
+    r.problems = std::move(l.problems);
+    return r;
+  }
+  json config;
+  config["scenario"] = scenario_to_json(*l.scenario);
+  config["mission"] = mission;
+  config["seed"] = l.scenario->seed;
+  config["code_version"] = AGV_VERSION;
+  config["speed"] = options_.speed;
+  return start(std::move(*l.scenario), std::move(config), key, std::nullopt);
+}
+
+DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<std::string>& key) {
+  DispatchResult r;
+  std::optional<RunRecord> old = store_.get_run(run_id);
+  if (!old) {
+    r.kind = DispatchResult::Kind::not_found;
+    r.detail = "no run " + run_id;
+    return r;
+  }
+  const json* sc = old->config.is_object() && old->config.contains("scenario") ? &old->config["scenario"] : nullptr;
+  ScenarioLoad l = sc ? parse_scenario_json(*sc) : ScenarioLoad{};
+  if (!l.scenario) {
+    r.kind = DispatchResult::Kind::invalid;
+    r.problems.push_back({"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
+    return r;
+  }
+  json config = old->config;
+  config["code_version"] = AGV_VERSION;
+  config["rerun_of"] = run_id;
+  return start(std::move(*l.scenario), std::move(config), key, run_id);
+}
+
+DispatchResult RunManager::start(Scenario scenario, json config, const std::optional<std::string>& key,
+                                 const std::optional<std::string>& rerun_of) {
+  DispatchResult r;
+  std::unique_lock lock(job_mutex_);
+  if (stopping_) {
+    r.kind = DispatchResult::Kind::error;
+    r.detail = "the server is shutting down";
+    return r;
+  }
+  if (active_) {
+    if (key && active_key_ == key) {
+      r.kind = DispatchResult::Kind::existing;
+      r.run = store_.get_run(*active_);
+      return r;
+    }
+    r.kind = DispatchResult::Kind::conflict;
+    r.detail = "run " + *active_ + " is active; the simulator runs one mission at a time on its vehicles";
+    r.run = store_.get_run(*active_);
+    return r;
+  }
+  NewRun nr;
+  nr.config = std::move(config);
+  nr.idempotency_key = key;
+  nr.rerun_of = rerun_of;
+  const MissionSpec& m = scenario.mission;
+  nr.vehicles.push_back({m.leader, "leader", "sim"});
+  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", "sim"});
+  for (const auto& v : scenario.vehicles)
+    if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
+      nr.vehicles.push_back({v.id, "idle", "sim"});
+  CreatedRun created = store_.create_run(nr);
+  if (!created.ok()) {
+    r.kind = DispatchResult::Kind::error;
+    r.detail = created.error;
+    return r;
+  }
+  if (created.existing) {
+    r.kind = DispatchResult::Kind::existing;
+    r.run = std::move(created.run);
+    return r;
+  }
+  active_ = created.run.id;
+  active_key_ = key;
+  cancel_requested_ = false;
+  pending_ = Job{created.run.id, std::move(scenario)};
+  r.kind = DispatchResult::Kind::started;
+  r.run = std::move(created.run);
+  lock.unlock();
+  push_event({0, r.run->id, 0.0, 0, "operator_action", "", "", rerun_of ? "rerun of " + *rerun_of : "dispatch"});
+  writer_.enqueue(EventRow{r.run->id, 0.0, "operator_action", "", "", rerun_of ? "rerun of " + *rerun_of : "dispatch", 0});
+  job_cv_.notify_all();
+  return r;
+}
+
+bool RunManager::cancel(const std::string& run_id) {
+  {
+    std::lock_guard lock(job_mutex_);
+    if (!active_ || *active_ != run_id) return false;
+    cancel_requested_ = true;
+  }
+  job_cv_.notify_all();
+  return true;
+}
+
+std::optional<std::string> RunManager::active_run() const {
+  std::lock_guard lock(job_mutex_);
+  return active_;
+}
+
+void RunManager::stop() {
+  if (stopped_.exchange(true)) return;
+  {
+    std::lock_guard lock(job_mutex_);
+    stopping_ = true;
+    abort_requested_ = true;
+  }
+  job_cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  // A run dispatched but never picked up by the thread.
+  std::optional<Job> left;
+  {
+    std::lock_guard lock(job_mutex_);
+    left.swap(pending_);
+  }
+  if (left) store_.set_status(left->run_id, RunStatus::aborted, std::string("server shutdown before start"));
+}
+
+std::uint64_t RunManager::samples_dropped() const { return writer_.stats().samples_dropped; }
+
+void RunManager::thread_main() {
+  for (;;) {
+    std::optional<Job> job;
+    {
+      std::unique_lock lock(job_mutex_);
+      job_cv_.wait(lock, [&] { return stopping_ || pending_.has_value(); });
+      if (stopping_) return;
+      job.swap(pending_);
+    }
+    run_job(std::move(*job));
+    std::lock_guard lock(job_mutex_);
+    active_.reset();
+    active_key_.reset();
+  }
+}
+
+void RunManager::publish_idle(const Scenario& s) {
+  auto snap = std::make_shared<Snapshot>();
+  snap->run_status = "idle";
+  snap->scenario = s.name;
+  snap->wall_ms = now_ms();
+  for (const auto& v : s.vehicles) {
+    VehicleState st;
+    st.id = v.id;
+    st.body_radius_m = v.body_radius_m;
+    st.pose = v.initial_pose;
+    snap->vehicles.push_back(std::move(st));
+  }
+  try {
+    OccupancyGrid g(s.world.bounds, s.params.grid);
+    last_grid_ = quantise_grid(g, "");
+  } catch (const std::exception&) {
+    last_grid_ = std::make_shared<GridSnapshot>();
+  }
+  snap->grid = last_grid_;
+  std::lock_guard lock(snapshot_mutex_);
+  snap->seq = ++publish_seq_;
+  snapshot_ = std::move(snap);
+}
+
+void RunManager::publish(const Simulator& sim, const std::string& run_id, const std::string& status, bool with_grid) {
+  auto snap = std::make_shared<Snapshot>();
+  snap->run_id = run_id;
+  snap->run_status = status;
+  snap->scenario = sim.scenario().name;
+  snap->sim_time_s = sim.time();
+  snap->wall_ms = now_ms();
+  snap->vehicles = sim.vehicles();
+  snap->vfh.reserve(sim.vehicles().size());
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i) {
+    const VfhResult& v = sim.vfh(i);
+    snap->vfh.push_back({sim.vehicles()[i].id, v.steering_rad, sim.vehicles()[i].vfh_target_rad, v.polar, v.binary,
+                         v.masked});
+  }
+  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time.
+  if (with_grid || !last_grid_ || (sim.grid().revision() != last_grid_->revision && snap->wall_ms - last_grid_ms_ >= 200)) {
+    if (!last_grid_ || sim.grid().revision() != last_grid_->revision || last_grid_->run_id != run_id) {
+      last_grid_ = quantise_grid(sim.grid(), run_id);
+      last_grid_ms_ = snap->wall_ms;
+    }
+  }
+  snap->grid = last_grid_;
+  std::lock_guard lock(snapshot_mutex_);
+  snap->seq = ++publish_seq_;
+  snapshot_ = std::move(snap);
+}
+
+void RunManager::run_job(Job job) {
+  const std::string& id = job.run_id;
+  store_.set_status(id, RunStatus::running);
+  push_event({0, id, 0.0, 0, "state_change", "", "", "running"});
+  writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "running", 0});
+
+  std::unique_ptr<Simulator> sim;
+  try {
+    sim = std::make_unique<Simulator>(std::move(job.scenario));
+  } catch (const std::exception& e) {
+    const std::string why = std::string("the simulator refused the scenario: ") + e.what();
+    writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "failed", 0});
+    writer_.flush(std::chrono::seconds(2));
+    store_.set_status(id, RunStatus::failed, why);
+    push_event({0, id, 0.0, 0, "state_change", "", "", "failed"});
+    return;
+  }
+  auto record = [&] {
+    for (const VehicleState& s : sim->vehicles()) writer_.enqueue(sample_of(id, sim->time(), s));
+  };
+  record();
+  publish(*sim, id, "running", true);
+
+  const auto t0 = clock_type::now();
+  const double speed = options_.speed;
+  while (!sim->finished() && !cancel_requested_ && !abort_requested_) {
+    sim->step();
+    record();
+    for (const SimEvent& e : sim->step_events()) {
+      writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
+      push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
+    }
+    publish(*sim, id, "running", false);
+    if (speed > 0.0) {
+      const auto due = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(sim->time() / speed));
+      std::unique_lock lock(job_mutex_);
+      job_cv_.wait_until(lock, due, [&] { return cancel_requested_.load() || abort_requested_.load(); });
+    }
+  }
+  const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+
+  RunStatus status = RunStatus::succeeded;
+  std::optional<std::string> why;
+  const RunMetrics& m = sim->metrics();
+  if (abort_requested_) {
+    status = RunStatus::aborted;
+    why = "server shutdown during the run";
+  } else if (cancel_requested_) {
+    status = RunStatus::canceled;
+    why = "canceled by the operator";
+    writer_.enqueue(EventRow{id, sim->time(), "operator_action", "", "", "cancel", 0});
+    push_event({0, id, sim->time(), 0, "operator_action", "", "", "cancel"});
+  } else if (!m.goal_reached || m.collisions > 0) {
+    status = RunStatus::failed;
+    std::string w;
+    if (!m.goal_reached) w = "goal not reached within " + std::to_string(sim->scenario().params.sim.duration_s) + " s";
+    if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
+    why = w;
+  }
+  writer_.enqueue(EventRow{id, sim->time(), "state_change", "", "", to_string(status), 0});
+  store_.set_summary(id, summary_json(*sim, wall), hash_hex(sim->state_hash()));
+  auto grid = quantise_grid(sim->grid(), id);
+  GridRecord gr;
+  gr.run_id = id;
+  gr.resolution_m = grid->resolution_m;
+  gr.origin_x_m = grid->origin_x_m;
+  gr.origin_y_m = grid->origin_y_m;
+  gr.width = grid->width;
+  gr.height = grid->height;
+  gr.encoding = "u8-certainty";
+  gr.cells = grid->cells;
+  if (gr.width > 0 && gr.height > 0) store_.store_grid(gr);
+  // Samples first, then the final status: a client that sees "succeeded" can read them all.
+  writer_.flush(status == RunStatus::aborted ? std::chrono::milliseconds(800) : std::chrono::milliseconds(30000));
+  store_.set_status(id, status, why);
+  last_grid_ = grid;
+  publish(*sim, id, to_string(status), false);
+  push_event({0, id, sim->time(), 0, "state_change", "", "", to_string(status)});
+}
+
+}  // namespace agv

@@ -1,0 +1,187 @@
+#pragma once
+// The run manager: owns the scenario registry and the simulation thread. A dispatched mission
+// runs on that thread in real time × speed; after every step the thread publishes an immutable
+// Snapshot (the network only ever reads snapshots, so nothing it does can stall the sim) and
+// enqueues every vehicle's sample and every event into the SampleWriter. No sockets here.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/run_store.hpp"
+#include "server/scenario_loader.hpp"
+#include "sim/simulator.hpp"
+
+namespace agv {
+
+/// The live occupancy grid, quantised: one byte per cell (certainty × 255, rounded), row-major.
+struct GridSnapshot {
+  std::uint64_t revision = 0;  ///< OccupancyGrid::revision() it was taken at (the ETag)
+  std::string run_id;          ///< "" = the idle scenario's empty grid
+  double resolution_m = 0.05;
+  double origin_x_m = 0.0;
+  double origin_y_m = 0.0;
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> cells;
+};
+
+/// One vehicle's VFH+ histograms after the last step.
+struct VfhSnapshot {
+  std::string vehicle_id;
+  std::optional<double> steering_rad;
+  double target_rad = 0.0;
+  std::vector<double> polar;
+  std::vector<std::uint8_t> binary;
+  std::vector<std::uint8_t> masked;
+};
+
+/// What the world looks like after one step (or idle). Immutable once published.
+struct Snapshot {
+  std::uint64_t seq = 0;              ///< publish counter, strictly increasing
+  std::string run_id;                 ///< "" when idle
+  std::string run_status;             ///< "idle" or the run's status
+  std::string scenario;
+  double sim_time_s = 0.0;
+  std::int64_t wall_ms = 0;           ///< unix ms of the publish
+  std::vector<VehicleState> vehicles;
+  std::vector<VfhSnapshot> vfh;       ///< empty when idle
+  std::shared_ptr<const GridSnapshot> grid;
+};
+
+/// An event as the live stream shows it (sim events, run state changes, operator actions).
+struct LiveEvent {
+  std::uint64_t id = 0;  ///< 1, 2, ... per server process
+  std::string run_id;
+  double t_s = 0.0;
+  std::int64_t wall_ms = 0;
+  std::string kind;
+  std::string vehicle_id;
+  std::string other;
+  std::string detail;
+};
+
+struct RunManagerOptions {
+  std::string default_scenario_path;     ///< shown idle at start; its name is the default
+  std::string scenario_dir;              ///< every *.json here is registered too ("" = none)
+  double speed = 1.0;                    ///< real time × speed; 0 = as fast as possible
+  std::size_t event_ring = 4096;         ///< live events kept for the stream
+};
+
+/// Outcome of a dispatch request.
+struct DispatchResult {
+  enum class Kind { started, existing, invalid, not_found, conflict, error } kind = Kind::error;
+  std::optional<RunRecord> run;
+  std::vector<ScenarioProblem> problems;  ///< invalid: paths rooted at the request body
+  std::string detail;
+};
+
+class RunManager {
+ public:
+  /// Loads the scenarios; false + *error when the default scenario is unusable.
+  static std::unique_ptr<RunManager> create(const RunManagerOptions& options, RunStore& store,
+                                            SampleWriter& writer, std::string* error);
+  ~RunManager();  ///< stop()
+  RunManager(const RunManager&) = delete;
+  RunManager& operator=(const RunManager&) = delete;
+
+  /// Latest published snapshot (never null).
+  std::shared_ptr<const Snapshot> snapshot() const;
+  /// Live events with id > after (at most `max`); *gap = how many were already overwritten.
+  std::vector<LiveEvent> events_since(std::uint64_t after, std::size_t max = 1024,
+                                      std::uint64_t* gap = nullptr) const;
+  std::uint64_t last_event_id() const;
+
+  // Scenario registry (files + database).
+  std::vector<std::string> scenario_names() const;
+  std::optional<Scenario> scenario(const std::string& name) const;
+  const std::string& default_scenario() const { return default_scenario_; }
+  /// Validates and stores (database + registry); problems when invalid.
+  std::vector<ScenarioProblem> put_scenario(const std::string& name, const nlohmann::json& doc);
+
+  /// Validates a mission definition (the REST body): `scenario` (name, default: the default
+  /// scenario), `seed`, `params` (overrides), `name`, `description`, and the keys of a scenario's
+  /// "mission" block. Problem paths are JSON Pointers into `mission`, prefixed with `prefix`.
+  ScenarioLoad resolve_mission(const nlohmann::json& mission, const std::string& prefix) const;
+
+  /// Dispatch of an inline mission / a stored run's config again.
+  DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
+                          const std::optional<std::string>& idempotency_key);
+  DispatchResult rerun(const std::string& run_id, const std::optional<std::string>& idempotency_key);
+  /// Asks the active run to stop as canceled. False when `run_id` is not the active run.
+  bool cancel(const std::string& run_id);
+  std::optional<std::string> active_run() const;
+
+  /// Ends the active run as aborted (flushing its samples) and joins the thread. Idempotent.
+  void stop();
+
+  std::uint64_t samples_dropped() const;
+  double speed() const { return options_.speed; }
+
+ private:
+  struct Job {
+    std::string run_id;
+    Scenario scenario;
+  };
+  RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
+  DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
+                       const std::optional<std::string>& rerun_of);
+  void thread_main();
+  void run_job(Job job);
+  void publish_idle(const Scenario& s);
+  void publish(const Simulator& sim, const std::string& run_id, const std::string& status,
+               bool with_grid);
+  void push_event(LiveEvent e);
+
+  RunManagerOptions options_;
+  RunStore& store_;
+  SampleWriter& writer_;
+  std::string default_scenario_;
+
+  mutable std::mutex registry_mutex_;
+  std::map<std::string, Scenario> registry_;
+
+  mutable std::mutex snapshot_mutex_;
+  std::shared_ptr<const Snapshot> snapshot_;
+  std::uint64_t publish_seq_ = 0;  // sim thread (and constructor) only
+  std::shared_ptr<const GridSnapshot> last_grid_;  // sim thread only
+  std::int64_t last_grid_ms_ = 0;
+
+  mutable std::mutex events_mutex_;
+  std::deque<LiveEvent> events_;
+  std::uint64_t next_event_id_ = 1;
+
+  mutable std::mutex job_mutex_;  // guards the fields below
+  std::condition_variable job_cv_;
+  std::optional<Job> pending_;
+  std::optional<std::string> active_;
+  std::optional<std::string> active_key_;
+  bool stopping_ = false;
+  std::atomic<bool> cancel_requested_{false};
+  std::atomic<bool> abort_requested_{false};
+  std::thread thread_;
+  std::atomic<bool> stopped_{false};
+};
+
+/// The grid quantised for snapshots and storage.
+std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id);
+/// Run-length encoding of bytes as (count − 1, value) pairs, runs up to 256, then base64.
+std::string rle_base64(const std::vector<std::uint8_t>& cells);
+/// Inverse of rle_base64 (tests, clients); nullopt on malformed input.
+std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& text);
+
+/// The grid as REST and the stream show it (RLE + base64 cells, see docs/server.md).
+nlohmann::json grid_json(const GridSnapshot& g);
+/// JSON of one vehicle state (REST /vehicles and the live stream).
+nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id);
+
+}  // namespace agv

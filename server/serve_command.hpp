@@ -1,0 +1,48 @@
+#pragma once
+// `agv-station serve`: the ground station. Station is the whole server in-process (tests start
+// it on port 0); run_serve adds signal handling around it.
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace agv {
+
+struct ServeOptions {
+  std::string http = "127.0.0.1:8080";     ///< HOST:PORT; port 0 = any free port
+  std::string db = "agv-station.db";
+  std::string web;                         ///< "" = AGV_SOURCE_DIR/web
+  std::string scenario;                    ///< "" = AGV_SOURCE_DIR/sim/scenarios/paper.json
+  std::string scenario_dir;                ///< "" = the default scenario's directory
+  std::string token;                       ///< "" = $AGV_STATION_TOKEN, else the token file
+  double speed = 1.0;                      ///< real time × speed; 0 = as fast as possible
+  std::vector<std::string> allow_origins;
+};
+
+/// "max" → 0, a number >= 0 → itself; nullopt-like -1 for anything else.
+double parse_speed(const std::string& text);
+
+class Station {
+ public:
+  /// Opens the database (marking runs a previous process left unfinished as aborted), loads the
+  /// scenarios, starts the simulation thread and the HTTP server. Null + *error on failure.
+  static std::unique_ptr<Station> start(const ServeOptions& options, std::string* error);
+  ~Station();  ///< stop()
+  /// Ordered shutdown: stop accepting, close WebSockets (1001), end the active run as aborted,
+  /// flush and close the database. Idempotent.
+  void stop();
+  unsigned short port() const;
+  const std::string& token() const;
+  const std::string& token_file() const;  ///< "" when the token came from the option/env
+  std::string base_url() const;           ///< "http://HOST:PORT"
+
+  struct Impl;
+
+ private:
+  explicit Station(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Runs until SIGINT/SIGTERM; returns the exit code (0 after a clean shutdown).
+int run_serve(const ServeOptions& options);
+
+}  // namespace agv

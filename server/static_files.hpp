@@ -1,0 +1,21 @@
+#pragma once
+// Static files of the web root: URL target → file, refusing anything outside the root.
+#include <string>
+#include <string_view>
+
+namespace agv {
+
+struct StaticLookup {
+  int status = 404;          ///< 200: `path` is a regular file inside the root; else 400/403/404
+  std::string path;          ///< canonical file path
+  std::string content_type;
+};
+
+/// Decodes %xx, strips the query and fragment, refuses ".." segments, NUL and backslashes, maps a
+/// directory to its index.html, resolves symlinks (std::filesystem::canonical) and refuses a
+/// result outside the canonical root.
+StaticLookup resolve_static(const std::string& root, std::string_view target);
+/// MIME type by extension (lower-cased); application/octet-stream when unknown.
+std::string mime_type(std::string_view path);
+
+}  // namespace agv
