@@ -83,7 +83,7 @@ ApiResponse json_response(int status, const json& body) {
   ApiResponse r;
   r.status = status;
   r.headers.emplace_back("Content-Type", kJson);
-  r.body = body.dump();
+  r.body = body.dump(-1, ' ', false, json::error_handler_t::replace);
   return r;
 }
 
@@ -286,7 +286,7 @@ ApiResponse problem_response(int status, const std::string& title, const std::st
   ApiResponse r;
   r.status = status;
   r.headers.emplace_back("Content-Type", kProblem);
-  r.body = j.dump();
+  r.body = j.dump(-1, ' ', false, json::error_handler_t::replace);
   return r;
 }
 

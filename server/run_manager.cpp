@@ -375,6 +375,10 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
     r.run = std::move(created.run);
     return r;
   }
+  // The operator action is recorded before the thread can see the job (event order = seq order).
+  const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
+  writer_.enqueue(EventRow{created.run.id, 0.0, "operator_action", "", "", action, 0});
+  push_event({0, created.run.id, 0.0, 0, "operator_action", "", "", action});
   active_ = created.run.id;
   active_key_ = key;
   cancel_requested_ = false;
@@ -382,8 +386,6 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
   r.kind = DispatchResult::Kind::started;
   r.run = std::move(created.run);
   lock.unlock();
-  push_event({0, r.run->id, 0.0, 0, "operator_action", "", "", rerun_of ? "rerun of " + *rerun_of : "dispatch"});
-  writer_.enqueue(EventRow{r.run->id, 0.0, "operator_action", "", "", rerun_of ? "rerun of " + *rerun_of : "dispatch", 0});
   job_cv_.notify_all();
   return r;
 }
@@ -564,6 +566,13 @@ void RunManager::run_job(Job job) {
   if (gr.width > 0 && gr.height > 0) store_.store_grid(gr);
   // Samples first, then the final status: a client that sees "succeeded" can read them all.
   writer_.flush(status == RunStatus::aborted ? std::chrono::milliseconds(800) : std::chrono::milliseconds(30000));
+  {
+    // Free for the next dispatch before the final status is visible (a client that sees it may
+    // dispatch at once); the next job still waits for this thread.
+    std::lock_guard lock(job_mutex_);
+    active_.reset();
+    active_key_.reset();
+  }
   store_.set_status(id, status, why);
   last_grid_ = grid;
   publish(*sim, id, to_string(status), false);

@@ -1,0 +1,115 @@
+#pragma once
+// Shared by the server tests: a temporary directory with a database, a writer, a run manager and
+// the router, all in-process, no sockets.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "server/api.hpp"
+#include "server/run_manager.hpp"
+#include "server/run_store.hpp"
+
+namespace agv::test {
+
+inline std::filesystem::path make_temp_dir(const std::string& tag) {
+  std::random_device rd;
+  auto p = std::filesystem::temp_directory_path() /
+           ("agv-" + tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+  std::filesystem::create_directories(p);
+  return p;
+}
+
+/// The issue's smallest inline mission for the paper scenario.
+inline nlohmann::json smallest_mission() {
+  return nlohmann::json::parse(R"({"scenario": "paper", "leader": "agv1", "followers": ["agv2", "agv3"],
+    "formation": {"shape": "triangle", "spacing_m": 1.5}, "waypoints": [[4, 0], [12, 2]], "speed_mps": 0.6})");
+}
+
+inline constexpr const char* kToken = "test-token-0123456789";
+
+struct ApiEnv {
+  std::filesystem::path dir;
+  std::unique_ptr<RunStore> store;
+  std::unique_ptr<SampleWriter> writer;
+  std::unique_ptr<RunManager> runs;
+  std::unique_ptr<Api> api;
+
+  explicit ApiEnv(double speed, std::size_t chunk_rows = 2000) {
+    dir = make_temp_dir("api");
+    std::string err;
+    const std::string db = (dir / "t.db").string();
+    store = RunStore::open(db, &err);
+    EXPECT_TRUE(store) << err;
+    writer = SampleWriter::start(db, &err);
+    EXPECT_TRUE(writer) << err;
+    RunManagerOptions ro;
+    ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper.json";
+    ro.scenario_dir = AGV_SCENARIO_DIR;
+    ro.speed = speed;
+    runs = RunManager::create(ro, *store, *writer, &err);
+    EXPECT_TRUE(runs) << err;
+    ApiOptions ao;
+    ao.token = kToken;
+    ao.session_id = "s-test";
+    ao.telemetry_chunk_rows = chunk_rows;
+    api = std::make_unique<Api>(*runs, *store, ao);
+  }
+  ~ApiEnv() {
+    api.reset();
+    if (runs) runs->stop();
+    runs.reset();
+    if (writer) writer->stop();
+    writer.reset();
+    store.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+
+  ApiResponse call(const std::string& method, const std::string& target, const std::string& body = "",
+                   bool auth = true, std::map<std::string, std::string> headers = {}) const {
+    ApiRequest r;
+    r.method = method;
+    r.target = target;
+    r.body = body;
+    r.headers = std::move(headers);
+    if (auth) r.headers["authorization"] = std::string("Bearer ") + kToken;
+    return api->handle(r);
+  }
+
+  /// Waits until the run is in a final status; returns it (or the last seen one on timeout).
+  RunRecord wait_final(const std::string& id, std::chrono::seconds timeout = std::chrono::seconds(60)) const {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    std::optional<RunRecord> r;
+    while (std::chrono::steady_clock::now() < end) {
+      r = store->get_run(id);
+      if (r && is_terminal(r->status)) return *r;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ADD_FAILURE() << "run " << id << " did not finish in time";
+    return r.value_or(RunRecord{});
+  }
+};
+
+/// The whole body of a response, streamed or not.
+inline std::string drain(const ApiResponse& r) {
+  if (!r.stream) return r.body;
+  std::string out, chunk;
+  for (int guard = 0; guard < 1000000; ++guard) {
+    const bool more = r.stream(chunk);
+    out += chunk;
+    if (!more) break;
+  }
+  return out;
+}
+
+inline nlohmann::json body_json(const ApiResponse& r) { return nlohmann::json::parse(drain(r)); }
+
+}  // namespace agv::test
