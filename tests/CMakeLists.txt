@@ -29,3 +29,16 @@ if(AGV_BUILD_BENCHMARKS)
       AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
   endif()
 endif()
+
+# Browser test of the dashboard (web/): node + playwright-core (npm ci from package-lock.json)
+# driving Debian's chromium, all installed by .ci/deps and .ci/test. Registered always: without
+# node, playwright-core or chromium it fails with a message saying what is missing.
+find_program(AGV_NODE node)
+if(NOT AGV_NODE)
+  set(AGV_NODE node)
+endif()
+add_test(NAME web.dashboard
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL TRUE
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")

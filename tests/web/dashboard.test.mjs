@@ -1,0 +1,299 @@
+// Browser test of the dashboard (web/) in Debian's headless Chromium driven by playwright-core:
+// starts the built agv-station (`serve` on a free port, a fresh database, --speed 4), then walks
+// through what an operator does, checking canvas pixels and data points rather than mere
+// elements. Screenshots of every step go to $AGV_WEB_ARTIFACTS (default build/web-artifacts).
+//
+//   node --test tests/web/dashboard.test.mjs            (binary from $AGV_BINARY or build/agv-station)
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
+const BIN = process.env.AGV_BINARY || path.join(ROOT, 'build/agv-station');
+const CHROMIUM = process.env.AGV_CHROMIUM || '/usr/bin/chromium';
+const ART = process.env.AGV_WEB_ARTIFACTS || path.join(ROOT, 'build/web-artifacts');
+const TOKEN = 'web-test-token-0123456789';
+const TMP = fs.mkdtempSync(path.join(os.tmpdir(), 'agv-web-'));
+fs.mkdirSync(ART, { recursive: true });
+
+const servers = new Set();
+function startServer({ port = 0, db = path.join(TMP, 'runs.db'), scenario, speed = 4 } = {}) {
+  const args = ['serve', '--http', `127.0.0.1:${port}`, '--db', db, '--token', TOKEN, '--speed', String(speed), '--web', path.join(ROOT, 'web')];
+  if (scenario) args.push('--scenario', path.join(ROOT, 'sim/scenarios', scenario));
+  const proc = spawn(BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  servers.add(proc);
+  let err = '';
+  proc.stderr.on('data', (d) => { err += d; });
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`server did not print its address in 10 s:\n${err}`)), 10000);
+    let out = '';
+    proc.stdout.on('data', (d) => {
+      out += d;
+      const m = /listening on (http:\/\/[\d.]+:(\d+))/.exec(out);
+      if (m) { clearTimeout(timer); resolve({ proc, url: m[1], port: Number(m[2]), stderr: () => err }); }
+    });
+    proc.on('exit', (code) => { servers.delete(proc); clearTimeout(timer); reject(new Error(`server exited with ${code}:\n${err}`)); });
+  });
+}
+
+function stopServer(s) {
+  return new Promise((resolve) => {
+    if (s.proc.exitCode !== null) { resolve(s.proc.exitCode); return; }
+    s.proc.once('exit', (code) => resolve(code));
+    s.proc.kill('SIGTERM');
+  });
+}
+
+async function rest(s, method, p, body) {
+  const res = await fetch(`${s.url}/api/v1${p}`, {
+    method, headers: { Authorization: `Bearer ${TOKEN}`, 'Content-Type': 'application/json' },
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  return { status: res.status, body: await res.json().catch(() => null) };
+}
+
+async function waitFor(fn, ms, what) {
+  const end = Date.now() + ms;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) throw new Error(`timed out after ${ms} ms waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 100));
+  }
+}
+
+let server, context, page;
+const consoleErrors = [], pageErrors = [];
+const shot = (name) => page.screenshot({ path: path.join(ART, `${name}.png`) });
+
+before(async () => {
+  assert.ok(fs.existsSync(BIN), `agv-station binary not found at ${BIN} (set AGV_BINARY)`);
+  assert.ok(fs.existsSync(CHROMIUM), `chromium not found at ${CHROMIUM} (apt-get install chromium)`);
+  server = await startServer();
+  context = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(TMP, 'profile-')), {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--disable-quic'],
+    viewport: { width: 1600, height: 900 },
+  });
+  page = context.pages()[0] || await context.newPage();
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('pageerror', (e) => pageErrors.push(String(e)));
+});
+
+after(async () => {
+  if (context) await context.close().catch(() => {});
+  for (const p of servers) p.kill('SIGKILL');
+  fs.rmSync(TMP, { recursive: true, force: true });
+});
+
+// Counts canvas pixels near each vehicle whose colour is the vehicle's role colour: proves the
+// vehicles are drawn, where the map's own transform says they are.
+const vehiclePixels = (which) => page.evaluate((which) => {
+  const view = which === 'replay' ? window.__agv.run : window.__agv.live;
+  const map = view.map, ctx = map.canvas.getContext('2d'), dpr = map.dpr;
+  const colors = { leader: [255, 179, 71], follower: [74, 163, 255], idle: [154, 165, 180] };
+  return map.scene.vehicles.map((v) => {
+    const [sx, sy] = map.toScreen(v.x, v.y), half = 12;
+    const img = ctx.getImageData(Math.round((sx - half) * dpr), Math.round((sy - half) * dpr), Math.round(2 * half * dpr), Math.round(2 * half * dpr)).data;
+    const c = colors[v.role] || colors.idle;
+    let n = 0;
+    for (let i = 0; i < img.length; i += 4) if (Math.abs(img[i] - c[0]) + Math.abs(img[i + 1] - c[1]) + Math.abs(img[i + 2] - c[2]) < 40) n++;
+    return { id: v.id, role: v.role, x: v.x, y: v.y, pixels: n };
+  });
+}, which);
+
+const clickWorld = async (canvasSel, x, y) => {
+  const [sx, sy] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), [x, y]);
+  const box = await page.locator(canvasSel).boundingBox();
+  await page.mouse.click(box.x + sx, box.y + sy);
+};
+
+test('the page loads with no console errors and draws the vehicles on the live map', async () => {
+  const t0 = Date.now();
+  await page.goto(server.url + '/');
+  await page.waitForSelector('body[data-conn="live"]');
+  await page.waitForFunction(() => document.querySelectorAll('#veh-table tbody tr').length === 3);
+  await page.waitForFunction(() => window.__agv.live.map.world && window.__agv.live.map.scene.vehicles.length === 3);
+  await page.waitForTimeout(200);
+  const firstLoadMs = Date.now() - t0;
+  const px = await vehiclePixels('live');
+  for (const v of px) assert.ok(v.pixels >= 15, `vehicle ${v.id} (${v.role}) is drawn: ${v.pixels} role-coloured pixels at its position`);
+  // Idle until a mission is dispatched: the server reports every vehicle's role as idle.
+  assert.deepEqual(px.map((v) => v.id), ['agv1', 'agv2', 'agv3']);
+  assert.deepEqual(consoleErrors, []);
+  assert.deepEqual(pageErrors, []);
+  console.log(`first load to live vehicles drawn: ${firstLoadMs} ms`);
+  await shot('01-live');
+});
+
+let runId;
+test('a mission dispatched by clicking waypoints on the canvas runs to completion', async () => {
+  await page.click('#wp-clear');
+  await page.click('#wp-edit');
+  await clickWorld('#live-map', 3, 0.5);
+  await clickWorld('#live-map', 6, 1);
+  await clickWorld('#live-map', 9, 4);
+  await page.waitForFunction(() => document.querySelectorAll('#wp-list li[data-pointer]').length === 3);
+  // Clicking the third waypoint again removes it.
+  await clickWorld('#live-map', 9, 4);
+  await page.waitForFunction(() => document.querySelectorAll('#wp-list li[data-pointer]').length === 2);
+  const wps = await page.evaluate(() => window.__agv.live.map.waypoints);
+  assert.equal(wps.length, 2);
+  assert.ok(Math.abs(wps[0][0] - 3) < 0.1 && Math.abs(wps[0][1] - 0.5) < 0.1, `first waypoint at (3, 0.5): ${wps[0]}`);
+  assert.ok(Math.abs(wps[1][0] - 6) < 0.1 && Math.abs(wps[1][1] - 1) < 0.1, `second waypoint at (6, 1): ${wps[1]}`);
+  await shot('02-waypoints');
+  // No token yet: the server answers 401 and the dashboard asks for it once, then retries.
+  await page.click('#dispatch-btn');
+  await page.waitForSelector('#token-dialog[open]');
+  await page.fill('#token-input', TOKEN);
+  await page.click('#token-ok');
+  const ok = await page.waitForSelector('#dispatch-ok:not([hidden]) a');
+  runId = await ok.textContent();
+  assert.match(runId, /^r-/);
+  const before = (await vehiclePixels('live')).find((v) => v.role === 'leader');
+  await page.waitForFunction(() => { const v = window.__agv.live.vehicles.get('agv1'); return v && v.pose.x_m > 1.5; });
+  const moving = (await vehiclePixels('live')).find((v) => v.role === 'leader');
+  assert.ok(moving.x - before.x > 1, `the leader moved on the live map: x ${before.x} -> ${moving.x}`);
+  assert.ok(moving.pixels >= 15, `the moving leader is drawn (${moving.pixels} px)`);
+  await shot('03-running');
+  const final = await waitFor(async () => {
+    const r = await rest(server, 'GET', `/runs/${runId}`);
+    return ['succeeded', 'failed', 'canceled', 'aborted'].includes(r.body.status) && r.body;
+  }, 30000, `run ${runId} to end`);
+  assert.equal(final.status, 'succeeded', `run ended ${final.status}: ${final.error}`);
+  assert.deepEqual(final.config.mission.waypoints, wps);
+  await page.waitForFunction(() => document.getElementById('run-badge').textContent.startsWith('succeeded'));
+  await shot('04-succeeded');
+});
+
+test('the run appears in the runs list', async () => {
+  await page.click('nav a[data-nav="runs"]');
+  await page.waitForSelector(`#runs-table tr[data-id="${runId}"][data-status="succeeded"]`);
+  const cells = await page.$$eval(`#runs-table tr[data-id="${runId}"] td`, (tds) => tds.map((t) => t.textContent));
+  assert.equal(cells[2], 'paper');
+  assert.equal(cells[5], '0', 'no collisions');
+  await shot('05-runs');
+});
+
+test('its replay plays and the paper plots draw real data', async () => {
+  await page.click(`#runs-table tr[data-id="${runId}"] td:nth-child(3)`);
+  await page.waitForFunction(() => Number((document.querySelector('canvas[data-plot="trajectories"]') || {}).dataset?.points) > 0);
+  const plots = await page.evaluate(() => [...document.querySelectorAll('canvas[data-plot]')].map((c) => {
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let coloured = 0;  // pixels of a series colour (saturated), not the grey axes or text
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 80) coloured++;
+    return { id: c.dataset.plot, points: Number(c.dataset.points), coloured };
+  }));
+  const ids = plots.map((p) => p.id);
+  for (const id of ['trajectories', 'distance', 'vfh', 'speeds', 'repulsion', 'x', 'y']) assert.ok(ids.includes(id), `plot ${id} exists`);
+  for (const p of plots) {
+    assert.ok(p.points > 100, `plot ${p.id} has data points (${p.points})`);
+    assert.ok(p.coloured > 200, `plot ${p.id} drew its series (${p.coloured} coloured px)`);
+  }
+  // Data check: the leader's last x is near the last waypoint (6 m), distances are real numbers.
+  const check = await page.evaluate(() => {
+    const g = window.__agv.run.groups; const L = g.find((x) => x.role === 'leader');
+    return { n: g.length, lastX: L.x_m[L.x_m.length - 1], t1: window.__agv.run.t1 };
+  });
+  assert.equal(check.n, 3);
+  assert.ok(Math.abs(check.lastX - 6) < 0.5, `leader ends near x = 6 m (${check.lastX})`);
+  await shot('06-run-page');
+  // Play from the start: the replay time advances and the leader moves on the replay map.
+  await page.click('#play-btn');
+  await page.waitForFunction(() => window.__agv.run.t > 1.5);
+  await page.click('#play-btn');
+  const t = await page.evaluate(() => window.__agv.run.t);
+  assert.ok(t > 1.5 && t < check.t1, `replay paused mid-run at ${t} s`);
+  const px = await vehiclePixels('replay');
+  assert.equal(px.length, 3);
+  for (const v of px) assert.ok(v.pixels >= 15, `replay draws ${v.id} (${v.pixels} px)`);
+  const leader = px.find((v) => v.role === 'leader');
+  assert.ok(leader.x > 0.2 && leader.x < check.lastX - 0.5, `replayed leader mid-way (x = ${leader.x})`);
+  await shot('07-replay');
+});
+
+test('an invalid mission shows the server error at the right field', async () => {
+  await page.click('nav a[data-nav="live"]');
+  await page.fill('#f-speed', '5');
+  await page.click('#params-body summary, details.params summary');
+  await page.fill('[data-pointer="/mission/params/smc/k1"] input', '-1');
+  await page.click('#dispatch-btn');
+  const speedErr = await page.waitForSelector('.field.invalid[data-pointer="/mission/speed_mps"] > .err');
+  assert.match(await speedErr.textContent(), /max_speed/);
+  const k1Err = await page.textContent('[data-pointer="/mission/params/smc/k1"] > .err');
+  assert.ok(k1Err.length > 0, 'k1 error shown at the k1 field');
+  assert.equal(await page.textContent('[data-pointer="/mission/leader"] > .err'), '', 'no error at an unrelated field');
+  await page.locator('[data-pointer="/mission/speed_mps"]').scrollIntoViewIfNeeded();
+  await shot('08-invalid');
+  await page.fill('#f-speed', '0.6');
+  await page.fill('[data-pointer="/mission/params/smc/k1"] input', '2');
+});
+
+test('the page reconnects after a server restart and notices the new session', async () => {
+  const oldSession = await page.evaluate(() => document.body.dataset.sessionId);
+  assert.ok(oldSession);
+  const port = server.port;
+  assert.equal(await stopServer(server), 0);
+  await page.waitForSelector('body[data-conn="down"]');
+  await page.waitForFunction(() => document.querySelector('#veh-table tbody tr.lost'));
+  await shot('09-offline');
+  server = await startServer({ port });
+  await page.waitForFunction((old) => document.body.dataset.sessionId && document.body.dataset.sessionId !== old
+    && document.body.dataset.conn === 'live', oldSession, { timeout: 15000 });
+  await page.waitForSelector('#notice:not([hidden])');
+  await page.waitForFunction(() => document.querySelectorAll('#veh-table tbody tr').length === 3 && !document.querySelector('#veh-table tbody tr.lost'));
+  assert.equal(await page.evaluate(() => window.__agv.restarts), 1);
+  await shot('10-reconnected');
+  // Only expected errors: the 401/422 answers and the socket failing while the server was down.
+  const unexpected = consoleErrors.filter((e) => !/status of (401|422)|WebSocket connection .* failed|ERR_CONNECTION_REFUSED/.test(e));
+  assert.deepEqual(unexpected, []);
+  assert.deepEqual(pageErrors, []);
+});
+
+test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => {
+  const big = await startServer({ scenario: 'hundred_vehicles.json', db: path.join(TMP, 'big.db'), speed: 1 });
+  const p2 = await context.newPage();
+  const errs = [];
+  p2.on('pageerror', (e) => errs.push(String(e)));
+  await p2.goto(big.url + '/');
+  await p2.waitForFunction(() => window.__agv.live.map.scene.vehicles.length === 100, null, { timeout: 15000 });
+  const r = await rest(big, 'POST', '/runs', { mission: { scenario: 'hundred_vehicles' } });
+  assert.equal(r.status, 202, JSON.stringify(r.body));
+  await p2.waitForFunction(() => window.__agv.live.runStatus === 'running', null, { timeout: 10000 });
+  const m = await p2.evaluate(() => new Promise((resolve) => {
+    const map = window.__agv.live.map, drawn0 = map.frameCount;
+    let updates = 0;
+    const orig = window.__agv.live.onVehicles.bind(window.__agv.live);
+    window.__agv.live.onVehicles = (d) => { updates++; orig(d); };
+    performance.mark('perf-start');
+    const stamps = [];
+    const tick = (t) => { stamps.push(t); if (t - stamps[0] < 3000) requestAnimationFrame(tick); else done(); };
+    requestAnimationFrame(tick);
+    function done() {
+      performance.mark('perf-end');
+      const span = performance.measure('perf', 'perf-start', 'perf-end').duration;
+      const draws = map.frameTimes.slice(-Math.min(map.frameTimes.length, map.frameCount - drawn0));
+      const iv = stamps.slice(1).map((t, i) => t - stamps[i]).sort((a, b) => a - b);
+      const d = draws.slice().sort((a, b) => a - b);
+      const q = (a, f) => a[Math.min(a.length - 1, Math.floor(a.length * f))];
+      resolve({ span_ms: span, vehicles: map.scene.vehicles.length, updates, updates_hz: updates / (span / 1000),
+        raf_frames: stamps.length, fps: (stamps.length - 1) / ((stamps[stamps.length - 1] - stamps[0]) / 1000),
+        frame_interval_p50_ms: q(iv, 0.5), frame_interval_p95_ms: q(iv, 0.95),
+        draw_ms_mean: d.reduce((a, b) => a + b, 0) / d.length, draw_ms_p95: q(d, 0.95), draws: d.length });
+    }
+  }));
+  console.log('100-vehicle frame times:', JSON.stringify(m));
+  fs.writeFileSync(path.join(ART, 'perf-100-vehicles.json'), JSON.stringify(m, null, 2));
+  await p2.screenshot({ path: path.join(ART, '11-hundred-vehicles.png') });
+  assert.equal(m.vehicles, 100);
+  assert.deepEqual(errs, []);
+  await p2.close();
+  await stopServer(big);
+});

@@ -1,0 +1,399 @@
+// The live view: map with vehicles, trails, formation links and slots; the vehicle list; the VFH+
+// polar panel; the dispatch form (waypoints clicked on the map, server errors at their fields).
+import { MapView } from './map.js';
+import { drawVfh } from './vfh.js';
+import { get, post, ApiError } from './api.js';
+import { el, fmt, formationSlots, slotsInWorld, topologyEdges } from './util.js';
+
+const $ = (id) => document.getElementById(id);
+const TRAIL_MAX = 400;
+
+export class LiveView {
+  constructor(app) {
+    this.app = app;
+    this.vehicles = new Map();       // id -> latest vehicle JSON
+    this.trails = new Map();         // id -> {xs, ys, n}
+    this.radii = new Map();
+    this.runId = null; this.runStatus = 'idle'; this.scenarioName = null;
+    this.runMission = null;          // merged mission of the active run (links, slots)
+    this.scenarioDoc = null;         // scenario shown in the dispatch form
+    this.selected = null; this.vfh = null;
+    this.connected = false;
+    this.lastTable = 0;
+    this.map = new MapView($('live-map'), {
+      onWaypointsChanged: () => { this.renderWaypoints(); this.updateScene(); },
+      onPick: (id) => this.select(id),
+      onCursor: (x, y) => { $('live-cursor').textContent = `x ${fmt(x, 2)} m  y ${fmt(y, 2)} m`; },
+    });
+    for (const k of ['trails', 'links', 'slots', 'grid', 'rings']) {
+      $(`opt-${k}`).addEventListener('change', (e) => { this.map.layers[k] = e.target.checked; this.map.invalidate(); });
+    }
+    $('fit-live').addEventListener('click', () => this.map.fit());
+    $('veh-table').addEventListener('click', (e) => { const tr = e.target.closest('tr[data-id]'); if (tr) this.select(tr.dataset.id); });
+    this.initForm();
+  }
+
+  shown() { this.map._resize(); }
+
+  // ---- stream ---------------------------------------------------------------------------------
+  onMessage(m) {
+    if ((m.type === 'snapshot' || m.type === 'update') && m.topic === 'vehicles') this.onVehicles(m.data);
+    else if ((m.type === 'snapshot' || m.type === 'update') && m.topic === 'grid') this.map.setGrid(m.data);
+    else if ((m.type === 'snapshot' || m.type === 'update') && m.topic === 'vfh') { this.vfh = m.data; this.drawVfh(); this.updateScene(); }
+    else if (m.type === 'event') this.onEvent(m.data);
+  }
+
+  onDisconnected() {
+    if (!this.connected) return;
+    this.connected = false;
+    this.renderTable(true);
+    this.updateScene();
+  }
+
+  async onReconnected(restarted) {
+    this.connected = true;
+    if (restarted) { this.trails.clear(); this.runId = null; this.runMission = null; }
+    await this.loadScenarios();
+  }
+
+  onVehicles(d) {
+    if (d.scenario && d.scenario !== this.scenarioName) { this.scenarioName = d.scenario; this.loadWorld(d.scenario); }
+    if ((d.run_id || null) !== this.runId) {
+      this.runId = d.run_id || null;
+      this.trails.clear();
+      this.runMission = null;
+      if (this.runId) get(`/runs/${encodeURIComponent(this.runId)}`).then((r) => {
+        if (r.id !== this.runId) return;
+        const sc = r.config && r.config.scenario;
+        this.runMission = sc && sc.mission;
+        if (sc) { this.map.setWorld(sc.world); this.setRadii(sc); }
+        this.updateScene();
+      }).catch(() => {});
+    }
+    this.runStatus = d.run_status;
+    const seen = new Set();
+    for (const v of d.vehicles) {
+      seen.add(v.id);
+      this.vehicles.set(v.id, v);
+      let t = this.trails.get(v.id);
+      if (!t) { t = { xs: new Float32Array(TRAIL_MAX), ys: new Float32Array(TRAIL_MAX), n: 0 }; this.trails.set(v.id, t); }
+      const lx = t.xs[t.n - 1], ly = t.ys[t.n - 1];
+      if (t.n === 0 || Math.hypot(v.pose.x_m - lx, v.pose.y_m - ly) > 0.03) {
+        if (t.n === TRAIL_MAX) { t.xs.copyWithin(0, TRAIL_MAX / 2); t.ys.copyWithin(0, TRAIL_MAX / 2); t.n = TRAIL_MAX / 2; }
+        t.xs[t.n] = v.pose.x_m; t.ys[t.n] = v.pose.y_m; t.n++;
+      }
+    }
+    for (const id of [...this.vehicles.keys()]) if (!seen.has(id)) { this.vehicles.delete(id); this.trails.delete(id); }
+    const badge = $('run-badge');
+    badge.textContent = this.runId ? `${d.run_status} · ${this.runId}` : 'idle';
+    badge.className = `chip chip-${this.runId ? d.run_status : 'idle'}`;
+    $('sim-time').textContent = `t = ${fmt(d.sim_time_s, 1)} s`;
+    $('cancel-btn').hidden = !(this.runId && (d.run_status === 'running' || d.run_status === 'queued'));
+    if (!this.selected && d.vehicles.length) this.select(d.vehicles[0].id);
+    this.updateScene();
+    const now = performance.now();
+    if (now - this.lastTable > 250) { this.lastTable = now; this.renderTable(false); }
+  }
+
+  onEvent(e) {
+    if (e.kind === 'state_change' && ['succeeded', 'failed', 'canceled', 'aborted'].includes(e.detail))
+      this.app.notice(`Run ${e.run_id} ${e.detail}.`);
+  }
+
+  setRadii(sc) { for (const v of sc.vehicles || []) this.radii.set(v.id, v.body_radius_m || 0.15); }
+
+  async loadWorld(name) {
+    try {
+      const sc = await get(`/scenarios/${encodeURIComponent(name)}`);
+      if (!this.runId) this.map.setWorld(sc.world);
+      this.setRadii(sc);
+      if (!this.scenarioDoc) { $('f-scenario').value = name; this.fillForm(sc); }
+      this.updateScene();
+    } catch (e) { /* scenario vanished: keep the last world */ }
+  }
+
+  async loadScenarios() {
+    try {
+      const { scenarios } = await get('/scenarios');
+      const sel = $('f-scenario'), keep = sel.value;
+      sel.replaceChildren(...scenarios.map((s) => el('option', { value: s.name, text: s.name, title: s.description })));
+      sel.value = keep || (scenarios.find((s) => s.default) || scenarios[0] || {}).name || '';
+      this.loadSaved();
+    } catch (e) { /* offline: the form keeps its options */ }
+  }
+
+  select(id) {
+    this.selected = id;
+    this.vfh = null;
+    $('vfh-vehicle').textContent = id || '—';
+    this.app.stream && this.app.stream.watchVfh(id);
+    this.renderTable(false);
+    this.drawVfh();
+    this.updateScene();
+  }
+
+  drawVfh() {
+    const v = this.vehicles.get(this.selected);
+    drawVfh($('vfh-canvas'), this.vfh && this.vfh.vehicle_id === this.selected ? this.vfh : (this.selected ? {} : null),
+      v ? v.pose.theta_rad : null);
+  }
+
+  // Everything the map shows, rebuilt from the latest state (cheap: a few arrays).
+  updateScene() {
+    const vs = [];
+    for (const v of this.vehicles.values())
+      vs.push({ id: v.id, role: v.role, x: v.pose.x_m, y: v.pose.y_m, theta: v.pose.theta_rad, radius: this.radii.get(v.id),
+        lost: !this.connected || (v.link && v.link.state === 'lost'),
+        lastSeen: v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : null });
+    const sc = this.map.scene;
+    sc.vehicles = vs; sc.trails = this.trails; sc.selected = this.selected;
+    const vfhOk = this.vfh && this.vfh.vehicle_id === this.selected;
+    sc.steering = vfhOk ? this.vfh.steering_rad : null;
+    sc.target = vfhOk ? this.vfh.target_rad : null;
+    // Slots and links: the active run's mission, else the mission being edited (a preview).
+    const m = this.runMission || (this.scenarioDoc ? this.formMissionPreview() : null);
+    sc.links = []; sc.slots = [];
+    if (m && m.leader) {
+      const byId = new Map(vs.map((v) => [v.id, v]));
+      const leader = byId.get(m.leader);
+      sc.links = topologyEdges(m);
+      const f = m.formation || {};
+      const offs = f.shape === 'custom' ? (f.offsets || []) : formationSlots(f.shape, (m.followers || []).length, f.spacing_m);
+      if (leader) sc.slots = slotsInWorld(leader, offs);
+    }
+    const rep = this.scenarioDoc && this.scenarioDoc.params && this.scenarioDoc.params.repulsion;
+    sc.rings = rep ? { r_in: rep.r_in_m, r_out: rep.r_out_m } : null;
+    this.map.invalidate();
+  }
+
+  renderTable(force) {
+    const tb = $('veh-table').tBodies[0];
+    const ids = [...this.vehicles.keys()];
+    if (force || tb.rows.length !== ids.length || ids.some((id, i) => tb.rows[i].dataset.id !== id)) {
+      tb.replaceChildren(...ids.map((id) => el('tr', { 'data-id': id },
+        el('td', { class: 'mono' }), el('td'), el('td'), el('td'), el('td', { class: 'num' }), el('td', { class: 'num' }))));
+    }
+    ids.forEach((id, i) => {
+      const v = this.vehicles.get(id), tr = tb.rows[i], c = tr.cells;
+      const state = !this.connected ? 'lost' : ({ up: 'ok' }[v.link && v.link.state] || (v.link && v.link.state) || 'ok');
+      tr.classList.toggle('selected', id === this.selected);
+      tr.classList.toggle('lost', state !== 'ok');
+      c[0].textContent = id;
+      if (c[1].dataset.role !== v.role) { c[1].dataset.role = v.role; c[1].replaceChildren(el('span', { class: `role role-${v.role}`, text: v.role })); }
+      c[2].textContent = { sim: 'sim', mavlink: 'MAVLink', json_udp: 'JSON UDP' }[v.source] || v.source;
+      c[3].textContent = state === 'ok' ? 'ok' : `${state} · ${v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : '?'}`;
+      c[3].className = `link-${state}`;
+      c[4].textContent = fmt(v.velocity.v_mps, 2);
+      c[5].textContent = v.role === 'follower' ? fmt(v.formation_error_m, 2) : '—';
+    });
+    $('veh-count').textContent = `${ids.length} · ${this.runId ? this.runStatus : 'idle'}`;
+  }
+
+  // ---- dispatch form --------------------------------------------------------------------------
+  initForm() {
+    $('f-scenario').addEventListener('change', async (e) => {
+      try { this.fillForm(await get(`/scenarios/${encodeURIComponent(e.target.value)}`)); } catch (err) { this.showErrors(err); }
+    });
+    for (const id of ['f-shape', 'f-spacing', 'f-leader']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.updateScene(); });
+    $('wp-edit').addEventListener('click', () => this.setEditing(!this.map.editing));
+    $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
+    $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch({ mission: this.buildMission() }); });
+    $('cancel-btn').addEventListener('click', () => this.cancel());
+    $('save-btn').addEventListener('click', () => this.save());
+    $('saved-missions').addEventListener('change', (e) => this.loadSavedMission(e.target.value));
+  }
+
+  setEditing(on) {
+    this.map.setEditing(on);
+    $('wp-edit').setAttribute('aria-pressed', String(on));
+    $('wp-edit').textContent = on ? 'Done' : 'Edit on map';
+    $('map-hint').hidden = !on;
+  }
+
+  fillForm(sc, mission) {
+    this.scenarioDoc = sc;
+    const m = mission || sc.mission || {};
+    $('dispatch-scenario').textContent = sc.name || '';
+    const ids = (sc.vehicles || []).map((v) => v.id);
+    $('f-leader').replaceChildren(...ids.map((id) => el('option', { value: id, text: id })));
+    $('f-leader').value = m.leader || ids[0] || '';
+    this.formFollowers = new Set(m.followers || ids.filter((id) => id !== m.leader));
+    this.renderFollowers();
+    const f = m.formation || {};
+    $('f-shape').value = f.shape && f.shape !== 'custom' ? f.shape : 'triangle';
+    $('f-spacing').value = f.spacing_m != null ? f.spacing_m : 1.5;
+    $('f-speed').value = m.speed_mps != null ? m.speed_mps : 0.6;
+    this.map.waypoints.splice(0, this.map.waypoints.length, ...(m.waypoints || []).map((p) => [p[0], p[1]]));
+    this.renderWaypoints();
+    this.renderParams(sc.params || {}, (mission && mission.params) || {});
+    this.clearErrors();
+    if (!this.runId) this.map.setWorld(sc.world);
+    this.updateScene();
+  }
+
+  renderFollowers() {
+    const ids = (this.scenarioDoc && this.scenarioDoc.vehicles || []).map((v) => v.id).filter((id) => id !== $('f-leader').value);
+    $('f-followers').replaceChildren(...ids.map((id) => el('label', {},
+      el('input', { type: 'checkbox', value: id, checked: this.formFollowers.has(id),
+        onchange: (e) => { if (e.target.checked) this.formFollowers.add(id); else this.formFollowers.delete(id); this.updateScene(); } }), id)));
+  }
+
+  renderWaypoints() {
+    const list = $('wp-list');
+    list.replaceChildren(...this.map.waypoints.map(([x, y], i) => el('li', { 'data-pointer': `/mission/waypoints/${i}` },
+      `(${fmt(x, 2)}, ${fmt(y, 2)}) m `,
+      el('button', { type: 'button', title: 'remove', text: '×', onclick: () => { this.map.waypoints.splice(i, 1); this.renderWaypoints(); this.map.invalidate(); } }))));
+    if (!this.map.waypoints.length) list.append(el('li', { class: 'muted', text: 'none: click “Edit on map”, then click on the map' }));
+  }
+
+  renderParams(params, overrides) {
+    const body = $('params-body');
+    body.replaceChildren();
+    for (const [group, vals] of Object.entries(params)) {
+      if (!vals || typeof vals !== 'object') continue;
+      const fs = el('fieldset', {}, el('legend', { text: group }));
+      for (const [k, v] of Object.entries(vals)) {
+        if (typeof v === 'object') continue;
+        const cur = overrides[group] && overrides[group][k] !== undefined ? overrides[group][k] : v;
+        const input = el('input', { type: typeof v === 'number' ? 'number' : 'text', step: 'any', value: String(cur),
+          'data-group': group, 'data-key': k, 'data-default': String(v), 'data-kind': typeof v });
+        input.addEventListener('input', () => input.classList.toggle('changed', input.value !== input.dataset.default));
+        input.classList.toggle('changed', String(cur) !== String(v));
+        fs.append(el('label', { class: 'field', 'data-pointer': `/mission/params/${group}/${k}` }, k, input, el('span', { class: 'err' })));
+      }
+      body.append(fs);
+    }
+  }
+
+  // A number field's value; text the server will reject (at this field) when it is not a number.
+  num(id) { const s = $(id).value.trim(); const v = Number(s); return s !== '' && isFinite(v) ? v : s; }
+
+  formMissionPreview() {
+    return { leader: $('f-leader').value, followers: [...this.formFollowers || []].filter((f) => f !== $('f-leader').value),
+      formation: { shape: $('f-shape').value, spacing_m: Number($('f-spacing').value) } };
+  }
+
+  buildMission() {
+    const sc = this.scenarioDoc || {};
+    const leader = $('f-leader').value;
+    const order = (sc.vehicles || []).map((v) => v.id);
+    const followers = order.filter((id) => id !== leader && this.formFollowers.has(id));
+    const m = { scenario: $('f-scenario').value, leader, followers,
+      formation: { shape: $('f-shape').value, spacing_m: this.num('f-spacing') },
+      waypoints: this.map.waypoints.map((p) => [p[0], p[1]]), speed_mps: this.num('f-speed') };
+    const base = sc.mission || {};
+    // The scenario's topology only fits its own follower list; otherwise ask for a star.
+    if (JSON.stringify(base.followers) !== JSON.stringify(followers) || base.leader !== leader) m.topology = { adjacency: [] };
+    const params = {};
+    for (const input of $('params-body').querySelectorAll('input')) {
+      if (input.value === input.dataset.default) continue;
+      const { group, key, kind } = input.dataset;
+      const n = Number(input.value);
+      (params[group] ||= {})[key] = kind === 'number' && input.value.trim() !== '' && isFinite(n) ? n
+        : kind === 'boolean' ? input.value === 'true' : input.value;
+    }
+    if (Object.keys(params).length) m.params = params;
+    return m;
+  }
+
+  clearErrors() {
+    for (const f of document.querySelectorAll('#dispatch .field.invalid, #wp-list li.invalid')) f.classList.remove('invalid');
+    for (const e of document.querySelectorAll('#dispatch .err')) e.textContent = '';
+    $('err-root').hidden = true; $('dispatch-ok').hidden = true;
+    this.map.invalidWaypoints.clear(); this.map.invalidate();
+  }
+
+  // problem+json: each error at the field whose data-pointer is the longest prefix of its pointer.
+  showErrors(err) {
+    this.clearErrors();
+    const fields = [...document.querySelectorAll('#dispatch .field[data-pointer]')];
+    const root = [];
+    const errors = err instanceof ApiError && err.errors.length ? err.errors : null;
+    if (!errors) { root.push(err instanceof ApiError ? `${err.problem.title || 'Error'} (${err.status}): ${err.message}` : String(err.message || err)); }
+    for (const e of errors || []) {
+      const p = String(e.pointer || '');
+      let best = null;
+      for (const f of fields) {
+        const fp = f.dataset.pointer;
+        if (fp && (p === fp || p.startsWith(fp + '/')) && (!best || fp.length > best.dataset.pointer.length)) best = f;
+      }
+      const wp = /^\/mission\/waypoints\/(\d+)/.exec(p);
+      if (wp) {
+        this.map.invalidWaypoints.add(Number(wp[1]));
+        const li = $('wp-list').children[Number(wp[1])]; if (li) li.classList.add('invalid');
+      }
+      if (best) {
+        best.classList.add('invalid');
+        const span = best.querySelector(':scope > .err');
+        span.textContent = (span.textContent ? span.textContent + '; ' : '') + (wp ? `waypoint ${Number(wp[1]) + 1}: ` : '') + e.detail;
+        if (best.closest('details')) best.closest('details').open = true;
+      } else {
+        root.push(`${p || '(request)'}: ${e.detail}`);
+      }
+    }
+    if (root.length) { $('err-root').textContent = root.join('\n'); $('err-root').hidden = false; }
+    this.map.invalidate();
+  }
+
+  async authed(fn) {
+    try { return await fn(); } catch (e) {
+      if (e instanceof ApiError && e.status === 401 && await this.app.askToken()) return fn();
+      throw e;
+    }
+  }
+
+  async dispatch(body) {
+    this.clearErrors();
+    $('dispatch-btn').disabled = true;
+    try {
+      const run = await this.authed(() => post('/runs', body, { headers: { 'Idempotency-Key': `web-${Date.now()}-${Math.random().toString(36).slice(2, 8)}` } }));
+      this.setEditing(false);
+      const ok = $('dispatch-ok');
+      ok.replaceChildren('Dispatched ', el('a', { href: `#/run/${run.id}`, text: run.id, class: 'mono' }), ` (${run.status}).`);
+      ok.hidden = false;
+    } catch (e) { this.showErrors(e); } finally { $('dispatch-btn').disabled = false; }
+  }
+
+  async cancel() {
+    if (!this.runId) return;
+    try { await this.authed(() => post(`/runs/${encodeURIComponent(this.runId)}/cancellation`)); } catch (e) { this.showErrors(e); }
+  }
+
+  async save() {
+    const m = this.buildMission();
+    const name = `${m.scenario} · ${m.leader}+${m.followers.length} · ${m.waypoints.length} wp`;
+    try {
+      const rec = await this.authed(() => post('/missions', { ...m, name }));
+      this.clearErrors();
+      $('dispatch-ok').textContent = `Saved mission “${rec.name}” (${rec.id}).`; $('dispatch-ok').hidden = false;
+      this.loadSaved();
+    } catch (e) {
+      // POST /missions reports pointers relative to the definition; re-root them at /mission.
+      if (e instanceof ApiError) e.errors = e.errors.map((x) => ({ ...x, pointer: '/mission' + (x.pointer || '') }));
+      this.showErrors(e);
+    }
+  }
+
+  async loadSaved() {
+    try {
+      const { missions } = await get('/missions');
+      this.saved = new Map(missions.map((m) => [m.id, m]));
+      $('saved-missions').replaceChildren(el('option', { value: '', text: `saved missions (${missions.length})…` }),
+        ...missions.map((m) => el('option', { value: m.id, text: m.name })));
+    } catch (e) { /* keep the list */ }
+  }
+
+  async loadSavedMission(id) {
+    const rec = this.saved && this.saved.get(id);
+    if (!rec) return;
+    const def = rec.definition;
+    try {
+      const sc = await get(`/scenarios/${encodeURIComponent(def.scenario || this.scenarioName)}`);
+      $('f-scenario').value = sc.name;
+      this.fillForm(sc, { ...sc.mission, ...def });
+      $('dispatch-ok').textContent = `Loaded “${rec.name}”; Dispatch sends it as edited.`; $('dispatch-ok').hidden = false;
+    } catch (e) { this.showErrors(e); }
+    $('saved-missions').value = '';
+  }
+}
+

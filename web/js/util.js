@@ -1,0 +1,96 @@
+// Small shared helpers: colours, number formatting, formation slots (a port of
+// control/formation.cpp's formation_slots, used only to preview slots before dispatch).
+export const ROLE_COLORS = { leader: '#ffb347', follower: '#4aa3ff', idle: '#9aa5b4' };
+export const SERIES_COLORS = ['#ffb347', '#4aa3ff', '#3fb950', '#ff7b72', '#d2a8ff', '#56d4dd', '#e3b341', '#f778ba'];
+
+export function niceStep(raw) {
+  if (!(raw > 0) || !isFinite(raw)) return 1;
+  const p = Math.pow(10, Math.floor(Math.log10(raw))), f = raw / p;
+  return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
+}
+
+export function fmt(v, dec = 2) {
+  if (v == null || !isFinite(v)) return '—';
+  const s = v.toFixed(dec);
+  return s === '-0' || /^-0\.0*$/.test(s) ? s.slice(1) : s;
+}
+
+export function fmtDuration(ms) {
+  if (ms == null || !isFinite(ms)) return '—';
+  const s = ms / 1000;
+  if (s < 60) return `${s.toFixed(1)} s`;
+  return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
+}
+
+export function fmtTime(ms) {
+  if (!ms) return '—';
+  const d = new Date(ms);
+  const p = (n) => String(n).padStart(2, '0');
+  return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
+}
+
+export function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v == null || v === false) continue;
+    if (k === 'class') e.className = v;
+    else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else if (k === 'text') e.textContent = v;
+    else e.setAttribute(k, v === true ? '' : v);
+  }
+  for (const c of children) if (c != null) e.append(c);
+  return e;
+}
+
+const SQRT3 = Math.sqrt(3), SQRT1_2 = Math.SQRT1_2, WEDGE = 35 * Math.PI / 180;
+
+/// Slots in the leader's body frame (x forward, y left), as control/formation.cpp computes them.
+export function formationSlots(shape, n, d) {
+  const out = [];
+  if (!(d > 0)) return out;
+  if (shape === 'triangle') {
+    for (let k = 1; out.length < n; k++)
+      for (let m = 0; m <= k && out.length < n; m++) out.push([-k * d * SQRT3 / 2, (0.5 * k - m) * d]);
+  } else if (shape === 'line_abreast') {
+    for (let k = 0; k < n; k++) { const m = Math.floor(k / 2) + 1; out.push([0, (k % 2 === 0 ? m : -m) * d]); }
+  } else if (shape === 'column') {
+    for (let k = 1; k <= n; k++) out.push([-k * d, 0]);
+  } else if (shape === 'wedge') {
+    for (let k = 0; k < n; k++) { const m = (Math.floor(k / 2) + 1) * d; out.push([-m * Math.cos(WEDGE), (k % 2 === 0 ? 1 : -1) * m * Math.sin(WEDGE)]); }
+  } else if (shape === 'diamond') {
+    for (let q = 0; out.length < n; q++) {
+      const x0 = -q * d * 2 * SQRT1_2;
+      for (const m of [[x0 - d * SQRT1_2, d * SQRT1_2], [x0 - d * SQRT1_2, -d * SQRT1_2], [x0 - 2 * d * SQRT1_2, 0]])
+        if (out.length < n) out.push(m);
+    }
+  }
+  return out;
+}
+
+/// World positions of the slots around a leader pose.
+export function slotsInWorld(leader, offsets) {
+  const c = Math.cos(leader.theta), s = Math.sin(leader.theta);
+  return offsets.map(([ox, oy]) => ({ x: leader.x + c * ox - s * oy, y: leader.y + s * ox + c * oy }));
+}
+
+/// Topology edges [from, to] ("to receives from from") from a mission's adjacency matrix over
+/// [leader, ...followers]; a star when absent.
+export function topologyEdges(mission) {
+  const ids = [mission.leader, ...(mission.followers || [])];
+  const a = mission.topology && mission.topology.adjacency;
+  const out = [];
+  if (a && a.length === ids.length) {
+    for (let i = 0; i < ids.length; i++) for (let j = 0; j < ids.length; j++) if (a[i][j] > 0) out.push([ids[j], ids[i]]);
+  } else {
+    for (const f of mission.followers || []) out.push([mission.leader, f]);
+  }
+  return out;
+}
+
+/// Binary search: the last index with xs[i] <= x (0 when x is before the first).
+export function lowerIndex(xs, x) {
+  let lo = 0, hi = xs.length - 1;
+  if (hi < 0) return -1;
+  while (lo < hi) { const mid = (lo + hi + 1) >> 1; if (xs[mid] <= x) lo = mid; else hi = mid - 1; }
+  return lo;
+}
