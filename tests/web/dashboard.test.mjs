@@ -129,7 +129,8 @@ test('the page loads with no console errors and draws the vehicles on the live m
   assert.deepEqual(px.map((v) => v.id), ['agv1', 'agv2', 'agv3']);
   assert.deepEqual(consoleErrors, []);
   assert.deepEqual(pageErrors, []);
-  console.log(`first load to live vehicles drawn: ${firstLoadMs} ms`);
+  const inPage = await page.evaluate(() => window.__agv.firstVehiclesMs);
+  console.log(`first load: vehicles received ${inPage.toFixed(0)} ms after navigation start; test saw them drawn after ${firstLoadMs} ms`);
   await shot('01-live');
 });
 
@@ -289,9 +290,40 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
         draw_ms_mean: d.reduce((a, b) => a + b, 0) / d.length, draw_ms_p95: q(d, 0.95), draws: d.length });
     }
   }));
-  console.log('100-vehicle frame times:', JSON.stringify(m));
-  fs.writeFileSync(path.join(ART, 'perf-100-vehicles.json'), JSON.stringify(m, null, 2));
+  console.log('100 vehicles from the server:', JSON.stringify(m));
   await p2.screenshot({ path: path.join(ART, '11-hundred-vehicles.png') });
+  await rest(big, 'POST', `/runs/${r.body.id}/cancellation`);  // the page alone for the next measurement
+  // The simulator may step 100 vehicles slower than 20 Hz on this machine; so also feed the view
+  // exactly 20 Hz of 100-vehicle updates (the server's own last frame, moved a little each time).
+  const synth = await p2.evaluate(() => new Promise((resolve) => {
+    const live = window.__agv.live, map = live.map;
+    window.__agv.stream.ws && window.__agv.stream.ws.close();  // nothing else feeds the view now
+    window.__agv.stream.connect = () => {};
+    const base = [...live.vehicles.values()].map((v) => JSON.parse(JSON.stringify(v)));
+    live.connected = true;
+    const c0 = map.frameCount, stamps = [];
+    let k = 0;
+    const feed = setInterval(() => {
+      k++;
+      live.onVehicles({ run_id: live.runId, run_status: 'running', scenario: live.scenarioName, sim_time_s: k * 0.05,
+        vehicles: base.map((v) => ({ ...v, pose: { x_m: v.pose.x_m + 0.02 * k, y_m: v.pose.y_m + 0.3 * Math.sin(k / 10), theta_rad: v.pose.theta_rad + 0.01 * k } })) });
+    }, 50);
+    const tick = (t) => { stamps.push(t); if (t - stamps[0] < 3000) requestAnimationFrame(tick); else done(); };
+    requestAnimationFrame(tick);
+    function done() {
+      clearInterval(feed);
+      const n = map.frameCount - c0, d = map.frameTimes.slice(-Math.min(n, map.frameTimes.length)).sort((a, b) => a - b);
+      const iv = stamps.slice(1).map((t, i) => t - stamps[i]).sort((a, b) => a - b);
+      const q = (a, f) => a[Math.min(a.length - 1, Math.floor(a.length * f))];
+      const span = (stamps[stamps.length - 1] - stamps[0]) / 1000;
+      resolve({ updates: k, updates_hz: k / span, map_draws: n, fps: (stamps.length - 1) / span,
+        frame_interval_p50_ms: q(iv, 0.5), frame_interval_p95_ms: q(iv, 0.95), frame_interval_max_ms: iv[iv.length - 1],
+        draw_ms_mean: d.reduce((a, b) => a + b, 0) / d.length, draw_ms_p95: q(d, 0.95) });
+    }
+  }));
+  m.synthetic_20hz = synth;
+  console.log('100 vehicles at a synthetic 20 Hz:', JSON.stringify(synth));
+  fs.writeFileSync(path.join(ART, 'perf-100-vehicles.json'), JSON.stringify(m, null, 2));
   assert.equal(m.vehicles, 100);
   assert.deepEqual(errs, []);
   await p2.close();

@@ -71,6 +71,7 @@ export class LiveView {
       }).catch(() => {});
     }
     this.runStatus = d.run_status;
+    if (this.app.firstVehiclesMs == null && d.vehicles.length) this.app.firstVehiclesMs = performance.now();
     const seen = new Set();
     for (const v of d.vehicles) {
       seen.add(v.id);
@@ -233,9 +234,14 @@ export class LiveView {
 
   renderFollowers() {
     const ids = (this.scenarioDoc && this.scenarioDoc.vehicles || []).map((v) => v.id).filter((id) => id !== $('f-leader').value);
-    $('f-followers').replaceChildren(...ids.map((id) => el('label', {},
+    const chips = ids.map((id) => el('label', {},
       el('input', { type: 'checkbox', value: id, checked: this.formFollowers.has(id),
-        onchange: (e) => { if (e.target.checked) this.formFollowers.add(id); else this.formFollowers.delete(id); this.updateScene(); } }), id)));
+        onchange: (e) => { if (e.target.checked) this.formFollowers.add(id); else this.formFollowers.delete(id); this.updateScene(); count(); } }), id));
+    const summary = el('summary');
+    const count = () => { summary.textContent = `${ids.filter((id) => this.formFollowers.has(id)).length} of ${ids.length} selected`; };
+    count();
+    // Many vehicles: the chips fold away behind a count.
+    $('f-followers').replaceChildren(...(ids.length > 12 ? [el('details', { class: 'chips-many' }, summary, el('div', { class: 'chips' }, ...chips))] : chips));
   }
 
   renderWaypoints() {

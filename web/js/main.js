@@ -22,11 +22,12 @@ const app = {
       $('token-input').focus();
     });
   },
-  notice(text) {
+  notice(text, sticky = false) {
     const n = $('notice');
     n.textContent = text; n.hidden = !text;
+    n.classList.toggle('notice-bad', sticky);
     clearTimeout(app._noticeTimer);
-    if (text) app._noticeTimer = setTimeout(() => { n.hidden = true; }, 8000);
+    if (text && !sticky) app._noticeTimer = setTimeout(() => { n.hidden = true; }, 8000);
   },
 };
 window.__agv = app;  // read by the browser test (frame times, map transforms, session id)
@@ -44,11 +45,16 @@ app.runs = new RunsList(app);
 app.run = new RunPage(app);
 
 app.stream = new Stream({
-  onState: (s, wait) => { setConn(s, wait); if (s !== 'live') app.live.onDisconnected(); },
+  onState: (s, wait) => {
+    setConn(s, wait);
+    if (s === 'down') app.notice('Connection to the server lost; reconnecting. The map and list show the last known state.', true);
+    if (s !== 'live') app.live.onDisconnected();
+  },
   onHello: (m, restarted) => {
     app.sessionId = m.session_id;
     document.body.dataset.sessionId = m.session_id;
     setConn('live');
+    if (!restarted && $('notice').classList.contains('notice-bad')) app.notice('');
     if (restarted) {
       app.restarts++;
       app.notice(`The server restarted (new session ${m.session_id.slice(0, 8)}); live state and runs were refetched.`);

@@ -43,6 +43,7 @@ export class MapView {
     const img = cx.createImageData(w, h);
     const d = img.data;
     let cell = 0, nonzero = 0;
+    const pts = [];  // sparse grids (the usual case) draw as cells of at least 3 px
     for (let i = 0; i + 1 < raw.length; i += 2) {
       const count = raw.charCodeAt(i) + 1, v = raw.charCodeAt(i + 1);
       if (v > 0) {
@@ -50,6 +51,7 @@ export class MapView {
           const idx = cell + k, row = Math.floor(idx / w), col = idx - row * w;
           const p = ((h - 1 - row) * w + col) * 4;  // cells start at the lower-left; images at the top
           d[p] = 255; d[p + 1] = 110; d[p + 2] = 64; d[p + 3] = Math.round(v * 0.85);
+          if (pts.length < 60000) pts.push(col, row, v);
         }
         nonzero += count;
       }
@@ -57,7 +59,7 @@ export class MapView {
     }
     cx.putImageData(img, 0, 0);
     this.gridCanvas = c;
-    this.grid = { ...g, nonzero };
+    this.grid = { ...g, nonzero, pts: pts.length < 60000 ? pts : null };
     this.invalidate();
   }
 
@@ -197,7 +199,13 @@ export class MapView {
     if (this.layers.grid && this.gridCanvas && this.grid) {
       const g = this.grid, res = g.resolution_m;
       ctx.imageSmoothingEnabled = false;
-      ctx.drawImage(this.gridCanvas, this.sx(g.origin.x_m), this.sy(g.origin.y_m + g.size.height * res),
+      if (g.pts && res * s < 3) {
+        const q = Math.max(3, res * s);
+        for (let i = 0; i < g.pts.length; i += 3) {
+          ctx.fillStyle = `rgba(255,110,64,${(g.pts[i + 2] / 255 * 0.9).toFixed(2)})`;
+          ctx.fillRect(this.sx(g.origin.x_m + (g.pts[i] + 0.5) * res) - q / 2, this.sy(g.origin.y_m + (g.pts[i + 1] + 0.5) * res) - q / 2, q, q);
+        }
+      } else ctx.drawImage(this.gridCanvas, this.sx(g.origin.x_m), this.sy(g.origin.y_m + g.size.height * res),
         g.size.width * res * s, g.size.height * res * s);
     }
     this._drawObstacles();
