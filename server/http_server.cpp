@@ -111,12 +111,16 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "agv-station"); }));
     ws_.read_message_max(server_->options.ws_read_max);
+    if (server_->options.ws_send_buffer_bytes > 0) {
+      beast::error_code ec;
+      ws_.next_layer().socket().set_option(net::socket_base::send_buffer_size(server_->options.ws_send_buffer_bytes), ec);
+    }
     ws_.async_accept(req, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
   }
 
   // Called on the session's executor by the pump.
   void on_tick(const std::shared_ptr<const Snapshot>& snap, const std::shared_ptr<const std::vector<LiveEvent>>& events) {
-    if (!open_) return;
+    if (!open_ || closing_) return;
     const std::int64_t now = steady_ms();
     if (events_sub_.on) {
       for (const LiveEvent& e : *events) {
@@ -333,6 +337,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
   // Never-dropped messages; a client that cannot take them is closed (1008).
   bool push_reliable(json m) {
+    if (closing_) return false;
     if (reliable_.size() >= server_->options.ws_event_queue) {
       server_->slow_clients_closed++;
       reliable_.clear();
@@ -457,6 +462,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       ApiResponse r = problem_response(413, "Content Too Large",
                                        "the body exceeds " + std::to_string(server_->options.body_limit) + " bytes");
       keep_alive_ = false;
+      linger_ = true;  // the client is still sending the body: read it away so it sees the 413
       return send(r, 11, false);
     }
     if (ec) return close();
@@ -554,8 +560,28 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   void after_response() {
+    if (linger_ && !server_->stopping) return lingering_close();
     if (!keep_alive_ || server_->stopping) return close();
     do_read();
+  }
+
+  // Lingering close (as web servers do after an early error response): stop sending, then read
+  // and discard what the client still sends (at most 4 MiB or 5 s), so that its write does not
+  // fail with a reset before it has read the response.
+  void lingering_close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    stream_.expires_after(std::chrono::seconds(5));
+    drain_.resize(64 * 1024);
+    drain_some();
+  }
+
+  void drain_some() {
+    stream_.async_read_some(net::buffer(drain_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->drained_ += n;
+      if (ec || self->drained_ > 4 * 1024 * 1024) return self->close();
+      self->drain_some();
+    });
   }
 
   // Chunked transfer: the header, then one chunk per ChunkSource call, then the last chunk.
@@ -617,6 +643,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   bool keep_alive_ = true;
+  bool linger_ = false;
+  std::vector<char> drain_;
+  std::size_t drained_ = 0;
   ChunkSource source_;
   std::string chunk_;
   std::optional<http::response<http::empty_body>> stream_res_;

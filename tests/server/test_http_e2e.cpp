@@ -15,6 +15,7 @@
 #include <fstream>
 #include <thread>
 
+#include "server/http_server.hpp"
 #include "server/serve_command.hpp"
 #include "tests/server/server_test_env.hpp"
 
@@ -434,6 +435,67 @@ TEST(ServeProcess, KillNineDuringARunIsRecoveredAsAbortedOnNextStart) {
   EXPECT_EQ(again.wait_exit(3000ms, &took), 0);
   std::error_code ec;
   std::filesystem::remove_all(dir, ec);
+}
+
+}  // namespace
+}  // namespace agv
+
+namespace agv {
+namespace {
+
+// A client that never reads (tiny socket buffers on both ends, so the server's write to it stalls
+// at once) loses telemetry frames and is closed when its event queue fills, while a normal client
+// on the same server keeps receiving every update at its rate.
+TEST(HttpE2E, SlowWebSocketClientDoesNotDisturbANormalOne) {
+  test::ApiEnv env(4.0);  // 4 × real time: the mission's events arrive within a few seconds
+  HttpServerOptions o;
+  o.host = "127.0.0.1";
+  o.port = 0;
+  o.token = kTok;
+  o.session_id = "slowtest";
+  o.ws_event_queue = 4;
+  o.ws_send_buffer_bytes = 4096;
+  HttpServer server(o, *env.api, *env.runs);
+  std::string err;
+  ASSERT_TRUE(server.start(&err)) << err;
+
+  net::io_context slow_ioc;
+  websocket::stream<tcp::socket> slow(slow_ioc);
+  slow.next_layer().open(tcp::v4());
+  slow.next_layer().set_option(net::socket_base::receive_buffer_size(1024));
+  slow.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server.port()));
+  slow.handshake("127.0.0.1", "/api/v1/stream");
+  for (const char* t : {R"({"type":"subscribe","topic":"grid","max_rate_hz":50})",
+                        R"({"type":"subscribe","topic":"vehicles","max_rate_hz":50})",
+                        R"({"type":"subscribe","topic":"events"})"})
+    slow.write(net::buffer(std::string(t)));
+
+  WsClient normal(server.port());
+  EXPECT_EQ(normal.read()["type"], "hello");
+  normal.send(R"({"type":"subscribe","topic":"vehicles","max_rate_hz":20})");
+  ASSERT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", test::smallest_mission()}}.dump()).status, 202);
+
+  // The normal client: 40 updates at ≤ 20 Hz take ≥ 2 s of wall time, with increasing seq.
+  const auto t0 = std::chrono::steady_clock::now();
+  std::int64_t last_seq = 0;
+  int updates = 0;
+  for (int i = 0; i < 400 && updates < 40; ++i) {
+    json m = normal.read();
+    EXPECT_GT(m["seq"].get<std::int64_t>(), last_seq);
+    last_seq = m["seq"];
+    updates += m["type"] == "update" ? 1 : 0;
+  }
+  EXPECT_EQ(updates, 40);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 6s);  // 40 at 20 Hz ≈ 2 s: not held up
+  // The slow one lost telemetry, and was closed once more events waited than its queue holds.
+  const auto end = std::chrono::steady_clock::now() + 10s;
+  while (server.stats().slow_clients_closed == 0 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(20ms);
+  const HttpServerStats st = server.stats();
+  EXPECT_GT(st.telemetry_dropped, 0U);
+  EXPECT_EQ(st.slow_clients_closed, 1U);
+  EXPECT_EQ(normal.read()["seq"].get<std::int64_t>(), last_seq + 1);  // the normal one is still open
+  server.shutdown();
 }
 
 }  // namespace
