@@ -186,7 +186,7 @@ test('the run appears in the runs list', async () => {
 test('its replay plays and the paper plots draw real data', async () => {
   await page.click(`#runs-table tr[data-id="${runId}"] td:nth-child(3)`);
   await page.waitForFunction(() => Number((document.querySelector('canvas[data-plot="trajectories"]') || {}).dataset?.points) > 0);
-  const plots = await page.evaluate(() => [...document.querySelectorAll('canvas[data-plot]')].map((c) => {
+  const plots = await page.evaluate(() => [...document.querySelectorAll('#plots canvas[data-plot]')].map((c) => {
     const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
     let coloured = 0;  // pixels of a series colour (saturated), not the grey axes or text
     for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 80) coloured++;
@@ -220,6 +220,30 @@ test('its replay plays and the paper plots draw real data', async () => {
   await shot('07-replay');
 });
 
+test('run again re-simulates the same run, and compare overlays the two', async () => {
+  await page.click('#rerun-btn');
+  await page.waitForSelector('body[data-conn="live"] #view-live:not([hidden])');
+  const again = await waitFor(async () => {
+    const r = await rest(server, 'GET', '/runs?page_size=1');
+    const x = r.body.runs[0];
+    return x && x.id !== runId && ['succeeded', 'failed', 'canceled', 'aborted'].includes(x.status) && x;
+  }, 30000, 'the rerun to end');
+  assert.equal(again.rerun_of, runId);
+  assert.equal(again.status, 'succeeded');
+  const first = (await rest(server, 'GET', `/runs/${runId}`)).body;
+  assert.equal(again.state_hash, first.state_hash, 'a rerun reproduces the state hash');
+  // The live plots followed the rerun while it was active.
+  assert.ok(await page.evaluate(() => Number(document.querySelector('canvas[data-plot="live-speeds"]').dataset.points) > 20));
+  await shot('08-live-after-rerun');
+  await page.goto(`${server.url}/#/run/${again.id}`);
+  await page.waitForFunction(() => Number(document.querySelector('canvas[data-plot="trajectories"]')?.dataset.points) > 0);
+  const alone = Number(await page.getAttribute('canvas[data-plot="trajectories"]', 'data-points'));
+  await page.waitForSelector(`#compare-sel option[value="${runId}"]`, { state: 'attached' });
+  await page.selectOption('#compare-sel', runId);
+  await page.waitForFunction((n) => Number(document.querySelector('canvas[data-plot="trajectories"]').dataset.points) === 2 * n, alone);
+  await shot('09-compare');
+});
+
 test('an invalid mission shows the server error at the right field', async () => {
   await page.click('nav a[data-nav="live"]');
   await page.fill('#f-speed', '5');
@@ -232,7 +256,7 @@ test('an invalid mission shows the server error at the right field', async () =>
   assert.ok(k1Err.length > 0, 'k1 error shown at the k1 field');
   assert.equal(await page.textContent('[data-pointer="/mission/leader"] > .err'), '', 'no error at an unrelated field');
   await page.locator('[data-pointer="/mission/speed_mps"]').scrollIntoViewIfNeeded();
-  await shot('08-invalid');
+  await shot('10-invalid');
   await page.fill('#f-speed', '0.6');
   await page.fill('[data-pointer="/mission/params/smc/k1"] input', '2');
 });
@@ -244,14 +268,14 @@ test('the page reconnects after a server restart and notices the new session', a
   assert.equal(await stopServer(server), 0);
   await page.waitForSelector('body[data-conn="down"]');
   await page.waitForFunction(() => document.querySelector('#veh-table tbody tr.lost'));
-  await shot('09-offline');
+  await shot('11-offline');
   server = await startServer({ port });
   await page.waitForFunction((old) => document.body.dataset.sessionId && document.body.dataset.sessionId !== old
     && document.body.dataset.conn === 'live', oldSession, { timeout: 15000 });
   await page.waitForSelector('#notice:not([hidden])');
   await page.waitForFunction(() => document.querySelectorAll('#veh-table tbody tr').length === 3 && !document.querySelector('#veh-table tbody tr.lost'));
   assert.equal(await page.evaluate(() => window.__agv.restarts), 1);
-  await shot('10-reconnected');
+  await shot('12-reconnected');
   // Only expected errors: the 401/422 answers and the socket failing while the server was down.
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)|WebSocket connection .* failed|ERR_CONNECTION_REFUSED/.test(e));
   assert.deepEqual(unexpected, []);
@@ -291,7 +315,7 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
     }
   }));
   console.log('100 vehicles from the server:', JSON.stringify(m));
-  await p2.screenshot({ path: path.join(ART, '11-hundred-vehicles.png') });
+  await p2.screenshot({ path: path.join(ART, '13-hundred-vehicles.png') });
   await rest(big, 'POST', `/runs/${r.body.id}/cancellation`);  // the page alone for the next measurement
   // The simulator may step 100 vehicles slower than 20 Hz on this machine; so also feed the view
   // exactly 20 Hz of 100-vehicle updates (the server's own last frame, moved a little each time).

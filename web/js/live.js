@@ -1,9 +1,10 @@
 // The live view: map with vehicles, trails, formation links and slots; the vehicle list; the VFH+
 // polar panel; the dispatch form (waypoints clicked on the map, server errors at their fields).
 import { MapView } from './map.js';
+import { Plot } from './plot.js';
 import { drawVfh } from './vfh.js';
 import { get, post, ApiError } from './api.js';
-import { el, fmt, formationSlots, slotsInWorld, topologyEdges } from './util.js';
+import { el, fmt, formationSlots, slotsInWorld, topologyEdges, SERIES_COLORS } from './util.js';
 
 const $ = (id) => document.getElementById(id);
 const TRAIL_MAX = 400;
@@ -31,6 +32,39 @@ export class LiveView {
     $('fit-live').addEventListener('click', () => this.map.fit());
     $('veh-table').addEventListener('click', (e) => { const tr = e.target.closest('tr[data-id]'); if (tr) this.select(tr.dataset.id); });
     this.initForm();
+    const body = $('live-plots-body');
+    this.livePlots = {
+      dist: new Plot(body, { title: 'Leader–follower distance', yLabel: 'd [m]', id: 'live-distance' }),
+      speed: new Plot(body, { title: 'Speeds', yLabel: 'v [m/s]', id: 'live-speeds' }),
+    };
+    this.history = null;
+  }
+
+  // Rolling last 60 s of the active run for the live plots (first 8 vehicles).
+  record(d) {
+    if (!d.run_id) return;
+    if (!this.history || this.history.runId !== d.run_id) this.history = { runId: d.run_id, t: [], v: new Map(), dist: new Map() };
+    const h = this.history;
+    if (h.t.length && d.sim_time_s <= h.t[h.t.length - 1]) return;
+    h.t.push(d.sim_time_s);
+    const vs = d.vehicles.slice(0, 8), leader = d.vehicles.find((v) => v.role === 'leader');
+    for (const v of vs) {
+      if (!h.v.has(v.id)) { h.v.set(v.id, new Array(h.t.length - 1).fill(NaN)); h.dist.set(v.id, new Array(h.t.length - 1).fill(NaN)); }
+      h.v.get(v.id).push(v.velocity.v_mps);
+      h.dist.get(v.id).push(leader && v !== leader ? Math.hypot(v.pose.x_m - leader.pose.x_m, v.pose.y_m - leader.pose.y_m) : NaN);
+    }
+    for (const id of h.v.keys()) if (h.v.get(id).length < h.t.length) { h.v.get(id).push(NaN); h.dist.get(id).push(NaN); }
+    while (h.t.length > 2 && h.t[h.t.length - 1] - h.t[0] > 60) { h.t.shift(); for (const a of [...h.v.values(), ...h.dist.values()]) a.shift(); }
+  }
+
+  drawLivePlots() {
+    const h = this.history;
+    if (!h) return;
+    $('live-plots-sub').textContent = `${h.runId} · last 60 s`;
+    const ids = [...h.v.keys()];
+    const mk = (m) => ids.map((id, i) => ({ name: id.toUpperCase(), color: SERIES_COLORS[i % SERIES_COLORS.length], xs: h.t, ys: m.get(id) }));
+    this.livePlots.dist.setSeries(mk(h.dist).filter((s) => s.ys.some((y) => isFinite(y))));
+    this.livePlots.speed.setSeries(mk(h.v));
   }
 
   shown() { this.map._resize(); }
@@ -93,7 +127,8 @@ export class LiveView {
     if (!this.selected && d.vehicles.length) this.select(d.vehicles[0].id);
     this.updateScene();
     const now = performance.now();
-    if (now - this.lastTable > 250) { this.lastTable = now; this.renderTable(false); }
+    this.record(d);
+    if (now - this.lastTable > 250) { this.lastTable = now; this.renderTable(false); this.drawLivePlots(); }
   }
 
   onEvent(e) {
