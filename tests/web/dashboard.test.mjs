@@ -158,9 +158,9 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   const ok = await page.waitForSelector('#dispatch-ok:not([hidden]) a');
   runId = await ok.textContent();
   assert.match(runId, /^r-/);
-  const before = (await vehiclePixels('live')).find((v) => v.role === 'leader');
+  const before = (await vehiclePixels('live')).find((v) => v.id === 'agv1');
   await page.waitForFunction(() => { const v = window.__agv.live.vehicles.get('agv1'); return v && v.pose.x_m > 1.5; });
-  const moving = (await vehiclePixels('live')).find((v) => v.role === 'leader');
+  const moving = (await vehiclePixels('live')).find((v) => v.id === 'agv1');
   assert.ok(moving.x - before.x > 1, `the leader moved on the live map: x ${before.x} -> ${moving.x}`);
   assert.ok(moving.pixels >= 15, `the moving leader is drawn (${moving.pixels} px)`);
   await shot('03-running');
@@ -261,6 +261,35 @@ test('an invalid mission shows the server error at the right field', async () =>
   await page.fill('[data-pointer="/mission/params/smc/k1"] input', '2');
 });
 
+test('save a mission, load it back, dispatch it and cancel it; filter the runs list by status', async () => {
+  await page.click('#wp-edit');
+  await clickWorld('#live-map', 20, 0);
+  await page.click('#wp-edit');
+  await page.click('#save-btn');
+  await page.waitForSelector('#dispatch-ok:not([hidden])');
+  assert.match(await page.textContent('#dispatch-ok'), /Saved mission/);
+  const saved = await rest(server, 'GET', '/missions');
+  assert.equal(saved.body.missions.length, 1);
+  assert.equal(saved.body.missions[0].definition.waypoints.length, 3);
+  await page.click('#wp-clear');
+  await page.selectOption('#saved-missions', saved.body.missions[0].id);
+  await page.waitForFunction(() => document.querySelectorAll('#wp-list li[data-pointer]').length === 3);
+  await page.click('#dispatch-btn');
+  const id = await (await page.waitForSelector('#dispatch-ok:not([hidden]) a')).textContent();
+  await page.waitForSelector('#cancel-btn:not([hidden])');
+  await page.click('#cancel-btn');
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'canceled', 10000, 'the run to be canceled');
+  await page.click('nav a[data-nav="runs"]');
+  await page.selectOption('#runs-status', 'canceled');
+  await page.waitForFunction((id) => {
+    const rows = [...document.querySelectorAll('#runs-table tbody tr')];
+    return rows.length === 1 && rows[0].dataset.id === id;
+  }, id);
+  await shot('11-runs-canceled');
+  await page.selectOption('#runs-status', '');
+  await page.click('nav a[data-nav="live"]');
+});
+
 test('the page reconnects after a server restart and notices the new session', async () => {
   const oldSession = await page.evaluate(() => document.body.dataset.sessionId);
   assert.ok(oldSession);
@@ -268,14 +297,14 @@ test('the page reconnects after a server restart and notices the new session', a
   assert.equal(await stopServer(server), 0);
   await page.waitForSelector('body[data-conn="down"]');
   await page.waitForFunction(() => document.querySelector('#veh-table tbody tr.lost'));
-  await shot('11-offline');
+  await shot('12-offline');
   server = await startServer({ port });
   await page.waitForFunction((old) => document.body.dataset.sessionId && document.body.dataset.sessionId !== old
     && document.body.dataset.conn === 'live', oldSession, { timeout: 15000 });
   await page.waitForSelector('#notice:not([hidden])');
   await page.waitForFunction(() => document.querySelectorAll('#veh-table tbody tr').length === 3 && !document.querySelector('#veh-table tbody tr.lost'));
   assert.equal(await page.evaluate(() => window.__agv.restarts), 1);
-  await shot('12-reconnected');
+  await shot('13-reconnected');
   // Only expected errors: the 401/422 answers and the socket failing while the server was down.
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)|WebSocket connection .* failed|ERR_CONNECTION_REFUSED/.test(e));
   assert.deepEqual(unexpected, []);
@@ -315,7 +344,7 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
     }
   }));
   console.log('100 vehicles from the server:', JSON.stringify(m));
-  await p2.screenshot({ path: path.join(ART, '13-hundred-vehicles.png') });
+  await p2.screenshot({ path: path.join(ART, '14-hundred-vehicles.png') });
   await rest(big, 'POST', `/runs/${r.body.id}/cancellation`);  // the page alone for the next measurement
   // The simulator may step 100 vehicles slower than 20 Hz on this machine; so also feed the view
   // exactly 20 Hz of 100-vehicle updates (the server's own last frame, moved a little each time).
