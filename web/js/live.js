@@ -4,7 +4,7 @@ import { MapView } from './map.js';
 import { Plot } from './plot.js';
 import { drawVfh } from './vfh.js';
 import { get, post, ApiError } from './api.js';
-import { el, fmt, formationSlots, slotsInWorld, topologyEdges, SERIES_COLORS } from './util.js';
+import { el, fmt, formationSlots, slotsInWorld, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 const $ = (id) => document.getElementById(id);
 const TRAIL_MAX = 400;
@@ -105,6 +105,7 @@ export class LiveView {
       }).catch(() => {});
     }
     this.runStatus = d.run_status;
+    this.simTime = d.sim_time_s;
     if (this.app.firstVehiclesMs == null && d.vehicles.length) this.app.firstVehiclesMs = performance.now();
     const seen = new Set();
     for (const v of d.vehicles) {
@@ -183,6 +184,8 @@ export class LiveView {
         lastSeen: v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : null });
     const sc = this.map.scene;
     sc.vehicles = vs; sc.trails = this.trails; sc.selected = this.selected;
+    const w = this.map.world;
+    if (w) for (const o of w.dynamic_obstacles || []) o.now = dynamicPosition(o, this.runId ? this.simTime : 0);
     const vfhOk = this.vfh && this.vfh.vehicle_id === this.selected;
     sc.steering = vfhOk ? this.vfh.steering_rad : null;
     sc.target = vfhOk ? this.vfh.target_rad : null;

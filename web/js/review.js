@@ -4,7 +4,7 @@
 import { MapView } from './map.js';
 import { Plot } from './plot.js';
 import { get, post, ApiError } from './api.js';
-import { el, fmt, fmtDuration, fmtTime, lowerIndex, topologyEdges, SERIES_COLORS } from './util.js';
+import { el, fmt, fmtDuration, fmtTime, lowerIndex, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 const $ = (id) => document.getElementById(id);
 const MAX_SERIES = 8;
@@ -222,6 +222,8 @@ export class RunPage {
       if (g.role === 'follower' && isFinite(g.slot_x_m[i])) slots.push({ x: g.slot_x_m[i], y: g.slot_y_m[i] });
       if (g.id === this.selected) { steering = isFinite(g.vfh_steering_rad[i]) ? g.vfh_steering_rad[i] : null; target = g.vfh_target_rad[i]; }
     }
+    const w = this.map.world;
+    if (w) for (const o of w.dynamic_obstacles || []) o.now = dynamicPosition(o, t);
     const sc = this.map.scene;
     Object.assign(sc, { vehicles: vs, trails, slots, selected: this.selected, steering, target,
       links: this.mission ? topologyEdges(this.mission) : [] });

@@ -94,3 +94,28 @@ export function lowerIndex(xs, x) {
   while (lo < hi) { const mid = (lo + hi + 1) >> 1; if (xs[mid] <= x) lo = mid; else hi = mid - 1; }
   return lo;
 }
+
+/// Where a moving obstacle is at time t: sim/world.cpp's DynamicObstacle::position_at (constant
+/// speed along the polyline from start_time_s; loop adds the closing segment, else ping-pong).
+export function dynamicPosition(o, t) {
+  const path = o.path || [];
+  if (!path.length) return null;
+  const start = path[0];
+  const speed = o.speed_mps ?? 0.5, t0 = o.start_time_s ?? 0;
+  if (path.length === 1 || !(speed > 0) || !(t > t0)) return start;
+  const segs = o.loop ? path.length : path.length - 1;
+  const end = (k) => path[(k + 1) % path.length];
+  let length = 0;
+  for (let k = 0; k < segs; k++) length += Math.hypot(end(k)[0] - path[k][0], end(k)[1] - path[k][1]);
+  if (!(length > 0)) return start;
+  let s = speed * (t - t0);
+  if (o.loop) s %= length;
+  else { s %= 2 * length; if (s > length) s = 2 * length - s; }
+  for (let k = 0; k < segs; k++) {
+    const a = path[k], b = end(k), len = Math.hypot(b[0] - a[0], b[1] - a[1]);
+    if (len === 0) continue;
+    if (s <= len) return [a[0] + (s / len) * (b[0] - a[0]), a[1] + (s / len) * (b[1] - a[1])];
+    s -= len;
+  }
+  return o.loop ? start : path[path.length - 1];
+}
