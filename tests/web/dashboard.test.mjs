@@ -130,7 +130,12 @@ test('the page loads with no console errors and draws the vehicles on the live m
   assert.deepEqual(consoleErrors, []);
   assert.deepEqual(pageErrors, []);
   const inPage = await page.evaluate(() => window.__agv.firstVehiclesMs);
-  console.log(`first load: vehicles received ${inPage.toFixed(0)} ms after navigation start; test saw them drawn after ${firstLoadMs} ms`);
+  await page.reload();
+  await page.waitForFunction(() => window.__agv.firstVehiclesMs != null && window.__agv.live.map.frameCount > 0);
+  const warm = await page.evaluate(() => window.__agv.firstVehiclesMs);
+  console.log(`first load: vehicles received ${inPage.toFixed(0)} ms after navigation start (fresh profile), ${warm.toFixed(0)} ms on a reload; the test saw them drawn after ${firstLoadMs} ms`);
+  await page.waitForSelector('body[data-conn="live"]');
+  await page.waitForFunction(() => window.__agv.live.map.world && window.__agv.live.map.scene.vehicles.length === 3);
   await shot('01-live');
 });
 
