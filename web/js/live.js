@@ -60,6 +60,7 @@ export class LiveView {
   drawLivePlots() {
     const h = this.history;
     if (!h) return;
+    $('live-plots').hidden = false;
     $('live-plots-sub').textContent = `${h.runId} · last 60 s`;
     const ids = [...h.v.keys()];
     const mk = (m) => ids.map((id, i) => ({ name: id.toUpperCase(), color: SERIES_COLORS[i % SERIES_COLORS.length], xs: h.t, ys: m.get(id) }));
@@ -86,7 +87,10 @@ export class LiveView {
 
   async onReconnected(restarted) {
     this.connected = true;
-    if (restarted) { this.trails.clear(); this.runId = null; this.runMission = null; }
+    if (restarted) {  // nothing of the old session's live state is valid any more
+      this.trails.clear(); this.runId = null; this.runMission = null; this.history = null;
+      $('live-plots').hidden = true; $('dispatch-ok').hidden = true;
+    }
     await this.loadScenarios();
   }
 

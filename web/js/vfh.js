@@ -17,7 +17,7 @@ export function drawVfh(canvas, data, heading) {
   }
   const polar = data && data.polar || [];
   const n = polar.length;
-  if (!n) { ctx.fillText(data ? 'no histogram (vehicle idle)' : 'select a vehicle', cx, cy); return; }
+  if (!n) { ctx.textAlign = 'right'; ctx.textBaseline = 'top'; ctx.fillText(data ? 'no histogram (vehicle idle)' : 'select a vehicle', W - 4, 4); return; }
   const max = Math.max(1e-9, ...polar), w = 2 * Math.PI / n;
   // Sector k covers [k·w, (k+1)·w) counter-clockwise from +x (world frame).
   for (let k = 0; k < n; k++) {
