@@ -155,6 +155,7 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   assert.ok(Math.abs(wps[0][0] - 3) < 0.1 && Math.abs(wps[0][1] - 0.5) < 0.1, `first waypoint at (3, 0.5): ${wps[0]}`);
   assert.ok(Math.abs(wps[1][0] - 6) < 0.1 && Math.abs(wps[1][1] - 1) < 0.1, `second waypoint at (6, 1): ${wps[1]}`);
   await shot('02-waypoints');
+  const before = (await vehiclePixels('live')).find((v) => v.id === 'agv1');
   // No token yet: the server answers 401 and the dashboard asks for it once, then retries.
   await page.click('#dispatch-btn');
   await page.waitForSelector('#token-dialog[open]');
@@ -163,7 +164,6 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   const ok = await page.waitForSelector('#dispatch-ok:not([hidden]) a');
   runId = await ok.textContent();
   assert.match(runId, /^r-/);
-  const before = (await vehiclePixels('live')).find((v) => v.id === 'agv1');
   await page.waitForFunction(() => { const v = window.__agv.live.vehicles.get('agv1'); return v && v.pose.x_m > 1.5; });
   const moving = (await vehiclePixels('live')).find((v) => v.id === 'agv1');
   assert.ok(moving.x - before.x > 1, `the leader moved on the live map: x ${before.x} -> ${moving.x}`);
@@ -184,7 +184,8 @@ test('the run appears in the runs list', async () => {
   await page.waitForSelector(`#runs-table tr[data-id="${runId}"][data-status="succeeded"]`);
   const cells = await page.$$eval(`#runs-table tr[data-id="${runId}"] td`, (tds) => tds.map((t) => t.textContent));
   assert.equal(cells[2], 'paper');
-  assert.equal(cells[5], '0', 'no collisions');
+  assert.match(cells[5], /^\d+\.\d s$/, 'sim time shown');
+  assert.equal(cells[6], '0', 'no collisions');
   await shot('05-runs');
 });
 

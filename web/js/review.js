@@ -40,6 +40,7 @@ export class RunsList {
         el('td', { text: scenarioOf(r) }),
         el('td', { class: 'mono', text: fmtTime(r.started_at_ms || r.created_at_ms) }),
         el('td', { class: 'num', text: fmtDuration(durationMs(r)) }),
+        el('td', { class: 'num', text: s.sim_time_s != null ? `${fmt(s.sim_time_s, 1)} s` : '—' }),
         el('td', { class: 'num', text: s.collisions != null ? String(s.collisions) : '—' }),
         el('td', { class: 'num', text: fmt(s.min_inter_agv_distance_m, 2) }),
         el('td', { class: 'num', text: fmt(s.min_obstacle_clearance_m, 2) }),
