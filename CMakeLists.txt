@@ -65,3 +65,15 @@ if(AGV_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# libFuzzer targets (clang only): cmake -DAGV_FUZZ=ON -DAGV_BUILD_TESTS=OFF with CXX=clang++.
+# The codec is built straight from its source so the fuzzer needs none of the other libraries'
+# link dependencies instrumented.
+if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
+  add_executable(mavlink_fuzz fuzz/mavlink_fuzz.cpp server/mavlink.cpp)
+  target_include_directories(mavlink_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(mavlink_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+    -fno-sanitize-recover=undefined)
+  target_link_options(mavlink_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(mavlink_fuzz PRIVATE agv_warnings)
+endif()

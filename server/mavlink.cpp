@@ -1,0 +1,429 @@
+#include "server/mavlink.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <type_traits>
+
+namespace agv::mavlink {
+
+std::uint16_t crc16_mcrf4xx(std::span<const std::uint8_t> bytes, std::uint16_t crc) {
+  for (const std::uint8_t b : bytes) crc = crc_accumulate(b, crc);
+  return crc;
+}
+
+namespace {
+
+// §1.6 table, sorted by id for the lookup below.
+constexpr std::array<MessageInfo, 11> kMessages{{
+    {msgid::kHeartbeat, 50, 9, 9, "HEARTBEAT"},
+    {msgid::kSysStatus, 124, 31, 43, "SYS_STATUS"},
+    {msgid::kAttitude, 39, 28, 28, "ATTITUDE"},
+    {msgid::kLocalPositionNed, 185, 28, 28, "LOCAL_POSITION_NED"},
+    {msgid::kGlobalPositionInt, 104, 28, 28, "GLOBAL_POSITION_INT"},
+    {msgid::kManualControl, 243, 11, 30, "MANUAL_CONTROL"},
+    {msgid::kCommandLong, 152, 33, 33, "COMMAND_LONG"},
+    {msgid::kCommandAck, 143, 3, 10, "COMMAND_ACK"},
+    {msgid::kSetPositionTargetLocalNed, 143, 53, 53, "SET_POSITION_TARGET_LOCAL_NED"},
+    {msgid::kPositionTargetLocalNed, 140, 51, 51, "POSITION_TARGET_LOCAL_NED"},
+    {msgid::kOdometry, 91, 230, 233, "ODOMETRY"},
+}};
+
+// Little-endian field access at a running offset. One field list per message (in wire order)
+// serves both directions, so encoder and decoder cannot disagree on an offset.
+class Writer {
+ public:
+  explicit Writer(std::uint8_t* buf) : buf_(buf) {}
+  template <class T>
+  void operator()(const T& v) {
+    if constexpr (std::is_same_v<T, float>) {
+      put(std::bit_cast<std::uint32_t>(v), 4);
+    } else if constexpr (std::is_integral_v<T>) {
+      put(static_cast<std::uint64_t>(static_cast<std::make_unsigned_t<T>>(v)), sizeof(T));
+    } else {
+      for (const auto& e : v) (*this)(e);  // std::array
+    }
+  }
+  [[nodiscard]] std::size_t offset() const { return off_; }
+
+ private:
+  void put(std::uint64_t v, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) buf_[off_++] = static_cast<std::uint8_t>(v >> (8 * i));
+  }
+  std::uint8_t* buf_;
+  std::size_t off_ = 0;
+};
+
+class Reader {
+ public:
+  explicit Reader(const std::uint8_t* buf) : buf_(buf) {}
+  template <class T>
+  void operator()(T& v) {
+    if constexpr (std::is_same_v<T, float>) {
+      v = std::bit_cast<float>(static_cast<std::uint32_t>(get(4)));
+    } else if constexpr (std::is_integral_v<T>) {
+      v = static_cast<T>(static_cast<std::make_unsigned_t<T>>(get(sizeof(T))));
+    } else {
+      for (auto& e : v) (*this)(e);
+    }
+  }
+  [[nodiscard]] std::size_t offset() const { return off_; }
+
+ private:
+  std::uint64_t get(std::size_t n) {
+    std::uint64_t v = 0;
+    for (std::size_t i = 0; i < n; ++i) v |= static_cast<std::uint64_t>(buf_[off_++]) << (8 * i);
+    return v;
+  }
+  const std::uint8_t* buf_;
+  std::size_t off_ = 0;
+};
+
+// Field lists in wire order (§1.6); M is the message, possibly const.
+template <class IO, class M>
+void fields(IO& io, M& m) {
+  using T = std::remove_const_t<M>;
+  if constexpr (std::is_same_v<T, Heartbeat>) {
+    io(m.custom_mode); io(m.type); io(m.autopilot); io(m.base_mode); io(m.system_status);
+    io(m.mavlink_version);
+  } else if constexpr (std::is_same_v<T, SysStatus>) {
+    io(m.onboard_control_sensors_present); io(m.onboard_control_sensors_enabled);
+    io(m.onboard_control_sensors_health); io(m.load); io(m.voltage_battery);
+    io(m.current_battery); io(m.drop_rate_comm); io(m.errors_comm); io(m.errors_count);
+    io(m.battery_remaining);
+    io(m.onboard_control_sensors_present_extended);
+    io(m.onboard_control_sensors_enabled_extended);
+    io(m.onboard_control_sensors_health_extended);
+  } else if constexpr (std::is_same_v<T, Attitude>) {
+    io(m.time_boot_ms); io(m.roll); io(m.pitch); io(m.yaw); io(m.rollspeed); io(m.pitchspeed);
+    io(m.yawspeed);
+  } else if constexpr (std::is_same_v<T, LocalPositionNed>) {
+    io(m.time_boot_ms); io(m.x); io(m.y); io(m.z); io(m.vx); io(m.vy); io(m.vz);
+  } else if constexpr (std::is_same_v<T, CommandLong>) {
+    io(m.param); io(m.command); io(m.target_system); io(m.target_component);
+    io(m.confirmation);
+  } else if constexpr (std::is_same_v<T, CommandAck>) {
+    io(m.command); io(m.result); io(m.progress); io(m.result_param2); io(m.target_system);
+    io(m.target_component);
+  } else if constexpr (std::is_same_v<T, SetPositionTargetLocalNed>) {
+    io(m.time_boot_ms); io(m.x); io(m.y); io(m.z); io(m.vx); io(m.vy); io(m.vz); io(m.afx);
+    io(m.afy); io(m.afz); io(m.yaw); io(m.yaw_rate); io(m.type_mask); io(m.target_system);
+    io(m.target_component); io(m.coordinate_frame);
+  } else if constexpr (std::is_same_v<T, Odometry>) {
+    io(m.time_usec); io(m.x); io(m.y); io(m.z); io(m.q); io(m.vx); io(m.vy); io(m.vz);
+    io(m.rollspeed); io(m.pitchspeed); io(m.yawspeed); io(m.pose_covariance);
+    io(m.velocity_covariance); io(m.frame_id); io(m.child_frame_id); io(m.reset_counter);
+    io(m.estimator_type); io(m.quality);
+  }
+}
+
+template <class T>
+Message decode_as(const std::uint8_t* zero_filled) {
+  T m{};
+  Reader r(zero_filled);
+  fields(r, m);
+  return m;
+}
+
+}  // namespace
+
+const MessageInfo* find_message_info(std::uint32_t id) {
+  // Eleven entries: a linear scan is as fast as anything cleverer and branch-predicts well.
+  for (const auto& info : kMessages) {
+    if (info.id == id) return &info;
+  }
+  return nullptr;
+}
+
+std::uint32_t message_id(const Message& msg) {
+  return std::visit(
+      [](const auto& m) -> std::uint32_t {
+        using T = std::decay_t<decltype(m)>;
+        if constexpr (std::is_same_v<T, Heartbeat>) return msgid::kHeartbeat;
+        else if constexpr (std::is_same_v<T, SysStatus>) return msgid::kSysStatus;
+        else if constexpr (std::is_same_v<T, Attitude>) return msgid::kAttitude;
+        else if constexpr (std::is_same_v<T, LocalPositionNed>) return msgid::kLocalPositionNed;
+        else if constexpr (std::is_same_v<T, CommandLong>) return msgid::kCommandLong;
+        else if constexpr (std::is_same_v<T, CommandAck>) return msgid::kCommandAck;
+        else if constexpr (std::is_same_v<T, SetPositionTargetLocalNed>)
+          return msgid::kSetPositionTargetLocalNed;
+        else if constexpr (std::is_same_v<T, Odometry>) return msgid::kOdometry;
+        else return m.msgid;
+      },
+      msg);
+}
+
+std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uint8_t> payload) {
+  const MessageInfo* info = find_message_info(id);
+  if (info == nullptr) return std::nullopt;
+  if (id != msgid::kHeartbeat && id != msgid::kSysStatus && id != msgid::kAttitude &&
+      id != msgid::kLocalPositionNed && id != msgid::kCommandLong && id != msgid::kCommandAck &&
+      id != msgid::kSetPositionTargetLocalNed && id != msgid::kOdometry) {
+    RawMessage raw;
+    raw.msgid = id;
+    raw.len = static_cast<std::uint8_t>(std::min(payload.size(), kMaxPayloadLen));
+    if (raw.len > 0) std::memcpy(raw.payload.data(), payload.data(), raw.len);
+    return raw;
+  }
+  // Receiver rule 2/3 (§1.4): zero-fill up to LEN, ignore bytes beyond it.
+  std::array<std::uint8_t, kMaxPayloadLen> buf;
+  const std::size_t n = std::min<std::size_t>(payload.size(), info->len);
+  if (n > 0) std::memcpy(buf.data(), payload.data(), n);
+  std::memset(buf.data() + n, 0, info->len - n);
+  switch (id) {
+    case msgid::kHeartbeat: return decode_as<Heartbeat>(buf.data());
+    case msgid::kSysStatus: return decode_as<SysStatus>(buf.data());
+    case msgid::kAttitude: return decode_as<Attitude>(buf.data());
+    case msgid::kLocalPositionNed: return decode_as<LocalPositionNed>(buf.data());
+    case msgid::kCommandLong: return decode_as<CommandLong>(buf.data());
+    case msgid::kCommandAck: return decode_as<CommandAck>(buf.data());
+    case msgid::kSetPositionTargetLocalNed: return decode_as<SetPositionTargetLocalNed>(buf.data());
+    default: return decode_as<Odometry>(buf.data());
+  }
+}
+
+std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
+                   std::uint8_t seq, std::span<std::uint8_t> out, Version version) {
+  const std::uint32_t id = message_id(msg);
+  const MessageInfo* info = find_message_info(id);
+  if (info == nullptr) return 0;  // RawMessage of an id we cannot checksum
+  if (version == Version::v1 && id > 0xFF) return 0;
+
+  std::array<std::uint8_t, kMaxPayloadLen> payload{};
+  std::size_t len = 0;
+  if (const auto* raw = std::get_if<RawMessage>(&msg)) {
+    len = raw->len;
+    std::memcpy(payload.data(), raw->payload.data(), len);
+  } else {
+    std::visit(
+        [&](const auto& m) {
+          if constexpr (!std::is_same_v<std::decay_t<decltype(m)>, RawMessage>) {
+            Writer w(payload.data());
+            fields(w, m);
+            len = w.offset();
+          }
+        },
+        msg);
+  }
+  if (version == Version::v1) {
+    len = info->min_len;  // v1: base fields only, never truncated (§1.2)
+  } else {
+    while (len > 1 && payload[len - 1] == 0) --len;  // v2 truncation, first byte kept (§1.4)
+  }
+
+  const std::size_t header = version == Version::v2 ? kHeaderLenV2 : kHeaderLenV1;
+  const std::size_t total = header + len + kChecksumLen;
+  if (out.size() < total) return 0;
+  std::size_t i = 0;
+  if (version == Version::v2) {
+    out[i++] = kMagicV2;
+    out[i++] = static_cast<std::uint8_t>(len);
+    out[i++] = 0;  // incompat_flags: unsigned
+    out[i++] = 0;  // compat_flags
+    out[i++] = seq;
+    out[i++] = sysid;
+    out[i++] = compid;
+    out[i++] = static_cast<std::uint8_t>(id);
+    out[i++] = static_cast<std::uint8_t>(id >> 8);
+    out[i++] = static_cast<std::uint8_t>(id >> 16);
+  } else {
+    out[i++] = kMagicV1;
+    out[i++] = static_cast<std::uint8_t>(len);
+    out[i++] = seq;
+    out[i++] = sysid;
+    out[i++] = compid;
+    out[i++] = static_cast<std::uint8_t>(id);
+  }
+  std::memcpy(out.data() + i, payload.data(), len);
+  i += len;
+  // The CRC covers everything after the magic, then CRC_EXTRA (§1.3).
+  std::uint16_t crc = crc16_mcrf4xx(out.subspan(1, i - 1));
+  crc = crc_accumulate(info->crc_extra, crc);
+  out[i++] = static_cast<std::uint8_t>(crc & 0xFF);
+  out[i++] = static_cast<std::uint8_t>(crc >> 8);
+  return i;
+}
+
+std::vector<std::uint8_t> encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
+                                 std::uint8_t seq, Version version) {
+  std::vector<std::uint8_t> out(kMaxFrameLen);
+  out.resize(encode(msg, sysid, compid, seq, std::span<std::uint8_t>(out), version));
+  return out;
+}
+
+std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& pos) {
+  const std::size_t n = d.size();
+  while (pos < n) {
+    const std::uint8_t magic = d[pos];
+    if (magic != kMagicV2 && magic != kMagicV1) {
+      ++stats_.garbage_bytes;
+      ++pos;
+      continue;
+    }
+    const std::size_t start = pos;
+    const std::size_t avail = n - start;
+    // A rejected candidate costs its magic byte as garbage; the scan resumes right after it, so
+    // a real frame hidden behind a false magic is still found.
+    const auto reject = [&](std::uint64_t& counter) {
+      ++counter;
+      ++stats_.garbage_bytes;
+      pos = start + 1;
+    };
+
+    FrameHeader h;
+    std::size_t header_len = 0;
+    std::size_t total = 0;
+    if (magic == kMagicV2) {
+      if (avail < kHeaderLenV2 + kChecksumLen) { reject(stats_.incomplete); continue; }
+      h.version = Version::v2;
+      h.len = d[start + 1];
+      h.incompat_flags = d[start + 2];
+      h.compat_flags = d[start + 3];
+      h.seq = d[start + 4];
+      h.sysid = d[start + 5];
+      h.compid = d[start + 6];
+      h.msgid = static_cast<std::uint32_t>(d[start + 7]) |
+                (static_cast<std::uint32_t>(d[start + 8]) << 8) |
+                (static_cast<std::uint32_t>(d[start + 9]) << 16);
+      if ((h.incompat_flags & ~kIflagSigned) != 0) { reject(stats_.bad_incompat_flags); continue; }
+      header_len = kHeaderLenV2;
+      total = header_len + h.len + kChecksumLen +
+              ((h.incompat_flags & kIflagSigned) != 0 ? kSignatureLen : 0);
+    } else {
+      if (avail < kHeaderLenV1 + kChecksumLen) { reject(stats_.incomplete); continue; }
+      h.version = Version::v1;
+      h.len = d[start + 1];
+      h.seq = d[start + 2];
+      h.sysid = d[start + 3];
+      h.compid = d[start + 4];
+      h.msgid = d[start + 5];
+      header_len = kHeaderLenV1;
+      total = header_len + h.len + kChecksumLen;
+    }
+    if (avail < total) { reject(stats_.incomplete); continue; }
+
+    const MessageInfo* info = find_message_info(h.msgid);
+    if (info == nullptr) {
+      // Rule 4 (§1.4): without CRC_EXTRA the frame cannot be verified. Skip its whole length:
+      // vehicles stream many ids we do not know, and their payload bytes are not garbage.
+      ++stats_.unknown_ids;
+      pos = start + total;
+      continue;
+    }
+    const std::size_t crc_at = start + header_len + h.len;
+    std::uint16_t crc = crc16_mcrf4xx(d.subspan(start + 1, header_len - 1 + h.len));
+    crc = crc_accumulate(info->crc_extra, crc);
+    const auto wire_crc = static_cast<std::uint16_t>(d[crc_at] | (d[crc_at + 1] << 8));
+    if (crc != wire_crc) { reject(stats_.crc_errors); continue; }
+    if ((h.incompat_flags & kIflagSigned) != 0) {
+      // Signature verification is not implemented: a signed frame is skipped, never trusted.
+      ++stats_.signed_skipped;
+      pos = start + total;
+      continue;
+    }
+    pos = start + total;
+    if (h.version == Version::v1 && !config_.accept_v1) {
+      ++stats_.v1_rejected;
+      continue;
+    }
+    auto msg = decode_payload(h.msgid, d.subspan(start + header_len, h.len));
+    ++stats_.frames_ok;
+    if (h.version == Version::v1) ++stats_.v1_frames;
+    if (h.len < info->len) ++stats_.truncated;
+    if (h.len > info->len) ++stats_.extended;
+    track_seq(h);
+    return Frame{h, std::move(*msg)};
+  }
+  return std::nullopt;
+}
+
+std::vector<Frame> Parser::parse_datagram(std::span<const std::uint8_t> datagram) {
+  std::vector<Frame> frames;
+  parse_datagram(datagram, [&](const Frame& f) { frames.push_back(f); });
+  return frames;
+}
+
+void Parser::track_seq(const FrameHeader& h) {
+  LinkSeq* link = nullptr;
+  if (last_link_ < links_.size() && links_[last_link_].sysid == h.sysid &&
+      links_[last_link_].compid == h.compid) {
+    link = &links_[last_link_];
+  } else {
+    for (std::size_t i = 0; i < links_.size(); ++i) {
+      if (links_[i].sysid == h.sysid && links_[i].compid == h.compid) {
+        link = &links_[i];
+        last_link_ = i;
+        break;
+      }
+    }
+  }
+  if (link == nullptr) {
+    links_.push_back({h.sysid, h.compid, h.seq, 1, 0});
+    last_link_ = links_.size() - 1;
+    return;
+  }
+  // As the C library's packet_rx_drop_count: the gap modulo 256 counts as lost, so a repeated
+  // or reordered frame counts as a large loss (MAVLink has no reordering over one link).
+  const auto gap = static_cast<std::uint8_t>(h.seq - link->last_seq - 1);
+  link->lost += gap;
+  stats_.lost += gap;
+  link->last_seq = h.seq;
+  ++link->frames;
+}
+
+namespace {
+double wrap_pi(double a) {
+  // Wraps to (−π, π].
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  a = std::remainder(a, two_pi);
+  if (a <= -std::numbers::pi) a += two_pi;
+  return a;
+}
+}  // namespace
+
+double yaw_enu_to_ned(double yaw_enu) { return wrap_pi(std::numbers::pi / 2.0 - yaw_enu); }
+double yaw_ned_to_enu(double yaw_ned) { return wrap_pi(std::numbers::pi / 2.0 - yaw_ned); }
+
+double yaw_from_quaternion(const std::array<float, 4>& q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+}
+
+SetPositionTargetLocalNed body_velocity_setpoint(double v_mps, double omega_enu_rps,
+                                                 std::uint8_t target_system,
+                                                 std::uint8_t target_component,
+                                                 std::uint32_t time_boot_ms,
+                                                 std::uint8_t coordinate_frame) {
+  SetPositionTargetLocalNed sp;
+  sp.time_boot_ms = time_boot_ms;
+  sp.vx = static_cast<float>(v_mps);  // body FRD forward = body FLU forward
+  sp.vy = 0.0F;                       // a differential drive has no lateral velocity
+  sp.vz = 0.0F;
+  sp.yaw_rate = static_cast<float>(yaw_rate_enu_to_ned(omega_enu_rps));
+  sp.type_mask = typemask::kVelYawRate;
+  sp.target_system = target_system;
+  sp.target_component = target_component;
+  sp.coordinate_frame = coordinate_frame;
+  return sp;
+}
+
+SetPositionTargetLocalNed local_velocity_setpoint(double vx_enu_mps, double vy_enu_mps,
+                                                  std::uint8_t target_system,
+                                                  std::uint8_t target_component,
+                                                  std::uint32_t time_boot_ms) {
+  const Vec3 v = enu_to_ned({vx_enu_mps, vy_enu_mps, 0.0});
+  SetPositionTargetLocalNed sp;
+  sp.time_boot_ms = time_boot_ms;
+  sp.vx = static_cast<float>(v.x);
+  sp.vy = static_cast<float>(v.y);
+  sp.vz = 0.0F;
+  sp.type_mask = typemask::kVelocity;
+  sp.target_system = target_system;
+  sp.target_component = target_component;
+  sp.coordinate_frame = frame::kLocalNed;
+  return sp;
+}
+
+}  // namespace agv::mavlink

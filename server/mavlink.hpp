@@ -1,0 +1,310 @@
+#pragma once
+// MAVLink v2 (and v1) codec for the UDP edge: frame encoding, a streaming datagram parser with
+// per-source counters, typed rover messages and the ENU <-> NED conversions. Pure code: no
+// sockets, no Boost. Facts (layouts, CRC_EXTRA, golden frames): ../shared/protocols/MAVLINK.md.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <variant>
+#include <vector>
+
+namespace agv::mavlink {
+
+inline constexpr std::uint8_t kMagicV2 = 0xFD;
+inline constexpr std::uint8_t kMagicV1 = 0xFE;
+inline constexpr std::uint8_t kIflagSigned = 0x01;  // the only defined incompat flag (§1.1)
+inline constexpr std::size_t kHeaderLenV2 = 10;      // magic + 9 core header bytes
+inline constexpr std::size_t kHeaderLenV1 = 6;
+inline constexpr std::size_t kChecksumLen = 2;
+inline constexpr std::size_t kSignatureLen = 13;
+inline constexpr std::size_t kMaxPayloadLen = 255;
+inline constexpr std::size_t kMaxFrameLen = kHeaderLenV2 + kMaxPayloadLen + kChecksumLen +
+                                            kSignatureLen;  // 280 (§1.1)
+
+// ---- CRC-16/MCRF4XX (poly 0x1021 reflected, init 0xFFFF, no final xor; check 0x6F91) --------
+inline constexpr std::uint16_t kCrcInit = 0xFFFF;
+[[nodiscard]] constexpr std::uint16_t crc_accumulate(std::uint8_t byte, std::uint16_t crc) {
+  // crc_accumulate() of checksum.h: the byte-wise form of the reflected CCITT polynomial.
+  auto tmp = static_cast<std::uint8_t>(byte ^ static_cast<std::uint8_t>(crc & 0xFF));
+  tmp = static_cast<std::uint8_t>(tmp ^ static_cast<std::uint8_t>(tmp << 4));
+  return static_cast<std::uint16_t>((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4));
+}
+[[nodiscard]] std::uint16_t crc16_mcrf4xx(std::span<const std::uint8_t> bytes,
+                                          std::uint16_t crc = kCrcInit);
+
+// ---- Message table ---------------------------------------------------------------------------
+namespace msgid {
+inline constexpr std::uint32_t kHeartbeat = 0;
+inline constexpr std::uint32_t kSysStatus = 1;
+inline constexpr std::uint32_t kAttitude = 30;
+inline constexpr std::uint32_t kLocalPositionNed = 32;
+inline constexpr std::uint32_t kGlobalPositionInt = 33;
+inline constexpr std::uint32_t kManualControl = 69;
+inline constexpr std::uint32_t kCommandLong = 76;
+inline constexpr std::uint32_t kCommandAck = 77;
+inline constexpr std::uint32_t kSetPositionTargetLocalNed = 84;
+inline constexpr std::uint32_t kPositionTargetLocalNed = 85;
+inline constexpr std::uint32_t kOdometry = 331;
+}  // namespace msgid
+
+struct MessageInfo {
+  std::uint32_t id;
+  std::uint8_t crc_extra;
+  std::uint8_t min_len;  // base fields (MIN_LEN); v1 always sends exactly this
+  std::uint8_t len;      // base + extension fields (LEN)
+  const char* name;
+};
+/// The messages we can verify (§1.6 table); nullptr for any other id (its CRC cannot be checked).
+[[nodiscard]] const MessageInfo* find_message_info(std::uint32_t id);
+
+// ---- Typed messages (fields in wire order, §1.6) -----------------------------------------------
+struct Heartbeat {
+  std::uint32_t custom_mode = 0;
+  std::uint8_t type = 0;           // MAV_TYPE: 6 GCS, 10 GROUND_ROVER
+  std::uint8_t autopilot = 0;      // MAV_AUTOPILOT: 3 ArduPilot, 8 INVALID, 12 PX4
+  std::uint8_t base_mode = 0;      // MAV_MODE_FLAG bits
+  std::uint8_t system_status = 0;  // MAV_STATE
+  std::uint8_t mavlink_version = 3;
+  bool operator==(const Heartbeat&) const = default;
+};
+
+struct SysStatus {
+  std::uint32_t onboard_control_sensors_present = 0;
+  std::uint32_t onboard_control_sensors_enabled = 0;
+  std::uint32_t onboard_control_sensors_health = 0;
+  std::uint16_t load = 0;                   // [d%]
+  std::uint16_t voltage_battery = 0xFFFF;   // [mV], UINT16_MAX = n/a
+  std::int16_t current_battery = -1;        // [cA], -1 = n/a
+  std::uint16_t drop_rate_comm = 0;         // [c%]
+  std::uint16_t errors_comm = 0;
+  std::array<std::uint16_t, 4> errors_count{};
+  std::int8_t battery_remaining = -1;       // [%], -1 = n/a
+  std::uint32_t onboard_control_sensors_present_extended = 0;  // ext
+  std::uint32_t onboard_control_sensors_enabled_extended = 0;  // ext
+  std::uint32_t onboard_control_sensors_health_extended = 0;   // ext
+  bool operator==(const SysStatus&) const = default;
+};
+
+struct Attitude {
+  std::uint32_t time_boot_ms = 0;
+  float roll = 0, pitch = 0, yaw = 0;                   // [rad], NED/FRD
+  float rollspeed = 0, pitchspeed = 0, yawspeed = 0;    // [rad/s]
+  bool operator==(const Attitude&) const = default;
+};
+
+struct LocalPositionNed {
+  std::uint32_t time_boot_ms = 0;
+  float x = 0, y = 0, z = 0;     // [m] NED
+  float vx = 0, vy = 0, vz = 0;  // [m/s] NED
+  bool operator==(const LocalPositionNed&) const = default;
+};
+
+struct CommandLong {
+  std::array<float, 7> param{};  // param1..param7
+  std::uint16_t command = 0;     // MAV_CMD
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t confirmation = 0;
+  bool operator==(const CommandLong&) const = default;
+};
+
+struct CommandAck {
+  std::uint16_t command = 0;
+  std::uint8_t result = 0;            // MAV_RESULT
+  std::uint8_t progress = 0;          // ext
+  std::int32_t result_param2 = 0;     // ext
+  std::uint8_t target_system = 0;     // ext
+  std::uint8_t target_component = 0;  // ext
+  bool operator==(const CommandAck&) const = default;
+};
+
+struct SetPositionTargetLocalNed {
+  std::uint32_t time_boot_ms = 0;
+  float x = 0, y = 0, z = 0;        // [m]
+  float vx = 0, vy = 0, vz = 0;     // [m/s]
+  float afx = 0, afy = 0, afz = 0;  // [m/s^2]
+  float yaw = 0;                    // [rad]
+  float yaw_rate = 0;               // [rad/s], positive clockwise seen from above
+  std::uint16_t type_mask = 0;      // POSITION_TARGET_TYPEMASK, bit set = ignore
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t coordinate_frame = 1;  // MAV_FRAME
+  bool operator==(const SetPositionTargetLocalNed&) const = default;
+};
+
+struct Odometry {
+  std::uint64_t time_usec = 0;
+  float x = 0, y = 0, z = 0;                         // [m]
+  std::array<float, 4> q{1.0F, 0.0F, 0.0F, 0.0F};    // w, x, y, z
+  float vx = 0, vy = 0, vz = 0;                      // [m/s]
+  float rollspeed = 0, pitchspeed = 0, yawspeed = 0; // [rad/s]
+  std::array<float, 21> pose_covariance{};
+  std::array<float, 21> velocity_covariance{};
+  std::uint8_t frame_id = 0;        // MAV_FRAME
+  std::uint8_t child_frame_id = 0;  // MAV_FRAME
+  std::uint8_t reset_counter = 0;   // ext
+  std::uint8_t estimator_type = 0;  // ext (6 = MOCAP)
+  std::int8_t quality = 0;          // ext
+  // Not defaulted: NaN covariances (the "unknown" marker) would never compare equal.
+};
+
+/// A verified frame of a known id without a typed struct (GLOBAL_POSITION_INT, MANUAL_CONTROL,
+/// POSITION_TARGET_LOCAL_NED): the payload as received (not zero-filled), `len` bytes.
+struct RawMessage {
+  std::uint32_t msgid = 0;
+  std::uint8_t len = 0;
+  std::array<std::uint8_t, kMaxPayloadLen> payload{};
+};
+
+using Message = std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, CommandLong,
+                             CommandAck, SetPositionTargetLocalNed, Odometry, RawMessage>;
+
+[[nodiscard]] std::uint32_t message_id(const Message& msg);
+
+/// Decodes a payload of a known id (zero-filled up to LEN; bytes beyond LEN ignored, §1.4).
+/// nullopt for an unknown id.
+[[nodiscard]] std::optional<Message> decode_payload(std::uint32_t id,
+                                                    std::span<const std::uint8_t> payload);
+
+// ---- Encoding ---------------------------------------------------------------------------------
+enum class Version : std::uint8_t { v1 = 1, v2 = 2 };
+
+/// Writes one unsigned frame into `out` and returns its length, or 0 if `out` is too small or the
+/// message cannot go over v1 (id > 255). v2 payloads are truncated (trailing zeros, first byte
+/// kept); v1 payloads are the base fields, untruncated (§1.2, §1.4).
+std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
+                   std::uint8_t seq, std::span<std::uint8_t> out, Version version = Version::v2);
+/// The same into a new vector (empty when the message cannot be encoded).
+[[nodiscard]] std::vector<std::uint8_t> encode(const Message& msg, std::uint8_t sysid,
+                                               std::uint8_t compid, std::uint8_t seq,
+                                               Version version = Version::v2);
+
+// ---- Parsing ----------------------------------------------------------------------------------
+struct FrameHeader {
+  Version version = Version::v2;
+  std::uint8_t len = 0;  // payload length on the wire
+  std::uint8_t incompat_flags = 0;
+  std::uint8_t compat_flags = 0;
+  std::uint8_t seq = 0;
+  std::uint8_t sysid = 0;
+  std::uint8_t compid = 0;
+  std::uint32_t msgid = 0;
+};
+
+struct Frame {
+  FrameHeader header;
+  Message message;
+};
+
+/// Counters per source (one Parser per UDP endpoint). Every byte of a datagram ends up either in
+/// an accepted frame, a skipped frame (signed, unknown id) or garbage_bytes.
+struct ParseStats {
+  std::uint64_t datagrams = 0;
+  std::uint64_t frames_ok = 0;          // CRC verified and decoded
+  std::uint64_t v1_frames = 0;          // of frames_ok, how many were MAVLink 1
+  std::uint64_t crc_errors = 0;         // known id, checksum mismatch
+  std::uint64_t unknown_ids = 0;        // no CRC_EXTRA: skipped unverified
+  std::uint64_t signed_skipped = 0;     // signed frames (signing not implemented): skipped
+  std::uint64_t bad_incompat_flags = 0; // unknown incompat bits: dropped (§1.1)
+  std::uint64_t incomplete = 0;         // header or payload runs past the end of the datagram
+  std::uint64_t truncated = 0;          // of frames_ok, payload shorter than LEN (zero-filled)
+  std::uint64_t extended = 0;           // of frames_ok, payload longer than LEN (extra ignored)
+  std::uint64_t garbage_bytes = 0;      // bytes skipped while looking for a start of frame
+  std::uint64_t lost = 0;               // sequence gaps summed over all (sysid, compid)
+  std::uint64_t v1_rejected = 0;        // valid v1 frames dropped because accept_v1 is false
+};
+
+struct ParserConfig {
+  bool accept_v1 = true;
+};
+
+/// Sequence tracking of one (sysid, compid) link.
+struct LinkSeq {
+  std::uint8_t sysid = 0;
+  std::uint8_t compid = 0;
+  std::uint8_t last_seq = 0;
+  std::uint64_t frames = 0;
+  std::uint64_t lost = 0;
+};
+
+/// Streaming parser over datagrams. A frame never spans datagrams (UDP), so each datagram is
+/// scanned on its own: skip to a magic byte, check the header fits, check the CRC with CRC_EXTRA,
+/// and on any failure resynchronise one byte after the failed magic.
+class Parser {
+ public:
+  explicit Parser(ParserConfig config = {}) : config_(config) {}
+
+  /// Scans `datagram` from `pos` and returns the next accepted frame, advancing `pos` past it;
+  /// nullopt (and pos == size) when the datagram holds no further valid frame.
+  std::optional<Frame> next(std::span<const std::uint8_t> datagram, std::size_t& pos);
+
+  /// Calls `on_frame(const Frame&)` for every accepted frame of the datagram, in order.
+  template <class F>
+  void parse_datagram(std::span<const std::uint8_t> datagram, F&& on_frame) {
+    ++stats_.datagrams;
+    std::size_t pos = 0;
+    while (auto frame = next(datagram, pos)) on_frame(*frame);
+  }
+  /// Convenience for tests: all frames of a datagram.
+  std::vector<Frame> parse_datagram(std::span<const std::uint8_t> datagram);
+
+  [[nodiscard]] const ParseStats& stats() const { return stats_; }
+  [[nodiscard]] const std::vector<LinkSeq>& links() const { return links_; }
+  void reset_stats() { stats_ = {}; links_.clear(); }
+
+ private:
+  void track_seq(const FrameHeader& h);
+
+  ParserConfig config_;
+  ParseStats stats_;
+  std::vector<LinkSeq> links_;  // few components per source: a linear scan beats a map
+  std::size_t last_link_ = 0;
+};
+
+// ---- ENU (inside) <-> NED (MAVLink) -----------------------------------------------------------
+struct Vec3 {
+  double x = 0, y = 0, z = 0;
+  bool operator==(const Vec3&) const = default;
+};
+/// x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu (§2.5); the swap is its own inverse.
+[[nodiscard]] constexpr Vec3 enu_to_ned(Vec3 v) { return {v.y, v.x, -v.z}; }
+[[nodiscard]] constexpr Vec3 ned_to_enu(Vec3 v) { return {v.y, v.x, -v.z}; }
+/// ψ_ned = π/2 − ψ_enu wrapped to (−π, π]; the same formula maps NED back to ENU.
+[[nodiscard]] double yaw_enu_to_ned(double yaw_enu);
+[[nodiscard]] double yaw_ned_to_enu(double yaw_ned);
+/// A NED yaw rate is positive clockwise seen from above: r_ned = −ω_enu.
+[[nodiscard]] constexpr double yaw_rate_enu_to_ned(double omega_enu) { return -omega_enu; }
+[[nodiscard]] constexpr double yaw_rate_ned_to_enu(double r_ned) { return -r_ned; }
+/// Body FLU (forward, left, up) <-> body FRD (forward, right, down).
+[[nodiscard]] constexpr Vec3 flu_to_frd(Vec3 v) { return {v.x, -v.y, -v.z}; }
+[[nodiscard]] constexpr Vec3 frd_to_flu(Vec3 v) { return {v.x, -v.y, -v.z}; }
+/// Yaw (heading) of a NED/FRD quaternion (w, x, y, z), [rad] in NED.
+[[nodiscard]] double yaw_from_quaternion(const std::array<float, 4>& q_wxyz);
+
+namespace frame {
+inline constexpr std::uint8_t kLocalNed = 1;
+inline constexpr std::uint8_t kLocalOffsetNed = 7;
+inline constexpr std::uint8_t kBodyNed = 8;
+inline constexpr std::uint8_t kBodyOffsetNed = 9;
+}  // namespace frame
+namespace typemask {
+inline constexpr std::uint16_t kVelYawRate = 1511;  // 0x05E7: vx, vy, vz, yaw_rate used (ArduPilot)
+inline constexpr std::uint16_t kVelocity = 3559;    // 0x0DE7: vx, vy, vz used
+}  // namespace typemask
+
+/// The differential-drive command (v forward [m/s], ω [rad/s] counter-clockwise, ENU/FLU) as an
+/// ArduPilot Guided setpoint: frame BODY_NED (8) or BODY_OFFSET_NED (9), type_mask 1511,
+/// vx = v, vy = 0, vz = 0, yaw_rate = −ω (MAVLINK.md "Mapping for a differential-drive command").
+[[nodiscard]] SetPositionTargetLocalNed body_velocity_setpoint(
+    double v_mps, double omega_enu_rps, std::uint8_t target_system,
+    std::uint8_t target_component, std::uint32_t time_boot_ms = 0,
+    std::uint8_t coordinate_frame = frame::kBodyNed);
+/// A world-frame velocity (ENU, [m/s]) as a LOCAL_NED velocity-only setpoint (type_mask 3559),
+/// the PX4 rover path.
+[[nodiscard]] SetPositionTargetLocalNed local_velocity_setpoint(
+    double vx_enu_mps, double vy_enu_mps, std::uint8_t target_system,
+    std::uint8_t target_component, std::uint32_t time_boot_ms = 0);
+
+}  // namespace agv::mavlink

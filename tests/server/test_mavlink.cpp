@@ -1,0 +1,604 @@
+// MAVLink codec: the golden frames of MAVLINK.md §1.8 (produced by node-mavlink 2.3.0), hostile
+// datagrams with their exact counters, and every sign of the ENU <-> NED conversions.
+#include "server/mavlink.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace agv::mavlink;
+using Bytes = std::vector<std::uint8_t>;
+constexpr double kPi = std::numbers::pi;
+
+Bytes hex(const std::string& s) {
+  Bytes out;
+  std::istringstream is(s);
+  std::string tok;
+  while (is >> tok) out.push_back(static_cast<std::uint8_t>(std::stoul(tok, nullptr, 16)));
+  return out;
+}
+Bytes cat(std::initializer_list<Bytes> parts) {
+  Bytes out;
+  for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
+// §1.8, verbatim.
+const Bytes kHeartbeatV2 =
+    hex("fd 09 00 00 00 ff be 00 00 00 00 00 00 00 06 08 00 00 03 5c 2b");
+const Bytes kHeartbeatV1 = hex("fe 09 00 ff be 00 00 00 00 00 06 08 00 00 03 28 42");
+const Bytes kCommandAck = hex("fd 02 00 00 07 01 01 4d 00 00 90 01 42 b1");
+const Bytes kCommandLong = hex(
+    "fd 20 00 00 02 ff be 4c 00 00 00 00 80 3f 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 "
+    "00 00 00 00 00 00 00 00 90 01 01 01 42 db");
+const Bytes kLocalPosition = hex(
+    "fd 14 00 00 2a 01 01 20 00 00 40 e2 01 00 00 00 c0 3f 00 00 10 c0 00 00 00 00 00 00 00 3f "
+    "59 21");
+const Bytes kSetPositionTarget = hex(
+    "fd 35 00 00 01 ff be 54 00 00 e8 03 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 3f "
+    "00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 cd cc 4c 3e e7 05 "
+    "01 01 08 e4 38");
+
+Heartbeat gcs_heartbeat() {
+  Heartbeat hb;
+  hb.type = 6;       // MAV_TYPE_GCS
+  hb.autopilot = 8;  // MAV_AUTOPILOT_INVALID
+  return hb;
+}
+
+// Re-computes the CRC of a v2 frame in place (after editing its header), given CRC_EXTRA.
+void fix_crc_v2(Bytes& f, std::uint8_t crc_extra) {
+  const std::size_t len = f[1];
+  std::uint16_t crc = crc16_mcrf4xx(std::span<const std::uint8_t>(f).subspan(1, 9 + len));
+  crc = crc_accumulate(crc_extra, crc);
+  f[10 + len] = static_cast<std::uint8_t>(crc & 0xFF);
+  f[11 + len] = static_cast<std::uint8_t>(crc >> 8);
+}
+
+std::vector<Frame> parse(Parser& p, const Bytes& d) { return p.parse_datagram(d); }
+
+// ---- CRC ------------------------------------------------------------------------------------
+
+TEST(MavlinkCrc, CheckValueOf123456789Is0x6F91) {
+  const std::string s = "123456789";
+  const Bytes b(s.begin(), s.end());
+  EXPECT_EQ(crc16_mcrf4xx(b), 0x6F91);
+}
+
+TEST(MavlinkCrc, TableMatchesSpec) {
+  // §1.6: id, CRC_EXTRA, MIN_LEN, LEN.
+  struct Row { std::uint32_t id; int extra, min_len, len; };
+  for (const Row r : {Row{0, 50, 9, 9}, Row{1, 124, 31, 43}, Row{30, 39, 28, 28},
+                      Row{32, 185, 28, 28}, Row{33, 104, 28, 28}, Row{69, 243, 11, 30},
+                      Row{76, 152, 33, 33}, Row{77, 143, 3, 10}, Row{84, 143, 53, 53},
+                      Row{85, 140, 51, 51}, Row{331, 91, 230, 233}}) {
+    const MessageInfo* info = find_message_info(r.id);
+    ASSERT_NE(info, nullptr) << r.id;
+    EXPECT_EQ(info->crc_extra, r.extra) << r.id;
+    EXPECT_EQ(info->min_len, r.min_len) << r.id;
+    EXPECT_EQ(info->len, r.len) << r.id;
+  }
+  EXPECT_EQ(find_message_info(2), nullptr);
+  EXPECT_EQ(find_message_info(0xFFFFFF), nullptr);
+}
+
+// ---- Golden frames: encode byte-exact ---------------------------------------------------------
+
+TEST(MavlinkGolden, HeartbeatV2EncodesByteExact) {
+  EXPECT_EQ(encode(gcs_heartbeat(), 255, 190, 0), kHeartbeatV2);
+}
+
+TEST(MavlinkGolden, HeartbeatV1EncodesByteExact) {
+  EXPECT_EQ(encode(gcs_heartbeat(), 255, 190, 0, Version::v1), kHeartbeatV1);
+}
+
+TEST(MavlinkGolden, CommandAckTruncatedBelowMinLen) {
+  CommandAck ack;
+  ack.command = 400;  // 0x0190 -> 90 01; result 0 and all extensions zero are truncated: len 2
+  ack.result = 0;
+  EXPECT_EQ(encode(ack, 1, 1, 7), kCommandAck);
+}
+
+TEST(MavlinkGolden, CommandLongArmEncodesByteExact) {
+  CommandLong cmd;
+  cmd.param[0] = 1.0F;  // 00 00 80 3f
+  cmd.command = 400;
+  cmd.target_system = 1;
+  cmd.target_component = 1;
+  cmd.confirmation = 0;  // the trailing zero is truncated: len 32
+  EXPECT_EQ(encode(cmd, 255, 190, 2), kCommandLong);
+}
+
+TEST(MavlinkGolden, LocalPositionNedEncodesByteExact) {
+  LocalPositionNed lp;
+  lp.time_boot_ms = 123456;
+  lp.x = 1.5F;
+  lp.y = -2.25F;
+  lp.vx = 0.5F;  // vy, vz zero: truncated to len 20
+  EXPECT_EQ(encode(lp, 1, 1, 42), kLocalPosition);
+}
+
+TEST(MavlinkGolden, SetPositionTargetEncodesByteExact) {
+  SetPositionTargetLocalNed sp;
+  sp.time_boot_ms = 1000;
+  sp.vx = 0.5F;
+  sp.yaw_rate = 0.2F;
+  sp.type_mask = 1511;
+  sp.target_system = 1;
+  sp.target_component = 1;
+  sp.coordinate_frame = 8;
+  EXPECT_EQ(encode(sp, 255, 190, 1), kSetPositionTarget);
+}
+
+// ---- Golden frames: decode to the documented fields -------------------------------------------
+
+TEST(MavlinkGolden, HeartbeatV2Decodes) {
+  Parser p;
+  const auto frames = parse(p, kHeartbeatV2);
+  ASSERT_EQ(frames.size(), 1U);
+  const auto& h = frames[0].header;
+  EXPECT_EQ(h.version, Version::v2);
+  EXPECT_EQ(h.sysid, 255);
+  EXPECT_EQ(h.compid, 190);
+  EXPECT_EQ(h.seq, 0);
+  EXPECT_EQ(h.msgid, 0U);
+  const auto* hb = std::get_if<Heartbeat>(&frames[0].message);
+  ASSERT_NE(hb, nullptr);
+  EXPECT_EQ(*hb, gcs_heartbeat());
+  EXPECT_EQ(hb->mavlink_version, 3);
+  EXPECT_EQ(p.stats().frames_ok, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 0U);
+  EXPECT_EQ(p.stats().truncated, 0U);  // 9 = LEN
+}
+
+TEST(MavlinkGolden, HeartbeatV1Decodes) {
+  Parser p;
+  const auto frames = parse(p, kHeartbeatV1);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].header.version, Version::v1);
+  EXPECT_EQ(frames[0].header.sysid, 255);
+  EXPECT_EQ(frames[0].header.compid, 190);
+  EXPECT_EQ(std::get<Heartbeat>(frames[0].message), gcs_heartbeat());
+  EXPECT_EQ(p.stats().v1_frames, 1U);
+}
+
+TEST(MavlinkGolden, CommandAckDecodesZeroFilled) {
+  Parser p;
+  const auto frames = parse(p, kCommandAck);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].header.len, 2);
+  EXPECT_EQ(frames[0].header.seq, 7);
+  const auto& ack = std::get<CommandAck>(frames[0].message);
+  EXPECT_EQ(ack.command, 400);
+  EXPECT_EQ(ack.result, 0);
+  EXPECT_EQ(ack.progress, 0);
+  EXPECT_EQ(ack.result_param2, 0);
+  EXPECT_EQ(p.stats().truncated, 1U);  // 2 < LEN 10
+}
+
+TEST(MavlinkGolden, CommandLongDecodes) {
+  Parser p;
+  const auto frames = parse(p, kCommandLong);
+  ASSERT_EQ(frames.size(), 1U);
+  const auto& cmd = std::get<CommandLong>(frames[0].message);
+  EXPECT_EQ(cmd.param[0], 1.0F);
+  for (std::size_t i = 1; i < 7; ++i) EXPECT_EQ(cmd.param[i], 0.0F);
+  EXPECT_EQ(cmd.command, 400);
+  EXPECT_EQ(cmd.target_system, 1);
+  EXPECT_EQ(cmd.target_component, 1);
+  EXPECT_EQ(cmd.confirmation, 0);
+}
+
+TEST(MavlinkGolden, LocalPositionNedDecodes) {
+  Parser p;
+  const auto frames = parse(p, kLocalPosition);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].header.seq, 42);
+  const auto& lp = std::get<LocalPositionNed>(frames[0].message);
+  EXPECT_EQ(lp.time_boot_ms, 123456U);
+  EXPECT_EQ(lp.x, 1.5F);
+  EXPECT_EQ(lp.y, -2.25F);
+  EXPECT_EQ(lp.z, 0.0F);
+  EXPECT_EQ(lp.vx, 0.5F);
+  EXPECT_EQ(lp.vy, 0.0F);
+  EXPECT_EQ(lp.vz, 0.0F);
+}
+
+TEST(MavlinkGolden, SetPositionTargetDecodes) {
+  Parser p;
+  const auto frames = parse(p, kSetPositionTarget);
+  ASSERT_EQ(frames.size(), 1U);
+  const auto& sp = std::get<SetPositionTargetLocalNed>(frames[0].message);
+  EXPECT_EQ(sp.time_boot_ms, 1000U);
+  EXPECT_EQ(sp.vx, 0.5F);
+  EXPECT_EQ(sp.yaw_rate, 0.2F);
+  EXPECT_EQ(sp.type_mask, 1511);
+  EXPECT_EQ(sp.target_system, 1);
+  EXPECT_EQ(sp.target_component, 1);
+  EXPECT_EQ(sp.coordinate_frame, 8);
+}
+
+TEST(MavlinkGolden, AllGoldenFramesInOneDatagram) {
+  Parser p;
+  const Bytes d = cat({kHeartbeatV2, kHeartbeatV1, kCommandAck, kCommandLong, kLocalPosition,
+                       kSetPositionTarget});
+  const auto frames = parse(p, d);
+  ASSERT_EQ(frames.size(), 6U);
+  EXPECT_EQ(frames[5].header.msgid, msgid::kSetPositionTargetLocalNed);
+  EXPECT_EQ(p.stats().frames_ok, 6U);
+  EXPECT_EQ(p.stats().garbage_bytes, 0U);
+  EXPECT_EQ(p.stats().crc_errors, 0U);
+}
+
+// ---- Round trips ------------------------------------------------------------------------------
+
+TEST(MavlinkRoundTrip, AttitudeSysStatusOdometry) {
+  Attitude att{123, 0.1F, -0.2F, 3.0F, 0.01F, -0.02F, 0.5F};
+  SysStatus st;
+  st.voltage_battery = 12600;
+  st.current_battery = 250;
+  st.errors_count = {1, 2, 3, 4};
+  st.battery_remaining = 87;
+  st.onboard_control_sensors_health_extended = 0xA5A5A5A5;  // last ext field: full length 43
+  Odometry od;
+  od.time_usec = 0x0102030405060708ULL;
+  od.x = 1.0F;
+  od.y = -2.0F;
+  od.q = {0.7071F, 0.0F, 0.0F, 0.7071F};
+  od.yawspeed = -0.3F;
+  od.pose_covariance[0] = std::nanf("");
+  od.velocity_covariance[20] = 0.25F;
+  od.frame_id = 20;
+  od.child_frame_id = 12;
+  od.reset_counter = 3;
+  od.estimator_type = 6;
+  od.quality = -1;  // the very last byte: 0xFF, so the frame carries all 233 bytes
+
+  const Bytes d = cat({encode(att, 1, 1, 0), encode(st, 1, 1, 1), encode(od, 1, 197, 0)});
+  Parser p;
+  const auto frames = parse(p, d);
+  ASSERT_EQ(frames.size(), 3U);
+  EXPECT_EQ(std::get<Attitude>(frames[0].message), att);
+  EXPECT_EQ(frames[1].header.len, 43);
+  EXPECT_EQ(std::get<SysStatus>(frames[1].message), st);
+  EXPECT_EQ(frames[2].header.len, 233);
+  const auto& o = std::get<Odometry>(frames[2].message);
+  EXPECT_EQ(o.time_usec, od.time_usec);
+  EXPECT_EQ(o.x, 1.0F);
+  EXPECT_EQ(o.y, -2.0F);
+  EXPECT_EQ(o.q, od.q);
+  EXPECT_EQ(o.yawspeed, -0.3F);
+  EXPECT_TRUE(std::isnan(o.pose_covariance[0]));
+  EXPECT_EQ(o.velocity_covariance[20], 0.25F);
+  EXPECT_EQ(o.frame_id, 20);
+  EXPECT_EQ(o.child_frame_id, 12);
+  EXPECT_EQ(o.reset_counter, 3);
+  EXPECT_EQ(o.estimator_type, 6);
+  EXPECT_EQ(o.quality, -1);
+  EXPECT_EQ(p.stats().lost, 0U);
+}
+
+TEST(MavlinkRoundTrip, OdometryCannotGoOverV1) {
+  EXPECT_TRUE(encode(Odometry{}, 1, 1, 0, Version::v1).empty());
+}
+
+TEST(MavlinkRoundTrip, V1SendsBaseLengthUntruncated) {
+  CommandAck ack;
+  ack.command = 400;
+  ack.progress = 50;  // an extension: not sent over v1
+  const Bytes f = encode(ack, 1, 1, 0, Version::v1);
+  ASSERT_EQ(f.size(), 6U + 3U + 2U);  // MIN_LEN 3, result 0 kept
+  EXPECT_EQ(f[1], 3);
+  Parser p;
+  const auto frames = parse(p, f);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(std::get<CommandAck>(frames[0].message).progress, 0);
+}
+
+TEST(MavlinkRoundTrip, RawMessageOfKnownIdWithoutStruct) {
+  RawMessage raw;
+  raw.msgid = msgid::kGlobalPositionInt;
+  raw.len = 28;
+  for (std::size_t i = 0; i < 28; ++i) raw.payload[i] = static_cast<std::uint8_t>(i + 1);
+  Parser p;
+  const auto frames = parse(p, encode(raw, 1, 1, 0));
+  ASSERT_EQ(frames.size(), 1U);
+  const auto& got = std::get<RawMessage>(frames[0].message);
+  EXPECT_EQ(got.msgid, msgid::kGlobalPositionInt);
+  EXPECT_EQ(got.len, 28);
+  EXPECT_EQ(got.payload[27], 28);
+  // An id without CRC_EXTRA cannot be encoded.
+  raw.msgid = 2;
+  EXPECT_TRUE(encode(raw, 1, 1, 0).empty());
+}
+
+TEST(MavlinkRoundTrip, EncodeIntoSmallBufferFails) {
+  std::array<std::uint8_t, 20> small{};
+  EXPECT_EQ(encode(gcs_heartbeat(), 255, 190, 0, small), 0U);  // needs 21
+  std::array<std::uint8_t, 21> exact{};
+  EXPECT_EQ(encode(gcs_heartbeat(), 255, 190, 0, exact), 21U);
+}
+
+// ---- Hostile datagrams ------------------------------------------------------------------------
+
+TEST(MavlinkHostile, BadCrcCountedAndWholeFrameIsGarbage) {
+  Bytes f = kHeartbeatV2;
+  f[14] ^= 0x01;  // type 6 -> 7
+  Parser p;
+  EXPECT_TRUE(parse(p, f).empty());
+  EXPECT_EQ(p.stats().crc_errors, 1U);
+  EXPECT_EQ(p.stats().frames_ok, 0U);
+  // The magic is rejected, then the 20 other bytes hold no 0xFD/0xFE: all 21 are garbage.
+  EXPECT_EQ(p.stats().garbage_bytes, 21U);
+}
+
+TEST(MavlinkHostile, WrongCrcExtraIsACrcError) {
+  Bytes f = kHeartbeatV2;
+  fix_crc_v2(f, 51);  // CRC_EXTRA of HEARTBEAT is 50
+  Parser p;
+  EXPECT_TRUE(parse(p, f).empty());
+  EXPECT_EQ(p.stats().crc_errors, 1U);
+}
+
+TEST(MavlinkHostile, TruncatedHeader) {
+  const Bytes f(kHeartbeatV2.begin(), kHeartbeatV2.begin() + 8);
+  Parser p;
+  EXPECT_TRUE(parse(p, f).empty());
+  EXPECT_EQ(p.stats().incomplete, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 8U);
+}
+
+TEST(MavlinkHostile, LenBeyondEndOfDatagram) {
+  const Bytes f(kHeartbeatV2.begin(), kHeartbeatV2.end() - 1);  // CRC high byte missing
+  Parser p;
+  EXPECT_TRUE(parse(p, f).empty());
+  EXPECT_EQ(p.stats().incomplete, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 20U);
+  // len = 255 on a 30-byte datagram.
+  Bytes g = kLocalPosition;
+  g[1] = 0xFF;
+  Parser q;
+  EXPECT_TRUE(parse(q, g).empty());
+  EXPECT_EQ(q.stats().incomplete, 1U);
+}
+
+TEST(MavlinkHostile, GarbagePrefixAndSuffix) {
+  const Bytes d = cat({hex("00 11 22"), kHeartbeatV2, hex("33 44")});
+  Parser p;
+  const auto frames = parse(p, d);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(std::get<Heartbeat>(frames[0].message), gcs_heartbeat());
+  EXPECT_EQ(p.stats().garbage_bytes, 5U);
+  EXPECT_EQ(p.stats().frames_ok, 1U);
+}
+
+TEST(MavlinkHostile, FalseMagicBeforeRealFrameResyncs) {
+  // fd 05 + HEARTBEAT: the false v2 candidate reads incompat = 0xfd (the real magic) -> rejected
+  // as bad incompat flags; 05 is garbage; the real frame follows.
+  Parser p;
+  auto frames = parse(p, cat({hex("fd 05"), kHeartbeatV2}));
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(p.stats().bad_incompat_flags, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 2U);
+  // fe 03 + HEARTBEAT: a v1 candidate of len 3 and msgid = HEARTBEAT byte 3 (0x00, HEARTBEAT):
+  // known id, so its CRC is checked and fails.
+  Parser q;
+  frames = parse(q, cat({hex("fe 03"), kHeartbeatV2}));
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(q.stats().crc_errors, 1U);
+  EXPECT_EQ(q.stats().garbage_bytes, 2U);
+}
+
+TEST(MavlinkHostile, TwoFramesGluedAndSeqPerLink) {
+  Parser p;
+  const auto frames = parse(p, cat({kHeartbeatV2, kLocalPosition}));
+  ASSERT_EQ(frames.size(), 2U);
+  EXPECT_EQ(frames[0].header.sysid, 255);
+  EXPECT_EQ(frames[1].header.sysid, 1);
+  ASSERT_EQ(p.links().size(), 2U);  // (255,190) and (1,1)
+  EXPECT_EQ(p.stats().lost, 0U);    // first frame of each link
+}
+
+TEST(MavlinkHostile, V1AcceptedOrRejectedByConfig) {
+  Parser p;
+  EXPECT_EQ(parse(p, kHeartbeatV1).size(), 1U);
+  Parser q(ParserConfig{.accept_v1 = false});
+  EXPECT_TRUE(parse(q, kHeartbeatV1).empty());
+  EXPECT_EQ(q.stats().v1_rejected, 1U);
+  EXPECT_EQ(q.stats().frames_ok, 0U);
+}
+
+TEST(MavlinkHostile, SignedFrameSkippedWhole) {
+  Bytes f = kHeartbeatV2;
+  f[2] = kIflagSigned;
+  fix_crc_v2(f, 50);
+  // link_id, timestamp, sig: 0xFD bytes inside must not be taken for frames.
+  const Bytes sig = hex("01 fd fd fd 00 00 00 fd fe fd fe 00 01");
+  const Bytes d = cat({f, sig, kLocalPosition});
+  Parser p;
+  const auto frames = parse(p, d);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].header.msgid, msgid::kLocalPositionNed);
+  EXPECT_EQ(p.stats().signed_skipped, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 0U);
+  EXPECT_EQ(p.stats().crc_errors, 0U);
+  // Signed but the signature block is cut off: incomplete.
+  Parser q;
+  EXPECT_TRUE(parse(q, cat({f, hex("01 02 03")})).empty());
+  EXPECT_EQ(q.stats().incomplete, 1U);
+  EXPECT_EQ(q.stats().signed_skipped, 0U);
+}
+
+TEST(MavlinkHostile, UnknownIdSkippedWholeAndCounted) {
+  // msgid 0x012345 with a 4-byte payload holding a 0xFD; CRC irrelevant (cannot be checked).
+  const Bytes unknown = hex("fd 04 00 00 09 01 01 45 23 01 fd fe fd fe 12 34");
+  Parser p;
+  const auto frames = parse(p, cat({unknown, kHeartbeatV2}));
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(p.stats().unknown_ids, 1U);
+  EXPECT_EQ(p.stats().garbage_bytes, 0U);
+  EXPECT_EQ(p.stats().frames_ok, 1U);
+}
+
+TEST(MavlinkHostile, UnknownIncompatFlagDropped) {
+  Bytes f = kHeartbeatV2;
+  f[2] = 0x02;
+  fix_crc_v2(f, 50);
+  Parser p;
+  EXPECT_TRUE(parse(p, f).empty());
+  EXPECT_EQ(p.stats().bad_incompat_flags, 1U);
+}
+
+TEST(MavlinkHostile, ZeroLengthPayloadZeroFilled) {
+  // A HEARTBEAT of len 0: every field, mavlink_version too, decodes as 0.
+  Bytes f = hex("fd 00 00 00 05 01 01 00 00 00 00 00");
+  fix_crc_v2(f, 50);
+  Parser p;
+  const auto frames = parse(p, f);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(std::get<Heartbeat>(frames[0].message), (Heartbeat{0, 0, 0, 0, 0, 0}));
+  EXPECT_EQ(p.stats().truncated, 1U);
+}
+
+TEST(MavlinkHostile, LongerPayloadThanKnownAccepted) {
+  // COMMAND_ACK with LEN 10 + 2 bytes of a future extension.
+  Bytes f = hex("fd 0c 00 00 00 01 01 4d 00 00 b0 00 04 32 78 56 34 12 ff be aa bb 00 00");
+  fix_crc_v2(f, 143);
+  Parser p;
+  const auto frames = parse(p, f);
+  ASSERT_EQ(frames.size(), 1U);
+  const auto& ack = std::get<CommandAck>(frames[0].message);
+  EXPECT_EQ(ack.command, 176);  // 0x00b0 DO_SET_MODE
+  EXPECT_EQ(ack.result, 4);     // FAILED
+  EXPECT_EQ(ack.progress, 0x32);
+  EXPECT_EQ(ack.result_param2, 0x12345678);
+  EXPECT_EQ(ack.target_system, 255);
+  EXPECT_EQ(ack.target_component, 190);
+  EXPECT_EQ(p.stats().extended, 1U);
+}
+
+TEST(MavlinkHostile, SequenceLossPerLink) {
+  Parser p;
+  const Heartbeat hb = gcs_heartbeat();
+  // Link (1,1): 0, 3 (2 lost), 4; link (2,1): 10, 11; then (1,1) wraps 255 -> 0 with 250 lost
+  // between 4 and 255.
+  for (const auto& [sys, seq] : std::vector<std::pair<int, int>>{
+           {1, 0}, {1, 3}, {2, 10}, {1, 4}, {2, 11}, {1, 255}, {1, 0}}) {
+    parse(p, encode(hb, static_cast<std::uint8_t>(sys), 1, static_cast<std::uint8_t>(seq)));
+  }
+  EXPECT_EQ(p.stats().lost, 2U + 250U);
+  ASSERT_EQ(p.links().size(), 2U);
+  EXPECT_EQ(p.links()[0].lost, 252U);
+  EXPECT_EQ(p.links()[0].frames, 5U);
+  EXPECT_EQ(p.links()[1].lost, 0U);
+  EXPECT_EQ(p.links()[1].frames, 2U);
+  EXPECT_EQ(p.stats().datagrams, 7U);
+}
+
+TEST(MavlinkHostile, EveryPrefixAndEveryByteFlipIsSafe) {
+  // Not an oracle test: under ASan this proves no read out of bounds on any cut or corruption,
+  // and checks the accounting invariant: accepted bytes + garbage never exceed the datagram.
+  const Bytes d = cat({kHeartbeatV2, kCommandAck, kSetPositionTarget, kHeartbeatV1});
+  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
+    Parser p;
+    const Bytes part(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut));
+    const auto frames = parse(p, part);
+    std::size_t bytes = 0;
+    for (const auto& f : frames) {
+      bytes += f.header.len + 2U + (f.header.version == Version::v2 ? 10U : 6U);
+    }
+    EXPECT_LE(bytes + p.stats().garbage_bytes, cut);
+  }
+  std::size_t total_ok = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    for (const std::uint8_t v : {std::uint8_t{0x00}, std::uint8_t{0xFD}, std::uint8_t{0xFE},
+                                 std::uint8_t{0xFF}}) {
+      Bytes c = d;
+      c[i] = v;
+      Parser p;
+      total_ok += parse(p, c).size();
+      EXPECT_LE(p.stats().frames_ok, 4U);
+    }
+  }
+  EXPECT_GT(total_ok, 0U);
+}
+
+// ---- ENU <-> NED ------------------------------------------------------------------------------
+
+TEST(MavlinkFrames, PositionSwapAndZFlip) {
+  // 1 m east, 2 m north, 3 m up = 2 m north, 1 m east, 3 m "down" negative.
+  EXPECT_EQ(enu_to_ned({1, 2, 3}), (Vec3{2, 1, -3}));
+  EXPECT_EQ(ned_to_enu({2, 1, -3}), (Vec3{1, 2, 3}));
+  EXPECT_EQ(enu_to_ned({-1, 0, 0}), (Vec3{0, -1, 0}));  // west -> negative east
+  EXPECT_EQ(enu_to_ned({0, -1, 0}), (Vec3{-1, 0, 0}));  // south -> negative north
+  EXPECT_EQ(enu_to_ned({0, 0, -1}), (Vec3{0, 0, 1}));   // below -> positive down
+}
+
+TEST(MavlinkFrames, YawEveryQuadrant) {
+  // ENU yaw from east counter-clockwise; NED yaw from north clockwise.
+  EXPECT_NEAR(yaw_enu_to_ned(0.0), kPi / 2, 1e-12);         // east
+  EXPECT_NEAR(yaw_enu_to_ned(kPi / 2), 0.0, 1e-12);         // north
+  EXPECT_NEAR(yaw_enu_to_ned(kPi), -kPi / 2, 1e-12);        // west
+  EXPECT_NEAR(yaw_enu_to_ned(-kPi / 2), kPi, 1e-12);        // south: π, not −π
+  EXPECT_NEAR(yaw_enu_to_ned(kPi / 4), kPi / 4, 1e-12);     // north-east
+  // South-west, −135° ENU: π/2 + 3π/4 = 5π/4 (225° from north) wrapped to −3π/4.
+  EXPECT_NEAR(yaw_enu_to_ned(-3 * kPi / 4), -3 * kPi / 4, 1e-12);
+  EXPECT_NEAR(yaw_enu_to_ned(3 * kPi / 4), -kPi / 4, 1e-12);  // north-west
+  for (double a = -3.0; a <= 3.0; a += 0.25) {
+    EXPECT_NEAR(yaw_ned_to_enu(yaw_enu_to_ned(a)), a, 1e-12) << a;
+    const double n = yaw_enu_to_ned(a);
+    EXPECT_GT(n, -kPi);
+    EXPECT_LE(n, kPi);
+  }
+}
+
+TEST(MavlinkFrames, YawRateIsPositiveClockwise) {
+  EXPECT_EQ(yaw_rate_enu_to_ned(0.3), -0.3);  // turning left (CCW) is a negative NED rate
+  EXPECT_EQ(yaw_rate_enu_to_ned(-0.3), 0.3);
+  EXPECT_EQ(yaw_rate_ned_to_enu(0.174), -0.174);  // ArduPilot wiki: +0.174 = clockwise
+}
+
+TEST(MavlinkFrames, BodyFluToFrd) {
+  EXPECT_EQ(flu_to_frd({1.0, 0.5, 0.25}), (Vec3{1.0, -0.5, -0.25}));
+  EXPECT_EQ(frd_to_flu({1.0, -0.5, -0.25}), (Vec3{1.0, 0.5, 0.25}));
+}
+
+TEST(MavlinkFrames, QuaternionYaw) {
+  const float h = static_cast<float>(std::sqrt(0.5));
+  EXPECT_NEAR(yaw_from_quaternion({1, 0, 0, 0}), 0.0, 1e-7);
+  EXPECT_NEAR(yaw_from_quaternion({h, 0, 0, h}), kPi / 2, 1e-6);    // facing east in NED
+  EXPECT_NEAR(yaw_from_quaternion({h, 0, 0, -h}), -kPi / 2, 1e-6);  // facing west
+}
+
+TEST(MavlinkFrames, BodyVelocitySetpointIsTheGoldenFrame) {
+  // Forward 0.5 m/s turning right (clockwise) at 0.2 rad/s: ω_enu = −0.2 -> yaw_rate +0.2, the
+  // §1.8 SET_POSITION_TARGET_LOCAL_NED golden frame exactly.
+  const auto sp = body_velocity_setpoint(0.5, -0.2, 1, 1, 1000);
+  EXPECT_EQ(sp.coordinate_frame, frame::kBodyNed);
+  EXPECT_EQ(sp.type_mask, 1511);
+  EXPECT_EQ(encode(sp, 255, 190, 1), kSetPositionTarget);
+  // Turning left: a negative NED yaw rate; reversing: negative vx.
+  const auto left = body_velocity_setpoint(-0.3, 0.4, 1, 1, 0, frame::kBodyOffsetNed);
+  EXPECT_EQ(left.vx, -0.3F);
+  EXPECT_EQ(left.vy, 0.0F);
+  EXPECT_EQ(left.yaw_rate, -0.4F);
+  EXPECT_EQ(left.coordinate_frame, 9);
+}
+
+TEST(MavlinkFrames, LocalVelocitySetpointSwapsAxes) {
+  // 1 m/s east, 2 m/s north -> vx_ned (north) 2, vy_ned (east) 1.
+  const auto sp = local_velocity_setpoint(1.0, 2.0, 3, 1, 7);
+  EXPECT_EQ(sp.vx, 2.0F);
+  EXPECT_EQ(sp.vy, 1.0F);
+  EXPECT_EQ(sp.type_mask, 3559);
+  EXPECT_EQ(sp.coordinate_frame, frame::kLocalNed);
+  EXPECT_EQ(sp.target_system, 3);
+}
+
+}  // namespace
