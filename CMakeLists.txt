@@ -13,6 +13,7 @@ option(AGV_WERROR "Treat warnings as errors" OFF)
 option(AGV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(AGV_BUILD_TESTS "Build the unit tests" ON)
 option(AGV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(AGV_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
