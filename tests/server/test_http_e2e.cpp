@@ -1,6 +1,12 @@
 // End to end over real sockets on 127.0.0.1: the in-process Station (port 0, temporary database)
 // driven by a Beast HTTP and WebSocket client, and the agv-station binary as a subprocess for
 // SIGTERM and kill -9. Every wait is bounded (socket timeouts, polling deadlines).
+// GCC 12 with -fsanitize=address,undefined -O2 reports -Wmaybe-uninitialized inside Beast's
+// response parser (boost::optional<std::uint64_t> content length, inlined here, so the system
+// header exemption does not apply): a known false positive; silenced for this file only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
