@@ -29,6 +29,17 @@ struct Scan {
 
 Guidance make() { return Guidance(GuidanceParams{}, SmcParams{}, DriveParams{}, VfhParams{}); }
 
+// Input for a vehicle seeing `scan`: the leader on `path` when one is given, else a follower.
+GuidanceInput input(const Scan& scan, const WaypointPath* path = nullptr) {
+  GuidanceInput in;
+  in.is_leader = path != nullptr;
+  in.path = path;
+  in.speed_mps = 0.6;
+  in.vfh.ranges = scan.ranges;
+  in.vfh.angles = scan.angles;
+  return in;
+}
+
 TEST(WaypointPath, ProjectionPointAndTangent) {
   WaypointPath path({{0, 0}, {4, 0}, {4, 3}});
   EXPECT_DOUBLE_EQ(path.length(), 7.0);  // 4 + 3
@@ -51,12 +62,7 @@ TEST(Guidance, LeaderOnPathInFreeSpaceTracksAtMissionSpeed) {
   Guidance g = make();
   WaypointPath path({{0, 0}, {20, 0}});
   Scan scan;
-  GuidanceInput in;
-  in.is_leader = true;
-  in.path = &path;
-  in.speed_mps = 0.6;
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
+  GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
   g.step(in, 0.05, out);
   // Zero pose error (on the path, aligned): eq. (8) gives v = v_r and ω = ω_r = 0 exactly.
@@ -72,12 +78,7 @@ TEST(Guidance, LeaderSlowsNearGoalThenHolds) {
   Guidance g = make();
   WaypointPath path({{0, 0}, {10, 0}});
   Scan scan;
-  GuidanceInput in;
-  in.is_leader = true;
-  in.path = &path;
-  in.speed_mps = 0.6;
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
+  GuidanceInput in = input(scan, &path);
   in.pose = {9.5, 0.0, 0.0};
   GuidanceOutput out;
   g.step(in, 0.05, out);
@@ -100,11 +101,7 @@ TEST(Guidance, ObstacleAheadDeflectsAndLeavesTracking) {
   WaypointPath path({{0, 0}, {20, 0}});
   Scan scan;
   scan.block(1.0, 0.35);  // a 40° wide obstacle 1 m ahead
-  GuidanceInput in;
-  in.is_leader = true;
-  in.path = &path;
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
+  GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
   g.step(in, 0.05, out);
   EXPECT_EQ(out.mode, GuidanceMode::avoid);
@@ -120,11 +117,7 @@ TEST(Guidance, NoFreeDirectionStopsAndTurnsInPlace) {
   WaypointPath path({{0, 0}, {20, 0}});
   Scan scan;
   scan.block(0.3, kPi);  // surrounded at 0.3 m
-  GuidanceInput in;
-  in.is_leader = true;
-  in.path = &path;
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
+  GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
   g.step(in, 0.05, out);
   EXPECT_EQ(out.mode, GuidanceMode::blocked);
@@ -137,13 +130,11 @@ TEST(Guidance, NoFreeDirectionStopsAndTurnsInPlace) {
 TEST(Guidance, FollowerInSlotTracksTheSlotVelocity) {
   Guidance g = make();
   Scan scan;
-  GuidanceInput in;
+  GuidanceInput in = input(scan);
   in.pose = {-1.3, 0.75, 0.0};
   in.formation_error = {0.0, 0.0};
   in.slot_pose = {-1.3, 0.75, 0.0};
   in.slot_velocity = {0.6, 0.0};
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
   GuidanceOutput out;
   g.step(in, 0.05, out);
   EXPECT_EQ(out.mode, GuidanceMode::track);
@@ -154,12 +145,10 @@ TEST(Guidance, FollowerInSlotTracksTheSlotVelocity) {
 TEST(Guidance, FollowerFarFromSlotHeadsTowardsIt) {
   Guidance g = make();
   Scan scan;
-  GuidanceInput in;
+  GuidanceInput in = input(scan);
   in.pose = {0.0, 0.0, 0.0};
   in.formation_error = {0.0, 5.0};  // slot 5 m to the left
   in.slot_pose = {0.0, 5.0, 0.0};
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
   GuidanceOutput out;
   g.step(in, 0.05, out);
   EXPECT_EQ(out.mode, GuidanceMode::approach);
@@ -170,13 +159,11 @@ TEST(Guidance, FollowerFarFromSlotHeadsTowardsIt) {
 TEST(Guidance, FollowerHoldsInSlotOnceTheLeaderHolds) {
   Guidance g = make();
   Scan scan;
-  GuidanceInput in;
+  GuidanceInput in = input(scan);
   in.pose = {0.0, 0.0, 0.2};
   in.formation_error = {0.01, 0.0};
   in.slot_pose = {0.01, 0.0, 0.0};
   in.leader_holding = true;
-  in.vfh.ranges = scan.ranges;
-  in.vfh.angles = scan.angles;
   GuidanceOutput out;
   g.step(in, 0.05, out);
   EXPECT_EQ(out.mode, GuidanceMode::hold);
