@@ -2,11 +2,14 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <fstream>
+#include <sstream>
 #include <iostream>
 
 #include "server/serve_command.hpp"
 #include "server/simulate_command.hpp"
+#include "server/vehicle_command.hpp"
 #include "server/vfh_cases.hpp"
 
 int main(int argc, char** argv) {
@@ -56,7 +59,46 @@ int main(int argc, char** argv) {
   serve->add_option("--allow-origin", serve_opt.allow_origins,
                     "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
 
+  agv::VehicleOptions veh;
+  std::string protocol = "mavlink", autopilot = "ardupilot";
+  std::vector<std::string> pose_texts;
+  auto* vehicle = app.add_subcommand(
+      "vehicle", "Emulate a real vehicle over UDP (MAVLink rover or JSON robot) with the simulator's kinematics");
+  vehicle->add_option("--protocol", protocol, "mavlink | json")
+      ->check(CLI::IsMember({"mavlink", "json"}))
+      ->capture_default_str();
+  vehicle->add_option("--id", veh.ids, "Vehicle id (repeatable with --protocol json --mocap)")->required();
+  vehicle->add_option("--gcs", veh.gcs, "Station HOST:PORT (default 127.0.0.1:14550 for mavlink, :14560 for json)");
+  vehicle->add_option("--pose", pose_texts, "Start pose x,y,theta in m, m, rad (ENU; repeatable, one per --id)");
+  vehicle->add_option("--system-id", veh.system_id, "MAVLink system id (default: the number ending the id)")
+      ->check(CLI::Range(1, 255));
+  vehicle->add_option("--autopilot", autopilot, "MAVLink behaviour: ardupilot | px4")
+      ->check(CLI::IsMember({"ardupilot", "px4"}))
+      ->capture_default_str();
+  vehicle->add_option("--rate-hz", veh.rate_hz, "Pose stream rate, Hz")->capture_default_str();
+  vehicle->add_option("--duration", veh.duration_s, "Exit after this many seconds (0: until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  vehicle->add_flag("--mocap", veh.mocap, "json: stream every --id's pose in one motion-capture packet");
+  vehicle->add_option("--report", veh.report_path, "Write a JSON report on exit (commands, forwarded states, pose)");
+
   CLI11_PARSE(app, argc, argv);
+
+  if (*vehicle) {
+    veh.protocol = protocol == "json" ? agv::VehicleSource::json : agv::VehicleSource::mavlink;
+    veh.autopilot = agv::parse_autopilot(autopilot).value_or(agv::Autopilot::ardupilot);
+    for (const std::string& t : pose_texts) {
+      agv::Pose2 p;
+      char c1 = 0, c2 = 0;
+      std::istringstream in(t);
+      if (!(in >> p.x >> c1 >> p.y >> c2 >> p.theta) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
+          !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.theta)) {
+        std::cerr << "agv-station vehicle: --pose must be x,y,theta (three finite numbers), got " << t << "\n";
+        return 2;
+      }
+      veh.poses.push_back(p);
+    }
+    return agv::run_vehicle(veh);
+  }
 
   if (*serve) {
     serve_opt.speed = agv::parse_speed(speed_text);

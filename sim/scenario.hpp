@@ -2,6 +2,8 @@
 // A scenario: everything a run is a pure function of (world, vehicles, mission, parameters,
 // seed). Plain data; loading and validation from JSON live in server/scenario_loader.
 #include <cstdint>
+#include <optional>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -45,11 +47,25 @@ struct Parameters {
   std::vector<std::string> validate() const;  ///< prefixed with the group ("smc.k1 must ...")
 };
 
+/// Where a vehicle's pose comes from and where its commands go.
+enum class VehicleSource { sim, mavlink, json };
+/// The MAVLink autopilot family (arming/mode rules differ, see protocols/MAVLINK.md).
+enum class Autopilot { ardupilot, px4 };
+
 struct VehicleSpec {
   std::string id;
-  Pose2 initial_pose{};
+  Pose2 initial_pose{};             ///< sim: start pose; external: only a placeholder until heard
   double body_radius_m = 0.15;      ///< r_in, paper Table 3
+  VehicleSource source = VehicleSource::sim;
+  int system_id = 0;                ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
+  std::string body;                 ///< json: body/vehicle name in pose packets ("" = id)
+  Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
 };
+
+/// control: the station runs guidance + SMC for every vehicle and commands the external ones;
+/// relay (paper Fig. 4): the station sends the mission to the leader and forwards states along
+/// the topology's edges; external vehicles run their own control.
+enum class RunMode { control, relay };
 
 struct FormationSpec {
   FormationShape shape = FormationShape::triangle;
@@ -66,6 +82,7 @@ struct MissionSpec {
   std::vector<std::vector<double>> adjacency;
   std::vector<Vec2> waypoints;
   double speed_mps = 0.6;
+  RunMode mode = RunMode::control;
 };
 
 struct Scenario {
@@ -77,5 +94,12 @@ struct Scenario {
   Parameters params{};
   std::uint64_t seed = 1;
 };
+
+const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json"
+const char* to_string(Autopilot a);      ///< "ardupilot" | "px4"
+const char* to_string(RunMode m);        ///< "control" | "relay"
+std::optional<VehicleSource> parse_vehicle_source(std::string_view text);
+std::optional<Autopilot> parse_autopilot(std::string_view text);
+std::optional<RunMode> parse_run_mode(std::string_view text);
 
 }  // namespace agv

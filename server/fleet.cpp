@@ -1,0 +1,330 @@
+#include "server/fleet.hpp"
+
+#include <algorithm>
+
+namespace agv {
+
+namespace {
+
+std::int64_t wall_ms_now() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string sender_name(const SenderKey& k) {
+  return k.source == VehicleSource::mavlink ? "sysid " + std::to_string(k.system_id) : "body " + k.body;
+}
+
+}  // namespace
+
+const char* to_string(LinkState s) {
+  switch (s) {
+    case LinkState::unknown: return "unknown";
+    case LinkState::ok: return "ok";
+    case LinkState::stale: return "stale";
+    case LinkState::lost: return "lost";
+  }
+  return "?";
+}
+
+const char* to_string(Engagement e) {
+  switch (e) {
+    case Engagement::idle: return "idle";
+    case Engagement::pending: return "pending";
+    case Engagement::engaged: return "engaged";
+    case Engagement::failed: return "failed";
+  }
+  return "?";
+}
+
+bool TokenBucket::admit(double now_s) {
+  if (last_s_ >= 0.0 && now_s > last_s_) tokens_ = std::min(burst_, tokens_ + (now_s - last_s_) * rate_);
+  if (last_s_ < 0.0 || now_s > last_s_) last_s_ = now_s;
+  if (tokens_ < 1.0) return false;
+  tokens_ -= 1.0;
+  return true;
+}
+
+std::string format_endpoint(const std::string& address, unsigned short port) {
+  if (address.find(':') != std::string::npos) return "[" + address + "]:" + std::to_string(port);
+  return address + ":" + std::to_string(port);
+}
+
+Fleet::Fleet(WatchdogParams watchdog) : watchdog_(watchdog) {}
+
+std::int64_t Fleet::to_ns(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+void Fleet::register_vehicles(const std::vector<VehicleSpec>& vehicles) {
+  std::lock_guard lock(mutex_);
+  std::map<std::string, Entry> next;
+  for (const VehicleSpec& v : vehicles) {
+    if (v.source == VehicleSource::sim) continue;
+    Entry e;
+    if (auto it = vehicles_.find(v.id);
+        it != vehicles_.end() && it->second.status.source == v.source && it->second.status.system_id == v.system_id &&
+        it->second.status.body == (v.body.empty() ? v.id : v.body))
+      e = it->second;  // same vehicle: keep what was heard
+    e.status.id = v.id;
+    e.status.source = v.source;
+    e.status.system_id = v.system_id;
+    e.status.body = v.body.empty() ? v.id : v.body;
+    e.autopilot = v.autopilot;
+    next.emplace(v.id, std::move(e));
+  }
+  vehicles_ = std::move(next);
+}
+
+void Fleet::set_commander(VehicleSource source, Commander* commander) {
+  std::lock_guard lock(mutex_);
+  if (commander) commanders_[source] = commander;
+  else commanders_.erase(source);
+}
+
+void Fleet::set_relay_edges(std::vector<std::pair<std::string, std::string>> to_from) {
+  std::lock_guard lock(mutex_);
+  relay_.clear();
+  for (auto& [to, from] : to_from) relay_.emplace(std::move(from), std::move(to));
+}
+
+std::optional<std::string> Fleet::resolve(const SenderKey& key, const std::string& endpoint) {
+  std::lock_guard lock(mutex_);
+  for (auto& [id, e] : vehicles_) {
+    const auto& s = e.status;
+    if (s.source != key.source) continue;
+    const bool match = key.source == VehicleSource::mavlink ? s.system_id == key.system_id : s.body == key.body;
+    if (!match) continue;
+    e.status.endpoint = endpoint;
+    return id;
+  }
+  const std::string k = std::string(to_string(key.source)) + "/" + sender_name(key) + "@" + endpoint;
+  auto found = unregistered_.find(k);
+  if (found == unregistered_.end()) {
+    if (unregistered_.size() >= kMaxListed) {  // bounded: a spoofing flood cannot grow memory
+      ++overflow_;
+      return std::nullopt;
+    }
+    found = unregistered_.emplace(k, UnregisteredSender{}).first;
+  }
+  UnregisteredSender& u = found->second;
+  u.key = key;
+  u.endpoint = endpoint;
+  ++u.datagrams;
+  u.last_seen_wall_ms = wall_ms_now();
+  return std::nullopt;
+}
+
+std::string Fleet::endpoint(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  return it == vehicles_.end() ? std::string() : it->second.status.endpoint;
+}
+
+void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
+  std::vector<std::pair<Commander*, std::string>> forward;
+  {
+    std::lock_guard lock(mutex_);
+    auto it = vehicles_.find(vehicle_id);
+    if (it == vehicles_.end()) return;
+    if (pose.rx_ns == 0) pose.rx_ns = to_ns(Clock::now());
+    ExternalVehicleStatus& s = it->second.status;
+    pose.seq = s.pose ? s.pose->seq + 1 : 1;
+    s.pose = pose;
+    s.last_seen_wall_ms = wall_ms_now();
+    ++updates_;
+    auto [lo, hi] = relay_.equal_range(vehicle_id);
+    for (auto r = lo; r != hi; ++r)
+      if (Commander* c = commander_for(r->second)) forward.emplace_back(c, r->second);
+  }
+  pose_cv_.notify_all();
+  for (auto& [c, to] : forward) c->forward_state(to, vehicle_id, pose);
+}
+
+void Fleet::set_detail(const std::string& vehicle_id, std::string detail) {
+  std::lock_guard lock(mutex_);
+  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end()) it->second.status.detail = std::move(detail);
+}
+
+void Fleet::set_engagement(const std::string& vehicle_id, Engagement e, std::string detail) {
+  std::lock_guard lock(mutex_);
+  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end()) {
+    it->second.status.engagement = e;
+    if (!detail.empty()) it->second.status.detail = std::move(detail);
+  }
+}
+
+SourceCounters* Fleet::counter_for(VehicleSource source, const std::string& endpoint) {
+  const std::string k = std::string(to_string(source)) + "/" + endpoint;
+  auto it = counters_.find(k);
+  if (it == counters_.end()) {
+    if (counters_.size() >= kMaxListed) {
+      ++overflow_;
+      return nullptr;
+    }
+    it = counters_.emplace(k, SourceCounters{}).first;
+  }
+  return &it->second;
+}
+
+std::uint64_t Fleet::listing_overflow() const {
+  std::lock_guard lock(mutex_);
+  return overflow_;
+}
+
+void Fleet::count_datagram(VehicleSource source, const std::string& endpoint) {
+  std::lock_guard lock(mutex_);
+  SourceCounters* cp = counter_for(source, endpoint);
+  if (!cp) return;
+  SourceCounters& c = *cp;
+  c.source = source;
+  c.endpoint = endpoint;
+  ++c.datagrams;
+  c.last_seen_wall_ms = wall_ms_now();
+}
+
+void Fleet::count_malformed(VehicleSource source, const std::string& endpoint, std::string why) {
+  std::lock_guard lock(mutex_);
+  SourceCounters* cp = counter_for(source, endpoint);
+  if (!cp) return;
+  SourceCounters& c = *cp;
+  c.source = source;
+  c.endpoint = endpoint;
+  ++c.malformed;
+  c.last_error = std::move(why);
+  c.last_seen_wall_ms = wall_ms_now();
+}
+
+void Fleet::count_rate_limited(VehicleSource source, const std::string& endpoint) {
+  std::lock_guard lock(mutex_);
+  SourceCounters* cp = counter_for(source, endpoint);
+  if (!cp) return;
+  SourceCounters& c = *cp;
+  c.source = source;
+  c.endpoint = endpoint;
+  ++c.rate_limited;
+  c.last_seen_wall_ms = wall_ms_now();
+}
+
+std::optional<ExternalPose> Fleet::pose(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  if (it == vehicles_.end()) return std::nullopt;
+  return it->second.status.pose;
+}
+
+LinkState Fleet::link(const std::string& vehicle_id, Clock::time_point now) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  if (it == vehicles_.end() || !it->second.status.pose) return LinkState::unknown;
+  const double age_s = static_cast<double>(to_ns(now) - it->second.status.pose->rx_ns) * 1e-9;
+  if (age_s >= watchdog_.lost_after_s) return LinkState::lost;
+  if (age_s >= watchdog_.stale_after_s) return LinkState::stale;
+  return LinkState::ok;
+}
+
+std::uint64_t Fleet::pose_updates() const {
+  std::lock_guard lock(mutex_);
+  return updates_;
+}
+
+std::uint64_t Fleet::wait_for_pose(std::uint64_t seen, Clock::time_point deadline) {
+  std::unique_lock lock(mutex_);
+  const std::uint64_t interrupts = interrupts_;
+  pose_cv_.wait_until(lock, deadline, [&] { return updates_ > seen || interrupts_ != interrupts; });
+  return updates_;
+}
+
+void Fleet::interrupt() {
+  {
+    std::lock_guard lock(mutex_);
+    ++interrupts_;
+  }
+  pose_cv_.notify_all();
+}
+
+Commander* Fleet::commander_for(const std::string& vehicle_id) const {
+  auto it = vehicles_.find(vehicle_id);
+  if (it == vehicles_.end()) return nullptr;
+  auto c = commanders_.find(it->second.status.source);
+  return c == commanders_.end() ? nullptr : c->second;
+}
+
+bool Fleet::command(const std::string& vehicle_id, const VelocityCommand& cmd) {
+  Commander* c = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    c = commander_for(vehicle_id);
+    if (!c) return false;
+    ++vehicles_.find(vehicle_id)->second.status.commands_sent;
+  }
+  c->send_velocity(vehicle_id, cmd);
+  return true;
+}
+
+bool Fleet::stop(const std::string& vehicle_id) {
+  Commander* c = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    c = commander_for(vehicle_id);
+    if (!c) return false;
+    ++vehicles_.find(vehicle_id)->second.status.commands_sent;
+  }
+  c->send_stop(vehicle_id);
+  return true;
+}
+
+bool Fleet::engage(const std::string& vehicle_id) {
+  Commander* c = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    c = commander_for(vehicle_id);
+    if (!c) return false;
+    vehicles_.find(vehicle_id)->second.status.engagement = Engagement::pending;
+  }
+  c->engage(vehicle_id);
+  return true;
+}
+
+bool Fleet::send_mission(const std::string& vehicle_id, const MissionSpec& mission) {
+  Commander* c = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    c = commander_for(vehicle_id);
+    if (!c) return false;
+  }
+  c->send_mission(vehicle_id, mission);
+  return true;
+}
+
+Engagement Fleet::engagement(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  return it == vehicles_.end() ? Engagement::idle : it->second.status.engagement;
+}
+
+std::vector<ExternalVehicleStatus> Fleet::vehicles(Clock::time_point now) const {
+  std::vector<ExternalVehicleStatus> out;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, e] : vehicles_) out.push_back(e.status);
+  }
+  for (auto& s : out) s.link = link(s.id, now);
+  return out;
+}
+
+std::vector<UnregisteredSender> Fleet::unregistered() const {
+  std::lock_guard lock(mutex_);
+  std::vector<UnregisteredSender> out;
+  for (const auto& [k, u] : unregistered_) out.push_back(u);
+  return out;
+}
+
+std::vector<SourceCounters> Fleet::counters() const {
+  std::lock_guard lock(mutex_);
+  std::vector<SourceCounters> out;
+  for (const auto& [k, c] : counters_) out.push_back(c);
+  return out;
+}
+
+}  // namespace agv

@@ -1,0 +1,13 @@
+// Placeholder until the mavlink emulator lands (issue 5, in progress this session): says so.
+#include <iostream>
+
+#include "server/vehicle_command.hpp"
+
+namespace agv {
+
+int run_mavlink_vehicle(const VehicleOptions&) {
+  std::cerr << "agv-station vehicle: the mavlink emulator is not built yet\n";
+  return 2;
+}
+
+}  // namespace agv

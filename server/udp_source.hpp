@@ -1,0 +1,66 @@
+#pragma once
+// The two UDP vehicle sources of the ground station. Each owns one socket, one I/O thread and
+// its own io_context (nothing on the HTTP side can stall it, and it cannot stall the
+// simulator): datagrams in → parse → Fleet (poses, endpoints, counters); Fleet commands out →
+// datagrams to the learned endpoints. Asio stays inside the .cpp files.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "server/fleet.hpp"
+
+namespace agv {
+
+struct UdpSourceOptions {
+  std::string bind;                  ///< HOST:PORT to bind (port 0 = any free port)
+  double rate_limit_hz = 1000.0;     ///< sustained datagrams/s admitted per remote endpoint
+  double rate_burst = 200.0;         ///< datagrams admitted at once per remote endpoint
+};
+
+struct MavlinkSourceOptions : UdpSourceOptions {
+  MavlinkSourceOptions() { bind = "127.0.0.1:14550"; }  ///< the ground-station convention
+  int gcs_system_id = 255;           ///< our HEARTBEAT's system id (GCS convention)
+  int gcs_component_id = 190;        ///< MAV_COMP_ID_MISSIONPLANNER
+  double heartbeat_hz = 1.0;         ///< issue 5
+  bool accept_v1 = true;
+  double command_timeout_s = 1.0;    ///< COMMAND_LONG retry interval while no COMMAND_ACK
+  int command_retries = 3;
+};
+
+struct JsonSourceOptions : UdpSourceOptions {
+  JsonSourceOptions() { bind = "127.0.0.1:14560"; }
+};
+
+/// MAVLink v2 (v1 accepted) vehicles keyed by system id; see docs/mavlink.md.
+class MavlinkSource {
+ public:
+  /// Binds and starts the I/O thread; registers itself as the Fleet's mavlink commander.
+  /// Null + *error (e.g. "cannot bind 127.0.0.1:14550: Address already in use").
+  static std::unique_ptr<MavlinkSource> start(const MavlinkSourceOptions& options, Fleet& fleet,
+                                              std::string* error);
+  ~MavlinkSource();  ///< stop()
+  void stop();       ///< unregisters from the Fleet, closes the socket, joins. Idempotent.
+  unsigned short port() const;
+  struct Impl;
+
+ private:
+  explicit MavlinkSource(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+/// JSON-over-UDP vehicles and motion-capture bridges; see docs/udp-protocol.md.
+class JsonSource {
+ public:
+  static std::unique_ptr<JsonSource> start(const JsonSourceOptions& options, Fleet& fleet, std::string* error);
+  ~JsonSource();
+  void stop();
+  unsigned short port() const;
+  struct Impl;
+
+ private:
+  explicit JsonSource(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace agv
