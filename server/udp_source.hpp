@@ -25,7 +25,10 @@ struct MavlinkSourceOptions : UdpSourceOptions {
   double heartbeat_hz = 1.0;         ///< issue 5
   bool accept_v1 = true;
   double command_timeout_s = 1.0;    ///< COMMAND_LONG retry interval while no COMMAND_ACK
-  int command_retries = 3;
+  int command_retries = 3;           ///< retransmissions after the first COMMAND_LONG
+  double setpoint_stream_hz = 10.0;  ///< PX4: setpoints streamed while engaging/engaged (> 2 Hz)
+  double offboard_prestream_s = 1.2; ///< PX4: stream this long before DO_SET_MODE(OFFBOARD) (> 1 s)
+  double px4_heading_lookahead_s = 0.5;  ///< PX4: velocity points at theta + omega * this
 };
 
 struct JsonSourceOptions : UdpSourceOptions {
