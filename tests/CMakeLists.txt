@@ -43,3 +43,13 @@ add_test(NAME web.dashboard
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL TRUE
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
+
+# Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
+# interop. The tool is test-only: it drives server/mavlink.cpp with JSON lines.
+add_executable(mavlink_interop_tool interop/mavlink_interop_tool.cpp)
+target_link_libraries(mavlink_interop_tool PRIVATE agv::server agv_warnings)
+add_test(NAME interop.mavlink
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/interop/mavlink_interop.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
+  ENVIRONMENT "AGV_MAVLINK_TOOL=$<TARGET_FILE:mavlink_interop_tool>")

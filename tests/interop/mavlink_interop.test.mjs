@@ -1,0 +1,143 @@
+// Independent cross-check of our MAVLink codec against node-mavlink (pinned in package.json):
+// node-mavlink decodes frames our encoder produced (via the test-only tests/interop tool) with
+// identical field values, and our parser decodes frames node-mavlink serialized. Floats are
+// chosen as exact float32 values (Math.fround) so equality is exact; null in the tool's JSON
+// stands for NaN.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawnSync } from 'node:child_process';
+import { Readable } from 'node:stream';
+
+let nm;
+try {
+  nm = await import('node-mavlink');
+} catch (e) {
+  throw new Error(`node-mavlink is not installed (run npm ci in the repository root): ${e.message}`);
+}
+const { MavLinkPacketSplitter, MavLinkPacketParser, MavLinkProtocolV2, MavLinkProtocolV1, minimal, common } = nm;
+const TOOL = process.env.AGV_MAVLINK_TOOL;
+assert.ok(TOOL, 'AGV_MAVLINK_TOOL must name the mavlink_interop_tool executable');
+
+const REGISTRY = { ...minimal.REGISTRY, ...common.REGISTRY };
+const f = Math.fround;
+
+// Our tool: one JSON request per line, one answer per line.
+function tool(requests) {
+  const r = spawnSync(TOOL, { input: requests.map((q) => JSON.stringify(q)).join('\n') + '\n', encoding: 'utf8' });
+  assert.equal(r.status, 0, r.stderr);
+  const lines = r.stdout.trim().split('\n').map((l) => JSON.parse(l));
+  assert.equal(lines.length, requests.length);
+  for (const l of lines) assert.ok(!l.error, l.error);
+  return lines;
+}
+
+// node-mavlink's stream pipeline over one buffer: every packet, decoded with its class.
+async function nodeDecode(buf) {
+  const packets = [];
+  const reader = Readable.from([buf]).pipe(new MavLinkPacketSplitter()).pipe(new MavLinkPacketParser());
+  for await (const p of reader) {
+    const clazz = REGISTRY[p.header.msgid];
+    packets.push({ header: p.header, data: clazz ? p.protocol.data(p.payload, clazz) : null, clazz });
+  }
+  return packets;
+}
+
+const nan = Number.NaN;
+const cov = (first) => [first, ...Array.from({ length: 20 }, (_, i) => f(0.01 * (i + 1)))];
+
+// The six messages, as node-mavlink class + fields (node names; COMMAND_LONG's params are
+// node-mavlink's raw _param1.._param7) and our tool's name.
+const CASES = [
+  { msg: 'heartbeat', clazz: minimal.Heartbeat, sysid: 255, compid: 190,
+    fields: { customMode: 15, type: 6, autopilot: 8, baseMode: 129, systemStatus: 4, mavlinkVersion: 3 } },
+  { msg: 'command_long', clazz: common.CommandLong, sysid: 255, compid: 190,
+    fields: { _param1: 1, _param2: 15, _param3: 0, _param4: 0, _param5: f(-0.1), _param6: 0, _param7: f(1e-3),
+      command: 176, targetSystem: 1, targetComponent: 1, confirmation: 2 } },
+  { msg: 'set_position_target_local_ned', clazz: common.SetPositionTargetLocalNed, sysid: 255, compid: 190,
+    fields: { timeBootMs: 1000, x: 0, y: 0, z: 0, vx: 0.5, vy: 0, vz: 0, afx: 0, afy: 0, afz: 0, yaw: 0,
+      yawRate: f(-0.2), typeMask: 1511, targetSystem: 1, targetComponent: 1, coordinateFrame: 8 } },
+  { msg: 'local_position_ned', clazz: common.LocalPositionNed, sysid: 1, compid: 1,
+    fields: { timeBootMs: 123456, x: 1.5, y: -2.25, z: 0, vx: 0.5, vy: f(-0.3), vz: 0 } },
+  { msg: 'attitude', clazz: common.Attitude, sysid: 1, compid: 1,
+    fields: { timeBootMs: 4242, roll: f(0.01), pitch: f(-0.02), yaw: f(Math.PI / 4), rollspeed: 0, pitchspeed: 0,
+      yawspeed: f(0.3) } },
+  { msg: 'odometry', clazz: common.Odometry, sysid: 1, compid: 1,
+    fields: { timeUsec: '1234567890123', x: f(5.1), y: f(-6.2), z: 0,
+      q: [f(Math.cos(3 * Math.PI / 8)), 0, 0, f(Math.sin(3 * Math.PI / 8))],
+      vx: f(0.4), vy: 0, vz: 0, rollspeed: 0, pitchspeed: 0, yawspeed: f(-0.2),
+      poseCovariance: cov(nan), velocityCovariance: cov(f(0.5)), frameId: 1, childFrameId: 12,
+      resetCounter: 3, estimatorType: 6, quality: -1 } },
+];
+
+function sameValue(actual, expected, where) {
+  if (Array.isArray(expected)) {
+    assert.equal(actual.length, expected.length, where);
+    expected.forEach((e, i) => sameValue(actual[i], e, `${where}[${i}]`));
+  } else if (typeof expected === 'number' && Number.isNaN(expected)) {
+    assert.ok(actual === null || Number.isNaN(actual), `${where}: expected NaN, got ${actual}`);
+  } else if (typeof actual === 'bigint') {
+    assert.equal(actual.toString(), String(expected), where);
+  } else {
+    assert.equal(actual === null ? nan : actual, expected, where);
+  }
+}
+
+test('node-mavlink decodes our frames with identical fields', async () => {
+  const encoded = tool(CASES.map((c, i) => ({ op: 'encode', msg: c.msg, sysid: c.sysid, compid: c.compid, seq: i,
+    fields: c.fields })));
+  // All six in one datagram, as our source may send them: the splitter must find each.
+  const buf = Buffer.concat(encoded.map((e) => Buffer.from(e.hex, 'hex')));
+  const packets = await nodeDecode(buf);
+  assert.equal(packets.length, CASES.length);
+  CASES.forEach((c, i) => {
+    const p = packets[i];
+    assert.equal(p.header.msgid, c.clazz.MSG_ID, c.msg);
+    assert.equal(p.header.sysid, c.sysid);
+    assert.equal(p.header.compid, c.compid);
+    assert.equal(p.header.seq, i);
+    assert.ok(p.data instanceof c.clazz, c.msg);
+    for (const [k, v] of Object.entries(c.fields)) sameValue(p.data[k], v, `${c.msg}.${k}`);
+  });
+});
+
+test('our parser decodes node-mavlink frames (v2 truncated, v1) with identical fields', () => {
+  const requests = [];
+  const expected = [];
+  CASES.forEach((c, i) => {
+    const m = new c.clazz();
+    for (const [k, v] of Object.entries(c.fields)) m[k] = k === 'timeUsec' ? BigInt(v) : v;
+    const v2 = new MavLinkProtocolV2(c.sysid, c.compid).serialize(m, i);
+    requests.push({ op: 'decode', hex: v2.toString('hex') });
+    expected.push({ c, seq: i, v1: false });
+    if (c.clazz.MSG_ID <= 255) {
+      const v1 = new MavLinkProtocolV1(c.sysid, c.compid).serialize(m, 100 + i);
+      requests.push({ op: 'decode', hex: v1.toString('hex') });
+      expected.push({ c, seq: 100 + i, v1: true });
+    }
+  });
+  // COMMAND_ACK from node-mavlink truncates to len 2 < MIN_LEN 3 (MAVLINK.md §1.8).
+  const ack = new common.CommandAck();
+  ack.command = 400;
+  ack.result = 0;
+  const ackBytes = new MavLinkProtocolV2(1, 1).serialize(ack, 7);
+  assert.equal(ackBytes[1], 2);
+  requests.push({ op: 'decode', hex: ackBytes.toString('hex') });
+  const answers = tool(requests);
+  expected.forEach((e, i) => {
+    const a = answers[i];
+    assert.equal(a.stats.crc_errors, 0, e.c.msg);
+    assert.equal(a.stats.garbage_bytes, 0, e.c.msg);
+    assert.equal(a.frames.length, 1, `${e.c.msg} v1=${e.v1}`);
+    const fr = a.frames[0];
+    assert.equal(fr.msg, e.c.msg);
+    assert.equal(fr.sysid, e.c.sysid);
+    assert.equal(fr.compid, e.c.compid);
+    assert.equal(fr.seq, e.seq);
+    assert.equal(fr.v1, e.v1);
+    for (const [k, v] of Object.entries(e.c.fields)) sameValue(fr.fields[k], v, `${e.c.msg}.${k} (v1=${e.v1})`);
+  });
+  const a = answers[answers.length - 1].frames;
+  assert.equal(a.length, 1);
+  assert.equal(a[0].len, 2);
+  assert.deepEqual([a[0].fields.command, a[0].fields.result], [400, 0]);
+});
