@@ -192,7 +192,7 @@ TEST_F(SourceFixture, LearnsEndpointsBySysidHeartbeatsRegisteredOnlyAndNeverTheU
     return false;
   }));
   fleet.command("agv9", {0.5, 0.0, 1.0});  // not registered: nothing to command
-  // Our HEARTBEAT at 1 Hz: two within 2.5 s (the first one goes out within a tick of learning).
+  // Our HEARTBEAT at 1 Hz: two within 2.5 s (the first within a period of learning the endpoint).
   int beats = 0;
   const auto end = std::chrono::steady_clock::now() + 2500ms;
   while (beats < 2 && std::chrono::steady_clock::now() < end) {
