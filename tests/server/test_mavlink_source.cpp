@@ -517,23 +517,26 @@ TEST_F(SourceFixture, EmulatorEngagesMovesAsTheKinematicsSayAndStops3sAfterTheLa
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
   ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "GUIDED armed"; }, 3000ms));
   // 0.5 m/s straight east (θ = 0) for 1 s, at 10 Hz; ttl long so only the vehicle's own 3 s
-  // timeout stops it. Expected travel: 0.5 · (1 s + 3 s) = 2.0 m (a few ticks of slack).
-  const auto t_start = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t_start < 1000ms) {
+  // timeout stops it. It moves from the first setpoint until 3 s after the last one:
+  // x = 1 + 0.5 · ((t_last − t_first) + 3 s) ≈ 3.0 m, y and θ unchanged.
+  const auto t_first = std::chrono::steady_clock::now();
+  auto t_last = t_first;
+  while (std::chrono::steady_clock::now() - t_first < 1000ms) {
+    t_last = std::chrono::steady_clock::now();
     fleet.command("agv7", {0.5, 0.0, 10.0});
     std::this_thread::sleep_for(100ms);
   }
-  const auto t_last = std::chrono::steady_clock::now();
-  std::this_thread::sleep_for(2000ms);
+  const double commanded_s = std::chrono::duration<double>(t_last - t_first).count();
+  std::this_thread::sleep_until(t_last + 2000ms);
   const double x_2s = fleet.pose("agv7")->pose.x;
-  // 2 s after the last setpoint it is still moving: x ≈ 1 + 0.5 · 2.9 ≈ 2.45.
-  EXPECT_GT(x_2s, 1.0 + 0.5 * 2.5);
+  // 2 s after the last setpoint it is still moving: x ≈ 1 + 0.5 · (commanded_s + 2).
+  EXPECT_GT(x_2s, 1.0 + 0.5 * (commanded_s + 1.5));
   std::this_thread::sleep_until(t_last + 3500ms);
   const double x_stop = fleet.pose("agv7")->pose.x;
   std::this_thread::sleep_for(500ms);
   const auto p = *fleet.pose("agv7");
   EXPECT_DOUBLE_EQ(p.pose.x, x_stop);  // stopped
-  EXPECT_NEAR(p.pose.x, 1.0 + 0.5 * 4.0, 0.15);
+  EXPECT_NEAR(p.pose.x, 1.0 + 0.5 * (commanded_s + 3.0), 0.1);
   EXPECT_NEAR(p.pose.y, 2.0, 1e-4);
   EXPECT_NEAR(p.pose.theta, 0.0, 1e-5);
   EXPECT_EQ(emu.terminate(), 0);
