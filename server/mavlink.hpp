@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -181,6 +182,19 @@ std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
                                                std::uint8_t compid, std::uint8_t seq,
                                                Version version = Version::v2);
 
+/// A MAVLink 2 signing secret key (32 bytes).
+using SigningKey = std::array<std::uint8_t, 32>;
+/// SHA-256 (FIPS 180-4) of `bytes`, for MAVLink 2 signing.
+[[nodiscard]] std::array<std::uint8_t, 32> sha256(std::span<const std::uint8_t> bytes);
+/// SHA-256 of a passphrase: the key Mission Planner and node-mavlink derive from it.
+[[nodiscard]] SigningKey signing_key_from_passphrase(std::string_view passphrase);
+/// Signs an encoded v2 frame in place: sets the signed incompat flag, recomputes the CRC and
+/// appends link_id, the 48-bit timestamp (10 µs units since 2015-01-01) and the 6-byte
+/// signature = first 48 bits of SHA-256(key ‖ frame ‖ link_id ‖ timestamp) (§1.4). False for
+/// a v1 or malformed frame.
+bool sign_frame(std::vector<std::uint8_t>& frame, const SigningKey& key, std::uint8_t link_id,
+                std::uint64_t timestamp);
+
 // ---- Parsing ----------------------------------------------------------------------------------
 struct FrameHeader {
   Version version = Version::v2;
@@ -214,10 +228,19 @@ struct ParseStats {
   std::uint64_t garbage_bytes = 0;      // bytes skipped while looking for a start of frame
   std::uint64_t lost = 0;               // sequence gaps summed over all (sysid, compid)
   std::uint64_t v1_rejected = 0;        // valid v1 frames dropped because accept_v1 is false
+  std::uint64_t signed_ok = 0;          // of frames_ok, signature verified with the key
+  std::uint64_t bad_signatures = 0;     // signed, valid CRC, signature mismatch: dropped
+  std::uint64_t replayed = 0;           // signed, timestamp not newer than its stream's last: dropped
+  std::uint64_t unsigned_rejected = 0;  // valid unsigned frames dropped: a key is set, accept_unsigned false
 };
 
 struct ParserConfig {
   bool accept_v1 = true;
+  /// MAVLink 2 signing (§1.4): without a key signed frames are skipped (signed_skipped); with one
+  /// their signature is verified and only verified, non-replayed frames are accepted.
+  std::optional<SigningKey> signing_key;
+  /// With a key: accept unsigned frames too (default: reject them, message_signing.md).
+  bool accept_unsigned = false;
 };
 
 /// Sequence tracking of one (sysid, compid) link.
@@ -256,6 +279,13 @@ class Parser {
 
  private:
   void track_seq(const FrameHeader& h);
+  /// Signature check of the signed frame at d[0, total) (§1.4) plus the replay rule.
+  bool verify_signature(std::span<const std::uint8_t> frame, const FrameHeader& h);
+  struct SignStream {  // (sysid, compid, link_id) → last accepted timestamp
+    std::uint8_t sysid, compid, link_id;
+    std::uint64_t timestamp;
+  };
+  std::vector<SignStream> sign_streams_;
 
   ParserConfig config_;
   ParseStats stats_;

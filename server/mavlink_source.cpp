@@ -4,6 +4,7 @@
 // thread, which owns the socket. Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
 #include <boost/asio.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -129,7 +130,16 @@ struct MavlinkSource::Impl : Commander {
   };
 
   Impl(const MavlinkSourceOptions& o, Fleet& f)
-      : options(o), fleet(f), socket(io), timer(io), t0(std::chrono::steady_clock::now()) {}
+      : options(o), fleet(f), socket(io), timer(io), t0(std::chrono::steady_clock::now()) {
+    parser_config.accept_v1 = o.accept_v1;
+    parser_config.accept_unsigned = o.accept_unsigned;
+    if (o.signing_key.size() == 32) {
+      ml::SigningKey k{};
+      std::copy(o.signing_key.begin(), o.signing_key.end(), k.begin());
+      parser_config.signing_key = k;
+    }
+    overflow.parser = ml::Parser(parser_config);
+  }
 
   // ---- helpers (time, sending) ----
   double now_s() const {
@@ -147,12 +157,23 @@ struct MavlinkSource::Impl : Commander {
     for (const auto& m : msgs) {
       auto f = ml::encode(m, sysid < 0 ? gcs_sys() : static_cast<std::uint8_t>(sysid),
                           sysid < 0 ? gcs_comp() : compid, seq++);
+      if (parser_config.signing_key) ml::sign_frame(f, *parser_config.signing_key, 0, next_sign_timestamp());
       bytes->insert(bytes->end(), f.begin(), f.end());
     }
     asio::post(io, [this, to, bytes] {
       boost::system::error_code ec;
       socket.send_to(asio::buffer(*bytes), to, 0, ec);  // UDP: a failed send is a lost datagram
     });
+  }
+
+  /// Signing timestamp: 10 µs units since 2015-01-01 00:00 UTC, strictly increasing (§1.4).
+  std::uint64_t next_sign_timestamp() {  // lock held
+    constexpr std::int64_t k2015_unix_s = 1420070400;
+    const auto now_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                            std::chrono::system_clock::now().time_since_epoch()).count();
+    const auto ts = static_cast<std::uint64_t>(std::max<std::int64_t>(0, (now_us - k2015_unix_s * 1000000) / 10));
+    last_sign_ts = std::max(ts, last_sign_ts + 1);
+    return last_sign_ts;
   }
 
   Link* link_by_id(const std::string& id) {  // lock held
@@ -222,7 +243,7 @@ struct MavlinkSource::Impl : Commander {
     if (it != endpoints.end()) return it->second;
     if (endpoints.size() >= kMaxEndpoints) return overflow;  // bounded under a spoofing flood
     return endpoints.emplace(key, PerEndpoint{TokenBucket(options.rate_limit_hz, options.rate_burst),
-                                              ml::Parser(ml::ParserConfig{options.accept_v1})})
+                                              ml::Parser(parser_config)})
         .first->second;
   }
 
@@ -281,6 +302,9 @@ struct MavlinkSource::Impl : Commander {
     add(b.bad_incompat_flags - a.bad_incompat_flags, "unknown incompat flags");
     add(b.incomplete - a.incomplete, "incomplete frames");
     add(b.v1_rejected - a.v1_rejected, "MAVLink 1 frames rejected");
+    add(b.bad_signatures - a.bad_signatures, "bad signatures");
+    add(b.replayed - a.replayed, "replayed signed frames");
+    add(b.unsigned_rejected - a.unsigned_rejected, "unsigned frames rejected (signing on)");
     add(b.garbage_bytes - a.garbage_bytes, "garbage bytes");
     return s.str();
   }
@@ -471,6 +495,8 @@ struct MavlinkSource::Impl : Commander {
   }
 
   MavlinkSourceOptions options;
+  ml::ParserConfig parser_config;
+  std::uint64_t last_sign_ts = 0;
   Fleet& fleet;
   asio::io_context io;
   udp::socket socket;
@@ -500,6 +526,8 @@ std::unique_ptr<MavlinkSource> MavlinkSource::start(const MavlinkSourceOptions& 
       !(options.command_timeout_s > 0) || options.gcs_system_id < 1 || options.gcs_system_id > 255 ||
       options.gcs_component_id < 0 || options.gcs_component_id > 255)
     return fail("invalid MAVLink source options");
+  if (!options.signing_key.empty() && options.signing_key.size() != 32)
+    return fail("MAVLink signing key must be 32 bytes");
   const auto colon = options.bind.rfind(':');
   if (colon == std::string::npos) return fail("bind must be HOST:PORT, got '" + options.bind + "'");
   std::string host = options.bind.substr(0, colon);

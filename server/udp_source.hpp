@@ -29,6 +29,11 @@ struct MavlinkSourceOptions : UdpSourceOptions {
   double setpoint_stream_hz = 10.0;  ///< PX4: setpoints streamed while engaging/engaged (> 2 Hz)
   double offboard_prestream_s = 1.2; ///< PX4: stream this long before DO_SET_MODE(OFFBOARD) (> 1 s)
   double px4_heading_lookahead_s = 0.5;  ///< PX4: velocity points at theta + omega * this
+  /// MAVLink 2 signing: empty = off (signed frames are skipped, counted as malformed); 32 bytes
+  /// (e.g. SHA-256 of a passphrase, mavlink::signing_key_from_passphrase) = incoming signed frames
+  /// are verified, unsigned ones rejected unless accept_unsigned, and every frame we send is signed.
+  std::vector<std::uint8_t> signing_key;
+  bool accept_unsigned = false;
 };
 
 struct JsonSourceOptions : UdpSourceOptions {

@@ -408,7 +408,9 @@ TEST(MavlinkHostile, TwoFramesGluedAndSeqPerLink) {
 TEST(MavlinkHostile, V1AcceptedOrRejectedByConfig) {
   Parser p;
   EXPECT_EQ(parse(p, kHeartbeatV1).size(), 1U);
-  Parser q(ParserConfig{.accept_v1 = false});
+  ParserConfig no_v1;
+  no_v1.accept_v1 = false;
+  Parser q(no_v1);
   EXPECT_TRUE(parse(q, kHeartbeatV1).empty());
   EXPECT_EQ(q.stats().v1_rejected, 1U);
   EXPECT_EQ(q.stats().frames_ok, 0U);
@@ -599,6 +601,85 @@ TEST(MavlinkFrames, LocalVelocitySetpointSwapsAxes) {
   EXPECT_EQ(sp.type_mask, 3559);
   EXPECT_EQ(sp.coordinate_frame, frame::kLocalNed);
   EXPECT_EQ(sp.target_system, 3);
+}
+
+// ---- MAVLink 2 signing (§1.4) ----------------------------------------------------------------
+
+ParserConfig keyed(const SigningKey& key, bool accept_unsigned = false) {
+  ParserConfig c;
+  c.signing_key = key;
+  c.accept_unsigned = accept_unsigned;
+  return c;
+}
+
+std::string hexstr(const std::array<std::uint8_t, 32>& d) {
+  std::string out;
+  static const char* digits = "0123456789abcdef";
+  for (auto b : d) { out += digits[b >> 4]; out += digits[b & 15]; }
+  return out;
+}
+
+TEST(MavlinkSigning, Sha256MatchesTheFipsVectors) {
+  const std::string abc = "abc";
+  const std::string two_blocks = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";  // 56 bytes
+  EXPECT_EQ(hexstr(sha256({})), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(hexstr(sha256(Bytes(abc.begin(), abc.end()))),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(hexstr(sha256(Bytes(two_blocks.begin(), two_blocks.end()))),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  const Bytes a200(200, 'a');  // several full blocks + a tail
+  EXPECT_EQ(hexstr(sha256(a200)), "c2a908d98f5df987ade41b5fce213067efbcc21ef2240212a41e54b5e7c28ae5");
+}
+
+TEST(MavlinkSigning, VerifiedFramesAcceptedForgedAndReplayedDropped) {
+  const SigningKey key = signing_key_from_passphrase("secret");
+  Heartbeat hb;
+  hb.type = 10;
+  auto f1 = encode(hb, 1, 1, 0);
+  ASSERT_TRUE(sign_frame(f1, key, 0, 1000));
+  ASSERT_EQ(f1.size(), 10U + 9U + 2U + 13U);
+  EXPECT_EQ(f1[2], 0x01);  // MAVLINK_IFLAG_SIGNED
+  EXPECT_EQ(f1[10 + 9 + 2], 0);      // link_id
+  EXPECT_EQ(f1[10 + 9 + 2 + 1], 0xE8);  // timestamp 1000 LE
+  EXPECT_EQ(f1[10 + 9 + 2 + 2], 0x03);
+
+  Parser without;  // no key: skipped, never trusted
+  EXPECT_TRUE(without.parse_datagram(f1).empty());
+  EXPECT_EQ(without.stats().signed_skipped, 1U);
+
+  Parser p(keyed(key));
+  auto frames = p.parse_datagram(f1);
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(std::get<Heartbeat>(frames[0].message).type, 10);
+  EXPECT_EQ(p.stats().signed_ok, 1U);
+  EXPECT_TRUE(p.parse_datagram(f1).empty());  // the same timestamp again: a replay
+  EXPECT_EQ(p.stats().replayed, 1U);
+  auto f2 = encode(hb, 1, 1, 1);
+  ASSERT_TRUE(sign_frame(f2, key, 0, 1001));
+  EXPECT_EQ(p.parse_datagram(f2).size(), 1U);
+  auto f3 = encode(hb, 1, 1, 2);
+  ASSERT_TRUE(sign_frame(f3, key, 1, 5));  // another link_id: its own stream, own timestamps
+  EXPECT_EQ(p.parse_datagram(f3).size(), 1U);
+  auto forged = encode(hb, 1, 1, 3);
+  ASSERT_TRUE(sign_frame(forged, key, 0, 2000));
+  forged.back() ^= 0x01;  // one bit of the signature
+  EXPECT_TRUE(p.parse_datagram(forged).empty());
+  auto wrong_key = encode(hb, 1, 1, 4);
+  ASSERT_TRUE(sign_frame(wrong_key, signing_key_from_passphrase("guess"), 0, 3000));
+  EXPECT_TRUE(p.parse_datagram(wrong_key).empty());
+  EXPECT_EQ(p.stats().bad_signatures, 2U);
+  EXPECT_EQ(p.stats().signed_ok, 3U);
+  EXPECT_EQ(p.stats().frames_ok, 3U);
+  EXPECT_EQ(p.stats().garbage_bytes, 0U);  // a forged frame is dropped whole, not scanned as junk
+  // With a key, unsigned frames (v2 and v1) are rejected unless accept_unsigned.
+  Parser strict(keyed(key));
+  EXPECT_TRUE(strict.parse_datagram(encode(hb, 1, 1, 0)).empty());
+  EXPECT_TRUE(strict.parse_datagram(encode(hb, 1, 1, 1, Version::v1)).empty());
+  EXPECT_EQ(strict.stats().unsigned_rejected, 2U);
+  Parser lenient(keyed(key, true));
+  EXPECT_EQ(lenient.parse_datagram(encode(hb, 1, 1, 0)).size(), 1U);
+  auto v1 = encode(hb, 1, 1, 0, Version::v1);
+  EXPECT_FALSE(sign_frame(v1, key, 0, 1));
 }
 
 }  // namespace

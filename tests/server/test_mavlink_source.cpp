@@ -473,6 +473,46 @@ TEST_F(SourceFixture, MissionOverMavlinkIsRefusedClearly) {
   EXPECT_NE(fleet.vehicles().front().detail.find("relay leader must be a JSON vehicle"), std::string::npos);
 }
 
+TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs) {
+  fleet.register_vehicles({mav("agv1", 1), mav("agv2", 2)});
+  MavlinkSourceOptions o;
+  const auto key = ml::signing_key_from_passphrase("fleet secret");
+  o.signing_key.assign(key.begin(), key.end());
+  start(o);
+  FakeVehicle v(source->port(), 1), plain(source->port(), 2);
+  ml::Heartbeat hb;
+  hb.type = 10;
+  hb.autopilot = 3;
+  auto f = ml::encode(hb, 1, 1, 0);
+  ASSERT_TRUE(ml::sign_frame(f, key, 0, 12345));
+  v.send_raw(f);
+  ASSERT_TRUE(eventually([&] { return fleet.endpoint("agv1") == v.endpoint(); }));
+  plain.heartbeat();  // unsigned on a signed link: rejected, counted with the reason
+  const auto counters = [&] {
+    for (const auto& c : fleet.counters()) if (c.endpoint == plain.endpoint()) return c;
+    return SourceCounters{};
+  };
+  ASSERT_TRUE(eventually([&] { return counters().malformed == 1; }));
+  EXPECT_NE(counters().last_error.find("unsigned frames rejected"), std::string::npos) << counters().last_error;
+  EXPECT_TRUE(fleet.endpoint("agv2").empty());
+  v.send_raw(f);  // the same signed frame again: a replay
+  ASSERT_TRUE(eventually([&] {
+    for (const auto& c : fleet.counters())
+      if (c.endpoint == v.endpoint()) return c.last_error.find("replayed") != std::string::npos;
+    return false;
+  }));
+  // Our heartbeat is signed: it verifies with the key and is refused without it.
+  auto got = v.recv_raw(1500ms, 1);
+  ASSERT_EQ(got.size(), 1U);
+  EXPECT_EQ(got[0][2] & 0x01, 0x01);
+  ml::ParserConfig keyed;
+  keyed.signing_key = key;
+  ml::Parser with(keyed), without;
+  EXPECT_EQ(with.parse_datagram(got[0]).size(), 1U);
+  EXPECT_TRUE(without.parse_datagram(got[0]).empty());
+  EXPECT_EQ(without.stats().signed_skipped, 1U);
+}
+
 // ---- the emulator as a subprocess ---------------------------------------------------------
 
 struct Emulator {
