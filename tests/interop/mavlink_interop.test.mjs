@@ -14,7 +14,8 @@ try {
 } catch (e) {
   throw new Error(`node-mavlink is not installed (run npm ci in the repository root): ${e.message}`);
 }
-const { MavLinkPacketSplitter, MavLinkPacketParser, MavLinkProtocolV2, MavLinkProtocolV1, minimal, common } = nm;
+const { MavLinkPacketSplitter, MavLinkPacketParser, MavLinkProtocolV2, MavLinkProtocolV1, MavLinkPacketSignature,
+  minimal, common } = nm;
 const TOOL = process.env.AGV_MAVLINK_TOOL;
 assert.ok(TOOL, 'AGV_MAVLINK_TOOL must name the mavlink_interop_tool executable');
 
@@ -37,7 +38,7 @@ async function nodeDecode(buf) {
   const reader = Readable.from([buf]).pipe(new MavLinkPacketSplitter()).pipe(new MavLinkPacketParser());
   for await (const p of reader) {
     const clazz = REGISTRY[p.header.msgid];
-    packets.push({ header: p.header, data: clazz ? p.protocol.data(p.payload, clazz) : null, clazz });
+    packets.push({ header: p.header, signature: p.signature, data: clazz ? p.protocol.data(p.payload, clazz) : null, clazz });
   }
   return packets;
 }
@@ -140,4 +141,33 @@ test('our parser decodes node-mavlink frames (v2 truncated, v1) with identical f
   assert.equal(a.length, 1);
   assert.equal(a[0].len, 2);
   assert.deepEqual([a[0].fields.command, a[0].fields.result], [400, 0]);
+});
+
+test('MAVLink 2 signing agrees both ways (node-mavlink key = SHA-256 of the passphrase)', async () => {
+  const passphrase = 'fleet secret';
+  const key = MavLinkPacketSignature.key(passphrase);
+  // Ours signed → node-mavlink verifies with the key and reads the link id and timestamp.
+  const [ours] = tool([{ op: 'encode', msg: 'heartbeat', sysid: 255, compid: 190, seq: 3,
+    fields: CASES[0].fields, sign: { passphrase, link_id: 2, timestamp: 987654321 } }]);
+  const [p] = await nodeDecode(Buffer.from(ours.hex, 'hex'));
+  assert.ok(p.signature, 'node-mavlink sees a signature');
+  assert.equal(p.signature.linkId, 2);
+  assert.equal(p.signature.timestamp, 987654321);
+  assert.ok(p.signature.matches(key), 'signature verifies in node-mavlink');
+  assert.ok(!p.signature.matches(MavLinkPacketSignature.key('guess')));
+  // node-mavlink signed → ours verifies with the passphrase, refuses a wrong one, skips without.
+  const m = new common.LocalPositionNed();
+  Object.assign(m, CASES[3].fields);
+  const proto = new MavLinkProtocolV2(1, 1, MavLinkProtocolV2.IFLAG_SIGNED);
+  const signed = proto.sign(proto.serialize(m, 9), 5, key, Date.parse('2026-01-01T00:00:00Z'));
+  const hex = signed.toString('hex');
+  const [good, bad, none] = tool([{ op: 'decode', hex, passphrase }, { op: 'decode', hex, passphrase: 'guess' },
+    { op: 'decode', hex }]);
+  assert.equal(good.stats.signed_ok, 1);
+  assert.equal(good.frames.length, 1);
+  for (const [k, v] of Object.entries(CASES[3].fields)) sameValue(good.frames[0].fields[k], v, `signed.${k}`);
+  assert.equal(bad.frames.length, 0);
+  assert.equal(bad.stats.bad_signatures, 1);
+  assert.equal(none.frames.length, 0);
+  assert.equal(none.stats.signed_skipped, 1);
 });

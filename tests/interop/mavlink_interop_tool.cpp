@@ -2,6 +2,7 @@
 // (tests/interop/mavlink_interop.test.mjs); not part of the product. JSON lines on stdin, one
 // answer line each on stdout:
 //   {"op":"encode","msg":"heartbeat","sysid":1,"compid":1,"seq":0,"fields":{...}} -> {"hex":"fd..."}
+//   (encode may add "sign":{"passphrase":..,"link_id":..,"timestamp":..}; decode "passphrase")
 //   {"op":"decode","hex":"fd..."} -> {"frames":[{"msg":..,"msgid":..,"sysid":..,"compid":..,
 //                                     "seq":..,"len":..,"fields":{...}}],"stats":{...}}
 // Field names are node-mavlink's (camelCase) so the test compares objects directly. JSON has no
@@ -190,9 +191,18 @@ int main() {
         const auto bytes = ml::encode(*m, static_cast<std::uint8_t>(in.value("sysid", 1)), static_cast<std::uint8_t>(in.value("compid", 1)),
                                       static_cast<std::uint8_t>(in.value("seq", 0)),
                                       in.value("v1", false) ? ml::Version::v1 : ml::Version::v2);
-        out["hex"] = to_hex(bytes);
+        auto frame = bytes;
+        if (in.contains("sign")) {  // {"passphrase": .., "link_id": .., "timestamp": ..}
+          const auto& sg = in["sign"];
+          if (!ml::sign_frame(frame, ml::signing_key_from_passphrase(sg.at("passphrase").get<std::string>()),
+                              static_cast<std::uint8_t>(sg.value("link_id", 0)), sg.value("timestamp", std::uint64_t{1})))
+            throw std::runtime_error("cannot sign");
+        }
+        out["hex"] = to_hex(frame);
       } else {
-        ml::Parser parser;
+        ml::ParserConfig config;
+        if (in.contains("passphrase")) config.signing_key = ml::signing_key_from_passphrase(in["passphrase"].get<std::string>());
+        ml::Parser parser(config);
         out["frames"] = json::array();
         parser.parse_datagram(from_hex(in.at("hex").get<std::string>()), [&](const ml::Frame& f) {
           json j = std::visit(ToJson{}, f.message);
@@ -206,7 +216,8 @@ int main() {
         });
         const auto& s = parser.stats();
         out["stats"] = {{"frames_ok", s.frames_ok}, {"crc_errors", s.crc_errors}, {"garbage_bytes", s.garbage_bytes},
-                        {"unknown_ids", s.unknown_ids}, {"signed_skipped", s.signed_skipped}};
+                        {"unknown_ids", s.unknown_ids}, {"signed_skipped", s.signed_skipped},
+                        {"signed_ok", s.signed_ok}, {"bad_signatures", s.bad_signatures}};
       }
     } catch (const std::exception& e) {
       out = {{"error", e.what()}};
