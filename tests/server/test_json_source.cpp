@@ -15,6 +15,7 @@
 #include <fstream>
 #include <functional>
 #include <random>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -312,6 +313,90 @@ TEST(JsonSource, MissionPacketsForLeaderAndFollowers) {
   EXPECT_NEAR(fol.slot->x, -1.5 * std::sqrt(3.0) / 2.0, 1e-6);
   EXPECT_EQ(fol.slot->y, 0.75);
   EXPECT_EQ(fol.neighbours, (std::vector<std::string>{"agv1"}));  // star: the leader
+}
+
+/// `agv-station vehicle ...` as a subprocess; SIGKILLed if the test ends early.
+struct Emulator {
+  pid_t pid = -1;
+  std::filesystem::path report;
+  explicit Emulator(std::vector<std::string> args) {
+    std::random_device rd;
+    report = std::filesystem::temp_directory_path() /
+             ("agv-json-emu-" + std::to_string(::getpid()) + "-" + std::to_string(rd()) + ".json");
+    args.insert(args.begin(), {AGV_BINARY, "vehicle", "--protocol", "json"});
+    args.insert(args.end(), {"--report", report.string()});
+    pid = fork();
+    if (pid == 0) {
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(AGV_BINARY, argv.data());
+      _exit(127);
+    }
+  }
+  /// SIGTERM, then the exit code (-1: did not exit within 3 s) and the report.
+  int terminate(nlohmann::json* out) {
+    if (kill(pid, SIGTERM) != 0) return -1;
+    int status = 0;
+    if (!eventually([&] { return waitpid(pid, &status, WNOHANG) == pid; }, 3000ms)) return -1;
+    pid = -1;
+    std::ifstream in(report);
+    *out = nlohmann::json::parse(in, nullptr, false);
+    std::filesystem::remove(report);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  ~Emulator() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+    std::filesystem::remove(report);
+  }
+};
+
+// --mocap: one bridge socket streams both bodies; each vehicle's heartbeats teach the station its
+// own endpoint, so a command reaches only its vehicle; relay states reach the follower.
+TEST(JsonEmulator, MocapBridgeAndPerVehicleSockets) {
+  SourceEnv env({json_vehicle("agv1"), json_vehicle("agv2")});
+  env.fleet.set_relay_edges({{"agv2", "agv1"}});
+  const std::string gcs = "127.0.0.1:" + std::to_string(env.port());
+  Emulator emu({"--mocap", "--id", "agv1", "--id", "agv2", "--pose", "1,2,0", "--pose", "-1,0.5,1.5", "--gcs", gcs,
+                "--rate-hz", "50", "--duration", "8"});
+  ASSERT_GT(emu.pid, 0);
+  ASSERT_TRUE(eventually([&] { return env.fleet.pose("agv1") && env.fleet.pose("agv2"); }, 5000ms));
+  EXPECT_EQ(env.fleet.pose("agv1")->pose, (Pose2{1, 2, 0}));
+  EXPECT_EQ(env.fleet.pose("agv2")->pose.x, -1.0);
+  EXPECT_EQ(env.fleet.pose("agv2")->pose.y, 0.5);
+  EXPECT_NEAR(env.fleet.pose("agv2")->pose.theta, 1.5, 1e-8);
+  ASSERT_TRUE(eventually([&] {
+    const auto e1 = env.fleet.endpoint("agv1"), e2 = env.fleet.endpoint("agv2");
+    return env.source->stats().no_endpoint == 0 && !e1.empty() && !e2.empty() && e1 != e2;
+  }));
+  // Both bodies arrive in one packet from a third endpoint (the bridge).
+  std::set<std::string> endpoints;
+  for (const auto& c : env.fleet.counters()) endpoints.insert(c.endpoint);
+  EXPECT_EQ(endpoints.size(), 3u);
+  // Heartbeats at 1 Hz: wait for the first so the endpoint is the vehicle's, then drive agv2.
+  for (int i = 0; i < 10; ++i) {
+    env.fleet.command("agv2", {0.5, 0.0, 0.3});
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(eventually([&] { return env.fleet.pose("agv2")->velocity.v_mps == 0.0 && env.fleet.pose("agv2")->pose.x != -1.0; }));
+  nlohmann::json r;
+  ASSERT_EQ(emu.terminate(&r), 0);
+  ASSERT_FALSE(r.is_discarded());
+  EXPECT_EQ(r["mocap"], true);
+  const auto& v1 = r["vehicles"][0];
+  const auto& v2 = r["vehicles"][1];
+  EXPECT_EQ(v1["commands_received"], 0);
+  EXPECT_EQ(v1["final_pose"]["x"], 1.0);  // never commanded: did not move
+  EXPECT_EQ(v2["commands_received"], 10);
+  // Straight along θ = 1.5 rad: the displacement keeps that direction.
+  const double dx = v2["final_pose"]["x"].get<double>() + 1.0, dy = v2["final_pose"]["y"].get<double>() - 0.5;
+  EXPECT_GT(std::hypot(dx, dy), 0.1);
+  EXPECT_NEAR(std::atan2(dy, dx), 1.5, 1e-9);
+  EXPECT_GT(v2["states_received"]["agv1"].get<int>(), 10);  // relay: agv1's poses forwarded to agv2
+  EXPECT_TRUE(v1["states_received"].empty());
 }
 
 // The emulator as a subprocess (the binary), driven by this test's JsonSource + Fleet: a
