@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <fstream>
 #include <iostream>
@@ -243,7 +244,7 @@ int run_json_vehicle(const VehicleOptions& options) {
     }
     double wait_s = std::min(next_pose, next_heartbeat) - now_s();
     if (options.duration_s > 0.0) wait_s = std::min(wait_s, options.duration_s - now_s());
-    const int timeout_ms = static_cast<int>(std::clamp(wait_s * 1000.0, 0.0, 50.0));
+    const int timeout_ms = static_cast<int>(std::ceil(std::clamp(wait_s * 1000.0, 0.0, 50.0)));
     if (::poll(fds.data(), fds.size(), timeout_ms) <= 0) continue;  // timeout, or EINTR from a signal
     for (std::size_t i = 0; i < fds.size(); ++i) {
       if (!(fds[i].revents & POLLIN)) continue;

@@ -196,6 +196,20 @@ TEST(JsonUdp, BodiesPerDatagram) {
   EXPECT_EQ(bodies_that_fit(false, false), 7);
 }
 
+// A leader's mission: how many waypoints of the form (-123.456789, -123.456789) fit (the doc
+// says 29; a 64-waypoint path must be shortened or will not be sent).
+TEST(JsonUdp, WaypointsPerMission) {
+  MissionPacket m{"agv1", Role::leader, "agv1", {}, 0.6, std::nullopt, {}};
+  const Envelope e{1, 0, 4127093, 17, {1765684800, 250000000}};
+  int fit = 0;
+  for (;;) {
+    m.waypoints.push_back({-123.456789, -123.456789});
+    if (encode(e, m).empty()) break;
+    ++fit;
+  }
+  EXPECT_EQ(fit, 29);
+}
+
 TEST(JsonUdp, UnknownFieldsAreIgnored) {
   const ParseResult r = parse(envelope("heartbeat") +
                               R"("vehicle":"agv1","battery":{"volts":12.1,"nested":[1,[2,{"x":null}]]},"z_extra":true})");
