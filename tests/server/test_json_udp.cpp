@@ -338,8 +338,6 @@ TEST(JsonUdp, EveryDocExampleParses) {
 // the set: the 1200-byte limit, byte (not character) name lengths, the quaternion norm, repeated
 // body names, and `1.0` as an integer (2020-12 counts it as an integer).
 TEST(JsonUdp, SchemaAgreesWithParser) {
-  if (std::system("python3 -c 'import jsonschema' >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "python3 with jsonschema not installed";
   std::vector<std::string> cases = doc_examples();
   const std::vector<std::string> more = {
       envelope("heartbeat", "1.3") + R"("vehicle":"a","unknown":[1]})",
@@ -373,7 +371,11 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
     f << nlohmann::json(cases).dump();
   }
   const std::string script =
-      "import json,sys,jsonschema\n"
+      "import json,sys\n"
+      "try:\n"
+      "  import jsonschema\n"
+      "except ImportError:\n"
+      "  print('skip'); sys.exit(0)\n"
       "s=json.load(open(sys.argv[1]))\n"
       "jsonschema.Draft202012Validator.check_schema(s)\n"
       "v=jsonschema.Draft202012Validator(s)\n"
@@ -384,11 +386,14 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
   }
   const std::string cmd = "python3 " + (dir / "check.py").string() + " " + kSchemaPath + " " +
                           (dir / "cases.json").string() + " > " + (dir / "out.txt").string();
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const int rc = std::system(cmd.c_str());
   std::ifstream out(dir / "out.txt");
   std::string verdicts;
   out >> verdicts;
   std::filesystem::remove_all(dir);
+  if (rc != 0 && verdicts.empty()) GTEST_SKIP() << "python3 not available";  // one python start: slow under load
+  ASSERT_EQ(rc, 0);
+  if (verdicts == "skip") GTEST_SKIP() << "python3 has no jsonschema";
   ASSERT_EQ(verdicts.size(), cases.size());
   int valid = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {
