@@ -47,6 +47,31 @@ constexpr std::uint8_t kKnown = 1;
 constexpr std::uint8_t kDirty = 2;
 constexpr long kKeyCentre = 32768;  // OcTree (16 levels): key = floor(x / res) + 32768
 
+// The free cells of one templated beam: offsets [off, end) from the origin cell `base`. A cell
+// is collected when its stamp is below the scan's tag (neither collected in this scan nor
+// saturated). Most stamps are not, after the first scans of an area, so the loop is a load, a
+// compare and a well-predicted branch per cell; it is a function of its own so that the tag and
+// the count stay in registers (the stores through `stamp` may alias anything of type uint32).
+[[gnu::always_inline]] inline std::size_t collect_free_run(const std::int32_t* off,
+                                                           const std::int32_t* end,
+                                                           std::uint32_t* stamp, std::int64_t base,
+                                                           std::uint32_t tag,
+                                                           std::uint32_t* touched, std::size_t n) {
+  std::uint32_t* cells = stamp + base;
+  // Hides that cells == stamp + base: otherwise GCC shares base + o between the address and the
+  // (rarely taken) store below, and pays two more instructions per cell on the hot path.
+  asm("" : "+r"(cells));
+#pragma GCC unroll 4
+  for (; off != end; ++off) {
+    std::uint32_t* const c = cells + *off;
+    if (*c < tag) {
+      *c = tag;
+      touched[n++] = static_cast<std::uint32_t>(c - stamp);
+    }
+  }
+  return n;
+}
+
 }  // namespace
 
 std::vector<std::string> GridParams::validate() const {
@@ -80,13 +105,24 @@ struct OccupancyGrid::Impl {
   std::vector<float> certainty;     // certainty of occupancy: max(0, 2p - 1); 0 = free or unknown
   std::vector<std::uint8_t> flags;  // kKnown | kDirty
   std::vector<std::uint32_t> dirty; // cells with kDirty, in first-change order
+  // Each cell's OctoMap leaf once it exists. Leaves never move or die: only the z = 0 slice is
+  // written, so no inner node ever has all 8 children and pruneNode never collapses one, and
+  // nothing else prunes or expands this private tree. A lazy sync of a cell already in the tree
+  // then sets the leaf directly, which is what setNodeValueRecurs does with lazy_eval at the
+  // last level, without descending the 16 levels again.
+  std::vector<octomap::OcTreeNode*> leaf;
   std::size_t known = 0;
 
   // Per-scan dedupe: stamp[c] = epoch << 1 | occupied for a cell collected in the current scan
-  // (one uint32 array: no char stores in the hot loop, which would alias every other member).
+  // (one uint32 array: no char stores in the hot loop, which would alias every other member),
+  // or kSaturated for a known cell at the lower clamp, which a miss cannot change (clamp(lo_min +
+  // miss) = lo_min): free visits skip it without collecting it. Stamps of older scans are
+  // smaller than this scan's tag, and kSaturated is larger than every tag | 1, so a free visit
+  // has work to do exactly when stamp < tag.
+  static constexpr std::uint32_t kSaturated = 0xffffffffu;
   std::vector<std::uint32_t> stamp;
   std::vector<std::uint32_t> touched;  // cells + 1 slots; the first n_touched are this scan's
-  std::uint32_t epoch = 0;             // < 2^31
+  std::uint32_t epoch = 0;             // < 2^31 - 1, so that tag | 1 < kSaturated
 
   bool changed = false;  // any cell changed during the current insert_scan
 
@@ -152,6 +188,7 @@ struct OccupancyGrid::Impl {
     const float v = std::clamp(old + delta, lo_min, lo_max);
     if (was_known && v == old) return;
     log_odds[c] = v;
+    if (v == lo_min && !stamp.empty()) stamp[c] = kSaturated;
     // certainty_of() is 0 for p <= 0.5, i.e. log-odds <= 0: most updates (misses) need no exp().
     certainty[c] = v > 0.f ? static_cast<float>(certainty_of(to_probability(v))) : 0.f;
     if (!was_known) ++known;
@@ -278,6 +315,7 @@ OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : p
   m.log_odds.assign(n, 0.f);
   m.certainty.assign(n, 0.f);
   m.flags.assign(n, 0);
+  m.leaf.assign(n, nullptr);
   if (m.dedupe) {
     m.stamp.assign(n, 0);
     m.touched.assign(n + 1, 0);
@@ -291,8 +329,8 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   if (!finite(scan.origin) || !std::isfinite(scan.heading_rad) ||
       !(std::isfinite(scan.max_range_m) && scan.max_range_m > 0.0))
     return;
-  if (m.dedupe && ++m.epoch == (1u << 31)) {  // wrapped after 2^31 scans: forget all stamps
-    std::fill(m.stamp.begin(), m.stamp.end(), 0u);
+  if (m.dedupe && ++m.epoch == (1u << 31) - 1) {  // wrapped: forget all stamps but saturation
+    for (std::uint32_t& st : m.stamp) st = st == Impl::kSaturated ? st : 0u;
     m.epoch = 1;
   }
   m.changed = false;
@@ -302,15 +340,25 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   std::uint32_t* const stamp = m.stamp.data();
   std::uint32_t* const touched = m.touched.data();
   std::size_t n_touched = 0;
-  // Branch-free: `touched` has a slot per cell plus one, so the write always happens and the
-  // count only advances for a cell first seen in this scan. Occupied wins over free, as in
-  // OctoMap's computeUpdate.
-  const auto collect = [&](std::uint32_t c, bool occupied) {
+  // A free visit does something only for a cell neither collected in this scan nor saturated
+  // (stamp < tag, see Impl::stamp): after the first few scans of an area that is most cells, so
+  // the hot loop is a load, a compare and a well-predicted branch. Occupied wins over free, as in
+  // OctoMap's computeUpdate; a saturated cell that is hit is collected like a new one.
+  const auto collect_free = [&](std::uint32_t c) {
+    if (stamp[c] >= tag) return;
+    stamp[c] = tag;
+    touched[n_touched++] = c;
+  };
+  const auto collect_hit = [&](std::uint32_t c) {
     const std::uint32_t old = stamp[c];
-    const bool first = (old | 1u) != (tag | 1u);
-    touched[n_touched] = c;
-    n_touched += first ? 1u : 0u;
-    stamp[c] = tag | (first ? 0u : (old & 1u)) | (occupied ? 1u : 0u);
+    if (old != tag && old != (tag | 1u)) touched[n_touched++] = c;
+    stamp[c] = tag | 1u;
+  };
+  const auto collect = [&](std::uint32_t c, bool occupied) {
+    if (occupied)
+      collect_hit(c);
+    else
+      collect_free(c);
   };
   const auto apply = [&m](std::uint32_t c, bool occupied) {
     m.update(c, occupied ? m.hit : m.miss);
@@ -341,11 +389,15 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     // The end point must be inside the grid too (a hit there is marked exactly).
     if (!(ex >= 0.0 && ey >= 0.0 && ex < m.w && ey < m.h)) return false;
     const auto lf = static_cast<float>(l);
-    const std::uint32_t b = m.tpl_begin[k], e = m.tpl_begin[k + 1];
-    // Free: the cells the ray has left before it reaches the end point.
-    for (std::uint32_t j = b; j < e && m.tpl_exit[j] <= lf; ++j)
-      collect(static_cast<std::uint32_t>(base + m.tpl_off[j]), false);
-    if (hit) collect(m.index(static_cast<int>(ex), static_cast<int>(ey)), true);
+    // Free: the cells the ray has left before it reaches the end point (exit distances ascend
+    // along a template, so they are a prefix of it).
+    const float* const exits = m.tpl_exit.data();
+    const std::uint32_t b = m.tpl_begin[k];
+    const auto e = static_cast<std::uint32_t>(
+        std::upper_bound(exits + b, exits + m.tpl_begin[k + 1], lf) - exits);
+    n_touched = collect_free_run(m.tpl_off.data() + b, m.tpl_off.data() + e, stamp, base, tag,
+                                 touched, n_touched);
+    if (hit) collect_hit(m.index(static_cast<int>(ex), static_cast<int>(ey)));
     return true;
   };
   for (std::size_t i = 0; i < n; ++i) {
@@ -388,13 +440,19 @@ void OccupancyGrid::sync_octomap() {
   // costs ~0.06 µs a cell plus one updateInnerOccupancy over the whole tree (~10 ns a leaf).
   // Break-even near dirty = leaves / 30 (BM_GridOctomapSetNodeValue, docs/benchmarks.md).
   const bool lazy = m.dirty.size() * 32 >= m.known;
+  const float lo_min = m.tree.getClampingThresMinLog(), lo_max = m.tree.getClampingThresMaxLog();
   for (const std::uint32_t c : m.dirty) {
+    m.flags[c] = static_cast<std::uint8_t>(m.flags[c] & ~kDirty);
+    octomap::OcTreeNode*& leaf = m.leaf[c];
+    if (lazy && leaf != nullptr) {
+      leaf->setLogOdds(std::clamp(m.log_odds[c], lo_min, lo_max));  // setNodeValue's clamp
+      continue;
+    }
     const long ix = static_cast<long>(c % static_cast<std::uint32_t>(m.w));
     const long iy = static_cast<long>(c / static_cast<std::uint32_t>(m.w));
     const octomap::OcTreeKey key(static_cast<octomap::key_type>(m.key_x0 + ix + kKeyCentre),
                                  static_cast<octomap::key_type>(m.key_y0 + iy + kKeyCentre), kz);
-    m.tree.setNodeValue(key, m.log_odds[c], lazy);
-    m.flags[c] = static_cast<std::uint8_t>(m.flags[c] & ~kDirty);
+    leaf = m.tree.setNodeValue(key, m.log_odds[c], lazy);
   }
   m.dirty.clear();
   if (lazy) m.tree.updateInnerOccupancy();
