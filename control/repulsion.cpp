@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "control/neighbour_grid.hpp"
+
 namespace agv {
 
 std::vector<std::string> RepulsionParams::validate() const {
@@ -29,24 +31,8 @@ double repulsion_magnitude(double distance_m, const RepulsionParams& p) {
   return std::exp(p.k * d);
 }
 
-namespace {
-
-constexpr double kMaxCell = 1e15;  // keeps cell coordinates (and ±1) inside int64
-
-std::int64_t cell_coord(double v, double cell) {
-  return static_cast<std::int64_t>(std::clamp(std::floor(v / cell), -kMaxCell, kMaxCell));
-}
-
-std::uint64_t cell_hash(std::int64_t cx, std::int64_t cy) {
-  std::uint64_t h = static_cast<std::uint64_t>(cx) * 0x9E3779B97F4A7C15ULL ^
-                    static_cast<std::uint64_t>(cy) * 0xC2B2AE3D27D4EB4FULL;
-  return h ^ (h >> 29);
-}
-
-}  // namespace
-
-// Eq. (12) over sensed neighbours. Spatial hashing (counting sort into a power-of-two table of
-// buckets, cell size r_out): every neighbour within r_out lies in the 3×3 cells around a vehicle.
+// Eq. (12) over sensed neighbours. Spatial hashing (NeighbourGrid, cell size r_out): every
+// neighbour within r_out lies in the 3×3 cells around a vehicle.
 // Each pair i<j is evaluated once, +f to i and −f to j. Since i runs ascending and each i's
 // partners j>i are sorted ascending, every vehicle receives its terms in ascending order of the
 // other index — the order of the plain double loop — so the sums are bit-identical to it.
@@ -91,47 +77,14 @@ void compute_repulsion(const std::vector<Vec2>& positions, const RepulsionParams
     return;
   }
 
-  std::size_t table = 1;
-  while (table < 2 * n) table <<= 1;
-  const std::uint64_t mask = table - 1;
-  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
-
-  std::vector<std::size_t> bucket_of(n, kNone);
-  std::vector<std::int64_t> cx(n), cy(n);
-  std::vector<std::size_t> start(table + 1, 0);
+  // Non-finite positions are left out of the grid, and skipped as i.
+  NeighbourGrid grid;
+  grid.build(positions, cell);
   for (std::size_t i = 0; i < n; ++i) {
     if (!usable(i)) continue;
-    cx[i] = cell_coord(positions[i].x, cell);
-    cy[i] = cell_coord(positions[i].y, cell);
-    bucket_of[i] = static_cast<std::size_t>(cell_hash(cx[i], cy[i]) & mask);
-    ++start[bucket_of[i] + 1];
-  }
-  for (std::size_t b = 0; b < table; ++b) start[b + 1] += start[b];
-  std::vector<std::size_t> entries(start[table]);
-  {
-    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i)  // ascending i → each bucket's list ascending
-      if (bucket_of[i] != kNone) entries[fill[bucket_of[i]]++] = i;
-  }
-
-  std::vector<std::size_t> partners;
-  std::size_t buckets[9];
-  for (std::size_t i = 0; i < n; ++i) {
-    if (bucket_of[i] == kNone) continue;
-    // The 9 cells may share buckets; visit each bucket once so no partner is counted twice.
-    std::size_t nb = 0;
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dy = -1; dy <= 1; ++dy)
-        buckets[nb++] = static_cast<std::size_t>(cell_hash(cx[i] + dx, cy[i] + dy) & mask);
-    std::sort(buckets, buckets + nb);
-    nb = static_cast<std::size_t>(std::unique(buckets, buckets + nb) - buckets);
-
-    partners.clear();
-    for (std::size_t b = 0; b < nb; ++b)
-      for (std::size_t e = start[buckets[b]]; e < start[buckets[b] + 1]; ++e)
-        if (entries[e] > i) partners.push_back(entries[e]);
-    std::sort(partners.begin(), partners.end());
-    for (std::size_t j : partners) pair(i, j);
+    grid.candidates(positions[i], 1, [&](std::size_t j) {
+      if (j > i) pair(i, j);
+    });
   }
   for (std::size_t i = 0; i < n; ++i) out.magnitude[i] = norm(out.force[i]);
 }
