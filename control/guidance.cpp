@@ -134,7 +134,7 @@ void Guidance::reset() {
   goal_reached_ = false;
 }
 
-void Guidance::step(const GuidanceInput& in, double /*dt_s*/, GuidanceOutput& out) {
+void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
   out = GuidanceOutput{};
   const Pose2& pose = in.pose;
   const Vec2 p = pose.position();

@@ -64,7 +64,6 @@ const char* to_string(GuidanceMode m);
 /// What one vehicle knows at a decision instant (one snapshot for all vehicles).
 struct GuidanceInput {
   Pose2 pose{};
-  Twist velocity{};
   bool is_leader = false;
   // leader
   const WaypointPath* path = nullptr;
@@ -98,7 +97,9 @@ class Guidance {
  public:
   Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
            const VfhParams& vfh);
-  void step(const GuidanceInput& in, double dt_s, GuidanceOutput& out);
+  /// One decision from the snapshot `in`. Memoryless in time apart from the mode hysteresis and
+  /// path progress, so it needs no time step.
+  void step(const GuidanceInput& in, GuidanceOutput& out);
   const VfhResult& vfh_result() const { return vfh_result_; }
   void reset();
 

@@ -246,7 +246,6 @@ void Simulator::step() {
     }
     GuidanceInput in;
     in.pose = s.pose;
-    in.velocity = s.command;
     in.is_leader = node == 0;
     in.path = &path_;
     in.repulsion = s.repulsion;
@@ -270,7 +269,7 @@ void Simulator::step() {
       s.formation_error_m = norm(e);
     }
     GuidanceOutput out;
-    guidance_[i].step(in, dt, out);
+    guidance_[i].step(in, out);
     if (out.mode != s.mode && s.mode != GuidanceMode::idle)
       step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
                               std::string(to_string(s.mode)) + "->" + to_string(out.mode)});

@@ -64,7 +64,7 @@ TEST(Guidance, LeaderOnPathInFreeSpaceTracksAtMissionSpeed) {
   Scan scan;
   GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   // Zero pose error (on the path, aligned): eq. (8) gives v = v_r and ω = ω_r = 0 exactly.
   EXPECT_EQ(out.mode, GuidanceMode::track);
   EXPECT_DOUBLE_EQ(out.command.v_mps, 0.6);
@@ -81,18 +81,18 @@ TEST(Guidance, LeaderSlowsNearGoalThenHolds) {
   GuidanceInput in = input(scan, &path);
   in.pose = {9.5, 0.0, 0.0};
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   // 0.5 m to go: v_r = min(0.6, 0.8·0.5) = 0.4.
   EXPECT_NEAR(out.command.v_mps, 0.4, 1e-12);
   in.pose = {9.9, 0.0, 0.0};
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::hold);
   EXPECT_TRUE(out.goal_reached);
   EXPECT_DOUBLE_EQ(out.command.v_mps, 0.0);
   EXPECT_DOUBLE_EQ(out.command.omega_radps, 0.0);
   // Holding is latched: drifting back out of tolerance does not restart the mission.
   in.pose = {9.7, 0.0, 0.0};
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_TRUE(out.goal_reached);
 }
 
@@ -103,7 +103,7 @@ TEST(Guidance, ObstacleAheadDeflectsAndLeavesTracking) {
   scan.block(1.0, 0.35);  // a 40° wide obstacle 1 m ahead
   GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::avoid);
   ASSERT_TRUE(out.steering_rad.has_value());
   EXPECT_GT(std::abs(*out.steering_rad), 0.35);  // outside the obstacle's span
@@ -119,7 +119,7 @@ TEST(Guidance, NoFreeDirectionStopsAndTurnsInPlace) {
   scan.block(0.3, kPi);  // surrounded at 0.3 m
   GuidanceInput in = input(scan, &path);
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::blocked);
   EXPECT_TRUE(out.no_free_direction);
   EXPECT_FALSE(out.steering_rad.has_value());
@@ -136,7 +136,7 @@ TEST(Guidance, FollowerInSlotTracksTheSlotVelocity) {
   in.slot_pose = {-1.3, 0.75, 0.0};
   in.slot_velocity = {0.6, 0.0};
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::track);
   EXPECT_DOUBLE_EQ(out.command.v_mps, 0.6);
   EXPECT_DOUBLE_EQ(out.command.omega_radps, 0.0);
@@ -150,7 +150,7 @@ TEST(Guidance, FollowerFarFromSlotHeadsTowardsIt) {
   in.formation_error = {0.0, 5.0};  // slot 5 m to the left
   in.slot_pose = {0.0, 5.0, 0.0};
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::approach);
   EXPECT_NEAR(out.target_rad, kPi / 2, 1e-12);
   EXPECT_GT(out.command.omega_radps, 0.0);  // turns left
@@ -165,7 +165,7 @@ TEST(Guidance, FollowerHoldsInSlotOnceTheLeaderHolds) {
   in.slot_pose = {0.01, 0.0, 0.0};
   in.leader_holding = true;
   GuidanceOutput out;
-  g.step(in, 0.05, out);
+  g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::hold);
   EXPECT_DOUBLE_EQ(out.command.v_mps, 0.0);
   EXPECT_LT(out.command.omega_radps, 0.0);  // turns to the leader's heading 0
