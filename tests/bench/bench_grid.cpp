@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sim/occupancy_grid.hpp"
+#include "tests/sim/scan_fixture.hpp"
 
 namespace agv {
 namespace {
@@ -23,52 +24,17 @@ constexpr double kRoomX = 10.0, kRoomY = 6.0;
 const Bounds kBounds{-0.5, -0.5, kRoomX + 0.5, kRoomY + 0.5};
 constexpr float kSliceZ = static_cast<float>(kRes / 2);  // centre of the z = 0 slice
 
-struct BenchScan {
-  Vec2 origin{};
-  double heading = 0.0;
-  std::vector<double> ranges, angles;  // NaN = no return (wall farther than 4 m)
-  int returns = 0;
-  ScanInsert insert() const {
-    ScanInsert s;
-    s.origin = origin;
-    s.heading_rad = heading;
-    s.ranges = ranges;
-    s.angles = angles;
-    s.max_range_m = kMaxRange;
-    return s;
-  }
-};
-
-BenchScan room_scan(Vec2 o, double heading) {
-  BenchScan s;
-  s.origin = o;
-  s.heading = heading;
-  for (int i = 0; i < kBeams; ++i) {
-    const double a = -kPi + i * (2.0 * kPi / kBeams);
-    const double c = std::cos(heading + a), sn = std::sin(heading + a);
-    double t = std::numeric_limits<double>::infinity();
-    if (c > 0) t = std::min(t, (kRoomX - o.x) / c);
-    if (c < 0) t = std::min(t, -o.x / c);
-    if (sn > 0) t = std::min(t, (kRoomY - o.y) / sn);
-    if (sn < 0) t = std::min(t, -o.y / sn);
-    s.angles.push_back(a);
-    if (t <= kMaxRange) {
-      s.ranges.push_back(t);
-      ++s.returns;
-    } else {
-      s.ranges.push_back(std::numeric_limits<double>::quiet_NaN());
-    }
-  }
-  return s;
+TestScan room_scan(Vec2 o, double heading) {
+  return room_scan(o, heading, 0.0, 0.0, kRoomX, kRoomY, kMaxRange, kBeams);
 }
 
 // Eight poses spread over the room; a persistent map cycles through them so that the cells are
 // not all saturated at their clamps (which would make OctoMap's early abort look too good).
-const std::vector<BenchScan>& scans() {
-  static const std::vector<BenchScan> s = [] {
+const std::vector<TestScan>& scans() {
+  static const std::vector<TestScan> s = [] {
     const Vec2 poses[] = {{2.0, 1.5}, {3.0, 3.0}, {5.0, 2.0}, {7.0, 4.0},
                           {8.0, 3.0}, {4.0, 4.5}, {6.0, 1.0}, {9.0, 5.0}};
-    std::vector<BenchScan> v;
+    std::vector<TestScan> v;
     double h = 0.0;
     for (const Vec2 p : poses) v.push_back(room_scan(p, h += 0.7));
     return v;
@@ -89,20 +55,20 @@ octomap::point3d world(Vec2 p) {
   return {static_cast<float>(p.x), static_cast<float>(p.y), kSliceZ};
 }
 
-octomap::point3d beam_end(const BenchScan& s, std::size_t i, double len) {
+octomap::point3d beam_end(const TestScan& s, std::size_t i, double len) {
   const double th = s.heading + s.angles[i];
   return world({s.origin.x + len * std::cos(th), s.origin.y + len * std::sin(th)});
 }
 
 // All beams as one cloud; a no-return beam is a point past max range, which insertPointCloud
 // (maxrange = 4) inserts as free space up to 4 m only.
-octomap::Pointcloud cloud_all(const BenchScan& s) {
+octomap::Pointcloud cloud_all(const TestScan& s) {
   octomap::Pointcloud pc;
   for (std::size_t i = 0; i < s.ranges.size(); ++i)
     pc.push_back(beam_end(s, i, std::isnan(s.ranges[i]) ? 2.0 * kMaxRange : s.ranges[i]));
   return pc;
 }
-octomap::Pointcloud cloud_returns(const BenchScan& s) {
+octomap::Pointcloud cloud_returns(const TestScan& s) {
   octomap::Pointcloud pc;
   for (std::size_t i = 0; i < s.ranges.size(); ++i)
     if (!std::isnan(s.ranges[i])) pc.push_back(beam_end(s, i, s.ranges[i]));
@@ -112,7 +78,7 @@ octomap::Pointcloud cloud_returns(const BenchScan& s) {
 void set_scan_counters(benchmark::State& state) {
   const auto& s = scans();
   int returns = 0;
-  for (const auto& x : s) returns += x.returns;
+  for (const auto& x : s) returns += x.returns();
   state.counters["beams"] = kBeams;
   state.counters["returns"] = static_cast<double>(returns) / static_cast<double>(s.size());
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
@@ -213,7 +179,7 @@ void BM_GridSyncOctomap(benchmark::State& state) {
       grid = std::make_unique<OccupancyGrid>(kBounds, GridParams{});
       grid->insert_scan(scans()[0].insert());
     } else {
-      const BenchScan s = room_scan({ux(rng), uy(rng)}, uh(rng));
+      const TestScan s = room_scan({ux(rng), uy(rng)}, uh(rng));
       grid->insert_scan(s.insert());
     }
     dirty += static_cast<double>(grid->dirty_cell_count());

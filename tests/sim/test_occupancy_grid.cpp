@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "tests/sim/scan_fixture.hpp"
+
 namespace agv {
 namespace {
 
@@ -33,51 +35,10 @@ GridParams params_01() {
   return p;
 }
 
-struct Scan {
-  Vec2 origin{};
-  double heading = 0.0;
-  std::vector<double> ranges, angles;
-  std::vector<std::uint8_t> skip;
-  double max_range = 4.0;
-  ScanInsert insert() const {
-    ScanInsert s;
-    s.origin = origin;
-    s.heading_rad = heading;
-    s.ranges = ranges;
-    s.angles = angles;
-    s.skip = skip;
-    s.max_range_m = max_range;
-    return s;
-  }
-};
-
 double p_at(const OccupancyGrid& g, int ix, int iy) {
   return g.probability(g.cell_center({ix, iy}));
 }
 bool known(const OccupancyGrid& g, int ix, int iy) { return g.log_odds({ix, iy}).has_value(); }
-
-// A 360-beam scan of the walls of the axis-aligned room [x0, x1] × [y0, y1] from `o`; beams
-// longer than max_range come back as NaN (no return), like a real lidar.
-Scan room_scan(Vec2 o, double heading, double x0, double y0, double x1, double y1,
-               double max_range = 4.0) {
-  Scan s;
-  s.origin = o;
-  s.heading = heading;
-  s.max_range = max_range;
-  for (int i = 0; i < 360; ++i) {
-    const double a = -kPi + i * (2.0 * kPi / 360.0);
-    const double th = heading + a;
-    const double c = std::cos(th), sn = std::sin(th);
-    double t = kInf;
-    if (c > 0) t = std::min(t, (x1 - o.x) / c);
-    if (c < 0) t = std::min(t, (x0 - o.x) / c);
-    if (sn > 0) t = std::min(t, (y1 - o.y) / sn);
-    if (sn < 0) t = std::min(t, (y0 - o.y) / sn);
-    s.angles.push_back(a);
-    s.ranges.push_back(t <= max_range ? t : kNaN);
-  }
-  return s;
-}
 
 TEST(OccupancyGrid, GeometrySnapsBoundsToResolution) {
   OccupancyGrid g(Bounds{-10, -10, 10, 10}, GridParams{});  // 20 m / 0.05 m = 400 cells
@@ -95,7 +56,7 @@ TEST(OccupancyGrid, GeometrySnapsBoundsToResolution) {
 TEST(OccupancyGrid, SingleBeamHitMarksEndOccupiedAndPathFree) {
   OccupancyGrid g(small_bounds(), params_01());
   // Origin (0.25, 1.05) is cell (2, 10); the hit at 1 m is x = 1.25, cell (12, 10).
-  Scan s{{0.25, 1.05}, 0.0, {1.0}, {0.0}, {}, 4.0};
+  TestScan s{{0.25, 1.05}, 0.0, {1.0}, {0.0}, {}, 4.0};
   g.insert_scan(s.insert());
   for (int ix = 2; ix <= 11; ++ix) EXPECT_NEAR(p_at(g, ix, 10), kOneMiss, kTol) << ix;
   EXPECT_NEAR(p_at(g, 12, 10), kOneHit, kTol);
@@ -115,7 +76,7 @@ TEST(OccupancyGrid, NoReturnMarksFreeUpToMaxRangeAndNothingOccupied) {
   // NaN, +inf and a range beyond max_range all mean "no return".
   for (const double r : {kNaN, kInf, 5.0}) {
     OccupancyGrid g(small_bounds(), params_01());
-    Scan s{{0.25, 1.05}, 0.0, {r}, {0.0}, {}, 1.0};
+    TestScan s{{0.25, 1.05}, 0.0, {r}, {0.0}, {}, 1.0};
     g.insert_scan(s.insert());
     // Free up to the max-range point x = 1.25 (cell 12), which itself is left alone like
     // OctoMap's computeRayKeys; nothing is occupied.
@@ -130,7 +91,7 @@ TEST(OccupancyGrid, NoReturnMarksFreeUpToMaxRangeAndNothingOccupied) {
 
 TEST(OccupancyGrid, InvalidRangesAndAnglesAreIgnored) {
   OccupancyGrid g(small_bounds(), params_01());
-  Scan s{{0.25, 1.05}, 0.0, {0.0, -1.0, -kInf, 1.0}, {0.0, 0.0, 0.0, kNaN}, {}, 4.0};
+  TestScan s{{0.25, 1.05}, 0.0, {0.0, -1.0, -kInf, 1.0}, {0.0, 0.0, 0.0, kNaN}, {}, 4.0};
   g.insert_scan(s.insert());
   EXPECT_EQ(g.known_cell_count(), 0u);
   EXPECT_EQ(g.revision(), 0u);
@@ -138,7 +99,7 @@ TEST(OccupancyGrid, InvalidRangesAndAnglesAreIgnored) {
 
 TEST(OccupancyGrid, RepeatedHitsClampAtClampMaxAndRevisionStopsWhenNothingChanges) {
   OccupancyGrid g(small_bounds(), params_01());
-  Scan s{{0.25, 1.05}, 0.0, {1.0}, {0.0}, {}, 4.0};
+  TestScan s{{0.25, 1.05}, 0.0, {1.0}, {0.0}, {}, 4.0};
   std::uint64_t rev = g.revision();
   for (int n = 1; n <= 4; ++n) {
     g.insert_scan(s.insert());
@@ -168,7 +129,7 @@ TEST(OccupancyGrid, RepeatedHitsClampAtClampMaxAndRevisionStopsWhenNothingChange
 
 TEST(OccupancyGrid, SkipMaskIgnoresBeams) {
   // Beam 0 east to x = 1.25, beam 1 north: from (0.25, 1.05) by 0.5 m to y = 1.55, cell (2, 15).
-  Scan s{{0.25, 1.05}, 0.0, {1.0, 0.5}, {0.0, kPi / 2}, {0, 1}, 4.0};
+  TestScan s{{0.25, 1.05}, 0.0, {1.0, 0.5}, {0.0, kPi / 2}, {0, 1}, 4.0};
   {
     OccupancyGrid g(small_bounds(), params_01());
     g.insert_scan(s.insert());
@@ -198,7 +159,7 @@ TEST(OccupancyGrid, SkipMaskIgnoresBeams) {
 
 TEST(OccupancyGrid, MismatchedSpansUseTheCommonPrefix) {
   OccupancyGrid g(small_bounds(), params_01());
-  Scan s{{0.25, 1.05}, 0.0, {1.0, 0.5}, {0.0}, {}, 4.0};  // 2 ranges, 1 angle: one beam
+  TestScan s{{0.25, 1.05}, 0.0, {1.0, 0.5}, {0.0}, {}, 4.0};  // 2 ranges, 1 angle: one beam
   g.insert_scan(s.insert());
   EXPECT_EQ(g.known_cell_count(), 11u);
 }
@@ -206,7 +167,7 @@ TEST(OccupancyGrid, MismatchedSpansUseTheCommonPrefix) {
 TEST(OccupancyGrid, DedupeAppliesEachCellOnceAndOccupiedWins) {
   // Beam A hits at 0.5 m (x = 0.75, cell 7); beam B along the same line hits at 1 m (cell 12)
   // and passes through cell 7. Occupied must win in either beam order.
-  Scan s{{0.25, 1.05}, 0.0, {0.5, 1.0}, {0.0, 0.0}, {}, 4.0};
+  TestScan s{{0.25, 1.05}, 0.0, {0.5, 1.0}, {0.0, 0.0}, {}, 4.0};
   for (const bool a_first : {true, false}) {
     SCOPED_TRACE(a_first);
     if (!a_first) s.ranges = {1.0, 0.5};
@@ -257,7 +218,7 @@ TEST(OccupancyGrid, TraversalVisitsExactlyTheCellsTheBeamCrosses) {
     OccupancyGrid g(small_bounds(), params_01());
     const Vec2 o{ux(rng), uy(rng)};
     const double a = ua(rng), r = ur(rng);
-    Scan s{o, 0.0, {r}, {a}, {}, 4.0};
+    TestScan s{o, 0.0, {r}, {a}, {}, 4.0};
     g.insert_scan(s.insert());
     // Grid units (res 0.1); the end clipped to the grid like the implementation does.
     const double ax = o.x * 10, ay = o.y * 10;
@@ -294,25 +255,25 @@ TEST(OccupancyGrid, TraversalVisitsExactlyTheCellsTheBeamCrosses) {
 TEST(OccupancyGrid, BeamsLeavingTheBoundsStopAtTheBoundary) {
   OccupancyGrid g(small_bounds(), params_01());
   // From cell (30, 10) east with a 10 m return (max range 20 m): the grid ends at x = 4.
-  Scan east{{3.05, 1.05}, 0.0, {10.0}, {0.0}, {}, 20.0};
+  TestScan east{{3.05, 1.05}, 0.0, {10.0}, {0.0}, {}, 20.0};
   g.insert_scan(east.insert());
   for (int ix = 30; ix <= 39; ++ix) EXPECT_NEAR(p_at(g, ix, 10), kOneMiss, kTol) << ix;
   EXPECT_EQ(g.known_cell_count(), 10u);  // the boundary cell free, nothing occupied
   // From outside (-1.05, 1.05) east, hit at x = 0.95 (cell 9): the beam enters at x = 0.
   OccupancyGrid h(small_bounds(), params_01());
-  Scan in{{-1.05, 1.05}, 0.0, {2.0}, {0.0}, {}, 4.0};
+  TestScan in{{-1.05, 1.05}, 0.0, {2.0}, {0.0}, {}, 4.0};
   h.insert_scan(in.insert());
   for (int ix = 0; ix <= 8; ++ix) EXPECT_NEAR(p_at(h, ix, 10), kOneMiss, kTol) << ix;
   EXPECT_NEAR(p_at(h, 9, 10), kOneHit, kTol);
   EXPECT_EQ(h.known_cell_count(), 10u);
   // A hit exactly on the far edge x = 4 belongs to the last cell.
   OccupancyGrid e(small_bounds(), params_01());
-  Scan edge{{3.05, 1.05}, 0.0, {0.95}, {0.0}, {}, 4.0};
+  TestScan edge{{3.05, 1.05}, 0.0, {0.95}, {0.0}, {}, 4.0};
   e.insert_scan(edge.insert());
   EXPECT_GT(p_at(e, 39, 10), 0.5);
   // Outside, pointing away: nothing.
   OccupancyGrid k(small_bounds(), params_01());
-  Scan away{{-1.05, 1.05}, kPi, {2.0, kNaN}, {0.0, 0.3}, {}, 4.0};
+  TestScan away{{-1.05, 1.05}, kPi, {2.0, kNaN}, {0.0, 0.3}, {}, 4.0};
   k.insert_scan(away.insert());
   EXPECT_EQ(k.known_cell_count(), 0u);
   EXPECT_EQ(k.revision(), 0u);
@@ -320,11 +281,11 @@ TEST(OccupancyGrid, BeamsLeavingTheBoundsStopAtTheBoundary) {
 
 TEST(OccupancyGrid, NonFiniteScanIsIgnored) {
   OccupancyGrid g(small_bounds(), params_01());
-  for (const Scan& s : {Scan{{kNaN, 1.0}, 0.0, {1.0}, {0.0}, {}, 4.0},
-                        Scan{{1.0, kInf}, 0.0, {1.0}, {0.0}, {}, 4.0},
-                        Scan{{1.0, 1.0}, kNaN, {1.0}, {0.0}, {}, 4.0},
-                        Scan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, kInf},
-                        Scan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, 0.0}}) {
+  for (const TestScan& s : {TestScan{{kNaN, 1.0}, 0.0, {1.0}, {0.0}, {}, 4.0},
+                        TestScan{{1.0, kInf}, 0.0, {1.0}, {0.0}, {}, 4.0},
+                        TestScan{{1.0, 1.0}, kNaN, {1.0}, {0.0}, {}, 4.0},
+                        TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, kInf},
+                        TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, 0.0}}) {
     g.insert_scan(s.insert());
   }
   EXPECT_EQ(g.revision(), 0u);
@@ -339,7 +300,7 @@ TEST(OccupancyGrid, RandomGarbageScansStayInBounds) {
   std::uniform_int_distribution<int> pick(0, 9);
   const double specials[] = {kNaN, kInf, -kInf, 0.0, 1e300, -1e300, 1e-300};
   for (int n = 0; n < 300; ++n) {
-    Scan s;
+    TestScan s;
     s.origin = pick(rng) == 0 ? Vec2{1e12, -1e12} : Vec2{u(rng), u(rng)};
     s.heading = ua(rng);
     s.max_range = pick(rng) == 0 ? 1e200 : std::abs(ur(rng));
@@ -407,7 +368,7 @@ TEST(OccupancyGrid, SyncMakesOctomapEqualToTheDenseGrid) {
   EXPECT_EQ(g.octomap_leaf_count(), g.known_cell_count());
   // A small change (one beam: far fewer dirty cells than leaves / 32) takes the eager
   // setNodeValue path; OctoMap must agree again.
-  Scan one{{2.0, 3.0}, 0.0, {0.5}, {0.0}, {}, 4.0};
+  TestScan one{{2.0, 3.0}, 0.0, {0.5}, {0.0}, {}, 4.0};
   g.insert_scan(one.insert());
   EXPECT_GT(g.dirty_cell_count(), 0u);
   EXPECT_LT(g.dirty_cell_count() * 32, g.known_cell_count());
@@ -486,7 +447,7 @@ TEST(OccupancyGrid, ViewIsConsistentWithProbabilityLookups) {
 TEST(OccupancyGrid, RoomWallsAreOccupiedAndInteriorFree) {
   OccupancyGrid g(Bounds{-1, -1, 11, 7}, GridParams{});
   // Walls and vehicle on cell centres (0.05 m grid from -1), so no end point is on an edge.
-  const Scan s = room_scan({3.025, 2.525}, 0.0, 0.025, 0.025, 9.975, 5.975);
+  const TestScan s = room_scan({3.025, 2.525}, 0.0, 0.025, 0.025, 9.975, 5.975);
   g.insert_scan(s.insert());
   // Beam straight west hits x = 0.025 at 3 m: that cell occupied, x = 1 free.
   EXPECT_NEAR(g.probability({0.025, 2.525}), kOneHit, kTol);
@@ -540,7 +501,7 @@ TEST(OccupancyGrid, RayTemplatesMatchTheExactTraversalUpToOneCell) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> ux(4.2, 5.8), uy(2.0, 3.0), uh(-3.1, 3.1);
   for (int n = 0; n < 20; ++n) {
-    const Scan s = room_scan({ux(rng), uy(rng)}, uh(rng), 0.0, 0.0, 10.0, 6.0);
+    const TestScan s = room_scan({ux(rng), uy(rng)}, uh(rng), 0.0, 0.0, 10.0, 6.0);
     exact.insert_scan(s.insert());
     fast.insert_scan(s.insert());
   }
@@ -579,7 +540,7 @@ TEST(OccupancyGrid, RayTemplatesNearTheBoundsFallBackToTheExactTraversal) {
   GridParams exact_p, fast_p;
   exact_p.ray_templates = false;
   OccupancyGrid exact(Bounds{0, 0, 3, 3}, exact_p), fast(Bounds{0, 0, 3, 3}, fast_p);
-  Scan s = room_scan({0.3, 0.3}, 0.4, 0.0, 0.0, 3.0, 3.0);
+  TestScan s = room_scan({0.3, 0.3}, 0.4, 0.0, 0.0, 3.0, 3.0);
   exact.insert_scan(s.insert());
   fast.insert_scan(s.insert());
   for (int iy = 0; iy < exact.height(); ++iy)
