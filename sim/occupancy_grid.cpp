@@ -111,6 +111,25 @@ struct OccupancyGrid::Impl {
   // then sets the leaf directly, which is what setNodeValueRecurs does with lazy_eval at the
   // last level, without descending the 16 levels again.
   std::vector<octomap::OcTreeNode*> leaf;
+  // The inner node at depth 16 - kBlockBits over each 16 × 16 block of keys (never pruned
+  // either), so that a lazy sync of a new cell creates its leaf from there: 4 levels down
+  // instead of setNodeValue's 16 from the root.
+  static constexpr int kBlockBits = 4;
+  std::vector<octomap::OcTreeNode*> block;
+  long block_x0 = 0, block_y0 = 0, block_w = 0;  // key >> kBlockBits of block (0, 0); row length
+
+  // Follows `key` from `node` at depth `from` down to depth `to`, creating missing children as
+  // setNodeValueRecurs does (the tree never holds pruned nodes to expand, see `leaf`).
+  octomap::OcTreeNode* descend(octomap::OcTreeNode* node, const octomap::OcTreeKey& key, int from,
+                               int to) {
+    const int depth = static_cast<int>(tree.getTreeDepth());
+    for (int d = from; d < to; ++d) {
+      const unsigned pos = octomap::computeChildIdx(key, depth - 1 - d);
+      node = tree.nodeChildExists(node, pos) ? tree.getNodeChild(node, pos)
+                                             : tree.createNodeChild(node, pos);
+    }
+    return node;
+  }
   std::size_t known = 0;
 
   // Per-scan dedupe: stamp[c] = epoch << 1 | occupied for a cell collected in the current scan
@@ -316,6 +335,11 @@ OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : p
   m.certainty.assign(n, 0.f);
   m.flags.assign(n, 0);
   m.leaf.assign(n, nullptr);
+  m.block_x0 = (x0 + kKeyCentre) >> Impl::kBlockBits;
+  m.block_y0 = (y0 + kKeyCentre) >> Impl::kBlockBits;
+  m.block_w = ((x1 - 1 + kKeyCentre) >> Impl::kBlockBits) - m.block_x0 + 1;
+  const long block_h = ((y1 - 1 + kKeyCentre) >> Impl::kBlockBits) - m.block_y0 + 1;
+  m.block.assign(static_cast<std::size_t>(m.block_w * block_h), nullptr);
   if (m.dedupe) {
     m.stamp.assign(n, 0);
     m.touched.assign(n + 1, 0);
@@ -444,14 +468,27 @@ void OccupancyGrid::sync_octomap() {
   for (const std::uint32_t c : m.dirty) {
     m.flags[c] = static_cast<std::uint8_t>(m.flags[c] & ~kDirty);
     octomap::OcTreeNode*& leaf = m.leaf[c];
+    const float v = std::clamp(m.log_odds[c], lo_min, lo_max);  // setNodeValue's clamp
     if (lazy && leaf != nullptr) {
-      leaf->setLogOdds(std::clamp(m.log_odds[c], lo_min, lo_max));  // setNodeValue's clamp
+      leaf->setLogOdds(v);
       continue;
     }
     const long ix = static_cast<long>(c % static_cast<std::uint32_t>(m.w));
     const long iy = static_cast<long>(c / static_cast<std::uint32_t>(m.w));
-    const octomap::OcTreeKey key(static_cast<octomap::key_type>(m.key_x0 + ix + kKeyCentre),
-                                 static_cast<octomap::key_type>(m.key_y0 + iy + kKeyCentre), kz);
+    const long kx = m.key_x0 + ix + kKeyCentre, ky = m.key_y0 + iy + kKeyCentre;
+    const octomap::OcTreeKey key(static_cast<octomap::key_type>(kx),
+                                 static_cast<octomap::key_type>(ky), kz);
+    octomap::OcTreeNode* const root = m.tree.getRoot();
+    if (lazy && root != nullptr) {
+      const int depth = static_cast<int>(m.tree.getTreeDepth());
+      octomap::OcTreeNode*& block =
+          m.block[static_cast<std::size_t>(((kx >> Impl::kBlockBits) - m.block_x0) +
+                                           m.block_w * ((ky >> Impl::kBlockBits) - m.block_y0))];
+      if (block == nullptr) block = m.descend(root, key, 0, depth - Impl::kBlockBits);
+      leaf = m.descend(block, key, depth - Impl::kBlockBits, depth);
+      leaf->setLogOdds(v);
+      continue;
+    }
     leaf = m.tree.setNodeValue(key, m.log_odds[c], lazy);
   }
   m.dirty.clear();
@@ -500,6 +537,7 @@ double OccupancyGrid::probability(Vec2 p) const {
 }
 
 std::size_t OccupancyGrid::octomap_leaf_count() const { return impl_->tree.getNumLeafNodes(); }
+std::size_t OccupancyGrid::octomap_node_count() const { return impl_->tree.size(); }
 
 double OccupancyGrid::octomap_probability(Vec2 p) const {
   // Only the grid's own cells are ever written, so outside it OctoMap is unknown too.

@@ -115,6 +115,7 @@ class OccupancyGrid {
 
   /// OctoMap access for export (.bt) and tests. Not thread-safe, like OctoMap itself.
   std::size_t octomap_leaf_count() const;
+  std::size_t octomap_node_count() const;  ///< leaves and inner nodes (OcTree::size())
   double octomap_probability(Vec2 p) const;  ///< 0.5 when the node is unknown
   /// Syncs, then writes the tree as .bt (OctoMap's binary, maximum-likelihood format) with
   /// writeBinaryConst: writeBinary would first convert the map of record to maximum likelihood

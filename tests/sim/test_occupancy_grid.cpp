@@ -375,6 +375,22 @@ TEST(OccupancyGrid, SyncMakesOctomapEqualToTheDenseGrid) {
   g.sync_octomap();
   check_all(true);
 
+  // The lazy syncs create leaves from cached inner nodes instead of through setNodeValue: the
+  // tree must have exactly the nodes that setNodeValue for every known cell gives (no spare
+  // or duplicate inner nodes).
+  octomap::OcTree ref(0.05);
+  for (int iy = 0; iy < g.height(); ++iy) {
+    for (int ix = 0; ix < g.width(); ++ix) {
+      const auto lo = g.log_odds({ix, iy});
+      if (!lo) continue;
+      const Vec2 c = g.cell_center({ix, iy});
+      ref.setNodeValue(c.x, c.y, 0.025, *lo, true);
+    }
+  }
+  EXPECT_EQ(g.octomap_node_count(), ref.size());
+  EXPECT_EQ(g.octomap_leaf_count(), ref.getNumLeafNodes());
+  EXPECT_GT(g.octomap_node_count(), g.octomap_leaf_count() + 1000);  // many inner nodes
+
   // Export: the .bt is OctoMap's maximum-likelihood format; read back, every known cell is
   // occupied exactly when its dense probability is above the threshold 0.5.
   const auto path = std::filesystem::temp_directory_path() / "agv_test_grid.bt";
