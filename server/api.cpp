@@ -62,9 +62,19 @@ std::vector<std::string> split_path(std::string_view p) {
   return out;
 }
 
+// The route templates split into segments once (not on every request).
+const std::vector<std::string>& template_segments(const std::string& tmpl) {
+  static const std::map<std::string, std::vector<std::string>> split = [] {
+    std::map<std::string, std::vector<std::string>> m;
+    for (const Route& r : routes()) m.emplace(r.path, split_path(std::string_view(r.path).substr(1)));
+    return m;
+  }();
+  return split.at(tmpl);
+}
+
 // Matches decoded segments against a template; fills params.
 bool match(const std::string& tmpl, const std::vector<std::string>& segs, std::vector<std::string>& params) {
-  const std::vector<std::string> t = split_path(std::string_view(tmpl).substr(1));
+  const std::vector<std::string>& t = template_segments(tmpl);
   if (t.size() != segs.size()) return false;
   std::vector<std::string> p;
   for (std::size_t i = 0; i < t.size(); ++i) {
@@ -339,6 +349,11 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
     : runs_(runs), store_(store), options_(std::move(options)) {}
 
+std::uint64_t Api::run_cache_hits() const {
+  std::lock_guard lock(run_cache_mutex_);
+  return run_cache_hits_;
+}
+
 ApiResponse Api::handle(const ApiRequest& req) const {
   try {
     // Split target into path and query.
@@ -572,6 +587,17 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       }
       return problem_response(503, "Service Unavailable", d.detail);
     }
+    // A finished run is answered from its cached body, without the store (issue 3: p99 < 5 ms).
+    if (path == "/runs/{id}" && m == "GET") {
+      std::lock_guard lock(run_cache_mutex_);
+      if (auto it = run_cache_.find(params[0]); it != run_cache_.end()) {
+        ++run_cache_hits_;
+        ApiResponse r;
+        r.headers.emplace_back("Content-Type", kJson);
+        r.body = *it->second;
+        return r;
+      }
+    }
     // Everything below is about one run.
     std::optional<RunRecord> run;
     if (path.rfind("/runs/{id}", 0) == 0) {
@@ -579,9 +605,21 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       if (!run) return not_found("no run " + params[0]);
     }
     if (path == "/runs/{id}") {
-      if (m == "GET") return json_response(200, run_json(*run));
+      if (m == "GET") {
+        ApiResponse r = json_response(200, run_json(*run));
+        if (is_terminal(run->status)) {
+          std::lock_guard lock(run_cache_mutex_);
+          if (run_cache_.size() >= kRunCacheMax) run_cache_.clear();
+          run_cache_[run->id] = std::make_shared<const std::string>(r.body);
+        }
+        return r;
+      }
       if (!is_terminal(run->status))
         return problem_response(409, "Conflict", "run " + run->id + " is " + to_string(run->status) + "; cancel it first");
+      {
+        std::lock_guard lock(run_cache_mutex_);
+        run_cache_.erase(run->id);
+      }
       store_.delete_run(run->id);
       ApiResponse r;
       r.status = 204;

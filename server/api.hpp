@@ -3,11 +3,15 @@
 // server (server/http_server.cpp) adapts Beast messages to these structs, and tests call the
 // router directly. Errors are RFC 9457 problem+json.
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -49,11 +53,20 @@ class Api {
   Api(RunManager& runs, RunStore& store, ApiOptions options);
   ApiResponse handle(const ApiRequest& request) const;
   const ApiOptions& options() const { return options_; }
+  /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
+  std::uint64_t run_cache_hits() const;
 
  private:
   RunManager& runs_;
   RunStore& store_;
   ApiOptions options_;
+  // Serialized GET /runs/{id} bodies of finished runs: a terminal run never changes again (the
+  // summary is stored before the terminal status), so only DELETE drops an entry. Bounded: the
+  // map is cleared when it reaches kRunCacheMax entries.
+  static constexpr std::size_t kRunCacheMax = 1024;
+  mutable std::mutex run_cache_mutex_;
+  mutable std::unordered_map<std::string, std::shared_ptr<const std::string>> run_cache_;
+  mutable std::uint64_t run_cache_hits_ = 0;
 };
 
 /// Every (method, path template) the router answers, paths relative to /api/v1

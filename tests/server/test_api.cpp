@@ -384,6 +384,33 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   EXPECT_TRUE(json::parse(env.call("GET", "/api/v1/runs?status=succeeded").body)["runs"].empty());
 }
 
+// GET /runs/{id} of a finished run comes from the cache of serialized bodies (issue 3's latency
+// target); an active run is read from the store every time, so its status is never stale, and
+// DELETE drops the cached body.
+TEST(Api, FinishedRunIsServedFromTheCacheUntilDeleted) {
+  ApiEnv env(1.0);  // real time: the run is still running for the first GETs
+  auto a = env.call("POST", "/api/v1/runs", dispatch_body());
+  ASSERT_EQ(a.status, 202);
+  const std::string id = json::parse(a.body)["id"];
+  const std::string url = "/api/v1/runs/" + id;
+  EXPECT_NE(json::parse(env.call("GET", url).body)["status"], "canceled");
+  env.call("GET", url);
+  EXPECT_EQ(env.api->run_cache_hits(), 0U);  // not terminal: not cached
+  ASSERT_EQ(env.call("POST", url + "/cancellation").status, 202);
+  env.wait_final(id, std::chrono::seconds(5));
+  const ApiResponse first = env.call("GET", url);  // terminal: read from the store, then cached
+  EXPECT_EQ(json::parse(first.body)["status"], "canceled");
+  EXPECT_EQ(env.api->run_cache_hits(), 0U);
+  const ApiResponse second = env.call("GET", url);
+  EXPECT_EQ(env.api->run_cache_hits(), 1U);
+  EXPECT_EQ(second.status, 200);
+  EXPECT_EQ(second.body, first.body);
+  EXPECT_EQ(second.header("Content-Type").value_or(""), "application/json");
+  EXPECT_EQ(env.call("DELETE", url).status, 204);
+  EXPECT_EQ(env.call("GET", url).status, 404);
+  EXPECT_EQ(env.api->run_cache_hits(), 1U);
+}
+
 TEST(Api, RunsCursorPagination) {
   ApiEnv env(0.0);
   std::vector<std::string> ids;
