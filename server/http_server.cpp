@@ -6,6 +6,7 @@
 // pump timer reads the RunManager's latest snapshot and new events and posts them to sessions.
 #include "server/http_server.hpp"
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <deque>
@@ -13,6 +14,8 @@
 #include <mutex>
 #include <set>
 #include <thread>
+
+#include <pthread.h>
 
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -72,6 +75,9 @@ const char* kPlaceholder =
 class WsSession;
 class HttpSession;
 
+// A server message serialized without its per-connection `seq`: "{...}" (an object, never empty).
+using WsMessage = std::shared_ptr<const std::string>;
+
 struct HttpServer::Impl {
   HttpServerOptions options;
   Api& api;
@@ -87,6 +93,14 @@ struct HttpServer::Impl {
   std::set<std::weak_ptr<WsSession>, std::owner_less<std::weak_ptr<WsSession>>> ws_sessions;
   std::set<std::weak_ptr<HttpSession>, std::owner_less<std::weak_ptr<HttpSession>>> http_sessions;
   std::uint64_t pump_event_cursor = 0;  // I/O thread only
+  // The `vehicles` update of the latest snapshot, serialized once and shared by every session
+  // (one I/O thread: no lock). Without it, 50 clients × 100 vehicles × 20 Hz meant 1000 JSON
+  // builds of 37 KB a second.
+  std::uint64_t vehicles_msg_seq = 0;
+  std::shared_ptr<const std::string> vehicles_msg;
+  std::uint64_t grid_msg_revision = 0;
+  std::string grid_msg_run;
+  std::shared_ptr<const std::string> grid_msg;
 
   std::atomic<std::uint64_t> http_requests{0}, ws_connections{0}, ws_open{0}, telemetry_dropped{0},
       slow_clients_closed{0}, bad_messages{0};
@@ -95,6 +109,8 @@ struct HttpServer::Impl {
 
   void do_accept();
   void pump();
+  WsMessage shared_vehicles_update(const Snapshot& s);
+  WsMessage shared_grid_update(const GridSnapshot& g);
   std::vector<std::shared_ptr<WsSession>> live_ws();
 };
 
@@ -131,7 +147,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     if (vehicles_sub_.on && snap->seq != vehicles_sub_.last_seq && due(vehicles_sub_, now)) {
       vehicles_sub_.last_seq = snap->seq;
-      put_slot(0, message("update", "vehicles", vehicles_json(*snap)));
+      put_slot(0, server_->shared_vehicles_update(*snap));
     }
     if (vfh_sub_.on && snap->seq != vfh_sub_.last_seq && due(vfh_sub_, now)) {
       vfh_sub_.last_seq = snap->seq;
@@ -139,7 +155,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     if (grid_sub_.on && snap->grid && snap->grid->revision != grid_sub_.last_seq && due(grid_sub_, now)) {
       grid_sub_.last_seq = snap->grid->revision;
-      put_slot(2, message("update", "grid", grid_json(*snap->grid)));
+      put_slot(2, server_->shared_grid_update(*snap->grid));
     }
     do_write();
   }
@@ -158,33 +174,44 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   struct Sub {
     bool on = false;
     double max_rate_hz = kDefaultRateHz;
-    std::int64_t last_sent_ms = 0;
+    std::int64_t next_due_ms = 0;  ///< steady ms; 0 = now
     std::uint64_t last_seq = 0;
     std::string vehicle_id;
   };
 
+  // Keeps the cadence (next due += period) rather than "period since the last send": the pump
+  // ticks every 20 ms, and "≥ 50 ms since the last send" would send every 60 ms (16.7 Hz for a
+  // 20 Hz subscription). A subscriber more than one period behind restarts from now.
   static bool due(Sub& s, std::int64_t now) {
     const auto period = static_cast<std::int64_t>(1000.0 / s.max_rate_hz);
-    if (s.last_sent_ms != 0 && now - s.last_sent_ms < period) return false;
-    s.last_sent_ms = now;
+    if (s.next_due_ms != 0 && now < s.next_due_ms) return false;
+    s.next_due_ms = s.next_due_ms != 0 && now - s.next_due_ms < period ? s.next_due_ms + period : now + period;
     return true;
   }
 
-  static json message(const char* type, const char* topic, json data) {
-    return {{"type", type}, {"topic", topic}, {"data", std::move(data)}};
+  static WsMessage serialized(const json& m) {
+    return std::make_shared<const std::string>(m.dump(-1, ' ', false, json::error_handler_t::replace));
   }
 
-  static json event_json(const LiveEvent& e) {
-    return {{"id", e.id}, {"run_id", e.run_id}, {"t_s", e.t_s}, {"wall_ms", e.wall_ms}, {"kind", e.kind},
-            {"vehicle_id", e.vehicle_id.empty() ? json() : json(e.vehicle_id)},
-            {"other", e.other.empty() ? json() : json(e.other)}, {"detail", e.detail.empty() ? json() : json(e.detail)}};
+  static WsMessage message(const char* type, const char* topic, json data) {
+    return serialized({{"type", type}, {"topic", topic}, {"data", std::move(data)}});
   }
 
+ public:
   static json vehicles_json(const Snapshot& s) {
     json v = json::array();
     for (const auto& x : s.vehicles) v.push_back(vehicle_json(x, s.wall_ms, s.run_id));
     return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
             {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"vehicles", v}};
+  }
+  static WsMessage update_message(const char* topic, json data) { return message("update", topic, std::move(data)); }
+
+ private:
+
+  static json event_json(const LiveEvent& e) {
+    return {{"id", e.id}, {"run_id", e.run_id}, {"t_s", e.t_s}, {"wall_ms", e.wall_ms}, {"kind", e.kind},
+            {"vehicle_id", e.vehicle_id.empty() ? json() : json(e.vehicle_id)},
+            {"other", e.other.empty() ? json() : json(e.other)}, {"detail", e.detail.empty() ? json() : json(e.detail)}};
   }
 
   static std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {
@@ -303,7 +330,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     }
     push_reliable({{"type", "subscribed"}, {"topic", m.topic}, {"max_rate_hz", s.max_rate_hz}});
     // Every subscription starts with a snapshot (sent in order, never coalesced away).
-    s.last_sent_ms = steady_ms();
+    s.next_due_ms = steady_ms() + static_cast<std::int64_t>(1000.0 / s.max_rate_hz);
     if (m.topic == "vehicles") {
       s.last_seq = snap->seq;
       push_reliable(message("snapshot", "vehicles", vehicles_json(*snap)));
@@ -336,7 +363,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   // Never-dropped messages; a client that cannot take them is closed (1008).
-  bool push_reliable(json m) {
+  bool push_reliable(const json& m) { return push_reliable(serialized(m)); }
+  bool push_reliable(WsMessage m) {
     if (closing_) return false;
     if (reliable_.size() >= server_->options.ws_event_queue) {
       server_->slow_clients_closed++;
@@ -349,7 +377,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   // Latest-value slot: an unsent older frame is replaced (and counted).
-  void put_slot(std::size_t i, json m) {
+  void put_slot(std::size_t i, WsMessage m) {
     if (slots_[i]) server_->telemetry_dropped++;
     slots_[i] = std::move(m);
   }
@@ -360,31 +388,32 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       start_close();
       return;
     }
-    std::optional<json> next;
+    WsMessage next;
     if (!reliable_.empty()) {
       next = std::move(reliable_.front());
       reliable_.pop_front();
     } else {
       for (auto& s : slots_) {
         if (s) {
-          next = std::move(*s);
+          next = std::move(s);
           s.reset();
           break;
         }
       }
     }
     if (!next) return;
-    json out = json::object();
-    out["seq"] = ++seq_;
-    for (auto it = next->begin(); it != next->end(); ++it) out[it.key()] = std::move(it.value());
-    out_ = out.dump();
+    // {"seq":N, + the shared body after its '{': the body is never copied per connection.
+    out_prefix_ = "{\"seq\":" + std::to_string(++seq_) + (next->size() > 2 ? "," : "");
+    out_body_ = std::move(next);
     writing_ = true;
     ws_.text(true);
-    ws_.async_write(net::buffer(out_), beast::bind_front_handler(&WsSession::on_write, shared_from_this()));
+    const std::array<net::const_buffer, 2> bufs{net::buffer(out_prefix_), net::buffer(out_body_->data() + 1, out_body_->size() - 1)};
+    ws_.async_write(bufs, beast::bind_front_handler(&WsSession::on_write, shared_from_this()));
   }
 
   void on_write(beast::error_code ec, std::size_t) {
     writing_ = false;
+    out_body_.reset();
     if (ec) {
       finish();
       return;
@@ -407,9 +436,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   websocket::stream<beast::tcp_stream> ws_;
   HttpServer::Impl* server_;  // outlives every session (they die with its io_context)
   beast::flat_buffer buffer_;
-  std::deque<json> reliable_;
-  std::optional<json> slots_[3];  // vehicles, vfh, grid
-  std::string out_;
+  std::deque<WsMessage> reliable_;
+  WsMessage slots_[3];  // vehicles, vfh, grid
+  std::string out_prefix_;
+  WsMessage out_body_;
   std::uint64_t seq_ = 0;
   std::uint64_t event_cursor_ = 0;
   Sub vehicles_sub_, events_sub_, vfh_sub_, grid_sub_;
@@ -662,6 +692,23 @@ void HttpServer::Impl::do_accept() {
   });
 }
 
+WsMessage HttpServer::Impl::shared_vehicles_update(const Snapshot& s) {
+  if (!vehicles_msg || vehicles_msg_seq != s.seq) {
+    vehicles_msg = WsSession::update_message("vehicles", WsSession::vehicles_json(s));
+    vehicles_msg_seq = s.seq;
+  }
+  return vehicles_msg;
+}
+
+WsMessage HttpServer::Impl::shared_grid_update(const GridSnapshot& g) {
+  if (!grid_msg || grid_msg_revision != g.revision || grid_msg_run != g.run_id) {
+    grid_msg = WsSession::update_message("grid", grid_json(g));
+    grid_msg_revision = g.revision;
+    grid_msg_run = g.run_id;
+  }
+  return grid_msg;
+}
+
 std::vector<std::shared_ptr<WsSession>> HttpServer::Impl::live_ws() {
   std::vector<std::shared_ptr<WsSession>> out;
   std::lock_guard lock(sessions_mutex);
@@ -719,6 +766,7 @@ bool HttpServer::start(std::string* error) {
   impl_->do_accept();
   net::post(impl_->ioc, [i = impl_.get()] { i->pump(); });
   impl_->thread = std::thread([i = impl_.get()] {
+    pthread_setname_np(pthread_self(), "agv-io");  // shows in /proc/PID/task/*/comm (load scripts)
     for (;;) {
       try {
         i->ioc.run();

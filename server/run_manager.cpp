@@ -68,9 +68,12 @@ std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std
   g->height = v.height;
   const std::size_t n = static_cast<std::size_t>(v.width) * static_cast<std::size_t>(v.height);
   g->cells.resize(n);
+  // floor(c × 255 + 0.5) in double is lround(c × 255) for c in [0, 1] (c × 255 is exact in
+  // double), without a libm call per cell: the loop vectorises (10 M cells in the 100-vehicle
+  // world; lroundf was a quarter of the server's CPU there).
   for (std::size_t i = 0; i < n && v.certainty != nullptr; ++i) {
-    const float c = std::clamp(v.certainty[i], 0.0F, 1.0F);
-    g->cells[i] = static_cast<std::uint8_t>(std::lround(c * 255.0F));
+    const double c = std::clamp(static_cast<double>(v.certainty[i]), 0.0, 1.0);
+    g->cells[i] = static_cast<std::uint8_t>(c * 255.0 + 0.5);
   }
   return g;
 }
@@ -479,8 +482,12 @@ void RunManager::publish(const Simulator& sim, const std::string& run_id, const 
     snap->vfh.push_back({sim.vehicles()[i].id, v.steering_rad, sim.vehicles()[i].vfh_target_rad, v.polar, v.binary,
                          v.masked});
   }
-  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time.
-  if (with_grid || !last_grid_ || (sim.grid().revision() != last_grid_->revision && snap->wall_ms - last_grid_ms_ >= 200)) {
+  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
+  // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
+  const GridView gv = sim.grid().view();
+  const std::int64_t grid_period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+  if (with_grid || !last_grid_ ||
+      (sim.grid().revision() != last_grid_->revision && snap->wall_ms - last_grid_ms_ >= grid_period_ms)) {
     if (!last_grid_ || sim.grid().revision() != last_grid_->revision || last_grid_->run_id != run_id) {
       last_grid_ = quantise_grid(sim.grid(), run_id);
       last_grid_ms_ = snap->wall_ms;
