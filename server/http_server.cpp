@@ -9,6 +9,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <fstream>
 #include <mutex>
@@ -200,7 +201,13 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
   static json vehicles_json(const Snapshot& s) {
     json v = json::array();
-    for (const auto& x : s.vehicles) v.push_back(vehicle_json(x, s.wall_ms, s.run_id));
+    for (const auto& x : s.vehicles) {
+      json j = vehicle_json(x, s.wall_ms, s.run_id);
+      // Stream only (the live plots): VFH+ angles (robot frame) and the repulsion u_c (eq. 12).
+      j["vfh"] = {{"target_rad", x.vfh_target_rad}, {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
+      j["repulsion"] = {{"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
+      v.push_back(std::move(j));
+    }
     return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
             {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"vehicles", v}};
   }
@@ -214,12 +221,21 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
             {"other", e.other.empty() ? json() : json(e.other)}, {"detail", e.detail.empty() ? json() : json(e.detail)}};
   }
 
+  // The last lidar scan, compact: ranges in whole centimetres (null = no return), beam k at
+  // angle_min_rad + k × angle_step_rad in the robot frame. 360 beams ≈ 1.5 KB.
+  static json scan_json(const VfhSnapshot& v) {
+    json r = json::array();
+    for (float x : v.scan_ranges) r.push_back(std::isfinite(x) ? json(std::lround(static_cast<double>(x) * 100.0)) : json());
+    return {{"angle_min_rad", v.scan_angle_min_rad}, {"angle_step_rad", v.scan_angle_step_rad},
+            {"range_max_m", v.scan_range_max_m}, {"ranges_cm", std::move(r)}};
+  }
+
   static std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {
     for (const auto& v : s.vfh) {
       if (v.vehicle_id != id) continue;
       return json{{"vehicle_id", id}, {"sim_time_s", s.sim_time_s}, {"run_id", s.run_id},
                   {"steering_rad", v.steering_rad ? json(*v.steering_rad) : json()}, {"target_rad", v.target_rad},
-                  {"polar", v.polar}, {"binary", v.binary}, {"masked", v.masked}};
+                  {"polar", v.polar}, {"binary", v.binary}, {"masked", v.masked}, {"scan", scan_json(v)}};
     }
     return std::nullopt;
   }

@@ -477,10 +477,22 @@ void RunManager::publish(const Simulator& sim, const std::string& run_id, const 
   snap->wall_ms = now_ms();
   snap->vehicles = sim.vehicles();
   snap->vfh.reserve(sim.vehicles().size());
+  const LidarParams& lp = sim.scenario().params.lidar;
   for (std::size_t i = 0; i < sim.vehicles().size(); ++i) {
     const VfhResult& v = sim.vfh(i);
-    snap->vfh.push_back({sim.vehicles()[i].id, v.steering_rad, sim.vehicles()[i].vfh_target_rad, v.polar, v.binary,
-                         v.masked});
+    VfhSnapshot& out = snap->vfh.emplace_back();
+    out.vehicle_id = sim.vehicles()[i].id;
+    out.steering_rad = v.steering_rad;
+    out.target_rad = sim.vehicles()[i].vfh_target_rad;
+    out.polar = v.polar;
+    out.binary = v.binary;
+    out.masked = v.masked;
+    const std::vector<double>& r = sim.scan(i).ranges;
+    out.scan_ranges.assign(r.begin(), r.end());
+    // Beam k of n at −π + 2πk/n (Lidar::Lidar).
+    out.scan_angle_min_rad = -kPi;
+    out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
+    out.scan_range_max_m = lp.range_max_m;
   }
   // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
   // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.

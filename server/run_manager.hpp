@@ -43,6 +43,12 @@ struct VfhSnapshot {
   std::vector<double> polar;
   std::vector<std::uint8_t> binary;
   std::vector<std::uint8_t> masked;
+  /// The vehicle's last lidar scan: beam k at angle scan_angle_min_rad + k × scan_angle_step_rad
+  /// (robot frame, as sim/lidar.cpp lays the beams out), range in m, NaN = no return.
+  std::vector<float> scan_ranges;
+  double scan_angle_min_rad = 0.0;
+  double scan_angle_step_rad = 0.0;
+  double scan_range_max_m = 0.0;
 };
 
 /// What the world looks like after one step (or idle). Immutable once published.

@@ -21,6 +21,7 @@
 #include <fstream>
 #include <thread>
 
+#include "control/geometry.hpp"
 #include "server/http_server.hpp"
 #include "server/serve_command.hpp"
 #include "tests/server/server_test_env.hpp"
@@ -251,8 +252,32 @@ TEST(HttpE2E, WebSocketHelloSnapshotUpdatesErrorsAndGoingAway) {
     EXPECT_GT(u["data"]["sim_time_s"].get<double>(), last_t);
     last_t = u["data"]["sim_time_s"];
     ++updates;
+    // Every vehicle carries its VFH+ angles and the repulsion (the dashboard's live plots).
+    for (const json& v : u["data"]["vehicles"]) {
+      EXPECT_TRUE(v["vfh"]["target_rad"].is_number()) << v.dump();
+      EXPECT_TRUE(v["repulsion"]["magnitude"].get<double>() >= 0.0) << v.dump();
+    }
   }
   EXPECT_EQ(updates, 5);
+
+  // The vfh topic carries the vehicle's lidar scan at its beam angles: paper.json has 360 beams
+  // over [-pi, pi) (step 2 pi / 360) and a 4 m range; a return is whole cm in [5, 400] (range_min
+  // 0.05 m), no return is null. (At the start nothing is within 4 m of agv1: the followers start
+  // 7 m away, o1 is at x = 8 m; the browser test checks beams with returns later in the run.)
+  ws.send(R"({"type":"subscribe","topic":"vfh","vehicle_id":"agv1","max_rate_hz":20})");
+  json scan = ws.read_until([](const json& x) {
+    return x["topic"] == "vfh" && x["type"] == "update" && x["data"]["scan"]["ranges_cm"].size() == 360U;
+  })["data"]["scan"];
+  EXPECT_DOUBLE_EQ(scan["angle_min_rad"].get<double>(), -kPi);
+  EXPECT_DOUBLE_EQ(scan["angle_step_rad"].get<double>(), 2.0 * kPi / 360.0);
+  EXPECT_DOUBLE_EQ(scan["range_max_m"].get<double>(), 4.0);
+  for (const json& r : scan["ranges_cm"]) {
+    if (r.is_null()) continue;
+    ASSERT_TRUE(r.is_number_integer()) << r;
+    EXPECT_GE(r.get<int>(), 5);
+    EXPECT_LE(r.get<int>(), 400);
+  }
+  ws.send(R"({"type":"unsubscribe","topic":"vfh"})");
 
   // Malformed frames are answered with an error, never a crash; the connection stays usable.
   ws.send("this is not json");
