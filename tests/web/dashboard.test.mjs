@@ -169,6 +169,37 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   assert.ok(moving.x - before.x > 1, `the leader moved on the live map: x ${before.x} -> ${moving.x}`);
   assert.ok(moving.pixels >= 15, `the moving leader is drawn (${moving.pixels} px)`);
   await shot('03-running');
+  // The selected vehicle's (agv1's) lidar beams: returns end in dots of the beam colour
+  // (#f0883e), drawn once o1 (x = 8 m) or the followers are within the 4 m range.
+  await page.waitForFunction(() => window.__agv.live.map.beamsDrawn > 5, null, { timeout: 20000 });
+  const beams = await page.evaluate(() => {
+    const map = window.__agv.live.map, d = map.canvas.getContext('2d').getImageData(0, 0, map.canvas.width, map.canvas.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 240) + Math.abs(d[i + 1] - 136) + Math.abs(d[i + 2] - 62) < 25) n++;
+    const scan = window.__agv.live.vfh.scan;
+    return { px: n, drawn: map.beamsDrawn, returns: scan.ranges_cm.filter((r) => r != null).length, beams: scan.ranges_cm.length };
+  });
+  assert.equal(beams.beams, 360, 'the scan has the lidar\'s 360 beams');
+  assert.equal(beams.drawn, beams.returns, 'every return of the scan is drawn');
+  assert.ok(beams.px >= 3 * beams.drawn, `the beam ends are on the canvas (${beams.px} px for ${beams.drawn} returns)`);
+  // The live VFH+ angle (target vs chosen) and repulsion plots draw the stream's values.
+  await page.waitForFunction(() => ['live-vfh', 'live-repulsion'].every((id) => Number(document.querySelector(`canvas[data-plot="${id}"]`).dataset.points) > 40));
+  const live = await page.evaluate(() => ['live-vfh', 'live-repulsion', 'live-speeds'].map((id) => {
+    const c = document.querySelector(`canvas[data-plot="${id}"]`), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let coloured = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 80) coloured++;
+    const h = window.__agv.live.history;
+    return { id, coloured, points: Number(c.dataset.points), tgt: h.m.tgt.get('agv1').filter(Number.isFinite).length, rep: h.m.rep.get('agv2').filter(Number.isFinite).length };
+  }));
+  for (const p of live) assert.ok(p.coloured > 100, `live plot ${p.id} drew its series (${p.coloured} coloured px)`);
+  assert.ok(live[0].tgt > 20 && live[0].rep > 20, `the stream's VFH+ angles and repulsion were recorded (${live[0].tgt}, ${live[0].rep})`);
+  // Not limited to the first vehicles: the scope selector narrows the plots to the selected one.
+  await page.selectOption('#plot-scope', 'selected');
+  await page.waitForFunction(() => document.querySelector('canvas[data-plot="live-speeds"]').closest('.plot').querySelectorAll('.legend span').length === 1);
+  await page.selectOption('#plot-scope', 'all');
+  await page.locator('#live-plots').scrollIntoViewIfNeeded();
+  await shot('03b-beams-and-live-plots');
+  await page.evaluate(() => window.scrollTo(0, 0));
   const final = await waitFor(async () => {
     const r = await rest(server, 'GET', `/runs/${runId}`);
     return ['succeeded', 'failed', 'canceled', 'aborted'].includes(r.body.status) && r.body;
@@ -280,8 +311,13 @@ test('save a mission, load it back, dispatch it and cancel it; filter the runs l
   await page.click('#wp-clear');
   await page.selectOption('#saved-missions', saved.body.missions[0].id);
   await page.waitForFunction(() => document.querySelectorAll('#wp-list li[data-pointer]').length === 3);
-  await page.click('#dispatch-btn');
+  // Loaded and not edited: dispatched by its id, not inline.
+  const [req] = await Promise.all([
+    page.waitForRequest((r) => r.url().endsWith('/api/v1/runs') && r.method() === 'POST'),
+    page.click('#dispatch-btn')]);
+  assert.deepEqual(JSON.parse(req.postData()), { mission_id: saved.body.missions[0].id });
   const id = await (await page.waitForSelector('#dispatch-ok:not([hidden]) a')).textContent();
+  assert.deepEqual((await rest(server, 'GET', `/runs/${id}`)).body.config.mission, saved.body.missions[0].definition);
   await page.waitForSelector('#cancel-btn:not([hidden])');
   await page.click('#cancel-btn');
   await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'canceled', 10000, 'the run to be canceled');

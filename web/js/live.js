@@ -26,7 +26,7 @@ export class LiveView {
       onPick: (id) => this.select(id),
       onCursor: (x, y) => { $('live-cursor').textContent = `x ${fmt(x, 2)} m  y ${fmt(y, 2)} m`; },
     });
-    for (const k of ['trails', 'links', 'slots', 'grid', 'rings']) {
+    for (const k of ['trails', 'links', 'slots', 'grid', 'rings', 'beams']) {
       $(`opt-${k}`).addEventListener('change', (e) => { this.map.layers[k] = e.target.checked; this.map.invalidate(); });
     }
     $('fit-live').addEventListener('click', () => this.map.fit());
@@ -36,36 +36,53 @@ export class LiveView {
     this.livePlots = {
       dist: new Plot(body, { title: 'Leader–follower distance', yLabel: 'd [m]', id: 'live-distance' }),
       speed: new Plot(body, { title: 'Speeds', yLabel: 'v [m/s]', id: 'live-speeds' }),
+      vfh: new Plot(body, { title: 'VFH+ angles', sub: 'selected vehicle · robot frame', yLabel: 'angle [°]', id: 'live-vfh' }),
+      rep: new Plot(body, { title: 'Repulsive force', yLabel: '|u_c|', id: 'live-repulsion' }),
     };
+    $('plot-scope').addEventListener('change', () => this.drawLivePlots());
     this.history = null;
   }
 
-  // Rolling last 60 s of the active run for the live plots (first 8 vehicles).
+  // Rolling last 60 s of the active run for the live plots, every vehicle: speed, distance to the
+  // leader, repulsion magnitude, VFH+ target and chosen angles (degrees, robot frame).
   record(d) {
     if (!d.run_id) return;
-    if (!this.history || this.history.runId !== d.run_id) this.history = { runId: d.run_id, t: [], v: new Map(), dist: new Map() };
+    const KEYS = ['v', 'dist', 'rep', 'tgt', 'steer'];
+    if (!this.history || this.history.runId !== d.run_id) this.history = { runId: d.run_id, t: [], ids: [], m: Object.fromEntries(KEYS.map((k) => [k, new Map()])) };
     const h = this.history;
     if (h.t.length && d.sim_time_s <= h.t[h.t.length - 1]) return;
     h.t.push(d.sim_time_s);
-    const vs = d.vehicles.slice(0, 8), leader = d.vehicles.find((v) => v.role === 'leader');
-    for (const v of vs) {
-      if (!h.v.has(v.id)) { h.v.set(v.id, new Array(h.t.length - 1).fill(NaN)); h.dist.set(v.id, new Array(h.t.length - 1).fill(NaN)); }
-      h.v.get(v.id).push(v.velocity.v_mps);
-      h.dist.get(v.id).push(leader && v !== leader ? Math.hypot(v.pose.x_m - leader.pose.x_m, v.pose.y_m - leader.pose.y_m) : NaN);
+    const leader = d.vehicles.find((v) => v.role === 'leader');
+    const deg = (a) => (a == null ? NaN : a * 180 / Math.PI);
+    for (const v of d.vehicles) {
+      if (!h.m.v.has(v.id)) { h.ids.push(v.id); for (const k of KEYS) h.m[k].set(v.id, new Array(h.t.length - 1).fill(NaN)); }
+      h.m.v.get(v.id).push(v.velocity.v_mps);
+      h.m.dist.get(v.id).push(leader && v !== leader ? Math.hypot(v.pose.x_m - leader.pose.x_m, v.pose.y_m - leader.pose.y_m) : NaN);
+      h.m.rep.get(v.id).push(v.repulsion ? v.repulsion.magnitude : NaN);
+      h.m.tgt.get(v.id).push(v.vfh ? deg(v.vfh.target_rad) : NaN);
+      h.m.steer.get(v.id).push(v.vfh ? deg(v.vfh.steering_rad) : NaN);
     }
-    for (const id of h.v.keys()) if (h.v.get(id).length < h.t.length) { h.v.get(id).push(NaN); h.dist.get(id).push(NaN); }
-    while (h.t.length > 2 && h.t[h.t.length - 1] - h.t[0] > 60) { h.t.shift(); for (const a of [...h.v.values(), ...h.dist.values()]) a.shift(); }
+    for (const k of KEYS) for (const a of h.m[k].values()) if (a.length < h.t.length) a.push(NaN);
+    while (h.t.length > 2 && h.t[h.t.length - 1] - h.t[0] > 60) { h.t.shift(); for (const k of KEYS) for (const a of h.m[k].values()) a.shift(); }
   }
 
   drawLivePlots() {
     const h = this.history;
     if (!h) return;
     $('live-plots').hidden = false;
-    $('live-plots-sub').textContent = `${h.runId} · last 60 s`;
-    const ids = [...h.v.keys()];
-    const mk = (m) => ids.map((id, i) => ({ name: id.toUpperCase(), color: SERIES_COLORS[i % SERIES_COLORS.length], xs: h.t, ys: m.get(id) }));
-    this.livePlots.dist.setSeries(mk(h.dist).filter((s) => s.ys.some((y) => isFinite(y))));
-    this.livePlots.speed.setSeries(mk(h.v));
+    const scope = $('plot-scope').value;
+    const ids = scope === 'selected' && h.m.v.has(this.selected) ? [this.selected] : h.ids;
+    $('live-plots-sub').textContent = `${h.runId} · last 60 s · ${ids.length === 1 ? ids[0] : `${ids.length} vehicles`}`;
+    const color = (id) => SERIES_COLORS[h.ids.indexOf(id) % SERIES_COLORS.length];
+    const mk = (m) => ids.map((id) => ({ name: id.toUpperCase(), color: color(id), xs: h.t, ys: m.get(id) }));
+    const finite = (list) => list.filter((s) => s.ys.some((y) => isFinite(y)));
+    this.livePlots.dist.setSeries(finite(mk(h.m.dist)));
+    this.livePlots.speed.setSeries(mk(h.m.v));
+    this.livePlots.rep.setSeries(finite(mk(h.m.rep)));
+    const sel = h.m.tgt.has(this.selected) ? this.selected : h.ids[0];
+    this.livePlots.vfh.setSeries(sel ? [
+      { name: `${sel.toUpperCase()} target`, color: '#3fb950', xs: h.t, ys: h.m.tgt.get(sel), dash: [3, 3] },
+      { name: `${sel.toUpperCase()} chosen`, color: '#ff7b72', xs: h.t, ys: h.m.steer.get(sel) }] : []);
   }
 
   shown() { this.map._resize(); }
@@ -171,6 +188,7 @@ export class LiveView {
     this.renderTable(false);
     this.drawVfh();
     this.updateScene();
+    this.drawLivePlots();
   }
 
   drawVfh() {
@@ -193,6 +211,9 @@ export class LiveView {
     const vfhOk = this.vfh && this.vfh.vehicle_id === this.selected;
     sc.steering = vfhOk ? this.vfh.steering_rad : null;
     sc.target = vfhOk ? this.vfh.target_rad : null;
+    const scan = vfhOk && this.vfh.scan;
+    sc.beams = scan && scan.ranges_cm ? { angleMin: scan.angle_min_rad, step: scan.angle_step_rad, rangeMax: scan.range_max_m,
+      ranges: scan.ranges_cm.map((r) => (r == null ? null : r / 100)) } : null;
     // Slots and links: the active run's mission, else the mission being edited (a preview).
     const m = this.runMission || (this.scenarioDoc ? this.formMissionPreview() : null);
     sc.links = []; sc.slots = [];
@@ -240,7 +261,7 @@ export class LiveView {
     for (const id of ['f-shape', 'f-spacing', 'f-leader']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.updateScene(); });
     $('wp-edit').addEventListener('click', () => this.setEditing(!this.map.editing));
     $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
-    $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch({ mission: this.buildMission() }); });
+    $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch(this.dispatchBody()); });
     $('cancel-btn').addEventListener('click', () => this.cancel());
     $('save-btn').addEventListener('click', () => this.save());
     $('saved-missions').addEventListener('change', (e) => this.loadSavedMission(e.target.value));
@@ -255,6 +276,7 @@ export class LiveView {
 
   fillForm(sc, mission) {
     this.scenarioDoc = sc;
+    this.loadedMission = null;
     const m = mission || sc.mission || {};
     $('dispatch-scenario').textContent = sc.name || '';
     const ids = (sc.vehicles || []).map((v) => v.id);
@@ -342,6 +364,14 @@ export class LiveView {
     }
     if (Object.keys(params).length) m.params = params;
     return m;
+  }
+
+  // A saved mission loaded and not edited since is dispatched by its id ({"mission_id"}), so the
+  // run records which saved mission it came from; anything edited goes inline.
+  dispatchBody() {
+    const m = this.buildMission();
+    const l = this.loadedMission;
+    return l && JSON.stringify(m) === l.built ? { mission_id: l.id } : { mission: m };
   }
 
   clearErrors() {
@@ -439,7 +469,8 @@ export class LiveView {
       const sc = await get(`/scenarios/${encodeURIComponent(def.scenario || this.scenarioName)}`);
       $('f-scenario').value = sc.name;
       this.fillForm(sc, { ...sc.mission, ...def });
-      $('dispatch-ok').textContent = `Loaded “${rec.name}”; Dispatch sends it as edited.`; $('dispatch-ok').hidden = false;
+      this.loadedMission = { id: rec.id, built: JSON.stringify(this.buildMission()) };
+      $('dispatch-ok').textContent = `Loaded “${rec.name}” (${rec.id}): Dispatch sends it by id; once edited, as edited.`; $('dispatch-ok').hidden = false;
     } catch (e) { this.showErrors(e); }
     $('saved-missions').value = '';
   }

@@ -19,7 +19,7 @@ export class MapView {
     this.waypoints = [];           // [[x, y]] of the mission being edited / replayed
     this.invalidWaypoints = new Set();
     this.editing = false;
-    this.layers = { trails: true, links: true, slots: true, grid: true, rings: false };
+    this.layers = { trails: true, links: true, slots: true, grid: true, rings: false, beams: true };
     this.frameTimes = [];          // ms spent in draw(), last 600 frames (read by the browser test)
     this.onWorldClick = onWorldClick; this.onWaypointsChanged = onWaypointsChanged; this.onPick = onPick;
     this.onCursor = onCursor;
@@ -392,8 +392,34 @@ export class MapView {
       ctx.strokeStyle = color; ctx.lineWidth = w; ctx.beginPath(); ctx.moveTo(x, y);
       ctx.lineTo(x + Math.cos(a) * L, y - Math.sin(a) * L); ctx.stroke();
     };
-    if (sc.target != null) ray(sc.target, '#3fb950', 1.5);
-    if (sc.steering != null) ray(sc.steering, '#ff7b72', 2.5);
+    // The lidar scan (robot-frame beam angles, like the VFH+ angles below): returns as beams to
+    // the hit point, beams without a return as a faint fan to the maximum range.
+    const b = this.layers.beams !== false ? sc.beams : null;
+    this.beamsDrawn = 0;
+    if (b && b.ranges && b.ranges.length) {
+      const s = this.view.s;
+      ctx.lineWidth = 1;
+      ctx.strokeStyle = 'rgba(240,136,62,0.10)'; ctx.beginPath();
+      for (let k = 0; k < b.ranges.length; k++) {
+        if (b.ranges[k] != null) continue;
+        const a = v.theta + b.angleMin + k * b.step;
+        ctx.moveTo(x, y); ctx.lineTo(x + Math.cos(a) * b.rangeMax * s, y - Math.sin(a) * b.rangeMax * s);
+      }
+      ctx.stroke();
+      ctx.strokeStyle = 'rgba(240,136,62,0.55)'; ctx.fillStyle = '#f0883e'; ctx.beginPath();
+      const hits = [];
+      for (let k = 0; k < b.ranges.length; k++) {
+        const r = b.ranges[k];
+        if (r == null) continue;
+        const a = v.theta + b.angleMin + k * b.step, hx = x + Math.cos(a) * r * s, hy = y - Math.sin(a) * r * s;
+        ctx.moveTo(x, y); ctx.lineTo(hx, hy); hits.push(hx, hy);
+      }
+      ctx.stroke();
+      for (let i = 0; i < hits.length; i += 2) ctx.fillRect(hits[i] - 1.5, hits[i + 1] - 1.5, 3, 3);
+      this.beamsDrawn = hits.length / 2;
+    }
+    if (sc.target != null) ray(v.theta + sc.target, '#3fb950', 1.5);
+    if (sc.steering != null) ray(v.theta + sc.steering, '#ff7b72', 2.5);
     ctx.restore();
   }
 
