@@ -560,6 +560,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
         key = it->second;
       }
       DispatchResult d;
+      json same_as;  // what the stored run's config must hold for a replay of this key (see below)
       if (body->contains("rerun_of")) {
         if (!(*body)["rerun_of"].is_string()) return unprocessable({{"/rerun_of", "must be a run id (string)"}});
         d = runs_.rerun((*body)["rerun_of"].get<std::string>(), key);
@@ -568,9 +569,25 @@ ApiResponse Api::handle(const ApiRequest& req) const {
         if (!(*body)["mission_id"].is_string()) return unprocessable({{"/mission_id", "must be a mission id (string)"}});
         auto rec = store_.get_mission((*body)["mission_id"].get<std::string>());
         if (!rec) return unprocessable({{"/mission_id", "no mission " + (*body)["mission_id"].get<std::string>()}});
+        same_as = {{"mission", rec->definition}};
         d = runs_.dispatch(rec->definition, "/mission_id", key);
       } else {
+        same_as = {{"mission", (*body)["mission"]}};
         d = runs_.dispatch((*body)["mission"], "/mission", key);
+      }
+      if (body->contains("rerun_of")) same_as = {{"rerun_of", (*body)["rerun_of"]}};
+      // The key is bound to the request (IETF httpapi-idempotency-key draft, §2.7): a key reused
+      // with a different payload is 422, not a replay. The run's config holds what was sent
+      // (`mission` as sent, or `rerun_of`), so the comparison needs no stored hash.
+      if (d.kind == DispatchResult::Kind::existing && d.run) {
+        const json& cfg = d.run->config;
+        bool same = cfg.is_object();
+        for (auto it = same_as.begin(); same && it != same_as.end(); ++it)
+          same = cfg.contains(it.key()) && cfg[it.key()] == it.value();
+        if (!same)
+          return problem_response(422, "Idempotency-Key is already used",
+                                  "the Idempotency-Key " + *key + " was used for run " + d.run->id +
+                                      " with a different request body; use a new key for a different request");
       }
       switch (d.kind) {
         case DispatchResult::Kind::started:

@@ -355,6 +355,16 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   ASSERT_EQ(b.status, 202);
   EXPECT_EQ(json::parse(b.body)["id"], id);
   EXPECT_EQ(b.header("Idempotent-Replayed").value_or(""), "true");
+  // The key is bound to the body: the same key with another mission (or a rerun) is 422.
+  json other = smallest_mission();
+  other["speed_mps"] = 0.5;
+  auto b2 = env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key);
+  EXPECT_EQ(b2.status, 422) << b2.body;
+  EXPECT_EQ(problem_of(b2)["title"], "Idempotency-Key is already used");
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"rerun_of", id}}.dump(), true, key).status, 422);
+  // Key order and whitespace are not a different body (JSON equality).
+  auto b3 = env.call("POST", "/api/v1/runs", "{ \"mission\": " + json::parse(smallest_mission().dump()).dump(2) + " }", true, key);
+  EXPECT_EQ(b3.status, 202) << b3.body;
   // Another dispatch on the same vehicles: 409.
   auto c = env.call("POST", "/api/v1/runs", dispatch_body());
   EXPECT_EQ(c.status, 409);
@@ -377,6 +387,8 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   // The key is remembered after the run ended (by the store): still the same run.
   auto d = env.call("POST", "/api/v1/runs", dispatch_body(), true, key);
   EXPECT_EQ(json::parse(d.body)["id"], id);
+  // ... and still bound to its body (the store's replay path).
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key).status, 422);
   // Filter by status.
   json page = json::parse(env.call("GET", "/api/v1/runs?status=canceled").body);
   ASSERT_EQ(page["runs"].size(), 1U);
