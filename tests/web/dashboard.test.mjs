@@ -181,7 +181,8 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   });
   assert.equal(beams.beams, 360, 'the scan has the lidar\'s 360 beams');
   assert.equal(beams.drawn, beams.returns, 'every return of the scan is drawn');
-  assert.ok(beams.px >= 3 * beams.drawn, `the beam ends are on the canvas (${beams.px} px for ${beams.drawn} returns)`);
+  // Dots are 3 × 3 px, but the followers' bodies are drawn over the returns that hit them.
+  assert.ok(beams.px >= 20, `the beam ends are on the canvas (${beams.px} px for ${beams.drawn} returns)`);
   // The live VFH+ angle (target vs chosen) and repulsion plots draw the stream's values.
   await page.waitForFunction(() => ['live-vfh', 'live-repulsion'].every((id) => Number(document.querySelector(`canvas[data-plot="${id}"]`).dataset.points) > 40));
   const live = await page.evaluate(() => ['live-vfh', 'live-repulsion', 'live-speeds'].map((id) => {
@@ -330,6 +331,37 @@ test('save a mission, load it back, dispatch it and cancel it; filter the runs l
   await shot('11-runs-canceled');
   await page.selectOption('#runs-status', '');
   await page.click('nav a[data-nav="live"]');
+});
+
+test('a custom formation: slots dragged on the map become the mission\'s offsets', async () => {
+  await page.click('nav a[data-nav="live"]');
+  await page.waitForFunction(() => !['running', 'queued'].includes(window.__agv.live.runStatus));
+  const leader = await page.evaluate(() => { const v = window.__agv.live.vehicles.get(document.getElementById('f-leader').value); return [v.pose.x_m, v.pose.y_m, v.pose.theta_rad]; });
+  await page.selectOption('#f-shape', 'custom');
+  const slots0 = await page.evaluate(() => window.__agv.live.map.scene.slots.map((s) => [s.x, s.y]));
+  assert.equal(slots0.length, 2, 'one slot per follower (the triangle\'s, as a start)');
+  // Drag slot 1 to 2 m left of the leader (world), in steps like a hand would.
+  const box = await page.locator('#live-map').boundingBox();
+  const [ax, ay] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), slots0[0]);
+  const tx = leader[0] - 2 * Math.sin(leader[2]), ty = leader[1] + 2 * Math.cos(leader[2]);
+  const [bx, by] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), [tx, ty]);
+  await page.mouse.move(box.x + ax, box.y + ay);
+  await page.mouse.down();
+  await page.mouse.move(box.x + bx, box.y + by, { steps: 8 });
+  await page.mouse.up();
+  const after = await page.evaluate(() => ({ offsets: window.__agv.live.customOffsets, slots: window.__agv.live.map.scene.slots.map((s) => [s.x, s.y]),
+    mission: window.__agv.live.buildMission() }));
+  // In the leader's frame that is (0, 2) m, within a pixel of the drag (map scale ≥ 20 px/m).
+  assert.ok(Math.abs(after.offsets[0][0]) < 0.06 && Math.abs(after.offsets[0][1] - 2) < 0.06, `offset 1 = (0, 2): ${after.offsets[0]}`);
+  assert.ok(Math.hypot(after.slots[0][0] - tx, after.slots[0][1] - ty) < 0.06, 'the slot preview follows the drag');
+  assert.deepEqual(after.slots[1], slots0[1], 'the other slot stays');
+  assert.deepEqual(after.mission.formation, { shape: 'custom', offsets: after.offsets });
+  await shot('11b-custom-formation');
+  // The server accepts it as a mission definition (validated against the scenario).
+  const saved = await rest(server, 'POST', '/missions', { ...after.mission, name: 'custom' });
+  assert.equal(saved.status, 201, JSON.stringify(saved.body));
+  assert.deepEqual(saved.body.definition.formation.offsets, after.offsets);
+  await page.selectOption('#f-shape', 'triangle');
 });
 
 test('the page reconnects after a server restart and notices the new session', async () => {

@@ -8,6 +8,7 @@ import { el, fmt, formationSlots, slotsInWorld, topologyEdges, SERIES_COLORS, dy
 
 const $ = (id) => document.getElementById(id);
 const TRAIL_MAX = 400;
+const round2 = (v) => Math.round(v * 100) / 100;
 
 export class LiveView {
   constructor(app) {
@@ -214,8 +215,11 @@ export class LiveView {
     const scan = vfhOk && this.vfh.scan;
     sc.beams = scan && scan.ranges_cm ? { angleMin: scan.angle_min_rad, step: scan.angle_step_rad, rangeMax: scan.range_max_m,
       ranges: scan.ranges_cm.map((r) => (r == null ? null : r / 100)) } : null;
-    // Slots and links: the active run's mission, else the mission being edited (a preview).
-    const m = this.runMission || (this.scenarioDoc ? this.formMissionPreview() : null);
+    // Slots and links: the active run's mission, else the mission being edited (a preview, whose
+    // slots are draggable handles when the shape is custom).
+    const active = this.runId && ['running', 'queued'].includes(this.runStatus) && this.runMission;
+    const m = active ? this.runMission : (this.scenarioDoc ? this.formMissionPreview() : this.runMission);
+    this.map.onSlotDragged = !active && $('f-shape').value === 'custom' ? (i, x, y) => this.dragSlot(i, x, y) : null;
     sc.links = []; sc.slots = [];
     if (m && m.leader) {
       const byId = new Map(vs.map((v) => [v.id, v]));
@@ -253,12 +257,48 @@ export class LiveView {
     $('veh-count').textContent = `${ids.length} · ${this.runId ? this.runStatus : 'idle'}`;
   }
 
+  // ---- custom formation: offsets dragged on the map -------------------------------------------
+  // One [x, y] offset per follower in the leader's frame (m, x ahead, y left), started from the
+  // shape shown before "custom" was chosen; the slots on the map become draggable handles.
+  syncCustom() {
+    const custom = $('f-shape').value === 'custom';
+    const n = this.formMissionFollowers().length;
+    if (custom) {
+      const base = formationSlots(this.lastShape || 'triangle', n, Number($('f-spacing').value) || 1.5);
+      while (this.customOffsets.length < n) this.customOffsets.push(base[this.customOffsets.length].map(round2));
+      this.customOffsets.length = n;
+    } else {
+      this.lastShape = $('f-shape').value;
+    }
+    $('f-spacing').disabled = custom;
+  }
+
+  dragSlot(i, x, y) {
+    const leader = this.vehicles.get($('f-leader').value);
+    if (!leader) return;
+    const dx = x - leader.pose.x_m, dy = y - leader.pose.y_m, c = Math.cos(leader.pose.theta_rad), s = Math.sin(leader.pose.theta_rad);
+    this.customOffsets[i] = [round2(c * dx + s * dy), round2(-s * dx + c * dy)];
+    this.updateScene();
+  }
+
+  formMissionFollowers() {
+    const leader = $('f-leader').value;
+    const order = ((this.scenarioDoc || {}).vehicles || []).map((v) => v.id);
+    return order.filter((id) => id !== leader && (this.formFollowers || new Set()).has(id));
+  }
+
+  formFormation() {
+    return $('f-shape').value === 'custom' ? { shape: 'custom', offsets: this.customOffsets.map((o) => [o[0], o[1]]) }
+      : { shape: $('f-shape').value, spacing_m: this.num('f-spacing') };
+  }
+
   // ---- dispatch form --------------------------------------------------------------------------
   initForm() {
     $('f-scenario').addEventListener('change', async (e) => {
       try { this.fillForm(await get(`/scenarios/${encodeURIComponent(e.target.value)}`)); } catch (err) { this.showErrors(err); }
     });
-    for (const id of ['f-shape', 'f-spacing', 'f-leader']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.updateScene(); });
+    for (const id of ['f-shape', 'f-spacing', 'f-leader']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.syncCustom(); this.updateScene(); });
+    this.customOffsets = [];
     $('wp-edit').addEventListener('click', () => this.setEditing(!this.map.editing));
     $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
     $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch(this.dispatchBody()); });
@@ -285,12 +325,14 @@ export class LiveView {
     this.formFollowers = new Set(m.followers || ids.filter((id) => id !== m.leader));
     this.renderFollowers();
     const f = m.formation || {};
-    $('f-shape').value = f.shape && f.shape !== 'custom' ? f.shape : 'triangle';
+    $('f-shape').value = f.shape || 'triangle';
+    this.customOffsets = f.shape === 'custom' ? (f.offsets || []).map((o) => [o[0], o[1]]) : [];
     $('f-spacing').value = f.spacing_m != null ? f.spacing_m : 1.5;
     $('f-speed').value = m.speed_mps != null ? m.speed_mps : 0.6;
     this.map.waypoints.splice(0, this.map.waypoints.length, ...(m.waypoints || []).map((p) => [p[0], p[1]]));
     this.renderWaypoints();
     this.renderParams(sc.params || {}, (mission && mission.params) || {});
+    this.syncCustom();
     this.clearErrors();
     if (!this.runId) this.map.setWorld(sc.world);
     this.updateScene();
@@ -300,7 +342,7 @@ export class LiveView {
     const ids = (this.scenarioDoc && this.scenarioDoc.vehicles || []).map((v) => v.id).filter((id) => id !== $('f-leader').value);
     const chips = ids.map((id) => el('label', {},
       el('input', { type: 'checkbox', value: id, checked: this.formFollowers.has(id),
-        onchange: (e) => { if (e.target.checked) this.formFollowers.add(id); else this.formFollowers.delete(id); this.updateScene(); count(); } }), id));
+        onchange: (e) => { if (e.target.checked) this.formFollowers.add(id); else this.formFollowers.delete(id); this.syncCustom(); this.updateScene(); count(); } }), id));
     const summary = el('summary');
     const count = () => { summary.textContent = `${ids.filter((id) => this.formFollowers.has(id)).length} of ${ids.length} selected`; };
     count();
@@ -339,8 +381,7 @@ export class LiveView {
   num(id) { const s = $(id).value.trim(); const v = Number(s); return s !== '' && isFinite(v) ? v : s; }
 
   formMissionPreview() {
-    return { leader: $('f-leader').value, followers: [...this.formFollowers || []].filter((f) => f !== $('f-leader').value),
-      formation: { shape: $('f-shape').value, spacing_m: Number($('f-spacing').value) } };
+    return { leader: $('f-leader').value, followers: this.formMissionFollowers(), formation: this.formFormation() };
   }
 
   buildMission() {
@@ -349,7 +390,7 @@ export class LiveView {
     const order = (sc.vehicles || []).map((v) => v.id);
     const followers = order.filter((id) => id !== leader && this.formFollowers.has(id));
     const m = { scenario: $('f-scenario').value, leader, followers,
-      formation: { shape: $('f-shape').value, spacing_m: this.num('f-spacing') },
+      formation: this.formFormation(),
       waypoints: this.map.waypoints.map((p) => [p[0], p[1]]), speed_mps: this.num('f-speed') };
     const base = sc.mission || {};
     // The scenario's topology only fits its own follower list; otherwise ask for a star.

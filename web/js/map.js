@@ -127,7 +127,8 @@ export class MapView {
       if (e.button !== 0) return;
       const [px, py] = pos(e);
       const wp = this.editing ? this._hitWaypoint(px, py) : -1;
-      this._drag = { px, py, moved: false, wp, cx: this.view.cx, cy: this.view.cy };
+      const slot = wp < 0 && this.onSlotDragged ? this._hitSlot(px, py) : -1;
+      this._drag = { px, py, moved: false, wp, slot, cx: this.view.cx, cy: this.view.cy };
       c.setPointerCapture(e.pointerId);
     });
     c.addEventListener('pointermove', (e) => {
@@ -140,6 +141,8 @@ export class MapView {
       if (d.wp >= 0) {
         this.waypoints[d.wp] = [round2(this.wx(px)), round2(this.wy(py))];
         this.onWaypointsChanged && this.onWaypointsChanged(this.waypoints);
+      } else if (d.slot >= 0) {
+        this.onSlotDragged(d.slot, this.wx(px), this.wy(py));
       } else {
         this.view.cx = d.cx - (px - d.px) / this.view.s; this.view.cy = d.cy + (py - d.py) / this.view.s;
       }
@@ -160,6 +163,13 @@ export class MapView {
       if (v && this.onPick) this.onPick(v.id);
       if (this.onWorldClick) this.onWorldClick(this.wx(px), this.wy(py));
     });
+  }
+
+  // A draggable slot (custom formation being edited): the caller sets onSlotDragged.
+  _hitSlot(px, py) {
+    const sl = this.scene.slots;
+    for (let i = sl.length - 1; i >= 0; i--) if (Math.hypot(this.sx(sl[i].x) - px, this.sy(sl[i].y) - py) < 10) return i;
+    return -1;
   }
 
   _hitWaypoint(px, py) {
@@ -362,11 +372,14 @@ export class MapView {
   _drawSlots() {
     const ctx = this.ctx;
     ctx.strokeStyle = 'rgba(74,163,255,.8)'; ctx.lineWidth = 1.2;
-    for (const sl of this.scene.slots) {
-      const x = this.sx(sl.x), y = this.sy(sl.y), r = 5;
+    const editable = !!this.onSlotDragged;
+    ctx.font = '10px system-ui, sans-serif'; ctx.textAlign = 'left'; ctx.textBaseline = 'middle';
+    this.scene.slots.forEach((sl, i) => {
+      const x = this.sx(sl.x), y = this.sy(sl.y), r = editable ? 7 : 5;
       ctx.beginPath(); ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r); ctx.stroke();
       ctx.beginPath(); ctx.arc(x, y, r + 2, 0, 2 * Math.PI); ctx.stroke();
-    }
+      if (editable) { ctx.fillStyle = 'rgba(74,163,255,.9)'; ctx.fillText(sl.label || `slot ${i + 1}`, x + r + 4, y); }
+    });
   }
 
   _drawRings() {
