@@ -452,6 +452,19 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
   console.log('100 vehicles at a synthetic 20 Hz:', JSON.stringify(synth));
   fs.writeFileSync(path.join(ART, 'perf-100-vehicles.json'), JSON.stringify(m, null, 2));
   assert.equal(m.vehicles, 100);
+  // The run page of that (canceled) 100-vehicle run plots the first 8 by default, all 100 or the
+  // leader and the picked vehicle on request (legend entries of the speeds plot).
+  await waitFor(async () => (await rest(big, 'GET', `/runs/${r.body.id}`)).body.status === 'canceled', 10000, 'the big run to end');
+  await p2.goto(`${big.url}/#/run/${r.body.id}`);
+  const legend = () => p2.evaluate(() => document.querySelector('canvas[data-plot="speeds"]')?.closest('.plot').querySelectorAll('.legend span').length || 0);
+  await p2.waitForFunction(() => Number(document.querySelector('canvas[data-plot="speeds"]')?.dataset.points) > 0, null, { timeout: 20000 });
+  assert.equal(await legend(), 8);
+  await p2.selectOption('#plot-vehicles', 'all');
+  await waitFor(async () => (await legend()) === 100, 10000, '100 vehicles plotted');
+  await p2.selectOption('#plot-vehicles', 'selected');
+  const want = await p2.evaluate(() => { const run = window.__agv.run; return new Set([run.selected, run.groups.find((g) => g.role === 'leader').id]).size; });
+  await waitFor(async () => (await legend()) === want, 10000, `the leader and the selected vehicle plotted (${want} series)`);
+  await p2.screenshot({ path: path.join(ART, '15-hundred-vehicles-run-page.png') });
   assert.deepEqual(errs, []);
   await p2.close();
   await stopServer(big);

@@ -73,7 +73,12 @@ function groupSamples(samples) {
 export class RunPage {
   constructor(app) {
     this.app = app;
-    this.map = new MapView($('replay-map'), { onPick: (id) => { this.selected = id; this.renderAt(this.t); } });
+    this.map = new MapView($('replay-map'), { onPick: (id) => {
+      this.selected = id;
+      if (this.plotMode === 'selected') this.buildPlots();
+      this.renderAt(this.t);
+    } });
+    this.plotMode = 'first';
     this.playing = false; this.t = 0;
     $('play-btn').addEventListener('click', () => this.toggle());
     $('seek').addEventListener('input', (e) => { this.seek(this.t0 + (this.t1 - this.t0) * e.target.value / 1000); });
@@ -167,8 +172,13 @@ export class RunPage {
     const root = $('plots');
     root.replaceChildren();
     const seek = (t) => this.seek(t);
-    const gs = this.groups.slice(0, MAX_SERIES);
-    const other = this.other ? this.other.groups.slice(0, MAX_SERIES) : [];
+    // Which vehicles are plotted: the first 8 (default), the leader and the vehicle selected on
+    // the replay map, or all of them.
+    const pick = (list) => this.plotMode === 'all' ? list
+      : this.plotMode === 'selected' ? list.filter((g) => g.id === this.selected || g.role === 'leader') : list.slice(0, MAX_SERIES);
+    const gs = pick(this.groups);
+    this.plotGroups = gs;
+    const other = this.other ? pick(this.other.groups) : [];
     const color = (i) => SERIES_COLORS[i % SERIES_COLORS.length];
     const lbl = (g) => g.id.toUpperCase();
     const series = (f, list = gs, dash) => list.map((g, i) => ({ name: lbl(g) + (dash ? ` (${this.other.id})` : ''), color: color(i), dash, xs: g.t_s, ys: f(g) }))
@@ -202,7 +212,14 @@ export class RunPage {
     add({ title: 'Y positions', sub: 'Fig. 13', yLabel: 'y [m]', id: 'y' }, both((g) => g.y_m));
     add({ title: 'Formation error', sub: 'followers', yLabel: 'e [m]', id: 'formation' },
       both((g) => (g.role === 'follower' ? g.formation_error_m : null)));
-    if (this.groups.length > MAX_SERIES) root.append(el('div', { class: 'muted', text: `Plots show the first ${MAX_SERIES} of ${this.groups.length} vehicles; the map shows all.` }));
+    if (this.groups.length > MAX_SERIES) {
+      const sel = el('select', { id: 'plot-vehicles', class: 'btn-small' },
+        el('option', { value: 'first', text: `first ${MAX_SERIES}` }), el('option', { value: 'selected', text: 'leader + vehicle selected on the map' }),
+        el('option', { value: 'all', text: `all ${this.groups.length}` }));
+      sel.value = this.plotMode;
+      sel.addEventListener('change', () => { this.plotMode = sel.value; this.buildPlots(); this.renderAt(this.t); });
+      root.prepend(el('div', { class: 'muted plot-scope' }, `Plots show ${gs.length} of ${this.groups.length} vehicles: `, sel));
+    }
   }
 
   seek(t) {
@@ -232,7 +249,7 @@ export class RunPage {
     this.map.invalidate();
     for (const p of this.plots || []) {
       if (p === this.trajPlot) {
-        p.cursorPoints = this.groups.slice(0, MAX_SERIES).map((g, k) => { const i = lowerIndex(g.t_s, t); return [g.x_m[i], g.y_m[i], SERIES_COLORS[k % SERIES_COLORS.length]]; });
+        p.cursorPoints = (this.plotGroups || []).map((g, k) => { const i = lowerIndex(g.t_s, t); return [g.x_m[i], g.y_m[i], SERIES_COLORS[k % SERIES_COLORS.length]]; });
       }
       p.setCursor(t);
     }
