@@ -7,7 +7,8 @@
 // server published but this client never got: coalesced into a later frame by the rate limit or
 // the latest-value slot), and the age of each frame at receipt = receive time − the snapshot's
 // publish time (`last_seen_ms` of its vehicles, unix ms; same machine, same clock). Also the sim's
-// pace: simulated seconds per wall second seen in the frames. Prints one JSON line.
+// pace: simulated seconds per wall second seen in the frames. Prints one JSON line. WS_TRACE=1
+// also prints "receive-ms snapshot_seq" per frame on stderr (how the frames bunch up).
 import net from 'node:net';
 import crypto from 'node:crypto';
 
