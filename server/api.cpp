@@ -62,9 +62,19 @@ std::vector<std::string> split_path(std::string_view p) {
   return out;
 }
 
+// The route templates split into segments once (not on every request).
+const std::vector<std::string>& template_segments(const std::string& tmpl) {
+  static const std::map<std::string, std::vector<std::string>> split = [] {
+    std::map<std::string, std::vector<std::string>> m;
+    for (const Route& r : routes()) m.emplace(r.path, split_path(std::string_view(r.path).substr(1)));
+    return m;
+  }();
+  return split.at(tmpl);
+}
+
 // Matches decoded segments against a template; fills params.
 bool match(const std::string& tmpl, const std::vector<std::string>& segs, std::vector<std::string>& params) {
-  const std::vector<std::string> t = split_path(std::string_view(tmpl).substr(1));
+  const std::vector<std::string>& t = template_segments(tmpl);
   if (t.size() != segs.size()) return false;
   std::vector<std::string> p;
   for (std::size_t i = 0; i < t.size(); ++i) {
@@ -339,6 +349,11 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
     : runs_(runs), store_(store), options_(std::move(options)) {}
 
+std::uint64_t Api::run_cache_hits() const {
+  std::lock_guard lock(run_cache_mutex_);
+  return run_cache_hits_;
+}
+
 ApiResponse Api::handle(const ApiRequest& req) const {
   try {
     // Split target into path and query.
@@ -545,6 +560,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
         key = it->second;
       }
       DispatchResult d;
+      json same_as;  // what the stored run's config must hold for a replay of this key (see below)
       if (body->contains("rerun_of")) {
         if (!(*body)["rerun_of"].is_string()) return unprocessable({{"/rerun_of", "must be a run id (string)"}});
         d = runs_.rerun((*body)["rerun_of"].get<std::string>(), key);
@@ -553,9 +569,25 @@ ApiResponse Api::handle(const ApiRequest& req) const {
         if (!(*body)["mission_id"].is_string()) return unprocessable({{"/mission_id", "must be a mission id (string)"}});
         auto rec = store_.get_mission((*body)["mission_id"].get<std::string>());
         if (!rec) return unprocessable({{"/mission_id", "no mission " + (*body)["mission_id"].get<std::string>()}});
+        same_as = {{"mission", rec->definition}};
         d = runs_.dispatch(rec->definition, "/mission_id", key);
       } else {
+        same_as = {{"mission", (*body)["mission"]}};
         d = runs_.dispatch((*body)["mission"], "/mission", key);
+      }
+      if (body->contains("rerun_of")) same_as = {{"rerun_of", (*body)["rerun_of"]}};
+      // The key is bound to the request (IETF httpapi-idempotency-key draft, §2.7): a key reused
+      // with a different payload is 422, not a replay. The run's config holds what was sent
+      // (`mission` as sent, or `rerun_of`), so the comparison needs no stored hash.
+      if (d.kind == DispatchResult::Kind::existing && d.run) {
+        const json& cfg = d.run->config;
+        bool same = cfg.is_object();
+        for (auto it = same_as.begin(); same && it != same_as.end(); ++it)
+          same = cfg.contains(it.key()) && cfg[it.key()] == it.value();
+        if (!same)
+          return problem_response(422, "Idempotency-Key is already used",
+                                  "the Idempotency-Key " + *key + " was used for run " + d.run->id +
+                                      " with a different request body; use a new key for a different request");
       }
       switch (d.kind) {
         case DispatchResult::Kind::started:
@@ -572,6 +604,17 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       }
       return problem_response(503, "Service Unavailable", d.detail);
     }
+    // A finished run is answered from its cached body, without the store (issue 3: p99 < 5 ms).
+    if (path == "/runs/{id}" && m == "GET") {
+      std::lock_guard lock(run_cache_mutex_);
+      if (auto it = run_cache_.find(params[0]); it != run_cache_.end()) {
+        ++run_cache_hits_;
+        ApiResponse r;
+        r.headers.emplace_back("Content-Type", kJson);
+        r.body = *it->second;
+        return r;
+      }
+    }
     // Everything below is about one run.
     std::optional<RunRecord> run;
     if (path.rfind("/runs/{id}", 0) == 0) {
@@ -579,9 +622,21 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       if (!run) return not_found("no run " + params[0]);
     }
     if (path == "/runs/{id}") {
-      if (m == "GET") return json_response(200, run_json(*run));
+      if (m == "GET") {
+        ApiResponse r = json_response(200, run_json(*run));
+        if (is_terminal(run->status)) {
+          std::lock_guard lock(run_cache_mutex_);
+          if (run_cache_.size() >= kRunCacheMax) run_cache_.clear();
+          run_cache_[run->id] = std::make_shared<const std::string>(r.body);
+        }
+        return r;
+      }
       if (!is_terminal(run->status))
         return problem_response(409, "Conflict", "run " + run->id + " is " + to_string(run->status) + "; cancel it first");
+      {
+        std::lock_guard lock(run_cache_mutex_);
+        run_cache_.erase(run->id);
+      }
       store_.delete_run(run->id);
       ApiResponse r;
       r.status = 204;

@@ -355,6 +355,16 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   ASSERT_EQ(b.status, 202);
   EXPECT_EQ(json::parse(b.body)["id"], id);
   EXPECT_EQ(b.header("Idempotent-Replayed").value_or(""), "true");
+  // The key is bound to the body: the same key with another mission (or a rerun) is 422.
+  json other = smallest_mission();
+  other["speed_mps"] = 0.5;
+  auto b2 = env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key);
+  EXPECT_EQ(b2.status, 422) << b2.body;
+  EXPECT_EQ(problem_of(b2)["title"], "Idempotency-Key is already used");
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"rerun_of", id}}.dump(), true, key).status, 422);
+  // Key order and whitespace are not a different body (JSON equality).
+  auto b3 = env.call("POST", "/api/v1/runs", "{ \"mission\": " + json::parse(smallest_mission().dump()).dump(2) + " }", true, key);
+  EXPECT_EQ(b3.status, 202) << b3.body;
   // Another dispatch on the same vehicles: 409.
   auto c = env.call("POST", "/api/v1/runs", dispatch_body());
   EXPECT_EQ(c.status, 409);
@@ -377,11 +387,40 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   // The key is remembered after the run ended (by the store): still the same run.
   auto d = env.call("POST", "/api/v1/runs", dispatch_body(), true, key);
   EXPECT_EQ(json::parse(d.body)["id"], id);
+  // ... and still bound to its body (the store's replay path).
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key).status, 422);
   // Filter by status.
   json page = json::parse(env.call("GET", "/api/v1/runs?status=canceled").body);
   ASSERT_EQ(page["runs"].size(), 1U);
   EXPECT_EQ(page["runs"][0]["id"], id);
   EXPECT_TRUE(json::parse(env.call("GET", "/api/v1/runs?status=succeeded").body)["runs"].empty());
+}
+
+// GET /runs/{id} of a finished run comes from the cache of serialized bodies (issue 3's latency
+// target); an active run is read from the store every time, so its status is never stale, and
+// DELETE drops the cached body.
+TEST(Api, FinishedRunIsServedFromTheCacheUntilDeleted) {
+  ApiEnv env(1.0);  // real time: the run is still running for the first GETs
+  auto a = env.call("POST", "/api/v1/runs", dispatch_body());
+  ASSERT_EQ(a.status, 202);
+  const std::string id = json::parse(a.body)["id"];
+  const std::string url = "/api/v1/runs/" + id;
+  EXPECT_NE(json::parse(env.call("GET", url).body)["status"], "canceled");
+  env.call("GET", url);
+  EXPECT_EQ(env.api->run_cache_hits(), 0U);  // not terminal: not cached
+  ASSERT_EQ(env.call("POST", url + "/cancellation").status, 202);
+  env.wait_final(id, std::chrono::seconds(5));
+  const ApiResponse first = env.call("GET", url);  // terminal: read from the store, then cached
+  EXPECT_EQ(json::parse(first.body)["status"], "canceled");
+  EXPECT_EQ(env.api->run_cache_hits(), 0U);
+  const ApiResponse second = env.call("GET", url);
+  EXPECT_EQ(env.api->run_cache_hits(), 1U);
+  EXPECT_EQ(second.status, 200);
+  EXPECT_EQ(second.body, first.body);
+  EXPECT_EQ(second.header("Content-Type").value_or(""), "application/json");
+  EXPECT_EQ(env.call("DELETE", url).status, 204);
+  EXPECT_EQ(env.call("GET", url).status, 404);
+  EXPECT_EQ(env.api->run_cache_hits(), 1U);
 }
 
 TEST(Api, RunsCursorPagination) {

@@ -169,6 +169,38 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   assert.ok(moving.x - before.x > 1, `the leader moved on the live map: x ${before.x} -> ${moving.x}`);
   assert.ok(moving.pixels >= 15, `the moving leader is drawn (${moving.pixels} px)`);
   await shot('03-running');
+  // The selected vehicle's (agv1's) lidar beams: returns end in dots of the beam colour
+  // (#f0883e), drawn once o1 (x = 8 m) or the followers are within the 4 m range.
+  await page.waitForFunction(() => window.__agv.live.map.beamsDrawn > 5, null, { timeout: 20000 });
+  const beams = await page.evaluate(() => {
+    const map = window.__agv.live.map, d = map.canvas.getContext('2d').getImageData(0, 0, map.canvas.width, map.canvas.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 240) + Math.abs(d[i + 1] - 136) + Math.abs(d[i + 2] - 62) < 25) n++;
+    const scan = window.__agv.live.vfh.scan;
+    return { px: n, drawn: map.beamsDrawn, returns: scan.ranges_cm.filter((r) => r != null).length, beams: scan.ranges_cm.length };
+  });
+  assert.equal(beams.beams, 360, 'the scan has the lidar\'s 360 beams');
+  assert.equal(beams.drawn, beams.returns, 'every return of the scan is drawn');
+  // Dots are 3 × 3 px, but the followers' bodies are drawn over the returns that hit them.
+  assert.ok(beams.px >= 20, `the beam ends are on the canvas (${beams.px} px for ${beams.drawn} returns)`);
+  // The live VFH+ angle (target vs chosen) and repulsion plots draw the stream's values.
+  await page.waitForFunction(() => ['live-vfh', 'live-repulsion'].every((id) => Number(document.querySelector(`canvas[data-plot="${id}"]`).dataset.points) > 40));
+  const live = await page.evaluate(() => ['live-vfh', 'live-repulsion', 'live-speeds'].map((id) => {
+    const c = document.querySelector(`canvas[data-plot="${id}"]`), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let coloured = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 80) coloured++;
+    const h = window.__agv.live.history;
+    return { id, coloured, points: Number(c.dataset.points), tgt: h.m.tgt.get('agv1').filter(Number.isFinite).length, rep: h.m.rep.get('agv2').filter(Number.isFinite).length };
+  }));
+  for (const p of live) assert.ok(p.coloured > 100, `live plot ${p.id} drew its series (${p.coloured} coloured px)`);
+  assert.ok(live[0].tgt > 20 && live[0].rep > 20, `the stream's VFH+ angles and repulsion were recorded (${live[0].tgt}, ${live[0].rep})`);
+  // Not limited to the first vehicles: the scope selector narrows the plots to the selected one.
+  await page.selectOption('#plot-scope', 'selected');
+  await page.waitForFunction(() => document.querySelector('canvas[data-plot="live-speeds"]').closest('.plot').querySelectorAll('.legend span').length === 1);
+  await page.selectOption('#plot-scope', 'all');
+  await page.locator('#live-plots').scrollIntoViewIfNeeded();
+  await shot('03b-beams-and-live-plots');
+  await page.evaluate(() => window.scrollTo(0, 0));
   const final = await waitFor(async () => {
     const r = await rest(server, 'GET', `/runs/${runId}`);
     return ['succeeded', 'failed', 'canceled', 'aborted'].includes(r.body.status) && r.body;
@@ -280,8 +312,13 @@ test('save a mission, load it back, dispatch it and cancel it; filter the runs l
   await page.click('#wp-clear');
   await page.selectOption('#saved-missions', saved.body.missions[0].id);
   await page.waitForFunction(() => document.querySelectorAll('#wp-list li[data-pointer]').length === 3);
-  await page.click('#dispatch-btn');
+  // Loaded and not edited: dispatched by its id, not inline.
+  const [req] = await Promise.all([
+    page.waitForRequest((r) => r.url().endsWith('/api/v1/runs') && r.method() === 'POST'),
+    page.click('#dispatch-btn')]);
+  assert.deepEqual(JSON.parse(req.postData()), { mission_id: saved.body.missions[0].id });
   const id = await (await page.waitForSelector('#dispatch-ok:not([hidden]) a')).textContent();
+  assert.deepEqual((await rest(server, 'GET', `/runs/${id}`)).body.config.mission, saved.body.missions[0].definition);
   await page.waitForSelector('#cancel-btn:not([hidden])');
   await page.click('#cancel-btn');
   await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'canceled', 10000, 'the run to be canceled');
@@ -294,6 +331,37 @@ test('save a mission, load it back, dispatch it and cancel it; filter the runs l
   await shot('11-runs-canceled');
   await page.selectOption('#runs-status', '');
   await page.click('nav a[data-nav="live"]');
+});
+
+test('a custom formation: slots dragged on the map become the mission\'s offsets', async () => {
+  await page.click('nav a[data-nav="live"]');
+  await page.waitForFunction(() => !['running', 'queued'].includes(window.__agv.live.runStatus));
+  const leader = await page.evaluate(() => { const v = window.__agv.live.vehicles.get(document.getElementById('f-leader').value); return [v.pose.x_m, v.pose.y_m, v.pose.theta_rad]; });
+  await page.selectOption('#f-shape', 'custom');
+  const slots0 = await page.evaluate(() => window.__agv.live.map.scene.slots.map((s) => [s.x, s.y]));
+  assert.equal(slots0.length, 2, 'one slot per follower (the triangle\'s, as a start)');
+  // Drag slot 1 to 2 m left of the leader (world), in steps like a hand would.
+  const box = await page.locator('#live-map').boundingBox();
+  const [ax, ay] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), slots0[0]);
+  const tx = leader[0] - 2 * Math.sin(leader[2]), ty = leader[1] + 2 * Math.cos(leader[2]);
+  const [bx, by] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), [tx, ty]);
+  await page.mouse.move(box.x + ax, box.y + ay);
+  await page.mouse.down();
+  await page.mouse.move(box.x + bx, box.y + by, { steps: 8 });
+  await page.mouse.up();
+  const after = await page.evaluate(() => ({ offsets: window.__agv.live.customOffsets, slots: window.__agv.live.map.scene.slots.map((s) => [s.x, s.y]),
+    mission: window.__agv.live.buildMission() }));
+  // In the leader's frame that is (0, 2) m, within a pixel of the drag (map scale ≥ 20 px/m).
+  assert.ok(Math.abs(after.offsets[0][0]) < 0.06 && Math.abs(after.offsets[0][1] - 2) < 0.06, `offset 1 = (0, 2): ${after.offsets[0]}`);
+  assert.ok(Math.hypot(after.slots[0][0] - tx, after.slots[0][1] - ty) < 0.06, 'the slot preview follows the drag');
+  assert.deepEqual(after.slots[1], slots0[1], 'the other slot stays');
+  assert.deepEqual(after.mission.formation, { shape: 'custom', offsets: after.offsets });
+  await shot('11b-custom-formation');
+  // The server accepts it as a mission definition (validated against the scenario).
+  const saved = await rest(server, 'POST', '/missions', { ...after.mission, name: 'custom' });
+  assert.equal(saved.status, 201, JSON.stringify(saved.body));
+  assert.deepEqual(saved.body.definition.formation.offsets, after.offsets);
+  await page.selectOption('#f-shape', 'triangle');
 });
 
 test('the page reconnects after a server restart and notices the new session', async () => {
@@ -384,6 +452,19 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
   console.log('100 vehicles at a synthetic 20 Hz:', JSON.stringify(synth));
   fs.writeFileSync(path.join(ART, 'perf-100-vehicles.json'), JSON.stringify(m, null, 2));
   assert.equal(m.vehicles, 100);
+  // The run page of that (canceled) 100-vehicle run plots the first 8 by default, all 100 or the
+  // leader and the picked vehicle on request (legend entries of the speeds plot).
+  await waitFor(async () => (await rest(big, 'GET', `/runs/${r.body.id}`)).body.status === 'canceled', 10000, 'the big run to end');
+  await p2.goto(`${big.url}/#/run/${r.body.id}`);
+  const legend = () => p2.evaluate(() => document.querySelector('canvas[data-plot="speeds"]')?.closest('.plot').querySelectorAll('.legend span').length || 0);
+  await p2.waitForFunction(() => Number(document.querySelector('canvas[data-plot="speeds"]')?.dataset.points) > 0, null, { timeout: 20000 });
+  assert.equal(await legend(), 8);
+  await p2.selectOption('#plot-vehicles', 'all');
+  await waitFor(async () => (await legend()) === 100, 10000, '100 vehicles plotted');
+  await p2.selectOption('#plot-vehicles', 'selected');
+  const want = await p2.evaluate(() => { const run = window.__agv.run; return new Set([run.selected, run.groups.find((g) => g.role === 'leader').id]).size; });
+  await waitFor(async () => (await legend()) === want, 10000, `the leader and the selected vehicle plotted (${want} series)`);
+  await p2.screenshot({ path: path.join(ART, '15-hundred-vehicles-run-page.png') });
   assert.deepEqual(errs, []);
   await p2.close();
   await stopServer(big);

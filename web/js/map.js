@@ -19,7 +19,7 @@ export class MapView {
     this.waypoints = [];           // [[x, y]] of the mission being edited / replayed
     this.invalidWaypoints = new Set();
     this.editing = false;
-    this.layers = { trails: true, links: true, slots: true, grid: true, rings: false };
+    this.layers = { trails: true, links: true, slots: true, grid: true, rings: false, beams: true };
     this.frameTimes = [];          // ms spent in draw(), last 600 frames (read by the browser test)
     this.onWorldClick = onWorldClick; this.onWaypointsChanged = onWaypointsChanged; this.onPick = onPick;
     this.onCursor = onCursor;
@@ -127,7 +127,8 @@ export class MapView {
       if (e.button !== 0) return;
       const [px, py] = pos(e);
       const wp = this.editing ? this._hitWaypoint(px, py) : -1;
-      this._drag = { px, py, moved: false, wp, cx: this.view.cx, cy: this.view.cy };
+      const slot = wp < 0 && this.onSlotDragged ? this._hitSlot(px, py) : -1;
+      this._drag = { px, py, moved: false, wp, slot, cx: this.view.cx, cy: this.view.cy };
       c.setPointerCapture(e.pointerId);
     });
     c.addEventListener('pointermove', (e) => {
@@ -140,6 +141,8 @@ export class MapView {
       if (d.wp >= 0) {
         this.waypoints[d.wp] = [round2(this.wx(px)), round2(this.wy(py))];
         this.onWaypointsChanged && this.onWaypointsChanged(this.waypoints);
+      } else if (d.slot >= 0) {
+        this.onSlotDragged(d.slot, this.wx(px), this.wy(py));
       } else {
         this.view.cx = d.cx - (px - d.px) / this.view.s; this.view.cy = d.cy + (py - d.py) / this.view.s;
       }
@@ -160,6 +163,13 @@ export class MapView {
       if (v && this.onPick) this.onPick(v.id);
       if (this.onWorldClick) this.onWorldClick(this.wx(px), this.wy(py));
     });
+  }
+
+  // A draggable slot (custom formation being edited): the caller sets onSlotDragged.
+  _hitSlot(px, py) {
+    const sl = this.scene.slots;
+    for (let i = sl.length - 1; i >= 0; i--) if (Math.hypot(this.sx(sl[i].x) - px, this.sy(sl[i].y) - py) < 10) return i;
+    return -1;
   }
 
   _hitWaypoint(px, py) {
@@ -362,11 +372,14 @@ export class MapView {
   _drawSlots() {
     const ctx = this.ctx;
     ctx.strokeStyle = 'rgba(74,163,255,.8)'; ctx.lineWidth = 1.2;
-    for (const sl of this.scene.slots) {
-      const x = this.sx(sl.x), y = this.sy(sl.y), r = 5;
+    const editable = !!this.onSlotDragged;
+    ctx.font = '10px system-ui, sans-serif'; ctx.textAlign = 'left'; ctx.textBaseline = 'middle';
+    this.scene.slots.forEach((sl, i) => {
+      const x = this.sx(sl.x), y = this.sy(sl.y), r = editable ? 7 : 5;
       ctx.beginPath(); ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r); ctx.stroke();
       ctx.beginPath(); ctx.arc(x, y, r + 2, 0, 2 * Math.PI); ctx.stroke();
-    }
+      if (editable) { ctx.fillStyle = 'rgba(74,163,255,.9)'; ctx.fillText(sl.label || `slot ${i + 1}`, x + r + 4, y); }
+    });
   }
 
   _drawRings() {
@@ -392,8 +405,34 @@ export class MapView {
       ctx.strokeStyle = color; ctx.lineWidth = w; ctx.beginPath(); ctx.moveTo(x, y);
       ctx.lineTo(x + Math.cos(a) * L, y - Math.sin(a) * L); ctx.stroke();
     };
-    if (sc.target != null) ray(sc.target, '#3fb950', 1.5);
-    if (sc.steering != null) ray(sc.steering, '#ff7b72', 2.5);
+    // The lidar scan (robot-frame beam angles, like the VFH+ angles below): returns as beams to
+    // the hit point, beams without a return as a faint fan to the maximum range.
+    const b = this.layers.beams !== false ? sc.beams : null;
+    this.beamsDrawn = 0;
+    if (b && b.ranges && b.ranges.length) {
+      const s = this.view.s;
+      ctx.lineWidth = 1;
+      ctx.strokeStyle = 'rgba(240,136,62,0.10)'; ctx.beginPath();
+      for (let k = 0; k < b.ranges.length; k++) {
+        if (b.ranges[k] != null) continue;
+        const a = v.theta + b.angleMin + k * b.step;
+        ctx.moveTo(x, y); ctx.lineTo(x + Math.cos(a) * b.rangeMax * s, y - Math.sin(a) * b.rangeMax * s);
+      }
+      ctx.stroke();
+      ctx.strokeStyle = 'rgba(240,136,62,0.55)'; ctx.fillStyle = '#f0883e'; ctx.beginPath();
+      const hits = [];
+      for (let k = 0; k < b.ranges.length; k++) {
+        const r = b.ranges[k];
+        if (r == null) continue;
+        const a = v.theta + b.angleMin + k * b.step, hx = x + Math.cos(a) * r * s, hy = y - Math.sin(a) * r * s;
+        ctx.moveTo(x, y); ctx.lineTo(hx, hy); hits.push(hx, hy);
+      }
+      ctx.stroke();
+      for (let i = 0; i < hits.length; i += 2) ctx.fillRect(hits[i] - 1.5, hits[i + 1] - 1.5, 3, 3);
+      this.beamsDrawn = hits.length / 2;
+    }
+    if (sc.target != null) ray(v.theta + sc.target, '#3fb950', 1.5);
+    if (sc.steering != null) ray(v.theta + sc.steering, '#ff7b72', 2.5);
     ctx.restore();
   }
 
