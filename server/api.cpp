@@ -41,11 +41,13 @@ const std::vector<Route>& routes() {
       {"GET", "/runs/{id}"},
       {"DELETE", "/runs/{id}"},
       {"POST", "/runs/{id}/cancellation"},
+      {"POST", "/runs/{id}/resumption"},
       {"GET", "/runs/{id}/telemetry"},
       {"GET", "/runs/{id}/events"},
       {"GET", "/maps/occupancy"},
       {"GET", "/openapi.json"},
       {"GET", "/stream"},
+      {"GET", "/diagnostics/udp"},
   };
   return r;
 }
@@ -336,6 +338,49 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
   return out;
 }
 
+ApiResponse Api::resumption(const RunRecord& run) const {
+  if (is_terminal(run.status))
+    return problem_response(409, "Conflict", "run " + run.id + " already ended (" + to_string(run.status) + ")");
+  const ResumeResult r = runs_.resume(run.id);
+  switch (r.kind) {
+    case ResumeResult::Kind::accepted: {
+      json j = run_json(run);
+      j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
+      return json_response(202, j);
+    }
+    case ResumeResult::Kind::still_lost:
+    case ResumeResult::Kind::not_paused:
+    case ResumeResult::Kind::not_active: break;
+  }
+  return problem_response(409, "Conflict", r.detail);
+}
+
+ApiResponse Api::udp_diagnostics() const {
+  Fleet* f = runs_.fleet();
+  json endpoints = json::array(), unregistered = json::array();
+  std::uint64_t overflow = 0;
+  if (f != nullptr) {
+    for (const SourceCounters& c : f->counters())
+      endpoints.push_back({{"source", to_string(c.source)}, {"endpoint", c.endpoint}, {"datagrams", c.datagrams},
+                           {"malformed", c.malformed}, {"rate_limited", c.rate_limited},
+                           {"last_error", c.last_error.empty() ? json() : json(c.last_error)},
+                           {"last_seen_ms", c.last_seen_wall_ms}});
+    for (const UnregisteredSender& u : f->unregistered()) {
+      json k = {{"source", to_string(u.key.source)}};
+      if (u.key.source == VehicleSource::mavlink) k["system_id"] = u.key.system_id;
+      else k["body"] = u.key.body;
+      unregistered.push_back({{"sender", k}, {"endpoint", u.endpoint}, {"datagrams", u.datagrams},
+                              {"last_seen_ms", u.last_seen_wall_ms}});
+    }
+    overflow = f->listing_overflow();
+  }
+  return json_response(200, {{"fleet", f != nullptr},
+                             {"endpoints", endpoints},
+                             {"unregistered", unregistered},
+                             {"listing_overflow", overflow},
+                             {"max_listed", Fleet::kMaxListed}});
+}
+
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
     : runs_(runs), store_(store), options_(std::move(options)) {}
 
@@ -434,9 +479,11 @@ ApiResponse Api::handle(const ApiRequest& req) const {
     }
     if (path == "/vehicles") {
       const auto snap = runs_.snapshot();
-      json v = json::array();
-      for (const auto& s : snap->vehicles) v.push_back(vehicle_json(s, snap->wall_ms, snap->run_id));
-      return json_response(200, {{"vehicles", v},
+      // External vehicles' link state is read live from the Fleet, not from the last publish.
+      Snapshot live = *snap;
+      if (Fleet* f = runs_.fleet()) live.external = f->vehicles();
+      return json_response(200, {{"vehicles", snapshot_vehicles_json(live)},
+                                 {"paused", snap->paused},
                                  {"run_id", snap->run_id.empty() ? json() : json(snap->run_id)},
                                  {"run_status", snap->run_status},
                                  {"scenario", snap->scenario},
@@ -579,7 +626,11 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       if (!run) return not_found("no run " + params[0]);
     }
     if (path == "/runs/{id}") {
-      if (m == "GET") return json_response(200, run_json(*run));
+      if (m == "GET") {
+        json j = run_json(*run);
+        j["paused"] = runs_.paused(run->id);
+        return json_response(200, j);
+      }
       if (!is_terminal(run->status))
         return problem_response(409, "Conflict", "run " + run->id + " is " + to_string(run->status) + "; cancel it first");
       store_.delete_run(run->id);
@@ -593,6 +644,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       if (!runs_.cancel(run->id)) return problem_response(409, "Conflict", "run " + run->id + " is not active");
       return json_response(202, run_json(*run));
     }
+    if (path == "/runs/{id}/resumption") return resumption(*run);
     if (path == "/runs/{id}/telemetry") {
       auto cur = std::make_shared<TelemetryCursor>();
       cur->store = &store_;
@@ -675,6 +727,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       r.headers.emplace_back("Cache-Control", "no-cache");
       return r;
     }
+    if (path == "/diagnostics/udp") return udp_diagnostics();
     if (path == "/openapi.json") {
       ApiResponse r;
       r.headers.emplace_back("Content-Type", kJson);

@@ -17,6 +17,7 @@ namespace agv {
 
 class RunManager;
 class RunStore;
+struct RunRecord;
 
 struct ApiRequest {
   std::string method;                         ///< "GET", "POST", ...
@@ -51,6 +52,8 @@ class Api {
   const ApiOptions& options() const { return options_; }
 
  private:
+  ApiResponse resumption(const RunRecord& run) const;  ///< POST /runs/{id}/resumption
+  ApiResponse udp_diagnostics() const;                 ///< GET /diagnostics/udp
   RunManager& runs_;
   RunStore& store_;
   ApiOptions options_;

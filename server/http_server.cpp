@@ -181,10 +181,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   static json vehicles_json(const Snapshot& s) {
-    json v = json::array();
-    for (const auto& x : s.vehicles) v.push_back(vehicle_json(x, s.wall_ms, s.run_id));
     return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
-            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"vehicles", v}};
+            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"paused", s.paused},
+            {"vehicles", snapshot_vehicles_json(s)}};
   }
 
   static std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "server/simulate_command.hpp"
@@ -50,6 +51,21 @@ SampleRow sample_of(const std::string& run_id, double t_s, const VehicleState& s
   r.nearest_obstacle_m = s.nearest_obstacle_m;
   r.mode = to_string(s.mode);
   return r;
+}
+
+bool has_external(const Scenario& s) {
+  return std::any_of(s.vehicles.begin(), s.vehicles.end(),
+                     [](const VehicleSpec& v) { return v.source != VehicleSource::sim; });
+}
+
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+std::string fmt_seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g s", s);
+  return buf;
 }
 
 const char* kB64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -142,18 +158,58 @@ json grid_json(const GridSnapshot& g) {
 
 
 json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id) {
+  return vehicle_json(v, last_seen_ms, run_id, nullptr);
+}
+
+json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id,
+                  const ExternalVehicleStatus* ext) {
   json j;
   j["id"] = v.id;
   j["role"] = to_string(v.role);
-  j["source"] = "sim";
+  j["source"] = to_string(ext ? ext->source : v.source);
   j["pose"] = {{"x_m", v.pose.x}, {"y_m", v.pose.y}, {"theta_rad", v.pose.theta}};
   j["velocity"] = {{"v_mps", v.command.v_mps}, {"omega_radps", v.command.omega_radps}};
-  j["link"] = {{"state", "up"}, {"kind", "simulated"}};
-  j["last_seen_ms"] = last_seen_ms;
+  if (ext == nullptr) {
+    j["link"] = {{"state", "ok"}, {"kind", "simulated"}};
+    j["last_seen_ms"] = last_seen_ms;
+    j["endpoint"] = nullptr;
+    j["engagement"] = nullptr;
+    j["detail"] = nullptr;
+  } else {
+    j["link"] = {{"state", to_string(ext->link)}, {"kind", to_string(ext->source)}};
+    j["last_seen_ms"] = ext->last_seen_wall_ms > 0 ? json(ext->last_seen_wall_ms) : json();
+    j["endpoint"] = ext->endpoint.empty() ? json() : json(ext->endpoint);
+    j["engagement"] = to_string(ext->engagement);
+    j["detail"] = ext->detail.empty() ? json() : json(ext->detail);
+    j["commands_sent"] = ext->commands_sent;
+    if (ext->source == VehicleSource::mavlink) j["system_id"] = ext->system_id;
+    if (ext->source == VehicleSource::json) j["body"] = ext->body;
+    if (ext->pose) {
+      const ExternalPose& p = *ext->pose;
+      j["measured"] = {{"pose", {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}}},
+                       {"velocity", p.has_velocity ? json{{"v_mps", p.velocity.v_mps},
+                                                          {"omega_radps", p.velocity.omega_radps}}
+                                                   : json()},
+                       {"seq", p.seq}};
+    } else {
+      j["measured"] = nullptr;
+    }
+  }
   j["mode"] = to_string(v.mode);
   j["formation_error_m"] = v.formation_error_m;
   j["run_id"] = run_id.empty() ? json() : json(run_id);
   return j;
+}
+
+json snapshot_vehicles_json(const Snapshot& s) {
+  json v = json::array();
+  for (const auto& x : s.vehicles) {
+    const ExternalVehicleStatus* ext = nullptr;
+    for (const auto& e : s.external)
+      if (e.id == x.id) ext = &e;
+    v.push_back(vehicle_json(x, s.wall_ms, s.run_id, ext));
+  }
+  return v;
 }
 
 std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
@@ -179,6 +235,7 @@ std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options,
     if (l.scenario) m->registry_[r.name] = std::move(*l.scenario);
   }
   m->registry_[m->default_scenario_] = *def.scenario;
+  if (options.fleet) options.fleet->register_vehicles(def.scenario->vehicles);  // shown idle
   m->publish_idle(*def.scenario);
   m->thread_ = std::thread([p = m.get()] { p->thread_main(); });
   return m;
@@ -309,7 +366,8 @@ DispatchResult RunManager::dispatch(const json& mission, const std::string& poin
   config["mission"] = mission;
   config["seed"] = l.scenario->seed;
   config["code_version"] = AGV_VERSION;
-  config["speed"] = options_.speed;
+  // Real vehicles move in real time: a run with any is stepped at speed 1 whatever --speed says.
+  config["speed"] = has_external(*l.scenario) ? 1.0 : options_.speed;
   return start(std::move(*l.scenario), std::move(config), key, std::nullopt);
 }
 
@@ -326,6 +384,16 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   if (!l.scenario) {
     r.kind = DispatchResult::Kind::invalid;
     r.problems.push_back({"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
+    return r;
+  }
+  if (has_external(*l.scenario)) {
+    std::string which;
+    for (const VehicleSpec& v : l.scenario->vehicles)
+      if (v.source != VehicleSource::sim)
+        which += (which.empty() ? "" : ", ") + v.id + " (" + to_string(v.source) + ")";
+    r.kind = DispatchResult::Kind::conflict;
+    r.detail = "run " + run_id + " drove real vehicles (" + which +
+               "); such runs are recorded, not re-simulated: replay its telemetry, or dispatch its mission again";
     return r;
   }
   json config = old->config;
@@ -359,11 +427,16 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
   nr.idempotency_key = key;
   nr.rerun_of = rerun_of;
   const MissionSpec& m = scenario.mission;
-  nr.vehicles.push_back({m.leader, "leader", "sim"});
-  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", "sim"});
+  auto source_of = [&](const std::string& id) -> std::string {
+    for (const auto& v : scenario.vehicles)
+      if (v.id == id) return to_string(v.source);
+    return "sim";
+  };
+  nr.vehicles.push_back({m.leader, "leader", source_of(m.leader)});
+  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", source_of(f)});
   for (const auto& v : scenario.vehicles)
     if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
-      nr.vehicles.push_back({v.id, "idle", "sim"});
+      nr.vehicles.push_back({v.id, "idle", to_string(v.source)});
   CreatedRun created = store_.create_run(nr);
   if (!created.ok()) {
     r.kind = DispatchResult::Kind::error;
@@ -397,7 +470,45 @@ bool RunManager::cancel(const std::string& run_id) {
     cancel_requested_ = true;
   }
   job_cv_.notify_all();
+  if (options_.fleet) options_.fleet->interrupt();
   return true;
+}
+
+bool RunManager::paused(const std::string& run_id) const {
+  std::lock_guard lock(job_mutex_);
+  return active_ && *active_ == run_id && paused_.load();
+}
+
+ResumeResult RunManager::resume(const std::string& run_id) {
+  ResumeResult r;
+  std::vector<std::string> external;
+  {
+    std::lock_guard lock(job_mutex_);
+    if (!active_ || *active_ != run_id) {
+      r.detail = "run " + run_id + " is not active";
+      return r;
+    }
+    if (!paused_) {
+      r.kind = ResumeResult::Kind::not_paused;
+      r.detail = "run " + run_id + " is not paused";
+      return r;
+    }
+    external = active_external_;
+  }
+  std::string lost;
+  for (const std::string& v : external)
+    if (options_.fleet && options_.fleet->link(v) == LinkState::lost) lost += (lost.empty() ? "" : ", ") + v;
+  if (!lost.empty()) {
+    r.kind = ResumeResult::Kind::still_lost;
+    r.detail = "vehicle(s) still lost (no pose for " + std::to_string(options_.fleet->watchdog().lost_after_s) +
+               " s or more): " + lost + "; the run stays paused";
+    return r;
+  }
+  resume_requested_ = true;
+  options_.fleet->interrupt();
+  r.kind = ResumeResult::Kind::accepted;
+  r.detail = "resuming run " + run_id;
+  return r;
 }
 
 std::optional<std::string> RunManager::active_run() const {
@@ -413,6 +524,7 @@ void RunManager::stop() {
     abort_requested_ = true;
   }
   job_cv_.notify_all();
+  if (options_.fleet) options_.fleet->interrupt();
   if (thread_.joinable()) thread_.join();
   // A run dispatched but never picked up by the thread.
   std::optional<Job> left;
@@ -451,6 +563,7 @@ void RunManager::publish_idle(const Scenario& s) {
     st.id = v.id;
     st.body_radius_m = v.body_radius_m;
     st.pose = v.initial_pose;
+    st.source = v.source;
     snap->vehicles.push_back(std::move(st));
   }
   try {
@@ -460,6 +573,7 @@ void RunManager::publish_idle(const Scenario& s) {
     last_grid_ = std::make_shared<GridSnapshot>();
   }
   snap->grid = last_grid_;
+  if (options_.fleet) snap->external = options_.fleet->vehicles();
   std::lock_guard lock(snapshot_mutex_);
   snap->seq = ++publish_seq_;
   snapshot_ = std::move(snap);
@@ -487,9 +601,63 @@ void RunManager::publish(const Simulator& sim, const std::string& run_id, const 
     }
   }
   snap->grid = last_grid_;
+  snap->paused = paused_.load();
+  if (options_.fleet) snap->external = options_.fleet->vehicles();
   std::lock_guard lock(snapshot_mutex_);
   snap->seq = ++publish_seq_;
   snapshot_ = std::move(snap);
+}
+
+void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
+                      const std::string& detail) {
+  writer_.enqueue(EventRow{run_id, t_s, kind, vehicle, "", detail, 0});
+  push_event({0, run_id, t_s, 0, kind, vehicle, "", detail});
+}
+
+std::string RunManager::engage_external(Scenario& scenario) {
+  Fleet* fleet = options_.fleet;
+  std::vector<VehicleSpec*> ext;
+  for (VehicleSpec& v : scenario.vehicles)
+    if (v.source != VehicleSource::sim) ext.push_back(&v);
+  if (fleet == nullptr)
+    return "vehicle " + ext.front()->id + " is " + to_string(ext.front()->source) +
+           " but this station has no fleet (simulation only)";
+  for (VehicleSpec* v : ext)
+    if (!fleet->engage(v->id))
+      return "vehicle " + v->id + ": no " + std::string(to_string(v->source)) +
+             " source is running to command it (started with it off?)";
+  // Engaged (armed / mode set, or at once for JSON) and heard, each within the timeout.
+  const auto deadline = clock_type::now() + seconds(options_.engage_timeout_s);
+  std::uint64_t seen = fleet->pose_updates();
+  for (;;) {
+    std::string waiting;
+    for (VehicleSpec* v : ext) {
+      const Engagement e = fleet->engagement(v->id);
+      if (e == Engagement::failed) {
+        std::string detail;
+        for (const auto& st : fleet->vehicles())
+          if (st.id == v->id) detail = st.detail;
+        return "vehicle " + v->id + ": engagement failed" + (detail.empty() ? "" : ": " + detail);
+      }
+      if (e != Engagement::engaged) {
+        waiting = "vehicle " + v->id + ": not engaged within " + fmt_seconds(options_.engage_timeout_s) +
+                  " (engagement " + to_string(e) + ")";
+        break;
+      }
+      if (fleet->link(v->id) != LinkState::ok) {
+        waiting = "vehicle " + v->id + ": no pose received within " + fmt_seconds(options_.engage_timeout_s);
+        break;
+      }
+    }
+    if (waiting.empty()) break;
+    if (cancel_requested_ || abort_requested_) return "canceled before every vehicle was engaged";
+    if (clock_type::now() >= deadline) return waiting;
+    seen = fleet->wait_for_pose(seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
+  }
+  // The measured poses replace the placeholders: the leader's path starts where it really is.
+  for (VehicleSpec* v : ext)
+    if (auto p = fleet->pose(v->id)) v->initial_pose = p->pose;
+  return {};
 }
 
 void RunManager::run_job(Job job) {
@@ -498,15 +666,49 @@ void RunManager::run_job(Job job) {
   push_event({0, id, 0.0, 0, "state_change", "", "", "running"});
   writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "running", 0});
 
+  const bool external = has_external(job.scenario);
+  std::vector<std::string> external_ids;
+  for (const VehicleSpec& v : job.scenario.vehicles)
+    if (v.source != VehicleSource::sim) external_ids.push_back(v.id);
+  paused_ = false;
+  resume_requested_ = false;
+  {
+    std::lock_guard lock(job_mutex_);
+    active_external_ = external_ids;
+  }
+  Fleet* fleet = options_.fleet;
+  if (fleet) fleet->register_vehicles(job.scenario.vehicles);
+  // End of a run, whatever its status: every external vehicle is told to stop.
+  auto stop_external = [&] {
+    if (!fleet) return;
+    fleet->set_relay_edges({});
+    for (const std::string& v : external_ids) fleet->stop(v);
+  };
+
   std::unique_ptr<Simulator> sim;
-  try {
-    sim = std::make_unique<Simulator>(std::move(job.scenario));
-  } catch (const std::exception& e) {
-    const std::string why = std::string("the simulator refused the scenario: ") + e.what();
-    writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "failed", 0});
+  std::string fail;
+  if (external) fail = engage_external(job.scenario);
+  if (fail.empty()) {
+    try {
+      sim = std::make_unique<Simulator>(std::move(job.scenario));
+    } catch (const std::exception& e) {
+      fail = std::string("the simulator refused the scenario: ") + e.what();
+    }
+  }
+  if (!fail.empty()) {
+    stop_external();
+    const bool canceled = cancel_requested_ && !abort_requested_;
+    const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
+    writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", to_string(st), 0});
     writer_.flush(std::chrono::seconds(2));
-    store_.set_status(id, RunStatus::failed, why);
-    push_event({0, id, 0.0, 0, "state_change", "", "", "failed"});
+    {
+      std::lock_guard lock(job_mutex_);
+      active_.reset();
+      active_key_.reset();
+      active_external_.clear();
+    }
+    store_.set_status(id, st, fail);
+    push_event({0, id, 0.0, 0, "state_change", "", "", to_string(st)});
     return;
   }
   auto record = [&] {
@@ -517,7 +719,8 @@ void RunManager::run_job(Job job) {
 
   const auto t0 = clock_type::now();
   const double speed = options_.speed;
-  while (!sim->finished() && !cancel_requested_ && !abort_requested_) {
+  if (external) run_real_time(*sim, id, record);
+  while (!external && !sim->finished() && !cancel_requested_ && !abort_requested_) {
     sim->step();
     record();
     for (const SimEvent& e : sim->step_events()) {
@@ -532,6 +735,8 @@ void RunManager::run_job(Job job) {
     }
   }
   const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+  stop_external();
+  paused_ = false;
 
   RunStatus status = RunStatus::succeeded;
   std::optional<std::string> why;
@@ -572,11 +777,144 @@ void RunManager::run_job(Job job) {
     std::lock_guard lock(job_mutex_);
     active_.reset();
     active_key_.reset();
+    active_external_.clear();
   }
   store_.set_status(id, status, why);
   last_grid_ = grid;
   publish(*sim, id, to_string(status), false);
   push_event({0, id, sim->time(), 0, "state_change", "", "", to_string(status)});
+}
+
+}  // namespace agv
+
+namespace agv {
+
+void RunManager::run_real_time(Simulator& sim, const std::string& id, const std::function<void()>& record) {
+  Fleet& fleet = *options_.fleet;
+  const Scenario& sc = sim.scenario();
+  const bool relay = sc.mission.mode == RunMode::relay;
+  const std::size_t n = sim.vehicles().size();
+  std::vector<std::size_t> ext;
+  for (std::size_t i = 0; i < n; ++i)
+    if (sim.is_external(i)) ext.push_back(i);
+  auto vid = [&](std::size_t i) -> const std::string& { return sim.vehicles()[i].id; };
+  const auto period = seconds(sc.params.sim.control_period_s);
+  const auto command_period = seconds(options_.command_period_s);
+  const auto stop_period = seconds(options_.stop_period_s);
+
+  if (relay) {
+    // Paper Fig. 4: edges of the mission graph over [leader, followers...]; a_ij > 0 means i
+    // receives from j, so j's state goes to i. Empty adjacency = star.
+    const MissionSpec& m = sc.mission;
+    std::vector<std::string> nodes{m.leader};
+    nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
+    std::vector<std::pair<std::string, std::string>> edges;
+    if (m.adjacency.empty()) {
+      for (std::size_t k = 1; k < nodes.size(); ++k) edges.emplace_back(nodes[k], nodes[0]);
+    } else {
+      for (std::size_t i = 0; i < m.adjacency.size() && i < nodes.size(); ++i)
+        for (std::size_t j = 0; j < m.adjacency[i].size() && j < nodes.size(); ++j)
+          if (m.adjacency[i][j] > 0.0) edges.emplace_back(nodes[i], nodes[j]);
+    }
+    std::string text;
+    for (const auto& [to, from] : edges) text += (text.empty() ? "" : ", ") + from + "->" + to;
+    fleet.set_relay_edges(std::move(edges));
+    fleet.send_mission(m.leader, m);
+    emit(id, sim.time(), "relay", m.leader, "mission sent to the leader; forwarding " + text);
+  }
+
+  std::vector<std::uint64_t> last_seq(n, 0);
+  std::vector<LinkState> link(n, LinkState::ok);
+  std::vector<clock_type::time_point> last_cmd(n, clock_type::time_point{});
+  std::vector<std::uint8_t> fresh(n, 0);
+  for (std::size_t i : ext)
+    if (auto p = fleet.pose(vid(i))) last_seq[i] = p->seq;  // already the initial pose
+  auto t_last = clock_type::now();
+  auto last_stop = t_last - stop_period;
+  std::uint64_t seen = fleet.pose_updates();
+
+  while (!sim.finished() && !cancel_requested_ && !abort_requested_) {
+    // Woken by any pose, else at the next control period or command deadline.
+    auto now = clock_type::now();
+    auto deadline = paused_ ? now + stop_period : t_last + period;
+    if (!paused_ && !relay)
+      for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
+    seen = fleet.wait_for_pose(seen, deadline);
+    now = clock_type::now();
+    if (cancel_requested_ || abort_requested_) break;
+
+    // Watchdog: link transitions of every external vehicle; a lost one pauses the run.
+    std::string lost;
+    for (std::size_t i : ext) {
+      const LinkState l = fleet.link(vid(i), now);
+      if (l != link[i]) {
+        const char* kind = l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
+        emit(id, sim.time(), kind, vid(i), std::string(to_string(link[i])) + "->" + to_string(l));
+        link[i] = l;
+      }
+      if (l == LinkState::lost) lost += (lost.empty() ? "" : ", ") + vid(i);
+    }
+    if (!lost.empty() && !paused_) {
+      paused_ = true;
+      resume_requested_ = false;
+      last_stop = now - stop_period;  // stop at once
+      emit(id, sim.time(), "paused", "",
+           "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
+    }
+    if (paused_ && resume_requested_.exchange(false)) {
+      if (lost.empty()) {
+        paused_ = false;
+        t_last = now;  // the pause is not simulated time
+        emit(id, sim.time(), "operator_action", "", "resume");
+        emit(id, sim.time(), "resumed", "", "");
+      } else {
+        emit(id, sim.time(), "resume_refused", "", "still lost: " + lost);
+      }
+    }
+    if (paused_) {
+      if (now - last_stop >= stop_period) {
+        for (std::size_t i : ext) fleet.stop(vid(i));
+        last_stop = now;
+        publish(sim, id, "running", false);
+      }
+      continue;
+    }
+
+    // Poses in, one step, commands out at once (latency), then recording.
+    bool any_fresh = false;
+    for (std::size_t i : ext) {
+      fresh[i] = 0;
+      if (auto p = fleet.pose(vid(i)); p && p->seq != last_seq[i]) {
+        sim.set_external_pose(i, p->pose, p->has_velocity ? p->velocity : Twist{});
+        last_seq[i] = p->seq;
+        fresh[i] = 1;
+        any_fresh = true;
+      }
+    }
+    const bool step_due = any_fresh || now >= t_last + period;
+    if (step_due) {
+      const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
+      sim.step(dt);
+      t_last = now;
+    }
+    if (!relay) {
+      for (std::size_t i : ext) {
+        if ((fresh[i] && step_due) || now - last_cmd[i] >= command_period) {
+          const Twist& c = sim.vehicles()[i].command;
+          fleet.command(vid(i), {c.v_mps, c.omega_radps, 0.5});
+          last_cmd[i] = now;
+        }
+      }
+    }
+    if (step_due) {
+      record();
+      for (const SimEvent& e : sim.step_events()) {
+        writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
+        push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
+      }
+      publish(sim, id, "running", false);
+    }
+  }
 }
 
 }  // namespace agv

@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -17,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/fleet.hpp"
 #include "server/run_store.hpp"
 #include "server/scenario_loader.hpp"
 #include "sim/simulator.hpp"
@@ -56,6 +58,10 @@ struct Snapshot {
   std::vector<VehicleState> vehicles;
   std::vector<VfhSnapshot> vfh;       ///< empty when idle
   std::shared_ptr<const GridSnapshot> grid;
+  /// The run is paused by the watchdog (a vehicle lost) until the operator resumes or cancels.
+  bool paused = false;
+  /// What the Fleet knows about the external vehicles (source != sim) at the publish.
+  std::vector<ExternalVehicleStatus> external;
 };
 
 /// An event as the live stream shows it (sim events, run state changes, operator actions).
@@ -75,6 +81,19 @@ struct RunManagerOptions {
   std::string scenario_dir;              ///< every *.json here is registered too ("" = none)
   double speed = 1.0;                    ///< real time × speed; 0 = as fast as possible
   std::size_t event_ring = 4096;         ///< live events kept for the stream
+  /// The external vehicles' table (server/fleet.hpp); nullptr = simulation only (a run with
+  /// external vehicles then fails at engagement). Not owned; must outlive the manager.
+  Fleet* fleet = nullptr;
+  double engage_timeout_s = 5.0;         ///< per run: every external vehicle engaged and heard within
+  double command_period_s = 0.1;         ///< control mode: a command at least this often (>= 10 Hz)
+  double stop_period_s = 0.1;            ///< paused: stop repeated this often (>= 10 Hz)
+  double max_step_s = 0.2;               ///< real-time runs: a longer gap is stepped as this (see docs)
+};
+
+/// Outcome of a resumption request (POST /runs/{id}/resumption).
+struct ResumeResult {
+  enum class Kind { accepted, not_active, not_paused, still_lost } kind = Kind::not_active;
+  std::string detail;
 };
 
 /// Outcome of a dispatch request.
@@ -120,6 +139,11 @@ class RunManager {
   /// Asks the active run to stop as canceled. False when `run_id` is not the active run.
   bool cancel(const std::string& run_id);
   std::optional<std::string> active_run() const;
+  /// True while `run_id` is the active run and the watchdog holds it paused.
+  bool paused(const std::string& run_id) const;
+  /// Resumes a paused run: refused (still_lost, naming the vehicle) while a vehicle is lost.
+  ResumeResult resume(const std::string& run_id);
+  Fleet* fleet() const { return options_.fleet; }
 
   /// Ends the active run as aborted (flushing its samples) and joins the thread. Idempotent.
   void stop();
@@ -137,6 +161,13 @@ class RunManager {
                        const std::optional<std::string>& rerun_of);
   void thread_main();
   void run_job(Job job);
+  /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
+  /// scenario's placeholders. "" or why the run fails.
+  std::string engage_external(Scenario& scenario);
+  /// The real-time loop of a run with external vehicles (woken by their poses).
+  void run_real_time(Simulator& sim, const std::string& run_id, const std::function<void()>& record);
+  void emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
+            const std::string& detail);
   void publish_idle(const Scenario& s);
   void publish(const Simulator& sim, const std::string& run_id, const std::string& status,
                bool with_grid);
@@ -168,6 +199,9 @@ class RunManager {
   bool stopping_ = false;
   std::atomic<bool> cancel_requested_{false};
   std::atomic<bool> abort_requested_{false};
+  std::atomic<bool> paused_{false};
+  std::atomic<bool> resume_requested_{false};
+  std::vector<std::string> active_external_;  // guarded by job_mutex_: external vehicles of the run
   std::thread thread_;
   std::atomic<bool> stopped_{false};
 };
@@ -183,5 +217,11 @@ std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& te
 nlohmann::json grid_json(const GridSnapshot& g);
 /// JSON of one vehicle state (REST /vehicles and the live stream).
 nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id);
+/// The same for an external vehicle: source, link state, last seen, endpoint, engagement and
+/// detail from the Fleet (`ext` null = a simulated vehicle: link "ok").
+nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id,
+                            const ExternalVehicleStatus* ext);
+/// Every vehicle of a snapshot with its external status (REST /vehicles and the stream).
+nlohmann::json snapshot_vehicles_json(const Snapshot& s);
 
 }  // namespace agv

@@ -244,6 +244,10 @@ constexpr EnumName<VfhVariant> kVariantNames[] = {
     {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
 constexpr EnumName<SwitchingLaw> kLawNames[] = {{SwitchingLaw::sign, "sign"},
                                                 {SwitchingLaw::saturation, "saturation"}};
+constexpr EnumName<VehicleSource> kSourceNames[] = {
+    {VehicleSource::sim, "sim"}, {VehicleSource::mavlink, "mavlink"}, {VehicleSource::json, "json"}};
+constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"}, {Autopilot::px4, "px4"}};
+constexpr EnumName<RunMode> kModeNames[] = {{RunMode::control, "control"}, {RunMode::relay, "relay"}};
 
 template <class E, std::size_t N>
 const char* enum_name(const EnumName<E> (&table)[N], E v) {
@@ -665,6 +669,40 @@ void validate_vehicles(const Scenario& s, Problems& p, std::map<std::string, std
               at_index("/world/dynamic_obstacles", k));
     }
   }
+  // Sources: a MAVLink vehicle is keyed by its system id, a JSON vehicle by its body name.
+  std::map<int, std::size_t> system_ids;
+  std::map<std::string, std::size_t> bodies;
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    const std::string vp = at_index("/vehicles", i);
+    const VehicleSpec& v = vs[i];
+    if (v.source == VehicleSource::mavlink) {
+      if (v.system_id < 1 || v.system_id > 255) {
+        p.add(vp + "/system_id", "must be an integer 1..255 (the vehicle's MAVLink system id), got " +
+                                     std::to_string(v.system_id));
+      } else if (const auto [it, fresh] = system_ids.emplace(v.system_id, i); !fresh) {
+        p.add(vp + "/system_id", "duplicate MAVLink system id " + std::to_string(v.system_id) + " (also at " +
+                                     at_index("/vehicles", it->second) + "/system_id)",
+              at_index("/vehicles", it->second) + "/system_id");
+      }
+    } else {
+      if (v.system_id != 0)
+        p.add(vp + "/system_id", std::string("only used with source 'mavlink' (source is '") +
+                                     enum_name(kSourceNames, v.source) + "')", vp + "/source");
+      if (v.autopilot != Autopilot::ardupilot)
+        p.add(vp + "/autopilot", std::string("only used with source 'mavlink' (source is '") +
+                                     enum_name(kSourceNames, v.source) + "')", vp + "/source");
+    }
+    if (v.source == VehicleSource::json) {
+      const std::string body = v.body.empty() ? v.id : v.body;
+      if (body.empty()) continue;  // the empty id is reported above
+      if (const auto [it, fresh] = bodies.emplace(body, i); !fresh)
+        p.add(vp + "/body", "duplicate JSON body " + in_quotes(body) + " (also used by " +
+                                at_index("/vehicles", it->second) + ")", at_index("/vehicles", it->second));
+    } else if (!v.body.empty()) {
+      p.add(vp + "/body", std::string("only used with source 'json' (source is '") +
+                              enum_name(kSourceNames, v.source) + "')", vp + "/source");
+    }
+  }
   // Pairwise; O(N²) is 4950 pairs for 100 vehicles, negligible next to loading.
   for (std::size_t j = 1; j < vs.size(); ++j) {
     if (!placed[j]) continue;
@@ -783,6 +821,13 @@ void validate_mission(const Scenario& s, Problems& p) {
         p.add("/mission/topology", "no spanning tree rooted at the leader " + in_quotes(m.leader) +
                                        ": not reachable from it: " + missing);
     }
+  }
+
+  if (m.mode == RunMode::relay && !vehicle_path(m.leader).empty()) {
+    for (const VehicleSpec& v : s.vehicles)
+      if (v.id == m.leader && v.source == VehicleSource::sim)
+        p.add("/mission/mode", "relay mode needs an external leader (source 'mavlink' or 'json'); the leader " +
+                                   in_quotes(m.leader) + " is simulated", vehicle_path(m.leader));
   }
 
   if (m.waypoints.empty()) p.add("/mission/waypoints", "must contain at least one waypoint");
@@ -945,10 +990,25 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string vp = at_index(path, i);
     VehicleSpec v;
-    if (read_object(j[i], vp, p, {"id", "pose", "body_radius_m"})) {
+    if (read_object(j[i], vp, p, {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot"})) {
       if (const json* m = required(j[i], vp, "id", p)) read_string(*m, vp + "/id", p, v.id);
       if (const json* m = required(j[i], vp, "pose", p)) read_pose(*m, vp + "/pose", p, v.initial_pose);
       if (const json* m = member(j[i], "body_radius_m")) read_number(*m, vp + "/body_radius_m", p, v.body_radius_m);
+      bool source_ok = true;
+      if (const json* m = member(j[i], "source"))
+        source_ok = read_enum(*m, vp + "/source", p, "vehicle source", kSourceNames, v.source);
+      const json* sid = source_ok && v.source == VehicleSource::mavlink ? required(j[i], vp, "system_id", p)
+                                                                        : member(j[i], "system_id");
+      if (sid) read_int(*sid, vp + "/system_id", p, v.system_id);
+      if (const json* m = member(j[i], "body")) {
+        if (read_string(*m, vp + "/body", p, v.body) && v.body.empty())
+          p.fail(vp + "/body", "must be a non-empty string (or left out: the id)");
+      }
+      if (const json* m = member(j[i], "autopilot"))
+        read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, v.autopilot);
+      if (!source_ok) p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
+      // Canonical form: a JSON vehicle's body is spelled out (default: the id).
+      if (v.source == VehicleSource::json && v.body.empty()) v.body = v.id;
     }
     out.push_back(std::move(v));
   }
@@ -1035,7 +1095,9 @@ void parse_topology(const json& j, const std::string& path, Problems& p, Mission
 void parse_mission(const json& j, bool have_base, const std::vector<VehicleSpec>& vehicles, Problems& p,
                    MissionSpec& m) {
   const std::string path = "/mission";
-  if (!read_object(j, path, p, {"leader", "followers", "formation", "topology", "waypoints", "speed_mps"})) return;
+  if (!read_object(j, path, p, {"leader", "followers", "formation", "topology", "waypoints", "speed_mps", "mode"}))
+    return;
+  if (const json* v = member(j, "mode")) read_enum(*v, path + "/mode", p, "run mode", kModeNames, m.mode);
   if (const json* v = have_base && !m.leader.empty() ? member(j, "leader") : required(j, path, "leader", p))
     read_string(*v, path + "/leader", p, m.leader);
   if (const json* v = member(j, "followers"); v && read_array(*v, path + "/followers", p)) {
@@ -1296,7 +1358,8 @@ json mission_to_json(const MissionSpec& m) {
             {"offsets", points(m.formation.offsets)}}},
           {"topology", {{"adjacency", adjacency}}},
           {"waypoints", points(m.waypoints)},
-          {"speed_mps", m.speed_mps}};
+          {"speed_mps", m.speed_mps},
+          {"mode", enum_name(kModeNames, m.mode)}};
 }
 
 json scenario_to_json(const Scenario& s) {
@@ -1321,10 +1384,19 @@ json scenario_to_json(const Scenario& s) {
                        {"start_time_s", d.start_time_s},
                        {"loop", d.loop}});
   json vehicles = json::array();
-  for (const VehicleSpec& v : s.vehicles)
-    vehicles.push_back({{"id", v.id},
-                        {"pose", json::array({v.initial_pose.x, v.initial_pose.y, v.initial_pose.theta})},
-                        {"body_radius_m", v.body_radius_m}});
+  for (const VehicleSpec& v : s.vehicles) {
+    json jv = {{"id", v.id},
+               {"pose", json::array({v.initial_pose.x, v.initial_pose.y, v.initial_pose.theta})},
+               {"body_radius_m", v.body_radius_m},
+               {"source", enum_name(kSourceNames, v.source)}};
+    // The protocol keys only where they mean something (elsewhere the loader refuses them).
+    if (v.source == VehicleSource::mavlink) {
+      jv["system_id"] = v.system_id;
+      jv["autopilot"] = enum_name(kAutopilotNames, v.autopilot);
+    }
+    if (v.source == VehicleSource::json) jv["body"] = v.body.empty() ? v.id : v.body;
+    vehicles.push_back(std::move(jv));
+  }
 
   const Bounds& b = s.world.bounds;
   json params = json::object();

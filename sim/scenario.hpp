@@ -58,7 +58,7 @@ struct VehicleSpec {
   double body_radius_m = 0.15;      ///< r_in, paper Table 3
   VehicleSource source = VehicleSource::sim;
   int system_id = 0;                ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
-  std::string body;                 ///< json: body/vehicle name in pose packets ("" = id)
+  std::string body{};               ///< json: body/vehicle name in pose packets ("" = id)
   Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
 };
 

@@ -91,6 +91,7 @@ Simulator::Simulator(Scenario scenario)
     s.body_radius_m = v.body_radius_m;
     max_body_radius_m_ = std::max(max_body_radius_m_, v.body_radius_m);
     s.pose = v.initial_pose;
+    s.source = v.source;
     states_.push_back(s);
     guidance_.emplace_back(prm.guidance, prm.smc, prm.drive, prm.vfh);
     rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
@@ -134,6 +135,9 @@ Simulator::Simulator(Scenario scenario)
   pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
   path_ = WaypointPath(std::move(pts));
 
+  measured_velocity_.assign(n, Twist{});
+  next_lidar_s_ = prm.lidar.period_s;
+  next_sync_s_ = prm.grid.octomap_sync_period_s;
   obstacle_contact_.assign(n, 0);
   blocked_.assign(n, 0);
   metrics_.min_inter_agv_distance_m = kInf;
@@ -211,12 +215,26 @@ void Simulator::sense(bool lidar_due) {
   }
 }
 
-void Simulator::step() {
+bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist& velocity) {
+  if (!is_external(i)) return false;
+  states_[i].pose = pose;
+  measured_velocity_[i] = velocity;
+  return true;
+}
+
+void Simulator::step() { advance(scenario_.params.sim.control_period_s, true); }
+
+void Simulator::step(double dt_s) {
+  if (!(dt_s > 0.0)) return;
+  advance(dt_s, false);
+}
+
+void Simulator::advance(double dt, bool fixed) {
   if (finished_) return;
   step_events_.clear();
   const Parameters& prm = scenario_.params;
-  const double dt = prm.sim.control_period_s;
   const std::size_t n = states_.size();
+  const bool relay_mode = relay();
 
   // 1. Snapshot quantities shared by every decision.
   const std::vector<Vec2>& pos = refresh_positions();
@@ -269,6 +287,11 @@ void Simulator::step() {
       s.slot = slot;
       s.formation_error_m = norm(e);
     }
+    if (relay_mode && s.source != VehicleSource::sim) {  // it runs its own control
+      s.mode = GuidanceMode::idle;
+      commands[i] = measured_velocity_[i];
+      continue;
+    }
     GuidanceOutput out;
     guidance_[i].step(in, dt, out);
     if (out.mode != s.mode && s.mode != GuidanceMode::idle)
@@ -290,25 +313,59 @@ void Simulator::step() {
     }
   }
 
-  // 3. Integrate all.
+  // 3. Integrate all (external vehicles move by themselves: their next pose is measured).
   for (std::size_t i = 0; i < n; ++i) {
     VehicleState& s = states_[i];
     s.command = commands[i];
     s.wheels = wheel_speeds(s.command, prm.drive);
-    s.pose = integrate(s.pose, s.command, dt);
+    if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
   }
   ++steps_;
-  time_s_ = static_cast<double>(steps_) * dt;
+  bool lidar_due = false, sync_due = false;
+  if (fixed) {
+    time_s_ = static_cast<double>(steps_) * dt;
+    lidar_due = steps_ % lidar_every_ == 0;
+    sync_due = steps_ % sync_every_ == 0;
+  } else {
+    time_s_ += dt;
+    // Periods in time; after a long gap one scan, not a burst of catch-up scans.
+    constexpr double kSlack = 1e-9;
+    if (time_s_ >= next_lidar_s_ - kSlack) {
+      lidar_due = true;
+      next_lidar_s_ = std::max(next_lidar_s_ + prm.lidar.period_s, time_s_ + kSlack);
+    }
+    if (time_s_ >= next_sync_s_ - kSlack) {
+      sync_due = true;
+      next_sync_s_ = std::max(next_sync_s_ + prm.grid.octomap_sync_period_s, time_s_ + kSlack);
+    }
+  }
 
   // 4. Sense the new state (lidar at its own rate), then metrics and events.
-  sense(steps_ % lidar_every_ == 0);
-  if (steps_ % sync_every_ == 0) grid_->sync_octomap();
+  sense(lidar_due);
+  if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();
+
+  // Relay mode: an external leader or follower runs its own control, so "at the goal" and "in
+  // the slot" are judged from the measured poses (capture_enter_m: the guidance's own "close").
+  if (relay_mode) {
+    const double close_m = prm.guidance.capture_enter_m;
+    const VehicleState& l = states_[leader_];
+    if (l.source != VehicleSource::sim && !metrics_.goal_reached && !scenario_.mission.waypoints.empty() &&
+        norm(l.pose.position() - scenario_.mission.waypoints.back()) <= close_m) {
+      metrics_.goal_reached = true;
+      goal_time_s_ = time_s_;
+      step_events_.push_back({time_s_, EventKind::goal_reached, l.id, "", "measured"});
+    }
+  }
 
   // 5. End of run.
   bool settled = metrics_.goal_reached;
-  for (std::size_t k = 1; k < mission_index_.size() && settled; ++k)
-    settled = states_[mission_index_[k]].mode == GuidanceMode::hold;
+  for (std::size_t k = 1; k < mission_index_.size() && settled; ++k) {
+    const VehicleState& f = states_[mission_index_[k]];
+    settled = relay_mode && f.source != VehicleSource::sim
+                  ? f.formation_error_m <= prm.guidance.capture_enter_m
+                  : f.mode == GuidanceMode::hold;
+  }
   const bool settle_timeout = goal_time_s_ && time_s_ - *goal_time_s_ >= prm.sim.settle_time_s;
   if (settled || settle_timeout || time_s_ >= prm.sim.duration_s - 1e-9) {
     finished_ = true;

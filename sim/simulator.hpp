@@ -39,6 +39,7 @@ struct VehicleState {
   double formation_error_m = 0.0;   ///< |slot − position| for followers, 0 for the leader
   Vec2 slot{};                      ///< where a follower is steering to (world)
   double nearest_obstacle_m = 0.0;  ///< body surface to the nearest obstacle surface
+  VehicleSource source = VehicleSource::sim;  ///< external (not sim): pose measured, not integrated
 };
 
 enum class EventKind { collision_vehicle, collision_obstacle, no_free_direction, goal_reached,
@@ -76,8 +77,21 @@ class Simulator {
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
 
-  /// Advances one control period.
+  /// Advances one control period (the fixed step: a run is bit for bit reproducible).
   void step();
+  /// Advances dt_s of real time (runs with external vehicles, woken by their poses): the lidar
+  /// scans and the grid syncs when their periods have elapsed in time, not in steps. Not
+  /// reproducible bit for bit (dt follows the poses' arrival); dt_s <= 0 does nothing.
+  void step(double dt_s);
+  /// External vehicles (source != sim) are not integrated: their pose is what was measured, set
+  /// here before a step (velocity: the measured body twist, used as their velocity in relay mode).
+  /// Their simulated lidar is taken against the scenario's world at this pose. False (and no
+  /// effect) for a simulated vehicle or an index out of range.
+  bool set_external_pose(std::size_t i, const Pose2& pose, const Twist& velocity = {});
+  bool is_external(std::size_t i) const { return i < states_.size() && states_[i].source != VehicleSource::sim; }
+  /// Relay mode (MissionSpec::mode): external vehicles run their own control, so no guidance is
+  /// run for them; their command is their measured velocity.
+  bool relay() const { return scenario_.mission.mode == RunMode::relay; }
   /// Leader at goal and followers settled (or settle time / duration exhausted).
   bool finished() const { return finished_; }
   double time() const { return time_s_; }
@@ -100,6 +114,8 @@ class Simulator {
   const FormationGraph& graph() const { return *graph_; }
 
  private:
+  /// One step of dt; `fixed`: time = steps × dt and the periods counted in steps (step()).
+  void advance(double dt, bool fixed);
   void sense(bool lidar_due);
   /// Every vehicle's position now, in pos_.
   const std::vector<Vec2>& refresh_positions();
@@ -129,6 +145,9 @@ class Simulator {
   std::uint64_t steps_ = 0;
   std::uint64_t lidar_every_ = 1;
   std::uint64_t sync_every_ = 1;
+  double next_lidar_s_ = 0.0;                 ///< step(dt): time of the next scan
+  double next_sync_s_ = 0.0;                  ///< step(dt): time of the next octomap sync
+  std::vector<Twist> measured_velocity_;     ///< external vehicles: last measured body twist
   double formation_sq_sum_ = 0.0;
   std::uint64_t formation_samples_ = 0;
   std::optional<double> goal_time_s_;

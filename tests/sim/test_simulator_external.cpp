@@ -1,0 +1,138 @@
+// External vehicles (issue 5) in the simulator: measured poses instead of integration, the
+// variable real-time step with the lidar on its period in time, and relay mode.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/simulator.hpp"
+
+namespace agv {
+namespace {
+
+Scenario three_vehicles() {
+  Scenario s;
+  s.name = "unit";
+  s.world.bounds = {-8, -8, 20, 8};
+  s.vehicles = {{"agv1", {0, 0, 0}, 0.15}, {"agv2", {-3, 2, 0}, 0.15}, {"agv3", {-3, -2, 0}, 0.15}};
+  s.mission.leader = "agv1";
+  s.mission.followers = {"agv2", "agv3"};
+  s.mission.waypoints = {{12, 0}};
+  s.mission.speed_mps = 0.6;
+  s.params.sim.duration_s = 60;
+  return s;
+}
+
+/// Equal ranges, NaN (no return) equal to NaN.
+bool same_ranges(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (!(a[k] == b[k] || (std::isnan(a[k]) && std::isnan(b[k])))) return false;
+  return true;
+}
+
+TEST(SimulatorExternal, ExternalVehicleIsNotIntegratedButCommanded) {
+  Scenario sc = three_vehicles();
+  sc.vehicles[2].source = VehicleSource::json;
+  Simulator sim(sc);
+  EXPECT_FALSE(sim.is_external(0));
+  EXPECT_TRUE(sim.is_external(2));
+  EXPECT_EQ(sim.vehicles()[2].source, VehicleSource::json);
+  for (int k = 0; k < 20; ++k) sim.step();
+  // agv3 is where it was measured (its placeholder), although guidance commands it forward.
+  EXPECT_EQ(sim.vehicles()[2].pose.x, -3.0);
+  EXPECT_EQ(sim.vehicles()[2].pose.y, -2.0);
+  EXPECT_GT(sim.vehicles()[2].command.v_mps, 0.0);
+  // The simulated ones moved (1 s at up to 0.6 m/s).
+  EXPECT_GT(sim.vehicles()[0].pose.x, 0.1);
+  // A measured pose is taken as is.
+  ASSERT_TRUE(sim.set_external_pose(2, {-2.5, -1.5, 0.3}, {0.2, 0.0}));
+  sim.step();
+  EXPECT_EQ(sim.vehicles()[2].pose.x, -2.5);
+  EXPECT_EQ(sim.vehicles()[2].pose.theta, 0.3);
+  // Simulated vehicles refuse measured poses.
+  EXPECT_FALSE(sim.set_external_pose(0, {5, 5, 0}));
+  EXPECT_FALSE(sim.set_external_pose(7, {5, 5, 0}));
+  EXPECT_NE(sim.vehicles()[0].pose.x, 5.0);
+}
+
+TEST(SimulatorExternal, VariableStepOfTheControlPeriodMatchesTheFixedStep) {
+  // The same dt every time: same decisions; time is summed instead of multiplied, so the poses
+  // agree to rounding, and the lidar scans on the same ticks (every 0.2 s = 4 steps).
+  Simulator fixed(three_vehicles()), variable(three_vehicles());
+  for (int k = 0; k < 200; ++k) {
+    fixed.step();
+    variable.step(0.05);
+  }
+  EXPECT_NEAR(variable.time(), 10.0, 1e-9);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(variable.vehicles()[i].pose.x, fixed.vehicles()[i].pose.x, 1e-6);
+    EXPECT_NEAR(variable.vehicles()[i].pose.y, fixed.vehicles()[i].pose.y, 1e-6);
+  }
+  variable.step(0.0);  // no time: nothing
+  variable.step(-1.0);
+  EXPECT_EQ(variable.steps(), 200u);
+}
+
+TEST(SimulatorExternal, LidarScansOnItsPeriodInTimeNotInSteps) {
+  // agv3 is external; moved next to a wall, its scan changes only when 0.2 s have elapsed,
+  // however many 10 ms steps that takes.
+  Scenario sc = three_vehicles();
+  sc.vehicles[2].source = VehicleSource::mavlink;
+  sc.vehicles[2].system_id = 3;
+  sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
+  Simulator sim(sc);
+  const std::vector<double> first = sim.scan(2).ranges;
+  ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));  // 1 m from the wall
+  int changed_at = -1;
+  for (int k = 1; k <= 25 && changed_at < 0; ++k) {
+    sim.step(0.01);
+    if (!same_ranges(sim.scan(2).ranges, first)) changed_at = k;
+  }
+  // The first scan after t = 0 is due at t = 0.2 s: step 20 of 10 ms.
+  EXPECT_EQ(changed_at, 20);
+  // The beam straight down (−90°, robot frame at θ = 0) sees the wall: 1 m − 0.05 m half thickness.
+  const auto& ranges = sim.scan(2).ranges;
+  double best = 1e9;
+  for (double r : ranges) best = std::min(best, r);
+  EXPECT_NEAR(best, 0.95, 1e-6);
+}
+
+TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFromPoses) {
+  Scenario sc = three_vehicles();
+  sc.vehicles[0].source = VehicleSource::json;  // the leader, real
+  sc.mission.mode = RunMode::relay;
+  sc.params.sim.settle_time_s = 2.0;
+  Simulator sim(sc);
+  ASSERT_TRUE(sim.relay());
+  ASSERT_TRUE(sim.set_external_pose(0, {0.5, 0, 0}, {0.4, 0.1}));
+  sim.step(0.05);
+  const VehicleState& lead = sim.vehicles()[0];
+  EXPECT_EQ(lead.mode, GuidanceMode::idle);             // no guidance run for it
+  EXPECT_EQ(lead.command.v_mps, 0.4);                   // its command is what it does
+  EXPECT_EQ(lead.command.omega_radps, 0.1);
+  EXPECT_NE(sim.vehicles()[1].mode, GuidanceMode::idle);  // simulated followers are guided
+  EXPECT_FALSE(sim.metrics().goal_reached);
+  // The leader reports itself 0.3 m from the last waypoint (< capture_enter_m = 0.4): goal.
+  ASSERT_TRUE(sim.set_external_pose(0, {11.7, 0, 0}, {}));
+  sim.step(0.05);
+  EXPECT_TRUE(sim.metrics().goal_reached);
+  bool event = false;
+  for (const SimEvent& e : sim.step_events()) event |= e.kind == EventKind::goal_reached && e.vehicle == "agv1";
+  EXPECT_TRUE(event);
+}
+
+TEST(SimulatorExternal, ControlModeGuidesExternalVehiclesLikeSimulatedOnes) {
+  // In control mode the command computed for an external vehicle is what the simulator would
+  // apply to a simulated one at the same pose: same first decision for agv2 both ways.
+  Scenario a = three_vehicles();
+  Scenario b = three_vehicles();
+  b.vehicles[1].source = VehicleSource::json;
+  Simulator sa(a), sb(b);
+  sa.step();
+  sb.step();
+  EXPECT_EQ(sa.vehicles()[1].command.v_mps, sb.vehicles()[1].command.v_mps);
+  EXPECT_EQ(sa.vehicles()[1].command.omega_radps, sb.vehicles()[1].command.omega_radps);
+}
+
+}  // namespace
+}  // namespace agv
