@@ -831,6 +831,7 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     if (auto p = fleet.pose(vid(i))) last_seq[i] = p->seq;  // already the initial pose
   auto t_last = clock_type::now();
   auto last_stop = t_last - stop_period;
+  auto last_publish = t_last;
   std::uint64_t seen = fleet.pose_updates();
 
   while (!sim.finished() && !cancel_requested_ && !abort_requested_) {
@@ -874,7 +875,8 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     if (paused_) {
       if (now - last_stop >= stop_period) {
         for (std::size_t i : ext) fleet.stop(vid(i));
-        last_stop = now;
+        last_stop += stop_period;  // on the 10 Hz grid, no drift; after a stall, from now
+        if (now - last_stop >= stop_period) last_stop = now;
         publish(sim, id, "running", false);
       }
       continue;
@@ -912,7 +914,12 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
         writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
         push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
       }
-      publish(sim, id, "running", false);
+      // Snapshots at the control rate, not at every pose: publishing (and now and then
+      // quantising the grid) would add to the next pose's latency.
+      if (now - last_publish >= period) {
+        publish(sim, id, "running", false);
+        last_publish = now;
+      }
     }
   }
 }

@@ -20,6 +20,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/api.hpp"
+#include "server/fleet.hpp"
 #include "server/http_server.hpp"
 #include "server/run_manager.hpp"
 #include "server/run_store.hpp"
@@ -78,6 +79,7 @@ struct Station::Impl {
   std::string token_file;
   std::unique_ptr<RunStore> store;
   std::unique_ptr<SampleWriter> writer;
+  std::unique_ptr<Fleet> fleet;  // before runs: outlives the run manager that uses it
   std::unique_ptr<RunManager> runs;
   std::unique_ptr<Api> api;
   std::unique_ptr<HttpServer> http;
@@ -128,6 +130,9 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   ro.default_scenario_path = o.scenario.empty() ? std::string(AGV_SOURCE_DIR) + "/sim/scenarios/paper.json" : o.scenario;
   ro.scenario_dir = o.scenario_dir.empty() ? fs::path(ro.default_scenario_path).parent_path().string() : o.scenario_dir;
   ro.speed = o.speed;
+  // The external vehicles' table; the UDP sources (server/udp_source.hpp) plug into it.
+  impl->fleet = std::make_unique<Fleet>();
+  ro.fleet = impl->fleet.get();
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
     if (error) *error = err;

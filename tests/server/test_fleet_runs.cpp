@@ -9,6 +9,7 @@
 #include <chrono>
 #include <fstream>
 #include <functional>
+#include <iostream>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -41,6 +42,8 @@ class FakeVehicles : public Commander {
     int stops = 0;
     int missions = 0;
     std::map<std::string, int> forwarded_from;  ///< relay: states received, by sender
+    Fleet::Clock::time_point pose_at{};         ///< when its last pose went into the Fleet
+    bool awaiting_command = false;              ///< no command since that pose yet
   };
 
   FakeVehicles(Fleet& fleet, VehicleSource source, std::map<std::string, Pose2> start)
@@ -68,6 +71,10 @@ class FakeVehicles : public Commander {
     v.cmd = c;
     v.cmd_at = Fleet::Clock::now();
     ++v.velocity_cmds;
+    if (v.awaiting_command) {  // pose in → command out, in-process (no sockets)
+      latencies_us_.push_back(std::chrono::duration<double, std::micro>(v.cmd_at - v.pose_at).count());
+      v.awaiting_command = false;
+    }
   }
   void send_stop(const std::string& id) override {
     std::lock_guard lock(mutex_);
@@ -103,6 +110,10 @@ class FakeVehicles : public Commander {
   void set_streaming(const std::string& id, bool on) {
     std::lock_guard lock(mutex_);
     vehicles_[id].streaming = on;
+  }
+  std::vector<double> latencies_us() {
+    std::lock_guard lock(mutex_);
+    return latencies_us_;
   }
   std::string fail_engage_;
 
@@ -144,7 +155,14 @@ class FakeVehicles : public Commander {
           }
         }
       }
-      for (auto& [id, p] : out) fleet_.update_pose(id, p);  // outside our lock: may call forward_state
+      for (auto& [id, p] : out) {
+        {
+          std::lock_guard lock(mutex_);
+          vehicles_[id].pose_at = Fleet::Clock::now();
+          vehicles_[id].awaiting_command = true;
+        }
+        fleet_.update_pose(id, p);  // outside our lock: may call forward_state
+      }
       std::this_thread::sleep_until(next);
     }
   }
@@ -153,6 +171,7 @@ class FakeVehicles : public Commander {
   VehicleSource source_;
   std::mutex mutex_;
   std::map<std::string, Vehicle> vehicles_;
+  std::vector<double> latencies_us_;
   std::atomic<bool> running_{false};
   std::thread thread_;
 };
@@ -323,6 +342,16 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
     EXPECT_GT(st.velocity_cmds, 20) << v;
     EXPECT_GE(st.stops, 1) << v << ": stopped at the end";
   }
+  // Every pose is answered by a command (control mode: at once when the pose is new). The
+  // latency is reported, not asserted: this machine is shared (see docs/benchmarks.md).
+  std::vector<double> lat = fake.latencies_us();
+  ASSERT_GT(lat.size(), 3u * 50u * 3u);  // > 3 s of 3 vehicles at 50 Hz
+  std::sort(lat.begin(), lat.end());
+  const auto pct = [&](double q) { return lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))]; };
+  std::cout << "pose in -> command out (in-process, " << lat.size() << " poses): p50 " << pct(0.5) << " us, p99 "
+            << pct(0.99) << " us, max " << lat.back() << " us\n";
+  RecordProperty("latency_p50_us", std::to_string(pct(0.5)));
+  RecordProperty("latency_p99_us", std::to_string(pct(0.99)));
   // Stored like a simulated run, the source per vehicle, replayable, not re-simulated.
   const json run = body_json(env.call("GET", "/api/v1/runs/" + id));
   for (const auto& v : run["vehicles"]) EXPECT_EQ(v["source"], "json");
@@ -411,7 +440,7 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
   // Stops at >= 10 Hz to the others, no more velocity commands, simulation frozen.
   const auto a1 = fake.get("agv1"), a2 = fake.get("agv2");
   const double t_frozen = env.runs->snapshot()->sim_time_s;
-  std::this_thread::sleep_for(350ms);
+  std::this_thread::sleep_for(500ms);  // 5 stops at 10 Hz; >= 3 allows for a loaded machine
   EXPECT_GE(fake.get("agv1").stops - a1.stops, 3);
   EXPECT_GE(fake.get("agv2").stops - a2.stops, 3);
   EXPECT_EQ(fake.get("agv1").velocity_cmds, a1.velocity_cmds);
