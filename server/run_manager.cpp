@@ -186,6 +186,8 @@ json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::s
     if (ext->source == VehicleSource::json) j["body"] = ext->body;
     if (ext->pose) {
       const ExternalPose& p = *ext->pose;
+      // Idle: the scenario's pose is only a placeholder, so show where the vehicle really is.
+      if (run_id.empty()) j["pose"] = {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}};
       j["measured"] = {{"pose", {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}}},
                        {"velocity", p.has_velocity ? json{{"v_mps", p.velocity.v_mps},
                                                           {"omega_radps", p.velocity.omega_radps}}

@@ -310,6 +310,11 @@ TEST(FleetRuns, IdleVehiclesAndDiagnosticsShowTheFleet) {
     EXPECT_TRUE(x["endpoint"].is_string());
     EXPECT_EQ(x["body"], x["id"]);
     EXPECT_TRUE(x["measured"]["pose"].is_object());
+    // Idle: the pose shown is the measured one, not the scenario's placeholder ([-5, 5] for agv2).
+    if (x["id"] == "agv2") {
+      EXPECT_NEAR(x["pose"]["x_m"].get<double>(), -1.3, 0.01);
+      EXPECT_NEAR(x["pose"]["y_m"].get<double>(), 0.75, 0.01);
+    }
   }
   const json d = body_json(env.call("GET", "/api/v1/diagnostics/udp"));
   EXPECT_EQ(d["fleet"], true);
