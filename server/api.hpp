@@ -21,6 +21,7 @@ namespace agv {
 
 class RunManager;
 class RunStore;
+struct RunRecord;
 
 struct ApiRequest {
   std::string method;                         ///< "GET", "POST", ...
@@ -57,6 +58,8 @@ class Api {
   std::uint64_t run_cache_hits() const;
 
  private:
+  ApiResponse resumption(const RunRecord& run) const;  ///< POST /runs/{id}/resumption
+  ApiResponse udp_diagnostics() const;                 ///< GET /diagnostics/udp
   RunManager& runs_;
   RunStore& store_;
   ApiOptions options_;

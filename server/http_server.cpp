@@ -200,16 +200,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
  public:
   static json vehicles_json(const Snapshot& s) {
-    json v = json::array();
-    for (const auto& x : s.vehicles) {
-      json j = vehicle_json(x, s.wall_ms, s.run_id);
+    json v = snapshot_vehicles_json(s);  // REST's vehicle objects (source, link state, measured pose)
+    for (std::size_t i = 0; i < v.size() && i < s.vehicles.size(); ++i) {
+      const VehicleState& x = s.vehicles[i];
       // Stream only (the live plots): VFH+ angles (robot frame) and the repulsion u_c (eq. 12).
-      j["vfh"] = {{"target_rad", x.vfh_target_rad}, {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
-      j["repulsion"] = {{"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
-      v.push_back(std::move(j));
+      v[i]["vfh"] = {{"target_rad", x.vfh_target_rad}, {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
+      v[i]["repulsion"] = {{"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
     }
     return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
-            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"vehicles", v}};
+            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"paused", s.paused}, {"vehicles", std::move(v)}};
   }
   static WsMessage update_message(const char* topic, json data) { return message("update", topic, std::move(data)); }
 
