@@ -58,6 +58,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   serve->add_option("--allow-origin", serve_opt.allow_origins,
                     "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
+  serve_opt.mavlink_udp = "127.0.0.1:14550";  // the ground-station convention
+  serve_opt.json_udp = "127.0.0.1:14560";
+  serve->add_option("--mavlink-udp", serve_opt.mavlink_udp,
+                    "MAVLink vehicles: bind UDP HOST:PORT (port 0: any free port; off: none)")
+      ->capture_default_str();
+  serve->add_option("--json-udp", serve_opt.json_udp,
+                    "JSON-over-UDP vehicles and pose streams: bind UDP HOST:PORT (off: none)")
+      ->capture_default_str();
 
   agv::VehicleOptions veh;
   std::string protocol = "mavlink", autopilot = "ardupilot";

@@ -481,11 +481,14 @@ struct MavlinkSource::Impl : Commander {
     att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
     send(dst->ep, {lp, att}, src->second, 1);
   }
-  void send_mission(const std::string& id, const MissionSpec&) override {
+  void send_mission(const std::string& id, const MissionSpec& mission) override {
     std::lock_guard lock(mu);
-    constexpr const char* kWhy =
-        "mission upload over MAVLink is not implemented (no MISSION_* messages in our codec); "
-        "a relay leader must be a JSON vehicle";
+    const char* kWhy =
+        id == mission.leader
+            ? "mission upload over MAVLink is not implemented (no MISSION_* messages in our codec); "
+              "a relay leader must be a JSON vehicle"
+            : "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+              "ids; its formation offset must be configured on the vehicle";
     if (Link* l = link_by_id(id)) {
       l->error = kWhy;
       refresh_detail(*l);

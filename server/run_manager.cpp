@@ -840,8 +840,10 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     std::string text;
     for (const auto& [to, from] : edges) text += (text.empty() ? "" : ", ") + from + "->" + to;
     fleet.set_relay_edges(std::move(edges));
-    fleet.send_mission(m.leader, m);
-    emit(id, sim.time(), "relay", m.leader, "mission sent to the leader; forwarding " + text);
+    // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
+    // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
+    for (const std::string& v : nodes) fleet.send_mission(v, m);
+    emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
   }
 
   std::vector<std::uint64_t> last_seq(n, 0);

@@ -24,6 +24,7 @@
 #include "server/http_server.hpp"
 #include "server/run_manager.hpp"
 #include "server/run_store.hpp"
+#include "server/udp_source.hpp"
 
 namespace agv {
 
@@ -80,6 +81,8 @@ struct Station::Impl {
   std::unique_ptr<RunStore> store;
   std::unique_ptr<SampleWriter> writer;
   std::unique_ptr<Fleet> fleet;  // before runs: outlives the run manager that uses it
+  std::unique_ptr<MavlinkSource> mavlink;  // before runs: the run's final stops go through them
+  std::unique_ptr<JsonSource> json;
   std::unique_ptr<RunManager> runs;
   std::unique_ptr<Api> api;
   std::unique_ptr<HttpServer> http;
@@ -133,6 +136,24 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   // The external vehicles' table; the UDP sources (server/udp_source.hpp) plug into it.
   impl->fleet = std::make_unique<Fleet>();
   ro.fleet = impl->fleet.get();
+  if (o.mavlink_udp != "off") {
+    MavlinkSourceOptions mo;
+    mo.bind = o.mavlink_udp;
+    impl->mavlink = MavlinkSource::start(mo, *impl->fleet, &err);
+    if (!impl->mavlink) {
+      if (error) *error = "--mavlink-udp " + o.mavlink_udp + ": " + err + " (give another HOST:PORT, or off)";
+      return nullptr;
+    }
+  }
+  if (o.json_udp != "off") {
+    JsonSourceOptions jo;
+    jo.bind = o.json_udp;
+    impl->json = JsonSource::start(jo, *impl->fleet, &err);
+    if (!impl->json) {
+      if (error) *error = "--json-udp " + o.json_udp + ": " + err + " (give another HOST:PORT, or off)";
+      return nullptr;
+    }
+  }
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
     if (error) *error = err;
@@ -165,7 +186,9 @@ void Station::stop() {
   if (!impl_ || impl_->stopped) return;
   impl_->stopped = true;
   impl_->http->shutdown();   // stop accepting, WebSockets closed with 1001
-  impl_->runs->stop();       // the active run ends as aborted, its samples flushed
+  impl_->runs->stop();       // the active run ends as aborted (its vehicles told to stop), samples flushed
+  if (impl_->mavlink) impl_->mavlink->stop();  // after the run's stop commands went out
+  if (impl_->json) impl_->json->stop();
   impl_->writer->stop();     // drain and close the writer's connection
   impl_->http.reset();
   impl_->api.reset();
@@ -177,6 +200,8 @@ void Station::stop() {
 unsigned short Station::port() const { return impl_->http ? impl_->http->port() : 0; }
 const std::string& Station::token() const { return impl_->token; }
 const std::string& Station::token_file() const { return impl_->token_file; }
+unsigned short Station::mavlink_port() const { return impl_->mavlink ? impl_->mavlink->port() : 0; }
+unsigned short Station::json_port() const { return impl_->json ? impl_->json->port() : 0; }
 std::string Station::base_url() const { return "http://" + impl_->host + ":" + std::to_string(port()); }
 
 int run_serve(const ServeOptions& options) {
@@ -197,6 +222,9 @@ int run_serve(const ServeOptions& options) {
   }
   if (!station->token_file().empty()) spdlog::info("API token stored in {} (mode 0600)", station->token_file());
   spdlog::info("database {}, speed {}", options.db, options.speed == 0.0 ? std::string("max") : std::to_string(options.speed));
+  spdlog::info("MAVLink UDP {}, JSON UDP {}",
+               station->mavlink_port() ? options.mavlink_udp + " (port " + std::to_string(station->mavlink_port()) + ")" : "off",
+               station->json_port() ? options.json_udp + " (port " + std::to_string(station->json_port()) + ")" : "off");
   std::cout << "listening on " << station->base_url() << std::endl;
   int sig = 0;
   sigwait(&set, &sig);

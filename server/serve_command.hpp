@@ -16,6 +16,11 @@ struct ServeOptions {
   std::string token;                       ///< "" = $AGV_STATION_TOKEN, else the token file
   double speed = 1.0;                      ///< real time × speed; 0 = as fast as possible
   std::vector<std::string> allow_origins;
+  /// UDP vehicle sources (docs/mavlink.md, docs/udp-protocol.md): HOST:PORT to bind, port 0 = any
+  /// free port, "off" = none. The struct defaults to off (in-process tests); the serve flags
+  /// default to the ground-station conventions 127.0.0.1:14550 and 127.0.0.1:14560.
+  std::string mavlink_udp = "off";
+  std::string json_udp = "off";
 };
 
 /// "max" → 0, a number >= 0 → itself; nullopt-like -1 for anything else.
@@ -34,6 +39,8 @@ class Station {
   const std::string& token() const;
   const std::string& token_file() const;  ///< "" when the token came from the option/env
   std::string base_url() const;           ///< "http://HOST:PORT"
+  unsigned short mavlink_port() const;    ///< bound UDP port of the MAVLink source, 0 = off
+  unsigned short json_port() const;       ///< bound UDP port of the JSON source, 0 = off
 
   struct Impl;
 

@@ -53,3 +53,21 @@ add_test(NAME interop.mavlink
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
   ENVIRONMENT "AGV_MAVLINK_TOOL=$<TARGET_FILE:mavlink_interop_tool>")
+
+# End to end over loopback UDP (issue 5): `agv-station serve` + `agv-station vehicle` emulators as
+# separate processes, driven by node --test (tests/e2e). One CTest test per case so they run in
+# parallel; label e2e (Release only: they run in real time, ~1 min each).
+foreach(_case mavlink json mixed)
+  add_test(NAME e2e.control.${_case}
+    COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/e2e/control.test.mjs
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.control.${_case} PROPERTIES LABELS e2e TIMEOUT 180
+    ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;E2E_CASE=${_case}")
+endforeach()
+foreach(_case relay watchdog)
+  add_test(NAME e2e.${_case}
+    COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/e2e/safety.test.mjs
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.${_case} PROPERTIES LABELS e2e TIMEOUT 90
+    ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;E2E_CASE=${_case}")
+endforeach()

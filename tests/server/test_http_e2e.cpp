@@ -360,7 +360,8 @@ struct Child {
       const std::string db = (dir / "child.db").string();
       const std::string web = dir.string();
       execl(AGV_BINARY, AGV_BINARY, "serve", "--http", "127.0.0.1:0", "--db", db.c_str(), "--web", web.c_str(),
-            "--token", kTok, "--speed", speed.c_str(), static_cast<char*>(nullptr));
+            "--token", kTok, "--speed", speed.c_str(), "--mavlink-udp", "127.0.0.1:0", "--json-udp", "127.0.0.1:0",
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     close(fds[1]);

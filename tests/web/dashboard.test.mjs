@@ -23,7 +23,8 @@ fs.mkdirSync(ART, { recursive: true });
 
 const servers = new Set();
 function startServer({ port = 0, db = path.join(TMP, 'runs.db'), scenario, speed = 4 } = {}) {
-  const args = ['serve', '--http', `127.0.0.1:${port}`, '--db', db, '--token', TOKEN, '--speed', String(speed), '--web', path.join(ROOT, 'web')];
+  const args = ['serve', '--http', `127.0.0.1:${port}`, '--db', db, '--token', TOKEN, '--speed', String(speed), '--web', path.join(ROOT, 'web'),
+    '--mavlink-udp', '127.0.0.1:0', '--json-udp', '127.0.0.1:0'];
   if (scenario) args.push('--scenario', path.join(ROOT, 'sim/scenarios', scenario));
   const proc = spawn(BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
   servers.add(proc);

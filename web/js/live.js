@@ -147,6 +147,7 @@ export class LiveView {
     badge.className = `chip chip-${this.runId ? d.run_status : 'idle'}`;
     $('sim-time').textContent = `t = ${fmt(d.sim_time_s, 1)} s`;
     $('cancel-btn').hidden = !(this.runId && (d.run_status === 'running' || d.run_status === 'queued'));
+    this.renderAlarm(d);
     if (!this.selected && d.vehicles.length) this.select(d.vehicles[0].id);
     this.updateScene();
     const now = performance.now();
@@ -248,7 +249,7 @@ export class LiveView {
       tr.classList.toggle('lost', state !== 'ok');
       c[0].textContent = id;
       if (c[1].dataset.role !== v.role) { c[1].dataset.role = v.role; c[1].replaceChildren(el('span', { class: `role role-${v.role}`, text: v.role })); }
-      c[2].textContent = { sim: 'sim', mavlink: 'MAVLink', json_udp: 'JSON UDP' }[v.source] || v.source;
+      c[2].textContent = { sim: 'sim', mavlink: 'MAVLink', json: 'JSON UDP' }[v.source] || v.source;
       c[3].textContent = state === 'ok' ? 'ok' : `${state} · ${v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : '?'}`;
       c[3].className = `link-${state}`;
       c[4].textContent = fmt(v.velocity.v_mps, 2);
@@ -303,6 +304,7 @@ export class LiveView {
     $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
     $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch(this.dispatchBody()); });
     $('cancel-btn').addEventListener('click', () => this.cancel());
+    $('resume-btn').addEventListener('click', () => this.resume());
     $('save-btn').addEventListener('click', () => this.save());
     $('saved-missions').addEventListener('change', (e) => this.loadSavedMission(e.target.value));
   }
@@ -471,6 +473,31 @@ export class LiveView {
       ok.replaceChildren('Dispatched ', el('a', { href: `#/run/${run.id}`, text: run.id, class: 'mono' }), ` (${run.status}).`);
       ok.hidden = false;
     } catch (e) { this.showErrors(e); } finally { $('dispatch-btn').disabled = false; }
+  }
+
+  // The watchdog made visible: stale / lost external vehicles and a paused run, with Resume.
+  renderAlarm(d) {
+    const bad = d.vehicles.filter((v) => v.link && (v.link.state === 'stale' || v.link.state === 'lost'));
+    const active = this.runId && d.run_status === 'running';
+    const parts = bad.map((v) => `${v.id} link ${v.link.state}` +
+      (v.last_seen_ms ? ` (last seen ${new Date(v.last_seen_ms).toLocaleTimeString()})` : ''));
+    if (active && d.paused) parts.unshift('Run paused: every vehicle told to stop');
+    if (active && d.paused && this.resumeError && Date.now() < this.resumeError.until) parts.push(`resume refused: ${this.resumeError.text}`);
+    $('alarm').hidden = parts.length === 0;
+    $('alarm').className = `alarm${(active && d.paused) || bad.some((v) => v.link.state === 'lost') ? ' alarm-bad' : ''}`;
+    $('alarm-text').textContent = parts.join(' · ');
+    $('resume-btn').hidden = !(active && d.paused);
+  }
+
+  async resume() {
+    if (!this.runId) return;
+    try {
+      await this.authed(() => post(`/runs/${encodeURIComponent(this.runId)}/resumption`));
+      this.resumeError = null;
+    } catch (e) {
+      // Refused (409: a vehicle is still lost): said in the alarm itself for a few seconds.
+      this.resumeError = { text: e instanceof ApiError ? e.message : String(e.message || e), until: Date.now() + 6000 };
+    }
   }
 
   async cancel() {
