@@ -917,19 +917,25 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
       }
     }
     const bool step_due = any_fresh || now >= t_last + period;
-    if (step_due) {
-      const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
-      sim.step(dt);
-      t_last = now;
-    }
-    if (!relay) {
+    // Commands go out as soon as they are decided, before the step's lidar scans, grid update and
+    // OctoMap sync (Simulator::step's callback): those are not on the pose-in → command-out path.
+    auto send_commands = [&](const Simulator& s) {
+      if (relay) return;
       for (std::size_t i : ext) {
         if ((fresh[i] && step_due) || now - last_cmd[i] >= command_period) {
-          const Twist& c = sim.vehicles()[i].command;
+          const Twist& c = s.vehicles()[i].command;
           fleet.command(vid(i), {c.v_mps, c.omega_radps, 0.5});
           last_cmd[i] = now;
         }
       }
+    };
+    if (step_due) {
+      const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
+      if (dt > 0.0) sim.step(dt, send_commands);
+      else send_commands(sim);
+      t_last = now;
+    } else {
+      send_commands(sim);  // the >= 10 Hz keep-alive between poses
     }
     if (step_due) {
       record();

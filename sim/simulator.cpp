@@ -224,9 +224,11 @@ bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist&
 
 void Simulator::step() { advance(scenario_.params.sim.control_period_s, true); }
 
-void Simulator::step(double dt_s) {
+void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& decided) {
   if (!(dt_s > 0.0)) return;
+  decided_ = &decided;
   advance(dt_s, false);
+  decided_ = nullptr;
 }
 
 void Simulator::advance(double dt, bool fixed) {
@@ -338,6 +340,8 @@ void Simulator::advance(double dt, bool fixed) {
       next_sync_s_ = std::max(next_sync_s_ + prm.grid.octomap_sync_period_s, time_s_ + kSlack);
     }
   }
+
+  if (decided_ && *decided_) (*decided_)(*this);
 
   // 4. Sense the new state (lidar at its own rate), then metrics and events.
   sense(lidar_due);

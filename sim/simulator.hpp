@@ -3,6 +3,7 @@
 // snapshot, then all integrate (RVO2/Box2D style). A run is a pure function of the scenario
 // (world, vehicles, mission, parameters, seed); the state hash proves it bit for bit.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <random>
@@ -82,7 +83,10 @@ class Simulator {
   /// Advances dt_s of real time (runs with external vehicles, woken by their poses): the lidar
   /// scans and the grid syncs when their periods have elapsed in time, not in steps. Not
   /// reproducible bit for bit (dt follows the poses' arrival); dt_s <= 0 does nothing.
-  void step(double dt_s);
+  /// `decided`, when given, is called once the commands of this step are known (vehicles()[i]
+  /// .command) and before the lidar scans, grid update and OctoMap sync: a ground station sends
+  /// its commands there, so sensing is not on the pose-in → command-out path.
+  void step(double dt_s, const std::function<void(const Simulator&)>& decided = {});
   /// External vehicles (source != sim) are not integrated: their pose is what was measured, set
   /// here before a step (velocity: the measured body twist, used as their velocity in relay mode).
   /// Their simulated lidar is taken against the scenario's world at this pose. False (and no
@@ -146,6 +150,7 @@ class Simulator {
   std::uint64_t lidar_every_ = 1;
   std::uint64_t sync_every_ = 1;
   double next_lidar_s_ = 0.0;                 ///< step(dt): time of the next scan
+  const std::function<void(const Simulator&)>* decided_ = nullptr;  ///< step(dt)'s callback, during it
   double next_sync_s_ = 0.0;                  ///< step(dt): time of the next octomap sync
   std::vector<Twist> measured_velocity_;     ///< external vehicles: last measured body twist
   double formation_sq_sum_ = 0.0;
