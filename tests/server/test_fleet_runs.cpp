@@ -406,9 +406,9 @@ TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
   // settle, so the run ends 1 s after the goal (settle timeout) and counts as succeeded.
   EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
   auto a1 = fake.get("agv1"), a2 = fake.get("agv2"), a3 = fake.get("agv3");
-  EXPECT_EQ(a1.missions, 1);
-  EXPECT_EQ(a2.missions, 0);
-  EXPECT_EQ(a3.missions, 0);
+  EXPECT_EQ(a1.missions, 1);  // the route
+  EXPECT_EQ(a2.missions, 1);  // external followers: their slot and neighbours
+  EXPECT_EQ(a3.missions, 1);
   // Edges agv1->agv2 and agv2->agv3 only: 50 Hz for ~3 s each.
   EXPECT_GT(a2.forwarded_from["agv1"], 50);
   EXPECT_GT(a3.forwarded_from["agv2"], 50);

@@ -469,7 +469,9 @@ TEST_F(SourceFixture, MissionOverMavlinkIsRefusedClearly) {
   FakeVehicle v(source->port(), 1);
   v.heartbeat();
   ASSERT_TRUE(eventually([&] { return !fleet.vehicles().front().detail.empty(); }));
-  fleet.send_mission("agv1", MissionSpec{});
+  MissionSpec m;
+  m.leader = "agv1";
+  fleet.send_mission("agv1", m);
   EXPECT_NE(fleet.vehicles().front().detail.find("relay leader must be a JSON vehicle"), std::string::npos);
 }
 

@@ -172,7 +172,8 @@ test('a mission dispatched by clicking waypoints on the canvas runs to completio
   await shot('03-running');
   // The selected vehicle's (agv1's) lidar beams: returns end in dots of the beam colour
   // (#f0883e), drawn once o1 (x = 8 m) or the followers are within the 4 m range.
-  await page.waitForFunction(() => window.__agv.live.map.beamsDrawn > 5, null, { timeout: 20000 });
+  // More than the followers alone can give (their bodies cover the dots of returns on them).
+  await page.waitForFunction(() => window.__agv.live.map.beamsDrawn > 20, null, { timeout: 30000 });
   const beams = await page.evaluate(() => {
     const map = window.__agv.live.map, d = map.canvas.getContext('2d').getImageData(0, 0, map.canvas.width, map.canvas.height).data;
     let n = 0;
@@ -361,7 +362,9 @@ test('a custom formation: slots dragged on the map become the mission\'s offsets
   // The server accepts it as a mission definition (validated against the scenario).
   const saved = await rest(server, 'POST', '/missions', { ...after.mission, name: 'custom' });
   assert.equal(saved.status, 201, JSON.stringify(saved.body));
-  assert.deepEqual(saved.body.definition.formation.offsets, after.offsets);
+  // (x + 0 turns a -0 from the drag's rounding into 0: JSON has no negative zero.)
+  const plain = (a) => a.map((p) => p.map((x) => x + 0));
+  assert.deepEqual(plain(saved.body.definition.formation.offsets), plain(after.offsets));
   await page.selectOption('#f-shape', 'triangle');
 });
 
