@@ -1,7 +1,9 @@
 #include "control/formation.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <deque>
+#include <limits>
 #include <stdexcept>
 
 namespace agv {
@@ -38,6 +40,95 @@ std::optional<FormationShape> parse_formation_shape(const std::string& s) {
                            FormationShape::custom})
     if (s == to_string(f)) return f;
   return std::nullopt;
+}
+
+const char* to_string(SlotAssignment a) {
+  return a == SlotAssignment::optimal ? "optimal" : "fixed";
+}
+
+std::optional<SlotAssignment> parse_slot_assignment(const std::string& s) {
+  if (s == "fixed") return SlotAssignment::fixed;
+  if (s == "optimal") return SlotAssignment::optimal;
+  return std::nullopt;
+}
+
+// Hungarian method, shortest augmenting paths with row/column potentials u, v (Kuhn–Munkres in
+// the O(n³) form of Jonker–Volgenant's Dijkstra-like scan). Rows are added one at a time; for
+// each, columns are scanned by reduced cost c(i,j) − u_i − v_j until a free column is reached,
+// then the path is flipped. 1-based internally, column 0 is the virtual start.
+std::vector<std::size_t> min_cost_assignment(const std::vector<std::vector<double>>& cost) {
+  const std::size_t n = cost.size();
+  for (const auto& row : cost) {
+    if (row.size() != n) throw std::invalid_argument("min_cost_assignment: cost matrix is not square");
+    for (double c : row)
+      if (!std::isfinite(c)) throw std::invalid_argument("min_cost_assignment: non-finite cost");
+  }
+  if (n == 0) return {};
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<double> u(n + 1, 0.0), v(n + 1, 0.0);
+  std::vector<std::size_t> p(n + 1, 0), way(n + 1, 0);  // p[j]: row matched to column j
+  std::vector<double> minv(n + 1);
+  std::vector<char> used(n + 1);
+  for (std::size_t i = 1; i <= n; ++i) {
+    p[0] = i;
+    std::size_t j0 = 0;
+    std::fill(minv.begin(), minv.end(), kInf);
+    std::fill(used.begin(), used.end(), 0);
+    do {
+      used[j0] = 1;
+      const std::size_t i0 = p[j0];
+      double delta = kInf;
+      std::size_t j1 = 0;
+      for (std::size_t j = 1; j <= n; ++j) {
+        if (used[j]) continue;
+        const double cur = cost[i0 - 1][j - 1] - u[i0] - v[j];
+        if (cur < minv[j]) {
+          minv[j] = cur;
+          way[j] = j0;
+        }
+        if (minv[j] < delta) {
+          delta = minv[j];
+          j1 = j;
+        }
+      }
+      for (std::size_t j = 0; j <= n; ++j) {
+        if (used[j]) {
+          u[p[j]] += delta;
+          v[j] -= delta;
+        } else {
+          minv[j] -= delta;
+        }
+      }
+      j0 = j1;
+    } while (p[j0] != 0);
+    do {  // flip the augmenting path back to the start
+      const std::size_t j1 = way[j0];
+      p[j0] = p[j1];
+      j0 = j1;
+    } while (j0 != 0);
+  }
+  std::vector<std::size_t> result(n, 0);
+  for (std::size_t j = 1; j <= n; ++j) result[p[j] - 1] = j - 1;
+  return result;
+}
+
+std::vector<Vec2> optimal_slot_assignment(const std::vector<Vec2>& slots, const Pose2& leader,
+                                          const std::vector<Vec2>& follower_positions) {
+  if (slots.size() != follower_positions.size())
+    throw std::invalid_argument("optimal_slot_assignment: one position per slot needed");
+  if (slots.empty()) return slots;
+  std::vector<std::vector<double>> cost(slots.size(), std::vector<double>(slots.size()));
+  for (std::size_t m = 0; m < slots.size(); ++m) {
+    const Vec2 goal = slot_position(leader, slots[m]);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      const Vec2 d = follower_positions[k] - goal;
+      cost[k][m] = d.x * d.x + d.y * d.y;
+    }
+  }
+  const std::vector<std::size_t> col = min_cost_assignment(cost);
+  std::vector<Vec2> out(slots.size());
+  for (std::size_t k = 0; k < slots.size(); ++k) out[k] = slots[col[k]];
+  return out;
 }
 
 // Every shape places its slots on a lattice (or two rays) whose points are >= d apart, leader

@@ -29,6 +29,27 @@ std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, d
 std::vector<Vec2> vehicle_slots(const std::vector<Vec2>& follower_slots, std::size_t n,
                                 std::size_t leader);
 
+/// How followers are matched to slots. `fixed`: follower k takes slot k (the paper's roles, the
+/// default). `optimal`: the matching that minimises the sum of squared distances between the
+/// followers' start positions and their slots (CAPT, Turpin, Michael & Kumar 2014: with
+/// squared-distance costs the straight paths to the assigned slots never cross).
+enum class SlotAssignment { fixed, optimal };
+
+const char* to_string(SlotAssignment a);  ///< "fixed" | "optimal"
+std::optional<SlotAssignment> parse_slot_assignment(const std::string& s);
+
+/// Minimum-cost perfect matching on a square cost matrix (Hungarian method with potentials,
+/// O(n³)): result[row] = column. Deterministic: ties go to the lowest column index reached first.
+/// Throws std::invalid_argument when the matrix is not square or has a non-finite entry. An empty
+/// matrix gives an empty result.
+std::vector<std::size_t> min_cost_assignment(const std::vector<std::vector<double>>& cost);
+
+/// Follower slots reordered so that follower k's slot is the one `optimal` assignment gives it:
+/// cost(k, m) = |follower_positions[k] − (leader + R(θ_L)·slots[m])|². Returns `slots` unchanged
+/// when it is empty. Throws std::invalid_argument unless both have the same size.
+std::vector<Vec2> optimal_slot_assignment(const std::vector<Vec2>& slots, const Pose2& leader,
+                                          const std::vector<Vec2>& follower_positions);
+
 /// Communication graph over N vehicles (index 0..N-1, one of them the leader).
 class FormationGraph {
  public:

@@ -842,7 +842,13 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     fleet.set_relay_edges(std::move(edges));
     // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
     // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
-    for (const std::string& v : nodes) fleet.send_mission(v, m);
+    // Slots resolved here (shape's slots matched by formation.assignment from the measured
+    // poses) and sent as explicit offsets: a vehicle never redoes the matching on its own.
+    MissionSpec sent = m;
+    sent.formation.offsets = mission_follower_slots(sc);
+    sent.formation.shape = FormationShape::custom;
+    sent.formation.assignment = SlotAssignment::fixed;
+    for (const std::string& v : nodes) fleet.send_mission(v, sent);
     emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
   }
 

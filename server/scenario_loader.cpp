@@ -240,6 +240,8 @@ constexpr EnumName<FormationShape> kShapeNames[] = {
     {FormationShape::triangle, "triangle"}, {FormationShape::line_abreast, "line_abreast"},
     {FormationShape::column, "column"},     {FormationShape::wedge, "wedge"},
     {FormationShape::diamond, "diamond"},   {FormationShape::custom, "custom"}};
+constexpr EnumName<SlotAssignment> kAssignmentNames[] = {{SlotAssignment::fixed, "fixed"},
+                                                         {SlotAssignment::optimal, "optimal"}};
 constexpr EnumName<VfhVariant> kVariantNames[] = {
     {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
 constexpr EnumName<SwitchingLaw> kLawNames[] = {{SwitchingLaw::sign, "sign"},
@@ -1015,10 +1017,12 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
 }
 
 void parse_formation(const json& j, const std::string& path, Problems& p, FormationSpec& f) {
-  if (!read_object(j, path, p, {"shape", "spacing_m", "offsets"})) return;
+  if (!read_object(j, path, p, {"shape", "spacing_m", "offsets", "assignment"})) return;
   if (const json* m = member(j, "shape")) read_enum(*m, path + "/shape", p, "formation shape", kShapeNames, f.shape);
   if (const json* m = member(j, "spacing_m")) read_number(*m, path + "/spacing_m", p, f.spacing_m);
   if (const json* m = member(j, "offsets")) read_points(*m, path + "/offsets", p, f.offsets);
+  if (const json* m = member(j, "assignment"))
+    read_enum(*m, path + "/assignment", p, "slot assignment", kAssignmentNames, f.assignment);
 }
 
 void parse_topology(const json& j, const std::string& path, Problems& p, MissionSpec& m) {
@@ -1355,7 +1359,8 @@ json mission_to_json(const MissionSpec& m) {
           {"formation",
            {{"shape", enum_name(kShapeNames, m.formation.shape)},
             {"spacing_m", m.formation.spacing_m},
-            {"offsets", points(m.formation.offsets)}}},
+            {"offsets", points(m.formation.offsets)},
+            {"assignment", enum_name(kAssignmentNames, m.formation.assignment)}}},
           {"topology", {{"adjacency", adjacency}}},
           {"waypoints", points(m.waypoints)},
           {"speed_mps", m.speed_mps},

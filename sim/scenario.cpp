@@ -1,6 +1,7 @@
 #include "sim/scenario.hpp"
 
 #include <cmath>
+#include <stdexcept>
 
 namespace agv {
 
@@ -9,6 +10,26 @@ void positive(std::vector<std::string>& e, double v, const char* name) {
   if (!std::isfinite(v) || v <= 0.0) e.push_back(std::string(name) + " must be a finite number > 0");
 }
 }  // namespace
+
+std::vector<Vec2> mission_follower_slots(const Scenario& sc) {
+  const MissionSpec& m = sc.mission;
+  std::vector<Vec2> slots = m.formation.shape == FormationShape::custom
+                                ? m.formation.offsets
+                                : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
+  if (slots.size() != m.followers.size())
+    throw std::invalid_argument("formation offsets must give one slot per follower");
+  if (m.formation.assignment == SlotAssignment::fixed || slots.empty()) return slots;
+  auto pose_of = [&](const std::string& id) -> const Pose2& {
+    for (const VehicleSpec& v : sc.vehicles)
+      if (v.id == id) return v.initial_pose;
+    throw std::invalid_argument("mission names unknown vehicle " + id);
+  };
+  const Pose2& leader = pose_of(m.leader);
+  std::vector<Vec2> positions;
+  positions.reserve(m.followers.size());
+  for (const std::string& f : m.followers) positions.push_back(pose_of(f).position());
+  return optimal_slot_assignment(slots, leader, positions);
+}
 
 std::vector<std::string> LidarParams::validate() const {
   std::vector<std::string> e;

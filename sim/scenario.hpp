@@ -71,6 +71,8 @@ struct FormationSpec {
   FormationShape shape = FormationShape::triangle;
   double spacing_m = 1.5;           ///< > r_out so that neighbours feel no repulsion (our choice)
   std::vector<Vec2> offsets;        ///< custom: one per follower, leader body frame
+  /// fixed: followers[k] takes slot k (the paper); optimal: min Σ squared start-to-slot distance
+  SlotAssignment assignment = SlotAssignment::fixed;
 };
 
 struct MissionSpec {
@@ -94,6 +96,13 @@ struct Scenario {
   Parameters params{};
   std::uint64_t seed = 1;
 };
+
+/// The mission's follower slots in `followers` order (leader body frame): the shape's slots, or
+/// the custom offsets, matched to the followers by formation.assignment from the vehicles'
+/// initial poses (for external vehicles: the measured poses once the run engaged them). Throws
+/// std::invalid_argument when the mission names an unknown vehicle or the slots do not give one
+/// per follower.
+std::vector<Vec2> mission_follower_slots(const Scenario& sc);
 
 const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json"
 const char* to_string(Autopilot a);      ///< "ardupilot" | "px4"

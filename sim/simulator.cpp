@@ -121,12 +121,7 @@ Simulator::Simulator(Scenario scenario)
     graph_ = FormationGraph::create(m.adjacency, 0, &err);
     if (!graph_) throw std::invalid_argument("topology: " + err);
   }
-  std::vector<Vec2> follower_slots =
-      m.formation.shape == FormationShape::custom
-          ? m.formation.offsets
-          : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
-  if (follower_slots.size() != m.followers.size())
-    throw std::invalid_argument("formation offsets must give one slot per follower");
+  const std::vector<Vec2> follower_slots = mission_follower_slots(scenario_);
   slots_.push_back({0.0, 0.0});
   slots_.insert(slots_.end(), follower_slots.begin(), follower_slots.end());
 

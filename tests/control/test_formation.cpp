@@ -2,8 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
 #include <stdexcept>
+#include <vector>
 
 namespace agv {
 namespace {
@@ -266,6 +271,122 @@ TEST(VehicleSlots, InsertsTheLeaderAtItsIndex) {
   EXPECT_EQ(s[1], (Vec2{0, 0}));
   EXPECT_EQ(s[2], (Vec2{-1, -1}));
   EXPECT_THROW(vehicle_slots({{-1, 1}}, 3, 0), std::invalid_argument);
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// Slot assignment
+
+double assignment_cost(const std::vector<std::vector<double>>& c, const std::vector<std::size_t>& col) {
+  double sum = 0.0;
+  for (std::size_t r = 0; r < col.size(); ++r) sum += c[r][col[r]];
+  return sum;
+}
+
+TEST(SlotAssignment, NamesRoundTrip) {
+  EXPECT_EQ(parse_slot_assignment("fixed"), SlotAssignment::fixed);
+  EXPECT_EQ(parse_slot_assignment("optimal"), SlotAssignment::optimal);
+  EXPECT_EQ(std::string(to_string(SlotAssignment::optimal)), "optimal");
+  EXPECT_FALSE(parse_slot_assignment("Optimal").has_value());
+}
+
+TEST(MinCostAssignment, WorkedExample) {
+  // Rows 0..2, columns 0..2. The diagonal costs 4+5+9 = 18; the optimum is 0→1 (1), 1→0 (2),
+  // 2→2 (2): 5. Every other permutation costs more (e.g. 0→2,1→1,2→0 = 3+5+3 = 11).
+  const std::vector<std::vector<double>> c = {{4, 1, 3}, {2, 5, 6}, {3, 2, 2}};
+  const auto col = min_cost_assignment(c);
+  EXPECT_EQ(col, (std::vector<std::size_t>{1, 0, 2}));
+  EXPECT_DOUBLE_EQ(assignment_cost(c, col), 5.0);
+}
+
+TEST(MinCostAssignment, MatchesBruteForceOnRandomMatrices) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-5.0, 20.0);
+  for (int trial = 0; trial < 300; ++trial) {
+    const std::size_t n = 1 + static_cast<std::size_t>(trial % 7);  // 1..7: 7! = 5040 permutations
+    std::vector<std::vector<double>> c(n, std::vector<double>(n));
+    for (auto& row : c)
+      for (double& x : row) x = trial % 3 == 0 ? std::round(u(rng)) : u(rng);  // integers: many ties
+    const auto col = min_cost_assignment(c);
+    std::vector<std::size_t> sorted = col;
+    std::sort(sorted.begin(), sorted.end());
+    std::vector<std::size_t> perm(n);
+    std::iota(perm.begin(), perm.end(), 0);
+    ASSERT_EQ(sorted, perm) << "not a permutation, trial " << trial;
+    double best = std::numeric_limits<double>::infinity();
+    do best = std::min(best, assignment_cost(c, perm));
+    while (std::next_permutation(perm.begin(), perm.end()));
+    EXPECT_NEAR(assignment_cost(c, col), best, 1e-9) << "trial " << trial << ", n " << n;
+  }
+}
+
+TEST(MinCostAssignment, RejectsBadMatrices) {
+  EXPECT_TRUE(min_cost_assignment({}).empty());
+  EXPECT_THROW(min_cost_assignment({{1, 2}, {3}}), std::invalid_argument);
+  EXPECT_THROW(min_cost_assignment({{1, 2}}), std::invalid_argument);
+  EXPECT_THROW(min_cost_assignment({{1, std::nan("")}, {0, 1}}), std::invalid_argument);
+  EXPECT_THROW(min_cost_assignment({{std::numeric_limits<double>::infinity()}}), std::invalid_argument);
+}
+
+TEST(OptimalSlotAssignment, SwapsCrossedFollowers) {
+  // Leader at the origin facing +x; triangle slots: follower 0 left (+y), follower 1 right (-y).
+  // Follower 0 starts on the right and follower 1 on the left: fixed order would cross their
+  // paths, optimal gives each the slot on its own side.
+  const auto slots = formation_slots(FormationShape::triangle, 2, 1.0);
+  const Pose2 leader{0.0, 0.0, 0.0};
+  const std::vector<Vec2> start = {{-1.0, -0.6}, {-1.0, 0.6}};
+  const auto got = optimal_slot_assignment(slots, leader, start);
+  ASSERT_EQ(got.size(), 2u);
+  expect_vec(got[0], slots[1]);
+  expect_vec(got[1], slots[0]);
+  // Already on their own sides: unchanged.
+  const auto same = optimal_slot_assignment(slots, leader, {{-1.0, 0.6}, {-1.0, -0.6}});
+  expect_vec(same[0], slots[0]);
+  expect_vec(same[1], slots[1]);
+  EXPECT_THROW(optimal_slot_assignment(slots, leader, {{0, 0}}), std::invalid_argument);
+  EXPECT_TRUE(optimal_slot_assignment({}, leader, {}).empty());
+}
+
+TEST(OptimalSlotAssignment, UsesTheLeadersPose) {
+  // Leader rotated by 180°: the body-frame left slot (+y) is at world -y.
+  const auto slots = formation_slots(FormationShape::triangle, 2, 1.0);
+  const Pose2 leader{0.0, 0.0, kPi};
+  const auto got = optimal_slot_assignment(slots, leader, {{1.0, -0.6}, {1.0, 0.6}});
+  expect_vec(got[0], slots[0]);
+  expect_vec(got[1], slots[1]);
+}
+
+TEST(OptimalSlotAssignment, SynchronisedStraightPathsKeepTheirSeparation) {
+  // CAPT's property. Optimality against swapping the goals of i and j gives
+  //   |s_i − g_i|² + |s_j − g_j|² ≤ |s_i − g_j|² + |s_j − g_i|²  ⇔  (s_i − s_j)·(g_i − g_j) ≥ 0,
+  // so on synchronised straight paths x(t) = (1−t)·s + t·g the pair's distance satisfies
+  //   |Δ(t)|² = (1−t)²|Δs|² + t²|Δg|² + 2t(1−t)·Δs·Δg ≥ min(|Δs|, |Δg|)² / 2.
+  // 40 random scatters of 30 followers onto a 30-slot triangle (spacing 1.5 m).
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-15.0, 5.0);
+  const auto slots = formation_slots(FormationShape::triangle, 30, 1.5);
+  const Pose2 leader{2.0, 1.0, 0.3};
+  int fixed_violations = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<Vec2> start(30);
+    for (Vec2& p : start) p = {u(rng), u(rng)};
+    const auto got = optimal_slot_assignment(slots, leader, start);
+    for (std::size_t i = 0; i < start.size(); ++i)
+      for (std::size_t j = i + 1; j < start.size(); ++j) {
+        const Vec2 ds = start[i] - start[j];
+        const Vec2 dg = slot_position(leader, got[i]) - slot_position(leader, got[j]);
+        EXPECT_GE(dot(ds, dg), -1e-9) << "trial " << trial << ", pair " << i << ", " << j;
+        const double bound = std::min(std::hypot(ds.x, ds.y), std::hypot(dg.x, dg.y)) / std::sqrt(2.0);
+        for (int k = 0; k <= 20; ++k) {
+          const double t = k / 20.0;
+          const Vec2 d = (1.0 - t) * ds + t * dg;
+          EXPECT_GE(std::hypot(d.x, d.y), bound - 1e-9) << "trial " << trial << " t " << t;
+        }
+        const Vec2 dg_fixed = slot_position(leader, slots[i]) - slot_position(leader, slots[j]);
+        if (dot(ds, dg_fixed) < 0.0) ++fixed_violations;
+      }
+  }
+  EXPECT_GT(fixed_violations, 1000) << "the fixed order should often violate it (the test would be vacuous)";
 }
 
 }  // namespace

@@ -493,6 +493,18 @@ TEST(ScenarioErrors, CustomFormationOffsetsCount) {
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets", "only used with shape 'custom'");
 }
 
+TEST(ScenarioErrors, SlotAssignment) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", "best"), "/mission/formation/assignment",
+                      "unknown slot assignment 'best' (expected one of: fixed, optimal)");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1), "/mission/formation/assignment", "string");
+  const ScenarioLoad l = paper_with("/mission/formation/assignment", "optimal");
+  ASSERT_TRUE(l.scenario) << (l.problems.empty() ? "" : l.problems[0].message);
+  EXPECT_EQ(l.scenario->mission.formation.assignment, SlotAssignment::optimal);
+  EXPECT_EQ(scenario_to_json(*l.scenario)["mission"]["formation"]["assignment"], "optimal");
+  EXPECT_EQ(scenario_to_json(*load_scenario_file(scenario_path("paper")).scenario)["mission"]["formation"]["assignment"],
+            "fixed");
+}
+
 TEST(ScenarioErrors, UnknownEnumStrings) {
   EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/shape", "hexagon"), "/mission/formation/shape",
                       "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "

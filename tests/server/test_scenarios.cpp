@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <string>
 
 #include "server/scenario_loader.hpp"
@@ -30,9 +31,7 @@ struct Trace {
 Trace run(Scenario sc) {
   Trace t;
   Simulator sim(std::move(sc));
-  const auto& slots = formation_slots(sim.scenario().mission.formation.shape,
-                                      sim.scenario().mission.followers.size(),
-                                      sim.scenario().mission.formation.spacing_m);
+  const std::vector<Vec2> slots = mission_follower_slots(sim.scenario());  // as assigned
   t.formation_distance = slots.empty() ? 0.0 : norm(slots[0]);
   while (!sim.finished()) {
     sim.step();
@@ -105,6 +104,56 @@ TEST(TenVehicleScenario, GoalReachedInFormation) {
   const Trace t = run(load("ten_vehicles"));
   EXPECT_TRUE(t.metrics.goal_reached);
   EXPECT_EQ(t.metrics.collisions, 0);
+  EXPECT_LT(t.metrics.final_formation_error_m, 0.1);
+}
+
+/// Smallest distance between two followers moving on synchronised straight paths from their start
+/// positions to their slots (placed at the leader's start pose), sampled at 1 % steps.
+double synchronised_clearance(const Scenario& sc, const std::vector<Vec2>& slots) {
+  std::map<std::string, Pose2> start;
+  for (const VehicleSpec& v : sc.vehicles) start[v.id] = v.initial_pose;
+  const Pose2 leader = start.at(sc.mission.leader);
+  double best = 1e9;
+  for (std::size_t i = 0; i < slots.size(); ++i)
+    for (std::size_t j = i + 1; j < slots.size(); ++j) {
+      const Vec2 ds = start.at(sc.mission.followers[i]).position() - start.at(sc.mission.followers[j]).position();
+      const Vec2 dg = slot_position(leader, slots[i]) - slot_position(leader, slots[j]);
+      for (int k = 0; k <= 100; ++k) {
+        const double t = k / 100.0;
+        const Vec2 d = (1.0 - t) * ds + t * dg;
+        best = std::min(best, std::hypot(d.x, d.y));
+      }
+    }
+  return best;
+}
+
+TEST(HundredVehicleScenario, OptimalAssignmentKeepsTheFormUpPathsApart) {
+  Scenario sc = load("hundred_vehicles");
+  ASSERT_EQ(sc.mission.formation.assignment, SlotAssignment::optimal);
+  // Start grid pitch 2 m, slot spacing 1.5 m: CAPT's bound min(2, 1.5)/√2 = 1.06 m.
+  EXPECT_GE(synchronised_clearance(sc, mission_follower_slots(sc)), 1.5 / std::sqrt(2.0) - 1e-9);
+  // The paper's fixed order (follower k → slot k) on the same grid sends vehicles through each
+  // other: what made 37 of them collide while forming up.
+  sc.mission.formation.assignment = SlotAssignment::fixed;
+  EXPECT_LT(synchronised_clearance(sc, mission_follower_slots(sc)), 0.3);
+}
+
+TEST(PaperScenario, FixedAssignmentKeepsThePapersRoles) {
+  const Scenario sc = load("paper");
+  EXPECT_EQ(sc.mission.formation.assignment, SlotAssignment::fixed);
+  const auto slots = mission_follower_slots(sc);
+  const auto shape = formation_slots(sc.mission.formation.shape, 2, sc.mission.formation.spacing_m);
+  ASSERT_EQ(slots.size(), 2u);
+  EXPECT_EQ(slots[0], shape[0]);
+  EXPECT_EQ(slots[1], shape[1]);
+}
+
+TEST(HundredVehicleScenario, FormsUpAndReachesTheGoalWithoutCollision) {
+  // The whole run (134 s simulated, ~8 s in Release): with fixed order it had 37 collisions.
+  const Trace t = run(load("hundred_vehicles"));
+  EXPECT_TRUE(t.metrics.goal_reached);
+  EXPECT_EQ(t.metrics.collisions, 0);
+  EXPECT_GE(t.metrics.min_inter_agv_distance_m, 2 * 0.15);  // ≥ 2·r_in
   EXPECT_LT(t.metrics.final_formation_error_m, 0.1);
 }
 

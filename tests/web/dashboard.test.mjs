@@ -357,7 +357,7 @@ test('a custom formation: slots dragged on the map become the mission\'s offsets
   assert.ok(Math.abs(after.offsets[0][0]) < 0.06 && Math.abs(after.offsets[0][1] - 2) < 0.06, `offset 1 = (0, 2): ${after.offsets[0]}`);
   assert.ok(Math.hypot(after.slots[0][0] - tx, after.slots[0][1] - ty) < 0.06, 'the slot preview follows the drag');
   assert.deepEqual(after.slots[1], slots0[1], 'the other slot stays');
-  assert.deepEqual(after.mission.formation, { shape: 'custom', offsets: after.offsets });
+  assert.deepEqual(after.mission.formation, { shape: 'custom', offsets: after.offsets, assignment: 'fixed' });
   await shot('11b-custom-formation');
   // The server accepts it as a mission definition (validated against the scenario).
   const saved = await rest(server, 'POST', '/missions', { ...after.mission, name: 'custom' });
@@ -396,6 +396,8 @@ test('100 vehicles at 20 Hz: frame times (measured, not asserted)', async () => 
   p2.on('pageerror', (e) => errs.push(String(e)));
   await p2.goto(big.url + '/');
   await p2.waitForFunction(() => window.__agv.live.map.scene.vehicles.length === 100, null, { timeout: 15000 });
+  // The scenario's optimal slot assignment shows in the dispatch form.
+  await p2.waitForFunction(() => document.getElementById('f-assignment').value === 'optimal', null, { timeout: 5000 });
   const r = await rest(big, 'POST', '/runs', { mission: { scenario: 'hundred_vehicles' } });
   assert.equal(r.status, 202, JSON.stringify(r.body));
   await p2.waitForFunction(() => window.__agv.live.runStatus === 'running', null, { timeout: 10000 });

@@ -289,8 +289,9 @@ export class LiveView {
   }
 
   formFormation() {
-    return $('f-shape').value === 'custom' ? { shape: 'custom', offsets: this.customOffsets.map((o) => [o[0], o[1]]) }
-      : { shape: $('f-shape').value, spacing_m: this.num('f-spacing') };
+    const assignment = $('f-assignment').value;
+    return $('f-shape').value === 'custom' ? { shape: 'custom', offsets: this.customOffsets.map((o) => [o[0], o[1]]), assignment }
+      : { shape: $('f-shape').value, spacing_m: this.num('f-spacing'), assignment };
   }
 
   // ---- dispatch form --------------------------------------------------------------------------
@@ -330,6 +331,7 @@ export class LiveView {
     $('f-shape').value = f.shape || 'triangle';
     this.customOffsets = f.shape === 'custom' ? (f.offsets || []).map((o) => [o[0], o[1]]) : [];
     $('f-spacing').value = f.spacing_m != null ? f.spacing_m : 1.5;
+    $('f-assignment').value = f.assignment === 'optimal' ? 'optimal' : 'fixed';
     $('f-speed').value = m.speed_mps != null ? m.speed_mps : 0.6;
     this.map.waypoints.splice(0, this.map.waypoints.length, ...(m.waypoints || []).map((p) => [p[0], p[1]]));
     this.renderWaypoints();
