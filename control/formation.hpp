@@ -31,8 +31,8 @@ std::vector<Vec2> vehicle_slots(const std::vector<Vec2>& follower_slots, std::si
 
 /// How followers are matched to slots. `fixed`: follower k takes slot k (the paper's roles, the
 /// default). `optimal`: the matching that minimises the sum of squared distances between the
-/// followers' start positions and their slots (CAPT, Turpin, Michael & Kumar 2014: with
-/// squared-distance costs the straight paths to the assigned slots never cross).
+/// followers' start positions and their slots (CAPT, Turpin, Michael & Kumar 2014: on synchronised
+/// straight paths two vehicles stay ≥ min(start separation, slot separation)/√2 apart).
 enum class SlotAssignment { fixed, optimal };
 
 const char* to_string(SlotAssignment a);  ///< "fixed" | "optimal"
