@@ -141,6 +141,18 @@ void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
   for (auto& [c, to] : forward) c->forward_state(to, vehicle_id, pose);
 }
 
+std::size_t Fleet::relay_state(const std::string& from, const ExternalPose& state) {
+  std::vector<std::pair<Commander*, std::string>> forward;
+  {
+    std::lock_guard lock(mutex_);
+    auto [lo, hi] = relay_.equal_range(from);
+    for (auto r = lo; r != hi; ++r)
+      if (Commander* c = commander_for(r->second)) forward.emplace_back(c, r->second);
+  }
+  for (auto& [c, to] : forward) c->forward_state(to, from, state);
+  return forward.size();
+}
+
 void Fleet::set_detail(const std::string& vehicle_id, std::string detail) {
   std::lock_guard lock(mutex_);
   if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end()) it->second.status.detail = std::move(detail);

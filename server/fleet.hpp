@@ -138,6 +138,10 @@ class Fleet {
   /// Relay mode edges as (to, from): a pose from `from` is forwarded to `to` as soon as it
   /// arrives. Empty = no relaying.
   void set_relay_edges(std::vector<std::pair<std::string, std::string>> to_from);
+  /// Relay: the state of a vehicle that is not external (a simulated one) sent along the relay
+  /// edges from it, as update_pose does for an external vehicle's pose. Returns how many
+  /// vehicles it went to (0 when no edge leaves `from` or no commander serves the receivers).
+  std::size_t relay_state(const std::string& from, const ExternalPose& state);
 
   // --- source side (I/O threads) ---
   /// The registered vehicle id of this sender, or nullopt (then it is listed as unregistered).

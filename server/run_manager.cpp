@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <set>
 
 #include "server/simulate_command.hpp"
 
@@ -851,6 +853,28 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     for (const std::string& v : nodes) fleet.send_mission(v, sent);
     emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
   }
+  // Relay edges that leave a simulated vehicle: its state goes out at the control rate (an
+  // external vehicle's state is forwarded by the Fleet as it arrives).
+  std::vector<std::size_t> sim_senders;
+  if (relay) {
+    std::map<std::string, std::size_t> index;
+    for (std::size_t i = 0; i < n; ++i) index[vid(i)] = i;
+    const MissionSpec& m = sc.mission;
+    std::vector<std::string> nodes{m.leader};
+    nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
+    std::set<std::size_t> senders;
+    for (std::size_t i = 0; i < nodes.size(); ++i)
+      for (std::size_t j = 0; j < nodes.size(); ++j) {
+        const bool edge = m.adjacency.empty() ? (i > 0 && j == 0)
+                                              : (i < m.adjacency.size() && j < m.adjacency[i].size() && i != j &&
+                                                 m.adjacency[i][j] > 0.0);
+        if (!edge) continue;
+        const std::size_t from = index.at(nodes[j]), to = index.at(nodes[i]);
+        if (!sim.is_external(from) && sim.is_external(to)) senders.insert(from);
+      }
+    sim_senders.assign(senders.begin(), senders.end());
+  }
+  auto last_relay = clock_type::now() - period;
 
   std::vector<std::uint64_t> last_seq(n, 0);
   std::vector<LinkState> link(n, LinkState::ok);
@@ -944,6 +968,17 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
       send_commands(sim);  // the >= 10 Hz keep-alive between poses
     }
     if (step_due) {
+      if (!sim_senders.empty() && now - last_relay >= period) {
+        for (std::size_t i : sim_senders) {
+          ExternalPose p;
+          p.pose = sim.vehicles()[i].pose;
+          p.velocity = sim.vehicles()[i].command;
+          p.has_velocity = true;
+          p.rx_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
+          fleet.relay_state(vid(i), p);
+        }
+        last_relay = now;
+      }
       record();
       for (const SimEvent& e : sim.step_events()) {
         writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});

@@ -426,6 +426,34 @@ TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
   EXPECT_EQ(env.events(id, "relay").size(), 1u);
 }
 
+TEST(FleetRuns, RelayForwardsASimulatedVehiclesStateToItsExternalReceivers) {
+  // Chain agv1 (JSON, drives itself) -> agv2 (simulated) -> agv3 (JSON): agv2's state leaves the
+  // simulator at the control rate (20 Hz) towards agv3; agv1's goes to the simulator only.
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, {{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  json doc = near_slots_doc("relay_sim_middle", {"agv2"});
+  doc["mission"]["mode"] = "relay";
+  doc["mission"]["topology"] = {{"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
+  doc["mission"]["waypoints"] = json::array({json::array({2.0, 0.0})});
+  doc["params"]["sim"]["settle_time_s"] = 1.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string id = env.dispatch(doc);
+  const RunRecord r = env.wait_final(id);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  auto a1 = fake.get("agv1"), a3 = fake.get("agv3");
+  EXPECT_TRUE(a1.forwarded_from.empty());
+  EXPECT_EQ(a3.forwarded_from.size(), 1u);
+  // ~5 s of run at 20 Hz ≈ 100 states; at least 40, and no more than the control rate allows
+  // over the whole wall time.
+  EXPECT_GT(a3.forwarded_from["agv2"], 40);
+  EXPECT_LE(a3.forwarded_from["agv2"], static_cast<int>(wall_s * 20.0) + 2);
+  EXPECT_EQ(a3.velocity_cmds, 0);
+  EXPECT_EQ(a3.missions, 1);
+}
+
 TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
   FleetEnv env;
   FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);

@@ -150,6 +150,9 @@ TEST(PaperScenario, FixedAssignmentKeepsThePapersRoles) {
 
 TEST(HundredVehicleScenario, FormsUpAndReachesTheGoalWithoutCollision) {
   // The whole run (134 s simulated, ~8 s in Release): with fixed order it had 37 collisions.
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "Release only: minutes under ASan, and ten_vehicles covers the same code paths";
+#endif
   const Trace t = run(load("hundred_vehicles"));
   EXPECT_TRUE(t.metrics.goal_reached);
   EXPECT_EQ(t.metrics.collisions, 0);
