@@ -175,7 +175,10 @@ SourceCounters* Fleet::counter_for(VehicleSource source, const std::string& endp
       return nullptr;
     }
     it = counters_.emplace(k, SourceCounters{}).first;
+    it->second.source = source;
+    it->second.endpoint = endpoint;
   }
+  it->second.last_seen_wall_ms = wall_ms_now();
   return &it->second;
 }
 
@@ -186,36 +189,20 @@ std::uint64_t Fleet::listing_overflow() const {
 
 void Fleet::count_datagram(VehicleSource source, const std::string& endpoint) {
   std::lock_guard lock(mutex_);
-  SourceCounters* cp = counter_for(source, endpoint);
-  if (!cp) return;
-  SourceCounters& c = *cp;
-  c.source = source;
-  c.endpoint = endpoint;
-  ++c.datagrams;
-  c.last_seen_wall_ms = wall_ms_now();
+  if (SourceCounters* c = counter_for(source, endpoint)) ++c->datagrams;
 }
 
 void Fleet::count_malformed(VehicleSource source, const std::string& endpoint, std::string why) {
   std::lock_guard lock(mutex_);
-  SourceCounters* cp = counter_for(source, endpoint);
-  if (!cp) return;
-  SourceCounters& c = *cp;
-  c.source = source;
-  c.endpoint = endpoint;
-  ++c.malformed;
-  c.last_error = std::move(why);
-  c.last_seen_wall_ms = wall_ms_now();
+  if (SourceCounters* c = counter_for(source, endpoint)) {
+    ++c->malformed;
+    c->last_error = std::move(why);
+  }
 }
 
 void Fleet::count_rate_limited(VehicleSource source, const std::string& endpoint) {
   std::lock_guard lock(mutex_);
-  SourceCounters* cp = counter_for(source, endpoint);
-  if (!cp) return;
-  SourceCounters& c = *cp;
-  c.source = source;
-  c.endpoint = endpoint;
-  ++c.rate_limited;
-  c.last_seen_wall_ms = wall_ms_now();
+  if (SourceCounters* c = counter_for(source, endpoint)) ++c->rate_limited;
 }
 
 std::optional<ExternalPose> Fleet::pose(const std::string& vehicle_id) const {

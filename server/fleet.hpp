@@ -191,7 +191,9 @@ class Fleet {
     Autopilot autopilot = Autopilot::ardupilot;
   };
   Commander* commander_for(const std::string& vehicle_id) const;  // lock held
-  SourceCounters* counter_for(VehicleSource source, const std::string& endpoint);  // lock held; null = full
+  /// Lock held. The counters of (source, endpoint), created with both filled in, last_seen set to
+  /// now; null when the listing is full (overflow counted).
+  SourceCounters* counter_for(VehicleSource source, const std::string& endpoint);
 
   WatchdogParams watchdog_;
   mutable std::mutex mutex_;

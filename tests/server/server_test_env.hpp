@@ -6,6 +6,8 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -42,7 +44,9 @@ struct ApiEnv {
   std::unique_ptr<RunManager> runs;
   std::unique_ptr<Api> api;
 
-  explicit ApiEnv(double speed, std::size_t chunk_rows = 2000) {
+  /// `customize` may change the run manager's options before it starts (e.g. give it a Fleet).
+  explicit ApiEnv(double speed, std::size_t chunk_rows = 2000,
+                  const std::function<void(RunManagerOptions&)>& customize = {}) {
     dir = make_temp_dir("api");
     std::string err;
     const std::string db = (dir / "t.db").string();
@@ -54,6 +58,7 @@ struct ApiEnv {
     ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper.json";
     ro.scenario_dir = AGV_SCENARIO_DIR;
     ro.speed = speed;
+    if (customize) customize(ro);
     runs = RunManager::create(ro, *store, *writer, &err);
     EXPECT_TRUE(runs) << err;
     ApiOptions ao;

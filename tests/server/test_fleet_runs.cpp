@@ -214,52 +214,20 @@ bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds tim
   return pred();
 }
 
-struct FleetEnv {
-  std::filesystem::path dir;
+/// Holds the Fleet so that it is built before and destroyed after the run manager using it.
+struct FleetHolder {
   Fleet fleet;
-  std::unique_ptr<RunStore> store;
-  std::unique_ptr<SampleWriter> writer;
-  std::unique_ptr<RunManager> runs;
-  std::unique_ptr<Api> api;
+};
 
-  FleetEnv() {
-    dir = test::make_temp_dir("fleet");
-    std::string err;
-    const std::string db = (dir / "t.db").string();
-    store = RunStore::open(db, &err);
-    EXPECT_TRUE(store) << err;
-    writer = SampleWriter::start(db, &err);
-    EXPECT_TRUE(writer) << err;
-    RunManagerOptions ro;
-    ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper_json.json";
-    ro.speed = 0.0;  // ignored by runs with external vehicles: they run at 1
-    ro.fleet = &fleet;
-    ro.engage_timeout_s = 2.0;
-    runs = RunManager::create(ro, *store, *writer, &err);
-    EXPECT_TRUE(runs) << err;
-    ApiOptions ao;
-    ao.token = kToken;
-    api = std::make_unique<Api>(*runs, *store, ao);
-  }
-  ~FleetEnv() {
-    api.reset();
-    if (runs) runs->stop();
-    runs.reset();
-    if (writer) writer->stop();
-    writer.reset();
-    store.reset();
-    fleet.set_commander(VehicleSource::json, nullptr);
-    std::error_code ec;
-    std::filesystem::remove_all(dir, ec);
-  }
-  ApiResponse call(const std::string& method, const std::string& target, const std::string& body = "") const {
-    ApiRequest r;
-    r.method = method;
-    r.target = target;
-    r.body = body;
-    r.headers["authorization"] = std::string("Bearer ") + kToken;
-    return api->handle(r);
-  }
+/// test::ApiEnv (store, writer, run manager, router) whose run manager has a Fleet; default
+/// scenario paper_json.
+struct FleetEnv : FleetHolder, test::ApiEnv {
+  FleetEnv()
+      : ApiEnv(0.0 /* ignored by runs with external vehicles: they run at 1 */, 2000, [this](RunManagerOptions& ro) {
+          ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper_json.json";
+          ro.fleet = &fleet;
+          ro.engage_timeout_s = 2.0;
+        }) {}
   /// Stores `doc` as a scenario and dispatches it; returns the run id.
   std::string dispatch(const json& doc, json mission = json::object()) {
     EXPECT_TRUE(runs->put_scenario(doc["name"], doc).empty());
@@ -267,15 +235,6 @@ struct FleetEnv {
     const ApiResponse r = call("POST", "/api/v1/runs", json{{"mission", mission}}.dump());
     EXPECT_EQ(r.status, 202) << r.body;
     return body_json(r)["id"].get<std::string>();
-  }
-  RunRecord wait_final(const std::string& id, std::chrono::milliseconds timeout = 15s) const {
-    std::optional<RunRecord> r;
-    wait_until([&] {
-      r = store->get_run(id);
-      return r && is_terminal(r->status);
-    }, timeout);
-    EXPECT_TRUE(r && is_terminal(r->status)) << "run " << id << " did not end in time";
-    return r.value_or(RunRecord{});
   }
   std::vector<LiveEvent> events(const std::string& run_id, const std::string& kind) const {
     std::vector<LiveEvent> out;

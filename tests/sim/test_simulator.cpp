@@ -4,22 +4,12 @@
 #include <cmath>
 
 #include "sim/simulator.hpp"
+#include "tests/sim/sim_fixture.hpp"
 
 namespace agv {
 namespace {
 
-Scenario three_vehicles() {
-  Scenario s;
-  s.name = "unit";
-  s.world.bounds = {-8, -8, 20, 8};
-  s.vehicles = {{"agv1", {0, 0, 0}, 0.15}, {"agv2", {-3, 2, 0}, 0.15}, {"agv3", {-3, -2, 0}, 0.15}};
-  s.mission.leader = "agv1";
-  s.mission.followers = {"agv2", "agv3"};
-  s.mission.waypoints = {{12, 0}};
-  s.mission.speed_mps = 0.6;
-  s.params.sim.duration_s = 60;
-  return s;
-}
+using test::three_vehicles;
 
 std::uint64_t run(Scenario s) {
   Simulator sim(std::move(s));
