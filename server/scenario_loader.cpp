@@ -394,7 +394,8 @@ const std::vector<NumField<LidarParams>>& lidar_fields() {
       real("range_max_m", &LidarParams::range_max_m, kPositive),
       real("range_min_m", &LidarParams::range_min_m, kNonNegative),
       real("noise_stddev_m", &LidarParams::noise_stddev_m, kNonNegative),
-      real("period_s", &LidarParams::period_s, kPositive)};
+      real("period_s", &LidarParams::period_s, kPositive),
+      boolean("stagger", &LidarParams::stagger)};
   return f;
 }
 const std::vector<NumField<GridParams>>& grid_fields() {

@@ -138,7 +138,8 @@ Simulator::Simulator(Scenario scenario)
   metrics_.min_inter_agv_distance_m = kInf;
   metrics_.min_obstacle_clearance_m = kInf;
   metrics_.state_hash = fnv1a(scenario_.name.data(), scenario_.name.size());
-  sense(true);  // a first scan before the first decision
+  lidar_due_.assign(n, 1);
+  sense(lidar_due_);  // a first scan of every vehicle before the first decision
   update_metrics_and_events();
 }
 
@@ -162,8 +163,8 @@ void Simulator::dynamic_obstacles(std::vector<Disc>& out) const {
     out.push_back({d.position_at(time_s_), d.radius_m});
 }
 
-void Simulator::sense(bool lidar_due) {
-  if (!lidar_due) return;
+void Simulator::sense(const std::vector<std::uint8_t>& due) {
+  if (std::find(due.begin(), due.end(), std::uint8_t{1}) == due.end()) return;
   const std::size_t n = states_.size();
   const World& w = scenario_.world;
   const double range = scenario_.params.lidar.range_max_m;
@@ -179,6 +180,7 @@ void Simulator::sense(bool lidar_due) {
   std::vector<Disc>& near_moving = near_moving_;
   std::vector<Disc>& near_vehicles = near_vehicles_;
   for (std::size_t i = 0; i < n; ++i) {
+    if (!due[i]) continue;
     const Vec2 o = pos[i];
     statics.clear();
     for (std::size_t k = 0; k < w.obstacles.size(); ++k) {
@@ -199,6 +201,7 @@ void Simulator::sense(bool lidar_due) {
   // All scans come from one snapshot; they enter the shared grid in vehicle order. Returns on
   // fleet vehicles are skipped: vehicles are handled by repulsion, and would smear the map.
   for (std::size_t i = 0; i < n; ++i) {
+    if (!due[i]) continue;
     ScanInsert ins;
     ins.origin = pos[i];
     ins.heading_rad = states_[i].pose.theta;
@@ -318,6 +321,7 @@ void Simulator::advance(double dt, bool fixed) {
   }
   ++steps_;
   bool lidar_due = false, sync_due = false;
+  const bool stagger = fixed && prm.lidar.stagger;
   if (fixed) {
     time_s_ = static_cast<double>(steps_) * dt;
     lidar_due = steps_ % lidar_every_ == 0;
@@ -339,7 +343,10 @@ void Simulator::advance(double dt, bool fixed) {
   if (decided_ && *decided_) (*decided_)(*this);
 
   // 4. Sense the new state (lidar at its own rate), then metrics and events.
-  sense(lidar_due);
+  for (std::size_t i = 0; i < n; ++i)
+    lidar_due_[i] = stagger ? static_cast<std::uint8_t>((steps_ + i) % lidar_every_ == 0)
+                            : static_cast<std::uint8_t>(lidar_due);
+  sense(lidar_due_);
   if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();
 

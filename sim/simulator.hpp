@@ -120,7 +120,9 @@ class Simulator {
  private:
   /// One step of dt; `fixed`: time = steps × dt and the periods counted in steps (step()).
   void advance(double dt, bool fixed);
-  void sense(bool lidar_due);
+  /// Lidar scans (then grid inserts, in vehicle order) of the vehicles with due[i] != 0; the
+  /// first scan before any decision passes all ones.
+  void sense(const std::vector<std::uint8_t>& due);
   /// Every vehicle's position now, in pos_.
   const std::vector<Vec2>& refresh_positions();
   void update_metrics_and_events();
@@ -148,6 +150,7 @@ class Simulator {
   double time_s_ = 0.0;
   std::uint64_t steps_ = 0;
   std::uint64_t lidar_every_ = 1;
+  std::vector<std::uint8_t> lidar_due_;  ///< per vehicle, this step (reused)
   std::uint64_t sync_every_ = 1;
   double next_lidar_s_ = 0.0;                 ///< step(dt): time of the next scan
   const std::function<void(const Simulator&)>* decided_ = nullptr;  ///< step(dt)'s callback, during it

@@ -1,8 +1,11 @@
 // Whole-simulator cost: the paper scenario at full fidelity, and step cost versus fleet size.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "server/scenario_loader.hpp"
 #include "sim/simulator.hpp"
@@ -65,6 +68,35 @@ void BM_SimStepFleet(benchmark::State& state) {
 }
 BENCHMARK(BM_SimStepFleet)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)
     ->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+/// The spread of single step costs (what a real-time loop and its stream feel): 400 steps of the
+/// fleet timed one by one; counters p50/p90/p99/max in ms (400 steps = 20 s: four OctoMap syncs,
+/// i.e. the top 1 %). Arg 1 = staggered lidars (the default),
+/// 0 = every lidar on the same step.
+void BM_SimStepSpread(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  Scenario sc = fleet(n);
+  sc.params.lidar.stagger = state.range(1) != 0;
+  std::vector<double> ms;
+  for (auto _ : state) {
+    state.PauseTiming();
+    Simulator sim(sc);
+    for (int k = 0; k < 20; ++k) sim.step();
+    ms.clear();
+    state.ResumeTiming();
+    for (int k = 0; k < 400; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      sim.step();
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["step_p50_ms"] = ms[ms.size() / 2];
+  state.counters["step_p90_ms"] = ms[ms.size() * 90 / 100];
+  state.counters["step_p99_ms"] = ms[ms.size() * 99 / 100];
+  state.counters["step_max_ms"] = ms.back();
+}
+BENCHMARK(BM_SimStepSpread)->Args({100, 1})->Args({100, 0})->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace agv

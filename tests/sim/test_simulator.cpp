@@ -1,7 +1,9 @@
 // Deterministic stepping, metrics and events of the simulator on small synthetic scenarios.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "sim/simulator.hpp"
 #include "tests/sim/sim_fixture.hpp"
@@ -109,6 +111,42 @@ TEST(Simulator, LidarFeedsTheSharedGridAndSeesVehiclesAsVehicles) {
       EXPECT_TRUE(std::isnan(sim.scan(1).vfh_ranges[k]));
     }
   EXPECT_TRUE(saw_vehicle);
+}
+
+/// Which vehicles' scans changed over one step (with range noise every scan differs).
+std::vector<int> rescanned(Simulator& sim) {
+  std::vector<std::vector<double>> before;
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i) before.push_back(sim.scan(i).ranges);
+  sim.step();
+  std::vector<int> out;
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i)
+    if (!std::equal(before[i].begin(), before[i].end(), sim.scan(i).ranges.begin(), sim.scan(i).ranges.end(),
+                    [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }))
+      out.push_back(static_cast<int>(i));  // NaN (no return) equal to NaN
+  return out;
+}
+
+Scenario four_near_a_wall(bool stagger) {
+  Scenario s = three_vehicles();
+  s.vehicles.push_back({"agv4", {2, 3, 0}, 0.15});  // idle, not in the mission
+  s.world.obstacles.push_back({"wall", Wall{{-6, 5}, {6, 5}, 0.2}});  // every vehicle sees it
+  s.params.lidar.noise_stddev_m = 0.01;
+  s.params.lidar.stagger = stagger;
+  return s;  // control 0.05 s, lidar 0.2 s: a scan every 4 steps
+}
+
+TEST(Simulator, StaggeredLidarsScanOnTheirOwnStep) {
+  // Vehicle i scans on the steps where (step + i) mod 4 = 0: step 1 → agv4 (i = 3), step 2 →
+  // agv3, step 3 → agv2, step 4 → agv1, and round again.
+  Simulator sim(four_near_a_wall(true));
+  for (int round = 0; round < 2; ++round)
+    for (int i = 3; i >= 0; --i) EXPECT_EQ(rescanned(sim), std::vector<int>{i}) << "round " << round;
+}
+
+TEST(Simulator, UnstaggeredLidarsScanTogether) {
+  Simulator sim(four_near_a_wall(false));
+  for (int k = 1; k <= 3; ++k) EXPECT_TRUE(rescanned(sim).empty()) << "step " << k;
+  EXPECT_EQ(rescanned(sim), (std::vector<int>{0, 1, 2, 3}));
 }
 
 TEST(Simulator, InvalidParametersAreRejected) {
