@@ -77,10 +77,39 @@ void Fleet::register_vehicles(const std::vector<VehicleSpec>& vehicles) {
 }
 
 void Fleet::set_commander(VehicleSource source, Commander* commander) {
-  std::lock_guard lock(mutex_);
+  std::unique_lock lock(mutex_);
+  Commander* old = nullptr;
+  if (auto it = commanders_.find(source); it != commanders_.end()) old = it->second;
   if (commander) commanders_[source] = commander;
   else commanders_.erase(source);
+  // The caller may destroy the old commander once we return: wait for the calls into it that
+  // other threads made outside the lock (new ones cannot start: it is no longer in the table).
+  if (old && old != commander) idle_cv_.wait(lock, [&] { return in_flight_.find(old) == in_flight_.end(); });
 }
+
+Commander* Fleet::acquire_for(const std::string& vehicle_id) {
+  Commander* c = commander_for(vehicle_id);
+  if (c) ++in_flight_[c];
+  return c;
+}
+
+void Fleet::release(Commander* c) {
+  std::lock_guard lock(mutex_);
+  auto it = in_flight_.find(c);
+  if (it != in_flight_.end() && --it->second == 0) {
+    in_flight_.erase(it);
+    idle_cv_.notify_all();
+  }
+}
+
+/// Releases calls acquired with acquire_for when it leaves scope, even if a commander throws.
+struct Fleet::Release {
+  Fleet* fleet;
+  std::vector<Commander*> commanders;
+  ~Release() {
+    for (Commander* c : commanders) fleet->release(c);
+  }
+};
 
 void Fleet::set_relay_edges(std::vector<std::pair<std::string, std::string>> to_from) {
   std::lock_guard lock(mutex_);
@@ -135,9 +164,11 @@ void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
     ++updates_;
     auto [lo, hi] = relay_.equal_range(vehicle_id);
     for (auto r = lo; r != hi; ++r)
-      if (Commander* c = commander_for(r->second)) forward.emplace_back(c, r->second);
+      if (Commander* c = acquire_for(r->second)) forward.emplace_back(c, r->second);
   }
   pose_cv_.notify_all();
+  Release done{this, {}};
+  for (auto& f : forward) done.commanders.push_back(f.first);
   for (auto& [c, to] : forward) c->forward_state(to, vehicle_id, pose);
 }
 
@@ -147,8 +178,10 @@ std::size_t Fleet::relay_state(const std::string& from, const ExternalPose& stat
     std::lock_guard lock(mutex_);
     auto [lo, hi] = relay_.equal_range(from);
     for (auto r = lo; r != hi; ++r)
-      if (Commander* c = commander_for(r->second)) forward.emplace_back(c, r->second);
+      if (Commander* c = acquire_for(r->second)) forward.emplace_back(c, r->second);
   }
+  Release done{this, {}};
+  for (auto& f : forward) done.commanders.push_back(f.first);
   for (auto& [c, to] : forward) c->forward_state(to, from, state);
   return forward.size();
 }
@@ -253,10 +286,11 @@ bool Fleet::command(const std::string& vehicle_id, const VelocityCommand& cmd) {
   Commander* c = nullptr;
   {
     std::lock_guard lock(mutex_);
-    c = commander_for(vehicle_id);
+    c = acquire_for(vehicle_id);
     if (!c) return false;
     ++vehicles_.find(vehicle_id)->second.status.commands_sent;
   }
+  Release done{this, {c}};
   c->send_velocity(vehicle_id, cmd);
   return true;
 }
@@ -265,10 +299,11 @@ bool Fleet::stop(const std::string& vehicle_id) {
   Commander* c = nullptr;
   {
     std::lock_guard lock(mutex_);
-    c = commander_for(vehicle_id);
+    c = acquire_for(vehicle_id);
     if (!c) return false;
     ++vehicles_.find(vehicle_id)->second.status.commands_sent;
   }
+  Release done{this, {c}};
   c->send_stop(vehicle_id);
   return true;
 }
@@ -277,10 +312,11 @@ bool Fleet::engage(const std::string& vehicle_id) {
   Commander* c = nullptr;
   {
     std::lock_guard lock(mutex_);
-    c = commander_for(vehicle_id);
+    c = acquire_for(vehicle_id);
     if (!c) return false;
     vehicles_.find(vehicle_id)->second.status.engagement = Engagement::pending;
   }
+  Release done{this, {c}};
   c->engage(vehicle_id);
   return true;
 }
@@ -289,9 +325,10 @@ bool Fleet::send_mission(const std::string& vehicle_id, const MissionSpec& missi
   Commander* c = nullptr;
   {
     std::lock_guard lock(mutex_);
-    c = commander_for(vehicle_id);
+    c = acquire_for(vehicle_id);
     if (!c) return false;
   }
+  Release done{this, {c}};
   c->send_mission(vehicle_id, mission);
   return true;
 }

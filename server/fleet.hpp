@@ -133,7 +133,10 @@ class Fleet {
   /// The external vehicles of a scenario (source != sim); replaces the registered set. Poses of
   /// vehicles registered before and now are kept.
   void register_vehicles(const std::vector<VehicleSpec>& vehicles);
-  /// A protocol's commander (nullptr to remove; the caller keeps ownership).
+  /// A protocol's commander (nullptr to remove; the caller keeps ownership). Calls into a
+  /// commander happen outside the Fleet's lock; replacing or removing one waits until every such
+  /// call into the old one has returned, so the caller may destroy it afterwards. Must not be
+  /// called from inside a Commander method.
   void set_commander(VehicleSource source, Commander* commander);
   /// Relay mode edges as (to, from): a pose from `from` is forwarded to `to` as soon as it
   /// arrives. Empty = no relaying.
@@ -191,6 +194,11 @@ class Fleet {
     Autopilot autopilot = Autopilot::ardupilot;
   };
   Commander* commander_for(const std::string& vehicle_id) const;  // lock held
+  /// Lock held: commander_for, counted as a call in flight (null: nothing counted). Each non-null
+  /// result is matched by exactly one release().
+  Commander* acquire_for(const std::string& vehicle_id);
+  void release(Commander* c);  // takes the lock
+  struct Release;
   /// Lock held. The counters of (source, endpoint), created with both filled in, last_seen set to
   /// now; null when the listing is full (overflow counted).
   SourceCounters* counter_for(VehicleSource source, const std::string& endpoint);
@@ -200,6 +208,8 @@ class Fleet {
   std::condition_variable pose_cv_;
   std::map<std::string, Entry> vehicles_;
   std::map<VehicleSource, Commander*> commanders_;
+  std::map<const Commander*, int> in_flight_;  ///< calls into a commander outside the lock
+  std::condition_variable idle_cv_;            ///< a commander's in-flight count fell to zero
   std::multimap<std::string, std::string> relay_;  ///< from → to
   std::map<std::string, UnregisteredSender> unregistered_;  ///< key: "source/id@endpoint"
   std::map<std::string, SourceCounters> counters_;          ///< key: "source/endpoint"

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <string>
 #include <thread>
 #include <vector>
@@ -115,6 +117,54 @@ TEST(Fleet, RelayForwardsAlongTheGivenEdgesOnly) {
   f.set_relay_edges({});
   f.update_pose("agv1", p);
   EXPECT_EQ(json.log.size(), 2u);
+}
+
+/// Blocks in forward_state / send_velocity until released, recording when it returned.
+struct SlowCommander : RecordingCommander {
+  std::atomic<bool> entered{false}, finished{false}, go{false};
+  void block() {
+    entered = true;
+    while (!go) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    finished = true;
+  }
+  void forward_state(const std::string&, const std::string&, const ExternalPose&) override { block(); }
+  void send_velocity(const std::string&, const VelocityCommand&) override { block(); }
+};
+
+TEST(Fleet, RemovingACommanderWaitsForCallsInFlight) {
+  // A source shutting down removes its commander and then destroys it; another thread may be
+  // inside one of its methods at that moment (relay forwarding, a command from the run thread).
+  // set_commander(nullptr) returns only after that call has returned.
+  for (const bool relay : {true, false}) {
+    Fleet f;
+    f.register_vehicles(three());
+    SlowCommander json;
+    f.set_commander(VehicleSource::json, &json);
+    f.set_relay_edges({{"agv2", "agv1"}});
+    std::thread caller([&] {
+      if (relay) {
+        f.update_pose("agv1", ExternalPose{});  // forwards to agv2 (json)
+      } else {
+        f.command("agv2", {0.1, 0.0, 0.5});
+      }
+    });
+    while (!json.entered) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::atomic<bool> removed{false};
+    std::thread remover([&] {
+      f.set_commander(VehicleSource::json, nullptr);
+      removed = true;
+      EXPECT_TRUE(json.finished) << "set_commander returned while a call was still inside the commander";
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    EXPECT_FALSE(removed) << "relay " << relay;  // still waiting
+    json.go = true;
+    caller.join();
+    remover.join();
+    EXPECT_TRUE(removed);
+    // Gone from the table: no new call reaches it.
+    EXPECT_FALSE(f.command("agv2", {0.1, 0.0, 0.5}));
+  }
 }
 
 TEST(Fleet, WaitForPoseWakesOnUpdateAndOnInterrupt) {
