@@ -17,13 +17,23 @@ std::uint16_t crc16_mcrf4xx(std::span<const std::uint8_t> bytes, std::uint16_t c
 namespace {
 
 // §1.6 table, sorted by id for the lookup below.
-constexpr std::array<MessageInfo, 11> kMessages{{
+constexpr std::array<MessageInfo, 18> kMessages{{
     {msgid::kHeartbeat, 50, 9, 9, "HEARTBEAT"},
     {msgid::kSysStatus, 124, 31, 43, "SYS_STATUS"},
     {msgid::kAttitude, 39, 28, 28, "ATTITUDE"},
     {msgid::kLocalPositionNed, 185, 28, 28, "LOCAL_POSITION_NED"},
     {msgid::kGlobalPositionInt, 104, 28, 28, "GLOBAL_POSITION_INT"},
+    // Mission protocol: CRC_EXTRA (MAGIC_NUMBER), MIN_LEN, LEN as in mavlink-mappings'
+    // common.js (node-mavlink 2.3.0): LEN = its PAYLOAD_LENGTH, MIN_LEN = up to the first
+    // extension field.
+    {msgid::kMissionRequest, 230, 4, 5, "MISSION_REQUEST"},
+    {msgid::kMissionCurrent, 28, 2, 18, "MISSION_CURRENT"},
+    {msgid::kMissionCount, 221, 4, 9, "MISSION_COUNT"},
+    {msgid::kMissionItemReached, 11, 2, 2, "MISSION_ITEM_REACHED"},
+    {msgid::kMissionAck, 153, 3, 8, "MISSION_ACK"},
+    {msgid::kMissionRequestInt, 196, 4, 5, "MISSION_REQUEST_INT"},
     {msgid::kManualControl, 243, 11, 30, "MANUAL_CONTROL"},
+    {msgid::kMissionItemInt, 38, 37, 38, "MISSION_ITEM_INT"},
     {msgid::kCommandLong, 152, 33, 33, "COMMAND_LONG"},
     {msgid::kCommandAck, 143, 3, 10, "COMMAND_ACK"},
     {msgid::kSetPositionTargetLocalNed, 143, 53, 53, "SET_POSITION_TARGET_LOCAL_NED"},
@@ -116,6 +126,23 @@ void fields(IO& io, M& m) {
     io(m.rollspeed); io(m.pitchspeed); io(m.yawspeed); io(m.pose_covariance);
     io(m.velocity_covariance); io(m.frame_id); io(m.child_frame_id); io(m.reset_counter);
     io(m.estimator_type); io(m.quality);
+  } else if constexpr (std::is_same_v<T, MissionRequest> || std::is_same_v<T, MissionRequestInt>) {
+    io(m.seq); io(m.target_system); io(m.target_component); io(m.mission_type);
+  } else if constexpr (std::is_same_v<T, MissionCurrent>) {
+    io(m.seq); io(m.total); io(m.mission_state); io(m.mission_mode); io(m.mission_id);
+    io(m.fence_id); io(m.rally_points_id);
+  } else if constexpr (std::is_same_v<T, MissionCount>) {
+    io(m.count); io(m.target_system); io(m.target_component); io(m.mission_type);
+    io(m.opaque_id);
+  } else if constexpr (std::is_same_v<T, MissionItemReached>) {
+    io(m.seq);
+  } else if constexpr (std::is_same_v<T, MissionAck>) {
+    io(m.target_system); io(m.target_component); io(m.type); io(m.mission_type);
+    io(m.opaque_id);
+  } else if constexpr (std::is_same_v<T, MissionItemInt>) {
+    io(m.param1); io(m.param2); io(m.param3); io(m.param4); io(m.x); io(m.y); io(m.z);
+    io(m.seq); io(m.command); io(m.target_system); io(m.target_component); io(m.frame);
+    io(m.current); io(m.autocontinue); io(m.mission_type);
   }
 }
 
@@ -130,7 +157,7 @@ Message decode_as(const std::uint8_t* zero_filled) {
 }  // namespace
 
 const MessageInfo* find_message_info(std::uint32_t id) {
-  // Eleven entries: a linear scan is as fast as anything cleverer and branch-predicts well.
+  // Eighteen entries: a linear scan is as fast as anything cleverer and branch-predicts well.
   for (const auto& info : kMessages) {
     if (info.id == id) return &info;
   }
@@ -150,6 +177,13 @@ std::uint32_t message_id(const Message& msg) {
         else if constexpr (std::is_same_v<T, SetPositionTargetLocalNed>)
           return msgid::kSetPositionTargetLocalNed;
         else if constexpr (std::is_same_v<T, Odometry>) return msgid::kOdometry;
+        else if constexpr (std::is_same_v<T, MissionRequest>) return msgid::kMissionRequest;
+        else if constexpr (std::is_same_v<T, MissionCurrent>) return msgid::kMissionCurrent;
+        else if constexpr (std::is_same_v<T, MissionCount>) return msgid::kMissionCount;
+        else if constexpr (std::is_same_v<T, MissionItemReached>) return msgid::kMissionItemReached;
+        else if constexpr (std::is_same_v<T, MissionAck>) return msgid::kMissionAck;
+        else if constexpr (std::is_same_v<T, MissionRequestInt>) return msgid::kMissionRequestInt;
+        else if constexpr (std::is_same_v<T, MissionItemInt>) return msgid::kMissionItemInt;
         else return m.msgid;
       },
       msg);
@@ -158,9 +192,8 @@ std::uint32_t message_id(const Message& msg) {
 std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uint8_t> payload) {
   const MessageInfo* info = find_message_info(id);
   if (info == nullptr) return std::nullopt;
-  if (id != msgid::kHeartbeat && id != msgid::kSysStatus && id != msgid::kAttitude &&
-      id != msgid::kLocalPositionNed && id != msgid::kCommandLong && id != msgid::kCommandAck &&
-      id != msgid::kSetPositionTargetLocalNed && id != msgid::kOdometry) {
+  // Ids without a typed struct (GLOBAL_POSITION_INT, MANUAL_CONTROL, POSITION_TARGET_LOCAL_NED).
+  if (id == msgid::kGlobalPositionInt || id == msgid::kManualControl || id == msgid::kPositionTargetLocalNed) {
     RawMessage raw;
     raw.msgid = id;
     raw.len = static_cast<std::uint8_t>(std::min(payload.size(), kMaxPayloadLen));
@@ -180,8 +213,31 @@ std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uin
     case msgid::kCommandLong: return decode_as<CommandLong>(buf.data());
     case msgid::kCommandAck: return decode_as<CommandAck>(buf.data());
     case msgid::kSetPositionTargetLocalNed: return decode_as<SetPositionTargetLocalNed>(buf.data());
-    default: return decode_as<Odometry>(buf.data());
+    case msgid::kMissionRequest: return decode_as<MissionRequest>(buf.data());
+    case msgid::kMissionCurrent: return decode_as<MissionCurrent>(buf.data());
+    case msgid::kMissionCount: return decode_as<MissionCount>(buf.data());
+    case msgid::kMissionItemReached: return decode_as<MissionItemReached>(buf.data());
+    case msgid::kMissionAck: return decode_as<MissionAck>(buf.data());
+    case msgid::kMissionRequestInt: return decode_as<MissionRequestInt>(buf.data());
+    case msgid::kMissionItemInt: return decode_as<MissionItemInt>(buf.data());
+    case msgid::kOdometry: return decode_as<Odometry>(buf.data());
+    default: return std::nullopt;  // unreachable: every id of the table is handled above
   }
+}
+
+std::string mission_result_name(std::uint8_t r) {
+  // MAV_MISSION_RESULT (common.xml; values checked against mavlink-mappings' MavMissionResult).
+  static constexpr std::array<const char*, 16> kNames{
+      "MAV_MISSION_ACCEPTED",         "MAV_MISSION_ERROR",
+      "MAV_MISSION_UNSUPPORTED_FRAME", "MAV_MISSION_UNSUPPORTED",
+      "MAV_MISSION_NO_SPACE",         "MAV_MISSION_INVALID",
+      "MAV_MISSION_INVALID_PARAM1",   "MAV_MISSION_INVALID_PARAM2",
+      "MAV_MISSION_INVALID_PARAM3",   "MAV_MISSION_INVALID_PARAM4",
+      "MAV_MISSION_INVALID_PARAM5_X", "MAV_MISSION_INVALID_PARAM6_Y",
+      "MAV_MISSION_INVALID_PARAM7",   "MAV_MISSION_INVALID_SEQUENCE",
+      "MAV_MISSION_DENIED",           "MAV_MISSION_OPERATION_CANCELLED"};
+  if (r < kNames.size()) return kNames[r];
+  return "MAV_MISSION_RESULT_" + std::to_string(r);
 }
 
 std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
@@ -558,6 +614,57 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   }
   if (sign_streams_.size() < 256) sign_streams_.push_back({h.sysid, h.compid, link_id, ts});
   return true;
+}
+
+std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
+                                                   const std::optional<Vec3>& home_enu, std::uint8_t target_system,
+                                                   std::uint8_t target_component, std::string* error) {
+  auto fail = [&](std::string why) {
+    if (error) *error = std::move(why);
+    return std::vector<MissionItemInt>{};
+  };
+  if (waypoints_enu.empty()) return fail("the mission has no waypoints");
+  if (waypoints_enu.size() > 60000) return fail("too many waypoints for a MAVLink mission (seq is 16 bits)");
+  if (!(speed_mps > 0.0) || !std::isfinite(speed_mps)) return fail("the mission speed must be > 0 m/s");
+  constexpr double kLimit = 2147483647.0 / kLocalItemScale;  // ±214.7 km
+  std::vector<MissionItemInt> items;
+  auto position = [&](const Vec3& enu, std::size_t k) -> bool {
+    if (!std::isfinite(enu.x) || !std::isfinite(enu.y) || std::abs(enu.x) >= kLimit || std::abs(enu.y) >= kLimit) {
+      if (error) *error = "waypoint " + std::to_string(k) + " is not finite or beyond ±214 km";
+      return false;
+    }
+    MissionItemInt it;
+    const Vec3 ned = enu_to_ned(enu);
+    it.x = static_cast<std::int32_t>(std::lround(ned.x * kLocalItemScale));
+    it.y = static_cast<std::int32_t>(std::lround(ned.y * kLocalItemScale));
+    it.z = 0.0F;
+    it.command = cmd::kNavWaypoint;
+    it.frame = frame::kLocalNed;
+    items.push_back(it);
+    return true;
+  };
+  if (home_enu && !position(*home_enu, 0)) return fail("the home position is not finite or beyond ±214 km");
+  MissionItemInt speed;
+  speed.command = cmd::kDoChangeSpeed;
+  speed.frame = frame::kMission;
+  speed.param1 = 1.0F;  // SPEED_TYPE_GROUNDSPEED
+  speed.param2 = static_cast<float>(speed_mps);
+  speed.param3 = -1.0F;  // throttle: no change
+  items.push_back(speed);
+  for (std::size_t k = 0; k < waypoints_enu.size(); ++k)
+    if (!position(waypoints_enu[k], k)) return {};
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    items[i].seq = static_cast<std::uint16_t>(i);
+    items[i].target_system = target_system;
+    items[i].target_component = target_component;
+    items[i].autocontinue = 1;
+  }
+  return items;
+}
+
+std::optional<Vec3> local_item_enu(const MissionItemInt& item) {
+  if (item.command != cmd::kNavWaypoint || item.frame != frame::kLocalNed) return std::nullopt;
+  return ned_to_enu({item.x / kLocalItemScale, item.y / kLocalItemScale, item.z});
 }
 
 }  // namespace agv::mavlink

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <variant>
 #include <vector>
@@ -42,7 +43,14 @@ inline constexpr std::uint32_t kSysStatus = 1;
 inline constexpr std::uint32_t kAttitude = 30;
 inline constexpr std::uint32_t kLocalPositionNed = 32;
 inline constexpr std::uint32_t kGlobalPositionInt = 33;
+inline constexpr std::uint32_t kMissionRequest = 40;  // deprecated, still sent by older vehicles
+inline constexpr std::uint32_t kMissionCurrent = 42;
+inline constexpr std::uint32_t kMissionCount = 44;
+inline constexpr std::uint32_t kMissionItemReached = 46;
+inline constexpr std::uint32_t kMissionAck = 47;
+inline constexpr std::uint32_t kMissionRequestInt = 51;
 inline constexpr std::uint32_t kManualControl = 69;
+inline constexpr std::uint32_t kMissionItemInt = 73;
 inline constexpr std::uint32_t kCommandLong = 76;
 inline constexpr std::uint32_t kCommandAck = 77;
 inline constexpr std::uint32_t kSetPositionTargetLocalNed = 84;
@@ -151,6 +159,89 @@ struct Odometry {
   // Not defaulted: NaN covariances (the "unknown" marker) would never compare equal.
 };
 
+// ---- Mission protocol (upload GCS -> vehicle; docs/mavlink.md "Missions") ---------------------
+// Layouts, CRC_EXTRA, MIN_LEN and LEN checked against mavlink-mappings (node-mavlink 2.3.0,
+// common.xml); fields in wire order (largest type first, extensions last, in XML order).
+struct MissionRequest {  // 40, deprecated form of MISSION_REQUEST_INT: same layout, answer the same
+  std::uint16_t seq = 0;
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t mission_type = 0;  // ext, MAV_MISSION_TYPE (0 = mission)
+  bool operator==(const MissionRequest&) const = default;
+};
+
+struct MissionCurrent {  // 42
+  std::uint16_t seq = 0;
+  std::uint16_t total = 0;            // ext, UINT16_MAX = not supported
+  std::uint8_t mission_state = 0;     // ext, MISSION_STATE
+  std::uint8_t mission_mode = 0;      // ext
+  std::uint32_t mission_id = 0;       // ext
+  std::uint32_t fence_id = 0;         // ext
+  std::uint32_t rally_points_id = 0;  // ext
+  bool operator==(const MissionCurrent&) const = default;
+};
+
+struct MissionCount {  // 44
+  std::uint16_t count = 0;
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t mission_type = 0;  // ext
+  std::uint32_t opaque_id = 0;    // ext
+  bool operator==(const MissionCount&) const = default;
+};
+
+struct MissionItemReached {  // 46
+  std::uint16_t seq = 0;
+  bool operator==(const MissionItemReached&) const = default;
+};
+
+struct MissionAck {  // 47
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t type = 0;          // MAV_MISSION_RESULT (0 = accepted)
+  std::uint8_t mission_type = 0;  // ext
+  std::uint32_t opaque_id = 0;    // ext
+  bool operator==(const MissionAck&) const = default;
+};
+
+struct MissionRequestInt {  // 51
+  std::uint16_t seq = 0;
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t mission_type = 0;  // ext
+  bool operator==(const MissionRequestInt&) const = default;
+};
+
+struct MissionItemInt {  // 73
+  float param1 = 0, param2 = 0, param3 = 0, param4 = 0;
+  std::int32_t x = 0;  // local frames: [m] · 1e4; global frames: latitude [deg] · 1e7
+  std::int32_t y = 0;  // local frames: [m] · 1e4; global frames: longitude [deg] · 1e7
+  float z = 0;         // [m]
+  std::uint16_t seq = 0;
+  std::uint16_t command = 0;  // MAV_CMD
+  std::uint8_t target_system = 0;
+  std::uint8_t target_component = 0;
+  std::uint8_t frame = 0;     // MAV_FRAME
+  std::uint8_t current = 0;
+  std::uint8_t autocontinue = 0;
+  std::uint8_t mission_type = 0;  // ext
+  bool operator==(const MissionItemInt&) const = default;
+};
+
+namespace mission_result {  // MAV_MISSION_RESULT
+inline constexpr std::uint8_t kAccepted = 0;
+inline constexpr std::uint8_t kError = 1;
+inline constexpr std::uint8_t kUnsupportedFrame = 2;
+inline constexpr std::uint8_t kUnsupported = 3;
+inline constexpr std::uint8_t kNoSpace = 4;
+inline constexpr std::uint8_t kInvalid = 5;
+inline constexpr std::uint8_t kInvalidSequence = 13;
+inline constexpr std::uint8_t kDenied = 14;
+inline constexpr std::uint8_t kOperationCancelled = 15;
+}  // namespace mission_result
+/// "MAV_MISSION_NO_SPACE" etc.; "MAV_MISSION_RESULT_<n>" for a value we do not know.
+[[nodiscard]] std::string mission_result_name(std::uint8_t result);
+
 /// A verified frame of a known id without a typed struct (GLOBAL_POSITION_INT, MANUAL_CONTROL,
 /// POSITION_TARGET_LOCAL_NED): the payload as received (not zero-filled), `len` bytes.
 struct RawMessage {
@@ -160,7 +251,9 @@ struct RawMessage {
 };
 
 using Message = std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, CommandLong,
-                             CommandAck, SetPositionTargetLocalNed, Odometry, RawMessage>;
+                             CommandAck, SetPositionTargetLocalNed, Odometry, MissionRequest,
+                             MissionCurrent, MissionCount, MissionItemReached, MissionAck,
+                             MissionRequestInt, MissionItemInt, RawMessage>;
 
 [[nodiscard]] std::uint32_t message_id(const Message& msg);
 
@@ -315,6 +408,7 @@ struct Vec3 {
 
 namespace frame {
 inline constexpr std::uint8_t kLocalNed = 1;
+inline constexpr std::uint8_t kMission = 2;  // not a coordinate frame: a command without position
 inline constexpr std::uint8_t kLocalOffsetNed = 7;
 inline constexpr std::uint8_t kBodyNed = 8;
 inline constexpr std::uint8_t kBodyOffsetNed = 9;
@@ -323,6 +417,25 @@ namespace typemask {
 inline constexpr std::uint16_t kVelYawRate = 1511;  // 0x05E7: vx, vy, vz, yaw_rate used (ArduPilot)
 inline constexpr std::uint16_t kVelocity = 3559;    // 0x0DE7: vx, vy, vz used
 }  // namespace typemask
+namespace cmd {  // MAV_CMD values used in missions
+inline constexpr std::uint16_t kNavWaypoint = 16;
+inline constexpr std::uint16_t kDoChangeSpeed = 178;
+}  // namespace cmd
+
+/// MISSION_ITEM_INT x / y of local frames: [m] · 1e4 (common.xml).
+inline constexpr double kLocalItemScale = 1e4;
+
+/// The items of a waypoint route in MAV_FRAME_LOCAL_NED (docs/mavlink.md "Missions"):
+/// [home placeholder (ArduPilot: item 0 is home, never executed) at `home_enu`,] DO_CHANGE_SPEED
+/// (frame MISSION, p1 = 1 ground speed, p2 = speed, p3 = −1 throttle unchanged), then one
+/// NAV_WAYPOINT per point with x = y_enu · 1e4, y = x_enu · 1e4 (ENU → NED), z = 0,
+/// autocontinue 1; seq 0, 1, 2, … and the given target. Empty + *error for no waypoints, a
+/// non-finite or out-of-range coordinate (|m| · 1e4 must fit int32) or a speed that is not > 0.
+[[nodiscard]] std::vector<MissionItemInt> local_waypoint_mission(
+    const std::vector<Vec3>& waypoints_enu, double speed_mps, const std::optional<Vec3>& home_enu,
+    std::uint8_t target_system, std::uint8_t target_component, std::string* error);
+/// ENU position of a NAV_WAYPOINT item in MAV_FRAME_LOCAL_NED; nullopt for any other item.
+[[nodiscard]] std::optional<Vec3> local_item_enu(const MissionItemInt& item);
 
 /// The differential-drive command (v forward [m/s], ω [rad/s] counter-clockwise, ENU/FLU) as an
 /// ArduPilot Guided setpoint: frame BODY_NED (8) or BODY_OFFSET_NED (9), type_mask 1511,

@@ -46,7 +46,7 @@ async function nodeDecode(buf) {
 const nan = Number.NaN;
 const cov = (first) => [first, ...Array.from({ length: 20 }, (_, i) => f(0.01 * (i + 1)))];
 
-// The six messages, as node-mavlink class + fields (node names; COMMAND_LONG's params are
+// The messages, as node-mavlink class + fields (node names; COMMAND_LONG's params are
 // node-mavlink's raw _param1.._param7) and our tool's name.
 const CASES = [
   { msg: 'heartbeat', clazz: minimal.Heartbeat, sysid: 255, compid: 190,
@@ -68,6 +68,23 @@ const CASES = [
       vx: f(0.4), vy: 0, vz: 0, rollspeed: 0, pitchspeed: 0, yawspeed: f(-0.2),
       poseCovariance: cov(nan), velocityCovariance: cov(f(0.5)), frameId: 1, childFrameId: 12,
       resetCounter: 3, estimatorType: 6, quality: -1 } },
+  // Mission protocol (upload): every field non-zero where it can be, extensions included
+  // (mission_type 0 = mission is what we send; other types check the extension byte).
+  { msg: 'mission_count', clazz: common.MissionCount, sysid: 255, compid: 190,
+    fields: { count: 302, targetSystem: 7, targetComponent: 1, missionType: 2, opaqueId: 0xDEADBEEF } },
+  { msg: 'mission_request_int', clazz: common.MissionRequestInt, sysid: 7, compid: 1,
+    fields: { seq: 301, targetSystem: 255, targetComponent: 190, missionType: 1 } },
+  { msg: 'mission_request', clazz: common.MissionRequest, sysid: 7, compid: 1,
+    fields: { seq: 65535, targetSystem: 255, targetComponent: 190, missionType: 0 } },
+  { msg: 'mission_item_int', clazz: common.MissionItemInt, sysid: 255, compid: 190,
+    fields: { param1: 1, param2: f(0.6), param3: -1, param4: f(-12.5), x: -2147483647, y: 2147483647, z: f(-0.25),
+      seq: 300, command: 16, targetSystem: 7, targetComponent: 1, frame: 1, current: 1, autocontinue: 1,
+      missionType: 2 } },
+  { msg: 'mission_ack', clazz: common.MissionAck, sysid: 7, compid: 1,
+    fields: { targetSystem: 255, targetComponent: 190, type: 13, missionType: 1, opaqueId: 0x01020304 } },
+  { msg: 'mission_current', clazz: common.MissionCurrent, sysid: 7, compid: 1,
+    fields: { seq: 4, total: 9, missionState: 3, missionMode: 1, missionId: 11, fenceId: 12, rallyPointsId: 13 } },
+  { msg: 'mission_item_reached', clazz: common.MissionItemReached, sysid: 7, compid: 1, fields: { seq: 1234 } },
 ];
 
 function sameValue(actual, expected, where) {
@@ -86,7 +103,7 @@ function sameValue(actual, expected, where) {
 test('node-mavlink decodes our frames with identical fields', async () => {
   const encoded = tool(CASES.map((c, i) => ({ op: 'encode', msg: c.msg, sysid: c.sysid, compid: c.compid, seq: i,
     fields: c.fields })));
-  // All six in one datagram, as our source may send them: the splitter must find each.
+  // All in one datagram: the splitter must find each.
   const buf = Buffer.concat(encoded.map((e) => Buffer.from(e.hex, 'hex')));
   const packets = await nodeDecode(buf);
   assert.equal(packets.length, CASES.length);
@@ -170,4 +187,35 @@ test('MAVLink 2 signing agrees both ways (node-mavlink key = SHA-256 of the pass
   assert.equal(bad.stats.bad_signatures, 1);
   assert.equal(none.frames.length, 0);
   assert.equal(none.stats.signed_skipped, 1);
+});
+
+test('mission upload exchange: node-mavlink plays the vehicle for our frames and back', async () => {
+  // Our station's frames as MavlinkSource builds them (MISSION_COUNT, then the items of
+  // local_waypoint_mission) are read by node-mavlink; node-mavlink's MISSION_REQUEST_INT and
+  // MISSION_ACK (truncated to len 2 when accepted) are read by us.
+  const [count, item] = tool([
+    { op: 'encode', msg: 'mission_count', sysid: 255, compid: 190, seq: 1, fields: { count: 3, targetSystem: 1, targetComponent: 1 } },
+    { op: 'encode', msg: 'mission_item_int', sysid: 255, compid: 190, seq: 2,
+      fields: { x: 40000, y: 30000, seq: 2, command: 16, targetSystem: 1, targetComponent: 1, frame: 1, autocontinue: 1 } },
+  ]);
+  const [c, it] = await nodeDecode(Buffer.concat([Buffer.from(count.hex, 'hex'), Buffer.from(item.hex, 'hex')]));
+  assert.equal(c.header.payloadLength, 4, 'mission_type 0 and opaque_id 0 truncated');
+  assert.equal(c.data.count, 3);
+  assert.equal(c.data.missionType, 0);
+  assert.equal(it.data.x, 40000);  // 4 m north
+  assert.equal(it.data.y, 30000);  // 3 m east
+  assert.equal(it.data.frame, common.MavFrame.LOCAL_NED);
+  assert.equal(it.data.command, common.MavCmd.NAV_WAYPOINT);
+  const rq = new common.MissionRequestInt();
+  Object.assign(rq, { seq: 2, targetSystem: 255, targetComponent: 190, missionType: 0 });
+  const ack = new common.MissionAck();
+  Object.assign(ack, { targetSystem: 255, targetComponent: 190, type: common.MavMissionResult.ACCEPTED, missionType: 0 });
+  const proto = new MavLinkProtocolV2(1, 1);
+  const bytes = Buffer.concat([proto.serialize(rq, 5), proto.serialize(ack, 6)]);
+  const [ours] = tool([{ op: 'decode', hex: bytes.toString('hex') }]);
+  assert.equal(ours.stats.crc_errors, 0);
+  assert.deepEqual(ours.frames.map((x) => [x.msg, x.len]), [['mission_request_int', 4], ['mission_ack', 2]]);
+  assert.equal(ours.frames[0].fields.seq, 2);
+  assert.equal(ours.frames[1].fields.type, 0);
+  assert.equal(ours.frames[1].fields.targetComponent, 190);
 });

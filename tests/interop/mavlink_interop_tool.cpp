@@ -117,6 +117,59 @@ std::optional<ml::Message> from_json(const std::string& name, const json& f) {
     m.quality = f.contains("quality") ? static_cast<std::int8_t>(f["quality"].get<int>()) : 0;
     return m;
   }
+  if (name == "mission_count") {
+    ml::MissionCount m;
+    m.count = uint_of<std::uint16_t>(f, "count");
+    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
+    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
+    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
+    m.opaque_id = uint_of<std::uint32_t>(f, "opaqueId");
+    return m;
+  }
+  if (name == "mission_request_int" || name == "mission_request") {
+    const auto seq = uint_of<std::uint16_t>(f, "seq");
+    const auto ts = uint_of<std::uint8_t>(f, "targetSystem"), tc = uint_of<std::uint8_t>(f, "targetComponent");
+    const auto mt = uint_of<std::uint8_t>(f, "missionType");
+    if (name == "mission_request") return ml::MissionRequest{seq, ts, tc, mt};
+    return ml::MissionRequestInt{seq, ts, tc, mt};
+  }
+  if (name == "mission_item_int") {
+    ml::MissionItemInt m;
+    m.param1 = f32(f, "param1"); m.param2 = f32(f, "param2"); m.param3 = f32(f, "param3"); m.param4 = f32(f, "param4");
+    m.x = uint_of<std::int32_t>(f, "x");
+    m.y = uint_of<std::int32_t>(f, "y");
+    m.z = f32(f, "z");
+    m.seq = uint_of<std::uint16_t>(f, "seq");
+    m.command = uint_of<std::uint16_t>(f, "command");
+    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
+    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
+    m.frame = uint_of<std::uint8_t>(f, "frame");
+    m.current = uint_of<std::uint8_t>(f, "current");
+    m.autocontinue = uint_of<std::uint8_t>(f, "autocontinue");
+    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
+    return m;
+  }
+  if (name == "mission_ack") {
+    ml::MissionAck m;
+    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
+    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
+    m.type = uint_of<std::uint8_t>(f, "type");
+    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
+    m.opaque_id = uint_of<std::uint32_t>(f, "opaqueId");
+    return m;
+  }
+  if (name == "mission_current") {
+    ml::MissionCurrent m;
+    m.seq = uint_of<std::uint16_t>(f, "seq");
+    m.total = uint_of<std::uint16_t>(f, "total");
+    m.mission_state = uint_of<std::uint8_t>(f, "missionState");
+    m.mission_mode = uint_of<std::uint8_t>(f, "missionMode");
+    m.mission_id = uint_of<std::uint32_t>(f, "missionId");
+    m.fence_id = uint_of<std::uint32_t>(f, "fenceId");
+    m.rally_points_id = uint_of<std::uint32_t>(f, "rallyPointsId");
+    return m;
+  }
+  if (name == "mission_item_reached") return ml::MissionItemReached{uint_of<std::uint16_t>(f, "seq")};
   return std::nullopt;
 }
 
@@ -159,6 +212,38 @@ struct ToJson {
                         {"poseCovariance", arr(m.pose_covariance)}, {"velocityCovariance", arr(m.velocity_covariance)},
                         {"frameId", m.frame_id}, {"childFrameId", m.child_frame_id}, {"resetCounter", m.reset_counter},
                         {"estimatorType", m.estimator_type}, {"quality", m.quality}}}};
+  }
+  json operator()(const ml::MissionCount& m) const {
+    return {{"msg", "mission_count"}, {"fields", {{"count", m.count}, {"targetSystem", m.target_system},
+            {"targetComponent", m.target_component}, {"missionType", m.mission_type}, {"opaqueId", m.opaque_id}}}};
+  }
+  json operator()(const ml::MissionRequestInt& m) const {
+    return {{"msg", "mission_request_int"}, {"fields", {{"seq", m.seq}, {"targetSystem", m.target_system},
+            {"targetComponent", m.target_component}, {"missionType", m.mission_type}}}};
+  }
+  json operator()(const ml::MissionRequest& m) const {
+    return {{"msg", "mission_request"}, {"fields", {{"seq", m.seq}, {"targetSystem", m.target_system},
+            {"targetComponent", m.target_component}, {"missionType", m.mission_type}}}};
+  }
+  json operator()(const ml::MissionItemInt& m) const {
+    return {{"msg", "mission_item_int"},
+            {"fields", {{"param1", num(m.param1)}, {"param2", num(m.param2)}, {"param3", num(m.param3)},
+                        {"param4", num(m.param4)}, {"x", m.x}, {"y", m.y}, {"z", num(m.z)}, {"seq", m.seq},
+                        {"command", m.command}, {"targetSystem", m.target_system},
+                        {"targetComponent", m.target_component}, {"frame", m.frame}, {"current", m.current},
+                        {"autocontinue", m.autocontinue}, {"missionType", m.mission_type}}}};
+  }
+  json operator()(const ml::MissionAck& m) const {
+    return {{"msg", "mission_ack"}, {"fields", {{"targetSystem", m.target_system}, {"targetComponent", m.target_component},
+            {"type", m.type}, {"missionType", m.mission_type}, {"opaqueId", m.opaque_id}}}};
+  }
+  json operator()(const ml::MissionCurrent& m) const {
+    return {{"msg", "mission_current"}, {"fields", {{"seq", m.seq}, {"total", m.total}, {"missionState", m.mission_state},
+            {"missionMode", m.mission_mode}, {"missionId", m.mission_id}, {"fenceId", m.fence_id},
+            {"rallyPointsId", m.rally_points_id}}}};
+  }
+  json operator()(const ml::MissionItemReached& m) const {
+    return {{"msg", "mission_item_reached"}, {"fields", {{"seq", m.seq}}}};
   }
   json operator()(const ml::SysStatus&) const { return {{"msg", "sys_status"}}; }
   json operator()(const ml::RawMessage& m) const { return {{"msg", "raw"}, {"len", m.len}}; }

@@ -77,7 +77,11 @@ TEST(MavlinkCrc, TableMatchesSpec) {
   for (const Row r : {Row{0, 50, 9, 9}, Row{1, 124, 31, 43}, Row{30, 39, 28, 28},
                       Row{32, 185, 28, 28}, Row{33, 104, 28, 28}, Row{69, 243, 11, 30},
                       Row{76, 152, 33, 33}, Row{77, 143, 3, 10}, Row{84, 143, 53, 53},
-                      Row{85, 140, 51, 51}, Row{331, 91, 230, 233}}) {
+                      Row{85, 140, 51, 51}, Row{331, 91, 230, 233},
+                      // Mission protocol: MAGIC_NUMBER and PAYLOAD_LENGTH of mavlink-mappings'
+                      // common.js (node-mavlink 2.3.0); MIN_LEN = offset of the first extension.
+                      Row{40, 230, 4, 5}, Row{42, 28, 2, 18}, Row{44, 221, 4, 9}, Row{46, 11, 2, 2},
+                      Row{47, 153, 3, 8}, Row{51, 196, 4, 5}, Row{73, 38, 37, 38}}) {
     const MessageInfo* info = find_message_info(r.id);
     ASSERT_NE(info, nullptr) << r.id;
     EXPECT_EQ(info->crc_extra, r.extra) << r.id;
@@ -529,6 +533,233 @@ TEST(MavlinkHostile, EveryPrefixAndEveryByteFlipIsSafe) {
     }
   }
   EXPECT_GT(total_ok, 0U);
+}
+
+// ---- Mission protocol ---------------------------------------------------------------------------
+// Golden frames serialized by node-mavlink 2.3.0 (MavLinkProtocolV2.serialize, which truncates
+// trailing zero bytes of the payload as MAVLink 2 requires).
+const Bytes kMissionCount =  // count 5 to 1/1, from 255/190, seq 3
+    hex("fd 04 00 00 03 ff be 2c 00 00 05 00 01 01 2c 89");
+const Bytes kMissionItemInt = hex(  // seq 2, NAV_WAYPOINT, LOCAL_NED, x 20000, y -15000, autocontinue
+    "fd 25 00 00 04 ff be 49 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 20 4e 00 00 "
+    "68 c5 ff ff 00 00 00 00 02 00 10 00 01 01 01 00 01 2e 2e");
+const Bytes kMissionRequestInt =  // seq 2 to 255/190, from 1/1, seq 9
+    hex("fd 04 00 00 09 01 01 33 00 00 02 00 ff be b8 ba");
+const Bytes kMissionAckNoSpace = hex("fd 03 00 00 0a 01 01 2f 00 00 ff be 04 12 88");
+const Bytes kMissionAckAccepted = hex("fd 02 00 00 0b 01 01 2f 00 00 ff be 11 fd");  // len 2 < MIN_LEN 3
+
+MissionItemInt golden_item() {
+  MissionItemInt it;
+  it.x = 20000;   // 2 m north
+  it.y = -15000;  // 1.5 m west
+  it.seq = 2;
+  it.command = cmd::kNavWaypoint;
+  it.target_system = 1;
+  it.target_component = 1;
+  it.frame = frame::kLocalNed;
+  it.autocontinue = 1;
+  return it;
+}
+
+TEST(MavlinkMission, GoldenFramesEncodeByteExact) {
+  MissionCount c;
+  c.count = 5;
+  c.target_system = 1;
+  c.target_component = 1;
+  EXPECT_EQ(encode(c, 255, 190, 3), kMissionCount);
+  EXPECT_EQ(encode(golden_item(), 255, 190, 4), kMissionItemInt);
+  MissionRequestInt r;
+  r.seq = 2;
+  r.target_system = 255;
+  r.target_component = 190;
+  EXPECT_EQ(encode(r, 1, 1, 9), kMissionRequestInt);
+  MissionAck a;
+  a.target_system = 255;
+  a.target_component = 190;
+  a.type = mission_result::kNoSpace;
+  EXPECT_EQ(encode(a, 1, 1, 10), kMissionAckNoSpace);
+  a.type = mission_result::kAccepted;
+  EXPECT_EQ(encode(a, 1, 1, 11), kMissionAckAccepted);
+}
+
+TEST(MavlinkMission, GoldenFramesDecodeInOneDatagram) {
+  Parser p;
+  const auto frames = parse(p, cat({kMissionCount, kMissionItemInt, kMissionRequestInt, kMissionAckNoSpace,
+                                    kMissionAckAccepted}));
+  ASSERT_EQ(frames.size(), 5U);
+  EXPECT_EQ(p.stats().crc_errors, 0U);
+  EXPECT_EQ(std::get<MissionCount>(frames[0].message).count, 5);
+  EXPECT_EQ(std::get<MissionItemInt>(frames[1].message), golden_item());
+  EXPECT_EQ(std::get<MissionRequestInt>(frames[2].message).seq, 2);
+  EXPECT_EQ(std::get<MissionAck>(frames[3].message).type, mission_result::kNoSpace);
+  const auto& ok = std::get<MissionAck>(frames[4].message);
+  EXPECT_EQ(ok.type, 0);  // zero-filled from the truncated payload
+  EXPECT_EQ(ok.target_system, 255);
+  EXPECT_EQ(ok.target_component, 190);
+  EXPECT_EQ(p.stats().truncated, 5U);  // every one: mission_type 0 (and opaque_id 0) cut off
+}
+
+template <class T>
+void round_trip(const T& m) {
+  const auto f = encode(m, 1, 1, 0);
+  ASSERT_FALSE(f.empty());
+  Parser p;
+  const auto got = parse(p, f);
+  ASSERT_EQ(got.size(), 1U) << message_id(m);
+  EXPECT_EQ(std::get<T>(got[0].message), m) << message_id(m);
+  // v1: the base fields only (MIN_LEN bytes, never truncated).
+  const auto f1 = encode(m, 1, 1, 0, Version::v1);
+  ASSERT_EQ(f1[1], find_message_info(message_id(m))->min_len);
+  const auto got1 = parse(p, f1);
+  ASSERT_EQ(got1.size(), 1U);
+  EXPECT_TRUE(std::holds_alternative<T>(got1[0].message));
+}
+
+TEST(MavlinkMission, RoundTripsWithExtensionsV2AndBaseOnlyV1) {
+  MissionCount c{300, 7, 1, 2, 0xDEADBEEF};  // mission_type FENCE, opaque id
+  MissionAck a{255, 190, mission_result::kInvalidSequence, 1, 0x01020304};
+  MissionRequest legacy{65535, 255, 190, 2};
+  MissionRequestInt rq{17, 255, 190, 1};
+  MissionCurrent cur{4, 9, 2, 1, 11, 12, 13};
+  MissionItemReached reached{42};
+  MissionItemInt it = golden_item();
+  it.param1 = 1.5F;
+  it.param2 = -2.25F;
+  it.param3 = 1e-3F;
+  it.param4 = 90.0F;
+  it.x = -2147483647;
+  it.y = 2147483647;
+  it.z = -0.5F;
+  it.seq = 65535;
+  it.command = 65000;
+  it.current = 1;
+  it.mission_type = 2;
+  round_trip(c);
+  round_trip(a);
+  round_trip(legacy);
+  round_trip(rq);
+  round_trip(cur);
+  round_trip(reached);
+  round_trip(it);
+  Parser p;
+  auto one = [&](const Message& m) { return parse(p, encode(m, 1, 1, 0, Version::v1)).at(0).message; };
+  EXPECT_EQ(std::get<MissionCount>(one(c)), (MissionCount{300, 7, 1, 0, 0}));
+  EXPECT_EQ(std::get<MissionAck>(one(a)), (MissionAck{255, 190, mission_result::kInvalidSequence, 0, 0}));
+  EXPECT_EQ(std::get<MissionCurrent>(one(cur)), (MissionCurrent{4, 0, 0, 0, 0, 0, 0}));
+  MissionItemInt it1 = it;
+  it1.mission_type = 0;
+  EXPECT_EQ(std::get<MissionItemInt>(one(it)), it1);
+}
+
+TEST(MavlinkMission, TruncatedAndHostilePayloadsAreSafe) {
+  // Every payload cut of a MISSION_ITEM_INT (CRC recomputed so that the frame is valid): fields
+  // past the cut read 0, nothing reads beyond the payload.
+  MissionItemInt it = golden_item();
+  it.param1 = 3.0F;
+  it.mission_type = 1;
+  const Bytes full = encode(it, 255, 190, 0);
+  ASSERT_EQ(full[1], 38);
+  for (std::size_t len = 0; len <= 38; ++len) {
+    Bytes f(full.begin(), full.begin() + 10 + static_cast<std::ptrdiff_t>(len));
+    f[1] = static_cast<std::uint8_t>(len);
+    f.resize(f.size() + 2);
+    fix_crc_v2(f, 38);
+    Parser p;
+    const auto got = parse(p, f);
+    ASSERT_EQ(got.size(), 1U) << len;
+    const auto& d = std::get<MissionItemInt>(got[0].message);
+    // 3.0F = 00 00 40 40: a cut inside it leaves a tiny non-zero float, so only whole reads are checked.
+    if (len >= 4 || len <= 2) {
+      EXPECT_EQ(d.param1, len >= 4 ? 3.0F : 0.0F) << len;
+    }
+    EXPECT_EQ(d.x, len >= 18 ? 20000 : (len == 17 ? 0x20 : 0)) << len;  // 20 4e 00 00, zero-filled
+    EXPECT_EQ(d.seq, len >= 29 ? 2 : 0) << len;
+    EXPECT_EQ(d.frame, len >= 35 ? 1 : 0) << len;
+    EXPECT_EQ(d.mission_type, len >= 38 ? 1 : 0) << len;
+    EXPECT_EQ(p.stats().truncated, len < 38 ? 1U : 0U);
+  }
+  // A payload longer than LEN (a newer dialect's extension): the extra bytes are ignored.
+  Bytes longer(full.begin(), full.end() - 2);
+  longer[1] = 40;
+  longer.push_back(0xAA);
+  longer.push_back(0xBB);
+  longer.resize(longer.size() + 2);
+  fix_crc_v2(longer, 38);
+  Parser p;
+  const auto got = parse(p, longer);
+  ASSERT_EQ(got.size(), 1U);
+  EXPECT_EQ(std::get<MissionItemInt>(got[0].message), it);
+  EXPECT_EQ(p.stats().extended, 1U);
+  // A MISSION_COUNT checked with another message's CRC_EXTRA is a CRC error, never a count.
+  Bytes wrong = kMissionCount;
+  fix_crc_v2(wrong, 196);
+  Parser q;
+  EXPECT_TRUE(parse(q, wrong).empty());
+  EXPECT_EQ(q.stats().crc_errors, 1U);
+  // Every cut of the mission datagram and every flipped byte: no crash, never more frames.
+  const Bytes d = cat({kMissionCount, kMissionItemInt, kMissionRequestInt, kMissionAckNoSpace});
+  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
+    Parser r;
+    EXPECT_LE(parse(r, Bytes(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut))).size(), 4U);
+  }
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    Bytes c = d;
+    c[i] ^= 0x5A;
+    Parser r;
+    EXPECT_EQ(parse(r, c).size(), 3U) << i;  // the hit frame is lost, the three others are found
+    EXPECT_GE(r.stats().crc_errors + r.stats().garbage_bytes + r.stats().incomplete + r.stats().unknown_ids, 1U) << i;
+  }
+}
+
+TEST(MavlinkMission, ResultNames) {
+  EXPECT_EQ(mission_result_name(0), "MAV_MISSION_ACCEPTED");
+  EXPECT_EQ(mission_result_name(2), "MAV_MISSION_UNSUPPORTED_FRAME");
+  EXPECT_EQ(mission_result_name(4), "MAV_MISSION_NO_SPACE");
+  EXPECT_EQ(mission_result_name(13), "MAV_MISSION_INVALID_SEQUENCE");
+  EXPECT_EQ(mission_result_name(15), "MAV_MISSION_OPERATION_CANCELLED");
+  EXPECT_EQ(mission_result_name(200), "MAV_MISSION_RESULT_200");
+}
+
+TEST(MavlinkMission, LocalWaypointMissionConvertsEnuToNed) {
+  std::string err;
+  // ArduPilot: home placeholder first; 3 m east, 4 m north → x_ned 4 m, y_ned 3 m (· 1e4).
+  const auto items = local_waypoint_mission({{3, 4, 0}, {-1.23456, 0.5, 0}}, 0.6, Vec3{1, 2, 0}, 7, 1, &err);
+  ASSERT_EQ(items.size(), 4U) << err;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    EXPECT_EQ(items[i].seq, i);
+    EXPECT_EQ(items[i].target_system, 7);
+    EXPECT_EQ(items[i].target_component, 1);
+    EXPECT_EQ(items[i].autocontinue, 1);
+  }
+  EXPECT_EQ(items[0].command, cmd::kNavWaypoint);
+  EXPECT_EQ(items[0].x, 20000);  // home (1 E, 2 N)
+  EXPECT_EQ(items[0].y, 10000);
+  EXPECT_EQ(items[1].command, cmd::kDoChangeSpeed);
+  EXPECT_EQ(items[1].frame, frame::kMission);
+  EXPECT_EQ(items[1].param1, 1.0F);
+  EXPECT_EQ(items[1].param2, 0.6F);
+  EXPECT_EQ(items[1].param3, -1.0F);
+  EXPECT_EQ(items[2].frame, frame::kLocalNed);
+  EXPECT_EQ(items[2].x, 40000);
+  EXPECT_EQ(items[2].y, 30000);
+  EXPECT_EQ(items[3].x, 5000);
+  EXPECT_EQ(items[3].y, -12346);  // rounded to 0.1 mm
+  const auto back = local_item_enu(items[2]);
+  ASSERT_TRUE(back);
+  EXPECT_DOUBLE_EQ(back->x, 3.0);
+  EXPECT_DOUBLE_EQ(back->y, 4.0);
+  EXPECT_FALSE(local_item_enu(items[1]));  // DO_CHANGE_SPEED has no position
+  // PX4: no home item.
+  EXPECT_EQ(local_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, 7, 1, &err).size(), 2U);
+  // Refused with a reason.
+  EXPECT_TRUE(local_waypoint_mission({}, 0.6, std::nullopt, 7, 1, &err).empty());
+  EXPECT_EQ(err, "the mission has no waypoints");
+  EXPECT_TRUE(local_waypoint_mission({{1, 1, 0}}, 0.0, std::nullopt, 7, 1, &err).empty());
+  EXPECT_NE(err.find("speed"), std::string::npos);
+  EXPECT_TRUE(local_waypoint_mission({{1, std::nan(""), 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
+  EXPECT_NE(err.find("waypoint 0"), std::string::npos) << err;
+  EXPECT_TRUE(local_waypoint_mission({{0, 0, 0}, {300e3, 0, 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
+  EXPECT_NE(err.find("waypoint 1"), std::string::npos) << err;
 }
 
 // ---- ENU <-> NED ------------------------------------------------------------------------------
