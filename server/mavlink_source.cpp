@@ -37,7 +37,13 @@ constexpr std::uint16_t kCmdArmDisarm = 400;
 constexpr std::uint8_t kResultAccepted = 0;
 constexpr std::uint8_t kResultInProgress = 5;
 constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE (§1.7)
+constexpr std::uint32_t kRoverAuto = 10;
+constexpr std::uint32_t kRoverHold = 4;
 constexpr std::uint32_t kPx4MainOffboard = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD (§1.7)
+constexpr std::uint32_t kPx4MainAuto = 4;      // PX4_CUSTOM_MAIN_MODE_AUTO
+constexpr std::uint32_t kPx4SubMission = 4;    // PX4_CUSTOM_SUB_MODE_AUTO_MISSION
+constexpr std::uint32_t kPx4SubLoiter = 3;     // PX4_CUSTOM_SUB_MODE_AUTO_LOITER (rover "Hold")
+constexpr std::uint8_t kMissionTypeMission = 0;  // MAV_MISSION_TYPE_MISSION
 constexpr std::size_t kMaxEndpoints = 1024;    // parsers / buckets kept; more share one overflow slot
 
 const char* result_name(std::uint8_t r) {
@@ -108,7 +114,8 @@ struct MavlinkSource::Impl : Commander {
     std::uint8_t compid = 1;
     std::optional<ml::Heartbeat> heartbeat;
     std::optional<ml::Attitude> attitude;
-    std::string error;  // last engagement / mission problem, kept in the detail
+    std::string error;  // last engagement problem, kept in the detail
+    std::string mission;  // relay: mission upload state ("mission uploaded (5 items)"), kept in the detail
     // engagement
     bool engaging = false;
     bool engaged = false;
@@ -122,6 +129,25 @@ struct MavlinkSource::Impl : Commander {
     double last_cmd_s = 0;
     bool stop_sent = true;
     double next_stream_s = 0;
+    // relay leader: mission upload (GCS side of the MAVLink mission protocol, upload direction)
+    struct Upload {
+      bool active = false;
+      std::vector<ml::MissionItemInt> items;
+      int last_sent = -1;  // -1 = MISSION_COUNT, else the seq of the item sent last
+      int attempts = 0;    // sends of last_sent without an answer
+      double next_send_s = 0;
+      int highest_requested = -1;
+    } upload;
+    // a mode change outside the engagement (AUTO after an upload, HOLD on stop)
+    struct ModeRequest {
+      bool active = false;
+      ml::CommandLong cmd;
+      std::string name;  // "DO_SET_MODE(AUTO)"
+      bool to_auto = false;
+      int attempts = 0;
+      double next_send_s = 0;
+    } mode_req;
+    bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
     bool px4() const { return heartbeat && heartbeat->autopilot == kAutopilotPx4; }
   };
   struct PerEndpoint {
@@ -189,6 +215,7 @@ struct MavlinkSource::Impl : Commander {
   void refresh_detail(const Link& l) {  // lock held; Fleet never calls back under its lock
     std::string d = l.heartbeat ? heartbeat_detail(*l.heartbeat) : std::string("no HEARTBEAT yet");
     if (!l.error.empty()) d += "; " + l.error;
+    if (!l.mission.empty()) d += "; " + l.mission;
     fleet.set_detail(l.vehicle_id, std::move(d));
   }
 
@@ -341,7 +368,19 @@ struct MavlinkSource::Impl : Commander {
       p.velocity = {v, ml::yaw_rate_ned_to_enu(od->yawspeed)};
       p.has_velocity = true;
       poses.emplace_back(l.vehicle_id, p);
+    } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&f.message)) {
+      on_mission_request(l, sys, rq->seq, rq->target_system, rq->mission_type, now);
+    } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&f.message)) {
+      // The deprecated float form: answered with MISSION_ITEM_INT all the same (what QGC and
+      // MAVSDK do; a vehicle that sends it still takes the _INT item).
+      on_mission_request(l, sys, rq1->seq, rq1->target_system, rq1->mission_type, now);
+    } else if (const auto* mack = std::get_if<ml::MissionAck>(&f.message)) {
+      on_mission_ack(l, sys, *mack);
     } else if (const auto* ack = std::get_if<ml::CommandAck>(&f.message)) {
+      if (!l.engaging && l.mode_req.active && ack->command == l.mode_req.cmd.command) {
+        on_mode_ack(l, *ack, now);
+        return;
+      }
       if (!l.engaging || l.step >= l.steps.size() || ack->command != l.steps[l.step].cmd.command) return;
       if (ack->result == kResultAccepted) {
         ++l.step;
@@ -387,6 +426,27 @@ struct MavlinkSource::Impl : Commander {
           else
             send_step(l, sysid, now);
         }
+        if (l.upload.active && now >= l.upload.next_send_s) {
+          if (l.upload.attempts > options.mission_retries) {
+            const int n = l.upload.attempts;
+            mission_failed(l, l.upload.last_sent < 0
+                                  ? "MISSION_COUNT timed out: no MISSION_REQUEST_INT after " + std::to_string(n) + " attempts"
+                                  : "timed out after item " + std::to_string(l.upload.last_sent) +
+                                        ": no MISSION_REQUEST_INT or MISSION_ACK after " + std::to_string(n) + " attempts");
+          } else {
+            send_upload(l, sysid, now);  // the vehicle drives the item retries; we resend our last message
+          }
+        }
+        if (l.mode_req.active && !l.engaging && now >= l.mode_req.next_send_s) {
+          if (l.mode_req.attempts > options.command_retries) {
+            l.mode_req.active = false;
+            l.mission += "; " + l.mode_req.name + " timed out: no COMMAND_ACK after " +
+                         std::to_string(l.mode_req.attempts) + " attempts";
+            refresh_detail(l);
+          } else {
+            send_mode_request(l, sysid, now);
+          }
+        }
         const bool cmd_live = l.last_cmd && now - l.last_cmd_s < l.last_cmd->ttl_s;
         if (streaming && now >= l.next_stream_s) {
           // PX4 offboard proof of life (> 2 Hz, §2.3): the live command, else zero velocity.
@@ -420,7 +480,22 @@ struct MavlinkSource::Impl : Commander {
     if (!l) return;
     l->last_cmd.reset();
     l->stop_sent = true;
-    send_setpoint(*l, static_cast<std::uint8_t>(sysid_of[id]), 0.0, 0.0);
+    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
+    send_setpoint(*l, sysid, 0.0, 0.0);
+    // A leader running its uploaded mission ignores setpoints: stop means HOLD. An upload in
+    // progress is abandoned, so that no AUTO follows the stop.
+    if (l->upload.active) {
+      l->upload.active = false;
+      l->mission = "mission upload abandoned: the vehicle was told to stop";
+      refresh_detail(*l);
+    }
+    if (l->mode_req.active && l->mode_req.to_auto) l->mode_req.active = false;
+    if (l->in_auto && !(l->mode_req.active && !l->mode_req.to_auto)) {
+      l->in_auto = false;
+      const bool px4 = l->px4();
+      start_mode_request(*l, sysid, px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0, false,
+                         px4 ? "DO_SET_MODE(AUTO.LOITER)" : "DO_SET_MODE(HOLD)");
+    }
   }
   void engage(const std::string& id) override {
     std::lock_guard lock(mu);
@@ -483,18 +558,147 @@ struct MavlinkSource::Impl : Commander {
   }
   void send_mission(const std::string& id, const MissionSpec& mission) override {
     std::lock_guard lock(mu);
-    const char* kWhy =
-        id == mission.leader
-            ? "mission upload over MAVLink is not implemented (no MISSION_* messages in our codec); "
-              "a relay leader must be a JSON vehicle"
-            : "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
-              "ids; its formation offset must be configured on the vehicle";
-    if (Link* l = link_by_id(id)) {
-      l->error = kWhy;
-      refresh_detail(*l);
-    } else {
-      fleet.set_detail(id, kWhy);
+    Link* l = link_by_id(id);
+    if (id != mission.leader) {
+      const char* kFollower =
+          "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+          "ids; its formation offset must be configured on the vehicle";
+      if (l) {
+        l->mission = kFollower;
+        refresh_detail(*l);
+      } else {
+        fleet.set_detail(id, kFollower);
+      }
+      return;
     }
+    if (!l || !l->heartbeat) {
+      fleet.set_detail(id, "mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
+      return;
+    }
+    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
+    // ArduPilot keeps item 0 for home and never executes it: a placeholder at the vehicle's
+    // position goes first (PX4 executes item 0, so it gets none).
+    std::optional<ml::Vec3> home;
+    if (!l->px4()) {
+      const auto p = fleet.pose(id);
+      home = p ? ml::Vec3{p->pose.x, p->pose.y, 0.0} : ml::Vec3{};
+    }
+    std::vector<ml::Vec3> wps;
+    for (const auto& w : mission.waypoints) wps.push_back({w.x, w.y, 0.0});
+    std::string err;
+    auto items = ml::local_waypoint_mission(wps, mission.speed_mps, home, sysid, l->compid, &err);
+    if (items.empty()) {
+      l->mission = "mission not uploaded: " + err;
+      refresh_detail(*l);
+      return;
+    }
+    l->upload = {};
+    l->upload.active = true;
+    l->upload.items = std::move(items);
+    l->mode_req.active = false;
+    l->mission = "uploading mission (" + std::to_string(l->upload.items.size()) + " items)";
+    refresh_detail(*l);
+    send_upload(*l, sysid, now_s());
+  }
+
+  // ---- mission upload (lock held) ----
+  /// MISSION_COUNT while no item was requested, else the item sent last.
+  void send_upload(Link& l, std::uint8_t sysid, double now) {
+    ++l.upload.attempts;
+    l.upload.next_send_s = now + options.mission_timeout_s;
+    if (l.upload.last_sent < 0) {
+      ml::MissionCount c;
+      c.count = static_cast<std::uint16_t>(l.upload.items.size());
+      c.target_system = sysid;
+      c.target_component = l.compid;
+      c.mission_type = kMissionTypeMission;
+      send(l.ep, {c});
+    } else {
+      send(l.ep, {l.upload.items[static_cast<std::size_t>(l.upload.last_sent)]});
+    }
+  }
+
+  void on_mission_request(Link& l, std::uint8_t sysid, std::uint16_t item_seq, std::uint8_t target,
+                          std::uint8_t mission_type, double now) {
+    if (!l.upload.active || mission_type != kMissionTypeMission || (target != 0 && target != gcs_sys())) return;
+    if (item_seq >= l.upload.items.size()) return;  // not ours to answer; the vehicle times out
+    // Every request is answered, a repeated one too (our item was lost).
+    l.upload.last_sent = item_seq;
+    l.upload.attempts = 0;
+    l.upload.highest_requested = std::max<int>(l.upload.highest_requested, item_seq);
+    auto& item = l.upload.items[item_seq];
+    item.target_system = sysid;
+    item.target_component = l.compid;
+    send_upload(l, sysid, now);
+  }
+
+  void on_mission_ack(Link& l, std::uint8_t sysid, const ml::MissionAck& a) {
+    if (!l.upload.active || a.mission_type != kMissionTypeMission || (a.target_system != 0 && a.target_system != gcs_sys()))
+      return;
+    const std::size_t n = l.upload.items.size();
+    if (a.type != ml::mission_result::kAccepted) {
+      mission_failed(l, "refused: " + ml::mission_result_name(a.type) + " (" + std::to_string(a.type) + ")");
+      return;
+    }
+    if (l.upload.highest_requested + 1 != static_cast<int>(n)) {
+      mission_failed(l, "MISSION_ACK accepted after only " + std::to_string(l.upload.highest_requested + 1) + " of " +
+                            std::to_string(n) + " items were requested");
+      return;
+    }
+    l.upload.active = false;
+    l.mission = "mission uploaded (" + std::to_string(n) + " items)";
+    if (options.mission_auto && l.engaged) {
+      const bool px4 = l.px4();
+      start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,
+                         px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
+    }
+    refresh_detail(l);
+  }
+
+  void mission_failed(Link& l, const std::string& why) {
+    l.upload.active = false;
+    l.mission = "mission upload failed: " + why;
+    refresh_detail(l);
+  }
+
+  void start_mode_request(Link& l, std::uint8_t sysid, std::uint32_t mode, std::uint32_t sub, bool to_auto,
+                          std::string name) {
+    ml::CommandLong c;
+    c.command = kCmdDoSetMode;
+    c.param[0] = kModeFlagCustom;
+    c.param[1] = static_cast<float>(mode);
+    c.param[2] = static_cast<float>(sub);  // PX4 sub mode; ArduPilot ignores param3
+    l.mode_req = {};
+    l.mode_req.active = true;
+    l.mode_req.cmd = c;
+    l.mode_req.name = std::move(name);
+    l.mode_req.to_auto = to_auto;
+    if (!l.engaging) send_mode_request(l, sysid, now_s());
+  }
+
+  void send_mode_request(Link& l, std::uint8_t sysid, double now) {
+    l.mode_req.cmd.target_system = sysid;
+    l.mode_req.cmd.target_component = l.compid;
+    l.mode_req.cmd.confirmation = static_cast<std::uint8_t>(l.mode_req.attempts);
+    ++l.mode_req.attempts;
+    l.mode_req.next_send_s = now + options.command_timeout_s;
+    send(l.ep, {l.mode_req.cmd});
+  }
+
+  void on_mode_ack(Link& l, const ml::CommandAck& ack, double now) {
+    if (ack.result == kResultInProgress) {
+      l.mode_req.next_send_s = now + options.command_timeout_s;
+      return;
+    }
+    l.mode_req.active = false;
+    if (ack.result == kResultAccepted) {
+      l.in_auto = l.mode_req.to_auto;
+      l.mission += (l.mode_req.to_auto ? ", " : "; stopped: ") + l.mode_req.name + " accepted";
+    } else {
+      l.mission += "; " + l.mode_req.name + " refused: " + result_name(ack.result) + " (" +
+                   std::to_string(ack.result) + ")";
+    }
+    refresh_detail(l);
   }
 
   MavlinkSourceOptions options;

@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -39,9 +40,19 @@ constexpr std::uint8_t kAutopilotPx4 = 12;
 constexpr std::uint8_t kFlagCustom = 1, kFlagGuided = 8, kFlagArmed = 128;
 constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400;
 constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3;
-constexpr std::uint32_t kRoverHold = 4, kRoverGuided = 15;
+constexpr std::uint32_t kRoverHold = 4, kRoverAuto = 10, kRoverGuided = 15;
 constexpr std::uint32_t kPx4Offboard = 6u << 16;             // main mode 6 (§1.7)
 constexpr std::uint32_t kPx4Hold = (4u << 16) | (3u << 24);  // AUTO.LOITER, PX4's rover "Hold"
+constexpr std::uint32_t kPx4Mission = (4u << 16) | (4u << 24);  // AUTO.MISSION
+// Mission upload (vehicle side; docs/mavlink.md "Emulator"): bounded, with the vehicle's retries.
+constexpr std::size_t kMaxMissionItems = 1000;  // more: MAV_MISSION_NO_SPACE
+constexpr double kMissionRequestTimeout_s = 0.5;  // re-request an item not received after this
+constexpr int kMissionRequestRetries = 5;         // then the transfer is cancelled
+// AUTO driving: a plain pure pursuit (emulator behaviour, not the paper's method).
+constexpr double kPursuitLookahead_m = 0.8;
+constexpr double kWaypointRadius_m = 0.3;   // a waypoint closer than this is reached
+constexpr double kSlowdownRadius_m = 1.0;   // the speed falls linearly to the last waypoint
+constexpr double kTurnInPlace_radps = 1.5;  // a carrot behind the vehicle: turn on the spot
 constexpr double kArduSetpointTimeout_s = 3.0;  // "the vehicle will stop after 3 seconds" (§2)
 constexpr double kPx4StreamGap_s = 0.5;         // proof of life must be > 2 Hz (§2.3)
 constexpr double kPx4StreamBeforeOffboard_s = 1.0;  // offboard only after > 1 s of stream (§2.3)
@@ -58,8 +69,18 @@ int system_id_of(const VehicleOptions& o) {
 }
 
 std::string mode_name(bool px4, std::uint32_t custom) {
-  if (px4) return custom == kPx4Offboard ? "OFFBOARD" : custom == kPx4Hold ? "HOLD" : "PX4:" + std::to_string(custom);
-  return custom == kRoverGuided ? "GUIDED" : custom == kRoverHold ? "HOLD" : "MODE" + std::to_string(custom);
+  if (px4)
+    return custom == kPx4Offboard ? "OFFBOARD" : custom == kPx4Hold ? "HOLD" : custom == kPx4Mission ? "AUTO.MISSION"
+                                                                                 : "PX4:" + std::to_string(custom);
+  return custom == kRoverGuided ? "GUIDED" : custom == kRoverHold ? "HOLD" : custom == kRoverAuto ? "AUTO"
+                                                                          : "MODE" + std::to_string(custom);
+}
+
+/// One mission item as the report shows it.
+nlohmann::json item_json(const ml::MissionItemInt& it) {
+  return {{"seq", it.seq}, {"command", it.command}, {"frame", it.frame}, {"x", it.x}, {"y", it.y}, {"z", it.z},
+          {"param1", it.param1}, {"param2", it.param2}, {"param3", it.param3}, {"param4", it.param4},
+          {"autocontinue", it.autocontinue}};
 }
 
 struct Rover {
@@ -79,12 +100,82 @@ struct Rover {
   std::uint64_t gcs_heartbeats = 0;
   std::map<std::string, std::uint64_t> states;  // relay: LOCAL_POSITION_NED by sender sysid
   nlohmann::json history = nlohmann::json::array();
+  // mission upload (vehicle side)
+  struct Transfer {
+    bool active = false;
+    std::uint16_t count = 0;
+    std::uint16_t next = 0;  // seq requested
+    std::vector<ml::MissionItemInt> items;
+    int requests = 0;        // sends of the current request
+    double next_request_s = 0;
+    std::uint8_t gcs_sys = 0, gcs_comp = 0;
+  } transfer;
+  std::vector<ml::MissionItemInt> mission;  // the last accepted upload
+  std::uint64_t missions_received = 0;
+  std::map<std::string, std::uint64_t> mission_nacks;  // by MAV_MISSION_RESULT name, sent by us
+  std::uint64_t mission_requests = 0;                  // MISSION_REQUEST_INT sent
+  // AUTO: the route of the mission, driven with a pure pursuit
+  std::vector<std::pair<std::uint16_t, Pose2>> route;  // (seq, ENU point) of its NAV_WAYPOINTs
+  double mission_speed = 0.5;
+  std::size_t leg = 0;     // index in route of the waypoint driven to
+  Pose2 leg_start;         // where the current leg began
+  bool mission_complete = false;
+  std::vector<std::uint16_t> reached;
+
+  bool in_auto() const { return px4 ? mode == kPx4Mission : mode == kRoverAuto; }
+  void start_route() {
+    route.clear();
+    mission_speed = 0.5;
+    // ArduPilot keeps item 0 for home and never executes it; PX4 runs every item.
+    for (std::size_t i = px4 ? 0 : 1; i < mission.size(); ++i) {
+      const auto& it = mission[i];
+      if (it.command == ml::cmd::kDoChangeSpeed && it.param2 > 0) mission_speed = it.param2;
+      if (auto enu = ml::local_item_enu(it)) route.push_back({it.seq, Pose2{enu->x, enu->y, 0.0}});
+    }
+    leg = 0;
+    leg_start = pose;
+    mission_complete = route.empty();
+    reached.clear();
+  }
+  /// Pure pursuit along the legs; returns the twist and advances legs (seq of a reached waypoint).
+  Twist pursue(std::vector<std::uint16_t>& just_reached) {
+    while (leg < route.size() && std::hypot(route[leg].second.x - pose.x, route[leg].second.y - pose.y) < kWaypointRadius_m) {
+      just_reached.push_back(route[leg].first);
+      reached.push_back(route[leg].first);
+      leg_start = route[leg].second;
+      ++leg;
+    }
+    if (leg >= route.size()) {
+      mission_complete = true;
+      return {};
+    }
+    const Pose2& goal = route[leg].second;
+    const double sx = goal.x - leg_start.x, sy = goal.y - leg_start.y;
+    const double seg = std::hypot(sx, sy);
+    double cx = goal.x, cy = goal.y;  // the carrot: lookahead ahead of the projection on the leg
+    if (seg > 1e-9) {
+      const double ux = sx / seg, uy = sy / seg;
+      const double along = std::clamp((pose.x - leg_start.x) * ux + (pose.y - leg_start.y) * uy, 0.0, seg);
+      const double ahead = std::min(seg, along + kPursuitLookahead_m);
+      cx = leg_start.x + ux * ahead;
+      cy = leg_start.y + uy * ahead;
+    }
+    const double dx = cx - pose.x, dy = cy - pose.y;
+    const double ld = std::max(std::hypot(dx, dy), 1e-6);
+    const double alpha = std::remainder(std::atan2(dy, dx) - pose.theta, 2.0 * M_PI);
+    if (std::abs(alpha) > M_PI / 2) return {0.0, alpha > 0 ? kTurnInPlace_radps : -kTurnInPlace_radps};
+    double v = mission_speed;
+    if (leg + 1 == route.size())
+      v *= std::min(1.0, std::hypot(goal.x - pose.x, goal.y - pose.y) / kSlowdownRadius_m);
+    return {v, v * 2.0 * std::sin(alpha) / ld};  // κ = 2 sin α / L_d
+  }
 
   void record(double t) {
     history.push_back({{"t_s", t}, {"mode", mode_name(px4, mode)}, {"armed", armed}});
   }
   bool moving_allowed(double t) const {
     if (!armed) return false;
+    if (in_auto()) return !mission_complete;
     if (px4) return mode == kPx4Offboard && t - last_sp_s < kPx4LossTimeout_s;
     return mode == kRoverGuided && t - last_sp_s < kArduSetpointTimeout_s;
   }
@@ -105,6 +196,22 @@ struct Rover {
     return {speed * std::max(0.0, std::cos(err)), err / kHeadingLookahead_s};
   }
 };
+
+/// The last accepted mission: its items and the ENU points of its waypoints; null if none.
+nlohmann::json mission_report(const Rover& r) {
+  if (r.mission.empty() && r.missions_received == 0) return nullptr;
+  nlohmann::json items = nlohmann::json::array(), wps = nlohmann::json::array();
+  double speed = 0.0;
+  for (std::size_t i = 0; i < r.mission.size(); ++i) {
+    const auto& it = r.mission[i];
+    items.push_back(item_json(it));
+    if (it.command == ml::cmd::kDoChangeSpeed) speed = it.param2;
+    if (i == 0 && !r.px4) continue;  // ArduPilot: item 0 is home, not a waypoint
+    if (auto enu = ml::local_item_enu(it)) wps.push_back({{"x", enu->x}, {"y", enu->y}});
+  }
+  return {{"items", items}, {"waypoints", wps}, {"speed_mps", speed}, {"reached", r.reached},
+          {"complete", r.mission_complete && !r.route.empty()}};
+}
 
 }  // namespace
 
@@ -172,6 +279,26 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
     send({a});
   };
 
+  auto mission_ack = [&](std::uint8_t result, std::uint8_t to_sys, std::uint8_t to_comp) {
+    ml::MissionAck a;
+    a.target_system = to_sys;
+    a.target_component = to_comp;
+    a.type = result;
+    if (result != ml::mission_result::kAccepted) ++r.mission_nacks[ml::mission_result_name(result)];
+    send({a});
+  };
+  auto request_item = [&](double t) {  // (re)requests transfer.next
+    auto& tr = r.transfer;
+    ml::MissionRequestInt q;
+    q.seq = tr.next;
+    q.target_system = tr.gcs_sys;
+    q.target_component = tr.gcs_comp;
+    ++tr.requests;
+    ++r.mission_requests;
+    tr.next_request_s = t + kMissionRequestTimeout_s;
+    send({q});
+  };
+
   ml::Parser parser;
   std::array<std::uint8_t, 2048> buf{};
   const double period = 1.0 / options.rate_hz;
@@ -180,7 +307,8 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
   while (!g_mav_stop) {
     double t = now_s();
     if (options.duration_s > 0 && t >= options.duration_s) break;
-    const double wait = std::min(next_pose, next_hb) - t;
+    double wait = std::min(next_pose, next_hb) - t;
+    if (r.transfer.active) wait = std::min(wait, r.transfer.next_request_s - t);
     pollfd pfd{fd, POLLIN, 0};
     if (wait > 0 && ::poll(&pfd, 1, static_cast<int>(std::ceil(wait * 1000.0))) > 0) {
       while (true) {
@@ -214,9 +342,22 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
                                     t - r.stream_start_s > kPx4StreamBeforeOffboard_s;
                   result = live ? kAccepted : kTemporarilyRejected;
                   if (live) r.mode = kPx4Offboard;
+                } else if (want == 4 && static_cast<std::uint32_t>(c->param[2]) == 4) {
+                  // AUTO.MISSION: refused without a mission (as PX4's mission checks would).
+                  result = r.mission.empty() ? kDenied : kAccepted;
+                  if (result == kAccepted) {
+                    r.mode = kPx4Mission;
+                    r.start_route();
+                  }
                 } else if (want == 4) {
                   r.mode = kPx4Hold;
                   result = kAccepted;
+                }
+              } else if (want == kRoverAuto) {
+                result = r.mission.empty() ? kDenied : kAccepted;  // Rover: no AUTO without a mission
+                if (result == kAccepted) {
+                  r.mode = kRoverAuto;
+                  r.start_route();
                 }
               } else if (want == kRoverGuided || want == kRoverHold || want == 0) {
                 r.mode = want;
@@ -233,6 +374,55 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
             }
           } else if (std::get_if<ml::LocalPositionNed>(&f.message)) {
             if (f.header.sysid != r.sysid) ++r.states[std::to_string(f.header.sysid)];  // relay
+          } else if (const auto* mc = std::get_if<ml::MissionCount>(&f.message)) {
+            if (mc->target_system != r.sysid || mc->mission_type != 0) return;
+            auto& tr = r.transfer;
+            tr = {};
+            tr.gcs_sys = f.header.sysid;
+            tr.gcs_comp = f.header.compid;
+            if (mc->count > kMaxMissionItems) {
+              mission_ack(ml::mission_result::kNoSpace, tr.gcs_sys, tr.gcs_comp);
+            } else if (mc->count == 0) {  // an empty upload clears the mission
+              r.mission.clear();
+              ++r.missions_received;
+              mission_ack(ml::mission_result::kAccepted, tr.gcs_sys, tr.gcs_comp);
+            } else {
+              tr.active = true;
+              tr.count = mc->count;
+              request_item(t);
+            }
+          } else if (const auto* it = std::get_if<ml::MissionItemInt>(&f.message)) {
+            auto& tr = r.transfer;
+            if (it->target_system != r.sysid || it->mission_type != 0 || !tr.active) return;
+            if (it->seq != tr.next) {
+              // Out of order (a late duplicate or a skipped item): said so; the transfer goes on and
+              // the item wanted is requested again on its timeout (ArduPilot does the same).
+              mission_ack(ml::mission_result::kInvalidSequence, tr.gcs_sys, tr.gcs_comp);
+              return;
+            }
+            std::uint8_t bad = ml::mission_result::kAccepted;
+            if (it->command == ml::cmd::kNavWaypoint) {
+              if (it->frame != ml::frame::kLocalNed) bad = ml::mission_result::kUnsupportedFrame;
+            } else if (it->command != ml::cmd::kDoChangeSpeed) {
+              bad = ml::mission_result::kUnsupported;
+            }
+            if (bad != ml::mission_result::kAccepted) {
+              tr.active = false;
+              mission_ack(bad, tr.gcs_sys, tr.gcs_comp);
+              return;
+            }
+            tr.items.push_back(*it);
+            ++tr.next;
+            if (tr.next == tr.count) {
+              tr.active = false;
+              r.mission = std::move(tr.items);
+              ++r.missions_received;
+              if (r.in_auto()) r.start_route();  // a new mission while in AUTO: start it
+              mission_ack(ml::mission_result::kAccepted, tr.gcs_sys, tr.gcs_comp);
+            } else {
+              tr.requests = 0;
+              request_item(t);
+            }
           }
         });
         if (parser.stats().frames_ok == before) ++malformed;
@@ -243,6 +433,23 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
     if (r.px4 && r.mode == kPx4Offboard && t - r.last_sp_s >= kPx4LossTimeout_s) {
       r.mode = kPx4Hold;
       r.record(t);
+    }
+    if (r.transfer.active && t >= r.transfer.next_request_s) {
+      if (r.transfer.requests > kMissionRequestRetries) {  // the station is gone: give up
+        r.transfer.active = false;
+        mission_ack(ml::mission_result::kOperationCancelled, r.transfer.gcs_sys, r.transfer.gcs_comp);
+      } else {
+        request_item(t);
+      }
+    }
+    if (r.in_auto() && r.armed && !r.mission_complete) {
+      std::vector<std::uint16_t> just;
+      r.target = r.pursue(just);
+      for (const auto seq_reached : just) {
+        ml::MissionItemReached m;
+        m.seq = seq_reached;
+        send({m});
+      }
     }
     r.applied = r.moving_allowed(t) ? saturate(r.target, r.drive) : Twist{};
     r.pose = integrate(r.pose, r.applied, t - last_step);  // eq. (2), exact arc
@@ -293,6 +500,10 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
         {"gcs_heartbeats", r.gcs_heartbeats},
         {"states_received", r.states},
         {"mode_history", r.history},
+        {"missions_received", r.missions_received},
+        {"mission_requests_sent", r.mission_requests},
+        {"mission_nacks_sent", r.mission_nacks},
+        {"mission", mission_report(r)},
         {"final_mode", mode_name(r.px4, r.mode)},
         {"armed", r.armed},
         {"malformed", malformed},

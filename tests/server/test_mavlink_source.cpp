@@ -288,7 +288,7 @@ TEST_F(SourceFixture, GarbageCrcErrorsAndUnknownIdsAreCountedWithTheReason) {
   bad.back() ^= 0xFF;  // checksum mismatch
   v.send_raw(bad);
   auto unknown = ml::encode(hb, 1, 1, 1);
-  unknown[7] = 42;  // msgid 42 (MISSION_CURRENT): no CRC_EXTRA in our table → unverifiable
+  unknown[7] = 2;  // msgid 2 (SYSTEM_TIME): no CRC_EXTRA in our table → unverifiable
   v.send_raw(unknown);
   const auto counters = [&] {
     for (const auto& c : fleet.counters()) if (c.endpoint == v.endpoint()) return c;
@@ -463,16 +463,231 @@ TEST_F(SourceFixture, RelayForwardsStateUnderTheSendersSystemId) {
   EXPECT_TRUE(leader.recv_raw(50ms).size() <= 1);  // only a heartbeat maybe, never its own state
 }
 
-TEST_F(SourceFixture, MissionOverMavlinkIsRefusedClearly) {
+// ---- relay mission upload (GCS side of the mission protocol) ------------------------------
+
+std::string detail_of(Fleet& fleet, const std::string& id) {
+  for (const auto& s : fleet.vehicles())
+    if (s.id == id) return s.detail;
+  return {};
+}
+
+MissionSpec route_mission() {
+  MissionSpec m;
+  m.leader = "agv1";
+  m.followers = {"agv2"};
+  m.waypoints = {{3.0, 4.0}, {6.0, 4.0}};  // ENU
+  m.speed_mps = 0.6;
+  m.mode = RunMode::relay;
+  return m;
+}
+
+template <class T>
+std::optional<T> wait_msg(FakeVehicle& v, std::chrono::milliseconds limit) {
+  auto f = v.wait_frame(limit, [](const ml::Frame& fr) { return std::holds_alternative<T>(fr.message); });
+  if (!f) return std::nullopt;
+  return std::get<T>(f->message);
+}
+
+void request(FakeVehicle& v, std::uint16_t seq, bool legacy = false) {
+  if (legacy) v.send({ml::MissionRequest{seq, 255, 190, 0}});
+  else v.send({ml::MissionRequestInt{seq, 255, 190, 0}});
+}
+
+void mission_ack(FakeVehicle& v, std::uint8_t type) { v.send({ml::MissionAck{255, 190, type, 0, 0}}); }
+
+TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
   v.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !fleet.vehicles().front().detail.empty(); }));
-  MissionSpec m;
-  m.leader = "agv1";
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  ASSERT_TRUE(fleet.send_mission("agv1", route_mission()));
+  // ArduPilot: home placeholder, DO_CHANGE_SPEED, two waypoints.
+  auto count = wait_msg<ml::MissionCount>(v, 2000ms);
+  ASSERT_TRUE(count);
+  EXPECT_EQ(count->count, 4);
+  EXPECT_EQ(count->target_system, 1);
+  EXPECT_EQ(count->target_component, 1);
+  EXPECT_EQ(count->mission_type, 0);
+  EXPECT_NE(detail_of(fleet, "agv1").find("uploading mission (4 items)"), std::string::npos) << detail_of(fleet, "agv1");
+  std::vector<ml::MissionItemInt> got;
+  for (std::uint16_t seq = 0; seq < 4; ++seq) {
+    request(v, seq, seq == 3);  // the last one with the deprecated MISSION_REQUEST: answered the same
+    auto it = wait_msg<ml::MissionItemInt>(v, 2000ms);
+    ASSERT_TRUE(it) << seq;
+    EXPECT_EQ(it->seq, seq);
+    got.push_back(*it);
+  }
+  request(v, 2);  // a repeated request (our item was lost): answered again
+  auto again = wait_msg<ml::MissionItemInt>(v, 2000ms);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(*again, got[2]);
+  EXPECT_EQ(got[0].command, 16);  // home placeholder at the (unknown: origin) position
+  EXPECT_EQ(got[1].command, 178);
+  EXPECT_EQ(got[1].param2, 0.6F);
+  // (3 E, 4 N) → x_ned = 4 m, y_ned = 3 m, in 1e-4 m; frame LOCAL_NED.
+  EXPECT_EQ(got[2].frame, 1);
+  EXPECT_EQ(got[2].x, 40000);
+  EXPECT_EQ(got[2].y, 30000);
+  EXPECT_EQ(got[3].x, 40000);
+  EXPECT_EQ(got[3].y, 60000);
+  for (const auto& it : got) EXPECT_EQ(it.target_system, 1);
+  mission_ack(v, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission uploaded (4 items)") != std::string::npos; }))
+      << detail_of(fleet, "agv1");
+  // Not engaged by the station: the mode is left alone.
+  EXPECT_FALSE(v.wait_command(400ms, 176));
+  v.heartbeat();  // the upload state stays in the detail across heartbeats
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(detail_of(fleet, "agv1"), "HOLD disarmed; mission uploaded (4 items)");
+}
+
+TEST_F(SourceFixture, MissionCountAndItemsAreResentOnTimeoutThenTheUploadFails) {
+  fleet.register_vehicles({mav("agv1", 1, Autopilot::px4)});
+  MavlinkSourceOptions o;
+  o.mission_timeout_s = 0.15;
+  o.mission_retries = 2;
+  start(o);
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat(12, 0, 1);
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  // PX4: no home item: DO_CHANGE_SPEED + 2 waypoints. The first COUNT is "lost": it comes again.
+  auto c1 = wait_msg<ml::MissionCount>(v, 1000ms);
+  auto c2 = wait_msg<ml::MissionCount>(v, 1000ms);
+  ASSERT_TRUE(c1 && c2);
+  EXPECT_EQ(c2->count, 3);
+  request(v, 0);
+  auto i0 = wait_msg<ml::MissionItemInt>(v, 1000ms);
+  ASSERT_TRUE(i0);
+  EXPECT_EQ(i0->command, 178);
+  // No further request: the last item is resent after each timeout (2 more), then it fails.
+  auto r1 = wait_msg<ml::MissionItemInt>(v, 1000ms);
+  auto r2 = wait_msg<ml::MissionItemInt>(v, 1000ms);
+  ASSERT_TRUE(r1 && r2);
+  EXPECT_EQ(r1->seq, 0);
+  EXPECT_EQ(r2->seq, 0);
+  EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 400ms));
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission upload failed") != std::string::npos; }));
+  EXPECT_NE(detail_of(fleet, "agv1").find("timed out after item 0: no MISSION_REQUEST_INT or MISSION_ACK after 3 attempts"),
+            std::string::npos) << detail_of(fleet, "agv1");
+  // A new upload with no answer at all: 3 COUNTs, then the COUNT timeout.
+  fleet.send_mission("agv1", route_mission());
+  int counts = 0;
+  while (wait_msg<ml::MissionCount>(v, 400ms)) ++counts;
+  EXPECT_EQ(counts, 3);
+  EXPECT_NE(detail_of(fleet, "agv1").find("MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts"),
+            std::string::npos) << detail_of(fleet, "agv1");
+  request(v, 0);  // too late: nothing is sent any more
+  EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 300ms));
+}
+
+TEST_F(SourceFixture, MissionNackIsReportedByName) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  v.send({ml::MissionAck{255, 190, 0, 2, 0}});        // a FENCE ack: not this transfer's
+  v.send({ml::MissionAck{254, 190, 4, 0, 0}});        // to another GCS: ignored
+  mission_ack(v, ml::mission_result::kNoSpace);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload failed: refused: MAV_MISSION_NO_SPACE (4)"), std::string::npos)
+      << detail_of(fleet, "agv1");
+  // An accepted ACK before every item was requested is not a success.
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  request(v, 0);
+  ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
+  mission_ack(v, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  EXPECT_NE(detail_of(fleet, "agv1").find("MISSION_ACK accepted after only 1 of 4 items were requested"), std::string::npos)
+      << detail_of(fleet, "agv1");
+}
+
+TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.engage("agv1");
+  ASSERT_TRUE(v.wait_command(2000ms, 176));
+  v.ack(176, 0);
+  ASSERT_TRUE(v.wait_command(2000ms, 400));
+  v.ack(400, 0);
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  for (std::uint16_t seq = 0; seq < 4; ++seq) {
+    request(v, seq);
+    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
+  }
+  mission_ack(v, 0);
+  auto mode = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(mode);
+  EXPECT_EQ(mode->param[0], 1.0F);
+  EXPECT_EQ(mode->param[1], 10.0F);  // ROVER_MODE AUTO
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos; }))
+      << detail_of(fleet, "agv1");
+  EXPECT_EQ(fleet.engagement("agv1"), Engagement::engaged);
+  // A stop: the zero setpoint, and HOLD, since a vehicle in AUTO ignores setpoints.
+  fleet.stop("agv1");
+  auto hold = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(hold);
+  EXPECT_EQ(hold->param[1], 4.0F);  // ROVER_MODE HOLD
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") != std::string::npos; }))
+      << detail_of(fleet, "agv1");
+  fleet.stop("agv1");  // already in HOLD: no second mode change
+  EXPECT_FALSE(v.wait_command(300ms, 176));
+}
+
+TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
+  fleet.register_vehicles({mav("agv1", 1, Autopilot::px4), mav("agv2", 2)});
+  MavlinkSourceOptions o;
+  o.offboard_prestream_s = 0.0;
+  start(o);
+  FakeVehicle v(source->port(), 1), f(source->port(), 2);
+  v.heartbeat(12, 0, 1);
+  f.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty() && !detail_of(fleet, "agv2").empty(); }));
+  fleet.engage("agv1");
+  ASSERT_TRUE(v.wait_command(2000ms, 176));
+  v.ack(176, 0);
+  ASSERT_TRUE(v.wait_command(2000ms, 400));
+  v.ack(400, 0);
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  const auto m = route_mission();
   fleet.send_mission("agv1", m);
-  EXPECT_NE(fleet.vehicles().front().detail.find("relay leader must be a JSON vehicle"), std::string::npos);
+  fleet.send_mission("agv2", m);
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  for (std::uint16_t seq = 0; seq < 3; ++seq) {
+    request(v, seq);
+    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
+  }
+  mission_ack(v, 0);
+  auto mode = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(mode);
+  EXPECT_EQ(mode->param[1], 4.0F);  // PX4 main mode AUTO
+  EXPECT_EQ(mode->param[2], 4.0F);  // sub mode MISSION
+  v.ack(176, 2);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("refused") != std::string::npos; }));
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission uploaded (3 items); DO_SET_MODE(AUTO.MISSION) refused: MAV_RESULT_DENIED (2)"),
+            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv2").find("its formation offset must be configured on the vehicle"), std::string::npos);
+  EXPECT_FALSE(wait_msg<ml::MissionCount>(f, 200ms));  // a follower gets no upload
+}
+
+TEST_F(SourceFixture, MissionBeforeAnyHeartbeatIsNotUploaded) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  fleet.send_mission("agv1", route_mission());
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission not uploaded: no MAVLink HEARTBEAT"), std::string::npos)
+      << detail_of(fleet, "agv1");
 }
 
 TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs) {
@@ -627,6 +842,134 @@ TEST_F(SourceFixture, Px4EmulatorEntersOffboardOnlyWithStreamingAndLeavesWhenItS
   ASSERT_GE(h.size(), 4u);
   EXPECT_EQ(h[1]["mode"], "OFFBOARD");
   EXPECT_EQ(h[h.size() - 1]["mode"], "HOLD");
+}
+
+
+TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
+  fleet.register_vehicles({mav("agv7", 7)});
+  start();
+  Emulator emu(source->port(), "agv7", "ardupilot");  // starts at (1, 2), facing east
+  ASSERT_TRUE(eventually([&] { return fleet.pose("agv7").has_value(); }, 5000ms));
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 3000ms));
+  fleet.engage("agv7");
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
+  MissionSpec m;
+  m.leader = "agv7";
+  m.waypoints = {{3.0, 2.0}, {3.0, 4.0}};  // east 2 m, then north 2 m
+  m.speed_mps = 1.0;
+  m.mode = RunMode::relay;
+  fleet.send_mission("agv7", m);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted") != std::string::npos; },
+                         4000ms)) << detail_of(fleet, "agv7");
+  // Pure pursuit at 1 m/s, slowing down within 1 m of the end: there within ~6 s.
+  ASSERT_TRUE(eventually([&] {
+    const auto p = fleet.pose("agv7");
+    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.3;
+  }, 10000ms)) << fleet.pose("agv7")->pose.x << ", " << fleet.pose("agv7")->pose.y;
+  std::this_thread::sleep_for(300ms);
+  const auto p1 = *fleet.pose("agv7");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_DOUBLE_EQ(fleet.pose("agv7")->pose.x, p1.pose.x);  // mission complete: stopped
+  fleet.stop("agv7");  // HOLD
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("HOLD armed") == 0; }, 3000ms)) << detail_of(fleet, "agv7");
+  EXPECT_EQ(emu.terminate(), 0);
+  std::ifstream in(emu.report);
+  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  EXPECT_EQ(r["missions_received"], 1);
+  EXPECT_EQ(r["mission_requests_sent"], 4);
+  EXPECT_TRUE(r["mission_nacks_sent"].empty());
+  const auto& mi = r["mission"];
+  ASSERT_EQ(mi["items"].size(), 4U);
+  EXPECT_EQ(mi["items"][0]["x"], 20000);  // home placeholder: where it stood, (1 E, 2 N)
+  EXPECT_EQ(mi["items"][0]["y"], 10000);
+  EXPECT_EQ(mi["speed_mps"], 1.0);
+  ASSERT_EQ(mi["waypoints"].size(), 2U);
+  EXPECT_DOUBLE_EQ(mi["waypoints"][0]["x"].get<double>(), 3.0);
+  EXPECT_DOUBLE_EQ(mi["waypoints"][0]["y"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(mi["waypoints"][1]["x"].get<double>(), 3.0);
+  EXPECT_DOUBLE_EQ(mi["waypoints"][1]["y"].get<double>(), 4.0);
+  EXPECT_EQ(mi["reached"], nlohmann::json::array({2, 3}));
+  EXPECT_EQ(mi["complete"], true);
+  EXPECT_EQ(r["final_mode"], "HOLD");
+}
+
+TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
+  // The station plays by the rules, so the emulator's refusals are checked with a fake GCS
+  // socket: our own UDP socket speaking as 255/190 to an emulator started against it.
+  int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  socklen_t alen = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &alen);
+  Emulator emu(ntohs(a.sin_port), "agv5", "ardupilot");
+  sockaddr_in from{};
+  ml::Parser parser;
+  std::uint8_t seq = 0;
+  auto recv_until = [&](auto pred) -> std::optional<ml::Frame> {
+    const auto end = std::chrono::steady_clock::now() + 3000ms;
+    while (std::chrono::steady_clock::now() < end) {
+      pollfd pf{fd, POLLIN, 0};
+      if (::poll(&pf, 1, 100) <= 0) continue;
+      std::array<std::uint8_t, 2048> b{};
+      socklen_t fl = sizeof from;
+      const auto n = ::recvfrom(fd, b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+      if (n <= 0) continue;
+      for (const auto& f : parser.parse_datagram(std::span<const std::uint8_t>(b.data(), static_cast<std::size_t>(n))))
+        if (pred(f)) return f;
+    }
+    return std::nullopt;
+  };
+  auto send = [&](const ml::Message& m) {
+    const auto f = ml::encode(m, 255, 190, seq++);
+    ::sendto(fd, f.data(), f.size(), 0, reinterpret_cast<const sockaddr*>(&from), sizeof from);
+  };
+  auto ack = [&] {
+    auto f = recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::MissionAck>(fr.message); });
+    return f ? std::optional<ml::MissionAck>(std::get<ml::MissionAck>(f->message)) : std::nullopt;
+  };
+  auto req = [&] {
+    auto f = recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::MissionRequestInt>(fr.message); });
+    return f ? std::optional<ml::MissionRequestInt>(std::get<ml::MissionRequestInt>(f->message)) : std::nullopt;
+  };
+  ASSERT_TRUE(recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::Heartbeat>(fr.message); }));
+  send(ml::MissionCount{1001, 5, 1, 0, 0});
+  auto a1 = ack();
+  ASSERT_TRUE(a1);
+  EXPECT_EQ(a1->type, ml::mission_result::kNoSpace);
+  EXPECT_EQ(a1->target_system, 255);
+  send(ml::MissionCount{2, 5, 1, 0, 0});
+  auto r0 = req();
+  ASSERT_TRUE(r0);
+  EXPECT_EQ(r0->seq, 0);
+  ml::MissionItemInt it;
+  it.target_system = 5;
+  it.command = 16;
+  it.frame = 1;
+  it.seq = 1;  // out of order
+  send(it);
+  auto a2 = ack();
+  ASSERT_TRUE(a2);
+  EXPECT_EQ(a2->type, ml::mission_result::kInvalidSequence);
+  auto r0b = req();  // the transfer goes on: item 0 requested again on the timeout
+  ASSERT_TRUE(r0b);
+  EXPECT_EQ(r0b->seq, 0);
+  it.seq = 0;
+  it.frame = 0;  // GLOBAL: not taken by this emulator
+  send(it);
+  auto a3 = ack();
+  ASSERT_TRUE(a3);
+  EXPECT_EQ(a3->type, ml::mission_result::kUnsupportedFrame);
+  EXPECT_EQ(emu.terminate(), 0);
+  ::close(fd);
+  std::ifstream in(emu.report);
+  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  EXPECT_EQ(r["missions_received"], 0);
+  EXPECT_EQ(r["mission"], nullptr);
+  EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_NO_SPACE"], 1);
+  EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_INVALID_SEQUENCE"], 1);
+  EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_UNSUPPORTED_FRAME"], 1);
 }
 
 }  // namespace
