@@ -64,7 +64,7 @@ foreach(_case mavlink json mixed)
   set_tests_properties(e2e.control.${_case} PROPERTIES LABELS e2e TIMEOUT 180
     ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;E2E_CASE=${_case}")
 endforeach()
-foreach(_case relay watchdog)
+foreach(_case relay relay_mavlink watchdog)
   add_test(NAME e2e.${_case}
     COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/e2e/safety.test.mjs
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

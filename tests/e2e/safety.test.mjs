@@ -1,7 +1,9 @@
 // End to end over loopback UDP (issue 5): relay mode forwards states along the topology's edges
 // only; a vehicle that goes silent is stale after 0.5 s and lost after 2 s, the others are told to
 // stop and the run pauses until the operator resumes (refused while lost) or cancels.
-// E2E_CASE=relay|watchdog selects one case (one CTest test each).
+// relay_mavlink: the same with MAVLink rovers: the leader's mission goes up with the MAVLink
+// mission protocol and the leader drives it in AUTO.
+// E2E_CASE=relay|relay_mavlink|watchdog selects one case (one CTest test each).
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
@@ -52,6 +54,65 @@ test('relay: states go along the chain agv1 -> agv2 -> agv3 only; the leader get
     for (const k of f.ids) assert.equal(rep[k].commands_received - rep[k].stops_received, 0, `${k} got no moving cmd_vel`);
   } finally {
     await teardown(f);
+  }
+});
+
+test('relay_mavlink: the MAVLink leader gets the route by mission upload and drives it in AUTO', { skip: only && only !== 'relay_mavlink', timeout: 60000 }, async () => {
+  const dir = tmpdir('agv-e2e-relay-mavlink-');
+  const station = await startStation({ scenario: 'paper_mavlink.json', dir });
+  const doc = (await api(station, 'GET', '/scenarios/paper_mavlink')).body;
+  const sc = doc.scenario ?? doc;
+  const vs = sc.vehicles;
+  const emus = Object.fromEntries(vs.map((v) =>
+    [v.id, startVehicle({ protocol: 'mavlink', ids: [v.id], poses: [v.pose], dir, port: station.mavlinkPort })]));
+  try {
+    await untilHeard(station, vs.map((v) => v.id));
+    const id = await dispatch(station, {
+      scenario: 'paper_mavlink', mode: 'relay',
+      topology: { adjacency: [[0, 0, 0], [1, 0, 0], [0, 1, 0]] },  // agv1 -> agv2 -> agv3
+    });
+    // ArduPilot: home placeholder + DO_CHANGE_SPEED + one item per waypoint.
+    const n = sc.mission.waypoints.length + 2;
+    const veh = await until(async () => {
+      const v = (await api(station, 'GET', '/vehicles')).body.vehicles;
+      const d = v.find((x) => x.id === 'agv1')?.detail ?? '';
+      return d.startsWith('AUTO') && d.includes('DO_SET_MODE(AUTO) accepted') && v;  // mode of its next HEARTBEAT
+    }, 15000, 'the leader\'s mission upload and AUTO');
+    const leader = veh.find((x) => x.id === 'agv1');
+    assert.match(leader.detail, new RegExp(`^AUTO armed; mission uploaded \\(${n} items\\), DO_SET_MODE\\(AUTO\\) accepted$`), leader.detail);
+    for (const f of ['agv2', 'agv3'])
+      assert.match(veh.find((x) => x.id === f).detail, /formation offset must be configured on the vehicle/);
+    const x0 = leader.measured.pose.x_m;
+    await sleep(3000);
+    const x1 = (await api(station, 'GET', '/vehicles')).body.vehicles.find((x) => x.id === 'agv1').measured.pose.x_m;
+    assert.ok(x1 - x0 > 1.0, `the leader drives its mission in AUTO: x ${x0} -> ${x1}`);
+    assert.equal((await api(station, 'POST', `/runs/${id}/cancellation`, {})).status, 202);
+    assert.equal((await untilTerminal(station, id, 10000)).status, 'canceled');
+    // The end of the run stops every vehicle: the leader in AUTO is put in HOLD.
+    await until(async () => (await api(station, 'GET', '/vehicles')).body.vehicles
+      .find((x) => x.id === 'agv1').detail.startsWith('HOLD'), 5000, 'the leader in HOLD');
+    for (const e of Object.values(emus)) assert.equal(await stop(e.proc, 'SIGTERM'), 0);
+    const rep = Object.fromEntries(Object.entries(emus).map(([k, e]) => [k, e.report().vehicles[0]]));
+    assert.equal(rep.agv1.missions_received, 1);
+    assert.deepEqual(rep.agv1.mission_nacks_sent, {});
+    assert.equal(rep.agv1.mission.items.length, n);
+    assert.equal(rep.agv1.mission.speed_mps, Math.fround(sc.mission.speed_mps));
+    // The uploaded waypoints, back in ENU, are the mission's (0.1 mm resolution on the wire).
+    assert.equal(rep.agv1.mission.waypoints.length, sc.mission.waypoints.length);
+    sc.mission.waypoints.forEach((w, i) => {
+      const [x, y] = Array.isArray(w) ? w : [w.x, w.y];
+      const got = rep.agv1.mission.waypoints[i];
+      assert.ok(Math.abs(got.x - x) <= 5e-5 && Math.abs(got.y - y) <= 5e-5, `waypoint ${i}: ${JSON.stringify(got)} vs ${x},${y}`);
+    });
+    assert.equal(rep.agv1.final_mode, 'HOLD');
+    for (const f of ['agv2', 'agv3']) assert.equal(rep[f].missions_received, 0, `${f} gets no upload`);
+    // States along the chain only, under the senders' system ids.
+    assert.deepEqual(Object.keys(rep.agv1.states_received), []);
+    assert.deepEqual(Object.keys(rep.agv2.states_received), ['1']);
+    assert.deepEqual(Object.keys(rep.agv3.states_received), ['2']);
+  } finally {
+    for (const e of Object.values(emus)) await stop(e.proc, 'SIGKILL');
+    assert.equal(await stop(station.proc), 0, 'station exits 0 on SIGTERM');
   }
 });
 
