@@ -572,7 +572,13 @@ struct MavlinkSource::Impl : Commander {
       return;
     }
     if (!l || !l->heartbeat) {
-      fleet.set_detail(id, "mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
+      const char* kWhy = "mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet";
+      if (l) {
+        l->mission = kWhy;
+        refresh_detail(*l);
+      } else {
+        fleet.set_detail(id, kWhy);
+      }
       return;
     }
     const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);

@@ -364,6 +364,7 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
                 result = kAccepted;
               }
               if (result == kAccepted) r.record(t);
+              if (result == kAccepted && !r.in_auto()) r.target = {};  // no pursuit twist left over
               ack(c->command, result, from_sys, from_comp);
             } else if (c->command == kCmdArmDisarm) {
               r.armed = c->param[0] > 0.5F;
