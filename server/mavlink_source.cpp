@@ -489,8 +489,10 @@ struct MavlinkSource::Impl : Commander {
       l->mission = "mission upload abandoned: the vehicle was told to stop";
       refresh_detail(*l);
     }
+    // An AUTO request sent but not yet acknowledged may have been taken (its ACK lost): HOLD too.
+    const bool auto_pending = l->mode_req.active && l->mode_req.to_auto && l->mode_req.attempts > 0;
     if (l->mode_req.active && l->mode_req.to_auto) l->mode_req.active = false;
-    if (l->in_auto && !(l->mode_req.active && !l->mode_req.to_auto)) {
+    if ((l->in_auto || auto_pending) && !l->mode_req.active) {
       l->in_auto = false;
       const bool px4 = l->px4();
       start_mode_request(*l, sysid, px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0, false,
@@ -532,6 +534,12 @@ struct MavlinkSource::Impl : Commander {
     l->engaging = true;
     l->engaged = false;
     l->error.clear();
+    // A new engagement (a new run) supersedes what a previous relay run left: no stale HOLD or
+    // AUTO request is sent after it, and its mission state is no longer the vehicle's.
+    l->upload.active = false;
+    l->mode_req.active = false;
+    l->in_auto = false;
+    l->mission.clear();
     fleet.set_engagement(id, Engagement::pending);
   }
   void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {

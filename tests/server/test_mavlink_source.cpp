@@ -646,6 +646,51 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   EXPECT_FALSE(v.wait_command(300ms, 176));
 }
 
+TEST_F(SourceFixture, StopWhileAutoIsUnacknowledgedStillAsksForHoldAndANewEngagementCancelsIt) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  MavlinkSourceOptions o;
+  o.command_timeout_s = 0.2;
+  start(o);
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  auto engage = [&] {
+    fleet.engage("agv1");
+    // DO_SET_MODE(GUIDED): HOLD retries sent before engage() are skipped over.
+    ASSERT_TRUE(v.wait_frame(2000ms, [](const ml::Frame& fr) {
+      const auto* c = std::get_if<ml::CommandLong>(&fr.message);
+      return c && c->command == 176 && c->param[1] == 15.0F;
+    }));
+    v.ack(176, 0);
+    ASSERT_TRUE(v.wait_command(2000ms, 400));
+    v.ack(400, 0);
+    ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  };
+  engage();
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  for (std::uint16_t seq = 0; seq < 4; ++seq) {
+    request(v, seq);
+    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
+  }
+  mission_ack(v, 0);
+  auto mode = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(mode);
+  ASSERT_EQ(mode->param[1], 10.0F);
+  // The AUTO request is not answered (its ACK lost?): a stop must still end in HOLD.
+  fleet.stop("agv1");
+  auto hold = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(hold);
+  EXPECT_EQ(hold->param[1], 4.0F);
+  // Unanswered, HOLD is retried; a new engagement cancels it: after GUIDED + arm, no HOLD follows.
+  engage();
+  EXPECT_FALSE(v.wait_frame(800ms, [](const ml::Frame& fr) {
+    const auto* c = std::get_if<ml::CommandLong>(&fr.message);
+    return c && c->command == 176;
+  }));
+  EXPECT_EQ(detail_of(fleet, "agv1"), "HOLD disarmed");  // the previous mission state is gone
+}
+
 TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   fleet.register_vehicles({mav("agv1", 1, Autopilot::px4), mav("agv2", 2)});
   MavlinkSourceOptions o;
