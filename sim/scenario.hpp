@@ -24,9 +24,10 @@ struct LidarParams {
   double range_min_m = 0.05;        ///< our choice (matches VFH+ DistanceLimits(1))
   double noise_stddev_m = 0.0;      ///< Gaussian range noise, seeded; 0 = exact
   double period_s = 0.2;            ///< 5 Hz: TurtleBot3's LDS-01 spins at 300 rpm (§5.1 platform)
-  /// Fixed-step runs: vehicle i scans on the steps where (step + i) mod (period / control
-  /// period) = 0, so that a large fleet's scans spread over the lidar period instead of landing
-  /// on one step (our choice; real lidars are not synchronised either). false: all on one step.
+  /// Spread the fleet's scans over the lidar period instead of landing on one step (our choice;
+  /// real lidars are not synchronised either): fixed-step runs scan vehicle i on the steps where
+  /// (step + i) mod (period / control period) = 0, real-time runs (step(dt)) start vehicle i's
+  /// period at period·i/n. false: every vehicle on the same step.
   bool stagger = true;
   std::vector<std::string> validate() const;
 };

@@ -131,7 +131,11 @@ Simulator::Simulator(Scenario scenario)
   path_ = WaypointPath(std::move(pts));
 
   measured_velocity_.assign(n, Twist{});
-  next_lidar_s_ = prm.lidar.period_s;
+  // step(dt): vehicle i's first scan at period·(1 + i/n) when staggered (spread over one period).
+  next_lidar_s_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    next_lidar_s_[i] = prm.lidar.period_s *
+                       (1.0 + (prm.lidar.stagger ? static_cast<double>(i) / static_cast<double>(n) : 0.0));
   next_sync_s_ = prm.grid.octomap_sync_period_s;
   obstacle_contact_.assign(n, 0);
   blocked_.assign(n, 0);
@@ -320,19 +324,21 @@ void Simulator::advance(double dt, bool fixed) {
     if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
   }
   ++steps_;
-  bool lidar_due = false, sync_due = false;
-  const bool stagger = fixed && prm.lidar.stagger;
+  bool sync_due = false;
   if (fixed) {
     time_s_ = static_cast<double>(steps_) * dt;
-    lidar_due = steps_ % lidar_every_ == 0;
+    const bool all_due = steps_ % lidar_every_ == 0;
+    for (std::size_t i = 0; i < n; ++i)
+      lidar_due_[i] = prm.lidar.stagger ? static_cast<std::uint8_t>((steps_ + i) % lidar_every_ == 0)
+                                        : static_cast<std::uint8_t>(all_due);
     sync_due = steps_ % sync_every_ == 0;
   } else {
     time_s_ += dt;
-    // Periods in time; after a long gap one scan, not a burst of catch-up scans.
+    // Periods in time, per vehicle; after a long gap one scan, not a burst of catch-up scans.
     constexpr double kSlack = 1e-9;
-    if (time_s_ >= next_lidar_s_ - kSlack) {
-      lidar_due = true;
-      next_lidar_s_ = std::max(next_lidar_s_ + prm.lidar.period_s, time_s_ + kSlack);
+    for (std::size_t i = 0; i < n; ++i) {
+      lidar_due_[i] = time_s_ >= next_lidar_s_[i] - kSlack ? 1 : 0;
+      if (lidar_due_[i]) next_lidar_s_[i] = std::max(next_lidar_s_[i] + prm.lidar.period_s, time_s_ + kSlack);
     }
     if (time_s_ >= next_sync_s_ - kSlack) {
       sync_due = true;
@@ -343,9 +349,6 @@ void Simulator::advance(double dt, bool fixed) {
   if (decided_ && *decided_) (*decided_)(*this);
 
   // 4. Sense the new state (lidar at its own rate), then metrics and events.
-  for (std::size_t i = 0; i < n; ++i)
-    lidar_due_[i] = stagger ? static_cast<std::uint8_t>((steps_ + i) % lidar_every_ == 0)
-                            : static_cast<std::uint8_t>(lidar_due);
   sense(lidar_due_);
   if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();

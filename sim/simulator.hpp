@@ -152,7 +152,7 @@ class Simulator {
   std::uint64_t lidar_every_ = 1;
   std::vector<std::uint8_t> lidar_due_;  ///< per vehicle, this step (reused)
   std::uint64_t sync_every_ = 1;
-  double next_lidar_s_ = 0.0;                 ///< step(dt): time of the next scan
+  std::vector<double> next_lidar_s_;          ///< step(dt): time of each vehicle's next scan
   const std::function<void(const Simulator&)>* decided_ = nullptr;  ///< step(dt)'s callback, during it
   double next_sync_s_ = 0.0;                  ///< step(dt): time of the next octomap sync
   std::vector<Twist> measured_velocity_;     ///< external vehicles: last measured body twist

@@ -46,6 +46,9 @@ set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL 
 
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
 # interop. The tool is test-only: it drives server/mavlink.cpp with JSON lines.
+# Load client for tests/load/udp_latency.sh CLIENT=cpp (not a test).
+add_executable(udp_latency_client load/udp_latency_client.cpp)
+target_link_libraries(udp_latency_client PRIVATE agv::server agv_warnings)
 add_executable(mavlink_interop_tool interop/mavlink_interop_tool.cpp)
 target_link_libraries(mavlink_interop_tool PRIVATE agv::server agv_warnings)
 add_test(NAME interop.mavlink

@@ -25,9 +25,18 @@ function connection(k) {
     const next = () => {
       scheduled = t0 + (k / C) * interval + n * interval;
       if (scheduled - t0 >= duration) { s.end(); return; }
-      const wait = scheduled - performance.now();
-      const send = () => { waiting = true; s.write(request); };
-      if (wait > 0) timer = setTimeout(send, wait); else send();
+      // setTimeout has millisecond granularity and may fire up to 1 ms early: sleep until ~1 ms
+      // before the scheduled time, then yield on the event loop until it has come (a request
+      // never leaves before its schedule, so no latency is negative).
+      const send = () => {
+        if (s.destroyed) return;
+        const w = scheduled - performance.now();
+        if (w > 1.5) { timer = setTimeout(send, w - 1); return; }
+        if (w > 0) { setImmediate(send); return; }
+        waiting = true;
+        s.write(request);
+      };
+      send();
     };
     s.on('connect', next);
     s.on('data', (d) => {

@@ -64,27 +64,33 @@ TEST(SimulatorExternal, VariableStepOfTheControlPeriodMatchesTheFixedStep) {
 }
 
 TEST(SimulatorExternal, LidarScansOnItsPeriodInTimeNotInSteps) {
-  // agv3 is external; moved next to a wall, its scan changes only when 0.2 s have elapsed,
-  // however many 10 ms steps that takes.
-  Scenario sc = three_vehicles();
-  sc.vehicles[2].source = VehicleSource::mavlink;
-  sc.vehicles[2].system_id = 3;
-  sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
-  Simulator sim(sc);
-  const std::vector<double> first = sim.scan(2).ranges;
-  ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));  // 1 m from the wall
-  int changed_at = -1;
-  for (int k = 1; k <= 25 && changed_at < 0; ++k) {
-    sim.step(0.01);
-    if (!same_ranges(sim.scan(2).ranges, first)) changed_at = k;
+  // agv3 (index 2 of 3) is external; moved next to a wall, its scan changes only when its period
+  // has elapsed in time, however many 10 ms steps that takes. Staggered (the default), vehicle i
+  // of n starts its period at 0.2·i/n s: agv3's first scan is due at 0.2·(1 + 2/3) = 0.333 s
+  // (step 34), then every 0.2 s (step 54); unstaggered every vehicle at 0.2 s (step 20), 0.4 s.
+  for (const bool stagger : {true, false}) {
+    Scenario sc = three_vehicles();
+    sc.vehicles[2].source = VehicleSource::mavlink;
+    sc.vehicles[2].system_id = 3;
+    sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
+    sc.params.lidar.stagger = stagger;
+    sc.params.lidar.noise_stddev_m = 0.001;  // every scan differs from the one before
+    Simulator sim(sc);
+    ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));  // 1 m from the wall
+    std::vector<int> changed_at;
+    std::vector<double> last = sim.scan(2).ranges;
+    for (int k = 1; k <= 60; ++k) {
+      sim.step(0.01);
+      if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
+      last = sim.scan(2).ranges;
+    }
+    EXPECT_EQ(changed_at, stagger ? (std::vector<int>{34, 54}) : (std::vector<int>{20, 40, 60})) << stagger;
+    // The beam straight down (−90°, robot frame at θ = 0) sees the wall: 1 m − 0.05 m half
+    // thickness (± the 1 mm noise).
+    double best = 1e9;
+    for (double r : sim.scan(2).ranges) best = std::min(best, r);
+    EXPECT_NEAR(best, 0.95, 0.005);
   }
-  // The first scan after t = 0 is due at t = 0.2 s: step 20 of 10 ms.
-  EXPECT_EQ(changed_at, 20);
-  // The beam straight down (−90°, robot frame at θ = 0) sees the wall: 1 m − 0.05 m half thickness.
-  const auto& ranges = sim.scan(2).ranges;
-  double best = 1e9;
-  for (double r : ranges) best = std::min(best, r);
-  EXPECT_NEAR(best, 0.95, 1e-6);
 }
 
 TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFromPoses) {
