@@ -961,7 +961,9 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     };
     if (step_due) {
       const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
-      if (dt > 0.0) sim.step(dt, send_commands);
+      // Another pose already waiting: its decision goes first, this step's lidar scans and
+      // OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
+      if (dt > 0.0) sim.step(dt, send_commands, [&] { return fleet.pose_updates() != seen; });
       else send_commands(sim);
       t_last = now;
     } else {

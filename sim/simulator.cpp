@@ -226,11 +226,14 @@ bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist&
 
 void Simulator::step() { advance(scenario_.params.sim.control_period_s, true); }
 
-void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& decided) {
+void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& decided,
+                     const std::function<bool()>& busy) {
   if (!(dt_s > 0.0)) return;
   decided_ = &decided;
+  busy_ = &busy;
   advance(dt_s, false);
   decided_ = nullptr;
+  busy_ = nullptr;
 }
 
 void Simulator::advance(double dt, bool fixed) {
@@ -348,7 +351,25 @@ void Simulator::advance(double dt, bool fixed) {
 
   if (decided_ && *decided_) (*decided_)(*this);
 
-  // 4. Sense the new state (lidar at its own rate), then metrics and events.
+  // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
+  // postpone the sensing by a few steps while the caller has the next decision waiting.
+  if (!fixed) {
+    if (lidar_deferred_.size() != n) lidar_deferred_.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
+    sync_due = sync_due || sync_deferred_;
+    const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{1}) != lidar_due_.end();
+    if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
+      lidar_deferred_ = lidar_due_;
+      sync_deferred_ = sync_due;
+      ++deferred_steps_;
+      std::fill(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{0});
+      sync_due = false;
+    } else {
+      std::fill(lidar_deferred_.begin(), lidar_deferred_.end(), std::uint8_t{0});
+      sync_deferred_ = false;
+      deferred_steps_ = 0;
+    }
+  }
   sense(lidar_due_);
   if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();

@@ -86,7 +86,12 @@ class Simulator {
   /// `decided`, when given, is called once the commands of this step are known (vehicles()[i]
   /// .command) and before the lidar scans, grid update and OctoMap sync: a ground station sends
   /// its commands there, so sensing is not on the pose-in → command-out path.
-  void step(double dt_s, const std::function<void(const Simulator&)>& decided = {});
+  /// `busy`, when given, is asked after `decided`: true (e.g. another pose is already waiting)
+  /// postpones this step's due lidar scans and OctoMap sync to the next step, at most
+  /// kMaxDeferredSteps steps in a row, so that the next decision does not wait behind them.
+  void step(double dt_s, const std::function<void(const Simulator&)>& decided = {},
+            const std::function<bool()>& busy = {});
+  static constexpr int kMaxDeferredSteps = 3;
   /// External vehicles (source != sim) are not integrated: their pose is what was measured, set
   /// here before a step (velocity: the measured body twist, used as their velocity in relay mode).
   /// Their simulated lidar is taken against the scenario's world at this pose. False (and no
@@ -154,6 +159,10 @@ class Simulator {
   std::uint64_t sync_every_ = 1;
   std::vector<double> next_lidar_s_;          ///< step(dt): time of each vehicle's next scan
   const std::function<void(const Simulator&)>* decided_ = nullptr;  ///< step(dt)'s callback, during it
+  const std::function<bool()>* busy_ = nullptr;                     ///< step(dt)'s busy test, during it
+  std::vector<std::uint8_t> lidar_deferred_;  ///< per vehicle: a due scan postponed by `busy`
+  bool sync_deferred_ = false;
+  int deferred_steps_ = 0;                    ///< consecutive steps that postponed sensing
   double next_sync_s_ = 0.0;                  ///< step(dt): time of the next octomap sync
   std::vector<Twist> measured_velocity_;     ///< external vehicles: last measured body twist
   double formation_sq_sum_ = 0.0;

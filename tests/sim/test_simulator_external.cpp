@@ -93,6 +93,30 @@ TEST(SimulatorExternal, LidarScansOnItsPeriodInTimeNotInSteps) {
   }
 }
 
+TEST(SimulatorExternal, BusyPostponesSensingByAtMostThreeSteps) {
+  // Unstaggered, agv3's scan is due at step 20 (0.2 s of 10 ms steps). While the caller says it
+  // is busy (a pose waiting), the scan waits, but never more than kMaxDeferredSteps = 3 steps;
+  // once done, the next one is due on its period again (0.4 s: step 40).
+  for (const bool busy : {false, true}) {
+    Scenario sc = three_vehicles();
+    sc.vehicles[2].source = VehicleSource::mavlink;
+    sc.vehicles[2].system_id = 3;
+    sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
+    sc.params.lidar.stagger = false;
+    sc.params.lidar.noise_stddev_m = 0.001;
+    Simulator sim(sc);
+    ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));
+    std::vector<int> changed_at;
+    std::vector<double> last = sim.scan(2).ranges;
+    for (int k = 1; k <= 45; ++k) {
+      sim.step(0.01, {}, [&] { return busy; });
+      if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
+      last = sim.scan(2).ranges;
+    }
+    EXPECT_EQ(changed_at, busy ? (std::vector<int>{23, 43}) : (std::vector<int>{20, 40})) << busy;
+  }
+}
+
 TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFromPoses) {
   Scenario sc = three_vehicles();
   sc.vehicles[0].source = VehicleSource::json;  // the leader, real
