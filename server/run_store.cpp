@@ -864,9 +864,15 @@ bool RunStore::store_grid(const GridRecord& g) {
   }
   return guarded("store_grid", false, [&] {
     std::lock_guard lock(mutex_);
+    // One IMMEDIATE transaction: the write lock is taken first (waiting up to busy_timeout for the
+    // sample writer's connection). A read (the check) followed by a write in autocommit mode
+    // would upgrade a WAL read snapshot, which fails at once with SQLITE_BUSY, busy handler or
+    // not, whenever the writer committed in between (seen under ASan: "database is locked").
+    SQLite::Transaction txn(*db_, SQLite::TransactionBehavior::IMMEDIATE);
     SQLite::Statement chk(*db_, "SELECT 1 FROM runs WHERE id = ?");
     chk.bind(1, g.run_id);
     if (!chk.executeStep()) return false;  // unknown run: a caller error, not a database error
+    chk.reset();
     SQLite::Statement st(*db_,
                          "INSERT INTO run_grids (run_id, resolution_m, origin_x_m, origin_y_m, "
                          "width, height, encoding, cells, stored_at_ms) "
@@ -886,7 +892,9 @@ bool RunStore::store_grid(const GridRecord& g) {
     static const std::uint8_t kEmpty = 0;
     st.bindNoCopy(8, g.cells.empty() ? &kEmpty : g.cells.data(), static_cast<int>(g.cells.size()));
     st.bind(9, static_cast<std::int64_t>(now_ms()));
-    return st.exec() == 1;
+    const bool ok = st.exec() == 1;
+    txn.commit();
+    return ok;
   });
 }
 
