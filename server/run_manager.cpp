@@ -825,6 +825,10 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
   const auto command_period = seconds(options_.command_period_s);
   const auto stop_period = seconds(options_.stop_period_s);
 
+  // Relay edges that leave a simulated vehicle for an external one: the simulated vehicle's state
+  // goes out at the control rate (an external vehicle's state is forwarded by the Fleet as it
+  // arrives).
+  std::vector<std::size_t> sim_senders;
   if (relay) {
     // Paper Fig. 4: edges of the mission graph over [leader, followers...]; a_ij > 0 means i
     // receives from j, so j's state goes to i. Empty adjacency = star.
@@ -841,6 +845,14 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     }
     std::string text;
     for (const auto& [to, from] : edges) text += (text.empty() ? "" : ", ") + from + "->" + to;
+    std::map<std::string, std::size_t> index;
+    for (std::size_t i = 0; i < n; ++i) index[vid(i)] = i;
+    std::set<std::size_t> senders;
+    for (const auto& [to, from] : edges) {
+      const std::size_t f = index.at(from), t = index.at(to);
+      if (!sim.is_external(f) && sim.is_external(t)) senders.insert(f);
+    }
+    sim_senders.assign(senders.begin(), senders.end());
     fleet.set_relay_edges(std::move(edges));
     // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
     // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
@@ -852,27 +864,6 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
     sent.formation.assignment = SlotAssignment::fixed;
     for (const std::string& v : nodes) fleet.send_mission(v, sent);
     emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
-  }
-  // Relay edges that leave a simulated vehicle: its state goes out at the control rate (an
-  // external vehicle's state is forwarded by the Fleet as it arrives).
-  std::vector<std::size_t> sim_senders;
-  if (relay) {
-    std::map<std::string, std::size_t> index;
-    for (std::size_t i = 0; i < n; ++i) index[vid(i)] = i;
-    const MissionSpec& m = sc.mission;
-    std::vector<std::string> nodes{m.leader};
-    nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
-    std::set<std::size_t> senders;
-    for (std::size_t i = 0; i < nodes.size(); ++i)
-      for (std::size_t j = 0; j < nodes.size(); ++j) {
-        const bool edge = m.adjacency.empty() ? (i > 0 && j == 0)
-                                              : (i < m.adjacency.size() && j < m.adjacency[i].size() && i != j &&
-                                                 m.adjacency[i][j] > 0.0);
-        if (!edge) continue;
-        const std::size_t from = index.at(nodes[j]), to = index.at(nodes[i]);
-        if (!sim.is_external(from) && sim.is_external(to)) senders.insert(from);
-      }
-    sim_senders.assign(senders.begin(), senders.end());
   }
   auto last_relay = clock_type::now() - period;
 
