@@ -150,8 +150,22 @@ std::string Fleet::endpoint(const std::string& vehicle_id) const {
   return it == vehicles_.end() ? std::string() : it->second.status.endpoint;
 }
 
+Fleet::RelayTargets Fleet::acquire_relay_targets(const std::string& from) {
+  RelayTargets out;
+  auto [lo, hi] = relay_.equal_range(from);
+  for (auto r = lo; r != hi; ++r)
+    if (Commander* c = acquire_for(r->second)) out.emplace_back(c, r->second);
+  return out;
+}
+
+void Fleet::forward_to(const RelayTargets& targets, const std::string& from, const ExternalPose& state) {
+  Release done{this, {}};
+  for (const auto& t : targets) done.commanders.push_back(t.first);
+  for (const auto& [c, to] : targets) c->forward_state(to, from, state);
+}
+
 void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
-  std::vector<std::pair<Commander*, std::string>> forward;
+  RelayTargets forward;
   {
     std::lock_guard lock(mutex_);
     auto it = vehicles_.find(vehicle_id);
@@ -162,27 +176,19 @@ void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
     s.pose = pose;
     s.last_seen_wall_ms = wall_ms_now();
     ++updates_;
-    auto [lo, hi] = relay_.equal_range(vehicle_id);
-    for (auto r = lo; r != hi; ++r)
-      if (Commander* c = acquire_for(r->second)) forward.emplace_back(c, r->second);
+    forward = acquire_relay_targets(vehicle_id);
   }
   pose_cv_.notify_all();
-  Release done{this, {}};
-  for (auto& f : forward) done.commanders.push_back(f.first);
-  for (auto& [c, to] : forward) c->forward_state(to, vehicle_id, pose);
+  forward_to(forward, vehicle_id, pose);
 }
 
 std::size_t Fleet::relay_state(const std::string& from, const ExternalPose& state) {
-  std::vector<std::pair<Commander*, std::string>> forward;
+  RelayTargets forward;
   {
     std::lock_guard lock(mutex_);
-    auto [lo, hi] = relay_.equal_range(from);
-    for (auto r = lo; r != hi; ++r)
-      if (Commander* c = acquire_for(r->second)) forward.emplace_back(c, r->second);
+    forward = acquire_relay_targets(from);
   }
-  Release done{this, {}};
-  for (auto& f : forward) done.commanders.push_back(f.first);
-  for (auto& [c, to] : forward) c->forward_state(to, from, state);
+  forward_to(forward, from, state);
   return forward.size();
 }
 

@@ -199,6 +199,11 @@ class Fleet {
   Commander* acquire_for(const std::string& vehicle_id);
   void release(Commander* c);  // takes the lock
   struct Release;
+  /// Relay receivers of `from` with their commanders, acquired (lock held); forward_to sends the
+  /// state to each outside the lock and releases them.
+  using RelayTargets = std::vector<std::pair<Commander*, std::string>>;
+  RelayTargets acquire_relay_targets(const std::string& from);
+  void forward_to(const RelayTargets& targets, const std::string& from, const ExternalPose& state);
   /// Lock held. The counters of (source, endpoint), created with both filled in, last_seen set to
   /// now; null when the listing is full (overflow counted).
   SourceCounters* counter_for(VehicleSource source, const std::string& endpoint);
