@@ -142,6 +142,7 @@ Simulator::Simulator(Scenario scenario)
   metrics_.min_inter_agv_distance_m = kInf;
   metrics_.min_obstacle_clearance_m = kInf;
   metrics_.state_hash = fnv1a(scenario_.name.data(), scenario_.name.size());
+  lidar_deferred_.assign(n, 0);
   lidar_due_.assign(n, 1);
   sense(lidar_due_);  // a first scan of every vehicle before the first decision
   update_metrics_and_events();
@@ -354,7 +355,6 @@ void Simulator::advance(double dt, bool fixed) {
   // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
   // postpone the sensing by a few steps while the caller has the next decision waiting.
   if (!fixed) {
-    if (lidar_deferred_.size() != n) lidar_deferred_.assign(n, 0);
     for (std::size_t i = 0; i < n; ++i) lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
     sync_due = sync_due || sync_deferred_;
     const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{1}) != lidar_due_.end();
