@@ -63,32 +63,43 @@ TEST(SimulatorExternal, VariableStepOfTheControlPeriodMatchesTheFixedStep) {
   EXPECT_EQ(variable.steps(), 200u);
 }
 
+/// three_vehicles() with agv3 (index 2 of 3) external, 1 m from a wall, 1 mm range noise (every
+/// scan differs from the one before); `steps` real-time steps of 10 ms. Returns the steps on which
+/// agv3's scan changed, and leaves the last scan in *last_scan.
+std::vector<int> external_scan_steps(bool stagger, int steps, bool busy, std::vector<double>* last_scan) {
+  Scenario sc = three_vehicles();
+  sc.vehicles[2].source = VehicleSource::mavlink;
+  sc.vehicles[2].system_id = 3;
+  sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
+  sc.params.lidar.stagger = stagger;
+  sc.params.lidar.noise_stddev_m = 0.001;
+  Simulator sim(sc);
+  EXPECT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));
+  std::vector<int> changed_at;
+  std::vector<double> last = sim.scan(2).ranges;
+  for (int k = 1; k <= steps; ++k) {
+    sim.step(0.01, {}, [&] { return busy; });
+    if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
+    last = sim.scan(2).ranges;
+  }
+  if (last_scan) *last_scan = last;
+  return changed_at;
+}
+
 TEST(SimulatorExternal, LidarScansOnItsPeriodInTimeNotInSteps) {
   // agv3 (index 2 of 3) is external; moved next to a wall, its scan changes only when its period
   // has elapsed in time, however many 10 ms steps that takes. Staggered (the default), vehicle i
   // of n starts its period at 0.2·i/n s: agv3's first scan is due at 0.2·(1 + 2/3) = 0.333 s
   // (step 34), then every 0.2 s (step 54); unstaggered every vehicle at 0.2 s (step 20), 0.4 s.
   for (const bool stagger : {true, false}) {
-    Scenario sc = three_vehicles();
-    sc.vehicles[2].source = VehicleSource::mavlink;
-    sc.vehicles[2].system_id = 3;
-    sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
-    sc.params.lidar.stagger = stagger;
-    sc.params.lidar.noise_stddev_m = 0.001;  // every scan differs from the one before
-    Simulator sim(sc);
-    ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));  // 1 m from the wall
-    std::vector<int> changed_at;
-    std::vector<double> last = sim.scan(2).ranges;
-    for (int k = 1; k <= 60; ++k) {
-      sim.step(0.01);
-      if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
-      last = sim.scan(2).ranges;
-    }
-    EXPECT_EQ(changed_at, stagger ? (std::vector<int>{34, 54}) : (std::vector<int>{20, 40, 60})) << stagger;
+    std::vector<double> ranges;
+    EXPECT_EQ(external_scan_steps(stagger, 60, false, &ranges),
+              stagger ? (std::vector<int>{34, 54}) : (std::vector<int>{20, 40, 60}))
+        << stagger;
     // The beam straight down (−90°, robot frame at θ = 0) sees the wall: 1 m − 0.05 m half
     // thickness (± the 1 mm noise).
     double best = 1e9;
-    for (double r : sim.scan(2).ranges) best = std::min(best, r);
+    for (double r : ranges) best = std::min(best, r);
     EXPECT_NEAR(best, 0.95, 0.005);
   }
 }
@@ -97,24 +108,8 @@ TEST(SimulatorExternal, BusyPostponesSensingByAtMostThreeSteps) {
   // Unstaggered, agv3's scan is due at step 20 (0.2 s of 10 ms steps). While the caller says it
   // is busy (a pose waiting), the scan waits, but never more than kMaxDeferredSteps = 3 steps;
   // once done, the next one is due on its period again (0.4 s: step 40).
-  for (const bool busy : {false, true}) {
-    Scenario sc = three_vehicles();
-    sc.vehicles[2].source = VehicleSource::mavlink;
-    sc.vehicles[2].system_id = 3;
-    sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
-    sc.params.lidar.stagger = false;
-    sc.params.lidar.noise_stddev_m = 0.001;
-    Simulator sim(sc);
-    ASSERT_TRUE(sim.set_external_pose(2, {-3, -6, 0}));
-    std::vector<int> changed_at;
-    std::vector<double> last = sim.scan(2).ranges;
-    for (int k = 1; k <= 45; ++k) {
-      sim.step(0.01, {}, [&] { return busy; });
-      if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
-      last = sim.scan(2).ranges;
-    }
-    EXPECT_EQ(changed_at, busy ? (std::vector<int>{23, 43}) : (std::vector<int>{20, 40})) << busy;
-  }
+  EXPECT_EQ(external_scan_steps(false, 45, false, nullptr), (std::vector<int>{20, 40}));
+  EXPECT_EQ(external_scan_steps(false, 45, true, nullptr), (std::vector<int>{23, 43}));
 }
 
 TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFromPoses) {
