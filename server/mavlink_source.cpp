@@ -567,26 +567,24 @@ struct MavlinkSource::Impl : Commander {
   void send_mission(const std::string& id, const MissionSpec& mission) override {
     std::lock_guard lock(mu);
     Link* l = link_by_id(id);
-    if (id != mission.leader) {
-      const char* kFollower =
-          "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
-          "ids; its formation offset must be configured on the vehicle";
+    // Why no mission goes out: in the link's mission state (kept across heartbeats) when the
+    // vehicle has been heard, else straight into the Fleet's detail.
+    auto no_upload = [&](const char* why) {
       if (l) {
-        l->mission = kFollower;
+        l->mission = why;
         refresh_detail(*l);
       } else {
-        fleet.set_detail(id, kFollower);
+        fleet.set_detail(id, why);
       }
+    };
+    if (id != mission.leader) {
+      no_upload(
+          "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+          "ids; its formation offset must be configured on the vehicle");
       return;
     }
     if (!l || !l->heartbeat) {
-      const char* kWhy = "mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet";
-      if (l) {
-        l->mission = kWhy;
-        refresh_detail(*l);
-      } else {
-        fleet.set_detail(id, kWhy);
-      }
+      no_upload("mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
       return;
     }
     const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);

@@ -495,6 +495,17 @@ void request(FakeVehicle& v, std::uint16_t seq, bool legacy = false) {
 
 void mission_ack(FakeVehicle& v, std::uint8_t type) { v.send({ml::MissionAck{255, 190, type, 0, 0}}); }
 
+/// The vehicle's side of a whole upload of route_mission() to ArduPilot (4 items): COUNT heard,
+/// every item requested and received, then MISSION_ACK accepted.
+void accept_route_upload(FakeVehicle& v) {
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  for (std::uint16_t seq = 0; seq < 4; ++seq) {
+    request(v, seq);
+    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms)) << seq;
+  }
+  mission_ack(v, 0);
+}
+
 TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
@@ -620,12 +631,7 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   v.ack(400, 0);
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
   fleet.send_mission("agv1", route_mission());
-  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
-  for (std::uint16_t seq = 0; seq < 4; ++seq) {
-    request(v, seq);
-    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
-  }
-  mission_ack(v, 0);
+  ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   auto mode = v.wait_command(2000ms, 176);
   ASSERT_TRUE(mode);
   EXPECT_EQ(mode->param[0], 1.0F);
@@ -668,12 +674,7 @@ TEST_F(SourceFixture, StopWhileAutoIsUnacknowledgedStillAsksForHoldAndANewEngage
   };
   engage();
   fleet.send_mission("agv1", route_mission());
-  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
-  for (std::uint16_t seq = 0; seq < 4; ++seq) {
-    request(v, seq);
-    ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
-  }
-  mission_ack(v, 0);
+  ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   auto mode = v.wait_command(2000ms, 176);
   ASSERT_TRUE(mode);
   ASSERT_EQ(mode->param[1], 10.0F);
