@@ -485,6 +485,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
                                  {"version", AGV_VERSION},
                                  {"session_id", options_.session_id},
                                  {"active_run", opt_json(runs_.active_run())},
+                                 {"active_runs", runs_.active_runs()},
                                  {"speed", runs_.speed()},
                                  {"sim_time_s", snap->sim_time_s},
                                  {"database", {{"schema_version", store_.schema_version()},
@@ -498,6 +499,7 @@ ApiResponse Api::handle(const ApiRequest& req) const {
       Snapshot live = *snap;
       if (Fleet* f = runs_.fleet()) live.external = f->vehicles();
       return json_response(200, {{"vehicles", snapshot_vehicles_json(live)},
+                                 {"runs", runs_json(*snap)},
                                  {"paused", snap->paused},
                                  {"run_id", snap->run_id.empty() ? json() : json(snap->run_id)},
                                  {"run_status", snap->run_status},
@@ -749,7 +751,9 @@ ApiResponse Api::handle(const ApiRequest& req) const {
     }
     if (path == "/maps/occupancy") {
       std::shared_ptr<const GridSnapshot> g;
-      if (auto rid = q("run_id"); rid && !rid->empty()) {
+      if (auto rid = q("run_id"); rid && !rid->empty() && (g = runs_.live_grid(*rid))) {
+        // An active run: its live grid.
+      } else if (rid && !rid->empty()) {
         auto rec = store_.get_grid(*rid);
         if (!rec) return not_found("no stored grid for run " + *rid);
         auto s = std::make_shared<GridSnapshot>();

@@ -208,7 +208,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       v[i]["repulsion"] = {{"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
     }
     return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
-            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"paused", s.paused}, {"vehicles", std::move(v)}};
+            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"paused", s.paused}, {"runs", runs_json(s)},
+            {"vehicles", std::move(v)}};
   }
   static WsMessage update_message(const char* topic, json data) { return message("update", topic, std::move(data)); }
 
@@ -230,9 +231,13 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   static std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {
-    for (const auto& v : s.vfh) {
+    for (std::size_t i = 0; i < s.vfh.size(); ++i) {
+      const VfhSnapshot& v = s.vfh[i];
       if (v.vehicle_id != id) continue;
-      return json{{"vehicle_id", id}, {"sim_time_s", s.sim_time_s}, {"run_id", s.run_id},
+      // vfh[i] is vehicles[i]'s (one entry per vehicle, in the same order, in every world).
+      const RunView* r = s.run_of_vehicle(i);
+      return json{{"vehicle_id", id}, {"sim_time_s", r ? r->sim_time_s : s.sim_time_s},
+                  {"run_id", r ? r->run_id : s.run_id},
                   {"steering_rad", v.steering_rad ? json(*v.steering_rad) : json()}, {"target_rad", v.target_rad},
                   {"polar", v.polar}, {"binary", v.binary}, {"masked", v.masked}, {"scan", scan_json(v)}};
     }
@@ -362,7 +367,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       const std::uint64_t from = upto > 100 ? upto - 100 : 0;
       json list = json::array();
       for (const LiveEvent& e : server_->runs.events_since(from, 100))
-        if (e.id <= upto && (snap->run_id.empty() || e.run_id == snap->run_id)) list.push_back(event_json(e));
+        if (e.id <= upto && (snap->run_id.empty() || std::any_of(snap->runs.begin(), snap->runs.end(),
+                                                                  [&](const RunView& r) { return r.run_id == e.run_id; })))
+          list.push_back(event_json(e));
       event_cursor_ = upto;
       push_reliable(message("snapshot", "events", {{"run_id", snap->run_id.empty() ? json() : json(snap->run_id)},
                                                     {"run_status", snap->run_status},

@@ -56,6 +56,11 @@ int main(int argc, char** argv) {
                     "stored 0600 as agv-station.token beside the database)");
   serve->add_option("--speed", speed_text, "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
       ->capture_default_str();
+  serve->add_option("--max-runs", serve_opt.max_runs,
+                    "Runs at once, each its own simulated world on its own vehicles (a dispatch on a vehicle "
+                    "an active run holds, or one over this number, is 409)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   serve->add_option("--allow-origin", serve_opt.allow_origins,
                     "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
   serve_opt.mavlink_udp = "127.0.0.1:14550";  // the ground-station convention

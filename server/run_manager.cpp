@@ -208,15 +208,37 @@ json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::s
   return j;
 }
 
+const RunView* Snapshot::run_of_vehicle(std::size_t i) const {
+  for (const RunView& r : runs)
+    if (i >= r.first_vehicle && i < r.first_vehicle + r.vehicle_count) return &r;
+  return nullptr;
+}
+
 json snapshot_vehicles_json(const Snapshot& s) {
   json v = json::array();
-  for (const auto& x : s.vehicles) {
+  static const std::string none;
+  for (std::size_t i = 0; i < s.vehicles.size(); ++i) {
+    const VehicleState& x = s.vehicles[i];
     const ExternalVehicleStatus* ext = nullptr;
     for (const auto& e : s.external)
       if (e.id == x.id) ext = &e;
-    v.push_back(vehicle_json(x, s.wall_ms, s.run_id, ext));
+    const RunView* r = s.run_of_vehicle(i);
+    v.push_back(vehicle_json(x, s.wall_ms, r ? r->run_id : none, ext));
   }
   return v;
+}
+
+json runs_json(const Snapshot& s) {
+  json out = json::array();
+  for (const RunView& r : s.runs) {
+    json ids = json::array();
+    for (std::size_t i = r.first_vehicle; i < r.first_vehicle + r.vehicle_count && i < s.vehicles.size(); ++i)
+      ids.push_back(s.vehicles[i].id);
+    out.push_back({{"run_id", r.run_id.empty() ? json() : json(r.run_id)}, {"status", r.status},
+                   {"scenario", r.scenario}, {"sim_time_s", r.sim_time_s}, {"paused", r.paused},
+                   {"vehicle_ids", std::move(ids)}});
+  }
+  return out;
 }
 
 std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
@@ -244,7 +266,6 @@ std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options,
   m->registry_[m->default_scenario_] = *def.scenario;
   if (options.fleet) options.fleet->register_vehicles(def.scenario->vehicles);  // shown idle
   m->publish_idle(*def.scenario);
-  m->thread_ = std::thread([p = m.get()] { p->thread_main(); });
   return m;
 }
 
@@ -409,8 +430,38 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   return start(std::move(*l.scenario), std::move(config), key, run_id);
 }
 
+std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* with) const {
+  // A run holds every vehicle of its scenario (its world, idle ones too) and, for an external
+  // vehicle, the sender that speaks for it (MAVLink system id, JSON body): two runs never command
+  // or read the same vehicle.
+  auto sender = [](const VehicleSpec& v) {
+    return v.source == VehicleSource::mavlink ? "mavlink system id " + std::to_string(v.system_id)
+                                              : "json body \"" + v.body + "\"";
+  };
+  for (const auto& [id, run] : runs_) {
+    for (const VehicleSpec& v : scenario.vehicles) {
+      if (std::find(run->vehicles.begin(), run->vehicles.end(), v.id) != run->vehicles.end()) {
+        *with = run;
+        return "vehicle " + v.id + " belongs to run " + id + " (active); a run holds every vehicle of its scenario";
+      }
+      if (v.source == VehicleSource::sim) continue;
+      for (const VehicleSpec& o : run->external)
+        if (o.source == v.source && sender(o) == sender(v)) {
+          *with = run;
+          return "vehicle " + v.id + ": " + sender(v) + " is vehicle " + o.id + " of run " + id + " (active)";
+        }
+    }
+  }
+  if (runs_.size() >= std::max<std::size_t>(options_.max_active_runs, 1)) {
+    *with = runs_.rbegin()->second;
+    return std::to_string(runs_.size()) + " runs are active, the most this station runs at once (--max-runs)";
+  }
+  return {};
+}
+
 DispatchResult RunManager::start(Scenario scenario, json config, const std::optional<std::string>& key,
                                  const std::optional<std::string>& rerun_of) {
+  reap_finished();
   DispatchResult r;
   std::unique_lock lock(job_mutex_);
   if (stopping_) {
@@ -418,15 +469,18 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
     r.detail = "the server is shutting down";
     return r;
   }
-  if (active_) {
-    if (key && active_key_ == key) {
-      r.kind = DispatchResult::Kind::existing;
-      r.run = store_.get_run(*active_);
-      return r;
-    }
+  if (key)
+    for (const auto& [id, run] : runs_)
+      if (run->key == key) {
+        r.kind = DispatchResult::Kind::existing;
+        r.run = store_.get_run(id);
+        return r;
+      }
+  RunPtr with;
+  if (std::string why = conflict_with_active(scenario, &with); !why.empty()) {
     r.kind = DispatchResult::Kind::conflict;
-    r.detail = "run " + *active_ + " is active; the simulator runs one mission at a time on its vehicles";
-    r.run = store_.get_run(*active_);
+    r.detail = std::move(why);
+    r.run = store_.get_run(with->id);
     return r;
   }
   NewRun nr;
@@ -455,26 +509,74 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
     r.run = std::move(created.run);
     return r;
   }
-  // The operator action is recorded before the thread can see the job (event order = seq order).
+  auto run = std::make_shared<ActiveRun>();
+  run->id = created.run.id;
+  run->key = key;
+  run->order = next_order_++;
+  for (const VehicleSpec& v : scenario.vehicles) {
+    run->vehicles.push_back(v.id);
+    if (v.source != VehicleSource::sim) run->external.push_back(v);
+  }
+  // The operator action is recorded before the thread can see the run (event order = seq order).
   const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
-  writer_.enqueue(EventRow{created.run.id, 0.0, "operator_action", "", "", action, 0});
-  push_event({0, created.run.id, 0.0, 0, "operator_action", "", "", action});
-  active_ = created.run.id;
-  active_key_ = key;
-  cancel_requested_ = false;
-  pending_ = Job{created.run.id, std::move(scenario)};
+  writer_.enqueue(EventRow{run->id, 0.0, "operator_action", "", "", action, 0});
+  push_event({0, run->id, 0.0, 0, "operator_action", "", "", action});
+  runs_[run->id] = run;
+  update_fleet_locked();
+  try {
+    run->thread = std::thread([this, run, sc = std::move(scenario)]() mutable { run_job(run, std::move(sc)); });
+  } catch (const std::system_error& e) {
+    runs_.erase(run->id);
+    update_fleet_locked();
+    lock.unlock();
+    store_.set_status(run->id, RunStatus::failed, std::string("could not start the run's thread: ") + e.what());
+    r.kind = DispatchResult::Kind::error;
+    r.detail = std::string("could not start the run's thread: ") + e.what();
+    return r;
+  }
   r.kind = DispatchResult::Kind::started;
   r.run = std::move(created.run);
-  lock.unlock();
-  job_cv_.notify_all();
   return r;
+}
+
+void RunManager::update_fleet_locked() {
+  Fleet* fleet = options_.fleet;
+  if (!fleet || runs_.empty()) return;  // with none active the last registration stays (shown idle)
+  std::vector<VehicleSpec> specs;
+  std::vector<std::pair<std::string, std::string>> edges;
+  for (const auto& [id, run] : runs_) {
+    specs.insert(specs.end(), run->external.begin(), run->external.end());
+    edges.insert(edges.end(), run->relay_edges.begin(), run->relay_edges.end());
+  }
+  fleet->register_vehicles(specs);
+  fleet->set_relay_edges(std::move(edges));
+}
+
+void RunManager::release_run(const RunPtr& run) {
+  std::lock_guard lock(job_mutex_);
+  if (runs_.erase(run->id) == 0) return;
+  run->relay_edges.clear();
+  finished_.push_back(run);
+  if (options_.fleet && runs_.empty()) options_.fleet->set_relay_edges({});
+  update_fleet_locked();
+}
+
+void RunManager::reap_finished() {
+  std::vector<RunPtr> done;
+  {
+    std::lock_guard lock(job_mutex_);
+    done.swap(finished_);
+  }
+  for (const RunPtr& r : done)
+    if (r->thread.joinable() && r->thread.get_id() != std::this_thread::get_id()) r->thread.join();
 }
 
 bool RunManager::cancel(const std::string& run_id) {
   {
     std::lock_guard lock(job_mutex_);
-    if (!active_ || *active_ != run_id) return false;
-    cancel_requested_ = true;
+    auto it = runs_.find(run_id);
+    if (it == runs_.end()) return false;
+    it->second->cancel = true;
   }
   job_cv_.notify_all();
   if (options_.fleet) options_.fleet->interrupt();
@@ -483,35 +585,37 @@ bool RunManager::cancel(const std::string& run_id) {
 
 bool RunManager::paused(const std::string& run_id) const {
   std::lock_guard lock(job_mutex_);
-  return active_ && *active_ == run_id && paused_.load();
+  auto it = runs_.find(run_id);
+  return it != runs_.end() && it->second->paused.load();
 }
 
 ResumeResult RunManager::resume(const std::string& run_id) {
   ResumeResult r;
-  std::vector<std::string> external;
+  RunPtr run;
   {
     std::lock_guard lock(job_mutex_);
-    if (!active_ || *active_ != run_id) {
+    auto it = runs_.find(run_id);
+    if (it == runs_.end()) {
       r.detail = "run " + run_id + " is not active";
       return r;
     }
-    if (!paused_) {
+    run = it->second;
+    if (!run->paused) {
       r.kind = ResumeResult::Kind::not_paused;
       r.detail = "run " + run_id + " is not paused";
       return r;
     }
-    external = active_external_;
   }
   std::string lost;
-  for (const std::string& v : external)
-    if (options_.fleet && options_.fleet->link(v) == LinkState::lost) lost += (lost.empty() ? "" : ", ") + v;
+  for (const VehicleSpec& v : run->external)
+    if (options_.fleet && options_.fleet->link(v.id) == LinkState::lost) lost += (lost.empty() ? "" : ", ") + v.id;
   if (!lost.empty()) {
     r.kind = ResumeResult::Kind::still_lost;
     r.detail = "vehicle(s) still lost (no pose for " + std::to_string(options_.fleet->watchdog().lost_after_s) +
                " s or more): " + lost + "; the run stays paused";
     return r;
   }
-  resume_requested_ = true;
+  run->resume = true;
   options_.fleet->interrupt();
   r.kind = ResumeResult::Kind::accepted;
   r.detail = "resuming run " + run_id;
@@ -520,45 +624,47 @@ ResumeResult RunManager::resume(const std::string& run_id) {
 
 std::optional<std::string> RunManager::active_run() const {
   std::lock_guard lock(job_mutex_);
-  return active_;
+  const RunPtr* newest = nullptr;
+  for (const auto& [id, run] : runs_)
+    if (!newest || run->order > (*newest)->order) newest = &run;
+  if (!newest) return std::nullopt;
+  return (*newest)->id;
+}
+
+std::vector<std::string> RunManager::active_runs() const {
+  std::lock_guard lock(job_mutex_);
+  std::vector<const ActiveRun*> list;
+  for (const auto& [id, run] : runs_) list.push_back(run.get());
+  std::sort(list.begin(), list.end(), [](const ActiveRun* a, const ActiveRun* b) { return a->order < b->order; });
+  std::vector<std::string> out;
+  for (const ActiveRun* r : list) out.push_back(r->id);
+  return out;
+}
+
+std::shared_ptr<const GridSnapshot> RunManager::live_grid(const std::string& run_id) const {
+  std::lock_guard lock(snapshot_mutex_);
+  for (const auto& [order, part] : parts_)
+    if (part->run_id == run_id) return part->grid;
+  return nullptr;
 }
 
 void RunManager::stop() {
   if (stopped_.exchange(true)) return;
+  std::vector<RunPtr> all;
   {
     std::lock_guard lock(job_mutex_);
     stopping_ = true;
     abort_requested_ = true;
+    for (const auto& [id, run] : runs_) all.push_back(run);
   }
   job_cv_.notify_all();
   if (options_.fleet) options_.fleet->interrupt();
-  if (thread_.joinable()) thread_.join();
-  // A run dispatched but never picked up by the thread.
-  std::optional<Job> left;
-  {
-    std::lock_guard lock(job_mutex_);
-    left.swap(pending_);
-  }
-  if (left) store_.set_status(left->run_id, RunStatus::aborted, std::string("server shutdown before start"));
+  for (const RunPtr& r : all)
+    if (r->thread.joinable()) r->thread.join();
+  reap_finished();
 }
 
 std::uint64_t RunManager::samples_dropped() const { return writer_.stats().samples_dropped; }
-
-void RunManager::thread_main() {
-  for (;;) {
-    std::optional<Job> job;
-    {
-      std::unique_lock lock(job_mutex_);
-      job_cv_.wait(lock, [&] { return stopping_ || pending_.has_value(); });
-      if (stopping_) return;
-      job.swap(pending_);
-    }
-    run_job(std::move(*job));
-    std::lock_guard lock(job_mutex_);
-    active_.reset();
-    active_key_.reset();
-  }
-}
 
 void RunManager::publish_idle(const Scenario& s) {
   auto snap = std::make_shared<Snapshot>();
@@ -575,20 +681,21 @@ void RunManager::publish_idle(const Scenario& s) {
   }
   try {
     OccupancyGrid g(s.world.bounds, s.params.grid);
-    last_grid_ = quantise_grid(g, "");
+    snap->grid = quantise_grid(g, "");
   } catch (const std::exception&) {
-    last_grid_ = std::make_shared<GridSnapshot>();
+    snap->grid = std::make_shared<GridSnapshot>();
   }
-  snap->grid = last_grid_;
   if (options_.fleet) snap->external = options_.fleet->vehicles();
+  snap->runs.push_back({"", "idle", s.name, 0.0, false, 0, snap->vehicles.size()});
   std::lock_guard lock(snapshot_mutex_);
-  snap->seq = ++publish_seq_;
-  snapshot_ = std::move(snap);
+  ended_part_ = snap;
+  compose_locked(snap);
 }
 
-void RunManager::publish(const Simulator& sim, const std::string& run_id, const std::string& status, bool with_grid) {
+void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
+                         bool final) {
   auto snap = std::make_shared<Snapshot>();
-  snap->run_id = run_id;
+  snap->run_id = run.id;
   snap->run_status = status;
   snap->scenario = sim.scenario().name;
   snap->sim_time_s = sim.time();
@@ -616,28 +723,69 @@ void RunManager::publish(const Simulator& sim, const std::string& run_id, const 
   // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
   const GridView gv = sim.grid().view();
   const std::int64_t grid_period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
-  if (with_grid || !last_grid_ ||
-      (sim.grid().revision() != last_grid_->revision && snap->wall_ms - last_grid_ms_ >= grid_period_ms)) {
-    if (!last_grid_ || sim.grid().revision() != last_grid_->revision || last_grid_->run_id != run_id) {
-      last_grid_ = quantise_grid(sim.grid(), run_id);
-      last_grid_ms_ = snap->wall_ms;
+  auto& last = run.last_grid;
+  if (with_grid || !last ||
+      (sim.grid().revision() != last->revision && snap->wall_ms - run.last_grid_ms >= grid_period_ms)) {
+    if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {
+      last = quantise_grid(sim.grid(), run.id);
+      run.last_grid_ms = snap->wall_ms;
     }
   }
-  snap->grid = last_grid_;
-  snap->paused = paused_.load();
+  snap->grid = last;
+  snap->paused = run.paused.load();
   if (options_.fleet) snap->external = options_.fleet->vehicles();
+  snap->runs.push_back({run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0, snap->vehicles.size()});
   std::lock_guard lock(snapshot_mutex_);
-  snap->seq = ++publish_seq_;
-  snapshot_ = std::move(snap);
+  if (final) {
+    parts_.erase(run.order);
+    ended_part_ = snap;
+  } else {
+    parts_[run.order] = snap;
+  }
+  compose_locked(snap);
 }
 
+void RunManager::compose_locked(const std::shared_ptr<Snapshot>& fresh) {
+  std::vector<const Snapshot*> shown;
+  for (const auto& [order, part] : parts_) shown.push_back(part.get());
+  if (shown.empty() && ended_part_) shown.push_back(ended_part_.get());
+  if (shown.empty()) return;
+  if (shown.size() == 1) {
+    // The common case, one world: the part itself (a copy only when another part changed).
+    std::shared_ptr<Snapshot> one = shown[0] == fresh.get() ? fresh : std::make_shared<Snapshot>(*shown[0]);
+    one->seq = ++publish_seq_;
+    snapshot_ = std::move(one);
+    return;
+  }
+  auto m = std::make_shared<Snapshot>();
+  const Snapshot& newest = *shown.back();
+  m->run_id = newest.run_id;
+  m->run_status = newest.run_status;
+  m->scenario = newest.scenario;
+  m->sim_time_s = newest.sim_time_s;
+  m->wall_ms = now_ms();
+  m->grid = newest.grid;
+  m->paused = newest.paused;
+  m->external = fresh ? fresh->external : newest.external;
+  for (const Snapshot* p : shown) {
+    const std::size_t offset = m->vehicles.size();
+    m->vehicles.insert(m->vehicles.end(), p->vehicles.begin(), p->vehicles.end());
+    m->vfh.insert(m->vfh.end(), p->vfh.begin(), p->vfh.end());
+    for (RunView r : p->runs) {
+      r.first_vehicle += offset;
+      m->runs.push_back(std::move(r));
+    }
+  }
+  m->seq = ++publish_seq_;
+  snapshot_ = std::move(m);
+}
 void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
                       const std::string& detail) {
   writer_.enqueue(EventRow{run_id, t_s, kind, vehicle, "", detail, 0});
   push_event({0, run_id, t_s, 0, kind, vehicle, "", detail});
 }
 
-std::string RunManager::engage_external(Scenario& scenario) {
+std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
   Fleet* fleet = options_.fleet;
   std::vector<VehicleSpec*> ext;
   for (VehicleSpec& v : scenario.vehicles)
@@ -673,7 +821,7 @@ std::string RunManager::engage_external(Scenario& scenario) {
       }
     }
     if (waiting.empty()) break;
-    if (cancel_requested_ || abort_requested_) return "canceled before every vehicle was engaged";
+    if (run.cancel || abort_requested_) return "canceled before every vehicle was engaged";
     if (clock_type::now() >= deadline) return waiting;
     seen = fleet->wait_for_pose(seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
   }
@@ -683,53 +831,43 @@ std::string RunManager::engage_external(Scenario& scenario) {
   return {};
 }
 
-void RunManager::run_job(Job job) {
-  const std::string& id = job.run_id;
+void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
+  ActiveRun& run = *run_ptr;
+  const std::string& id = run.id;
   store_.set_status(id, RunStatus::running);
   push_event({0, id, 0.0, 0, "state_change", "", "", "running"});
   writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "running", 0});
 
-  const bool external = has_external(job.scenario);
-  std::vector<std::string> external_ids;
-  for (const VehicleSpec& v : job.scenario.vehicles)
-    if (v.source != VehicleSource::sim) external_ids.push_back(v.id);
-  paused_ = false;
-  resume_requested_ = false;
-  {
-    std::lock_guard lock(job_mutex_);
-    active_external_ = external_ids;
-  }
+  const bool external = has_external(scenario);
   Fleet* fleet = options_.fleet;
-  if (fleet) fleet->register_vehicles(job.scenario.vehicles);
-  // End of a run, whatever its status: every external vehicle is told to stop.
+  // End of a run, whatever its status: every external vehicle of it is told to stop.
   auto stop_external = [&] {
     if (!fleet) return;
-    fleet->set_relay_edges({});
-    for (const std::string& v : external_ids) fleet->stop(v);
+    {
+      std::lock_guard lock(job_mutex_);
+      run.relay_edges.clear();
+      update_fleet_locked();
+    }
+    for (const VehicleSpec& v : run.external) fleet->stop(v.id);
   };
 
   std::unique_ptr<Simulator> sim;
   std::string fail;
-  if (external) fail = engage_external(job.scenario);
+  if (external) fail = engage_external(run, scenario);
   if (fail.empty()) {
     try {
-      sim = std::make_unique<Simulator>(std::move(job.scenario));
+      sim = std::make_unique<Simulator>(std::move(scenario));
     } catch (const std::exception& e) {
       fail = std::string("the simulator refused the scenario: ") + e.what();
     }
   }
   if (!fail.empty()) {
     stop_external();
-    const bool canceled = cancel_requested_ && !abort_requested_;
+    const bool canceled = run.cancel && !abort_requested_;
     const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
     writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", to_string(st), 0});
     writer_.flush(std::chrono::seconds(2));
-    {
-      std::lock_guard lock(job_mutex_);
-      active_.reset();
-      active_key_.reset();
-      active_external_.clear();
-    }
+    release_run(run_ptr);
     store_.set_status(id, st, fail);
     push_event({0, id, 0.0, 0, "state_change", "", "", to_string(st)});
     return;
@@ -738,28 +876,28 @@ void RunManager::run_job(Job job) {
     for (const VehicleState& s : sim->vehicles()) writer_.enqueue(sample_of(id, sim->time(), s));
   };
   record();
-  publish(*sim, id, "running", true);
+  publish(*sim, run, "running", true);
 
   const auto t0 = clock_type::now();
   const double speed = options_.speed;
-  if (external) run_real_time(*sim, id, record);
-  while (!external && !sim->finished() && !cancel_requested_ && !abort_requested_) {
+  if (external) run_real_time(*sim, run, record);
+  while (!external && !sim->finished() && !run.cancel && !abort_requested_) {
     sim->step();
     record();
     for (const SimEvent& e : sim->step_events()) {
       writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
       push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
     }
-    publish(*sim, id, "running", false);
+    publish(*sim, run, "running", false);
     if (speed > 0.0) {
       const auto due = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(sim->time() / speed));
       std::unique_lock lock(job_mutex_);
-      job_cv_.wait_until(lock, due, [&] { return cancel_requested_.load() || abort_requested_.load(); });
+      job_cv_.wait_until(lock, due, [&] { return run.cancel.load() || abort_requested_.load(); });
     }
   }
   const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
   stop_external();
-  paused_ = false;
+  run.paused = false;
 
   RunStatus status = RunStatus::succeeded;
   std::optional<std::string> why;
@@ -767,7 +905,7 @@ void RunManager::run_job(Job job) {
   if (abort_requested_) {
     status = RunStatus::aborted;
     why = "server shutdown during the run";
-  } else if (cancel_requested_) {
+  } else if (run.cancel) {
     status = RunStatus::canceled;
     why = "canceled by the operator";
     writer_.enqueue(EventRow{id, sim->time(), "operator_action", "", "", "cancel", 0});
@@ -794,17 +932,12 @@ void RunManager::run_job(Job job) {
   if (gr.width > 0 && gr.height > 0) store_.store_grid(gr);
   // Samples first, then the final status: a client that sees "succeeded" can read them all.
   writer_.flush(status == RunStatus::aborted ? std::chrono::milliseconds(800) : std::chrono::milliseconds(30000));
-  {
-    // Free for the next dispatch before the final status is visible (a client that sees it may
-    // dispatch at once); the next job still waits for this thread.
-    std::lock_guard lock(job_mutex_);
-    active_.reset();
-    active_key_.reset();
-    active_external_.clear();
-  }
+  // Free for the next dispatch on these vehicles before the final status is visible (a client
+  // that sees it may dispatch at once).
+  release_run(run_ptr);
   store_.set_status(id, status, why);
-  last_grid_ = grid;
-  publish(*sim, id, to_string(status), false);
+  run.last_grid = grid;
+  publish(*sim, run, to_string(status), false, true);
   push_event({0, id, sim->time(), 0, "state_change", "", "", to_string(status)});
 }
 
@@ -812,7 +945,8 @@ void RunManager::run_job(Job job) {
 
 namespace agv {
 
-void RunManager::run_real_time(Simulator& sim, const std::string& id, const std::function<void()>& record) {
+void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record) {
+  const std::string& id = run.id;
   Fleet& fleet = *options_.fleet;
   const Scenario& sc = sim.scenario();
   const bool relay = sc.mission.mode == RunMode::relay;
@@ -853,7 +987,11 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
       if (!sim.is_external(f) && sim.is_external(t)) senders.insert(f);
     }
     sim_senders.assign(senders.begin(), senders.end());
-    fleet.set_relay_edges(std::move(edges));
+    {
+      std::lock_guard lock(job_mutex_);
+      run.relay_edges = std::move(edges);
+      update_fleet_locked();
+    }
     // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
     // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
     // Slots resolved here (shape's slots matched by formation.assignment from the measured
@@ -878,15 +1016,15 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
   auto last_publish = t_last;
   std::uint64_t seen = fleet.pose_updates();
 
-  while (!sim.finished() && !cancel_requested_ && !abort_requested_) {
+  while (!sim.finished() && !run.cancel && !abort_requested_) {
     // Woken by any pose, else at the next control period or command deadline.
     auto now = clock_type::now();
-    auto deadline = paused_ ? now + stop_period : t_last + period;
-    if (!paused_ && !relay)
+    auto deadline = run.paused ? now + stop_period : t_last + period;
+    if (!run.paused && !relay)
       for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
     seen = fleet.wait_for_pose(seen, deadline);
     now = clock_type::now();
-    if (cancel_requested_ || abort_requested_) break;
+    if (run.cancel || abort_requested_) break;
 
     // Watchdog: link transitions of every external vehicle; a lost one pauses the run.
     std::string lost;
@@ -899,16 +1037,16 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
       }
       if (l == LinkState::lost) lost += (lost.empty() ? "" : ", ") + vid(i);
     }
-    if (!lost.empty() && !paused_) {
-      paused_ = true;
-      resume_requested_ = false;
+    if (!lost.empty() && !run.paused) {
+      run.paused = true;
+      run.resume = false;
       last_stop = now - stop_period;  // stop at once
       emit(id, sim.time(), "paused", "",
            "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
     }
-    if (paused_ && resume_requested_.exchange(false)) {
+    if (run.paused && run.resume.exchange(false)) {
       if (lost.empty()) {
-        paused_ = false;
+        run.paused = false;
         t_last = now;  // the pause is not simulated time
         emit(id, sim.time(), "operator_action", "", "resume");
         emit(id, sim.time(), "resumed", "", "");
@@ -916,12 +1054,12 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
         emit(id, sim.time(), "resume_refused", "", "still lost: " + lost);
       }
     }
-    if (paused_) {
+    if (run.paused) {
       if (now - last_stop >= stop_period) {
         for (std::size_t i : ext) fleet.stop(vid(i));
         last_stop += stop_period;  // on the 10 Hz grid, no drift; after a stall, from now
         if (now - last_stop >= stop_period) last_stop = now;
-        publish(sim, id, "running", false);
+        publish(sim, run, "running", false);
       }
       continue;
     }
@@ -980,7 +1118,7 @@ void RunManager::run_real_time(Simulator& sim, const std::string& id, const std:
       // Snapshots at the control rate, not at every pose: publishing (and now and then
       // quantising the grid) would add to the next pose's latency.
       if (now - last_publish >= period) {
-        publish(sim, id, "running", false);
+        publish(sim, run, "running", false);
         last_publish = now;
       }
     }

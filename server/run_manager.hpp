@@ -53,7 +53,22 @@ struct VfhSnapshot {
   double scan_range_max_m = 0.0;
 };
 
-/// What the world looks like after one step (or idle). Immutable once published.
+/// One world shown in a Snapshot: an active run (or the idle scenario, run_id ""). Its vehicles
+/// are Snapshot::vehicles[first_vehicle, first_vehicle + vehicle_count).
+struct RunView {
+  std::string run_id;
+  std::string status;  ///< "idle" or the run's status
+  std::string scenario;
+  double sim_time_s = 0.0;
+  bool paused = false;
+  std::size_t first_vehicle = 0;
+  std::size_t vehicle_count = 0;
+};
+
+/// What the worlds look like after one step (or idle). Immutable once published. Each run
+/// simulates its own world (its scenario); several runs on disjoint vehicle sets are shown
+/// together: `runs` lists them (oldest first) and the scalar fields below are the newest
+/// active run's (or, with none active, the last one that ended, or the idle scenario).
 struct Snapshot {
   std::uint64_t seq = 0;              ///< publish counter, strictly increasing
   std::string run_id;                 ///< "" when idle
@@ -68,6 +83,10 @@ struct Snapshot {
   bool paused = false;
   /// What the Fleet knows about the external vehicles (source != sim) at the publish.
   std::vector<ExternalVehicleStatus> external;
+  /// The worlds shown (at least one: the idle scenario when nothing ran yet).
+  std::vector<RunView> runs;
+  /// The run of vehicles[i] ("" = the idle scenario); nullptr when i is out of range.
+  const RunView* run_of_vehicle(std::size_t i) const;
 };
 
 /// An event as the live stream shows it (sim events, run state changes, operator actions).
@@ -94,6 +113,8 @@ struct RunManagerOptions {
   double command_period_s = 0.1;         ///< control mode: a command at least this often (>= 10 Hz)
   double stop_period_s = 0.1;            ///< paused: stop repeated this often (>= 10 Hz)
   double max_step_s = 0.2;               ///< real-time runs: a longer gap is stepped as this (see docs)
+  /// Runs at once (each on its own thread, on disjoint vehicle sets); one more → conflict.
+  std::size_t max_active_runs = 4;
 };
 
 /// Outcome of a resumption request (POST /runs/{id}/resumption).
@@ -142,41 +163,70 @@ class RunManager {
   DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
                           const std::optional<std::string>& idempotency_key);
   DispatchResult rerun(const std::string& run_id, const std::optional<std::string>& idempotency_key);
-  /// Asks the active run to stop as canceled. False when `run_id` is not the active run.
+  /// Asks an active run to stop as canceled. False when `run_id` is not active.
   bool cancel(const std::string& run_id);
+  /// The newest active run (nullopt: none).
   std::optional<std::string> active_run() const;
-  /// True while `run_id` is the active run and the watchdog holds it paused.
+  /// Every active run, oldest first.
+  std::vector<std::string> active_runs() const;
+  /// The live grid of an active run (nullptr when `run_id` is not active).
+  std::shared_ptr<const GridSnapshot> live_grid(const std::string& run_id) const;
+  /// True while `run_id` is active and the watchdog holds it paused.
   bool paused(const std::string& run_id) const;
   /// Resumes a paused run: refused (still_lost, naming the vehicle) while a vehicle is lost.
   ResumeResult resume(const std::string& run_id);
   Fleet* fleet() const { return options_.fleet; }
 
-  /// Ends the active run as aborted (flushing its samples) and joins the thread. Idempotent.
+  /// Ends every active run as aborted (flushing its samples) and joins the threads. Idempotent.
   void stop();
 
   std::uint64_t samples_dropped() const;
   double speed() const { return options_.speed; }
 
  private:
-  struct Job {
-    std::string run_id;
-    Scenario scenario;
+  /// One active run: its claims (what a second dispatch conflicts with), its controls, its thread.
+  struct ActiveRun {
+    std::string id;
+    std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
+    std::uint64_t order = 0;                ///< dispatch order (1, 2, ...): the newest is shown first
+    std::vector<std::string> vehicles;      ///< every vehicle id of its scenario (its world)
+    std::vector<VehicleSpec> external;      ///< its external vehicles (source != sim)
+    std::vector<std::pair<std::string, std::string>> relay_edges;  ///< relay mode, (to, from)
+    std::atomic<bool> cancel{false};
+    std::atomic<bool> paused{false};
+    std::atomic<bool> resume{false};
+    std::thread thread;
+    // Run thread only.
+    std::shared_ptr<const GridSnapshot> last_grid;
+    std::int64_t last_grid_ms = 0;
   };
+  using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
   DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
-  void thread_main();
-  void run_job(Job job);
+  /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
+  std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
+  void run_job(const RunPtr& run, Scenario scenario);
+  /// The run leaves the active set (free for the next dispatch on its vehicles).
+  void release_run(const RunPtr& run);
+  /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_ held.
+  void update_fleet_locked();
+  /// Joins the threads of runs that ended.
+  void reap_finished();
   /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
   /// scenario's placeholders. "" or why the run fails.
-  std::string engage_external(Scenario& scenario);
+  std::string engage_external(ActiveRun& run, Scenario& scenario);
   /// The real-time loop of a run with external vehicles (woken by their poses).
-  void run_real_time(Simulator& sim, const std::string& run_id, const std::function<void()>& record);
+  void run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record);
   void emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
             const std::string& detail);
   void publish_idle(const Scenario& s);
-  void publish(const Simulator& sim, const std::string& run_id, const std::string& status,
-               bool with_grid);
+  /// The run's world after a step; `final` = the run ended (its world stays shown until another
+  /// run starts, when no other is active).
+  void publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid, bool final = false);
+  /// snapshot_mutex_ held: composes the worlds into the published Snapshot (`fresh` = the part
+  /// just built, published without a copy when it is the only world shown).
+  void compose_locked(const std::shared_ptr<Snapshot>& fresh);
   void push_event(LiveEvent e);
 
   RunManagerOptions options_;
@@ -187,11 +237,11 @@ class RunManager {
   mutable std::mutex registry_mutex_;
   std::map<std::string, Scenario> registry_;
 
-  mutable std::mutex snapshot_mutex_;
+  mutable std::mutex snapshot_mutex_;  // guards the fields below
   std::shared_ptr<const Snapshot> snapshot_;
-  std::uint64_t publish_seq_ = 0;  // sim thread (and constructor) only
-  std::shared_ptr<const GridSnapshot> last_grid_;  // sim thread only
-  std::int64_t last_grid_ms_ = 0;
+  std::uint64_t publish_seq_ = 0;
+  std::map<std::uint64_t, std::shared_ptr<const Snapshot>> parts_;  ///< active worlds by dispatch order
+  std::shared_ptr<const Snapshot> ended_part_;  ///< the idle scenario or the world that ended last
 
   mutable std::mutex events_mutex_;
   std::deque<LiveEvent> events_;
@@ -199,16 +249,11 @@ class RunManager {
 
   mutable std::mutex job_mutex_;  // guards the fields below
   std::condition_variable job_cv_;
-  std::optional<Job> pending_;
-  std::optional<std::string> active_;
-  std::optional<std::string> active_key_;
+  std::map<std::string, RunPtr> runs_;  ///< active runs by id
+  std::vector<RunPtr> finished_;        ///< ended, thread not yet joined
+  std::uint64_t next_order_ = 1;
   bool stopping_ = false;
-  std::atomic<bool> cancel_requested_{false};
   std::atomic<bool> abort_requested_{false};
-  std::atomic<bool> paused_{false};
-  std::atomic<bool> resume_requested_{false};
-  std::vector<std::string> active_external_;  // guarded by job_mutex_: external vehicles of the run
-  std::thread thread_;
   std::atomic<bool> stopped_{false};
 };
 
@@ -229,5 +274,8 @@ nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, co
                             const ExternalVehicleStatus* ext);
 /// Every vehicle of a snapshot with its external status (REST /vehicles and the stream).
 nlohmann::json snapshot_vehicles_json(const Snapshot& s);
+/// The worlds of a snapshot (Snapshot::runs): run_id (null = idle), status, scenario, sim time,
+/// paused and the ids of its vehicles.
+nlohmann::json runs_json(const Snapshot& s);
 
 }  // namespace agv

@@ -133,6 +133,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   ro.default_scenario_path = o.scenario.empty() ? std::string(AGV_SOURCE_DIR) + "/sim/scenarios/paper.json" : o.scenario;
   ro.scenario_dir = o.scenario_dir.empty() ? fs::path(ro.default_scenario_path).parent_path().string() : o.scenario_dir;
   ro.speed = o.speed;
+  ro.max_active_runs = o.max_runs;
   // The external vehicles' table; the UDP sources (server/udp_source.hpp) plug into it.
   impl->fleet = std::make_unique<Fleet>();
   ro.fleet = impl->fleet.get();

@@ -396,6 +396,105 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   EXPECT_TRUE(json::parse(env.call("GET", "/api/v1/runs?status=succeeded").body)["runs"].empty());
 }
 
+// The paper scenario with its vehicles renamed (prefix + 1..3): the same world, other vehicles.
+json renamed_paper(const std::string& prefix) {
+  std::ifstream f(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  json d = json::parse(f);
+  d.erase("name");
+  for (auto& v : d["vehicles"]) v["id"] = prefix + v["id"].get<std::string>().substr(3);
+  d["mission"]["leader"] = prefix + "1";
+  d["mission"]["followers"] = {prefix + "2", prefix + "3"};
+  return d;
+}
+
+std::string run_id_of(const ApiResponse& r) { return json::parse(r.body)["id"]; }
+
+// Runs on disjoint vehicle sets run at the same time (each its own world); a vehicle that an
+// active run holds, or one run over --max-runs, is 409 naming why; canceling one leaves the other.
+TEST(Api, ConcurrentRunsOnDisjointVehicles) {
+  ApiEnv env(1.0, 2000, [](RunManagerOptions& o) { o.max_active_runs = 2; });
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", renamed_paper("b").dump()).status, 201);
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_c", renamed_paper("c").dump()).status, 201);
+  auto a = env.call("POST", "/api/v1/runs", dispatch_body());
+  ASSERT_EQ(a.status, 202) << a.body;
+  auto b = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump());
+  ASSERT_EQ(b.status, 202) << b.body;
+  const std::string ida = run_id_of(a), idb = run_id_of(b);
+  json h = json::parse(env.call("GET", "/api/v1/health").body);
+  EXPECT_EQ(h["active_runs"], json::array({ida, idb}));
+  EXPECT_EQ(h["active_run"], idb);  // the newest
+
+  // A vehicle of an active run: 409 naming the vehicle and the run; the problem carries the run.
+  json one = smallest_mission();
+  one["followers"] = {"agv2"};  // agv3 idle: still held by run a (a run holds its whole world)
+  one["topology"] = {{"adjacency", {{0, 0}, {1, 0}}}};
+  auto c = env.call("POST", "/api/v1/runs", json{{"mission", one}}.dump());
+  ASSERT_EQ(c.status, 409) << c.body;
+  EXPECT_NE(problem_of(c)["detail"].get<std::string>().find("vehicle agv1 belongs to run " + ida), std::string::npos) << c.body;
+  // Disjoint but one run too many: 409 naming the limit.
+  auto d = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_c"}}}}.dump());
+  ASSERT_EQ(d.status, 409) << d.body;
+  EXPECT_NE(problem_of(d)["detail"].get<std::string>().find("2 runs are active"), std::string::npos) << d.body;
+
+  // Both worlds are live: /vehicles lists the six vehicles, each with its run, and both runs.
+  json v;
+  for (int i = 0; i < 200; ++i) {
+    v = json::parse(env.call("GET", "/api/v1/vehicles").body);
+    if (v["runs"].size() == 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(v["runs"].size(), 2U) << v.dump();
+  EXPECT_EQ(v["runs"][0]["run_id"], ida);
+  EXPECT_EQ(v["runs"][1]["run_id"], idb);
+  EXPECT_EQ(v["runs"][1]["vehicle_ids"], json::array({"b1", "b2", "b3"}));
+  EXPECT_EQ(v["run_id"], idb);
+  ASSERT_EQ(v["vehicles"].size(), 6U);
+  std::map<std::string, std::string> run_of;
+  for (const auto& x : v["vehicles"]) run_of[x["id"]] = x["run_id"];
+  EXPECT_EQ(run_of["agv3"], ida);
+  EXPECT_EQ(run_of["b1"], idb);
+  // Each run's live grid by its id.
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + ida).body)["run_id"], ida);
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + idb).body)["run_id"], idb);
+
+  // Cancel a: b goes on, and a's vehicles are free again (c on them now starts).
+  ASSERT_EQ(env.call("POST", "/api/v1/runs/" + ida + "/cancellation").status, 202);
+  EXPECT_EQ(env.wait_final(ida, std::chrono::seconds(5)).status, RunStatus::canceled);
+  EXPECT_EQ(env.store->get_run(idb)->status, RunStatus::running);
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/health").body)["active_runs"], json::array({idb}));
+  auto e = env.call("POST", "/api/v1/runs", json{{"mission", one}}.dump());
+  ASSERT_EQ(e.status, 202) << e.body;
+  const std::string ide = run_id_of(e);
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + idb + "/cancellation").status, 202);
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + ide + "/cancellation").status, 202);
+  EXPECT_EQ(env.wait_final(idb, std::chrono::seconds(5)).status, RunStatus::canceled);
+  EXPECT_EQ(env.wait_final(ide, std::chrono::seconds(5)).status, RunStatus::canceled);
+  // Each run's samples are its own vehicles' only.
+  for (const auto& [id, prefix] : {std::pair{ida, std::string("agv")}, std::pair{idb, std::string("b")}}) {
+    json t = body_json(env.call("GET", "/api/v1/runs/" + id + "/telemetry?max_rate_hz=1"));
+    ASSERT_FALSE(t["samples"].empty()) << id;
+    for (const auto& row : t["samples"]) EXPECT_EQ(row["id"].get<std::string>().rfind(prefix, 0), 0U) << row;
+  }
+}
+
+// Each run is its own world: a run that ran beside another gives the same state hash as alone.
+TEST(Api, ConcurrentRunsAreEachDeterministic) {
+  ApiEnv env(0.0);
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", renamed_paper("b").dump()).status, 201);
+  const std::string solo = run_id_of(env.call("POST", "/api/v1/runs", dispatch_body()));
+  const RunRecord alone = env.wait_final(solo);
+  ASSERT_EQ(alone.status, RunStatus::succeeded);
+  auto a = env.call("POST", "/api/v1/runs", dispatch_body());
+  auto b = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump());
+  ASSERT_EQ(a.status, 202) << a.body;
+  ASSERT_EQ(b.status, 202) << b.body;
+  const RunRecord ra = env.wait_final(run_id_of(a)), rb = env.wait_final(run_id_of(b));
+  EXPECT_EQ(ra.status, RunStatus::succeeded);
+  EXPECT_EQ(rb.status, RunStatus::succeeded);
+  ASSERT_TRUE(alone.state_hash);
+  EXPECT_EQ(ra.state_hash, alone.state_hash);
+}
+
 // GET /runs/{id} of a finished run comes from the cache of serialized bodies (issue 3's latency
 // target); an active run is read from the store every time, so its status is never stale, and
 // DELETE drops the cached body.

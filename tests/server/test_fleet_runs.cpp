@@ -349,6 +349,41 @@ TEST(FleetRuns, MixedOneExternalTwoSimulatedCompletes) {
     }
 }
 
+// A run of real (here fake JSON) vehicles and a simulated run on other vehicles at once: both
+// complete; a third run whose vehicle is the same JSON body under another id is 409.
+TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string ext = env.dispatch(near_slots_doc("near_json"));
+  ASSERT_TRUE(wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
+  json sim = scenario_doc("paper");
+  sim["name"] = "paper_b";
+  for (auto& v : sim["vehicles"]) v["id"] = "b" + v["id"].get<std::string>().substr(3);
+  sim["mission"]["leader"] = "b1";
+  sim["mission"]["followers"] = {"b2", "b3"};
+  const std::string simulated = env.dispatch(sim);
+  // The same sender (JSON body agv2) under another vehicle id: held by the external run.
+  json twin = near_slots_doc("twin");
+  for (auto& v : twin["vehicles"]) {
+    v["body"] = v["id"];
+    v["id"] = "t" + v["id"].get<std::string>();
+  }
+  twin["mission"]["leader"] = "tagv1";
+  twin["mission"]["followers"] = {"tagv2", "tagv3"};
+  ASSERT_TRUE(env.runs->put_scenario("twin", twin).empty());
+  const ApiResponse c = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
+  EXPECT_EQ(c.status, 409) << c.body;
+  EXPECT_NE(c.body.find("json body \\\"agv1\\\" is vehicle agv1 of run " + ext), std::string::npos) << c.body;
+  const RunRecord rs = env.wait_final(simulated);
+  EXPECT_EQ(rs.status, RunStatus::succeeded) << rs.error.value_or("");
+  EXPECT_EQ(env.store->get_run(ext)->status, RunStatus::running);  // the simulated run ended first
+  const RunRecord re = env.wait_final(ext);
+  EXPECT_EQ(re.status, RunStatus::succeeded) << re.error.value_or("");
+  for (const char* v : {"agv1", "agv2", "agv3"}) EXPECT_GT(fake.get(v).velocity_cmds, 20) << v;
+}
+
 TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
   FleetEnv env;
   FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);

@@ -328,6 +328,46 @@ TEST(HttpE2E, WebSocketHelloSnapshotUpdatesErrorsAndGoingAway) {
   EXPECT_EQ(ws.ws.reason().code, websocket::close_code::going_away);
 }
 
+// Two runs on disjoint vehicles at once, over real sockets: the stream shows both worlds, each
+// vehicle with its run; a third run on a held vehicle is 409; both end on their own.
+TEST(HttpE2E, TwoConcurrentRunsAreBothStreamed) {
+  StationEnv env(1.0);
+  ASSERT_TRUE(env.station);
+  HttpClient c(env.port());
+  std::ifstream f(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  json b = json::parse(f);
+  b.erase("name");
+  for (auto& v : b["vehicles"]) v["id"] = "b" + v["id"].get<std::string>().substr(3);
+  b["mission"]["leader"] = "b1";
+  b["mission"]["followers"] = {"b2", "b3"};
+  ASSERT_EQ(c.request(http::verb::put, "/api/v1/scenarios/paper_b", b.dump(), true).result_int(), 201);
+  WsClient ws(env.port());
+  ws.read();  // hello
+  ws.send(R"({"type":"subscribe","topic":"vehicles","max_rate_hz":20})");
+  auto r1 = c.request(http::verb::post, "/api/v1/runs", mission_body(), true);
+  auto r2 = c.request(http::verb::post, "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump(), true);
+  ASSERT_EQ(r1.result_int(), 202) << r1.body();
+  ASSERT_EQ(r2.result_int(), 202) << r2.body();
+  const std::string id1 = json::parse(r1.body())["id"], id2 = json::parse(r2.body())["id"];
+  auto r3 = c.request(http::verb::post, "/api/v1/runs", mission_body(), true);
+  EXPECT_EQ(r3.result_int(), 409) << r3.body();
+  const json u = ws.read_until([&](const json& m) {
+    return m.value("topic", "") == "vehicles" && m.contains("data") && m["data"].is_object() &&
+           m["data"].contains("runs") && m["data"]["runs"].size() == 2;
+  });
+  ASSERT_EQ(u["data"]["runs"].size(), 2U) << u.dump();
+  EXPECT_EQ(u["data"]["runs"][0]["run_id"], id1);
+  EXPECT_EQ(u["data"]["runs"][1]["run_id"], id2);
+  EXPECT_EQ(u["data"]["run_id"], id2);
+  ASSERT_EQ(u["data"]["vehicles"].size(), 6U);
+  for (const json& v : u["data"]["vehicles"])
+    EXPECT_EQ(v["run_id"], v["id"].get<std::string>()[0] == 'b' ? id2 : id1) << v.dump();
+  for (const std::string& id : {id1, id2})
+    EXPECT_EQ(c.request(http::verb::post, "/api/v1/runs/" + id + "/cancellation", "", true).result_int(), 202);
+  wait_run(c, id1, "canceled", 10s);
+  wait_run(c, id2, "canceled", 10s);
+}
+
 TEST(HttpE2E, TwentyConcurrentWebSocketClientsAllReceiveUpdates) {
   StationEnv env(1.0);
   ASSERT_TRUE(env.station);

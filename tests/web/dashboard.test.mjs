@@ -335,6 +335,37 @@ test('save a mission, load it back, dispatch it and cancel it; filter the runs l
   await page.click('nav a[data-nav="live"]');
 });
 
+test('two runs at once on disjoint vehicles: both on the map, the other one as a chip with its own cancel', async () => {
+  await page.click('nav a[data-nav="live"]');
+  await page.waitForFunction(() => !['running', 'queued'].includes(window.__agv.live.runStatus));
+  const paper = (await rest(server, 'GET', '/scenarios/paper')).body;
+  const b = JSON.parse(JSON.stringify(paper.definition || paper));
+  delete b.name;
+  for (const v of b.vehicles) v.id = `b${v.id.slice(3)}`;
+  b.mission.leader = 'b1';
+  b.mission.followers = ['b2', 'b3'];
+  const put = await rest(server, 'PUT', '/scenarios/paper_b', b);
+  assert.ok(put.status === 201 || put.status === 200, JSON.stringify(put.body));
+  // paper_b first: the run that ends last (paper) is the world the page shows afterwards.
+  const first = await rest(server, 'POST', '/runs', { mission: { scenario: 'paper_b' } });
+  const second = await rest(server, 'POST', '/runs', { mission: { scenario: 'paper' } });
+  assert.equal(first.status, 202, JSON.stringify(first.body));
+  assert.equal(second.status, 202, JSON.stringify(second.body));
+  // The newest run is the badge's; the first is a chip; all six vehicles are drawn.
+  const chip = await page.waitForSelector(`#other-runs [data-run="${first.body.id}"]`, { timeout: 10000 });
+  assert.match(await page.textContent('#run-badge'), new RegExp(second.body.id));
+  await page.waitForFunction(() => window.__agv.live.map.scene.vehicles.length === 6);
+  const drawn = (await vehiclePixels('live')).filter((v) => v.pixels > 0).map((v) => v.id).sort();
+  assert.deepEqual(drawn, ['agv1', 'agv2', 'agv3', 'b1', 'b2', 'b3']);
+  await shot('11c-two-runs');
+  await (await chip.$('button')).click();
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${first.body.id}`)).body.status === 'canceled', 10000, 'the first run to be canceled');
+  assert.equal((await rest(server, 'GET', `/runs/${second.body.id}`)).body.status, 'running');
+  await page.waitForFunction(() => document.querySelectorAll('#other-runs [data-run]').length === 0);
+  await page.click('#cancel-btn');
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${second.body.id}`)).body.status === 'canceled', 10000, 'the second run to be canceled');
+});
+
 test('a custom formation: slots dragged on the map become the mission\'s offsets', async () => {
   await page.click('nav a[data-nav="live"]');
   await page.waitForFunction(() => !['running', 'queued'].includes(window.__agv.live.runStatus));

@@ -53,9 +53,11 @@ export class LiveView {
     const h = this.history;
     if (h.t.length && d.sim_time_s <= h.t[h.t.length - 1]) return;
     h.t.push(d.sim_time_s);
-    const leader = d.vehicles.find((v) => v.role === 'leader');
+    // Several runs at once: the plots are the newest run's (the badge's); its leader, its vehicles.
+    const mine = d.vehicles.filter((v) => !v.run_id || v.run_id === d.run_id);
+    const leader = mine.find((v) => v.role === 'leader');
     const deg = (a) => (a == null ? NaN : a * 180 / Math.PI);
-    for (const v of d.vehicles) {
+    for (const v of mine) {
       if (!h.m.v.has(v.id)) { h.ids.push(v.id); for (const k of KEYS) h.m[k].set(v.id, new Array(h.t.length - 1).fill(NaN)); }
       h.m.v.get(v.id).push(v.velocity.v_mps);
       h.m.dist.get(v.id).push(leader && v !== leader ? Math.hypot(v.pose.x_m - leader.pose.x_m, v.pose.y_m - leader.pose.y_m) : NaN);
@@ -147,12 +149,30 @@ export class LiveView {
     badge.className = `chip chip-${this.runId ? d.run_status : 'idle'}`;
     $('sim-time').textContent = `t = ${fmt(d.sim_time_s, 1)} s`;
     $('cancel-btn').hidden = !(this.runId && (d.run_status === 'running' || d.run_status === 'queued'));
+    this.renderOtherRuns(d.runs || []);
     this.renderAlarm(d);
     if (!this.selected && d.vehicles.length) this.select(d.vehicles[0].id);
     this.updateScene();
     const now = performance.now();
     this.record(d);
     if (now - this.lastTable > 250) { this.lastTable = now; this.renderTable(false); this.drawLivePlots(); }
+  }
+
+  // Runs beside the newest one (several runs on disjoint vehicles): a chip each, with its cancel.
+  renderOtherRuns(runs) {
+    const others = runs.filter((r) => r.run_id && r.run_id !== this.runId);
+    const key = others.map((r) => `${r.run_id}:${r.status}:${r.paused}`).join('|');
+    if (key === this.otherRunsKey) return;
+    this.otherRunsKey = key;
+    const box = $('other-runs');
+    box.replaceChildren(...others.map((r) => {
+      const active = r.status === 'running' || r.status === 'queued';
+      const x = el('button', { type: 'button', class: 'chip-x', title: `cancel ${r.run_id}`, 'aria-label': `cancel ${r.run_id}` }, '×');
+      x.addEventListener('click', () => this.cancel(r.run_id));
+      x.hidden = !active;
+      return el('span', { class: `chip chip-${r.status}`, 'data-run': r.run_id,
+        title: `${r.scenario}: ${(r.vehicle_ids || []).join(', ')}` }, `${r.paused ? 'paused' : r.status} · ${r.run_id} `, x);
+    }));
   }
 
   onEvent(e) {
@@ -502,9 +522,9 @@ export class LiveView {
     }
   }
 
-  async cancel() {
-    if (!this.runId) return;
-    try { await this.authed(() => post(`/runs/${encodeURIComponent(this.runId)}/cancellation`)); } catch (e) { this.showErrors(e); }
+  async cancel(runId = this.runId) {
+    if (!runId) return;
+    try { await this.authed(() => post(`/runs/${encodeURIComponent(runId)}/cancellation`)); } catch (e) { this.showErrors(e); }
   }
 
   async save() {
