@@ -165,21 +165,50 @@ void Fleet::forward_to(const RelayTargets& targets, const std::string& from, con
 }
 
 void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
-  RelayTargets forward;
+  std::vector<std::pair<std::string, ExternalPose>> one;
+  one.emplace_back(vehicle_id, pose);
+  update_poses(std::move(one));
+}
+
+void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>> poses) {
+  std::vector<RelayTargets> forward;
+  std::vector<std::pair<std::string, ExternalPose>> accepted;
+  std::vector<std::string> ids;
+  std::vector<Listener*> offered;
   {
     std::lock_guard lock(mutex_);
-    auto it = vehicles_.find(vehicle_id);
-    if (it == vehicles_.end()) return;
-    if (pose.rx_ns == 0) pose.rx_ns = to_ns(Clock::now());
-    ExternalVehicleStatus& s = it->second.status;
-    pose.seq = s.pose ? s.pose->seq + 1 : 1;
-    s.pose = pose;
-    s.last_seen_wall_ms = wall_ms_now();
-    ++updates_;
-    forward = acquire_relay_targets(vehicle_id);
+    const std::int64_t rx = to_ns(Clock::now());
+    for (auto& [vehicle_id, pose] : poses) {
+      auto it = vehicles_.find(vehicle_id);
+      if (it == vehicles_.end()) continue;
+      if (pose.rx_ns == 0) pose.rx_ns = rx;
+      ExternalVehicleStatus& s = it->second.status;
+      pose.seq = s.pose ? s.pose->seq + 1 : 1;
+      s.pose = pose;
+      s.last_seen_wall_ms = wall_ms_now();
+      ++updates_;
+      forward.push_back(acquire_relay_targets(vehicle_id));
+      ids.push_back(vehicle_id);
+      accepted.emplace_back(std::move(vehicle_id), pose);
+    }
+    if (ids.empty()) return;
+    for (auto& [token, l] : listeners_)
+      if (!l.removed) {
+        ++l.in_flight;
+        offered.push_back(&l);
+      }
   }
-  pose_cv_.notify_all();
-  forward_to(forward, vehicle_id, pose);
+  for (std::size_t k = 0; k < accepted.size(); ++k) forward_to(forward[k], accepted[k].first, accepted[k].second);
+  bool handled = false;
+  for (Listener* l : offered) handled = l->fn(ids) || handled;
+  if (!offered.empty()) {
+    {
+      std::lock_guard lock(mutex_);
+      for (Listener* l : offered) --l->in_flight;
+    }
+    idle_cv_.notify_all();
+  }
+  if (!handled) pose_cv_.notify_all();
 }
 
 std::size_t Fleet::relay_state(const std::string& from, const ExternalPose& state) {
@@ -271,6 +300,22 @@ std::uint64_t Fleet::wait_for_pose(std::uint64_t seen, Clock::time_point deadlin
   const std::uint64_t interrupts = interrupts_;
   pose_cv_.wait_until(lock, deadline, [&] { return updates_ > seen || interrupts_ != interrupts; });
   return updates_;
+}
+
+std::uint64_t Fleet::add_pose_listener(PoseListener listener) {
+  std::lock_guard lock(mutex_);
+  const std::uint64_t token = next_listener_++;
+  listeners_[token].fn = std::move(listener);
+  return token;
+}
+
+void Fleet::remove_pose_listener(std::uint64_t token) {
+  std::unique_lock lock(mutex_);
+  auto it = listeners_.find(token);
+  if (it == listeners_.end()) return;
+  it->second.removed = true;
+  idle_cv_.wait(lock, [&] { return it->second.in_flight == 0; });
+  listeners_.erase(it);
 }
 
 void Fleet::interrupt() {

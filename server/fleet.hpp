@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -153,8 +154,12 @@ class Fleet {
   /// The endpoint commands for `vehicle_id` go to ("" = never heard).
   std::string endpoint(const std::string& vehicle_id) const;
   /// A new pose of a registered vehicle (rx_ns filled with now when 0; seq assigned); forwards it
-  /// along the relay edges; wakes wait_for_pose.
+  /// along the relay edges; then offers it to the pose listeners, and wakes wait_for_pose unless
+  /// one of them took it.
   void update_pose(const std::string& vehicle_id, ExternalPose pose);
+  /// The poses of one datagram (a motion-capture frame, several MAVLink messages) at once: stored
+  /// and forwarded one by one, offered to the listeners and woken once for all.
+  void update_poses(std::vector<std::pair<std::string, ExternalPose>> poses);
   void set_detail(const std::string& vehicle_id, std::string detail);
   void set_engagement(const std::string& vehicle_id, Engagement e, std::string detail = {});
   void count_datagram(VehicleSource source, const std::string& endpoint);
@@ -170,6 +175,14 @@ class Fleet {
   std::uint64_t wait_for_pose(std::uint64_t seen, Clock::time_point deadline);
   /// Wakes every wait_for_pose (shutdown, cancel).
   void interrupt();
+  /// Called on the source's thread, outside the Fleet's lock, with the ids of the vehicles whose
+  /// poses just arrived; returns true when it has handled them (then wait_for_pose is not woken
+  /// for them). A run uses it to decide and command at once on the receiving thread, without a
+  /// thread wake-up on the pose → command path. Must not block.
+  using PoseListener = std::function<bool(const std::vector<std::string>& vehicle_ids)>;
+  std::uint64_t add_pose_listener(PoseListener listener);
+  /// Removes it; waits until no call into it is in flight (then its captures may go).
+  void remove_pose_listener(std::uint64_t token);
   /// Through the vehicle's commander; false when it has none or is not registered.
   bool command(const std::string& vehicle_id, const VelocityCommand& cmd);
   bool stop(const std::string& vehicle_id);
@@ -214,6 +227,13 @@ class Fleet {
   std::map<std::string, Entry> vehicles_;
   std::map<VehicleSource, Commander*> commanders_;
   std::map<const Commander*, int> in_flight_;  ///< calls into a commander outside the lock
+  struct Listener {
+    PoseListener fn;
+    int in_flight = 0;
+    bool removed = false;
+  };
+  std::map<std::uint64_t, Listener> listeners_;
+  std::uint64_t next_listener_ = 1;
   std::condition_variable idle_cv_;            ///< a commander's in-flight count fell to zero
   std::multimap<std::string, std::string> relay_;  ///< from → to
   std::map<std::string, UnregisteredSender> unregistered_;  ///< key: "source/id@endpoint"

@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include <sys/socket.h>
+
 #include <boost/asio.hpp>
 
 #include "control/formation.hpp"
@@ -49,9 +51,14 @@ struct JsonSource::Impl final : Commander {
     udp::endpoint endpoint;
     std::uint64_t next_seq = 0;  // per destination; restarts at 0 when the vehicle's endpoint changes
   };
+  std::map<std::string, std::string> heartbeat_endpoint;  // body → "ip:port" of its heartbeats
+
+  // --- any thread, under send_mutex: learned on the I/O thread, used by whoever sends ---
+  // Commands go out on the caller's thread (the run thread, straight from its decision), not
+  // posted to the I/O thread: a post would be one more thread wake-up on the pose → command path.
+  std::mutex send_mutex;
   std::map<std::string, Destination> destinations;  // vehicle id → where its commands go
   std::map<std::string, std::string> body_of;         // vehicle id → body name
-  std::map<std::string, std::string> heartbeat_endpoint;  // body → "ip:port" of its heartbeats
 
   mutable std::mutex stats_mutex;
   JsonSourceStats st;
@@ -121,6 +128,7 @@ struct JsonSource::Impl final : Commander {
 
     if (const auto* pose = std::get_if<ju::PosePacket>(&r.packet->payload)) {
       const bool own = pose->origin == ju::Origin::self;
+      std::vector<std::pair<std::string, ExternalPose>> batch;  // one Fleet update for the frame
       for (const ju::BodyState& b : pose->bodies) {
         // A mocap bridge is not where the robot's commands go: keep the heartbeat's endpoint.
         std::string shown = ep;
@@ -131,8 +139,11 @@ struct JsonSource::Impl final : Commander {
           stat([](JsonSourceStats& s) { ++s.unregistered; });
           continue;
         }
-        body_of[*id] = b.name;
-        if (own) learn(*id, from);
+        {
+          std::lock_guard lock(send_mutex);
+          body_of[*id] = b.name;
+          if (own) learn(*id, from);
+        }
         ExternalPose p;
         p.pose = b.pose2();
         if (b.velocity) {
@@ -140,22 +151,28 @@ struct JsonSource::Impl final : Commander {
           p.has_velocity = true;
         }
         stat([](JsonSourceStats& s) { ++s.poses; });
-        fleet.update_pose(*id, p);  // may call forward_state → posted, runs after this handler
+        batch.emplace_back(*id, p);
       }
+      // May call forward_state (relay) and a run's pose listener (its decision and commands),
+      // both sending from this thread.
+      if (!batch.empty()) fleet.update_poses(std::move(batch));
     } else if (const auto* hb = std::get_if<ju::HeartbeatPacket>(&r.packet->payload)) {
       const auto id = fleet.resolve(SenderKey{VehicleSource::json, 0, hb->vehicle}, ep);
       if (!id) {
         stat([](JsonSourceStats& s) { ++s.unregistered; });
         return;
       }
-      body_of[*id] = hb->vehicle;
       heartbeat_endpoint[hb->vehicle] = ep;
-      learn(*id, from);
+      {
+        std::lock_guard lock(send_mutex);
+        body_of[*id] = hb->vehicle;
+        learn(*id, from);
+      }
       if (!hb->status.empty()) fleet.set_detail(*id, "json: " + hb->status);
     }
   }
 
-  void learn(const std::string& id, const udp::endpoint& from) {
+  void learn(const std::string& id, const udp::endpoint& from) {  // send_mutex held
     Destination& d = destinations[id];
     if (d.endpoint != from) {
       d.endpoint = from;
@@ -163,14 +180,18 @@ struct JsonSource::Impl final : Commander {
     }
   }
 
-  std::string body_name(const std::string& id) const {
+  std::string body_name(const std::string& id) const {  // send_mutex held
     auto it = body_of.find(id);
     return it == body_of.end() ? id : it->second;  // a non-JSON vehicle (relay from a MAVLink leader): its id
   }
 
-  // I/O thread: `make` builds the payload once the recipient's body name is known.
+  // Any thread: `make` builds the payload once the recipient's body name is known (send_mutex
+  // held while it runs). The datagram goes out at once with sendto(2) on the socket's descriptor
+  // (the kernel serialises it with the I/O thread's receives; Asio's socket object is not touched
+  // from here). UDP: a full send buffer is a lost datagram, counted as a send error.
   template <class Make>
   void send(const std::string& id, Make&& make) {
+    std::lock_guard lock(send_mutex);
     auto it = destinations.find(id);
     if (it == destinations.end()) {
       stat([](JsonSourceStats& s) { ++s.no_endpoint; });
@@ -186,34 +207,26 @@ struct JsonSource::Impl final : Commander {
       return;
     }
     ++d.next_seq;
-    boost::system::error_code ec;
-    socket.send_to(asio::buffer(text), d.endpoint, 0, ec);
-    stat([&](JsonSourceStats& s) { ++(ec ? s.send_errors : s.sent); });
-  }
-
-  template <class F>
-  void post(F&& f) {
-    asio::post(ioc, std::forward<F>(f));
+    const ssize_t n = ::sendto(socket.native_handle(), text.data(), text.size(), MSG_DONTWAIT, d.endpoint.data(),
+                               static_cast<socklen_t>(d.endpoint.size()));
+    stat([&](JsonSourceStats& s) { ++(n < 0 ? s.send_errors : s.sent); });
   }
 
   // --- Commander (any thread) ---
   void send_velocity(const std::string& vehicle_id, const VelocityCommand& cmd) override {
     const double ttl = std::clamp(std::isfinite(cmd.ttl_s) ? cmd.ttl_s : 0.5, 1e-3, ju::kMaxTtl_s);
-    post([this, vehicle_id, v = cmd.v_mps, w = cmd.omega_radps, ttl] {
-      send(vehicle_id, [&](const std::string& body) { return ju::Payload{ju::CmdVelPacket{body, v, w, ttl}}; });
-    });
+    const double v = cmd.v_mps, w = cmd.omega_radps;
+    send(vehicle_id, [&](const std::string& body) { return ju::Payload{ju::CmdVelPacket{body, v, w, ttl}}; });
   }
   void send_stop(const std::string& vehicle_id) override { send_velocity(vehicle_id, VelocityCommand{0.0, 0.0, 0.5}); }
   void engage(const std::string& vehicle_id) override {
     fleet.set_engagement(vehicle_id, Engagement::engaged, "json: no arming needed");
   }
   void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {
-    post([this, to, from, state] {
-      send(to, [&](const std::string& body) {
-        return ju::Payload{ju::StatePacket{
-            body, ju::BodyState::from_pose(body_name(from), state.pose,
-                                           state.has_velocity ? std::optional<Twist>(state.velocity) : std::nullopt)}};
-      });
+    send(to, [&](const std::string& body) {
+      return ju::Payload{ju::StatePacket{
+          body, ju::BodyState::from_pose(body_name(from), state.pose,
+                                         state.has_velocity ? std::optional<Twist>(state.velocity) : std::nullopt)}};
     });
   }
   void send_mission(const std::string& vehicle_id, const MissionSpec& mission) override {
@@ -223,11 +236,9 @@ struct JsonSource::Impl final : Commander {
       fleet.set_detail(vehicle_id, "json: no mission sent: " + err);
       return;
     }
-    post([this, vehicle_id, m = std::move(*packet)]() mutable {
-      send(vehicle_id, [&](const std::string& body) {
-        m.vehicle = body;
-        return ju::Payload{m};
-      });
+    send(vehicle_id, [&](const std::string& body) {
+      packet->vehicle = body;
+      return ju::Payload{*packet};
     });
   }
 

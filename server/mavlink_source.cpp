@@ -2,6 +2,8 @@
 // thread. Datagrams in → per-endpoint rate limit → per-endpoint streaming Parser → Fleet (poses in
 // ENU, endpoints, HEARTBEAT details, counters). Commands out (Commander) → frames posted to the I/O
 // thread, which owns the socket. Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
+#include <sys/socket.h>
+
 #include <boost/asio.hpp>
 
 #include <algorithm>
@@ -175,8 +177,11 @@ struct MavlinkSource::Impl : Commander {
   std::uint8_t gcs_sys() const { return static_cast<std::uint8_t>(options.gcs_system_id); }
   std::uint8_t gcs_comp() const { return static_cast<std::uint8_t>(options.gcs_component_id); }
 
-  /// Encodes `msgs` into one datagram (our system id unless `sysid` given) and posts its sending
-  /// to the I/O thread, the only user of the socket. Lock held (seq_).
+  /// Encodes `msgs` into one datagram (our system id unless `sysid` given) and sends it at once
+  /// from the calling thread with sendto(2) on the socket's descriptor (the kernel serialises it
+  /// with the I/O thread's receives; Asio's socket object is only used by the I/O thread). No post
+  /// to the I/O thread: that would be one more thread wake-up on the pose → command path. UDP: a
+  /// full send buffer is a lost datagram. Lock held (seq_).
   void send(const udp::endpoint& to, std::initializer_list<ml::Message> msgs, int sysid = -1,
             std::uint8_t compid = 0) {
     auto bytes = std::make_shared<std::vector<std::uint8_t>>();
@@ -186,10 +191,8 @@ struct MavlinkSource::Impl : Commander {
       if (parser_config.signing_key) ml::sign_frame(f, *parser_config.signing_key, 0, next_sign_timestamp());
       bytes->insert(bytes->end(), f.begin(), f.end());
     }
-    asio::post(io, [this, to, bytes] {
-      boost::system::error_code ec;
-      socket.send_to(asio::buffer(*bytes), to, 0, ec);  // UDP: a failed send is a lost datagram
-    });
+    (void)::sendto(socket.native_handle(), bytes->data(), bytes->size(), MSG_DONTWAIT, to.data(),
+                   static_cast<socklen_t>(to.size()));
   }
 
   /// Signing timestamp: 10 µs units since 2015-01-01 00:00 UTC, strictly increasing (§1.4).
@@ -313,7 +316,9 @@ struct MavlinkSource::Impl : Commander {
     if (any_ok) fleet.count_datagram(VehicleSource::mavlink, ep);
     if (!malformed.empty() || !any_ok)
       fleet.count_malformed(VehicleSource::mavlink, ep, malformed.empty() ? "no MAVLink frame" : malformed);
-    for (auto& [id, p] : poses) fleet.update_pose(id, p);  // may call forward_state: not under mu
+    // May call forward_state (relay) and a run's pose listener (its decision and commands, which
+    // lock mu): not under mu.
+    if (!poses.empty()) fleet.update_poses(std::move(poses));
   }
 
   static std::string describe_errors(const ml::ParseStats& a, const ml::ParseStats& b) {

@@ -1014,17 +1014,18 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
   auto t_last = clock_type::now();
   auto last_stop = t_last - stop_period;
   auto last_publish = t_last;
-  std::uint64_t seen = fleet.pose_updates();
 
-  while (!sim.finished() && !run.cancel && !abort_requested_) {
-    // Woken by any pose, else at the next control period or command deadline.
-    auto now = clock_type::now();
-    auto deadline = run.paused ? now + stop_period : t_last + period;
-    if (!run.paused && !relay)
-      for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
-    seen = fleet.wait_for_pose(seen, deadline);
-    now = clock_type::now();
-    if (run.cancel || abort_requested_) break;
+  // One iteration: watchdog, then poses in, one step, commands out at once, then recording. It
+  // runs under `mu` on whichever thread gets there first: the UDP source's thread that received
+  // the pose (the Fleet's pose listener below: no thread wake-up between the pose and its
+  // command), or this run thread (keep-alive commands, the control period without poses, the
+  // watchdog, a pose that arrived while the other was busy). False: the loop is over.
+  std::mutex mu;
+  bool done = false;  // under mu
+  auto iterate = [&]() -> bool {
+    const auto now = clock_type::now();
+    if (sim.finished() || run.cancel || abort_requested_) return false;
+    const std::uint64_t updates_at_start = fleet.pose_updates();
 
     // Watchdog: link transitions of every external vehicle; a lost one pauses the run.
     std::string lost;
@@ -1061,10 +1062,9 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         if (now - last_stop >= stop_period) last_stop = now;
         publish(sim, run, "running", false);
       }
-      continue;
+      return true;
     }
 
-    // Poses in, one step, commands out at once (latency), then recording.
     bool any_fresh = false;
     for (std::size_t i : ext) {
       fresh[i] = 0;
@@ -1090,9 +1090,9 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
     };
     if (step_due) {
       const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
-      // Another pose already waiting: its decision goes first, this step's lidar scans and
+      // Another pose arrived meanwhile: its decision goes first, this step's lidar scans and
       // OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
-      if (dt > 0.0) sim.step(dt, send_commands, [&] { return fleet.pose_updates() != seen; });
+      if (dt > 0.0) sim.step(dt, send_commands, [&] { return fleet.pose_updates() != updates_at_start; });
       else send_commands(sim);
       t_last = now;
     } else {
@@ -1122,7 +1122,41 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         last_publish = now;
       }
     }
+    return true;
+  };
+
+  std::set<std::string> own;
+  for (std::size_t i : ext) own.insert(vid(i));
+  const std::uint64_t listener = fleet.add_pose_listener([&](const std::vector<std::string>& ids) {
+    if (std::none_of(ids.begin(), ids.end(), [&](const std::string& v) { return own.count(v) > 0; })) return false;
+    std::unique_lock lock(mu, std::try_to_lock);
+    if (!lock.owns_lock() || done || run.paused) return false;  // the run thread is at it, or pauses
+    if (!iterate()) {
+      done = true;
+      return false;  // wakes the run thread, which ends the loop
+    }
+    return true;
+  });
+  std::uint64_t seen = fleet.pose_updates();
+  for (;;) {
+    clock_type::time_point deadline;
+    {
+      std::lock_guard lock(mu);
+      if (done) break;
+      // Woken by a pose no listener took, else at the next control period or command deadline.
+      const auto now = clock_type::now();
+      deadline = run.paused ? now + stop_period : t_last + period;
+      if (!run.paused && !relay)
+        for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
+    }
+    seen = fleet.wait_for_pose(seen, deadline);
+    std::lock_guard lock(mu);
+    if (done || !iterate()) {
+      done = true;
+      break;
+    }
   }
+  fleet.remove_pose_listener(listener);  // waits for a listener call in flight
 }
 
 }  // namespace agv

@@ -133,8 +133,11 @@ int main(int argc, char** argv) {
         r.pose.theta += t.omega_radps * dt;
         ju::PosePacket p;
         p.bodies.push_back(ju::BodyState::from_pose(r.name, r.pose, t));
+        // From before the send: on loopback sendto(2) may itself run the receive path and wake
+        // the station, which can answer before the call returns.
+        const auto sent_at = Clock::now();
         send(r, p);
-        if (measuring) r.pending.push_back(Clock::now());
+        if (measuring) r.pending.push_back(sent_at);
         if (r.pending.size() > 100) r.pending.pop_front();
         r.next_pose += period;
         if (r.next_pose < now) r.next_pose = now + period;  // after a stall: no burst

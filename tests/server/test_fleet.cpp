@@ -228,3 +228,81 @@ TEST(TokenBucket, AdmitsTheBurstThenTheRate) {
 
 }  // namespace
 }  // namespace agv
+
+namespace agv {
+namespace {
+
+// Pose listeners: offered every registered pose of a datagram at once, outside the lock; a taken
+// pose does not wake wait_for_pose, a declined one does; removal waits for a call in flight.
+TEST(FleetListener, OffersPosesTakesOrDeclinesAndRemovalWaitsForCallsInFlight) {
+  Fleet f;
+  VehicleSpec a, b;
+  a.id = "a";
+  a.source = VehicleSource::json;
+  a.body = "a";
+  b = a;
+  b.id = b.body = "b";
+  f.register_vehicles({a, b});
+  std::vector<std::vector<std::string>> calls;
+  std::atomic<bool> take{true};
+  const std::uint64_t t = f.add_pose_listener([&](const std::vector<std::string>& ids) {
+    calls.push_back(ids);
+    EXPECT_TRUE(f.pose(ids.front()).has_value());  // stored before it is offered; no lock held
+    return take.load();
+  });
+  f.update_poses({{"a", ExternalPose{}}, {"nobody", ExternalPose{}}, {"b", ExternalPose{}}});
+  ASSERT_EQ(calls.size(), 1u);
+  EXPECT_EQ(calls[0], (std::vector<std::string>{"a", "b"}));  // one call, unregistered ones left out
+  EXPECT_EQ(f.pose_updates(), 2u);
+  f.update_pose("nobody", ExternalPose{});
+  EXPECT_EQ(calls.size(), 1u);  // nothing registered: nothing offered
+
+  // Declined: a waiter is woken at once (well before its 5 s deadline).
+  take = false;
+  std::uint64_t seen = f.pose_updates();
+  std::thread poser([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    f.update_pose("a", ExternalPose{});
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  seen = f.wait_for_pose(seen, Fleet::Clock::now() + std::chrono::seconds(5));
+  poser.join();
+  EXPECT_EQ(seen, 3u);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(4));
+  // Taken: the waiter sleeps to its deadline (no wake-up for a pose already handled).
+  take = true;
+  std::thread poser2([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    f.update_pose("a", ExternalPose{});
+  });
+  const std::uint64_t after = f.wait_for_pose(seen, Fleet::Clock::now() + std::chrono::milliseconds(300));
+  poser2.join();
+  EXPECT_EQ(after, 4u);  // the update is counted, seen at the deadline
+  f.remove_pose_listener(t);
+
+  // Removal waits until a call in flight has returned.
+  std::atomic<bool> inside{false}, release{false}, removed{false};
+  const std::uint64_t t2 = f.add_pose_listener([&](const std::vector<std::string>&) {
+    inside = true;
+    while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return true;
+  });
+  std::thread poser3([&] { f.update_pose("b", ExternalPose{}); });
+  while (!inside) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::thread remover([&] {
+    f.remove_pose_listener(t2);
+    removed = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_FALSE(removed.load());
+  release = true;
+  remover.join();
+  poser3.join();
+  EXPECT_TRUE(removed.load());
+  const std::size_t before = calls.size();
+  f.update_pose("b", ExternalPose{});  // no listener left
+  EXPECT_EQ(calls.size(), before);
+}
+
+}  // namespace
+}  // namespace agv

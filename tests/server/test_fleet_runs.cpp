@@ -74,6 +74,8 @@ class FakeVehicles : public Commander {
     if (v.awaiting_command) {  // pose in → command out, in-process (no sockets)
       latencies_us_.push_back(std::chrono::duration<double, std::micro>(v.cmd_at - v.pose_at).count());
       v.awaiting_command = false;
+      // Decided on the thread that delivered the pose (the Fleet's pose listener), or not.
+      ++(std::this_thread::get_id() == thread_.get_id() ? answered_inline_ : answered_elsewhere_);
     }
   }
   void send_stop(const std::string& id) override {
@@ -114,6 +116,11 @@ class FakeVehicles : public Commander {
   std::vector<double> latencies_us() {
     std::lock_guard lock(mutex_);
     return latencies_us_;
+  }
+  /// Poses answered by a command sent on this fake's own thread (inside its update_pose) / on another.
+  std::pair<int, int> answered_inline_elsewhere() {
+    std::lock_guard lock(mutex_);
+    return {answered_inline_, answered_elsewhere_};
   }
   std::string fail_engage_;
 
@@ -172,6 +179,7 @@ class FakeVehicles : public Commander {
   std::mutex mutex_;
   std::map<std::string, Vehicle> vehicles_;
   std::vector<double> latencies_us_;
+  int answered_inline_ = 0, answered_elsewhere_ = 0;
   std::atomic<bool> running_{false};
   std::thread thread_;
 };
@@ -316,6 +324,11 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
             << pct(0.99) << " us, max " << lat.back() << " us\n";
   RecordProperty("latency_p50_us", std::to_string(pct(0.5)));
   RecordProperty("latency_p99_us", std::to_string(pct(0.99)));
+  // The decision runs on the thread that delivered the pose (no thread wake-up in between),
+  // except when the run thread happened to hold the simulator at that moment.
+  const auto [inline_n, elsewhere] = fake.answered_inline_elsewhere();
+  std::cout << "poses answered on the receiving thread: " << inline_n << ", on the run thread: " << elsewhere << "\n";
+  EXPECT_GT(inline_n, 9 * elsewhere) << "most commands must be sent from the pose's own thread";
   // Stored like a simulated run, the source per vehicle, replayable, not re-simulated.
   const json run = body_json(env.call("GET", "/api/v1/runs/" + id));
   for (const auto& v : run["vehicles"]) EXPECT_EQ(v["source"], "json");
