@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <type_traits>
@@ -17,7 +18,7 @@ std::uint16_t crc16_mcrf4xx(std::span<const std::uint8_t> bytes, std::uint16_t c
 namespace {
 
 // §1.6 table, sorted by id for the lookup below.
-constexpr std::array<MessageInfo, 18> kMessages{{
+constexpr std::array<MessageInfo, 20> kMessages{{
     {msgid::kHeartbeat, 50, 9, 9, "HEARTBEAT"},
     {msgid::kSysStatus, 124, 31, 43, "SYS_STATUS"},
     {msgid::kAttitude, 39, 28, 28, "ATTITUDE"},
@@ -31,6 +32,8 @@ constexpr std::array<MessageInfo, 18> kMessages{{
     {msgid::kMissionCount, 221, 4, 9, "MISSION_COUNT"},
     {msgid::kMissionItemReached, 11, 2, 2, "MISSION_ITEM_REACHED"},
     {msgid::kMissionAck, 153, 3, 8, "MISSION_ACK"},
+    {msgid::kSetGpsGlobalOrigin, 41, 13, 21, "SET_GPS_GLOBAL_ORIGIN"},
+    {msgid::kGpsGlobalOrigin, 39, 12, 20, "GPS_GLOBAL_ORIGIN"},
     {msgid::kMissionRequestInt, 196, 4, 5, "MISSION_REQUEST_INT"},
     {msgid::kManualControl, 243, 11, 30, "MANUAL_CONTROL"},
     {msgid::kMissionItemInt, 38, 37, 38, "MISSION_ITEM_INT"},
@@ -143,6 +146,10 @@ void fields(IO& io, M& m) {
     io(m.param1); io(m.param2); io(m.param3); io(m.param4); io(m.x); io(m.y); io(m.z);
     io(m.seq); io(m.command); io(m.target_system); io(m.target_component); io(m.frame);
     io(m.current); io(m.autocontinue); io(m.mission_type);
+  } else if constexpr (std::is_same_v<T, SetGpsGlobalOrigin>) {
+    io(m.latitude); io(m.longitude); io(m.altitude); io(m.target_system); io(m.time_usec);
+  } else if constexpr (std::is_same_v<T, GpsGlobalOrigin>) {
+    io(m.latitude); io(m.longitude); io(m.altitude); io(m.time_usec);
   }
 }
 
@@ -157,7 +164,7 @@ Message decode_as(const std::uint8_t* zero_filled) {
 }  // namespace
 
 const MessageInfo* find_message_info(std::uint32_t id) {
-  // Eighteen entries: a linear scan is as fast as anything cleverer and branch-predicts well.
+  // Twenty entries: a linear scan is as fast as anything cleverer and branch-predicts well.
   for (const auto& info : kMessages) {
     if (info.id == id) return &info;
   }
@@ -184,6 +191,8 @@ std::uint32_t message_id(const Message& msg) {
         else if constexpr (std::is_same_v<T, MissionAck>) return msgid::kMissionAck;
         else if constexpr (std::is_same_v<T, MissionRequestInt>) return msgid::kMissionRequestInt;
         else if constexpr (std::is_same_v<T, MissionItemInt>) return msgid::kMissionItemInt;
+        else if constexpr (std::is_same_v<T, SetGpsGlobalOrigin>) return msgid::kSetGpsGlobalOrigin;
+        else if constexpr (std::is_same_v<T, GpsGlobalOrigin>) return msgid::kGpsGlobalOrigin;
         else return m.msgid;
       },
       msg);
@@ -220,6 +229,8 @@ std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uin
     case msgid::kMissionAck: return decode_as<MissionAck>(buf.data());
     case msgid::kMissionRequestInt: return decode_as<MissionRequestInt>(buf.data());
     case msgid::kMissionItemInt: return decode_as<MissionItemInt>(buf.data());
+    case msgid::kSetGpsGlobalOrigin: return decode_as<SetGpsGlobalOrigin>(buf.data());
+    case msgid::kGpsGlobalOrigin: return decode_as<GpsGlobalOrigin>(buf.data());
     case msgid::kOdometry: return decode_as<Odometry>(buf.data());
     default: return std::nullopt;  // unreachable: every id of the table is handled above
   }
@@ -616,9 +627,13 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   return true;
 }
 
-std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                                   const std::optional<Vec3>& home_enu, std::uint8_t target_system,
-                                                   std::uint8_t target_component, std::string* error) {
+namespace {
+/// The route's items: [home,] DO_CHANGE_SPEED, one NAV_WAYPOINT per point; `place(enu, item)`
+/// fills x, y, z and frame of a position item or returns why it cannot.
+template <class Place>
+std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
+                                             const std::optional<Vec3>& home_enu, std::uint8_t target_system,
+                                             std::uint8_t target_component, std::string* error, Place&& place) {
   auto fail = [&](std::string why) {
     if (error) *error = std::move(why);
     return std::vector<MissionItemInt>{};
@@ -626,24 +641,16 @@ std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& wayp
   if (waypoints_enu.empty()) return fail("the mission has no waypoints");
   if (waypoints_enu.size() > 60000) return fail("too many waypoints for a MAVLink mission (seq is 16 bits)");
   if (!(speed_mps > 0.0) || !std::isfinite(speed_mps)) return fail("the mission speed must be > 0 m/s");
-  constexpr double kLimit = 2147483647.0 / kLocalItemScale;  // ±214.7 km
   std::vector<MissionItemInt> items;
-  auto position = [&](const Vec3& enu, std::size_t k) -> bool {
-    if (!std::isfinite(enu.x) || !std::isfinite(enu.y) || std::abs(enu.x) >= kLimit || std::abs(enu.y) >= kLimit) {
-      if (error) *error = "waypoint " + std::to_string(k) + " is not finite or beyond ±214 km";
-      return false;
-    }
+  auto position = [&](const Vec3& enu) -> std::optional<std::string> {
     MissionItemInt it;
-    const Vec3 ned = enu_to_ned(enu);
-    it.x = static_cast<std::int32_t>(std::lround(ned.x * kLocalItemScale));
-    it.y = static_cast<std::int32_t>(std::lround(ned.y * kLocalItemScale));
-    it.z = 0.0F;
     it.command = cmd::kNavWaypoint;
-    it.frame = frame::kLocalNed;
+    if (auto why = place(enu, it)) return why;
     items.push_back(it);
-    return true;
+    return std::nullopt;
   };
-  if (home_enu && !position(*home_enu, 0)) return fail("the home position is not finite or beyond ±214 km");
+  if (home_enu)
+    if (auto why = position(*home_enu)) return fail("the home position " + *why);
   MissionItemInt speed;
   speed.command = cmd::kDoChangeSpeed;
   speed.frame = frame::kMission;
@@ -652,7 +659,7 @@ std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& wayp
   speed.param3 = -1.0F;  // throttle: no change
   items.push_back(speed);
   for (std::size_t k = 0; k < waypoints_enu.size(); ++k)
-    if (!position(waypoints_enu[k], k)) return {};
+    if (auto why = position(waypoints_enu[k])) return fail("waypoint " + std::to_string(k) + " " + *why);
   for (std::size_t i = 0; i < items.size(); ++i) {
     items[i].seq = static_cast<std::uint16_t>(i);
     items[i].target_system = target_system;
@@ -661,10 +668,130 @@ std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& wayp
   }
   return items;
 }
+}  // namespace
+
+std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
+                                                   const std::optional<Vec3>& home_enu, std::uint8_t target_system,
+                                                   std::uint8_t target_component, std::string* error) {
+  constexpr double kLimit = 2147483647.0 / kLocalItemScale;  // ±214.7 km
+  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
+                          [](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
+                            if (!std::isfinite(enu.x) || !std::isfinite(enu.y) || std::abs(enu.x) >= kLimit ||
+                                std::abs(enu.y) >= kLimit)
+                              return "is not finite or beyond ±214 km";
+                            const Vec3 ned = enu_to_ned(enu);
+                            it.x = static_cast<std::int32_t>(std::lround(ned.x * kLocalItemScale));
+                            it.y = static_cast<std::int32_t>(std::lround(ned.y * kLocalItemScale));
+                            it.z = 0.0F;
+                            it.frame = frame::kLocalNed;
+                            return std::nullopt;
+                          });
+}
 
 std::optional<Vec3> local_item_enu(const MissionItemInt& item) {
   if (item.command != cmd::kNavWaypoint || item.frame != frame::kLocalNed) return std::nullopt;
   return ned_to_enu({item.x / kLocalItemScale, item.y / kLocalItemScale, item.z});
+}
+
+}  // namespace agv::mavlink
+
+namespace agv::mavlink {
+
+// ---- Local ENU <-> global (ArduPilot libraries/AP_Common/Location.cpp, see the header) -----------
+namespace {
+constexpr double kDegE7ToRad = 1.0e-7 * std::numbers::pi / 180.0;
+constexpr double kLatLimitE7 = 900000000.0;
+constexpr std::int64_t kLonHalfTurnE7 = 1800000000;
+/// ArduPilot's wrap_longitude: into [−180°, 180°].
+std::int64_t wrap_longitude_e7(std::int64_t lon) {
+  if (lon > kLonHalfTurnE7) lon -= 2 * kLonHalfTurnE7;
+  if (lon < -kLonHalfTurnE7) lon += 2 * kLonHalfTurnE7;
+  return lon;
+}
+double wrap_longitude_e7(double lon) {
+  constexpr double half = static_cast<double>(kLonHalfTurnE7);
+  if (lon > half) lon -= 2 * half;
+  if (lon < -half) lon += 2 * half;
+  return lon;
+}
+}  // namespace
+
+bool valid_origin(const GeoOrigin& o) {
+  return std::abs(static_cast<std::int64_t>(o.lat_e7)) <= 900000000 &&
+         std::abs(static_cast<std::int64_t>(o.lon_e7)) <= kLonHalfTurnE7;
+}
+
+std::string origin_text(const GeoOrigin& o) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "lat %.7f lon %.7f alt %.3f m", o.lat_e7 * 1e-7, o.lon_e7 * 1e-7, o.alt_mm * 1e-3);
+  return buf;
+}
+
+double longitude_scale(double lat_e7) { return std::max(std::cos(lat_e7 * kDegE7ToRad), 0.01); }
+
+std::int64_t diff_longitude_e7(std::int64_t lon1, std::int64_t lon2) { return wrap_longitude_e7(lon1 - lon2); }
+
+GlobalPointE7 enu_to_global(const GeoOrigin& o, double east_m, double north_m) {
+  GlobalPointE7 g;
+  g.lat_e7 = o.lat_e7 + north_m / kLocationScalingFactor;
+  const double scale = longitude_scale((g.lat_e7 + o.lat_e7) / 2.0);
+  g.lon_e7 = wrap_longitude_e7(o.lon_e7 + east_m / (kLocationScalingFactor * scale));
+  return g;
+}
+
+Vec3 global_to_enu(const GeoOrigin& o, GlobalPointE7 g) {
+  const double north = (g.lat_e7 - o.lat_e7) * kLocationScalingFactor;
+  const double east = wrap_longitude_e7(g.lon_e7 - o.lon_e7) * kLocationScalingFactor *
+                      longitude_scale((g.lat_e7 + o.lat_e7) / 2.0);
+  return {east, north, 0.0};
+}
+
+std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, double north_m) {
+  if (!valid_origin(o) || !std::isfinite(east_m) || !std::isfinite(north_m) || std::abs(east_m) > kMaxGlobalOffsetM ||
+      std::abs(north_m) > kMaxGlobalOffsetM)
+    return std::nullopt;
+  const double lat = std::round(o.lat_e7 + north_m / kLocationScalingFactor);
+  if (std::abs(lat) > kLatLimitE7) return std::nullopt;
+  GlobalIntE7 g;
+  g.lat_e7 = static_cast<std::int32_t>(lat);
+  // The mid-latitude exactly as ArduPilot computes it when it maps the item back: int32 sum / 2.
+  const auto mid = (static_cast<std::int64_t>(g.lat_e7) + o.lat_e7) / 2;
+  const double dlon = std::round(east_m / (kLocationScalingFactor * longitude_scale(static_cast<double>(mid))));
+  g.lon_e7 = static_cast<std::int32_t>(wrap_longitude_e7(static_cast<std::int64_t>(o.lon_e7) + static_cast<std::int64_t>(dlon)));
+  return g;
+}
+
+Vec3 global_e7_to_enu(const GeoOrigin& o, std::int32_t lat_e7, std::int32_t lon_e7) {
+  const double north = static_cast<double>(static_cast<std::int64_t>(lat_e7) - o.lat_e7) * kLocationScalingFactor;
+  const auto mid = (static_cast<std::int64_t>(lat_e7) + o.lat_e7) / 2;
+  const double east = static_cast<double>(diff_longitude_e7(lon_e7, o.lon_e7)) * kLocationScalingFactor *
+                      longitude_scale(static_cast<double>(mid));
+  return {east, north, 0.0};
+}
+
+std::vector<MissionItemInt> global_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
+                                                    const std::optional<Vec3>& home_enu, const GeoOrigin& origin,
+                                                    std::uint8_t target_system, std::uint8_t target_component,
+                                                    std::string* error) {
+  if (!valid_origin(origin)) {
+    if (error) *error = "the EKF origin is not a valid latitude / longitude (" + origin_text(origin) + ")";
+    return {};
+  }
+  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
+                          [&](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
+                            const auto g = enu_to_global_e7(origin, enu.x, enu.y);
+                            if (!g) return "is not finite, beyond 100 km of the EKF origin or beyond a pole";
+                            it.x = g->lat_e7;
+                            it.y = g->lon_e7;
+                            it.z = 0.0F;  // on the ground: 0 m above home
+                            it.frame = frame::kGlobalRelativeAltInt;
+                            return std::nullopt;
+                          });
+}
+
+std::optional<Vec3> global_item_enu(const MissionItemInt& item, const GeoOrigin& origin) {
+  if (item.command != cmd::kNavWaypoint || !is_global_frame(item.frame)) return std::nullopt;
+  return global_e7_to_enu(origin, item.x, item.y);
 }
 
 }  // namespace agv::mavlink

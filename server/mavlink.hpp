@@ -48,6 +48,8 @@ inline constexpr std::uint32_t kMissionCurrent = 42;
 inline constexpr std::uint32_t kMissionCount = 44;
 inline constexpr std::uint32_t kMissionItemReached = 46;
 inline constexpr std::uint32_t kMissionAck = 47;
+inline constexpr std::uint32_t kSetGpsGlobalOrigin = 48;
+inline constexpr std::uint32_t kGpsGlobalOrigin = 49;
 inline constexpr std::uint32_t kMissionRequestInt = 51;
 inline constexpr std::uint32_t kManualControl = 69;
 inline constexpr std::uint32_t kMissionItemInt = 73;
@@ -228,6 +230,26 @@ struct MissionItemInt {  // 73
   bool operator==(const MissionItemInt&) const = default;
 };
 
+// ---- EKF origin (the global position of local NED (0, 0, 0)) --------------------------------------
+// Layouts, CRC_EXTRA (SET 41, GPS 39), MIN_LEN and LEN checked against mavlink-mappings'
+// common.js (node-mavlink 2.3.0): time_usec is the only extension of both.
+struct SetGpsGlobalOrigin {  // 48, GCS -> vehicle
+  std::int32_t latitude = 0;   // [degE7]
+  std::int32_t longitude = 0;  // [degE7]
+  std::int32_t altitude = 0;   // [mm] above mean sea level
+  std::uint8_t target_system = 0;
+  std::uint64_t time_usec = 0;  // ext, 0 = unknown
+  bool operator==(const SetGpsGlobalOrigin&) const = default;
+};
+
+struct GpsGlobalOrigin {  // 49, vehicle -> GCS (at start, after a SET, on MAV_CMD_REQUEST_MESSAGE)
+  std::int32_t latitude = 0;   // [degE7]
+  std::int32_t longitude = 0;  // [degE7]
+  std::int32_t altitude = 0;   // [mm] above mean sea level
+  std::uint64_t time_usec = 0;  // ext, 0 = unknown
+  bool operator==(const GpsGlobalOrigin&) const = default;
+};
+
 namespace mission_result {  // MAV_MISSION_RESULT
 inline constexpr std::uint8_t kAccepted = 0;
 inline constexpr std::uint8_t kError = 1;
@@ -253,7 +275,8 @@ struct RawMessage {
 using Message = std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, CommandLong,
                              CommandAck, SetPositionTargetLocalNed, Odometry, MissionRequest,
                              MissionCurrent, MissionCount, MissionItemReached, MissionAck,
-                             MissionRequestInt, MissionItemInt, RawMessage>;
+                             MissionRequestInt, MissionItemInt, SetGpsGlobalOrigin, GpsGlobalOrigin,
+                             RawMessage>;
 
 [[nodiscard]] std::uint32_t message_id(const Message& msg);
 
@@ -407,8 +430,12 @@ struct Vec3 {
 [[nodiscard]] double yaw_from_quaternion(const std::array<float, 4>& q_wxyz);
 
 namespace frame {
+inline constexpr std::uint8_t kGlobal = 0;             // lat/lon, altitude above mean sea level
 inline constexpr std::uint8_t kLocalNed = 1;
 inline constexpr std::uint8_t kMission = 2;  // not a coordinate frame: a command without position
+inline constexpr std::uint8_t kGlobalRelativeAlt = 3;  // lat/lon, altitude above home
+inline constexpr std::uint8_t kGlobalInt = 5;          // deprecated alias of kGlobal (ints implied)
+inline constexpr std::uint8_t kGlobalRelativeAltInt = 6;  // deprecated alias of kGlobalRelativeAlt
 inline constexpr std::uint8_t kLocalOffsetNed = 7;
 inline constexpr std::uint8_t kBodyNed = 8;
 inline constexpr std::uint8_t kBodyOffsetNed = 9;
@@ -436,6 +463,75 @@ inline constexpr double kLocalItemScale = 1e4;
     std::uint8_t target_system, std::uint8_t target_component, std::string* error);
 /// ENU position of a NAV_WAYPOINT item in MAV_FRAME_LOCAL_NED; nullopt for any other item.
 [[nodiscard]] std::optional<Vec3> local_item_enu(const MissionItemInt& item);
+
+// ---- Local ENU <-> global, ArduPilot's flat-earth model ------------------------------------------
+// libraries/AP_Common/Location.cpp (ArduPilot master): get_distance_NE / get_vector_xy_from_origin_NE
+//   north = (lat − lat0) · LOCATION_SCALING_FACTOR
+//   east  = diff_longitude(lon, lon0) · LOCATION_SCALING_FACTOR · longitude_scale((lat + lat0) / 2)
+//   longitude_scale(lat) = max(cos(lat · 1e-7 · π/180), 0.01)
+// with lat, lon in 1e-7 deg (int32; (lat + lat0) / 2 an integer division), and Location::offset for the
+// other direction. A MISSION_ITEM_INT in a global frame lands, in the vehicle's local frame, where
+// get_vector_xy_from_origin_NE maps it, so our ENU → global is that formula solved for (lat, lon).
+/// [m] per 1e-7 deg of latitude (and of longitude at the equator): 1e-7 · π/180 · 6378100 m.
+inline constexpr double kLocationScalingFactor = 0.011131884502145034;
+/// Beyond this offset from the origin a flat-earth conversion is refused (our bound: ArduPilot's
+/// own formulas drift by metres per 100 km; a formation field is a few hundred metres).
+inline constexpr double kMaxGlobalOffsetM = 100000.0;
+
+/// A vehicle's EKF origin: where its local NED (0, 0, 0) is.
+struct GeoOrigin {
+  std::int32_t lat_e7 = 0;   // [degE7]
+  std::int32_t lon_e7 = 0;   // [degE7]
+  std::int32_t alt_mm = 0;   // [mm] above mean sea level
+  bool operator==(const GeoOrigin&) const = default;
+};
+/// |lat| <= 90°, |lon| <= 180°.
+[[nodiscard]] bool valid_origin(const GeoOrigin& o);
+/// "lat 47.3977419 lon 8.5455938 alt 488.000 m".
+[[nodiscard]] std::string origin_text(const GeoOrigin& o);
+/// ArduPilot's longitude_scale of a latitude in 1e-7 deg: cos(lat), clamped at 0.01.
+[[nodiscard]] double longitude_scale(double lat_e7);
+/// ArduPilot's diff_longitude: lon1 − lon2 [1e-7 deg] wrapped into [−180°, 180°].
+[[nodiscard]] std::int64_t diff_longitude_e7(std::int64_t lon1_e7, std::int64_t lon2_e7);
+
+/// A global point in 1e-7 deg, not yet rounded (the continuous form of the conversion).
+struct GlobalPointE7 {
+  double lat_e7 = 0;
+  double lon_e7 = 0;
+};
+/// Continuous forms (no quantisation), exact inverses of each other up to double rounding.
+[[nodiscard]] GlobalPointE7 enu_to_global(const GeoOrigin& o, double east_m, double north_m);
+[[nodiscard]] Vec3 global_to_enu(const GeoOrigin& o, GlobalPointE7 g);  // z = 0
+
+/// The wire form: lat rounded to the nearest 1e-7 deg first, then lon with the longitude scale of
+/// the integer mid-latitude (lat + lat0) / 2 ArduPilot will use, rounded, wrapped to ±180°. Error
+/// of the round trip: ≤ half a unit per axis, ≤ 5.6 mm. nullopt for a non-finite offset, one
+/// beyond kMaxGlobalOffsetM or a latitude beyond ±90°.
+struct GlobalIntE7 {
+  std::int32_t lat_e7 = 0;
+  std::int32_t lon_e7 = 0;
+  bool operator==(const GlobalIntE7&) const = default;
+};
+[[nodiscard]] std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, double north_m);
+/// ArduPilot's get_vector_xy_from_origin_NE (integer mid-latitude) as ENU, z = 0.
+[[nodiscard]] Vec3 global_e7_to_enu(const GeoOrigin& o, std::int32_t lat_e7, std::int32_t lon_e7);
+
+/// The same route as local_waypoint_mission, with every position a MISSION_ITEM_INT in
+/// MAV_FRAME_GLOBAL_RELATIVE_ALT_INT (6): x = lat, y = lon in 1e-7 deg relative to the vehicle's
+/// EKF origin `origin` (enu_to_global_e7), z = 0 m above home. What ArduPilot Rover and PX4 take
+/// (they refuse local frames with MAV_MISSION_UNSUPPORTED_FRAME). Empty + *error as
+/// local_waypoint_mission, or for an invalid origin / a position the conversion refuses.
+[[nodiscard]] std::vector<MissionItemInt> global_waypoint_mission(
+    const std::vector<Vec3>& waypoints_enu, double speed_mps, const std::optional<Vec3>& home_enu,
+    const GeoOrigin& origin, std::uint8_t target_system, std::uint8_t target_component,
+    std::string* error);
+/// ENU position (relative to `origin`) of a NAV_WAYPOINT item in a global frame (0, 3, 5, 6);
+/// nullopt for any other item.
+[[nodiscard]] std::optional<Vec3> global_item_enu(const MissionItemInt& item, const GeoOrigin& origin);
+[[nodiscard]] constexpr bool is_global_frame(std::uint8_t f) {
+  return f == frame::kGlobal || f == frame::kGlobalRelativeAlt || f == frame::kGlobalInt ||
+         f == frame::kGlobalRelativeAltInt;
+}
 
 /// The differential-drive command (v forward [m/s], ω [rad/s] counter-clockwise, ENU/FLU) as an
 /// ArduPilot Guided setpoint: frame BODY_NED (8) or BODY_OFFSET_NED (9), type_mask 1511,

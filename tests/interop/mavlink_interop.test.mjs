@@ -85,6 +85,12 @@ const CASES = [
   { msg: 'mission_current', clazz: common.MissionCurrent, sysid: 7, compid: 1,
     fields: { seq: 4, total: 9, missionState: 3, missionMode: 1, missionId: 11, fenceId: 12, rallyPointsId: 13 } },
   { msg: 'mission_item_reached', clazz: common.MissionItemReached, sysid: 7, compid: 1, fields: { seq: 1234 } },
+  // EKF origin (global mission items are placed from it): negative lat/alt, the time extension set.
+  { msg: 'set_gps_global_origin', clazz: common.SetGpsGlobalOrigin, sysid: 255, compid: 190,
+    fields: { latitude: -353632610, longitude: 1491652300, altitude: -584000, targetSystem: 7,
+      timeUsec: '1700000000123456' } },
+  { msg: 'gps_global_origin', clazz: common.GpsGlobalOrigin, sysid: 7, compid: 1,
+    fields: { latitude: 899999999, longitude: -1799999999, altitude: 2147483647, timeUsec: '18446744073709551615' } },
 ];
 
 function sameValue(actual, expected, where) {

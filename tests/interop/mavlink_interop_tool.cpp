@@ -170,6 +170,16 @@ std::optional<ml::Message> from_json(const std::string& name, const json& f) {
     return m;
   }
   if (name == "mission_item_reached") return ml::MissionItemReached{uint_of<std::uint16_t>(f, "seq")};
+  if (name == "set_gps_global_origin" || name == "gps_global_origin") {
+    const std::uint64_t t =
+        f.contains("timeUsec") ? std::stoull(f["timeUsec"].is_string() ? f["timeUsec"].get<std::string>()
+                                                                       : std::to_string(f["timeUsec"].get<unsigned long long>()))
+                               : 0;
+    const auto lat = uint_of<std::int32_t>(f, "latitude"), lon = uint_of<std::int32_t>(f, "longitude");
+    const auto alt = uint_of<std::int32_t>(f, "altitude");
+    if (name == "gps_global_origin") return ml::GpsGlobalOrigin{lat, lon, alt, t};
+    return ml::SetGpsGlobalOrigin{lat, lon, alt, uint_of<std::uint8_t>(f, "targetSystem"), t};
+  }
   return std::nullopt;
 }
 
@@ -241,6 +251,16 @@ struct ToJson {
     return {{"msg", "mission_current"}, {"fields", {{"seq", m.seq}, {"total", m.total}, {"missionState", m.mission_state},
             {"missionMode", m.mission_mode}, {"missionId", m.mission_id}, {"fenceId", m.fence_id},
             {"rallyPointsId", m.rally_points_id}}}};
+  }
+  json operator()(const ml::SetGpsGlobalOrigin& m) const {
+    return {{"msg", "set_gps_global_origin"},
+            {"fields", {{"latitude", m.latitude}, {"longitude", m.longitude}, {"altitude", m.altitude},
+                        {"targetSystem", m.target_system}, {"timeUsec", std::to_string(m.time_usec)}}}};
+  }
+  json operator()(const ml::GpsGlobalOrigin& m) const {
+    return {{"msg", "gps_global_origin"},
+            {"fields", {{"latitude", m.latitude}, {"longitude", m.longitude}, {"altitude", m.altitude},
+                        {"timeUsec", std::to_string(m.time_usec)}}}};
   }
   json operator()(const ml::MissionItemReached& m) const {
     return {{"msg", "mission_item_reached"}, {"fields", {{"seq", m.seq}}}};

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -81,7 +82,9 @@ TEST(MavlinkCrc, TableMatchesSpec) {
                       // Mission protocol: MAGIC_NUMBER and PAYLOAD_LENGTH of mavlink-mappings'
                       // common.js (node-mavlink 2.3.0); MIN_LEN = offset of the first extension.
                       Row{40, 230, 4, 5}, Row{42, 28, 2, 18}, Row{44, 221, 4, 9}, Row{46, 11, 2, 2},
-                      Row{47, 153, 3, 8}, Row{51, 196, 4, 5}, Row{73, 38, 37, 38}}) {
+                      Row{47, 153, 3, 8}, Row{51, 196, 4, 5}, Row{73, 38, 37, 38},
+                      // EKF origin: SET_GPS_GLOBAL_ORIGIN / GPS_GLOBAL_ORIGIN, same source.
+                      Row{48, 41, 13, 21}, Row{49, 39, 12, 20}}) {
     const MessageInfo* info = find_message_info(r.id);
     ASSERT_NE(info, nullptr) << r.id;
     EXPECT_EQ(info->crc_extra, r.extra) << r.id;
@@ -760,6 +763,191 @@ TEST(MavlinkMission, LocalWaypointMissionConvertsEnuToNed) {
   EXPECT_NE(err.find("waypoint 0"), std::string::npos) << err;
   EXPECT_TRUE(local_waypoint_mission({{0, 0, 0}, {300e3, 0, 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
   EXPECT_NE(err.find("waypoint 1"), std::string::npos) << err;
+}
+
+// ---- EKF origin messages ----------------------------------------------------------------------
+// Golden frames serialized by node-mavlink 2.3.0 (MavLinkProtocolV2/V1.serialize; see
+// tests/interop for the same messages both ways with every field).
+const Bytes kSetGpsGlobalOrigin = hex(  // 47.3977419 N, 8.5455938 E, 488 m, to 1, from 255/190, seq 5
+    "fd 0d 00 00 05 ff be 30 00 00 4b 52 40 1c 42 f4 17 05 40 72 07 00 01 24 a4");
+const Bytes kGpsGlobalOrigin = hex(  // 33.7 S, 151.1 E, −1.5 m, time_usec 1700000000123456, from 1/1
+    "fd 13 00 00 06 01 01 31 00 00 c0 c9 e9 eb c0 07 10 5a 24 fa ff ff 40 22 20 18 24 0a 06 4b 57");
+const Bytes kGpsGlobalOriginV1 = hex(  // node-mavlink's v1 carries the extension too (len 20)
+    "fe 14 07 01 01 31 c0 c9 e9 eb c0 07 10 5a 24 fa ff ff 40 22 20 18 24 0a 06 00 28 0b");
+const Bytes kRequestOrigin = hex(  // COMMAND_LONG MAV_CMD_REQUEST_MESSAGE (512), param1 49, to 1/1
+    "fd 20 00 00 08 ff be 4c 00 00 00 00 44 42 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 "
+    "00 00 00 00 00 00 00 00 00 02 01 01 7e b5");
+
+TEST(MavlinkOrigin, GoldenFramesEncodeByteExact) {
+  SetGpsGlobalOrigin s;
+  s.latitude = 473977419;
+  s.longitude = 85455938;
+  s.altitude = 488000;
+  s.target_system = 1;
+  EXPECT_EQ(encode(s, 255, 190, 5), kSetGpsGlobalOrigin);  // time_usec 0 truncated
+  GpsGlobalOrigin g{-337000000, 1511000000, -1500, 1700000000123456ULL};
+  EXPECT_EQ(encode(g, 1, 1, 6), kGpsGlobalOrigin);
+  CommandLong c;
+  c.command = 512;
+  c.param[0] = 49.0F;
+  c.target_system = 1;
+  c.target_component = 1;
+  EXPECT_EQ(encode(c, 255, 190, 8), kRequestOrigin);
+  // Our v1: the base fields only (MIN_LEN 12): the time is not sent.
+  const auto v1 = encode(g, 1, 1, 7, Version::v1);
+  ASSERT_EQ(v1.size(), 6U + 12U + 2U);
+  Parser p;
+  const auto back = parse(p, v1);
+  ASSERT_EQ(back.size(), 1U);
+  EXPECT_EQ(std::get<GpsGlobalOrigin>(back[0].message), (GpsGlobalOrigin{-337000000, 1511000000, -1500, 0}));
+}
+
+TEST(MavlinkOrigin, GoldenFramesDecode) {
+  Parser p;
+  const auto f = parse(p, cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin, kGpsGlobalOriginV1, kRequestOrigin}));
+  ASSERT_EQ(f.size(), 4U);
+  EXPECT_EQ(p.stats().crc_errors, 0U);
+  const auto& s = std::get<SetGpsGlobalOrigin>(f[0].message);
+  EXPECT_EQ(s.latitude, 473977419);
+  EXPECT_EQ(s.longitude, 85455938);
+  EXPECT_EQ(s.altitude, 488000);
+  EXPECT_EQ(s.target_system, 1);
+  EXPECT_EQ(s.time_usec, 0U);
+  const GpsGlobalOrigin want{-337000000, 1511000000, -1500, 1700000000123456ULL};
+  EXPECT_EQ(std::get<GpsGlobalOrigin>(f[1].message), want);
+  EXPECT_EQ(std::get<GpsGlobalOrigin>(f[2].message), want);  // v1 with the extension: read as well
+  EXPECT_EQ(f[2].header.version, Version::v1);
+  EXPECT_EQ(std::get<CommandLong>(f[3].message).command, 512);
+  EXPECT_EQ(std::get<CommandLong>(f[3].message).param[0], 49.0F);
+  // Truncated by node-mavlink: the SET (time_usec 0), GPS_GLOBAL_ORIGIN (the time's top byte is 0)
+  // and COMMAND_LONG (confirmation 0).
+  EXPECT_EQ(p.stats().truncated, 3U);
+}
+
+TEST(MavlinkOrigin, TruncatedAndFlippedFramesAreSafe) {
+  const Bytes d = cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin});
+  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
+    Parser r;
+    EXPECT_LE(parse(r, Bytes(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut))).size(), 2U);
+  }
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    Bytes c = d;
+    c[i] ^= 0x5A;
+    Parser r;
+    EXPECT_EQ(parse(r, c).size(), 1U) << i;  // the hit frame is lost, the other one found
+  }
+}
+
+// ---- Local ENU <-> global (ArduPilot's flat-earth formulas) -------------------------------------
+
+TEST(MavlinkGlobal, HandComputedValuesOfArduPilotsFormulas) {
+  // At the equator 1e-7 deg is LOCATION_SCALING_FACTOR metres both ways: 1 m = 89.83 units.
+  const GeoOrigin eq{0, 0, 0};
+  EXPECT_EQ(enu_to_global_e7(eq, 1.0, 1.0), (GlobalIntE7{90, 90}));
+  EXPECT_EQ(enu_to_global_e7(eq, -1.0, 0.0), (GlobalIntE7{0, -90}));
+  const Vec3 back = global_e7_to_enu(eq, 90, 90);  // get_distance_NE of the integer item
+  EXPECT_NEAR(back.x, 90 * kLocationScalingFactor, 1e-12);  // cos(45e-7 deg) = 1 − 3e-15
+  EXPECT_DOUBLE_EQ(back.y, 90 * kLocationScalingFactor);
+  // ENU x = east = NED y = longitude; ENU y = north = latitude.
+  const GeoOrigin zh{473977419, 85455938, 488000};
+  const auto east = enu_to_global_e7(zh, 10.0, 0.0);
+  const auto north = enu_to_global_e7(zh, 0.0, 10.0);
+  ASSERT_TRUE(east && north);
+  EXPECT_EQ(east->lat_e7, zh.lat_e7);
+  EXPECT_GT(east->lon_e7, zh.lon_e7);
+  EXPECT_EQ(north->lon_e7, zh.lon_e7);
+  EXPECT_EQ(north->lat_e7, zh.lat_e7 + 898);  // 10 / 0.0111318845 = 898.3
+  // At 60° N the longitude scale is cos 60° = 0.5: 1 m east = 179.66 units.
+  const GeoOrigin n60{600000000, 0, 0};
+  EXPECT_EQ(enu_to_global_e7(n60, 1.0, 0.0)->lon_e7, 180);
+  EXPECT_NEAR(longitude_scale(600000000), 0.5, 1e-12);
+  // Near the pole ArduPilot clamps the scale at 0.01 (cos 89.99° = 1.7e-4 would be used otherwise).
+  EXPECT_DOUBLE_EQ(longitude_scale(899900000), 0.01);
+  const GeoOrigin pole{899900000, 0, 0};
+  EXPECT_EQ(enu_to_global_e7(pole, 1.0, 0.0)->lon_e7, 8983);  // 1 / (0.0111318845 · 0.01)
+  // The antimeridian: longitudes wrap as ArduPilot's wrap_longitude / diff_longitude.
+  const GeoOrigin am{0, 1799999999, 0};
+  const auto over = enu_to_global_e7(am, 1.0, 0.0);
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->lon_e7, -1799999911);
+  EXPECT_NEAR(global_e7_to_enu(am, over->lat_e7, over->lon_e7).x, 90 * kLocationScalingFactor, 1e-12);
+  EXPECT_EQ(diff_longitude_e7(-1799999911, 1799999999), 90);
+  EXPECT_EQ(diff_longitude_e7(100, -100), 200);
+  // Refused: not finite, too far for a flat earth, beyond the pole, an invalid origin.
+  EXPECT_FALSE(enu_to_global_e7(zh, std::nan(""), 0.0));
+  EXPECT_FALSE(enu_to_global_e7(zh, 0.0, kMaxGlobalOffsetM + 1.0));
+  EXPECT_FALSE(enu_to_global_e7(GeoOrigin{899999000, 0, 0}, 0.0, 100.0));
+  EXPECT_FALSE(enu_to_global_e7(GeoOrigin{900000001, 0, 0}, 0.0, 0.0));
+  EXPECT_FALSE(valid_origin(GeoOrigin{0, 1800000001, 0}));
+  EXPECT_TRUE(valid_origin(GeoOrigin{-900000000, -1800000000, 0}));
+  EXPECT_EQ(origin_text(zh), "lat 47.3977419 lon 8.5455938 alt 488.000 m");
+}
+
+TEST(MavlinkGlobal, RoundTripsOverAKilometreBox) {
+  // Four origins (mid-latitude, southern hemisphere, near the antimeridian, high latitude); a 1 km
+  // box around each, 25 m grid. Continuous form: sub-micrometre. Wire form (1e-7 deg ints): at
+  // most half a unit per axis, 0.5 · 1.11 cm = 5.6 mm (east: times the scale, less).
+  for (const GeoOrigin o : {GeoOrigin{473977419, 85455938, 488000}, GeoOrigin{-337000000, 1511000000, 0},
+                            GeoOrigin{0, 1799990000, 0}, GeoOrigin{780000000, 155000000, 0}}) {
+    double worst_cont = 0, worst_int_n = 0, worst_int_e = 0;
+    for (double e = -500; e <= 500; e += 25) {
+      for (double n = -500; n <= 500; n += 25) {
+        const Vec3 c = global_to_enu(o, enu_to_global(o, e, n));
+        worst_cont = std::max({worst_cont, std::abs(c.x - e), std::abs(c.y - n)});
+        const auto g = enu_to_global_e7(o, e, n);
+        ASSERT_TRUE(g) << e << "," << n;
+        const Vec3 b = global_e7_to_enu(o, g->lat_e7, g->lon_e7);
+        worst_int_e = std::max(worst_int_e, std::abs(b.x - e));
+        worst_int_n = std::max(worst_int_n, std::abs(b.y - n));
+      }
+    }
+    EXPECT_LT(worst_cont, 1e-6) << origin_text(o);
+    EXPECT_LE(worst_int_n, 0.5 * kLocationScalingFactor + 1e-9) << origin_text(o);
+    EXPECT_LE(worst_int_e, 0.5 * kLocationScalingFactor + 1e-9) << origin_text(o);
+    EXPECT_GT(worst_int_n, 0.3 * kLocationScalingFactor);  // the quantisation is really there
+  }
+}
+
+TEST(MavlinkGlobal, GlobalWaypointMissionUsesRelativeAltIntItems) {
+  const GeoOrigin o{473977419, 85455938, 488000};
+  std::string err;
+  const auto items = global_waypoint_mission({{3, 4, 0}, {-100, 250, 0}}, 0.6, Vec3{1, 2, 0}, o, 7, 1, &err);
+  ASSERT_EQ(items.size(), 4U) << err;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    EXPECT_EQ(items[i].seq, i);
+    EXPECT_EQ(items[i].target_system, 7);
+    EXPECT_EQ(items[i].autocontinue, 1);
+  }
+  EXPECT_EQ(items[1].command, cmd::kDoChangeSpeed);
+  EXPECT_EQ(items[1].frame, frame::kMission);
+  for (std::size_t i : {0U, 2U, 3U}) {
+    EXPECT_EQ(items[i].command, cmd::kNavWaypoint);
+    EXPECT_EQ(items[i].frame, frame::kGlobalRelativeAltInt);
+    EXPECT_EQ(items[i].z, 0.0F);
+  }
+  const auto w = enu_to_global_e7(o, 3, 4);
+  EXPECT_EQ(items[2].x, w->lat_e7);
+  EXPECT_EQ(items[2].y, w->lon_e7);
+  const auto back = global_item_enu(items[3], o);
+  ASSERT_TRUE(back);
+  EXPECT_NEAR(back->x, -100, 0.006);
+  EXPECT_NEAR(back->y, 250, 0.006);
+  EXPECT_FALSE(global_item_enu(items[1], o));           // no position
+  MissionItemInt local = items[2];
+  local.frame = frame::kLocalNed;
+  EXPECT_FALSE(global_item_enu(local, o));              // not a global frame
+  EXPECT_FALSE(local_item_enu(items[2]));               // and the reverse
+  for (int f : {0, 3, 5, 6}) EXPECT_TRUE(is_global_frame(static_cast<std::uint8_t>(f))) << f;
+  for (int f : {1, 2, 4, 7, 10}) EXPECT_FALSE(is_global_frame(static_cast<std::uint8_t>(f))) << f;
+  EXPECT_EQ(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, o, 7, 1, &err).size(), 2U);  // PX4
+  EXPECT_TRUE(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, GeoOrigin{910000000, 0, 0}, 7, 1, &err).empty());
+  EXPECT_NE(err.find("EKF origin is not a valid"), std::string::npos) << err;
+  EXPECT_TRUE(global_waypoint_mission({{0, 0, 0}, {0, 2e5, 0}}, 0.6, std::nullopt, o, 7, 1, &err).empty());
+  EXPECT_EQ(err, "waypoint 1 is not finite, beyond 100 km of the EKF origin or beyond a pole");
+  EXPECT_TRUE(global_waypoint_mission({{0, 0, 0}}, 0.6, Vec3{std::nan(""), 0, 0}, o, 7, 1, &err).empty());
+  EXPECT_NE(err.find("the home position"), std::string::npos) << err;
+  EXPECT_TRUE(global_waypoint_mission({}, 0.6, std::nullopt, o, 7, 1, &err).empty());
+  EXPECT_EQ(err, "the mission has no waypoints");
 }
 
 // ---- ENU <-> NED ------------------------------------------------------------------------------
