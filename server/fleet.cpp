@@ -71,9 +71,17 @@ void Fleet::register_vehicles(const std::vector<VehicleSpec>& vehicles) {
     e.status.system_id = v.system_id;
     e.status.body = v.body.empty() ? v.id : v.body;
     e.autopilot = v.autopilot;
+    e.gps_origin = v.gps_origin;
     next.emplace(v.id, std::move(e));
   }
   vehicles_ = std::move(next);
+}
+
+std::optional<GpsOrigin> Fleet::gps_origin(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  if (it == vehicles_.end()) return std::nullopt;
+  return it->second.gps_origin;
 }
 
 void Fleet::set_commander(VehicleSource source, Commander* commander) {

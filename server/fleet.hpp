@@ -176,6 +176,9 @@ class Fleet {
   bool engage(const std::string& vehicle_id);
   bool send_mission(const std::string& vehicle_id, const MissionSpec& mission);
   Engagement engagement(const std::string& vehicle_id) const;
+  /// The configured EKF origin of a registered vehicle (VehicleSpec::gps_origin); nullopt when it
+  /// has none or is not registered.
+  std::optional<GpsOrigin> gps_origin(const std::string& vehicle_id) const;
 
   // --- status (REST / stream) ---
   std::vector<ExternalVehicleStatus> vehicles(Clock::time_point now = Clock::now()) const;
@@ -192,6 +195,7 @@ class Fleet {
   struct Entry {
     ExternalVehicleStatus status;
     Autopilot autopilot = Autopilot::ardupilot;
+    std::optional<GpsOrigin> gps_origin;
   };
   Commander* commander_for(const std::string& vehicle_id) const;  // lock held
   /// Lock held: commander_for, counted as a call in flight (null: nothing counted). Each non-null

@@ -87,6 +87,10 @@ int main(int argc, char** argv) {
   vehicle->add_option("--duration", veh.duration_s, "Exit after this many seconds (0: until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber);
   vehicle->add_flag("--mocap", veh.mocap, "json: stream every --id's pose in one motion-capture packet");
+  std::string origin_text;
+  vehicle->add_option("--origin", origin_text,
+                      "mavlink: EKF origin lat,lon[,alt] in deg, deg, m AMSL, or none (no origin until the "
+                      "station sends SET_GPS_GLOBAL_ORIGIN); default -35.363261,149.165230,584");
   vehicle->add_option("--report", veh.report_path, "Write a JSON report on exit (commands, forwarded states, pose)");
 
   CLI11_PARSE(app, argc, argv);
@@ -104,6 +108,22 @@ int main(int argc, char** argv) {
         return 2;
       }
       veh.poses.push_back(p);
+    }
+    if (origin_text == "none") {
+      veh.origin.reset();
+    } else if (!origin_text.empty()) {
+      agv::GpsOrigin o;
+      char c1 = 0, c2 = 0;
+      std::istringstream in(origin_text);
+      bool ok = static_cast<bool>(in >> o.lat_deg >> c1 >> o.lon_deg) && c1 == ',';
+      if (ok && !(in >> std::ws).eof()) ok = static_cast<bool>(in >> c2 >> o.alt_m) && c2 == ',' && (in >> std::ws).eof();
+      if (!ok || !(o.lat_deg >= -90 && o.lat_deg <= 90) || !(o.lon_deg >= -180 && o.lon_deg <= 180) ||
+          !std::isfinite(o.alt_m)) {
+        std::cerr << "agv-station vehicle: --origin must be lat,lon[,alt] (deg -90..90, deg -180..180, m) or none, got "
+                  << origin_text << "\n";
+        return 2;
+      }
+      veh.origin = o;
     }
     return agv::run_vehicle(veh);
   }

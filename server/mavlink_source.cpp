@@ -34,6 +34,7 @@ constexpr std::uint8_t kModeFlagCustom = 1;
 constexpr std::uint8_t kModeFlagArmed = 128;
 constexpr std::uint16_t kCmdDoSetMode = 176;
 constexpr std::uint16_t kCmdArmDisarm = 400;
+constexpr std::uint16_t kCmdRequestMessage = 512;  // MAV_CMD_REQUEST_MESSAGE, param1 = message id
 constexpr std::uint8_t kResultAccepted = 0;
 constexpr std::uint8_t kResultInProgress = 5;
 constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE (§1.7)
@@ -137,7 +138,22 @@ struct MavlinkSource::Impl : Commander {
       int attempts = 0;    // sends of last_sent without an answer
       double next_send_s = 0;
       int highest_requested = -1;
+      std::string origin_note;  // said in the mission state when the origin is not the configured one
     } upload;
+    // The vehicle's EKF origin (its GPS_GLOBAL_ORIGIN): global mission items are placed from it.
+    std::optional<ml::GeoOrigin> origin;
+    // A mission waiting for the EKF origin: MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN), preceded by
+    // SET_GPS_GLOBAL_ORIGIN when the scenario configures one, retried like a command.
+    struct OriginWait {
+      bool active = false;
+      std::vector<ml::Vec3> waypoints;
+      double speed_mps = 0;
+      std::optional<ml::Vec3> home;
+      std::optional<ml::GeoOrigin> configured;
+      int attempts = 0;
+      double next_send_s = 0;
+      std::string refused;  // a COMMAND_ACK of the request that was not ACCEPTED, for the failure text
+    } origin_wait;
     // a mode change outside the engagement (AUTO after an upload, HOLD on stop)
     struct ModeRequest {
       bool active = false;
@@ -376,7 +392,15 @@ struct MavlinkSource::Impl : Commander {
       on_mission_request(l, sys, rq1->seq, rq1->target_system, rq1->mission_type, now);
     } else if (const auto* mack = std::get_if<ml::MissionAck>(&f.message)) {
       on_mission_ack(l, sys, *mack);
+    } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&f.message)) {
+      on_origin(l, sys, ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, now);
     } else if (const auto* ack = std::get_if<ml::CommandAck>(&f.message)) {
+      if (ack->command == kCmdRequestMessage) {
+        if (l.origin_wait.active && ack->result != kResultAccepted && ack->result != kResultInProgress)
+          l.origin_wait.refused = std::string("; MAV_CMD_REQUEST_MESSAGE answered ") + result_name(ack->result) + " (" +
+                                  std::to_string(ack->result) + ")";
+        return;
+      }
       if (!l.engaging && l.mode_req.active && ack->command == l.mode_req.cmd.command) {
         on_mode_ack(l, *ack, now);
         return;
@@ -425,6 +449,18 @@ struct MavlinkSource::Impl : Commander {
                         std::to_string(l.attempts) + " attempts");
           else
             send_step(l, sysid, now);
+        }
+        if (l.origin_wait.active && now >= l.origin_wait.next_send_s) {
+          if (l.origin_wait.attempts > options.command_retries) {
+            l.origin_wait.active = false;
+            mission_failed(l, "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(l.origin_wait.attempts) +
+                                  (l.origin_wait.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
+                                                            : " MAV_CMD_REQUEST_MESSAGE") +
+                                  " attempts" + l.origin_wait.refused +
+                                  " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
+          } else {
+            send_origin_request(l, sysid, now);
+          }
         }
         if (l.upload.active && now >= l.upload.next_send_s) {
           if (l.upload.attempts > options.mission_retries) {
@@ -484,8 +520,9 @@ struct MavlinkSource::Impl : Commander {
     send_setpoint(*l, sysid, 0.0, 0.0);
     // A leader running its uploaded mission ignores setpoints: stop means HOLD. An upload in
     // progress is abandoned, so that no AUTO follows the stop.
-    if (l->upload.active) {
+    if (l->upload.active || l->origin_wait.active) {
       l->upload.active = false;
+      l->origin_wait.active = false;
       l->mission = "mission upload abandoned: the vehicle was told to stop";
       refresh_detail(*l);
     }
@@ -537,6 +574,7 @@ struct MavlinkSource::Impl : Commander {
     // A new engagement (a new run) supersedes what a previous relay run left: no stale HOLD or
     // AUTO request is sent after it, and its mission state is no longer the vehicle's.
     l->upload.active = false;
+    l->origin_wait.active = false;
     l->mode_req.active = false;
     l->in_auto = false;
     l->mission.clear();
@@ -597,20 +635,99 @@ struct MavlinkSource::Impl : Commander {
     }
     std::vector<ml::Vec3> wps;
     for (const auto& w : mission.waypoints) wps.push_back({w.x, w.y, 0.0});
+    // Whatever cannot go out at any origin is said now, not after waiting for the origin.
     std::string err;
-    auto items = ml::local_waypoint_mission(wps, mission.speed_mps, home, sysid, l->compid, &err);
-    if (items.empty()) {
+    if (ml::global_waypoint_mission(wps, mission.speed_mps, home, l->origin.value_or(ml::GeoOrigin{}), sysid, l->compid,
+                                    &err)
+            .empty()) {
+      l->upload.active = false;
+      l->origin_wait.active = false;
       l->mission = "mission not uploaded: " + err;
       refresh_detail(*l);
       return;
     }
-    l->upload = {};
-    l->upload.active = true;
-    l->upload.items = std::move(items);
+    // A new mission supersedes the previous one and any mode change still pending for it.
+    l->upload.active = false;
     l->mode_req.active = false;
-    l->mission = "uploading mission (" + std::to_string(l->upload.items.size()) + " items)";
+    l->origin_wait = {};
+    l->origin_wait.waypoints = std::move(wps);
+    l->origin_wait.speed_mps = mission.speed_mps;
+    l->origin_wait.home = home;
+    if (const auto g = fleet.gps_origin(id))
+      l->origin_wait.configured = ml::GeoOrigin{static_cast<std::int32_t>(std::lround(g->lat_deg * 1e7)),
+                                                static_cast<std::int32_t>(std::lround(g->lon_deg * 1e7)),
+                                                static_cast<std::int32_t>(std::lround(g->alt_m * 1e3))};
+    if (l->origin) {
+      start_upload(*l, sysid, now_s());
+      return;
+    }
+    l->origin_wait.active = true;
+    l->mission = l->origin_wait.configured
+                     ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*l->origin_wait.configured) +
+                           ") before the upload"
+                     : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
     refresh_detail(*l);
-    send_upload(*l, sysid, now_s());
+    send_origin_request(*l, sysid, now_s());
+  }
+
+  // ---- EKF origin (lock held) ----
+  void send_origin_request(Link& l, std::uint8_t sysid, double now) {
+    auto& w = l.origin_wait;
+    ml::CommandLong rq;
+    rq.command = kCmdRequestMessage;
+    rq.param[0] = static_cast<float>(ml::msgid::kGpsGlobalOrigin);
+    rq.target_system = sysid;
+    rq.target_component = l.compid;
+    rq.confirmation = static_cast<std::uint8_t>(w.attempts);
+    ++w.attempts;
+    w.next_send_s = now + options.command_timeout_s;
+    if (w.configured) {
+      // ArduPilot takes it only while its EKF has no origin; either way the GPS_GLOBAL_ORIGIN that
+      // follows is the origin the vehicle's local frame really uses.
+      ml::SetGpsGlobalOrigin set;
+      set.latitude = w.configured->lat_e7;
+      set.longitude = w.configured->lon_e7;
+      set.altitude = w.configured->alt_mm;
+      set.target_system = sysid;
+      send(l.ep, {set, rq});
+    } else {
+      send(l.ep, {rq});
+    }
+  }
+
+  void on_origin(Link& l, std::uint8_t sysid, const ml::GeoOrigin& o, double now) {
+    if (!ml::valid_origin(o)) return;  // not a position: keep waiting (and time out, named)
+    l.origin = o;
+    if (!l.origin_wait.active) return;
+    l.origin_wait.active = false;
+    start_upload(l, sysid, now);
+  }
+
+  /// The waiting mission as global items from the known origin; MISSION_COUNT goes out.
+  void start_upload(Link& l, std::uint8_t sysid, double now) {
+    auto& w = l.origin_wait;
+    std::string err;
+    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, sysid, l.compid, &err);
+    if (items.empty()) {
+      l.mission = "mission not uploaded: " + err;
+      refresh_detail(l);
+      return;
+    }
+    l.upload = {};
+    l.upload.active = true;
+    l.upload.items = std::move(items);
+    if (w.configured && !near_origin(*w.configured, *l.origin))
+      l.upload.origin_note = " relative to the vehicle's own EKF origin (" + ml::origin_text(*l.origin) +
+                             "), not the configured gps_origin";
+    l.mission = "uploading mission (" + std::to_string(l.upload.items.size()) + " items)" + l.upload.origin_note;
+    refresh_detail(l);
+    send_upload(l, sysid, now);
+  }
+
+  /// Within 1e-7 deg (the SET rounded once) and 1 mm.
+  static bool near_origin(const ml::GeoOrigin& a, const ml::GeoOrigin& b) {
+    auto close = [](std::int64_t x, std::int64_t y) { return std::abs(x - y) <= 1; };
+    return close(a.lat_e7, b.lat_e7) && close(a.lon_e7, b.lon_e7) && close(a.alt_mm, b.alt_mm);
   }
 
   // ---- mission upload (lock held) ----
@@ -658,7 +775,7 @@ struct MavlinkSource::Impl : Commander {
       return;
     }
     l.upload.active = false;
-    l.mission = "mission uploaded (" + std::to_string(n) + " items)";
+    l.mission = "mission uploaded (" + std::to_string(n) + " items)" + l.upload.origin_note;
     if (options.mission_auto && l.engaged) {
       const bool px4 = l.px4();
       start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,

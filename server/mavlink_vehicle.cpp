@@ -18,6 +18,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,8 +39,8 @@ constexpr std::uint8_t kTypeGroundRover = 10;
 constexpr std::uint8_t kAutopilotArdupilot = 3;
 constexpr std::uint8_t kAutopilotPx4 = 12;
 constexpr std::uint8_t kFlagCustom = 1, kFlagGuided = 8, kFlagArmed = 128;
-constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400;
-constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3;
+constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400, kCmdRequestMessage = 512;
+constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3, kFailed = 4;
 constexpr std::uint32_t kRoverHold = 4, kRoverAuto = 10, kRoverGuided = 15;
 constexpr std::uint32_t kPx4Offboard = 6u << 16;             // main mode 6 (§1.7)
 constexpr std::uint32_t kPx4Hold = (4u << 16) | (3u << 24);  // AUTO.LOITER, PX4's rover "Hold"
@@ -111,6 +112,11 @@ struct Rover {
     std::uint8_t gcs_sys = 0, gcs_comp = 0;
   } transfer;
   std::vector<ml::MissionItemInt> mission;  // the last accepted upload
+  // EKF origin: where local NED (0, 0, 0) is; global mission items are placed from it
+  std::optional<ml::GeoOrigin> origin;
+  std::uint64_t origin_sets_taken = 0;     // SET_GPS_GLOBAL_ORIGIN taken (we had none)
+  std::uint64_t origin_sets_ignored = 0;   // SET_GPS_GLOBAL_ORIGIN while we had one: kept ours
+  std::uint64_t origin_requests = 0;       // MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) received
   std::uint64_t missions_received = 0;
   std::map<std::string, std::uint64_t> mission_nacks;  // by MAV_MISSION_RESULT name, sent by us
   std::uint64_t mission_requests = 0;                  // MISSION_REQUEST_INT sent
@@ -123,6 +129,11 @@ struct Rover {
   std::vector<std::uint16_t> reached;
 
   bool in_auto() const { return px4 ? mode == kPx4Mission : mode == kRoverAuto; }
+  /// A global NAV_WAYPOINT in our local frame (ENU), from the EKF origin; nullopt without one.
+  std::optional<ml::Vec3> item_enu(const ml::MissionItemInt& it) const {
+    if (!origin) return std::nullopt;
+    return ml::global_item_enu(it, *origin);
+  }
   void start_route() {
     route.clear();
     mission_speed = 0.5;
@@ -130,7 +141,7 @@ struct Rover {
     for (std::size_t i = px4 ? 0 : 1; i < mission.size(); ++i) {
       const auto& it = mission[i];
       if (it.command == ml::cmd::kDoChangeSpeed && it.param2 > 0) mission_speed = it.param2;
-      if (auto enu = ml::local_item_enu(it)) route.push_back({it.seq, Pose2{enu->x, enu->y, 0.0}});
+      if (auto enu = item_enu(it)) route.push_back({it.seq, Pose2{enu->x, enu->y, 0.0}});
     }
     leg = 0;
     leg_start = pose;
@@ -207,7 +218,7 @@ nlohmann::json mission_report(const Rover& r) {
     items.push_back(item_json(it));
     if (it.command == ml::cmd::kDoChangeSpeed) speed = it.param2;
     if (i == 0 && !r.px4) continue;  // ArduPilot: item 0 is home, not a waypoint
-    if (auto enu = ml::local_item_enu(it)) wps.push_back({{"x", enu->x}, {"y", enu->y}});
+    if (auto enu = r.item_enu(it)) wps.push_back({{"x", enu->x}, {"y", enu->y}});
   }
   return {{"items", items}, {"waypoints", wps}, {"speed_mps", speed}, {"reached", r.reached},
           {"complete", r.mission_complete && !r.route.empty()}};
@@ -252,6 +263,10 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
   r.drive = options.drive;
   if (!options.poses.empty()) r.pose = options.poses.front();
   r.mode = r.px4 ? kPx4Hold : kRoverHold;
+  if (options.origin)
+    r.origin = ml::GeoOrigin{static_cast<std::int32_t>(std::lround(options.origin->lat_deg * 1e7)),
+                             static_cast<std::int32_t>(std::lround(options.origin->lon_deg * 1e7)),
+                             static_cast<std::int32_t>(std::lround(options.origin->alt_m * 1e3))};
   r.record(0.0);
 
   g_mav_stop = 0;
@@ -298,6 +313,12 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
     tr.next_request_s = t + kMissionRequestTimeout_s;
     send({q});
   };
+
+  auto send_origin = [&] {  // GPS_GLOBAL_ORIGIN, if we have one
+    if (!r.origin) return;
+    send({ml::GpsGlobalOrigin{r.origin->lat_e7, r.origin->lon_e7, r.origin->alt_mm, 0}});
+  };
+  send_origin();  // once at start, as ArduPilot does when its EKF origin is set (may be lost: on request)
 
   ml::Parser parser;
   std::array<std::uint8_t, 2048> buf{};
@@ -366,6 +387,15 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
               if (result == kAccepted) r.record(t);
               if (result == kAccepted && !r.in_auto()) r.target = {};  // no pursuit twist left over
               ack(c->command, result, from_sys, from_comp);
+            } else if (c->command == kCmdRequestMessage) {
+              // Only GPS_GLOBAL_ORIGIN is served; without an origin there is nothing to send.
+              if (static_cast<std::uint32_t>(c->param[0]) != ml::msgid::kGpsGlobalOrigin) {
+                ack(c->command, kUnsupported, from_sys, from_comp);
+              } else {
+                ++r.origin_requests;
+                ack(c->command, r.origin ? kAccepted : kFailed, from_sys, from_comp);
+                send_origin();
+              }
             } else if (c->command == kCmdArmDisarm) {
               r.armed = c->param[0] > 0.5F;
               r.record(t);
@@ -373,6 +403,19 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
             } else {
               ack(c->command, kUnsupported, from_sys, from_comp);
             }
+          } else if (const auto* so = std::get_if<ml::SetGpsGlobalOrigin>(&f.message)) {
+            if (so->target_system != 0 && so->target_system != r.sysid) return;
+            // ArduPilot's EKF takes an origin only while it has none; the vehicle answers with the
+            // origin in use either way (common.xml: GPS_GLOBAL_ORIGIN "irrespective of whether the
+            // origin is changed").
+            const ml::GeoOrigin o{so->latitude, so->longitude, so->altitude};
+            if (!r.origin && ml::valid_origin(o)) {
+              r.origin = o;
+              ++r.origin_sets_taken;
+            } else {
+              ++r.origin_sets_ignored;
+            }
+            send_origin();
           } else if (std::get_if<ml::LocalPositionNed>(&f.message)) {
             if (f.header.sysid != r.sysid) ++r.states[std::to_string(f.header.sysid)];  // relay
           } else if (const auto* mc = std::get_if<ml::MissionCount>(&f.message)) {
@@ -403,7 +446,8 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
             }
             std::uint8_t bad = ml::mission_result::kAccepted;
             if (it->command == ml::cmd::kNavWaypoint) {
-              if (it->frame != ml::frame::kLocalNed) bad = ml::mission_result::kUnsupportedFrame;
+              // As ArduPilot Rover and PX4: global frames only (LOCAL_NED is refused).
+              if (!ml::is_global_frame(it->frame)) bad = ml::mission_result::kUnsupportedFrame;
             } else if (it->command != ml::cmd::kDoChangeSpeed) {
               bad = ml::mission_result::kUnsupported;
             }
@@ -505,6 +549,12 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
         {"mission_requests_sent", r.mission_requests},
         {"mission_nacks_sent", r.mission_nacks},
         {"mission", mission_report(r)},
+        {"origin", r.origin ? nlohmann::json{{"lat_e7", r.origin->lat_e7}, {"lon_e7", r.origin->lon_e7},
+                                             {"alt_mm", r.origin->alt_mm}}
+                            : nlohmann::json(nullptr)},
+        {"origin_sets_taken", r.origin_sets_taken},
+        {"origin_sets_ignored", r.origin_sets_ignored},
+        {"origin_requests", r.origin_requests},
         {"final_mode", mode_name(r.px4, r.mode)},
         {"armed", r.armed},
         {"malformed", malformed},

@@ -694,6 +694,19 @@ void validate_vehicles(const Scenario& s, Problems& p, std::map<std::string, std
       if (v.autopilot != Autopilot::ardupilot)
         p.add(vp + "/autopilot", std::string("only used with source 'mavlink' (source is '") +
                                      enum_name(kSourceNames, v.source) + "')", vp + "/source");
+      if (v.gps_origin)
+        p.add(vp + "/gps_origin", std::string("only used with source 'mavlink' (source is '") +
+                                      enum_name(kSourceNames, v.source) + "')", vp + "/source");
+    }
+    if (const auto& o = v.gps_origin) {
+      // MAVLink carries the origin as int32 1e-7 deg and int32 mm.
+      if (!(o->lat_deg >= -90.0 && o->lat_deg <= 90.0))
+        p.add(vp + "/gps_origin/lat_deg", "must be a latitude in degrees, -90..90, got " + fmt(o->lat_deg));
+      if (!(o->lon_deg >= -180.0 && o->lon_deg <= 180.0))
+        p.add(vp + "/gps_origin/lon_deg", "must be a longitude in degrees, -180..180, got " + fmt(o->lon_deg));
+      if (!(o->alt_m >= -2000.0 && o->alt_m <= 2000000.0))
+        p.add(vp + "/gps_origin/alt_m", "must be an altitude above mean sea level in metres, -2000..2000000, got " +
+                                            fmt(o->alt_m));
     }
     if (v.source == VehicleSource::json) {
       const std::string body = v.body.empty() ? v.id : v.body;
@@ -986,6 +999,20 @@ void parse_world(const json& j, Problems& p, World& w) {
   }
 }
 
+/// {"lat_deg", "lon_deg", "alt_m"}: lat and lon required, alt 0 when left out; ranges checked in
+/// validation.
+void parse_gps_origin(const json& j, const std::string& path, Problems& p, std::optional<GpsOrigin>& out) {
+  if (!read_object(j, path, p, {"lat_deg", "lon_deg", "alt_m"})) return;
+  GpsOrigin o;
+  bool ok = true;
+  if (const json* m = required(j, path, "lat_deg", p)) ok = read_number(*m, path + "/lat_deg", p, o.lat_deg) && ok;
+  else ok = false;
+  if (const json* m = required(j, path, "lon_deg", p)) ok = read_number(*m, path + "/lon_deg", p, o.lon_deg) && ok;
+  else ok = false;
+  if (const json* m = member(j, "alt_m")) ok = read_number(*m, path + "/alt_m", p, o.alt_m) && ok;
+  if (ok) out = o;
+}
+
 void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
   const std::string path = "/vehicles";
   if (!read_array(j, path, p)) return;
@@ -993,7 +1020,8 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string vp = at_index(path, i);
     VehicleSpec v;
-    if (read_object(j[i], vp, p, {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot"})) {
+    if (read_object(j[i], vp, p,
+                    {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot", "gps_origin"})) {
       if (const json* m = required(j[i], vp, "id", p)) read_string(*m, vp + "/id", p, v.id);
       if (const json* m = required(j[i], vp, "pose", p)) read_pose(*m, vp + "/pose", p, v.initial_pose);
       if (const json* m = member(j[i], "body_radius_m")) read_number(*m, vp + "/body_radius_m", p, v.body_radius_m);
@@ -1009,6 +1037,7 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
       }
       if (const json* m = member(j[i], "autopilot"))
         read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, v.autopilot);
+      if (const json* m = member(j[i], "gps_origin")) parse_gps_origin(*m, vp + "/gps_origin", p, v.gps_origin);
       if (!source_ok) p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
       // Canonical form: a JSON vehicle's body is spelled out (default: the id).
       if (v.source == VehicleSource::json && v.body.empty()) v.body = v.id;
@@ -1399,6 +1428,9 @@ json scenario_to_json(const Scenario& s) {
     if (v.source == VehicleSource::mavlink) {
       jv["system_id"] = v.system_id;
       jv["autopilot"] = enum_name(kAutopilotNames, v.autopilot);
+      if (v.gps_origin)
+        jv["gps_origin"] = {{"lat_deg", v.gps_origin->lat_deg}, {"lon_deg", v.gps_origin->lon_deg},
+                            {"alt_m", v.gps_origin->alt_m}};
     }
     if (v.source == VehicleSource::json) jv["body"] = v.body.empty() ? v.id : v.body;
     vehicles.push_back(std::move(jv));

@@ -1,6 +1,7 @@
 #pragma once
 // `agv-station vehicle`: emulates real vehicles over UDP with the simulator's kinematics, so that
 // formations over UDP can be tested and demonstrated without hardware.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,10 @@ struct VehicleOptions {
   /// it (relay) counted by sender, mode/armed history (mavlink). Tests read it.
   std::string report_path;
   DriveParams drive{};
+  /// mavlink: the EKF origin the emulated autopilot reports (GPS_GLOBAL_ORIGIN); default ArduPilot
+  /// SITL's home (CMAC, Canberra). nullopt (--origin none): no origin until the station sets one
+  /// with SET_GPS_GLOBAL_ORIGIN, as an indoor vehicle without GPS.
+  std::optional<GpsOrigin> origin = GpsOrigin{-35.363261, 149.165230, 584.0};
 };
 
 /// Runs until the duration elapses or SIGINT/SIGTERM; 0 on a clean exit, 2 on bad options.

@@ -57,6 +57,14 @@ enum class VehicleSource { sim, mavlink, json };
 /// The MAVLink autopilot family (arming/mode rules differ, see protocols/MAVLINK.md).
 enum class Autopilot { ardupilot, px4 };
 
+/// A geodetic point: a MAVLink vehicle's EKF origin (where its local NED (0, 0, 0) is).
+struct GpsOrigin {
+  double lat_deg = 0.0;  ///< [deg] WGS84, −90..90
+  double lon_deg = 0.0;  ///< [deg] WGS84, −180..180
+  double alt_m = 0.0;    ///< [m] above mean sea level
+  bool operator==(const GpsOrigin&) const = default;
+};
+
 struct VehicleSpec {
   std::string id;
   Pose2 initial_pose{};             ///< sim: start pose; external: only a placeholder until heard
@@ -65,6 +73,9 @@ struct VehicleSpec {
   int system_id = 0;                ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
   std::string body{};               ///< json: body/vehicle name in pose packets ("" = id)
   Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
+  /// mavlink only: the EKF origin the station sets (SET_GPS_GLOBAL_ORIGIN) before a mission upload
+  /// when the vehicle reports none (indoors, no GPS). Unset: the vehicle's own origin is required.
+  std::optional<GpsOrigin> gps_origin{};
 };
 
 /// control: the station runs guidance + SMC for every vehicle and commands the external ones;

@@ -97,12 +97,17 @@ test('relay_mavlink: the MAVLink leader gets the route by mission upload and dri
     assert.deepEqual(rep.agv1.mission_nacks_sent, {});
     assert.equal(rep.agv1.mission.items.length, n);
     assert.equal(rep.agv1.mission.speed_mps, Math.fround(sc.mission.speed_mps));
-    // The uploaded waypoints, back in ENU, are the mission's (0.1 mm resolution on the wire).
+    // The upload is global (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT from the emulator's EKF origin, learned
+    // from its GPS_GLOBAL_ORIGIN): the emulator refuses LOCAL_NED items, as ArduPilot and PX4 do.
+    assert.ok(rep.agv1.mission.items.every((it) => it.command !== 16 || it.frame === 6), 'global waypoint items');
+    // The waypoints, back in ENU through the same flat-earth formulas, are the mission's within the
+    // wire quantisation: 1e-7 deg = 1.11 cm, so at most half of it, 5.6 mm, per axis (was 5e-5 m
+    // with the 0.1 mm local items).
     assert.equal(rep.agv1.mission.waypoints.length, sc.mission.waypoints.length);
     sc.mission.waypoints.forEach((w, i) => {
       const [x, y] = Array.isArray(w) ? w : [w.x, w.y];
       const got = rep.agv1.mission.waypoints[i];
-      assert.ok(Math.abs(got.x - x) <= 5e-5 && Math.abs(got.y - y) <= 5e-5, `waypoint ${i}: ${JSON.stringify(got)} vs ${x},${y}`);
+      assert.ok(Math.abs(got.x - x) <= 0.0056 && Math.abs(got.y - y) <= 0.0056, `waypoint ${i}: ${JSON.stringify(got)} vs ${x},${y}`);
     });
     assert.equal(rep.agv1.final_mode, 'HOLD');
     for (const f of ['agv2', 'agv3']) assert.equal(rep[f].missions_received, 0, `${f} gets no upload`);

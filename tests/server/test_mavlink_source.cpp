@@ -124,7 +124,21 @@ struct FakeVehicle {
     a.result = result;
     send({a});
   }
+  /// HEARTBEAT and GPS_GLOBAL_ORIGIN in one datagram: once the heartbeat shows in the detail, the
+  /// source knows the vehicle's EKF origin too.
+  void heartbeat_with_origin(const ml::GeoOrigin& o, std::uint8_t autopilot = 3, std::uint32_t custom = 4,
+                             std::uint8_t base = 1) {
+    ml::Heartbeat hb;
+    hb.type = 10;
+    hb.autopilot = autopilot;
+    hb.custom_mode = custom;
+    hb.base_mode = base;
+    send({hb, ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
+  }
 };
+
+/// The EKF origin our fake vehicles report (Zurich, 488 m).
+constexpr ml::GeoOrigin kOrigin{473977419, 85455938, 488000};
 
 VehicleSpec mav(const std::string& id, int sys, Autopilot ap = Autopilot::ardupilot) {
   VehicleSpec v;
@@ -471,15 +485,16 @@ std::string detail_of(Fleet& fleet, const std::string& id) {
   return {};
 }
 
-MissionSpec route_mission() {
+MissionSpec route_mission_for(const std::string& leader) {
   MissionSpec m;
-  m.leader = "agv1";
+  m.leader = leader;
   m.followers = {"agv2"};
   m.waypoints = {{3.0, 4.0}, {6.0, 4.0}};  // ENU
   m.speed_mps = 0.6;
   m.mode = RunMode::relay;
   return m;
 }
+MissionSpec route_mission() { return route_mission_for("agv1"); }
 
 template <class T>
 std::optional<T> wait_msg(FakeVehicle& v, std::chrono::milliseconds limit) {
@@ -510,7 +525,7 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
+  v.heartbeat_with_origin(kOrigin);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   ASSERT_TRUE(fleet.send_mission("agv1", route_mission()));
   // ArduPilot: home placeholder, DO_CHANGE_SPEED, two waypoints.
@@ -533,16 +548,28 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   auto again = wait_msg<ml::MissionItemInt>(v, 2000ms);
   ASSERT_TRUE(again);
   EXPECT_EQ(*again, got[2]);
-  EXPECT_EQ(got[0].command, 16);  // home placeholder at the (unknown: origin) position
+  // Home placeholder at the (unknown: local origin) position: the EKF origin itself.
+  EXPECT_EQ(got[0].command, 16);
+  EXPECT_EQ(got[0].frame, ml::frame::kGlobalRelativeAltInt);
+  EXPECT_EQ(got[0].x, kOrigin.lat_e7);
+  EXPECT_EQ(got[0].y, kOrigin.lon_e7);
   EXPECT_EQ(got[1].command, 178);
   EXPECT_EQ(got[1].param2, 0.6F);
-  // (3 E, 4 N) → x_ned = 4 m, y_ned = 3 m, in 1e-4 m; frame LOCAL_NED.
-  EXPECT_EQ(got[2].frame, 1);
-  EXPECT_EQ(got[2].x, 40000);
-  EXPECT_EQ(got[2].y, 30000);
-  EXPECT_EQ(got[3].x, 40000);
-  EXPECT_EQ(got[3].y, 60000);
+  // (3 E, 4 N) and (6 E, 4 N) as lat/lon from the vehicle's EKF origin; frame GLOBAL_RELATIVE_ALT_INT, z 0.
+  const auto w0 = ml::enu_to_global_e7(kOrigin, 3.0, 4.0), w1 = ml::enu_to_global_e7(kOrigin, 6.0, 4.0);
+  EXPECT_EQ(got[2].frame, ml::frame::kGlobalRelativeAltInt);
+  EXPECT_EQ(got[2].x, w0->lat_e7);
+  EXPECT_EQ(got[2].y, w0->lon_e7);
+  EXPECT_EQ(got[3].x, w1->lat_e7);
+  EXPECT_EQ(got[3].y, w1->lon_e7);
+  EXPECT_EQ(got[2].x, got[3].x);  // same northing: same latitude
+  EXPECT_GT(got[3].y, got[2].y);  // further east: larger longitude
+  EXPECT_EQ(got[2].z, 0.0F);
+  const auto back = ml::global_item_enu(got[3], kOrigin);
+  EXPECT_NEAR(back->x, 6.0, 0.006);
+  EXPECT_NEAR(back->y, 4.0, 0.006);
   for (const auto& it : got) EXPECT_EQ(it.target_system, 1);
+  EXPECT_FALSE(v.wait_command(50ms, 512));  // the origin was known: never asked for
   mission_ack(v, 0);
   ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission uploaded (4 items)") != std::string::npos; }))
       << detail_of(fleet, "agv1");
@@ -560,7 +587,7 @@ TEST_F(SourceFixture, MissionCountAndItemsAreResentOnTimeoutThenTheUploadFails) 
   o.mission_retries = 2;
   start(o);
   FakeVehicle v(source->port(), 1);
-  v.heartbeat(12, 0, 1);
+  v.heartbeat_with_origin(kOrigin, 12, 0, 1);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   fleet.send_mission("agv1", route_mission());
   // PX4: no home item: DO_CHANGE_SPEED + 2 waypoints. The first COUNT is "lost": it comes again.
@@ -597,7 +624,7 @@ TEST_F(SourceFixture, MissionNackIsReportedByName) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
+  v.heartbeat_with_origin(kOrigin);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
@@ -622,7 +649,7 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
+  v.heartbeat_with_origin(kOrigin);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   fleet.engage("agv1");
   ASSERT_TRUE(v.wait_command(2000ms, 176));
@@ -658,7 +685,7 @@ TEST_F(SourceFixture, StopWhileAutoIsUnacknowledgedStillAsksForHoldAndANewEngage
   o.command_timeout_s = 0.2;
   start(o);
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
+  v.heartbeat_with_origin(kOrigin);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   auto engage = [&] {
     fleet.engage("agv1");
@@ -698,7 +725,7 @@ TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   o.offboard_prestream_s = 0.0;
   start(o);
   FakeVehicle v(source->port(), 1), f(source->port(), 2);
-  v.heartbeat(12, 0, 1);
+  v.heartbeat_with_origin(kOrigin, 12, 0, 1);
   f.heartbeat();
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty() && !detail_of(fleet, "agv2").empty(); }));
   fleet.engage("agv1");
@@ -734,6 +761,221 @@ TEST_F(SourceFixture, MissionBeforeAnyHeartbeatIsNotUploaded) {
   fleet.send_mission("agv1", route_mission());
   EXPECT_NE(detail_of(fleet, "agv1").find("mission not uploaded: no MAVLink HEARTBEAT"), std::string::npos)
       << detail_of(fleet, "agv1");
+}
+
+// ---- EKF origin for global mission items -----------------------------------------------------
+
+/// Every frame of the first datagram (within `limit`) that holds a frame of type T.
+template <class T>
+std::vector<ml::Frame> datagram_with(FakeVehicle& v, std::chrono::milliseconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+    for (const auto& dg : v.recv_raw(left, 1)) {
+      auto frames = v.parser.parse_datagram(dg);
+      for (const auto& f : frames)
+        if (std::holds_alternative<T>(f.message)) return frames;
+    }
+  }
+  return {};
+}
+
+/// The next COMMAND_LONG MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) the vehicle receives.
+std::optional<ml::CommandLong> wait_origin_request(FakeVehicle& v, std::chrono::milliseconds limit) {
+  auto c = v.wait_command(limit, 512);
+  if (c) {
+    EXPECT_EQ(c->param[0], 49.0F);
+  }
+  return c;
+}
+
+TEST_F(SourceFixture, UnknownOriginIsRequestedAndTheUploadStartsWhenItArrives) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();  // no GPS_GLOBAL_ORIGIN yet
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  auto rq = wait_origin_request(v, 2000ms);
+  ASSERT_TRUE(rq);
+  EXPECT_EQ(rq->target_system, 1);
+  EXPECT_EQ(rq->target_component, 1);
+  EXPECT_EQ(rq->confirmation, 0);
+  EXPECT_NE(detail_of(fleet, "agv1").find("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload"),
+            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));  // nothing goes up without the origin
+  const ml::GeoOrigin o{-353632610, 1491652300, 584000};
+  v.send({ml::CommandAck{512, 0, 0, 0, 255, 190}, ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
+  auto count = wait_msg<ml::MissionCount>(v, 2000ms);
+  ASSERT_TRUE(count);
+  EXPECT_EQ(count->count, 4);
+  request(v, 2);
+  auto it = wait_msg<ml::MissionItemInt>(v, 2000ms);
+  ASSERT_TRUE(it);
+  const auto want = ml::enu_to_global_e7(o, 3.0, 4.0);
+  EXPECT_EQ(it->frame, ml::frame::kGlobalRelativeAltInt);
+  EXPECT_EQ(it->x, want->lat_e7);
+  EXPECT_EQ(it->y, want->lon_e7);
+  EXPECT_FALSE(v.wait_command(300ms, 512));  // answered: no further request
+}
+
+TEST_F(SourceFixture, NoOriginFailsTheUploadWithANamedReasonAndNeverFallsBackToLocal) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  MavlinkSourceOptions o;
+  o.command_timeout_s = 0.1;
+  o.command_retries = 2;
+  start(o);
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  // The first request and two retries (confirmation 0, 1, 2); the vehicle says it has no origin.
+  for (int k = 0; k < 3; ++k) {
+    auto rq = wait_origin_request(v, 1000ms);
+    ASSERT_TRUE(rq) << k;
+    EXPECT_EQ(rq->confirmation, k);
+    v.ack(512, 4);  // MAV_RESULT_FAILED
+  }
+  EXPECT_FALSE(wait_origin_request(v, 300ms));
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  EXPECT_EQ(detail_of(fleet, "agv1"),
+            "HOLD disarmed; mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 3 MAV_CMD_REQUEST_MESSAGE "
+            "attempts; MAV_CMD_REQUEST_MESSAGE answered MAV_RESULT_FAILED (4) (global mission items need it: a GPS "
+            "fix, or gps_origin in the scenario)");
+  // Never a silent local-frame upload; an origin that arrives late starts nothing by itself, but
+  // it is learned: the next mission goes up at once.
+  v.send({ml::GpsGlobalOrigin{kOrigin.lat_e7, kOrigin.lon_e7, kOrigin.alt_mm, 0}});
+  EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 300ms));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 1000ms));
+}
+
+TEST_F(SourceFixture, InvalidOriginIsIgnored) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat_with_origin(ml::GeoOrigin{950000000, 0, 0});  // 95° N: not a position
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  EXPECT_TRUE(wait_origin_request(v, 2000ms));  // still unknown: asked for
+}
+
+TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerIsUsed) {
+  VehicleSpec spec = mav("agv1", 1);
+  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
+  fleet.register_vehicles({spec});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  // SET_GPS_GLOBAL_ORIGIN first, then the request, in one datagram.
+  const auto dg = datagram_with<ml::SetGpsGlobalOrigin>(v, 2000ms);
+  ASSERT_EQ(dg.size(), 2U);
+  const auto& set = std::get<ml::SetGpsGlobalOrigin>(dg[0].message);
+  EXPECT_EQ(set.latitude, 473977419);
+  EXPECT_EQ(set.longitude, 85455938);
+  EXPECT_EQ(set.altitude, 488000);
+  EXPECT_EQ(set.target_system, 1);
+  const auto& rq = std::get<ml::CommandLong>(dg[1].message);
+  EXPECT_EQ(rq.command, 512);
+  EXPECT_EQ(rq.param[0], 49.0F);
+  EXPECT_NE(detail_of(fleet, "agv1").find("setting the EKF origin (SET_GPS_GLOBAL_ORIGIN lat 47.3977419 lon 8.5455938 "
+                                          "alt 488.000 m) before the upload"),
+            std::string::npos) << detail_of(fleet, "agv1");
+  // Unanswered: both again, after the command timeout.
+  const auto again = datagram_with<ml::SetGpsGlobalOrigin>(v, 2000ms);
+  ASSERT_EQ(again.size(), 2U);
+  EXPECT_EQ(std::get<ml::CommandLong>(again[1].message).confirmation, 1);
+  // The echo: the configured origin taken. The upload uses it and says nothing more.
+  v.send({ml::GpsGlobalOrigin{473977419, 85455938, 488000, 0}});
+  ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1") == "HOLD disarmed; mission uploaded (4 items)"; }))
+      << detail_of(fleet, "agv1");
+}
+
+TEST_F(SourceFixture, ConfiguredOriginNotTakenByTheVehicleTheVehiclesOwnIsUsedAndSaid) {
+  VehicleSpec spec = mav("agv1", 1);
+  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
+  fleet.register_vehicles({spec});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::SetGpsGlobalOrigin>(v, 2000ms));
+  // The EKF already had an origin (from its GPS): it keeps it and reports that one.
+  const ml::GeoOrigin own{-353632610, 1491652300, 584000};
+  v.send({ml::GpsGlobalOrigin{own.lat_e7, own.lon_e7, own.alt_mm, 0}});
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  request(v, 2);
+  auto it = wait_msg<ml::MissionItemInt>(v, 2000ms);
+  ASSERT_TRUE(it);
+  EXPECT_EQ(it->x, ml::enu_to_global_e7(own, 3.0, 4.0)->lat_e7);  // where the vehicle's local frame is
+  EXPECT_EQ(it->y, ml::enu_to_global_e7(own, 3.0, 4.0)->lon_e7);
+  EXPECT_NE(detail_of(fleet, "agv1").find("relative to the vehicle's own EKF origin (lat -35.3632610 lon 149.1652300 "
+                                          "alt 584.000 m), not the configured gps_origin"),
+            std::string::npos) << detail_of(fleet, "agv1");
+}
+
+TEST_F(SourceFixture, StopWhileWaitingForTheOriginAbandonsTheMission) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  MavlinkSourceOptions o;
+  o.command_timeout_s = 0.1;
+  start(o);
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat();
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_origin_request(v, 2000ms));
+  fleet.stop("agv1");
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload abandoned: the vehicle was told to stop"), std::string::npos);
+  v.send({ml::GpsGlobalOrigin{kOrigin.lat_e7, kOrigin.lon_e7, kOrigin.alt_mm, 0}});
+  EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 400ms));
+}
+
+TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
+  // What the run manager does after a watchdog pause (stop → HOLD) + resume, and at a rerun
+  // (the leader still in AUTO): each send_mission is a full upload followed by AUTO.
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat_with_origin(kOrigin);
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.engage("agv1");
+  ASSERT_TRUE(v.wait_command(2000ms, 176));
+  v.ack(176, 0);
+  ASSERT_TRUE(v.wait_command(2000ms, 400));
+  v.ack(400, 0);
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  auto upload_and_auto = [&](int round) {
+    fleet.send_mission("agv1", route_mission());
+    ASSERT_NO_FATAL_FAILURE(accept_route_upload(v)) << round;
+    auto mode = v.wait_command(2000ms, 176);
+    ASSERT_TRUE(mode) << round;
+    EXPECT_EQ(mode->param[1], 10.0F) << round;  // AUTO
+    v.ack(176, 0);
+    ASSERT_TRUE(eventually([&] {
+      return detail_of(fleet, "agv1") == "HOLD disarmed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted";
+    })) << round << ": " << detail_of(fleet, "agv1");
+  };
+  ASSERT_NO_FATAL_FAILURE(upload_and_auto(1));
+  // Pause: stop → HOLD.
+  fleet.stop("agv1");
+  auto hold = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(hold);
+  EXPECT_EQ(hold->param[1], 4.0F);
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") != std::string::npos; }));
+  // Resume: the same mission again, then a rerun while still in AUTO.
+  ASSERT_NO_FATAL_FAILURE(upload_and_auto(2));
+  ASSERT_NO_FATAL_FAILURE(upload_and_auto(3));
+  EXPECT_FALSE(v.wait_command(100ms, 512));  // the origin stays known across uploads
+  // A stop after the re-upload still asks for HOLD (AUTO was accepted again).
+  fleet.stop("agv1");
+  auto hold2 = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(hold2);
+  EXPECT_EQ(hold2->param[1], 4.0F);
 }
 
 TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs) {
@@ -781,16 +1023,24 @@ TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs)
 struct Emulator {
   pid_t pid = -1;
   std::filesystem::path report;
-  Emulator(unsigned short port, const std::string& id, const std::string& autopilot) {
+  Emulator(unsigned short port, const std::string& id, const std::string& autopilot, const std::string& origin = "") {
     report = std::filesystem::temp_directory_path() /
              ("agv_mav_emu_" + std::to_string(::getpid()) + "_" + id + ".json");
     std::filesystem::remove(report);
     const std::string gcs = "127.0.0.1:" + std::to_string(port);
+    std::vector<std::string> args{AGV_BINARY, "vehicle", "--protocol", "mavlink", "--id", id, "--gcs", gcs,
+                                  "--autopilot", autopilot, "--rate-hz", "50", "--pose", "1,2,0",
+                                  "--report", report.string(), "--duration", "30"};
+    if (!origin.empty()) {
+      args.push_back("--origin");
+      args.push_back(origin);
+    }
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
     pid = fork();
     if (pid == 0) {
-      execl(AGV_BINARY, AGV_BINARY, "vehicle", "--protocol", "mavlink", "--id", id.c_str(), "--gcs", gcs.c_str(),
-            "--autopilot", autopilot.c_str(), "--rate-hz", "50", "--pose", "1,2,0", "--report", report.c_str(),
-            "--duration", "30", static_cast<char*>(nullptr));
+      execv(AGV_BINARY, argv.data());
       _exit(127);
     }
   }
@@ -907,10 +1157,12 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   fleet.send_mission("agv7", m);
   ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted") != std::string::npos; },
                          4000ms)) << detail_of(fleet, "agv7");
-  // Pure pursuit at 1 m/s, slowing down within 1 m of the end: there within ~6 s.
+  // Pure pursuit at 1 m/s, slowing down within 1 m of the end: there within ~6 s. The emulator
+  // stops within 0.3 m of the waypoint as it decoded it, which the 1e-7 deg items place up to
+  // 5.6 mm from (3, 4): hence 0.306.
   ASSERT_TRUE(eventually([&] {
     const auto p = fleet.pose("agv7");
-    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.3;
+    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.306;
   }, 10000ms)) << fleet.pose("agv7")->pose.x << ", " << fleet.pose("agv7")->pose.y;
   std::this_thread::sleep_for(300ms);
   const auto p1 = *fleet.pose("agv7");
@@ -924,16 +1176,26 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   EXPECT_EQ(r["missions_received"], 1);
   EXPECT_EQ(r["mission_requests_sent"], 4);
   EXPECT_TRUE(r["mission_nacks_sent"].empty());
+  // The emulator's default EKF origin (SITL's CMAC), learned from its GPS_GLOBAL_ORIGIN at start:
+  // no request was needed.
+  const ml::GeoOrigin cmac{-353632610, 1491652300, 584000};
+  EXPECT_EQ(r["origin"]["lat_e7"], cmac.lat_e7);
+  EXPECT_EQ(r["origin"]["lon_e7"], cmac.lon_e7);
+  EXPECT_EQ(r["origin"]["alt_mm"], cmac.alt_mm);
+  EXPECT_EQ(r["origin_requests"], 0);
   const auto& mi = r["mission"];
   ASSERT_EQ(mi["items"].size(), 4U);
-  EXPECT_EQ(mi["items"][0]["x"], 20000);  // home placeholder: where it stood, (1 E, 2 N)
-  EXPECT_EQ(mi["items"][0]["y"], 10000);
+  const auto home = ml::enu_to_global_e7(cmac, 1.0, 2.0);  // home placeholder: where it stood, (1 E, 2 N)
+  EXPECT_EQ(mi["items"][0]["frame"], 6);
+  EXPECT_EQ(mi["items"][0]["x"], home->lat_e7);
+  EXPECT_EQ(mi["items"][0]["y"], home->lon_e7);
   EXPECT_EQ(mi["speed_mps"], 1.0);
+  // Back in ENU through the same formulas: within the 1e-7 deg quantisation (≤ 5.6 mm per axis).
   ASSERT_EQ(mi["waypoints"].size(), 2U);
-  EXPECT_DOUBLE_EQ(mi["waypoints"][0]["x"].get<double>(), 3.0);
-  EXPECT_DOUBLE_EQ(mi["waypoints"][0]["y"].get<double>(), 2.0);
-  EXPECT_DOUBLE_EQ(mi["waypoints"][1]["x"].get<double>(), 3.0);
-  EXPECT_DOUBLE_EQ(mi["waypoints"][1]["y"].get<double>(), 4.0);
+  EXPECT_NEAR(mi["waypoints"][0]["x"].get<double>(), 3.0, 0.006);
+  EXPECT_NEAR(mi["waypoints"][0]["y"].get<double>(), 2.0, 0.006);
+  EXPECT_NEAR(mi["waypoints"][1]["x"].get<double>(), 3.0, 0.006);
+  EXPECT_NEAR(mi["waypoints"][1]["y"].get<double>(), 4.0, 0.006);
   EXPECT_EQ(mi["reached"], nlohmann::json::array({2, 3}));
   EXPECT_EQ(mi["complete"], true);
   EXPECT_EQ(r["final_mode"], "HOLD");
@@ -1002,20 +1264,94 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
   ASSERT_TRUE(r0b);
   EXPECT_EQ(r0b->seq, 0);
   it.seq = 0;
-  it.frame = 0;  // GLOBAL: not taken by this emulator
+  it.frame = 1;  // LOCAL_NED: refused, as ArduPilot Rover and PX4 do
   send(it);
   auto a3 = ack();
   ASSERT_TRUE(a3);
   EXPECT_EQ(a3->type, ml::mission_result::kUnsupportedFrame);
+  // A global upload of two items is taken.
+  send(ml::MissionCount{2, 5, 1, 0, 0});
+  ASSERT_TRUE(req());
+  it.frame = 6;
+  it.x = -353632610;
+  it.y = 1491652300;
+  send(it);
+  auto r1 = req();
+  ASSERT_TRUE(r1);
+  EXPECT_EQ(r1->seq, 1);
+  it.seq = 1;
+  it.x += 898;  // 10 m north
+  send(it);
+  auto a4 = ack();
+  ASSERT_TRUE(a4);
+  EXPECT_EQ(a4->type, ml::mission_result::kAccepted);
   EXPECT_EQ(emu.terminate(), 0);
   ::close(fd);
   std::ifstream in(emu.report);
   const auto r = nlohmann::json::parse(in)["vehicles"][0];
-  EXPECT_EQ(r["missions_received"], 0);
-  EXPECT_EQ(r["mission"], nullptr);
+  EXPECT_EQ(r["missions_received"], 1);
+  ASSERT_EQ(r["mission"]["waypoints"].size(), 1U);  // item 0 is ArduPilot's home
+  EXPECT_NEAR(r["mission"]["waypoints"][0]["y"].get<double>(), 898 * ml::kLocationScalingFactor, 1e-9);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_NO_SPACE"], 1);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_INVALID_SEQUENCE"], 1);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_UNSUPPORTED_FRAME"], 1);
+}
+
+TEST_F(SourceFixture, EmulatorWithoutOriginTakesTheConfiguredOneAndDrivesTheGlobalMission) {
+  // Indoors without GPS: the emulator has no EKF origin (--origin none); the scenario configures
+  // one; the station sets it, the emulator takes it and echoes it, and the upload goes global.
+  VehicleSpec spec = mav("agv7", 7);
+  spec.gps_origin = GpsOrigin{52.5162746, 13.3777041, 34.0};
+  fleet.register_vehicles({spec});
+  start();
+  Emulator emu(source->port(), "agv7", "ardupilot", "none");
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
+  fleet.engage("agv7");
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
+  MissionSpec m;
+  m.leader = "agv7";
+  m.waypoints = {{3.0, 2.0}};
+  m.speed_mps = 1.0;
+  m.mode = RunMode::relay;
+  fleet.send_mission("agv7", m);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("mission uploaded (3 items), DO_SET_MODE(AUTO) accepted") != std::string::npos; },
+                         4000ms)) << detail_of(fleet, "agv7");
+  ASSERT_TRUE(eventually([&] {
+    const auto p = fleet.pose("agv7");
+    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 2.0) < 0.3;
+  }, 8000ms));
+  EXPECT_EQ(emu.terminate(), 0);
+  std::ifstream in(emu.report);
+  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  EXPECT_EQ(r["origin"]["lat_e7"], 525162746);
+  EXPECT_EQ(r["origin"]["lon_e7"], 133777041);
+  EXPECT_EQ(r["origin"]["alt_mm"], 34000);
+  EXPECT_EQ(r["origin_sets_taken"], 1);
+  EXPECT_GE(r["origin_requests"].get<int>(), 1);
+  EXPECT_NEAR(r["mission"]["waypoints"][0]["x"].get<double>(), 3.0, 0.006);
+  EXPECT_NEAR(r["mission"]["waypoints"][0]["y"].get<double>(), 2.0, 0.006);
+}
+
+TEST_F(SourceFixture, EmulatorWithoutOriginAndNoneConfiguredFailsTheUploadNamed) {
+  fleet.register_vehicles({mav("agv7", 7)});
+  MavlinkSourceOptions o;
+  o.command_timeout_s = 0.2;
+  o.command_retries = 1;
+  start(o);
+  Emulator emu(source->port(), "agv7", "ardupilot", "none");
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
+  fleet.send_mission("agv7", route_mission_for("agv7"));
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("failed") != std::string::npos; }, 3000ms));
+  EXPECT_NE(detail_of(fleet, "agv7").find("mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 2 "
+                                          "MAV_CMD_REQUEST_MESSAGE attempts; MAV_CMD_REQUEST_MESSAGE answered "
+                                          "MAV_RESULT_FAILED (4)"),
+            std::string::npos) << detail_of(fleet, "agv7");
+  EXPECT_EQ(emu.terminate(), 0);
+  std::ifstream in(emu.report);
+  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  EXPECT_EQ(r["origin"], nullptr);
+  EXPECT_EQ(r["origin_requests"], 2);
+  EXPECT_EQ(r["missions_received"], 0);  // nothing went up in a local frame either
 }
 
 }  // namespace

@@ -121,6 +121,45 @@ TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
   expect_only(with(m, "/vehicles/0/autopilot", "inav"), "/vehicles/0/autopilot", "unknown autopilot 'inav'");
 }
 
+TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
+  const json m = load_json("paper_mavlink");
+  const ScenarioLoad none = parse_scenario(m.dump());
+  ASSERT_TRUE(none.scenario) << problems_of(none);
+  EXPECT_FALSE(none.scenario->vehicles[0].gps_origin);  // default: the vehicle's own origin
+  EXPECT_FALSE(scenario_to_json(*none.scenario)["vehicles"][0].contains("gps_origin"));
+  const ScenarioLoad l = with(m, "/vehicles/0/gps_origin", {{"lat_deg", -35.363261}, {"lon_deg", 149.16523}, {"alt_m", 584}});
+  ASSERT_TRUE(l.scenario) << problems_of(l);
+  ASSERT_TRUE(l.scenario->vehicles[0].gps_origin);
+  EXPECT_EQ(*l.scenario->vehicles[0].gps_origin, (GpsOrigin{-35.363261, 149.16523, 584.0}));
+  const json dump = scenario_to_json(*l.scenario);
+  EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["lat_deg"], -35.363261);
+  EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["alt_m"], 584.0);
+  const ScenarioLoad again = parse_scenario(dump.dump());
+  ASSERT_TRUE(again.scenario) << problems_of(again);
+  EXPECT_EQ(scenario_to_json(*again.scenario).dump(), dump.dump());
+  // alt_m may be left out (0).
+  const ScenarioLoad no_alt = with(m, "/vehicles/1/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}});
+  ASSERT_TRUE(no_alt.scenario) << problems_of(no_alt);
+  EXPECT_EQ(no_alt.scenario->vehicles[1].gps_origin->alt_m, 0.0);
+  // Every mistake at its pointer.
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 91}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
+              "must be a latitude in degrees, -90..90, got 91");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", -180.5}}),
+              "/vehicles/0/gps_origin/lon_deg", "must be a longitude in degrees, -180..180");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 1e7}}),
+              "/vehicles/0/gps_origin/alt_m", "must be an altitude above mean sea level");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lon_deg", 0}}), "/vehicles/0/gps_origin",
+              "missing required key 'lat_deg'");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", "47N"}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
+              "expected a number");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"height", 3}}),
+              "/vehicles/0/gps_origin/height", "unknown key 'height'");
+  expect_only(with(m, "/vehicles/0/gps_origin", json::array({47, 8})), "/vehicles/0/gps_origin",
+              "expected an object");
+  expect_only(with(load_json("paper"), "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}}),
+              "/vehicles/0/gps_origin", "only used with source 'mavlink' (source is 'sim')");
+}
+
 TEST(ScenarioSources, UnknownSourceIsOneProblem) {
   // The source is unknown, so the system_id it would need is not also reported.
   json j = load_json("paper_mavlink");
