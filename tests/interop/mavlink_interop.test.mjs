@@ -197,20 +197,20 @@ test('MAVLink 2 signing agrees both ways (node-mavlink key = SHA-256 of the pass
 
 test('mission upload exchange: node-mavlink plays the vehicle for our frames and back', async () => {
   // Our station's frames as MavlinkSource builds them (MISSION_COUNT, then the items of
-  // local_waypoint_mission) are read by node-mavlink; node-mavlink's MISSION_REQUEST_INT and
+  // global_waypoint_mission: lat/lon 1e-7 deg, GLOBAL_RELATIVE_ALT_INT) are read by node-mavlink; node-mavlink's MISSION_REQUEST_INT and
   // MISSION_ACK (truncated to len 2 when accepted) are read by us.
   const [count, item] = tool([
     { op: 'encode', msg: 'mission_count', sysid: 255, compid: 190, seq: 1, fields: { count: 3, targetSystem: 1, targetComponent: 1 } },
     { op: 'encode', msg: 'mission_item_int', sysid: 255, compid: 190, seq: 2,
-      fields: { x: 40000, y: 30000, seq: 2, command: 16, targetSystem: 1, targetComponent: 1, frame: 1, autocontinue: 1 } },
+      fields: { x: -353632251, y: 1491652630, seq: 2, command: 16, targetSystem: 1, targetComponent: 1, frame: 6, autocontinue: 1 } },
   ]);
   const [c, it] = await nodeDecode(Buffer.concat([Buffer.from(count.hex, 'hex'), Buffer.from(item.hex, 'hex')]));
   assert.equal(c.header.payloadLength, 4, 'mission_type 0 and opaque_id 0 truncated');
   assert.equal(c.data.count, 3);
   assert.equal(c.data.missionType, 0);
-  assert.equal(it.data.x, 40000);  // 4 m north
-  assert.equal(it.data.y, 30000);  // 3 m east
-  assert.equal(it.data.frame, common.MavFrame.LOCAL_NED);
+  assert.equal(it.data.x, -353632251);  // (3 E, 4 N) from the emulator's default origin (CMAC)
+  assert.equal(it.data.y, 1491652630);
+  assert.equal(it.data.frame, common.MavFrame.GLOBAL_RELATIVE_ALT_INT);
   assert.equal(it.data.command, common.MavCmd.NAV_WAYPOINT);
   const rq = new common.MissionRequestInt();
   Object.assign(rq, { seq: 2, targetSystem: 255, targetComponent: 190, missionType: 0 });
