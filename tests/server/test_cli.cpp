@@ -96,6 +96,36 @@ TEST(Cli, BadScenarioExitsTwoAndNamesEveryProblem) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Cli, VehicleOriginFlagIsParsedCheckedAndReported) {
+  // The MAVLink emulator's EKF origin: lat,lon[,alt] or none; bad values exit 2 with the reason.
+  // --gcs at the discard port: nothing listens, sends fail and are only counted.
+  const std::string base = "vehicle --protocol mavlink --id agv4 --gcs 127.0.0.1:9 --duration 0.2";
+  for (const char* bad : {"91,0", "0,181", "abc", "1,2,", "1;2", "1,2,3,4"}) {
+    const Result r = run(base + " --origin '" + bad + "'", true);
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.out;
+    EXPECT_NE(r.out.find("--origin must be lat,lon[,alt]"), std::string::npos) << bad << ": " << r.out;
+  }
+  const auto dir = temp_dir();
+  auto report = [&](const std::string& flag) {
+    const auto path = dir / "report.json";
+    std::filesystem::remove(path);
+    const Result r = run(base + flag + " --report " + path.string(), true);
+    EXPECT_EQ(r.exit_code, 0) << flag << ": " << r.out;
+    std::ifstream in(path);
+    return nlohmann::json::parse(in)["vehicles"][0]["origin"];
+  };
+  const auto given = report(" --origin 52.5162746,13.3777041,34");
+  EXPECT_EQ(given["lat_e7"], 525162746);
+  EXPECT_EQ(given["lon_e7"], 133777041);
+  EXPECT_EQ(given["alt_mm"], 34000);
+  EXPECT_EQ(report(" --origin -33.7,151.1")["alt_mm"], 0);
+  const auto dflt = report("");  // ArduPilot SITL's home (CMAC)
+  EXPECT_EQ(dflt["lat_e7"], -353632610);
+  EXPECT_EQ(dflt["lon_e7"], 1491652300);
+  EXPECT_EQ(dflt["alt_mm"], 584000);
+  EXPECT_TRUE(report(" --origin none").is_null());
+}
+
 TEST(Cli, VfhCasesPrintsOneLinePerCase) {
   const auto dir = temp_dir();
   const auto cases = dir / "cases.jsonl";
