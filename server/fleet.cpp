@@ -392,6 +392,18 @@ bool Fleet::send_mission(const std::string& vehicle_id, const MissionSpec& missi
   return true;
 }
 
+bool Fleet::resume_mission(const std::string& vehicle_id) {
+  Commander* c = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    c = acquire_for(vehicle_id);
+    if (!c) return false;
+  }
+  Release done{this, {c}};
+  c->resume_mission(vehicle_id);
+  return true;
+}
+
 Engagement Fleet::engagement(const std::string& vehicle_id) const {
   std::lock_guard lock(mutex_);
   auto it = vehicles_.find(vehicle_id);

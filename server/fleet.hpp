@@ -75,6 +75,10 @@ class Commander {
   virtual void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) = 0;
   /// Relay mode: the mission for the leader (waypoints, speed; followers get the formation).
   virtual void send_mission(const std::string& vehicle_id, const MissionSpec& mission) = 0;
+  /// Relay mode, after a pause the operator resumed: the leader goes on with its mission where
+  /// it stopped. Default: nothing (a vehicle that drives its mission on its own once the stop
+  /// commands end).
+  virtual void resume_mission(const std::string& vehicle_id) { (void)vehicle_id; }
 };
 
 /// One registered external vehicle, for REST / the stream.
@@ -188,6 +192,7 @@ class Fleet {
   bool stop(const std::string& vehicle_id);
   bool engage(const std::string& vehicle_id);
   bool send_mission(const std::string& vehicle_id, const MissionSpec& mission);
+  bool resume_mission(const std::string& vehicle_id);
   Engagement engagement(const std::string& vehicle_id) const;
   /// The configured EKF origin of a registered vehicle (VehicleSpec::gps_origin); nullopt when it
   /// has none or is not registered.

@@ -166,6 +166,8 @@ struct MavlinkSource::Impl : Commander {
       double next_send_s = 0;
     } mode_req;
     bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
+    bool mission_ready = false;               // the last upload was accepted (resume: AUTO again)
+    std::optional<MissionSpec> last_mission;  // what send_mission was last given (resume: upload again)
     bool px4() const { return heartbeat && heartbeat->autopilot == kAutopilotPx4; }
   };
   struct PerEndpoint {
@@ -607,6 +609,28 @@ struct MavlinkSource::Impl : Commander {
     att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
     send(dst->ep, {lp, att}, src->second, 1);
   }
+  // After a pause (stop → HOLD): the uploaded mission goes on in AUTO from the item it was at
+  // (ArduPilot Rover with MIS_RESTART = 0, its default; PX4 AUTO.MISSION keeps the current item
+  // too). An upload the stop abandoned is started again, from the route's first waypoint.
+  void resume_mission(const std::string& id) override {
+    std::optional<MissionSpec> again;
+    {
+      std::lock_guard lock(mu);
+      Link* l = link_by_id(id);
+      if (!l || !l->last_mission || l->upload.active || l->origin_wait.active) return;
+      if (!l->mission_ready) {
+        again = l->last_mission;
+      } else if (options.mission_auto && l->engaged && !l->in_auto) {
+        const bool px4 = l->px4();
+        start_mode_request(*l, static_cast<std::uint8_t>(sysid_of[id]), px4 ? kPx4MainAuto : kRoverAuto,
+                           px4 ? kPx4SubMission : 0, true, px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
+        l->mission = "mission resumed";
+        refresh_detail(*l);
+      }
+    }
+    if (again) send_mission(id, *again);
+  }
+
   void send_mission(const std::string& id, const MissionSpec& mission) override {
     std::lock_guard lock(mu);
     Link* l = link_by_id(id);
@@ -654,6 +678,8 @@ struct MavlinkSource::Impl : Commander {
     // A new mission supersedes the previous one and any mode change still pending for it.
     l->upload.active = false;
     l->mode_req.active = false;
+    l->mission_ready = false;
+    l->last_mission = mission;
     l->origin_wait = {};
     l->origin_wait.waypoints = std::move(wps);
     l->origin_wait.speed_mps = mission.speed_mps;
@@ -781,6 +807,7 @@ struct MavlinkSource::Impl : Commander {
     }
     l.upload.active = false;
     l.mission = "mission uploaded (" + std::to_string(n) + " items)" + l.upload.origin_note;
+    l.mission_ready = true;
     if (options.mission_auto && l.engaged) {
       const bool px4 = l.px4();
       start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,

@@ -1051,6 +1051,9 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         t_last = now;  // the pause is not simulated time
         emit(id, sim.time(), "operator_action", "", "resume");
         emit(id, sim.time(), "resumed", "", "");
+        // Relay: the leader runs its own mission and went to HOLD at the pause; it goes on.
+        if (relay)
+          for (std::size_t i : ext) fleet.resume_mission(vid(i));
       } else {
         emit(id, sim.time(), "resume_refused", "", "still lost: " + lost);
       }

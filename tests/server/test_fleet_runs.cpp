@@ -41,6 +41,7 @@ class FakeVehicles : public Commander {
     int velocity_cmds = 0;
     int stops = 0;
     int missions = 0;
+    int resumes = 0;
     std::map<std::string, int> forwarded_from;  ///< relay: states received, by sender
     Fleet::Clock::time_point pose_at{};         ///< when its last pose went into the Fleet
     bool awaiting_command = false;              ///< no command since that pose yet
@@ -103,6 +104,12 @@ class FakeVehicles : public Commander {
     ++v.missions;
     v.autonomous = true;
     v.goal = m.waypoints.back();
+  }
+
+  void resume_mission(const std::string& id) override {
+    std::lock_guard lock(mutex_);
+    ++vehicles_[id].resumes;
+    vehicles_[id].autonomous = true;
   }
 
   Vehicle get(const std::string& id) {
@@ -507,6 +514,31 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
     if (k.rfind("link_", 0) == 0 || k == "paused" || k == "resumed") kinds.push_back(k);
   }
   EXPECT_EQ(kinds, (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
+}
+
+// Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
+// each to go on with its mission (Commander::resume_mission), once.
+TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  json doc = near_slots_doc("relay_pause");
+  doc["mission"]["mode"] = "relay";
+  doc["mission"]["waypoints"] = json::array({json::array({4.0, 0.0})});
+  const std::string id = env.dispatch(doc);
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").missions == 1; }, 3s));
+  fake.set_streaming("agv3", false);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "paused").empty(); }, 4s));
+  EXPECT_EQ(fake.get("agv1").resumes, 0);
+  fake.set_streaming("agv3", true);
+  ASSERT_TRUE(wait_until([&] { return env.fleet.link("agv3") == LinkState::ok; }, 1s));
+  ASSERT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
+  for (const char* v : {"agv1", "agv2", "agv3"}) EXPECT_EQ(fake.get(v).resumes, 1) << v;
+  EXPECT_EQ(fake.get("agv1").missions, 1);  // resumed, not sent again
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  EXPECT_EQ(env.wait_final(id).status, RunStatus::canceled);
 }
 
 TEST(FleetRuns, CancelWhilePaused) {

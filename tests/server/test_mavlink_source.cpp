@@ -978,6 +978,58 @@ TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
   EXPECT_EQ(hold2->param[1], 4.0F);
 }
 
+// After a watchdog pause (stop → HOLD) the operator resumes: the uploaded mission goes on in
+// AUTO, not uploaded again (the vehicle keeps its current item); an upload that the stop
+// abandoned is started again.
+TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMissionAgain) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  v.heartbeat_with_origin(kOrigin);
+  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  fleet.engage("agv1");
+  ASSERT_TRUE(v.wait_command(2000ms, 176));
+  v.ack(176, 0);
+  ASSERT_TRUE(v.wait_command(2000ms, 400));
+  v.ack(400, 0);
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  fleet.resume_mission("agv1");  // no mission yet: nothing
+  EXPECT_FALSE(v.wait_command(200ms, 176));
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
+  ASSERT_TRUE(v.wait_command(2000ms, 176));
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos; }));
+  fleet.stop("agv1");
+  auto hold = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(hold);
+  EXPECT_EQ(hold->param[1], 4.0F);  // HOLD
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(HOLD) accepted") != std::string::npos; }));
+  fleet.resume_mission("agv1");
+  auto again = v.wait_command(2000ms, 176);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->param[1], 10.0F);  // AUTO, with no new upload
+  EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));
+  v.ack(176, 0);
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("mission resumed, DO_SET_MODE(AUTO) accepted") != std::string::npos;
+  })) << detail_of(fleet, "agv1");
+  fleet.resume_mission("agv1");  // already in AUTO: nothing more
+  EXPECT_FALSE(v.wait_command(200ms, 176));
+
+  // A stop in the middle of an upload abandons it; the resume uploads it again.
+  fleet.send_mission("agv1", route_mission());
+  ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
+  fleet.stop("agv1");
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission upload abandoned") != std::string::npos; }));
+  fleet.resume_mission("agv1");
+  ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
+  auto mode = v.wait_command(2000ms, 176);
+  while (mode && mode->param[1] != 10.0F) mode = v.wait_command(2000ms, 176);  // past the stop's HOLD
+  ASSERT_TRUE(mode);
+}
+
 TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs) {
   fleet.register_vehicles({mav("agv1", 1), mav("agv2", 2)});
   MavlinkSourceOptions o;
