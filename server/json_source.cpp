@@ -1,7 +1,8 @@
 // JsonSource: the station's JSON-over-UDP endpoint (docs/udp-protocol.md). One socket, one
 // io_context, one thread: every datagram is rate limited per remote endpoint, parsed, sequence
-// checked, and its poses handed to the Fleet. Commander calls from any thread are posted onto the
-// I/O thread, which alone touches the socket and the endpoint tables.
+// checked, and its poses handed to the Fleet (one update per datagram). Commander calls from any
+// thread send at once with sendto(2) on the socket's descriptor, the destinations under a mutex;
+// only the I/O thread uses the Asio socket object.
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -1,7 +1,7 @@
 // MavlinkSource: the MAVLink side of the UDP edge (issue 5). One socket, one io_context, one
 // thread. Datagrams in → per-endpoint rate limit → per-endpoint streaming Parser → Fleet (poses in
-// ENU, endpoints, HEARTBEAT details, counters). Commands out (Commander) → frames posted to the I/O
-// thread, which owns the socket. Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
+// ENU, endpoints, HEARTBEAT details, counters). Commands out (Commander) → frames sent at once
+// with sendto(2) from the caller's thread (the I/O thread alone uses the Asio socket object). Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
 #include <sys/socket.h>
 
 #include <boost/asio.hpp>
