@@ -75,9 +75,12 @@ const char* kB64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz01234567
 }  // namespace
 
 std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id) {
+  return quantise_grid(grid.view(), grid.revision(), run_id);
+}
+
+std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id) {
   auto g = std::make_shared<GridSnapshot>();
-  const GridView v = grid.view();
-  g->revision = grid.revision();
+  g->revision = revision;
   g->run_id = run_id;
   g->resolution_m = v.resolution_m;
   g->origin_x_m = v.origin_x_m;
@@ -692,8 +695,16 @@ void RunManager::publish_idle(const Scenario& s) {
   compose_locked(snap);
 }
 
+namespace {
+// Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
+// grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
+std::int64_t grid_refresh_period_ms(const GridView& gv) {
+  return static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+}
+}  // namespace
+
 void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
-                         bool final) {
+                         bool final, bool refresh_grid) {
   auto snap = std::make_shared<Snapshot>();
   snap->run_id = run.id;
   snap->run_status = status;
@@ -719,13 +730,10 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
     out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
     out.scan_range_max_m = lp.range_max_m;
   }
-  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
-  // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
-  const GridView gv = sim.grid().view();
-  const std::int64_t grid_period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+  const std::int64_t grid_period_ms = grid_refresh_period_ms(sim.grid().view());
   auto& last = run.last_grid;
   if (with_grid || !last ||
-      (sim.grid().revision() != last->revision && snap->wall_ms - run.last_grid_ms >= grid_period_ms)) {
+      (refresh_grid && sim.grid().revision() != last->revision && snap->wall_ms - run.last_grid_ms >= grid_period_ms)) {
     if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {
       last = quantise_grid(sim.grid(), run.id);
       run.last_grid_ms = snap->wall_ms;
@@ -1063,7 +1071,7 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         for (std::size_t i : ext) fleet.stop(vid(i));
         last_stop += stop_period;  // on the 10 Hz grid, no drift; after a stall, from now
         if (now - last_stop >= stop_period) last_stop = now;
-        publish(sim, run, "running", false);
+        publish(sim, run, "running", false, false, false);
       }
       return true;
     }
@@ -1121,13 +1129,35 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
       // Snapshots at the control rate, not at every pose: publishing (and now and then
       // quantising the grid) would add to the next pose's latency.
       if (now - last_publish >= period) {
-        publish(sim, run, "running", false);
+        publish(sim, run, "running", false, false, false);
         last_publish = now;
       }
     }
     return true;
   };
 
+  // The grid shown is quantised here on the run thread, from a copy of its cells taken under the
+  // mutex (a memcpy), not on the receiving thread inside an iteration: quantising the paper
+  // world's 288,000 cells took 0.5–1.1 ms there, which the next pose then waited for.
+  auto refresh_grid = [&] {
+    GridView gv;
+    std::uint64_t revision = 0;
+    {
+      std::lock_guard lock(mu);
+      gv = sim.grid().view();
+      revision = sim.grid().revision();
+      const std::int64_t t = now_ms();
+      if (run.last_grid && (revision == run.last_grid->revision || t - run.last_grid_ms < grid_refresh_period_ms(gv)))
+        return;
+      const std::size_t cells = static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
+      if (gv.certainty) run.grid_copy.assign(gv.certainty, gv.certainty + cells);
+      run.last_grid_ms = t;
+    }
+    gv.certainty = run.grid_copy.empty() ? nullptr : run.grid_copy.data();
+    auto g = quantise_grid(gv, revision, id);
+    std::lock_guard lock(mu);
+    run.last_grid = std::move(g);
+  };
   std::set<std::string> own;
   for (std::size_t i : ext) own.insert(vid(i));
   const std::uint64_t listener = fleet.add_pose_listener([&](const std::vector<std::string>& ids) {
@@ -1153,6 +1183,7 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
     }
     seen = fleet.wait_for_pose(seen, deadline);
+    refresh_grid();
     std::lock_guard lock(mu);
     if (done || !iterate()) {
       done = true;

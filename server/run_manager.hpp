@@ -196,9 +196,10 @@ class RunManager {
     std::atomic<bool> paused{false};
     std::atomic<bool> resume{false};
     std::thread thread;
-    // Run thread only.
+    // Run thread only (real-time runs: under the loop's mutex).
     std::shared_ptr<const GridSnapshot> last_grid;
     std::int64_t last_grid_ms = 0;
+    std::vector<float> grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex
   };
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
@@ -223,7 +224,10 @@ class RunManager {
   void publish_idle(const Scenario& s);
   /// The run's world after a step; `final` = the run ended (its world stays shown until another
   /// run starts, when no other is active).
-  void publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid, bool final = false);
+  /// `refresh_grid` false: the grid shown stays run.last_grid (a real-time run quantises it on its
+  /// run thread, outside the mutex that the pose → command path takes).
+  void publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid, bool final = false,
+               bool refresh_grid = true);
   /// snapshot_mutex_ held: composes the worlds into the published Snapshot (`fresh` = the part
   /// just built, published without a copy when it is the only world shown).
   void compose_locked(const std::shared_ptr<Snapshot>& fresh);
@@ -259,6 +263,8 @@ class RunManager {
 
 /// The grid quantised for snapshots and storage.
 std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id);
+/// The same from a view whose `certainty` points at a copy of the grid's cells.
+std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id);
 /// Run-length encoding of bytes as (count − 1, value) pairs, runs up to 256, then base64.
 std::string rle_base64(const std::vector<std::uint8_t>& cells);
 /// Inverse of rle_base64 (tests, clients); nullopt on malformed input.

@@ -307,6 +307,13 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
   env.fleet.set_commander(VehicleSource::json, &fake);
   fake.start_thread();
   const std::string id = env.dispatch(near_slots_doc("near_json"));
+  // The live grid keeps up during the run (quantised on the run thread, not on the pose's).
+  std::uint64_t first_revision = 0;
+  ASSERT_TRUE(wait_until([&] {
+    auto g = env.runs->live_grid(id);
+    if (g && first_revision == 0) first_revision = g->revision + 1;
+    return g && first_revision != 0 && g->revision >= first_revision;
+  }, 3s)) << "the live grid of a real-time run never advanced";
   const RunRecord r = env.wait_final(id);
   EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
   EXPECT_EQ(r.summary["collisions"], 0);
