@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <memory>
@@ -36,6 +37,19 @@ inline nlohmann::json smallest_mission() {
 }
 
 inline constexpr const char* kToken = "test-token-0123456789";
+
+/// A scenario file of sim/scenarios with its vehicles renamed "agvN" → prefix + "N" (the same
+/// world, other vehicles: a run on it is disjoint from one on the original), no "name".
+inline nlohmann::json renamed_scenario(const std::string& file, const std::string& prefix) {
+  std::ifstream f(std::string(AGV_SCENARIO_DIR) + "/" + file + ".json");
+  nlohmann::json d = nlohmann::json::parse(f);
+  d.erase("name");
+  auto rename = [&](const std::string& id) { return prefix + id.substr(3); };
+  for (auto& v : d["vehicles"]) v["id"] = rename(v["id"].get<std::string>());
+  d["mission"]["leader"] = rename(d["mission"]["leader"].get<std::string>());
+  for (auto& x : d["mission"]["followers"]) x = rename(x.get<std::string>());
+  return d;
+}
 
 struct ApiEnv {
   std::filesystem::path dir;

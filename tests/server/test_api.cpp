@@ -396,25 +396,14 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   EXPECT_TRUE(json::parse(env.call("GET", "/api/v1/runs?status=succeeded").body)["runs"].empty());
 }
 
-// The paper scenario with its vehicles renamed (prefix + 1..3): the same world, other vehicles.
-json renamed_paper(const std::string& prefix) {
-  std::ifstream f(std::string(AGV_SCENARIO_DIR) + "/paper.json");
-  json d = json::parse(f);
-  d.erase("name");
-  for (auto& v : d["vehicles"]) v["id"] = prefix + v["id"].get<std::string>().substr(3);
-  d["mission"]["leader"] = prefix + "1";
-  d["mission"]["followers"] = {prefix + "2", prefix + "3"};
-  return d;
-}
-
 std::string run_id_of(const ApiResponse& r) { return json::parse(r.body)["id"]; }
 
 // Runs on disjoint vehicle sets run at the same time (each its own world); a vehicle that an
 // active run holds, or one run over --max-runs, is 409 naming why; canceling one leaves the other.
 TEST(Api, ConcurrentRunsOnDisjointVehicles) {
   ApiEnv env(1.0, 2000, [](RunManagerOptions& o) { o.max_active_runs = 2; });
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", renamed_paper("b").dump()).status, 201);
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_c", renamed_paper("c").dump()).status, 201);
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump()).status, 201);
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_c", test::renamed_scenario("paper", "c").dump()).status, 201);
   auto a = env.call("POST", "/api/v1/runs", dispatch_body());
   ASSERT_EQ(a.status, 202) << a.body;
   auto b = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump());
@@ -480,7 +469,7 @@ TEST(Api, ConcurrentRunsOnDisjointVehicles) {
 // Each run is its own world: a run that ran beside another gives the same state hash as alone.
 TEST(Api, ConcurrentRunsAreEachDeterministic) {
   ApiEnv env(0.0);
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", renamed_paper("b").dump()).status, 201);
+  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump()).status, 201);
   const std::string solo = run_id_of(env.call("POST", "/api/v1/runs", dispatch_body()));
   const RunRecord alone = env.wait_final(solo);
   ASSERT_EQ(alone.status, RunStatus::succeeded);

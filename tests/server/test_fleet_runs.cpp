@@ -385,11 +385,8 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
   fake.start_thread();
   const std::string ext = env.dispatch(near_slots_doc("near_json"));
   ASSERT_TRUE(wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
-  json sim = scenario_doc("paper");
+  json sim = test::renamed_scenario("paper", "b");
   sim["name"] = "paper_b";
-  for (auto& v : sim["vehicles"]) v["id"] = "b" + v["id"].get<std::string>().substr(3);
-  sim["mission"]["leader"] = "b1";
-  sim["mission"]["followers"] = {"b2", "b3"};
   const std::string simulated = env.dispatch(sim);
   // The same sender (JSON body agv2) under another vehicle id: held by the external run.
   json twin = near_slots_doc("twin");

@@ -334,12 +334,7 @@ TEST(HttpE2E, TwoConcurrentRunsAreBothStreamed) {
   StationEnv env(1.0);
   ASSERT_TRUE(env.station);
   HttpClient c(env.port());
-  std::ifstream f(std::string(AGV_SCENARIO_DIR) + "/paper.json");
-  json b = json::parse(f);
-  b.erase("name");
-  for (auto& v : b["vehicles"]) v["id"] = "b" + v["id"].get<std::string>().substr(3);
-  b["mission"]["leader"] = "b1";
-  b["mission"]["followers"] = {"b2", "b3"};
+  const json b = test::renamed_scenario("paper", "b");
   ASSERT_EQ(c.request(http::verb::put, "/api/v1/scenarios/paper_b", b.dump(), true).result_int(), 201);
   WsClient ws(env.port());
   ws.read();  // hello
