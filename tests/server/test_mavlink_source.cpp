@@ -645,10 +645,8 @@ TEST_F(SourceFixture, MissionNackIsReportedByName) {
       << detail_of(fleet, "agv1");
 }
 
-TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
-  fleet.register_vehicles({mav("agv1", 1)});
-  start();
-  FakeVehicle v(source->port(), 1);
+// agv1 heard (HEARTBEAT with its EKF origin) and engaged: GUIDED, then armed, each acknowledged.
+void hear_and_engage_agv1(Fleet& fleet, FakeVehicle& v) {
   v.heartbeat_with_origin(kOrigin);
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   fleet.engage("agv1");
@@ -657,6 +655,13 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   ASSERT_TRUE(v.wait_command(2000ms, 400));
   v.ack(400, 0);
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+}
+
+TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
+  fleet.register_vehicles({mav("agv1", 1)});
+  start();
+  FakeVehicle v(source->port(), 1);
+  ASSERT_NO_FATAL_FAILURE(hear_and_engage_agv1(fleet, v));
   fleet.send_mission("agv1", route_mission());
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   auto mode = v.wait_command(2000ms, 176);
@@ -940,14 +945,7 @@ TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.engage("agv1");
-  ASSERT_TRUE(v.wait_command(2000ms, 176));
-  v.ack(176, 0);
-  ASSERT_TRUE(v.wait_command(2000ms, 400));
-  v.ack(400, 0);
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  ASSERT_NO_FATAL_FAILURE(hear_and_engage_agv1(fleet, v));
   auto upload_and_auto = [&](int round) {
     fleet.send_mission("agv1", route_mission());
     ASSERT_NO_FATAL_FAILURE(accept_route_upload(v)) << round;
@@ -985,14 +983,7 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.engage("agv1");
-  ASSERT_TRUE(v.wait_command(2000ms, 176));
-  v.ack(176, 0);
-  ASSERT_TRUE(v.wait_command(2000ms, 400));
-  v.ack(400, 0);
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  ASSERT_NO_FATAL_FAILURE(hear_and_engage_agv1(fleet, v));
   fleet.resume_mission("agv1");  // no mission yet: nothing
   EXPECT_FALSE(v.wait_command(200ms, 176));
   fleet.send_mission("agv1", route_mission());
