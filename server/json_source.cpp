@@ -15,7 +15,7 @@
 
 #include <boost/asio.hpp>
 
-#include "control/formation.hpp"
+#include "sim/scenario.hpp"
 #include "server/json_udp.hpp"
 #include "server/udp_source.hpp"
 
@@ -270,9 +270,9 @@ struct JsonSource::Impl final : Commander {
       p.speed_mps = m.speed_mps;
     } else {
       p.role = ju::Role::follower;
-      const auto slots = m.formation.shape == FormationShape::custom
-                             ? m.formation.offsets
-                             : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
+      // Slot k for follower k: the run manager sends the slots already matched
+      // (formation.assignment resolved, as custom offsets); a shape is taken in follower order.
+      const auto slots = mission_shape_slots(m);
       if (i - 1 >= slots.size()) {
         *err = "no formation slot for follower " + id;
         return std::nullopt;

@@ -11,11 +11,15 @@ void positive(std::vector<std::string>& e, double v, const char* name) {
 }
 }  // namespace
 
+std::vector<Vec2> mission_shape_slots(const MissionSpec& m) {
+  return m.formation.shape == FormationShape::custom
+             ? m.formation.offsets
+             : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
+}
+
 std::vector<Vec2> mission_follower_slots(const Scenario& sc) {
   const MissionSpec& m = sc.mission;
-  std::vector<Vec2> slots = m.formation.shape == FormationShape::custom
-                                ? m.formation.offsets
-                                : formation_slots(m.formation.shape, m.followers.size(), m.formation.spacing_m);
+  std::vector<Vec2> slots = mission_shape_slots(m);
   if (slots.size() != m.followers.size())
     throw std::invalid_argument("formation offsets must give one slot per follower");
   if (m.formation.assignment == SlotAssignment::fixed || slots.empty()) return slots;

@@ -119,6 +119,9 @@ struct Scenario {
 /// std::invalid_argument when the mission names an unknown vehicle or the slots do not give one
 /// per follower.
 std::vector<Vec2> mission_follower_slots(const Scenario& sc);
+/// The formation's slots in the leader's body frame before any assignment: the custom offsets,
+/// or the shape's slots for the followers in order (slot k for follower k).
+std::vector<Vec2> mission_shape_slots(const MissionSpec& m);
 
 const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json"
 const char* to_string(Autopilot a);      ///< "ardupilot" | "px4"
