@@ -8,8 +8,6 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <csignal>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -28,9 +26,6 @@ namespace {
 namespace asio = boost::asio;
 using asio::ip::udp;
 namespace ju = json_udp;
-
-volatile std::sig_atomic_t g_stop = 0;
-void on_stop_signal(int) { g_stop = 1; }
 
 constexpr double kHeartbeatPeriod_s = 1.0;
 
@@ -195,9 +190,7 @@ int run_json_vehicle(const VehicleOptions& options) {
     return 2;
   }
 
-  g_stop = 0;
-  auto old_int = std::signal(SIGINT, on_stop_signal);
-  auto old_term = std::signal(SIGTERM, on_stop_signal);
+  const StopSignals signals;  // SIGINT / SIGTERM end the loop below
 
   const auto t0 = std::chrono::steady_clock::now();
   auto now_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
@@ -229,7 +222,7 @@ int run_json_vehicle(const VehicleOptions& options) {
     if (!chunk.bodies.empty()) mocap.send(gcs, chunk);
   };
 
-  while (!g_stop) {
+  while (!StopSignals::requested()) {
     const double now = now_s();
     if (options.duration_s > 0.0 && now >= options.duration_s) break;
     if (now >= next_heartbeat) {  // at start, then 1 Hz: tells the station where commands go
@@ -259,20 +252,13 @@ int run_json_vehicle(const VehicleOptions& options) {
   }
   const double end = now_s();
   for (auto& v : vehicles) v->advance(end, options.drive);
-  std::signal(SIGINT, old_int);
-  std::signal(SIGTERM, old_term);
 
   if (!options.report_path.empty()) {
     nlohmann::json report = {{"protocol", "json"}, {"mocap", options.mocap}, {"gcs", gcs_text},
                              {"duration_s", end}, {"vehicles", nlohmann::json::array()}};
     for (const auto& v : vehicles) report["vehicles"].push_back(v->report());
     report["mocap_send_errors"] = mocap.send_errors;
-    std::ofstream out(options.report_path);
-    out << report.dump(2) << "\n";
-    if (!out) {
-      std::cerr << "agv-station vehicle: cannot write " << options.report_path << "\n";
-      return 1;
-    }
+    return write_vehicle_report(options.report_path, report);
   }
   return 0;
 }

@@ -13,8 +13,6 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <csignal>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -31,9 +29,6 @@ namespace agv {
 namespace ml = mavlink;
 
 namespace {
-
-volatile std::sig_atomic_t g_mav_stop = 0;
-void on_mav_stop_signal(int) { g_mav_stop = 1; }
 
 constexpr std::uint8_t kTypeGroundRover = 10;
 constexpr std::uint8_t kAutopilotArdupilot = 3;
@@ -269,9 +264,7 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
                              static_cast<std::int32_t>(std::lround(options.origin->alt_m * 1e3))};
   r.record(0.0);
 
-  g_mav_stop = 0;
-  auto old_int = std::signal(SIGINT, on_mav_stop_signal);
-  auto old_term = std::signal(SIGTERM, on_mav_stop_signal);
+  const StopSignals signals;  // SIGINT / SIGTERM end the loop below
 
   const auto t0 = std::chrono::steady_clock::now();
   auto now_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
@@ -325,7 +318,7 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
   const double period = 1.0 / options.rate_hz;
   double next_pose = 0.0, next_hb = 0.0, last_step = 0.0;
   std::uint64_t malformed = 0;
-  while (!g_mav_stop) {
+  while (!StopSignals::requested()) {
     double t = now_s();
     if (options.duration_s > 0 && t >= options.duration_s) break;
     double wait = std::min(next_pose, next_hb) - t;
@@ -531,8 +524,6 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
     }
   }
   ::close(fd);
-  std::signal(SIGINT, old_int);
-  std::signal(SIGTERM, old_term);
 
   if (!options.report_path.empty()) {
     nlohmann::json v = {
@@ -561,12 +552,7 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
         {"send_errors", send_errors}};
     nlohmann::json report = {{"protocol", "mavlink"}, {"gcs", gcs}, {"duration_s", now_s()},
                              {"vehicles", nlohmann::json::array({v})}};
-    std::ofstream out(options.report_path);
-    out << report.dump(2) << "\n";
-    if (!out) {
-      std::cerr << "agv-station vehicle: cannot write " << options.report_path << "\n";
-      return 1;
-    }
+    return write_vehicle_report(options.report_path, report);
   }
   return 0;
 }

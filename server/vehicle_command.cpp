@@ -1,8 +1,38 @@
 #include "server/vehicle_command.hpp"
 
+#include <csignal>
+#include <fstream>
 #include <iostream>
 
 namespace agv {
+
+namespace {
+volatile std::sig_atomic_t g_stop_requested = 0;
+void on_stop_signal(int) { g_stop_requested = 1; }
+}  // namespace
+
+StopSignals::StopSignals() {
+  g_stop_requested = 0;
+  old_int_ = std::signal(SIGINT, on_stop_signal);
+  old_term_ = std::signal(SIGTERM, on_stop_signal);
+}
+
+StopSignals::~StopSignals() {
+  std::signal(SIGINT, old_int_);
+  std::signal(SIGTERM, old_term_);
+}
+
+bool StopSignals::requested() { return g_stop_requested != 0; }
+
+int write_vehicle_report(const std::string& path, const nlohmann::json& report) {
+  std::ofstream out(path);
+  out << report.dump(2) << "\n";
+  if (!out) {
+    std::cerr << "agv-station vehicle: cannot write " << path << "\n";
+    return 1;
+  }
+  return 0;
+}
 
 int run_vehicle(const VehicleOptions& options) {
   if (options.ids.empty()) {

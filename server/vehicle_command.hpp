@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "control/geometry.hpp"
 #include "control/kinematics.hpp"
 #include "sim/scenario.hpp"
@@ -37,5 +39,23 @@ struct VehicleOptions {
 int run_vehicle(const VehicleOptions& options);
 int run_mavlink_vehicle(const VehicleOptions& options);  ///< server/mavlink_vehicle.cpp
 int run_json_vehicle(const VehicleOptions& options);     ///< server/json_vehicle.cpp
+
+/// The emulators' SIGINT/SIGTERM: while one exists, either signal sets requested() (the previous
+/// handlers come back when it goes). One at a time per process.
+class StopSignals {
+ public:
+  StopSignals();
+  ~StopSignals();
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  static bool requested();
+
+ private:
+  void (*old_int_)(int);
+  void (*old_term_)(int);
+};
+
+/// Writes an emulator's --report (pretty JSON); 0, or 1 with the reason on stderr.
+int write_vehicle_report(const std::string& path, const nlohmann::json& report);
 
 }  // namespace agv
