@@ -154,9 +154,12 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       vfh_sub_.last_seq = snap->seq;
       if (auto v = vfh_json(*snap, vfh_sub_.vehicle_id)) put_slot(1, message("update", "vfh", *v));
     }
-    if (grid_sub_.on && snap->grid && snap->grid->revision != grid_sub_.last_seq && due(grid_sub_, now)) {
-      grid_sub_.last_seq = snap->grid->revision;
-      put_slot(2, server_->shared_grid_update(*snap->grid));
+    if (grid_sub_.on) {
+      const auto g = grid_sub_.run_id.empty() ? snap->grid : server_->runs.live_grid(grid_sub_.run_id);
+      if (g && g->revision != grid_sub_.last_seq && due(grid_sub_, now)) {
+        grid_sub_.last_seq = g->revision;
+        put_slot(2, server_->shared_grid_update(*g));
+      }
     }
     do_write();
   }
@@ -178,6 +181,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     std::int64_t next_due_ms = 0;  ///< steady ms; 0 = now
     std::uint64_t last_seq = 0;
     std::string vehicle_id;
+    std::string run_id;  ///< grid: an active run's grid ("" = the newest run's)
   };
 
   // Keeps the cadence (next due += period) rather than "period since the last send": the pump
@@ -341,7 +345,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     s.on = true;
     s.max_rate_hz = m.max_rate_hz;
     s.vehicle_id = m.vehicle_id;
+    s.run_id = m.run_id;
     const auto snap = server_->runs.snapshot();
+    std::shared_ptr<const GridSnapshot> grid = snap->grid;
+    if (m.topic == "grid" && !m.run_id.empty() && !(grid = server_->runs.live_grid(m.run_id))) {
+      s.on = false;
+      error_reply("not_found", "run " + m.run_id + " is not active (a finished run's grid: GET /api/v1/maps/occupancy?run_id=" +
+                                   m.run_id + ")");
+      return;
+    }
     if (m.topic == "vfh" && !vfh_json(*snap, m.vehicle_id) &&
         std::none_of(snap->vehicles.begin(), snap->vehicles.end(), [&](const VehicleState& v) { return v.id == m.vehicle_id; })) {
       s.on = false;
@@ -359,8 +371,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       json d = vfh_json(*snap, m.vehicle_id).value_or(json{{"vehicle_id", m.vehicle_id}, {"polar", json::array()}});
       push_reliable(message("snapshot", "vfh", d));
     } else if (m.topic == "grid") {
-      if (snap->grid) s.last_seq = snap->grid->revision;
-      push_reliable(message("snapshot", "grid", snap->grid ? grid_json(*snap->grid) : json()));
+      if (grid) s.last_seq = grid->revision;
+      push_reliable(message("snapshot", "grid", grid ? grid_json(*grid) : json()));
     } else {
       // Recent events of the current run, then every later one.
       const std::uint64_t upto = server_->pump_event_cursor;

@@ -42,6 +42,11 @@ ClientMessage parse_client_message(std::string_view text) {
       return m;
     }
     if (!str("vehicle_id", m.vehicle_id, type == "subscribe" && m.topic == "vfh")) return m;
+    if (!str("run_id", m.run_id, false)) return m;
+    if (!m.run_id.empty() && m.topic != "grid") {
+      m.error = "\"run_id\" is only for the grid topic (an active run's live grid)";
+      return m;
+    }
     if (auto it = j.find("max_rate_hz"); it != j.end()) {
       if (!it->is_number() || !std::isfinite(it->get<double>()) || it->get<double>() <= 0.0) {
         m.error = "\"max_rate_hz\" must be a number > 0";

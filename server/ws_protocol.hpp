@@ -14,7 +14,7 @@ struct ClientMessage {
   std::string vehicle_id;   ///< vfh: whose histograms
   double max_rate_hz = 10.0;  ///< subscribe: clamped to [kMinRateHz, kMaxRateHz]
   std::string token;        ///< auth
-  std::string run_id;       ///< cancel
+  std::string run_id;       ///< cancel; subscribe grid: that active run's grid ("" = the newest run's)
   std::string error;        ///< invalid: what is wrong
 };
 

@@ -576,7 +576,10 @@ TEST(WsProtocol, ParsesEveryMessageAndRejectsTheRest) {
   EXPECT_EQ(parse_client_message(R"({"type":"auth","token":"t"})").token, "t");
   EXPECT_EQ(parse_client_message(R"({"type":"cancel","run_id":"r-1"})").type, ClientMessage::Type::cancel);
   EXPECT_EQ(parse_client_message(R"({"type":"ping"})").type, ClientMessage::Type::ping);
+  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid","run_id":"r-2"})").run_id, "r-2");
   for (const char* bad : {"", "{", "[]", "3", R"({"type":1})", R"({"type":"x"})", R"({"topic":"vehicles"})",
+                          R"({"type":"subscribe","topic":"vehicles","run_id":"r-2"})",
+                          R"({"type":"subscribe","topic":"grid","run_id":7})",
                           R"({"type":"subscribe","topic":"weather"})", R"({"type":"subscribe","topic":"grid","max_rate_hz":0})",
                           R"({"type":"subscribe","topic":"grid","max_rate_hz":"fast"})", R"({"type":"auth"})"}) {
     auto m = parse_client_message(bad);

@@ -357,6 +357,13 @@ TEST(HttpE2E, TwoConcurrentRunsAreBothStreamed) {
   ASSERT_EQ(u["data"]["vehicles"].size(), 6U);
   for (const json& v : u["data"]["vehicles"])
     EXPECT_EQ(v["run_id"], v["id"].get<std::string>()[0] == 'b' ? id2 : id1) << v.dump();
+  // The grid topic of the older run, by its id; an id that is not active is not_found.
+  ws.send(R"({"type":"subscribe","topic":"grid","run_id":"r-nope"})");
+  const json nf = ws.read_until([](const json& m) { return m.value("type", "") == "error"; });
+  EXPECT_EQ(nf["code"], "not_found") << nf.dump();
+  ws.send(json{{"type", "subscribe"}, {"topic", "grid"}, {"run_id", id1}, {"max_rate_hz", 5}}.dump());
+  const json g = ws.read_until([](const json& m) { return m.value("type", "") == "snapshot" && m.value("topic", "") == "grid"; });
+  EXPECT_EQ(g["data"]["run_id"], id1) << g.dump().substr(0, 300);
   for (const std::string& id : {id1, id2})
     EXPECT_EQ(c.request(http::verb::post, "/api/v1/runs/" + id + "/cancellation", "", true).result_int(), 202);
   wait_run(c, id1, "canceled", 10s);
