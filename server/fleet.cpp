@@ -341,67 +341,45 @@ Commander* Fleet::commander_for(const std::string& vehicle_id) const {
   return c == commanders_.end() ? nullptr : c->second;
 }
 
-bool Fleet::command(const std::string& vehicle_id, const VelocityCommand& cmd) {
+template <class Locked, class Call>
+bool Fleet::through_commander(const std::string& vehicle_id, Locked&& locked, Call&& call) {
   Commander* c = nullptr;
   {
     std::lock_guard lock(mutex_);
     c = acquire_for(vehicle_id);
     if (!c) return false;
-    ++vehicles_.find(vehicle_id)->second.status.commands_sent;
+    locked(vehicles_.find(vehicle_id)->second.status);
   }
   Release done{this, {c}};
-  c->send_velocity(vehicle_id, cmd);
+  call(*c);
   return true;
+}
+
+bool Fleet::command(const std::string& vehicle_id, const VelocityCommand& cmd) {
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus& s) { ++s.commands_sent; },
+      [&](Commander& c) { c.send_velocity(vehicle_id, cmd); });
 }
 
 bool Fleet::stop(const std::string& vehicle_id) {
-  Commander* c = nullptr;
-  {
-    std::lock_guard lock(mutex_);
-    c = acquire_for(vehicle_id);
-    if (!c) return false;
-    ++vehicles_.find(vehicle_id)->second.status.commands_sent;
-  }
-  Release done{this, {c}};
-  c->send_stop(vehicle_id);
-  return true;
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus& s) { ++s.commands_sent; }, [&](Commander& c) { c.send_stop(vehicle_id); });
 }
 
 bool Fleet::engage(const std::string& vehicle_id) {
-  Commander* c = nullptr;
-  {
-    std::lock_guard lock(mutex_);
-    c = acquire_for(vehicle_id);
-    if (!c) return false;
-    vehicles_.find(vehicle_id)->second.status.engagement = Engagement::pending;
-  }
-  Release done{this, {c}};
-  c->engage(vehicle_id);
-  return true;
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus& s) { s.engagement = Engagement::pending; },
+      [&](Commander& c) { c.engage(vehicle_id); });
 }
 
 bool Fleet::send_mission(const std::string& vehicle_id, const MissionSpec& mission) {
-  Commander* c = nullptr;
-  {
-    std::lock_guard lock(mutex_);
-    c = acquire_for(vehicle_id);
-    if (!c) return false;
-  }
-  Release done{this, {c}};
-  c->send_mission(vehicle_id, mission);
-  return true;
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus&) {}, [&](Commander& c) { c.send_mission(vehicle_id, mission); });
 }
 
 bool Fleet::resume_mission(const std::string& vehicle_id) {
-  Commander* c = nullptr;
-  {
-    std::lock_guard lock(mutex_);
-    c = acquire_for(vehicle_id);
-    if (!c) return false;
-  }
-  Release done{this, {c}};
-  c->resume_mission(vehicle_id);
-  return true;
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus&) {}, [&](Commander& c) { c.resume_mission(vehicle_id); });
 }
 
 Engagement Fleet::engagement(const std::string& vehicle_id) const {

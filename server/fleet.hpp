@@ -220,6 +220,10 @@ class Fleet {
   /// result is matched by exactly one release().
   Commander* acquire_for(const std::string& vehicle_id);
   void release(Commander* c);  // takes the lock
+  /// The calls into a vehicle's commander: `locked(status)` under the lock, then `call(commander)`
+  /// outside it, counted in flight. False when the vehicle has no commander (or is unknown).
+  template <class Locked, class Call>
+  bool through_commander(const std::string& vehicle_id, Locked&& locked, Call&& call);
   struct Release;
   /// Relay receivers of `from` with their commanders, acquired (lock held); forward_to sends the
   /// state to each outside the lock and releases them.
