@@ -621,9 +621,7 @@ struct MavlinkSource::Impl : Commander {
       if (!l->mission_ready) {
         again = l->last_mission;
       } else if (options.mission_auto && l->engaged && !l->in_auto) {
-        const bool px4 = l->px4();
-        start_mode_request(*l, static_cast<std::uint8_t>(sysid_of[id]), px4 ? kPx4MainAuto : kRoverAuto,
-                           px4 ? kPx4SubMission : 0, true, px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
+        request_auto(*l, static_cast<std::uint8_t>(sysid_of[id]));
         l->mission = "mission resumed";
         refresh_detail(*l);
       }
@@ -808,11 +806,7 @@ struct MavlinkSource::Impl : Commander {
     l.upload.active = false;
     l.mission = "mission uploaded (" + std::to_string(n) + " items)" + l.upload.origin_note;
     l.mission_ready = true;
-    if (options.mission_auto && l.engaged) {
-      const bool px4 = l.px4();
-      start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,
-                         px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
-    }
+    if (options.mission_auto && l.engaged) request_auto(l, sysid);
     refresh_detail(l);
   }
 
@@ -820,6 +814,13 @@ struct MavlinkSource::Impl : Commander {
     l.upload.active = false;
     l.mission = "mission upload failed: " + why;
     refresh_detail(l);
+  }
+
+  /// The uploaded mission runs: ArduPilot Rover AUTO, PX4 AUTO.MISSION.
+  void request_auto(Link& l, std::uint8_t sysid) {
+    const bool px4 = l.px4();
+    start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,
+                       px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
   }
 
   void start_mode_request(Link& l, std::uint8_t sysid, std::uint32_t mode, std::uint32_t sub, bool to_auto,
