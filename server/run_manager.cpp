@@ -544,23 +544,22 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
 
 void RunManager::update_fleet_locked() {
   Fleet* fleet = options_.fleet;
-  if (!fleet || runs_.empty()) return;  // with none active the last registration stays (shown idle)
+  if (!fleet) return;
   std::vector<VehicleSpec> specs;
   std::vector<std::pair<std::string, std::string>> edges;
   for (const auto& [id, run] : runs_) {
     specs.insert(specs.end(), run->external.begin(), run->external.end());
     edges.insert(edges.end(), run->relay_edges.begin(), run->relay_edges.end());
   }
-  fleet->register_vehicles(specs);
   fleet->set_relay_edges(std::move(edges));
+  // With none active the last registration stays (its vehicles shown idle, still heard).
+  if (!runs_.empty()) fleet->register_vehicles(specs);
 }
 
 void RunManager::release_run(const RunPtr& run) {
   std::lock_guard lock(job_mutex_);
   if (runs_.erase(run->id) == 0) return;
-  run->relay_edges.clear();
   finished_.push_back(run);
-  if (options_.fleet && runs_.empty()) options_.fleet->set_relay_edges({});
   update_fleet_locked();
 }
 
@@ -626,12 +625,9 @@ ResumeResult RunManager::resume(const std::string& run_id) {
 }
 
 std::optional<std::string> RunManager::active_run() const {
-  std::lock_guard lock(job_mutex_);
-  const RunPtr* newest = nullptr;
-  for (const auto& [id, run] : runs_)
-    if (!newest || run->order > (*newest)->order) newest = &run;
-  if (!newest) return std::nullopt;
-  return (*newest)->id;
+  std::vector<std::string> all = active_runs();
+  if (all.empty()) return std::nullopt;
+  return all.back();
 }
 
 std::vector<std::string> RunManager::active_runs() const {
@@ -695,13 +691,13 @@ void RunManager::publish_idle(const Scenario& s) {
   compose_locked(snap);
 }
 
-namespace {
-// Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
-// grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
-std::int64_t grid_refresh_period_ms(const GridView& gv) {
-  return static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+bool RunManager::grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms) {
+  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
+  // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
+  const GridView gv = grid.view();
+  const std::int64_t period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+  return !run.last_grid || (grid.revision() != run.last_grid->revision && t_ms - run.last_grid_ms >= period_ms);
 }
-}  // namespace
 
 void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
                          bool final, bool refresh_grid) {
@@ -730,10 +726,8 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
     out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
     out.scan_range_max_m = lp.range_max_m;
   }
-  const std::int64_t grid_period_ms = grid_refresh_period_ms(sim.grid().view());
   auto& last = run.last_grid;
-  if (with_grid || !last ||
-      (refresh_grid && sim.grid().revision() != last->revision && snap->wall_ms - run.last_grid_ms >= grid_period_ms)) {
+  if (with_grid || !last || (refresh_grid && grid_refresh_due(run, sim.grid(), snap->wall_ms))) {
     if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {
       last = quantise_grid(sim.grid(), run.id);
       run.last_grid_ms = snap->wall_ms;
@@ -1144,11 +1138,10 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
     std::uint64_t revision = 0;
     {
       std::lock_guard lock(mu);
+      const std::int64_t t = now_ms();
+      if (!grid_refresh_due(run, sim.grid(), t)) return;
       gv = sim.grid().view();
       revision = sim.grid().revision();
-      const std::int64_t t = now_ms();
-      if (run.last_grid && (revision == run.last_grid->revision || t - run.last_grid_ms < grid_refresh_period_ms(gv)))
-        return;
       const std::size_t cells = static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
       if (gv.certainty) run.grid_copy.assign(gv.certainty, gv.certainty + cells);
       run.last_grid_ms = t;

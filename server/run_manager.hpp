@@ -205,6 +205,8 @@ class RunManager {
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
   DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
+  /// Whether the grid shown (run.last_grid) is to be quantised again at wall time `t_ms`.
+  static bool grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
   void run_job(const RunPtr& run, Scenario scenario);
