@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "server/json_udp.hpp"
+#include "server/link/json/json_udp.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace ju = agv::json_udp;

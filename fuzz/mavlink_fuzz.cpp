@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <span>
 
-#include "server/mavlink.hpp"
+#include "server/link/mavlink/mavlink.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace mav = agv::mavlink;

@@ -1,34 +1,107 @@
-# agv::server: everything at the edge (scenario files, CSV, CLI); the executable is thin.
-file(GLOB AGV_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(FILTER AGV_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
-add_library(agv_server STATIC ${AGV_SERVER_SOURCES})
-add_library(agv::server ALIAS agv_server)
-target_include_directories(agv_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(agv_server PUBLIC AGV_VERSION="${PROJECT_VERSION}"
-  AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(agv_server PUBLIC agv::sim nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE agv_warnings)
-# The run store: SQLite through SQLiteCpp (public: tests inspect the file directly), and the
-# migrations/*.sql files compiled in.
-target_link_libraries(agv_server PUBLIC SQLiteCpp)
-include(${CMAKE_CURRENT_SOURCE_DIR}/migrations_embed.cmake)
-agv_embed_migrations(agv_server ${PROJECT_SOURCE_DIR}/migrations)
+# server/: the ground station around the method, in parts. Each part is a sub-folder and a static
+# library; agv_server_part() is the one place that says which parts a part may use. The list is
+# enforced twice:
+#  - at link time: a part links only the parts it names, so a call into another part is an
+#    undefined symbol;
+#  - at build time: server/check_layers.cmake reads every source of the part and fails the build
+#    on an `#include "server/<other>/..."` of a part that is not in its DEPENDS.
+# Order: a part may only use parts declared above it (docs/architecture.md draws the graph).
+find_package(Boost 1.81 REQUIRED)
+find_package(spdlog REQUIRED)
 
-# The REST API's OpenAPI document, compiled in (GET /api/v1/openapi.json).
+set(AGV_SERVER_PARTS "" CACHE INTERNAL "")
+
+# agv_server_part(NAME name SOURCES files... [DEPENDS parts...] [LINK targets...])
+function(agv_server_part)
+  cmake_parse_arguments(P "" "NAME" "SOURCES;DEPENDS;LINK" ${ARGN})
+  set(_target agv_server_${P_NAME})
+  foreach(_dep IN LISTS P_DEPENDS)
+    if(NOT _dep IN_LIST AGV_SERVER_PARTS)
+      message(FATAL_ERROR "server part '${P_NAME}' depends on '${_dep}', which is not declared before it")
+    endif()
+  endforeach()
+  list(TRANSFORM P_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/${P_NAME}/)
+  add_library(${_target} STATIC ${P_SOURCES})
+  add_library(agv::server_${P_NAME} ALIAS ${_target})
+  target_include_directories(${_target} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${_target} PUBLIC AGV_VERSION="${PROJECT_VERSION}")
+  list(TRANSFORM P_DEPENDS PREPEND agv_server_ OUTPUT_VARIABLE _dep_targets)
+  target_link_libraries(${_target} PUBLIC ${_dep_targets} ${P_LINK} PRIVATE agv_warnings)
+  # The include check: a stamp rebuilt whenever a source of the part changes.
+  set(_stamp ${CMAKE_CURRENT_BINARY_DIR}/layers/${P_NAME}.ok)
+  file(GLOB_RECURSE _all CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${P_NAME}/*.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/${P_NAME}/*.hpp)
+  add_custom_command(OUTPUT ${_stamp}
+    COMMAND ${CMAKE_COMMAND} -DPART=${P_NAME} "-DALLOWED=${P_DEPENDS}"
+            -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/${P_NAME} -DSTAMP=${_stamp}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.cmake
+    DEPENDS ${_all} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.cmake
+    COMMENT "Checking the includes of server/${P_NAME}"
+    VERBATIM)
+  add_custom_target(${_target}_layers DEPENDS ${_stamp})
+  add_dependencies(${_target} ${_target}_layers)
+  set(AGV_SERVER_PARTS ${AGV_SERVER_PARTS} ${P_NAME} CACHE INTERNAL "")
+endfunction()
+
+# core: the vocabulary every part shares (clock, base64, the problem/result type). No sim.
+agv_server_part(NAME core SOURCES base64.cpp
+  LINK nlohmann_json::nlohmann_json)
+
+# telemetry: what a run records (CSV rows, the summary object), from a Simulator.
+agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
+  DEPENDS core LINK agv::sim)
+
+# scenario: the scenario file format (read, validate, write).
+agv_server_part(NAME scenario SOURCES scenario_loader.cpp
+  DEPENDS core LINK agv::sim)
+
+# store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
+agv_server_part(NAME store SOURCES run_store.cpp
+  DEPENDS core LINK SQLiteCpp)
+include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
+agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
+
+# link: the vehicle table (Fleet) and the UDP sources, MAVLink and JSON.
+agv_server_part(NAME link
+  SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_source.cpp json/json_udp.cpp
+          json/json_source.cpp
+  DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
+
+# runs: the run manager, the live loop, snapshots, the event log.
+agv_server_part(NAME runs SOURCES run_manager.cpp
+  DEPENDS core telemetry scenario store link LINK spdlog::spdlog)
+
+# api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
+agv_server_part(NAME api SOURCES api.cpp
+  DEPENDS core telemetry scenario store runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(
   OUTPUT ${_openapi_cpp}
-  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json -DOUT=${_openapi_cpp}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
-  COMMENT "Embedding server/openapi.json"
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json -DOUT=${_openapi_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/api/embed_openapi.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/api/embed_openapi.cmake
+  COMMENT "Embedding server/api/openapi.json"
   VERBATIM)
-target_sources(agv_server PRIVATE ${_openapi_cpp})
-# HTTP + WebSocket (Beast/Asio, header-only) live in http_server.cpp alone; spdlog for logs.
-find_package(Boost 1.81 REQUIRED)
-find_package(spdlog REQUIRED)
-target_link_libraries(agv_server PUBLIC Boost::headers spdlog::spdlog)
+target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 
-add_executable(agv-station main.cpp)
-target_link_libraries(agv-station PRIVATE agv::server CLI11::CLI11 agv_warnings)
+# http: Beast and Asio (the only part that includes Beast), the WebSocket protocol, static files.
+agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.cpp
+  DEPENDS core api runs LINK Boost::headers spdlog::spdlog)
+
+# emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
+agv_server_part(NAME emulator SOURCES vehicle_command.cpp mavlink_vehicle.cpp json_vehicle.cpp
+  DEPENDS core link)
+
+# cli: the sub-commands; the executable is main.cpp alone.
+agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp
+  DEPENDS core telemetry scenario store link runs api http emulator)
+target_compile_definitions(agv_server_cli PRIVATE AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Everything at once, for tests and tools.
+add_library(agv_server INTERFACE)
+add_library(agv::server ALIAS agv_server)
+target_link_libraries(agv_server INTERFACE agv_server_cli)
+
+add_executable(agv-station cli/main.cpp)
+target_link_libraries(agv-station PRIVATE agv_server_cli CLI11::CLI11 agv_warnings)
 set_target_properties(agv-station PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,34 +1,52 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test executable per library folder; files are picked up by glob so that adding a test
-# file needs no CMake edit.
+# One test executable per library folder; tests/server/ mirrors the server's parts. Files are
+# listed (not globbed) so that a file in a new sub-folder cannot be silently left out.
+set(AGV_TESTS_control
+  control/test_formation.cpp control/test_guidance.cpp control/test_kinematics.cpp
+  control/test_neighbour_grid.cpp control/test_repulsion.cpp control/test_smc.cpp
+  control/test_vfh.cpp)
+set(AGV_TESTS_sim
+  sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
+  sim/test_world.cpp)
+set(AGV_TESTS_server
+  server/core/test_base64.cpp
+  server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
+  server/scenario/test_scenarios.cpp
+  server/store/test_run_store.cpp
+  server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
+  server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp
+  server/runs/test_fleet_runs.cpp
+  server/api/test_api.cpp
+  server/http/test_http_e2e.cpp
+  server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
+  server/test_layers.cpp)
+# Test data lives in the repository (tests/data/): a clone alone builds and passes.
 foreach(area control sim server)
-  file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
-  if(_tests)
-    add_executable(agv_${area}_tests ${_tests})
-    target_link_libraries(agv_${area}_tests PRIVATE agv::${area} agv::server GTest::gtest_main
-      agv_warnings)
-    target_compile_definitions(agv_${area}_tests PRIVATE
-      AGV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
-      AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
-      AGV_BINARY="$<TARGET_FILE:agv-station>")
-    add_dependencies(agv_${area}_tests agv-station)  # some tests run the executable
-    gtest_discover_tests(agv_${area}_tests DISCOVERY_TIMEOUT 60
-      PROPERTIES LABELS ${area})
-  endif()
+  add_executable(agv_${area}_tests ${AGV_TESTS_${area}})
+  target_link_libraries(agv_${area}_tests PRIVATE agv::${area} agv::server GTest::gtest_main
+    agv_warnings)
+  target_compile_definitions(agv_${area}_tests PRIVATE
+    AGV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+    AGV_BINARY="$<TARGET_FILE:agv-station>"
+    AGV_CMAKE="${CMAKE_COMMAND}")
+  add_dependencies(agv_${area}_tests agv-station)  # some tests run the executable
+  gtest_discover_tests(agv_${area}_tests DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS ${area})
 endforeach()
 
 if(AGV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
-  file(GLOB _benches CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
-  if(_benches)
-    add_executable(agv_bench ${_benches})
-    target_link_libraries(agv_bench PRIVATE agv::server benchmark::benchmark_main agv_warnings)
-    target_compile_definitions(agv_bench PRIVATE
-      AGV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
-      AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
-  endif()
+  add_executable(agv_bench
+    bench/bench_formation.cpp bench/bench_grid.cpp bench/bench_mavlink.cpp
+    bench/bench_repulsion.cpp bench/bench_run_store.cpp bench/bench_sim.cpp bench/bench_vfh.cpp)
+  target_link_libraries(agv_bench PRIVATE agv::server benchmark::benchmark_main agv_warnings)
+  target_compile_definitions(agv_bench PRIVATE
+    AGV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endif()
 
 # Browser test of the dashboard (web/): node + playwright-core (npm ci from package-lock.json)
@@ -45,7 +63,7 @@ set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL 
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
 
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
-# interop. The tool is test-only: it drives server/mavlink.cpp with JSON lines.
+# interop. The tool is test-only: it drives server/link/mavlink/mavlink.cpp with JSON lines.
 # Load client for tests/load/udp_latency.sh CLIENT=cpp (not a test).
 add_executable(udp_latency_client load/udp_latency_client.cpp)
 target_link_libraries(udp_latency_client PRIVATE agv::server agv_warnings)

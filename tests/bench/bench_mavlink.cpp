@@ -8,7 +8,7 @@
 #include <variant>
 #include <vector>
 
-#include "server/mavlink.hpp"
+#include "server/link/mavlink/mavlink.hpp"
 
 namespace {
 

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <random>
 
-#include "server/run_store.hpp"
+#include "server/store/run_store.hpp"
 
 namespace agv {
 namespace {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "server/scenario_loader.hpp"
+#include "server/scenario/scenario_loader.hpp"
 #include "sim/simulator.hpp"
 
 namespace agv {

@@ -49,7 +49,7 @@ TEST(VfhGolden, MatlabVariantMatchesEveryGoldenStep) {
   int cases = 0, steps = 0, failures = 0;
   constexpr int kMaxReported = 20;
   for (const char* name : {"matlab-n180.jsonl", "matlab-n360.jsonl"}) {
-    const std::string path = std::string(AGV_SHARED_DIR) + "/vfh-golden/" + name;
+    const std::string path = std::string(AGV_TEST_DATA_DIR) + "/vfh-golden/" + name;
     std::ifstream f(path);
     ASSERT_TRUE(f.good()) << "cannot open " << path;
     std::string line;

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "server/mavlink.hpp"
+#include "server/link/mavlink/mavlink.hpp"
 
 namespace ml = agv::mavlink;
 using nlohmann::json;

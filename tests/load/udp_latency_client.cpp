@@ -27,7 +27,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/json_udp.hpp"
+#include "server/link/json/json_udp.hpp"
 
 namespace ju = agv::json_udp;
 using Clock = std::chrono::steady_clock;

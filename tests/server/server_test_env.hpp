@@ -16,9 +16,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "server/api.hpp"
-#include "server/run_manager.hpp"
-#include "server/run_store.hpp"
+#include "server/api/api.hpp"
+#include "server/runs/run_manager.hpp"
+#include "server/store/run_store.hpp"
 
 namespace agv::test {
 

@@ -1,0 +1,89 @@
+#pragma once
+// The REST API under /api/v1 as a pure function: Request in, Response out. No sockets: the HTTP
+// server (server/http/http_server.cpp) adapts Beast messages to these structs, and tests call the
+// router directly. Errors are RFC 9457 problem+json.
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace agv {
+
+class RunManager;
+class RunStore;
+struct RunRecord;
+
+struct ApiRequest {
+  std::string method;                         ///< "GET", "POST", ...
+  std::string target;                         ///< path and query, e.g. "/api/v1/runs?page_size=2"
+  std::map<std::string, std::string> headers; ///< names in lower case
+  std::string body;
+};
+
+/// Fills `chunk` with the next piece of a streamed body; returns false when there is no more
+/// (chunk is then empty). Called on the connection's strand, one call at a time.
+using ChunkSource = std::function<bool(std::string& chunk)>;
+
+struct ApiResponse {
+  int status = 200;
+  std::vector<std::pair<std::string, std::string>> headers;  ///< besides Content-Length
+  std::string body;
+  ChunkSource stream;  ///< set: the body is streamed chunk by chunk (body ignored)
+  std::optional<std::string> header(std::string_view name) const;
+};
+
+struct ApiOptions {
+  std::string token;                      ///< Bearer token of every mutating route
+  std::size_t body_limit = 1024 * 1024;   ///< bytes; more → 413
+  std::string session_id;                 ///< shown by /health
+  std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
+};
+
+class Api {
+ public:
+  Api(RunManager& runs, RunStore& store, ApiOptions options);
+  ApiResponse handle(const ApiRequest& request) const;
+  const ApiOptions& options() const { return options_; }
+  /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
+  std::uint64_t run_cache_hits() const;
+
+ private:
+  ApiResponse resumption(const RunRecord& run) const;  ///< POST /runs/{id}/resumption
+  ApiResponse udp_diagnostics() const;                 ///< GET /diagnostics/udp
+  RunManager& runs_;
+  RunStore& store_;
+  ApiOptions options_;
+  // Serialized GET /runs/{id} bodies of finished runs: a terminal run never changes again (the
+  // summary is stored before the terminal status), so only DELETE drops an entry. Bounded: the
+  // map is cleared when it reaches kRunCacheMax entries.
+  static constexpr std::size_t kRunCacheMax = 1024;
+  mutable std::mutex run_cache_mutex_;
+  mutable std::unordered_map<std::string, std::shared_ptr<const std::string>> run_cache_;
+  mutable std::uint64_t run_cache_hits_ = 0;
+};
+
+/// Every (method, path template) the router answers, paths relative to /api/v1
+/// (e.g. {"GET", "/runs/{id}"}).
+std::vector<std::pair<std::string, std::string>> api_routes();
+/// server/api/openapi.json, embedded at build time.
+std::string_view openapi_document();
+
+/// An RFC 9457 problem response. `errors`: one {pointer, detail} per problem (422).
+ApiResponse problem_response(int status, const std::string& title, const std::string& detail,
+                             const nlohmann::json& errors = nullptr);
+/// Constant-time comparison (no early exit on the first differing byte).
+bool constant_time_equal(std::string_view a, std::string_view b);
+/// Decodes %xx and (in queries) '+'; nullopt on a malformed escape or a decoded NUL.
+std::optional<std::string> percent_decode(std::string_view s, bool plus_is_space);
+
+}  // namespace agv

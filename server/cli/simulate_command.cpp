@@ -1,0 +1,76 @@
+#include "server/cli/simulate_command.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "server/scenario/scenario_loader.hpp"
+#include "server/telemetry/run_summary.hpp"
+#include "server/telemetry/telemetry_csv.hpp"
+
+namespace agv {
+
+int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& err) {
+  ScenarioLoad load = load_scenario_file(opt.scenario_path);
+  if (!load.scenario) {
+    err << "agv-station simulate: " << opt.scenario_path << " is not a valid scenario:\n"
+        << format_problems(load.problems);
+    return 2;
+  }
+  Scenario sc = std::move(*load.scenario);
+  if (opt.seed) sc.seed = *opt.seed;
+  if (opt.duration_s) sc.params.sim.duration_s = *opt.duration_s;
+  if (opt.noise_stddev_m) sc.params.lidar.noise_stddev_m = *opt.noise_stddev_m;
+  if (auto problems = sc.params.validate(); !problems.empty()) {
+    err << "agv-station simulate: invalid option:\n";
+    for (const auto& p : problems) err << "  " << p << "\n";
+    return 2;
+  }
+
+  std::ofstream csv;
+  if (!opt.csv_path.empty()) {
+    csv.open(opt.csv_path, std::ios::binary | std::ios::trunc);
+    if (!csv) {
+      err << "agv-station simulate: cannot write " << opt.csv_path << "\n";
+      return 1;
+    }
+    write_telemetry_csv_header(csv);
+  }
+
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  auto last_progress = t0;
+  Simulator sim(std::move(sc));
+  if (csv.is_open()) write_telemetry_csv_rows(csv, sim);
+  const double duration = sim.scenario().params.sim.duration_s;
+  while (!sim.finished()) {
+    sim.step();
+    if (csv.is_open()) write_telemetry_csv_rows(csv, sim);
+    if (opt.progress && (sim.steps() & 63) == 0) {
+      const auto now = clock::now();
+      if (now - last_progress > std::chrono::milliseconds(200)) {
+        last_progress = now;
+        const double wall = std::chrono::duration<double>(now - t0).count();
+        char line[160];
+        std::snprintf(line, sizeof line, "\r  t = %7.2f s / %.0f s   %3.0f%%   RTF %6.0f   collisions %d ",
+                      sim.time(), duration, 100.0 * sim.time() / duration,
+                      wall > 0 ? sim.time() / wall : 0.0, sim.metrics().collisions);
+        err << line << std::flush;
+      }
+    }
+  }
+  const double wall = std::chrono::duration<double>(clock::now() - t0).count();
+  if (opt.progress) err << "\r" << std::string(78, ' ') << "\r" << std::flush;
+  if (csv.is_open()) {
+    csv.flush();
+    if (!csv) {
+      err << "agv-station simulate: writing " << opt.csv_path << " failed\n";
+      return 1;
+    }
+  }
+  out << summary_json(sim, wall).dump() << std::endl;
+  return 0;
+}
+
+}  // namespace agv

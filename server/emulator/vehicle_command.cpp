@@ -1,0 +1,67 @@
+#include "server/emulator/vehicle_command.hpp"
+
+#include <csignal>
+#include <fstream>
+#include <iostream>
+
+namespace agv {
+
+namespace {
+volatile std::sig_atomic_t g_stop_requested = 0;
+void on_stop_signal(int) { g_stop_requested = 1; }
+}  // namespace
+
+StopSignals::StopSignals() {
+  g_stop_requested = 0;
+  old_int_ = std::signal(SIGINT, on_stop_signal);
+  old_term_ = std::signal(SIGTERM, on_stop_signal);
+}
+
+StopSignals::~StopSignals() {
+  std::signal(SIGINT, old_int_);
+  std::signal(SIGTERM, old_term_);
+}
+
+bool StopSignals::requested() { return g_stop_requested != 0; }
+
+int write_vehicle_report(const std::string& path, const nlohmann::json& report) {
+  std::ofstream out(path);
+  out << report.dump(2) << "\n";
+  if (!out) {
+    std::cerr << "agv-station vehicle: cannot write " << path << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+int run_vehicle(const VehicleOptions& options) {
+  if (options.ids.empty()) {
+    std::cerr << "agv-station vehicle: --id is required\n";
+    return 2;
+  }
+  if (options.ids.size() > 1 && !(options.protocol == VehicleSource::json && options.mocap)) {
+    std::cerr << "agv-station vehicle: several --id need --protocol json --mocap\n";
+    return 2;
+  }
+  if (options.poses.size() > options.ids.size()) {
+    std::cerr << "agv-station vehicle: more --pose than --id\n";
+    return 2;
+  }
+  if (!(options.rate_hz > 0.0 && options.rate_hz <= 1000.0)) {
+    std::cerr << "agv-station vehicle: --rate-hz must be in (0, 1000]\n";
+    return 2;
+  }
+  if (const auto problems = options.drive.validate(); !problems.empty()) {
+    std::cerr << "agv-station vehicle: " << problems.front() << "\n";
+    return 2;
+  }
+  switch (options.protocol) {
+    case VehicleSource::mavlink: return run_mavlink_vehicle(options);
+    case VehicleSource::json: return run_json_vehicle(options);
+    case VehicleSource::sim: break;
+  }
+  std::cerr << "agv-station vehicle: --protocol must be mavlink or json\n";
+  return 2;
+}
+
+}  // namespace agv

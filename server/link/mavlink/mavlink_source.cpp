@@ -1,0 +1,947 @@
+// MavlinkSource: the MAVLink side of the UDP edge (issue 5). One socket, one io_context, one
+// thread. Datagrams in → per-endpoint rate limit → per-endpoint streaming Parser → Fleet (poses in
+// ENU, endpoints, HEARTBEAT details, counters). Commands out (Commander) → frames sent at once
+// with sendto(2) from the caller's thread (the I/O thread alone uses the Asio socket object). Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
+#include <sys/socket.h>
+
+#include <boost/asio.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <thread>
+#include <utility>
+
+#include "server/core/clock.hpp"
+#include "server/link/mavlink/mavlink.hpp"
+#include "server/link/mavlink/mavlink_source.hpp"
+
+namespace agv {
+
+namespace asio = boost::asio;
+using asio::ip::udp;
+namespace ml = mavlink;
+
+namespace {
+
+constexpr std::uint8_t kMavTypeGcs = 6;
+constexpr std::uint8_t kAutopilotInvalid = 8;
+constexpr std::uint8_t kAutopilotArdupilot = 3;
+constexpr std::uint8_t kAutopilotPx4 = 12;
+constexpr std::uint8_t kModeFlagCustom = 1;
+constexpr std::uint8_t kModeFlagArmed = 128;
+constexpr std::uint16_t kCmdDoSetMode = 176;
+constexpr std::uint16_t kCmdArmDisarm = 400;
+constexpr std::uint16_t kCmdRequestMessage = 512;  // MAV_CMD_REQUEST_MESSAGE, param1 = message id
+constexpr std::uint8_t kResultAccepted = 0;
+constexpr std::uint8_t kResultInProgress = 5;
+constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE (§1.7)
+constexpr std::uint32_t kRoverAuto = 10;
+constexpr std::uint32_t kRoverHold = 4;
+constexpr std::uint32_t kPx4MainOffboard = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD (§1.7)
+constexpr std::uint32_t kPx4MainAuto = 4;      // PX4_CUSTOM_MAIN_MODE_AUTO
+constexpr std::uint32_t kPx4SubMission = 4;    // PX4_CUSTOM_SUB_MODE_AUTO_MISSION
+constexpr std::uint32_t kPx4SubLoiter = 3;     // PX4_CUSTOM_SUB_MODE_AUTO_LOITER (rover "Hold")
+constexpr std::uint8_t kMissionTypeMission = 0;  // MAV_MISSION_TYPE_MISSION
+constexpr std::size_t kMaxEndpoints = 1024;    // parsers / buckets kept; more share one overflow slot
+
+const char* result_name(std::uint8_t r) {
+  switch (r) {
+    case 0: return "MAV_RESULT_ACCEPTED";
+    case 1: return "MAV_RESULT_TEMPORARILY_REJECTED";
+    case 2: return "MAV_RESULT_DENIED";
+    case 3: return "MAV_RESULT_UNSUPPORTED";
+    case 4: return "MAV_RESULT_FAILED";
+    case 5: return "MAV_RESULT_IN_PROGRESS";
+    case 6: return "MAV_RESULT_CANCELLED";
+    default: return "MAV_RESULT_?";
+  }
+}
+
+std::string rover_mode_name(std::uint32_t m) {
+  switch (m) {
+    case 0: return "MANUAL";
+    case 1: return "ACRO";
+    case 3: return "STEERING";
+    case 4: return "HOLD";
+    case 5: return "LOITER";
+    case 6: return "FOLLOW";
+    case 7: return "SIMPLE";
+    case 8: return "DOCK";
+    case 9: return "CIRCLE";
+    case 10: return "AUTO";
+    case 11: return "RTL";
+    case 12: return "SMART_RTL";
+    case 15: return "GUIDED";
+    case 16: return "INITIALIZING";
+    default: return "MODE" + std::to_string(m);
+  }
+}
+
+std::string px4_mode_name(std::uint32_t custom) {
+  const std::uint32_t main = (custom >> 16) & 0xFF;
+  const std::uint32_t sub = (custom >> 24) & 0xFF;
+  static const char* const mains[] = {"?", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO",
+                                      "OFFBOARD", "STABILIZED"};
+  std::string s = main < 8 ? mains[main] : "MAIN" + std::to_string(main);
+  if (main == 4) {
+    static const char* const subs[] = {"", ".READY", ".TAKEOFF", ".LOITER", ".MISSION", ".RTL"};
+    s += sub < 6 ? std::string(subs[sub]) : "." + std::to_string(sub);
+  }
+  return s;
+}
+
+/// "GUIDED armed" from a vehicle's HEARTBEAT.
+std::string heartbeat_detail(const ml::Heartbeat& hb) {
+  std::string mode;
+  if (!(hb.base_mode & kModeFlagCustom)) mode = "base_mode " + std::to_string(hb.base_mode);
+  else if (hb.autopilot == kAutopilotPx4) mode = px4_mode_name(hb.custom_mode);
+  else mode = rover_mode_name(hb.custom_mode);
+  return mode + ((hb.base_mode & kModeFlagArmed) ? " armed" : " disarmed");
+}
+
+}  // namespace
+
+struct MavlinkSource::Impl : Commander {
+  struct Step {
+    ml::CommandLong cmd;
+    std::string name;  // "DO_SET_MODE(GUIDED)"
+  };
+  struct Link {  // one registered vehicle, keyed by system id
+    std::string vehicle_id;
+    udp::endpoint ep;
+    std::uint8_t compid = 1;
+    std::optional<ml::Heartbeat> heartbeat;
+    std::optional<ml::Attitude> attitude;
+    std::string error;  // last engagement problem, kept in the detail
+    std::string mission;  // relay: mission upload state ("mission uploaded (5 items)"), kept in the detail
+    // engagement
+    bool engaging = false;
+    bool engaged = false;
+    std::vector<Step> steps;
+    std::size_t step = 0;
+    int attempts = 0;
+    double next_send_s = 0;
+    double prestream_until_s = 0;
+    // setpoints
+    std::optional<VelocityCommand> last_cmd;
+    double last_cmd_s = 0;
+    bool stop_sent = true;
+    double next_stream_s = 0;
+    // relay leader: mission upload (GCS side of the MAVLink mission protocol, upload direction)
+    struct Upload {
+      bool active = false;
+      std::vector<ml::MissionItemInt> items;
+      int last_sent = -1;  // -1 = MISSION_COUNT, else the seq of the item sent last
+      int attempts = 0;    // sends of last_sent without an answer
+      double next_send_s = 0;
+      int highest_requested = -1;
+      std::string origin_note;  // said in the mission state when the origin is not the configured one
+    } upload;
+    // The vehicle's EKF origin (its GPS_GLOBAL_ORIGIN): global mission items are placed from it.
+    std::optional<ml::GeoOrigin> origin;
+    // A mission waiting for the EKF origin: MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN), preceded by
+    // SET_GPS_GLOBAL_ORIGIN when the scenario configures one, retried like a command.
+    struct OriginWait {
+      bool active = false;
+      std::vector<ml::Vec3> waypoints;
+      double speed_mps = 0;
+      std::optional<ml::Vec3> home;
+      std::optional<ml::GeoOrigin> configured;
+      int attempts = 0;
+      double next_send_s = 0;
+      std::string refused;  // a COMMAND_ACK of the request that was not ACCEPTED, for the failure text
+    } origin_wait;
+    // a mode change outside the engagement (AUTO after an upload, HOLD on stop)
+    struct ModeRequest {
+      bool active = false;
+      ml::CommandLong cmd;
+      std::string name;  // "DO_SET_MODE(AUTO)"
+      bool to_auto = false;
+      int attempts = 0;
+      double next_send_s = 0;
+    } mode_req;
+    bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
+    bool mission_ready = false;               // the last upload was accepted (resume: AUTO again)
+    std::optional<MissionSpec> last_mission;  // what send_mission was last given (resume: upload again)
+    bool px4() const { return heartbeat && heartbeat->autopilot == kAutopilotPx4; }
+  };
+  struct PerEndpoint {
+    TokenBucket bucket;
+    ml::Parser parser;
+  };
+
+  Impl(const MavlinkSourceOptions& o, Fleet& f)
+      : options(o), fleet(f), socket(io), timer(io), t0(std::chrono::steady_clock::now()) {
+    parser_config.accept_v1 = o.accept_v1;
+    parser_config.accept_unsigned = o.accept_unsigned;
+    if (o.signing_key.size() == 32) {
+      ml::SigningKey k{};
+      std::copy(o.signing_key.begin(), o.signing_key.end(), k.begin());
+      parser_config.signing_key = k;
+    }
+    overflow.parser = ml::Parser(parser_config);
+  }
+
+  // ---- helpers (time, sending) ----
+  double now_s() const {
+    return seconds_since(t0);
+  }
+  std::uint32_t boot_ms() const { return static_cast<std::uint32_t>(now_s() * 1000.0); }
+  std::uint8_t gcs_sys() const { return static_cast<std::uint8_t>(options.gcs_system_id); }
+  std::uint8_t gcs_comp() const { return static_cast<std::uint8_t>(options.gcs_component_id); }
+
+  /// Encodes `msgs` into one datagram (our system id unless `sysid` given) and sends it at once
+  /// from the calling thread with sendto(2) on the socket's descriptor (the kernel serialises it
+  /// with the I/O thread's receives; Asio's socket object is only used by the I/O thread). No post
+  /// to the I/O thread: that would be one more thread wake-up on the pose → command path. UDP: a
+  /// full send buffer is a lost datagram. Lock held (seq_).
+  void send(const udp::endpoint& to, std::initializer_list<ml::Message> msgs, int sysid = -1,
+            std::uint8_t compid = 0) {
+    auto bytes = std::make_shared<std::vector<std::uint8_t>>();
+    for (const auto& m : msgs) {
+      auto f = ml::encode(m, sysid < 0 ? gcs_sys() : static_cast<std::uint8_t>(sysid),
+                          sysid < 0 ? gcs_comp() : compid, seq++);
+      if (parser_config.signing_key) ml::sign_frame(f, *parser_config.signing_key, 0, next_sign_timestamp());
+      bytes->insert(bytes->end(), f.begin(), f.end());
+    }
+    (void)::sendto(socket.native_handle(), bytes->data(), bytes->size(), MSG_DONTWAIT, to.data(),
+                   static_cast<socklen_t>(to.size()));
+  }
+
+  /// Signing timestamp: 10 µs units since 2015-01-01 00:00 UTC, strictly increasing (§1.4).
+  std::uint64_t next_sign_timestamp() {  // lock held
+    constexpr std::int64_t k2015_unix_s = 1420070400;
+    const std::int64_t now_us = wall_ns() / 1000;
+    const auto ts = static_cast<std::uint64_t>(std::max<std::int64_t>(0, (now_us - k2015_unix_s * 1000000) / 10));
+    last_sign_ts = std::max(ts, last_sign_ts + 1);
+    return last_sign_ts;
+  }
+
+  Link* link_by_id(const std::string& id) {  // lock held
+    auto it = sysid_of.find(id);
+    if (it == sysid_of.end()) return nullptr;
+    auto l = links.find(it->second);
+    if (l == links.end()) return nullptr;
+    // Still registered and still ours? Fleet::endpoint is "" for an id no longer registered.
+    if (fleet.endpoint(id).empty()) return nullptr;
+    return &l->second;
+  }
+
+  void refresh_detail(const Link& l) {  // lock held; Fleet never calls back under its lock
+    std::string d = l.heartbeat ? heartbeat_detail(*l.heartbeat) : std::string("no HEARTBEAT yet");
+    if (!l.error.empty()) d += "; " + l.error;
+    if (!l.mission.empty()) d += "; " + l.mission;
+    fleet.set_detail(l.vehicle_id, std::move(d));
+  }
+
+  void fail(Link& l, std::string why) {  // lock held
+    l.engaging = false;
+    l.engaged = false;
+    l.error = std::move(why);
+    fleet.set_engagement(l.vehicle_id, Engagement::failed, l.error);
+    refresh_detail(l);
+  }
+
+  void send_setpoint(Link& l, std::uint8_t sysid, double v, double omega) {  // lock held
+    ml::SetPositionTargetLocalNed sp;
+    if (!l.px4()) {
+      sp = ml::body_velocity_setpoint(v, omega, sysid, l.compid, boot_ms());
+    } else {
+      // PX4 differential rovers ignore yaw_rate and steer to the velocity direction (§2.3):
+      // point a LOCAL_NED velocity at ψ + ω·T_lookahead; without a pose, straight BODY_NED vx.
+      if (auto p = fleet.pose(l.vehicle_id)) {
+        const double heading = p->pose.theta + omega * options.px4_heading_lookahead_s;
+        sp = ml::local_velocity_setpoint(v * std::cos(heading), v * std::sin(heading), sysid,
+                                         l.compid, boot_ms());
+      } else {
+        sp = ml::body_velocity_setpoint(v, 0.0, sysid, l.compid, boot_ms());
+        sp.type_mask = ml::typemask::kVelocity;
+      }
+    }
+    send(l.ep, {sp});
+  }
+
+  void send_step(Link& l, std::uint8_t sysid, double now) {  // lock held
+    Step& s = l.steps[l.step];
+    s.cmd.target_system = sysid;
+    s.cmd.target_component = l.compid;
+    s.cmd.confirmation = static_cast<std::uint8_t>(l.attempts);  // 0 first, +1 per retransmission
+    ++l.attempts;
+    l.next_send_s = now + options.command_timeout_s;
+    send(l.ep, {s.cmd});
+  }
+
+  // ---- I/O thread ----
+  void receive() {
+    socket.async_receive_from(asio::buffer(rx), sender, [this](boost::system::error_code ec, std::size_t n) {
+      if (ec == asio::error::operation_aborted || !socket.is_open()) return;
+      if (!ec) on_datagram(std::span<const std::uint8_t>(rx.data(), n), sender);
+      receive();
+    });
+  }
+
+  PerEndpoint& per_endpoint(const std::string& key) {
+    auto it = endpoints.find(key);
+    if (it != endpoints.end()) return it->second;
+    if (endpoints.size() >= kMaxEndpoints) return overflow;  // bounded under a spoofing flood
+    return endpoints.emplace(key, PerEndpoint{TokenBucket(options.rate_limit_hz, options.rate_burst),
+                                              ml::Parser(parser_config)})
+        .first->second;
+  }
+
+  void on_datagram(std::span<const std::uint8_t> bytes, const udp::endpoint& from) {
+    const std::string ep = format_endpoint(from.address().to_string(), from.port());
+    const double now = now_s();
+    std::vector<std::pair<std::string, ExternalPose>> poses;  // given to the Fleet after unlock
+    std::string malformed;
+    bool any_ok = false;
+    {
+      std::lock_guard lock(mu);
+      PerEndpoint& pe = per_endpoint(ep);
+      if (!pe.bucket.admit(now)) {
+        fleet.count_rate_limited(VehicleSource::mavlink, ep);
+        return;
+      }
+      const ml::ParseStats before = pe.parser.stats();
+      std::map<int, std::optional<std::string>> resolved;  // one resolve per sysid and datagram
+      pe.parser.parse_datagram(bytes, [&](const ml::Frame& f) {
+        any_ok = true;
+        const int sys = f.header.sysid;
+        auto r = resolved.find(sys);
+        if (r == resolved.end())
+          r = resolved.emplace(sys, fleet.resolve(SenderKey{VehicleSource::mavlink, sys, {}}, ep)).first;
+        if (!r->second) {  // unregistered (listed by the Fleet) or no longer registered
+          links.erase(sys);
+          return;
+        }
+        Link& l = links[sys];
+        if (l.vehicle_id != *r->second) {
+          if (!l.vehicle_id.empty()) sysid_of.erase(l.vehicle_id);
+          l.vehicle_id = *r->second;
+        }
+        sysid_of[l.vehicle_id] = sys;
+        l.ep = from;
+        on_frame(l, f, now, poses);
+      });
+      malformed = describe_errors(before, pe.parser.stats());
+    }
+    if (any_ok) fleet.count_datagram(VehicleSource::mavlink, ep);
+    if (!malformed.empty() || !any_ok)
+      fleet.count_malformed(VehicleSource::mavlink, ep, malformed.empty() ? "no MAVLink frame" : malformed);
+    // May call forward_state (relay) and a run's pose listener (its decision and commands, which
+    // lock mu): not under mu.
+    if (!poses.empty()) fleet.update_poses(std::move(poses));
+  }
+
+  static std::string describe_errors(const ml::ParseStats& a, const ml::ParseStats& b) {
+    std::ostringstream s;
+    auto add = [&](std::uint64_t d, const char* what) {
+      if (d == 0) return;
+      if (s.tellp() > 0) s << ", ";
+      s << what << " " << d;
+    };
+    add(b.crc_errors - a.crc_errors, "crc errors");
+    add(b.unknown_ids - a.unknown_ids, "unknown message ids (skipped unverified)");
+    add(b.signed_skipped - a.signed_skipped, "signed frames (no key configured, skipped)");
+    add(b.bad_incompat_flags - a.bad_incompat_flags, "unknown incompat flags");
+    add(b.incomplete - a.incomplete, "incomplete frames");
+    add(b.v1_rejected - a.v1_rejected, "MAVLink 1 frames rejected");
+    add(b.bad_signatures - a.bad_signatures, "bad signatures");
+    add(b.replayed - a.replayed, "replayed signed frames");
+    add(b.unsigned_rejected - a.unsigned_rejected, "unsigned frames rejected (signing on)");
+    add(b.garbage_bytes - a.garbage_bytes, "garbage bytes");
+    return s.str();
+  }
+
+  void on_frame(Link& l, const ml::Frame& f, double now,
+                std::vector<std::pair<std::string, ExternalPose>>& poses) {  // lock held
+    const auto sys = f.header.sysid;
+    if (const auto* hb = std::get_if<ml::Heartbeat>(&f.message)) {
+      if (hb->autopilot == kAutopilotInvalid) return;  // another GCS / a peripheral on that sysid
+      l.compid = f.header.compid;
+      l.heartbeat = *hb;
+      refresh_detail(l);
+    } else if (const auto* att = std::get_if<ml::Attitude>(&f.message)) {
+      l.attitude = *att;
+    } else if (const auto* lp = std::get_if<ml::LocalPositionNed>(&f.message)) {
+      if (!l.attitude) return;  // no heading yet: a pose without theta would be wrong
+      const double psi = l.attitude->yaw;  // NED, from north towards east
+      ExternalPose p;
+      const auto enu = ml::ned_to_enu({lp->x, lp->y, lp->z});
+      p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
+      // World NED velocity projected on the heading = body forward speed; r_ned clockwise.
+      p.velocity = {lp->vx * std::cos(psi) + lp->vy * std::sin(psi),
+                    ml::yaw_rate_ned_to_enu(l.attitude->yawspeed)};
+      p.has_velocity = true;
+      poses.emplace_back(l.vehicle_id, p);
+    } else if (const auto* od = std::get_if<ml::Odometry>(&f.message)) {
+      const double psi = ml::yaw_from_quaternion(od->q);
+      ExternalPose p;
+      const auto enu = ml::ned_to_enu({od->x, od->y, od->z});
+      p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
+      constexpr std::uint8_t kBodyFrd = 12;
+      const double v = od->child_frame_id == kBodyFrd ? od->vx  // FRD forward = FLU forward
+                                                      : od->vx * std::cos(psi) + od->vy * std::sin(psi);
+      p.velocity = {v, ml::yaw_rate_ned_to_enu(od->yawspeed)};
+      p.has_velocity = true;
+      poses.emplace_back(l.vehicle_id, p);
+    } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&f.message)) {
+      on_mission_request(l, sys, rq->seq, rq->target_system, rq->mission_type, now);
+    } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&f.message)) {
+      // The deprecated float form: answered with MISSION_ITEM_INT all the same (what QGC and
+      // MAVSDK do; a vehicle that sends it still takes the _INT item).
+      on_mission_request(l, sys, rq1->seq, rq1->target_system, rq1->mission_type, now);
+    } else if (const auto* mack = std::get_if<ml::MissionAck>(&f.message)) {
+      on_mission_ack(l, sys, *mack);
+    } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&f.message)) {
+      on_origin(l, sys, ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, now);
+    } else if (const auto* ack = std::get_if<ml::CommandAck>(&f.message)) {
+      if (ack->command == kCmdRequestMessage) {
+        if (l.origin_wait.active && ack->result != kResultAccepted && ack->result != kResultInProgress)
+          l.origin_wait.refused = std::string("; MAV_CMD_REQUEST_MESSAGE answered ") + result_name(ack->result) + " (" +
+                                  std::to_string(ack->result) + ")";
+        return;
+      }
+      if (!l.engaging && l.mode_req.active && ack->command == l.mode_req.cmd.command) {
+        on_mode_ack(l, *ack, now);
+        return;
+      }
+      if (!l.engaging || l.step >= l.steps.size() || ack->command != l.steps[l.step].cmd.command) return;
+      if (ack->result == kResultAccepted) {
+        ++l.step;
+        l.attempts = 0;
+        if (l.step == l.steps.size()) {
+          l.engaging = false;
+          l.engaged = true;
+          l.error.clear();
+          fleet.set_engagement(l.vehicle_id, Engagement::engaged);
+          refresh_detail(l);
+        } else {
+          send_step(l, sys, now);
+        }
+      } else if (ack->result == kResultInProgress) {
+        l.next_send_s = now + options.command_timeout_s;  // still working: wait, do not resend
+      } else {
+        fail(l, l.steps[l.step].name + " refused: " + result_name(ack->result) + " (" +
+                    std::to_string(ack->result) + ")");
+      }
+    }
+  }
+
+  void tick() {
+    const double now = now_s();
+    {
+      std::lock_guard lock(mu);
+      if (now >= next_heartbeat_s) {
+        next_heartbeat_s = now + 1.0 / options.heartbeat_hz;
+        ml::Heartbeat hb;
+        hb.type = kMavTypeGcs;
+        hb.autopilot = kAutopilotInvalid;
+        std::set<udp::endpoint> sent;
+        for (auto& [sys, l] : links)  // registered vehicles only: the unregistered are never sent to
+          if (!fleet.endpoint(l.vehicle_id).empty() && sent.insert(l.ep).second) send(l.ep, {hb});
+      }
+      for (auto& [sys, l] : links) {
+        const auto sysid = static_cast<std::uint8_t>(sys);
+        const bool streaming = l.px4() && (l.engaging || l.engaged);
+        if (l.engaging && now >= l.prestream_until_s && now >= l.next_send_s) {
+          if (l.attempts > options.command_retries)
+            fail(l, l.steps[l.step].name + " timed out: no COMMAND_ACK after " +
+                        std::to_string(l.attempts) + " attempts");
+          else
+            send_step(l, sysid, now);
+        }
+        if (l.origin_wait.active && now >= l.origin_wait.next_send_s) {
+          if (l.origin_wait.attempts > options.command_retries) {
+            l.origin_wait.active = false;
+            mission_failed(l, "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(l.origin_wait.attempts) +
+                                  (l.origin_wait.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
+                                                            : " MAV_CMD_REQUEST_MESSAGE") +
+                                  " attempts" + l.origin_wait.refused +
+                                  " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
+          } else {
+            send_origin_request(l, sysid, now);
+          }
+        }
+        if (l.upload.active && now >= l.upload.next_send_s) {
+          if (l.upload.attempts > options.mission_retries) {
+            const int n = l.upload.attempts;
+            mission_failed(l, l.upload.last_sent < 0
+                                  ? "MISSION_COUNT timed out: no MISSION_REQUEST_INT after " + std::to_string(n) + " attempts"
+                                  : "timed out after item " + std::to_string(l.upload.last_sent) +
+                                        ": no MISSION_REQUEST_INT or MISSION_ACK after " + std::to_string(n) + " attempts");
+          } else {
+            send_upload(l, sysid, now);  // the vehicle drives the item retries; we resend our last message
+          }
+        }
+        if (l.mode_req.active && !l.engaging && now >= l.mode_req.next_send_s) {
+          if (l.mode_req.attempts > options.command_retries) {
+            l.mode_req.active = false;
+            l.mission += "; " + l.mode_req.name + " timed out: no COMMAND_ACK after " +
+                         std::to_string(l.mode_req.attempts) + " attempts";
+            refresh_detail(l);
+          } else {
+            send_mode_request(l, sysid, now);
+          }
+        }
+        const bool cmd_live = l.last_cmd && now - l.last_cmd_s < l.last_cmd->ttl_s;
+        if (streaming && now >= l.next_stream_s) {
+          // PX4 offboard proof of life (> 2 Hz, §2.3): the live command, else zero velocity.
+          l.next_stream_s = now + 1.0 / options.setpoint_stream_hz;
+          send_setpoint(l, sysid, cmd_live ? l.last_cmd->v_mps : 0.0, cmd_live ? l.last_cmd->omega_radps : 0.0);
+        } else if (!streaming && !cmd_live && !l.stop_sent) {
+          send_setpoint(l, sysid, 0.0, 0.0);  // the command's ttl ran out: stop now, not after 3 s
+        }
+        if (!cmd_live) l.stop_sent = true;
+      }
+    }
+    timer.expires_after(std::chrono::milliseconds(20));
+    timer.async_wait([this](boost::system::error_code ec) {
+      if (!ec) tick();
+    });
+  }
+
+  // ---- Commander (any thread) ----
+  void send_velocity(const std::string& id, const VelocityCommand& cmd) override {
+    std::lock_guard lock(mu);
+    Link* l = link_by_id(id);
+    if (!l) return;
+    l->last_cmd = cmd;
+    l->last_cmd_s = now_s();
+    l->stop_sent = false;
+    send_setpoint(*l, static_cast<std::uint8_t>(sysid_of[id]), cmd.v_mps, cmd.omega_radps);
+  }
+  void send_stop(const std::string& id) override {
+    std::lock_guard lock(mu);
+    Link* l = link_by_id(id);
+    if (!l) return;
+    l->last_cmd.reset();
+    l->stop_sent = true;
+    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
+    send_setpoint(*l, sysid, 0.0, 0.0);
+    // A leader running its uploaded mission ignores setpoints: stop means HOLD. An upload in
+    // progress is abandoned, so that no AUTO follows the stop.
+    if (l->upload.active || l->origin_wait.active) {
+      l->upload.active = false;
+      l->origin_wait.active = false;
+      l->mission = "mission upload abandoned: the vehicle was told to stop";
+      refresh_detail(*l);
+    }
+    // An AUTO request sent but not yet acknowledged may have been taken (its ACK lost): HOLD too.
+    const bool auto_pending = l->mode_req.active && l->mode_req.to_auto && l->mode_req.attempts > 0;
+    if (l->mode_req.active && l->mode_req.to_auto) l->mode_req.active = false;
+    if ((l->in_auto || auto_pending) && !l->mode_req.active) {
+      l->in_auto = false;
+      const bool px4 = l->px4();
+      start_mode_request(*l, sysid, px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0, false,
+                         px4 ? "DO_SET_MODE(AUTO.LOITER)" : "DO_SET_MODE(HOLD)");
+    }
+  }
+  void engage(const std::string& id) override {
+    std::lock_guard lock(mu);
+    Link* l = link_by_id(id);
+    if (!l || !l->heartbeat) {
+      fleet.set_engagement(id, Engagement::failed,
+                           "cannot engage: no MAVLink HEARTBEAT heard from this vehicle yet");
+      return;
+    }
+    const double now = now_s();
+    auto cmd = [](std::uint16_t c, float p1, float p2) {
+      ml::CommandLong m;
+      m.command = c;
+      m.param[0] = p1;
+      m.param[1] = p2;
+      return m;
+    };
+    l->steps.clear();
+    if (l->px4()) {
+      // OFFBOARD is accepted only after > 1 s of streamed setpoints: stream first (§2.3).
+      l->steps.push_back({cmd(kCmdDoSetMode, kModeFlagCustom, static_cast<float>(kPx4MainOffboard)),
+                          "DO_SET_MODE(OFFBOARD)"});
+      l->prestream_until_s = now + options.offboard_prestream_s;
+    } else {
+      l->steps.push_back({cmd(kCmdDoSetMode, kModeFlagCustom, static_cast<float>(kRoverGuided)),
+                          "DO_SET_MODE(GUIDED)"});
+      l->prestream_until_s = now;
+    }
+    l->steps.push_back({cmd(kCmdArmDisarm, 1.0F, 0.0F), "COMPONENT_ARM_DISARM(arm)"});
+    l->step = 0;
+    l->attempts = 0;
+    l->next_send_s = now;
+    l->next_stream_s = now;
+    l->engaging = true;
+    l->engaged = false;
+    l->error.clear();
+    // A new engagement (a new run) supersedes what a previous relay run left: no stale HOLD or
+    // AUTO request is sent after it, and its mission state is no longer the vehicle's.
+    l->upload.active = false;
+    l->origin_wait.active = false;
+    l->mode_req.active = false;
+    l->in_auto = false;
+    l->mission.clear();
+    fleet.set_engagement(id, Engagement::pending);
+  }
+  void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {
+    std::lock_guard lock(mu);
+    Link* dst = link_by_id(to);
+    auto src = sysid_of.find(from);
+    if (!dst || src == sysid_of.end()) return;
+    // The from-vehicle's state as its own autopilot would send it: NED position, world NED
+    // velocity, NED yaw and clockwise yaw rate, under the from-vehicle's system id.
+    const auto ned = ml::enu_to_ned({state.pose.x, state.pose.y, 0.0});
+    const double v = state.has_velocity ? state.velocity.v_mps : 0.0;
+    const auto vel = ml::enu_to_ned({v * std::cos(state.pose.theta), v * std::sin(state.pose.theta), 0.0});
+    ml::LocalPositionNed lp;
+    lp.time_boot_ms = boot_ms();
+    lp.x = static_cast<float>(ned.x);
+    lp.y = static_cast<float>(ned.y);
+    lp.vx = static_cast<float>(vel.x);
+    lp.vy = static_cast<float>(vel.y);
+    ml::Attitude att;
+    att.time_boot_ms = lp.time_boot_ms;
+    att.yaw = static_cast<float>(ml::yaw_enu_to_ned(state.pose.theta));
+    att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
+    send(dst->ep, {lp, att}, src->second, 1);
+  }
+  // After a pause (stop → HOLD): the uploaded mission goes on in AUTO from the item it was at
+  // (ArduPilot Rover with MIS_RESTART = 0, its default; PX4 AUTO.MISSION keeps the current item
+  // too). An upload the stop abandoned is started again, from the route's first waypoint.
+  void resume_mission(const std::string& id) override {
+    std::optional<MissionSpec> again;
+    {
+      std::lock_guard lock(mu);
+      Link* l = link_by_id(id);
+      if (!l || !l->last_mission || l->upload.active || l->origin_wait.active) return;
+      if (!l->mission_ready) {
+        again = l->last_mission;
+      } else if (options.mission_auto && l->engaged && !l->in_auto) {
+        request_auto(*l, static_cast<std::uint8_t>(sysid_of[id]));
+        l->mission = "mission resumed";
+        refresh_detail(*l);
+      }
+    }
+    if (again) send_mission(id, *again);
+  }
+
+  void send_mission(const std::string& id, const MissionSpec& mission) override {
+    std::lock_guard lock(mu);
+    Link* l = link_by_id(id);
+    // Why no mission goes out: in the link's mission state (kept across heartbeats) when the
+    // vehicle has been heard, else straight into the Fleet's detail.
+    auto no_upload = [&](const char* why) {
+      if (l) {
+        l->mission = why;
+        refresh_detail(*l);
+      } else {
+        fleet.set_detail(id, why);
+      }
+    };
+    if (id != mission.leader) {
+      no_upload(
+          "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+          "ids; its formation offset must be configured on the vehicle");
+      return;
+    }
+    if (!l || !l->heartbeat) {
+      no_upload("mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
+      return;
+    }
+    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
+    // ArduPilot keeps item 0 for home and never executes it: a placeholder at the vehicle's
+    // position goes first (PX4 executes item 0, so it gets none).
+    std::optional<ml::Vec3> home;
+    if (!l->px4()) {
+      const auto p = fleet.pose(id);
+      home = p ? ml::Vec3{p->pose.x, p->pose.y, 0.0} : ml::Vec3{};
+    }
+    std::vector<ml::Vec3> wps;
+    for (const auto& w : mission.waypoints) wps.push_back({w.x, w.y, 0.0});
+    // Whatever cannot go out at any origin is said now, not after waiting for the origin.
+    std::string err;
+    if (ml::global_waypoint_mission(wps, mission.speed_mps, home, l->origin.value_or(ml::GeoOrigin{}), sysid, l->compid,
+                                    &err)
+            .empty()) {
+      l->upload.active = false;
+      l->origin_wait.active = false;
+      l->mission = "mission not uploaded: " + err;
+      refresh_detail(*l);
+      return;
+    }
+    // A new mission supersedes the previous one and any mode change still pending for it.
+    l->upload.active = false;
+    l->mode_req.active = false;
+    l->mission_ready = false;
+    l->last_mission = mission;
+    l->origin_wait = {};
+    l->origin_wait.waypoints = std::move(wps);
+    l->origin_wait.speed_mps = mission.speed_mps;
+    l->origin_wait.home = home;
+    if (const auto g = fleet.gps_origin(id))
+      l->origin_wait.configured = ml::GeoOrigin{static_cast<std::int32_t>(std::lround(g->lat_deg * 1e7)),
+                                                static_cast<std::int32_t>(std::lround(g->lon_deg * 1e7)),
+                                                static_cast<std::int32_t>(std::lround(g->alt_m * 1e3))};
+    if (l->origin) {
+      start_upload(*l, sysid, now_s());
+      return;
+    }
+    l->origin_wait.active = true;
+    l->mission = l->origin_wait.configured
+                     ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*l->origin_wait.configured) +
+                           ") before the upload"
+                     : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
+    refresh_detail(*l);
+    send_origin_request(*l, sysid, now_s());
+  }
+
+  // ---- EKF origin (lock held) ----
+  void send_origin_request(Link& l, std::uint8_t sysid, double now) {
+    auto& w = l.origin_wait;
+    ml::CommandLong rq;
+    rq.command = kCmdRequestMessage;
+    rq.param[0] = static_cast<float>(ml::msgid::kGpsGlobalOrigin);
+    rq.target_system = sysid;
+    rq.target_component = l.compid;
+    rq.confirmation = static_cast<std::uint8_t>(w.attempts);
+    ++w.attempts;
+    w.next_send_s = now + options.command_timeout_s;
+    if (w.configured) {
+      // ArduPilot takes it only while its EKF has no origin; either way the GPS_GLOBAL_ORIGIN that
+      // follows is the origin the vehicle's local frame really uses.
+      ml::SetGpsGlobalOrigin set;
+      set.latitude = w.configured->lat_e7;
+      set.longitude = w.configured->lon_e7;
+      set.altitude = w.configured->alt_mm;
+      set.target_system = sysid;
+      send(l.ep, {set, rq});
+    } else {
+      send(l.ep, {rq});
+    }
+  }
+
+  void on_origin(Link& l, std::uint8_t sysid, const ml::GeoOrigin& o, double now) {
+    if (!ml::valid_origin(o)) return;  // not a position: keep waiting (and time out, named)
+    l.origin = o;
+    if (!l.origin_wait.active) return;
+    l.origin_wait.active = false;
+    start_upload(l, sysid, now);
+  }
+
+  /// The waiting mission as global items from the known origin; MISSION_COUNT goes out.
+  void start_upload(Link& l, std::uint8_t sysid, double now) {
+    auto& w = l.origin_wait;
+    std::string err;
+    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, sysid, l.compid, &err);
+    if (items.empty()) {
+      l.mission = "mission not uploaded: " + err;
+      refresh_detail(l);
+      return;
+    }
+    l.upload = {};
+    l.upload.active = true;
+    l.upload.items = std::move(items);
+    if (w.configured && !near_origin(*w.configured, *l.origin))
+      l.upload.origin_note = " relative to the vehicle's own EKF origin (" + ml::origin_text(*l.origin) +
+                             "), not the configured gps_origin";
+    l.mission = "uploading mission (" + std::to_string(l.upload.items.size()) + " items)" + l.upload.origin_note;
+    refresh_detail(l);
+    send_upload(l, sysid, now);
+  }
+
+  /// Within 1e-7 deg (the SET rounded once) and 1 mm.
+  static bool near_origin(const ml::GeoOrigin& a, const ml::GeoOrigin& b) {
+    auto close = [](std::int64_t x, std::int64_t y) { return std::abs(x - y) <= 1; };
+    return close(a.lat_e7, b.lat_e7) && close(a.lon_e7, b.lon_e7) && close(a.alt_mm, b.alt_mm);
+  }
+
+  // ---- mission upload (lock held) ----
+  /// MISSION_COUNT while no item was requested, else the item sent last.
+  void send_upload(Link& l, std::uint8_t sysid, double now) {
+    ++l.upload.attempts;
+    l.upload.next_send_s = now + options.mission_timeout_s;
+    if (l.upload.last_sent < 0) {
+      ml::MissionCount c;
+      c.count = static_cast<std::uint16_t>(l.upload.items.size());
+      c.target_system = sysid;
+      c.target_component = l.compid;
+      c.mission_type = kMissionTypeMission;
+      send(l.ep, {c});
+    } else {
+      send(l.ep, {l.upload.items[static_cast<std::size_t>(l.upload.last_sent)]});
+    }
+  }
+
+  void on_mission_request(Link& l, std::uint8_t sysid, std::uint16_t item_seq, std::uint8_t target,
+                          std::uint8_t mission_type, double now) {
+    if (!l.upload.active || mission_type != kMissionTypeMission || (target != 0 && target != gcs_sys())) return;
+    if (item_seq >= l.upload.items.size()) return;  // not ours to answer; the vehicle times out
+    // Every request is answered, a repeated one too (our item was lost).
+    l.upload.last_sent = item_seq;
+    l.upload.attempts = 0;
+    l.upload.highest_requested = std::max<int>(l.upload.highest_requested, item_seq);
+    auto& item = l.upload.items[item_seq];
+    item.target_system = sysid;
+    item.target_component = l.compid;
+    send_upload(l, sysid, now);
+  }
+
+  void on_mission_ack(Link& l, std::uint8_t sysid, const ml::MissionAck& a) {
+    if (!l.upload.active || a.mission_type != kMissionTypeMission || (a.target_system != 0 && a.target_system != gcs_sys()))
+      return;
+    const std::size_t n = l.upload.items.size();
+    if (a.type != ml::mission_result::kAccepted) {
+      mission_failed(l, "refused: " + ml::mission_result_name(a.type) + " (" + std::to_string(a.type) + ")");
+      return;
+    }
+    if (l.upload.highest_requested + 1 != static_cast<int>(n)) {
+      mission_failed(l, "MISSION_ACK accepted after only " + std::to_string(l.upload.highest_requested + 1) + " of " +
+                            std::to_string(n) + " items were requested");
+      return;
+    }
+    l.upload.active = false;
+    l.mission = "mission uploaded (" + std::to_string(n) + " items)" + l.upload.origin_note;
+    l.mission_ready = true;
+    if (options.mission_auto && l.engaged) request_auto(l, sysid);
+    refresh_detail(l);
+  }
+
+  void mission_failed(Link& l, const std::string& why) {
+    l.upload.active = false;
+    l.mission = "mission upload failed: " + why;
+    refresh_detail(l);
+  }
+
+  /// The uploaded mission runs: ArduPilot Rover AUTO, PX4 AUTO.MISSION.
+  void request_auto(Link& l, std::uint8_t sysid) {
+    const bool px4 = l.px4();
+    start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,
+                       px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
+  }
+
+  void start_mode_request(Link& l, std::uint8_t sysid, std::uint32_t mode, std::uint32_t sub, bool to_auto,
+                          std::string name) {
+    ml::CommandLong c;
+    c.command = kCmdDoSetMode;
+    c.param[0] = kModeFlagCustom;
+    c.param[1] = static_cast<float>(mode);
+    c.param[2] = static_cast<float>(sub);  // PX4 sub mode; ArduPilot ignores param3
+    l.mode_req = {};
+    l.mode_req.active = true;
+    l.mode_req.cmd = c;
+    l.mode_req.name = std::move(name);
+    l.mode_req.to_auto = to_auto;
+    if (!l.engaging) send_mode_request(l, sysid, now_s());
+  }
+
+  void send_mode_request(Link& l, std::uint8_t sysid, double now) {
+    l.mode_req.cmd.target_system = sysid;
+    l.mode_req.cmd.target_component = l.compid;
+    l.mode_req.cmd.confirmation = static_cast<std::uint8_t>(l.mode_req.attempts);
+    ++l.mode_req.attempts;
+    l.mode_req.next_send_s = now + options.command_timeout_s;
+    send(l.ep, {l.mode_req.cmd});
+  }
+
+  void on_mode_ack(Link& l, const ml::CommandAck& ack, double now) {
+    if (ack.result == kResultInProgress) {
+      l.mode_req.next_send_s = now + options.command_timeout_s;
+      return;
+    }
+    l.mode_req.active = false;
+    if (ack.result == kResultAccepted) {
+      l.in_auto = l.mode_req.to_auto;
+      l.mission += (l.mode_req.to_auto ? ", " : "; stopped: ") + l.mode_req.name + " accepted";
+    } else {
+      l.mission += "; " + l.mode_req.name + " refused: " + result_name(ack.result) + " (" +
+                   std::to_string(ack.result) + ")";
+    }
+    refresh_detail(l);
+  }
+
+  MavlinkSourceOptions options;
+  ml::ParserConfig parser_config;
+  std::uint64_t last_sign_ts = 0;
+  Fleet& fleet;
+  asio::io_context io;
+  udp::socket socket;
+  asio::steady_timer timer;
+  std::chrono::steady_clock::time_point t0;
+  std::thread thread;
+  std::array<std::uint8_t, 65536> rx{};
+  udp::endpoint sender;
+  std::mutex mu;  // everything below
+  std::map<std::string, PerEndpoint> endpoints;
+  PerEndpoint overflow{TokenBucket(1000.0, 200.0), ml::Parser()};
+  std::map<int, Link> links;
+  std::map<std::string, int> sysid_of;
+  std::uint8_t seq = 0;
+  double next_heartbeat_s = 0;
+  bool stopped = false;
+  unsigned short port_after_stop = 0;
+};
+
+std::unique_ptr<MavlinkSource> MavlinkSource::start(const MavlinkSourceOptions& options, Fleet& fleet,
+                                                    std::string* error) {
+  auto fail = [&](const std::string& why) -> std::unique_ptr<MavlinkSource> {
+    if (error) *error = why;
+    return nullptr;
+  };
+  if (!(options.heartbeat_hz > 0) || !(options.setpoint_stream_hz > 0) || options.command_retries < 0 ||
+      !(options.command_timeout_s > 0) || options.gcs_system_id < 1 || options.gcs_system_id > 255 ||
+      options.gcs_component_id < 0 || options.gcs_component_id > 255)
+    return fail("invalid MAVLink source options");
+  if (!options.signing_key.empty() && options.signing_key.size() != 32)
+    return fail("MAVLink signing key must be 32 bytes");
+  const auto colon = options.bind.rfind(':');
+  if (colon == std::string::npos) return fail("bind must be HOST:PORT, got '" + options.bind + "'");
+  std::string host = options.bind.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  int port = -1;
+  try {
+    port = std::stoi(options.bind.substr(colon + 1));
+  } catch (...) {
+  }
+  if (port < 0 || port > 65535) return fail("bad port in '" + options.bind + "'");
+  auto impl = std::make_unique<Impl>(options, fleet);
+  boost::system::error_code ec;
+  const auto addr = asio::ip::make_address(host, ec);
+  if (ec) return fail("bad address in '" + options.bind + "': " + ec.message());
+  const udp::endpoint ep(addr, static_cast<unsigned short>(port));
+  impl->socket.open(ep.protocol(), ec);
+  if (!ec) impl->socket.bind(ep, ec);
+  if (ec) return fail("cannot bind " + options.bind + ": " + ec.message());
+  Impl* p = impl.get();
+  p->receive();
+  p->tick();
+  p->thread = std::thread([p] { p->io.run(); });
+  fleet.set_commander(VehicleSource::mavlink, p);
+  return std::unique_ptr<MavlinkSource>(new MavlinkSource(std::move(impl)));
+}
+
+MavlinkSource::MavlinkSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+MavlinkSource::~MavlinkSource() { stop(); }
+
+void MavlinkSource::stop() {
+  if (!impl_ || impl_->stopped) return;
+  impl_->stopped = true;
+  impl_->fleet.set_commander(VehicleSource::mavlink, nullptr);
+  impl_->io.stop();
+  if (impl_->thread.joinable()) impl_->thread.join();
+  boost::system::error_code ec;  // the I/O thread is gone: the socket is ours again
+  impl_->timer.cancel();
+  impl_->port_after_stop = impl_->socket.local_endpoint(ec).port();
+  impl_->socket.close(ec);
+}
+
+unsigned short MavlinkSource::port() const {
+  if (impl_->stopped) return impl_->port_after_stop;
+  boost::system::error_code ec;
+  return impl_->socket.local_endpoint(ec).port();
+}
+
+}  // namespace agv

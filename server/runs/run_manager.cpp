@@ -1,0 +1,1155 @@
+#include "server/runs/run_manager.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "server/core/base64.hpp"
+#include "server/core/clock.hpp"
+#include "server/telemetry/run_summary.hpp"
+
+namespace agv {
+
+namespace {
+
+using json = nlohmann::json;
+using clock_type = std::chrono::steady_clock;
+
+// A scenario problem path ("/mission/leader", "/params/smc/k1") as a pointer into a mission
+// definition body located at `prefix` ("/mission" for POST /runs, "" for POST /missions).
+std::string mission_pointer(const std::string& prefix, const std::string& path) {
+  if (path.rfind("/mission", 0) == 0 && (path.size() == 8 || path[8] == '/')) return prefix + path.substr(8);
+  return prefix + path;
+}
+
+SampleRow sample_of(const std::string& run_id, double t_s, const VehicleState& s) {
+  SampleRow r;
+  r.run_id = run_id;
+  r.t_s = t_s;
+  r.vehicle_id = s.id;
+  r.x_m = s.pose.x;
+  r.y_m = s.pose.y;
+  r.theta_rad = s.pose.theta;
+  r.v_mps = s.command.v_mps;
+  r.omega_radps = s.command.omega_radps;
+  r.wheel_right_radps = s.wheels.right_radps;
+  r.wheel_left_radps = s.wheels.left_radps;
+  r.vfh_target_rad = s.vfh_target_rad;
+  r.vfh_steering_rad = s.vfh_steering_rad;
+  r.repulsion_x = s.repulsion.x;
+  r.repulsion_y = s.repulsion.y;
+  r.repulsion_magnitude = s.repulsion_magnitude;
+  r.formation_error_m = s.formation_error_m;
+  r.slot_x_m = s.slot.x;
+  r.slot_y_m = s.slot.y;
+  r.nearest_obstacle_m = s.nearest_obstacle_m;
+  r.mode = to_string(s.mode);
+  return r;
+}
+
+bool has_external(const Scenario& s) {
+  return std::any_of(s.vehicles.begin(), s.vehicles.end(),
+                     [](const VehicleSpec& v) { return v.source != VehicleSource::sim; });
+}
+
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+std::string fmt_seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g s", s);
+  return buf;
+}
+
+
+}  // namespace
+
+std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id) {
+  return quantise_grid(grid.view(), grid.revision(), run_id);
+}
+
+std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id) {
+  auto g = std::make_shared<GridSnapshot>();
+  g->revision = revision;
+  g->run_id = run_id;
+  g->resolution_m = v.resolution_m;
+  g->origin_x_m = v.origin_x_m;
+  g->origin_y_m = v.origin_y_m;
+  g->width = v.width;
+  g->height = v.height;
+  const std::size_t n = static_cast<std::size_t>(v.width) * static_cast<std::size_t>(v.height);
+  g->cells.resize(n);
+  // floor(c × 255 + 0.5) in double is lround(c × 255) for c in [0, 1] (c × 255 is exact in
+  // double), without a libm call per cell: the loop vectorises (10 M cells in the 100-vehicle
+  // world; lroundf was a quarter of the server's CPU there).
+  for (std::size_t i = 0; i < n && v.certainty != nullptr; ++i) {
+    const double c = std::clamp(static_cast<double>(v.certainty[i]), 0.0, 1.0);
+    g->cells[i] = static_cast<std::uint8_t>(c * 255.0 + 0.5);
+  }
+  return g;
+}
+
+std::string rle_base64(const std::vector<std::uint8_t>& cells) {
+  std::string raw;
+  for (std::size_t i = 0; i < cells.size();) {
+    std::size_t j = i + 1;
+    while (j < cells.size() && j - i < 256 && cells[j] == cells[i]) ++j;
+    raw.push_back(static_cast<char>(j - i - 1));
+    raw.push_back(static_cast<char>(cells[i]));
+    i = j;
+  }
+  return base64_encode(raw);
+}
+
+std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& text) {
+  const std::optional<std::string> decoded = base64_decode(text);
+  if (!decoded) return std::nullopt;
+  const std::string& raw = *decoded;
+  if (raw.size() % 2 != 0) return std::nullopt;
+  std::vector<std::uint8_t> cells;
+  for (std::size_t i = 0; i < raw.size(); i += 2)
+    cells.insert(cells.end(), static_cast<std::size_t>(static_cast<unsigned char>(raw[i])) + 1,
+                 static_cast<std::uint8_t>(raw[i + 1]));
+  return cells;
+}
+
+json grid_json(const GridSnapshot& g) {
+  return {{"run_id", g.run_id.empty() ? json() : json(g.run_id)},
+          {"revision", g.revision},
+          {"resolution_m", g.resolution_m},
+          {"origin", {{"x_m", g.origin_x_m}, {"y_m", g.origin_y_m}}},
+          {"size", {{"width", g.width}, {"height", g.height}}},
+          {"encoding", "u8-rle-base64"},
+          {"encoding_note", "base64 of (count-1, value) byte pairs; row-major from the lower-left cell; "
+                            "certainty = value / 255"},
+          {"cells", rle_base64(g.cells)}};
+}
+
+
+json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id) {
+  return vehicle_json(v, last_seen_ms, run_id, nullptr);
+}
+
+json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id,
+                  const ExternalVehicleStatus* ext) {
+  json j;
+  j["id"] = v.id;
+  j["role"] = to_string(v.role);
+  j["source"] = to_string(ext ? ext->source : v.source);
+  j["pose"] = {{"x_m", v.pose.x}, {"y_m", v.pose.y}, {"theta_rad", v.pose.theta}};
+  j["velocity"] = {{"v_mps", v.command.v_mps}, {"omega_radps", v.command.omega_radps}};
+  if (ext == nullptr) {
+    j["link"] = {{"state", "ok"}, {"kind", "simulated"}};
+    j["last_seen_ms"] = last_seen_ms;
+    j["endpoint"] = nullptr;
+    j["engagement"] = nullptr;
+    j["detail"] = nullptr;
+  } else {
+    j["link"] = {{"state", to_string(ext->link)}, {"kind", to_string(ext->source)}};
+    j["last_seen_ms"] = ext->last_seen_wall_ms > 0 ? json(ext->last_seen_wall_ms) : json();
+    j["endpoint"] = ext->endpoint.empty() ? json() : json(ext->endpoint);
+    j["engagement"] = to_string(ext->engagement);
+    j["detail"] = ext->detail.empty() ? json() : json(ext->detail);
+    j["commands_sent"] = ext->commands_sent;
+    if (ext->source == VehicleSource::mavlink) j["system_id"] = ext->system_id;
+    if (ext->source == VehicleSource::json) j["body"] = ext->body;
+    if (ext->pose) {
+      const ExternalPose& p = *ext->pose;
+      // Idle: the scenario's pose is only a placeholder, so show where the vehicle really is.
+      if (run_id.empty()) j["pose"] = {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}};
+      j["measured"] = {{"pose", {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}}},
+                       {"velocity", p.has_velocity ? json{{"v_mps", p.velocity.v_mps},
+                                                          {"omega_radps", p.velocity.omega_radps}}
+                                                   : json()},
+                       {"seq", p.seq}};
+    } else {
+      j["measured"] = nullptr;
+    }
+  }
+  j["mode"] = to_string(v.mode);
+  j["formation_error_m"] = v.formation_error_m;
+  j["run_id"] = run_id.empty() ? json() : json(run_id);
+  return j;
+}
+
+const RunView* Snapshot::run_of_vehicle(std::size_t i) const {
+  for (const RunView& r : runs)
+    if (i >= r.first_vehicle && i < r.first_vehicle + r.vehicle_count) return &r;
+  return nullptr;
+}
+
+json snapshot_vehicles_json(const Snapshot& s) {
+  json v = json::array();
+  static const std::string none;
+  for (std::size_t i = 0; i < s.vehicles.size(); ++i) {
+    const VehicleState& x = s.vehicles[i];
+    const ExternalVehicleStatus* ext = nullptr;
+    for (const auto& e : s.external)
+      if (e.id == x.id) ext = &e;
+    const RunView* r = s.run_of_vehicle(i);
+    v.push_back(vehicle_json(x, s.wall_ms, r ? r->run_id : none, ext));
+  }
+  return v;
+}
+
+json runs_json(const Snapshot& s) {
+  json out = json::array();
+  for (const RunView& r : s.runs) {
+    json ids = json::array();
+    for (std::size_t i = r.first_vehicle; i < r.first_vehicle + r.vehicle_count && i < s.vehicles.size(); ++i)
+      ids.push_back(s.vehicles[i].id);
+    out.push_back({{"run_id", r.run_id.empty() ? json() : json(r.run_id)}, {"status", r.status},
+                   {"scenario", r.scenario}, {"sim_time_s", r.sim_time_s}, {"paused", r.paused},
+                   {"vehicle_ids", std::move(ids)}});
+  }
+  return out;
+}
+
+std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
+                                               SampleWriter& writer, std::string* error) {
+  std::unique_ptr<RunManager> m(new RunManager(options, store, writer));
+  ScenarioLoad def = load_scenario_file(options.default_scenario_path);
+  if (!def.scenario) {
+    if (error) *error = options.default_scenario_path + " is not a valid scenario:\n" + format_problems(def.problems);
+    return nullptr;
+  }
+  m->default_scenario_ = def.scenario->name;
+  if (!options.scenario_dir.empty()) {
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(options.scenario_dir, ec)) {
+      if (entry.path().extension() != ".json") continue;
+      ScenarioLoad l = load_scenario_file(entry.path().string());
+      if (l.scenario) m->registry_.emplace(l.scenario->name, std::move(*l.scenario));
+    }
+  }
+  // Database scenarios override files of the same name (they were PUT later).
+  for (const ScenarioRecord& r : store.list_scenarios()) {
+    ScenarioLoad l = parse_scenario_json(r.definition);
+    if (l.scenario) m->registry_[r.name] = std::move(*l.scenario);
+  }
+  m->registry_[m->default_scenario_] = *def.scenario;
+  if (options.fleet) options.fleet->register_vehicles(def.scenario->vehicles);  // shown idle
+  m->publish_idle(*def.scenario);
+  return m;
+}
+
+RunManager::RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer)
+    : options_(options), store_(store), writer_(writer) {}
+
+RunManager::~RunManager() { stop(); }
+
+std::shared_ptr<const Snapshot> RunManager::snapshot() const {
+  std::lock_guard lock(snapshot_mutex_);
+  return snapshot_;
+}
+
+std::vector<LiveEvent> RunManager::events_since(std::uint64_t after, std::size_t max, std::uint64_t* gap) const {
+  std::lock_guard lock(events_mutex_);
+  std::vector<LiveEvent> out;
+  if (gap) *gap = 0;
+  if (events_.empty()) return out;
+  const std::uint64_t first = events_.front().id;
+  if (after + 1 < first && gap) *gap = first - after - 1;
+  const std::uint64_t start = std::max(after + 1, first);
+  for (std::uint64_t id = start; id < next_event_id_ && out.size() < max; ++id)
+    out.push_back(events_[static_cast<std::size_t>(id - first)]);
+  return out;
+}
+
+std::uint64_t RunManager::last_event_id() const {
+  std::lock_guard lock(events_mutex_);
+  return next_event_id_ - 1;
+}
+
+void RunManager::push_event(LiveEvent e) {
+  std::lock_guard lock(events_mutex_);
+  e.id = next_event_id_++;
+  if (e.wall_ms == 0) e.wall_ms = wall_ms();
+  events_.push_back(std::move(e));
+  while (events_.size() > std::max<std::size_t>(options_.event_ring, 1)) events_.pop_front();
+}
+
+std::vector<std::string> RunManager::scenario_names() const {
+  std::lock_guard lock(registry_mutex_);
+  std::vector<std::string> names;
+  for (const auto& [name, s] : registry_) names.push_back(name);
+  return names;
+}
+
+std::optional<Scenario> RunManager::scenario(const std::string& name) const {
+  std::lock_guard lock(registry_mutex_);
+  auto it = registry_.find(name);
+  if (it == registry_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::vector<ScenarioProblem> RunManager::put_scenario(const std::string& name, const json& doc) {
+  if (!doc.is_object()) return {{"", "must be a JSON object (a scenario document)"}};
+  json d = doc;
+  if (d.contains("name") && d["name"] != name)
+    return {{"/name", "must equal the name in the URL (" + name + ") or be left out"}};
+  d["name"] = name;
+  ScenarioLoad l = parse_scenario_json(d);
+  if (!l.scenario) return l.problems;
+  if (!store_.put_scenario(name, scenario_to_json(*l.scenario)))
+    return {{"", "could not store the scenario: " + store_.last_error()}};
+  std::lock_guard lock(registry_mutex_);
+  registry_[name] = std::move(*l.scenario);
+  return {};
+}
+
+ScenarioLoad RunManager::resolve_mission(const json& mission, const std::string& prefix) const {
+  ScenarioLoad out;
+  if (!mission.is_object()) {
+    out.problems.push_back({prefix, "must be a JSON object (a mission definition)"});
+    return out;
+  }
+  std::string name = default_scenario_;
+  if (auto it = mission.find("scenario"); it != mission.end()) {
+    if (!it->is_string()) {
+      out.problems.push_back({prefix + "/scenario", "must be a string (a scenario name)"});
+      return out;
+    }
+    name = it->get<std::string>();
+  }
+  std::optional<Scenario> base = scenario(name);
+  if (!base) {
+    out.problems.push_back({prefix + "/scenario", "unknown scenario \"" + name + "\""});
+    return out;
+  }
+  json block = json::object();
+  json doc = json::object();
+  for (auto it = mission.begin(); it != mission.end(); ++it) {
+    const std::string& k = it.key();
+    if (k == "scenario" || k == "name" || k == "description") continue;
+    if (k == "params" || k == "seed") {
+      doc[k] = it.value();
+    } else {
+      block[k] = it.value();
+    }
+  }
+  if (auto it = mission.find("name"); it != mission.end() && !it->is_string())
+    out.problems.push_back({prefix + "/name", "must be a string"});
+  if (auto it = mission.find("description"); it != mission.end() && !it->is_string())
+    out.problems.push_back({prefix + "/description", "must be a string"});
+  doc["mission"] = std::move(block);
+  ScenarioLoad l;
+  try {
+    l = parse_scenario_json(doc, &*base);
+  } catch (const std::exception& e) {
+    l.problems.push_back({"", e.what()});
+  }
+  for (auto& p : l.problems) out.problems.push_back({mission_pointer(prefix, p.path), p.message});
+  if (out.problems.empty()) out.scenario = std::move(l.scenario);
+  return out;
+}
+
+DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
+                                    const std::optional<std::string>& key) {
+  ScenarioLoad l = resolve_mission(mission, pointer_prefix);
+  if (!l.scenario) {
+    DispatchResult r;
+    r.kind = DispatchResult::Kind::invalid;
+    r.problems = std::move(l.problems);
+    return r;
+  }
+  json config;
+  config["scenario"] = scenario_to_json(*l.scenario);
+  config["mission"] = mission;
+  config["seed"] = l.scenario->seed;
+  config["code_version"] = AGV_VERSION;
+  // Real vehicles move in real time: a run with any is stepped at speed 1 whatever --speed says.
+  config["speed"] = has_external(*l.scenario) ? 1.0 : options_.speed;
+  return start(std::move(*l.scenario), std::move(config), key, std::nullopt);
+}
+
+DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<std::string>& key) {
+  DispatchResult r;
+  std::optional<RunRecord> old = store_.get_run(run_id);
+  if (!old) {
+    r.kind = DispatchResult::Kind::not_found;
+    r.detail = "no run " + run_id;
+    return r;
+  }
+  const json* sc = old->config.is_object() && old->config.contains("scenario") ? &old->config["scenario"] : nullptr;
+  ScenarioLoad l = sc ? parse_scenario_json(*sc) : ScenarioLoad{};
+  if (!l.scenario) {
+    r.kind = DispatchResult::Kind::invalid;
+    r.problems.push_back({"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
+    return r;
+  }
+  if (has_external(*l.scenario)) {
+    std::string which;
+    for (const VehicleSpec& v : l.scenario->vehicles)
+      if (v.source != VehicleSource::sim)
+        which += (which.empty() ? "" : ", ") + v.id + " (" + to_string(v.source) + ")";
+    r.kind = DispatchResult::Kind::conflict;
+    r.detail = "run " + run_id + " drove real vehicles (" + which +
+               "); such runs are recorded, not re-simulated: replay its telemetry, or dispatch its mission again";
+    return r;
+  }
+  json config = old->config;
+  config["code_version"] = AGV_VERSION;
+  config["rerun_of"] = run_id;
+  return start(std::move(*l.scenario), std::move(config), key, run_id);
+}
+
+std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* with) const {
+  // A run holds every vehicle of its scenario (its world, idle ones too) and, for an external
+  // vehicle, the sender that speaks for it (MAVLink system id, JSON body): two runs never command
+  // or read the same vehicle.
+  auto sender = [](const VehicleSpec& v) {
+    return v.source == VehicleSource::mavlink ? "mavlink system id " + std::to_string(v.system_id)
+                                              : "json body \"" + v.body + "\"";
+  };
+  for (const auto& [id, run] : runs_) {
+    for (const VehicleSpec& v : scenario.vehicles) {
+      if (std::find(run->vehicles.begin(), run->vehicles.end(), v.id) != run->vehicles.end()) {
+        *with = run;
+        return "vehicle " + v.id + " belongs to run " + id + " (active); a run holds every vehicle of its scenario";
+      }
+      if (v.source == VehicleSource::sim) continue;
+      for (const VehicleSpec& o : run->external)
+        if (o.source == v.source && sender(o) == sender(v)) {
+          *with = run;
+          return "vehicle " + v.id + ": " + sender(v) + " is vehicle " + o.id + " of run " + id + " (active)";
+        }
+    }
+  }
+  if (runs_.size() >= std::max<std::size_t>(options_.max_active_runs, 1)) {
+    *with = runs_.rbegin()->second;
+    return std::to_string(runs_.size()) + " runs are active, the most this station runs at once (--max-runs)";
+  }
+  return {};
+}
+
+DispatchResult RunManager::start(Scenario scenario, json config, const std::optional<std::string>& key,
+                                 const std::optional<std::string>& rerun_of) {
+  reap_finished();
+  DispatchResult r;
+  std::unique_lock lock(job_mutex_);
+  if (stopping_) {
+    r.kind = DispatchResult::Kind::error;
+    r.detail = "the server is shutting down";
+    return r;
+  }
+  if (key)
+    for (const auto& [id, run] : runs_)
+      if (run->key == key) {
+        r.kind = DispatchResult::Kind::existing;
+        r.run = store_.get_run(id);
+        return r;
+      }
+  RunPtr with;
+  if (std::string why = conflict_with_active(scenario, &with); !why.empty()) {
+    r.kind = DispatchResult::Kind::conflict;
+    r.detail = std::move(why);
+    r.run = store_.get_run(with->id);
+    return r;
+  }
+  NewRun nr;
+  nr.config = std::move(config);
+  nr.idempotency_key = key;
+  nr.rerun_of = rerun_of;
+  const MissionSpec& m = scenario.mission;
+  auto source_of = [&](const std::string& id) -> std::string {
+    for (const auto& v : scenario.vehicles)
+      if (v.id == id) return to_string(v.source);
+    return "sim";
+  };
+  nr.vehicles.push_back({m.leader, "leader", source_of(m.leader)});
+  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", source_of(f)});
+  for (const auto& v : scenario.vehicles)
+    if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
+      nr.vehicles.push_back({v.id, "idle", to_string(v.source)});
+  CreatedRun created = store_.create_run(nr);
+  if (!created.ok()) {
+    r.kind = DispatchResult::Kind::error;
+    r.detail = created.error;
+    return r;
+  }
+  if (created.existing) {
+    r.kind = DispatchResult::Kind::existing;
+    r.run = std::move(created.run);
+    return r;
+  }
+  auto run = std::make_shared<ActiveRun>();
+  run->id = created.run.id;
+  run->key = key;
+  run->order = next_order_++;
+  for (const VehicleSpec& v : scenario.vehicles) {
+    run->vehicles.push_back(v.id);
+    if (v.source != VehicleSource::sim) run->external.push_back(v);
+  }
+  // The operator action is recorded before the thread can see the run (event order = seq order).
+  const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
+  writer_.enqueue(EventRow{run->id, 0.0, "operator_action", "", "", action, 0});
+  push_event({0, run->id, 0.0, 0, "operator_action", "", "", action});
+  runs_[run->id] = run;
+  update_fleet_locked();
+  try {
+    run->thread = std::thread([this, run, sc = std::move(scenario)]() mutable { run_job(run, std::move(sc)); });
+  } catch (const std::system_error& e) {
+    runs_.erase(run->id);
+    update_fleet_locked();
+    lock.unlock();
+    store_.set_status(run->id, RunStatus::failed, std::string("could not start the run's thread: ") + e.what());
+    r.kind = DispatchResult::Kind::error;
+    r.detail = std::string("could not start the run's thread: ") + e.what();
+    return r;
+  }
+  r.kind = DispatchResult::Kind::started;
+  r.run = std::move(created.run);
+  return r;
+}
+
+void RunManager::update_fleet_locked() {
+  Fleet* fleet = options_.fleet;
+  if (!fleet) return;
+  std::vector<VehicleSpec> specs;
+  std::vector<std::pair<std::string, std::string>> edges;
+  for (const auto& [id, run] : runs_) {
+    specs.insert(specs.end(), run->external.begin(), run->external.end());
+    edges.insert(edges.end(), run->relay_edges.begin(), run->relay_edges.end());
+  }
+  fleet->set_relay_edges(std::move(edges));
+  // With none active the last registration stays (its vehicles shown idle, still heard).
+  if (!runs_.empty()) fleet->register_vehicles(specs);
+}
+
+void RunManager::release_run(const RunPtr& run) {
+  std::lock_guard lock(job_mutex_);
+  if (runs_.erase(run->id) == 0) return;
+  finished_.push_back(run);
+  update_fleet_locked();
+}
+
+void RunManager::reap_finished() {
+  std::vector<RunPtr> done;
+  {
+    std::lock_guard lock(job_mutex_);
+    done.swap(finished_);
+  }
+  for (const RunPtr& r : done)
+    if (r->thread.joinable() && r->thread.get_id() != std::this_thread::get_id()) r->thread.join();
+}
+
+bool RunManager::cancel(const std::string& run_id) {
+  {
+    std::lock_guard lock(job_mutex_);
+    auto it = runs_.find(run_id);
+    if (it == runs_.end()) return false;
+    it->second->cancel = true;
+  }
+  job_cv_.notify_all();
+  if (options_.fleet) options_.fleet->interrupt();
+  return true;
+}
+
+bool RunManager::paused(const std::string& run_id) const {
+  std::lock_guard lock(job_mutex_);
+  auto it = runs_.find(run_id);
+  return it != runs_.end() && it->second->paused.load();
+}
+
+ResumeResult RunManager::resume(const std::string& run_id) {
+  ResumeResult r;
+  RunPtr run;
+  {
+    std::lock_guard lock(job_mutex_);
+    auto it = runs_.find(run_id);
+    if (it == runs_.end()) {
+      r.detail = "run " + run_id + " is not active";
+      return r;
+    }
+    run = it->second;
+    if (!run->paused) {
+      r.kind = ResumeResult::Kind::not_paused;
+      r.detail = "run " + run_id + " is not paused";
+      return r;
+    }
+  }
+  std::string lost;
+  for (const VehicleSpec& v : run->external)
+    if (options_.fleet && options_.fleet->link(v.id) == LinkState::lost) lost += (lost.empty() ? "" : ", ") + v.id;
+  if (!lost.empty()) {
+    r.kind = ResumeResult::Kind::still_lost;
+    r.detail = "vehicle(s) still lost (no pose for " + std::to_string(options_.fleet->watchdog().lost_after_s) +
+               " s or more): " + lost + "; the run stays paused";
+    return r;
+  }
+  run->resume = true;
+  options_.fleet->interrupt();
+  r.kind = ResumeResult::Kind::accepted;
+  r.detail = "resuming run " + run_id;
+  return r;
+}
+
+std::optional<std::string> RunManager::active_run() const {
+  std::vector<std::string> all = active_runs();
+  if (all.empty()) return std::nullopt;
+  return all.back();
+}
+
+std::vector<std::string> RunManager::active_runs() const {
+  std::lock_guard lock(job_mutex_);
+  std::vector<const ActiveRun*> list;
+  for (const auto& [id, run] : runs_) list.push_back(run.get());
+  std::sort(list.begin(), list.end(), [](const ActiveRun* a, const ActiveRun* b) { return a->order < b->order; });
+  std::vector<std::string> out;
+  for (const ActiveRun* r : list) out.push_back(r->id);
+  return out;
+}
+
+std::shared_ptr<const GridSnapshot> RunManager::live_grid(const std::string& run_id) const {
+  std::lock_guard lock(snapshot_mutex_);
+  for (const auto& [order, part] : parts_)
+    if (part->run_id == run_id) return part->grid;
+  return nullptr;
+}
+
+void RunManager::stop() {
+  if (stopped_.exchange(true)) return;
+  std::vector<RunPtr> all;
+  {
+    std::lock_guard lock(job_mutex_);
+    stopping_ = true;
+    abort_requested_ = true;
+    for (const auto& [id, run] : runs_) all.push_back(run);
+  }
+  job_cv_.notify_all();
+  if (options_.fleet) options_.fleet->interrupt();
+  for (const RunPtr& r : all)
+    if (r->thread.joinable()) r->thread.join();
+  reap_finished();
+}
+
+std::uint64_t RunManager::samples_dropped() const { return writer_.stats().samples_dropped; }
+
+void RunManager::publish_idle(const Scenario& s) {
+  auto snap = std::make_shared<Snapshot>();
+  snap->run_status = "idle";
+  snap->scenario = s.name;
+  snap->wall_ms = wall_ms();
+  for (const auto& v : s.vehicles) {
+    VehicleState st;
+    st.id = v.id;
+    st.body_radius_m = v.body_radius_m;
+    st.pose = v.initial_pose;
+    st.source = v.source;
+    snap->vehicles.push_back(std::move(st));
+  }
+  try {
+    OccupancyGrid g(s.world.bounds, s.params.grid);
+    snap->grid = quantise_grid(g, "");
+  } catch (const std::exception&) {
+    snap->grid = std::make_shared<GridSnapshot>();
+  }
+  if (options_.fleet) snap->external = options_.fleet->vehicles();
+  snap->runs.push_back({"", "idle", s.name, 0.0, false, 0, snap->vehicles.size()});
+  std::lock_guard lock(snapshot_mutex_);
+  ended_part_ = snap;
+  compose_locked(snap);
+}
+
+bool RunManager::grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms) {
+  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
+  // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
+  const GridView gv = grid.view();
+  const std::int64_t period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+  return !run.last_grid || (grid.revision() != run.last_grid->revision && t_ms - run.last_grid_ms >= period_ms);
+}
+
+void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
+                         bool final, bool refresh_grid) {
+  auto snap = std::make_shared<Snapshot>();
+  snap->run_id = run.id;
+  snap->run_status = status;
+  snap->scenario = sim.scenario().name;
+  snap->sim_time_s = sim.time();
+  snap->wall_ms = wall_ms();
+  snap->vehicles = sim.vehicles();
+  snap->vfh.reserve(sim.vehicles().size());
+  const LidarParams& lp = sim.scenario().params.lidar;
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i) {
+    const VfhResult& v = sim.vfh(i);
+    VfhSnapshot& out = snap->vfh.emplace_back();
+    out.vehicle_id = sim.vehicles()[i].id;
+    out.steering_rad = v.steering_rad;
+    out.target_rad = sim.vehicles()[i].vfh_target_rad;
+    out.polar = v.polar;
+    out.binary = v.binary;
+    out.masked = v.masked;
+    const std::vector<double>& r = sim.scan(i).ranges;
+    out.scan_ranges.assign(r.begin(), r.end());
+    // Beam k of n at −π + 2πk/n (Lidar::Lidar).
+    out.scan_angle_min_rad = -kPi;
+    out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
+    out.scan_range_max_m = lp.range_max_m;
+  }
+  auto& last = run.last_grid;
+  if (with_grid || !last || (refresh_grid && grid_refresh_due(run, sim.grid(), snap->wall_ms))) {
+    if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {
+      last = quantise_grid(sim.grid(), run.id);
+      run.last_grid_ms = snap->wall_ms;
+    }
+  }
+  snap->grid = last;
+  snap->paused = run.paused.load();
+  if (options_.fleet) snap->external = options_.fleet->vehicles();
+  snap->runs.push_back({run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0, snap->vehicles.size()});
+  std::lock_guard lock(snapshot_mutex_);
+  if (final) {
+    parts_.erase(run.order);
+    ended_part_ = snap;
+  } else {
+    parts_[run.order] = snap;
+  }
+  compose_locked(snap);
+}
+
+void RunManager::compose_locked(const std::shared_ptr<Snapshot>& fresh) {
+  std::vector<const Snapshot*> shown;
+  for (const auto& [order, part] : parts_) shown.push_back(part.get());
+  if (shown.empty() && ended_part_) shown.push_back(ended_part_.get());
+  if (shown.empty()) return;
+  if (shown.size() == 1) {
+    // The common case, one world: the part itself (a copy only when another part changed).
+    std::shared_ptr<Snapshot> one = shown[0] == fresh.get() ? fresh : std::make_shared<Snapshot>(*shown[0]);
+    one->seq = ++publish_seq_;
+    snapshot_ = std::move(one);
+    return;
+  }
+  auto m = std::make_shared<Snapshot>();
+  const Snapshot& newest = *shown.back();
+  m->run_id = newest.run_id;
+  m->run_status = newest.run_status;
+  m->scenario = newest.scenario;
+  m->sim_time_s = newest.sim_time_s;
+  m->wall_ms = wall_ms();
+  m->grid = newest.grid;
+  m->paused = newest.paused;
+  m->external = fresh ? fresh->external : newest.external;
+  for (const Snapshot* p : shown) {
+    const std::size_t offset = m->vehicles.size();
+    m->vehicles.insert(m->vehicles.end(), p->vehicles.begin(), p->vehicles.end());
+    m->vfh.insert(m->vfh.end(), p->vfh.begin(), p->vfh.end());
+    for (RunView r : p->runs) {
+      r.first_vehicle += offset;
+      m->runs.push_back(std::move(r));
+    }
+  }
+  m->seq = ++publish_seq_;
+  snapshot_ = std::move(m);
+}
+void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
+                      const std::string& detail) {
+  writer_.enqueue(EventRow{run_id, t_s, kind, vehicle, "", detail, 0});
+  push_event({0, run_id, t_s, 0, kind, vehicle, "", detail});
+}
+
+std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
+  Fleet* fleet = options_.fleet;
+  std::vector<VehicleSpec*> ext;
+  for (VehicleSpec& v : scenario.vehicles)
+    if (v.source != VehicleSource::sim) ext.push_back(&v);
+  if (fleet == nullptr)
+    return "vehicle " + ext.front()->id + " is " + to_string(ext.front()->source) +
+           " but this station has no fleet (simulation only)";
+  for (VehicleSpec* v : ext)
+    if (!fleet->engage(v->id))
+      return "vehicle " + v->id + ": no " + std::string(to_string(v->source)) +
+             " source is running to command it (started with it off?)";
+  // Engaged (armed / mode set, or at once for JSON) and heard, each within the timeout.
+  const auto deadline = clock_type::now() + seconds(options_.engage_timeout_s);
+  std::uint64_t seen = fleet->pose_updates();
+  for (;;) {
+    std::string waiting;
+    for (VehicleSpec* v : ext) {
+      const Engagement e = fleet->engagement(v->id);
+      if (e == Engagement::failed) {
+        std::string detail;
+        for (const auto& st : fleet->vehicles())
+          if (st.id == v->id) detail = st.detail;
+        return "vehicle " + v->id + ": engagement failed" + (detail.empty() ? "" : ": " + detail);
+      }
+      if (e != Engagement::engaged) {
+        waiting = "vehicle " + v->id + ": not engaged within " + fmt_seconds(options_.engage_timeout_s) +
+                  " (engagement " + to_string(e) + ")";
+        break;
+      }
+      if (fleet->link(v->id) != LinkState::ok) {
+        waiting = "vehicle " + v->id + ": no pose received within " + fmt_seconds(options_.engage_timeout_s);
+        break;
+      }
+    }
+    if (waiting.empty()) break;
+    if (run.cancel || abort_requested_) return "canceled before every vehicle was engaged";
+    if (clock_type::now() >= deadline) return waiting;
+    seen = fleet->wait_for_pose(seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
+  }
+  // The measured poses replace the placeholders: the leader's path starts where it really is.
+  for (VehicleSpec* v : ext)
+    if (auto p = fleet->pose(v->id)) v->initial_pose = p->pose;
+  return {};
+}
+
+void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
+  ActiveRun& run = *run_ptr;
+  const std::string& id = run.id;
+  store_.set_status(id, RunStatus::running);
+  push_event({0, id, 0.0, 0, "state_change", "", "", "running"});
+  writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "running", 0});
+
+  const bool external = has_external(scenario);
+  Fleet* fleet = options_.fleet;
+  // End of a run, whatever its status: every external vehicle of it is told to stop.
+  auto stop_external = [&] {
+    if (!fleet) return;
+    {
+      std::lock_guard lock(job_mutex_);
+      run.relay_edges.clear();
+      update_fleet_locked();
+    }
+    for (const VehicleSpec& v : run.external) fleet->stop(v.id);
+  };
+
+  std::unique_ptr<Simulator> sim;
+  std::string fail;
+  if (external) fail = engage_external(run, scenario);
+  if (fail.empty()) {
+    try {
+      sim = std::make_unique<Simulator>(std::move(scenario));
+    } catch (const std::exception& e) {
+      fail = std::string("the simulator refused the scenario: ") + e.what();
+    }
+  }
+  if (!fail.empty()) {
+    stop_external();
+    const bool canceled = run.cancel && !abort_requested_;
+    const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
+    writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", to_string(st), 0});
+    writer_.flush(std::chrono::seconds(2));
+    release_run(run_ptr);
+    store_.set_status(id, st, fail);
+    push_event({0, id, 0.0, 0, "state_change", "", "", to_string(st)});
+    return;
+  }
+  auto record = [&] {
+    for (const VehicleState& s : sim->vehicles()) writer_.enqueue(sample_of(id, sim->time(), s));
+  };
+  record();
+  publish(*sim, run, "running", true);
+
+  const auto t0 = clock_type::now();
+  const double speed = options_.speed;
+  if (external) run_real_time(*sim, run, record);
+  while (!external && !sim->finished() && !run.cancel && !abort_requested_) {
+    sim->step();
+    record();
+    for (const SimEvent& e : sim->step_events()) {
+      writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
+      push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
+    }
+    publish(*sim, run, "running", false);
+    if (speed > 0.0) {
+      const auto due = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(sim->time() / speed));
+      std::unique_lock lock(job_mutex_);
+      job_cv_.wait_until(lock, due, [&] { return run.cancel.load() || abort_requested_.load(); });
+    }
+  }
+  const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+  stop_external();
+  run.paused = false;
+
+  RunStatus status = RunStatus::succeeded;
+  std::optional<std::string> why;
+  const RunMetrics& m = sim->metrics();
+  if (abort_requested_) {
+    status = RunStatus::aborted;
+    why = "server shutdown during the run";
+  } else if (run.cancel) {
+    status = RunStatus::canceled;
+    why = "canceled by the operator";
+    writer_.enqueue(EventRow{id, sim->time(), "operator_action", "", "", "cancel", 0});
+    push_event({0, id, sim->time(), 0, "operator_action", "", "", "cancel"});
+  } else if (!m.goal_reached || m.collisions > 0) {
+    status = RunStatus::failed;
+    std::string w;
+    if (!m.goal_reached) w = "goal not reached within " + std::to_string(sim->scenario().params.sim.duration_s) + " s";
+    if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
+    why = w;
+  }
+  writer_.enqueue(EventRow{id, sim->time(), "state_change", "", "", to_string(status), 0});
+  store_.set_summary(id, summary_json(*sim, wall), hash_hex(sim->state_hash()));
+  auto grid = quantise_grid(sim->grid(), id);
+  GridRecord gr;
+  gr.run_id = id;
+  gr.resolution_m = grid->resolution_m;
+  gr.origin_x_m = grid->origin_x_m;
+  gr.origin_y_m = grid->origin_y_m;
+  gr.width = grid->width;
+  gr.height = grid->height;
+  gr.encoding = "u8-certainty";
+  gr.cells = grid->cells;
+  if (gr.width > 0 && gr.height > 0) store_.store_grid(gr);
+  // Samples first, then the final status: a client that sees "succeeded" can read them all.
+  writer_.flush(status == RunStatus::aborted ? std::chrono::milliseconds(800) : std::chrono::milliseconds(30000));
+  // Free for the next dispatch on these vehicles before the final status is visible (a client
+  // that sees it may dispatch at once).
+  release_run(run_ptr);
+  store_.set_status(id, status, why);
+  run.last_grid = grid;
+  publish(*sim, run, to_string(status), false, true);
+  push_event({0, id, sim->time(), 0, "state_change", "", "", to_string(status)});
+}
+
+}  // namespace agv
+
+namespace agv {
+
+void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record) {
+  const std::string& id = run.id;
+  Fleet& fleet = *options_.fleet;
+  const Scenario& sc = sim.scenario();
+  const bool relay = sc.mission.mode == RunMode::relay;
+  const std::size_t n = sim.vehicles().size();
+  std::vector<std::size_t> ext;
+  for (std::size_t i = 0; i < n; ++i)
+    if (sim.is_external(i)) ext.push_back(i);
+  auto vid = [&](std::size_t i) -> const std::string& { return sim.vehicles()[i].id; };
+  const auto period = seconds(sc.params.sim.control_period_s);
+  const auto command_period = seconds(options_.command_period_s);
+  const auto stop_period = seconds(options_.stop_period_s);
+
+  // Relay edges that leave a simulated vehicle for an external one: the simulated vehicle's state
+  // goes out at the control rate (an external vehicle's state is forwarded by the Fleet as it
+  // arrives).
+  std::vector<std::size_t> sim_senders;
+  if (relay) {
+    // Paper Fig. 4: edges of the mission graph over [leader, followers...]; a_ij > 0 means i
+    // receives from j, so j's state goes to i. Empty adjacency = star.
+    const MissionSpec& m = sc.mission;
+    std::vector<std::string> nodes{m.leader};
+    nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
+    std::vector<std::pair<std::string, std::string>> edges;
+    if (m.adjacency.empty()) {
+      for (std::size_t k = 1; k < nodes.size(); ++k) edges.emplace_back(nodes[k], nodes[0]);
+    } else {
+      for (std::size_t i = 0; i < m.adjacency.size() && i < nodes.size(); ++i)
+        for (std::size_t j = 0; j < m.adjacency[i].size() && j < nodes.size(); ++j)
+          if (m.adjacency[i][j] > 0.0) edges.emplace_back(nodes[i], nodes[j]);
+    }
+    std::string text;
+    for (const auto& [to, from] : edges) text += (text.empty() ? "" : ", ") + from + "->" + to;
+    std::map<std::string, std::size_t> index;
+    for (std::size_t i = 0; i < n; ++i) index[vid(i)] = i;
+    std::set<std::size_t> senders;
+    for (const auto& [to, from] : edges) {
+      const std::size_t f = index.at(from), t = index.at(to);
+      if (!sim.is_external(f) && sim.is_external(t)) senders.insert(f);
+    }
+    sim_senders.assign(senders.begin(), senders.end());
+    {
+      std::lock_guard lock(job_mutex_);
+      run.relay_edges = std::move(edges);
+      update_fleet_locked();
+    }
+    // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
+    // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
+    // Slots resolved here (shape's slots matched by formation.assignment from the measured
+    // poses) and sent as explicit offsets: a vehicle never redoes the matching on its own.
+    MissionSpec sent = m;
+    sent.formation.offsets = mission_follower_slots(sc);
+    sent.formation.shape = FormationShape::custom;
+    sent.formation.assignment = SlotAssignment::fixed;
+    for (const std::string& v : nodes) fleet.send_mission(v, sent);
+    emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
+  }
+  auto last_relay = clock_type::now() - period;
+
+  std::vector<std::uint64_t> last_seq(n, 0);
+  std::vector<LinkState> link(n, LinkState::ok);
+  std::vector<clock_type::time_point> last_cmd(n, clock_type::time_point{});
+  std::vector<std::uint8_t> fresh(n, 0);
+  for (std::size_t i : ext)
+    if (auto p = fleet.pose(vid(i))) last_seq[i] = p->seq;  // already the initial pose
+  auto t_last = clock_type::now();
+  auto last_stop = t_last - stop_period;
+  auto last_publish = t_last;
+
+  // One iteration: watchdog, then poses in, one step, commands out at once, then recording. It
+  // runs under `mu` on whichever thread gets there first: the UDP source's thread that received
+  // the pose (the Fleet's pose listener below: no thread wake-up between the pose and its
+  // command), or this run thread (keep-alive commands, the control period without poses, the
+  // watchdog, a pose that arrived while the other was busy). False: the loop is over.
+  std::mutex mu;
+  bool done = false;  // under mu
+  auto iterate = [&]() -> bool {
+    const auto now = clock_type::now();
+    if (sim.finished() || run.cancel || abort_requested_) return false;
+    const std::uint64_t updates_at_start = fleet.pose_updates();
+
+    // Watchdog: link transitions of every external vehicle; a lost one pauses the run.
+    std::string lost;
+    for (std::size_t i : ext) {
+      const LinkState l = fleet.link(vid(i), now);
+      if (l != link[i]) {
+        const char* kind = l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
+        emit(id, sim.time(), kind, vid(i), std::string(to_string(link[i])) + "->" + to_string(l));
+        link[i] = l;
+      }
+      if (l == LinkState::lost) lost += (lost.empty() ? "" : ", ") + vid(i);
+    }
+    if (!lost.empty() && !run.paused) {
+      run.paused = true;
+      run.resume = false;
+      last_stop = now - stop_period;  // stop at once
+      emit(id, sim.time(), "paused", "",
+           "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
+    }
+    if (run.paused && run.resume.exchange(false)) {
+      if (lost.empty()) {
+        run.paused = false;
+        t_last = now;  // the pause is not simulated time
+        emit(id, sim.time(), "operator_action", "", "resume");
+        emit(id, sim.time(), "resumed", "", "");
+        // Relay: the leader runs its own mission and went to HOLD at the pause; it goes on.
+        if (relay)
+          for (std::size_t i : ext) fleet.resume_mission(vid(i));
+      } else {
+        emit(id, sim.time(), "resume_refused", "", "still lost: " + lost);
+      }
+    }
+    if (run.paused) {
+      if (now - last_stop >= stop_period) {
+        for (std::size_t i : ext) fleet.stop(vid(i));
+        last_stop += stop_period;  // on the 10 Hz grid, no drift; after a stall, from now
+        if (now - last_stop >= stop_period) last_stop = now;
+        publish(sim, run, "running", false, false, false);
+      }
+      return true;
+    }
+
+    bool any_fresh = false;
+    for (std::size_t i : ext) {
+      fresh[i] = 0;
+      if (auto p = fleet.pose(vid(i)); p && p->seq != last_seq[i]) {
+        sim.set_external_pose(i, p->pose, p->has_velocity ? p->velocity : Twist{});
+        last_seq[i] = p->seq;
+        fresh[i] = 1;
+        any_fresh = true;
+      }
+    }
+    const bool step_due = any_fresh || now >= t_last + period;
+    // Commands go out as soon as they are decided, before the step's lidar scans, grid update and
+    // OctoMap sync (Simulator::step's callback): those are not on the pose-in → command-out path.
+    auto send_commands = [&](const Simulator& s) {
+      if (relay) return;
+      for (std::size_t i : ext) {
+        if ((fresh[i] && step_due) || now - last_cmd[i] >= command_period) {
+          const Twist& c = s.vehicles()[i].command;
+          fleet.command(vid(i), {c.v_mps, c.omega_radps, 0.5});
+          last_cmd[i] = now;
+        }
+      }
+    };
+    if (step_due) {
+      const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
+      // Another pose arrived meanwhile: its decision goes first, this step's lidar scans and
+      // OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
+      if (dt > 0.0) sim.step(dt, send_commands, [&] { return fleet.pose_updates() != updates_at_start; });
+      else send_commands(sim);
+      t_last = now;
+    } else {
+      send_commands(sim);  // the >= 10 Hz keep-alive between poses
+    }
+    if (step_due) {
+      if (!sim_senders.empty() && now - last_relay >= period) {
+        for (std::size_t i : sim_senders) {
+          ExternalPose p;
+          p.pose = sim.vehicles()[i].pose;
+          p.velocity = sim.vehicles()[i].command;
+          p.has_velocity = true;
+          p.rx_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
+          fleet.relay_state(vid(i), p);
+        }
+        last_relay = now;
+      }
+      record();
+      for (const SimEvent& e : sim.step_events()) {
+        writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
+        push_event({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
+      }
+      // Snapshots at the control rate, not at every pose: publishing (and now and then
+      // quantising the grid) would add to the next pose's latency.
+      if (now - last_publish >= period) {
+        publish(sim, run, "running", false, false, false);
+        last_publish = now;
+      }
+    }
+    return true;
+  };
+
+  // The grid shown is quantised here on the run thread, from a copy of its cells taken under the
+  // mutex (a memcpy), not on the receiving thread inside an iteration: quantising the paper
+  // world's 288,000 cells took 0.5–1.1 ms there, which the next pose then waited for.
+  auto refresh_grid = [&] {
+    GridView gv;
+    std::uint64_t revision = 0;
+    {
+      std::lock_guard lock(mu);
+      const std::int64_t t = wall_ms();
+      if (!grid_refresh_due(run, sim.grid(), t)) return;
+      gv = sim.grid().view();
+      revision = sim.grid().revision();
+      const std::size_t cells = static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
+      if (gv.certainty) run.grid_copy.assign(gv.certainty, gv.certainty + cells);
+      run.last_grid_ms = t;
+    }
+    gv.certainty = run.grid_copy.empty() ? nullptr : run.grid_copy.data();
+    auto g = quantise_grid(gv, revision, id);
+    std::lock_guard lock(mu);
+    run.last_grid = std::move(g);
+  };
+  std::set<std::string> own;
+  for (std::size_t i : ext) own.insert(vid(i));
+  const std::uint64_t listener = fleet.add_pose_listener([&](const std::vector<std::string>& ids) {
+    if (std::none_of(ids.begin(), ids.end(), [&](const std::string& v) { return own.count(v) > 0; })) return false;
+    std::unique_lock lock(mu, std::try_to_lock);
+    if (!lock.owns_lock() || done || run.paused) return false;  // the run thread is at it, or pauses
+    if (!iterate()) {
+      done = true;
+      return false;  // wakes the run thread, which ends the loop
+    }
+    return true;
+  });
+  std::uint64_t seen = fleet.pose_updates();
+  for (;;) {
+    clock_type::time_point deadline;
+    {
+      std::lock_guard lock(mu);
+      if (done) break;
+      // Woken by a pose no listener took, else at the next control period or command deadline.
+      const auto now = clock_type::now();
+      deadline = run.paused ? now + stop_period : t_last + period;
+      if (!run.paused && !relay)
+        for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
+    }
+    seen = fleet.wait_for_pose(seen, deadline);
+    refresh_grid();
+    std::lock_guard lock(mu);
+    if (done || !iterate()) {
+      done = true;
+      break;
+    }
+  }
+  fleet.remove_pose_listener(listener);  // waits for a listener call in flight
+}
+
+}  // namespace agv

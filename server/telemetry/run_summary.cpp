@@ -1,0 +1,39 @@
+#include "server/telemetry/run_summary.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace agv {
+
+std::string hash_hex(std::uint64_t h) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+namespace {
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+}  // namespace
+
+nlohmann::json summary_json(const Simulator& sim, double wall_time_s) {
+  const RunMetrics& m = sim.metrics();
+  nlohmann::json j;
+  j["scenario"] = sim.scenario().name;
+  j["seed"] = sim.scenario().seed;
+  j["vehicles"] = sim.vehicles().size();
+  j["goal_reached"] = m.goal_reached;
+  j["collisions"] = m.collisions;
+  j["min_inter_agv_distance_m"] = finite_or_null(m.min_inter_agv_distance_m);
+  j["min_obstacle_clearance_m"] = finite_or_null(m.min_obstacle_clearance_m);
+  j["formation_rms_error_m"] = m.formation_rms_error_m;
+  j["final_formation_error_m"] = m.final_formation_error_m;
+  j["no_free_direction_events"] = m.no_free_direction_events;
+  j["steps"] = m.steps;
+  j["sim_time_s"] = m.sim_time_s;
+  j["wall_time_s"] = wall_time_s;
+  j["real_time_factor"] = wall_time_s > 0.0 ? m.sim_time_s / wall_time_s : 0.0;
+  j["state_hash"] = hash_hex(m.state_hash);
+  return j;
+}
+
+}  // namespace agv

@@ -1,0 +1,590 @@
+// Runs with external vehicles (issue 5), station side: control and relay modes, the watchdog's
+// stale / lost / pause / resume, REST. The vehicles are an in-process fake Commander whose thread
+// integrates the commanded velocities (control/kinematics) and feeds poses into the Fleet at
+// 50 Hz, as the UDP sources would. Runs are real time, so the missions are short.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "control/kinematics.hpp"
+#include "server/link/fleet.hpp"
+#include "tests/server/server_test_env.hpp"
+
+namespace agv {
+namespace {
+
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+using test::body_json;
+using test::kToken;
+
+/// Fake vehicles behind one protocol: each integrates its last command (zero after the ttl, like
+/// the emulators) and streams its pose at 50 Hz unless told to go silent.
+class FakeVehicles : public Commander {
+ public:
+  struct Vehicle {
+    Pose2 pose{};
+    VelocityCommand cmd{};
+    Fleet::Clock::time_point cmd_at{};
+    bool streaming = true;
+    bool autonomous = false;  ///< relay leader: drives itself to the mission's last waypoint
+    Vec2 goal{};
+    int velocity_cmds = 0;
+    int stops = 0;
+    int missions = 0;
+    int resumes = 0;
+    std::map<std::string, int> forwarded_from;  ///< relay: states received, by sender
+    Fleet::Clock::time_point pose_at{};         ///< when its last pose went into the Fleet
+    bool awaiting_command = false;              ///< no command since that pose yet
+  };
+
+  FakeVehicles(Fleet& fleet, VehicleSource source, std::map<std::string, Pose2> start)
+      : fleet_(fleet), source_(source) {
+    for (auto& [id, p] : start) vehicles_[id].pose = p;
+  }
+  ~FakeVehicles() override {
+    stop_thread();
+    fleet_.set_commander(source_, nullptr);
+  }
+
+  void start_thread() {
+    running_ = true;
+    thread_ = std::thread([this] { loop(); });
+  }
+  void stop_thread() {
+    running_ = false;
+    if (thread_.joinable()) thread_.join();
+  }
+
+  // Commander
+  void send_velocity(const std::string& id, const VelocityCommand& c) override {
+    std::lock_guard lock(mutex_);
+    Vehicle& v = vehicles_[id];
+    v.cmd = c;
+    v.cmd_at = Fleet::Clock::now();
+    ++v.velocity_cmds;
+    if (v.awaiting_command) {  // pose in → command out, in-process (no sockets)
+      latencies_us_.push_back(std::chrono::duration<double, std::micro>(v.cmd_at - v.pose_at).count());
+      v.awaiting_command = false;
+      // Decided on the thread that delivered the pose (the Fleet's pose listener), or not.
+      ++(std::this_thread::get_id() == thread_.get_id() ? answered_inline_ : answered_elsewhere_);
+    }
+  }
+  void send_stop(const std::string& id) override {
+    std::lock_guard lock(mutex_);
+    Vehicle& v = vehicles_[id];
+    v.cmd = {};
+    v.cmd_at = Fleet::Clock::now();
+    v.autonomous = false;
+    ++v.stops;
+  }
+  void engage(const std::string& id) override {
+    if (fail_engage_ == id) {
+      fleet_.set_engagement(id, Engagement::failed, "COMMAND_ACK denied (fake)");
+    } else {
+      fleet_.set_engagement(id, Engagement::engaged, "fake: engaged");
+    }
+  }
+  void forward_state(const std::string& to, const std::string& from, const ExternalPose&) override {
+    std::lock_guard lock(mutex_);
+    ++vehicles_[to].forwarded_from[from];
+  }
+  void send_mission(const std::string& id, const MissionSpec& m) override {
+    std::lock_guard lock(mutex_);
+    Vehicle& v = vehicles_[id];
+    ++v.missions;
+    v.autonomous = true;
+    v.goal = m.waypoints.back();
+  }
+
+  void resume_mission(const std::string& id) override {
+    std::lock_guard lock(mutex_);
+    ++vehicles_[id].resumes;
+    vehicles_[id].autonomous = true;
+  }
+
+  Vehicle get(const std::string& id) {
+    std::lock_guard lock(mutex_);
+    return vehicles_[id];
+  }
+  void set_streaming(const std::string& id, bool on) {
+    std::lock_guard lock(mutex_);
+    vehicles_[id].streaming = on;
+  }
+  std::vector<double> latencies_us() {
+    std::lock_guard lock(mutex_);
+    return latencies_us_;
+  }
+  /// Poses answered by a command sent on this fake's own thread (inside its update_pose) / on another.
+  std::pair<int, int> answered_inline_elsewhere() {
+    std::lock_guard lock(mutex_);
+    return {answered_inline_, answered_elsewhere_};
+  }
+  std::string fail_engage_;
+
+ private:
+  void loop() {
+    const DriveParams drive{};
+    const double dt = 0.02;
+    auto next = Fleet::Clock::now();
+    // Each vehicle's datagrams come from its own endpoint (resolve learns it).
+    int port = 40001;
+    for (auto& [id, v] : vehicles_) {
+      SenderKey k;
+      k.source = source_;
+      k.body = id;
+      fleet_.resolve(k, "127.0.0.1:" + std::to_string(port++));
+    }
+    while (running_) {
+      next += std::chrono::milliseconds(20);
+      std::vector<std::pair<std::string, ExternalPose>> out;
+      {
+        std::lock_guard lock(mutex_);
+        const auto now = Fleet::Clock::now();
+        for (auto& [id, v] : vehicles_) {
+          Twist t{};
+          if (v.autonomous) {  // its own (crude) control: straight at the goal
+            const Vec2 d = v.goal - v.pose.position();
+            if (norm(d) > 0.1) t = {0.5, 0.0};
+          } else if (std::chrono::duration<double>(now - v.cmd_at).count() <= v.cmd.ttl_s) {
+            t = {v.cmd.v_mps, v.cmd.omega_radps};
+          }
+          t = saturate(t, drive);
+          v.pose = integrate(v.pose, t, dt);
+          if (v.streaming) {
+            ExternalPose p;
+            p.pose = v.pose;
+            p.velocity = t;
+            p.has_velocity = true;
+            out.emplace_back(id, p);
+          }
+        }
+      }
+      for (auto& [id, p] : out) {
+        {
+          std::lock_guard lock(mutex_);
+          vehicles_[id].pose_at = Fleet::Clock::now();
+          vehicles_[id].awaiting_command = true;
+        }
+        fleet_.update_pose(id, p);  // outside our lock: may call forward_state
+      }
+      std::this_thread::sleep_until(next);
+    }
+  }
+
+  Fleet& fleet_;
+  VehicleSource source_;
+  std::mutex mutex_;
+  std::map<std::string, Vehicle> vehicles_;
+  std::vector<double> latencies_us_;
+  int answered_inline_ = 0, answered_elsewhere_ = 0;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+};
+
+json scenario_doc(const std::string& name) {
+  std::ifstream in(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json", std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return json::parse(s.str());
+}
+
+// Start poses near the triangle slots (d = 1.5 m: (-1.299, ±0.75) behind the leader), so that a
+// real-time run is a few seconds, not the 46 s of the full paper mission.
+const std::map<std::string, Pose2> kNearSlots = {
+    {"agv1", {0.0, 0.0, 0.0}}, {"agv2", {-1.3, 0.75, 0.0}}, {"agv3", {-1.3, -0.75, 0.0}}};
+
+/// paper_json with the vehicles at kNearSlots; `sim_ids` are made simulated.
+json near_slots_doc(const std::string& name, const std::vector<std::string>& sim_ids = {}) {
+  json d = scenario_doc("paper_json");
+  d["name"] = name;
+  for (auto& v : d["vehicles"]) {
+    const Pose2 p = kNearSlots.at(v["id"].get<std::string>());
+    v["pose"] = {p.x, p.y, p.theta};
+    if (std::find(sim_ids.begin(), sim_ids.end(), v["id"].get<std::string>()) != sim_ids.end()) {
+      v["source"] = "sim";
+      v.erase("body");
+    }
+  }
+  d["mission"]["waypoints"] = json::array({json::array({3.0, 0.0})});
+  d["params"]["sim"] = {{"settle_time_s", 3.0}, {"duration_s", 20.0}};
+  return d;
+}
+
+bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return pred();
+}
+
+/// Holds the Fleet so that it is built before and destroyed after the run manager using it.
+struct FleetHolder {
+  Fleet fleet;
+};
+
+/// test::ApiEnv (store, writer, run manager, router) whose run manager has a Fleet; default
+/// scenario paper_json.
+struct FleetEnv : FleetHolder, test::ApiEnv {
+  FleetEnv()
+      : ApiEnv(0.0 /* ignored by runs with external vehicles: they run at 1 */, 2000, [this](RunManagerOptions& ro) {
+          ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper_json.json";
+          ro.fleet = &fleet;
+          ro.engage_timeout_s = 2.0;
+        }) {}
+  /// Stores `doc` as a scenario and dispatches it; returns the run id.
+  std::string dispatch(const json& doc, json mission = json::object()) {
+    EXPECT_TRUE(runs->put_scenario(doc["name"], doc).empty());
+    mission["scenario"] = doc["name"];
+    const ApiResponse r = call("POST", "/api/v1/runs", json{{"mission", mission}}.dump());
+    EXPECT_EQ(r.status, 202) << r.body;
+    return body_json(r)["id"].get<std::string>();
+  }
+  std::vector<LiveEvent> events(const std::string& run_id, const std::string& kind) const {
+    std::vector<LiveEvent> out;
+    for (const LiveEvent& e : runs->events_since(0, 100000))
+      if (e.run_id == run_id && e.kind == kind) out.push_back(e);
+    return out;
+  }
+};
+
+TEST(FleetRuns, IdleVehiclesAndDiagnosticsShowTheFleet) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  // Registered from the default scenario, never heard.
+  json v = body_json(env.call("GET", "/api/v1/vehicles"));
+  ASSERT_EQ(v["vehicles"].size(), 3u);
+  for (const auto& x : v["vehicles"]) {
+    EXPECT_EQ(x["source"], "json");
+    EXPECT_EQ(x["link"]["state"], "unknown");
+    EXPECT_TRUE(x["last_seen_ms"].is_null());
+    EXPECT_EQ(x["engagement"], "idle");
+  }
+  fake.start_thread();
+  ASSERT_TRUE(wait_until([&] { return env.fleet.link("agv3") == LinkState::ok; }, 2s));
+  env.fleet.count_datagram(VehicleSource::json, "127.0.0.1:40003");
+  env.fleet.count_malformed(VehicleSource::json, "127.0.0.1:40003", "not JSON");
+  env.fleet.resolve({VehicleSource::json, 0, "intruder"}, "10.0.0.9:5000");
+  v = body_json(env.call("GET", "/api/v1/vehicles"));
+  for (const auto& x : v["vehicles"]) {
+    EXPECT_EQ(x["link"]["state"], "ok") << x;
+    EXPECT_TRUE(x["last_seen_ms"].is_number_integer());
+    EXPECT_TRUE(x["endpoint"].is_string());
+    EXPECT_EQ(x["body"], x["id"]);
+    EXPECT_TRUE(x["measured"]["pose"].is_object());
+    // Idle: the pose shown is the measured one, not the scenario's placeholder ([-5, 5] for agv2).
+    if (x["id"] == "agv2") {
+      EXPECT_NEAR(x["pose"]["x_m"].get<double>(), -1.3, 0.01);
+      EXPECT_NEAR(x["pose"]["y_m"].get<double>(), 0.75, 0.01);
+    }
+  }
+  const json d = body_json(env.call("GET", "/api/v1/diagnostics/udp"));
+  EXPECT_EQ(d["fleet"], true);
+  ASSERT_EQ(d["endpoints"].size(), 1u);
+  EXPECT_EQ(d["endpoints"][0]["datagrams"], 1);
+  EXPECT_EQ(d["endpoints"][0]["malformed"], 1);
+  EXPECT_EQ(d["endpoints"][0]["last_error"], "not JSON");
+  ASSERT_EQ(d["unregistered"].size(), 1u);
+  EXPECT_EQ(d["unregistered"][0]["sender"]["body"], "intruder");
+  EXPECT_EQ(d["listing_overflow"], 0);
+}
+
+TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string id = env.dispatch(near_slots_doc("near_json"));
+  // The live grid keeps up during the run (quantised on the run thread, not on the pose's).
+  std::uint64_t first_revision = 0;
+  ASSERT_TRUE(wait_until([&] {
+    auto g = env.runs->live_grid(id);
+    if (g && first_revision == 0) first_revision = g->revision + 1;
+    return g && first_revision != 0 && g->revision >= first_revision;
+  }, 3s)) << "the live grid of a real-time run never advanced";
+  const RunRecord r = env.wait_final(id);
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  EXPECT_EQ(r.summary["collisions"], 0);
+  EXPECT_TRUE(r.summary["goal_reached"].get<bool>());
+  // The fake leader really drove there on our commands (goal tolerance 0.15 m + one 20 ms tick).
+  const Pose2 lead = fake.get("agv1").pose;
+  EXPECT_NEAR(lead.x, 3.0, 0.25);
+  EXPECT_NEAR(lead.y, 0.0, 0.25);
+  for (const char* v : {"agv1", "agv2", "agv3"}) {
+    const auto st = fake.get(v);
+    // >= 10 Hz for the whole run (> 2 s of it at least): more than 20 commands each.
+    EXPECT_GT(st.velocity_cmds, 20) << v;
+    EXPECT_GE(st.stops, 1) << v << ": stopped at the end";
+  }
+  // Every pose is answered by a command (control mode: at once when the pose is new). The
+  // latency is reported, not asserted: this machine is shared (see docs/benchmarks.md).
+  std::vector<double> lat = fake.latencies_us();
+  ASSERT_GT(lat.size(), 3u * 50u * 3u);  // > 3 s of 3 vehicles at 50 Hz
+  std::sort(lat.begin(), lat.end());
+  const auto pct = [&](double q) { return lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))]; };
+  std::cout << "pose in -> command out (in-process, " << lat.size() << " poses): p50 " << pct(0.5) << " us, p99 "
+            << pct(0.99) << " us, max " << lat.back() << " us\n";
+  RecordProperty("latency_p50_us", std::to_string(pct(0.5)));
+  RecordProperty("latency_p99_us", std::to_string(pct(0.99)));
+  // The decision runs on the thread that delivered the pose (no thread wake-up in between),
+  // except when the run thread happened to hold the simulator at that moment.
+  const auto [inline_n, elsewhere] = fake.answered_inline_elsewhere();
+  std::cout << "poses answered on the receiving thread: " << inline_n << ", on the run thread: " << elsewhere << "\n";
+  EXPECT_GT(inline_n, 9 * elsewhere) << "most commands must be sent from the pose's own thread";
+  // Stored like a simulated run, the source per vehicle, replayable, not re-simulated.
+  const json run = body_json(env.call("GET", "/api/v1/runs/" + id));
+  for (const auto& v : run["vehicles"]) EXPECT_EQ(v["source"], "json");
+  EXPECT_EQ(run["config"]["speed"], 1.0);
+  EXPECT_EQ(run["paused"], false);
+  const std::string csv = test::drain(env.call("GET", "/api/v1/runs/" + id + "/telemetry?format=csv"));
+  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 100);
+  const ApiResponse rerun = env.call("POST", "/api/v1/runs", json{{"rerun_of", id}}.dump());
+  EXPECT_EQ(rerun.status, 409) << rerun.body;
+  EXPECT_NE(rerun.body.find("not re-simulated"), std::string::npos) << rerun.body;
+}
+
+TEST(FleetRuns, MixedOneExternalTwoSimulatedCompletes) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, {{"agv1", kNearSlots.at("agv1")}});
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string id = env.dispatch(near_slots_doc("mixed", {"agv2", "agv3"}));
+  const RunRecord r = env.wait_final(id);
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  EXPECT_EQ(r.summary["collisions"], 0);
+  EXPECT_GT(fake.get("agv1").velocity_cmds, 20);
+  std::map<std::string, std::string> sources;
+  for (const RunVehicle& v : r.vehicles) sources[v.vehicle_id] = v.source;
+  EXPECT_EQ(sources, (std::map<std::string, std::string>{{"agv1", "json"}, {"agv2", "sim"}, {"agv3", "sim"}}));
+  // The simulated followers kept formation behind the real leader: within 0.3 m of their slots.
+  const auto snap = env.runs->snapshot();
+  for (const VehicleState& v : snap->vehicles)
+    if (v.role == VehicleRole::follower) {
+      EXPECT_LT(v.formation_error_m, 0.3) << v.id;
+    }
+}
+
+// A run of real (here fake JSON) vehicles and a simulated run on other vehicles at once: both
+// complete; a third run whose vehicle is the same JSON body under another id is 409.
+TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string ext = env.dispatch(near_slots_doc("near_json"));
+  ASSERT_TRUE(wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
+  json sim = test::renamed_scenario("paper", "b");
+  sim["name"] = "paper_b";
+  const std::string simulated = env.dispatch(sim);
+  // The same sender (JSON body agv2) under another vehicle id: held by the external run.
+  json twin = near_slots_doc("twin");
+  for (auto& v : twin["vehicles"]) {
+    v["body"] = v["id"];
+    v["id"] = "t" + v["id"].get<std::string>();
+  }
+  twin["mission"]["leader"] = "tagv1";
+  twin["mission"]["followers"] = {"tagv2", "tagv3"};
+  ASSERT_TRUE(env.runs->put_scenario("twin", twin).empty());
+  const ApiResponse c = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
+  EXPECT_EQ(c.status, 409) << c.body;
+  EXPECT_NE(c.body.find("json body \\\"agv1\\\" is vehicle agv1 of run " + ext), std::string::npos) << c.body;
+  const RunRecord rs = env.wait_final(simulated);
+  EXPECT_EQ(rs.status, RunStatus::succeeded) << rs.error.value_or("");
+  EXPECT_EQ(env.store->get_run(ext)->status, RunStatus::running);  // the simulated run ended first
+  const RunRecord re = env.wait_final(ext);
+  EXPECT_EQ(re.status, RunStatus::succeeded) << re.error.value_or("");
+  for (const char* v : {"agv1", "agv2", "agv3"}) EXPECT_GT(fake.get(v).velocity_cmds, 20) << v;
+}
+
+TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  json doc = near_slots_doc("relay_chain");
+  doc["mission"]["mode"] = "relay";
+  doc["mission"]["topology"] = {{"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
+  doc["mission"]["waypoints"] = json::array({json::array({2.0, 0.0})});
+  doc["params"]["sim"]["settle_time_s"] = 1.0;
+  const std::string id = env.dispatch(doc);
+  const RunRecord r = env.wait_final(id);
+  // The leader drove itself to within 0.4 m of [2, 0]; the followers (standing still) never
+  // settle, so the run ends 1 s after the goal (settle timeout) and counts as succeeded.
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  auto a1 = fake.get("agv1"), a2 = fake.get("agv2"), a3 = fake.get("agv3");
+  EXPECT_EQ(a1.missions, 1);  // the route
+  EXPECT_EQ(a2.missions, 1);  // external followers: their slot and neighbours
+  EXPECT_EQ(a3.missions, 1);
+  // Edges agv1->agv2 and agv2->agv3 only: 50 Hz for ~3 s each.
+  EXPECT_GT(a2.forwarded_from["agv1"], 50);
+  EXPECT_GT(a3.forwarded_from["agv2"], 50);
+  EXPECT_EQ(a3.forwarded_from.count("agv1"), 0u);
+  EXPECT_TRUE(a1.forwarded_from.empty());
+  EXPECT_EQ(a2.forwarded_from.size(), 1u);
+  for (const auto& v : {a1, a2, a3}) {
+    EXPECT_EQ(v.velocity_cmds, 0);
+    EXPECT_GE(v.stops, 1);  // end of run
+  }
+  // Forwarding ends with the run.
+  const int before = fake.get("agv2").forwarded_from["agv1"];
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(fake.get("agv2").forwarded_from["agv1"], before);
+  EXPECT_EQ(env.events(id, "relay").size(), 1u);
+}
+
+TEST(FleetRuns, RelayForwardsASimulatedVehiclesStateToItsExternalReceivers) {
+  // Chain agv1 (JSON, drives itself) -> agv2 (simulated) -> agv3 (JSON): agv2's state leaves the
+  // simulator at the control rate (20 Hz) towards agv3; agv1's goes to the simulator only.
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, {{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  json doc = near_slots_doc("relay_sim_middle", {"agv2"});
+  doc["mission"]["mode"] = "relay";
+  doc["mission"]["topology"] = {{"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
+  doc["mission"]["waypoints"] = json::array({json::array({2.0, 0.0})});
+  doc["params"]["sim"]["settle_time_s"] = 1.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string id = env.dispatch(doc);
+  const RunRecord r = env.wait_final(id);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  auto a1 = fake.get("agv1"), a3 = fake.get("agv3");
+  EXPECT_TRUE(a1.forwarded_from.empty());
+  EXPECT_EQ(a3.forwarded_from.size(), 1u);
+  // ~5 s of run at 20 Hz ≈ 100 states; at least 40, and no more than the control rate allows
+  // over the whole wall time.
+  EXPECT_GT(a3.forwarded_from["agv2"], 40);
+  EXPECT_LE(a3.forwarded_from["agv2"], static_cast<int>(wall_s * 20.0) + 2);
+  EXPECT_EQ(a3.velocity_cmds, 0);
+  EXPECT_EQ(a3.missions, 1);
+}
+
+TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string id = env.dispatch(near_slots_doc("watchdog"));
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
+  fake.set_streaming("agv3", false);
+  // Stale after 0.5 s, lost after 2 s, then the pause.
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "link_stale").empty(); }, 1500ms));
+  EXPECT_EQ(env.events(id, "link_stale")[0].vehicle_id, "agv3");
+  EXPECT_TRUE(env.events(id, "link_lost").empty());
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "paused").empty(); }, 3s));
+  EXPECT_EQ(env.events(id, "link_lost")[0].vehicle_id, "agv3");
+  EXPECT_EQ(body_json(env.call("GET", "/api/v1/runs/" + id))["paused"], true);
+  ASSERT_TRUE(wait_until([&] { return env.runs->snapshot()->paused; }, 1s));
+  // Stops at >= 10 Hz to the others, no more velocity commands, simulation frozen.
+  const auto a1 = fake.get("agv1"), a2 = fake.get("agv2");
+  const double t_frozen = env.runs->snapshot()->sim_time_s;
+  std::this_thread::sleep_for(500ms);  // 5 stops at 10 Hz; >= 3 allows for a loaded machine
+  EXPECT_GE(fake.get("agv1").stops - a1.stops, 3);
+  EXPECT_GE(fake.get("agv2").stops - a2.stops, 3);
+  EXPECT_EQ(fake.get("agv1").velocity_cmds, a1.velocity_cmds);
+  EXPECT_EQ(env.runs->snapshot()->sim_time_s, t_frozen);
+  // Resumption refused while agv3 is lost.
+  ApiResponse res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
+  EXPECT_EQ(res.status, 409);
+  EXPECT_NE(res.body.find("agv3"), std::string::npos) << res.body;
+  // Poses return: link ok, resumption accepted, the run completes.
+  fake.set_streaming("agv3", true);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "link_ok").empty(); }, 1s));
+  res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
+  EXPECT_EQ(res.status, 202) << res.body;
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 409);  // not paused now
+  const RunRecord r = env.wait_final(id);
+  EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
+  EXPECT_GT(env.runs->snapshot()->sim_time_s, t_frozen);
+  // The transitions are stored with the run, in order.
+  const json ev = body_json(env.call("GET", "/api/v1/runs/" + id + "/events?page_size=500"));
+  std::vector<std::string> kinds;
+  for (const auto& e : ev["events"]) {
+    const std::string k = e["kind"];
+    if (k.rfind("link_", 0) == 0 || k == "paused" || k == "resumed") kinds.push_back(k);
+  }
+  EXPECT_EQ(kinds, (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
+}
+
+// Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
+// each to go on with its mission (Commander::resume_mission), once.
+TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  json doc = near_slots_doc("relay_pause");
+  doc["mission"]["mode"] = "relay";
+  doc["mission"]["waypoints"] = json::array({json::array({4.0, 0.0})});
+  const std::string id = env.dispatch(doc);
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").missions == 1; }, 3s));
+  fake.set_streaming("agv3", false);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "paused").empty(); }, 4s));
+  EXPECT_EQ(fake.get("agv1").resumes, 0);
+  fake.set_streaming("agv3", true);
+  ASSERT_TRUE(wait_until([&] { return env.fleet.link("agv3") == LinkState::ok; }, 1s));
+  ASSERT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
+  for (const char* v : {"agv1", "agv2", "agv3"}) EXPECT_EQ(fake.get(v).resumes, 1) << v;
+  EXPECT_EQ(fake.get("agv1").missions, 1);  // resumed, not sent again
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  EXPECT_EQ(env.wait_final(id).status, RunStatus::canceled);
+}
+
+TEST(FleetRuns, CancelWhilePaused) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const std::string id = env.dispatch(near_slots_doc("cancel_paused"));
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
+  fake.set_streaming("agv2", false);
+  ASSERT_TRUE(wait_until([&] { return env.runs->paused(id); }, 4s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  const RunRecord r = env.wait_final(id, 2s);
+  EXPECT_EQ(r.status, RunStatus::canceled);
+  EXPECT_FALSE(env.runs->paused(id));
+  EXPECT_GE(fake.get("agv1").stops, 1);
+}
+
+TEST(FleetRuns, EngagementFailureFailsTheRunNamingTheVehicle) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  fake.fail_engage_ = "agv2";
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  fake.start_thread();
+  const RunRecord r = env.wait_final(env.dispatch(near_slots_doc("engage_fail")), 4s);
+  EXPECT_EQ(r.status, RunStatus::failed);
+  EXPECT_EQ(r.error.value_or(""), "vehicle agv2: engagement failed: COMMAND_ACK denied (fake)");
+}
+
+TEST(FleetRuns, NoSourceOrNoPoseFailsTheRun) {
+  FleetEnv env;
+  // No commander for json at all.
+  RunRecord r = env.wait_final(env.dispatch(near_slots_doc("no_source")), 4s);
+  EXPECT_EQ(r.status, RunStatus::failed);
+  EXPECT_NE(r.error.value_or("").find("vehicle agv1: no json source"), std::string::npos) << r.error.value_or("");
+  // A commander, but the vehicles are never heard: timeout (2 s) naming the first.
+  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
+  env.fleet.set_commander(VehicleSource::json, &fake);
+  r = env.wait_final(env.dispatch(near_slots_doc("silent")), 5s);
+  EXPECT_EQ(r.status, RunStatus::failed);
+  EXPECT_EQ(r.error.value_or(""), "vehicle agv1: no pose received within 2 s");
+}
+
+}  // namespace
+}  // namespace agv

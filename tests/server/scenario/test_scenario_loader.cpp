@@ -1,0 +1,682 @@
+// Scenario files: every shipped file loads, the JSON round trip is exact, every kind of mistake is
+// reported at its JSON Pointer, all at once, and no input makes the loader throw.
+#include "server/scenario/scenario_loader.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <set>
+#include <sstream>
+
+namespace agv {
+namespace {
+
+using json = nlohmann::json;
+using json_pointer = json::json_pointer;
+
+std::string scenario_path(const std::string& name) {
+  return std::string(AGV_SCENARIO_DIR) + "/" + name + ".json";
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+json paper_json() { return json::parse(read_text(scenario_path("paper"))); }
+
+/// paper.json with `value` at `pointer`.
+ScenarioLoad paper_with(const std::string& pointer, const json& value) {
+  json j = paper_json();
+  j[json_pointer(pointer)] = value;
+  return parse_scenario(j.dump());
+}
+
+bool has_problem(const ScenarioLoad& l, const std::string& path, const std::string& substring) {
+  return std::any_of(l.problems.begin(), l.problems.end(), [&](const ScenarioProblem& p) {
+    return p.path == path && p.message.find(substring) != std::string::npos;
+  });
+}
+
+// Asserts exactly one problem, at `path`, containing `substring`.
+#define EXPECT_ONLY_PROBLEM(load, path, substring)                               \
+  do {                                                                           \
+    const ScenarioLoad& l_ = (load);                                             \
+    EXPECT_FALSE(l_.scenario.has_value());                                       \
+    EXPECT_EQ(l_.problems.size(), 1u) << format_problems(l_.problems);           \
+    EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(l_.problems); \
+  } while (0)
+
+// ----------------------------------------------------------------------------------------------
+// Shipped files.
+
+TEST(ScenarioFiles, EveryShippedScenarioLoadsWithoutProblems) {
+  std::set<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(AGV_SCENARIO_DIR)) {
+    if (e.path().extension() != ".json") continue;
+    names.insert(e.path().stem().string());
+    const ScenarioLoad l = load_scenario_file(e.path().string());
+    EXPECT_TRUE(l.problems.empty()) << e.path() << "\n" << format_problems(l.problems);
+    ASSERT_TRUE(l.scenario.has_value()) << e.path();
+    EXPECT_EQ(l.scenario->name, e.path().stem().string());
+  }
+  for (const char* expected :
+       {"paper", "corridor", "dynamic_crossing", "cluttered", "ten_vehicles", "hundred_vehicles"})
+    EXPECT_TRUE(names.count(expected)) << expected;
+}
+
+TEST(ScenarioFiles, PaperMatchesSection51) {
+  const ScenarioLoad l = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
+  const Scenario& s = *l.scenario;
+  ASSERT_EQ(s.vehicles.size(), 3u);
+  EXPECT_EQ(s.vehicles[0].id, "agv1");
+  EXPECT_EQ(s.vehicles[0].initial_pose, (Pose2{0.0, 0.0, 0.0}));
+  EXPECT_EQ(s.vehicles[1].initial_pose, (Pose2{-5.0, 5.0, 0.0}));
+  EXPECT_EQ(s.vehicles[2].initial_pose, (Pose2{5.0, -5.0, 0.0}));
+  EXPECT_DOUBLE_EQ(s.vehicles[0].body_radius_m, 0.15);  // default r_in
+  EXPECT_EQ(s.mission.leader, "agv1");
+  EXPECT_EQ(s.mission.followers, (std::vector<std::string>{"agv2", "agv3"}));
+  EXPECT_EQ(s.mission.formation.shape, FormationShape::triangle);
+  EXPECT_DOUBLE_EQ(s.mission.formation.spacing_m, 1.5);
+  // A rows: AGV1 none; AGV2 <- AGV1; AGV3 <- AGV1 (paper §5).
+  EXPECT_EQ(s.mission.adjacency, (std::vector<std::vector<double>>{{0, 0, 0}, {1, 0, 0}, {1, 0, 0}}));
+  EXPECT_DOUBLE_EQ(s.params.smc.k1, 2.0);
+  EXPECT_DOUBLE_EQ(s.params.smc.k2, 2.0);
+  EXPECT_DOUBLE_EQ(s.mission.speed_mps, 0.6);
+  EXPECT_EQ(s.params.vfh.variant, VfhVariant::matlab);
+  // Keys the file leaves out keep the struct defaults.
+  EXPECT_DOUBLE_EQ(s.params.repulsion.r_out_m, RepulsionParams{}.r_out_m);
+  EXPECT_EQ(s.params.lidar.beams, 360);
+  EXPECT_EQ(s.seed, 1u);
+  ASSERT_EQ(s.world.obstacles.size(), 3u);
+  const auto* c = std::get_if<Circle>(&s.world.obstacles[0].shape);
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->center, (Vec2{8.0, 0.2}));
+  EXPECT_DOUBLE_EQ(c->radius_m, 0.5);
+}
+
+TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
+  // ten_vehicles: agv1 -> agv2, agv1 -> agv3, then agv(i-2) -> agv(i).
+  const ScenarioLoad l = load_scenario_file(scenario_path("ten_vehicles"));
+  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
+  const auto& a = l.scenario->mission.adjacency;
+  ASSERT_EQ(a.size(), 10u);
+  double total = 0.0;
+  for (const auto& row : a) total += std::accumulate(row.begin(), row.end(), 0.0);
+  EXPECT_DOUBLE_EQ(total, 9.0);  // nine edges, one per follower
+  EXPECT_DOUBLE_EQ(a[1][0], 1.0);  // agv2 receives from agv1
+  EXPECT_DOUBLE_EQ(a[2][0], 1.0);  // agv3 receives from agv1
+  EXPECT_DOUBLE_EQ(a[3][1], 1.0);  // agv4 receives from agv2
+  EXPECT_DOUBLE_EQ(a[9][7], 1.0);  // agv10 receives from agv8
+  EXPECT_DOUBLE_EQ(a[0][1], 0.0);
+}
+
+TEST(ScenarioFiles, HundredVehiclesHasAHundredVehiclesInAStar) {
+  const ScenarioLoad l = load_scenario_file(scenario_path("hundred_vehicles"));
+  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
+  EXPECT_EQ(l.scenario->vehicles.size(), 100u);
+  EXPECT_EQ(l.scenario->mission.followers.size(), 99u);
+  EXPECT_TRUE(l.scenario->mission.adjacency.empty());  // star
+}
+
+// ----------------------------------------------------------------------------------------------
+// Round trip and defaults.
+
+TEST(ScenarioJson, RoundTripOfEveryShippedFileIsExact) {
+  for (const char* name :
+       {"paper", "corridor", "dynamic_crossing", "cluttered", "ten_vehicles", "hundred_vehicles"}) {
+    const ScenarioLoad a = load_scenario_file(scenario_path(name));
+    ASSERT_TRUE(a.scenario) << name << format_problems(a.problems);
+    const json j = scenario_to_json(*a.scenario);
+    const ScenarioLoad b = parse_scenario(j.dump(2));
+    ASSERT_TRUE(b.scenario) << name << format_problems(b.problems);
+    EXPECT_EQ(scenario_to_json(*b.scenario).dump(), j.dump()) << name;
+  }
+}
+
+TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
+  ScenarioLoad a = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(a.scenario);
+  Scenario s = *a.scenario;
+  s.seed = 18446744073709551615ull;  // largest uint64
+  s.description = "quote \" slash / tilde ~ ünïcode";
+  s.vehicles[1].initial_pose.theta = -2.5;
+  s.vehicles[1].body_radius_m = 0.2;
+  s.params.smc.law = SwitchingLaw::sign;
+  s.params.smc.k_y = 1.0 / 3.0;  // not exactly representable in decimal: must survive
+  s.params.vfh.variant = VfhVariant::classic;
+  s.params.vfh.window_cells = 17;
+  s.params.grid.prob_hit = 0.66;
+  s.params.lidar.noise_stddev_m = 0.01;
+  s.params.sim.control_period_s = 0.02;
+  s.params.drive.max_wheel_speed_radps = 25.0;
+  s.params.guidance.follower_speed_margin = 1.25;
+  s.params.repulsion.k = -3.0;
+  s.mission.formation.shape = FormationShape::custom;
+  s.mission.formation.offsets = {{-1.0, 1.0}, {-1.0, -1.0}};
+  s.world.obstacles.push_back({"p1", Polygon{{{10.0, 5.0}, {11.0, 5.0}, {10.5, 6.0}}}});
+  s.world.obstacles.push_back({"w1", Wall{{0.0, 8.0}, {5.0, 8.0}, 0.3}});
+  DynamicObstacle d;
+  d.id = "d1";
+  d.path = {{20.0, -8.0}, {20.0, 8.0}, {22.0, 8.0}};
+  d.loop = true;
+  d.start_time_s = 3.5;
+  s.world.dynamic_obstacles.push_back(d);
+  ASSERT_TRUE(validate_scenario(s).empty()) << format_problems(validate_scenario(s));
+
+  const json j = scenario_to_json(s);
+  const ScenarioLoad b = parse_scenario(j.dump());
+  ASSERT_TRUE(b.scenario) << format_problems(b.problems);
+  EXPECT_EQ(scenario_to_json(*b.scenario).dump(), j.dump());
+  // Spot checks on the struct itself, not only the dump.
+  EXPECT_EQ(b.scenario->seed, s.seed);
+  EXPECT_EQ(b.scenario->description, s.description);
+  EXPECT_EQ(b.scenario->params.smc.k_y, 1.0 / 3.0);
+  EXPECT_EQ(b.scenario->params.smc.law, SwitchingLaw::sign);
+  EXPECT_EQ(b.scenario->params.vfh.variant, VfhVariant::classic);
+  EXPECT_EQ(b.scenario->params.vfh.window_cells, 17);
+  EXPECT_EQ(b.scenario->mission.formation.offsets[1], (Vec2{-1.0, -1.0}));
+  EXPECT_TRUE(b.scenario->world.dynamic_obstacles[0].loop);
+  EXPECT_EQ(b.scenario->world.dynamic_obstacles[0].path.size(), 3u);
+  const auto* w = std::get_if<Wall>(&b.scenario->world.obstacles[4].shape);
+  ASSERT_NE(w, nullptr);
+  EXPECT_EQ(w->b, (Vec2{5.0, 8.0}));
+  EXPECT_DOUBLE_EQ(w->thickness_m, 0.3);
+}
+
+TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
+  const json p = scenario_to_json(Scenario{})["params"];
+  // Member counts of the structs (methods excluded), so that a new member without a JSON key
+  // fails here: drive 5, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 12,
+  // lidar 6, grid 9, sim 3.
+  EXPECT_EQ(p.size(), 8u);
+  EXPECT_EQ(p["drive"].size(), 5u);
+  EXPECT_EQ(p["smc"].size(), 7u);
+  EXPECT_EQ(p["vfh"].size(), 15u);
+  EXPECT_EQ(p["repulsion"].size(), 3u);
+  EXPECT_EQ(p["guidance"].size(), 12u);
+  EXPECT_EQ(p["lidar"].size(), 6u);
+  EXPECT_EQ(p["grid"].size(), 9u);
+  EXPECT_EQ(p["sim"].size(), 3u);
+  EXPECT_EQ(p["smc"]["law"], "saturation");
+  EXPECT_EQ(p["vfh"]["variant"], "matlab");
+  EXPECT_EQ(p["vfh"]["sectors"], 360);
+  EXPECT_EQ(p["repulsion"]["k"], -2.0);
+}
+
+TEST(ScenarioJson, MinimalFileGetsDefaultsAndFollowersDefaultToTheOtherVehicles) {
+  const ScenarioLoad l = parse_scenario(R"({
+    "vehicles": [{"id": "a", "pose": [0, 0, 0]}, {"id": "b", "pose": [-2, 1, 0]},
+                 {"id": "c", "pose": [-2, -1, 0]}],
+    "mission": {"leader": "b", "waypoints": [[5, 0]]}})");
+  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
+  EXPECT_EQ(l.scenario->mission.followers, (std::vector<std::string>{"a", "c"}));
+  EXPECT_TRUE(l.scenario->mission.adjacency.empty());
+  EXPECT_EQ(scenario_to_json(*l.scenario)["params"].dump(), scenario_to_json(Scenario{})["params"].dump());
+  EXPECT_DOUBLE_EQ(l.scenario->world.bounds.max_x_m, 10.0);
+}
+
+TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
+  const ScenarioLoad base = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(base.scenario);
+  const ScenarioLoad l = parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base.scenario);
+  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
+  EXPECT_DOUBLE_EQ(l.scenario->params.smc.k1, 3.5);
+  EXPECT_DOUBLE_EQ(l.scenario->params.smc.k2, 2.0);  // from the base, key by key
+  EXPECT_EQ(l.scenario->seed, 9u);
+  EXPECT_EQ(l.scenario->vehicles.size(), 3u);
+  EXPECT_EQ(l.scenario->world.obstacles.size(), 3u);
+  // Arrays replace: one obstacle in the document means one obstacle.
+  const ScenarioLoad r = parse_scenario(
+      R"({"world": {"obstacles": [{"type": "circle", "center": [10, 5]}]}})", &*base.scenario);
+  ASSERT_TRUE(r.scenario) << format_problems(r.problems);
+  ASSERT_EQ(r.scenario->world.obstacles.size(), 1u);
+  EXPECT_EQ(r.scenario->world.obstacles[0].id, "obstacle-0");  // generated id
+  EXPECT_DOUBLE_EQ(r.scenario->world.bounds.max_x_m, 32.0);    // bounds kept from the base
+}
+
+// ----------------------------------------------------------------------------------------------
+// One test per kind of mistake: exact JSON Pointer and a message substring.
+
+TEST(ScenarioErrors, MalformedJsonGivesLineAndColumn) {
+  // Line 3 is `  "seed" 1`: the '1' where ':' belongs is column 2 + 6 + 1 + 1 = 10.
+  const ScenarioLoad l = parse_scenario("{\n  \"name\": \"x\",\n  \"seed\" 1\n}");
+  EXPECT_ONLY_PROBLEM(l, "", "malformed JSON at line 3, column 10");
+  EXPECT_TRUE(has_problem(l, "", "expected ':'")) << format_problems(l.problems);
+  EXPECT_ONLY_PROBLEM(parse_scenario(""), "", "malformed JSON at line 1, column 1");
+  EXPECT_ONLY_PROBLEM(parse_scenario("{} x"), "", "malformed JSON at line 1, column 4");
+}
+
+TEST(ScenarioErrors, UnknownKeysAtEveryLevel) {
+  json j = paper_json();
+  j["colour"] = "red";
+  j["world"]["bounds"]["min_z_m"] = 0;
+  j["world"]["obstacles"][1]["height_m"] = 1;
+  j["vehicles"][2]["name"] = "x";
+  j["mission"]["formation"]["angle"] = 1;
+  j["mission"]["topology"]["weights"] = 1;
+  j["params"]["smc"]["k3"] = 1;
+  j["params"]["gravity"] = {};
+  j["a/b~c"] = 1;  // escaped per RFC 6901
+  const ScenarioLoad l = parse_scenario(j.dump());
+  EXPECT_EQ(l.problems.size(), 9u) << format_problems(l.problems);
+  EXPECT_TRUE(has_problem(l, "/colour", "unknown key 'colour'"));
+  EXPECT_TRUE(has_problem(l, "/world/bounds/min_z_m", "unknown key 'min_z_m'"));
+  EXPECT_TRUE(has_problem(l, "/world/obstacles/1/height_m", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/vehicles/2/name", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/mission/formation/angle", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/mission/topology/weights", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/params/smc/k3", "unknown key 'k3'"));
+  EXPECT_TRUE(has_problem(l, "/params/gravity", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/a~1b~0c", "unknown key 'a/b~c'"));
+}
+
+TEST(ScenarioErrors, DuplicateKeyInTheText) {
+  EXPECT_ONLY_PROBLEM(parse_scenario(R"({"vehicles": [{"id": "a", "id": "b", "pose": [0, 0, 0]}],
+                                         "mission": {"leader": "b", "waypoints": [[1, 0]]}})"),
+                      "/vehicles/0/id", "duplicate key 'id'");
+}
+
+TEST(ScenarioErrors, WrongTypes) {
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", "2"), "/params/smc/k1", "expected a number, got string");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 360.5), "/params/lidar/beams", "expected an integer");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds", json::array()), "/world/bounds", "expected an object, got array");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/center", json::array({1.0})), "/world/obstacles/0/center",
+                      "expected a point [x, y], got an array of 1");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", 3), "/mission/followers/1", "expected a string, got number");
+  EXPECT_ONLY_PROBLEM(paper_with("/name", nullptr), "/name", "expected a string, got null");
+  // A vehicle whose pose cannot be read stays at the default [0, 0, 0], on top of agv1: that
+  // consequence must not be reported as an overlap.
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose/1", "x"), "/vehicles/2/pose/1", "expected a number");
+}
+
+TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
+  json j = paper_json();
+  std::string text = j.dump();
+  const std::string from = "\"k1\":2.0";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "\"k1\":1e999");
+  EXPECT_ONLY_PROBLEM(parse_scenario(text), "/params/smc/k1", "not a finite");
+  // Through parse_scenario_json a document can hold inf directly.
+  j["/params/smc/k2"_json_pointer] = std::numeric_limits<double>::infinity();
+  EXPECT_ONLY_PROBLEM(parse_scenario_json(j), "/params/smc/k2", "must be a finite number");
+  // And -1e999 inside an array.
+  std::string t2 = paper_json().dump();
+  const std::string wp = "[28.0,0.0]";
+  ASSERT_NE(t2.find(wp), std::string::npos);
+  t2.replace(t2.find(wp), wp.size(), "[28.0,-1e999]");
+  EXPECT_ONLY_PROBLEM(parse_scenario(t2), "/mission/waypoints/1/1", "not a finite");
+}
+
+TEST(ScenarioErrors, OutOfRangeParameters) {
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", 0), "/params/smc/k1", "must be a finite number > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/safety_distance_m", -0.01), "/params/vfh/safety_distance_m",
+                      "must be a finite number >= 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/k", 2), "/params/repulsion/k", "must be a finite number < 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/grid/prob_hit", 0.4), "/params/grid/prob_hit",
+                      "must be a finite number in (0.5, 1)");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 0), "/params/lidar/beams", "must be an integer > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/range_min_m", 5.0), "/params/lidar/range_max_m",
+                      "must be > range_min_m (5)");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/r_out_m", 0.3), "/params/repulsion/r_out_m",
+                      "must be > 2·r_in_m (0.3)");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/speed_mps", 1.5), "/mission/speed_mps", "must be <= max_speed_mps (1)");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/spacing_m", 0), "/mission/formation/spacing_m", "> 0");
+}
+
+TEST(ScenarioErrors, NonPositiveRadii) {
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/radius_m", -0.5), "/world/obstacles/0/radius_m",
+                      "must be a finite number > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/1/body_radius_m", 0), "/vehicles/1/body_radius_m",
+                      "must be a finite number > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/dynamic_obstacles",
+                                 json::parse(R"([{"id": "d", "radius_m": 0, "path": [[20, 5]]}])")),
+                      "/world/dynamic_obstacles/0/radius_m", "> 0");
+}
+
+TEST(ScenarioErrors, PolygonWithFewerThanThreeVertices) {
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon", "vertices": [[1, 1], [2, 2]]})")),
+      "/world/obstacles/0/vertices", "at least 3 vertices, got 2");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon",
+                                  "vertices": [[10, 1], [11, 2], [12, 3]]})")),
+                      "/world/obstacles/0/vertices", "zero area");
+}
+
+TEST(ScenarioErrors, WallOfZeroLength) {
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/world/obstacles/0", json::parse(R"({"id": "w", "type": "wall", "from": [10, 3], "to": [10, 3]})")),
+      "/world/obstacles/0", "wall has zero length");
+}
+
+TEST(ScenarioErrors, ObstacleTypeMissingOrUnknown) {
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "center": [10, 3]})")),
+                      "/world/obstacles/0", "missing required key 'type'");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/type", "cone"), "/world/obstacles/0/type",
+                      "unknown obstacle type 'cone'");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "type": "circle"})")),
+                      "/world/obstacles/0", "missing required key 'center'");
+}
+
+TEST(ScenarioErrors, DuplicateIds) {
+  json j = paper_json();
+  j["vehicles"].push_back(json::parse(R"({"id": "agv2", "pose": [10, 5, 0]})"));
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/vehicles/3/id", "duplicate id 'agv2' (first used at /vehicles/1/id)");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/2/id", "o1"), "/world/obstacles/2/id", "duplicate id 'o1'");
+  // Vehicles and obstacles share one namespace.
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/1/id", "agv3"), "/vehicles/2/id", "duplicate id 'agv3'");
+}
+
+TEST(ScenarioErrors, VehiclesOverlappingEachOther) {
+  // agv3 at (0.29, 0): centre distance 0.29 m < 0.15 + 0.15 m.
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({0.29, 0.0, 0.0})), "/vehicles/2/pose",
+                      "overlaps vehicle 'agv1' (centre distance 0.29 m < 0.3 m");
+  // Exactly touching (0.3 m) is allowed.
+  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({0.3, 0.0, 0.0})).problems.empty());
+}
+
+TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
+  // o1: circle r 0.5 at (8, 0.2); a vehicle at (8, -0.4) is 0.6 m from its centre: clearance
+  // 0.1 m < r_in 0.15 m.
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({8.0, -0.4, 0.0})), "/vehicles/2/pose",
+                      "overlaps static obstacle 'o1'");
+  json j = paper_json();
+  j["world"]["obstacles"].push_back(json::parse(R"({"id": "w", "type": "wall", "from": [4, -6], "to": [6, -6],
+                                                    "thickness_m": 1.6})"));  // 0.8 m half thickness
+  j["world"]["obstacles"].push_back(json::parse(R"({"id": "box", "type": "polygon",
+                                                    "vertices": [[-6, 4], [-4, 4], [-4, 6], [-6, 6]]})"));
+  const ScenarioLoad l = parse_scenario(j.dump());
+  // agv3 (5, -5) is 1.0 m from the wall line: clearance 0.2 m >= 0.15, free. agv2 (-5, 5) is
+  // inside the box.
+  EXPECT_ONLY_PROBLEM(l, "/vehicles/1/pose", "overlaps static obstacle 'box'");
+  j["world"]["obstacles"][3]["thickness_m"] = 1.8;  // clearance 0.1 m < 0.15 m
+  EXPECT_TRUE(has_problem(parse_scenario(j.dump()), "/vehicles/2/pose", "overlaps static obstacle 'w'"));
+}
+
+TEST(ScenarioErrors, VehicleOverlappingDynamicObstacleStart) {
+  EXPECT_ONLY_PROBLEM(paper_with("/world/dynamic_obstacles",
+                                 json::parse(R"([{"id": "d", "radius_m": 0.3, "path": [[5.2, -5.2], [5, 5]]}])")),
+                      "/vehicles/2/pose", "overlaps dynamic obstacle 'd'");
+}
+
+TEST(ScenarioErrors, VehicleOutsideTheBounds) {
+  // max_x 32: a centre at 31.9 with r 0.15 reaches 32.05.
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({31.9, 0.0, 0.0})), "/vehicles/2/pose",
+                      "outside the bounds (x in [-8, 32], y in [-9, 9])");
+  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({31.85, 0.0, 0.0})).problems.empty());
+}
+
+TEST(ScenarioErrors, WaypointOutsideTheBounds) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({33.0, 0.0})), "/mission/waypoints/1",
+                      "outside the bounds");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints", json::array()), "/mission/waypoints", "at least one waypoint");
+}
+
+TEST(ScenarioErrors, BoundsOrdering) {
+  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds/max_y_m", -9.0), "/world/bounds/max_y_m", "must be > min_y_m (-9)");
+}
+
+TEST(ScenarioErrors, MissionLeaderAndFollowers) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/leader", "agv9"), "/mission/leader", "unknown vehicle id 'agv9'");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv7"), "/mission/followers/1",
+                      "unknown vehicle id 'agv7'");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv1"), "/mission/followers/1",
+                      "the leader 'agv1' cannot also be a follower");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv2"), "/mission/followers/1",
+                      "duplicate follower 'agv2' (also at /mission/followers/0)");
+  json j = paper_json();
+  j["mission"].erase("leader");
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission", "missing required key 'leader'");
+  json k = paper_json();
+  k.erase("vehicles");
+  const ScenarioLoad l = parse_scenario(k.dump());
+  EXPECT_TRUE(has_problem(l, "", "missing required key 'vehicles'")) << format_problems(l.problems);
+}
+
+TEST(ScenarioErrors, TopologyOfWrongSize) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0], [1, 0]]")),
+                      "/mission/topology/adjacency", "must be 3x3 over [leader, followers...], got 2 rows");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0], [1, 0, 0]]")),
+                      "/mission/topology/adjacency/1", "row must have 3 entries, got 2");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/2/0", -1), "/mission/topology/adjacency/2/0",
+                      "must be a finite number >= 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/0/1", 1), "/mission/topology/adjacency/0/1",
+                      "the leader receives from no one");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/1/1", 1), "/mission/topology/adjacency/1/1",
+                      "does not receive from itself");
+}
+
+TEST(ScenarioErrors, TopologyWithoutSpanningTreeRootedAtTheLeader) {
+  // agv3 hears no one.
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 0, 0]]")),
+                      "/mission/topology", "no spanning tree rooted at the leader 'agv1': not reachable from it: 'agv3'");
+  // agv2 and agv3 hear each other only: a cycle the leader does not reach.
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [0, 0, 1], [0, 1, 0]]")),
+                      "/mission/topology", "'agv2', 'agv3'");
+  // A chain agv1 -> agv2 -> agv3 is a spanning tree.
+  EXPECT_TRUE(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 1, 0]]"))
+                  .problems.empty());
+  // The same through edges.
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv2", "agv3"]]})")),
+                      "/mission/topology", "not reachable from it: 'agv2'");
+}
+
+TEST(ScenarioErrors, TopologyEdgesNameMissionVehicles) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv1", "agv5"]]})")),
+                      "/mission/topology/edges/1/1", "'agv5' is not the leader or a follower");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv2", "agv1"],
+                                                                               ["agv1", "agv3"]]})")),
+                      "/mission/topology/edges/1/1", "the leader receives from no one");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1"]]})")),
+                      "/mission/topology/edges/0", "expected an edge [from_id, to_id]");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [], "adjacency": []})")),
+                      "/mission/topology", "either 'adjacency' or 'edges'");
+}
+
+TEST(ScenarioErrors, CustomFormationOffsetsCount) {
+  json j = paper_json();
+  j["mission"]["formation"] = json::parse(R"({"shape": "custom", "offsets": [[-1, 1]]})");
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets",
+                      "one offset per follower: 2 followers, 1 offsets");
+  j["mission"]["formation"]["offsets"].push_back(json::array({-1, -1}));
+  EXPECT_TRUE(parse_scenario(j.dump()).problems.empty());
+  j["mission"]["formation"]["shape"] = "triangle";
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets", "only used with shape 'custom'");
+}
+
+TEST(ScenarioErrors, SlotAssignment) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", "best"), "/mission/formation/assignment",
+                      "unknown slot assignment 'best' (expected one of: fixed, optimal)");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1), "/mission/formation/assignment", "string");
+  const ScenarioLoad l = paper_with("/mission/formation/assignment", "optimal");
+  ASSERT_TRUE(l.scenario) << (l.problems.empty() ? "" : l.problems[0].message);
+  EXPECT_EQ(l.scenario->mission.formation.assignment, SlotAssignment::optimal);
+  EXPECT_EQ(scenario_to_json(*l.scenario)["mission"]["formation"]["assignment"], "optimal");
+  EXPECT_EQ(scenario_to_json(*load_scenario_file(scenario_path("paper")).scenario)["mission"]["formation"]["assignment"],
+            "fixed");
+}
+
+TEST(ScenarioErrors, UnknownEnumStrings) {
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/shape", "hexagon"), "/mission/formation/shape",
+                      "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "
+                      "diamond, custom)");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/variant", "fancy"), "/params/vfh/variant",
+                      "unknown VFH+ variant 'fancy'");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/law", "tanh"), "/params/smc/law", "unknown switching law 'tanh'");
+  // Every spelling is accepted.
+  for (const char* s : {"triangle", "line_abreast", "column", "wedge", "diamond"})
+    EXPECT_TRUE(paper_with("/mission/formation/shape", s).problems.empty()) << s;
+  for (const char* s : {"matlab", "paper", "classic"})
+    EXPECT_TRUE(paper_with("/params/vfh/variant", s).problems.empty()) << s;
+  for (const char* s : {"sign", "saturation"}) EXPECT_TRUE(paper_with("/params/smc/law", s).problems.empty()) << s;
+}
+
+TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
+  EXPECT_ONLY_PROBLEM(paper_with("/seed", -1), "/seed", "must be a non-negative integer");
+  EXPECT_ONLY_PROBLEM(paper_with("/seed", 1.5), "/seed", "must be a non-negative integer");
+  EXPECT_ONLY_PROBLEM(paper_with("/seed", "7"), "/seed", "expected a non-negative integer, got string");
+  const ScenarioLoad big = paper_with("/seed", 18446744073709551615ull);
+  ASSERT_TRUE(big.scenario);
+  EXPECT_EQ(big.scenario->seed, 18446744073709551615ull);
+}
+
+TEST(ScenarioErrors, MissingFile) {
+  const ScenarioLoad l = load_scenario_file("/nonexistent/dir/x.json");
+  EXPECT_ONLY_PROBLEM(l, "", "/nonexistent/dir/x.json: No such file or directory");
+}
+
+TEST(ScenarioErrors, EveryProblemIsReportedAtOnce) {
+  json j = paper_json();
+  j["seed"] = -3;
+  j["params"]["smc"]["k1"] = -1;
+  j["params"]["vfh"]["variant"] = "x";
+  j["vehicles"][2]["pose"] = json::array({0.1, 0.0, 0.0});
+  j["mission"]["waypoints"][0] = json::array({100.0, 0.0});
+  j["world"]["obstacles"][1]["radius_m"] = 0;
+  j["bogus"] = true;
+  const ScenarioLoad l = parse_scenario(j.dump());
+  EXPECT_FALSE(l.scenario);
+  std::set<std::string> paths;
+  for (const auto& p : l.problems) paths.insert(p.path);
+  EXPECT_EQ(paths, (std::set<std::string>{"/seed", "/params/smc/k1", "/params/vfh/variant", "/vehicles/2/pose",
+                                          "/mission/waypoints/0", "/world/obstacles/1/radius_m", "/bogus"}))
+      << format_problems(l.problems);
+  EXPECT_EQ(l.problems.size(), 7u) << format_problems(l.problems);
+}
+
+TEST(ScenarioErrors, OwnFieldCheckAndStructValidateDoNotReportTwice) {
+  // Both the loader's table and SmcParams::validate reject k1 = -1: one problem, at the field.
+  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  s.params.smc.k1 = -1.0;
+  const auto problems = validate_scenario(s);
+  ASSERT_EQ(problems.size(), 1u) << format_problems(problems);
+  EXPECT_EQ(problems[0], (ScenarioProblem{"/params/smc/k1", "must be a finite number > 0"}));
+}
+
+TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
+  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  s.vehicles[1].initial_pose.x = std::nan("");
+  s.params.sim.duration_s = std::numeric_limits<double>::infinity();
+  s.world.obstacles[0].shape = Circle{{std::nan(""), 0.0}, 0.5};
+  const auto problems = validate_scenario(s);
+  ScenarioLoad l;
+  l.problems = problems;
+  EXPECT_TRUE(has_problem(l, "/vehicles/1/pose", "finite")) << format_problems(problems);
+  EXPECT_TRUE(has_problem(l, "/params/sim/duration_s", "must be a finite number > 0"));
+  EXPECT_TRUE(has_problem(l, "/world/obstacles/0/center", "finite"));
+}
+
+// ----------------------------------------------------------------------------------------------
+// Missions (REST body) and formatting.
+
+TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
+  const Scenario base = *load_scenario_file(scenario_path("paper")).scenario;
+  const ScenarioLoad ok = apply_mission_json(base, json::parse(R"({"waypoints": [[3, 3], [10, -4]], "speed_mps": 0.4})"));
+  ASSERT_TRUE(ok.scenario) << format_problems(ok.problems);
+  EXPECT_EQ(ok.scenario->mission.waypoints, (std::vector<Vec2>{{3, 3}, {10, -4}}));
+  EXPECT_DOUBLE_EQ(ok.scenario->mission.speed_mps, 0.4);
+  EXPECT_EQ(ok.scenario->mission.leader, "agv1");                 // kept
+  EXPECT_EQ(ok.scenario->mission.adjacency, base.mission.adjacency);  // kept
+  EXPECT_EQ(scenario_to_json(*ok.scenario)["params"], scenario_to_json(base)["params"]);
+
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"leader": "nobody"})")), "/mission/leader",
+                      "unknown vehicle id 'nobody'");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"waypoints": [[0, 50]]})")),
+                      "/mission/waypoints/0", "outside the bounds");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"([1, 2])")), "/mission", "expected an object, got array");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"go": true})")), "/mission/go", "unknown key 'go'");
+  // mission_to_json is accepted back unchanged.
+  const ScenarioLoad same = apply_mission_json(base, mission_to_json(base.mission));
+  ASSERT_TRUE(same.scenario) << format_problems(same.problems);
+  EXPECT_EQ(scenario_to_json(*same.scenario).dump(), scenario_to_json(base).dump());
+}
+
+TEST(ScenarioFormat, OneLinePerProblem) {
+  EXPECT_EQ(format_problems({{"", "malformed"}, {"/a/0", "bad"}}), "(root): malformed\n/a/0: bad\n");
+  EXPECT_EQ(json_pointer_escape("a/b~c"), "a~1b~0c");
+}
+
+// ----------------------------------------------------------------------------------------------
+// Robustness: random byte mutations of a valid file never throw; whatever is accepted survives
+// the round trip.
+
+TEST(ScenarioFuzz, RandomMutationsNeverThrow) {
+  const std::string original = read_text(scenario_path("paper"));
+  ASSERT_FALSE(original.empty());
+  std::mt19937 rng(12345);
+  const std::string alphabet = "{}[],:\"0123456789.-+eE \n\\/~truefalsn";
+  int accepted = 0, rejected = 0;
+  for (int iteration = 0; iteration < 3000; ++iteration) {
+    std::string text = original;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits && !text.empty(); ++e) {
+      const std::size_t pos = rng() % text.size();
+      switch (rng() % 4) {
+        case 0: text[pos] = static_cast<char>(rng() % 256); break;                       // flip
+        case 1: text.erase(pos, 1 + rng() % 3); break;                                  // delete
+        case 2: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;          // insert
+        default: text[pos] = alphabet[rng() % alphabet.size()]; break;                  // replace
+      }
+    }
+    ScenarioLoad l;
+    ASSERT_NO_THROW(l = parse_scenario(text)) << text;
+    EXPECT_EQ(l.scenario.has_value(), l.problems.empty());
+    for (const auto& p : l.problems) {
+      EXPECT_FALSE(p.message.empty());
+      EXPECT_TRUE(p.path.empty() || p.path[0] == '/') << p.path;
+    }
+    if (l.scenario) {
+      ++accepted;
+      const json j = scenario_to_json(*l.scenario);
+      const ScenarioLoad again = parse_scenario(j.dump());
+      ASSERT_TRUE(again.scenario) << format_problems(again.problems);
+      EXPECT_EQ(scenario_to_json(*again.scenario).dump(), j.dump());
+    } else {
+      ++rejected;
+    }
+  }
+  // Both outcomes occur (a mutation inside a description string stays valid).
+  EXPECT_GT(accepted, 0);
+  EXPECT_GT(rejected, 0);
+}
+
+// ----------------------------------------------------------------------------------------------
+// The format's documentation names every key the loader writes.
+
+void collect_keys(const json& j, std::set<std::string>& keys) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      keys.insert(it.key());
+      collect_keys(it.value(), keys);
+    }
+  } else if (j.is_array()) {
+    for (const auto& e : j) collect_keys(e, keys);
+  }
+}
+
+TEST(ScenarioDocs, EveryKeyIsDocumented) {
+  const std::string doc = read_text(std::string(AGV_SOURCE_DIR) + "/docs/scenarios.md");
+  ASSERT_FALSE(doc.empty());
+  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  s.world.obstacles.push_back({"p", Polygon{{{1, 1}, {2, 1}, {2, 2}}}});
+  s.world.obstacles.push_back({"w", Wall{}});
+  s.world.dynamic_obstacles.push_back({});
+  std::set<std::string> keys{"edges"};
+  collect_keys(scenario_to_json(s), keys);
+  // Table rows name a key as `key` or, nested, as `parent.key`.
+  for (const auto& k : keys)
+    EXPECT_TRUE(doc.find("`" + k + "`") != std::string::npos || doc.find("." + k + "`") != std::string::npos)
+        << "undocumented key " << k;
+}
+
+}  // namespace
+}  // namespace agv

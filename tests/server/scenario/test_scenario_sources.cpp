@@ -1,0 +1,217 @@
+// Scenario fields of issue 5: per-vehicle sources (sim / mavlink / json) with their keys, and the
+// mission's run mode. Every mistake at its JSON Pointer; the canonical dump round-trips.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "server/scenario/scenario_loader.hpp"
+
+namespace agv {
+namespace {
+
+using json = nlohmann::json;
+
+std::string scenario_path(const std::string& name) {
+  return std::string(AGV_SCENARIO_DIR) + "/" + name + ".json";
+}
+
+json load_json(const std::string& name) {
+  std::ifstream in(scenario_path(name), std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return json::parse(s.str());
+}
+
+ScenarioLoad with(json j, const std::string& pointer, const json& value) {
+  j[json::json_pointer(pointer)] = value;
+  return parse_scenario(j.dump());
+}
+
+std::string problems_of(const ScenarioLoad& l) { return format_problems(l.problems); }
+
+// Exactly one problem, at `path`, containing `text`.
+void expect_only(const ScenarioLoad& l, const std::string& path, const std::string& text) {
+  EXPECT_FALSE(l.scenario.has_value());
+  ASSERT_EQ(l.problems.size(), 1u) << problems_of(l);
+  EXPECT_EQ(l.problems[0].path, path) << problems_of(l);
+  EXPECT_NE(l.problems[0].message.find(text), std::string::npos) << problems_of(l);
+}
+
+TEST(ScenarioSources, DefaultsAreSimAndControl) {
+  const ScenarioLoad l = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(l.scenario) << problems_of(l);
+  for (const VehicleSpec& v : l.scenario->vehicles) {
+    EXPECT_EQ(v.source, VehicleSource::sim);
+    EXPECT_EQ(v.system_id, 0);
+    EXPECT_EQ(v.body, "");
+  }
+  EXPECT_EQ(l.scenario->mission.mode, RunMode::control);
+  const json dump = scenario_to_json(*l.scenario);
+  EXPECT_EQ(dump["vehicles"][0]["source"], "sim");
+  EXPECT_FALSE(dump["vehicles"][0].contains("system_id"));  // only where it means something
+  EXPECT_FALSE(dump["vehicles"][0].contains("body"));
+  EXPECT_EQ(dump["mission"]["mode"], "control");
+}
+
+TEST(ScenarioSources, ShippedMavlinkAndJsonScenarios) {
+  const ScenarioLoad m = load_scenario_file(scenario_path("paper_mavlink"));
+  ASSERT_TRUE(m.scenario) << problems_of(m);
+  ASSERT_EQ(m.scenario->vehicles.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(m.scenario->vehicles[i].source, VehicleSource::mavlink);
+    EXPECT_EQ(m.scenario->vehicles[i].system_id, static_cast<int>(i) + 1);
+    EXPECT_EQ(m.scenario->vehicles[i].autopilot, Autopilot::ardupilot);
+  }
+  const ScenarioLoad j = load_scenario_file(scenario_path("paper_json"));
+  ASSERT_TRUE(j.scenario) << problems_of(j);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(j.scenario->vehicles[i].source, VehicleSource::json);
+    EXPECT_EQ(j.scenario->vehicles[i].body, "agv" + std::to_string(i + 1));
+  }
+  // Same world and mission as paper.json: only the sources differ.
+  const ScenarioLoad p = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(p.scenario);
+  EXPECT_EQ(scenario_to_json(*m.scenario)["world"], scenario_to_json(*p.scenario)["world"]);
+  EXPECT_EQ(scenario_to_json(*j.scenario)["mission"], scenario_to_json(*p.scenario)["mission"]);
+}
+
+TEST(ScenarioSources, RoundTripOfEveryNewField) {
+  json doc = load_json("paper");
+  doc["vehicles"][0] = {{"id", "agv1"}, {"pose", {0, 0, 0}}, {"source", "mavlink"}, {"system_id", 42},
+                        {"autopilot", "px4"}};
+  doc["vehicles"][1] = {{"id", "agv2"}, {"pose", {-5, 5, 0}}, {"source", "json"}};  // body defaults to the id
+  doc["vehicles"][2] = {{"id", "agv3"}, {"pose", {5, -5, 0}}, {"source", "json"}, {"body", "rigid_body_7"}};
+  doc["mission"]["mode"] = "relay";
+  const ScenarioLoad l = parse_scenario(doc.dump());
+  ASSERT_TRUE(l.scenario) << problems_of(l);
+  const Scenario& s = *l.scenario;
+  EXPECT_EQ(s.vehicles[0].system_id, 42);
+  EXPECT_EQ(s.vehicles[0].autopilot, Autopilot::px4);
+  EXPECT_EQ(s.vehicles[1].body, "agv2");
+  EXPECT_EQ(s.vehicles[2].body, "rigid_body_7");
+  EXPECT_EQ(s.mission.mode, RunMode::relay);
+  const json dump = scenario_to_json(s);
+  EXPECT_EQ(dump["vehicles"][0]["source"], "mavlink");
+  EXPECT_EQ(dump["vehicles"][0]["system_id"], 42);
+  EXPECT_EQ(dump["vehicles"][0]["autopilot"], "px4");
+  EXPECT_EQ(dump["vehicles"][1]["body"], "agv2");
+  EXPECT_EQ(dump["mission"]["mode"], "relay");
+  const ScenarioLoad again = parse_scenario(dump.dump());
+  ASSERT_TRUE(again.scenario) << problems_of(again);
+  EXPECT_EQ(scenario_to_json(*again.scenario).dump(), dump.dump());
+}
+
+TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
+  const json m = load_json("paper_mavlink");
+  json no_id = m;
+  no_id["vehicles"][1].erase("system_id");
+  expect_only(parse_scenario(no_id.dump()), "/vehicles/1", "missing required key 'system_id'");
+  expect_only(with(m, "/vehicles/1/system_id", 0), "/vehicles/1/system_id", "must be an integer 1..255");
+  expect_only(with(m, "/vehicles/1/system_id", 256), "/vehicles/1/system_id", "must be an integer 1..255");
+  expect_only(with(m, "/vehicles/1/system_id", 2.5), "/vehicles/1/system_id", "expected an integer");
+  expect_only(with(m, "/vehicles/2/system_id", 1), "/vehicles/2/system_id",
+              "duplicate MAVLink system id 1 (also at /vehicles/0/system_id)");
+  // The same number on a JSON vehicle is no clash: only a sim/json vehicle may not carry the key.
+  expect_only(with(load_json("paper"), "/vehicles/0/system_id", 1), "/vehicles/0/system_id",
+              "only used with source 'mavlink' (source is 'sim')");
+  expect_only(with(load_json("paper"), "/vehicles/0/autopilot", "px4"), "/vehicles/0/autopilot",
+              "only used with source 'mavlink'");
+  expect_only(with(m, "/vehicles/0/autopilot", "inav"), "/vehicles/0/autopilot", "unknown autopilot 'inav'");
+}
+
+TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
+  const json m = load_json("paper_mavlink");
+  const ScenarioLoad none = parse_scenario(m.dump());
+  ASSERT_TRUE(none.scenario) << problems_of(none);
+  EXPECT_FALSE(none.scenario->vehicles[0].gps_origin);  // default: the vehicle's own origin
+  EXPECT_FALSE(scenario_to_json(*none.scenario)["vehicles"][0].contains("gps_origin"));
+  const ScenarioLoad l = with(m, "/vehicles/0/gps_origin", {{"lat_deg", -35.363261}, {"lon_deg", 149.16523}, {"alt_m", 584}});
+  ASSERT_TRUE(l.scenario) << problems_of(l);
+  ASSERT_TRUE(l.scenario->vehicles[0].gps_origin);
+  EXPECT_EQ(*l.scenario->vehicles[0].gps_origin, (GpsOrigin{-35.363261, 149.16523, 584.0}));
+  const json dump = scenario_to_json(*l.scenario);
+  EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["lat_deg"], -35.363261);
+  EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["alt_m"], 584.0);
+  const ScenarioLoad again = parse_scenario(dump.dump());
+  ASSERT_TRUE(again.scenario) << problems_of(again);
+  EXPECT_EQ(scenario_to_json(*again.scenario).dump(), dump.dump());
+  // alt_m may be left out (0).
+  const ScenarioLoad no_alt = with(m, "/vehicles/1/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}});
+  ASSERT_TRUE(no_alt.scenario) << problems_of(no_alt);
+  EXPECT_EQ(no_alt.scenario->vehicles[1].gps_origin->alt_m, 0.0);
+  // Every mistake at its pointer.
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 91}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
+              "must be a latitude in degrees, -90..90, got 91");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", -180.5}}),
+              "/vehicles/0/gps_origin/lon_deg", "must be a longitude in degrees, -180..180");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 1e7}}),
+              "/vehicles/0/gps_origin/alt_m", "must be an altitude above mean sea level");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lon_deg", 0}}), "/vehicles/0/gps_origin",
+              "missing required key 'lat_deg'");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", "47N"}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
+              "expected a number");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"height", 3}}),
+              "/vehicles/0/gps_origin/height", "unknown key 'height'");
+  expect_only(with(m, "/vehicles/0/gps_origin", json::array({47, 8})), "/vehicles/0/gps_origin",
+              "expected an object");
+  expect_only(with(load_json("paper"), "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}}),
+              "/vehicles/0/gps_origin", "only used with source 'mavlink' (source is 'sim')");
+}
+
+TEST(ScenarioSources, UnknownSourceIsOneProblem) {
+  // The source is unknown, so the system_id it would need is not also reported.
+  json j = load_json("paper_mavlink");
+  j["vehicles"][0]["source"] = "ros";
+  j["vehicles"][0].erase("system_id");
+  expect_only(parse_scenario(j.dump()), "/vehicles/0/source",
+              "unknown vehicle source 'ros' (expected one of: sim, mavlink, json)");
+}
+
+TEST(ScenarioSources, JsonBodiesAreUniqueAndOnlyOnJsonVehicles) {
+  const json j = load_json("paper_json");
+  expect_only(with(j, "/vehicles/2/body", "agv1"), "/vehicles/2/body",
+              "duplicate JSON body 'agv1' (also used by /vehicles/0)");
+  expect_only(with(j, "/vehicles/2/body", ""), "/vehicles/2/body", "must be a non-empty string");
+  // The default body is the id: agv3 without a body clashes with a body named "agv3" elsewhere.
+  json k = j;
+  k["vehicles"][2].erase("body");
+  k["vehicles"][0]["body"] = "agv3";
+  expect_only(parse_scenario(k.dump()), "/vehicles/2/body", "duplicate JSON body 'agv3'");
+  expect_only(with(load_json("paper"), "/vehicles/1/body", "b"), "/vehicles/1/body",
+              "only used with source 'json' (source is 'sim')");
+}
+
+TEST(ScenarioSources, RelayNeedsAnExternalLeader) {
+  expect_only(with(load_json("paper"), "/mission/mode", "relay"), "/mission/mode",
+              "relay mode needs an external leader");
+  // A real leader with simulated followers is fine in relay mode.
+  json j = load_json("paper");
+  j["vehicles"][0]["source"] = "json";
+  j["mission"]["mode"] = "relay";
+  const ScenarioLoad l = parse_scenario(j.dump());
+  EXPECT_TRUE(l.scenario) << problems_of(l);
+  expect_only(with(load_json("paper"), "/mission/mode", "autonomous"), "/mission/mode",
+              "unknown run mode 'autonomous' (expected one of: control, relay)");
+}
+
+TEST(ScenarioSources, InlineMissionTakesTheMode) {
+  json j = load_json("paper_json");
+  const Scenario base = *parse_scenario(j.dump()).scenario;
+  const ScenarioLoad l = apply_mission_json(base, json{{"mode", "relay"}});
+  ASSERT_TRUE(l.scenario) << problems_of(l);
+  EXPECT_EQ(l.scenario->mission.mode, RunMode::relay);
+  expect_only(apply_mission_json(base, json{{"mode", 3}}), "/mission/mode", "expected a string");
+}
+
+TEST(ScenarioSources, ValidateOfBuiltScenario) {
+  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  s.vehicles[0].source = VehicleSource::mavlink;  // system_id left 0
+  const auto problems = validate_scenario(s);
+  ASSERT_EQ(problems.size(), 1u) << format_problems(problems);
+  EXPECT_EQ(problems[0].path, "/vehicles/0/system_id");
+}
+
+}  // namespace
+}  // namespace agv
