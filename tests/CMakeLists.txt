@@ -11,7 +11,7 @@ set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp)
 set(AGV_TESTS_server
-  server/core/test_base64.cpp
+  server/core/test_base64.cpp server/core/test_result.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp
   server/store/test_run_store.cpp

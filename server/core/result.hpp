@@ -1,0 +1,78 @@
+#pragma once
+// The one error type of the server's fallible calls: a Problem (what kind of failure, a sentence
+// for a person, and the places in the input it concerns as JSON Pointers) and Result<T>, which
+// holds either a value or a Problem. The API turns a Problem into RFC 9457 problem+json; the CLI
+// prints it. Exceptions are for programming errors only.
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace agv {
+
+/// One thing wrong with an input, located by a JSON Pointer (RFC 6901) into it ("" = the whole).
+struct Issue {
+  std::string pointer;
+  std::string detail;
+  bool operator==(const Issue&) const = default;
+};
+
+struct Problem {
+  /// The kind decides the HTTP status (status_of) and the CLI's exit code.
+  enum class Kind {
+    bad_request,  ///< malformed input (not JSON, wrong type at the top): 400
+    invalid,      ///< well-formed but wrong in the places `issues` names: 422
+    not_found,    ///< 404
+    conflict,     ///< the state forbids it now (a vehicle in use, a run not paused): 409
+    unavailable,  ///< the server cannot do it now (store failing, shutting down): 503
+    internal,     ///< a fault of ours: 500
+  };
+  Kind kind = Kind::invalid;
+  std::string detail;
+  std::vector<Issue> issues;
+
+  static Problem of(Kind k, std::string detail, std::vector<Issue> issues = {}) {
+    return Problem{k, std::move(detail), std::move(issues)};
+  }
+};
+
+/// The HTTP status of a problem kind.
+constexpr int status_of(Problem::Kind k) {
+  switch (k) {
+    case Problem::Kind::bad_request: return 400;
+    case Problem::Kind::invalid: return 422;
+    case Problem::Kind::not_found: return 404;
+    case Problem::Kind::conflict: return 409;
+    case Problem::Kind::unavailable: return 503;
+    case Problem::Kind::internal: return 500;
+  }
+  return 500;
+}
+
+/// A value or the Problem that prevented it.
+template <class T>
+class [[nodiscard]] Result {
+ public:
+  Result(T value) : v_(std::move(value)) {}             // NOLINT(google-explicit-constructor)
+  Result(Problem problem) : v_(std::move(problem)) {}   // NOLINT(google-explicit-constructor)
+  bool ok() const { return v_.index() == 0; }
+  explicit operator bool() const { return ok(); }
+  T& value() & { return std::get<0>(v_); }
+  const T& value() const& { return std::get<0>(v_); }
+  T&& value() && { return std::get<0>(std::move(v_)); }
+  T& operator*() & { return value(); }
+  const T& operator*() const& { return value(); }
+  T* operator->() { return &value(); }
+  const T* operator->() const { return &value(); }
+  const Problem& problem() const { return std::get<1>(v_); }
+  Problem&& take_problem() && { return std::get<1>(std::move(v_)); }
+
+ private:
+  std::variant<T, Problem> v_;
+};
+
+/// Result of a call that returns nothing on success.
+struct Ok {};
+using Status = Result<Ok>;
+
+}  // namespace agv
