@@ -17,7 +17,7 @@ const double kMatlabTolerance = std::sqrt(kEps);
 constexpr double kCostTieTolerance = 1e-9;
 
 /// MATLAB's robotics.internal.wrapToPi: values in [-pi, pi] are untouched; positive odd
-/// multiples of pi map to pi, negative ones to -pi (golden README §3).
+/// multiples of pi map to pi, negative ones to -pi (MATLAB rule 3).
 double matlab_wrap_to_pi(double a) {
   if (a >= -kPi && a <= kPi) return a;
   const double t = a + kPi;
@@ -131,7 +131,7 @@ std::vector<double> vfh_sector_angles(int sectors) {
     m[0] = 0.0;
     return m;
   }
-  // Golden README §6: m_k = d·((2k − (N−1))/(N−1)), d = π − π/N. The fraction first, then the
+  // MATLAB rule 6: m_k = d·((2k − (N−1))/(N−1)), d = π − π/N. The fraction first, then the
   // product, as MATLAB's symmetric linspace does: both ends are exactly ∓d and m is symmetric.
   const double n = static_cast<double>(sectors);
   const double d = kPi - kPi / n;
@@ -157,7 +157,7 @@ Vfh::Vfh(const VfhParams& params) : params_(params) {
   half_span_ = sector_angles_.back();
   index_scale_ = 0.5 * n1;
   angular_difference_ = std::abs(matlab_wrap_to_pi(sector_angles_[1] - sector_angles_[0]));
-  asin_max_ = std::asin(1.0 - kEps);  // README §7: γ = asin(min((R + d_s)/r, 1 − eps))
+  asin_max_ = std::asin(1.0 - kEps);  // MATLAB rule 7: γ = asin(min((R + d_s)/r, 1 − eps))
   reset();
 }
 
@@ -177,7 +177,7 @@ void Vfh::step(const VfhInput& in, VfhResult& out) {
     case VfhVariant::classic: step_classic(in, out); break;
   }
   previous_binary_.assign(out.binary.begin(), out.binary.end());
-  previous_direction_ = out.steering_rad.value_or(0.0);  // README §1: none free → 0 again
+  previous_direction_ = out.steering_rad.value_or(0.0);  // MATLAB rule 1: none free → 0 again
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -206,7 +206,7 @@ int Vfh::first_sector_above(double x) const {
 }
 
 void Vfh::keep_readings(const VfhInput& in) {
-  // README §2-3: keep dmin ≤ r ≤ dmax (NaN fails both), angles wrapped to [−π, π].
+  // MATLAB rule 2-3: keep dmin ≤ r ≤ dmax (NaN fails both), angles wrapped to [−π, π].
   const std::size_t count = std::min(in.ranges.size(), in.angles.size());
   scratch_r_.resize(count);
   scratch_t_.resize(count);
@@ -224,7 +224,7 @@ void Vfh::keep_readings(const VfhInput& in) {
 }
 
 void Vfh::turning_mask(VfhResult& out) const {
-  // README §9 / Ulrich-Borenstein eq. (8)-(11) as MATLAB codes them: a kept reading blocks the
+  // MATLAB rule 9 / Ulrich-Borenstein eq. (8)-(11) as MATLAB codes them: a kept reading blocks the
   // right (θ ≤ 0) or left (θ ≥ 0) turning circle if it lies strictly inside r_min + R + d_s of
   // that circle's centre (0, ∓r_min); φ_R is the last blocking reading on the right in input
   // order, φ_L the first on the left.
@@ -262,7 +262,7 @@ void Vfh::turning_mask(VfhResult& out) const {
 }
 
 void Vfh::hysteresis(VfhResult& out) const {
-  // U&B eq. (7), README §8: strict thresholds, values in between keep the previous state.
+  // U&B eq. (7), MATLAB rule 8: strict thresholds, values in between keep the previous state.
   const double lo = params_.threshold_low, hi = params_.threshold_high;
   for (std::size_t k = 0; k < out.polar.size(); ++k) {
     const double h = out.polar[k];
@@ -289,7 +289,7 @@ void Vfh::step_matlab(const VfhInput& in, VfhResult& out) {
   const int n = params_.sectors;
 
   if (enlarge == 0.0) {
-    // README §7: with no enlargement readings are binned, m_k ≤ θ < m_{k+1}, θ = m_N → last.
+    // MATLAB rule 7: with no enlargement readings are binned, m_k ≤ θ < m_{k+1}, θ = m_N → last.
     for (std::size_t j = 0; j < kept_; ++j) {
       const double t = scratch_t_[j];
       if (t < m[0] || t > m[static_cast<std::size_t>(n - 1)]) continue;
@@ -297,7 +297,7 @@ void Vfh::step_matlab(const VfhInput& in, VfhResult& out) {
       out.polar[static_cast<std::size_t>(k)] += dmax - scratch_r_[j];
     }
   } else if (kept_ != 3) {
-    // README §5: with exactly 3 readings MATLAB's cross() works along the wrong dimension and
+    // MATLAB rule 5: with exactly 3 readings MATLAB's cross() works along the wrong dimension and
     // the density stays zero; hence the `kept_ != 3`.
     // Eq. (4)-(6) of U&B as MATLAB codes them: weight a − b·r with a = dmax, b = 1, spread over
     // every sector whose midpoint lies in [θ − γ, θ + γ], γ = asin(min((R + d_s)/r, 1 − eps)),
@@ -324,7 +324,7 @@ std::optional<double> Vfh::select_matlab(double target, const VfhResult& out) {
   const std::size_t n = m.size();
   const double narrow = params_.narrow_opening_rad;
   candidates_.clear();
-  // README §10: valleys are runs of free masked sectors on the linear index, no merge at ±π.
+  // MATLAB rule 10: valleys are runs of free masked sectors on the linear index, no merge at ±π.
   std::size_t k = 0;
   bool any_free = false;
   narrow_.clear();
@@ -380,7 +380,7 @@ std::optional<double> Vfh::select_matlab(double target, const VfhResult& out) {
 }
 
 double Vfh::smallest_within(double best_cost, double tolerance) const {
-  // Costs within `tolerance` of the minimum tie; the smallest angle wins (README §11).
+  // Costs within `tolerance` of the minimum tie; the smallest angle wins (MATLAB rule 11).
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < candidates_.size(); ++i) {
     if (std::isnan(costs_[i])) continue;
@@ -390,7 +390,7 @@ double Vfh::smallest_within(double best_cost, double tolerance) const {
 }
 
 bool Vfh::direction_free_matlab(double c, const VfhResult& out) const {
-  // README §10: the candidate's nearest sector(s) — all within sqrt(eps) of the minimum distance,
+  // MATLAB rule 10: the candidate's nearest sector(s) — all within sqrt(eps) of the minimum distance,
   // searching around ±π — must be free. Only the sectors next to the linear nearest one and the
   // two end sectors (neighbours across ±π) can be nearest.
   const int n = params_.sectors;

@@ -1,7 +1,9 @@
 #pragma once
 // VFH+ obstacle avoidance (paper §4.3) in three variants behind one pipeline. Every variant
 // returns all stage histograms and the chosen direction, or none when no direction is free.
-//   matlab  - MATLAB Navigation Toolbox controllerVFH semantics, exactly (../shared/vfh-golden)
+//   matlab  - MATLAB Navigation Toolbox controllerVFH semantics, exactly (the golden cases in
+//             tests/data/vfh-golden/; "MATLAB rule N" in this code is item N of that folder's
+//             README, "Semantics the cases pin down")
 //   paper   - Steps 1-4 of §4.3 as printed, certainty values read from the grid
 //   classic - Ulrich & Borenstein 1998 on the grid's active window
 #include <cstddef>
@@ -67,7 +69,7 @@ struct VfhResult {
   std::vector<std::uint8_t> masked;     ///< 1 = blocked, after the turning-circle mask
 };
 
-/// Sector midpoints in radians, [-pi, pi) index order, MATLAB's layout (see vfh-golden README §6).
+/// Sector midpoints in radians, [-pi, pi) index order, MATLAB's layout (see vfh-MATLAB rule 6).
 std::vector<double> vfh_sector_angles(int sectors);
 
 /// Occupied-cell certainty above which a classic-variant cell can block a turning circle.

@@ -1,5 +1,5 @@
-// libFuzzer target: arbitrary bytes as one datagram into the JSON-over-UDP parser (issue 5, "no
-// input can crash the server"). Also checks that every accepted packet re-encodes (unless the
+// libFuzzer target: arbitrary bytes as one datagram into the JSON-over-UDP parser (no
+// input may crash the server). Also checks that every accepted packet re-encodes (unless the
 // re-encoding outgrows the datagram limit) and re-parses to the same type and envelope.
 #include <cstddef>
 #include <cstdint>

@@ -1,5 +1,5 @@
-// libFuzzer target: arbitrary bytes as one datagram into the MAVLink parser (issue 5, "no input
-// can crash the server"). Also checks the accounting invariant and that every accepted frame
+// libFuzzer target: arbitrary bytes as one datagram into the MAVLink parser (no input
+// may crash the server). Also checks the accounting invariant and that every accepted frame
 // re-encodes and re-parses to the same message id; then once more with a signing key.
 #include <cstddef>
 #include <cstdint>

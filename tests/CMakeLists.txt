@@ -75,7 +75,7 @@ add_test(NAME interop.mavlink
 set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
   ENVIRONMENT "AGV_MAVLINK_TOOL=$<TARGET_FILE:mavlink_interop_tool>")
 
-# End to end over loopback UDP (issue 5): `agv-station serve` + `agv-station vehicle` emulators as
+# End to end over loopback UDP: `agv-station serve` + `agv-station vehicle` emulators as
 # separate processes, driven by node --test (tests/e2e). One CTest test per case so they run in
 # parallel; label e2e (Release only: they run in real time, ~1 min each).
 foreach(_case mavlink json mixed)

@@ -1,6 +1,6 @@
 #pragma once
 // `agv-station vfh --cases FILE.jsonl`: runs VFH+ cases in the golden JSON-lines format
-// (../shared/vfh-golden/README.md) and prints what our controller returns, one line per case.
+// (tests/data/vfh-golden/README.md) and prints what our controller returns, one line per case.
 #include <iosfwd>
 
 #include "control/vfh.hpp"

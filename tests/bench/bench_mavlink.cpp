@@ -1,4 +1,4 @@
-// MAVLink parse + dispatch throughput on one core. Target (issue 5): >= 200,000 frames/s.
+// MAVLink parse + dispatch throughput on one core. Goal: >= 200,000 frames/s.
 // A stream of datagrams like a rover's telemetry: each datagram carries HEARTBEAT, ATTITUDE and
 // LOCAL_POSITION_NED (the last truncated by its zero vz), so every frame is CRC-checked,
 // zero-filled, decoded into the variant and dispatched with std::visit.

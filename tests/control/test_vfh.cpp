@@ -157,7 +157,7 @@ TEST(Vfh, ValidateNamesEveryBadField) {
 }
 
 TEST(Vfh, SectorMidpointsAreSymmetricWithExactEnds) {
-  // README §6: m_0 = −(π − π/N), m_{N−1} = π − π/N, m_k = −m_{N−1−k} bit for bit.
+  // MATLAB rule 6: m_0 = −(π − π/N), m_{N−1} = π − π/N, m_k = −m_{N−1−k} bit for bit.
   for (int n : {20, 180, 181, 360}) {
     const auto m = vfh_sector_angles(n);
     ASSERT_EQ(m.size(), static_cast<std::size_t>(n));
@@ -233,7 +233,7 @@ TEST(Vfh, FastSectorRangesEqualTheNaiveScanBitForBit) {
 }
 
 TEST(Vfh, MatlabThreeReadingsGiveZeroDensity) {
-  // README §5: exactly three kept readings → density all zero; four → not.
+  // MATLAB rule 5: exactly three kept readings → density all zero; four → not.
   VfhParams p;
   p.sectors = 36;
   p.robot_radius_m = 0.15;  // R + d_s = 0.16

@@ -1,4 +1,4 @@
-// End to end over loopback UDP (issue 5 "what done means"): real `agv-station serve` with both
+// End to end over loopback UDP : real `agv-station serve` with both
 // UDP sources, real `agv-station vehicle` emulators as separate processes, the paper mission in
 // control mode. Selected with E2E_CASE=mavlink|json|mixed (one CTest test each, so they run in
 // parallel); without it every case runs.

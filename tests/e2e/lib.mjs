@@ -1,4 +1,4 @@
-// Shared helpers of the end-to-end UDP tests (issue 5): start `agv-station serve` with both UDP
+// Shared helpers of the end-to-end UDP tests: start `agv-station serve` with both UDP
 // sources on free ports, start `agv-station vehicle` emulators, talk REST, read reports.
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';

@@ -1,4 +1,4 @@
-// End to end over loopback UDP (issue 5): relay mode forwards states along the topology's edges
+// End to end over loopback UDP: relay mode forwards states along the topology's edges
 // only; a vehicle that goes silent is stale after 0.5 s and lost after 2 s, the others are told to
 // stop and the run pauses until the operator resumes (refused while lost) or cancels.
 // relay_mavlink: the same with MAVLink rovers: the leader's mission goes up with the MAVLink

@@ -139,7 +139,7 @@ test('our parser decodes node-mavlink frames (v2 truncated, v1) with identical f
       expected.push({ c, seq: 100 + i, v1: true });
     }
   });
-  // COMMAND_ACK from node-mavlink truncates to len 2 < MIN_LEN 3 (MAVLINK.md §1.8).
+  // COMMAND_ACK from node-mavlink truncates to len 2 < MIN_LEN 3 (MAVLink 2 trims trailing zero bytes of the payload; docs/mavlink.md).
   const ack = new common.CommandAck();
   ack.command = 400;
   ack.result = 0;

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Load script (issue 3, "GET /runs/{id} p99 < 5 ms with 50 concurrent connections"): starts
+# Load script (goal: GET /runs/{id} p99 < 5 ms with 50 concurrent connections): starts
 # agv-station serve on a loopback port with a fresh database, records one short run at max speed,
 # then measures GET /api/v1/runs/{id} with 50 keep-alive connections, twice:
 #  1. wrk, closed loop (2 threads, 10 s): at saturation its latency is 50 / throughput;

@@ -1,4 +1,4 @@
-// Pose in → command out latency of a control-mode run over JSON UDP (issue 5 benchmark).
+// Pose in → command out latency of a control-mode run over JSON UDP (goal: p99 <= 1 ms).
 // Plays N vehicles (default the three of sim/scenarios/paper_json.json): each has its own UDP
 // socket, sends its own pose (origin "self") at RATE Hz, integrates the unicycle model with the
 // last cmd_vel it received (so the mission really progresses) and measures, for every pose it

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Pose in → command out over loopback JSON UDP, three vehicles at 50 Hz (issue 5 benchmark):
+# Pose in → command out over loopback JSON UDP, three vehicles at 50 Hz (goal: p99 <= 1 ms):
 # starts `agv-station serve` on the paper_json scenario, runs tests/load/udp_latency.mjs (which
 # plays the three robots and dispatches the run), prints its JSON line and the server's CPU.
 # usage: [CLIENT=node|cpp] tests/load/udp_latency.sh [SECONDS=20] [RATE_HZ=50]   (from the

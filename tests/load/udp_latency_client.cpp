@@ -1,4 +1,4 @@
-// Pose in → command out latency over JSON UDP with a lean C++ client (issue 5 benchmark; the
+// Pose in → command out latency over JSON UDP with a lean C++ client (goal: p99 <= 1 ms; the
 // Node client tests/load/udp_latency.mjs measures the same, with its event loop in the figure).
 // Plays N robots, one UDP socket each: a pose (origin "self") at RATE Hz per robot, phases
 // spread evenly, heartbeats at 1 Hz, unicycle integration of the last cmd_vel (so the mission

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Load script (issue 3, "50 WebSocket clients at 20 Hz with 100 vehicles: the simulator keeps real
-# time; report server CPU and the send latency p99"): starts agv-station serve (real time, fresh
+# Load script (goal: 50 WebSocket clients at 20 Hz with 100 vehicles, the simulator keeping real
+# time; reports server CPU and the send latency p99): starts agv-station serve (real time, fresh
 # database), dispatches sim/scenarios/hundred_vehicles.json's own mission, then runs
 # tests/load/ws_load.mjs (CLIENTS clients, default 50, each subscribed to `vehicles` at 20 Hz, for
 # DURATION s, default 20) and prints its JSON line plus the server's CPU over the same window

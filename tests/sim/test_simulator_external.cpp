@@ -1,4 +1,4 @@
-// External vehicles (issue 5) in the simulator: measured poses instead of integration, the
+// External vehicles (real ones over UDP) in the simulator: measured poses instead of integration, the
 // variable real-time step with the lidar on its period in time, and relay mode.
 #include <gtest/gtest.h>
 
