@@ -240,93 +240,113 @@ void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& d
 void Simulator::advance(double dt, bool fixed) {
   if (finished_) return;
   step_events_.clear();
-  const Parameters& prm = scenario_.params;
-  const std::size_t n = states_.size();
-  const bool relay_mode = relay();
+  decide_all();
+  integrate_all(dt);
+  bool sync_due = schedule_sensing(dt, fixed);
+  if (decided_ && *decided_) (*decided_)(*this);
+  // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
+  // postpone the sensing by a few steps while the caller has the next decision waiting.
+  if (!fixed) sync_due = defer_sensing(sync_due);
+  sense(lidar_due_);
+  if (sync_due) grid_->sync_octomap();
+  update_metrics_and_events();
+  if (relay()) judge_measured_goal();
+  finish_if_done();
+}
 
+void Simulator::decide_all() {
+  const std::size_t n = states_.size();
   // 1. Snapshot quantities shared by every decision.
   const std::vector<Vec2>& pos = refresh_positions();
-  compute_repulsion(pos, prm.repulsion, repulsion_);
-
+  compute_repulsion(pos, scenario_.params.repulsion, repulsion_);
+  node_pos_.resize(mission_index_.size());
+  for (std::size_t k = 0; k < mission_index_.size(); ++k) node_pos_[k] = pos[mission_index_[k]];
   const VehicleState& lead = states_[leader_];
-  const std::size_t nodes = mission_index_.size();
-  std::vector<Vec2>& node_pos = node_pos_;
-  node_pos.resize(nodes);
-  for (std::size_t k = 0; k < nodes; ++k) node_pos[k] = pos[mission_index_[k]];
-  const bool leader_holding = lead.mode == GuidanceMode::hold;
-  const Vec2 lead_dir{std::cos(lead.pose.theta), std::sin(lead.pose.theta)};
-
+  const DecisionContext ctx{lead, pos, grid_->view(), relay(), lead.mode == GuidanceMode::hold,
+                            Vec2{std::cos(lead.pose.theta), std::sin(lead.pose.theta)}};
   // 2. Decide (all from the snapshot).
-  std::vector<Twist>& commands = commands_;
-  commands.assign(n, Twist{});
-  const GridView view = grid_->view();
-  for (std::size_t i = 0; i < n; ++i) {
-    VehicleState& s = states_[i];
-    const int node = graph_node_[i];
-    s.repulsion = repulsion_.force[i];
-    s.repulsion_magnitude = repulsion_.magnitude[i];
-    if (node < 0) {  // not in the mission: stands still
-      s.mode = GuidanceMode::idle;
-      commands[i] = {};
-      continue;
-    }
-    GuidanceInput in;
-    in.pose = s.pose;
-    in.is_leader = node == 0;
-    in.path = &path_;
-    in.repulsion = s.repulsion;
-    in.speed_mps = scenario_.mission.speed_mps;
-    in.vfh.ranges = scans_[i].vfh_ranges;
-    in.vfh.angles = lidar_.angles();
-    in.vfh.grid = view;
-    if (!in.is_leader) {
-      const auto k = static_cast<std::size_t>(node);
-      const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
-      in.formation_error = e;
-      const Vec2 slot = pos[i] + e;
-      in.slot_pose = {slot.x, slot.y, lead.pose.theta};
-      // Slot velocity: the leader's velocity plus ω × (slot offset), eq. (9) differentiated.
-      const Vec2 r = rotate(slots_[k], lead.pose.theta);
-      in.slot_velocity = lead.command.v_mps * lead_dir +
-                         lead.command.omega_radps * Vec2{-r.y, r.x};
-      in.leader_omega_radps = lead.command.omega_radps;
-      in.leader_holding = leader_holding;
-      s.slot = slot;
-      s.formation_error_m = norm(e);
-    }
-    if (relay_mode && s.source != VehicleSource::sim) {  // it runs its own control
-      s.mode = GuidanceMode::idle;
-      commands[i] = measured_velocity_[i];
-      continue;
-    }
-    GuidanceOutput out;
-    guidance_[i].step(in, out);
-    if (out.mode != s.mode && s.mode != GuidanceMode::idle)
-      step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
-                              std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
-    s.mode = out.mode;
-    s.vfh_target_rad = out.target_rad;
-    s.vfh_steering_rad = out.steering_rad;
-    commands[i] = out.command;
-    if (out.no_free_direction && !blocked_[i]) {
-      step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
-      ++metrics_.no_free_direction_events;
-    }
-    blocked_[i] = out.no_free_direction ? 1 : 0;
-    if (in.is_leader && out.goal_reached && !metrics_.goal_reached) {
-      metrics_.goal_reached = true;
-      goal_time_s_ = time_s_;
-      step_events_.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
-    }
-  }
+  commands_.assign(n, Twist{});
+  for (std::size_t i = 0; i < n; ++i) decide(i, ctx);
+}
 
+void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
+  const VehicleState& lead = ctx.lead;
+  const std::vector<Vec2>& pos = ctx.pos;
+  const std::vector<Vec2>& node_pos = node_pos_;
+  std::vector<Twist>& commands = commands_;
+  VehicleState& s = states_[i];
+  const int node = graph_node_[i];
+  s.repulsion = repulsion_.force[i];
+  s.repulsion_magnitude = repulsion_.magnitude[i];
+  if (node < 0) {  // not in the mission: stands still
+    s.mode = GuidanceMode::idle;
+    commands[i] = {};
+    return;
+  }
+  GuidanceInput in;
+  in.pose = s.pose;
+  in.is_leader = node == 0;
+  in.path = &path_;
+  in.repulsion = s.repulsion;
+  in.speed_mps = scenario_.mission.speed_mps;
+  in.vfh.ranges = scans_[i].vfh_ranges;
+  in.vfh.angles = lidar_.angles();
+  in.vfh.grid = ctx.view;
+  if (!in.is_leader) {
+    const auto k = static_cast<std::size_t>(node);
+    const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
+    in.formation_error = e;
+    const Vec2 slot = pos[i] + e;
+    in.slot_pose = {slot.x, slot.y, lead.pose.theta};
+    // Slot velocity: the leader's velocity plus ω × (slot offset), eq. (9) differentiated.
+    const Vec2 r = rotate(slots_[k], lead.pose.theta);
+    in.slot_velocity = lead.command.v_mps * ctx.lead_dir +
+                       lead.command.omega_radps * Vec2{-r.y, r.x};
+    in.leader_omega_radps = lead.command.omega_radps;
+    in.leader_holding = ctx.leader_holding;
+    s.slot = slot;
+    s.formation_error_m = norm(e);
+  }
+  if (ctx.relay_mode && s.source != VehicleSource::sim) {  // it runs its own control
+    s.mode = GuidanceMode::idle;
+    commands[i] = measured_velocity_[i];
+    return;
+  }
+  GuidanceOutput out;
+  guidance_[i].step(in, out);
+  if (out.mode != s.mode && s.mode != GuidanceMode::idle)
+    step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
+                            std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
+  s.mode = out.mode;
+  s.vfh_target_rad = out.target_rad;
+  s.vfh_steering_rad = out.steering_rad;
+  commands[i] = out.command;
+  if (out.no_free_direction && !blocked_[i]) {
+    step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
+    ++metrics_.no_free_direction_events;
+  }
+  blocked_[i] = out.no_free_direction ? 1 : 0;
+  if (in.is_leader && out.goal_reached && !metrics_.goal_reached) {
+    metrics_.goal_reached = true;
+    goal_time_s_ = time_s_;
+    step_events_.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
+  }
+}
+
+void Simulator::integrate_all(double dt) {
+  const Parameters& prm = scenario_.params;
   // 3. Integrate all (external vehicles move by themselves: their next pose is measured).
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < states_.size(); ++i) {
     VehicleState& s = states_[i];
-    s.command = commands[i];
+    s.command = commands_[i];
     s.wheels = wheel_speeds(s.command, prm.drive);
     if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
   }
+}
+
+bool Simulator::schedule_sensing(double dt, bool fixed) {
+  const Parameters& prm = scenario_.params;
+  const std::size_t n = states_.size();
   ++steps_;
   bool sync_due = false;
   if (fixed) {
@@ -349,44 +369,45 @@ void Simulator::advance(double dt, bool fixed) {
       next_sync_s_ = std::max(next_sync_s_ + prm.grid.octomap_sync_period_s, time_s_ + kSlack);
     }
   }
+  return sync_due;
+}
 
-  if (decided_ && *decided_) (*decided_)(*this);
-
-  // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
-  // postpone the sensing by a few steps while the caller has the next decision waiting.
-  if (!fixed) {
-    for (std::size_t i = 0; i < n; ++i) lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
-    sync_due = sync_due || sync_deferred_;
-    const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{1}) != lidar_due_.end();
-    if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
-      lidar_deferred_ = lidar_due_;
-      sync_deferred_ = sync_due;
-      ++deferred_steps_;
-      std::fill(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{0});
-      sync_due = false;
-    } else {
-      std::fill(lidar_deferred_.begin(), lidar_deferred_.end(), std::uint8_t{0});
-      sync_deferred_ = false;
-      deferred_steps_ = 0;
-    }
+bool Simulator::defer_sensing(bool sync_due) {
+  const std::size_t n = states_.size();
+  for (std::size_t i = 0; i < n; ++i) lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
+  sync_due = sync_due || sync_deferred_;
+  const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{1}) != lidar_due_.end();
+  if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
+    lidar_deferred_ = lidar_due_;
+    sync_deferred_ = sync_due;
+    ++deferred_steps_;
+    std::fill(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{0});
+    sync_due = false;
+  } else {
+    std::fill(lidar_deferred_.begin(), lidar_deferred_.end(), std::uint8_t{0});
+    sync_deferred_ = false;
+    deferred_steps_ = 0;
   }
-  sense(lidar_due_);
-  if (sync_due) grid_->sync_octomap();
-  update_metrics_and_events();
+  return sync_due;
+}
 
-  // Relay mode: an external leader or follower runs its own control, so "at the goal" and "in
-  // the slot" are judged from the measured poses (capture_enter_m: the guidance's own "close").
-  if (relay_mode) {
-    const double close_m = prm.guidance.capture_enter_m;
-    const VehicleState& l = states_[leader_];
-    if (l.source != VehicleSource::sim && !metrics_.goal_reached && !scenario_.mission.waypoints.empty() &&
-        norm(l.pose.position() - scenario_.mission.waypoints.back()) <= close_m) {
-      metrics_.goal_reached = true;
-      goal_time_s_ = time_s_;
-      step_events_.push_back({time_s_, EventKind::goal_reached, l.id, "", "measured"});
-    }
+// Relay mode: an external leader or follower runs its own control, so "at the goal" and "in
+// the slot" are judged from the measured poses (capture_enter_m: the guidance's own "close").
+void Simulator::judge_measured_goal() {
+  const Parameters& prm = scenario_.params;
+  const double close_m = prm.guidance.capture_enter_m;
+  const VehicleState& l = states_[leader_];
+  if (l.source != VehicleSource::sim && !metrics_.goal_reached && !scenario_.mission.waypoints.empty() &&
+      norm(l.pose.position() - scenario_.mission.waypoints.back()) <= close_m) {
+    metrics_.goal_reached = true;
+    goal_time_s_ = time_s_;
+    step_events_.push_back({time_s_, EventKind::goal_reached, l.id, "", "measured"});
   }
+}
 
+void Simulator::finish_if_done() {
+  const Parameters& prm = scenario_.params;
+  const bool relay_mode = relay();
   // 5. End of run.
   bool settled = metrics_.goal_reached;
   for (std::size_t k = 1; k < mission_index_.size() && settled; ++k) {

@@ -124,7 +124,33 @@ class Simulator {
 
  private:
   /// One step of dt; `fixed`: time = steps × dt and the periods counted in steps (step()).
+  /// In order: decide_all, integrate_all, schedule_sensing, the `decided` callback, the
+  /// (possibly deferred) lidar scans and grid sync, metrics and events, the end-of-run check.
   void advance(double dt, bool fixed);
+  /// What every vehicle's decision of one step reads: the snapshot taken before the first.
+  struct DecisionContext {
+    const VehicleState& lead;
+    const std::vector<Vec2>& pos;  ///< every vehicle's position
+    GridView view;                 ///< the shared grid as VFH+ reads it
+    bool relay_mode;
+    bool leader_holding;
+    Vec2 lead_dir;  ///< unit vector of the leader's heading
+  };
+  /// Repulsion for all, then each vehicle's guidance and command (commands_) from one snapshot.
+  void decide_all();
+  void decide(std::size_t i, const DecisionContext& ctx);
+  /// Commands to wheel speeds; simulated vehicles' poses integrated over dt.
+  void integrate_all(double dt);
+  /// Counts the step, advances time and marks which lidars (lidar_due_) and whether the OctoMap
+  /// sync are due; returns the latter.
+  bool schedule_sensing(double dt, bool fixed);
+  /// step(dt) only: puts off due scans and sync (at most kMaxDeferredSteps) while busy_ says the
+  /// next pose is waiting; returns whether the sync is still due now.
+  bool defer_sensing(bool sync_due);
+  /// Relay mode: the goal judged from the external leader's measured pose.
+  void judge_measured_goal();
+  /// Settled, settle timeout or duration: the run ends, final metrics and event.
+  void finish_if_done();
   /// Lidar scans (then grid inserts, in vehicle order) of the vehicles with due[i] != 0; the
   /// first scan before any decision passes all ones.
   void sense(const std::vector<std::uint8_t>& due);
