@@ -151,7 +151,8 @@ std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, d
     case FormationShape::line_abreast:
       // +d, −d, +2d, −2d, ... beside the leader.
       for (std::size_t k = 0; k < followers; ++k) {
-        const double m = static_cast<double>(k / 2 + 1);
+        const std::size_t rank = k / 2 + 1;  // 1, 1, 2, 2, ...
+        const double m = static_cast<double>(rank);
         out.push_back({0.0, (k % 2 == 0 ? m : -m) * d});
       }
       break;
@@ -162,7 +163,8 @@ std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, d
       // A V opening backwards; the m-th vehicle of each arm at m·d from the leader, left first.
       const double cx = -std::cos(kWedgeHalfAngleRad), cy = std::sin(kWedgeHalfAngleRad);
       for (std::size_t k = 0; k < followers; ++k) {
-        const double m = static_cast<double>(k / 2 + 1) * d;
+        const std::size_t rank = k / 2 + 1;  // 1, 1, 2, 2, ...
+        const double m = static_cast<double>(rank) * d;
         out.push_back({m * cx, (k % 2 == 0 ? 1.0 : -1.0) * m * cy});
       }
       break;

@@ -134,64 +134,75 @@ void Guidance::reset() {
   goal_reached_ = false;
 }
 
+std::optional<Guidance::Plan> Guidance::plan_leader(const GuidanceInput& in) {
+  const Pose2& pose = in.pose;
+  const Vec2 p = pose.position();
+  Plan plan;
+  plan.hold_heading = pose.theta;
+  if (in.path == nullptr || in.path->points().size() < 2) return std::nullopt;
+  const WaypointPath& path = *in.path;
+  const double s = path.project(p, segment_);
+  const Vec2 goal = path.points().back();
+  const double remaining = std::max(path.length() - s, norm(goal - p));
+  if (goal_reached_ || norm(goal - p) < g_.goal_tolerance_m) {
+    goal_reached_ = true;
+    plan.hold = true;
+  }
+  const double v_des = std::min(in.speed_mps, g_.stop_gain_per_s * remaining);
+  const Vec2 carrot = path.point_at(std::min(s + g_.lookahead_m, path.length()));
+  const Vec2 to_carrot = carrot - p;
+  const Vec2 dir = squared_norm(to_carrot) > 1e-12 ? normalized(to_carrot) : path.tangent_at(s);
+  plan.desired = v_des * dir;
+  const Vec2 foot = path.point_at(s);
+  const Vec2 tangent = path.tangent_at(s);
+  plan.track_error_m = norm(p - foot);
+  plan.track_ref.pose = {foot.x, foot.y, std::atan2(tangent.y, tangent.x)};
+  plan.track_ref.v_mps = v_des;
+  plan.track_ref.omega_radps = 0.0;  // piecewise-linear path
+  return plan;
+}
+
+Guidance::Plan Guidance::plan_follower(const GuidanceInput& in) const {
+  Plan plan;
+  plan.hold_heading = in.pose.theta;
+  const Vec2 e = in.formation_error;  // eq. (9), metres from the vehicle to its slot
+  plan.track_error_m = norm(e);
+  if (in.leader_holding && plan.track_error_m < g_.slot_tolerance_m) {
+    plan.hold = true;
+    plan.hold_heading = in.slot_pose.theta;
+  }
+  plan.desired = in.slot_velocity + g_.formation_gain_per_s * e;
+  if (in.leader_holding && !plan.hold) {
+    // The slot stands still: creep in at a floor speed, because ever smaller speeds converge
+    // ever more slowly and the lateral term of eq. (6) vanishes with v_r (docs/algorithms.md).
+    const double sp = norm(plan.desired);
+    const double floor = std::min(2.0 * g_.min_speed_mps + 1e-9, 0.1);
+    if (sp > 0.0 && sp < floor) plan.desired = (floor / sp) * plan.desired;
+  }
+  plan.track_ref.pose = in.slot_pose;
+  const Vec2 heading = unit(in.slot_pose.theta);
+  plan.track_ref.v_mps = dot(in.slot_velocity, heading);
+  plan.track_ref.omega_radps = in.leader_omega_radps;
+  return plan;
+}
+
 void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
   out = GuidanceOutput{};
   const Pose2& pose = in.pose;
-  const Vec2 p = pose.position();
 
   // 1. Desired planar velocity and the pose-tracking reference (used in track mode).
-  Vec2 desired{};
-  TrackingReference track_ref{};
-  double track_error_m = 0.0;   // the error that decides capture (path lateral / slot distance)
-  bool hold = false;
-  double hold_heading = pose.theta;
-
-  if (in.is_leader) {
-    if (in.path == nullptr || in.path->points().size() < 2) {
-      out.mode = GuidanceMode::idle;
-      return;
-    }
-    const WaypointPath& path = *in.path;
-    const double s = path.project(p, segment_);
-    const Vec2 goal = path.points().back();
-    const double remaining = std::max(path.length() - s, norm(goal - p));
-    if (goal_reached_ || norm(goal - p) < g_.goal_tolerance_m) {
-      goal_reached_ = true;
-      hold = true;
-    }
-    const double v_des = std::min(in.speed_mps, g_.stop_gain_per_s * remaining);
-    const Vec2 carrot = path.point_at(std::min(s + g_.lookahead_m, path.length()));
-    const Vec2 to_carrot = carrot - p;
-    const Vec2 dir = squared_norm(to_carrot) > 1e-12 ? normalized(to_carrot) : path.tangent_at(s);
-    desired = v_des * dir;
-    const Vec2 foot = path.point_at(s);
-    const Vec2 tangent = path.tangent_at(s);
-    track_error_m = norm(p - foot);
-    track_ref.pose = {foot.x, foot.y, std::atan2(tangent.y, tangent.x)};
-    track_ref.v_mps = v_des;
-    track_ref.omega_radps = 0.0;  // piecewise-linear path
-  } else {
-    const Vec2 e = in.formation_error;  // eq. (9), metres from the vehicle to its slot
-    track_error_m = norm(e);
-    if (in.leader_holding && track_error_m < g_.slot_tolerance_m) {
-      hold = true;
-      hold_heading = in.slot_pose.theta;
-    }
-    desired = in.slot_velocity + g_.formation_gain_per_s * e;
-    if (in.leader_holding && !hold) {
-      // The slot stands still: creep in at a floor speed, because ever smaller speeds converge
-      // ever more slowly and the lateral term of eq. (6) vanishes with v_r (NOTES.md).
-      const double sp = norm(desired);
-      const double floor = std::min(2.0 * g_.min_speed_mps + 1e-9, 0.1);
-      if (sp > 0.0 && sp < floor) desired = (floor / sp) * desired;
-    }
-    track_ref.pose = in.slot_pose;
-    const Vec2 heading = unit(in.slot_pose.theta);
-    track_ref.v_mps = dot(in.slot_velocity, heading);
-    track_ref.omega_radps = in.leader_omega_radps;
+  std::optional<Plan> planned = in.is_leader ? plan_leader(in) : plan_follower(in);
+  if (!planned) {
+    out.mode = GuidanceMode::idle;
+    return;
   }
+  Vec2 desired = planned->desired;
+  const TrackingReference& track_ref = planned->track_ref;
+  const double track_error_m = planned->track_error_m;
+  const bool hold = planned->hold;
+  const double hold_heading = planned->hold_heading;
 
-  // Repulsion (eq. 12) joins as a velocity term, eq. (13) read as NOTES.md does.
+  // Repulsion (eq. 12) joins as a velocity term, eq. (13) read as docs/algorithms.md explains.
   desired += g_.repulsion_gain_mps * in.repulsion;
   const double v_cap = in.is_leader ? std::min(in.speed_mps, drive_.max_speed_mps)
                                     : drive_.max_speed_mps * g_.follower_speed_margin;

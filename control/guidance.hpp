@@ -1,5 +1,5 @@
 #pragma once
-// The guidance module (NOTES.md on eq. 13): composes path following (leader), slot tracking
+// The guidance module (eq. 13 as docs/algorithms.md reads it): composes path following (leader), slot tracking
 // (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that the
 // sliding-mode controller (eq. 6-8) tracks.
 #include <cstddef>
@@ -104,6 +104,19 @@ class Guidance {
   void reset();
 
  private:
+  /// Step 1 of a decision: where the vehicle wants to go and the reference it would track.
+  struct Plan {
+    Vec2 desired{};                ///< desired planar velocity, m/s, before repulsion
+    TrackingReference track_ref{};  ///< the pose-tracking reference of track mode
+    double track_error_m = 0.0;    ///< the error that decides capture (path lateral / slot)
+    bool hold = false;             ///< stand still (leader at its goal, follower in its slot)
+    double hold_heading = 0.0;     ///< the heading to turn to while holding
+  };
+  /// The leader follows the path (pure pursuit on a carrot); nullopt without a path.
+  std::optional<Plan> plan_leader(const GuidanceInput& in);
+  /// A follower closes its formation error (eq. 9) with the slot's velocity as feed-forward.
+  Plan plan_follower(const GuidanceInput& in) const;
+
   GuidanceParams g_;
   SmcParams smc_;
   DriveParams drive_;

@@ -1,5 +1,5 @@
 #pragma once
-// Differential-drive kinematics: wheel mapping (eq. 1, as NOTES.md reads it) and the unicycle
+// Differential-drive kinematics: wheel mapping (eq. 1, as docs/algorithms.md reads it) and the unicycle
 // model (eq. 2), integrated exactly along the arc.
 #include <string>
 #include <vector>

@@ -24,7 +24,7 @@ std::vector<std::string> RepulsionParams::validate() const {
 }
 
 // Eq. (10)-(11). Below 2·r_in the paper's zero would switch the push off exactly when bodies
-// touch; we hold the value at 2·r_in instead (NOTES.md).
+// touch; we hold the value at 2·r_in instead (docs/algorithms.md, eq. 11).
 double repulsion_magnitude(double distance_m, const RepulsionParams& p) {
   if (!(distance_m <= p.r_out_m)) return 0.0;  // also NaN
   const double d = std::max(distance_m, 2.0 * p.r_in_m);

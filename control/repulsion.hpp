@@ -17,7 +17,7 @@ struct RepulsionParams {
 };
 
 /// Eq. (10)-(11) for one pair at distance d: e^{k·d} for d <= r_out, the value at 2·r_in below
-/// 2·r_in (saturated instead of the paper's zero, see NOTES.md), 0 beyond r_out.
+/// 2·r_in (saturated instead of the paper's zero, see docs/algorithms.md), 0 beyond r_out.
 double repulsion_magnitude(double distance_m, const RepulsionParams& p);
 
 struct RepulsionResult {
