@@ -216,6 +216,21 @@ struct OccupancyGrid::Impl {
     changed = true;
   }
 
+  // A new scan's stamp epoch; when the counter wraps, every stamp but saturation is forgotten.
+  void next_epoch() {
+    if (++epoch != (1u << 31) - 1) return;
+    for (std::uint32_t& st : stamp) st = st == kSaturated ? st : 0u;
+    epoch = 1;
+  }
+
+  // The dedupe collector's cells of one scan, each updated once: hit if any beam ended there.
+  void apply_collected(std::size_t n_touched) {
+    for (std::size_t k = 0; k < n_touched; ++k) {
+      const std::uint32_t c = touched[k];
+      update(c, (stamp[c] & 1u) != 0 ? hit : miss);
+    }
+  }
+
   // One beam from s to e in grid coordinates (cell units, origin at the grid's lower-left
   // corner); calls visit(cell, occupied) for each cell. `is_hit`: the end is a real return.
   template <class Visit>
@@ -353,10 +368,7 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   if (!finite(scan.origin) || !std::isfinite(scan.heading_rad) ||
       !(std::isfinite(scan.max_range_m) && scan.max_range_m > 0.0))
     return;
-  if (m.dedupe && ++m.epoch == (1u << 31) - 1) {  // wrapped: forget all stamps but saturation
-    for (std::uint32_t& st : m.stamp) st = st == Impl::kSaturated ? st : 0u;
-    m.epoch = 1;
-  }
+  if (m.dedupe) m.next_epoch();
   m.changed = false;
 
   // The dedupe collector works on locals so that the compiler keeps them in registers.
@@ -447,12 +459,7 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
       m.trace(sx, sy, ex, ey, hit, apply);
   }
 
-  if (m.dedupe) {
-    for (std::size_t k = 0; k < n_touched; ++k) {
-      const std::uint32_t c = touched[k];
-      m.update(c, (stamp[c] & 1u) != 0 ? m.hit : m.miss);
-    }
-  }
+  if (m.dedupe) m.apply_collected(n_touched);
   if (m.changed) ++revision_;
 }
 

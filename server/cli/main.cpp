@@ -1,155 +1,65 @@
-// agv-station: one executable, git-style subcommands. Thin: parsing here, work in agv::server.
+// agv-station: one executable, git-style sub-commands. Thin: each sub-command's options are
+// declared and checked here, the work is done by the run_* function of its part.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <fstream>
-#include <sstream>
 #include <iostream>
+#include <optional>
+#include <sstream>
 
 #include "server/cli/serve_command.hpp"
 #include "server/cli/simulate_command.hpp"
-#include "server/emulator/vehicle_command.hpp"
 #include "server/cli/vfh_cases.hpp"
+#include "server/emulator/vehicle_command.hpp"
 
-int main(int argc, char** argv) {
-  CLI::App app{"agv-station: ground station and simulator for formations of differential-drive AGVs"};
-  app.set_version_flag("--version", std::string("agv-station ") + AGV_VERSION);
-  app.require_subcommand(1);
+namespace {
 
+struct SimulateArgs {
   agv::SimulateOptions sim;
   std::uint64_t seed = 0;
   double duration = 0.0, noise = 0.0;
   bool no_progress = false;
-  auto* simulate = app.add_subcommand(
-      "simulate", "Run a scenario headless as fast as possible; last stdout line is a JSON summary");
-  simulate->add_option("--scenario", sim.scenario_path, "Scenario file (JSON), e.g. sim/scenarios/paper.json")
-      ->required();
-  simulate->add_option("--csv", sim.csv_path, "Write telemetry CSV (one row per vehicle per tick)");
-  auto* seed_opt = simulate->add_option("--seed", seed, "Override the scenario's seed");
-  auto* dur_opt = simulate->add_option("--duration", duration, "Override the run's maximum duration, s")
-                      ->check(CLI::PositiveNumber);
-  auto* noise_opt = simulate->add_option("--noise", noise, "Lidar range noise standard deviation, m")
-                        ->check(CLI::NonNegativeNumber);
-  simulate->add_flag("--no-progress", no_progress, "Never print the progress line");
+  CLI::Option *seed_opt = nullptr, *duration_opt = nullptr, *noise_opt = nullptr;
 
-  std::string cases_path, variant_name = "matlab";
-  auto* vfh = app.add_subcommand(
-      "vfh", "Run VFH+ on cases in the vfh-golden JSONL format; one JSON line out per case");
-  vfh->add_option("--cases", cases_path, "Cases file (JSONL); - for standard input")->required();
-  vfh->add_option("--variant", variant_name, "matlab | paper | classic")
-      ->check(CLI::IsMember({"matlab", "paper", "classic"}));
-
-  agv::ServeOptions serve_opt;
-  std::string speed_text = "1";
-  auto* serve = app.add_subcommand(
-      "serve", "Run the ground station: embedded simulator, REST API + WebSocket stream, SQLite run store, web/");
-  serve->add_option("--http", serve_opt.http, "Listen on HOST:PORT (port 0: any free port)")
-      ->capture_default_str();
-  serve->add_option("--db", serve_opt.db, "SQLite database file (created if missing)")->capture_default_str();
-  serve->add_option("--web", serve_opt.web, "Static files root served at / (default: the checkout's web/)");
-  serve->add_option("--scenario", serve_opt.scenario,
-                    "Scenario shown idle at start and default for missions (default: sim/scenarios/paper.json); "
-                    "every *.json beside it is registered too");
-  serve->add_option("--token", serve_opt.token,
-                    "Bearer token for mutating routes (default: $AGV_STATION_TOKEN, else generated once and "
-                    "stored 0600 as agv-station.token beside the database)");
-  serve->add_option("--speed", speed_text, "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
-      ->capture_default_str();
-  serve->add_option("--max-runs", serve_opt.max_runs,
-                    "Runs at once, each its own simulated world on its own vehicles (a dispatch on a vehicle "
-                    "an active run holds, or one over this number, is 409)")
-      ->check(CLI::Range(1, 64))
-      ->capture_default_str();
-  serve->add_option("--allow-origin", serve_opt.allow_origins,
-                    "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
-  serve_opt.mavlink_udp = "127.0.0.1:14550";  // the ground-station convention
-  serve_opt.json_udp = "127.0.0.1:14560";
-  serve->add_option("--mavlink-udp", serve_opt.mavlink_udp,
-                    "MAVLink vehicles: bind UDP HOST:PORT (port 0: any free port; off: none)")
-      ->capture_default_str();
-  serve->add_option("--json-udp", serve_opt.json_udp,
-                    "JSON-over-UDP vehicles and pose streams: bind UDP HOST:PORT (off: none)")
-      ->capture_default_str();
-
-  agv::VehicleOptions veh;
-  std::string protocol = "mavlink", autopilot = "ardupilot";
-  std::vector<std::string> pose_texts;
-  auto* vehicle = app.add_subcommand(
-      "vehicle", "Emulate a real vehicle over UDP (MAVLink rover or JSON robot) with the simulator's kinematics");
-  vehicle->add_option("--protocol", protocol, "mavlink | json")
-      ->check(CLI::IsMember({"mavlink", "json"}))
-      ->capture_default_str();
-  vehicle->add_option("--id", veh.ids, "Vehicle id (repeatable with --protocol json --mocap)")->required();
-  vehicle->add_option("--gcs", veh.gcs, "Station HOST:PORT (default 127.0.0.1:14550 for mavlink, :14560 for json)");
-  vehicle->add_option("--pose", pose_texts, "Start pose x,y,theta in m, m, rad (ENU; repeatable, one per --id)");
-  vehicle->add_option("--system-id", veh.system_id, "MAVLink system id (default: the number ending the id)")
-      ->check(CLI::Range(1, 255));
-  vehicle->add_option("--autopilot", autopilot, "MAVLink behaviour: ardupilot | px4")
-      ->check(CLI::IsMember({"ardupilot", "px4"}))
-      ->capture_default_str();
-  vehicle->add_option("--rate-hz", veh.rate_hz, "Pose stream rate, Hz")->capture_default_str();
-  vehicle->add_option("--duration", veh.duration_s, "Exit after this many seconds (0: until SIGINT/SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
-  vehicle->add_flag("--mocap", veh.mocap, "json: stream every --id's pose in one motion-capture packet");
-  std::string origin_text;
-  vehicle->add_option("--origin", origin_text,
-                      "mavlink: EKF origin lat,lon[,alt] in deg, deg, m AMSL, or none (no origin until the "
-                      "station sends SET_GPS_GLOBAL_ORIGIN); default -35.363261,149.165230,584");
-  vehicle->add_option("--report", veh.report_path, "Write a JSON report on exit (commands, forwarded states, pose)");
-
-  CLI11_PARSE(app, argc, argv);
-
-  if (*vehicle) {
-    veh.protocol = protocol == "json" ? agv::VehicleSource::json : agv::VehicleSource::mavlink;
-    veh.autopilot = agv::parse_autopilot(autopilot).value_or(agv::Autopilot::ardupilot);
-    for (const std::string& t : pose_texts) {
-      agv::Pose2 p;
-      char c1 = 0, c2 = 0;
-      std::istringstream in(t);
-      if (!(in >> p.x >> c1 >> p.y >> c2 >> p.theta) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
-          !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.theta)) {
-        std::cerr << "agv-station vehicle: --pose must be x,y,theta (three finite numbers), got " << t << "\n";
-        return 2;
-      }
-      veh.poses.push_back(p);
-    }
-    if (origin_text == "none") {
-      veh.origin.reset();
-    } else if (!origin_text.empty()) {
-      agv::GpsOrigin o;
-      char c1 = 0, c2 = 0;
-      std::istringstream in(origin_text);
-      bool ok = static_cast<bool>(in >> o.lat_deg >> c1 >> o.lon_deg) && c1 == ',';
-      if (ok && !(in >> std::ws).eof()) ok = static_cast<bool>(in >> c2 >> o.alt_m) && c2 == ',' && (in >> std::ws).eof();
-      if (!ok || !(o.lat_deg >= -90 && o.lat_deg <= 90) || !(o.lon_deg >= -180 && o.lon_deg <= 180) ||
-          !std::isfinite(o.alt_m)) {
-        std::cerr << "agv-station vehicle: --origin must be lat,lon[,alt] (deg -90..90, deg -180..180, m) or none, got "
-                  << origin_text << "\n";
-        return 2;
-      }
-      veh.origin = o;
-    }
-    return agv::run_vehicle(veh);
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand(
+        "simulate",
+        "Run a scenario headless as fast as possible; last stdout line is a JSON summary");
+    c->add_option("--scenario", sim.scenario_path,
+                  "Scenario file (JSON), e.g. sim/scenarios/paper.json")
+        ->required();
+    c->add_option("--csv", sim.csv_path, "Write telemetry CSV (one row per vehicle per tick)");
+    seed_opt = c->add_option("--seed", seed, "Override the scenario's seed");
+    duration_opt = c->add_option("--duration", duration, "Override the run's maximum duration, s")
+                       ->check(CLI::PositiveNumber);
+    noise_opt = c->add_option("--noise", noise, "Lidar range noise standard deviation, m")
+                    ->check(CLI::NonNegativeNumber);
+    c->add_flag("--no-progress", no_progress, "Never print the progress line");
+    return c;
   }
-
-  if (*serve) {
-    serve_opt.speed = agv::parse_speed(speed_text);
-    if (serve_opt.speed < 0.0) {
-      std::cerr << "agv-station serve: --speed must be a number >= 0 or max, got " << speed_text << "\n";
-      return 2;
-    }
-    return agv::run_serve(serve_opt);
-  }
-
-  if (*simulate) {
+  int run() {
     if (*seed_opt) sim.seed = seed;
-    if (*dur_opt) sim.duration_s = duration;
+    if (*duration_opt) sim.duration_s = duration;
     if (*noise_opt) sim.noise_stddev_m = noise;
     sim.progress = !no_progress && isatty(STDERR_FILENO);
     return agv::run_simulate(sim, std::cout, std::cerr);
   }
-  if (*vfh) {
+};
+
+struct VfhArgs {
+  std::string cases_path, variant_name = "matlab";
+
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand(
+        "vfh", "Run VFH+ on cases in the vfh-golden JSONL format; one JSON line out per case");
+    c->add_option("--cases", cases_path, "Cases file (JSONL); - for standard input")->required();
+    c->add_option("--variant", variant_name, "matlab | paper | classic")
+        ->check(CLI::IsMember({"matlab", "paper", "classic"}));
+    return c;
+  }
+  int run() const {
     const auto variant = agv::parse_vfh_variant(variant_name).value_or(agv::VfhVariant::matlab);
     if (cases_path == "-") return agv::run_vfh_cases(std::cin, std::cout, std::cerr, variant);
     std::ifstream in(cases_path);
@@ -159,5 +69,172 @@ int main(int argc, char** argv) {
     }
     return agv::run_vfh_cases(in, std::cout, std::cerr, variant);
   }
+};
+
+struct ServeArgs {
+  agv::ServeOptions opt;
+  std::string speed_text = "1";
+
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand("serve",
+                                 "Run the ground station: embedded simulator, REST API + WebSocket "
+                                 "stream, SQLite run store, web/");
+    c->add_option("--http", opt.http, "Listen on HOST:PORT (port 0: any free port)")
+        ->capture_default_str();
+    c->add_option("--db", opt.db, "SQLite database file (created if missing)")
+        ->capture_default_str();
+    c->add_option("--web", opt.web, "Static files root served at / (default: the checkout's web/)");
+    c->add_option("--scenario", opt.scenario,
+                  "Scenario shown idle at start and default for missions (default: "
+                  "sim/scenarios/paper.json); every *.json beside it is registered too");
+    c->add_option("--token", opt.token,
+                  "Bearer token for mutating routes (default: $AGV_STATION_TOKEN, else generated "
+                  "once and stored 0600 as agv-station.token beside the database)");
+    c->add_option("--speed", speed_text,
+                  "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
+        ->capture_default_str();
+    c->add_option("--max-runs", opt.max_runs,
+                  "Runs at once, each its own simulated world on its own vehicles (a dispatch on a "
+                  "vehicle an active run holds, or one over this number, is 409)")
+        ->check(CLI::Range(1, 64))
+        ->capture_default_str();
+    c->add_option("--allow-origin", opt.allow_origins,
+                  "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");
+    opt.mavlink_udp = "127.0.0.1:14550";  // the ground-station convention
+    opt.json_udp = "127.0.0.1:14560";
+    c->add_option("--mavlink-udp", opt.mavlink_udp,
+                  "MAVLink vehicles: bind UDP HOST:PORT (port 0: any free port; off: none)")
+        ->capture_default_str();
+    c->add_option("--json-udp", opt.json_udp,
+                  "JSON-over-UDP vehicles and pose streams: bind UDP HOST:PORT (off: none)")
+        ->capture_default_str();
+    return c;
+  }
+  int run() {
+    opt.speed = agv::parse_speed(speed_text);
+    if (opt.speed < 0.0) {
+      std::cerr << "agv-station serve: --speed must be a number >= 0 or max, got " << speed_text
+                << "\n";
+      return 2;
+    }
+    return agv::run_serve(opt);
+  }
+};
+
+/// "x,y,theta": three finite numbers.
+std::optional<agv::Pose2> parse_pose(const std::string& t) {
+  agv::Pose2 p;
+  char c1 = 0, c2 = 0;
+  std::istringstream in(t);
+  if (!(in >> p.x >> c1 >> p.y >> c2 >> p.theta) || c1 != ',' || c2 != ',' ||
+      !(in >> std::ws).eof() || !std::isfinite(p.x) || !std::isfinite(p.y) ||
+      !std::isfinite(p.theta))
+    return std::nullopt;
+  return p;
+}
+
+/// "lat,lon[,alt]" in degrees and metres, latitude and longitude in range.
+std::optional<agv::GpsOrigin> parse_origin(const std::string& t) {
+  agv::GpsOrigin o;
+  char c1 = 0, c2 = 0;
+  std::istringstream in(t);
+  bool ok = static_cast<bool>(in >> o.lat_deg >> c1 >> o.lon_deg) && c1 == ',';
+  if (ok && !(in >> std::ws).eof())
+    ok = static_cast<bool>(in >> c2 >> o.alt_m) && c2 == ',' && (in >> std::ws).eof();
+  if (!ok || !(o.lat_deg >= -90 && o.lat_deg <= 90) || !(o.lon_deg >= -180 && o.lon_deg <= 180) ||
+      !std::isfinite(o.alt_m))
+    return std::nullopt;
+  return o;
+}
+
+struct VehicleArgs {
+  agv::VehicleOptions veh;
+  std::string protocol = "mavlink", autopilot = "ardupilot", origin_text;
+  std::vector<std::string> pose_texts;
+
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand("vehicle",
+                                 "Emulate a real vehicle over UDP (MAVLink rover or JSON robot) "
+                                 "with the simulator's kinematics");
+    c->add_option("--protocol", protocol, "mavlink | json")
+        ->check(CLI::IsMember({"mavlink", "json"}))
+        ->capture_default_str();
+    c->add_option("--id", veh.ids, "Vehicle id (repeatable with --protocol json --mocap)")
+        ->required();
+    c->add_option("--gcs", veh.gcs,
+                  "Station HOST:PORT (default 127.0.0.1:14550 for mavlink, :14560 for json)");
+    c->add_option("--pose", pose_texts,
+                  "Start pose x,y,theta in m, m, rad (ENU; repeatable, one per --id)");
+    c->add_option("--system-id", veh.system_id,
+                  "MAVLink system id (default: the number ending the id)")
+        ->check(CLI::Range(1, 255));
+    c->add_option("--autopilot", autopilot, "MAVLink behaviour: ardupilot | px4")
+        ->check(CLI::IsMember({"ardupilot", "px4"}))
+        ->capture_default_str();
+    c->add_option("--rate-hz", veh.rate_hz, "Pose stream rate, Hz")->capture_default_str();
+    c->add_option("--duration", veh.duration_s,
+                  "Exit after this many seconds (0: until SIGINT/SIGTERM)")
+        ->check(CLI::NonNegativeNumber);
+    c->add_flag("--mocap", veh.mocap,
+                "json: stream every --id's pose in one motion-capture packet");
+    c->add_option("--origin", origin_text,
+                  "mavlink: EKF origin lat,lon[,alt] in deg, deg, m AMSL, or none (no origin "
+                  "until the station sends SET_GPS_GLOBAL_ORIGIN); default "
+                  "-35.363261,149.165230,584");
+    c->add_option("--report", veh.report_path,
+                  "Write a JSON report on exit (commands, forwarded states, pose)");
+    return c;
+  }
+  int run() {
+    veh.protocol = protocol == "json" ? agv::VehicleSource::json : agv::VehicleSource::mavlink;
+    veh.autopilot = agv::parse_autopilot(autopilot).value_or(agv::Autopilot::ardupilot);
+    for (const std::string& t : pose_texts) {
+      const std::optional<agv::Pose2> p = parse_pose(t);
+      if (!p) {
+        std::cerr << "agv-station vehicle: --pose must be x,y,theta (three finite numbers), got "
+                  << t << "\n";
+        return 2;
+      }
+      veh.poses.push_back(*p);
+    }
+    if (origin_text == "none") {
+      veh.origin.reset();
+    } else if (!origin_text.empty()) {
+      const std::optional<agv::GpsOrigin> o = parse_origin(origin_text);
+      if (!o) {
+        std::cerr << "agv-station vehicle: --origin must be lat,lon[,alt] (deg -90..90, deg "
+                     "-180..180, m) or none, got "
+                  << origin_text << "\n";
+        return 2;
+      }
+      veh.origin = *o;
+    }
+    return agv::run_vehicle(veh);
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "agv-station: ground station and simulator for formations of differential-drive AGVs"};
+  app.set_version_flag("--version", std::string("agv-station ") + AGV_VERSION);
+  app.require_subcommand(1);
+
+  SimulateArgs simulate;
+  VfhArgs vfh;
+  ServeArgs serve;
+  VehicleArgs vehicle;
+  CLI::App* simulate_cmd = simulate.add(app);
+  CLI::App* vfh_cmd = vfh.add(app);
+  CLI::App* serve_cmd = serve.add(app);
+  CLI::App* vehicle_cmd = vehicle.add(app);
+
+  CLI11_PARSE(app, argc, argv);
+
+  if (*vehicle_cmd) return vehicle.run();
+  if (*serve_cmd) return serve.run();
+  if (*simulate_cmd) return simulate.run();
+  if (*vfh_cmd) return vfh.run();
   return 0;
 }

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 
 #include <boost/asio.hpp>
 #include <nlohmann/json.hpp>
@@ -150,35 +151,88 @@ bool open_socket(udp::socket& s, const udp::endpoint& gcs, std::string* err) {
   return !ec;
 }
 
-}  // namespace
 
-int run_json_vehicle(const VehicleOptions& options) {
-  const std::string gcs_text = options.gcs.empty() ? "127.0.0.1:14560" : options.gcs;
+/// The station's endpoint from --gcs; nullopt (with the reason on stderr) when it is not one.
+std::optional<udp::endpoint> resolve_gcs(asio::io_context& ioc, const std::string& gcs_text) {
   std::string host;
   unsigned short port = 0;
   if (!ju::split_host_port(gcs_text, &host, &port, /*allow_zero=*/false)) {
     std::cerr << "agv-station vehicle: --gcs must be HOST:PORT, got " << gcs_text << "\n";
-    return 2;
+    return std::nullopt;
   }
+  boost::system::error_code ec;
+  udp::resolver resolver(ioc);
+  const auto results = resolver.resolve(host, std::to_string(port), ec);
+  if (ec || results.empty()) {
+    std::cerr << "agv-station vehicle: cannot resolve " << gcs_text << ": " << ec.message() << "\n";
+    return std::nullopt;
+  }
+  return results.begin()->endpoint();
+}
+
+/// Each vehicle's pose on its own socket, or (the motion-capture bridge) all bodies in one
+/// packet, or as few as fit in 1200 bytes each.
+void stream_poses(const VehicleOptions& options,
+                  const std::vector<std::unique_ptr<EmulatedVehicle>>& vehicles, Sender& mocap,
+                  const udp::endpoint& gcs) {
+  if (!options.mocap) {
+    for (const auto& v : vehicles)
+      v->link.send(gcs, ju::PosePacket{ju::Origin::self,
+                                       {ju::BodyState::from_pose(v->id, v->pose, v->velocity())}});
+    return;
+  }
+  ju::PosePacket chunk{ju::Origin::mocap, {}};
+  for (const auto& v : vehicles) {
+    chunk.bodies.push_back(ju::BodyState::from_pose(v->id, v->pose, v->velocity()));
+    std::string e;
+    if (chunk.bodies.size() > 1 &&
+        ju::encode({1, 0, mocap.session, mocap.next_seq, ju::stamp_now()}, chunk, &e).empty()) {
+      ju::BodyState last = chunk.bodies.back();
+      chunk.bodies.pop_back();
+      mocap.send(gcs, chunk);
+      chunk.bodies = {std::move(last)};
+    }
+  }
+  if (!chunk.bodies.empty()) mocap.send(gcs, chunk);
+}
+
+/// Every datagram waiting on the sockets that poll() marked readable, to its vehicle.
+void receive_waiting(const std::vector<pollfd>& fds,
+                     const std::vector<std::unique_ptr<EmulatedVehicle>>& vehicles, double now_s,
+                     const DriveParams& drive) {
+  std::array<char, 4096> buf{};
+  boost::system::error_code ec;
+  for (std::size_t i = 0; i < fds.size(); ++i) {
+    if (!(fds[i].revents & POLLIN)) continue;
+    EmulatedVehicle& v = *vehicles[i];
+    for (;;) {
+      udp::endpoint from;
+      const std::size_t n = v.link.socket.receive_from(asio::buffer(buf), from, 0, ec);
+      if (ec) break;  // would_block: drained
+      v.on_datagram(std::string_view(buf.data(), n), now_s, drive);
+    }
+  }
+}
+
+}  // namespace
+
+int run_json_vehicle(const VehicleOptions& options) {
+  const std::string gcs_text = options.gcs.empty() ? "127.0.0.1:14560" : options.gcs;
   for (const auto& id : options.ids)
     if (id.empty() || id.size() > ju::kMaxName) {
       std::cerr << "agv-station vehicle: --id must be 1.." << ju::kMaxName << " bytes\n";
       return 2;
     }
   asio::io_context ioc;
-  boost::system::error_code ec;
-  udp::resolver resolver(ioc);
-  const auto results = resolver.resolve(host, std::to_string(port), ec);
-  if (ec || results.empty()) {
-    std::cerr << "agv-station vehicle: cannot resolve " << gcs_text << ": " << ec.message() << "\n";
-    return 2;
-  }
-  const udp::endpoint gcs = results.begin()->endpoint();
+  const std::optional<udp::endpoint> resolved = resolve_gcs(ioc, gcs_text);
+  if (!resolved) return 2;
+  const udp::endpoint gcs = *resolved;
 
   std::vector<std::unique_ptr<EmulatedVehicle>> vehicles;
   std::string err;
   for (std::size_t i = 0; i < options.ids.size(); ++i) {
-    auto v = std::make_unique<EmulatedVehicle>(ioc, options.ids[i], i < options.poses.size() ? options.poses[i] : Pose2{});
+    auto v = std::make_unique<EmulatedVehicle>(
+        ioc, options.ids[i], i < options.poses.size() ? options.poses[i] : Pose2{});
     if (!open_socket(v->link.socket, gcs, &err)) {
       std::cerr << "agv-station vehicle: cannot open a UDP socket: " << err << "\n";
       return 2;
@@ -197,31 +251,9 @@ int run_json_vehicle(const VehicleOptions& options) {
   auto now_s = [&] { return seconds_since(t0); };
   const double period = 1.0 / options.rate_hz;
   double next_pose = 0.0, next_heartbeat = 0.0;
-  std::array<char, 4096> buf{};
   std::vector<pollfd> fds;
+  fds.reserve(vehicles.size());
   for (const auto& v : vehicles) fds.push_back({v->link.socket.native_handle(), POLLIN, 0});
-
-  auto stream_poses = [&] {
-    if (!options.mocap) {
-      for (auto& v : vehicles)
-        v->link.send(gcs, ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose(v->id, v->pose, v->velocity())}});
-      return;
-    }
-    // The bridge: all bodies in one packet, or as few as fit in 1200 bytes each.
-    ju::PosePacket chunk{ju::Origin::mocap, {}};
-    for (auto& v : vehicles) {
-      chunk.bodies.push_back(ju::BodyState::from_pose(v->id, v->pose, v->velocity()));
-      std::string e;
-      if (chunk.bodies.size() > 1 &&
-          ju::encode({1, 0, mocap.session, mocap.next_seq, ju::stamp_now()}, chunk, &e).empty()) {
-        ju::BodyState last = chunk.bodies.back();
-        chunk.bodies.pop_back();
-        mocap.send(gcs, chunk);
-        chunk.bodies = {std::move(last)};
-      }
-    }
-    if (!chunk.bodies.empty()) mocap.send(gcs, chunk);
-  };
 
   while (!StopSignals::requested()) {
     const double now = now_s();
@@ -232,24 +264,15 @@ int run_json_vehicle(const VehicleOptions& options) {
     }
     if (now >= next_pose) {
       for (auto& v : vehicles) v->advance(now, options.drive);
-      stream_poses();
+      stream_poses(options, vehicles, mocap, gcs);
       next_pose += period;
       if (next_pose < now) next_pose = now + period;  // fell behind (suspended): do not burst
     }
     double wait_s = std::min(next_pose, next_heartbeat) - now_s();
     if (options.duration_s > 0.0) wait_s = std::min(wait_s, options.duration_s - now_s());
     const int timeout_ms = static_cast<int>(std::ceil(std::clamp(wait_s * 1000.0, 0.0, 50.0)));
-    if (::poll(fds.data(), fds.size(), timeout_ms) <= 0) continue;  // timeout, or EINTR from a signal
-    for (std::size_t i = 0; i < fds.size(); ++i) {
-      if (!(fds[i].revents & POLLIN)) continue;
-      EmulatedVehicle& v = *vehicles[i];
-      for (;;) {
-        udp::endpoint from;
-        const std::size_t n = v.link.socket.receive_from(asio::buffer(buf), from, 0, ec);
-        if (ec) break;  // would_block: drained
-        v.on_datagram(std::string_view(buf.data(), n), now_s(), options.drive);
-      }
-    }
+    if (::poll(fds.data(), fds.size(), timeout_ms) <= 0) continue;  // timeout, or EINTR
+    receive_waiting(fds, vehicles, now_s(), options.drive);
   }
   const double end = now_s();
   for (auto& v : vehicles) v->advance(end, options.drive);

@@ -114,7 +114,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   WsSession(tcp::socket&& socket, HttpServer::Impl* server)
       : ws_(std::move(socket)), server_(server) {}
 
-  void run(http::request<http::string_body> req) {
+  void run(const http::request<http::string_body>& req) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "agv-station"); }));
@@ -535,7 +535,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         return send(r, version, false);
       }
       stream_.expires_never();
-      std::make_shared<WsSession>(stream_.release_socket(), server_)->run(std::move(req));
+      std::make_shared<WsSession>(stream_.release_socket(), server_)->run(req);
       return;
     }
     if (path.rfind("/api/", 0) == 0 || path == "/api") {
@@ -608,7 +608,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       res->prepare_payload();
     }
     stream_.expires_after(std::chrono::seconds(30));
-    http::async_write(stream_, *res, [self = shared_from_this(), res, head](beast::error_code ec, std::size_t) {
+    http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
       if (ec) return self->close();
       self->after_response();
     });

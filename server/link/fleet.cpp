@@ -115,7 +115,7 @@ struct Fleet::Release {
   }
 };
 
-void Fleet::set_relay_edges(std::vector<std::pair<std::string, std::string>> to_from) {
+void Fleet::set_relay_edges(const std::vector<std::pair<std::string, std::string>>& to_from) {
   std::lock_guard lock(mutex_);
   relay_.clear();
   for (auto& [to, from] : to_from) relay_.emplace(std::move(from), std::move(to));
@@ -174,7 +174,8 @@ void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
   update_poses(std::move(one));
 }
 
-void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>> poses) {
+// By value: the poses are stamped (rx_ns, seq) in place before they are stored.
+void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>> poses) {  // NOLINT(performance-unnecessary-value-param)
   std::vector<RelayTargets> forward;
   std::vector<std::pair<std::string, ExternalPose>> accepted;
   std::vector<std::string> ids;
