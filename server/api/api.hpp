@@ -1,17 +1,16 @@
 #pragma once
 // The REST API under /api/v1 as a pure function: Request in, Response out. No sockets: the HTTP
 // server (server/http/http_server.cpp) adapts Beast messages to these structs, and tests call the
-// router directly. Errors are RFC 9457 problem+json.
+// router directly. Errors are RFC 9457 problem+json. The router and the handlers behind this
+// interface are private to server/api/ (router.hpp, handlers.hpp, one .cpp per resource).
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -21,7 +20,6 @@ namespace agv {
 
 class RunManager;
 class RunStore;
-struct RunRecord;
 
 struct ApiRequest {
   std::string method;                         ///< "GET", "POST", ...
@@ -49,27 +47,25 @@ struct ApiOptions {
   std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
 };
 
+namespace api {
+struct ApiServices;  // server/api/handlers.hpp
+}
+
 class Api {
  public:
   Api(RunManager& runs, RunStore& store, ApiOptions options);
+  ~Api();
+  Api(const Api&) = delete;
+  Api& operator=(const Api&) = delete;
+  /// Routes the request (server/api/api.cpp holds the route table) and answers it.
   ApiResponse handle(const ApiRequest& request) const;
   const ApiOptions& options() const { return options_; }
   /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
   std::uint64_t run_cache_hits() const;
 
  private:
-  ApiResponse resumption(const RunRecord& run) const;  ///< POST /runs/{id}/resumption
-  ApiResponse udp_diagnostics() const;                 ///< GET /diagnostics/udp
-  RunManager& runs_;
-  RunStore& store_;
   ApiOptions options_;
-  // Serialized GET /runs/{id} bodies of finished runs: a terminal run never changes again (the
-  // summary is stored before the terminal status), so only DELETE drops an entry. Bounded: the
-  // map is cleared when it reaches kRunCacheMax entries.
-  static constexpr std::size_t kRunCacheMax = 1024;
-  mutable std::mutex run_cache_mutex_;
-  mutable std::unordered_map<std::string, std::shared_ptr<const std::string>> run_cache_;
-  mutable std::uint64_t run_cache_hits_ = 0;
+  std::unique_ptr<api::ApiServices> services_;  ///< what the handlers use
 };
 
 /// Every (method, path template) the router answers, paths relative to /api/v1

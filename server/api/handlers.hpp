@@ -1,0 +1,80 @@
+#pragma once
+// What the route handlers share (ApiServices: the run manager, the store, the options, the cache
+// of finished runs) and every handler, one per (method, path) of the route table in api.cpp. Each
+// resource's handlers are in its own file (service.cpp, vehicles.cpp, scenarios.cpp, missions.cpp,
+// runs.cpp, telemetry.cpp, events.cpp, maps.cpp, diagnostics.cpp). Private to server/api/.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+
+#include "server/api/api.hpp"
+#include "server/api/router.hpp"
+
+namespace agv {
+class RunManager;
+class RunStore;
+}  // namespace agv
+
+namespace agv::api {
+
+/// Serialized GET /runs/{id} bodies of finished runs. A terminal run never changes again (the
+/// summary is stored before the terminal status), so only DELETE drops an entry. Bounded: the
+/// map is cleared when it reaches kMaxEntries. Thread-safe.
+class FinishedRunCache {
+ public:
+  static constexpr std::size_t kMaxEntries = 1024;
+  /// The cached body (counted as a hit), or null.
+  std::shared_ptr<const std::string> find(const std::string& run_id);
+  void put(const std::string& run_id, const std::string& body);
+  void erase(const std::string& run_id);
+  std::uint64_t hits() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::unordered_map<std::string, std::shared_ptr<const std::string>> bodies_;
+  std::uint64_t hits_ = 0;
+};
+
+struct ApiServices {
+  RunManager& runs;
+  RunStore& store;
+  const ApiOptions& options;
+  mutable FinishedRunCache finished_runs;
+};
+
+// service.cpp
+ApiResponse get_health(const ApiServices& api, const RequestContext& request);
+ApiResponse get_openapi(const ApiServices& api, const RequestContext& request);
+ApiResponse get_stream(const ApiServices& api, const RequestContext& request);
+// vehicles.cpp
+ApiResponse list_vehicles(const ApiServices& api, const RequestContext& request);
+// scenarios.cpp
+ApiResponse list_scenarios(const ApiServices& api, const RequestContext& request);
+ApiResponse get_scenario(const ApiServices& api, const RequestContext& request);
+ApiResponse put_scenario(const ApiServices& api, const RequestContext& request);
+// missions.cpp
+ApiResponse list_missions(const ApiServices& api, const RequestContext& request);
+ApiResponse create_mission(const ApiServices& api, const RequestContext& request);
+ApiResponse get_mission(const ApiServices& api, const RequestContext& request);
+ApiResponse replace_mission(const ApiServices& api, const RequestContext& request);
+ApiResponse delete_mission(const ApiServices& api, const RequestContext& request);
+// runs.cpp
+ApiResponse list_runs(const ApiServices& api, const RequestContext& request);
+ApiResponse create_run(const ApiServices& api, const RequestContext& request);
+ApiResponse get_run(const ApiServices& api, const RequestContext& request);
+ApiResponse delete_run(const ApiServices& api, const RequestContext& request);
+ApiResponse cancel_run(const ApiServices& api, const RequestContext& request);
+ApiResponse resume_run(const ApiServices& api, const RequestContext& request);
+// telemetry.cpp
+ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request);
+// events.cpp
+ApiResponse list_events(const ApiServices& api, const RequestContext& request);
+// maps.cpp
+ApiResponse get_occupancy(const ApiServices& api, const RequestContext& request);
+// diagnostics.cpp
+ApiResponse get_udp_diagnostics(const ApiServices& api, const RequestContext& request);
+
+}  // namespace agv::api

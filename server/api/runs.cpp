@@ -1,0 +1,243 @@
+// Runs: list (paginated, filtered by status), dispatch (a saved mission, an inline mission or a
+// rerun of a stored run; idempotent under an Idempotency-Key), read (finished runs from a cache),
+// delete (finished runs only), cancel and resume.
+#include <array>
+#include <string_view>
+
+#include "server/api/handlers.hpp"
+#include "server/api/views.hpp"
+#include "server/runs/run_manager.hpp"
+#include "server/store/run_store.hpp"
+
+namespace agv::api {
+
+using json = nlohmann::json;
+
+std::shared_ptr<const std::string> FinishedRunCache::find(const std::string& run_id) {
+  std::lock_guard lock(mutex_);
+  auto it = bodies_.find(run_id);
+  if (it == bodies_.end()) return nullptr;
+  ++hits_;
+  return it->second;
+}
+
+void FinishedRunCache::put(const std::string& run_id, const std::string& body) {
+  std::lock_guard lock(mutex_);
+  if (bodies_.size() >= kMaxEntries) bodies_.clear();
+  bodies_[run_id] = std::make_shared<const std::string>(body);
+}
+
+void FinishedRunCache::erase(const std::string& run_id) {
+  std::lock_guard lock(mutex_);
+  bodies_.erase(run_id);
+}
+
+std::uint64_t FinishedRunCache::hits() const {
+  std::lock_guard lock(mutex_);
+  return hits_;
+}
+
+namespace {
+
+// A POST /runs body names exactly one of these, the source of the run's mission.
+constexpr std::array<std::string_view, 3> kRunSources = {"mission_id", "mission", "rerun_of"};
+
+bool is_run_source(std::string_view key) {
+  for (std::string_view k : kRunSources)
+    if (k == key) return true;
+  return false;
+}
+
+// What is wrong with the shape of a POST /runs body (empty: nothing): every key but the run
+// sources, then a missing or second source.
+std::vector<ScenarioProblem> run_body_problems(const json& body) {
+  if (!body.is_object()) return {{"", "must be an object with mission_id, mission or rerun_of"}};
+  int given = 0;
+  std::vector<ScenarioProblem> problems;
+  for (auto it = body.begin(); it != body.end(); ++it) {
+    if (is_run_source(it.key())) ++given;
+    else problems.push_back({"/" + json_pointer_escape(it.key()), "unknown key"});
+  }
+  if (given != 1) problems.push_back({"", "give exactly one of mission_id, mission, rerun_of"});
+  return problems;
+}
+
+// The Idempotency-Key header into *key (nullopt when absent); false and *error = 400 when it is
+// not 1..200 characters.
+bool read_idempotency_key(const RequestContext& request, std::optional<std::string>& key,
+                          ApiResponse& error) {
+  key = request.header("idempotency-key");
+  if (key && (key->empty() || key->size() > 200)) {
+    error = bad_request("Idempotency-Key must be 1..200 characters");
+    return false;
+  }
+  return true;
+}
+
+// A run dispatched for a POST /runs body, and what the run's config holds when the body is the
+// one that started it (a replay of its idempotency key).
+struct Dispatched {
+  DispatchResult result;
+  json same_as;
+};
+
+// Sets *error; the value to return from a function that failed with it.
+std::nullopt_t fail_with(ApiResponse& error, ApiResponse response) {
+  error = std::move(response);
+  return std::nullopt;
+}
+
+std::optional<Dispatched> dispatch(const ApiServices& api, const json& body,
+                                   const std::optional<std::string>& key, ApiResponse& error) {
+  Dispatched d;
+  if (body.contains("rerun_of")) {
+    const json& of = body.at("rerun_of");
+    if (!of.is_string()) return fail_with(error, unprocessable({{"/rerun_of", "must be a run id (string)"}}));
+    d.result = api.runs.rerun(of.get<std::string>(), key);
+    if (d.result.kind == DispatchResult::Kind::not_found)
+      return fail_with(error, unprocessable({{"/rerun_of", d.result.detail}}));
+    d.same_as = {{"rerun_of", of}};
+  } else if (body.contains("mission_id")) {
+    const json& id = body.at("mission_id");
+    if (!id.is_string())
+      return fail_with(error, unprocessable({{"/mission_id", "must be a mission id (string)"}}));
+    auto rec = api.store.get_mission(id.get<std::string>());
+    if (!rec)
+      return fail_with(error, unprocessable({{"/mission_id", "no mission " + id.get<std::string>()}}));
+    d.same_as = {{"mission", rec->definition}};
+    d.result = api.runs.dispatch(rec->definition, "/mission_id", key);
+  } else {
+    d.same_as = {{"mission", body.at("mission")}};
+    d.result = api.runs.dispatch(body.at("mission"), "/mission", key);
+  }
+  return d;
+}
+
+// An idempotency key is bound to its request: reused with a different payload it is 422, not a
+// replay. The run's config holds what was sent (`mission` as sent, or `rerun_of`), so comparing
+// needs no stored hash of the body.
+bool is_same_request(const RunRecord& run, const json& same_as) {
+  const json& cfg = run.config;
+  bool same = cfg.is_object();
+  for (auto it = same_as.begin(); same && it != same_as.end(); ++it)
+    same = cfg.contains(it.key()) && cfg[it.key()] == it.value();
+  return same;
+}
+
+ApiResponse dispatch_response(const DispatchResult& d) {
+  switch (d.kind) {
+    case DispatchResult::Kind::started:
+    case DispatchResult::Kind::existing: {
+      ApiResponse r = json_response(202, run_json(*d.run));
+      r.headers.emplace_back("Location", std::string(kApiPrefix) + "/runs/" + d.run->id);
+      if (d.kind == DispatchResult::Kind::existing) r.headers.emplace_back("Idempotent-Replayed", "true");
+      return r;
+    }
+    case DispatchResult::Kind::invalid: return unprocessable(d.problems);
+    case DispatchResult::Kind::not_found: return not_found(d.detail);
+    case DispatchResult::Kind::conflict: return conflict(d.detail);
+    case DispatchResult::Kind::error: break;
+  }
+  return problem_response(503, "Service Unavailable", d.detail);
+}
+
+ApiResponse no_run(const std::string& id) { return not_found("no run " + id); }
+
+ApiResponse already_ended(const RunRecord& run) {
+  return conflict("run " + run.id + " already ended (" + to_string(run.status) + ")");
+}
+
+}  // namespace
+
+ApiResponse list_runs(const ApiServices& api, const RequestContext& request) {
+  const std::optional<int> size = page_size(request);
+  if (!size) return bad_request("page_size must be an integer in 1..500");
+  std::optional<RunStatus> status;
+  if (auto s = request.query_value("status")) {
+    status = parse_run_status(*s);
+    if (!status)
+      return bad_request("status must be one of queued, running, succeeded, failed, canceled, aborted");
+  }
+  RunPage page = api.store.list_runs(*size, request.query_value("page_token").value_or(""), status);
+  if (!page.error.empty()) {
+    if (page.error.find("page_token") != std::string::npos) return bad_request(page.error);
+    return internal_error(page.error);
+  }
+  json list = json::array();
+  for (const auto& r : page.runs) list.push_back(run_json(r));
+  return json_response(200, {{"runs", list}, {"next_page_token", null_if_empty(page.next_page_token)}});
+}
+
+ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
+  ApiResponse error;
+  auto body = parse_body(request.body(), error);
+  if (!body) return error;
+  if (auto problems = run_body_problems(*body); !problems.empty()) return unprocessable(problems);
+  std::optional<std::string> key;
+  if (!read_idempotency_key(request, key, error)) return error;
+  std::optional<Dispatched> d = dispatch(api, *body, key, error);
+  if (!d) return error;
+  const DispatchResult& result = d->result;
+  const bool replay = result.kind == DispatchResult::Kind::existing && result.run;
+  if (replay && !is_same_request(*result.run, d->same_as))
+    return problem_response(422, "Idempotency-Key is already used",
+                            "the Idempotency-Key " + key.value_or("") + " was used for run " + result.run->id +
+                                " with a different request body; use a new key for a different request");
+  return dispatch_response(result);
+}
+
+ApiResponse get_run(const ApiServices& api, const RequestContext& request) {
+  const std::string& id = request.param(0);
+  // A finished run is answered from its cached body, without a query of the store.
+  if (auto cached = api.finished_runs.find(id)) {
+    ApiResponse r;
+    r.headers.emplace_back("Content-Type", kJsonType);
+    r.body = *cached;
+    return r;
+  }
+  auto run = api.store.get_run(id);
+  if (!run) return no_run(id);
+  json j = run_json(*run);
+  j["paused"] = api.runs.paused(run->id);  // false once terminal, so the cached body stays true
+  ApiResponse r = json_response(200, j);
+  if (is_terminal(run->status)) api.finished_runs.put(run->id, r.body);
+  return r;
+}
+
+ApiResponse delete_run(const ApiServices& api, const RequestContext& request) {
+  auto run = api.store.get_run(request.param(0));
+  if (!run) return no_run(request.param(0));
+  if (!is_terminal(run->status))
+    return conflict("run " + run->id + " is " + to_string(run->status) + "; cancel it first");
+  api.finished_runs.erase(run->id);
+  api.store.delete_run(run->id);
+  return empty_response(204);
+}
+
+ApiResponse cancel_run(const ApiServices& api, const RequestContext& request) {
+  auto run = api.store.get_run(request.param(0));
+  if (!run) return no_run(request.param(0));
+  if (is_terminal(run->status)) return already_ended(*run);
+  if (!api.runs.cancel(run->id)) return conflict("run " + run->id + " is not active");
+  return json_response(202, run_json(*run));
+}
+
+ApiResponse resume_run(const ApiServices& api, const RequestContext& request) {
+  auto run = api.store.get_run(request.param(0));
+  if (!run) return no_run(request.param(0));
+  if (is_terminal(run->status)) return already_ended(*run);
+  const ResumeResult r = api.runs.resume(run->id);
+  switch (r.kind) {
+    case ResumeResult::Kind::accepted: {
+      json j = run_json(*run);
+      j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
+      return json_response(202, j);
+    }
+    case ResumeResult::Kind::still_lost:
+    case ResumeResult::Kind::not_paused:
+    case ResumeResult::Kind::not_active: break;
+  }
+  return conflict(r.detail);
+}
+
+}  // namespace agv::api

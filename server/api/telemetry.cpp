@@ -1,0 +1,184 @@
+// GET /runs/{id}/telemetry: a run's samples as JSON ({"samples": [...]}) or CSV, streamed in
+// chunks, filtered by vehicle and time window and decimated to a maximum rate per vehicle.
+#include <charconv>
+#include <unordered_map>
+
+#include "server/api/handlers.hpp"
+#include "server/api/views.hpp"
+#include "server/store/run_store.hpp"
+
+namespace agv::api {
+
+namespace {
+
+constexpr const char* kCsvHeader =
+    "t_s,id,role,x_m,y_m,theta_rad,v_mps,omega_radps,wheel_right_radps,wheel_left_radps,"
+    "vfh_target_rad,vfh_steering_rad,repulsion_x,repulsion_y,repulsion_magnitude,"
+    "formation_error_m,slot_x_m,slot_y_m,nearest_obstacle_m,mode\n";
+
+// The shortest decimal that reads back as v.
+void put_num(std::string& line, double v) {
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  line.append(buf, r.ptr);
+}
+
+// One CSV line in kCsvHeader's columns; an absent steering and a non-follower's slot are empty.
+void append_csv_row(std::string& out, const SampleRow& r, const std::string& role) {
+  const bool follower = role == "follower";
+  auto num = [&](double v) {
+    put_num(out, v);
+    out.push_back(',');
+  };
+  num(r.t_s);
+  out += r.vehicle_id + "," + role + ",";
+  for (double v : {r.x_m, r.y_m, r.theta_rad, r.v_mps, r.omega_radps, r.wheel_right_radps, r.wheel_left_radps,
+                   r.vfh_target_rad})
+    num(v);
+  if (r.vfh_steering_rad) put_num(out, *r.vfh_steering_rad);
+  out.push_back(',');
+  for (double v : {r.repulsion_x, r.repulsion_y, r.repulsion_magnitude, r.formation_error_m}) num(v);
+  if (follower) put_num(out, r.slot_x_m);
+  out.push_back(',');
+  if (follower) put_num(out, r.slot_y_m);
+  out.push_back(',');
+  num(r.nearest_obstacle_m);
+  out += r.mode;
+  out.push_back('\n');
+}
+
+// Telemetry streamed in chunks: each chunk is a fresh bounded query continuing after the last row
+// passed on (t_s, then the count of rows already seen at that t_s), so neither the store nor this
+// side ever holds more than one chunk. Decimation (max_rate_hz) is applied here, per vehicle.
+struct TelemetryCursor {
+  RunStore* store = nullptr;
+  SampleQuery query;
+  bool csv = true;
+  std::size_t chunk_rows = 2000;
+  std::unordered_map<std::string, std::string> roles;  ///< vehicle id → role; absent = "idle"
+  std::unordered_map<std::string, double> last_passed;  ///< vehicle id → t_s of its last row out
+  double max_rate_hz = 0.0;
+  std::optional<double> cursor_t;
+  std::size_t seen_at_cursor = 0;
+  bool started = false;
+  bool done = false;
+  bool first_row = true;
+
+  bool next(std::string& chunk) {
+    chunk.clear();
+    if (done) return false;
+    if (!started) {
+      started = true;
+      chunk += csv ? kCsvHeader : "{\"samples\":[";
+    }
+    SampleQuery q = query;
+    q.max_rate_hz = 0.0;
+    if (cursor_t) q.from_s = *cursor_t;
+    std::size_t skip = cursor_t ? seen_at_cursor : 0;
+    std::size_t taken = 0;
+    bool hit_limit = false;
+    // Every row read counts towards the chunk, decimated or not: the cursor counts rows read.
+    auto count = [&] {
+      if (++taken < chunk_rows) return true;
+      hit_limit = true;
+      return false;
+    };
+    const bool ok = store->for_each_sample(q, [&](const SampleRow& r) {
+      if (skip > 0 && cursor_t && r.t_s == *cursor_t) {
+        --skip;
+        return true;
+      }
+      advance_cursor(r.t_s);
+      if (!decimated_out(r)) append(chunk, r);
+      return count();
+    });
+    if (!ok || !hit_limit) {
+      done = true;
+      if (!csv) chunk += ok ? "]}" : "],\"error\":\"database error while streaming\"}";
+    }
+    return !chunk.empty() || !done;
+  }
+
+  void advance_cursor(double t_s) {
+    if (cursor_t && t_s == *cursor_t) {
+      ++seen_at_cursor;
+    } else {
+      cursor_t = t_s;
+      seen_at_cursor = 1;
+    }
+  }
+
+  // True when the vehicle's last row passed on is less than 1/max_rate_hz (less 1 µs) ago;
+  // otherwise the row passes and becomes the vehicle's last.
+  bool decimated_out(const SampleRow& r) {
+    if (max_rate_hz <= 0.0) return false;
+    auto it = last_passed.find(r.vehicle_id);
+    if (it != last_passed.end() && r.t_s - it->second < 1.0 / max_rate_hz - 1e-6) return true;
+    last_passed[r.vehicle_id] = r.t_s;
+    return false;
+  }
+
+  void append(std::string& out, const SampleRow& r) {
+    const auto role_it = roles.find(r.vehicle_id);
+    const std::string role = role_it == roles.end() ? "idle" : role_it->second;
+    if (csv) {
+      append_csv_row(out, r, role);
+    } else {
+      if (!first_row) out.push_back(',');
+      first_row = false;
+      out += sample_json(r, role).dump();
+    }
+  }
+};
+
+// The query's filters into the cursor; the 400 to send on a bad value.
+std::optional<ApiResponse> read_filters(const RequestContext& request, TelemetryCursor& cur) {
+  if (auto v = request.query_value("vehicle_id"); v && !v->empty()) cur.query.vehicle_id = *v;
+  double d = 0.0;
+  if (auto v = request.query_value("from")) {
+    if (!parse_double(*v, d)) return bad_request("from must be a number (seconds of simulation time)");
+    cur.query.from_s = d;
+  }
+  if (auto v = request.query_value("to")) {
+    if (!parse_double(*v, d)) return bad_request("to must be a number (seconds of simulation time)");
+    cur.query.to_s = d;
+  }
+  if (auto v = request.query_value("max_rate_hz")) {
+    if (!parse_double(*v, d) || d < 0.0) return bad_request("max_rate_hz must be a number >= 0");
+    cur.max_rate_hz = d;
+  }
+  return std::nullopt;
+}
+
+// format=json|csv; without it, CSV when the Accept header names text/csv, else JSON. Empty when
+// the format is neither.
+std::string requested_format(const RequestContext& request) {
+  std::string format = request.query_value("format").value_or("");
+  if (format.empty()) {
+    const bool accepts_csv = request.header("accept").value_or("").find("text/csv") != std::string::npos;
+    format = accepts_csv ? "csv" : "json";
+  }
+  return format == "json" || format == "csv" ? format : "";
+}
+
+}  // namespace
+
+ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request) {
+  auto run = api.store.get_run(request.param(0));
+  if (!run) return not_found("no run " + request.param(0));
+  auto cur = std::make_shared<TelemetryCursor>();
+  cur->store = &api.store;
+  cur->chunk_rows = std::max<std::size_t>(api.options.telemetry_chunk_rows, 1);
+  cur->query.run_id = run->id;
+  if (auto error = read_filters(request, *cur)) return *error;
+  const std::string format = requested_format(request);
+  if (format.empty()) return bad_request("format must be json or csv");
+  cur->csv = format == "csv";
+  for (const auto& v : run->vehicles) cur->roles[v.vehicle_id] = v.role;
+  ApiResponse r;
+  r.headers.emplace_back("Content-Type", cur->csv ? "text/csv; charset=utf-8" : kJsonType);
+  r.stream = [cur](std::string& chunk) { return cur->next(chunk); };
+  return r;
+}
+
+}  // namespace agv::api
