@@ -1,0 +1,71 @@
+// The router on its own: matching a decoded path against a table (params, Allow in table order),
+// decoding targets, the bearer check; and, through the real table, which routes need the token.
+#include <gtest/gtest.h>
+
+#include "server/api/router.hpp"
+#include "tests/server/server_test_env.hpp"
+
+namespace agv {
+namespace {
+
+ApiResponse answer_a(const api::ApiServices&, const api::RequestContext&) { return api::empty_response(200); }
+ApiResponse answer_b(const api::ApiServices&, const api::RequestContext&) { return api::empty_response(201); }
+
+TEST(Router, MatchesTemplatesAndListsAllowedMethodsInTableOrder) {
+  const api::Router router({{"GET", "/runs", api::Auth::none, answer_a},
+                            {"POST", "/runs", api::Auth::bearer, answer_b},
+                            {"GET", "/runs/{id}", api::Auth::none, answer_a},
+                            {"DELETE", "/runs/{id}", api::Auth::bearer, answer_b}});
+  api::RouteMatch m = router.match("DELETE", {"runs", "r 1"});
+  ASSERT_NE(m.route, nullptr);
+  EXPECT_EQ(m.route->handler, &answer_b);
+  EXPECT_EQ(m.params, std::vector<std::string>{"r 1"});
+  EXPECT_EQ(m.allow, "GET, DELETE");
+  m = router.match("PATCH", {"runs"});
+  EXPECT_EQ(m.route, nullptr);
+  EXPECT_EQ(m.allow, "GET, POST");
+  EXPECT_TRUE(router.match("GET", {"runs", ""}).allow.empty());  // a parameter is never empty
+  EXPECT_TRUE(router.match("GET", {"runs", "a", "b"}).allow.empty());
+}
+
+TEST(Router, DecodesTargetsUnderThePrefixOnly) {
+  ApiResponse error;
+  auto t = api::decode_target("/api/v1/scenarios/a%20b?x=1&&y=a+b&x=2&flag", error);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->path, "/api/v1/scenarios/a%20b");
+  EXPECT_EQ(t->segments, (std::vector<std::string>{"scenarios", "a b"}));
+  EXPECT_EQ(t->query, (std::map<std::string, std::string>{{"x", "2"}, {"y", "a b"}, {"flag", ""}}));
+  EXPECT_FALSE(api::decode_target("/api/v1x/health", error));
+  EXPECT_EQ(error.status, 404);
+  EXPECT_FALSE(api::decode_target("/api/v1/ru%zzns", error));
+  EXPECT_EQ(error.status, 400);
+  EXPECT_FALSE(api::decode_target("/api/v1/runs?a=%00", error));
+  EXPECT_EQ(error.status, 400);
+}
+
+TEST(Router, BearerCheck) {
+  ApiRequest r;
+  EXPECT_EQ(api::refuse_unauthorized(r, "t0k").value().status, 401);
+  r.headers["authorization"] = "Bearer t0k";
+  EXPECT_FALSE(api::refuse_unauthorized(r, "t0k"));
+  EXPECT_TRUE(api::refuse_unauthorized(r, ""));  // no token configured: nothing is authorized
+  r.headers["authorization"] = "Bearer t0K";
+  EXPECT_EQ(api::refuse_unauthorized(r, "t0k").value().header("WWW-Authenticate").value_or(""),
+            "Bearer realm=\"agv-station\"");
+}
+
+// Every route but a GET changes something and needs the token; no GET does.
+TEST(Router, EveryRouteButTheGetsNeedsTheToken) {
+  test::ApiEnv env(0.0);
+  for (const auto& [method, path] : api_routes()) {
+    std::string target = "/api/v1" + path;
+    for (std::size_t open; (open = target.find('{')) != std::string::npos;)
+      target.replace(open, target.find('}', open) - open + 1, "x");
+    const int status = env.call(method, target, "{}", false).status;
+    if (method == "GET") EXPECT_NE(status, 401) << method << " " << path;
+    else EXPECT_EQ(status, 401) << method << " " << path;
+  }
+}
+
+}  // namespace
+}  // namespace agv
