@@ -73,7 +73,7 @@ agv_server_part(NAME runs SOURCES run_manager.cpp
 
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
-  missions.cpp runs.cpp telemetry.cpp events.cpp maps.cpp diagnostics.cpp
+  missions.cpp runs.cpp telemetry.cpp events.cpp formations.cpp maps.cpp diagnostics.cpp
   DEPENDS core telemetry scenario store runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(

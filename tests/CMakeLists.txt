@@ -18,7 +18,7 @@ set(AGV_TESTS_server
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp
   server/runs/test_fleet_runs.cpp
-  server/api/test_api.cpp server/api/test_router.cpp
+  server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
   server/test_layers.cpp)

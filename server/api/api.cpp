@@ -11,7 +11,8 @@ namespace {
 
 using api::Auth;
 
-// Reading a resource needs no token; changing one (every other method) needs the bearer token.
+// A route that changes state needs the bearer token; one that only reads or computes does not:
+// every GET, and POST /formations/preview (a POST only because its input is a mission body).
 const api::Router& router() {
   static const api::Router r({
       {"GET", "/health", Auth::none, api::get_health},
@@ -32,6 +33,7 @@ const api::Router& router() {
       {"POST", "/runs/{id}/resumption", Auth::bearer, api::resume_run},
       {"GET", "/runs/{id}/telemetry", Auth::none, api::get_telemetry},
       {"GET", "/runs/{id}/events", Auth::none, api::list_events},
+      {"POST", "/formations/preview", Auth::none, api::preview_formation},
       {"GET", "/maps/occupancy", Auth::none, api::get_occupancy},
       {"GET", "/openapi.json", Auth::none, api::get_openapi},
       {"GET", "/stream", Auth::none, api::get_stream},

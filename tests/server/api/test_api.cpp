@@ -46,7 +46,7 @@ TEST(ApiRoutes, RouteTableEqualsOpenApiPathsAndMethods) {
   const std::set<std::pair<std::string, std::string>> routed(table.begin(), table.end());
   EXPECT_EQ(routed.size(), table.size()) << "duplicate route";
   EXPECT_EQ(routed, documented);
-  EXPECT_EQ(routed.size(), 22U);
+  EXPECT_EQ(routed.size(), 23U);
 }
 
 TEST(ApiHelpers, PercentDecodeAndConstantTimeEqual) {

@@ -1,5 +1,6 @@
 // The router on its own: matching a decoded path against a table (params, Allow in table order),
-// decoding targets, the bearer check; and, through the real table, which routes need the token.
+// decoding targets, the bearer check; and, through the real table, that the routes which need the
+// token are the ones the OpenAPI document says.
 #include <gtest/gtest.h>
 
 #include "server/api/router.hpp"
@@ -54,16 +55,20 @@ TEST(Router, BearerCheck) {
             "Bearer realm=\"agv-station\"");
 }
 
-// Every route but a GET changes something and needs the token; no GET does.
-TEST(Router, EveryRouteButTheGetsNeedsTheToken) {
+// A route needs the token exactly when the OpenAPI document marks its operation `security:
+// bearer` (every route that changes state).
+TEST(Router, TheRoutesThatNeedTheTokenAreTheDocumentedOnes) {
+  const nlohmann::json doc = nlohmann::json::parse(openapi_document());
   test::ApiEnv env(0.0);
   for (const auto& [method, path] : api_routes()) {
+    std::string op = method;
+    for (char& c : op) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const bool documented = doc["paths"][path][op].contains("security");
     std::string target = "/api/v1" + path;
     for (std::size_t open; (open = target.find('{')) != std::string::npos;)
       target.replace(open, target.find('}', open) - open + 1, "x");
     const int status = env.call(method, target, "{}", false).status;
-    if (method == "GET") EXPECT_NE(status, 401) << method << " " << path;
-    else EXPECT_EQ(status, 401) << method << " " << path;
+    EXPECT_EQ(status == 401, documented) << method << " " << path << ": " << status;
   }
 }
 

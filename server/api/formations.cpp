@@ -1,0 +1,44 @@
+// POST /formations/preview: the follower slots a mission body would run with, computed by the
+// simulator's own functions (sim/scenario.hpp: mission_shape_slots, mission_follower_slots), so
+// that a client draws the formation without a copy of the formation geometry. It changes
+// nothing, so it needs no token.
+#include "server/api/handlers.hpp"
+#include "server/runs/run_manager.hpp"
+
+#include <stdexcept>
+
+namespace agv::api {
+
+using json = nlohmann::json;
+
+namespace {
+
+json points_json(const std::vector<Vec2>& points) {
+  json out = json::array();
+  for (const Vec2& p : points) out.push_back({p.x, p.y});
+  return out;
+}
+
+}  // namespace
+
+ApiResponse preview_formation(const ApiServices& api, const RequestContext& request) {
+  ApiResponse error;
+  auto body = parse_body(request.body(), error);
+  if (!body) return error;
+  ScenarioLoad l = api.runs.resolve_mission(*body, "");
+  if (!l.scenario) return unprocessable(l.problems);
+  const MissionSpec& m = l.scenario->mission;
+  std::vector<Vec2> slots;
+  try {
+    slots = mission_follower_slots(*l.scenario);
+  } catch (const std::invalid_argument& e) {
+    return unprocessable({{"/formation", e.what()}});
+  }
+  return json_response(200, {{"scenario", l.scenario->name},
+                             {"leader", m.leader},
+                             {"followers", m.followers},
+                             {"slots", points_json(slots)},
+                             {"shape_slots", points_json(mission_shape_slots(m))}});
+}
+
+}  // namespace agv::api
