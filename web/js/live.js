@@ -4,7 +4,7 @@ import { MapView } from './map.js';
 import { Plot } from './plot.js';
 import { drawVfh } from './vfh.js';
 import { get, post, ApiError } from './api.js';
-import { el, fmt, formationSlots, slotsInWorld, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
+import { el, fmt, slotsInWorld, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 const $ = (id) => document.getElementById(id);
 const TRAIL_MAX = 400;
@@ -18,6 +18,10 @@ export class LiveView {
     this.radii = new Map();
     this.runId = null; this.runStatus = 'idle'; this.scenarioName = null;
     this.runMission = null;          // merged mission of the active run (links, slots)
+    this.runScenario = null;         // the active run's scenario name
+    // The last POST /formations/preview answer and the body it answered (JSON), the body asked
+    // for and not answered yet, and the last shape's slots before assignment (custom's start).
+    this.preview = { key: null, slots: null, pending: null, shapeSlots: [] };
     this.scenarioDoc = null;         // scenario shown in the dispatch form
     this.selected = null; this.vfh = null;
     this.connected = false;
@@ -124,6 +128,7 @@ export class LiveView {
         if (r.id !== this.runId) return;
         const sc = r.config && r.config.scenario;
         this.runMission = sc && sc.mission;
+        this.runScenario = sc && sc.name;
         if (sc) { this.map.setWorld(sc.world); this.setRadii(sc); }
         this.updateScene();
       }).catch(() => {});
@@ -246,9 +251,8 @@ export class LiveView {
       const byId = new Map(vs.map((v) => [v.id, v]));
       const leader = byId.get(m.leader);
       sc.links = topologyEdges(m);
-      const f = m.formation || {};
-      const offs = f.shape === 'custom' ? (f.offsets || []) : formationSlots(f.shape, (m.followers || []).length, f.spacing_m);
-      if (leader) sc.slots = slotsInWorld(leader, offs);
+      const offs = this.slotOffsets(m, active ? this.runScenario : $('f-scenario').value);
+      if (leader && offs) sc.slots = slotsInWorld(leader, offs);
     }
     const rep = this.scenarioDoc && this.scenarioDoc.params && this.scenarioDoc.params.repulsion;
     sc.rings = rep ? { r_in: rep.r_in_m, r_out: rep.r_out_m } : null;
@@ -278,20 +282,54 @@ export class LiveView {
     $('veh-count').textContent = `${ids.length} · ${this.runId ? this.runStatus : 'idle'}`;
   }
 
+  // ---- formation slots: computed by the server --------------------------------------------------
+  // The follower slots of mission m (leader frame) as POST /formations/preview computes them (the
+  // simulator's own functions), asked once per distinct mission; until the answer, the previous
+  // one is shown. Custom offsets with fixed assignment are the slots themselves (slot k for
+  // follower k), so a dragged slot follows the pointer without a round trip.
+  slotOffsets(m, scenario) {
+    const f = m.formation || {};
+    if (f.shape === 'custom' && f.assignment !== 'optimal') return f.offsets || [];
+    const body = { leader: m.leader, followers: m.followers || [], formation: f };
+    if (scenario) body.scenario = scenario;
+    if (m.topology) body.topology = m.topology;
+    const key = JSON.stringify(body), p = this.preview;
+    if (key !== p.key && key !== p.pending) {
+      p.pending = key;
+      post('/formations/preview', body).then((r) => {
+        if (p.pending !== key) return;
+        Object.assign(p, { key, slots: r.slots, pending: null });
+        if (f.shape !== 'custom') p.shapeSlots = r.shape_slots;
+        this.syncCustom();
+        this.updateScene();
+      }, () => { if (p.pending === key) Object.assign(p, { key, slots: null, pending: null }); });
+    }
+    return p.slots;
+  }
+
   // ---- custom formation: offsets dragged on the map -------------------------------------------
   // One [x, y] offset per follower in the leader's frame (m, x ahead, y left), started from the
-  // shape shown before "custom" was chosen; the slots on the map become draggable handles.
+  // slots of the shape shown before "custom" was chosen (the server's preview of it; a follower
+  // beyond those waits for the preview of the shape with it); the slots on the map become
+  // draggable handles.
   syncCustom() {
     const custom = $('f-shape').value === 'custom';
     const n = this.formMissionFollowers().length;
     if (custom) {
-      const base = formationSlots(this.lastShape || 'triangle', n, Number($('f-spacing').value) || 1.5);
-      while (this.customOffsets.length < n) this.customOffsets.push(base[this.customOffsets.length].map(round2));
-      this.customOffsets.length = n;
+      const base = this.preview.shapeSlots || [], offs = this.customOffsets;
+      while (offs.length < Math.min(n, base.length)) offs.push(base[offs.length].map(round2));
+      if (offs.length > n) offs.length = n;
+      if (offs.length < n) this.slotOffsets({ ...this.formMissionPreview(), formation: this.lastShapeFormation() }, $('f-scenario').value);
     } else {
       this.lastShape = $('f-shape').value;
     }
     $('f-spacing').disabled = custom;
+  }
+
+  // The formation last chosen before "custom" (its slots start the custom offsets).
+  lastShapeFormation() {
+    const spacing = Number($('f-spacing').value) || 1.5;
+    return { shape: this.lastShape || 'triangle', spacing_m: spacing, assignment: $('f-assignment').value };
   }
 
   dragSlot(i, x, y) {
@@ -319,7 +357,7 @@ export class LiveView {
     $('f-scenario').addEventListener('change', async (e) => {
       try { this.fillForm(await get(`/scenarios/${encodeURIComponent(e.target.value)}`)); } catch (err) { this.showErrors(err); }
     });
-    for (const id of ['f-shape', 'f-spacing', 'f-leader']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.syncCustom(); this.updateScene(); });
+    for (const id of ['f-shape', 'f-spacing', 'f-leader', 'f-assignment']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.syncCustom(); this.updateScene(); });
     this.customOffsets = [];
     $('wp-edit').addEventListener('click', () => this.setEditing(!this.map.editing));
     $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
@@ -405,7 +443,16 @@ export class LiveView {
   num(id) { const s = $(id).value.trim(); const v = Number(s); return s !== '' && isFinite(v) ? v : s; }
 
   formMissionPreview() {
-    return { leader: $('f-leader').value, followers: this.formMissionFollowers(), formation: this.formFormation() };
+    const leader = $('f-leader').value, followers = this.formMissionFollowers();
+    const m = { leader, followers, formation: this.formFormation() };
+    if (!this.topologyFits(leader, followers)) m.topology = { adjacency: [] };
+    return m;
+  }
+
+  // The scenario's topology only fits its own leader and follower list.
+  topologyFits(leader, followers) {
+    const base = (this.scenarioDoc || {}).mission || {};
+    return JSON.stringify(base.followers) === JSON.stringify(followers) && base.leader === leader;
   }
 
   buildMission() {
@@ -416,9 +463,8 @@ export class LiveView {
     const m = { scenario: $('f-scenario').value, leader, followers,
       formation: this.formFormation(),
       waypoints: this.map.waypoints.map((p) => [p[0], p[1]]), speed_mps: this.num('f-speed') };
-    const base = sc.mission || {};
-    // The scenario's topology only fits its own follower list; otherwise ask for a star.
-    if (JSON.stringify(base.followers) !== JSON.stringify(followers) || base.leader !== leader) m.topology = { adjacency: [] };
+    // Another leader or follower list than the scenario's: ask for a star.
+    if (!this.topologyFits(leader, followers)) m.topology = { adjacency: [] };
     const params = {};
     for (const input of $('params-body').querySelectorAll('input')) {
       if (input.value === input.dataset.default) continue;

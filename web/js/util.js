@@ -1,5 +1,6 @@
-// Small shared helpers: colours, number formatting, formation slots (a port of
-// control/formation.cpp's formation_slots, used only to preview slots before dispatch).
+// Small shared helpers: colours, number formatting, slots placed around a leader pose (the slots
+// themselves come from the server: POST /api/v1/formations/preview), topology edges, moving
+// obstacles.
 export const ROLE_COLORS = { leader: '#ffb347', follower: '#4aa3ff', idle: '#9aa5b4' };
 export const SERIES_COLORS = ['#ffb347', '#4aa3ff', '#3fb950', '#ff7b72', '#d2a8ff', '#56d4dd', '#e3b341', '#f778ba'];
 
@@ -40,31 +41,6 @@ export function el(tag, attrs = {}, ...children) {
   }
   for (const c of children) if (c != null) e.append(c);
   return e;
-}
-
-const SQRT3 = Math.sqrt(3), SQRT1_2 = Math.SQRT1_2, WEDGE = 35 * Math.PI / 180;
-
-/// Slots in the leader's body frame (x forward, y left), as control/formation.cpp computes them.
-export function formationSlots(shape, n, d) {
-  const out = [];
-  if (!(d > 0)) return out;
-  if (shape === 'triangle') {
-    for (let k = 1; out.length < n; k++)
-      for (let m = 0; m <= k && out.length < n; m++) out.push([-k * d * SQRT3 / 2, (0.5 * k - m) * d]);
-  } else if (shape === 'line_abreast') {
-    for (let k = 0; k < n; k++) { const m = Math.floor(k / 2) + 1; out.push([0, (k % 2 === 0 ? m : -m) * d]); }
-  } else if (shape === 'column') {
-    for (let k = 1; k <= n; k++) out.push([-k * d, 0]);
-  } else if (shape === 'wedge') {
-    for (let k = 0; k < n; k++) { const m = (Math.floor(k / 2) + 1) * d; out.push([-m * Math.cos(WEDGE), (k % 2 === 0 ? 1 : -1) * m * Math.sin(WEDGE)]); }
-  } else if (shape === 'diamond') {
-    for (let q = 0; out.length < n; q++) {
-      const x0 = -q * d * 2 * SQRT1_2;
-      for (const m of [[x0 - d * SQRT1_2, d * SQRT1_2], [x0 - d * SQRT1_2, -d * SQRT1_2], [x0 - 2 * d * SQRT1_2, 0]])
-        if (out.length < n) out.push(m);
-    }
-  }
-  return out;
 }
 
 /// World positions of the slots around a leader pose.
