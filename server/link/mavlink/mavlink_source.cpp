@@ -1,7 +1,10 @@
-// MavlinkSource: the MAVLink side of the UDP edge (issue 5). One socket, one io_context, one
-// thread. Datagrams in → per-endpoint rate limit → per-endpoint streaming Parser → Fleet (poses in
-// ENU, endpoints, HEARTBEAT details, counters). Commands out (Commander) → frames sent at once
-// with sendto(2) from the caller's thread (the I/O thread alone uses the Asio socket object). Rules: ../shared/protocols/MAVLINK.md; behaviour: docs/mavlink.md.
+// MavlinkSource: the MAVLink side of the UDP edge. One socket, one io_context, one thread.
+// Datagrams in → per-endpoint rate limit → per-endpoint streaming Parser → per-vehicle state (the
+// Link of its system id) → Fleet (poses in ENU, endpoints, HEARTBEAT details, counters). Commands
+// out (Commander) → frames sent at once with sendto(2) from the caller's thread (the I/O thread
+// alone uses the Asio socket object). The command and mission protocols run in CommandSender and
+// MissionUpload; this file owns the socket, the per-vehicle state and what is sent when (engage,
+// setpoints, relay, missions, stop). Behaviour: docs/mavlink.md.
 #include <sys/socket.h>
 
 #include <boost/asio.hpp>
@@ -18,8 +21,10 @@
 #include <utility>
 
 #include "server/core/clock.hpp"
+#include "server/link/mavlink/command_sender.hpp"
 #include "server/link/mavlink/mavlink.hpp"
 #include "server/link/mavlink/mavlink_source.hpp"
+#include "server/link/mavlink/mission_upload.hpp"
 
 namespace agv {
 
@@ -31,37 +36,20 @@ namespace {
 
 constexpr std::uint8_t kMavTypeGcs = 6;
 constexpr std::uint8_t kAutopilotInvalid = 8;
-constexpr std::uint8_t kAutopilotArdupilot = 3;
 constexpr std::uint8_t kAutopilotPx4 = 12;
 constexpr std::uint8_t kModeFlagCustom = 1;
 constexpr std::uint8_t kModeFlagArmed = 128;
 constexpr std::uint16_t kCmdDoSetMode = 176;
 constexpr std::uint16_t kCmdArmDisarm = 400;
 constexpr std::uint16_t kCmdRequestMessage = 512;  // MAV_CMD_REQUEST_MESSAGE, param1 = message id
-constexpr std::uint8_t kResultAccepted = 0;
-constexpr std::uint8_t kResultInProgress = 5;
-constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE (§1.7)
+constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE
 constexpr std::uint32_t kRoverAuto = 10;
 constexpr std::uint32_t kRoverHold = 4;
-constexpr std::uint32_t kPx4MainOffboard = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD (§1.7)
+constexpr std::uint32_t kPx4MainOffboard = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD
 constexpr std::uint32_t kPx4MainAuto = 4;      // PX4_CUSTOM_MAIN_MODE_AUTO
 constexpr std::uint32_t kPx4SubMission = 4;    // PX4_CUSTOM_SUB_MODE_AUTO_MISSION
 constexpr std::uint32_t kPx4SubLoiter = 3;     // PX4_CUSTOM_SUB_MODE_AUTO_LOITER (rover "Hold")
-constexpr std::uint8_t kMissionTypeMission = 0;  // MAV_MISSION_TYPE_MISSION
 constexpr std::size_t kMaxEndpoints = 1024;    // parsers / buckets kept; more share one overflow slot
-
-const char* result_name(std::uint8_t r) {
-  switch (r) {
-    case 0: return "MAV_RESULT_ACCEPTED";
-    case 1: return "MAV_RESULT_TEMPORARILY_REJECTED";
-    case 2: return "MAV_RESULT_DENIED";
-    case 3: return "MAV_RESULT_UNSUPPORTED";
-    case 4: return "MAV_RESULT_FAILED";
-    case 5: return "MAV_RESULT_IN_PROGRESS";
-    case 6: return "MAV_RESULT_CANCELLED";
-    default: return "MAV_RESULT_?";
-  }
-}
 
 std::string rover_mode_name(std::uint32_t m) {
   switch (m) {
@@ -105,6 +93,79 @@ std::string heartbeat_detail(const ml::Heartbeat& hb) {
   return mode + ((hb.base_mode & kModeFlagArmed) ? " armed" : " disarmed");
 }
 
+/// The pose of LOCAL_POSITION_NED with the heading of the last ATTITUDE; nullopt without one (a
+/// pose without theta would be wrong).
+std::optional<ExternalPose> pose_from_local(const ml::LocalPositionNed& lp,
+                                            const std::optional<ml::Attitude>& attitude) {
+  if (!attitude) return std::nullopt;
+  const double psi = attitude->yaw;  // NED, from north towards east
+  ExternalPose p;
+  const auto enu = ml::ned_to_enu({lp.x, lp.y, lp.z});
+  p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
+  // World NED velocity projected on the heading = body forward speed; r_ned clockwise.
+  p.velocity = {lp.vx * std::cos(psi) + lp.vy * std::sin(psi), ml::yaw_rate_ned_to_enu(attitude->yawspeed)};
+  p.has_velocity = true;
+  return p;
+}
+
+/// The pose of an ODOMETRY frame (velocity in the body FRD frame or in world NED).
+ExternalPose pose_from_odometry(const ml::Odometry& od) {
+  const double psi = ml::yaw_from_quaternion(od.q);
+  ExternalPose p;
+  const auto enu = ml::ned_to_enu({od.x, od.y, od.z});
+  p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
+  constexpr std::uint8_t kBodyFrd = 12;
+  const double v = od.child_frame_id == kBodyFrd ? od.vx  // FRD forward = FLU forward
+                                                 : od.vx * std::cos(psi) + od.vy * std::sin(psi);
+  p.velocity = {v, ml::yaw_rate_ned_to_enu(od.yawspeed)};
+  p.has_velocity = true;
+  return p;
+}
+
+/// A DO_SET_MODE to a custom mode: ArduPilot Rover mode, or PX4 main mode + sub mode.
+ml::CommandLong set_mode_command(std::uint32_t mode, std::uint32_t sub) {
+  ml::CommandLong c;
+  c.command = kCmdDoSetMode;
+  c.param[0] = kModeFlagCustom;
+  c.param[1] = static_cast<float>(mode);
+  c.param[2] = static_cast<float>(sub);  // PX4 sub mode; ArduPilot ignores param3
+  return c;
+}
+
+/// The statistics that grew between `a` and `b`, named: "crc errors 2, garbage bytes 7".
+std::string describe_errors(const ml::ParseStats& a, const ml::ParseStats& b) {
+  std::ostringstream s;
+  auto add = [&](std::uint64_t d, const char* what) {
+    if (d == 0) return;
+    if (s.tellp() > 0) s << ", ";
+    s << what << " " << d;
+  };
+  add(b.crc_errors - a.crc_errors, "crc errors");
+  add(b.unknown_ids - a.unknown_ids, "unknown message ids (skipped unverified)");
+  add(b.signed_skipped - a.signed_skipped, "signed frames (no key configured, skipped)");
+  add(b.bad_incompat_flags - a.bad_incompat_flags, "unknown incompat flags");
+  add(b.incomplete - a.incomplete, "incomplete frames");
+  add(b.v1_rejected - a.v1_rejected, "MAVLink 1 frames rejected");
+  add(b.bad_signatures - a.bad_signatures, "bad signatures");
+  add(b.replayed - a.replayed, "replayed signed frames");
+  add(b.unsigned_rejected - a.unsigned_rejected, "unsigned frames rejected (signing on)");
+  add(b.garbage_bytes - a.garbage_bytes, "garbage bytes");
+  return s.str();
+}
+
+/// Within 1e-7 deg (the SET rounded once) and 1 mm.
+bool near_origin(const ml::GeoOrigin& a, const ml::GeoOrigin& b) {
+  auto close = [](std::int64_t x, std::int64_t y) { return std::abs(x - y) <= 1; };
+  return close(a.lat_e7, b.lat_e7) && close(a.lon_e7, b.lon_e7) && close(a.alt_mm, b.alt_mm);
+}
+
+/// A scenario's gps_origin in MAVLink units (degE7, mm).
+ml::GeoOrigin geo_origin_of(const GpsOrigin& g) {
+  return ml::GeoOrigin{static_cast<std::int32_t>(std::lround(g.lat_deg * 1e7)),
+                       static_cast<std::int32_t>(std::lround(g.lon_deg * 1e7)),
+                       static_cast<std::int32_t>(std::lround(g.alt_m * 1e3))};
+}
+
 }  // namespace
 
 struct MavlinkSource::Impl : Commander {
@@ -113,6 +174,13 @@ struct MavlinkSource::Impl : Commander {
     std::string name;  // "DO_SET_MODE(GUIDED)"
   };
   struct Link {  // one registered vehicle, keyed by system id
+    Link(std::uint8_t system_id, const MavlinkSourceOptions& o)
+        : sysid(system_id),
+          engage_command(command_options(o)),
+          upload({o.mission_timeout_s, o.mission_retries, static_cast<std::uint8_t>(o.gcs_system_id)}),
+          origin_wait(command_options(o)),
+          mode_req(command_options(o)) {}
+    std::uint8_t sysid;
     std::string vehicle_id;
     udp::endpoint ep;
     std::uint8_t compid = 1;
@@ -120,61 +188,57 @@ struct MavlinkSource::Impl : Commander {
     std::optional<ml::Attitude> attitude;
     std::string error;  // last engagement problem, kept in the detail
     std::string mission;  // relay: mission upload state ("mission uploaded (5 items)"), kept in the detail
-    // engagement
-    bool engaging = false;
+    // engagement: its steps in order, the current one in flight in engage_command
+    std::vector<Step> engage_steps;
+    std::size_t engage_step = 0;
+    CommandSender engage_command;
+    double prestream_until_s = 0;  // PX4: the first step waits for this much streaming
     bool engaged = false;
-    std::vector<Step> steps;
-    std::size_t step = 0;
-    int attempts = 0;
-    double next_send_s = 0;
-    double prestream_until_s = 0;
     // setpoints
     std::optional<VelocityCommand> last_cmd;
     double last_cmd_s = 0;
     bool stop_sent = true;
     double next_stream_s = 0;
     // relay leader: mission upload (GCS side of the MAVLink mission protocol, upload direction)
-    struct Upload {
-      bool active = false;
-      std::vector<ml::MissionItemInt> items;
-      int last_sent = -1;  // -1 = MISSION_COUNT, else the seq of the item sent last
-      int attempts = 0;    // sends of last_sent without an answer
-      double next_send_s = 0;
-      int highest_requested = -1;
-      std::string origin_note;  // said in the mission state when the origin is not the configured one
-    } upload;
+    MissionUpload upload;
+    std::string origin_note;  // said in the mission state when the origin is not the configured one
     // The vehicle's EKF origin (its GPS_GLOBAL_ORIGIN): global mission items are placed from it.
     std::optional<ml::GeoOrigin> origin;
     // A mission waiting for the EKF origin: MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN), preceded by
-    // SET_GPS_GLOBAL_ORIGIN when the scenario configures one, retried like a command.
+    // SET_GPS_GLOBAL_ORIGIN when the scenario configures one, retried like a command. It ends when
+    // the GPS_GLOBAL_ORIGIN arrives, not on the request's COMMAND_ACK.
     struct OriginWait {
-      bool active = false;
+      explicit OriginWait(CommandSenderOptions o) : request(o) {}
+      CommandSender request;
       std::vector<ml::Vec3> waypoints;
       double speed_mps = 0;
       std::optional<ml::Vec3> home;
       std::optional<ml::GeoOrigin> configured;
-      int attempts = 0;
-      double next_send_s = 0;
       std::string refused;  // a COMMAND_ACK of the request that was not ACCEPTED, for the failure text
     } origin_wait;
-    // a mode change outside the engagement (AUTO after an upload, HOLD on stop)
+    // a mode change outside the engagement (AUTO after an upload, HOLD on stop); sent only while
+    // no engagement is in flight
     struct ModeRequest {
-      bool active = false;
-      ml::CommandLong cmd;
+      explicit ModeRequest(CommandSenderOptions o) : command(o) {}
+      CommandSender command;
       std::string name;  // "DO_SET_MODE(AUTO)"
       bool to_auto = false;
-      int attempts = 0;
-      double next_send_s = 0;
     } mode_req;
     bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
     bool mission_ready = false;               // the last upload was accepted (resume: AUTO again)
     std::optional<MissionSpec> last_mission;  // what send_mission was last given (resume: upload again)
     bool px4() const { return heartbeat && heartbeat->autopilot == kAutopilotPx4; }
+    bool engaging() const { return engage_command.active(); }
+    MavlinkTarget target() const { return {sysid, compid}; }
   };
   struct PerEndpoint {
     TokenBucket bucket;
     ml::Parser parser;
   };
+
+  static CommandSenderOptions command_options(const MavlinkSourceOptions& o) {
+    return {o.command_timeout_s, o.command_retries};
+  }
 
   Impl(const MavlinkSourceOptions& o, Fleet& f)
       : options(o), fleet(f), socket(io), timer(io), t0(std::chrono::steady_clock::now()) {
@@ -214,7 +278,16 @@ struct MavlinkSource::Impl : Commander {
                    static_cast<socklen_t>(to.size()));
   }
 
-  /// Signing timestamp: 10 µs units since 2015-01-01 00:00 UTC, strictly increasing (§1.4).
+  /// A command's frame to the link's vehicle, alone in its datagram (lock held).
+  CommandSender::Send command_out(Link& l) {
+    return [this, &l](const ml::CommandLong& c) { send(l.ep, {c}); };
+  }
+  /// A mission protocol frame to the link's vehicle (lock held).
+  MissionUpload::Send mission_out(Link& l) {
+    return [this, &l](const ml::Message& m) { send(l.ep, {m}); };
+  }
+
+  /// Signing timestamp: 10 µs units since 2015-01-01 00:00 UTC, strictly increasing per key.
   std::uint64_t next_sign_timestamp() {  // lock held
     constexpr std::int64_t k2015_unix_s = 1420070400;
     const std::int64_t now_us = wall_ns() / 1000;
@@ -241,40 +314,30 @@ struct MavlinkSource::Impl : Commander {
   }
 
   void fail(Link& l, std::string why) {  // lock held
-    l.engaging = false;
+    l.engage_command.cancel();
     l.engaged = false;
     l.error = std::move(why);
     fleet.set_engagement(l.vehicle_id, Engagement::failed, l.error);
     refresh_detail(l);
   }
 
-  void send_setpoint(Link& l, std::uint8_t sysid, double v, double omega) {  // lock held
+  void send_setpoint(Link& l, double v, double omega) {  // lock held
     ml::SetPositionTargetLocalNed sp;
     if (!l.px4()) {
-      sp = ml::body_velocity_setpoint(v, omega, sysid, l.compid, boot_ms());
+      sp = ml::body_velocity_setpoint(v, omega, l.sysid, l.compid, boot_ms());
     } else {
-      // PX4 differential rovers ignore yaw_rate and steer to the velocity direction (§2.3):
-      // point a LOCAL_NED velocity at ψ + ω·T_lookahead; without a pose, straight BODY_NED vx.
+      // PX4 differential rovers ignore yaw_rate and steer to the velocity direction: point a
+      // LOCAL_NED velocity at ψ + ω·T_lookahead; without a pose, straight BODY_NED vx.
       if (auto p = fleet.pose(l.vehicle_id)) {
         const double heading = p->pose.theta + omega * options.px4_heading_lookahead_s;
-        sp = ml::local_velocity_setpoint(v * std::cos(heading), v * std::sin(heading), sysid,
+        sp = ml::local_velocity_setpoint(v * std::cos(heading), v * std::sin(heading), l.sysid,
                                          l.compid, boot_ms());
       } else {
-        sp = ml::body_velocity_setpoint(v, 0.0, sysid, l.compid, boot_ms());
+        sp = ml::body_velocity_setpoint(v, 0.0, l.sysid, l.compid, boot_ms());
         sp.type_mask = ml::typemask::kVelocity;
       }
     }
     send(l.ep, {sp});
-  }
-
-  void send_step(Link& l, std::uint8_t sysid, double now) {  // lock held
-    Step& s = l.steps[l.step];
-    s.cmd.target_system = sysid;
-    s.cmd.target_component = l.compid;
-    s.cmd.confirmation = static_cast<std::uint8_t>(l.attempts);  // 0 first, +1 per retransmission
-    ++l.attempts;
-    l.next_send_s = now + options.command_timeout_s;
-    send(l.ep, {s.cmd});
   }
 
   // ---- I/O thread ----
@@ -320,7 +383,7 @@ struct MavlinkSource::Impl : Commander {
           links.erase(sys);
           return;
         }
-        Link& l = links[sys];
+        Link& l = links.try_emplace(sys, f.header.sysid, options).first->second;
         if (l.vehicle_id != *r->second) {
           if (!l.vehicle_id.empty()) sysid_of.erase(l.vehicle_id);
           l.vehicle_id = *r->second;
@@ -339,172 +402,118 @@ struct MavlinkSource::Impl : Commander {
     if (!poses.empty()) fleet.update_poses(std::move(poses));
   }
 
-  static std::string describe_errors(const ml::ParseStats& a, const ml::ParseStats& b) {
-    std::ostringstream s;
-    auto add = [&](std::uint64_t d, const char* what) {
-      if (d == 0) return;
-      if (s.tellp() > 0) s << ", ";
-      s << what << " " << d;
-    };
-    add(b.crc_errors - a.crc_errors, "crc errors");
-    add(b.unknown_ids - a.unknown_ids, "unknown message ids (skipped unverified)");
-    add(b.signed_skipped - a.signed_skipped, "signed frames (no key configured, skipped)");
-    add(b.bad_incompat_flags - a.bad_incompat_flags, "unknown incompat flags");
-    add(b.incomplete - a.incomplete, "incomplete frames");
-    add(b.v1_rejected - a.v1_rejected, "MAVLink 1 frames rejected");
-    add(b.bad_signatures - a.bad_signatures, "bad signatures");
-    add(b.replayed - a.replayed, "replayed signed frames");
-    add(b.unsigned_rejected - a.unsigned_rejected, "unsigned frames rejected (signing on)");
-    add(b.garbage_bytes - a.garbage_bytes, "garbage bytes");
-    return s.str();
-  }
-
+  /// One verified frame from the link's vehicle (lock held). Poses are collected in `poses`.
   void on_frame(Link& l, const ml::Frame& f, double now,
-                std::vector<std::pair<std::string, ExternalPose>>& poses) {  // lock held
-    const auto sys = f.header.sysid;
-    if (const auto* hb = std::get_if<ml::Heartbeat>(&f.message)) {
+                std::vector<std::pair<std::string, ExternalPose>>& poses) {
+    const ml::Message& m = f.message;
+    if (const auto* hb = std::get_if<ml::Heartbeat>(&m)) {
       if (hb->autopilot == kAutopilotInvalid) return;  // another GCS / a peripheral on that sysid
       l.compid = f.header.compid;
       l.heartbeat = *hb;
       refresh_detail(l);
-    } else if (const auto* att = std::get_if<ml::Attitude>(&f.message)) {
+    } else if (const auto* att = std::get_if<ml::Attitude>(&m)) {
       l.attitude = *att;
-    } else if (const auto* lp = std::get_if<ml::LocalPositionNed>(&f.message)) {
-      if (!l.attitude) return;  // no heading yet: a pose without theta would be wrong
-      const double psi = l.attitude->yaw;  // NED, from north towards east
-      ExternalPose p;
-      const auto enu = ml::ned_to_enu({lp->x, lp->y, lp->z});
-      p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
-      // World NED velocity projected on the heading = body forward speed; r_ned clockwise.
-      p.velocity = {lp->vx * std::cos(psi) + lp->vy * std::sin(psi),
-                    ml::yaw_rate_ned_to_enu(l.attitude->yawspeed)};
-      p.has_velocity = true;
-      poses.emplace_back(l.vehicle_id, p);
-    } else if (const auto* od = std::get_if<ml::Odometry>(&f.message)) {
-      const double psi = ml::yaw_from_quaternion(od->q);
-      ExternalPose p;
-      const auto enu = ml::ned_to_enu({od->x, od->y, od->z});
-      p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
-      constexpr std::uint8_t kBodyFrd = 12;
-      const double v = od->child_frame_id == kBodyFrd ? od->vx  // FRD forward = FLU forward
-                                                      : od->vx * std::cos(psi) + od->vy * std::sin(psi);
-      p.velocity = {v, ml::yaw_rate_ned_to_enu(od->yawspeed)};
-      p.has_velocity = true;
-      poses.emplace_back(l.vehicle_id, p);
-    } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&f.message)) {
-      on_mission_request(l, sys, rq->seq, rq->target_system, rq->mission_type, now);
-    } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&f.message)) {
+    } else if (const auto* lp = std::get_if<ml::LocalPositionNed>(&m)) {
+      if (auto p = pose_from_local(*lp, l.attitude)) poses.emplace_back(l.vehicle_id, *p);
+    } else if (const auto* od = std::get_if<ml::Odometry>(&m)) {
+      poses.emplace_back(l.vehicle_id, pose_from_odometry(*od));
+    } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&m)) {
+      l.upload.on_request(rq->seq, rq->target_system, rq->mission_type, l.target(), now, mission_out(l));
+    } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&m)) {
       // The deprecated float form: answered with MISSION_ITEM_INT all the same (what QGC and
       // MAVSDK do; a vehicle that sends it still takes the _INT item).
-      on_mission_request(l, sys, rq1->seq, rq1->target_system, rq1->mission_type, now);
-    } else if (const auto* mack = std::get_if<ml::MissionAck>(&f.message)) {
-      on_mission_ack(l, sys, *mack);
-    } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&f.message)) {
-      on_origin(l, sys, ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, now);
-    } else if (const auto* ack = std::get_if<ml::CommandAck>(&f.message)) {
-      if (ack->command == kCmdRequestMessage) {
-        if (l.origin_wait.active && ack->result != kResultAccepted && ack->result != kResultInProgress)
-          l.origin_wait.refused = std::string("; MAV_CMD_REQUEST_MESSAGE answered ") + result_name(ack->result) + " (" +
-                                  std::to_string(ack->result) + ")";
-        return;
-      }
-      if (!l.engaging && l.mode_req.active && ack->command == l.mode_req.cmd.command) {
-        on_mode_ack(l, *ack, now);
-        return;
-      }
-      if (!l.engaging || l.step >= l.steps.size() || ack->command != l.steps[l.step].cmd.command) return;
-      if (ack->result == kResultAccepted) {
-        ++l.step;
-        l.attempts = 0;
-        if (l.step == l.steps.size()) {
-          l.engaging = false;
-          l.engaged = true;
-          l.error.clear();
-          fleet.set_engagement(l.vehicle_id, Engagement::engaged);
-          refresh_detail(l);
-        } else {
-          send_step(l, sys, now);
-        }
-      } else if (ack->result == kResultInProgress) {
-        l.next_send_s = now + options.command_timeout_s;  // still working: wait, do not resend
-      } else {
-        fail(l, l.steps[l.step].name + " refused: " + result_name(ack->result) + " (" +
-                    std::to_string(ack->result) + ")");
-      }
+      l.upload.on_request(rq1->seq, rq1->target_system, rq1->mission_type, l.target(), now, mission_out(l));
+    } else if (const auto* mack = std::get_if<ml::MissionAck>(&m)) {
+      on_mission_ack(l, *mack);
+    } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&m)) {
+      on_origin(l, ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, now);
+    } else if (const auto* ack = std::get_if<ml::CommandAck>(&m)) {
+      on_command_ack(l, *ack, now);
     }
+  }
+
+  /// A COMMAND_ACK goes to the command it answers: the origin request (only noted), the mode
+  /// request while no engagement is in flight, else the engagement's current step.
+  void on_command_ack(Link& l, const ml::CommandAck& ack, double now) {  // lock held
+    if (ack.command == kCmdRequestMessage) {
+      if (l.origin_wait.request.active() && ack.result != mav_result::kAccepted && ack.result != mav_result::kInProgress)
+        l.origin_wait.refused = "; MAV_CMD_REQUEST_MESSAGE answered " + mav_result_text(ack.result);
+      return;
+    }
+    if (!l.engaging() && l.mode_req.command.awaits(ack)) {
+      if (auto done = l.mode_req.command.on_ack(ack, now)) finish_mode_request(l, *done);
+      return;
+    }
+    if (auto done = l.engage_command.on_ack(ack, now)) {
+      if (done->accepted()) next_engage_step(l, now);
+      else fail(l, l.engage_steps[l.engage_step].name + " " + done->text());
+    }
+  }
+
+  /// The current step was accepted: the next one goes out at once, or the vehicle is engaged.
+  void next_engage_step(Link& l, double now) {  // lock held
+    if (++l.engage_step < l.engage_steps.size()) {
+      l.engage_command.start(l.engage_steps[l.engage_step].cmd);
+      poll_engagement(l, now);
+      return;
+    }
+    l.engaged = true;
+    l.error.clear();
+    fleet.set_engagement(l.vehicle_id, Engagement::engaged);
+    refresh_detail(l);
   }
 
   void tick() {
     const double now = now_s();
     {
       std::lock_guard lock(mu);
-      if (now >= next_heartbeat_s) {
-        next_heartbeat_s = now + 1.0 / options.heartbeat_hz;
-        ml::Heartbeat hb;
-        hb.type = kMavTypeGcs;
-        hb.autopilot = kAutopilotInvalid;
-        std::set<udp::endpoint> sent;
-        for (auto& [sys, l] : links)  // registered vehicles only: the unregistered are never sent to
-          if (!fleet.endpoint(l.vehicle_id).empty() && sent.insert(l.ep).second) send(l.ep, {hb});
-      }
+      if (now >= next_heartbeat_s) send_heartbeats(now);
       for (auto& [sys, l] : links) {
-        const auto sysid = static_cast<std::uint8_t>(sys);
-        const bool streaming = l.px4() && (l.engaging || l.engaged);
-        if (l.engaging && now >= l.prestream_until_s && now >= l.next_send_s) {
-          if (l.attempts > options.command_retries)
-            fail(l, l.steps[l.step].name + " timed out: no COMMAND_ACK after " +
-                        std::to_string(l.attempts) + " attempts");
-          else
-            send_step(l, sysid, now);
-        }
-        if (l.origin_wait.active && now >= l.origin_wait.next_send_s) {
-          if (l.origin_wait.attempts > options.command_retries) {
-            l.origin_wait.active = false;
-            mission_failed(l, "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(l.origin_wait.attempts) +
-                                  (l.origin_wait.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
-                                                            : " MAV_CMD_REQUEST_MESSAGE") +
-                                  " attempts" + l.origin_wait.refused +
-                                  " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
-          } else {
-            send_origin_request(l, sysid, now);
-          }
-        }
-        if (l.upload.active && now >= l.upload.next_send_s) {
-          if (l.upload.attempts > options.mission_retries) {
-            const int n = l.upload.attempts;
-            mission_failed(l, l.upload.last_sent < 0
-                                  ? "MISSION_COUNT timed out: no MISSION_REQUEST_INT after " + std::to_string(n) + " attempts"
-                                  : "timed out after item " + std::to_string(l.upload.last_sent) +
-                                        ": no MISSION_REQUEST_INT or MISSION_ACK after " + std::to_string(n) + " attempts");
-          } else {
-            send_upload(l, sysid, now);  // the vehicle drives the item retries; we resend our last message
-          }
-        }
-        if (l.mode_req.active && !l.engaging && now >= l.mode_req.next_send_s) {
-          if (l.mode_req.attempts > options.command_retries) {
-            l.mode_req.active = false;
-            l.mission += "; " + l.mode_req.name + " timed out: no COMMAND_ACK after " +
-                         std::to_string(l.mode_req.attempts) + " attempts";
-            refresh_detail(l);
-          } else {
-            send_mode_request(l, sysid, now);
-          }
-        }
-        const bool cmd_live = l.last_cmd && now - l.last_cmd_s < l.last_cmd->ttl_s;
-        if (streaming && now >= l.next_stream_s) {
-          // PX4 offboard proof of life (> 2 Hz, §2.3): the live command, else zero velocity.
-          l.next_stream_s = now + 1.0 / options.setpoint_stream_hz;
-          send_setpoint(l, sysid, cmd_live ? l.last_cmd->v_mps : 0.0, cmd_live ? l.last_cmd->omega_radps : 0.0);
-        } else if (!streaming && !cmd_live && !l.stop_sent) {
-          send_setpoint(l, sysid, 0.0, 0.0);  // the command's ttl ran out: stop now, not after 3 s
-        }
-        if (!cmd_live) l.stop_sent = true;
+        const bool streaming = l.px4() && (l.engaging() || l.engaged);
+        poll_engagement(l, now);
+        poll_origin_request(l, now);
+        if (auto done = l.upload.poll(now, l.target(), mission_out(l))) mission_failed(l, done->failure);
+        poll_mode_request(l, now);
+        stream_setpoints(l, now, streaming);
       }
     }
     timer.expires_after(std::chrono::milliseconds(20));
     timer.async_wait([this](boost::system::error_code ec) {
       if (!ec) tick();
     });
+  }
+
+  /// Our HEARTBEAT, once per endpoint of the registered vehicles (the unregistered are never sent
+  /// to). Lock held.
+  void send_heartbeats(double now) {
+    next_heartbeat_s = now + 1.0 / options.heartbeat_hz;
+    ml::Heartbeat hb;
+    hb.type = kMavTypeGcs;
+    hb.autopilot = kAutopilotInvalid;
+    std::set<udp::endpoint> sent;
+    for (auto& [sys, l] : links)
+      if (!fleet.endpoint(l.vehicle_id).empty() && sent.insert(l.ep).second) send(l.ep, {hb});
+  }
+
+  /// The engagement's current step, once the PX4 pre-stream is over (lock held).
+  void poll_engagement(Link& l, double now) {
+    if (!l.engaging() || now < l.prestream_until_s) return;
+    if (auto done = l.engage_command.poll(now, l.target(), command_out(l)))
+      fail(l, l.engage_steps[l.engage_step].name + " " + done->text());
+  }
+
+  /// PX4 streams setpoints while engaging or engaged: offboard proof of life (> 2 Hz), the live
+  /// command, else zero velocity. Otherwise a command whose ttl ran out is followed by one stop
+  /// setpoint at once, not after the vehicle's own 3 s timeout. Lock held.
+  void stream_setpoints(Link& l, double now, bool streaming) {
+    const bool cmd_live = l.last_cmd && now - l.last_cmd_s < l.last_cmd->ttl_s;
+    if (streaming && now >= l.next_stream_s) {
+      l.next_stream_s = now + 1.0 / options.setpoint_stream_hz;
+      send_setpoint(l, cmd_live ? l.last_cmd->v_mps : 0.0, cmd_live ? l.last_cmd->omega_radps : 0.0);
+    } else if (!streaming && !cmd_live && !l.stop_sent) {
+      send_setpoint(l, 0.0, 0.0);
+    }
+    if (!cmd_live) l.stop_sent = true;
   }
 
   // ---- Commander (any thread) ----
@@ -515,34 +524,38 @@ struct MavlinkSource::Impl : Commander {
     l->last_cmd = cmd;
     l->last_cmd_s = now_s();
     l->stop_sent = false;
-    send_setpoint(*l, static_cast<std::uint8_t>(sysid_of[id]), cmd.v_mps, cmd.omega_radps);
+    send_setpoint(*l, cmd.v_mps, cmd.omega_radps);
   }
+
   void send_stop(const std::string& id) override {
     std::lock_guard lock(mu);
     Link* l = link_by_id(id);
     if (!l) return;
     l->last_cmd.reset();
     l->stop_sent = true;
-    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
-    send_setpoint(*l, sysid, 0.0, 0.0);
+    send_setpoint(*l, 0.0, 0.0);
     // A leader running its uploaded mission ignores setpoints: stop means HOLD. An upload in
     // progress is abandoned, so that no AUTO follows the stop.
-    if (l->upload.active || l->origin_wait.active) {
-      l->upload.active = false;
-      l->origin_wait.active = false;
+    if (l->upload.active() || l->origin_wait.request.active()) {
+      l->upload.cancel();
+      l->origin_wait.request.cancel();
       l->mission = "mission upload abandoned: the vehicle was told to stop";
       refresh_detail(*l);
     }
     // An AUTO request sent but not yet acknowledged may have been taken (its ACK lost): HOLD too.
-    const bool auto_pending = l->mode_req.active && l->mode_req.to_auto && l->mode_req.attempts > 0;
-    if (l->mode_req.active && l->mode_req.to_auto) l->mode_req.active = false;
-    if ((l->in_auto || auto_pending) && !l->mode_req.active) {
+    auto& rq = l->mode_req;
+    const bool auto_pending = rq.command.active() && rq.to_auto && rq.command.attempts() > 0;
+    if (rq.command.active() && rq.to_auto) rq.command.cancel();
+    if ((l->in_auto || auto_pending) && !rq.command.active()) {
       l->in_auto = false;
       const bool px4 = l->px4();
-      start_mode_request(*l, sysid, px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0, false,
+      start_mode_request(*l, set_mode_command(px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0), false,
                          px4 ? "DO_SET_MODE(AUTO.LOITER)" : "DO_SET_MODE(HOLD)");
     }
   }
+
+  /// The mode that takes setpoints (PX4 OFFBOARD, ArduPilot GUIDED), then arm. The steps go out
+  /// from the tick: PX4 takes OFFBOARD only after > 1 s of streamed setpoints, so it streams first.
   void engage(const std::string& id) override {
     std::lock_guard lock(mu);
     Link* l = link_by_id(id);
@@ -552,41 +565,28 @@ struct MavlinkSource::Impl : Commander {
       return;
     }
     const double now = now_s();
-    auto cmd = [](std::uint16_t c, float p1, float p2) {
-      ml::CommandLong m;
-      m.command = c;
-      m.param[0] = p1;
-      m.param[1] = p2;
-      return m;
-    };
-    l->steps.clear();
-    if (l->px4()) {
-      // OFFBOARD is accepted only after > 1 s of streamed setpoints: stream first (§2.3).
-      l->steps.push_back({cmd(kCmdDoSetMode, kModeFlagCustom, static_cast<float>(kPx4MainOffboard)),
-                          "DO_SET_MODE(OFFBOARD)"});
-      l->prestream_until_s = now + options.offboard_prestream_s;
-    } else {
-      l->steps.push_back({cmd(kCmdDoSetMode, kModeFlagCustom, static_cast<float>(kRoverGuided)),
-                          "DO_SET_MODE(GUIDED)"});
-      l->prestream_until_s = now;
-    }
-    l->steps.push_back({cmd(kCmdArmDisarm, 1.0F, 0.0F), "COMPONENT_ARM_DISARM(arm)"});
-    l->step = 0;
-    l->attempts = 0;
-    l->next_send_s = now;
+    ml::CommandLong arm;
+    arm.command = kCmdArmDisarm;
+    arm.param[0] = 1.0F;
+    l->engage_steps = {l->px4() ? Step{set_mode_command(kPx4MainOffboard, 0), "DO_SET_MODE(OFFBOARD)"}
+                                : Step{set_mode_command(kRoverGuided, 0), "DO_SET_MODE(GUIDED)"},
+                       Step{arm, "COMPONENT_ARM_DISARM(arm)"}};
+    l->engage_step = 0;
+    l->engage_command.start(l->engage_steps[0].cmd);
+    l->prestream_until_s = l->px4() ? now + options.offboard_prestream_s : now;
     l->next_stream_s = now;
-    l->engaging = true;
     l->engaged = false;
     l->error.clear();
     // A new engagement (a new run) supersedes what a previous relay run left: no stale HOLD or
     // AUTO request is sent after it, and its mission state is no longer the vehicle's.
-    l->upload.active = false;
-    l->origin_wait.active = false;
-    l->mode_req.active = false;
+    l->upload.cancel();
+    l->origin_wait.request.cancel();
+    l->mode_req.command.cancel();
     l->in_auto = false;
     l->mission.clear();
     fleet.set_engagement(id, Engagement::pending);
   }
+
   void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {
     std::lock_guard lock(mu);
     Link* dst = link_by_id(to);
@@ -609,6 +609,7 @@ struct MavlinkSource::Impl : Commander {
     att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
     send(dst->ep, {lp, att}, src->second, 1);
   }
+
   // After a pause (stop → HOLD): the uploaded mission goes on in AUTO from the item it was at
   // (ArduPilot Rover with MIS_RESTART = 0, its default; PX4 AUTO.MISSION keeps the current item
   // too). An upload the stop abandoned is started again, from the route's first waypoint.
@@ -617,11 +618,11 @@ struct MavlinkSource::Impl : Commander {
     {
       std::lock_guard lock(mu);
       Link* l = link_by_id(id);
-      if (!l || !l->last_mission || l->upload.active || l->origin_wait.active) return;
+      if (!l || !l->last_mission || l->upload.active() || l->origin_wait.request.active()) return;
       if (!l->mission_ready) {
         again = l->last_mission;
       } else if (options.mission_auto && l->engaged && !l->in_auto) {
-        request_auto(*l, static_cast<std::uint8_t>(sysid_of[id]));
+        request_auto(*l);
         l->mission = "mission resumed";
         refresh_detail(*l);
       }
@@ -629,30 +630,21 @@ struct MavlinkSource::Impl : Commander {
     if (again) send_mission(id, *again);
   }
 
+  /// Relay: the leader gets the route as a global mission, once its EKF origin is known; a
+  /// follower gets none (its state says why).
   void send_mission(const std::string& id, const MissionSpec& mission) override {
     std::lock_guard lock(mu);
     Link* l = link_by_id(id);
-    // Why no mission goes out: in the link's mission state (kept across heartbeats) when the
-    // vehicle has been heard, else straight into the Fleet's detail.
-    auto no_upload = [&](const char* why) {
-      if (l) {
-        l->mission = why;
-        refresh_detail(*l);
-      } else {
-        fleet.set_detail(id, why);
-      }
-    };
     if (id != mission.leader) {
-      no_upload(
-          "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
-          "ids; its formation offset must be configured on the vehicle");
+      no_upload(id, l,
+                "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+                "ids; its formation offset must be configured on the vehicle");
       return;
     }
     if (!l || !l->heartbeat) {
-      no_upload("mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
+      no_upload(id, l, "mission not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet");
       return;
     }
-    const auto sysid = static_cast<std::uint8_t>(sysid_of[id]);
     // ArduPilot keeps item 0 for home and never executes it: a placeholder at the vehicle's
     // position goes first (PX4 executes item 0, so it gets none).
     std::optional<ml::Vec3> home;
@@ -664,201 +656,161 @@ struct MavlinkSource::Impl : Commander {
     for (const auto& w : mission.waypoints) wps.push_back({w.x, w.y, 0.0});
     // Whatever cannot go out at any origin is said now, not after waiting for the origin.
     std::string err;
-    if (ml::global_waypoint_mission(wps, mission.speed_mps, home, l->origin.value_or(ml::GeoOrigin{}), sysid, l->compid,
-                                    &err)
+    if (ml::global_waypoint_mission(wps, mission.speed_mps, home, l->origin.value_or(ml::GeoOrigin{}), l->sysid,
+                                    l->compid, &err)
             .empty()) {
-      l->upload.active = false;
-      l->origin_wait.active = false;
+      l->upload.cancel();
+      l->origin_wait.request.cancel();
       l->mission = "mission not uploaded: " + err;
       refresh_detail(*l);
       return;
     }
     // A new mission supersedes the previous one and any mode change still pending for it.
-    l->upload.active = false;
-    l->mode_req.active = false;
+    l->upload.cancel();
+    l->mode_req.command.cancel();
     l->mission_ready = false;
     l->last_mission = mission;
-    l->origin_wait = {};
-    l->origin_wait.waypoints = std::move(wps);
-    l->origin_wait.speed_mps = mission.speed_mps;
-    l->origin_wait.home = home;
-    if (const auto g = fleet.gps_origin(id))
-      l->origin_wait.configured = ml::GeoOrigin{static_cast<std::int32_t>(std::lround(g->lat_deg * 1e7)),
-                                                static_cast<std::int32_t>(std::lround(g->lon_deg * 1e7)),
-                                                static_cast<std::int32_t>(std::lround(g->alt_m * 1e3))};
-    if (l->origin) {
-      start_upload(*l, sysid, now_s());
-      return;
+    auto& w = l->origin_wait;
+    w.request.cancel();
+    w.waypoints = std::move(wps);
+    w.speed_mps = mission.speed_mps;
+    w.home = home;
+    const auto g = fleet.gps_origin(id);
+    w.configured = g ? std::optional<ml::GeoOrigin>(geo_origin_of(*g)) : std::nullopt;
+    w.refused.clear();
+    if (l->origin) start_upload(*l, now_s());
+    else request_origin(*l, now_s());
+  }
+
+  /// Why no mission goes out: in the link's mission state (kept across heartbeats) when the
+  /// vehicle has been heard, else straight into the Fleet's detail. Lock held.
+  void no_upload(const std::string& id, Link* l, const char* why) {
+    if (l) {
+      l->mission = why;
+      refresh_detail(*l);
+    } else {
+      fleet.set_detail(id, why);
     }
-    l->origin_wait.active = true;
-    l->mission = l->origin_wait.configured
-                     ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*l->origin_wait.configured) +
-                           ") before the upload"
-                     : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
-    refresh_detail(*l);
-    send_origin_request(*l, sysid, now_s());
   }
 
   // ---- EKF origin (lock held) ----
-  void send_origin_request(Link& l, std::uint8_t sysid, double now) {
+  /// MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN), after SET_GPS_GLOBAL_ORIGIN in the same datagram
+  /// when one is configured, resent like a command until the GPS_GLOBAL_ORIGIN arrives.
+  void request_origin(Link& l, double now) {
     auto& w = l.origin_wait;
     ml::CommandLong rq;
     rq.command = kCmdRequestMessage;
     rq.param[0] = static_cast<float>(ml::msgid::kGpsGlobalOrigin);
-    rq.target_system = sysid;
-    rq.target_component = l.compid;
-    rq.confirmation = static_cast<std::uint8_t>(w.attempts);
-    ++w.attempts;
-    w.next_send_s = now + options.command_timeout_s;
-    if (w.configured) {
+    w.request.start(rq);
+    l.mission = w.configured ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*w.configured) +
+                                   ") before the upload"
+                             : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
+    refresh_detail(l);
+    poll_origin_request(l, now);
+  }
+
+  void poll_origin_request(Link& l, double now) {
+    auto& w = l.origin_wait;
+    auto out = [this, &l](const ml::CommandLong& rq) {
+      const auto& configured = l.origin_wait.configured;
+      if (!configured) {
+        send(l.ep, {rq});
+        return;
+      }
       // ArduPilot takes it only while its EKF has no origin; either way the GPS_GLOBAL_ORIGIN that
       // follows is the origin the vehicle's local frame really uses.
       ml::SetGpsGlobalOrigin set;
-      set.latitude = w.configured->lat_e7;
-      set.longitude = w.configured->lon_e7;
-      set.altitude = w.configured->alt_mm;
-      set.target_system = sysid;
+      set.latitude = configured->lat_e7;
+      set.longitude = configured->lon_e7;
+      set.altitude = configured->alt_mm;
+      set.target_system = l.sysid;
       send(l.ep, {set, rq});
-    } else {
-      send(l.ep, {rq});
-    }
+    };
+    const auto done = w.request.poll(now, l.target(), out);
+    if (!done) return;
+    mission_failed(l, "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(done->attempts) +
+                          (w.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
+                                        : " MAV_CMD_REQUEST_MESSAGE") +
+                          " attempts" + w.refused +
+                          " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
   }
 
-  void on_origin(Link& l, std::uint8_t sysid, const ml::GeoOrigin& o, double now) {
+  void on_origin(Link& l, const ml::GeoOrigin& o, double now) {
     if (!ml::valid_origin(o)) return;  // not a position: keep waiting (and time out, named)
     l.origin = o;
-    if (!l.origin_wait.active) return;
-    l.origin_wait.active = false;
-    start_upload(l, sysid, now);
+    if (!l.origin_wait.request.active()) return;
+    l.origin_wait.request.cancel();
+    start_upload(l, now);
   }
 
+  // ---- mission upload (lock held) ----
   /// The waiting mission as global items from the known origin; MISSION_COUNT goes out.
-  void start_upload(Link& l, std::uint8_t sysid, double now) {
+  void start_upload(Link& l, double now) {
     auto& w = l.origin_wait;
     std::string err;
-    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, sysid, l.compid, &err);
+    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, l.sysid, l.compid, &err);
     if (items.empty()) {
       l.mission = "mission not uploaded: " + err;
       refresh_detail(l);
       return;
     }
-    l.upload = {};
-    l.upload.active = true;
-    l.upload.items = std::move(items);
+    l.origin_note.clear();
     if (w.configured && !near_origin(*w.configured, *l.origin))
-      l.upload.origin_note = " relative to the vehicle's own EKF origin (" + ml::origin_text(*l.origin) +
-                             "), not the configured gps_origin";
-    l.mission = "uploading mission (" + std::to_string(l.upload.items.size()) + " items)" + l.upload.origin_note;
+      l.origin_note = " relative to the vehicle's own EKF origin (" + ml::origin_text(*l.origin) +
+                      "), not the configured gps_origin";
+    l.mission = "uploading mission (" + std::to_string(items.size()) + " items)" + l.origin_note;
     refresh_detail(l);
-    send_upload(l, sysid, now);
+    l.upload.start(std::move(items), l.target(), now, mission_out(l));
   }
 
-  /// Within 1e-7 deg (the SET rounded once) and 1 mm.
-  static bool near_origin(const ml::GeoOrigin& a, const ml::GeoOrigin& b) {
-    auto close = [](std::int64_t x, std::int64_t y) { return std::abs(x - y) <= 1; };
-    return close(a.lat_e7, b.lat_e7) && close(a.lon_e7, b.lon_e7) && close(a.alt_mm, b.alt_mm);
-  }
-
-  // ---- mission upload (lock held) ----
-  /// MISSION_COUNT while no item was requested, else the item sent last.
-  void send_upload(Link& l, std::uint8_t sysid, double now) {
-    ++l.upload.attempts;
-    l.upload.next_send_s = now + options.mission_timeout_s;
-    if (l.upload.last_sent < 0) {
-      ml::MissionCount c;
-      c.count = static_cast<std::uint16_t>(l.upload.items.size());
-      c.target_system = sysid;
-      c.target_component = l.compid;
-      c.mission_type = kMissionTypeMission;
-      send(l.ep, {c});
-    } else {
-      send(l.ep, {l.upload.items[static_cast<std::size_t>(l.upload.last_sent)]});
-    }
-  }
-
-  void on_mission_request(Link& l, std::uint8_t sysid, std::uint16_t item_seq, std::uint8_t target,
-                          std::uint8_t mission_type, double now) {
-    if (!l.upload.active || mission_type != kMissionTypeMission || (target != 0 && target != gcs_sys())) return;
-    if (item_seq >= l.upload.items.size()) return;  // not ours to answer; the vehicle times out
-    // Every request is answered, a repeated one too (our item was lost).
-    l.upload.last_sent = item_seq;
-    l.upload.attempts = 0;
-    l.upload.highest_requested = std::max<int>(l.upload.highest_requested, item_seq);
-    auto& item = l.upload.items[item_seq];
-    item.target_system = sysid;
-    item.target_component = l.compid;
-    send_upload(l, sysid, now);
-  }
-
-  void on_mission_ack(Link& l, std::uint8_t sysid, const ml::MissionAck& a) {
-    if (!l.upload.active || a.mission_type != kMissionTypeMission || (a.target_system != 0 && a.target_system != gcs_sys()))
-      return;
-    const std::size_t n = l.upload.items.size();
-    if (a.type != ml::mission_result::kAccepted) {
-      mission_failed(l, "refused: " + ml::mission_result_name(a.type) + " (" + std::to_string(a.type) + ")");
+  void on_mission_ack(Link& l, const ml::MissionAck& a) {
+    const auto done = l.upload.on_ack(a);
+    if (!done) return;
+    if (!done->accepted) {
+      mission_failed(l, done->failure);
       return;
     }
-    if (l.upload.highest_requested + 1 != static_cast<int>(n)) {
-      mission_failed(l, "MISSION_ACK accepted after only " + std::to_string(l.upload.highest_requested + 1) + " of " +
-                            std::to_string(n) + " items were requested");
-      return;
-    }
-    l.upload.active = false;
-    l.mission = "mission uploaded (" + std::to_string(n) + " items)" + l.upload.origin_note;
+    l.mission = "mission uploaded (" + std::to_string(l.upload.size()) + " items)" + l.origin_note;
     l.mission_ready = true;
-    if (options.mission_auto && l.engaged) request_auto(l, sysid);
+    if (options.mission_auto && l.engaged) request_auto(l);
     refresh_detail(l);
   }
 
   void mission_failed(Link& l, const std::string& why) {
-    l.upload.active = false;
+    l.upload.cancel();
     l.mission = "mission upload failed: " + why;
     refresh_detail(l);
   }
 
+  // ---- mode requests outside the engagement (lock held) ----
   /// The uploaded mission runs: ArduPilot Rover AUTO, PX4 AUTO.MISSION.
-  void request_auto(Link& l, std::uint8_t sysid) {
+  void request_auto(Link& l) {
     const bool px4 = l.px4();
-    start_mode_request(l, sysid, px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0, true,
+    start_mode_request(l, set_mode_command(px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0), true,
                        px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
   }
 
-  void start_mode_request(Link& l, std::uint8_t sysid, std::uint32_t mode, std::uint32_t sub, bool to_auto,
-                          std::string name) {
-    ml::CommandLong c;
-    c.command = kCmdDoSetMode;
-    c.param[0] = kModeFlagCustom;
-    c.param[1] = static_cast<float>(mode);
-    c.param[2] = static_cast<float>(sub);  // PX4 sub mode; ArduPilot ignores param3
-    l.mode_req = {};
-    l.mode_req.active = true;
-    l.mode_req.cmd = c;
+  /// Replaces any mode request in flight; it goes out at once unless an engagement is in flight.
+  void start_mode_request(Link& l, const ml::CommandLong& cmd, bool to_auto, std::string name) {
+    l.mode_req.command.start(cmd);
     l.mode_req.name = std::move(name);
     l.mode_req.to_auto = to_auto;
-    if (!l.engaging) send_mode_request(l, sysid, now_s());
+    poll_mode_request(l, now_s());
   }
 
-  void send_mode_request(Link& l, std::uint8_t sysid, double now) {
-    l.mode_req.cmd.target_system = sysid;
-    l.mode_req.cmd.target_component = l.compid;
-    l.mode_req.cmd.confirmation = static_cast<std::uint8_t>(l.mode_req.attempts);
-    ++l.mode_req.attempts;
-    l.mode_req.next_send_s = now + options.command_timeout_s;
-    send(l.ep, {l.mode_req.cmd});
+  void poll_mode_request(Link& l, double now) {
+    if (l.engaging()) return;
+    if (auto done = l.mode_req.command.poll(now, l.target(), command_out(l))) finish_mode_request(l, *done);
   }
 
-  void on_mode_ack(Link& l, const ml::CommandAck& ack, double now) {
-    if (ack.result == kResultInProgress) {
-      l.mode_req.next_send_s = now + options.command_timeout_s;
-      return;
-    }
-    l.mode_req.active = false;
-    if (ack.result == kResultAccepted) {
-      l.in_auto = l.mode_req.to_auto;
-      l.mission += (l.mode_req.to_auto ? ", " : "; stopped: ") + l.mode_req.name + " accepted";
+  /// The mode request's outcome, appended to the mission state.
+  void finish_mode_request(Link& l, const CommandSender::Done& done) {
+    const auto& rq = l.mode_req;
+    if (done.accepted()) {
+      l.in_auto = rq.to_auto;
+      l.mission += (rq.to_auto ? ", " : "; stopped: ") + rq.name + " accepted";
     } else {
-      l.mission += "; " + l.mode_req.name + " refused: " + result_name(ack.result) + " (" +
-                   std::to_string(ack.result) + ")";
+      l.mission += "; " + rq.name + " " + done.text();
     }
     refresh_detail(l);
   }

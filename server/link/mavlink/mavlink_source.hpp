@@ -15,7 +15,7 @@ struct MavlinkSourceOptions : UdpSourceOptions {
   MavlinkSourceOptions() { bind = "127.0.0.1:14550"; }  ///< the ground-station convention
   int gcs_system_id = 255;           ///< our HEARTBEAT's system id (GCS convention)
   int gcs_component_id = 190;        ///< MAV_COMP_ID_MISSIONPLANNER
-  double heartbeat_hz = 1.0;         ///< issue 5
+  double heartbeat_hz = 1.0;         ///< our HEARTBEAT to every registered vehicle's endpoint
   bool accept_v1 = true;
   double command_timeout_s = 1.0;    ///< COMMAND_LONG retry interval while no COMMAND_ACK
   int command_retries = 3;           ///< retransmissions after the first COMMAND_LONG
