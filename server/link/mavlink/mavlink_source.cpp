@@ -3,8 +3,9 @@
 // Link of its system id) → Fleet (poses in ENU, endpoints, HEARTBEAT details, counters). Commands
 // out (Commander) → frames sent at once with sendto(2) from the caller's thread (the I/O thread
 // alone uses the Asio socket object). The command and mission protocols run in CommandSender and
-// MissionUpload; this file owns the socket, the per-vehicle state and what is sent when (engage,
-// setpoints, relay, missions, stop). Behaviour: docs/mavlink.md.
+// MissionUpload, message conversions in source_conversions.hpp; this file owns the socket, the
+// per-vehicle state and what is sent when (engage, setpoints, relay, missions, stop). Behaviour:
+// docs/mavlink.md.
 #include <sys/socket.h>
 
 #include <boost/asio.hpp>
@@ -16,7 +17,6 @@
 #include <mutex>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <thread>
 #include <utility>
 
@@ -25,6 +25,7 @@
 #include "server/link/mavlink/mavlink.hpp"
 #include "server/link/mavlink/mavlink_source.hpp"
 #include "server/link/mavlink/mission_upload.hpp"
+#include "server/link/mavlink/source_conversions.hpp"
 
 namespace agv {
 
@@ -36,10 +37,6 @@ namespace {
 
 constexpr std::uint8_t kMavTypeGcs = 6;
 constexpr std::uint8_t kAutopilotInvalid = 8;
-constexpr std::uint8_t kAutopilotPx4 = 12;
-constexpr std::uint8_t kModeFlagCustom = 1;
-constexpr std::uint8_t kModeFlagArmed = 128;
-constexpr std::uint16_t kCmdDoSetMode = 176;
 constexpr std::uint16_t kCmdArmDisarm = 400;
 constexpr std::uint16_t kCmdRequestMessage = 512;  // MAV_CMD_REQUEST_MESSAGE, param1 = message id
 constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE
@@ -50,121 +47,6 @@ constexpr std::uint32_t kPx4MainAuto = 4;      // PX4_CUSTOM_MAIN_MODE_AUTO
 constexpr std::uint32_t kPx4SubMission = 4;    // PX4_CUSTOM_SUB_MODE_AUTO_MISSION
 constexpr std::uint32_t kPx4SubLoiter = 3;     // PX4_CUSTOM_SUB_MODE_AUTO_LOITER (rover "Hold")
 constexpr std::size_t kMaxEndpoints = 1024;    // parsers / buckets kept; more share one overflow slot
-
-std::string rover_mode_name(std::uint32_t m) {
-  switch (m) {
-    case 0: return "MANUAL";
-    case 1: return "ACRO";
-    case 3: return "STEERING";
-    case 4: return "HOLD";
-    case 5: return "LOITER";
-    case 6: return "FOLLOW";
-    case 7: return "SIMPLE";
-    case 8: return "DOCK";
-    case 9: return "CIRCLE";
-    case 10: return "AUTO";
-    case 11: return "RTL";
-    case 12: return "SMART_RTL";
-    case 15: return "GUIDED";
-    case 16: return "INITIALIZING";
-    default: return "MODE" + std::to_string(m);
-  }
-}
-
-std::string px4_mode_name(std::uint32_t custom) {
-  const std::uint32_t main = (custom >> 16) & 0xFF;
-  const std::uint32_t sub = (custom >> 24) & 0xFF;
-  static const char* const mains[] = {"?", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO",
-                                      "OFFBOARD", "STABILIZED"};
-  std::string s = main < 8 ? mains[main] : "MAIN" + std::to_string(main);
-  if (main == 4) {
-    static const char* const subs[] = {"", ".READY", ".TAKEOFF", ".LOITER", ".MISSION", ".RTL"};
-    s += sub < 6 ? std::string(subs[sub]) : "." + std::to_string(sub);
-  }
-  return s;
-}
-
-/// "GUIDED armed" from a vehicle's HEARTBEAT.
-std::string heartbeat_detail(const ml::Heartbeat& hb) {
-  std::string mode;
-  if (!(hb.base_mode & kModeFlagCustom)) mode = "base_mode " + std::to_string(hb.base_mode);
-  else if (hb.autopilot == kAutopilotPx4) mode = px4_mode_name(hb.custom_mode);
-  else mode = rover_mode_name(hb.custom_mode);
-  return mode + ((hb.base_mode & kModeFlagArmed) ? " armed" : " disarmed");
-}
-
-/// The pose of LOCAL_POSITION_NED with the heading of the last ATTITUDE; nullopt without one (a
-/// pose without theta would be wrong).
-std::optional<ExternalPose> pose_from_local(const ml::LocalPositionNed& lp,
-                                            const std::optional<ml::Attitude>& attitude) {
-  if (!attitude) return std::nullopt;
-  const double psi = attitude->yaw;  // NED, from north towards east
-  ExternalPose p;
-  const auto enu = ml::ned_to_enu({lp.x, lp.y, lp.z});
-  p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
-  // World NED velocity projected on the heading = body forward speed; r_ned clockwise.
-  p.velocity = {lp.vx * std::cos(psi) + lp.vy * std::sin(psi), ml::yaw_rate_ned_to_enu(attitude->yawspeed)};
-  p.has_velocity = true;
-  return p;
-}
-
-/// The pose of an ODOMETRY frame (velocity in the body FRD frame or in world NED).
-ExternalPose pose_from_odometry(const ml::Odometry& od) {
-  const double psi = ml::yaw_from_quaternion(od.q);
-  ExternalPose p;
-  const auto enu = ml::ned_to_enu({od.x, od.y, od.z});
-  p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
-  constexpr std::uint8_t kBodyFrd = 12;
-  const double v = od.child_frame_id == kBodyFrd ? od.vx  // FRD forward = FLU forward
-                                                 : od.vx * std::cos(psi) + od.vy * std::sin(psi);
-  p.velocity = {v, ml::yaw_rate_ned_to_enu(od.yawspeed)};
-  p.has_velocity = true;
-  return p;
-}
-
-/// A DO_SET_MODE to a custom mode: ArduPilot Rover mode, or PX4 main mode + sub mode.
-ml::CommandLong set_mode_command(std::uint32_t mode, std::uint32_t sub) {
-  ml::CommandLong c;
-  c.command = kCmdDoSetMode;
-  c.param[0] = kModeFlagCustom;
-  c.param[1] = static_cast<float>(mode);
-  c.param[2] = static_cast<float>(sub);  // PX4 sub mode; ArduPilot ignores param3
-  return c;
-}
-
-/// The statistics that grew between `a` and `b`, named: "crc errors 2, garbage bytes 7".
-std::string describe_errors(const ml::ParseStats& a, const ml::ParseStats& b) {
-  std::ostringstream s;
-  auto add = [&](std::uint64_t d, const char* what) {
-    if (d == 0) return;
-    if (s.tellp() > 0) s << ", ";
-    s << what << " " << d;
-  };
-  add(b.crc_errors - a.crc_errors, "crc errors");
-  add(b.unknown_ids - a.unknown_ids, "unknown message ids (skipped unverified)");
-  add(b.signed_skipped - a.signed_skipped, "signed frames (no key configured, skipped)");
-  add(b.bad_incompat_flags - a.bad_incompat_flags, "unknown incompat flags");
-  add(b.incomplete - a.incomplete, "incomplete frames");
-  add(b.v1_rejected - a.v1_rejected, "MAVLink 1 frames rejected");
-  add(b.bad_signatures - a.bad_signatures, "bad signatures");
-  add(b.replayed - a.replayed, "replayed signed frames");
-  add(b.unsigned_rejected - a.unsigned_rejected, "unsigned frames rejected (signing on)");
-  add(b.garbage_bytes - a.garbage_bytes, "garbage bytes");
-  return s.str();
-}
-
-/// Within 1e-7 deg (the SET rounded once) and 1 mm.
-bool near_origin(const ml::GeoOrigin& a, const ml::GeoOrigin& b) {
-  auto close = [](std::int64_t x, std::int64_t y) { return std::abs(x - y) <= 1; };
-  return close(a.lat_e7, b.lat_e7) && close(a.lon_e7, b.lon_e7) && close(a.alt_mm, b.alt_mm);
-}
-
-/// A scenario's gps_origin in MAVLink units (degE7, mm).
-ml::GeoOrigin geo_origin_of(const GpsOrigin& g) {
-  return ml::GeoOrigin{static_cast<std::int32_t>(std::lround(g.lat_deg * 1e7)),
-                       static_cast<std::int32_t>(std::lround(g.lon_deg * 1e7)),
-                       static_cast<std::int32_t>(std::lround(g.alt_m * 1e3))};
-}
 
 }  // namespace
 
@@ -227,7 +109,7 @@ struct MavlinkSource::Impl : Commander {
     bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
     bool mission_ready = false;               // the last upload was accepted (resume: AUTO again)
     std::optional<MissionSpec> last_mission;  // what send_mission was last given (resume: upload again)
-    bool px4() const { return heartbeat && heartbeat->autopilot == kAutopilotPx4; }
+    bool px4() const { return heartbeat && is_px4(*heartbeat); }
     bool engaging() const { return engage_command.active(); }
     MavlinkTarget target() const { return {sysid, compid}; }
   };
@@ -392,7 +274,7 @@ struct MavlinkSource::Impl : Commander {
         l.ep = from;
         on_frame(l, f, now, poses);
       });
-      malformed = describe_errors(before, pe.parser.stats());
+      malformed = describe_parse_errors(before, pe.parser.stats());
     }
     if (any_ok) fleet.count_datagram(VehicleSource::mavlink, ep);
     if (!malformed.empty() || !any_ok)
@@ -592,21 +474,8 @@ struct MavlinkSource::Impl : Commander {
     Link* dst = link_by_id(to);
     auto src = sysid_of.find(from);
     if (!dst || src == sysid_of.end()) return;
-    // The from-vehicle's state as its own autopilot would send it: NED position, world NED
-    // velocity, NED yaw and clockwise yaw rate, under the from-vehicle's system id.
-    const auto ned = ml::enu_to_ned({state.pose.x, state.pose.y, 0.0});
-    const double v = state.has_velocity ? state.velocity.v_mps : 0.0;
-    const auto vel = ml::enu_to_ned({v * std::cos(state.pose.theta), v * std::sin(state.pose.theta), 0.0});
-    ml::LocalPositionNed lp;
-    lp.time_boot_ms = boot_ms();
-    lp.x = static_cast<float>(ned.x);
-    lp.y = static_cast<float>(ned.y);
-    lp.vx = static_cast<float>(vel.x);
-    lp.vy = static_cast<float>(vel.y);
-    ml::Attitude att;
-    att.time_boot_ms = lp.time_boot_ms;
-    att.yaw = static_cast<float>(ml::yaw_enu_to_ned(state.pose.theta));
-    att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
+    // The from-vehicle's state as its own autopilot would send it, under its system id.
+    const auto [lp, att] = relay_state(state, boot_ms());
     send(dst->ep, {lp, att}, src->second, 1);
   }
 
