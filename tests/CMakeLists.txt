@@ -17,6 +17,7 @@ set(AGV_TESTS_server
   server/store/test_run_store.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp
+  server/link/test_mavlink_source_missions.cpp server/link/test_mavlink_source_emulator.cpp
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
   server/runs/test_fleet_runs.cpp
   server/api/test_api.cpp
