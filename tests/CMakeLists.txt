@@ -16,7 +16,8 @@ set(AGV_TESTS_server
   server/scenario/test_scenarios.cpp
   server/store/test_run_store.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
-  server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp
+  server/link/test_mavlink.cpp server/link/test_mavlink_mission.cpp
+  server/link/test_mavlink_source.cpp
   server/link/test_mavlink_source_missions.cpp server/link/test_mavlink_source_emulator.cpp
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
   server/runs/test_fleet_runs.cpp
