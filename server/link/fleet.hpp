@@ -28,8 +28,8 @@ enum class LinkState { unknown, ok, stale, lost };
 const char* to_string(LinkState s);
 
 struct WatchdogParams {
-  double stale_after_s = 0.5;  ///< issue 5
-  double lost_after_s = 2.0;   ///< issue 5
+  double stale_after_s = 0.5;  ///< [s] no pose for this long: stale
+  double lost_after_s = 2.0;   ///< [s] no pose for this long: lost
 };
 
 /// What the station last heard from one external vehicle. ENU world frame, SI units.

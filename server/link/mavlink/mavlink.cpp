@@ -17,7 +17,7 @@ std::uint16_t crc16_mcrf4xx(std::span<const std::uint8_t> bytes, std::uint16_t c
 
 namespace {
 
-// §1.6 table, sorted by id for the lookup below.
+// The messages we know (id, CRC_EXTRA, MIN_LEN, LEN), sorted by id for the lookup below.
 constexpr std::array<MessageInfo, 20> kMessages{{
     {msgid::kHeartbeat, 50, 9, 9, "HEARTBEAT"},
     {msgid::kSysStatus, 124, 31, 43, "SYS_STATUS"},
@@ -94,7 +94,7 @@ class Reader {
   std::size_t off_ = 0;
 };
 
-// Field lists in wire order (§1.6); M is the message, possibly const.
+// Field lists in wire order; M is the message, possibly const.
 template <class IO, class M>
 void fields(IO& io, M& m) {
   using T = std::remove_const_t<M>;
@@ -209,7 +209,7 @@ std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uin
     if (raw.len > 0) std::memcpy(raw.payload.data(), payload.data(), raw.len);
     return raw;
   }
-  // Receiver rule 2/3 (§1.4): zero-fill up to LEN, ignore bytes beyond it.
+  // A receiver zero-fills the payload up to LEN and ignores bytes beyond it.
   std::array<std::uint8_t, kMaxPayloadLen> buf;
   const std::size_t n = std::min<std::size_t>(payload.size(), info->len);
   if (n > 0) std::memcpy(buf.data(), payload.data(), n);
@@ -275,9 +275,9 @@ std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
         msg);
   }
   if (version == Version::v1) {
-    len = info->min_len;  // v1: base fields only, never truncated (§1.2)
+    len = info->min_len;  // v1: base fields only, never truncated
   } else {
-    while (len > 1 && payload[len - 1] == 0) --len;  // v2 truncation, first byte kept (§1.4)
+    while (len > 1 && payload[len - 1] == 0) --len;  // v2 truncation, first byte kept
   }
 
   const std::size_t header = version == Version::v2 ? kHeaderLenV2 : kHeaderLenV1;
@@ -305,7 +305,7 @@ std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
   }
   std::memcpy(out.data() + i, payload.data(), len);
   i += len;
-  // The CRC covers everything after the magic, then CRC_EXTRA (§1.3).
+  // The CRC covers everything after the magic, then CRC_EXTRA.
   std::uint16_t crc = crc16_mcrf4xx(out.subspan(1, i - 1));
   crc = crc_accumulate(info->crc_extra, crc);
   out[i++] = static_cast<std::uint8_t>(crc & 0xFF);
@@ -373,7 +373,7 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
 
     const MessageInfo* info = find_message_info(h.msgid);
     if (info == nullptr) {
-      // Rule 4 (§1.4): without CRC_EXTRA the frame cannot be verified. Skip its whole length:
+      // Without CRC_EXTRA the frame cannot be verified. Skip its whole length:
       // vehicles stream many ids we do not know, and their payload bytes are not garbage.
       ++stats_.unknown_ids;
       pos = start + total;
@@ -386,7 +386,7 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
     if (crc != wire_crc) { reject(stats_.crc_errors); continue; }
     if ((h.incompat_flags & kIflagSigned) != 0) {
       if (!config_.signing_key) {
-        // No key configured: a signed frame is skipped, never trusted (§1.4).
+        // No key configured: a signed frame is skipped, never trusted.
         ++stats_.signed_skipped;
         pos = start + total;
         continue;
@@ -567,7 +567,7 @@ SigningKey signing_key_from_passphrase(std::string_view passphrase) {
 }
 
 namespace {
-/// First 48 bits of SHA-256(key ‖ frame[0, n − 6)), the signed part (§1.4).
+/// First 48 bits of SHA-256(key ‖ frame[0, n − 6)), the signed part.
 std::array<std::uint8_t, 6> signature_of(std::span<const std::uint8_t> frame_without_sig, const SigningKey& key) {
   std::vector<std::uint8_t> buf(key.begin(), key.end());
   buf.insert(buf.end(), frame_without_sig.begin(), frame_without_sig.end());

@@ -1,7 +1,8 @@
 #pragma once
 // MAVLink v2 (and v1) codec for the UDP edge: frame encoding, a streaming datagram parser with
 // per-source counters, typed rover messages and the ENU <-> NED conversions. Pure code: no
-// sockets, no Boost. Facts (layouts, CRC_EXTRA, golden frames): ../shared/protocols/MAVLINK.md.
+// sockets, no Boost. Layouts and CRC_EXTRA are those of MAVLink's common.xml, checked against
+// node-mavlink 2.3.0 (tests/interop/); behaviour: docs/mavlink.md.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -16,14 +17,14 @@ namespace agv::mavlink {
 
 inline constexpr std::uint8_t kMagicV2 = 0xFD;
 inline constexpr std::uint8_t kMagicV1 = 0xFE;
-inline constexpr std::uint8_t kIflagSigned = 0x01;  // the only defined incompat flag (§1.1)
+inline constexpr std::uint8_t kIflagSigned = 0x01;  // the only defined incompat flag
 inline constexpr std::size_t kHeaderLenV2 = 10;      // magic + 9 core header bytes
 inline constexpr std::size_t kHeaderLenV1 = 6;
 inline constexpr std::size_t kChecksumLen = 2;
 inline constexpr std::size_t kSignatureLen = 13;
 inline constexpr std::size_t kMaxPayloadLen = 255;
 inline constexpr std::size_t kMaxFrameLen = kHeaderLenV2 + kMaxPayloadLen + kChecksumLen +
-                                            kSignatureLen;  // 280 (§1.1)
+                                            kSignatureLen;  // 280
 
 // ---- CRC-16/MCRF4XX (poly 0x1021 reflected, init 0xFFFF, no final xor; check 0x6F91) --------
 inline constexpr std::uint16_t kCrcInit = 0xFFFF;
@@ -67,10 +68,10 @@ struct MessageInfo {
   std::uint8_t len;      // base + extension fields (LEN)
   const char* name;
 };
-/// The messages we can verify (§1.6 table); nullptr for any other id (its CRC cannot be checked).
+/// The messages we can verify (the table in mavlink.cpp); nullptr for any other id (its CRC cannot be checked).
 [[nodiscard]] const MessageInfo* find_message_info(std::uint32_t id);
 
-// ---- Typed messages (fields in wire order, §1.6) -----------------------------------------------
+// ---- Typed messages (fields in wire order) -----------------------------------------------------
 struct Heartbeat {
   std::uint32_t custom_mode = 0;
   std::uint8_t type = 0;           // MAV_TYPE: 6 GCS, 10 GROUND_ROVER
@@ -280,7 +281,7 @@ using Message = std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, C
 
 [[nodiscard]] std::uint32_t message_id(const Message& msg);
 
-/// Decodes a payload of a known id (zero-filled up to LEN; bytes beyond LEN ignored, §1.4).
+/// Decodes a payload of a known id (zero-filled up to LEN; bytes beyond LEN ignored).
 /// nullopt for an unknown id.
 [[nodiscard]] std::optional<Message> decode_payload(std::uint32_t id,
                                                     std::span<const std::uint8_t> payload);
@@ -290,7 +291,7 @@ enum class Version : std::uint8_t { v1 = 1, v2 = 2 };
 
 /// Writes one unsigned frame into `out` and returns its length, or 0 if `out` is too small or the
 /// message cannot go over v1 (id > 255). v2 payloads are truncated (trailing zeros, first byte
-/// kept); v1 payloads are the base fields, untruncated (§1.2, §1.4).
+/// kept); v1 payloads are the base fields, untruncated.
 std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
                    std::uint8_t seq, std::span<std::uint8_t> out, Version version = Version::v2);
 /// The same into a new vector (empty when the message cannot be encoded).
@@ -306,7 +307,7 @@ using SigningKey = std::array<std::uint8_t, 32>;
 [[nodiscard]] SigningKey signing_key_from_passphrase(std::string_view passphrase);
 /// Signs an encoded v2 frame in place: sets the signed incompat flag, recomputes the CRC and
 /// appends link_id, the 48-bit timestamp (10 µs units since 2015-01-01) and the 6-byte
-/// signature = first 48 bits of SHA-256(key ‖ frame ‖ link_id ‖ timestamp) (§1.4). False for
+/// signature = first 48 bits of SHA-256(key ‖ frame ‖ link_id ‖ timestamp). False for
 /// a v1 or malformed frame.
 bool sign_frame(std::vector<std::uint8_t>& frame, const SigningKey& key, std::uint8_t link_id,
                 std::uint64_t timestamp);
@@ -337,7 +338,7 @@ struct ParseStats {
   std::uint64_t crc_errors = 0;         // known id, checksum mismatch
   std::uint64_t unknown_ids = 0;        // no CRC_EXTRA: skipped unverified
   std::uint64_t signed_skipped = 0;     // signed frames (signing not implemented): skipped
-  std::uint64_t bad_incompat_flags = 0; // unknown incompat bits: dropped (§1.1)
+  std::uint64_t bad_incompat_flags = 0; // unknown incompat bits: dropped
   std::uint64_t incomplete = 0;         // header or payload runs past the end of the datagram
   std::uint64_t truncated = 0;          // of frames_ok, payload shorter than LEN (zero-filled)
   std::uint64_t extended = 0;           // of frames_ok, payload longer than LEN (extra ignored)
@@ -352,7 +353,7 @@ struct ParseStats {
 
 struct ParserConfig {
   bool accept_v1 = true;
-  /// MAVLink 2 signing (§1.4): without a key signed frames are skipped (signed_skipped); with one
+  /// MAVLink 2 signing: without a key signed frames are skipped (signed_skipped); with one
   /// their signature is verified and only verified, non-replayed frames are accepted.
   std::optional<SigningKey> signing_key;
   /// With a key: accept unsigned frames too (default: reject them, message_signing.md).
@@ -395,7 +396,7 @@ class Parser {
 
  private:
   void track_seq(const FrameHeader& h);
-  /// Signature check of the signed frame at d[0, total) (§1.4) plus the replay rule.
+  /// Signature check of the signed frame at d[0, total) plus the replay rule.
   bool verify_signature(std::span<const std::uint8_t> frame, const FrameHeader& h);
   struct SignStream {  // (sysid, compid, link_id) → last accepted timestamp
     std::uint8_t sysid, compid, link_id;
@@ -414,7 +415,7 @@ struct Vec3 {
   double x = 0, y = 0, z = 0;
   bool operator==(const Vec3&) const = default;
 };
-/// x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu (§2.5); the swap is its own inverse.
+/// x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu; the swap is its own inverse.
 [[nodiscard]] constexpr Vec3 enu_to_ned(Vec3 v) { return {v.y, v.x, -v.z}; }
 [[nodiscard]] constexpr Vec3 ned_to_enu(Vec3 v) { return {v.y, v.x, -v.z}; }
 /// ψ_ned = π/2 − ψ_enu wrapped to (−π, π]; the same formula maps NED back to ENU.
@@ -535,7 +536,7 @@ struct GlobalIntE7 {
 
 /// The differential-drive command (v forward [m/s], ω [rad/s] counter-clockwise, ENU/FLU) as an
 /// ArduPilot Guided setpoint: frame BODY_NED (8) or BODY_OFFSET_NED (9), type_mask 1511,
-/// vx = v, vy = 0, vz = 0, yaw_rate = −ω (MAVLINK.md "Mapping for a differential-drive command").
+/// vx = v, vy = 0, vz = 0, yaw_rate = −ω (ENU counter-clockwise is NED clockwise).
 [[nodiscard]] SetPositionTargetLocalNed body_velocity_setpoint(
     double v_mps, double omega_enu_rps, std::uint8_t target_system,
     std::uint8_t target_component, std::uint32_t time_boot_ms = 0,
