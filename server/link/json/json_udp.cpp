@@ -146,6 +146,145 @@ bool parse_version(const std::string& s, int* major, int* minor) {
   return true;
 }
 
+/// The envelope (proto, ver, type, session, seq, stamp); the packet's type into *type.
+bool read_envelope(Reader& rd, const json& doc, Envelope* e, std::string* type) {
+  std::string proto, ver;
+  if (!rd.string(doc, "proto", "", 32, &proto)) return false;
+  if (proto != kProto) return rd.fail("proto", "not \"agv-udp\"");
+  if (!rd.string(doc, "ver", "", 16, &ver)) return false;
+  if (!parse_version(ver, &e->ver_major, &e->ver_minor)) return rd.fail("ver", "must be \"MAJOR.MINOR\"");
+  if (e->ver_major != kVersionMajor)
+    return rd.fail("ver", "unsupported major version " + ver + " (this station speaks " +
+                              std::to_string(kVersionMajor) + ".x)");
+  if (!rd.string(doc, "type", "", 32, type)) return false;
+  if (!rd.integer(doc, "session", "", 1, kMaxInteger, &e->session)) return false;
+  if (!rd.integer(doc, "seq", "", 0, kMaxInteger, &e->seq)) return false;
+  const json* stamp = nullptr;
+  if (!rd.object(doc, "stamp", "", &stamp)) return false;
+  std::uint64_t sec = 0, nsec = 0;
+  if (!rd.integer(*stamp, "sec", "stamp.", 0, kMaxInteger, &sec)) return false;
+  if (!rd.integer(*stamp, "nsec", "stamp.", 0, 999'999'999, &nsec)) return false;
+  e->stamp = {static_cast<std::int64_t>(sec), static_cast<std::uint32_t>(nsec)};
+  return true;
+}
+
+bool read_pose(Reader& rd, const json& doc, Payload* out) {
+  PosePacket p;
+  std::string origin = "self", frame = "enu";
+  if (!rd.string(doc, "origin", "", 16, &origin, false)) return false;
+  if (origin == "mocap") p.origin = Origin::mocap;
+  else if (origin != "self") return rd.fail("origin", "must be \"self\" or \"mocap\"");
+  if (!rd.string(doc, "frame", "", 16, &frame, false)) return false;
+  if (frame != "enu") return rd.fail("frame", "must be \"enu\"");
+  const json* bodies = rd.member(doc, "bodies");
+  if (!bodies) return rd.fail("bodies", "missing");
+  if (!bodies->is_array() || bodies->empty() || bodies->size() > kMaxBodies)
+    return rd.fail("bodies", "must be an array of 1.." + std::to_string(kMaxBodies) + " bodies");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < bodies->size(); ++i) {
+    BodyState b;
+    if (!rd.body((*bodies)[i], "bodies[" + std::to_string(i) + "]", &b)) return false;
+    if (!names.insert(b.name).second)
+      return rd.fail("bodies[" + std::to_string(i) + "].name", "repeats \"" + b.name + "\"");
+    p.bodies.push_back(std::move(b));
+  }
+  *out = std::move(p);
+  return true;
+}
+
+bool read_heartbeat(Reader& rd, const json& doc, Payload* out) {
+  HeartbeatPacket h;
+  if (!rd.name(doc, "vehicle", "", &h.vehicle) || !rd.string(doc, "status", "", kMaxStatus, &h.status, false, true))
+    return false;
+  *out = std::move(h);
+  return true;
+}
+
+bool read_cmd_vel(Reader& rd, const json& doc, Payload* out) {
+  CmdVelPacket c;
+  if (!rd.name(doc, "vehicle", "", &c.vehicle) ||
+      !rd.number(doc, "v", "", -kMaxSpeed_mps, kMaxSpeed_mps, &c.v_mps) ||
+      !rd.number(doc, "omega", "", -kMaxYawRate_radps, kMaxYawRate_radps, &c.omega_radps) ||
+      !rd.number(doc, "ttl", "", 0.0, kMaxTtl_s, &c.ttl_s))
+    return false;
+  if (c.ttl_s <= 0.0) return rd.fail("ttl", "must be > 0");
+  *out = std::move(c);
+  return true;
+}
+
+bool read_state(Reader& rd, const json& doc, Payload* out) {
+  StatePacket s;
+  if (!rd.name(doc, "vehicle", "", &s.vehicle)) return false;
+  const json* b = rd.member(doc, "body");
+  if (!b) return rd.fail("body", "missing");
+  if (!rd.body(*b, "body", &s.body)) return false;
+  *out = std::move(s);
+  return true;
+}
+
+/// A mission's optional waypoints array.
+bool read_waypoints(Reader& rd, const json& doc, MissionPacket* m) {
+  if (const json* w = rd.member(doc, "waypoints")) {
+    if (!w->is_array() || w->size() > kMaxWaypoints)
+      return rd.fail("waypoints", "must be an array of at most " + std::to_string(kMaxWaypoints));
+    for (std::size_t i = 0; i < w->size(); ++i) {
+      Vec2 p;
+      if (!rd.vec2((*w)[i], "waypoints[" + std::to_string(i) + "]", &p)) return false;
+      m->waypoints.push_back(p);
+    }
+  }
+  return true;
+}
+
+bool read_neighbours(Reader& rd, const json& doc, MissionPacket* m) {
+  const json* n = rd.member(doc, "neighbours");
+  if (!n) return true;
+  if (!n->is_array() || n->size() > kMaxNeighbours)
+    return rd.fail("neighbours", "must be an array of at most " + std::to_string(kMaxNeighbours));
+  for (std::size_t i = 0; i < n->size(); ++i) {
+    const json& e = (*n)[i];
+    const std::string path = "neighbours[" + std::to_string(i) + "]";
+    if (!e.is_string() || e.get_ref<const std::string&>().empty() || e.get_ref<const std::string&>().size() > kMaxName)
+      return rd.fail(path, "must be a name of 1.." + std::to_string(kMaxName) + " bytes");
+    m->neighbours.push_back(e.get<std::string>());
+  }
+  return true;
+}
+
+bool read_mission(Reader& rd, const json& doc, Payload* out) {
+  MissionPacket m;
+  std::string role;
+  if (!rd.name(doc, "vehicle", "", &m.vehicle) || !rd.string(doc, "role", "", 16, &role) ||
+      !rd.name(doc, "leader", "", &m.leader))
+    return false;
+  if (role == "leader") m.role = Role::leader;
+  else if (role == "follower") m.role = Role::follower;
+  else return rd.fail("role", "must be \"leader\" or \"follower\"");
+  if (!read_waypoints(rd, doc, &m)) return false;
+  if (!rd.number(doc, "speed", "", 0.0, kMaxSpeed_mps, &m.speed_mps, false)) return false;
+  if (m.role == Role::leader && (m.waypoints.empty() || !(m.speed_mps > 0.0)))
+    return rd.fail("waypoints", "a leader's mission needs waypoints and a speed > 0");
+  if (const json* s = rd.member(doc, "slot")) {
+    Vec2 p;
+    if (!rd.vec2(*s, "slot", &p)) return false;
+    m.slot = p;
+  }
+  if (m.role == Role::follower && !m.slot) return rd.fail("slot", "missing (a follower needs its slot)");
+  if (!read_neighbours(rd, doc, &m)) return false;
+  *out = std::move(m);
+  return true;
+}
+
+/// The payload of a packet of `type`.
+bool read_payload(Reader& rd, const json& doc, const std::string& type, Payload* out) {
+  if (type == "pose") return read_pose(rd, doc, out);
+  if (type == "heartbeat") return read_heartbeat(rd, doc, out);
+  if (type == "cmd_vel") return read_cmd_vel(rd, doc, out);
+  if (type == "state") return read_state(rd, doc, out);
+  if (type == "mission") return read_mission(rd, doc, out);
+  return rd.fail("type", "unknown packet type \"" + type + "\"");
+}
+
 ParseResult parse_impl(std::string_view datagram) {
   ParseResult r;
   if (datagram.size() > kMaxDatagram) {
@@ -163,115 +302,12 @@ ParseResult parse_impl(std::string_view datagram) {
   }
   Reader rd;
   Packet pk;
-  std::string proto, ver, type;
-  auto done = [&](bool ok) {
-    if (ok) r.packet = std::move(pk);
-    else r.error = rd.err;
-    return r;
-  };
-  if (!rd.string(doc, "proto", "", 32, &proto)) return done(false);
-  if (proto != kProto) return done(rd.fail("proto", "not \"agv-udp\""));
-  if (!rd.string(doc, "ver", "", 16, &ver)) return done(false);
-  if (!parse_version(ver, &pk.envelope.ver_major, &pk.envelope.ver_minor))
-    return done(rd.fail("ver", "must be \"MAJOR.MINOR\""));
-  if (pk.envelope.ver_major != kVersionMajor)
-    return done(rd.fail("ver", "unsupported major version " + ver + " (this station speaks " +
-                                   std::to_string(kVersionMajor) + ".x)"));
-  if (!rd.string(doc, "type", "", 32, &type)) return done(false);
-  if (!rd.integer(doc, "session", "", 1, kMaxInteger, &pk.envelope.session)) return done(false);
-  if (!rd.integer(doc, "seq", "", 0, kMaxInteger, &pk.envelope.seq)) return done(false);
-  const json* stamp = nullptr;
-  if (!rd.object(doc, "stamp", "", &stamp)) return done(false);
-  std::uint64_t sec = 0, nsec = 0;
-  if (!rd.integer(*stamp, "sec", "stamp.", 0, kMaxInteger, &sec)) return done(false);
-  if (!rd.integer(*stamp, "nsec", "stamp.", 0, 999'999'999, &nsec)) return done(false);
-  pk.envelope.stamp = {static_cast<std::int64_t>(sec), static_cast<std::uint32_t>(nsec)};
-
-  if (type == "pose") {
-    PosePacket p;
-    std::string origin = "self", frame = "enu";
-    if (!rd.string(doc, "origin", "", 16, &origin, false)) return done(false);
-    if (origin == "mocap") p.origin = Origin::mocap;
-    else if (origin != "self") return done(rd.fail("origin", "must be \"self\" or \"mocap\""));
-    if (!rd.string(doc, "frame", "", 16, &frame, false)) return done(false);
-    if (frame != "enu") return done(rd.fail("frame", "must be \"enu\""));
-    const json* bodies = rd.member(doc, "bodies");
-    if (!bodies) return done(rd.fail("bodies", "missing"));
-    if (!bodies->is_array() || bodies->empty() || bodies->size() > kMaxBodies)
-      return done(rd.fail("bodies", "must be an array of 1.." + std::to_string(kMaxBodies) + " bodies"));
-    std::set<std::string> names;
-    for (std::size_t i = 0; i < bodies->size(); ++i) {
-      BodyState b;
-      if (!rd.body((*bodies)[i], "bodies[" + std::to_string(i) + "]", &b)) return done(false);
-      if (!names.insert(b.name).second)
-        return done(rd.fail("bodies[" + std::to_string(i) + "].name", "repeats \"" + b.name + "\""));
-      p.bodies.push_back(std::move(b));
-    }
-    pk.payload = std::move(p);
-  } else if (type == "heartbeat") {
-    HeartbeatPacket h;
-    if (!rd.name(doc, "vehicle", "", &h.vehicle) || !rd.string(doc, "status", "", kMaxStatus, &h.status, false, true))
-      return done(false);
-    pk.payload = std::move(h);
-  } else if (type == "cmd_vel") {
-    CmdVelPacket c;
-    if (!rd.name(doc, "vehicle", "", &c.vehicle) ||
-        !rd.number(doc, "v", "", -kMaxSpeed_mps, kMaxSpeed_mps, &c.v_mps) ||
-        !rd.number(doc, "omega", "", -kMaxYawRate_radps, kMaxYawRate_radps, &c.omega_radps) ||
-        !rd.number(doc, "ttl", "", 0.0, kMaxTtl_s, &c.ttl_s))
-      return done(false);
-    if (c.ttl_s <= 0.0) return done(rd.fail("ttl", "must be > 0"));
-    pk.payload = std::move(c);
-  } else if (type == "state") {
-    StatePacket s;
-    if (!rd.name(doc, "vehicle", "", &s.vehicle)) return done(false);
-    const json* b = rd.member(doc, "body");
-    if (!b) return done(rd.fail("body", "missing"));
-    if (!rd.body(*b, "body", &s.body)) return done(false);
-    pk.payload = std::move(s);
-  } else if (type == "mission") {
-    MissionPacket m;
-    std::string role;
-    if (!rd.name(doc, "vehicle", "", &m.vehicle) || !rd.string(doc, "role", "", 16, &role) ||
-        !rd.name(doc, "leader", "", &m.leader))
-      return done(false);
-    if (role == "leader") m.role = Role::leader;
-    else if (role == "follower") m.role = Role::follower;
-    else return done(rd.fail("role", "must be \"leader\" or \"follower\""));
-    if (const json* w = rd.member(doc, "waypoints")) {
-      if (!w->is_array() || w->size() > kMaxWaypoints)
-        return done(rd.fail("waypoints", "must be an array of at most " + std::to_string(kMaxWaypoints)));
-      for (std::size_t i = 0; i < w->size(); ++i) {
-        Vec2 p;
-        if (!rd.vec2((*w)[i], "waypoints[" + std::to_string(i) + "]", &p)) return done(false);
-        m.waypoints.push_back(p);
-      }
-    }
-    if (!rd.number(doc, "speed", "", 0.0, kMaxSpeed_mps, &m.speed_mps, false)) return done(false);
-    if (m.role == Role::leader && (m.waypoints.empty() || !(m.speed_mps > 0.0)))
-      return done(rd.fail("waypoints", "a leader's mission needs waypoints and a speed > 0"));
-    if (const json* s = rd.member(doc, "slot")) {
-      Vec2 p;
-      if (!rd.vec2(*s, "slot", &p)) return done(false);
-      m.slot = p;
-    }
-    if (m.role == Role::follower && !m.slot) return done(rd.fail("slot", "missing (a follower needs its slot)"));
-    if (const json* n = rd.member(doc, "neighbours")) {
-      if (!n->is_array() || n->size() > kMaxNeighbours)
-        return done(rd.fail("neighbours", "must be an array of at most " + std::to_string(kMaxNeighbours)));
-      for (std::size_t i = 0; i < n->size(); ++i) {
-        const json& e = (*n)[i];
-        const std::string path = "neighbours[" + std::to_string(i) + "]";
-        if (!e.is_string() || e.get_ref<const std::string&>().empty() || e.get_ref<const std::string&>().size() > kMaxName)
-          return done(rd.fail(path, "must be a name of 1.." + std::to_string(kMaxName) + " bytes"));
-        m.neighbours.push_back(e.get<std::string>());
-      }
-    }
-    pk.payload = std::move(m);
-  } else {
-    return done(rd.fail("type", "unknown packet type \"" + type + "\""));
-  }
-  return done(true);
+  std::string type;
+  if (read_envelope(rd, doc, &pk.envelope, &type) && read_payload(rd, doc, type, &pk.payload))
+    r.packet = std::move(pk);
+  else
+    r.error = rd.err;
+  return r;
 }
 
 double q6(double x) { return std::round(x * 1e6) / 1e6; }
