@@ -1,3 +1,6 @@
+// The MAVLink codec: CRC, the message table, encoding, the streaming parser with its counters,
+// MAVLink 2 signing and the ENU <-> NED conversions. Mission items and the global conversion:
+// mavlink_mission.cpp.
 #include "server/link/mavlink/mavlink.hpp"
 
 #include <algorithm>
@@ -320,6 +323,53 @@ std::vector<std::uint8_t> encode(const Message& msg, std::uint8_t sysid, std::ui
   return out;
 }
 
+namespace {
+
+enum class HeaderCheck { ok, incomplete, bad_incompat_flags };
+
+/// The header of the candidate frame at f[0] (a magic byte): its fields, its header length and
+/// the frame's total length (signature included), checked to fit in `f`.
+HeaderCheck read_header(std::span<const std::uint8_t> f, FrameHeader& h, std::size_t& header_len,
+                        std::size_t& total) {
+  const std::size_t avail = f.size();
+  if (f[0] == kMagicV2) {
+    if (avail < kHeaderLenV2 + kChecksumLen) return HeaderCheck::incomplete;
+    h.version = Version::v2;
+    h.len = f[1];
+    h.incompat_flags = f[2];
+    h.compat_flags = f[3];
+    h.seq = f[4];
+    h.sysid = f[5];
+    h.compid = f[6];
+    h.msgid = static_cast<std::uint32_t>(f[7]) | (static_cast<std::uint32_t>(f[8]) << 8) |
+              (static_cast<std::uint32_t>(f[9]) << 16);
+    if ((h.incompat_flags & ~kIflagSigned) != 0) return HeaderCheck::bad_incompat_flags;
+    header_len = kHeaderLenV2;
+    total = header_len + h.len + kChecksumLen + ((h.incompat_flags & kIflagSigned) != 0 ? kSignatureLen : 0);
+  } else {
+    if (avail < kHeaderLenV1 + kChecksumLen) return HeaderCheck::incomplete;
+    h.version = Version::v1;
+    h.len = f[1];
+    h.seq = f[2];
+    h.sysid = f[3];
+    h.compid = f[4];
+    h.msgid = f[5];
+    header_len = kHeaderLenV1;
+    total = header_len + h.len + kChecksumLen;
+  }
+  return avail < total ? HeaderCheck::incomplete : HeaderCheck::ok;
+}
+
+/// The CRC covers everything after the magic, then CRC_EXTRA; it follows the payload, LSB first.
+bool crc_matches(std::span<const std::uint8_t> f, std::size_t header_len, std::size_t len, std::uint8_t crc_extra) {
+  std::uint16_t crc = crc16_mcrf4xx(f.subspan(1, header_len - 1 + len));
+  crc = crc_accumulate(crc_extra, crc);
+  const std::size_t at = header_len + len;
+  return crc == static_cast<std::uint16_t>(f[at] | (f[at + 1] << 8));
+}
+
+}  // namespace
+
 std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& pos) {
   const std::size_t n = d.size();
   while (pos < n) {
@@ -330,7 +380,6 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
       continue;
     }
     const std::size_t start = pos;
-    const std::size_t avail = n - start;
     // A rejected candidate costs its magic byte as garbage; the scan resumes right after it, so
     // a real frame hidden behind a false magic is still found.
     const auto reject = [&](std::uint64_t& counter) {
@@ -342,34 +391,11 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
     FrameHeader h;
     std::size_t header_len = 0;
     std::size_t total = 0;
-    if (magic == kMagicV2) {
-      if (avail < kHeaderLenV2 + kChecksumLen) { reject(stats_.incomplete); continue; }
-      h.version = Version::v2;
-      h.len = d[start + 1];
-      h.incompat_flags = d[start + 2];
-      h.compat_flags = d[start + 3];
-      h.seq = d[start + 4];
-      h.sysid = d[start + 5];
-      h.compid = d[start + 6];
-      h.msgid = static_cast<std::uint32_t>(d[start + 7]) |
-                (static_cast<std::uint32_t>(d[start + 8]) << 8) |
-                (static_cast<std::uint32_t>(d[start + 9]) << 16);
-      if ((h.incompat_flags & ~kIflagSigned) != 0) { reject(stats_.bad_incompat_flags); continue; }
-      header_len = kHeaderLenV2;
-      total = header_len + h.len + kChecksumLen +
-              ((h.incompat_flags & kIflagSigned) != 0 ? kSignatureLen : 0);
-    } else {
-      if (avail < kHeaderLenV1 + kChecksumLen) { reject(stats_.incomplete); continue; }
-      h.version = Version::v1;
-      h.len = d[start + 1];
-      h.seq = d[start + 2];
-      h.sysid = d[start + 3];
-      h.compid = d[start + 4];
-      h.msgid = d[start + 5];
-      header_len = kHeaderLenV1;
-      total = header_len + h.len + kChecksumLen;
+    switch (read_header(d.subspan(start), h, header_len, total)) {
+      case HeaderCheck::incomplete: reject(stats_.incomplete); continue;
+      case HeaderCheck::bad_incompat_flags: reject(stats_.bad_incompat_flags); continue;
+      case HeaderCheck::ok: break;
     }
-    if (avail < total) { reject(stats_.incomplete); continue; }
 
     const MessageInfo* info = find_message_info(h.msgid);
     if (info == nullptr) {
@@ -379,29 +405,9 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
       pos = start + total;
       continue;
     }
-    const std::size_t crc_at = start + header_len + h.len;
-    std::uint16_t crc = crc16_mcrf4xx(d.subspan(start + 1, header_len - 1 + h.len));
-    crc = crc_accumulate(info->crc_extra, crc);
-    const auto wire_crc = static_cast<std::uint16_t>(d[crc_at] | (d[crc_at + 1] << 8));
-    if (crc != wire_crc) { reject(stats_.crc_errors); continue; }
-    if ((h.incompat_flags & kIflagSigned) != 0) {
-      if (!config_.signing_key) {
-        // No key configured: a signed frame is skipped, never trusted.
-        ++stats_.signed_skipped;
-        pos = start + total;
-        continue;
-      }
-      if (!verify_signature(d.subspan(start, total), h)) {
-        pos = start + total;  // a real frame (valid CRC) with a wrong or replayed signature
-        continue;
-      }
-      ++stats_.signed_ok;
-    } else if (config_.signing_key && !config_.accept_unsigned) {
-      ++stats_.unsigned_rejected;  // v1 frames are never signed: rejected too
-      pos = start + total;
-      continue;
-    }
-    pos = start + total;
+    if (!crc_matches(d.subspan(start), header_len, h.len, info->crc_extra)) { reject(stats_.crc_errors); continue; }
+    pos = start + total;  // a real frame (valid CRC) from here on: skipped whole if refused
+    if (!signing_admits(d.subspan(start, total), h)) continue;
     if (h.version == Version::v1 && !config_.accept_v1) {
       ++stats_.v1_rejected;
       continue;
@@ -597,6 +603,23 @@ bool sign_frame(std::vector<std::uint8_t>& f, const SigningKey& key, std::uint8_
   return true;
 }
 
+bool Parser::signing_admits(std::span<const std::uint8_t> frame, const FrameHeader& h) {
+  if ((h.incompat_flags & kIflagSigned) != 0) {
+    if (!config_.signing_key) {  // no key configured: a signed frame is skipped, never trusted
+      ++stats_.signed_skipped;
+      return false;
+    }
+    if (!verify_signature(frame, h)) return false;  // a wrong or replayed signature
+    ++stats_.signed_ok;
+    return true;
+  }
+  if (config_.signing_key && !config_.accept_unsigned) {
+    ++stats_.unsigned_rejected;  // v1 frames are never signed: rejected too
+    return false;
+  }
+  return true;
+}
+
 bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHeader& h) {
   const std::span<const std::uint8_t> signed_part = frame.first(frame.size() - 6);
   const auto want = signature_of(signed_part, *config_.signing_key);
@@ -611,7 +634,7 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   const std::uint8_t link_id = frame[at];
   std::uint64_t ts = 0;
   for (std::size_t i = 0; i < 6; ++i) ts |= static_cast<std::uint64_t>(frame[at + 1 + i]) << (8 * i);
-  // Replay rule (message_signing.md): per (sysid, compid, link_id) stream the timestamp must
+  // Replay rule of MAVLink 2 signing: per (sysid, compid, link_id) stream the timestamp must
   // grow. A new stream is accepted at any timestamp (we keep no wall-clock signing time).
   for (auto& s : sign_streams_) {
     if (s.sysid == h.sysid && s.compid == h.compid && s.link_id == link_id) {
@@ -625,173 +648,6 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   }
   if (sign_streams_.size() < 256) sign_streams_.push_back({h.sysid, h.compid, link_id, ts});
   return true;
-}
-
-namespace {
-/// The route's items: [home,] DO_CHANGE_SPEED, one NAV_WAYPOINT per point; `place(enu, item)`
-/// fills x, y, z and frame of a position item or returns why it cannot.
-template <class Place>
-std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                             const std::optional<Vec3>& home_enu, std::uint8_t target_system,
-                                             std::uint8_t target_component, std::string* error, Place&& place) {
-  auto fail = [&](std::string why) {
-    if (error) *error = std::move(why);
-    return std::vector<MissionItemInt>{};
-  };
-  if (waypoints_enu.empty()) return fail("the mission has no waypoints");
-  if (waypoints_enu.size() > 60000) return fail("too many waypoints for a MAVLink mission (seq is 16 bits)");
-  if (!(speed_mps > 0.0) || !std::isfinite(speed_mps)) return fail("the mission speed must be > 0 m/s");
-  std::vector<MissionItemInt> items;
-  auto position = [&](const Vec3& enu) -> std::optional<std::string> {
-    MissionItemInt it;
-    it.command = cmd::kNavWaypoint;
-    if (auto why = place(enu, it)) return why;
-    items.push_back(it);
-    return std::nullopt;
-  };
-  if (home_enu)
-    if (auto why = position(*home_enu)) return fail("the home position " + *why);
-  MissionItemInt speed;
-  speed.command = cmd::kDoChangeSpeed;
-  speed.frame = frame::kMission;
-  speed.param1 = 1.0F;  // SPEED_TYPE_GROUNDSPEED
-  speed.param2 = static_cast<float>(speed_mps);
-  speed.param3 = -1.0F;  // throttle: no change
-  items.push_back(speed);
-  for (std::size_t k = 0; k < waypoints_enu.size(); ++k)
-    if (auto why = position(waypoints_enu[k])) return fail("waypoint " + std::to_string(k) + " " + *why);
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    items[i].seq = static_cast<std::uint16_t>(i);
-    items[i].target_system = target_system;
-    items[i].target_component = target_component;
-    items[i].autocontinue = 1;
-  }
-  return items;
-}
-}  // namespace
-
-std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                                   const std::optional<Vec3>& home_enu, std::uint8_t target_system,
-                                                   std::uint8_t target_component, std::string* error) {
-  constexpr double kLimit = 2147483647.0 / kLocalItemScale;  // ±214.7 km
-  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
-                          [](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
-                            if (!std::isfinite(enu.x) || !std::isfinite(enu.y) || std::abs(enu.x) >= kLimit ||
-                                std::abs(enu.y) >= kLimit)
-                              return "is not finite or beyond ±214 km";
-                            const Vec3 ned = enu_to_ned(enu);
-                            it.x = static_cast<std::int32_t>(std::lround(ned.x * kLocalItemScale));
-                            it.y = static_cast<std::int32_t>(std::lround(ned.y * kLocalItemScale));
-                            it.z = 0.0F;
-                            it.frame = frame::kLocalNed;
-                            return std::nullopt;
-                          });
-}
-
-std::optional<Vec3> local_item_enu(const MissionItemInt& item) {
-  if (item.command != cmd::kNavWaypoint || item.frame != frame::kLocalNed) return std::nullopt;
-  return ned_to_enu({item.x / kLocalItemScale, item.y / kLocalItemScale, item.z});
-}
-
-}  // namespace agv::mavlink
-
-namespace agv::mavlink {
-
-// ---- Local ENU <-> global (ArduPilot libraries/AP_Common/Location.cpp, see the header) -----------
-namespace {
-constexpr double kDegE7ToRad = 1.0e-7 * std::numbers::pi / 180.0;
-constexpr double kLatLimitE7 = 900000000.0;
-constexpr std::int64_t kLonHalfTurnE7 = 1800000000;
-/// ArduPilot's wrap_longitude: into [−180°, 180°].
-std::int64_t wrap_longitude_e7(std::int64_t lon) {
-  if (lon > kLonHalfTurnE7) lon -= 2 * kLonHalfTurnE7;
-  if (lon < -kLonHalfTurnE7) lon += 2 * kLonHalfTurnE7;
-  return lon;
-}
-double wrap_longitude_e7(double lon) {
-  constexpr double half = static_cast<double>(kLonHalfTurnE7);
-  if (lon > half) lon -= 2 * half;
-  if (lon < -half) lon += 2 * half;
-  return lon;
-}
-}  // namespace
-
-bool valid_origin(const GeoOrigin& o) {
-  return std::abs(static_cast<std::int64_t>(o.lat_e7)) <= 900000000 &&
-         std::abs(static_cast<std::int64_t>(o.lon_e7)) <= kLonHalfTurnE7;
-}
-
-std::string origin_text(const GeoOrigin& o) {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "lat %.7f lon %.7f alt %.3f m", o.lat_e7 * 1e-7, o.lon_e7 * 1e-7, o.alt_mm * 1e-3);
-  return buf;
-}
-
-double longitude_scale(double lat_e7) { return std::max(std::cos(lat_e7 * kDegE7ToRad), 0.01); }
-
-std::int64_t diff_longitude_e7(std::int64_t lon1, std::int64_t lon2) { return wrap_longitude_e7(lon1 - lon2); }
-
-GlobalPointE7 enu_to_global(const GeoOrigin& o, double east_m, double north_m) {
-  GlobalPointE7 g;
-  g.lat_e7 = o.lat_e7 + north_m / kLocationScalingFactor;
-  const double scale = longitude_scale((g.lat_e7 + o.lat_e7) / 2.0);
-  g.lon_e7 = wrap_longitude_e7(o.lon_e7 + east_m / (kLocationScalingFactor * scale));
-  return g;
-}
-
-Vec3 global_to_enu(const GeoOrigin& o, GlobalPointE7 g) {
-  const double north = (g.lat_e7 - o.lat_e7) * kLocationScalingFactor;
-  const double east = wrap_longitude_e7(g.lon_e7 - o.lon_e7) * kLocationScalingFactor *
-                      longitude_scale((g.lat_e7 + o.lat_e7) / 2.0);
-  return {east, north, 0.0};
-}
-
-std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, double north_m) {
-  if (!valid_origin(o) || !std::isfinite(east_m) || !std::isfinite(north_m) || std::abs(east_m) > kMaxGlobalOffsetM ||
-      std::abs(north_m) > kMaxGlobalOffsetM)
-    return std::nullopt;
-  const double lat = std::round(o.lat_e7 + north_m / kLocationScalingFactor);
-  if (std::abs(lat) > kLatLimitE7) return std::nullopt;
-  GlobalIntE7 g;
-  g.lat_e7 = static_cast<std::int32_t>(lat);
-  // The mid-latitude exactly as ArduPilot computes it when it maps the item back: int32 sum / 2.
-  const auto mid = (static_cast<std::int64_t>(g.lat_e7) + o.lat_e7) / 2;
-  const double dlon = std::round(east_m / (kLocationScalingFactor * longitude_scale(static_cast<double>(mid))));
-  g.lon_e7 = static_cast<std::int32_t>(wrap_longitude_e7(static_cast<std::int64_t>(o.lon_e7) + static_cast<std::int64_t>(dlon)));
-  return g;
-}
-
-Vec3 global_e7_to_enu(const GeoOrigin& o, std::int32_t lat_e7, std::int32_t lon_e7) {
-  const double north = static_cast<double>(static_cast<std::int64_t>(lat_e7) - o.lat_e7) * kLocationScalingFactor;
-  const auto mid = (static_cast<std::int64_t>(lat_e7) + o.lat_e7) / 2;
-  const double east = static_cast<double>(diff_longitude_e7(lon_e7, o.lon_e7)) * kLocationScalingFactor *
-                      longitude_scale(static_cast<double>(mid));
-  return {east, north, 0.0};
-}
-
-std::vector<MissionItemInt> global_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                                    const std::optional<Vec3>& home_enu, const GeoOrigin& origin,
-                                                    std::uint8_t target_system, std::uint8_t target_component,
-                                                    std::string* error) {
-  if (!valid_origin(origin)) {
-    if (error) *error = "the EKF origin is not a valid latitude / longitude (" + origin_text(origin) + ")";
-    return {};
-  }
-  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
-                          [&](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
-                            const auto g = enu_to_global_e7(origin, enu.x, enu.y);
-                            if (!g) return "is not finite, beyond 100 km of the EKF origin or beyond a pole";
-                            it.x = g->lat_e7;
-                            it.y = g->lon_e7;
-                            it.z = 0.0F;  // on the ground: 0 m above home
-                            it.frame = frame::kGlobalRelativeAltInt;
-                            return std::nullopt;
-                          });
-}
-
-std::optional<Vec3> global_item_enu(const MissionItemInt& item, const GeoOrigin& origin) {
-  if (item.command != cmd::kNavWaypoint || !is_global_frame(item.frame)) return std::nullopt;
-  return global_e7_to_enu(origin, item.x, item.y);
 }
 
 }  // namespace agv::mavlink

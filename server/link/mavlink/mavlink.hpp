@@ -356,7 +356,7 @@ struct ParserConfig {
   /// MAVLink 2 signing: without a key signed frames are skipped (signed_skipped); with one
   /// their signature is verified and only verified, non-replayed frames are accepted.
   std::optional<SigningKey> signing_key;
-  /// With a key: accept unsigned frames too (default: reject them, message_signing.md).
+  /// With a key: accept unsigned frames too (default: reject them).
   bool accept_unsigned = false;
 };
 
@@ -396,6 +396,9 @@ class Parser {
 
  private:
   void track_seq(const FrameHeader& h);
+  /// The signing rules for a frame with a valid CRC: a signed one needs a key and a verified
+  /// signature; an unsigned one passes without a key, or with accept_unsigned. Counts refusals.
+  bool signing_admits(std::span<const std::uint8_t> frame, const FrameHeader& h);
   /// Signature check of the signed frame at d[0, total) plus the replay rule.
   bool verify_signature(std::span<const std::uint8_t> frame, const FrameHeader& h);
   struct SignStream {  // (sysid, compid, link_id) → last accepted timestamp
