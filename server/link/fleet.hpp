@@ -28,8 +28,8 @@ enum class LinkState { unknown, ok, stale, lost };
 const char* to_string(LinkState s);
 
 struct WatchdogParams {
-  double stale_after_s = 0.5;  ///< silent this long: stale (shown; a real-time run keeps going)
-  double lost_after_s = 2.0;   ///< silent this long: lost (its run stops every vehicle and pauses)
+  double stale_after_s = 0.5;  ///< [s] no pose for this long: stale (shown; the run goes on)
+  double lost_after_s = 2.0;   ///< [s] no pose for this long: lost (its run stops and pauses)
 };
 
 /// What the station last heard from one external vehicle. ENU world frame, SI units.
