@@ -326,8 +326,7 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
   }
   // The operator action is recorded before the thread can see the run (event order = seq order).
   const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
-  writer_.enqueue(EventRow{run->id, 0.0, "operator_action", "", "", action, 0});
-  events_.push({0, run->id, 0.0, 0, "operator_action", "", "", action});
+  emit(run->id, 0.0, "operator_action", "", action);
   runs_[run->id] = run;
   update_fleet_locked();
   try {
@@ -585,10 +584,19 @@ void RunManager::compose_locked(const std::shared_ptr<Snapshot>& fresh) {
   m->seq = ++publish_seq_;
   snapshot_ = std::move(m);
 }
+void RunManager::emit(LiveEvent e) {
+  writer_.enqueue(event_row(e));
+  events_.push(std::move(e));
+}
+
 void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
                       const std::string& detail) {
-  writer_.enqueue(EventRow{run_id, t_s, kind, vehicle, "", detail, 0});
-  events_.push({0, run_id, t_s, 0, kind, vehicle, "", detail});
+  emit({0, run_id, t_s, 0, kind, vehicle, "", detail});
+}
+
+void RunManager::emit_step_events(const Simulator& sim, const std::string& run_id) {
+  for (const SimEvent& e : sim.step_events())
+    emit({0, run_id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
 }
 
 std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
@@ -641,8 +649,7 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   ActiveRun& run = *run_ptr;
   const std::string& id = run.id;
   store_.set_status(id, RunStatus::running);
-  events_.push({0, id, 0.0, 0, "state_change", "", "", "running"});
-  writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", "running", 0});
+  emit(id, 0.0, "state_change", "", "running");
 
   const bool external = has_external(scenario);
   Fleet* fleet = options_.fleet;
@@ -671,11 +678,12 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
     stop_external();
     const bool canceled = run.cancel && !abort_requested_;
     const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
-    writer_.enqueue(EventRow{id, 0.0, "state_change", "", "", to_string(st), 0});
+    const LiveEvent ended{0, id, 0.0, 0, "state_change", "", "", to_string(st)};  // see emit()
+    writer_.enqueue(event_row(ended));
     writer_.flush(std::chrono::seconds(2));
     release_run(run_ptr);
     store_.set_status(id, st, fail);
-    events_.push({0, id, 0.0, 0, "state_change", "", "", to_string(st)});
+    events_.push(ended);
     return;
   }
   auto record = [&] {
@@ -690,10 +698,7 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   while (!external && !sim->finished() && !run.cancel && !abort_requested_) {
     sim->step();
     record();
-    for (const SimEvent& e : sim->step_events()) {
-      writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
-      events_.push({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
-    }
+    emit_step_events(*sim, id);
     publish(*sim, run, "running", false);
     if (speed > 0.0) {
       const auto due = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(sim->time() / speed));
@@ -714,8 +719,7 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   } else if (run.cancel) {
     status = RunStatus::canceled;
     why = "canceled by the operator";
-    writer_.enqueue(EventRow{id, sim->time(), "operator_action", "", "", "cancel", 0});
-    events_.push({0, id, sim->time(), 0, "operator_action", "", "", "cancel"});
+    emit(id, sim->time(), "operator_action", "", "cancel");
   } else if (!m.goal_reached || m.collisions > 0) {
     status = RunStatus::failed;
     std::string w;
@@ -723,7 +727,8 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
     if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
     why = w;
   }
-  writer_.enqueue(EventRow{id, sim->time(), "state_change", "", "", to_string(status), 0});
+  const LiveEvent ended{0, id, sim->time(), 0, "state_change", "", "", to_string(status)};  // see emit()
+  writer_.enqueue(event_row(ended));
   store_.set_summary(id, summary_json(*sim, wall), hash_hex(sim->state_hash()));
   auto grid = quantise_grid(sim->grid(), id);
   GridRecord gr;
@@ -744,7 +749,7 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   store_.set_status(id, status, why);
   run.last_grid = grid;
   publish(*sim, run, to_string(status), false, true);
-  events_.push({0, id, sim->time(), 0, "state_change", "", "", to_string(status)});
+  events_.push(ended);
 }
 
 }  // namespace agv
@@ -920,10 +925,7 @@ void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::functi
         last_relay = now;
       }
       record();
-      for (const SimEvent& e : sim.step_events()) {
-        writer_.enqueue(EventRow{id, e.time_s, to_string(e.kind), e.vehicle, e.other, e.detail, 0});
-        events_.push({0, id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
-      }
+      emit_step_events(sim, id);
       // Snapshots at the control rate, not at every pose: publishing (and now and then
       // quantising the grid) would add to the next pose's latency.
       if (now - last_publish >= period) {

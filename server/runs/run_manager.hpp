@@ -146,8 +146,15 @@ class RunManager {
   std::string engage_external(ActiveRun& run, Scenario& scenario);
   /// The real-time loop of a run with external vehicles (woken by their poses).
   void run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record);
+  /// Records an event of a run, the one way: its row into the store (through the writer, in order
+  /// with the samples) and into the live log. The exception is a run's final state_change: its
+  /// row is enqueued before the samples are flushed, its live event only after the final status
+  /// is stored (a client that sees the event can read the run as ended).
+  void emit(LiveEvent e);
   void emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
             const std::string& detail);
+  /// The events of the simulator's last step.
+  void emit_step_events(const Simulator& sim, const std::string& run_id);
   void publish_idle(const Scenario& s);
   /// The run's world after a step; `final` = the run ended (its world stays shown until another
   /// run starts, when no other is active).
