@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <map>
-#include <set>
 
 #include "server/core/clock.hpp"
+#include "server/runs/active_run.hpp"
+#include "server/runs/live_loop.hpp"
 #include "server/telemetry/run_summary.hpp"
 
 namespace agv {
@@ -494,14 +494,6 @@ void RunManager::publish_idle(const Scenario& s) {
   compose_locked(snap);
 }
 
-bool RunManager::grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms) {
-  // Quantising the grid costs a pass over every cell: at most every 200 ms of wall time, and for
-  // grids over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
-  const GridView gv = grid.view();
-  const std::int64_t period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
-  return !run.last_grid || (grid.revision() != run.last_grid->revision && t_ms - run.last_grid_ms >= period_ms);
-}
-
 void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
                          bool final, bool refresh_grid) {
   auto snap = std::make_shared<Snapshot>();
@@ -530,7 +522,7 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
     out.scan_range_max_m = lp.range_max_m;
   }
   auto& last = run.last_grid;
-  if (with_grid || !last || (refresh_grid && grid_refresh_due(run, sim.grid(), snap->wall_ms))) {
+  if (with_grid || !last || (refresh_grid && run.grid_refresh_due(sim.grid(), snap->wall_ms))) {
     if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {
       last = quantise_grid(sim.grid(), run.id);
       run.last_grid_ms = snap->wall_ms;
@@ -592,6 +584,27 @@ void RunManager::emit(LiveEvent e) {
 void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
                       const std::string& detail) {
   emit({0, run_id, t_s, 0, kind, vehicle, "", detail});
+}
+
+void RunManager::record_samples(const Simulator& sim, const std::string& run_id) {
+  for (const VehicleState& s : sim.vehicles()) writer_.enqueue(sample_of(run_id, sim.time(), s));
+}
+
+void RunManager::run_live(Simulator& sim, ActiveRun& run) {
+  LiveLoopHooks hooks;
+  hooks.record_step = [&] {
+    record_samples(sim, run.id);
+    emit_step_events(sim, run.id);
+  };
+  hooks.publish = [&] { publish(sim, run, "running", false, false, false); };
+  hooks.emit = [this](LiveEvent e) { emit(std::move(e)); };
+  hooks.set_relay_edges = [&](std::vector<std::pair<std::string, std::string>> edges) {
+    std::lock_guard lock(job_mutex_);
+    run.relay_edges = std::move(edges);
+    update_fleet_locked();
+  };
+  const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s, options_.max_step_s};
+  LiveLoop(sim, run, *options_.fleet, abort_requested_, timing, std::move(hooks)).run();
 }
 
 void RunManager::emit_step_events(const Simulator& sim, const std::string& run_id) {
@@ -686,18 +699,15 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
     events_.push(ended);
     return;
   }
-  auto record = [&] {
-    for (const VehicleState& s : sim->vehicles()) writer_.enqueue(sample_of(id, sim->time(), s));
-  };
-  record();
+  record_samples(*sim, id);
   publish(*sim, run, "running", true);
 
   const auto t0 = clock_type::now();
   const double speed = options_.speed;
-  if (external) run_real_time(*sim, run, record);
+  if (external) run_live(*sim, run);
   while (!external && !sim->finished() && !run.cancel && !abort_requested_) {
     sim->step();
-    record();
+    record_samples(*sim, id);
     emit_step_events(*sim, id);
     publish(*sim, run, "running", false);
     if (speed > 0.0) {
@@ -750,246 +760,6 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   run.last_grid = grid;
   publish(*sim, run, to_string(status), false, true);
   events_.push(ended);
-}
-
-}  // namespace agv
-
-namespace agv {
-
-void RunManager::run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record) {
-  const std::string& id = run.id;
-  Fleet& fleet = *options_.fleet;
-  const Scenario& sc = sim.scenario();
-  const bool relay = sc.mission.mode == RunMode::relay;
-  const std::size_t n = sim.vehicles().size();
-  std::vector<std::size_t> ext;
-  for (std::size_t i = 0; i < n; ++i)
-    if (sim.is_external(i)) ext.push_back(i);
-  auto vid = [&](std::size_t i) -> const std::string& { return sim.vehicles()[i].id; };
-  const auto period = seconds(sc.params.sim.control_period_s);
-  const auto command_period = seconds(options_.command_period_s);
-  const auto stop_period = seconds(options_.stop_period_s);
-
-  // Relay edges that leave a simulated vehicle for an external one: the simulated vehicle's state
-  // goes out at the control rate (an external vehicle's state is forwarded by the Fleet as it
-  // arrives).
-  std::vector<std::size_t> sim_senders;
-  if (relay) {
-    // Paper Fig. 4: edges of the mission graph over [leader, followers...]; a_ij > 0 means i
-    // receives from j, so j's state goes to i. Empty adjacency = star.
-    const MissionSpec& m = sc.mission;
-    std::vector<std::string> nodes{m.leader};
-    nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
-    std::vector<std::pair<std::string, std::string>> edges;
-    if (m.adjacency.empty()) {
-      for (std::size_t k = 1; k < nodes.size(); ++k) edges.emplace_back(nodes[k], nodes[0]);
-    } else {
-      for (std::size_t i = 0; i < m.adjacency.size() && i < nodes.size(); ++i)
-        for (std::size_t j = 0; j < m.adjacency[i].size() && j < nodes.size(); ++j)
-          if (m.adjacency[i][j] > 0.0) edges.emplace_back(nodes[i], nodes[j]);
-    }
-    std::string text;
-    for (const auto& [to, from] : edges) text += (text.empty() ? "" : ", ") + from + "->" + to;
-    std::map<std::string, std::size_t> index;
-    for (std::size_t i = 0; i < n; ++i) index[vid(i)] = i;
-    std::set<std::size_t> senders;
-    for (const auto& [to, from] : edges) {
-      const std::size_t f = index.at(from), t = index.at(to);
-      if (!sim.is_external(f) && sim.is_external(t)) senders.insert(f);
-    }
-    sim_senders.assign(senders.begin(), senders.end());
-    {
-      std::lock_guard lock(job_mutex_);
-      run.relay_edges = std::move(edges);
-      update_fleet_locked();
-    }
-    // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
-    // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).
-    // Slots resolved here (shape's slots matched by formation.assignment from the measured
-    // poses) and sent as explicit offsets: a vehicle never redoes the matching on its own.
-    MissionSpec sent = m;
-    sent.formation.offsets = mission_follower_slots(sc);
-    sent.formation.shape = FormationShape::custom;
-    sent.formation.assignment = SlotAssignment::fixed;
-    for (const std::string& v : nodes) fleet.send_mission(v, sent);
-    emit(id, sim.time(), "relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
-  }
-  auto last_relay = clock_type::now() - period;
-
-  std::vector<std::uint64_t> last_seq(n, 0);
-  std::vector<LinkState> link(n, LinkState::ok);
-  std::vector<clock_type::time_point> last_cmd(n, clock_type::time_point{});
-  std::vector<std::uint8_t> fresh(n, 0);
-  for (std::size_t i : ext)
-    if (auto p = fleet.pose(vid(i))) last_seq[i] = p->seq;  // already the initial pose
-  auto t_last = clock_type::now();
-  auto last_stop = t_last - stop_period;
-  auto last_publish = t_last;
-
-  // One iteration: watchdog, then poses in, one step, commands out at once, then recording. It
-  // runs under `mu` on whichever thread gets there first: the UDP source's thread that received
-  // the pose (the Fleet's pose listener below: no thread wake-up between the pose and its
-  // command), or this run thread (keep-alive commands, the control period without poses, the
-  // watchdog, a pose that arrived while the other was busy). False: the loop is over.
-  std::mutex mu;
-  bool done = false;  // under mu
-  auto iterate = [&]() -> bool {
-    const auto now = clock_type::now();
-    if (sim.finished() || run.cancel || abort_requested_) return false;
-    const std::uint64_t updates_at_start = fleet.pose_updates();
-
-    // Watchdog: link transitions of every external vehicle; a lost one pauses the run.
-    std::string lost;
-    for (std::size_t i : ext) {
-      const LinkState l = fleet.link(vid(i), now);
-      if (l != link[i]) {
-        const char* kind = l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
-        emit(id, sim.time(), kind, vid(i), std::string(to_string(link[i])) + "->" + to_string(l));
-        link[i] = l;
-      }
-      if (l == LinkState::lost) lost += (lost.empty() ? "" : ", ") + vid(i);
-    }
-    if (!lost.empty() && !run.paused) {
-      run.paused = true;
-      run.resume = false;
-      last_stop = now - stop_period;  // stop at once
-      emit(id, sim.time(), "paused", "",
-           "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
-    }
-    if (run.paused && run.resume.exchange(false)) {
-      if (lost.empty()) {
-        run.paused = false;
-        t_last = now;  // the pause is not simulated time
-        emit(id, sim.time(), "operator_action", "", "resume");
-        emit(id, sim.time(), "resumed", "", "");
-        // Relay: the leader runs its own mission and went to HOLD at the pause; it goes on.
-        if (relay)
-          for (std::size_t i : ext) fleet.resume_mission(vid(i));
-      } else {
-        emit(id, sim.time(), "resume_refused", "", "still lost: " + lost);
-      }
-    }
-    if (run.paused) {
-      if (now - last_stop >= stop_period) {
-        for (std::size_t i : ext) fleet.stop(vid(i));
-        last_stop += stop_period;  // on the 10 Hz grid, no drift; after a stall, from now
-        if (now - last_stop >= stop_period) last_stop = now;
-        publish(sim, run, "running", false, false, false);
-      }
-      return true;
-    }
-
-    bool any_fresh = false;
-    for (std::size_t i : ext) {
-      fresh[i] = 0;
-      if (auto p = fleet.pose(vid(i)); p && p->seq != last_seq[i]) {
-        sim.set_external_pose(i, p->pose, p->has_velocity ? p->velocity : Twist{});
-        last_seq[i] = p->seq;
-        fresh[i] = 1;
-        any_fresh = true;
-      }
-    }
-    const bool step_due = any_fresh || now >= t_last + period;
-    // Commands go out as soon as they are decided, before the step's lidar scans, grid update and
-    // OctoMap sync (Simulator::step's callback): those are not on the pose-in → command-out path.
-    auto send_commands = [&](const Simulator& s) {
-      if (relay) return;
-      for (std::size_t i : ext) {
-        if ((fresh[i] && step_due) || now - last_cmd[i] >= command_period) {
-          const Twist& c = s.vehicles()[i].command;
-          fleet.command(vid(i), {c.v_mps, c.omega_radps, 0.5});
-          last_cmd[i] = now;
-        }
-      }
-    };
-    if (step_due) {
-      const double dt = std::min(std::chrono::duration<double>(now - t_last).count(), options_.max_step_s);
-      // Another pose arrived meanwhile: its decision goes first, this step's lidar scans and
-      // OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
-      if (dt > 0.0) sim.step(dt, send_commands, [&] { return fleet.pose_updates() != updates_at_start; });
-      else send_commands(sim);
-      t_last = now;
-    } else {
-      send_commands(sim);  // the >= 10 Hz keep-alive between poses
-    }
-    if (step_due) {
-      if (!sim_senders.empty() && now - last_relay >= period) {
-        for (std::size_t i : sim_senders) {
-          ExternalPose p;
-          p.pose = sim.vehicles()[i].pose;
-          p.velocity = sim.vehicles()[i].command;
-          p.has_velocity = true;
-          p.rx_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
-          fleet.relay_state(vid(i), p);
-        }
-        last_relay = now;
-      }
-      record();
-      emit_step_events(sim, id);
-      // Snapshots at the control rate, not at every pose: publishing (and now and then
-      // quantising the grid) would add to the next pose's latency.
-      if (now - last_publish >= period) {
-        publish(sim, run, "running", false, false, false);
-        last_publish = now;
-      }
-    }
-    return true;
-  };
-
-  // The grid shown is quantised here on the run thread, from a copy of its cells taken under the
-  // mutex (a memcpy), not on the receiving thread inside an iteration: quantising the paper
-  // world's 288,000 cells took 0.5–1.1 ms there, which the next pose then waited for.
-  auto refresh_grid = [&] {
-    GridView gv;
-    std::uint64_t revision = 0;
-    {
-      std::lock_guard lock(mu);
-      const std::int64_t t = wall_ms();
-      if (!grid_refresh_due(run, sim.grid(), t)) return;
-      gv = sim.grid().view();
-      revision = sim.grid().revision();
-      const std::size_t cells = static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
-      if (gv.certainty) run.grid_copy.assign(gv.certainty, gv.certainty + cells);
-      run.last_grid_ms = t;
-    }
-    gv.certainty = run.grid_copy.empty() ? nullptr : run.grid_copy.data();
-    auto g = quantise_grid(gv, revision, id);
-    std::lock_guard lock(mu);
-    run.last_grid = std::move(g);
-  };
-  std::set<std::string> own;
-  for (std::size_t i : ext) own.insert(vid(i));
-  const std::uint64_t listener = fleet.add_pose_listener([&](const std::vector<std::string>& ids) {
-    if (std::none_of(ids.begin(), ids.end(), [&](const std::string& v) { return own.count(v) > 0; })) return false;
-    std::unique_lock lock(mu, std::try_to_lock);
-    if (!lock.owns_lock() || done || run.paused) return false;  // the run thread is at it, or pauses
-    if (!iterate()) {
-      done = true;
-      return false;  // wakes the run thread, which ends the loop
-    }
-    return true;
-  });
-  std::uint64_t seen = fleet.pose_updates();
-  for (;;) {
-    clock_type::time_point deadline;
-    {
-      std::lock_guard lock(mu);
-      if (done) break;
-      // Woken by a pose no listener took, else at the next control period or command deadline.
-      const auto now = clock_type::now();
-      deadline = run.paused ? now + stop_period : t_last + period;
-      if (!run.paused && !relay)
-        for (std::size_t i : ext) deadline = std::min(deadline, last_cmd[i] + command_period);
-    }
-    seen = fleet.wait_for_pose(seen, deadline);
-    refresh_grid();
-    std::lock_guard lock(mu);
-    if (done || !iterate()) {
-      done = true;
-      break;
-    }
-  }
-  fleet.remove_pose_listener(listener);  // waits for a listener call in flight
 }
 
 }  // namespace agv

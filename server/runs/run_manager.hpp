@@ -6,7 +6,6 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -55,6 +54,8 @@ struct DispatchResult {
   std::vector<ScenarioProblem> problems;  ///< invalid: paths rooted at the request body
   std::string detail;
 };
+
+struct ActiveRun;  // server/runs/active_run.hpp
 
 class RunManager {
  public:
@@ -109,29 +110,10 @@ class RunManager {
   double speed() const { return options_.speed; }
 
  private:
-  /// One active run: its claims (what a second dispatch conflicts with), its controls, its thread.
-  struct ActiveRun {
-    std::string id;
-    std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
-    std::uint64_t order = 0;                ///< dispatch order (1, 2, ...): the newest is shown first
-    std::vector<std::string> vehicles;      ///< every vehicle id of its scenario (its world)
-    std::vector<VehicleSpec> external;      ///< its external vehicles (source != sim)
-    std::vector<std::pair<std::string, std::string>> relay_edges;  ///< relay mode, (to, from)
-    std::atomic<bool> cancel{false};
-    std::atomic<bool> paused{false};
-    std::atomic<bool> resume{false};
-    std::thread thread;
-    // Run thread only (real-time runs: under the loop's mutex).
-    std::shared_ptr<const GridSnapshot> last_grid;
-    std::int64_t last_grid_ms = 0;
-    std::vector<float> grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex
-  };
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
   DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
-  /// Whether the grid shown (run.last_grid) is to be quantised again at wall time `t_ms`.
-  static bool grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
   void run_job(const RunPtr& run, Scenario scenario);
@@ -144,8 +126,10 @@ class RunManager {
   /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
   /// scenario's placeholders. "" or why the run fails.
   std::string engage_external(ActiveRun& run, Scenario& scenario);
-  /// The real-time loop of a run with external vehicles (woken by their poses).
-  void run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record);
+  /// The real-time loop of a run with external vehicles (server/runs/live_loop.hpp).
+  void run_live(Simulator& sim, ActiveRun& run);
+  /// Every vehicle's sample at the simulator's time, into the writer.
+  void record_samples(const Simulator& sim, const std::string& run_id);
   /// Records an event of a run, the one way: its row into the store (through the writer, in order
   /// with the samples) and into the live log. The exception is a run's final state_change: its
   /// row is enqueued before the samples are flushed, its live event only after the final status
