@@ -68,7 +68,7 @@ agv_server_part(NAME link
   DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
-agv_server_part(NAME runs SOURCES run_manager.cpp live_loop.cpp snapshot.cpp event_log.cpp
+agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp
   DEPENDS core telemetry scenario store link LINK spdlog::spdlog)
 
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.

@@ -1,22 +1,16 @@
 #include "server/runs/run_manager.hpp"
 
 #include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <cstdio>
 #include <filesystem>
 
 #include "server/core/clock.hpp"
 #include "server/runs/active_run.hpp"
-#include "server/runs/live_loop.hpp"
-#include "server/telemetry/run_summary.hpp"
 
 namespace agv {
 
 namespace {
 
 using json = nlohmann::json;
-using clock_type = std::chrono::steady_clock;
 
 // A scenario problem path ("/mission/leader", "/params/smc/k1") as a pointer into a mission
 // definition body located at `prefix` ("/mission" for POST /runs, "" for POST /missions).
@@ -25,46 +19,10 @@ std::string mission_pointer(const std::string& prefix, const std::string& path) 
   return prefix + path;
 }
 
-SampleRow sample_of(const std::string& run_id, double t_s, const VehicleState& s) {
-  SampleRow r;
-  r.run_id = run_id;
-  r.t_s = t_s;
-  r.vehicle_id = s.id;
-  r.x_m = s.pose.x;
-  r.y_m = s.pose.y;
-  r.theta_rad = s.pose.theta;
-  r.v_mps = s.command.v_mps;
-  r.omega_radps = s.command.omega_radps;
-  r.wheel_right_radps = s.wheels.right_radps;
-  r.wheel_left_radps = s.wheels.left_radps;
-  r.vfh_target_rad = s.vfh_target_rad;
-  r.vfh_steering_rad = s.vfh_steering_rad;
-  r.repulsion_x = s.repulsion.x;
-  r.repulsion_y = s.repulsion.y;
-  r.repulsion_magnitude = s.repulsion_magnitude;
-  r.formation_error_m = s.formation_error_m;
-  r.slot_x_m = s.slot.x;
-  r.slot_y_m = s.slot.y;
-  r.nearest_obstacle_m = s.nearest_obstacle_m;
-  r.mode = to_string(s.mode);
-  return r;
-}
-
 bool has_external(const Scenario& s) {
   return std::any_of(s.vehicles.begin(), s.vehicles.end(),
                      [](const VehicleSpec& v) { return v.source != VehicleSource::sim; });
 }
-
-std::chrono::steady_clock::duration seconds(double s) {
-  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
-}
-
-std::string fmt_seconds(double s) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g s", s);
-  return buf;
-}
-
 
 }  // namespace
 
@@ -586,180 +544,9 @@ void RunManager::emit(const std::string& run_id, double t_s, const std::string& 
   emit({0, run_id, t_s, 0, kind, vehicle, "", detail});
 }
 
-void RunManager::record_samples(const Simulator& sim, const std::string& run_id) {
-  for (const VehicleState& s : sim.vehicles()) writer_.enqueue(sample_of(run_id, sim.time(), s));
-}
-
-void RunManager::run_live(Simulator& sim, ActiveRun& run) {
-  LiveLoopHooks hooks;
-  hooks.record_step = [&] {
-    record_samples(sim, run.id);
-    emit_step_events(sim, run.id);
-  };
-  hooks.publish = [&] { publish(sim, run, "running", false, false, false); };
-  hooks.emit = [this](LiveEvent e) { emit(std::move(e)); };
-  hooks.set_relay_edges = [&](std::vector<std::pair<std::string, std::string>> edges) {
-    std::lock_guard lock(job_mutex_);
-    run.relay_edges = std::move(edges);
-    update_fleet_locked();
-  };
-  const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s, options_.max_step_s};
-  LiveLoop(sim, run, *options_.fleet, abort_requested_, timing, std::move(hooks)).run();
-}
-
 void RunManager::emit_step_events(const Simulator& sim, const std::string& run_id) {
   for (const SimEvent& e : sim.step_events())
     emit({0, run_id, e.time_s, 0, to_string(e.kind), e.vehicle, e.other, e.detail});
-}
-
-std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
-  Fleet* fleet = options_.fleet;
-  std::vector<VehicleSpec*> ext;
-  for (VehicleSpec& v : scenario.vehicles)
-    if (v.source != VehicleSource::sim) ext.push_back(&v);
-  if (fleet == nullptr)
-    return "vehicle " + ext.front()->id + " is " + to_string(ext.front()->source) +
-           " but this station has no fleet (simulation only)";
-  for (VehicleSpec* v : ext)
-    if (!fleet->engage(v->id))
-      return "vehicle " + v->id + ": no " + std::string(to_string(v->source)) +
-             " source is running to command it (started with it off?)";
-  // Engaged (armed / mode set, or at once for JSON) and heard, each within the timeout.
-  const auto deadline = clock_type::now() + seconds(options_.engage_timeout_s);
-  std::uint64_t seen = fleet->pose_updates();
-  for (;;) {
-    std::string waiting;
-    for (VehicleSpec* v : ext) {
-      const Engagement e = fleet->engagement(v->id);
-      if (e == Engagement::failed) {
-        std::string detail;
-        for (const auto& st : fleet->vehicles())
-          if (st.id == v->id) detail = st.detail;
-        return "vehicle " + v->id + ": engagement failed" + (detail.empty() ? "" : ": " + detail);
-      }
-      if (e != Engagement::engaged) {
-        waiting = "vehicle " + v->id + ": not engaged within " + fmt_seconds(options_.engage_timeout_s) +
-                  " (engagement " + to_string(e) + ")";
-        break;
-      }
-      if (fleet->link(v->id) != LinkState::ok) {
-        waiting = "vehicle " + v->id + ": no pose received within " + fmt_seconds(options_.engage_timeout_s);
-        break;
-      }
-    }
-    if (waiting.empty()) break;
-    if (run.cancel || abort_requested_) return "canceled before every vehicle was engaged";
-    if (clock_type::now() >= deadline) return waiting;
-    seen = fleet->wait_for_pose(seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
-  }
-  // The measured poses replace the placeholders: the leader's path starts where it really is.
-  for (VehicleSpec* v : ext)
-    if (auto p = fleet->pose(v->id)) v->initial_pose = p->pose;
-  return {};
-}
-
-void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
-  ActiveRun& run = *run_ptr;
-  const std::string& id = run.id;
-  store_.set_status(id, RunStatus::running);
-  emit(id, 0.0, "state_change", "", "running");
-
-  const bool external = has_external(scenario);
-  Fleet* fleet = options_.fleet;
-  // End of a run, whatever its status: every external vehicle of it is told to stop.
-  auto stop_external = [&] {
-    if (!fleet) return;
-    {
-      std::lock_guard lock(job_mutex_);
-      run.relay_edges.clear();
-      update_fleet_locked();
-    }
-    for (const VehicleSpec& v : run.external) fleet->stop(v.id);
-  };
-
-  std::unique_ptr<Simulator> sim;
-  std::string fail;
-  if (external) fail = engage_external(run, scenario);
-  if (fail.empty()) {
-    try {
-      sim = std::make_unique<Simulator>(std::move(scenario));
-    } catch (const std::exception& e) {
-      fail = std::string("the simulator refused the scenario: ") + e.what();
-    }
-  }
-  if (!fail.empty()) {
-    stop_external();
-    const bool canceled = run.cancel && !abort_requested_;
-    const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
-    const LiveEvent ended{0, id, 0.0, 0, "state_change", "", "", to_string(st)};  // see emit()
-    writer_.enqueue(event_row(ended));
-    writer_.flush(std::chrono::seconds(2));
-    release_run(run_ptr);
-    store_.set_status(id, st, fail);
-    events_.push(ended);
-    return;
-  }
-  record_samples(*sim, id);
-  publish(*sim, run, "running", true);
-
-  const auto t0 = clock_type::now();
-  const double speed = options_.speed;
-  if (external) run_live(*sim, run);
-  while (!external && !sim->finished() && !run.cancel && !abort_requested_) {
-    sim->step();
-    record_samples(*sim, id);
-    emit_step_events(*sim, id);
-    publish(*sim, run, "running", false);
-    if (speed > 0.0) {
-      const auto due = t0 + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(sim->time() / speed));
-      std::unique_lock lock(job_mutex_);
-      job_cv_.wait_until(lock, due, [&] { return run.cancel.load() || abort_requested_.load(); });
-    }
-  }
-  const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
-  stop_external();
-  run.paused = false;
-
-  RunStatus status = RunStatus::succeeded;
-  std::optional<std::string> why;
-  const RunMetrics& m = sim->metrics();
-  if (abort_requested_) {
-    status = RunStatus::aborted;
-    why = "server shutdown during the run";
-  } else if (run.cancel) {
-    status = RunStatus::canceled;
-    why = "canceled by the operator";
-    emit(id, sim->time(), "operator_action", "", "cancel");
-  } else if (!m.goal_reached || m.collisions > 0) {
-    status = RunStatus::failed;
-    std::string w;
-    if (!m.goal_reached) w = "goal not reached within " + std::to_string(sim->scenario().params.sim.duration_s) + " s";
-    if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
-    why = w;
-  }
-  const LiveEvent ended{0, id, sim->time(), 0, "state_change", "", "", to_string(status)};  // see emit()
-  writer_.enqueue(event_row(ended));
-  store_.set_summary(id, summary_json(*sim, wall), hash_hex(sim->state_hash()));
-  auto grid = quantise_grid(sim->grid(), id);
-  GridRecord gr;
-  gr.run_id = id;
-  gr.resolution_m = grid->resolution_m;
-  gr.origin_x_m = grid->origin_x_m;
-  gr.origin_y_m = grid->origin_y_m;
-  gr.width = grid->width;
-  gr.height = grid->height;
-  gr.encoding = "u8-certainty";
-  gr.cells = grid->cells;
-  if (gr.width > 0 && gr.height > 0) store_.store_grid(gr);
-  // Samples first, then the final status: a client that sees "succeeded" can read them all.
-  writer_.flush(status == RunStatus::aborted ? std::chrono::milliseconds(800) : std::chrono::milliseconds(30000));
-  // Free for the next dispatch on these vehicles before the final status is visible (a client
-  // that sees it may dispatch at once).
-  release_run(run_ptr);
-  store_.set_status(id, status, why);
-  run.last_grid = grid;
-  publish(*sim, run, to_string(status), false, true);
-  events_.push(ended);
 }
 
 }  // namespace agv

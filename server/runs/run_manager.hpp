@@ -4,6 +4,7 @@
 // Snapshot (the network only ever reads snapshots, so nothing it does can stall the sim) and
 // enqueues every vehicle's sample and every event into the SampleWriter. No sockets here.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <map>
@@ -116,20 +117,36 @@ class RunManager {
                        const std::optional<std::string>& rerun_of);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
-  void run_job(const RunPtr& run, Scenario scenario);
   /// The run leaves the active set (free for the next dispatch on its vehicles).
   void release_run(const RunPtr& run);
   /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_ held.
   void update_fleet_locked();
   /// Joins the threads of runs that ended.
   void reap_finished();
+  // The run job (server/runs/run_job.cpp), on the run's thread.
+  void run_job(const RunPtr& run, Scenario scenario);
+  /// The run's simulator, its external vehicles engaged first; nullptr and `fail` = why not.
+  std::unique_ptr<Simulator> make_simulator(ActiveRun& run, Scenario scenario, std::string& fail);
   /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
   /// scenario's placeholders. "" or why the run fails.
   std::string engage_external(ActiveRun& run, Scenario& scenario);
+  /// What engagement still waits for ("" = nothing); `failed` = why it failed for good.
+  std::string engagement_pending(const std::vector<VehicleSpec*>& ext, std::string& failed) const;
+  /// A simulated world: fixed steps, step k due at t0 + its sim time / speed (0: at once).
+  void run_headless(Simulator& sim, ActiveRun& run, std::chrono::steady_clock::time_point t0);
   /// The real-time loop of a run with external vehicles (server/runs/live_loop.hpp).
   void run_live(Simulator& sim, ActiveRun& run);
   /// Every vehicle's sample at the simulator's time, into the writer.
   void record_samples(const Simulator& sim, const std::string& run_id);
+  /// End of a run, whatever its status: no relay edges, every external vehicle told to stop.
+  void stop_external(ActiveRun& run);
+  /// A run that failed (or was canceled) before its simulator ran: status and event.
+  void end_unstarted(const RunPtr& run, const std::string& why);
+  /// A run that ran: its outcome, summary, final grid and status, in the order a client relies
+  /// on (samples, then the run released, then the status, then the live event).
+  void end_run(const RunPtr& run, const Simulator& sim, double wall_s);
+  /// The final grid quantised, stored with the run, and returned to be shown.
+  std::shared_ptr<const GridSnapshot> store_final_grid(const Simulator& sim, const std::string& run_id);
   /// Records an event of a run, the one way: its row into the store (through the writer, in order
   /// with the samples) and into the live log. The exception is a run's final state_change: its
   /// row is enqueued before the samples are flushed, its live event only after the final status
