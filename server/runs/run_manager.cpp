@@ -24,6 +24,28 @@ bool has_external(const Scenario& s) {
                      [](const VehicleSpec& v) { return v.source != VehicleSource::sim; });
 }
 
+// The stored run of a dispatch: its configuration and its vehicles with their roles (leader,
+// followers, then the scenario's other vehicles as "idle") and sources.
+NewRun new_run_of(const Scenario& scenario, json config, const std::optional<std::string>& key,
+                  const std::optional<std::string>& rerun_of) {
+  NewRun nr;
+  nr.config = std::move(config);
+  nr.idempotency_key = key;
+  nr.rerun_of = rerun_of;
+  const MissionSpec& m = scenario.mission;
+  auto source_of = [&](const std::string& id) -> std::string {
+    for (const auto& v : scenario.vehicles)
+      if (v.id == id) return to_string(v.source);
+    return "sim";
+  };
+  nr.vehicles.push_back({m.leader, "leader", source_of(m.leader)});
+  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", source_of(f)});
+  for (const auto& v : scenario.vehicles)
+    if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
+      nr.vehicles.push_back({v.id, "idle", to_string(v.source)});
+  return nr;
+}
+
 }  // namespace
 
 std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
@@ -248,22 +270,7 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
     r.run = store_.get_run(with->id);
     return r;
   }
-  NewRun nr;
-  nr.config = std::move(config);
-  nr.idempotency_key = key;
-  nr.rerun_of = rerun_of;
-  const MissionSpec& m = scenario.mission;
-  auto source_of = [&](const std::string& id) -> std::string {
-    for (const auto& v : scenario.vehicles)
-      if (v.id == id) return to_string(v.source);
-    return "sim";
-  };
-  nr.vehicles.push_back({m.leader, "leader", source_of(m.leader)});
-  for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", source_of(f)});
-  for (const auto& v : scenario.vehicles)
-    if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
-      nr.vehicles.push_back({v.id, "idle", to_string(v.source)});
-  CreatedRun created = store_.create_run(nr);
+  CreatedRun created = store_.create_run(new_run_of(scenario, std::move(config), key, rerun_of));
   if (!created.ok()) {
     r.kind = DispatchResult::Kind::error;
     r.detail = created.error;
@@ -278,7 +285,7 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
   run->id = created.run.id;
   run->key = key;
   run->order = next_order_++;
-  for (const VehicleSpec& v : scenario.vehicles) {
+  for (const VehicleSpec& v : scenario.vehicles) {  // it holds every vehicle of its world
     run->vehicles.push_back(v.id);
     if (v.source != VehicleSource::sim) run->external.push_back(v);
   }
@@ -462,23 +469,7 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
   snap->wall_ms = wall_ms();
   snap->vehicles = sim.vehicles();
   snap->vfh.reserve(sim.vehicles().size());
-  const LidarParams& lp = sim.scenario().params.lidar;
-  for (std::size_t i = 0; i < sim.vehicles().size(); ++i) {
-    const VfhResult& v = sim.vfh(i);
-    VfhSnapshot& out = snap->vfh.emplace_back();
-    out.vehicle_id = sim.vehicles()[i].id;
-    out.steering_rad = v.steering_rad;
-    out.target_rad = sim.vehicles()[i].vfh_target_rad;
-    out.polar = v.polar;
-    out.binary = v.binary;
-    out.masked = v.masked;
-    const std::vector<double>& r = sim.scan(i).ranges;
-    out.scan_ranges.assign(r.begin(), r.end());
-    // Beam k of n at −π + 2πk/n (Lidar::Lidar).
-    out.scan_angle_min_rad = -kPi;
-    out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
-    out.scan_range_max_m = lp.range_max_m;
-  }
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i) snap->vfh.push_back(vfh_snapshot(sim, i));
   auto& last = run.last_grid;
   if (with_grid || !last || (refresh_grid && run.grid_refresh_due(sim.grid(), snap->wall_ms))) {
     if (!last || sim.grid().revision() != last->revision || last->run_id != run.id) {

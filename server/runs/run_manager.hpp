@@ -1,8 +1,11 @@
 #pragma once
-// The run manager: owns the scenario registry and the simulation thread. A dispatched mission
-// runs on that thread in real time × speed; after every step the thread publishes an immutable
-// Snapshot (the network only ever reads snapshots, so nothing it does can stall the sim) and
-// enqueues every vehicle's sample and every event into the SampleWriter. No sockets here.
+// The run manager: owns the scenario registry, the active runs (each on its own thread, on
+// disjoint vehicle sets), the published Snapshot and the live event log. A dispatched mission runs
+// on its thread (server/runs/run_job.cpp): headless in real time × speed, or, with external
+// vehicles, in the real-time loop (server/runs/live_loop.hpp). After every step the thread
+// publishes an immutable Snapshot (server/runs/snapshot.hpp; the network only ever reads
+// snapshots, so nothing it does can stall the sim) and enqueues every vehicle's sample and every
+// event into the SampleWriter. No sockets here.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -37,7 +40,7 @@ struct RunManagerOptions {
   double engage_timeout_s = 5.0;         ///< per run: every external vehicle engaged and heard within
   double command_period_s = 0.1;         ///< control mode: a command at least this often (>= 10 Hz)
   double stop_period_s = 0.1;            ///< paused: stop repeated this often (>= 10 Hz)
-  double max_step_s = 0.2;               ///< real-time runs: a longer gap is stepped as this (see docs)
+  double max_step_s = 0.2;               ///< real-time runs: a longer gap between steps is stepped as this
   /// Runs at once (each on its own thread, on disjoint vehicle sets); one more → conflict.
   std::size_t max_active_runs = 4;
 };

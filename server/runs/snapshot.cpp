@@ -116,6 +116,24 @@ json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::s
   return j;
 }
 
+VfhSnapshot vfh_snapshot(const Simulator& sim, std::size_t i) {
+  const VfhResult& v = sim.vfh(i);
+  VfhSnapshot out;
+  out.vehicle_id = sim.vehicles()[i].id;
+  out.steering_rad = v.steering_rad;
+  out.target_rad = sim.vehicles()[i].vfh_target_rad;
+  out.polar = v.polar;
+  out.binary = v.binary;
+  out.masked = v.masked;
+  const std::vector<double>& r = sim.scan(i).ranges;
+  out.scan_ranges.assign(r.begin(), r.end());
+  // Beam k of n at −π + 2πk/n (Lidar::Lidar).
+  out.scan_angle_min_rad = -kPi;
+  out.scan_angle_step_rad = r.empty() ? 0.0 : 2.0 * kPi / static_cast<double>(r.size());
+  out.scan_range_max_m = sim.scenario().params.lidar.range_max_m;
+  return out;
+}
+
 const RunView* Snapshot::run_of_vehicle(std::size_t i) const {
   for (const RunView& r : runs)
     if (i >= r.first_vehicle && i < r.first_vehicle + r.vehicle_count) return &r;

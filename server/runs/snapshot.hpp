@@ -80,6 +80,8 @@ struct Snapshot {
   const RunView* run_of_vehicle(std::size_t i) const;
 };
 
+/// Vehicle i's VFH+ histograms and last lidar scan after the simulator's last step.
+VfhSnapshot vfh_snapshot(const Simulator& sim, std::size_t i);
 /// The grid quantised for snapshots and storage.
 std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id);
 /// The same from a view whose `certainty` points at a copy of the grid's cells.
