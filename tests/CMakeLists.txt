@@ -17,7 +17,7 @@ set(AGV_TESTS_server
   server/store/test_run_store.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp
-  server/runs/test_fleet_runs.cpp
+  server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
