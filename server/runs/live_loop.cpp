@@ -113,8 +113,8 @@ void LiveLoop::start_relay() {
 }
 
 bool LiveLoop::on_poses(const std::vector<std::string>& vehicle_ids) {
-  if (std::none_of(vehicle_ids.begin(), vehicle_ids.end(), [&](const std::string& v) { return own_ids_.count(v) > 0; }))
-    return false;
+  const auto ours = [&](const std::string& v) { return own_ids_.count(v) > 0; };
+  if (std::none_of(vehicle_ids.begin(), vehicle_ids.end(), ours)) return false;
   std::unique_lock lock(mu_, std::try_to_lock);
   if (!lock.owns_lock() || done_ || run_.paused) return false;  // the run thread is at it, or pauses
   if (!iterate()) {
@@ -179,7 +179,8 @@ std::string LiveLoop::watch_links(Clock::time_point now) {
   for (std::size_t i : external_) {
     const LinkState l = fleet_.link(vehicle_id(i), now);
     if (l != link_[i]) {
-      const char* kind = l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
+      const char* kind =
+          l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
       emit(kind, vehicle_id(i), std::string(to_string(link_[i])) + "->" + to_string(l));
       link_[i] = l;
     }
@@ -194,7 +195,8 @@ void LiveLoop::pause_or_resume(Clock::time_point now, const std::string& lost) {
     run_.paused = true;
     run_.resume = false;
     last_stop_ = now - stop_period_;  // stop at once
-    emit("paused", "", "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
+    emit("paused", "",
+         "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
   }
   if (!run_.paused || !run_.resume.exchange(false)) return;
   if (!lost.empty()) {

@@ -65,7 +65,8 @@ Outcome outcome_of(const Simulator& sim, bool aborted, bool canceled) {
   const RunMetrics& m = sim.metrics();
   if (m.goal_reached && m.collisions == 0) return {};
   std::string w;
-  if (!m.goal_reached) w = "goal not reached within " + std::to_string(sim.scenario().params.sim.duration_s) + " s";
+  if (!m.goal_reached)
+    w = "goal not reached within " + std::to_string(sim.scenario().params.sim.duration_s) + " s";
   if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
   return {RunStatus::failed, w};
 }
@@ -208,7 +209,8 @@ void RunManager::stop_external(ActiveRun& run) {
 void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
   stop_external(*run);
   const bool canceled = run->cancel && !abort_requested_;
-  const RunStatus st = abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
+  const RunStatus st =
+      abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
   const LiveEvent ended{0, run->id, 0.0, 0, "state_change", "", "", to_string(st)};  // see emit()
   writer_.enqueue(event_row(ended));
   writer_.flush(std::chrono::seconds(2));
@@ -238,7 +240,8 @@ void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wal
   events_.push(ended);
 }
 
-std::shared_ptr<const GridSnapshot> RunManager::store_final_grid(const Simulator& sim, const std::string& run_id) {
+std::shared_ptr<const GridSnapshot> RunManager::store_final_grid(const Simulator& sim,
+                                                                  const std::string& run_id) {
   auto grid = quantise_grid(sim.grid(), run_id);
   GridRecord gr;
   gr.run_id = run_id;
