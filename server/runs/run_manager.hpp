@@ -1,13 +1,15 @@
 #pragma once
-// The run manager: owns the scenario registry and the simulation thread. A dispatched mission
-// runs on that thread in real time × speed; after every step the thread publishes an immutable
-// Snapshot (the network only ever reads snapshots, so nothing it does can stall the sim) and
-// enqueues every vehicle's sample and every event into the SampleWriter. No sockets here.
+// The run manager: owns the scenario registry, the active runs (each on its own thread, on
+// disjoint vehicle sets), the published Snapshot and the live event log. A dispatched mission runs
+// on its thread (server/runs/run_job.cpp): headless in real time × speed, or, with external
+// vehicles, in the real-time loop (server/runs/live_loop.hpp). After every step the thread
+// publishes an immutable Snapshot (server/runs/snapshot.hpp; the network only ever reads
+// snapshots, so nothing it does can stall the sim) and enqueues every vehicle's sample and every
+// event into the SampleWriter. No sockets here.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
-#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -19,87 +21,13 @@
 #include <nlohmann/json.hpp>
 
 #include "server/link/fleet.hpp"
+#include "server/runs/event_log.hpp"
+#include "server/runs/snapshot.hpp"
 #include "server/store/run_store.hpp"
 #include "server/scenario/scenario_loader.hpp"
 #include "sim/simulator.hpp"
 
 namespace agv {
-
-/// The live occupancy grid, quantised: one byte per cell (certainty × 255, rounded), row-major.
-struct GridSnapshot {
-  std::uint64_t revision = 0;  ///< OccupancyGrid::revision() it was taken at (the ETag)
-  std::string run_id;          ///< "" = the idle scenario's empty grid
-  double resolution_m = 0.05;
-  double origin_x_m = 0.0;
-  double origin_y_m = 0.0;
-  int width = 0;
-  int height = 0;
-  std::vector<std::uint8_t> cells;
-};
-
-/// One vehicle's VFH+ histograms after the last step.
-struct VfhSnapshot {
-  std::string vehicle_id;
-  std::optional<double> steering_rad;
-  double target_rad = 0.0;
-  std::vector<double> polar;
-  std::vector<std::uint8_t> binary;
-  std::vector<std::uint8_t> masked;
-  /// The vehicle's last lidar scan: beam k at angle scan_angle_min_rad + k × scan_angle_step_rad
-  /// (robot frame, as sim/lidar.cpp lays the beams out), range in m, NaN = no return.
-  std::vector<float> scan_ranges;
-  double scan_angle_min_rad = 0.0;
-  double scan_angle_step_rad = 0.0;
-  double scan_range_max_m = 0.0;
-};
-
-/// One world shown in a Snapshot: an active run (or the idle scenario, run_id ""). Its vehicles
-/// are Snapshot::vehicles[first_vehicle, first_vehicle + vehicle_count).
-struct RunView {
-  std::string run_id;
-  std::string status;  ///< "idle" or the run's status
-  std::string scenario;
-  double sim_time_s = 0.0;
-  bool paused = false;
-  std::size_t first_vehicle = 0;
-  std::size_t vehicle_count = 0;
-};
-
-/// What the worlds look like after one step (or idle). Immutable once published. Each run
-/// simulates its own world (its scenario); several runs on disjoint vehicle sets are shown
-/// together: `runs` lists them (oldest first) and the scalar fields below are the newest
-/// active run's (or, with none active, the last one that ended, or the idle scenario).
-struct Snapshot {
-  std::uint64_t seq = 0;              ///< publish counter, strictly increasing
-  std::string run_id;                 ///< "" when idle
-  std::string run_status;             ///< "idle" or the run's status
-  std::string scenario;
-  double sim_time_s = 0.0;
-  std::int64_t wall_ms = 0;           ///< unix ms of the publish
-  std::vector<VehicleState> vehicles;
-  std::vector<VfhSnapshot> vfh;       ///< empty when idle
-  std::shared_ptr<const GridSnapshot> grid;
-  /// The run is paused by the watchdog (a vehicle lost) until the operator resumes or cancels.
-  bool paused = false;
-  /// What the Fleet knows about the external vehicles (source != sim) at the publish.
-  std::vector<ExternalVehicleStatus> external;
-  /// The worlds shown (at least one: the idle scenario when nothing ran yet).
-  std::vector<RunView> runs;
-  /// The run of vehicles[i] ("" = the idle scenario); nullptr when i is out of range.
-  const RunView* run_of_vehicle(std::size_t i) const;
-};
-
-/// An event as the live stream shows it (sim events, run state changes, operator actions).
-struct LiveEvent {
-  std::uint64_t id = 0;  ///< 1, 2, ... per server process
-  std::string run_id;
-  double t_s = 0.0;
-  std::int64_t wall_ms = 0;
-  std::string kind;
-  std::string vehicle_id;
-  std::string other;
-  std::string detail;
-};
 
 struct RunManagerOptions {
   std::string default_scenario_path;     ///< shown idle at start; its name is the default
@@ -112,7 +40,7 @@ struct RunManagerOptions {
   double engage_timeout_s = 5.0;         ///< per run: every external vehicle engaged and heard within
   double command_period_s = 0.1;         ///< control mode: a command at least this often (>= 10 Hz)
   double stop_period_s = 0.1;            ///< paused: stop repeated this often (>= 10 Hz)
-  double max_step_s = 0.2;               ///< real-time runs: a longer gap is stepped as this (see docs)
+  double max_step_s = 0.2;               ///< real-time runs: a longer gap between steps is stepped as this
   /// Runs at once (each on its own thread, on disjoint vehicle sets); one more → conflict.
   std::size_t max_active_runs = 4;
 };
@@ -130,6 +58,8 @@ struct DispatchResult {
   std::vector<ScenarioProblem> problems;  ///< invalid: paths rooted at the request body
   std::string detail;
 };
+
+struct ActiveRun;  // server/runs/active_run.hpp
 
 class RunManager {
  public:
@@ -184,45 +114,51 @@ class RunManager {
   double speed() const { return options_.speed; }
 
  private:
-  /// One active run: its claims (what a second dispatch conflicts with), its controls, its thread.
-  struct ActiveRun {
-    std::string id;
-    std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
-    std::uint64_t order = 0;                ///< dispatch order (1, 2, ...): the newest is shown first
-    std::vector<std::string> vehicles;      ///< every vehicle id of its scenario (its world)
-    std::vector<VehicleSpec> external;      ///< its external vehicles (source != sim)
-    std::vector<std::pair<std::string, std::string>> relay_edges;  ///< relay mode, (to, from)
-    std::atomic<bool> cancel{false};
-    std::atomic<bool> paused{false};
-    std::atomic<bool> resume{false};
-    std::thread thread;
-    // Run thread only (real-time runs: under the loop's mutex).
-    std::shared_ptr<const GridSnapshot> last_grid;
-    std::int64_t last_grid_ms = 0;
-    std::vector<float> grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex
-  };
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
   DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
-  /// Whether the grid shown (run.last_grid) is to be quantised again at wall time `t_ms`.
-  static bool grid_refresh_due(const ActiveRun& run, const OccupancyGrid& grid, std::int64_t t_ms);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
-  void run_job(const RunPtr& run, Scenario scenario);
   /// The run leaves the active set (free for the next dispatch on its vehicles).
   void release_run(const RunPtr& run);
   /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_ held.
   void update_fleet_locked();
   /// Joins the threads of runs that ended.
   void reap_finished();
+  // The run job (server/runs/run_job.cpp), on the run's thread.
+  void run_job(const RunPtr& run, Scenario scenario);
+  /// The run's simulator, its external vehicles engaged first; nullptr and `fail` = why not.
+  std::unique_ptr<Simulator> make_simulator(ActiveRun& run, Scenario scenario, std::string& fail);
   /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
   /// scenario's placeholders. "" or why the run fails.
   std::string engage_external(ActiveRun& run, Scenario& scenario);
-  /// The real-time loop of a run with external vehicles (woken by their poses).
-  void run_real_time(Simulator& sim, ActiveRun& run, const std::function<void()>& record);
+  /// What engagement still waits for ("" = nothing); `failed` = why it failed for good.
+  std::string engagement_pending(const std::vector<VehicleSpec*>& ext, std::string& failed) const;
+  /// A simulated world: fixed steps, step k due at t0 + its sim time / speed (0: at once).
+  void run_headless(Simulator& sim, ActiveRun& run, std::chrono::steady_clock::time_point t0);
+  /// The real-time loop of a run with external vehicles (server/runs/live_loop.hpp).
+  void run_live(Simulator& sim, ActiveRun& run);
+  /// Every vehicle's sample at the simulator's time, into the writer.
+  void record_samples(const Simulator& sim, const std::string& run_id);
+  /// End of a run, whatever its status: no relay edges, every external vehicle told to stop.
+  void stop_external(ActiveRun& run);
+  /// A run that failed (or was canceled) before its simulator ran: status and event.
+  void end_unstarted(const RunPtr& run, const std::string& why);
+  /// A run that ran: its outcome, summary, final grid and status, in the order a client relies
+  /// on (samples, then the run released, then the status, then the live event).
+  void end_run(const RunPtr& run, const Simulator& sim, double wall_s);
+  /// The final grid quantised, stored with the run, and returned to be shown.
+  std::shared_ptr<const GridSnapshot> store_final_grid(const Simulator& sim, const std::string& run_id);
+  /// Records an event of a run, the one way: its row into the store (through the writer, in order
+  /// with the samples) and into the live log. The exception is a run's final state_change: its
+  /// row is enqueued before the samples are flushed, its live event only after the final status
+  /// is stored (a client that sees the event can read the run as ended).
+  void emit(LiveEvent e);
   void emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
             const std::string& detail);
+  /// The events of the simulator's last step.
+  void emit_step_events(const Simulator& sim, const std::string& run_id);
   void publish_idle(const Scenario& s);
   /// The run's world after a step; `final` = the run ended (its world stays shown until another
   /// run starts, when no other is active).
@@ -233,7 +169,6 @@ class RunManager {
   /// snapshot_mutex_ held: composes the worlds into the published Snapshot (`fresh` = the part
   /// just built, published without a copy when it is the only world shown).
   void compose_locked(const std::shared_ptr<Snapshot>& fresh);
-  void push_event(LiveEvent e);
 
   RunManagerOptions options_;
   RunStore& store_;
@@ -249,9 +184,7 @@ class RunManager {
   std::map<std::uint64_t, std::shared_ptr<const Snapshot>> parts_;  ///< active worlds by dispatch order
   std::shared_ptr<const Snapshot> ended_part_;  ///< the idle scenario or the world that ended last
 
-  mutable std::mutex events_mutex_;
-  std::deque<LiveEvent> events_;
-  std::uint64_t next_event_id_ = 1;
+  EventLog events_;  ///< the live stream's events (options_.event_ring kept)
 
   mutable std::mutex job_mutex_;  // guards the fields below
   std::condition_variable job_cv_;
@@ -262,28 +195,5 @@ class RunManager {
   std::atomic<bool> abort_requested_{false};
   std::atomic<bool> stopped_{false};
 };
-
-/// The grid quantised for snapshots and storage.
-std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id);
-/// The same from a view whose `certainty` points at a copy of the grid's cells.
-std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id);
-/// Run-length encoding of bytes as (count − 1, value) pairs, runs up to 256, then base64.
-std::string rle_base64(const std::vector<std::uint8_t>& cells);
-/// Inverse of rle_base64 (tests, clients); nullopt on malformed input.
-std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& text);
-
-/// The grid as REST and the stream show it (RLE + base64 cells, see docs/server.md).
-nlohmann::json grid_json(const GridSnapshot& g);
-/// JSON of one vehicle state (REST /vehicles and the live stream).
-nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id);
-/// The same for an external vehicle: source, link state, last seen, endpoint, engagement and
-/// detail from the Fleet (`ext` null = a simulated vehicle: link "ok").
-nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id,
-                            const ExternalVehicleStatus* ext);
-/// Every vehicle of a snapshot with its external status (REST /vehicles and the stream).
-nlohmann::json snapshot_vehicles_json(const Snapshot& s);
-/// The worlds of a snapshot (Snapshot::runs): run_id (null = idle), status, scenario, sim time,
-/// paused and the ids of its vehicles.
-nlohmann::json runs_json(const Snapshot& s);
 
 }  // namespace agv
