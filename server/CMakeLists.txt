@@ -47,7 +47,8 @@ endfunction()
 agv_server_part(NAME core SOURCES base64.cpp
   LINK nlohmann_json::nlohmann_json)
 
-# telemetry: what a run records (CSV rows, the summary object), from a Simulator.
+# telemetry: what a run records: the sample row and its one column list (sample.hpp), the CSV,
+# the summary object.
 agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
   DEPENDS core LINK agv::sim)
 
@@ -57,7 +58,7 @@ agv_server_part(NAME scenario SOURCES scenario_loader.cpp
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store SOURCES run_store.cpp
-  DEPENDS core LINK SQLiteCpp)
+  DEPENDS core telemetry LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 

@@ -1,51 +1,15 @@
 // GET /runs/{id}/telemetry: a run's samples as JSON ({"samples": [...]}) or CSV, streamed in
 // chunks, filtered by vehicle and time window and decimated to a maximum rate per vehicle.
-#include <charconv>
 #include <unordered_map>
 
 #include "server/api/handlers.hpp"
 #include "server/api/views.hpp"
 #include "server/store/run_store.hpp"
+#include "server/telemetry/sample.hpp"
 
 namespace agv::api {
 
 namespace {
-
-constexpr const char* kCsvHeader =
-    "t_s,id,role,x_m,y_m,theta_rad,v_mps,omega_radps,wheel_right_radps,wheel_left_radps,"
-    "vfh_target_rad,vfh_steering_rad,repulsion_x,repulsion_y,repulsion_magnitude,"
-    "formation_error_m,slot_x_m,slot_y_m,nearest_obstacle_m,mode\n";
-
-// The shortest decimal that reads back as v.
-void put_num(std::string& line, double v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  line.append(buf, r.ptr);
-}
-
-// One CSV line in kCsvHeader's columns; an absent steering and a non-follower's slot are empty.
-void append_csv_row(std::string& out, const SampleRow& r, const std::string& role) {
-  const bool follower = role == "follower";
-  auto num = [&](double v) {
-    put_num(out, v);
-    out.push_back(',');
-  };
-  num(r.t_s);
-  out += r.vehicle_id + "," + role + ",";
-  for (double v : {r.x_m, r.y_m, r.theta_rad, r.v_mps, r.omega_radps, r.wheel_right_radps, r.wheel_left_radps,
-                   r.vfh_target_rad})
-    num(v);
-  if (r.vfh_steering_rad) put_num(out, *r.vfh_steering_rad);
-  out.push_back(',');
-  for (double v : {r.repulsion_x, r.repulsion_y, r.repulsion_magnitude, r.formation_error_m}) num(v);
-  if (follower) put_num(out, r.slot_x_m);
-  out.push_back(',');
-  if (follower) put_num(out, r.slot_y_m);
-  out.push_back(',');
-  num(r.nearest_obstacle_m);
-  out += r.mode;
-  out.push_back('\n');
-}
 
 // Telemetry streamed in chunks: each chunk is a fresh bounded query continuing after the last row
 // passed on (t_s, then the count of rows already seen at that t_s), so neither the store nor this
@@ -69,7 +33,7 @@ struct TelemetryCursor {
     if (done) return false;
     if (!started) {
       started = true;
-      chunk += csv ? kCsvHeader : "{\"samples\":[";
+      chunk += csv ? telemetry_csv_header() : "{\"samples\":[";
     }
     SampleQuery q = query;
     q.max_rate_hz = 0.0;
@@ -122,7 +86,7 @@ struct TelemetryCursor {
     const auto role_it = roles.find(r.vehicle_id);
     const std::string role = role_it == roles.end() ? "idle" : role_it->second;
     if (csv) {
-      append_csv_row(out, r, role);
+      append_telemetry_csv_row(out, r, role);
     } else {
       if (!first_row) out.push_back(',');
       first_row = false;

@@ -3,6 +3,7 @@
 
 #include "server/api/router.hpp"
 #include "server/runs/run_manager.hpp"
+#include "server/telemetry/sample.hpp"
 
 namespace agv::api {
 
@@ -43,16 +44,15 @@ json event_json(const EventRow& e) {
 
 json sample_json(const SampleRow& r, const std::string& role) {
   const bool follower = role == "follower";
-  return {{"t_s", r.t_s}, {"id", r.vehicle_id}, {"role", role}, {"x_m", r.x_m}, {"y_m", r.y_m},
-          {"theta_rad", r.theta_rad}, {"v_mps", r.v_mps}, {"omega_radps", r.omega_radps},
-          {"wheel_right_radps", r.wheel_right_radps}, {"wheel_left_radps", r.wheel_left_radps},
-          {"vfh_target_rad", r.vfh_target_rad},
-          {"vfh_steering_rad", r.vfh_steering_rad ? json(*r.vfh_steering_rad) : json()},
-          {"repulsion_x", r.repulsion_x}, {"repulsion_y", r.repulsion_y},
-          {"repulsion_magnitude", r.repulsion_magnitude}, {"formation_error_m", r.formation_error_m},
-          {"slot_x_m", follower ? json(r.slot_x_m) : json()},
-          {"slot_y_m", follower ? json(r.slot_y_m) : json()},
-          {"nearest_obstacle_m", r.nearest_obstacle_m}, {"mode", r.mode}};
+  json j = {{"t_s", r.t_s}, {"id", r.vehicle_id}, {"role", role}};
+  for (const SampleColumn& c : kSampleColumns) {
+    json& v = j[std::string(c.name)];
+    if (c.follower_only && !follower) continue;  // null
+    if (c.number != nullptr) v = r.*c.number;
+    if (c.maybe != nullptr && (r.*c.maybe).has_value()) v = *(r.*c.maybe);
+    if (c.text != nullptr) v = r.*c.text;
+  }
+  return j;
 }
 
 json source_counters_json(const SourceCounters& c) {

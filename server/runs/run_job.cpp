@@ -10,6 +10,7 @@
 #include "server/runs/active_run.hpp"
 #include "server/runs/live_loop.hpp"
 #include "server/runs/run_manager.hpp"
+#include "server/telemetry/telemetry_csv.hpp"
 #include "server/telemetry/run_summary.hpp"
 
 namespace agv {
@@ -26,31 +27,6 @@ std::string fmt_seconds(double s) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3g s", s);
   return buf;
-}
-
-SampleRow sample_of(const std::string& run_id, double t_s, const VehicleState& s) {
-  SampleRow r;
-  r.run_id = run_id;
-  r.t_s = t_s;
-  r.vehicle_id = s.id;
-  r.x_m = s.pose.x;
-  r.y_m = s.pose.y;
-  r.theta_rad = s.pose.theta;
-  r.v_mps = s.command.v_mps;
-  r.omega_radps = s.command.omega_radps;
-  r.wheel_right_radps = s.wheels.right_radps;
-  r.wheel_left_radps = s.wheels.left_radps;
-  r.vfh_target_rad = s.vfh_target_rad;
-  r.vfh_steering_rad = s.vfh_steering_rad;
-  r.repulsion_x = s.repulsion.x;
-  r.repulsion_y = s.repulsion.y;
-  r.repulsion_magnitude = s.repulsion_magnitude;
-  r.formation_error_m = s.formation_error_m;
-  r.slot_x_m = s.slot.x;
-  r.slot_y_m = s.slot.y;
-  r.nearest_obstacle_m = s.nearest_obstacle_m;
-  r.mode = to_string(s.mode);
-  return r;
 }
 
 /// How a run that got to simulate ended, and why when not succeeded.

@@ -164,63 +164,58 @@ RunRecord read_run(const SQLite::Statement& st) {
   return r;
 }
 
-constexpr const char* kSampleColumns =
-    "run_id, t_s, vehicle_id, x_m, y_m, theta_rad, v_mps, omega_radps, wheel_right_radps, "
-    "wheel_left_radps, vfh_target_rad, vfh_steering_rad, repulsion_x, repulsion_y, "
-    "repulsion_magnitude, formation_error_m, slot_x_m, slot_y_m, nearest_obstacle_m, mode";
+// The samples table's columns: the row's keys, then kSampleColumns in their order.
+constexpr int kSampleKeys = 3;  // run_id, t_s, vehicle_id
+
+const std::string& sample_columns() {
+  static const std::string cols = [] {
+    std::string c = "run_id, t_s, vehicle_id";
+    for (const SampleColumn& col : kSampleColumns) c += ", " + std::string(col.name);
+    return c;
+  }();
+  return cols;
+}
+
+const std::string& insert_sample_sql() {
+  static const std::string sql = [] {
+    std::string q = "INSERT INTO samples (" + sample_columns() + ") VALUES (?";
+    for (std::size_t i = 1; i < kSampleKeys + kSampleColumns.size(); ++i) q += ", ?";
+    return q + ")";
+  }();
+  return sql;
+}
 
 void read_sample(const SQLite::Statement& st, SampleRow& s) {
   s.run_id = st.getColumn(0).getText();
   s.t_s = st.getColumn(1).getDouble();
   s.vehicle_id = st.getColumn(2).getText();
-  s.x_m = st.getColumn(3).getDouble();
-  s.y_m = st.getColumn(4).getDouble();
-  s.theta_rad = st.getColumn(5).getDouble();
-  s.v_mps = st.getColumn(6).getDouble();
-  s.omega_radps = st.getColumn(7).getDouble();
-  s.wheel_right_radps = st.getColumn(8).getDouble();
-  s.wheel_left_radps = st.getColumn(9).getDouble();
-  s.vfh_target_rad = st.getColumn(10).getDouble();
-  if (st.isColumnNull(11)) s.vfh_steering_rad.reset();
-  else s.vfh_steering_rad = st.getColumn(11).getDouble();
-  s.repulsion_x = st.getColumn(12).getDouble();
-  s.repulsion_y = st.getColumn(13).getDouble();
-  s.repulsion_magnitude = st.getColumn(14).getDouble();
-  s.formation_error_m = st.getColumn(15).getDouble();
-  s.slot_x_m = st.getColumn(16).getDouble();
-  s.slot_y_m = st.getColumn(17).getDouble();
-  s.nearest_obstacle_m = st.getColumn(18).getDouble();
-  s.mode = st.getColumn(19).getText();
+  int i = kSampleKeys;
+  for (const SampleColumn& c : kSampleColumns) {
+    if (c.number != nullptr) s.*c.number = st.getColumn(i).getDouble();
+    if (c.maybe != nullptr) {
+      if (st.isColumnNull(i)) (s.*c.maybe).reset();
+      else s.*c.maybe = st.getColumn(i).getDouble();
+    }
+    if (c.text != nullptr) s.*c.text = st.getColumn(i).getText();
+    ++i;
+  }
 }
 
 void bind_sample(SQLite::Statement& st, const SampleRow& s) {
   st.bindNoCopy(1, s.run_id);
   st.bind(2, s.t_s);
   st.bindNoCopy(3, s.vehicle_id);
-  st.bind(4, s.x_m);
-  st.bind(5, s.y_m);
-  st.bind(6, s.theta_rad);
-  st.bind(7, s.v_mps);
-  st.bind(8, s.omega_radps);
-  st.bind(9, s.wheel_right_radps);
-  st.bind(10, s.wheel_left_radps);
-  st.bind(11, s.vfh_target_rad);
-  if (s.vfh_steering_rad) st.bind(12, *s.vfh_steering_rad); else st.bind(12);
-  st.bind(13, s.repulsion_x);
-  st.bind(14, s.repulsion_y);
-  st.bind(15, s.repulsion_magnitude);
-  st.bind(16, s.formation_error_m);
-  st.bind(17, s.slot_x_m);
-  st.bind(18, s.slot_y_m);
-  st.bind(19, s.nearest_obstacle_m);
-  st.bindNoCopy(20, s.mode);
+  int i = kSampleKeys + 1;  // SQLite parameters count from 1
+  for (const SampleColumn& c : kSampleColumns) {
+    if (c.number != nullptr) st.bind(i, s.*c.number);
+    if (c.maybe != nullptr) {
+      if ((s.*c.maybe).has_value()) st.bind(i, *(s.*c.maybe));
+      else st.bind(i);
+    }
+    if (c.text != nullptr) st.bindNoCopy(i, s.*c.text);
+    ++i;
+  }
 }
-
-constexpr const char* kInsertSample =
-    "INSERT INTO samples (run_id, t_s, vehicle_id, x_m, y_m, theta_rad, v_mps, omega_radps, "
-    "wheel_right_radps, wheel_left_radps, vfh_target_rad, vfh_steering_rad, repulsion_x, "
-    "repulsion_y, repulsion_magnitude, formation_error_m, slot_x_m, slot_y_m, "
-    "nearest_obstacle_m, mode) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
 
 // seq is 1 + the run's highest so far: one index probe on the (run_id, seq) primary key, correct
 // whichever connection writes.
@@ -580,7 +575,7 @@ bool RunStore::for_each_sample(const SampleQuery& q, const SampleCallback& callb
     // A connection of its own: WAL lets this read run beside the writer, and a slow consumer
     // (a network client) does not hold the store's mutex.
     auto db = open_connection(path_, SQLite::OPEN_READWRITE, options_.busy_timeout_ms);
-    std::string sql = std::string("SELECT ") + kSampleColumns + " FROM samples WHERE run_id = :run";
+    std::string sql = "SELECT " + sample_columns() + " FROM samples WHERE run_id = :run";
     if (q.vehicle_id) sql += " AND vehicle_id = :vehicle";
     if (q.from_s) sql += " AND t_s >= :from";
     if (q.to_s) sql += " AND t_s <= :to";
@@ -1013,7 +1008,7 @@ std::unique_ptr<SampleWriter> SampleWriter::start(const std::string& path, std::
             std::to_string(known) + " (open the file with RunStore first)";
       return nullptr;
     }
-    impl->insert_sample = std::make_unique<SQLite::Statement>(*impl->db, kInsertSample);
+    impl->insert_sample = std::make_unique<SQLite::Statement>(*impl->db, insert_sample_sql());
     impl->insert_event = std::make_unique<SQLite::Statement>(*impl->db, kInsertEvent);
   } catch (const SQLite::Exception& e) {
     err = "sample writer: cannot open '" + path + "': " + describe(e);

@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/store/migrations.hpp"
+#include "server/telemetry/sample.hpp"
 
 namespace SQLite {
 class Database;
@@ -92,30 +93,6 @@ struct RunPage {
   std::string error;             ///< non-empty: bad page_token or database error
 };
 
-/// One vehicle's state at one recorded step; also the row type of the samples table.
-struct SampleRow {
-  std::string run_id;
-  double t_s = 0.0;              ///< simulation time since run start
-  std::string vehicle_id;
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double theta_rad = 0.0;
-  double v_mps = 0.0;
-  double omega_radps = 0.0;
-  double wheel_right_radps = 0.0;
-  double wheel_left_radps = 0.0;
-  double vfh_target_rad = 0.0;
-  std::optional<double> vfh_steering_rad;  ///< nullopt: VFH+ found no free sector
-  double repulsion_x = 0.0;
-  double repulsion_y = 0.0;
-  double repulsion_magnitude = 0.0;
-  double formation_error_m = 0.0;
-  double slot_x_m = 0.0;
-  double slot_y_m = 0.0;
-  double nearest_obstacle_m = 0.0;
-  std::string mode;
-  bool operator==(const SampleRow&) const = default;
-};
 
 struct EventRow {
   std::string run_id;

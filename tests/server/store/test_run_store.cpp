@@ -124,6 +124,20 @@ TEST_F(RunStoreTest, FreshFileGetsSchemaAndUserVersion) {
   }
 }
 
+// The samples table of the migrations has exactly the row's keys and the columns of
+// kSampleColumns, in that order: the one list the store, the CSV and the JSON follow.
+TEST_F(RunStoreTest, SamplesTableHasTheTelemetryColumnsInOrder) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  SQLite::Database db(path_, SQLite::OPEN_READONLY);
+  SQLite::Statement st(db, "PRAGMA table_info(samples)");
+  std::vector<std::string> got;
+  while (st.executeStep()) got.push_back(st.getColumn(1).getText());
+  std::vector<std::string> want = {"run_id", "t_s", "vehicle_id"};
+  for (const SampleColumn& c : kSampleColumns) want.emplace_back(c.name);
+  EXPECT_EQ(got, want);
+}
+
 TEST_F(RunStoreTest, ReopeningIsIdempotent) {
   std::string id;
   {
