@@ -30,7 +30,7 @@ inline std::filesystem::path make_temp_dir(const std::string& tag) {
   return p;
 }
 
-/// The issue's smallest inline mission for the paper scenario.
+/// The smallest inline mission for the paper scenario (leader, followers, shape).
 inline nlohmann::json smallest_mission() {
   return nlohmann::json::parse(R"({"scenario": "paper", "leader": "agv1", "followers": ["agv2", "agv3"],
     "formation": {"shape": "triangle", "spacing_m": 1.5}, "waypoints": [[4, 0], [12, 2]], "speed_mps": 0.6})");

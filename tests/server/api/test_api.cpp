@@ -484,8 +484,8 @@ TEST(Api, ConcurrentRunsAreEachDeterministic) {
   EXPECT_EQ(ra.state_hash, alone.state_hash);
 }
 
-// GET /runs/{id} of a finished run comes from the cache of serialized bodies (issue 3's latency
-// target); an active run is read from the store every time, so its status is never stale, and
+// GET /runs/{id} of a finished run comes from the cache of serialized bodies (for the latency
+// goal, p99 < 5 ms under load); an active run is read from the store every time, so its status is never stale, and
 // DELETE drops the cached body.
 TEST(Api, FinishedRunIsServedFromTheCacheUntilDeleted) {
   ApiEnv env(1.0);  // real time: the run is still running for the first GETs
