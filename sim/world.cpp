@@ -173,6 +173,14 @@ double clearance(const Shape& s, Vec2 p) {
   return clearance_wall(w, p);
 }
 
+double polygon_area(const std::vector<Vec2>& vertices) {
+  if (vertices.size() < 3) return 0.0;
+  double twice = 0.0;  // shoelace formula
+  for (std::size_t i = 0, j = vertices.size() - 1; i < vertices.size(); j = i++)
+    twice += cross(vertices[j], vertices[i]);
+  return 0.5 * twice;
+}
+
 Circle bounding_circle(const Shape& s) {
   if (const auto* c = std::get_if<Circle>(&s)) return *c;
   std::vector<Vec2> pts;

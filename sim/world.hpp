@@ -67,6 +67,9 @@ std::optional<double> ray_cast_circle(Vec2 center, double radius, Vec2 origin, V
 /// Signed clearance from point p to the shape's surface (negative inside); +inf for non-finite
 /// input.
 double clearance(const Shape& s, Vec2 p);
+/// Signed area of a polygon given by its vertices in order (implicitly closed): positive when
+/// counter-clockwise, 0 for fewer than three vertices or all of them on one line.
+double polygon_area(const std::vector<Vec2>& vertices);
 /// Axis-aligned bounding circle of a shape, for coarse culling.
 Circle bounding_circle(const Shape& s);
 

@@ -13,7 +13,7 @@ set(AGV_TESTS_sim
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
-  server/scenario/test_scenarios.cpp
+  server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
   server/store/test_run_store.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_source.cpp

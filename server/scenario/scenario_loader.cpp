@@ -13,6 +13,8 @@
 #include <sstream>
 #include <utility>
 
+#include "sim/world.hpp"
+
 namespace agv {
 namespace {
 
@@ -508,43 +510,8 @@ void add_struct_messages(const std::string& path, const std::vector<NumField<T>>
 }
 
 // ---------------------------------------------------------------------------------------------
-// Geometry for the placement checks (kept here so that loading does not depend on sim/).
-
-double segment_distance(Vec2 p, Vec2 a, Vec2 b) {
-  const Vec2 ab = b - a;
-  const double len2 = squared_norm(ab);
-  const double t = len2 > 0.0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
-  return norm(p - (a + t * ab));
-}
-
-bool inside_polygon(Vec2 p, const std::vector<Vec2>& v) {
-  bool in = false;
-  for (std::size_t i = 0, j = v.size() - 1; i < v.size(); j = i++) {
-    if ((v[i].y > p.y) != (v[j].y > p.y) &&
-        p.x < (v[j].x - v[i].x) * (p.y - v[i].y) / (v[j].y - v[i].y) + v[i].x)
-      in = !in;
-  }
-  return in;
-}
-
-double polygon_area(const std::vector<Vec2>& v) {
-  double a = 0.0;
-  for (std::size_t i = 0, j = v.size() - 1; i < v.size(); j = i++) a += cross(v[j], v[i]);
-  return 0.5 * a;
-}
-
-/// Signed distance from p to the shape's surface, negative inside.
-double shape_clearance(const Shape& s, Vec2 p) {
-  if (const auto* c = std::get_if<Circle>(&s)) return norm(p - c->center) - c->radius_m;
-  if (const auto* w = std::get_if<Wall>(&s))
-    return segment_distance(p, w->a, w->b) - 0.5 * w->thickness_m;
-  const auto& v = std::get<Polygon>(s).vertices;
-  if (v.size() < 3) return kInf;
-  double d = kInf;
-  for (std::size_t i = 0, j = v.size() - 1; i < v.size(); j = i++)
-    d = std::min(d, segment_distance(p, v[j], v[i]));
-  return inside_polygon(p, v) ? -d : d;
-}
+// Geometry for the placement checks: sim/world.hpp's, so that a scenario refused here is exactly
+// one whose vehicles the simulator would see in contact at t = 0.
 
 bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 
@@ -660,7 +627,10 @@ void validate_vehicles(const Scenario& s, Problems& p, std::map<std::string, std
             "/world/bounds");
     for (std::size_t k = 0; k < s.world.obstacles.size(); ++k) {
       const StaticObstacle& o = s.world.obstacles[k];
-      if (shape_clearance(o.shape, q.position()) < r)
+      // A polygon of fewer than 3 vertices is refused at its vertices; an overlap would echo it.
+      const auto* poly = std::get_if<Polygon>(&o.shape);
+      if (poly != nullptr && poly->vertices.size() < 3) continue;
+      if (clearance(o.shape, q.position()) < r)
         p.add(vp + "/pose", "vehicle overlaps static obstacle " + in_quotes(o.id), at_index("/world/obstacles", k));
     }
     for (std::size_t k = 0; k < s.world.dynamic_obstacles.size(); ++k) {
