@@ -2,6 +2,9 @@
 // Scenario files (JSON) to and from agv::Scenario, with validation that reports every problem at
 // its JSON Pointer (RFC 6901). The format is documented key by key in docs/scenarios.md.
 // Nothing here throws: every failure becomes a ScenarioProblem.
+// Implemented in scenario_read.cpp (JSON → Scenario over a base), scenario_validate.cpp (the
+// semantic checks), scenario_write.cpp (Scenario → JSON) and scenario_common.cpp (the helpers and
+// parameter tables they share, declared in the private scenario_detail.hpp).
 #include <optional>
 #include <string>
 #include <string_view>

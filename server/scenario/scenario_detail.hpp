@@ -1,0 +1,171 @@
+#pragma once
+// Private to server/scenario/: what reading, validating and writing a scenario file share — the
+// problem list with its bookkeeping, JSON Pointer helpers, the spelling of every enumeration and
+// the table of every numeric parameter (name in the file, member, range). Not a public interface:
+// other parts use scenario_loader.hpp.
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "server/scenario/scenario_loader.hpp"
+#include "sim/scenario.hpp"
+
+namespace agv::scenario_detail {
+
+using json = nlohmann::json;
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// ---------------------------------------------------------------------------------------------
+// Problems, with the bookkeeping that keeps one mistake from being reported twice.
+
+/// A problem plus an optional second location it depends on (e.g. the other vehicle of an
+/// overlap), so that it can be dropped when either location failed to parse.
+struct Finding {
+  std::string path;
+  std::string message;
+  std::string related;
+};
+
+struct Problems {
+  std::vector<Finding> findings;
+  /// Locations whose value could not be read (wrong type, missing): the struct holds a default
+  /// there, so semantic checks touching them would report consequences, not causes.
+  std::vector<std::string> broken;
+
+  void add(std::string path, std::string message, std::string related = {}) {
+    findings.push_back({std::move(path), std::move(message), std::move(related)});
+  }
+  /// A parse-level problem: also marks `path` as broken.
+  void fail(const std::string& path, std::string message) {
+    broken.push_back(path);
+    add(path, std::move(message));
+  }
+  bool has_path(const std::string& path) const {
+    return std::any_of(findings.begin(), findings.end(),
+                       [&](const Finding& f) { return f.path == path; });
+  }
+};
+
+/// True when `p` is at, above or below a broken location (the root only when equal).
+bool touches_broken(const std::string& p, const std::vector<std::string>& broken);
+
+/// The findings as the public problem list (paths and messages, in order).
+std::vector<ScenarioProblem> to_problems(std::vector<Finding> findings);
+
+/// Every semantic check of validate_scenario, into `p`.
+void validate_into(const Scenario& s, Problems& p);
+
+// ---------------------------------------------------------------------------------------------
+// Text and JSON Pointers.
+
+/// A number as messages print it (up to 12 significant digits, no trailing zeros).
+std::string fmt(double v);
+inline std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
+inline std::string at_key(const std::string& parent, std::string_view key) {
+  return parent + "/" + json_pointer_escape(key);
+}
+inline std::string at_index(const std::string& parent, std::size_t i) {
+  return parent + "/" + std::to_string(i);
+}
+inline bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
+
+// ---------------------------------------------------------------------------------------------
+// Enumerations: spelled here, since the scenario file format is defined by this module.
+
+template <class E>
+struct EnumName {
+  E value;
+  const char* name;
+};
+
+inline constexpr EnumName<FormationShape> kShapeNames[] = {
+    {FormationShape::triangle, "triangle"}, {FormationShape::line_abreast, "line_abreast"},
+    {FormationShape::column, "column"},     {FormationShape::wedge, "wedge"},
+    {FormationShape::diamond, "diamond"},   {FormationShape::custom, "custom"}};
+inline constexpr EnumName<SlotAssignment> kAssignmentNames[] = {{SlotAssignment::fixed, "fixed"},
+                                                         {SlotAssignment::optimal, "optimal"}};
+inline constexpr EnumName<VfhVariant> kVariantNames[] = {
+    {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
+inline constexpr EnumName<SwitchingLaw> kLawNames[] = {{SwitchingLaw::sign, "sign"},
+                                                {SwitchingLaw::saturation, "saturation"}};
+inline constexpr EnumName<VehicleSource> kSourceNames[] = {
+    {VehicleSource::sim, "sim"}, {VehicleSource::mavlink, "mavlink"}, {VehicleSource::json, "json"}};
+inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"}, {Autopilot::px4, "px4"}};
+inline constexpr EnumName<RunMode> kModeNames[] = {{RunMode::control, "control"}, {RunMode::relay, "relay"}};
+
+template <class E, std::size_t N>
+const char* enum_name(const EnumName<E> (&table)[N], E v) {
+  for (const auto& e : table)
+    if (e.value == v) return e.name;
+  return "?";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameter groups: one table per struct drives parsing, writing and range checks.
+
+struct Limit {
+  double lo = -kInf;
+  bool lo_open = false;
+  double hi = kInf;
+  bool hi_open = false;
+
+  bool admits(double v) const {
+    return std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string describe(bool integer) const {
+    const std::string head = integer ? "must be an integer" : "must be a finite number";
+    const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+    if (has_lo && has_hi)
+      return head + " in " + (lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) +
+             (hi_open ? ")" : "]");
+    if (has_lo) return head + (lo_open ? " > " : " >= ") + fmt(lo);
+    if (has_hi) return head + (hi_open ? " < " : " <= ") + fmt(hi);
+    return head;
+  }
+};
+
+constexpr Limit kPositive{0.0, true, kInf, false};
+constexpr Limit kNonNegative{0.0, false, kInf, false};
+constexpr Limit kNegative{-kInf, false, 0.0, true};
+constexpr Limit kOpenUnit{0.0, true, 1.0, true};
+constexpr Limit kAny{};
+
+template <class T>
+struct NumField {
+  const char* name;
+  double T::*real = nullptr;
+  int T::*integer = nullptr;
+  Limit limit{};
+  bool T::*boolean = nullptr;
+};
+
+template <class T>
+NumField<T> real(const char* name, double T::*m, Limit l) {
+  return {name, m, nullptr, l};
+}
+template <class T>
+NumField<T> integer(const char* name, int T::*m, Limit l) {
+  return {name, nullptr, m, l};
+}
+template <class T>
+NumField<T> boolean(const char* name, bool T::*m) {
+  return {name, nullptr, nullptr, Limit{}, m};
+}
+
+const std::vector<NumField<DriveParams>>& drive_fields();
+const std::vector<NumField<SmcParams>>& smc_fields();
+const std::vector<NumField<VfhParams>>& vfh_fields();
+const std::vector<NumField<RepulsionParams>>& repulsion_fields();
+const std::vector<NumField<GuidanceParams>>& guidance_fields();
+const std::vector<NumField<LidarParams>>& lidar_fields();
+const std::vector<NumField<GridParams>>& grid_fields();
+const std::vector<NumField<SimParams>>& sim_fields();
+
+}  // namespace agv::scenario_detail

@@ -1,0 +1,505 @@
+// Semantic checks of a scenario however it was built (from a file, the REST API or code): ranges,
+// geometry, placement, ids, vehicle sources, mission and topology, and each parameter group's own
+// validate(). Every problem is reported at the JSON Pointer the value has in a scenario file.
+#include <string>
+
+#include "server/scenario/scenario_detail.hpp"
+#include "sim/world.hpp"
+
+namespace agv {
+namespace scenario_detail {
+namespace {
+
+template <class T>
+void check_fields(const std::string& path, const std::vector<NumField<T>>& fields, const T& v,
+                  Problems& p) {
+  for (const auto& f : fields) {
+    if (f.boolean != nullptr) continue;
+    const double x = f.real != nullptr ? v.*f.real : static_cast<double>(v.*f.integer);
+    if (!f.limit.admits(x)) p.add(at_key(path, f.name), f.limit.describe(f.integer != nullptr));
+  }
+}
+
+/// The struct's own validate() messages, at the group path. A message that names a field our
+/// table already flagged (or that failed to parse) is the same problem and is not repeated.
+template <class T>
+void add_struct_messages(const std::string& path, const std::vector<NumField<T>>& fields,
+                         const std::vector<std::string>& messages, Problems& p) {
+  auto flagged = [&](const std::string& token) {
+    return std::any_of(fields.begin(), fields.end(), [&](const NumField<T>& f) {
+      return token == f.name &&
+             (p.has_path(at_key(path, f.name)) || touches_broken(at_key(path, f.name), p.broken));
+    });
+  };
+  for (const auto& m : messages) {
+    bool repeat = false;
+    for (std::size_t i = 0; i < m.size() && !repeat;) {
+      const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+      if (!word(m[i])) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i;
+      while (j < m.size() && word(m[j])) ++j;
+      repeat = flagged(m.substr(i, j - i));
+      i = j;
+    }
+    if (!repeat) p.add(path, m);
+  }
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// Geometry for the placement checks: sim/world.hpp's, so that a scenario refused here is exactly
+// one whose vehicles the simulator would see in contact at t = 0.
+
+bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
+
+/// Finite and non-empty; otherwise containment checks would only repeat the bounds' problem.
+bool bounds_valid(const Bounds& b) {
+  return std::isfinite(b.min_x_m) && std::isfinite(b.max_x_m) && std::isfinite(b.min_y_m) &&
+         std::isfinite(b.max_y_m) && b.max_x_m > b.min_x_m && b.max_y_m > b.min_y_m;
+}
+
+std::string bounds_text(const Bounds& b) {
+  return "x in [" + fmt(b.min_x_m) + ", " + fmt(b.max_x_m) + "], y in [" + fmt(b.min_y_m) + ", " +
+         fmt(b.max_y_m) + "]";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Semantic validation.
+
+void check_finite_point(Vec2 v, const std::string& path, Problems& p) {
+  if (!finite(v)) p.add(path, "coordinates must be finite numbers");
+}
+
+void check_positive(double v, const std::string& path, Problems& p) {
+  if (!kPositive.admits(v)) p.add(path, kPositive.describe(false));
+}
+void check_non_negative(double v, const std::string& path, Problems& p) {
+  if (!kNonNegative.admits(v)) p.add(path, kNonNegative.describe(false));
+}
+
+/// Vehicles and obstacles share one namespace of ids: id → the path of its first use.
+using IdIndex = std::map<std::string, std::string>;
+
+void check_id(const std::string& id, const std::string& path, IdIndex& ids, Problems& p) {
+  if (id.empty()) {
+    p.add(at_key(path, "id"), "must be a non-empty string");
+    return;
+  }
+  const auto [it, fresh] = ids.emplace(id, at_key(path, "id"));
+  if (!fresh)
+    p.add(at_key(path, "id"), "duplicate id " + in_quotes(id) + " (first used at " + it->second + ")",
+          it->second);
+}
+
+// ---------------------------------------------------------------------------------------------
+// World.
+
+void check_bounds(const Bounds& b, Problems& p) {
+  const std::string bp = "/world/bounds";
+  const std::pair<const char*, double> edges[] = {{"min_x_m", b.min_x_m}, {"min_y_m", b.min_y_m},
+                                                  {"max_x_m", b.max_x_m}, {"max_y_m", b.max_y_m}};
+  for (const auto& [name, v] : edges)
+    if (!std::isfinite(v)) p.add(at_key(bp, name), kAny.describe(false));
+  if (std::isfinite(b.min_x_m) && std::isfinite(b.max_x_m) && !(b.max_x_m > b.min_x_m))
+    p.add(bp + "/max_x_m", "must be > min_x_m (" + fmt(b.min_x_m) + ")");
+  if (std::isfinite(b.min_y_m) && std::isfinite(b.max_y_m) && !(b.max_y_m > b.min_y_m))
+    p.add(bp + "/max_y_m", "must be > min_y_m (" + fmt(b.min_y_m) + ")");
+}
+
+void check_polygon(const Polygon& poly, const std::string& op, Problems& p) {
+  const auto& v = poly.vertices;
+  for (std::size_t k = 0; k < v.size(); ++k) check_finite_point(v[k], at_index(op + "/vertices", k), p);
+  if (v.size() < 3) {
+    p.add(op + "/vertices", "a polygon needs at least 3 vertices, got " + std::to_string(v.size()));
+  } else if (std::all_of(v.begin(), v.end(), [](Vec2 q) { return finite(q); }) &&
+             !(std::abs(polygon_area(v)) > 0.0)) {
+    p.add(op + "/vertices", "polygon has zero area (all vertices on one line)");
+  }
+}
+
+void check_obstacle(const StaticObstacle& o, const std::string& op, IdIndex& ids, Problems& p) {
+  check_id(o.id, op, ids, p);
+  if (const auto* c = std::get_if<Circle>(&o.shape)) {
+    check_finite_point(c->center, op + "/center", p);
+    check_positive(c->radius_m, op + "/radius_m", p);
+  } else if (const auto* poly = std::get_if<Polygon>(&o.shape)) {
+    check_polygon(*poly, op, p);
+  } else {
+    const auto& wall = std::get<Wall>(o.shape);
+    check_finite_point(wall.a, op + "/from", p);
+    check_finite_point(wall.b, op + "/to", p);
+    if (finite(wall.a) && finite(wall.b) && !(norm(wall.b - wall.a) > 0.0))
+      p.add(op, "wall has zero length ('from' equals 'to')");
+    check_non_negative(wall.thickness_m, op + "/thickness_m", p);
+  }
+}
+
+void check_dynamic_obstacle(const DynamicObstacle& d, const std::string& dp, IdIndex& ids, Problems& p) {
+  check_id(d.id, dp, ids, p);
+  check_positive(d.radius_m, dp + "/radius_m", p);
+  if (d.path.empty()) p.add(dp + "/path", "must contain at least one point");
+  for (std::size_t k = 0; k < d.path.size(); ++k) check_finite_point(d.path[k], at_index(dp + "/path", k), p);
+  check_non_negative(d.speed_mps, dp + "/speed_mps", p);
+  check_non_negative(d.start_time_s, dp + "/start_time_s", p);
+}
+
+void validate_world(const World& w, Problems& p, IdIndex& ids) {
+  check_bounds(w.bounds, p);
+  for (std::size_t i = 0; i < w.obstacles.size(); ++i)
+    check_obstacle(w.obstacles[i], at_index("/world/obstacles", i), ids, p);
+  for (std::size_t i = 0; i < w.dynamic_obstacles.size(); ++i)
+    check_dynamic_obstacle(w.dynamic_obstacles[i], at_index("/world/dynamic_obstacles", i), ids, p);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Vehicles.
+
+/// Inside the bounds with the whole body, clear of every static obstacle (the simulator's
+/// clearance) and of every dynamic obstacle's start point. Returns whether the vehicle has a
+/// finite pose and radius, i.e. whether its pairwise checks apply.
+bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
+  const std::string vp = at_index("/vehicles", i);
+  const VehicleSpec& v = s.vehicles[i];
+  const Pose2& q = v.initial_pose;
+  if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.theta)) {
+    p.add(vp + "/pose", "must be finite numbers");
+    return false;
+  }
+  if (!kPositive.admits(v.body_radius_m)) return false;
+  const double r = v.body_radius_m;
+  const Bounds& b = s.world.bounds;
+  if (bounds_valid(b) &&
+      (q.x - r < b.min_x_m || q.x + r > b.max_x_m || q.y - r < b.min_y_m || q.y + r > b.max_y_m))
+    p.add(vp + "/pose", "vehicle (body radius " + fmt(r) + " m) is outside the bounds (" + bounds_text(b) + ")",
+          "/world/bounds");
+  for (std::size_t k = 0; k < s.world.obstacles.size(); ++k) {
+    const StaticObstacle& o = s.world.obstacles[k];
+    // A polygon of fewer than 3 vertices is refused at its vertices; an overlap would echo it.
+    const auto* poly = std::get_if<Polygon>(&o.shape);
+    if (poly != nullptr && poly->vertices.size() < 3) continue;
+    if (clearance(o.shape, q.position()) < r)
+      p.add(vp + "/pose", "vehicle overlaps static obstacle " + in_quotes(o.id), at_index("/world/obstacles", k));
+  }
+  for (std::size_t k = 0; k < s.world.dynamic_obstacles.size(); ++k) {
+    const DynamicObstacle& d = s.world.dynamic_obstacles[k];
+    if (d.path.empty() || !finite(d.path.front())) continue;
+    if (norm(q.position() - d.path.front()) < r + d.radius_m)
+      p.add(vp + "/pose", "vehicle overlaps dynamic obstacle " + in_quotes(d.id) + " at its start point",
+            at_index("/world/dynamic_obstacles", k));
+  }
+  return true;
+}
+
+/// MAVLink carries the origin as int32 1e-7 deg and int32 mm.
+void check_gps_origin(const GpsOrigin& o, const std::string& vp, Problems& p) {
+  if (!(o.lat_deg >= -90.0 && o.lat_deg <= 90.0))
+    p.add(vp + "/gps_origin/lat_deg", "must be a latitude in degrees, -90..90, got " + fmt(o.lat_deg));
+  if (!(o.lon_deg >= -180.0 && o.lon_deg <= 180.0))
+    p.add(vp + "/gps_origin/lon_deg", "must be a longitude in degrees, -180..180, got " + fmt(o.lon_deg));
+  if (!(o.alt_m >= -2000.0 && o.alt_m <= 2000000.0))
+    p.add(vp + "/gps_origin/alt_m", "must be an altitude above mean sea level in metres, -2000..2000000, got " +
+                                        fmt(o.alt_m));
+}
+
+/// A key that only means something for source `wanted`, given on a vehicle of another source.
+void only_for_source(const VehicleSpec& v, const std::string& vp, const char* key, const char* wanted,
+                     Problems& p) {
+  p.add(vp + "/" + key,
+        std::string("only used with source '") + wanted + "' (source is '" + enum_name(kSourceNames, v.source) + "')",
+        vp + "/source");
+}
+
+/// A MAVLink vehicle is keyed by its system id, a JSON vehicle by its body name: both unique.
+void check_sources(const std::vector<VehicleSpec>& vs, Problems& p) {
+  std::map<int, std::size_t> system_ids;
+  std::map<std::string, std::size_t> bodies;
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    const std::string vp = at_index("/vehicles", i);
+    const VehicleSpec& v = vs[i];
+    if (v.source == VehicleSource::mavlink) {
+      if (v.system_id < 1 || v.system_id > 255) {
+        p.add(vp + "/system_id", "must be an integer 1..255 (the vehicle's MAVLink system id), got " +
+                                     std::to_string(v.system_id));
+      } else if (const auto [it, fresh] = system_ids.emplace(v.system_id, i); !fresh) {
+        const std::string other = at_index("/vehicles", it->second) + "/system_id";
+        p.add(vp + "/system_id",
+              "duplicate MAVLink system id " + std::to_string(v.system_id) + " (also at " + other + ")", other);
+      }
+    } else {
+      if (v.system_id != 0) only_for_source(v, vp, "system_id", "mavlink", p);
+      if (v.autopilot != Autopilot::ardupilot) only_for_source(v, vp, "autopilot", "mavlink", p);
+      if (v.gps_origin) only_for_source(v, vp, "gps_origin", "mavlink", p);
+    }
+    if (v.gps_origin) check_gps_origin(*v.gps_origin, vp, p);
+    if (v.source == VehicleSource::json) {
+      const std::string body = v.body.empty() ? v.id : v.body;
+      if (body.empty()) continue;  // the empty id is reported with the ids
+      if (const auto [it, fresh] = bodies.emplace(body, i); !fresh)
+        p.add(vp + "/body", "duplicate JSON body " + in_quotes(body) + " (also used by " +
+                                at_index("/vehicles", it->second) + ")", at_index("/vehicles", it->second));
+    } else if (!v.body.empty()) {
+      only_for_source(v, vp, "body", "json", p);
+    }
+  }
+}
+
+/// Pairwise; O(N²) is 4950 pairs for 100 vehicles, negligible next to loading.
+void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vector<bool>& placed, Problems& p) {
+  for (std::size_t j = 1; j < vs.size(); ++j) {
+    if (!placed[j]) continue;
+    for (std::size_t i = 0; i < j; ++i) {
+      if (!placed[i]) continue;
+      const double dist = norm(vs[j].initial_pose.position() - vs[i].initial_pose.position());
+      const double need = vs[i].body_radius_m + vs[j].body_radius_m;
+      if (dist < need)
+        p.add(at_index("/vehicles", j) + "/pose",
+              "vehicle overlaps vehicle " + in_quotes(vs[i].id) + " (centre distance " + fmt(dist) +
+                  " m < " + fmt(need) + " m, the sum of body radii)",
+              at_index("/vehicles", i) + "/pose");
+    }
+  }
+}
+
+void validate_vehicles(const Scenario& s, Problems& p, IdIndex& ids) {
+  const auto& vs = s.vehicles;
+  if (vs.empty()) p.add("/vehicles", "must contain at least one vehicle");
+  std::vector<bool> placed(vs.size(), false);
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    const std::string vp = at_index("/vehicles", i);
+    check_id(vs[i].id, vp, ids, p);
+    check_positive(vs[i].body_radius_m, vp + "/body_radius_m", p);
+    placed[i] = check_placement(s, i, p);
+  }
+  check_sources(vs, p);
+  check_vehicle_overlaps(vs, placed, p);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mission.
+
+/// The path of the vehicle with this id ("/vehicles/2/id"), "" when there is none.
+std::string vehicle_path(const Scenario& s, const std::string& id) {
+  for (std::size_t i = 0; i < s.vehicles.size(); ++i)
+    if (s.vehicles[i].id == id) return at_index("/vehicles", i) + "/id";
+  return {};
+}
+
+/// The leader and every follower name a vehicle; the leader is not a follower, no follower twice.
+void check_roles(const Scenario& s, Problems& p) {
+  const MissionSpec& m = s.mission;
+  if (m.leader.empty()) {
+    p.add("/mission/leader", "must name a vehicle");
+  } else if (vehicle_path(s, m.leader).empty()) {
+    p.add("/mission/leader", "unknown vehicle id " + in_quotes(m.leader));
+  }
+  std::map<std::string, std::size_t> seen;
+  for (std::size_t k = 0; k < m.followers.size(); ++k) {
+    const std::string fp = at_index("/mission/followers", k);
+    const std::string& id = m.followers[k];
+    if (id.empty()) {
+      p.add(fp, "must name a vehicle");
+    } else if (vehicle_path(s, id).empty()) {
+      p.add(fp, "unknown vehicle id " + in_quotes(id));
+    } else if (id == m.leader) {
+      p.add(fp, "the leader " + in_quotes(id) + " cannot also be a follower", "/mission/leader");
+    }
+    const auto [it, fresh] = seen.emplace(id, k);
+    if (!fresh && !id.empty())
+      p.add(fp, "duplicate follower " + in_quotes(id) + " (also at /mission/followers/" + std::to_string(it->second) + ")",
+            at_index("/mission/followers", it->second));
+  }
+}
+
+void check_formation(const MissionSpec& m, Problems& p) {
+  const FormationSpec& f = m.formation;
+  check_positive(f.spacing_m, "/mission/formation/spacing_m", p);
+  for (std::size_t k = 0; k < f.offsets.size(); ++k)
+    check_finite_point(f.offsets[k], at_index("/mission/formation/offsets", k), p);
+  if (f.shape == FormationShape::custom && f.offsets.size() != m.followers.size()) {
+    p.add("/mission/formation/offsets",
+          "a custom formation needs one offset per follower: " + std::to_string(m.followers.size()) +
+              " followers, " + std::to_string(f.offsets.size()) + " offsets",
+          "/mission/followers");
+  } else if (f.shape != FormationShape::custom && !f.offsets.empty()) {
+    p.add("/mission/formation/offsets", std::string("offsets are only used with shape 'custom' (shape is '") +
+                                            enum_name(kShapeNames, f.shape) + "')",
+          "/mission/formation/shape");
+  }
+}
+
+/// Vehicles reachable from index 0 along a_ij > 0 (j → i), breadth first.
+std::vector<bool> reachable_from_leader(const std::vector<std::vector<double>>& a) {
+  std::vector<bool> seen(a.size(), false);
+  if (a.empty()) return seen;
+  std::vector<std::size_t> queue{0};
+  seen[0] = true;
+  for (std::size_t q = 0; q < queue.size(); ++q) {
+    const std::size_t j = queue[q];
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!seen[i] && a[i][j] > 0.0) {
+        seen[i] = true;
+        queue.push_back(i);
+      }
+    }
+  }
+  return seen;
+}
+
+/// The entries of an n×n adjacency matrix; false when a row has the wrong length or an entry is
+/// not a finite number >= 0 (then reachability is not judged).
+bool check_adjacency_entries(const std::vector<std::vector<double>>& a, std::size_t n, Problems& p) {
+  const std::string tp = "/mission/topology/adjacency";
+  bool rows_ok = true;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i].size() != n) {
+      rows_ok = false;
+      p.add(at_index(tp, i), "row must have " + std::to_string(n) + " entries, got " + std::to_string(a[i].size()),
+            "/mission/followers");
+      continue;
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      const std::string ep = at_index(at_index(tp, i), j);
+      if (!kNonNegative.admits(a[i][j])) {
+        rows_ok = false;
+        p.add(ep, kNonNegative.describe(false));
+      } else if (i == j && a[i][j] != 0.0) {
+        p.add(ep, "must be 0 (a vehicle does not receive from itself)");
+      } else if (i == 0 && a[i][j] != 0.0) {
+        p.add(ep, "must be 0 (the leader's row: the leader receives from no one)");
+      }
+    }
+  }
+  return rows_ok;
+}
+
+/// (1 + followers)² over [leader, followers...], with a spanning tree rooted at the leader.
+/// Empty = star, always valid.
+void check_topology(const MissionSpec& m, Problems& p) {
+  const auto& a = m.adjacency;
+  if (a.empty()) return;
+  const std::size_t n = 1 + m.followers.size();
+  if (a.size() != n) {
+    p.add("/mission/topology/adjacency",
+          "must be " + std::to_string(n) + "x" + std::to_string(n) + " over [leader, followers...], got " +
+              std::to_string(a.size()) + " rows",
+          "/mission/followers");
+    return;
+  }
+  if (!check_adjacency_entries(a, n, p)) return;
+  const std::vector<bool> seen_from_leader = reachable_from_leader(a);
+  std::string missing;
+  for (std::size_t i = 1; i < n; ++i)
+    if (!seen_from_leader[i]) missing += (missing.empty() ? "" : ", ") + in_quotes(m.followers[i - 1]);
+  if (!missing.empty())
+    p.add("/mission/topology", "no spanning tree rooted at the leader " + in_quotes(m.leader) +
+                                   ": not reachable from it: " + missing);
+}
+
+/// Relay mode sends the mission to the leader, so the leader must be an external vehicle.
+void check_relay_leader(const Scenario& s, Problems& p) {
+  const MissionSpec& m = s.mission;
+  if (m.mode != RunMode::relay || vehicle_path(s, m.leader).empty()) return;
+  for (const VehicleSpec& v : s.vehicles)
+    if (v.id == m.leader && v.source == VehicleSource::sim)
+      p.add("/mission/mode", "relay mode needs an external leader (source 'mavlink' or 'json'); the leader " +
+                                 in_quotes(m.leader) + " is simulated", vehicle_path(s, m.leader));
+}
+
+/// At least one waypoint, each inside the bounds; a speed the vehicles can drive.
+void check_route(const Scenario& s, Problems& p) {
+  const MissionSpec& m = s.mission;
+  if (m.waypoints.empty()) p.add("/mission/waypoints", "must contain at least one waypoint");
+  for (std::size_t k = 0; k < m.waypoints.size(); ++k) {
+    const std::string wp = at_index("/mission/waypoints", k);
+    if (!finite(m.waypoints[k])) {
+      p.add(wp, "coordinates must be finite numbers");
+    } else if (bounds_valid(s.world.bounds) && !s.world.bounds.contains(m.waypoints[k])) {
+      p.add(wp, "waypoint is outside the bounds (" + bounds_text(s.world.bounds) + ")", "/world/bounds");
+    }
+  }
+  if (!kPositive.admits(m.speed_mps)) {
+    p.add("/mission/speed_mps", kPositive.describe(false));
+  } else if (m.speed_mps > s.params.drive.max_speed_mps) {
+    p.add("/mission/speed_mps", "must be <= max_speed_mps (" + fmt(s.params.drive.max_speed_mps) + ")",
+          "/params/drive/max_speed_mps");
+  }
+}
+
+void validate_mission(const Scenario& s, Problems& p) {
+  check_roles(s, p);
+  check_formation(s.mission, p);
+  check_topology(s.mission, p);
+  check_relay_leader(s, p);
+  check_route(s, p);
+}
+
+void validate_params(const Parameters& q, Problems& p) {
+  check_fields("/params/drive", drive_fields(), q.drive, p);
+  check_fields("/params/smc", smc_fields(), q.smc, p);
+  check_fields("/params/vfh", vfh_fields(), q.vfh, p);
+  check_fields("/params/repulsion", repulsion_fields(), q.repulsion, p);
+  check_fields("/params/guidance", guidance_fields(), q.guidance, p);
+  check_fields("/params/lidar", lidar_fields(), q.lidar, p);
+  check_fields("/params/grid", grid_fields(), q.grid, p);
+  check_fields("/params/sim", sim_fields(), q.sim, p);
+
+  // Orderings between fields of one group (reported on the second field).
+  auto order = [&](bool ok_first, bool ok_second, bool holds, const std::string& path, const std::string& msg) {
+    if (ok_first && ok_second && !holds) p.add(path, msg);
+  };
+  const auto& v = q.vfh;
+  order(kNonNegative.admits(v.distance_min_m), kPositive.admits(v.distance_max_m),
+        v.distance_max_m > v.distance_min_m, "/params/vfh/distance_max_m",
+        "must be > distance_min_m (" + fmt(v.distance_min_m) + ")");
+  order(kNonNegative.admits(v.threshold_low), kNonNegative.admits(v.threshold_high),
+        v.threshold_high >= v.threshold_low, "/params/vfh/threshold_high",
+        "must be >= threshold_low (" + fmt(v.threshold_low) + ")");
+  const auto& r = q.repulsion;
+  // Eq. (11) acts on 2·r_in <= d <= r_out: the interval must not be empty.
+  order(kPositive.admits(r.r_in_m), kPositive.admits(r.r_out_m), r.r_out_m > 2.0 * r.r_in_m,
+        "/params/repulsion/r_out_m", "must be > 2·r_in_m (" + fmt(2.0 * r.r_in_m) + ")");
+  const auto& g = q.guidance;
+  order(kPositive.admits(g.capture_enter_m), kPositive.admits(g.capture_leave_m),
+        g.capture_leave_m >= g.capture_enter_m, "/params/guidance/capture_leave_m",
+        "must be >= capture_enter_m (" + fmt(g.capture_enter_m) + ") for the hysteresis");
+  const auto& l = q.lidar;
+  order(kNonNegative.admits(l.range_min_m), kPositive.admits(l.range_max_m), l.range_max_m > l.range_min_m,
+        "/params/lidar/range_max_m", "must be > range_min_m (" + fmt(l.range_min_m) + ")");
+  const auto& gr = q.grid;
+  order(kOpenUnit.admits(gr.clamp_min), kOpenUnit.admits(gr.clamp_max), gr.clamp_max > gr.clamp_min,
+        "/params/grid/clamp_max", "must be > clamp_min (" + fmt(gr.clamp_min) + ")");
+
+  // Each module's own validate(), which may know more than the tables above.
+  add_struct_messages("/params/drive", drive_fields(), q.drive.validate(), p);
+  add_struct_messages("/params/smc", smc_fields(), q.smc.validate(), p);
+  add_struct_messages("/params/vfh", vfh_fields(), q.vfh.validate(), p);
+  add_struct_messages("/params/repulsion", repulsion_fields(), q.repulsion.validate(), p);
+  add_struct_messages("/params/guidance", guidance_fields(), q.guidance.validate(), p);
+  add_struct_messages("/params/lidar", lidar_fields(), q.lidar.validate(), p);
+  add_struct_messages("/params/grid", grid_fields(), q.grid.validate(), p);
+  add_struct_messages("/params/sim", sim_fields(), q.sim.validate(), p);
+}
+
+}  // namespace
+
+void validate_into(const Scenario& s, Problems& p) {
+  IdIndex ids;
+  validate_world(s.world, p, ids);
+  validate_vehicles(s, p, ids);
+  validate_mission(s, p);
+  validate_params(s.params, p);
+}
+
+
+}  // namespace scenario_detail
+
+std::vector<ScenarioProblem> validate_scenario(const Scenario& s) {
+  scenario_detail::Problems p;
+  scenario_detail::validate_into(s, p);
+  return scenario_detail::to_problems(std::move(p.findings));
+}
+
+}  // namespace agv
