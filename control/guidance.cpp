@@ -8,36 +8,12 @@ namespace agv {
 
 namespace {
 
-bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
-
 Vec2 unit(double angle) { return {std::cos(angle), std::sin(angle)}; }
 
 }  // namespace
 
 std::vector<std::string> GuidanceParams::validate() const {
-  std::vector<std::string> e;
-  auto positive = [&](double v, const char* name) {
-    if (!finite_positive(v)) e.push_back(std::string(name) + " must be a finite number > 0");
-  };
-  auto non_negative = [&](double v, const char* name) {
-    if (!std::isfinite(v) || v < 0.0) e.push_back(std::string(name) + " must be a finite number >= 0");
-  };
-  positive(lookahead_m, "lookahead_m");
-  positive(goal_tolerance_m, "goal_tolerance_m");
-  positive(stop_gain_per_s, "stop_gain_per_s");
-  positive(formation_gain_per_s, "formation_gain_per_s");
-  non_negative(repulsion_gain_mps, "repulsion_gain_mps");
-  positive(capture_enter_m, "capture_enter_m");
-  positive(capture_leave_m, "capture_leave_m");
-  if (finite_positive(capture_enter_m) && finite_positive(capture_leave_m) &&
-      capture_leave_m < capture_enter_m)
-    e.emplace_back("capture_leave_m must be >= capture_enter_m (hysteresis)");
-  positive(slot_tolerance_m, "slot_tolerance_m");
-  positive(hold_heading_tolerance_rad, "hold_heading_tolerance_rad");
-  positive(turn_in_place_radps, "turn_in_place_radps");
-  non_negative(min_speed_mps, "min_speed_mps");
-  positive(follower_speed_margin, "follower_speed_margin");
-  return e;
+  return check_params<GuidanceParams>(*this, kGuidanceFields, kGuidanceOrders);
 }
 
 const char* to_string(GuidanceMode m) {

@@ -9,6 +9,7 @@
 
 #include "control/geometry.hpp"
 #include "control/kinematics.hpp"
+#include "control/param_range.hpp"
 #include "control/smc.hpp"
 #include "control/vfh.hpp"
 
@@ -28,8 +29,32 @@ struct GuidanceParams {
   double min_speed_mps = 0.05;        ///< below this, a desired velocity means "stand"
   double follower_speed_margin = 1.0; ///< followers may drive up to v_max (catch up)
 
+  /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
 };
+
+/// Every field of GuidanceParams with its range, in the order of a scenario file's "guidance"
+/// object.
+inline constexpr ParamField<GuidanceParams> kGuidanceFields[] = {
+    {.name = "lookahead_m", .real = &GuidanceParams::lookahead_m, .range = kPositiveRange},
+    {.name = "goal_tolerance_m", .real = &GuidanceParams::goal_tolerance_m, .range = kPositiveRange},
+    {.name = "stop_gain_per_s", .real = &GuidanceParams::stop_gain_per_s, .range = kPositiveRange},
+    {.name = "formation_gain_per_s", .real = &GuidanceParams::formation_gain_per_s, .range = kPositiveRange},
+    {.name = "repulsion_gain_mps", .real = &GuidanceParams::repulsion_gain_mps, .range = kNonNegativeRange},
+    {.name = "capture_enter_m", .real = &GuidanceParams::capture_enter_m, .range = kPositiveRange},
+    {.name = "capture_leave_m", .real = &GuidanceParams::capture_leave_m, .range = kPositiveRange},
+    {.name = "slot_tolerance_m", .real = &GuidanceParams::slot_tolerance_m, .range = kPositiveRange},
+    {.name = "hold_heading_tolerance_rad", .real = &GuidanceParams::hold_heading_tolerance_rad,
+     .range = kPositiveRange},
+    {.name = "turn_in_place_radps", .real = &GuidanceParams::turn_in_place_radps, .range = kPositiveRange},
+    {.name = "min_speed_mps", .real = &GuidanceParams::min_speed_mps, .range = kNonNegativeRange},
+    {.name = "follower_speed_margin", .real = &GuidanceParams::follower_speed_margin, .range = kPositiveRange}};
+
+/// Orderings between GuidanceParams fields.
+inline constexpr ParamOrder<GuidanceParams> kGuidanceOrders[] = {
+    {.first = "capture_enter_m", .first_member = &GuidanceParams::capture_enter_m,
+     .second = "capture_leave_m", .second_member = &GuidanceParams::capture_leave_m, .strict = false,
+     .note = "for the hysteresis"}};
 
 /// The leader's mission path: waypoints followed in order from the vehicle's start.
 class WaypointPath {

@@ -14,17 +14,7 @@ double DriveParams::wheel_speed_limit_radps() const {
 }
 
 std::vector<std::string> DriveParams::validate() const {
-  std::vector<std::string> e;
-  auto positive = [&](double v, const char* name) {
-    if (!std::isfinite(v) || v <= 0.0) e.push_back(std::string(name) + " must be > 0");
-  };
-  positive(wheel_radius_m, "wheel_radius_m");
-  positive(track_m, "track_m");
-  positive(max_speed_mps, "max_speed_mps");
-  positive(min_turning_radius_m, "min_turning_radius_m");
-  if (!std::isfinite(max_wheel_speed_radps) || max_wheel_speed_radps < 0.0)
-    e.emplace_back("max_wheel_speed_radps must be >= 0 (0 = derived)");
-  return e;
+  return check_params<DriveParams>(*this, kDriveFields);
 }
 
 // Eq. (1) as NOTES.md reads it: v_R = v + ω·b/2, v_L = v − ω·b/2, divided by the wheel radius.

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "control/param_range.hpp"
 
 namespace agv {
 
@@ -24,6 +25,15 @@ struct DriveParams {
   /// Empty when valid; otherwise one message per problem ("track_m must be > 0").
   std::vector<std::string> validate() const;
 };
+
+/// Every field of DriveParams with its range, in the order of a scenario file's "drive" object.
+inline constexpr ParamField<DriveParams> kDriveFields[] = {
+    {.name = "wheel_radius_m", .real = &DriveParams::wheel_radius_m, .range = kPositiveRange},
+    {.name = "track_m", .real = &DriveParams::track_m, .range = kPositiveRange},
+    {.name = "max_speed_mps", .real = &DriveParams::max_speed_mps, .range = kPositiveRange},
+    {.name = "min_turning_radius_m", .real = &DriveParams::min_turning_radius_m, .range = kPositiveRange},
+    {.name = "max_wheel_speed_radps", .real = &DriveParams::max_wheel_speed_radps,
+     .range = kNonNegativeRange, .note = "(0 = derived)"}};
 
 struct WheelSpeeds {
   double right_radps = 0.0;

@@ -6,20 +6,7 @@
 namespace agv {
 
 std::vector<std::string> SmcParams::validate() const {
-  std::vector<std::string> e;
-  auto positive = [&](double v, const char* name) {
-    if (!std::isfinite(v) || v <= 0.0) e.push_back(std::string(name) + " must be > 0");
-  };
-  positive(k1, "k1");
-  positive(k2, "k2");
-  positive(k_y, "k_y");
-  // Checked under either law, so that switching the law later cannot expose a bad width.
-  positive(phi1_m, "phi1_m");
-  positive(phi2_rad, "phi2_rad");
-  // At zero error the denominator is exactly 1; a guard above 1 would distort every command.
-  if (!std::isfinite(min_denominator) || min_denominator <= 0.0 || min_denominator > 1.0)
-    e.emplace_back("min_denominator must be in (0, 1]");
-  return e;
+  return check_params<SmcParams>(*this, kSmcFields);
 }
 
 // Eq. (3)/(4): the world-frame difference reference − actual, rotated into the vehicle's frame.

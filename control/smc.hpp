@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "control/param_range.hpp"
 
 namespace agv {
 
@@ -31,8 +32,22 @@ struct SmcParams {
   double phi2_rad = 0.1;           ///< boundary layer width for s2 (>= k2·dt recommended)
   double min_denominator = 0.2;    ///< guard for 1 + (∂α/∂e_y)·e_x in eq. (8), our choice
 
+  /// Empty when valid; otherwise one message per field out of its range ("k1 must be > 0").
   std::vector<std::string> validate() const;
 };
+
+/// Every numeric field of SmcParams with its range, in the order of a scenario file's "smc"
+/// object (`law` is an enumeration, spelled by the scenario format).
+inline constexpr ParamField<SmcParams> kSmcFields[] = {
+    {.name = "k1", .real = &SmcParams::k1, .range = kPositiveRange},
+    {.name = "k2", .real = &SmcParams::k2, .range = kPositiveRange},
+    {.name = "k_y", .real = &SmcParams::k_y, .range = kPositiveRange},
+    // The widths are checked under either law, so that switching the law later cannot expose a
+    // bad width.
+    {.name = "phi1_m", .real = &SmcParams::phi1_m, .range = kPositiveRange},
+    {.name = "phi2_rad", .real = &SmcParams::phi2_rad, .range = kPositiveRange},
+    // At zero error the denominator is exactly 1; a guard above 1 would distort every command.
+    {.name = "min_denominator", .real = &SmcParams::min_denominator, .range = {0.0, true, 1.0, false}}};
 
 /// What the controller tracks: the reference vehicle of eq. (3)-(8).
 struct TrackingReference {

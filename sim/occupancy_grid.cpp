@@ -26,8 +26,6 @@ namespace {
 
 bool finite(Vec2 p) { return std::isfinite(p.x) && std::isfinite(p.y); }
 
-bool open_unit(double p) { return std::isfinite(p) && p > 0.0 && p < 1.0; }
-
 // Bounds snapped outwards to the resolution: a value within 1e-9 cells of a multiple counts as
 // that multiple, so that -10 / 0.05 gives -200 and not -201 through rounding.
 long snap_down(double v, double res) {
@@ -75,21 +73,7 @@ constexpr long kKeyCentre = 32768;  // OcTree (16 levels): key = floor(x / res) 
 }  // namespace
 
 std::vector<std::string> GridParams::validate() const {
-  std::vector<std::string> e;
-  if (!(std::isfinite(resolution_m) && resolution_m > 0.0))
-    e.push_back("resolution_m must be finite and > 0");
-  if (!open_unit(prob_hit) || !(prob_hit > 0.5))
-    e.push_back("prob_hit must be in (0.5, 1): a hit has to raise the occupancy");
-  if (!open_unit(prob_miss) || !(prob_miss < 0.5))
-    e.push_back("prob_miss must be in (0, 0.5): a miss has to lower the occupancy");
-  if (!open_unit(clamp_min)) e.push_back("clamp_min must be in (0, 1)");
-  if (!open_unit(clamp_max)) e.push_back("clamp_max must be in (0, 1)");
-  if (open_unit(clamp_min) && open_unit(clamp_max) && !(clamp_min < clamp_max))
-    e.push_back("clamp_min must be < clamp_max");
-  if (!open_unit(occupied_threshold)) e.push_back("occupied_threshold must be in (0, 1)");
-  if (!(std::isfinite(octomap_sync_period_s) && octomap_sync_period_s > 0.0))
-    e.push_back("octomap_sync_period_s must be finite and > 0");
-  return e;
+  return check_params<GridParams>(*this, kGridFields, kGridOrders);
 }
 
 struct OccupancyGrid::Impl {

@@ -28,6 +28,7 @@
 
 #include "control/geometry.hpp"
 #include "control/grid_view.hpp"
+#include "control/param_range.hpp"
 #include "sim/world.hpp"
 
 namespace agv {
@@ -49,8 +50,29 @@ struct GridParams {
   /// differ by one cell sideways from the exact traversal. Hit cells are always exact.
   /// false = exact traversal for every beam (see docs/benchmarks.md).
   bool ray_templates = true;
+  /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
 };
+
+/// Every field of GridParams with its range, in the order of a scenario file's "grid" object.
+inline constexpr ParamField<GridParams> kGridFields[] = {
+    {.name = "resolution_m", .real = &GridParams::resolution_m, .range = kPositiveRange},
+    // Log-odds updates need a hit to raise and a miss to lower the probability.
+    {.name = "prob_hit", .real = &GridParams::prob_hit, .range = {0.5, true, 1.0, true},
+     .note = "(a hit has to raise the occupancy)"},
+    {.name = "prob_miss", .real = &GridParams::prob_miss, .range = {0.0, true, 0.5, true},
+     .note = "(a miss has to lower the occupancy)"},
+    {.name = "clamp_min", .real = &GridParams::clamp_min, .range = kOpenUnitRange},
+    {.name = "clamp_max", .real = &GridParams::clamp_max, .range = kOpenUnitRange},
+    {.name = "occupied_threshold", .real = &GridParams::occupied_threshold, .range = kOpenUnitRange},
+    {.name = "octomap_sync_period_s", .real = &GridParams::octomap_sync_period_s, .range = kPositiveRange},
+    {.name = "dedupe_per_scan", .boolean = &GridParams::dedupe_per_scan},
+    {.name = "ray_templates", .boolean = &GridParams::ray_templates}};
+
+/// Orderings between GridParams fields.
+inline constexpr ParamOrder<GridParams> kGridOrders[] = {
+    {.first = "clamp_min", .first_member = &GridParams::clamp_min, .second = "clamp_max",
+     .second_member = &GridParams::clamp_max, .strict = true}};
 
 /// Cell indices of the dense grid, (0, 0) = lower-left cell.
 struct CellIndex {

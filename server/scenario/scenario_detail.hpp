@@ -1,19 +1,21 @@
 #pragma once
 // Private to server/scenario/: what reading, validating and writing a scenario file share — the
 // problem list with its bookkeeping, JSON Pointer helpers, the spelling of every enumeration and
-// the table of every numeric parameter (name in the file, member, range). Not a public interface:
+// the field table of every parameter group. Not a public interface:
 // other parts use scenario_loader.hpp.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
 #include <map>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "control/param_range.hpp"
 #include "server/scenario/scenario_loader.hpp"
 #include "sim/scenario.hpp"
 
@@ -108,64 +110,33 @@ const char* enum_name(const EnumName<E> (&table)[N], E v) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Parameter groups: one table per struct drives parsing, writing and range checks.
+// Parameter groups: one field table per struct (control/param_range.hpp) drives parsing, writing
+// and range checks. DriveParams, SmcParams, GuidanceParams and GridParams declare theirs next to
+// the struct, and their validate() checks nothing else, so it is not called here. VfhParams,
+// RepulsionParams, LidarParams and SimParams still have a table in scenario_common.cpp whose
+// ranges differ from their validate(); validation adds those structs' own messages unless they
+// repeat a field's problem.
 
-struct Limit {
-  double lo = -kInf;
-  bool lo_open = false;
-  double hi = kInf;
-  bool hi_open = false;
+inline constexpr ParamRange kPositive = kPositiveRange;
+inline constexpr ParamRange kNonNegative = kNonNegativeRange;
+inline constexpr ParamRange kNegative{-kInf, false, 0.0, true};
+inline constexpr ParamRange kOpenUnit = kOpenUnitRange;
+inline constexpr ParamRange kAny{};
 
-  bool admits(double v) const {
-    return std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
-  std::string describe(bool integer) const {
-    const std::string head = integer ? "must be an integer" : "must be a finite number";
-    const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
-    if (has_lo && has_hi)
-      return head + " in " + (lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) +
-             (hi_open ? ")" : "]");
-    if (has_lo) return head + (lo_open ? " > " : " >= ") + fmt(lo);
-    if (has_hi) return head + (hi_open ? " < " : " <= ") + fmt(hi);
-    return head;
-  }
-};
-
-constexpr Limit kPositive{0.0, true, kInf, false};
-constexpr Limit kNonNegative{0.0, false, kInf, false};
-constexpr Limit kNegative{-kInf, false, 0.0, true};
-constexpr Limit kOpenUnit{0.0, true, 1.0, true};
-constexpr Limit kAny{};
+/// A scenario file's message for a value outside `r`: "must be a finite number > 0", "must be an
+/// integer in [2, 7200]", "must be a finite number" (unbounded).
+std::string describe(const ParamRange& r, bool integer);
 
 template <class T>
-struct NumField {
-  const char* name;
-  double T::*real = nullptr;
-  int T::*integer = nullptr;
-  Limit limit{};
-  bool T::*boolean = nullptr;
-};
+using Fields = std::span<const ParamField<T>>;
 
-template <class T>
-NumField<T> real(const char* name, double T::*m, Limit l) {
-  return {name, m, nullptr, l};
-}
-template <class T>
-NumField<T> integer(const char* name, int T::*m, Limit l) {
-  return {name, nullptr, m, l};
-}
-template <class T>
-NumField<T> boolean(const char* name, bool T::*m) {
-  return {name, nullptr, nullptr, Limit{}, m};
-}
-
-const std::vector<NumField<DriveParams>>& drive_fields();
-const std::vector<NumField<SmcParams>>& smc_fields();
-const std::vector<NumField<VfhParams>>& vfh_fields();
-const std::vector<NumField<RepulsionParams>>& repulsion_fields();
-const std::vector<NumField<GuidanceParams>>& guidance_fields();
-const std::vector<NumField<LidarParams>>& lidar_fields();
-const std::vector<NumField<GridParams>>& grid_fields();
-const std::vector<NumField<SimParams>>& sim_fields();
+Fields<DriveParams> drive_fields();
+Fields<SmcParams> smc_fields();
+Fields<VfhParams> vfh_fields();
+Fields<RepulsionParams> repulsion_fields();
+Fields<GuidanceParams> guidance_fields();
+Fields<LidarParams> lidar_fields();
+Fields<GridParams> grid_fields();
+Fields<SimParams> sim_fields();
 
 }  // namespace agv::scenario_detail

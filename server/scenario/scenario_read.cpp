@@ -188,7 +188,7 @@ bool read_enum(const json& j, const std::string& path, Problems& p, const char* 
 
 template <class T>
 void read_fields(const json& obj, const std::string& path, Problems& p,
-                 const std::vector<NumField<T>>& fields, T& out) {
+                 Fields<T> fields, T& out) {
   for (const auto& f : fields) {
     const json* m = member(obj, f.name);
     if (m == nullptr) continue;
@@ -208,14 +208,14 @@ void read_fields(const json& obj, const std::string& path, Problems& p,
 /// Unknown-key check over the table's names plus `extra`.
 template <class T>
 bool read_group_object(const json& j, const std::string& path, Problems& p,
-                       const std::vector<NumField<T>>& fields, const char* extra = nullptr) {
+                       Fields<T> fields, const char* extra = nullptr) {
   if (!j.is_object()) {
     p.fail(path, std::string("expected an object, got ") + kind(j));
     return false;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
     const bool known =
-        std::any_of(fields.begin(), fields.end(), [&](const NumField<T>& f) { return it.key() == f.name; }) ||
+        std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) { return it.key() == f.name; }) ||
         (extra != nullptr && it.key() == extra);
     if (!known) p.add(at_key(path, it.key()), "unknown key " + in_quotes(it.key()));
   }

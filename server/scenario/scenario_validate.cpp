@@ -11,22 +11,35 @@ namespace scenario_detail {
 namespace {
 
 template <class T>
-void check_fields(const std::string& path, const std::vector<NumField<T>>& fields, const T& v,
-                  Problems& p) {
+void check_fields(const std::string& path, Fields<T> fields, const T& v, Problems& p) {
   for (const auto& f : fields) {
     if (f.boolean != nullptr) continue;
-    const double x = f.real != nullptr ? v.*f.real : static_cast<double>(v.*f.integer);
-    if (!f.limit.admits(x)) p.add(at_key(path, f.name), f.limit.describe(f.integer != nullptr));
+    if (!f.range.admits(f.value(v))) p.add(at_key(path, f.name), describe(f.range, f.integer != nullptr));
   }
+}
+
+/// A struct's declared orderings, each on its second field: "must be > clamp_min (0.12)".
+template <class T>
+void check_orders(const std::string& path, Fields<T> fields, std::span<const ParamOrder<T>> orders, const T& v,
+                  Problems& p) {
+  auto in_range = [&](const char* name) {
+    return std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) {
+      return std::string_view(f.name) == name && f.range.admits(f.value(v));
+    });
+  };
+  for (const auto& o : orders)
+    if (in_range(o.first) && in_range(o.second) && !o.holds(v))
+      p.add(at_key(path, o.second), std::string("must be ") + o.relation() + " " + o.first + " (" +
+                                        fmt(v.*o.first_member) + ")" + param_note(o.note));
 }
 
 /// The struct's own validate() messages, at the group path. A message that names a field our
 /// table already flagged (or that failed to parse) is the same problem and is not repeated.
 template <class T>
-void add_struct_messages(const std::string& path, const std::vector<NumField<T>>& fields,
+void add_struct_messages(const std::string& path, Fields<T> fields,
                          const std::vector<std::string>& messages, Problems& p) {
   auto flagged = [&](const std::string& token) {
-    return std::any_of(fields.begin(), fields.end(), [&](const NumField<T>& f) {
+    return std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) {
       return token == f.name &&
              (p.has_path(at_key(path, f.name)) || touches_broken(at_key(path, f.name), p.broken));
     });
@@ -74,10 +87,10 @@ void check_finite_point(Vec2 v, const std::string& path, Problems& p) {
 }
 
 void check_positive(double v, const std::string& path, Problems& p) {
-  if (!kPositive.admits(v)) p.add(path, kPositive.describe(false));
+  if (!kPositive.admits(v)) p.add(path, describe(kPositive, false));
 }
 void check_non_negative(double v, const std::string& path, Problems& p) {
-  if (!kNonNegative.admits(v)) p.add(path, kNonNegative.describe(false));
+  if (!kNonNegative.admits(v)) p.add(path, describe(kNonNegative, false));
 }
 
 /// Vehicles and obstacles share one namespace of ids: id → the path of its first use.
@@ -102,7 +115,7 @@ void check_bounds(const Bounds& b, Problems& p) {
   const std::pair<const char*, double> edges[] = {{"min_x_m", b.min_x_m}, {"min_y_m", b.min_y_m},
                                                   {"max_x_m", b.max_x_m}, {"max_y_m", b.max_y_m}};
   for (const auto& [name, v] : edges)
-    if (!std::isfinite(v)) p.add(at_key(bp, name), kAny.describe(false));
+    if (!std::isfinite(v)) p.add(at_key(bp, name), describe(kAny, false));
   if (std::isfinite(b.min_x_m) && std::isfinite(b.max_x_m) && !(b.max_x_m > b.min_x_m))
     p.add(bp + "/max_x_m", "must be > min_x_m (" + fmt(b.min_x_m) + ")");
   if (std::isfinite(b.min_y_m) && std::isfinite(b.max_y_m) && !(b.max_y_m > b.min_y_m))
@@ -364,7 +377,7 @@ bool check_adjacency_entries(const std::vector<std::vector<double>>& a, std::siz
       const std::string ep = at_index(at_index(tp, i), j);
       if (!kNonNegative.admits(a[i][j])) {
         rows_ok = false;
-        p.add(ep, kNonNegative.describe(false));
+        p.add(ep, describe(kNonNegative, false));
       } else if (i == j && a[i][j] != 0.0) {
         p.add(ep, "must be 0 (a vehicle does not receive from itself)");
       } else if (i == 0 && a[i][j] != 0.0) {
@@ -421,7 +434,7 @@ void check_route(const Scenario& s, Problems& p) {
     }
   }
   if (!kPositive.admits(m.speed_mps)) {
-    p.add("/mission/speed_mps", kPositive.describe(false));
+    p.add("/mission/speed_mps", describe(kPositive, false));
   } else if (m.speed_mps > s.params.drive.max_speed_mps) {
     p.add("/mission/speed_mps", "must be <= max_speed_mps (" + fmt(s.params.drive.max_speed_mps) + ")",
           "/params/drive/max_speed_mps");
@@ -461,25 +474,17 @@ void validate_params(const Parameters& q, Problems& p) {
   // Eq. (11) acts on 2·r_in <= d <= r_out: the interval must not be empty.
   order(kPositive.admits(r.r_in_m), kPositive.admits(r.r_out_m), r.r_out_m > 2.0 * r.r_in_m,
         "/params/repulsion/r_out_m", "must be > 2·r_in_m (" + fmt(2.0 * r.r_in_m) + ")");
-  const auto& g = q.guidance;
-  order(kPositive.admits(g.capture_enter_m), kPositive.admits(g.capture_leave_m),
-        g.capture_leave_m >= g.capture_enter_m, "/params/guidance/capture_leave_m",
-        "must be >= capture_enter_m (" + fmt(g.capture_enter_m) + ") for the hysteresis");
+  check_orders<GuidanceParams>("/params/guidance", guidance_fields(), kGuidanceOrders, q.guidance, p);
   const auto& l = q.lidar;
   order(kNonNegative.admits(l.range_min_m), kPositive.admits(l.range_max_m), l.range_max_m > l.range_min_m,
         "/params/lidar/range_max_m", "must be > range_min_m (" + fmt(l.range_min_m) + ")");
-  const auto& gr = q.grid;
-  order(kOpenUnit.admits(gr.clamp_min), kOpenUnit.admits(gr.clamp_max), gr.clamp_max > gr.clamp_min,
-        "/params/grid/clamp_max", "must be > clamp_min (" + fmt(gr.clamp_min) + ")");
+  check_orders<GridParams>("/params/grid", grid_fields(), kGridOrders, q.grid, p);
 
-  // Each module's own validate(), which may know more than the tables above.
-  add_struct_messages("/params/drive", drive_fields(), q.drive.validate(), p);
-  add_struct_messages("/params/smc", smc_fields(), q.smc.validate(), p);
+  // The own validate() of the structs whose ranges are not yet their table's: it may know more
+  // than the table above. Drive, smc, guidance and grid check nothing beyond their tables.
   add_struct_messages("/params/vfh", vfh_fields(), q.vfh.validate(), p);
   add_struct_messages("/params/repulsion", repulsion_fields(), q.repulsion.validate(), p);
-  add_struct_messages("/params/guidance", guidance_fields(), q.guidance.validate(), p);
   add_struct_messages("/params/lidar", lidar_fields(), q.lidar.validate(), p);
-  add_struct_messages("/params/grid", grid_fields(), q.grid.validate(), p);
   add_struct_messages("/params/sim", sim_fields(), q.sim.validate(), p);
 }
 

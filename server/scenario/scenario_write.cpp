@@ -8,7 +8,7 @@ namespace {
 using namespace scenario_detail;
 
 template <class T>
-void write_fields(json& out, const std::vector<NumField<T>>& fields, const T& v) {
+void write_fields(json& out, Fields<T> fields, const T& v) {
   for (const auto& f : fields) {
     if (f.boolean != nullptr) {
       out[f.name] = v.*f.boolean;

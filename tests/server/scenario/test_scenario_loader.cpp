@@ -562,6 +562,21 @@ TEST(ScenarioErrors, OwnFieldCheckAndStructValidateDoNotReportTwice) {
   EXPECT_EQ(problems[0], (ScenarioProblem{"/params/smc/k1", "must be a finite number > 0"}));
 }
 
+TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
+  // SmcParams declares min_denominator in (0, 1]; the file reports it at the field, in the same
+  // words as SmcParams::validate.
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/min_denominator", 1.5), "/params/smc/min_denominator",
+                      "must be a finite number in (0, 1]");
+  SmcParams smc;
+  smc.min_denominator = 1.5;
+  EXPECT_EQ(smc.validate(), (std::vector<std::string>{"min_denominator must be in (0, 1]"}));
+  // GuidanceParams' declared ordering, on its second field.
+  EXPECT_ONLY_PROBLEM(paper_with("/params/guidance/capture_leave_m", 0.1), "/params/guidance/capture_leave_m",
+                      "must be >= capture_enter_m (0.4) for the hysteresis");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/grid/clamp_max", 0.1), "/params/grid/clamp_max",
+                      "must be > clamp_min (0.12)");
+}
+
 TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
   Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
   s.vehicles[1].initial_pose.x = std::nan("");

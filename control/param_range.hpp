@@ -1,0 +1,93 @@
+#pragma once
+// Ranges of parameter fields, declared once per parameter struct as a table next to the struct
+// (the field's key in a scenario file, its member, its range, a note). The struct's validate()
+// checks and describes its fields from that table, and the scenario loader reads, writes and
+// range-checks the same fields from the same table, so a range is stated in one place.
+#include <cstddef>
+#include <limits>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace agv {
+
+/// An interval of admissible values, each end open, closed or absent (infinite). A non-finite
+/// value is never admitted.
+struct ParamRange {
+  double lo = -std::numeric_limits<double>::infinity();
+  bool lo_open = false;
+  double hi = std::numeric_limits<double>::infinity();
+  bool hi_open = false;
+
+  bool admits(double v) const;
+  /// The condition in words: "> 0", ">= 0", "< 0", "in (0, 1]"; "" when unbounded.
+  std::string text() const;
+};
+
+inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+inline constexpr ParamRange kPositiveRange{0.0, true, kUnbounded, false};
+inline constexpr ParamRange kNonNegativeRange{0.0, false, kUnbounded, false};
+inline constexpr ParamRange kOpenUnitRange{0.0, true, 1.0, true};
+
+/// One field of parameter struct T; exactly one of real, integer, boolean is set.
+template <class T>
+struct ParamField {
+  const char* name = "";         ///< key in a scenario file, name in validate()'s messages
+  double T::*real = nullptr;
+  int T::*integer = nullptr;
+  bool T::*boolean = nullptr;
+  ParamRange range{};            ///< admissible values (numbers only)
+  const char* note = nullptr;    ///< appended to validate()'s message, e.g. "(0 = derived)"
+
+  double value(const T& v) const {
+    return real != nullptr ? v.*real : static_cast<double>(v.*integer);
+  }
+};
+
+/// An ordering between two fields of T: `second` > `first` (strict) or >= (not strict). Checked
+/// only when both fields are in their ranges.
+template <class T>
+struct ParamOrder {
+  const char* first = "";
+  double T::*first_member = nullptr;
+  const char* second = "";
+  double T::*second_member = nullptr;
+  bool strict = true;
+  const char* note = nullptr;    ///< appended to the message, e.g. "for the hysteresis"
+
+  bool holds(const T& v) const {
+    return strict ? v.*second_member > v.*first_member : v.*second_member >= v.*first_member;
+  }
+  const char* relation() const { return strict ? ">" : ">="; }
+};
+
+/// " " + note, or "" without one.
+std::string param_note(const char* note);
+
+/// validate()'s messages from a struct's tables, fields first: "<name> must be <range>[ <note>]"
+/// for a field out of its range, "<second> must be <relation> <first>[ <note>]" for an ordering
+/// that does not hold.
+template <class T>
+std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>> fields,
+                                      std::span<const ParamOrder<T>> orders = {}) {
+  std::vector<std::string> e;
+  auto field = [&](const char* name) -> const ParamField<T>* {
+    for (const auto& f : fields)
+      if (std::string_view(f.name) == name) return &f;
+    return nullptr;
+  };
+  auto in_range = [&](const char* name) {
+    const ParamField<T>* f = field(name);
+    return f != nullptr && f->range.admits(f->value(v));
+  };
+  for (const auto& f : fields)
+    if (f.boolean == nullptr && !f.range.admits(f.value(v)))
+      e.push_back(std::string(f.name) + " must be " + f.range.text() + param_note(f.note));
+  for (const auto& o : orders)
+    if (in_range(o.first) && in_range(o.second) && !o.holds(v))
+      e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.first + param_note(o.note));
+  return e;
+}
+
+}  // namespace agv
