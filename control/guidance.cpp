@@ -156,7 +156,7 @@ void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
     desired = in.slot_velocity + g_.formation_gain_per_s * e;
     if (in.leader_holding && !hold) {
       // The slot stands still: creep in at a floor speed, because ever smaller speeds converge
-      // ever more slowly and the lateral term of eq. (6) vanishes with v_r (NOTES.md).
+      // ever more slowly and the lateral term of eq. (6) vanishes with v_r.
       const double sp = norm(desired);
       const double floor = std::min(2.0 * g_.min_speed_mps + 1e-9, 0.1);
       if (sp > 0.0 && sp < floor) desired = (floor / sp) * desired;
@@ -167,7 +167,7 @@ void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
     track_ref.omega_radps = in.leader_omega_radps;
   }
 
-  // Repulsion (eq. 12) joins as a velocity term, eq. (13) read as NOTES.md does.
+  // Repulsion (eq. 12) joins as a velocity term, eq. (13) as read in docs/algorithms.md.
   desired += g_.repulsion_gain_mps * in.repulsion;
   const double v_cap = in.is_leader ? std::min(in.speed_mps, drive_.max_speed_mps)
                                     : drive_.max_speed_mps * g_.follower_speed_margin;

@@ -1,5 +1,5 @@
 #pragma once
-// The guidance module (NOTES.md on eq. 13): composes path following (leader), slot tracking
+// The guidance module (eq. 13 as read in docs/algorithms.md): composes path following (leader), slot tracking
 // (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that the
 // sliding-mode controller (eq. 6-8) tracks.
 #include <cstddef>

@@ -1,5 +1,6 @@
 #pragma once
-// Differential-drive kinematics: wheel mapping (eq. 1, as NOTES.md reads it) and the unicycle
+// Differential-drive kinematics: wheel mapping (eq. 1, corrected as in
+// docs/algorithms.md) and the unicycle
 // model (eq. 2), integrated exactly along the arc.
 #include <string>
 #include <vector>

@@ -37,12 +37,23 @@ struct ParamField {
   double T::*real = nullptr;
   int T::*integer = nullptr;
   bool T::*boolean = nullptr;
-  ParamRange range{};            ///< admissible values (numbers only)
+  ParamRange range{};            ///< the values that make sense (numbers only)
+  /// A narrower bound the implementation supports (array sizes, time steps); checked once the
+  /// value is in `range`.
+  ParamRange limit{};
   const char* note = nullptr;    ///< appended to validate()'s message, e.g. "(0 = derived)"
 
   double value(const T& v) const {
     return real != nullptr ? v.*real : static_cast<double>(v.*integer);
   }
+  /// The first of range, limit that the value is outside of; nullptr when it is admitted.
+  const ParamRange* violated(const T& v) const {
+    if (boolean != nullptr) return nullptr;
+    const double x = value(v);
+    if (!range.admits(x)) return &range;
+    return limit.admits(x) ? nullptr : &limit;
+  }
+  bool admits(const T& v) const { return violated(v) == nullptr; }
 };
 
 /// An ordering between two fields of T: `second` > `first` (strict) or >= (not strict). Checked
@@ -66,8 +77,8 @@ struct ParamOrder {
 std::string param_note(const char* note);
 
 /// validate()'s messages from a struct's tables, fields first: "<name> must be <range>[ <note>]"
-/// for a field out of its range, "<second> must be <relation> <first>[ <note>]" for an ordering
-/// that does not hold.
+/// for a field out of its range (or limit), "<second> must be <relation> <first>[ <note>]" for an
+/// ordering that does not hold.
 template <class T>
 std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>> fields,
                                       std::span<const ParamOrder<T>> orders = {}) {
@@ -79,11 +90,11 @@ std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>>
   };
   auto in_range = [&](const char* name) {
     const ParamField<T>* f = field(name);
-    return f != nullptr && f->range.admits(f->value(v));
+    return f != nullptr && f->admits(v);
   };
   for (const auto& f : fields)
-    if (f.boolean == nullptr && !f.range.admits(f.value(v)))
-      e.push_back(std::string(f.name) + " must be " + f.range.text() + param_note(f.note));
+    if (const ParamRange* r = f.violated(v))
+      e.push_back(std::string(f.name) + " must be " + r->text() + param_note(f.note));
   for (const auto& o : orders)
     if (in_range(o.first) && in_range(o.second) && !o.holds(v))
       e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.first + param_note(o.note));

@@ -20,7 +20,7 @@ PoseError pose_error(const Pose2& actual, const Pose2& reference);
 /// Reaching-law switching function.
 enum class SwitchingLaw {
   sign,        ///< sgn(s): the paper's constant-rate reaching law, eq. (7)
-  saturation,  ///< sat(s/phi): boundary layer against discrete-time chattering (NOTES.md)
+  saturation,  ///< sat(s/phi): boundary layer against discrete-time chattering
 };
 
 struct SmcParams {

@@ -5,12 +5,6 @@
 
 namespace agv {
 
-namespace {
-void positive(std::vector<std::string>& e, double v, const char* name) {
-  if (!std::isfinite(v) || v <= 0.0) e.push_back(std::string(name) + " must be a finite number > 0");
-}
-}  // namespace
-
 std::vector<Vec2> mission_shape_slots(const MissionSpec& m) {
   return m.formation.shape == FormationShape::custom
              ? m.formation.offsets
@@ -36,30 +30,11 @@ std::vector<Vec2> mission_follower_slots(const Scenario& sc) {
 }
 
 std::vector<std::string> LidarParams::validate() const {
-  std::vector<std::string> e;
-  if (beams < 3 || beams > 10000) e.emplace_back("beams must be between 3 and 10000");
-  positive(e, range_max_m, "range_max_m");
-  if (!std::isfinite(range_min_m) || range_min_m < 0.0)
-    e.emplace_back("range_min_m must be a finite number >= 0");
-  else if (std::isfinite(range_max_m) && range_min_m >= range_max_m)
-    e.emplace_back("range_min_m must be < range_max_m");
-  if (!std::isfinite(noise_stddev_m) || noise_stddev_m < 0.0)
-    e.emplace_back("noise_stddev_m must be a finite number >= 0");
-  positive(e, period_s, "period_s");
-  return e;
+  return check_params<LidarParams>(*this, kLidarFields, kLidarOrders);
 }
 
 std::vector<std::string> SimParams::validate() const {
-  std::vector<std::string> e;
-  positive(e, control_period_s, "control_period_s");
-  if (std::isfinite(control_period_s) && control_period_s > 1.0)
-    e.emplace_back("control_period_s must be <= 1 s");
-  positive(e, duration_s, "duration_s");
-  if (std::isfinite(duration_s) && duration_s > 86400.0)
-    e.emplace_back("duration_s must be <= 86400 s");
-  if (!std::isfinite(settle_time_s) || settle_time_s < 0.0)
-    e.emplace_back("settle_time_s must be a finite number >= 0");
-  return e;
+  return check_params<SimParams>(*this, kSimFields);
 }
 
 std::vector<std::string> Parameters::validate() const {

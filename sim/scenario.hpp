@@ -29,15 +29,39 @@ struct LidarParams {
   /// (step + i) mod (period / control period) = 0, real-time runs (step(dt)) start vehicle i's
   /// period at period·i/n. false: every vehicle on the same step.
   bool stagger = true;
+  /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
 };
+
+/// Every field of LidarParams with its range, in the order of a scenario file's "lidar" object.
+inline constexpr ParamField<LidarParams> kLidarFields[] = {
+    {.name = "beams", .integer = &LidarParams::beams, .range = kPositiveRange, .limit = {3.0, false, 10000.0, false}},
+    {.name = "range_max_m", .real = &LidarParams::range_max_m, .range = kPositiveRange},
+    {.name = "range_min_m", .real = &LidarParams::range_min_m, .range = kNonNegativeRange},
+    {.name = "noise_stddev_m", .real = &LidarParams::noise_stddev_m, .range = kNonNegativeRange},
+    {.name = "period_s", .real = &LidarParams::period_s, .range = kPositiveRange},
+    {.name = "stagger", .boolean = &LidarParams::stagger}};
+
+/// Orderings between LidarParams fields.
+inline constexpr ParamOrder<LidarParams> kLidarOrders[] = {
+    {.first = "range_min_m", .first_member = &LidarParams::range_min_m, .second = "range_max_m",
+     .second_member = &LidarParams::range_max_m, .strict = true}};
 
 struct SimParams {
   double control_period_s = 0.05;   ///< 20 Hz control (our choice; paper does not say)
   double duration_s = 120.0;        ///< hard stop
   double settle_time_s = 15.0;      ///< after the leader's goal: time for followers to settle
+  /// Empty when valid; otherwise one message per field out of its range.
   std::vector<std::string> validate() const;
 };
+
+/// Every field of SimParams with its range, in the order of a scenario file's "sim" object.
+inline constexpr ParamField<SimParams> kSimFields[] = {
+    {.name = "control_period_s", .real = &SimParams::control_period_s, .range = kPositiveRange,
+     .limit = {-kUnbounded, false, 1.0, false}},
+    {.name = "duration_s", .real = &SimParams::duration_s, .range = kPositiveRange,
+     .limit = {-kUnbounded, false, 86400.0, false}},
+    {.name = "settle_time_s", .real = &SimParams::settle_time_s, .range = kNonNegativeRange}};
 
 /// Everything tunable, grouped per module; each group has in-class defaults with sources.
 struct Parameters {

@@ -44,8 +44,9 @@ std::string describe(const ParamRange& r, bool integer) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Parameter tables, in the order scenario_to_json writes the keys. Drive, smc, guidance and grid
-// are their structs' own; the others are this format's until their structs declare theirs.
+// Parameter tables, in the order scenario_to_json writes the keys. Drive, smc, guidance, lidar,
+// grid and sim are their structs' own; vfh and repulsion are this format's, since their structs'
+// validate() states different bounds (see scenario_detail.hpp).
 
 namespace {
 
@@ -83,19 +84,6 @@ constexpr ParamField<RepulsionParams> kRepulsionFileFields[] = {
     real("r_out_m", &RepulsionParams::r_out_m, kPositive),
     real("k", &RepulsionParams::k, kNegative)};
 
-constexpr ParamField<LidarParams> kLidarFileFields[] = {
-    integer("beams", &LidarParams::beams, kPositive),
-    real("range_max_m", &LidarParams::range_max_m, kPositive),
-    real("range_min_m", &LidarParams::range_min_m, kNonNegative),
-    real("noise_stddev_m", &LidarParams::noise_stddev_m, kNonNegative),
-    real("period_s", &LidarParams::period_s, kPositive),
-    boolean("stagger", &LidarParams::stagger)};
-
-constexpr ParamField<SimParams> kSimFileFields[] = {
-    real("control_period_s", &SimParams::control_period_s, kPositive),
-    real("duration_s", &SimParams::duration_s, kPositive),
-    real("settle_time_s", &SimParams::settle_time_s, kNonNegative)};
-
 }  // namespace
 
 Fields<DriveParams> drive_fields() { return kDriveFields; }
@@ -103,9 +91,9 @@ Fields<SmcParams> smc_fields() { return kSmcFields; }
 Fields<VfhParams> vfh_fields() { return kVfhFileFields; }
 Fields<RepulsionParams> repulsion_fields() { return kRepulsionFileFields; }
 Fields<GuidanceParams> guidance_fields() { return kGuidanceFields; }
-Fields<LidarParams> lidar_fields() { return kLidarFileFields; }
+Fields<LidarParams> lidar_fields() { return kLidarFields; }
 Fields<GridParams> grid_fields() { return kGridFields; }
-Fields<SimParams> sim_fields() { return kSimFileFields; }
+Fields<SimParams> sim_fields() { return kSimFields; }
 
 }  // namespace scenario_detail
 

@@ -111,11 +111,12 @@ const char* enum_name(const EnumName<E> (&table)[N], E v) {
 
 // ---------------------------------------------------------------------------------------------
 // Parameter groups: one field table per struct (control/param_range.hpp) drives parsing, writing
-// and range checks. DriveParams, SmcParams, GuidanceParams and GridParams declare theirs next to
-// the struct, and their validate() checks nothing else, so it is not called here. VfhParams,
-// RepulsionParams, LidarParams and SimParams still have a table in scenario_common.cpp whose
-// ranges differ from their validate(); validation adds those structs' own messages unless they
-// repeat a field's problem.
+// and range checks. DriveParams, SmcParams, GuidanceParams, LidarParams, GridParams and SimParams
+// declare theirs next to the struct, and their validate() checks nothing else, so it is not
+// called here. VfhParams and RepulsionParams still have a table in scenario_common.cpp whose
+// bounds differ from their validate() (VFH+: sectors, window_cells, distance ordering; repulsion:
+// k < 0 and r_out > 2·r_in here, k <= 0 and r_out >= 2·r_in there); validation adds those
+// structs' own messages unless they repeat a field's problem.
 
 inline constexpr ParamRange kPositive = kPositiveRange;
 inline constexpr ParamRange kNonNegative = kNonNegativeRange;

@@ -13,8 +13,7 @@ namespace {
 template <class T>
 void check_fields(const std::string& path, Fields<T> fields, const T& v, Problems& p) {
   for (const auto& f : fields) {
-    if (f.boolean != nullptr) continue;
-    if (!f.range.admits(f.value(v))) p.add(at_key(path, f.name), describe(f.range, f.integer != nullptr));
+    if (const ParamRange* r = f.violated(v)) p.add(at_key(path, f.name), describe(*r, f.integer != nullptr));
   }
 }
 
@@ -24,7 +23,7 @@ void check_orders(const std::string& path, Fields<T> fields, std::span<const Par
                   Problems& p) {
   auto in_range = [&](const char* name) {
     return std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) {
-      return std::string_view(f.name) == name && f.range.admits(f.value(v));
+      return std::string_view(f.name) == name && f.admits(v);
     });
   };
   for (const auto& o : orders)
@@ -475,17 +474,13 @@ void validate_params(const Parameters& q, Problems& p) {
   order(kPositive.admits(r.r_in_m), kPositive.admits(r.r_out_m), r.r_out_m > 2.0 * r.r_in_m,
         "/params/repulsion/r_out_m", "must be > 2·r_in_m (" + fmt(2.0 * r.r_in_m) + ")");
   check_orders<GuidanceParams>("/params/guidance", guidance_fields(), kGuidanceOrders, q.guidance, p);
-  const auto& l = q.lidar;
-  order(kNonNegative.admits(l.range_min_m), kPositive.admits(l.range_max_m), l.range_max_m > l.range_min_m,
-        "/params/lidar/range_max_m", "must be > range_min_m (" + fmt(l.range_min_m) + ")");
+  check_orders<LidarParams>("/params/lidar", lidar_fields(), kLidarOrders, q.lidar, p);
   check_orders<GridParams>("/params/grid", grid_fields(), kGridOrders, q.grid, p);
 
   // The own validate() of the structs whose ranges are not yet their table's: it may know more
-  // than the table above. Drive, smc, guidance and grid check nothing beyond their tables.
+  // than the table above. The other structs' validate() checks nothing beyond their tables.
   add_struct_messages("/params/vfh", vfh_fields(), q.vfh.validate(), p);
   add_struct_messages("/params/repulsion", repulsion_fields(), q.repulsion.validate(), p);
-  add_struct_messages("/params/lidar", lidar_fields(), q.lidar.validate(), p);
-  add_struct_messages("/params/sim", sim_fields(), q.sim.validate(), p);
 }
 
 }  // namespace

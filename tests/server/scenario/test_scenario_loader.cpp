@@ -575,6 +575,14 @@ TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
                       "must be >= capture_enter_m (0.4) for the hysteresis");
   EXPECT_ONLY_PROBLEM(paper_with("/params/grid/clamp_max", 0.1), "/params/grid/clamp_max",
                       "must be > clamp_min (0.12)");
+  // A field's supported limit is checked once the value makes sense (beams > 0, at most
+  // 3..10000; duration_s > 0, at most a day).
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 2), "/params/lidar/beams", "must be an integer in [3, 10000]");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/sim/duration_s", 1e6), "/params/sim/duration_s",
+                      "must be a finite number <= 86400");
+  LidarParams lidar;
+  lidar.beams = 2;
+  EXPECT_EQ(lidar.validate(), (std::vector<std::string>{"beams must be in [3, 10000]"}));
 }
 
 TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
