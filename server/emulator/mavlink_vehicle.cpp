@@ -1,7 +1,7 @@
 // `agv-station vehicle --protocol mavlink`: one emulated rover speaking MAVLink 2 to the station,
 // with an ArduPilot-like (GUIDED) or PX4-like (OFFBOARD) command interface and the simulator's
-// kinematics (control/kinematics). Rules followed: ../shared/protocols/MAVLINK.md §2; behaviour:
-// docs/mavlink.md "Emulator". Plain POSIX UDP: one socket, poll() with the stream period.
+// kinematics (control/kinematics). What it accepts, refuses and sends: docs/mavlink.md, "Rover
+// emulator". Plain POSIX UDP: one socket, poll() with the stream period.
 #include <arpa/inet.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -38,10 +38,11 @@ constexpr std::uint8_t kFlagCustom = 1, kFlagGuided = 8, kFlagArmed = 128;
 constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400, kCmdRequestMessage = 512;
 constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3, kFailed = 4;
 constexpr std::uint32_t kRoverHold = 4, kRoverAuto = 10, kRoverGuided = 15;
-constexpr std::uint32_t kPx4Offboard = 6u << 16;             // main mode 6 (§1.7)
+// PX4 custom_mode: main mode in bits 16..23, sub mode in bits 24..31.
+constexpr std::uint32_t kPx4Offboard = 6u << 16;             // main mode 6
 constexpr std::uint32_t kPx4Hold = (4u << 16) | (3u << 24);  // AUTO.LOITER, PX4's rover "Hold"
 constexpr std::uint32_t kPx4Mission = (4u << 16) | (4u << 24);  // AUTO.MISSION
-// Mission upload (vehicle side; docs/mavlink.md "Emulator"): bounded, with the vehicle's retries.
+// Mission upload (vehicle side): bounded, with the vehicle's retries.
 constexpr std::size_t kMaxMissionItems = 1000;  // more: MAV_MISSION_NO_SPACE
 constexpr double kMissionRequestTimeout_s = 0.5;  // re-request an item not received after this
 constexpr int kMissionRequestRetries = 5;         // then the transfer is cancelled
@@ -50,9 +51,12 @@ constexpr double kPursuitLookahead_m = 0.8;
 constexpr double kWaypointRadius_m = 0.3;   // a waypoint closer than this is reached
 constexpr double kSlowdownRadius_m = 1.0;   // the speed falls linearly to the last waypoint
 constexpr double kTurnInPlace_radps = 1.5;  // a carrot behind the vehicle: turn on the spot
-constexpr double kArduSetpointTimeout_s = 3.0;  // "the vehicle will stop after 3 seconds" (§2)
-constexpr double kPx4StreamGap_s = 0.5;         // proof of life must be > 2 Hz (§2.3)
-constexpr double kPx4StreamBeforeOffboard_s = 1.0;  // offboard only after > 1 s of stream (§2.3)
+// ArduPilot Rover in GUIDED: "the vehicle will stop after 3 seconds if no command is received".
+constexpr double kArduSetpointTimeout_s = 3.0;
+// PX4 offboard: the setpoint stream is the proof of life and must run at more than 2 Hz, so a gap
+// over 0.5 s breaks it; OFFBOARD is accepted only after more than 1 s of unbroken stream.
+constexpr double kPx4StreamGap_s = 0.5;
+constexpr double kPx4StreamBeforeOffboard_s = 1.0;
 constexpr double kPx4LossTimeout_s = 1.0;       // COM_OF_LOSS_T default
 constexpr double kHeadingLookahead_s = 0.5;     // LOCAL_NED velocity: turn to its direction
 
@@ -192,7 +196,7 @@ struct Rover {
     const bool use_v = !(sp.type_mask & 8);
     const bool use_rate = !(sp.type_mask & 2048);
     if (sp.coordinate_frame == ml::frame::kBodyNed || sp.coordinate_frame == ml::frame::kBodyOffsetNed) {
-      // PX4 differential rovers ignore yaw / yaw_rate (§2.3); ArduPilot honours yaw_rate.
+      // PX4 differential rovers ignore yaw / yaw_rate in offboard setpoints; ArduPilot honours yaw_rate.
       return {use_v ? sp.vx : 0.0, (use_rate && !px4) ? ml::yaw_rate_ned_to_enu(sp.yaw_rate) : 0.0};
     }
     if (!use_v) return {};
@@ -352,7 +356,7 @@ int run_mavlink_vehicle(const VehicleOptions& options) {
                 result = kDenied;
               } else if (r.px4) {
                 if (want == 6) {
-                  // OFFBOARD only while setpoints stream, and after more than 1 s of them (§2.3).
+                  // OFFBOARD only while setpoints stream, and after more than 1 s of them.
                   const bool live = t - r.last_sp_s < kPx4StreamGap_s &&
                                     t - r.stream_start_s > kPx4StreamBeforeOffboard_s;
                   result = live ? kAccepted : kTemporarilyRejected;
