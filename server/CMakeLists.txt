@@ -91,7 +91,7 @@ agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.c
   DEPENDS core api runs LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
-agv_server_part(NAME emulator SOURCES vehicle_command.cpp mavlink_vehicle.cpp json_vehicle.cpp
+agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp
   DEPENDS core link)
 
 # cli: the sub-commands; the executable is main.cpp alone.

@@ -23,6 +23,7 @@
 #include "control/kinematics.hpp"
 #include "server/link/mavlink/mavlink.hpp"
 #include "server/core/clock.hpp"
+#include "server/emulator/rover_model.hpp"
 #include "server/emulator/vehicle_command.hpp"
 
 namespace agv {
@@ -31,34 +32,18 @@ namespace ml = mavlink;
 
 namespace {
 
+using namespace emulator;  // the rover model, its modes and timing constants
+
 constexpr std::uint8_t kTypeGroundRover = 10;
 constexpr std::uint8_t kAutopilotArdupilot = 3;
 constexpr std::uint8_t kAutopilotPx4 = 12;
 constexpr std::uint8_t kFlagCustom = 1, kFlagGuided = 8, kFlagArmed = 128;
 constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400, kCmdRequestMessage = 512;
 constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3, kFailed = 4;
-constexpr std::uint32_t kRoverHold = 4, kRoverAuto = 10, kRoverGuided = 15;
-// PX4 custom_mode: main mode in bits 16..23, sub mode in bits 24..31.
-constexpr std::uint32_t kPx4Offboard = 6u << 16;             // main mode 6
-constexpr std::uint32_t kPx4Hold = (4u << 16) | (3u << 24);  // AUTO.LOITER, PX4's rover "Hold"
-constexpr std::uint32_t kPx4Mission = (4u << 16) | (4u << 24);  // AUTO.MISSION
 // Mission upload (vehicle side): bounded, with the vehicle's retries.
 constexpr std::size_t kMaxMissionItems = 1000;  // more: MAV_MISSION_NO_SPACE
 constexpr double kMissionRequestTimeout_s = 0.5;  // re-request an item not received after this
 constexpr int kMissionRequestRetries = 5;         // then the transfer is cancelled
-// AUTO driving: a plain pure pursuit (emulator behaviour, not the paper's method).
-constexpr double kPursuitLookahead_m = 0.8;
-constexpr double kWaypointRadius_m = 0.3;   // a waypoint closer than this is reached
-constexpr double kSlowdownRadius_m = 1.0;   // the speed falls linearly to the last waypoint
-constexpr double kTurnInPlace_radps = 1.5;  // a carrot behind the vehicle: turn on the spot
-// ArduPilot Rover in GUIDED: "the vehicle will stop after 3 seconds if no command is received".
-constexpr double kArduSetpointTimeout_s = 3.0;
-// PX4 offboard: the setpoint stream is the proof of life and must run at more than 2 Hz, so a gap
-// over 0.5 s breaks it; OFFBOARD is accepted only after more than 1 s of unbroken stream.
-constexpr double kPx4StreamGap_s = 0.5;
-constexpr double kPx4StreamBeforeOffboard_s = 1.0;
-constexpr double kPx4LossTimeout_s = 1.0;       // COM_OF_LOSS_T default
-constexpr double kHeadingLookahead_s = 0.5;     // LOCAL_NED velocity: turn to its direction
 
 int system_id_of(const VehicleOptions& o) {
   if (o.system_id != 0) return o.system_id;
@@ -67,161 +52,6 @@ int system_id_of(const VehicleOptions& o) {
   while (i > 0 && std::isdigit(static_cast<unsigned char>(id[i - 1]))) --i;
   if (i == id.size() || id.size() - i > 3) return 0;
   return std::stoi(id.substr(i));
-}
-
-std::string mode_name(bool px4, std::uint32_t custom) {
-  if (px4)
-    return custom == kPx4Offboard ? "OFFBOARD" : custom == kPx4Hold ? "HOLD" : custom == kPx4Mission ? "AUTO.MISSION"
-                                                                                 : "PX4:" + std::to_string(custom);
-  return custom == kRoverGuided ? "GUIDED" : custom == kRoverHold ? "HOLD" : custom == kRoverAuto ? "AUTO"
-                                                                          : "MODE" + std::to_string(custom);
-}
-
-/// One mission item as the report shows it.
-nlohmann::json item_json(const ml::MissionItemInt& it) {
-  return {{"seq", it.seq}, {"command", it.command}, {"frame", it.frame}, {"x", it.x}, {"y", it.y}, {"z", it.z},
-          {"param1", it.param1}, {"param2", it.param2}, {"param3", it.param3}, {"param4", it.param4},
-          {"autocontinue", it.autocontinue}};
-}
-
-struct Rover {
-  bool px4 = false;
-  std::uint8_t sysid = 1;
-  DriveParams drive;
-  Pose2 pose;
-  Twist applied;       // after saturation, what the kinematics integrate
-  Twist target;        // from the last setpoint
-  std::uint32_t mode = kRoverHold;
-  bool armed = false;
-  double last_sp_s = -1e9;
-  double stream_start_s = -1e9;  // PX4: start of the current unbroken setpoint stream
-  // report
-  std::uint64_t setpoints = 0;
-  std::map<std::string, std::uint64_t> command_longs;  // by MAV_CMD number
-  std::uint64_t gcs_heartbeats = 0;
-  std::map<std::string, std::uint64_t> states;  // relay: LOCAL_POSITION_NED by sender sysid
-  nlohmann::json history = nlohmann::json::array();
-  // mission upload (vehicle side)
-  struct Transfer {
-    bool active = false;
-    std::uint16_t count = 0;
-    std::uint16_t next = 0;  // seq requested
-    std::vector<ml::MissionItemInt> items;
-    int requests = 0;        // sends of the current request
-    double next_request_s = 0;
-    std::uint8_t gcs_sys = 0, gcs_comp = 0;
-  } transfer;
-  std::vector<ml::MissionItemInt> mission;  // the last accepted upload
-  // EKF origin: where local NED (0, 0, 0) is; global mission items are placed from it
-  std::optional<ml::GeoOrigin> origin;
-  std::uint64_t origin_sets_taken = 0;     // SET_GPS_GLOBAL_ORIGIN taken (we had none)
-  std::uint64_t origin_sets_ignored = 0;   // SET_GPS_GLOBAL_ORIGIN while we had one: kept ours
-  std::uint64_t origin_requests = 0;       // MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) received
-  std::uint64_t missions_received = 0;
-  std::map<std::string, std::uint64_t> mission_nacks;  // by MAV_MISSION_RESULT name, sent by us
-  std::uint64_t mission_requests = 0;                  // MISSION_REQUEST_INT sent
-  // AUTO: the route of the mission, driven with a pure pursuit
-  std::vector<std::pair<std::uint16_t, Pose2>> route;  // (seq, ENU point) of its NAV_WAYPOINTs
-  double mission_speed = 0.5;
-  std::size_t leg = 0;     // index in route of the waypoint driven to
-  Pose2 leg_start;         // where the current leg began
-  bool mission_complete = false;
-  std::vector<std::uint16_t> reached;
-
-  bool in_auto() const { return px4 ? mode == kPx4Mission : mode == kRoverAuto; }
-  /// A global NAV_WAYPOINT in our local frame (ENU), from the EKF origin; nullopt without one.
-  std::optional<ml::Vec3> item_enu(const ml::MissionItemInt& it) const {
-    if (!origin) return std::nullopt;
-    return ml::global_item_enu(it, *origin);
-  }
-  void start_route() {
-    route.clear();
-    mission_speed = 0.5;
-    // ArduPilot keeps item 0 for home and never executes it; PX4 runs every item.
-    for (std::size_t i = px4 ? 0 : 1; i < mission.size(); ++i) {
-      const auto& it = mission[i];
-      if (it.command == ml::cmd::kDoChangeSpeed && it.param2 > 0) mission_speed = it.param2;
-      if (auto enu = item_enu(it)) route.push_back({it.seq, Pose2{enu->x, enu->y, 0.0}});
-    }
-    leg = 0;
-    leg_start = pose;
-    mission_complete = route.empty();
-    reached.clear();
-  }
-  /// Pure pursuit along the legs; returns the twist and advances legs (seq of a reached waypoint).
-  Twist pursue(std::vector<std::uint16_t>& just_reached) {
-    while (leg < route.size() && std::hypot(route[leg].second.x - pose.x, route[leg].second.y - pose.y) < kWaypointRadius_m) {
-      just_reached.push_back(route[leg].first);
-      reached.push_back(route[leg].first);
-      leg_start = route[leg].second;
-      ++leg;
-    }
-    if (leg >= route.size()) {
-      mission_complete = true;
-      return {};
-    }
-    const Pose2& goal = route[leg].second;
-    const double sx = goal.x - leg_start.x, sy = goal.y - leg_start.y;
-    const double seg = std::hypot(sx, sy);
-    double cx = goal.x, cy = goal.y;  // the carrot: lookahead ahead of the projection on the leg
-    if (seg > 1e-9) {
-      const double ux = sx / seg, uy = sy / seg;
-      const double along = std::clamp((pose.x - leg_start.x) * ux + (pose.y - leg_start.y) * uy, 0.0, seg);
-      const double ahead = std::min(seg, along + kPursuitLookahead_m);
-      cx = leg_start.x + ux * ahead;
-      cy = leg_start.y + uy * ahead;
-    }
-    const double dx = cx - pose.x, dy = cy - pose.y;
-    const double ld = std::max(std::hypot(dx, dy), 1e-6);
-    const double alpha = std::remainder(std::atan2(dy, dx) - pose.theta, 2.0 * M_PI);
-    if (std::abs(alpha) > M_PI / 2) return {0.0, alpha > 0 ? kTurnInPlace_radps : -kTurnInPlace_radps};
-    double v = mission_speed;
-    if (leg + 1 == route.size())
-      v *= std::min(1.0, std::hypot(goal.x - pose.x, goal.y - pose.y) / kSlowdownRadius_m);
-    return {v, v * 2.0 * std::sin(alpha) / ld};  // κ = 2 sin α / L_d
-  }
-
-  void record(double t) {
-    history.push_back({{"t_s", t}, {"mode", mode_name(px4, mode)}, {"armed", armed}});
-  }
-  bool moving_allowed(double t) const {
-    if (!armed) return false;
-    if (in_auto()) return !mission_complete;
-    if (px4) return mode == kPx4Offboard && t - last_sp_s < kPx4LossTimeout_s;
-    return mode == kRoverGuided && t - last_sp_s < kArduSetpointTimeout_s;
-  }
-
-  /// (v, ω) an autopilot would follow for this setpoint (ENU/FLU, ω CCW).
-  Twist interpret(const ml::SetPositionTargetLocalNed& sp) const {
-    const bool use_v = !(sp.type_mask & 8);
-    const bool use_rate = !(sp.type_mask & 2048);
-    if (sp.coordinate_frame == ml::frame::kBodyNed || sp.coordinate_frame == ml::frame::kBodyOffsetNed) {
-      // PX4 differential rovers ignore yaw / yaw_rate in offboard setpoints; ArduPilot honours yaw_rate.
-      return {use_v ? sp.vx : 0.0, (use_rate && !px4) ? ml::yaw_rate_ned_to_enu(sp.yaw_rate) : 0.0};
-    }
-    if (!use_v) return {};
-    const auto enu = ml::ned_to_enu({sp.vx, sp.vy, sp.vz});  // LOCAL_NED world velocity
-    const double speed = std::hypot(enu.x, enu.y);
-    if (speed < 1e-6) return {};
-    const double err = std::remainder(std::atan2(enu.y, enu.x) - pose.theta, 2.0 * M_PI);
-    return {speed * std::max(0.0, std::cos(err)), err / kHeadingLookahead_s};
-  }
-};
-
-/// The last accepted mission: its items and the ENU points of its waypoints; null if none.
-nlohmann::json mission_report(const Rover& r) {
-  if (r.mission.empty() && r.missions_received == 0) return nullptr;
-  nlohmann::json items = nlohmann::json::array(), wps = nlohmann::json::array();
-  double speed = 0.0;
-  for (std::size_t i = 0; i < r.mission.size(); ++i) {
-    const auto& it = r.mission[i];
-    items.push_back(item_json(it));
-    if (it.command == ml::cmd::kDoChangeSpeed) speed = it.param2;
-    if (i == 0 && !r.px4) continue;  // ArduPilot: item 0 is home, not a waypoint
-    if (auto enu = r.item_enu(it)) wps.push_back({{"x", enu->x}, {"y", enu->y}});
-  }
-  return {{"items", items}, {"waypoints", wps}, {"speed_mps", speed}, {"reached", r.reached},
-          {"complete", r.mission_complete && !r.route.empty()}};
 }
 
 }  // namespace
