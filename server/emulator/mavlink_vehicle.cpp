@@ -93,6 +93,17 @@ nlohmann::json origin_json(const std::optional<ml::GeoOrigin>& o) {
   return {{"lat_e7", o->lat_e7}, {"lon_e7", o->lon_e7}, {"alt_mm", o->alt_mm}};
 }
 
+/// The vehicle side of a mission upload in progress: items requested one by one from the station.
+struct MissionTransfer {
+  bool active = false;
+  std::uint16_t count = 0;
+  std::uint16_t next = 0;  // seq requested
+  std::vector<ml::MissionItemInt> items;
+  int requests = 0;        // sends of the current request
+  double next_request_s = 0;
+  std::uint8_t gcs_sys = 0, gcs_comp = 0;
+};
+
 /// One emulated rover on one UDP socket connected to the station: the MAVLink side of a Rover.
 /// Each loop turn waits for datagrams until the next periodic frame is due (or the next mission
 /// item request), hands every frame received to its handler (on_*), then steps the rover and
@@ -157,6 +168,7 @@ class RoverEmulator {
   const VehicleOptions& options_;
   const std::string gcs_;  // HOST:PORT
   Rover rover_;
+  MissionTransfer transfer_;
   const double period_s_;  // of the pose stream
   int fd_ = -1;
   std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
@@ -218,7 +230,7 @@ void RoverEmulator::run() {
 /// Until the next periodic frame, or the next re-request of a mission item.
 double RoverEmulator::wait_s(double t) const {
   double wait = std::min(next_pose_s_, next_hb_s_) - t;
-  if (rover_.transfer.active) wait = std::min(wait, rover_.transfer.next_request_s - t);
+  if (transfer_.active) wait = std::min(wait, transfer_.next_request_s - t);
   return wait;
 }
 
@@ -245,8 +257,8 @@ void RoverEmulator::ack(std::uint16_t cmd, std::uint8_t result, const ml::FrameH
 /// MISSION_ACK to the station of the current transfer; a refusal is counted by its name.
 void RoverEmulator::mission_ack(std::uint8_t result) {
   ml::MissionAck a;
-  a.target_system = rover_.transfer.gcs_sys;
-  a.target_component = rover_.transfer.gcs_comp;
+  a.target_system = transfer_.gcs_sys;
+  a.target_component = transfer_.gcs_comp;
   a.type = result;
   if (result != ml::mission_result::kAccepted) ++rover_.mission_nacks[ml::mission_result_name(result)];
   send({a});
@@ -254,7 +266,7 @@ void RoverEmulator::mission_ack(std::uint8_t result) {
 
 /// (Re)requests the item the transfer waits for, and arms its timeout.
 void RoverEmulator::request_item(double t) {
-  auto& tr = rover_.transfer;
+  auto& tr = transfer_;
   ml::MissionRequestInt q;
   q.seq = tr.next;
   q.target_system = tr.gcs_sys;
@@ -454,7 +466,7 @@ void RoverEmulator::on_relayed_state(const ml::FrameHeader& from) {
 /// restarts it. Too many items: NO_SPACE; none: the mission is cleared.
 void RoverEmulator::on_mission_count(const ml::MissionCount& mc, const ml::FrameHeader& from, double t) {
   if (mc.target_system != rover_.sysid || mc.mission_type != 0) return;
-  auto& tr = rover_.transfer;
+  auto& tr = transfer_;
   tr = {};
   tr.gcs_sys = from.sysid;
   tr.gcs_comp = from.compid;
@@ -473,7 +485,7 @@ void RoverEmulator::on_mission_count(const ml::MissionCount& mc, const ml::Frame
 
 /// MISSION_ITEM_INT of the transfer: the item requested is taken and the next one requested.
 void RoverEmulator::on_mission_item(const ml::MissionItemInt& it, double t) {
-  auto& tr = rover_.transfer;
+  auto& tr = transfer_;
   if (it.target_system != rover_.sysid || it.mission_type != 0 || !tr.active) return;
   if (it.seq != tr.next) {
     // Out of order (a late duplicate or a skipped item): said so; the transfer goes on and
@@ -498,7 +510,7 @@ void RoverEmulator::on_mission_item(const ml::MissionItemInt& it, double t) {
 
 /// The last item came: the upload replaces the mission (started at once when in AUTO).
 void RoverEmulator::accept_mission() {
-  auto& tr = rover_.transfer;
+  auto& tr = transfer_;
   tr.active = false;
   rover_.mission = std::move(tr.items);
   ++rover_.missions_received;
@@ -529,7 +541,7 @@ void RoverEmulator::step(double t) {
 
 /// An item not received in time is requested again; after the retries the transfer is cancelled.
 void RoverEmulator::retry_mission_request(double t) {
-  auto& tr = rover_.transfer;
+  auto& tr = transfer_;
   if (!tr.active || t < tr.next_request_s) return;
   if (tr.requests > kMissionRequestRetries) {  // the station is gone: give up
     tr.active = false;
@@ -552,7 +564,7 @@ void RoverEmulator::drive(double t) {
     }
   }
   rover_.applied = rover_.moving_allowed(t) ? saturate(rover_.target, rover_.drive) : Twist{};
-  rover_.pose = integrate(rover_.pose, rover_.applied, t - last_step_s_);  // eq. (2), exact arc
+  rover_.pose = integrate(rover_.pose, rover_.applied, t - last_step_s_);  // unicycle, exact arc
   last_step_s_ = t;
 }
 

@@ -50,16 +50,6 @@ struct Rover {
   std::uint64_t gcs_heartbeats = 0;
   std::map<std::string, std::uint64_t> states;  // relay: LOCAL_POSITION_NED by sender sysid
   nlohmann::json history = nlohmann::json::array();
-  // mission upload (vehicle side)
-  struct Transfer {
-    bool active = false;
-    std::uint16_t count = 0;
-    std::uint16_t next = 0;  // seq requested
-    std::vector<mavlink::MissionItemInt> items;
-    int requests = 0;        // sends of the current request
-    double next_request_s = 0;
-    std::uint8_t gcs_sys = 0, gcs_comp = 0;
-  } transfer;
   std::vector<mavlink::MissionItemInt> mission;  // the last accepted upload
   // EKF origin: where local NED (0, 0, 0) is; global mission items are placed from it
   std::optional<mavlink::GeoOrigin> origin;
