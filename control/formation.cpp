@@ -1,7 +1,7 @@
 #include "control/formation.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <limits>
 #include <stdexcept>
@@ -10,7 +10,7 @@ namespace agv {
 
 namespace {
 
-constexpr double kSqrt3 = 1.7320508075688772;  // √3
+constexpr double kSqrt3 = 1.7320508075688772;     // √3
 constexpr double kSqrt1_2 = 0.70710678118654752;  // 1/√2
 /// Half-angle of the wedge's arms from the leader's rear axis. Two vehicles at distance m·d on
 /// opposite arms are at least 2·d·sin(35°) = 1.147·d apart; anything >= 30° keeps them >= d.
@@ -24,20 +24,26 @@ void set_error(std::string* error, std::string message) {
 
 const char* to_string(FormationShape s) {
   switch (s) {
-    case FormationShape::triangle: return "triangle";
-    case FormationShape::line_abreast: return "line_abreast";
-    case FormationShape::column: return "column";
-    case FormationShape::wedge: return "wedge";
-    case FormationShape::diamond: return "diamond";
-    case FormationShape::custom: return "custom";
+    case FormationShape::triangle:
+      return "triangle";
+    case FormationShape::line_abreast:
+      return "line_abreast";
+    case FormationShape::column:
+      return "column";
+    case FormationShape::wedge:
+      return "wedge";
+    case FormationShape::diamond:
+      return "diamond";
+    case FormationShape::custom:
+      return "custom";
   }
   return "unknown";
 }
 
 std::optional<FormationShape> parse_formation_shape(const std::string& s) {
-  for (FormationShape f : {FormationShape::triangle, FormationShape::line_abreast,
-                           FormationShape::column, FormationShape::wedge, FormationShape::diamond,
-                           FormationShape::custom})
+  for (FormationShape f :
+       {FormationShape::triangle, FormationShape::line_abreast, FormationShape::column,
+        FormationShape::wedge, FormationShape::diamond, FormationShape::custom})
     if (s == to_string(f)) return f;
   return std::nullopt;
 }
@@ -59,7 +65,8 @@ std::optional<SlotAssignment> parse_slot_assignment(const std::string& s) {
 std::vector<std::size_t> min_cost_assignment(const std::vector<std::vector<double>>& cost) {
   const std::size_t n = cost.size();
   for (const auto& row : cost) {
-    if (row.size() != n) throw std::invalid_argument("min_cost_assignment: cost matrix is not square");
+    if (row.size() != n)
+      throw std::invalid_argument("min_cost_assignment: cost matrix is not square");
     for (double c : row)
       if (!std::isfinite(c)) throw std::invalid_argument("min_cost_assignment: non-finite cost");
   }
@@ -135,8 +142,7 @@ std::vector<Vec2> optimal_slot_assignment(const std::vector<Vec2>& slots, const 
 // included; docs/algorithms.md gives each formula and the argument.
 std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, double spacing_m) {
   std::vector<Vec2> out;
-  if (!std::isfinite(spacing_m) || spacing_m <= 0.0 || shape == FormationShape::custom)
-    return out;
+  if (!std::isfinite(spacing_m) || spacing_m <= 0.0 || shape == FormationShape::custom) return out;
   const double d = spacing_m;
   out.reserve(followers);
   switch (shape) {
@@ -157,7 +163,8 @@ std::vector<Vec2> formation_slots(FormationShape shape, std::size_t followers, d
       }
       break;
     case FormationShape::column:
-      for (std::size_t k = 1; k <= followers; ++k) out.push_back({-static_cast<double>(k) * d, 0.0});
+      for (std::size_t k = 1; k <= followers; ++k)
+        out.push_back({-static_cast<double>(k) * d, 0.0});
       break;
     case FormationShape::wedge: {
       // A V opening backwards; the m-th vehicle of each arm at m·d from the leader, left first.

@@ -18,12 +18,18 @@ std::vector<std::string> GuidanceParams::validate() const {
 
 const char* to_string(GuidanceMode m) {
   switch (m) {
-    case GuidanceMode::idle: return "idle";
-    case GuidanceMode::approach: return "approach";
-    case GuidanceMode::track: return "track";
-    case GuidanceMode::avoid: return "avoid";
-    case GuidanceMode::blocked: return "blocked";
-    case GuidanceMode::hold: return "hold";
+    case GuidanceMode::idle:
+      return "idle";
+    case GuidanceMode::approach:
+      return "approach";
+    case GuidanceMode::track:
+      return "track";
+    case GuidanceMode::avoid:
+      return "avoid";
+    case GuidanceMode::blocked:
+      return "blocked";
+    case GuidanceMode::hold:
+      return "hold";
   }
   return "idle";
 }

@@ -1,7 +1,7 @@
 #pragma once
-// The guidance module (eq. 13 as docs/algorithms.md reads it): composes path following (leader), slot tracking
-// (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that the
-// sliding-mode controller (eq. 6-8) tracks.
+// The guidance module (eq. 13 as docs/algorithms.md reads it): composes path following (leader),
+// slot tracking (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that
+// the sliding-mode controller (eq. 6-8) tracks.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -25,9 +25,9 @@ struct GuidanceParams {
   double capture_leave_m = 0.8;       ///< leave tracking mode when above (hysteresis)
   double slot_tolerance_m = 0.05;     ///< follower holds when within this of its slot, leader held
   double hold_heading_tolerance_rad = 0.05;
-  double turn_in_place_radps = 1.0;   ///< yaw rate when VFH+ finds no free direction
-  double min_speed_mps = 0.05;        ///< below this, a desired velocity means "stand"
-  double follower_speed_margin = 1.0; ///< followers may drive up to v_max (catch up)
+  double turn_in_place_radps = 1.0;    ///< yaw rate when VFH+ finds no free direction
+  double min_speed_mps = 0.05;         ///< below this, a desired velocity means "stand"
+  double follower_speed_margin = 1.0;  ///< followers may drive up to v_max (catch up)
 
   /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
@@ -37,23 +37,39 @@ struct GuidanceParams {
 /// object.
 inline constexpr ParamField<GuidanceParams> kGuidanceFields[] = {
     {.name = "lookahead_m", .real = &GuidanceParams::lookahead_m, .range = kPositiveRange},
-    {.name = "goal_tolerance_m", .real = &GuidanceParams::goal_tolerance_m, .range = kPositiveRange},
+    {.name = "goal_tolerance_m",
+     .real = &GuidanceParams::goal_tolerance_m,
+     .range = kPositiveRange},
     {.name = "stop_gain_per_s", .real = &GuidanceParams::stop_gain_per_s, .range = kPositiveRange},
-    {.name = "formation_gain_per_s", .real = &GuidanceParams::formation_gain_per_s, .range = kPositiveRange},
-    {.name = "repulsion_gain_mps", .real = &GuidanceParams::repulsion_gain_mps, .range = kNonNegativeRange},
+    {.name = "formation_gain_per_s",
+     .real = &GuidanceParams::formation_gain_per_s,
+     .range = kPositiveRange},
+    {.name = "repulsion_gain_mps",
+     .real = &GuidanceParams::repulsion_gain_mps,
+     .range = kNonNegativeRange},
     {.name = "capture_enter_m", .real = &GuidanceParams::capture_enter_m, .range = kPositiveRange},
     {.name = "capture_leave_m", .real = &GuidanceParams::capture_leave_m, .range = kPositiveRange},
-    {.name = "slot_tolerance_m", .real = &GuidanceParams::slot_tolerance_m, .range = kPositiveRange},
-    {.name = "hold_heading_tolerance_rad", .real = &GuidanceParams::hold_heading_tolerance_rad,
+    {.name = "slot_tolerance_m",
+     .real = &GuidanceParams::slot_tolerance_m,
      .range = kPositiveRange},
-    {.name = "turn_in_place_radps", .real = &GuidanceParams::turn_in_place_radps, .range = kPositiveRange},
+    {.name = "hold_heading_tolerance_rad",
+     .real = &GuidanceParams::hold_heading_tolerance_rad,
+     .range = kPositiveRange},
+    {.name = "turn_in_place_radps",
+     .real = &GuidanceParams::turn_in_place_radps,
+     .range = kPositiveRange},
     {.name = "min_speed_mps", .real = &GuidanceParams::min_speed_mps, .range = kNonNegativeRange},
-    {.name = "follower_speed_margin", .real = &GuidanceParams::follower_speed_margin, .range = kPositiveRange}};
+    {.name = "follower_speed_margin",
+     .real = &GuidanceParams::follower_speed_margin,
+     .range = kPositiveRange}};
 
 /// Orderings between GuidanceParams fields.
 inline constexpr ParamOrder<GuidanceParams> kGuidanceOrders[] = {
-    {.first = "capture_enter_m", .first_member = &GuidanceParams::capture_enter_m,
-     .second = "capture_leave_m", .second_member = &GuidanceParams::capture_leave_m, .strict = false,
+    {.first = "capture_enter_m",
+     .first_member = &GuidanceParams::capture_enter_m,
+     .second = "capture_leave_m",
+     .second_member = &GuidanceParams::capture_leave_m,
+     .strict = false,
      .note = "for the hysteresis"}};
 
 /// The leader's mission path: waypoints followed in order from the vehicle's start.
@@ -77,12 +93,12 @@ class WaypointPath {
 };
 
 enum class GuidanceMode {
-  idle,       ///< no mission
-  approach,   ///< heading guidance: desired velocity → VFH+ → reference heading
-  track,      ///< full pose tracking of the path point / slot by the SMC
-  avoid,      ///< VFH+ deflects the desired direction or repulsion acts
-  blocked,    ///< no free direction: stop and turn in place
-  hold,       ///< at goal / in slot: stand still
+  idle,      ///< no mission
+  approach,  ///< heading guidance: desired velocity → VFH+ → reference heading
+  track,     ///< full pose tracking of the path point / slot by the SMC
+  avoid,     ///< VFH+ deflects the desired direction or repulsion acts
+  blocked,   ///< no free direction: stop and turn in place
+  hold,      ///< at goal / in slot: stand still
 };
 const char* to_string(GuidanceMode m);
 
@@ -93,27 +109,27 @@ struct GuidanceInput {
   // leader
   const WaypointPath* path = nullptr;
   // follower
-  Vec2 formation_error{};      ///< eq. (9) term, metres (slot − position)
-  Pose2 slot_pose{};           ///< slot position (position + formation error), leader heading
-  Vec2 slot_velocity{};        ///< world velocity of the slot (feed-forward)
+  Vec2 formation_error{};           ///< eq. (9) term, metres (slot − position)
+  Pose2 slot_pose{};                ///< slot position (position + formation error), leader heading
+  Vec2 slot_velocity{};             ///< world velocity of the slot (feed-forward)
   double leader_omega_radps = 0.0;  ///< the formation's yaw rate (feed-forward ω_r)
   bool leader_holding = false;
   // both
-  Vec2 repulsion{};            ///< eq. (12) sum
-  double speed_mps = 0.6;      ///< mission speed
+  Vec2 repulsion{};        ///< eq. (12) sum
+  double speed_mps = 0.6;  ///< mission speed
   // VFH+
-  VfhInput vfh{};              ///< ranges/angles/grid; target is filled in by guidance
+  VfhInput vfh{};  ///< ranges/angles/grid; target is filled in by guidance
 };
 
 struct GuidanceOutput {
-  Twist command{};             ///< after the SMC and saturation
+  Twist command{};  ///< after the SMC and saturation
   GuidanceMode mode = GuidanceMode::idle;
   TrackingReference reference{};
-  Vec2 desired_velocity{};     ///< before VFH+
-  double target_rad = 0.0;     ///< VFH+ target (robot frame)
+  Vec2 desired_velocity{};             ///< before VFH+
+  double target_rad = 0.0;             ///< VFH+ target (robot frame)
   std::optional<double> steering_rad;  ///< VFH+ output (robot frame)
   PoseError error{};
-  bool goal_reached = false;   ///< leader: within goal tolerance of its last waypoint
+  bool goal_reached = false;  ///< leader: within goal tolerance of its last waypoint
   bool no_free_direction = false;
 };
 
@@ -131,11 +147,11 @@ class Guidance {
  private:
   /// Step 1 of a decision: where the vehicle wants to go and the reference it would track.
   struct Plan {
-    Vec2 desired{};                ///< desired planar velocity, m/s, before repulsion
+    Vec2 desired{};                 ///< desired planar velocity, m/s, before repulsion
     TrackingReference track_ref{};  ///< the pose-tracking reference of track mode
-    double track_error_m = 0.0;    ///< the error that decides capture (path lateral / slot)
-    bool hold = false;             ///< stand still (leader at its goal, follower in its slot)
-    double hold_heading = 0.0;     ///< the heading to turn to while holding
+    double track_error_m = 0.0;     ///< the error that decides capture (path lateral / slot)
+    bool hold = false;              ///< stand still (leader at its goal, follower in its slot)
+    double hold_heading = 0.0;      ///< the heading to turn to while holding
   };
   /// The leader follows the path (pure pursuit on a carrot); nullopt without a path.
   std::optional<Plan> plan_leader(const GuidanceInput& in);

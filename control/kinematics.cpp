@@ -17,7 +17,8 @@ std::vector<std::string> DriveParams::validate() const {
   return check_params<DriveParams>(*this, kDriveFields);
 }
 
-// Eq. (1) as we read it (docs/algorithms.md): v_R = v + ω·b/2, v_L = v − ω·b/2, divided by the wheel radius.
+// Eq. (1) as we read it (docs/algorithms.md): v_R = v + ω·b/2, v_L = v − ω·b/2, divided by the
+// wheel radius.
 WheelSpeeds wheel_speeds(const Twist& body, const DriveParams& p) {
   const double half = 0.5 * p.track_m;
   return {(body.v_mps + body.omega_radps * half) / p.wheel_radius_m,

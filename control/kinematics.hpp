@@ -1,6 +1,6 @@
 #pragma once
-// Differential-drive kinematics: wheel mapping (eq. 1, as docs/algorithms.md reads it) and the unicycle
-// model (eq. 2), integrated exactly along the arc.
+// Differential-drive kinematics: wheel mapping (eq. 1, as docs/algorithms.md reads it) and the
+// unicycle model (eq. 2), integrated exactly along the arc.
 #include <string>
 #include <vector>
 
@@ -12,11 +12,11 @@ namespace agv {
 /// Geometry and limits of one vehicle. Defaults: TurtleBot3 Waffle geometry (paper §5.1) and the
 /// paper's operating limits (Table 4).
 struct DriveParams {
-  double wheel_radius_m = 0.033;        ///< r, paper §5.1
-  double track_m = 0.287;               ///< b, wheel separation, paper §5.1
-  double max_speed_mps = 1.0;           ///< operating speed, paper Table 4
-  double min_turning_radius_m = 0.1;    ///< paper Table 4; gives max yaw rate v_max / r_min
-  double max_wheel_speed_radps = 0.0;   ///< 0 = derived: v_max / r, rim <= v_max (our choice)
+  double wheel_radius_m = 0.033;       ///< r, paper §5.1
+  double track_m = 0.287;              ///< b, wheel separation, paper §5.1
+  double max_speed_mps = 1.0;          ///< operating speed, paper Table 4
+  double min_turning_radius_m = 0.1;   ///< paper Table 4; gives max yaw rate v_max / r_min
+  double max_wheel_speed_radps = 0.0;  ///< 0 = derived: v_max / r, rim <= v_max (our choice)
 
   /// Yaw-rate limit implied by the minimum turning radius: v_max / r_min (paper Table 4 note).
   double max_yaw_rate_radps() const { return max_speed_mps / min_turning_radius_m; }
@@ -31,9 +31,13 @@ inline constexpr ParamField<DriveParams> kDriveFields[] = {
     {.name = "wheel_radius_m", .real = &DriveParams::wheel_radius_m, .range = kPositiveRange},
     {.name = "track_m", .real = &DriveParams::track_m, .range = kPositiveRange},
     {.name = "max_speed_mps", .real = &DriveParams::max_speed_mps, .range = kPositiveRange},
-    {.name = "min_turning_radius_m", .real = &DriveParams::min_turning_radius_m, .range = kPositiveRange},
-    {.name = "max_wheel_speed_radps", .real = &DriveParams::max_wheel_speed_radps,
-     .range = kNonNegativeRange, .note = "(0 = derived)"}};
+    {.name = "min_turning_radius_m",
+     .real = &DriveParams::min_turning_radius_m,
+     .range = kPositiveRange},
+    {.name = "max_wheel_speed_radps",
+     .real = &DriveParams::max_wheel_speed_radps,
+     .range = kNonNegativeRange,
+     .note = "(0 = derived)"}};
 
 struct WheelSpeeds {
   double right_radps = 0.0;

@@ -51,10 +51,10 @@ class NeighbourGrid {
 
   std::vector<Vec2> points_;
   double cell_ = 1.0;
-  std::uint64_t mask_ = 0;             // table size − 1 (power of two)
-  std::vector<std::size_t> start_;     // bucket b holds entries_[start_[b], start_[b + 1])
-  std::vector<std::size_t> entries_;   // point indices, ascending within each bucket
-  std::vector<std::size_t> bucket_of_; // scratch for build
+  std::uint64_t mask_ = 0;              // table size − 1 (power of two)
+  std::vector<std::size_t> start_;      // bucket b holds entries_[start_[b], start_[b + 1])
+  std::vector<std::size_t> entries_;    // point indices, ascending within each bucket
+  std::vector<std::size_t> bucket_of_;  // scratch for build
   mutable std::vector<std::size_t> buckets_, found_;  // scratch for queries
 };
 

@@ -23,7 +23,8 @@ bool ParamRange::admits(double v) const {
 std::string ParamRange::text() const {
   const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
   if (has_lo && has_hi)
-    return std::string("in ") + (lo_open ? "(" : "[") + number(lo) + ", " + number(hi) + (hi_open ? ")" : "]");
+    return std::string("in ") + (lo_open ? "(" : "[") + number(lo) + ", " + number(hi) +
+           (hi_open ? ")" : "]");
   if (has_lo) return (lo_open ? "> " : ">= ") + number(lo);
   if (has_hi) return (hi_open ? "< " : "<= ") + number(hi);
   return "";

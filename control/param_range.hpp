@@ -33,15 +33,15 @@ inline constexpr ParamRange kOpenUnitRange{0.0, true, 1.0, true};
 /// One field of parameter struct T; exactly one of real, integer, boolean is set.
 template <class T>
 struct ParamField {
-  const char* name = "";         ///< key in a scenario file, name in validate()'s messages
+  const char* name = "";  ///< key in a scenario file, name in validate()'s messages
   double T::*real = nullptr;
   int T::*integer = nullptr;
   bool T::*boolean = nullptr;
-  ParamRange range{};            ///< the values that make sense (numbers only)
+  ParamRange range{};  ///< the values that make sense (numbers only)
   /// A narrower bound the implementation supports (array sizes, time steps); checked once the
   /// value is in `range`.
   ParamRange limit{};
-  const char* note = nullptr;    ///< appended to validate()'s message, e.g. "(0 = derived)"
+  const char* note = nullptr;  ///< appended to validate()'s message, e.g. "(0 = derived)"
 
   double value(const T& v) const {
     return real != nullptr ? v.*real : static_cast<double>(v.*integer);
@@ -65,7 +65,7 @@ struct ParamOrder {
   const char* second = "";
   double T::*second_member = nullptr;
   bool strict = true;
-  const char* note = nullptr;    ///< appended to the message, e.g. "for the hysteresis"
+  const char* note = nullptr;  ///< appended to the message, e.g. "for the hysteresis"
 
   bool holds(const T& v) const {
     return strict ? v.*second_member > v.*first_member : v.*second_member >= v.*first_member;
@@ -97,7 +97,8 @@ std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>>
       e.push_back(std::string(f.name) + " must be " + r->text() + param_note(f.note));
   for (const auto& o : orders)
     if (in_range(o.first) && in_range(o.second) && !o.holds(v))
-      e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.first + param_note(o.note));
+      e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.first +
+                  param_note(o.note));
   return e;
 }
 

@@ -10,9 +10,9 @@
 namespace agv {
 
 struct RepulsionParams {
-  double r_in_m = 0.15;   ///< rigid-body radius, paper Table 3
-  double r_out_m = 1.0;   ///< repulsion range, paper Table 3
-  double k = -2.0;        ///< decay coefficient (1/m), paper Table 3
+  double r_in_m = 0.15;  ///< rigid-body radius, paper Table 3
+  double r_out_m = 1.0;  ///< repulsion range, paper Table 3
+  double k = -2.0;       ///< decay coefficient (1/m), paper Table 3
   std::vector<std::string> validate() const;
 };
 
@@ -21,10 +21,10 @@ struct RepulsionParams {
 double repulsion_magnitude(double distance_m, const RepulsionParams& p);
 
 struct RepulsionResult {
-  std::vector<Vec2> force;         ///< u_c,i: sum over neighbours within r_out
-  std::vector<double> magnitude;   ///< |u_c,i| (the paper's Fig. 11)
+  std::vector<Vec2> force;        ///< u_c,i: sum over neighbours within r_out
+  std::vector<double> magnitude;  ///< |u_c,i| (the paper's Fig. 11)
   std::vector<std::pair<std::size_t, std::size_t>> contacts;  ///< pairs closer than 2·r_in (i<j)
-  double min_distance_m = 0.0;     ///< smallest pairwise distance seen within r_out (inf if none)
+  double min_distance_m = 0.0;  ///< smallest pairwise distance seen within r_out (inf if none)
 };
 
 /// Eq. (12) over every pair within r_out (sensing, not the communication graph). Uses a uniform

@@ -46,8 +46,8 @@ Twist smc_control(const PoseError& e, const TrackingReference& ref, const SmcPar
   // its size, so ω stays finite and turns the same way.
   if (std::abs(den) < p.min_denominator) den = den < 0.0 ? -p.min_denominator : p.min_denominator;
   const double omega = num / den;
-  const double v = e.ey_m * omega + v_r * std::cos(e.etheta_rad) +
-                   p.k1 * switching(s.s1, p.phi1_m, p.law);
+  const double v =
+      e.ey_m * omega + v_r * std::cos(e.etheta_rad) + p.k1 * switching(s.s1, p.phi1_m, p.law);
   return {v, omega};
 }
 

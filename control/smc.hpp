@@ -24,13 +24,13 @@ enum class SwitchingLaw {
 };
 
 struct SmcParams {
-  double k1 = 2.0;                 ///< eq. (7) gain on s1, m/s; paper §5.1
-  double k2 = 2.0;                 ///< eq. (7) gain on s2, rad/s; paper §5.1
-  double k_y = 1.0;                ///< lateral gain in arctan(k_y·v_r·e_y); 1 = paper eq. (6)
+  double k1 = 2.0;   ///< eq. (7) gain on s1, m/s; paper §5.1
+  double k2 = 2.0;   ///< eq. (7) gain on s2, rad/s; paper §5.1
+  double k_y = 1.0;  ///< lateral gain in arctan(k_y·v_r·e_y); 1 = paper eq. (6)
   SwitchingLaw law = SwitchingLaw::saturation;  ///< our default; sign = paper
-  double phi1_m = 0.1;             ///< boundary layer width for s1 (>= k1·dt recommended)
-  double phi2_rad = 0.1;           ///< boundary layer width for s2 (>= k2·dt recommended)
-  double min_denominator = 0.2;    ///< guard for 1 + (∂α/∂e_y)·e_x in eq. (8), our choice
+  double phi1_m = 0.1;           ///< boundary layer width for s1 (>= k1·dt recommended)
+  double phi2_rad = 0.1;         ///< boundary layer width for s2 (>= k2·dt recommended)
+  double min_denominator = 0.2;  ///< guard for 1 + (∂α/∂e_y)·e_x in eq. (8), our choice
 
   /// Empty when valid; otherwise one message per field out of its range ("k1 must be > 0").
   std::vector<std::string> validate() const;
@@ -47,14 +47,16 @@ inline constexpr ParamField<SmcParams> kSmcFields[] = {
     {.name = "phi1_m", .real = &SmcParams::phi1_m, .range = kPositiveRange},
     {.name = "phi2_rad", .real = &SmcParams::phi2_rad, .range = kPositiveRange},
     // At zero error the denominator is exactly 1; a guard above 1 would distort every command.
-    {.name = "min_denominator", .real = &SmcParams::min_denominator, .range = {0.0, true, 1.0, false}}};
+    {.name = "min_denominator",
+     .real = &SmcParams::min_denominator,
+     .range = {0.0, true, 1.0, false}}};
 
 /// What the controller tracks: the reference vehicle of eq. (3)-(8).
 struct TrackingReference {
-  Pose2 pose{};            ///< (x_r, y_r, θ_r)
-  double v_mps = 0.0;      ///< v_r
+  Pose2 pose{};              ///< (x_r, y_r, θ_r)
+  double v_mps = 0.0;        ///< v_r
   double omega_radps = 0.0;  ///< ω_r
-  double dv_mps2 = 0.0;    ///< dv_r/dt
+  double dv_mps2 = 0.0;      ///< dv_r/dt
 };
 
 /// The two sliding surfaces of eq. (6).

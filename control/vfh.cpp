@@ -71,9 +71,12 @@ double grid_certainty(const GridView& g, double x, double y) {
 
 const char* to_string(VfhVariant v) {
   switch (v) {
-    case VfhVariant::matlab: return "matlab";
-    case VfhVariant::paper: return "paper";
-    case VfhVariant::classic: return "classic";
+    case VfhVariant::matlab:
+      return "matlab";
+    case VfhVariant::paper:
+      return "paper";
+    case VfhVariant::classic:
+      return "classic";
   }
   return "unknown";
 }
@@ -107,8 +110,8 @@ std::vector<std::string> VfhParams::validate() const {
   if (!std::isfinite(narrow_opening_rad) || narrow_opening_rad <= 0.0)
     e.emplace_back("narrow_opening_rad must be finite and > 0");
   nonneg(paper_threshold, "paper_threshold");
-  if (window_cells != 0 && (window_cells < 3 || window_cells > kMaxWindowCells ||
-                            window_cells % 2 == 0))
+  if (window_cells != 0 &&
+      (window_cells < 3 || window_cells > kMaxWindowCells || window_cells % 2 == 0))
     e.push_back("window_cells must be 0 (derived) or odd in [3, " +
                 std::to_string(kMaxWindowCells) + "]");
   if (variant == VfhVariant::classic && window_cells == 0 && distance_max_m <= 0.0)
@@ -172,9 +175,15 @@ void Vfh::step(const VfhInput& in, VfhResult& out) {
   out.binary.assign(n, 0);
   out.masked.assign(n, 0);
   switch (params_.variant) {
-    case VfhVariant::matlab: step_matlab(in, out); break;
-    case VfhVariant::paper: step_paper(in, out); break;
-    case VfhVariant::classic: step_classic(in, out); break;
+    case VfhVariant::matlab:
+      step_matlab(in, out);
+      break;
+    case VfhVariant::paper:
+      step_paper(in, out);
+      break;
+    case VfhVariant::classic:
+      step_classic(in, out);
+      break;
   }
   previous_binary_.assign(out.binary.begin(), out.binary.end());
   previous_direction_ = out.steering_rad.value_or(0.0);  // MATLAB rule 1: none free → 0 again
@@ -252,10 +261,14 @@ void Vfh::turning_mask(VfhResult& out) const {
   }
   const auto& m = sector_angles_;
   const std::size_t n = m.size();
-  if (!have_r) phi_r = m[0];
-  else if (phi_r <= m[0]) phi_r = m[1];
-  if (!have_l) phi_l = m[n - 1];
-  else if (phi_l >= m[n - 1]) phi_l = m[n - 2];
+  if (!have_r)
+    phi_r = m[0];
+  else if (phi_r <= m[0])
+    phi_r = m[1];
+  if (!have_l)
+    phi_l = m[n - 1];
+  else if (phi_l >= m[n - 1])
+    phi_l = m[n - 2];
   for (std::size_t k = 0; k < n; ++k) {
     out.masked[k] = (out.binary[k] != 0 || m[k] < phi_r || m[k] > phi_l) ? 1 : 0;
   }
@@ -390,9 +403,9 @@ double Vfh::smallest_within(double best_cost, double tolerance) const {
 }
 
 bool Vfh::direction_free_matlab(double c, const VfhResult& out) const {
-  // MATLAB rule 10: the candidate's nearest sector(s) — all within sqrt(eps) of the minimum distance,
-  // searching around ±π — must be free. Only the sectors next to the linear nearest one and the
-  // two end sectors (neighbours across ±π) can be nearest.
+  // MATLAB rule 10: the candidate's nearest sector(s) — all within sqrt(eps) of the minimum
+  // distance, searching around ±π — must be free. Only the sectors next to the linear nearest one
+  // and the two end sectors (neighbours across ±π) can be nearest.
   const int n = params_.sectors;
   const auto& m = sector_angles_;
   int k0 = first_sector_at_or_above(c);
@@ -532,11 +545,11 @@ void Vfh::step_classic(const VfhInput& in, VfhResult& out) {
         // Robot-frame coordinates of the cell centre.
         const double xr = ct * wx + st * wy;
         const double yr = -st * wx + ct * wy;
-        const double beta = std::atan2(yr, xr);                     // eq. (1)
-        const double mij = c * c * (a - b * d * d);                 // eq. (2)
+        const double beta = std::atan2(yr, xr);      // eq. (1)
+        const double mij = c * c * (a - b * d * d);  // eq. (2)
         const double s = rs / d;
-        const double gamma = s >= 1.0 ? asin_max_ : std::asin(s);   // eq. (4)
-        add_circular(beta - gamma, beta + gamma, mij, out);         // eq. (5)-(6)
+        const double gamma = s >= 1.0 ? asin_max_ : std::asin(s);  // eq. (4)
+        add_circular(beta - gamma, beta + gamma, mij, out);        // eq. (5)-(6)
         if (c > kClassicOccupied) {
           // eq. (8)-(10): occupied cells inside a turning circle (centres (0, ∓r_min)) plus r_s.
           if (beta <= 0.0 && std::hypot(xr, yr + rmin) < limit) phi_r = std::max(phi_r, beta);
@@ -545,7 +558,7 @@ void Vfh::step_classic(const VfhInput& in, VfhResult& out) {
       }
     }
   }
-  hysteresis(out);  // eq. (7)
+  hysteresis(out);               // eq. (7)
   for (int k = 0; k < n; ++k) {  // eq. (11)
     const auto uk = static_cast<std::size_t>(k);
     out.masked[uk] = (out.binary[uk] != 0 || m[uk] < phi_r || m[uk] > phi_l) ? 1 : 0;

@@ -27,24 +27,25 @@ std::optional<VfhVariant> parse_vfh_variant(const std::string& s);
 /// defaults otherwise (named per field).
 struct VfhParams {
   VfhVariant variant = VfhVariant::matlab;
-  int sectors = 360;                        ///< NumAngularSectors; paper Table 2: f = 1°
-  double distance_min_m = 0.05;             ///< DistanceLimits(1), MATLAB default
-  double distance_max_m = 4.0;              ///< DistanceLimits(2) = lidar range L, Table 2
-  double robot_radius_m = 0.22;             ///< RobotRadius: the vfh-golden "paper" family (TurtleBot3 Waffle footprint)
-  double safety_distance_m = 0.01;          ///< SafetyDistance d_safe, Table 2
-  double min_turning_radius_m = 0.1;        ///< MinTurningRadius, Table 4
-  double target_weight = 7.0;               ///< μ1, Table 2
-  double current_weight = 2.0;              ///< μ2, Table 2
-  double previous_weight = 2.0;             ///< μ3, Table 2
-  double threshold_low = 3.0;               ///< HistogramThresholds(1), MATLAB default
-  double threshold_high = 10.0;             ///< HistogramThresholds(2), MATLAB default
-  double narrow_opening_rad = 0.8;          ///< NarrowOpeningThreshold, MATLAB default
+  int sectors = 360;             ///< NumAngularSectors; paper Table 2: f = 1°
+  double distance_min_m = 0.05;  ///< DistanceLimits(1), MATLAB default
+  double distance_max_m = 4.0;   ///< DistanceLimits(2) = lidar range L, Table 2
+  double robot_radius_m =
+      0.22;  ///< RobotRadius: the vfh-golden "paper" family (TurtleBot3 Waffle footprint)
+  double safety_distance_m = 0.01;    ///< SafetyDistance d_safe, Table 2
+  double min_turning_radius_m = 0.1;  ///< MinTurningRadius, Table 4
+  double target_weight = 7.0;         ///< μ1, Table 2
+  double current_weight = 2.0;        ///< μ2, Table 2
+  double previous_weight = 2.0;       ///< μ3, Table 2
+  double threshold_low = 3.0;         ///< HistogramThresholds(1), MATLAB default
+  double threshold_high = 10.0;       ///< HistogramThresholds(2), MATLAB default
+  double narrow_opening_rad = 0.8;    ///< NarrowOpeningThreshold, MATLAB default
   // paper / classic variants (grid based)
-  double paper_threshold = 0.0;             ///< M in Step 3; 0 = derive (see vfh.cpp)
-  int window_cells = 0;                     ///< active window edge, cells; 0 = 2·D_max/res + 1
+  double paper_threshold = 0.0;  ///< M in Step 3; 0 = derive (see vfh.cpp)
+  int window_cells = 0;          ///< active window edge, cells; 0 = 2·D_max/res + 1
 
-  static constexpr int kMaxSectors = 7200;        ///< validate() bound (0.05° sectors)
-  static constexpr int kMaxWindowCells = 4001;    ///< validate() bound on window_cells
+  static constexpr int kMaxSectors = 7200;      ///< validate() bound (0.05° sectors)
+  static constexpr int kMaxWindowCells = 4001;  ///< validate() bound on window_cells
 
   std::vector<std::string> validate() const;
   /// M actually used by the paper variant: paper_threshold, or 0.75·D_max² when it is 0.
@@ -57,16 +58,16 @@ struct VfhParams {
 struct VfhInput {
   std::span<const double> ranges;
   std::span<const double> angles;
-  double target_rad = 0.0;     ///< desired direction, robot frame
-  Pose2 pose{};                ///< vehicle pose in the world (grid variants)
-  GridView grid{};             ///< shared certainty grid (grid variants)
+  double target_rad = 0.0;  ///< desired direction, robot frame
+  Pose2 pose{};             ///< vehicle pose in the world (grid variants)
+  GridView grid{};          ///< shared certainty grid (grid variants)
 };
 
 struct VfhResult {
-  std::optional<double> steering_rad;   ///< chosen direction, robot frame; empty = none free
-  std::vector<double> polar;            ///< polar obstacle density per sector
-  std::vector<std::uint8_t> binary;     ///< 1 = blocked, after hysteresis
-  std::vector<std::uint8_t> masked;     ///< 1 = blocked, after the turning-circle mask
+  std::optional<double> steering_rad;  ///< chosen direction, robot frame; empty = none free
+  std::vector<double> polar;           ///< polar obstacle density per sector
+  std::vector<std::uint8_t> binary;    ///< 1 = blocked, after hysteresis
+  std::vector<std::uint8_t> masked;    ///< 1 = blocked, after the turning-circle mask
 };
 
 /// Sector midpoints in radians, [-pi, pi) index order, MATLAB's layout (see vfh-MATLAB rule 6).
@@ -84,7 +85,11 @@ class Vfh {
   /// Runs the pipeline once. Results are written into `out` (reused buffers, no allocation after
   /// the first call).
   void step(const VfhInput& in, VfhResult& out);
-  VfhResult step(const VfhInput& in) { VfhResult r; step(in, r); return r; }
+  VfhResult step(const VfhInput& in) {
+    VfhResult r;
+    step(in, r);
+    return r;
+  }
   void reset();
   const VfhParams& params() const { return params_; }
   const std::vector<double>& sector_angles() const { return sector_angles_; }

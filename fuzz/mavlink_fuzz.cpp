@@ -13,9 +13,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   mav::Parser parser;
   std::size_t accepted_bytes = 0;
   parser.parse_datagram(std::span<const std::uint8_t>(data, size), [&](const mav::Frame& f) {
-    accepted_bytes += f.header.len + mav::kChecksumLen +
-                      (f.header.version == mav::Version::v2 ? mav::kHeaderLenV2
-                                                            : mav::kHeaderLenV1);
+    accepted_bytes +=
+        f.header.len + mav::kChecksumLen +
+        (f.header.version == mav::Version::v2 ? mav::kHeaderLenV2 : mav::kHeaderLenV1);
     const auto again = mav::encode(f.message, f.header.sysid, f.header.compid, f.header.seq);
     if (again.empty()) std::abort();  // every accepted id is one we can encode
     mav::Parser p2;

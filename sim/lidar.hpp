@@ -1,8 +1,8 @@
 #pragma once
 // A 2D lidar: beams over 360° in the robot frame, ray-cast against the world's static and dynamic
 // obstacles and the other vehicles. A beam with no return within range is NaN.
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <span>
 #include <vector>
@@ -17,9 +17,9 @@ namespace agv {
 enum class BeamHit : std::uint8_t { none = 0, obstacle = 1, vehicle = 2 };
 
 struct LidarScan {
-  std::vector<double> ranges;       ///< metres; NaN = no return
-  std::vector<BeamHit> hit;         ///< what each beam hit
-  std::vector<double> vfh_ranges;   ///< ranges with returns on fleet vehicles removed (NaN)
+  std::vector<double> ranges;              ///< metres; NaN = no return
+  std::vector<BeamHit> hit;                ///< what each beam hit
+  std::vector<double> vfh_ranges;          ///< ranges with returns on fleet vehicles removed (NaN)
   std::vector<std::uint8_t> vehicle_mask;  ///< 1 where the beam hit a fleet vehicle
 };
 

@@ -32,13 +32,13 @@ long snap_down(double v, double res) {
   const double q = v / res;
   const double r = std::round(q);
   return std::abs(q - r) <= 1e-9 * std::max(1.0, std::abs(q)) ? static_cast<long>(r)
-                                                                : static_cast<long>(std::floor(q));
+                                                              : static_cast<long>(std::floor(q));
 }
 long snap_up(double v, double res) {
   const double q = v / res;
   const double r = std::round(q);
   return std::abs(q - r) <= 1e-9 * std::max(1.0, std::abs(q)) ? static_cast<long>(r)
-                                                                : static_cast<long>(std::ceil(q));
+                                                              : static_cast<long>(std::ceil(q));
 }
 
 constexpr std::uint8_t kKnown = 1;
@@ -85,10 +85,10 @@ struct OccupancyGrid::Impl {
   float hit = 0.f, miss = 0.f, lo_min = 0.f, lo_max = 0.f;
   bool dedupe = true;
 
-  std::vector<float> log_odds;      // valid where flags & kKnown
-  std::vector<float> certainty;     // certainty of occupancy: max(0, 2p - 1); 0 = free or unknown
-  std::vector<std::uint8_t> flags;  // kKnown | kDirty
-  std::vector<std::uint32_t> dirty; // cells with kDirty, in first-change order
+  std::vector<float> log_odds;       // valid where flags & kKnown
+  std::vector<float> certainty;      // certainty of occupancy: max(0, 2p - 1); 0 = free or unknown
+  std::vector<std::uint8_t> flags;   // kKnown | kDirty
+  std::vector<std::uint32_t> dirty;  // cells with kDirty, in first-change order
   // Each cell's OctoMap leaf once it exists. Leaves never move or die: only the z = 0 slice is
   // written, so no inner node ever has all 8 children and pruneNode never collapses one, and
   // nothing else prunes or expands this private tree. A lazy sync of a cell already in the tree
@@ -138,7 +138,7 @@ struct OccupancyGrid::Impl {
   std::vector<std::uint32_t> tpl_begin;  // kTemplates + 1 offsets into tpl_off / tpl_exit
   std::vector<std::int32_t> tpl_off;
   std::vector<float> tpl_exit;
-  std::vector<std::int32_t> tpl_box;      // per template: min dx, max dx, min dy, max dy
+  std::vector<std::int32_t> tpl_box;  // per template: min dx, max dx, min dy, max dy
 
   void build_templates(double len_cells) {
     template_len = len_cells;
@@ -220,8 +220,7 @@ struct OccupancyGrid::Impl {
   template <class Visit>
   void trace(double sx, double sy, double ex, double ey, bool is_hit, Visit&& visit) const {
     double dx = ex - sx, dy = ey - sy;
-    if (!(std::isfinite(sx) && std::isfinite(sy) && std::isfinite(dx) && std::isfinite(dy)))
-      return;
+    if (!(std::isfinite(sx) && std::isfinite(sy) && std::isfinite(dx) && std::isfinite(dy))) return;
     // Liang–Barsky clip of s + t·d, t in [0, 1], to the closed box [0, w] × [0, h].
     double t0 = 0.0, t1 = 1.0;
     const double p[4] = {-dx, dx, -dy, dy};
@@ -394,8 +393,8 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   // Template fast path: the origin cell must be inside the grid and each beam's template box
   // too; otherwise that beam takes the exact traversal below.
   const double max_cells = scan.max_range_m / res;
-  const bool fast = m.dedupe && m.use_templates && sx >= 0.0 && sy >= 0.0 && sx < m.w &&
-                    sy < m.h && max_cells <= 4096.0;
+  const bool fast = m.dedupe && m.use_templates && sx >= 0.0 && sy >= 0.0 && sx < m.w && sy < m.h &&
+                    max_cells <= 4096.0;
   const int ox = fast ? static_cast<int>(sx) : 0, oy = fast ? static_cast<int>(sy) : 0;
   if (fast && m.template_len != max_cells) m.build_templates(max_cells);
   const std::int64_t base = static_cast<std::int64_t>(oy) * m.w + ox;

@@ -34,13 +34,14 @@
 namespace agv {
 
 struct GridParams {
-  double resolution_m = 0.05;      ///< cell edge; OctoMap resolution too (our choice)
-  double prob_hit = 0.7;           ///< OctoMap default
-  double prob_miss = 0.4;          ///< OctoMap default
-  double clamp_min = 0.12;         ///< OctoMap default clamping thresholds
+  double resolution_m = 0.05;  ///< cell edge; OctoMap resolution too (our choice)
+  double prob_hit = 0.7;       ///< OctoMap default
+  double prob_miss = 0.4;      ///< OctoMap default
+  double clamp_min = 0.12;     ///< OctoMap default clamping thresholds
   double clamp_max = 0.97;
-  double occupied_threshold = 0.5; ///< OctoMap default
-  double octomap_sync_period_s = 5.0;  ///< how often dirty cells are pushed into OctoMap (our choice)
+  double occupied_threshold = 0.5;  ///< OctoMap default
+  double octomap_sync_period_s =
+      5.0;  ///< how often dirty cells are pushed into OctoMap (our choice)
   /// Collect each scan's free/occupied cells and update each once, occupied winning (OctoMap's
   /// insertPointCloud). false = update per beam visit (cells near the origin get many misses).
   bool dedupe_per_scan = true;
@@ -58,21 +59,31 @@ struct GridParams {
 inline constexpr ParamField<GridParams> kGridFields[] = {
     {.name = "resolution_m", .real = &GridParams::resolution_m, .range = kPositiveRange},
     // Log-odds updates need a hit to raise and a miss to lower the probability.
-    {.name = "prob_hit", .real = &GridParams::prob_hit, .range = {0.5, true, 1.0, true},
+    {.name = "prob_hit",
+     .real = &GridParams::prob_hit,
+     .range = {0.5, true, 1.0, true},
      .note = "(a hit has to raise the occupancy)"},
-    {.name = "prob_miss", .real = &GridParams::prob_miss, .range = {0.0, true, 0.5, true},
+    {.name = "prob_miss",
+     .real = &GridParams::prob_miss,
+     .range = {0.0, true, 0.5, true},
      .note = "(a miss has to lower the occupancy)"},
     {.name = "clamp_min", .real = &GridParams::clamp_min, .range = kOpenUnitRange},
     {.name = "clamp_max", .real = &GridParams::clamp_max, .range = kOpenUnitRange},
-    {.name = "occupied_threshold", .real = &GridParams::occupied_threshold, .range = kOpenUnitRange},
-    {.name = "octomap_sync_period_s", .real = &GridParams::octomap_sync_period_s, .range = kPositiveRange},
+    {.name = "occupied_threshold",
+     .real = &GridParams::occupied_threshold,
+     .range = kOpenUnitRange},
+    {.name = "octomap_sync_period_s",
+     .real = &GridParams::octomap_sync_period_s,
+     .range = kPositiveRange},
     {.name = "dedupe_per_scan", .boolean = &GridParams::dedupe_per_scan},
     {.name = "ray_templates", .boolean = &GridParams::ray_templates}};
 
 /// Orderings between GridParams fields.
-inline constexpr ParamOrder<GridParams> kGridOrders[] = {
-    {.first = "clamp_min", .first_member = &GridParams::clamp_min, .second = "clamp_max",
-     .second_member = &GridParams::clamp_max, .strict = true}};
+inline constexpr ParamOrder<GridParams> kGridOrders[] = {{.first = "clamp_min",
+                                                          .first_member = &GridParams::clamp_min,
+                                                          .second = "clamp_max",
+                                                          .second_member = &GridParams::clamp_max,
+                                                          .strict = true}};
 
 /// Cell indices of the dense grid, (0, 0) = lower-left cell.
 struct CellIndex {
@@ -85,8 +96,8 @@ struct CellIndex {
 struct ScanInsert {
   Vec2 origin{};
   double heading_rad = 0.0;
-  std::span<const double> ranges;   ///< NaN = no return (inserted as free space up to max_range)
-  std::span<const double> angles;   ///< robot frame
+  std::span<const double> ranges;  ///< NaN = no return (inserted as free space up to max_range)
+  std::span<const double> angles;  ///< robot frame
   double max_range_m = 4.0;
   /// Optional mask: beams to skip entirely (e.g. returns on other fleet vehicles).
   std::span<const std::uint8_t> skip;
@@ -115,12 +126,12 @@ class OccupancyGrid {
   /// setNodeValue(dense log-odds), so OctoMap then holds exactly the dense value. The caller
   /// (the stepper) calls it every params().octomap_sync_period_s.
   void sync_octomap();
-  std::size_t dirty_cell_count() const;   ///< cells changed since the last sync
-  std::size_t known_cell_count() const;   ///< cells observed at least once
+  std::size_t dirty_cell_count() const;  ///< cells changed since the last sync
+  std::size_t known_cell_count() const;  ///< cells observed at least once
   /// Dense certainty view: certainty_of(probability) per cell, i.e. 0 for free and unknown cells
   /// and 2p − 1 for cells more likely occupied than not.
   GridView view() const;
-  double probability(Vec2 p) const;  ///< 0.5 for unknown; outside → 0.5
+  double probability(Vec2 p) const;                     ///< 0.5 for unknown; outside → 0.5
   std::uint64_t revision() const { return revision_; }  ///< bumps on every change
 
   int width() const { return width_; }
@@ -137,7 +148,7 @@ class OccupancyGrid {
 
   /// OctoMap access for export (.bt) and tests. Not thread-safe, like OctoMap itself.
   std::size_t octomap_leaf_count() const;
-  std::size_t octomap_node_count() const;  ///< leaves and inner nodes (OcTree::size())
+  std::size_t octomap_node_count() const;    ///< leaves and inner nodes (OcTree::size())
   double octomap_probability(Vec2 p) const;  ///< 0.5 when the node is unknown
   /// Syncs, then writes the tree as .bt (OctoMap's binary, maximum-likelihood format) with
   /// writeBinaryConst: writeBinary would first convert the map of record to maximum likelihood

@@ -57,9 +57,12 @@ std::vector<std::string> Parameters::validate() const {
 
 const char* to_string(VehicleSource s) {
   switch (s) {
-    case VehicleSource::sim: return "sim";
-    case VehicleSource::mavlink: return "mavlink";
-    case VehicleSource::json: return "json";
+    case VehicleSource::sim:
+      return "sim";
+    case VehicleSource::mavlink:
+      return "mavlink";
+    case VehicleSource::json:
+      return "json";
   }
   return "?";
 }

@@ -3,8 +3,8 @@
 // seed). Plain data; loading and validation from JSON live in server/scenario_loader.
 #include <cstdint>
 #include <optional>
-#include <string_view>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "control/formation.hpp"
@@ -19,11 +19,11 @@
 namespace agv {
 
 struct LidarParams {
-  int beams = 360;                  ///< 1° resolution, paper Table 2
-  double range_max_m = 4.0;         ///< L, paper Table 2
-  double range_min_m = 0.05;        ///< our choice (matches VFH+ DistanceLimits(1))
-  double noise_stddev_m = 0.0;      ///< Gaussian range noise, seeded; 0 = exact
-  double period_s = 0.2;            ///< 5 Hz: TurtleBot3's LDS-01 spins at 300 rpm (§5.1 platform)
+  int beams = 360;              ///< 1° resolution, paper Table 2
+  double range_max_m = 4.0;     ///< L, paper Table 2
+  double range_min_m = 0.05;    ///< our choice (matches VFH+ DistanceLimits(1))
+  double noise_stddev_m = 0.0;  ///< Gaussian range noise, seeded; 0 = exact
+  double period_s = 0.2;        ///< 5 Hz: TurtleBot3's LDS-01 spins at 300 rpm (§5.1 platform)
   /// Spread the fleet's scans over the lidar period instead of landing on one step (our choice;
   /// real lidars are not synchronised either): fixed-step runs scan vehicle i on the steps where
   /// (step + i) mod (period / control period) = 0, real-time runs (step(dt)) start vehicle i's
@@ -35,7 +35,10 @@ struct LidarParams {
 
 /// Every field of LidarParams with its range, in the order of a scenario file's "lidar" object.
 inline constexpr ParamField<LidarParams> kLidarFields[] = {
-    {.name = "beams", .integer = &LidarParams::beams, .range = kPositiveRange, .limit = {3.0, false, 10000.0, false}},
+    {.name = "beams",
+     .integer = &LidarParams::beams,
+     .range = kPositiveRange,
+     .limit = {3.0, false, 10000.0, false}},
     {.name = "range_max_m", .real = &LidarParams::range_max_m, .range = kPositiveRange},
     {.name = "range_min_m", .real = &LidarParams::range_min_m, .range = kNonNegativeRange},
     {.name = "noise_stddev_m", .real = &LidarParams::noise_stddev_m, .range = kNonNegativeRange},
@@ -44,22 +47,29 @@ inline constexpr ParamField<LidarParams> kLidarFields[] = {
 
 /// Orderings between LidarParams fields.
 inline constexpr ParamOrder<LidarParams> kLidarOrders[] = {
-    {.first = "range_min_m", .first_member = &LidarParams::range_min_m, .second = "range_max_m",
-     .second_member = &LidarParams::range_max_m, .strict = true}};
+    {.first = "range_min_m",
+     .first_member = &LidarParams::range_min_m,
+     .second = "range_max_m",
+     .second_member = &LidarParams::range_max_m,
+     .strict = true}};
 
 struct SimParams {
-  double control_period_s = 0.05;   ///< 20 Hz control (our choice; paper does not say)
-  double duration_s = 120.0;        ///< hard stop
-  double settle_time_s = 15.0;      ///< after the leader's goal: time for followers to settle
+  double control_period_s = 0.05;  ///< 20 Hz control (our choice; paper does not say)
+  double duration_s = 120.0;       ///< hard stop
+  double settle_time_s = 15.0;     ///< after the leader's goal: time for followers to settle
   /// Empty when valid; otherwise one message per field out of its range.
   std::vector<std::string> validate() const;
 };
 
 /// Every field of SimParams with its range, in the order of a scenario file's "sim" object.
 inline constexpr ParamField<SimParams> kSimFields[] = {
-    {.name = "control_period_s", .real = &SimParams::control_period_s, .range = kPositiveRange,
+    {.name = "control_period_s",
+     .real = &SimParams::control_period_s,
+     .range = kPositiveRange,
      .limit = {-kUnbounded, false, 1.0, false}},
-    {.name = "duration_s", .real = &SimParams::duration_s, .range = kPositiveRange,
+    {.name = "duration_s",
+     .real = &SimParams::duration_s,
+     .range = kPositiveRange,
      .limit = {-kUnbounded, false, 86400.0, false}},
     {.name = "settle_time_s", .real = &SimParams::settle_time_s, .range = kNonNegativeRange}};
 
@@ -91,11 +101,11 @@ struct GpsOrigin {
 
 struct VehicleSpec {
   std::string id;
-  Pose2 initial_pose{};             ///< sim: start pose; external: only a placeholder until heard
-  double body_radius_m = 0.15;      ///< r_in, paper Table 3
+  Pose2 initial_pose{};         ///< sim: start pose; external: only a placeholder until heard
+  double body_radius_m = 0.15;  ///< r_in, paper Table 3
   VehicleSource source = VehicleSource::sim;
-  int system_id = 0;                ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
-  std::string body{};               ///< json: body/vehicle name in pose packets ("" = id)
+  int system_id = 0;   ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
+  std::string body{};  ///< json: body/vehicle name in pose packets ("" = id)
   Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
   /// mavlink only: the EKF origin the station sets (SET_GPS_GLOBAL_ORIGIN) before a mission upload
   /// when the vehicle reports none (indoors, no GPS). Unset: the vehicle's own origin is required.
@@ -109,14 +119,14 @@ enum class RunMode { control, relay };
 
 struct FormationSpec {
   FormationShape shape = FormationShape::triangle;
-  double spacing_m = 1.5;           ///< > r_out so that neighbours feel no repulsion (our choice)
-  std::vector<Vec2> offsets;        ///< custom: one per follower, leader body frame
+  double spacing_m = 1.5;     ///< > r_out so that neighbours feel no repulsion (our choice)
+  std::vector<Vec2> offsets;  ///< custom: one per follower, leader body frame
   /// fixed: followers[k] takes slot k (the paper); optimal: min Σ squared start-to-slot distance
   SlotAssignment assignment = SlotAssignment::fixed;
 };
 
 struct MissionSpec {
-  std::string leader;               ///< vehicle id
+  std::string leader;                  ///< vehicle id
   std::vector<std::string> followers;  ///< vehicle ids; slot k ↔ followers[k]
   FormationSpec formation{};
   /// Adjacency over [leader, followers...] in that order, a_ij > 0: i receives from j. Empty =

@@ -50,21 +50,30 @@ std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h) {
 
 const char* to_string(VehicleRole r) {
   switch (r) {
-    case VehicleRole::leader: return "leader";
-    case VehicleRole::follower: return "follower";
-    case VehicleRole::idle: return "idle";
+    case VehicleRole::leader:
+      return "leader";
+    case VehicleRole::follower:
+      return "follower";
+    case VehicleRole::idle:
+      return "idle";
   }
   return "idle";
 }
 
 const char* to_string(EventKind k) {
   switch (k) {
-    case EventKind::collision_vehicle: return "collision_vehicle";
-    case EventKind::collision_obstacle: return "collision_obstacle";
-    case EventKind::no_free_direction: return "no_free_direction";
-    case EventKind::goal_reached: return "goal_reached";
-    case EventKind::mode_change: return "mode_change";
-    case EventKind::finished: return "finished";
+    case EventKind::collision_vehicle:
+      return "collision_vehicle";
+    case EventKind::collision_obstacle:
+      return "collision_obstacle";
+    case EventKind::no_free_direction:
+      return "no_free_direction";
+    case EventKind::goal_reached:
+      return "goal_reached";
+    case EventKind::mode_change:
+      return "mode_change";
+    case EventKind::finished:
+      return "finished";
   }
   return "finished";
 }
@@ -77,7 +86,8 @@ Simulator::Simulator(Scenario scenario)
   if (scenario_.vehicles.empty()) throw std::invalid_argument("scenario has no vehicles");
 
   grid_ = std::make_unique<OccupancyGrid>(scenario_.world.bounds, prm.grid);
-  lidar_every_ = static_cast<std::uint64_t>(steps_ratio(prm.lidar.period_s, prm.sim.control_period_s));
+  lidar_every_ =
+      static_cast<std::uint64_t>(steps_ratio(prm.lidar.period_s, prm.sim.control_period_s));
   sync_every_ = static_cast<std::uint64_t>(
       steps_ratio(prm.grid.octomap_sync_period_s, prm.sim.control_period_s));
 
@@ -134,8 +144,9 @@ Simulator::Simulator(Scenario scenario)
   // step(dt): vehicle i's first scan at period·(1 + i/n) when staggered (spread over one period).
   next_lidar_s_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
-    next_lidar_s_[i] = prm.lidar.period_s *
-                       (1.0 + (prm.lidar.stagger ? static_cast<double>(i) / static_cast<double>(n) : 0.0));
+    next_lidar_s_[i] =
+        prm.lidar.period_s *
+        (1.0 + (prm.lidar.stagger ? static_cast<double>(i) / static_cast<double>(n) : 0.0));
   next_sync_s_ = prm.grid.octomap_sync_period_s;
   obstacle_contact_.assign(n, 0);
   blocked_.assign(n, 0);
@@ -200,8 +211,9 @@ void Simulator::sense(const std::vector<std::uint8_t>& due) {
       if (j != i) near_vehicles.push_back({pos[j], states_[j].body_radius_m});
     });
     auto& rng = rng_[i];
-    lidar_.scan(states_[i].pose, w, statics, near_moving, near_vehicles,
-                [&rng] { return standard_normal(rng); }, scans_[i]);
+    lidar_.scan(
+        states_[i].pose, w, statics, near_moving, near_vehicles,
+        [&rng] { return standard_normal(rng); }, scans_[i]);
   }
   // All scans come from one snapshot; they enter the shared grid in vehicle order. Returns on
   // fleet vehicles are skipped: vehicles are handled by repulsion, and would smear the map.
@@ -262,7 +274,11 @@ void Simulator::decide_all() {
   node_pos_.resize(mission_index_.size());
   for (std::size_t k = 0; k < mission_index_.size(); ++k) node_pos_[k] = pos[mission_index_[k]];
   const VehicleState& lead = states_[leader_];
-  const DecisionContext ctx{lead, pos, grid_->view(), relay(), lead.mode == GuidanceMode::hold,
+  const DecisionContext ctx{lead,
+                            pos,
+                            grid_->view(),
+                            relay(),
+                            lead.mode == GuidanceMode::hold,
                             Vec2{std::cos(lead.pose.theta), std::sin(lead.pose.theta)}};
   // 2. Decide (all from the snapshot).
   commands_.assign(n, Twist{});
@@ -300,8 +316,8 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
     in.slot_pose = {slot.x, slot.y, lead.pose.theta};
     // Slot velocity: the leader's velocity plus ω × (slot offset), eq. (9) differentiated.
     const Vec2 r = rotate(slots_[k], lead.pose.theta);
-    in.slot_velocity = lead.command.v_mps * ctx.lead_dir +
-                       lead.command.omega_radps * Vec2{-r.y, r.x};
+    in.slot_velocity =
+        lead.command.v_mps * ctx.lead_dir + lead.command.omega_radps * Vec2{-r.y, r.x};
     in.leader_omega_radps = lead.command.omega_radps;
     in.leader_holding = ctx.leader_holding;
     s.slot = slot;
@@ -353,8 +369,9 @@ bool Simulator::schedule_sensing(double dt, bool fixed) {
     time_s_ = static_cast<double>(steps_) * dt;
     const bool all_due = steps_ % lidar_every_ == 0;
     for (std::size_t i = 0; i < n; ++i)
-      lidar_due_[i] = prm.lidar.stagger ? static_cast<std::uint8_t>((steps_ + i) % lidar_every_ == 0)
-                                        : static_cast<std::uint8_t>(all_due);
+      lidar_due_[i] = prm.lidar.stagger
+                          ? static_cast<std::uint8_t>((steps_ + i) % lidar_every_ == 0)
+                          : static_cast<std::uint8_t>(all_due);
     sync_due = steps_ % sync_every_ == 0;
   } else {
     time_s_ += dt;
@@ -362,7 +379,8 @@ bool Simulator::schedule_sensing(double dt, bool fixed) {
     constexpr double kSlack = 1e-9;
     for (std::size_t i = 0; i < n; ++i) {
       lidar_due_[i] = time_s_ >= next_lidar_s_[i] - kSlack ? 1 : 0;
-      if (lidar_due_[i]) next_lidar_s_[i] = std::max(next_lidar_s_[i] + prm.lidar.period_s, time_s_ + kSlack);
+      if (lidar_due_[i])
+        next_lidar_s_[i] = std::max(next_lidar_s_[i] + prm.lidar.period_s, time_s_ + kSlack);
     }
     if (time_s_ >= next_sync_s_ - kSlack) {
       sync_due = true;
@@ -374,9 +392,11 @@ bool Simulator::schedule_sensing(double dt, bool fixed) {
 
 bool Simulator::defer_sensing(bool sync_due) {
   const std::size_t n = states_.size();
-  for (std::size_t i = 0; i < n; ++i) lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
+  for (std::size_t i = 0; i < n; ++i)
+    lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
   sync_due = sync_due || sync_deferred_;
-  const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(), std::uint8_t{1}) != lidar_due_.end();
+  const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(),
+                                             std::uint8_t{1}) != lidar_due_.end();
   if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
     lidar_deferred_ = lidar_due_;
     sync_deferred_ = sync_due;
@@ -397,7 +417,8 @@ void Simulator::judge_measured_goal() {
   const Parameters& prm = scenario_.params;
   const double close_m = prm.guidance.capture_enter_m;
   const VehicleState& l = states_[leader_];
-  if (l.source != VehicleSource::sim && !metrics_.goal_reached && !scenario_.mission.waypoints.empty() &&
+  if (l.source != VehicleSource::sim && !metrics_.goal_reached &&
+      !scenario_.mission.waypoints.empty() &&
       norm(l.pose.position() - scenario_.mission.waypoints.back()) <= close_m) {
     metrics_.goal_reached = true;
     goal_time_s_ = time_s_;
@@ -424,8 +445,9 @@ void Simulator::finish_if_done() {
     for (std::size_t k = 1; k < mission_index_.size(); ++k)
       final_err = std::max(final_err, states_[mission_index_[k]].formation_error_m);
     metrics_.final_formation_error_m = final_err;
-    step_events_.push_back({time_s_, EventKind::finished, "", "",
-                            settled ? "settled" : (settle_timeout ? "settle_timeout" : "duration")});
+    step_events_.push_back(
+        {time_s_, EventKind::finished, "", "",
+         settled ? "settled" : (settle_timeout ? "settle_timeout" : "duration")});
   }
 }
 
@@ -443,11 +465,17 @@ void Simulator::update_metrics_and_events() {
     std::string best_id;
     for (const auto& o : w.obstacles) {
       const double c = clearance(o.shape, p) - s.body_radius_m;
-      if (c < best) { best = c; best_id = o.id; }
+      if (c < best) {
+        best = c;
+        best_id = o.id;
+      }
     }
     for (std::size_t k = 0; k < moving.size(); ++k) {
       const double c = norm(moving[k].center - p) - moving[k].radius_m - s.body_radius_m;
-      if (c < best) { best = c; best_id = w.dynamic_obstacles[k].id; }
+      if (c < best) {
+        best = c;
+        best_id = w.dynamic_obstacles[k].id;
+      }
     }
     s.nearest_obstacle_m = best;
     metrics_.min_obstacle_clearance_m = std::min(metrics_.min_obstacle_clearance_m, best);
@@ -475,7 +503,8 @@ void Simulator::update_metrics_and_events() {
     });
   }
   for (const auto& c : contacts) {
-    if (std::find(vehicle_contacts_.begin(), vehicle_contacts_.end(), c) == vehicle_contacts_.end()) {
+    if (std::find(vehicle_contacts_.begin(), vehicle_contacts_.end(), c) ==
+        vehicle_contacts_.end()) {
       ++metrics_.collisions;
       step_events_.push_back(
           {time_s_, EventKind::collision_vehicle, states_[c.first].id, states_[c.second].id, ""});
@@ -492,7 +521,8 @@ void Simulator::update_metrics_and_events() {
     }
   }
   metrics_.formation_rms_error_m =
-      formation_samples_ ? std::sqrt(formation_sq_sum_ / static_cast<double>(formation_samples_)) : 0.0;
+      formation_samples_ ? std::sqrt(formation_sq_sum_ / static_cast<double>(formation_samples_))
+                         : 0.0;
 
   // State hash: every vehicle's pose and command, bit for bit, every tick.
   std::uint64_t h = metrics_.state_hash;

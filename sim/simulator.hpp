@@ -30,12 +30,12 @@ struct VehicleState {
   VehicleRole role = VehicleRole::idle;
   double body_radius_m = 0.15;
   Pose2 pose{};
-  Twist command{};                  ///< applied over the last step (after saturation)
+  Twist command{};  ///< applied over the last step (after saturation)
   WheelSpeeds wheels{};
   GuidanceMode mode = GuidanceMode::idle;
-  double vfh_target_rad = 0.0;      ///< robot frame
+  double vfh_target_rad = 0.0;             ///< robot frame
   std::optional<double> vfh_steering_rad;  ///< robot frame; empty = no free direction
-  Vec2 repulsion{};                 ///< u_c (eq. 12)
+  Vec2 repulsion{};                        ///< u_c (eq. 12)
   double repulsion_magnitude = 0.0;
   double formation_error_m = 0.0;   ///< |slot − position| for followers, 0 for the leader
   Vec2 slot{};                      ///< where a follower is steering to (world)
@@ -43,15 +43,21 @@ struct VehicleState {
   VehicleSource source = VehicleSource::sim;  ///< external (not sim): pose measured, not integrated
 };
 
-enum class EventKind { collision_vehicle, collision_obstacle, no_free_direction, goal_reached,
-                       mode_change, finished };
+enum class EventKind {
+  collision_vehicle,
+  collision_obstacle,
+  no_free_direction,
+  goal_reached,
+  mode_change,
+  finished
+};
 const char* to_string(EventKind k);
 
 struct SimEvent {
   double time_s = 0.0;
   EventKind kind = EventKind::finished;
   std::string vehicle;
-  std::string other;    ///< other vehicle or obstacle id
+  std::string other;  ///< other vehicle or obstacle id
   std::string detail;
 };
 
@@ -59,10 +65,10 @@ struct SimEvent {
 struct RunMetrics {
   bool goal_reached = false;
   int collisions = 0;
-  double min_inter_agv_distance_m = 0.0;   ///< centre to centre
-  double min_obstacle_clearance_m = 0.0;   ///< body surface to obstacle surface
-  double formation_rms_error_m = 0.0;      ///< over followers and ticks with a moving mission
-  double final_formation_error_m = 0.0;    ///< max over followers at the end
+  double min_inter_agv_distance_m = 0.0;  ///< centre to centre
+  double min_obstacle_clearance_m = 0.0;  ///< body surface to obstacle surface
+  double formation_rms_error_m = 0.0;     ///< over followers and ticks with a moving mission
+  double final_formation_error_m = 0.0;   ///< max over followers at the end
   int no_free_direction_events = 0;
   double sim_time_s = 0.0;
   std::uint64_t steps = 0;
@@ -97,7 +103,9 @@ class Simulator {
   /// Their simulated lidar is taken against the scenario's world at this pose. False (and no
   /// effect) for a simulated vehicle or an index out of range.
   bool set_external_pose(std::size_t i, const Pose2& pose, const Twist& velocity = {});
-  bool is_external(std::size_t i) const { return i < states_.size() && states_[i].source != VehicleSource::sim; }
+  bool is_external(std::size_t i) const {
+    return i < states_.size() && states_[i].source != VehicleSource::sim;
+  }
   /// Relay mode (MissionSpec::mode): external vehicles run their own control, so no guidance is
   /// run for them; their command is their measured velocity.
   bool relay() const { return scenario_.mission.mode == RunMode::relay; }
@@ -167,9 +175,9 @@ class Simulator {
   std::vector<Guidance> guidance_;
   std::vector<LidarScan> scans_;
   std::vector<std::mt19937_64> rng_;
-  std::vector<std::size_t> mission_index_;   ///< vehicle index of [leader, followers...]
-  std::vector<int> graph_node_;              ///< vehicle → graph node or -1
-  std::vector<Vec2> slots_;                  ///< per graph node, leader body frame
+  std::vector<std::size_t> mission_index_;  ///< vehicle index of [leader, followers...]
+  std::vector<int> graph_node_;             ///< vehicle → graph node or -1
+  std::vector<Vec2> slots_;                 ///< per graph node, leader body frame
   std::size_t leader_ = 0;
   double max_body_radius_m_ = 0.0;
   RepulsionResult repulsion_;
@@ -183,14 +191,15 @@ class Simulator {
   std::uint64_t lidar_every_ = 1;
   std::vector<std::uint8_t> lidar_due_;  ///< per vehicle, this step (reused)
   std::uint64_t sync_every_ = 1;
-  std::vector<double> next_lidar_s_;          ///< step(dt): time of each vehicle's next scan
-  const std::function<void(const Simulator&)>* decided_ = nullptr;  ///< step(dt)'s callback, during it
-  const std::function<bool()>* busy_ = nullptr;                     ///< step(dt)'s busy test, during it
-  std::vector<std::uint8_t> lidar_deferred_;  ///< per vehicle: a due scan postponed by `busy`
+  std::vector<double> next_lidar_s_;  ///< step(dt): time of each vehicle's next scan
+  const std::function<void(const Simulator&)>* decided_ =
+      nullptr;                                   ///< step(dt)'s callback, during it
+  const std::function<bool()>* busy_ = nullptr;  ///< step(dt)'s busy test, during it
+  std::vector<std::uint8_t> lidar_deferred_;     ///< per vehicle: a due scan postponed by `busy`
   bool sync_deferred_ = false;
-  int deferred_steps_ = 0;                    ///< consecutive steps that postponed sensing
-  double next_sync_s_ = 0.0;                  ///< step(dt): time of the next octomap sync
-  std::vector<Twist> measured_velocity_;     ///< external vehicles: last measured body twist
+  int deferred_steps_ = 0;                ///< consecutive steps that postponed sensing
+  double next_sync_s_ = 0.0;              ///< step(dt): time of the next octomap sync
+  std::vector<Twist> measured_velocity_;  ///< external vehicles: last measured body twist
   double formation_sq_sum_ = 0.0;
   std::uint64_t formation_samples_ = 0;
   std::optional<double> goal_time_s_;

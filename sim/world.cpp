@@ -131,7 +131,7 @@ std::optional<double> ray_cast_circle(Vec2 center, double radius, Vec2 origin, V
   const Vec2 m = origin - center;
   const double b = dot(m, d);
   const double c = squared_norm(m) - radius * radius;
-  if (c <= 0.0) return 0.0;        // origin inside or on the circle
+  if (c <= 0.0) return 0.0;           // origin inside or on the circle
   if (b >= 0.0) return std::nullopt;  // outside and pointing away
   const double disc = b * b - c;
   if (disc < 0.0) return std::nullopt;

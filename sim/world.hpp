@@ -42,10 +42,10 @@ struct StaticObstacle {
 struct DynamicObstacle {
   std::string id;
   double radius_m = 0.3;
-  std::vector<Vec2> path;       ///< at least one point
+  std::vector<Vec2> path;  ///< at least one point
   double speed_mps = 0.5;
-  double start_time_s = 0.0;    ///< stands at path[0] until then
-  bool loop = false;            ///< false = ping-pong between the ends
+  double start_time_s = 0.0;  ///< stands at path[0] until then
+  bool loop = false;          ///< false = ping-pong between the ends
   /// Loop adds the closing segment path.back() → path[0]; ping-pong reverses at each end. A
   /// single point, zero length, or speed <= 0 stands still at path[0].
   Vec2 position_at(double t_s) const;

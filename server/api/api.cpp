@@ -68,7 +68,8 @@ ApiResponse Api::handle(const ApiRequest& request) const {
     api::RouteMatch m = router().match(request.method, target->segments);
     if (m.allow.empty()) return api::not_found("no such resource: " + target->path);
     if (m.route == nullptr) return api::method_not_allowed(request.method, m.allow);
-    if (request.body.size() > options_.body_limit) return api::content_too_large(options_.body_limit);
+    if (request.body.size() > options_.body_limit)
+      return api::content_too_large(options_.body_limit);
     if (m.route->auth == Auth::bearer)
       if (auto refusal = api::refuse_unauthorized(request, options_.token)) return *refusal;
     const api::RequestContext context{request, std::move(m.params), std::move(target->query)};

@@ -22,9 +22,9 @@ class RunManager;
 class RunStore;
 
 struct ApiRequest {
-  std::string method;                         ///< "GET", "POST", ...
-  std::string target;                         ///< path and query, e.g. "/api/v1/runs?page_size=2"
-  std::map<std::string, std::string> headers; ///< names in lower case
+  std::string method;                          ///< "GET", "POST", ...
+  std::string target;                          ///< path and query, e.g. "/api/v1/runs?page_size=2"
+  std::map<std::string, std::string> headers;  ///< names in lower case
   std::string body;
 };
 
@@ -41,9 +41,9 @@ struct ApiResponse {
 };
 
 struct ApiOptions {
-  std::string token;                      ///< Bearer token of every mutating route
-  std::size_t body_limit = 1024 * 1024;   ///< bytes; more → 413
-  std::string session_id;                 ///< shown by /health
+  std::string token;                        ///< Bearer token of every mutating route
+  std::size_t body_limit = 1024 * 1024;     ///< bytes; more → 413
+  std::string session_id;                   ///< shown by /health
   std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
 };
 

@@ -14,7 +14,8 @@ ApiResponse get_udp_diagnostics(const ApiServices& api, const RequestContext&) {
   std::uint64_t overflow = 0;
   if (f != nullptr) {
     for (const SourceCounters& c : f->counters()) endpoints.push_back(source_counters_json(c));
-    for (const UnregisteredSender& u : f->unregistered()) unregistered.push_back(unregistered_sender_json(u));
+    for (const UnregisteredSender& u : f->unregistered())
+      unregistered.push_back(unregistered_sender_json(u));
     overflow = f->listing_overflow();
   }
   return json_response(200, {{"fleet", f != nullptr},

@@ -2,7 +2,8 @@
 // What the route handlers share (ApiServices: the run manager, the store, the options, the cache
 // of finished runs) and every handler, one per (method, path) of the route table in api.cpp. Each
 // resource's handlers are in its own file (service.cpp, vehicles.cpp, scenarios.cpp, missions.cpp,
-// runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp). Private to server/api/.
+// runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp). Private to
+// server/api/.
 #include <cstddef>
 #include <cstdint>
 #include <memory>

@@ -24,7 +24,8 @@ std::shared_ptr<const GridSnapshot> snapshot_of(const GridRecord& rec) {
 
 // "<run id or idle>-<revision>", quoted.
 std::string etag_of(const GridSnapshot& g) {
-  return "\"" + (g.run_id.empty() ? std::string("idle") : g.run_id) + "-" + std::to_string(g.revision) + "\"";
+  return "\"" + (g.run_id.empty() ? std::string("idle") : g.run_id) + "-" +
+         std::to_string(g.revision) + "\"";
 }
 
 }  // namespace

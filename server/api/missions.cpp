@@ -46,7 +46,8 @@ ApiResponse replace_mission(const ApiServices& api, const RequestContext& reques
   ScenarioLoad l = api.runs.resolve_mission(*body, "");
   if (!l.scenario) return unprocessable(l.problems);
   const std::string name = body->value("name", rec->name);
-  if (!api.store.update_mission(id, name, *body)) return internal_error("could not update the mission");
+  if (!api.store.update_mission(id, name, *body))
+    return internal_error("could not update the mission");
   return json_response(200, mission_json(*api.store.get_mission(id)));
 }
 

@@ -32,8 +32,8 @@ std::vector<std::string_view> split_path(std::string_view p) {
 bool is_parameter(std::string_view segment) { return segment.size() > 2 && segment.front() == '{'; }
 
 // Matches decoded segments against a split template; fills params only on a match.
-bool match_template(const std::vector<std::string_view>& tmpl, const std::vector<std::string>& segments,
-                    std::vector<std::string>& params) {
+bool match_template(const std::vector<std::string_view>& tmpl,
+                    const std::vector<std::string>& segments, std::vector<std::string>& params) {
   if (tmpl.size() != segments.size()) return false;
   std::vector<std::string> p;
   for (std::size_t i = 0; i < tmpl.size(); ++i) {
@@ -58,7 +58,8 @@ bool decode_query(std::string_view raw, std::map<std::string, std::string>& quer
     if (kv.empty()) continue;
     const std::size_t eq = kv.find('=');
     auto k = percent_decode(kv.substr(0, eq), true);
-    auto v = percent_decode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), true);
+    auto v =
+        percent_decode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), true);
     if (!k || !v) return false;
     query[*k] = *v;
   }
@@ -174,7 +175,8 @@ std::optional<DecodedTarget> decode_target(std::string_view target, ApiResponse&
   }
   DecodedTarget out;
   out.path = std::string(raw_path);
-  for (std::string_view s : split_path(raw_path.substr(std::min(raw_path.size(), kApiPrefix.size() + 1)))) {
+  for (std::string_view s :
+       split_path(raw_path.substr(std::min(raw_path.size(), kApiPrefix.size() + 1)))) {
     auto d = percent_decode(s, false);
     if (!d) {
       error = bad_request("malformed percent-encoding in the path");
@@ -189,7 +191,8 @@ std::optional<DecodedTarget> decode_target(std::string_view target, ApiResponse&
   return out;
 }
 
-std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request, const std::string& token) {
+std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request,
+                                               const std::string& token) {
   auto it = request.headers.find("authorization");
   const std::string prefix = "Bearer ";
   const bool ok = it != request.headers.end() && it->second.size() > prefix.size() &&
@@ -197,9 +200,9 @@ std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request, const 
                   constant_time_equal(std::string_view(it->second).substr(prefix.size()), token);
   if (ok) return std::nullopt;
   const bool missing = it == request.headers.end();
-  ApiResponse r = problem_response(401, "Unauthorized",
-                                   missing ? "this route needs Authorization: Bearer <token>"
-                                           : "the bearer token is wrong");
+  ApiResponse r = problem_response(
+      401, "Unauthorized",
+      missing ? "this route needs Authorization: Bearer <token>" : "the bearer token is wrong");
   r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"agv-station\"");
   return r;
 }
@@ -218,22 +221,29 @@ ApiResponse empty_response(int status) {
   return r;
 }
 
-ApiResponse not_found(const std::string& detail) { return problem_response(404, "Not Found", detail); }
-ApiResponse bad_request(const std::string& detail) { return problem_response(400, "Bad Request", detail); }
-ApiResponse conflict(const std::string& detail) { return problem_response(409, "Conflict", detail); }
+ApiResponse not_found(const std::string& detail) {
+  return problem_response(404, "Not Found", detail);
+}
+ApiResponse bad_request(const std::string& detail) {
+  return problem_response(400, "Bad Request", detail);
+}
+ApiResponse conflict(const std::string& detail) {
+  return problem_response(409, "Conflict", detail);
+}
 ApiResponse internal_error(const std::string& detail) {
   return problem_response(500, "Internal Server Error", detail);
 }
 
 ApiResponse method_not_allowed(const std::string& method, const std::string& allow) {
-  ApiResponse r =
-      problem_response(405, "Method Not Allowed", method + " is not allowed here; allowed: " + allow);
+  ApiResponse r = problem_response(405, "Method Not Allowed",
+                                   method + " is not allowed here; allowed: " + allow);
   r.headers.emplace_back("Allow", allow);
   return r;
 }
 
 ApiResponse content_too_large(std::size_t limit) {
-  return problem_response(413, "Content Too Large", "the body exceeds " + std::to_string(limit) + " bytes");
+  return problem_response(413, "Content Too Large",
+                          "the body exceeds " + std::to_string(limit) + " bytes");
 }
 
 ApiResponse unprocessable(const std::vector<ScenarioProblem>& problems) {
@@ -248,8 +258,9 @@ std::optional<json> parse_body(const std::string& body, ApiResponse& error) {
   try {
     return json::parse(body);
   } catch (const json::parse_error& e) {
-    error = problem_response(400, "Malformed JSON",
-                             "the body is not valid JSON: parse error at byte " + std::to_string(e.byte));
+    error = problem_response(
+        400, "Malformed JSON",
+        "the body is not valid JSON: parse error at byte " + std::to_string(e.byte));
     json j = json::parse(error.body);
     j["position"] = e.byte;
     error.body = j.dump();

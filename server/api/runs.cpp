@@ -55,8 +55,10 @@ std::vector<ScenarioProblem> run_body_problems(const json& body) {
   int given = 0;
   std::vector<ScenarioProblem> problems;
   for (auto it = body.begin(); it != body.end(); ++it) {
-    if (is_run_source(it.key())) ++given;
-    else problems.push_back({"/" + json_pointer_escape(it.key()), "unknown key"});
+    if (is_run_source(it.key()))
+      ++given;
+    else
+      problems.push_back({"/" + json_pointer_escape(it.key()), "unknown key"});
   }
   if (given != 1) problems.push_back({"", "give exactly one of mission_id, mission, rerun_of"});
   return problems;
@@ -92,7 +94,8 @@ std::optional<Dispatched> dispatch(const ApiServices& api, const json& body,
   Dispatched d;
   if (body.contains("rerun_of")) {
     const json& of = body.at("rerun_of");
-    if (!of.is_string()) return fail_with(error, unprocessable({{"/rerun_of", "must be a run id (string)"}}));
+    if (!of.is_string())
+      return fail_with(error, unprocessable({{"/rerun_of", "must be a run id (string)"}}));
     d.result = api.runs.rerun(of.get<std::string>(), key);
     if (d.result.kind == DispatchResult::Kind::not_found)
       return fail_with(error, unprocessable({{"/rerun_of", d.result.detail}}));
@@ -103,7 +106,8 @@ std::optional<Dispatched> dispatch(const ApiServices& api, const json& body,
       return fail_with(error, unprocessable({{"/mission_id", "must be a mission id (string)"}}));
     auto rec = api.store.get_mission(id.get<std::string>());
     if (!rec)
-      return fail_with(error, unprocessable({{"/mission_id", "no mission " + id.get<std::string>()}}));
+      return fail_with(error,
+                       unprocessable({{"/mission_id", "no mission " + id.get<std::string>()}}));
     d.same_as = {{"mission", rec->definition}};
     d.result = api.runs.dispatch(rec->definition, "/mission_id", key);
   } else {
@@ -130,13 +134,18 @@ ApiResponse dispatch_response(const DispatchResult& d) {
     case DispatchResult::Kind::existing: {
       ApiResponse r = json_response(202, run_json(*d.run));
       r.headers.emplace_back("Location", std::string(kApiPrefix) + "/runs/" + d.run->id);
-      if (d.kind == DispatchResult::Kind::existing) r.headers.emplace_back("Idempotent-Replayed", "true");
+      if (d.kind == DispatchResult::Kind::existing)
+        r.headers.emplace_back("Idempotent-Replayed", "true");
       return r;
     }
-    case DispatchResult::Kind::invalid: return unprocessable(d.problems);
-    case DispatchResult::Kind::not_found: return not_found(d.detail);
-    case DispatchResult::Kind::conflict: return conflict(d.detail);
-    case DispatchResult::Kind::error: break;
+    case DispatchResult::Kind::invalid:
+      return unprocessable(d.problems);
+    case DispatchResult::Kind::not_found:
+      return not_found(d.detail);
+    case DispatchResult::Kind::conflict:
+      return conflict(d.detail);
+    case DispatchResult::Kind::error:
+      break;
   }
   return problem_response(503, "Service Unavailable", d.detail);
 }
@@ -156,7 +165,8 @@ ApiResponse list_runs(const ApiServices& api, const RequestContext& request) {
   if (auto s = request.query_value("status")) {
     status = parse_run_status(*s);
     if (!status)
-      return bad_request("status must be one of queued, running, succeeded, failed, canceled, aborted");
+      return bad_request(
+          "status must be one of queued, running, succeeded, failed, canceled, aborted");
   }
   RunPage page = api.store.list_runs(*size, request.query_value("page_token").value_or(""), status);
   if (!page.error.empty()) {
@@ -165,7 +175,8 @@ ApiResponse list_runs(const ApiServices& api, const RequestContext& request) {
   }
   json list = json::array();
   for (const auto& r : page.runs) list.push_back(run_json(r));
-  return json_response(200, {{"runs", list}, {"next_page_token", null_if_empty(page.next_page_token)}});
+  return json_response(200,
+                       {{"runs", list}, {"next_page_token", null_if_empty(page.next_page_token)}});
 }
 
 ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
@@ -180,9 +191,10 @@ ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
   const DispatchResult& result = d->result;
   const bool replay = result.kind == DispatchResult::Kind::existing && result.run;
   if (replay && !is_same_request(*result.run, d->same_as))
-    return problem_response(422, "Idempotency-Key is already used",
-                            "the Idempotency-Key " + key.value_or("") + " was used for run " + result.run->id +
-                                " with a different request body; use a new key for a different request");
+    return problem_response(
+        422, "Idempotency-Key is already used",
+        "the Idempotency-Key " + key.value_or("") + " was used for run " + result.run->id +
+            " with a different request body; use a new key for a different request");
   return dispatch_response(result);
 }
 
@@ -235,7 +247,8 @@ ApiResponse resume_run(const ApiServices& api, const RequestContext& request) {
     }
     case ResumeResult::Kind::still_lost:
     case ResumeResult::Kind::not_paused:
-    case ResumeResult::Kind::not_active: break;
+    case ResumeResult::Kind::not_active:
+      break;
   }
   return conflict(r.detail);
 }

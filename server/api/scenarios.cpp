@@ -15,7 +15,9 @@ ApiResponse list_scenarios(const ApiServices& api, const RequestContext&) {
     if (!s) continue;
     json ids = json::array();
     for (const auto& v : s->vehicles) ids.push_back(v.id);
-    list.push_back({{"name", name}, {"description", s->description}, {"vehicles", ids},
+    list.push_back({{"name", name},
+                    {"description", s->description},
+                    {"vehicles", ids},
                     {"default", name == api.runs.default_scenario()}});
   }
   return json_response(200, {{"scenarios", list}});

@@ -18,9 +18,10 @@ ApiResponse get_health(const ApiServices& api, const RequestContext&) {
                              {"active_runs", api.runs.active_runs()},
                              {"speed", api.runs.speed()},
                              {"sim_time_s", snap->sim_time_s},
-                             {"database", {{"schema_version", api.store.schema_version()},
-                                           {"journal_mode", cs.journal_mode},
-                                           {"errors", api.store.error_count()}}},
+                             {"database",
+                              {{"schema_version", api.store.schema_version()},
+                               {"journal_mode", cs.journal_mode},
+                               {"errors", api.store.error_count()}}},
                              {"samples_dropped", api.runs.samples_dropped()}});
 }
 
@@ -32,8 +33,8 @@ ApiResponse get_openapi(const ApiServices&, const RequestContext&) {
 }
 
 ApiResponse get_stream(const ApiServices&, const RequestContext&) {
-  ApiResponse r = problem_response(426, "Upgrade Required",
-                                   "this is the WebSocket endpoint; connect with Upgrade: websocket");
+  ApiResponse r = problem_response(
+      426, "Upgrade Required", "this is the WebSocket endpoint; connect with Upgrade: websocket");
   r.headers.emplace_back("Upgrade", "websocket");
   return r;
 }

@@ -19,7 +19,7 @@ struct TelemetryCursor {
   SampleQuery query;
   bool csv = true;
   std::size_t chunk_rows = 2000;
-  std::unordered_map<std::string, std::string> roles;  ///< vehicle id → role; absent = "idle"
+  std::unordered_map<std::string, std::string> roles;   ///< vehicle id → role; absent = "idle"
   std::unordered_map<std::string, double> last_passed;  ///< vehicle id → t_s of its last row out
   double max_rate_hz = 0.0;
   std::optional<double> cursor_t;
@@ -100,11 +100,13 @@ std::optional<ApiResponse> read_filters(const RequestContext& request, Telemetry
   if (auto v = request.query_value("vehicle_id"); v && !v->empty()) cur.query.vehicle_id = *v;
   double d = 0.0;
   if (auto v = request.query_value("from")) {
-    if (!parse_double(*v, d)) return bad_request("from must be a number (seconds of simulation time)");
+    if (!parse_double(*v, d))
+      return bad_request("from must be a number (seconds of simulation time)");
     cur.query.from_s = d;
   }
   if (auto v = request.query_value("to")) {
-    if (!parse_double(*v, d)) return bad_request("to must be a number (seconds of simulation time)");
+    if (!parse_double(*v, d))
+      return bad_request("to must be a number (seconds of simulation time)");
     cur.query.to_s = d;
   }
   if (auto v = request.query_value("max_rate_hz")) {
@@ -119,7 +121,8 @@ std::optional<ApiResponse> read_filters(const RequestContext& request, Telemetry
 std::string requested_format(const RequestContext& request) {
   std::string format = request.query_value("format").value_or("");
   if (format.empty()) {
-    const bool accepts_csv = request.header("accept").value_or("").find("text/csv") != std::string::npos;
+    const bool accepts_csv =
+        request.header("accept").value_or("").find("text/csv") != std::string::npos;
     format = accepts_csv ? "csv" : "json";
   }
   return format == "json" || format == "csv" ? format : "";

@@ -29,17 +29,25 @@ json run_json(const RunRecord& r) {
           {"state_hash", opt_json(r.state_hash)},
           {"error", opt_json(r.error)},
           {"vehicles", v},
-          {"links", {{"self", self}, {"telemetry", self + "/telemetry"}, {"events", self + "/events"}}}};
+          {"links",
+           {{"self", self}, {"telemetry", self + "/telemetry"}, {"events", self + "/events"}}}};
 }
 
 json mission_json(const MissionRecord& m) {
-  return {{"id", m.id}, {"name", m.name}, {"definition", m.definition}, {"created_at_ms", m.created_at_ms},
+  return {{"id", m.id},
+          {"name", m.name},
+          {"definition", m.definition},
+          {"created_at_ms", m.created_at_ms},
           {"updated_at_ms", m.updated_at_ms}};
 }
 
 json event_json(const EventRow& e) {
-  return {{"seq", e.seq}, {"t_s", e.t_s}, {"kind", e.kind}, {"vehicle_id", null_if_empty(e.vehicle_id)},
-          {"other", null_if_empty(e.other)}, {"detail", null_if_empty(e.detail)}};
+  return {{"seq", e.seq},
+          {"t_s", e.t_s},
+          {"kind", e.kind},
+          {"vehicle_id", null_if_empty(e.vehicle_id)},
+          {"other", null_if_empty(e.other)},
+          {"detail", null_if_empty(e.detail)}};
 }
 
 json sample_json(const SampleRow& r, const std::string& role) {
@@ -56,16 +64,21 @@ json sample_json(const SampleRow& r, const std::string& role) {
 }
 
 json source_counters_json(const SourceCounters& c) {
-  return {{"source", to_string(c.source)}, {"endpoint", c.endpoint}, {"datagrams", c.datagrams},
-          {"malformed", c.malformed}, {"rate_limited", c.rate_limited},
-          {"last_error", null_if_empty(c.last_error)}, {"last_seen_ms", c.last_seen_wall_ms}};
+  return {{"source", to_string(c.source)},      {"endpoint", c.endpoint},
+          {"datagrams", c.datagrams},           {"malformed", c.malformed},
+          {"rate_limited", c.rate_limited},     {"last_error", null_if_empty(c.last_error)},
+          {"last_seen_ms", c.last_seen_wall_ms}};
 }
 
 json unregistered_sender_json(const UnregisteredSender& u) {
   json sender = {{"source", to_string(u.key.source)}};
-  if (u.key.source == VehicleSource::mavlink) sender["system_id"] = u.key.system_id;
-  else sender["body"] = u.key.body;
-  return {{"sender", sender}, {"endpoint", u.endpoint}, {"datagrams", u.datagrams},
+  if (u.key.source == VehicleSource::mavlink)
+    sender["system_id"] = u.key.system_id;
+  else
+    sender["body"] = u.key.body;
+  return {{"sender", sender},
+          {"endpoint", u.endpoint},
+          {"datagrams", u.datagrams},
           {"last_seen_ms", u.last_seen_wall_ms}};
 }
 

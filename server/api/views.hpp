@@ -11,7 +11,7 @@
 #include "server/store/run_store.hpp"
 
 namespace agv {
-struct SourceCounters;      // server/link/fleet.hpp (through server/runs/run_manager.hpp)
+struct SourceCounters;  // server/link/fleet.hpp (through server/runs/run_manager.hpp)
 struct UnregisteredSender;
 }  // namespace agv
 

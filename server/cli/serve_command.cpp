@@ -20,12 +20,12 @@
 #include <spdlog/spdlog.h>
 
 #include "server/api/api.hpp"
-#include "server/link/fleet.hpp"
 #include "server/http/http_server.hpp"
-#include "server/runs/run_manager.hpp"
-#include "server/store/run_store.hpp"
+#include "server/link/fleet.hpp"
 #include "server/link/json/json_source.hpp"
 #include "server/link/mavlink/mavlink_source.hpp"
+#include "server/runs/run_manager.hpp"
+#include "server/store/run_store.hpp"
 
 namespace agv {
 
@@ -81,7 +81,7 @@ struct Station::Impl {
   std::string token_file;
   std::unique_ptr<RunStore> store;
   std::unique_ptr<SampleWriter> writer;
-  std::unique_ptr<Fleet> fleet;  // before runs: outlives the run manager that uses it
+  std::unique_ptr<Fleet> fleet;            // before runs: outlives the run manager that uses it
   std::unique_ptr<MavlinkSource> mavlink;  // before runs: the run's final stops go through them
   std::unique_ptr<JsonSource> json;
   std::unique_ptr<RunManager> runs;
@@ -96,7 +96,9 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   const std::size_t colon = o.http.rfind(':');
   unsigned port = 0;
   if (colon == std::string::npos ||
-      std::from_chars(o.http.data() + colon + 1, o.http.data() + o.http.size(), port).ec != std::errc() || port > 65535) {
+      std::from_chars(o.http.data() + colon + 1, o.http.data() + o.http.size(), port).ec !=
+          std::errc() ||
+      port > 65535) {
     if (error) *error = "--http must be HOST:PORT, got " + o.http;
     return nullptr;
   }
@@ -131,8 +133,11 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
     return nullptr;
   }
   RunManagerOptions ro;
-  ro.default_scenario_path = o.scenario.empty() ? std::string(AGV_SOURCE_DIR) + "/sim/scenarios/paper.json" : o.scenario;
-  ro.scenario_dir = o.scenario_dir.empty() ? fs::path(ro.default_scenario_path).parent_path().string() : o.scenario_dir;
+  ro.default_scenario_path =
+      o.scenario.empty() ? std::string(AGV_SOURCE_DIR) + "/sim/scenarios/paper.json" : o.scenario;
+  ro.scenario_dir = o.scenario_dir.empty()
+                        ? fs::path(ro.default_scenario_path).parent_path().string()
+                        : o.scenario_dir;
   ro.speed = o.speed;
   ro.max_active_runs = o.max_runs;
   // The external vehicles' table; the UDP sources (server/link/udp_source.hpp) plug into it.
@@ -143,7 +148,9 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
     mo.bind = o.mavlink_udp;
     impl->mavlink = MavlinkSource::start(mo, *impl->fleet, &err);
     if (!impl->mavlink) {
-      if (error) *error = "--mavlink-udp " + o.mavlink_udp + ": " + err + " (give another HOST:PORT, or off)";
+      if (error)
+        *error =
+            "--mavlink-udp " + o.mavlink_udp + ": " + err + " (give another HOST:PORT, or off)";
       return nullptr;
     }
   }
@@ -152,7 +159,8 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
     jo.bind = o.json_udp;
     impl->json = JsonSource::start(jo, *impl->fleet, &err);
     if (!impl->json) {
-      if (error) *error = "--json-udp " + o.json_udp + ": " + err + " (give another HOST:PORT, or off)";
+      if (error)
+        *error = "--json-udp " + o.json_udp + ": " + err + " (give another HOST:PORT, or off)";
       return nullptr;
     }
   }
@@ -187,11 +195,12 @@ Station::~Station() { stop(); }
 void Station::stop() {
   if (!impl_ || impl_->stopped) return;
   impl_->stopped = true;
-  impl_->http->shutdown();   // stop accepting, WebSockets closed with 1001
-  impl_->runs->stop();       // the active run ends as aborted (its vehicles told to stop), samples flushed
+  impl_->http->shutdown();  // stop accepting, WebSockets closed with 1001
+  impl_->runs
+      ->stop();  // the active run ends as aborted (its vehicles told to stop), samples flushed
   if (impl_->mavlink) impl_->mavlink->stop();  // after the run's stop commands went out
   if (impl_->json) impl_->json->stop();
-  impl_->writer->stop();     // drain and close the writer's connection
+  impl_->writer->stop();  // drain and close the writer's connection
   impl_->http.reset();
   impl_->api.reset();
   impl_->runs.reset();
@@ -204,7 +213,9 @@ const std::string& Station::token() const { return impl_->token; }
 const std::string& Station::token_file() const { return impl_->token_file; }
 unsigned short Station::mavlink_port() const { return impl_->mavlink ? impl_->mavlink->port() : 0; }
 unsigned short Station::json_port() const { return impl_->json ? impl_->json->port() : 0; }
-std::string Station::base_url() const { return "http://" + impl_->host + ":" + std::to_string(port()); }
+std::string Station::base_url() const {
+  return "http://" + impl_->host + ":" + std::to_string(port());
+}
 
 int run_serve(const ServeOptions& options) {
   // Block the signals in every thread (threads inherit the mask) and take them with sigwait.
@@ -222,11 +233,17 @@ int run_serve(const ServeOptions& options) {
     spdlog::error("{}", error);
     return 1;
   }
-  if (!station->token_file().empty()) spdlog::info("API token stored in {} (mode 0600)", station->token_file());
-  spdlog::info("database {}, speed {}", options.db, options.speed == 0.0 ? std::string("max") : std::to_string(options.speed));
+  if (!station->token_file().empty())
+    spdlog::info("API token stored in {} (mode 0600)", station->token_file());
+  spdlog::info("database {}, speed {}", options.db,
+               options.speed == 0.0 ? std::string("max") : std::to_string(options.speed));
   spdlog::info("MAVLink UDP {}, JSON UDP {}",
-               station->mavlink_port() ? options.mavlink_udp + " (port " + std::to_string(station->mavlink_port()) + ")" : "off",
-               station->json_port() ? options.json_udp + " (port " + std::to_string(station->json_port()) + ")" : "off");
+               station->mavlink_port()
+                   ? options.mavlink_udp + " (port " + std::to_string(station->mavlink_port()) + ")"
+                   : "off",
+               station->json_port()
+                   ? options.json_udp + " (port " + std::to_string(station->json_port()) + ")"
+                   : "off");
   std::cout << "listening on " << station->base_url() << std::endl;
   int sig = 0;
   sigwait(&set, &sig);

@@ -8,14 +8,14 @@
 namespace agv {
 
 struct ServeOptions {
-  std::string http = "127.0.0.1:8080";     ///< HOST:PORT; port 0 = any free port
+  std::string http = "127.0.0.1:8080";  ///< HOST:PORT; port 0 = any free port
   std::string db = "agv-station.db";
-  std::string web;                         ///< "" = AGV_SOURCE_DIR/web
-  std::string scenario;                    ///< "" = AGV_SOURCE_DIR/sim/scenarios/paper.json
-  std::string scenario_dir;                ///< "" = the default scenario's directory
-  std::string token;                       ///< "" = $AGV_STATION_TOKEN, else the token file
-  double speed = 1.0;                      ///< real time × speed; 0 = as fast as possible
-  std::size_t max_runs = 4;                ///< runs at once (disjoint vehicle sets), >= 1
+  std::string web;           ///< "" = AGV_SOURCE_DIR/web
+  std::string scenario;      ///< "" = AGV_SOURCE_DIR/sim/scenarios/paper.json
+  std::string scenario_dir;  ///< "" = the default scenario's directory
+  std::string token;         ///< "" = $AGV_STATION_TOKEN, else the token file
+  double speed = 1.0;        ///< real time × speed; 0 = as fast as possible
+  std::size_t max_runs = 4;  ///< runs at once (disjoint vehicle sets), >= 1
   std::vector<std::string> allow_origins;
   /// UDP vehicle sources (docs/mavlink.md, docs/udp-protocol.md): HOST:PORT to bind, port 0 = any
   /// free port, "off" = none. The struct defaults to off (in-process tests); the serve flags

@@ -53,9 +53,10 @@ int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& er
         last_progress = now;
         const double wall = std::chrono::duration<double>(now - t0).count();
         char line[160];
-        std::snprintf(line, sizeof line, "\r  t = %7.2f s / %.0f s   %3.0f%%   RTF %6.0f   collisions %d ",
-                      sim.time(), duration, 100.0 * sim.time() / duration,
-                      wall > 0 ? sim.time() / wall : 0.0, sim.metrics().collisions);
+        std::snprintf(line, sizeof line,
+                      "\r  t = %7.2f s / %.0f s   %3.0f%%   RTF %6.0f   collisions %d ", sim.time(),
+                      duration, 100.0 * sim.time() / duration, wall > 0 ? sim.time() / wall : 0.0,
+                      sim.metrics().collisions);
         err << line << std::flush;
       }
     }

@@ -13,11 +13,11 @@ namespace agv {
 
 struct SimulateOptions {
   std::string scenario_path;
-  std::string csv_path;                 ///< empty = no CSV
-  std::optional<std::uint64_t> seed;    ///< overrides the scenario's seed
-  std::optional<double> duration_s;     ///< overrides params.sim.duration_s
-  std::optional<double> noise_stddev_m; ///< overrides params.lidar.noise_stddev_m
-  bool progress = false;                ///< progress line on stderr (a terminal)
+  std::string csv_path;                  ///< empty = no CSV
+  std::optional<std::uint64_t> seed;     ///< overrides the scenario's seed
+  std::optional<double> duration_s;      ///< overrides params.sim.duration_s
+  std::optional<double> noise_stddev_m;  ///< overrides params.lidar.noise_stddev_m
+  bool progress = false;                 ///< progress line on stderr (a terminal)
 };
 
 /// Returns the process exit code: 0 run completed, 2 bad scenario/options, 1 I/O failure.

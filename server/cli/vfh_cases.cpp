@@ -46,7 +46,8 @@ const json& field(const json& obj, const char* key, const std::string& path) {
 }
 
 double number(const json& v, const std::string& path) {
-  if (!v.is_number()) throw FieldError{path, "expected a number, got " + std::string(v.type_name())};
+  if (!v.is_number())
+    throw FieldError{path, "expected a number, got " + std::string(v.type_name())};
   return v.get<double>();
 }
 
@@ -114,8 +115,8 @@ StepInput parse_step(const json& s, const std::string& p) {
     throw FieldError{p, "ranges has " + std::to_string(ranges.size()) + " values, angles " +
                             std::to_string(angles.size())};
   if (ranges.size() > kVfhCasesMaxReadings)
-    throw FieldError{p + ".ranges", "more than " + std::to_string(kVfhCasesMaxReadings) +
-                                        " readings"};
+    throw FieldError{p + ".ranges",
+                     "more than " + std::to_string(kVfhCasesMaxReadings) + " readings"};
   step.ranges.reserve(ranges.size());
   step.angles.reserve(angles.size());
   for (std::size_t i = 0; i < ranges.size(); ++i) {
@@ -151,12 +152,16 @@ bool nesting_ok(const std::string& line) {
   bool in_string = false, escaped = false;
   for (const char ch : line) {
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (ch == '\\') escaped = true;
-      else if (ch == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (ch == '\\')
+        escaped = true;
+      else if (ch == '"')
+        in_string = false;
       continue;
     }
-    if (ch == '"') in_string = true;
+    if (ch == '"')
+      in_string = true;
     else if (ch == '[' || ch == '{') {
       if (++depth > kVfhCasesMaxDepth) return false;
     } else if (ch == ']' || ch == '}') {

@@ -19,7 +19,7 @@ int run_vfh_cases(std::istream& in, std::ostream& out, std::ostream& err,
 
 /// Limits on one case, so that hostile input cannot make a step arbitrarily slow.
 inline constexpr std::size_t kVfhCasesMaxReadings = 65536;  ///< per step
-inline constexpr std::size_t kVfhCasesMaxSteps = 100000;     ///< per case
-inline constexpr int kVfhCasesMaxDepth = 16;                 ///< JSON nesting per line
+inline constexpr std::size_t kVfhCasesMaxSteps = 100000;    ///< per case
+inline constexpr int kVfhCasesMaxDepth = 16;                ///< JSON nesting per line
 
 }  // namespace agv

@@ -39,12 +39,18 @@ struct Problem {
 /// The HTTP status of a problem kind.
 constexpr int status_of(Problem::Kind k) {
   switch (k) {
-    case Problem::Kind::bad_request: return 400;
-    case Problem::Kind::invalid: return 422;
-    case Problem::Kind::not_found: return 404;
-    case Problem::Kind::conflict: return 409;
-    case Problem::Kind::unavailable: return 503;
-    case Problem::Kind::internal: return 500;
+    case Problem::Kind::bad_request:
+      return 400;
+    case Problem::Kind::invalid:
+      return 422;
+    case Problem::Kind::not_found:
+      return 404;
+    case Problem::Kind::conflict:
+      return 409;
+    case Problem::Kind::unavailable:
+      return 503;
+    case Problem::Kind::internal:
+      return 500;
   }
   return 500;
 }
@@ -53,8 +59,8 @@ constexpr int status_of(Problem::Kind k) {
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}             // NOLINT(google-explicit-constructor)
-  Result(Problem problem) : v_(std::move(problem)) {}   // NOLINT(google-explicit-constructor)
+  Result(T value) : v_(std::move(value)) {}            // NOLINT(google-explicit-constructor)
+  Result(Problem problem) : v_(std::move(problem)) {}  // NOLINT(google-explicit-constructor)
   bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
   T& value() & { return std::get<0>(v_); }

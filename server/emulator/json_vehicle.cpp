@@ -17,9 +17,9 @@
 #include <nlohmann/json.hpp>
 
 #include "control/kinematics.hpp"
-#include "server/link/json/json_udp.hpp"
 #include "server/core/clock.hpp"
 #include "server/emulator/vehicle_command.hpp"
+#include "server/link/json/json_udp.hpp"
 
 namespace agv {
 
@@ -41,7 +41,8 @@ struct Sender {
 
   void send(const udp::endpoint& to, const ju::Payload& p) {
     std::string err;
-    const std::string text = ju::encode({ju::kVersionMajor, ju::kVersionMinor, session, next_seq, ju::stamp_now()}, p, &err);
+    const std::string text = ju::encode(
+        {ju::kVersionMajor, ju::kVersionMinor, session, next_seq, ju::stamp_now()}, p, &err);
     if (text.empty()) {
       ++send_errors;
       return;
@@ -54,16 +55,18 @@ struct Sender {
 };
 
 struct EmulatedVehicle {
-  EmulatedVehicle(asio::io_context& ioc, std::string id_, Pose2 start) : id(std::move(id_)), pose(start), link(ioc) {}
+  EmulatedVehicle(asio::io_context& ioc, std::string id_, Pose2 start)
+      : id(std::move(id_)), pose(start), link(ioc) {}
   std::string id;
   Pose2 pose;
-  double t_s = 0.0;        // time `pose` is for
-  Twist applied{};         // saturated command being driven
-  bool active = false;     // a command is in force
-  double expiry_s = 0.0;   // ... until then (reception + ttl)
-  Sender link;             // heartbeats (and, without --mocap, poses) out; commands in
+  double t_s = 0.0;       // time `pose` is for
+  Twist applied{};        // saturated command being driven
+  bool active = false;    // a command is in force
+  double expiry_s = 0.0;  // ... until then (reception + ttl)
+  Sender link;            // heartbeats (and, without --mocap, poses) out; commands in
   ju::SequenceTracker station_seq;
-  std::uint64_t commands = 0, stops = 0, ttl_expiries = 0, missions = 0, malformed = 0, misaddressed = 0;
+  std::uint64_t commands = 0, stops = 0, ttl_expiries = 0, missions = 0, malformed = 0,
+                misaddressed = 0;
   std::map<std::string, std::uint64_t> states;  // relay: states received, by the body they are of
   nlohmann::json last_mission = nullptr;
 
@@ -150,7 +153,6 @@ bool open_socket(udp::socket& s, const udp::endpoint& gcs, std::string* err) {
   if (ec) *err = ec.message();
   return !ec;
 }
-
 
 /// The station's endpoint from --gcs; nullopt (with the reason on stderr) when it is not one.
 std::optional<udp::endpoint> resolve_gcs(asio::io_context& ioc, const std::string& gcs_text) {
@@ -278,8 +280,11 @@ int run_json_vehicle(const VehicleOptions& options) {
   for (auto& v : vehicles) v->advance(end, options.drive);
 
   if (!options.report_path.empty()) {
-    nlohmann::json report = {{"protocol", "json"}, {"mocap", options.mocap}, {"gcs", gcs_text},
-                             {"duration_s", end}, {"vehicles", nlohmann::json::array()}};
+    nlohmann::json report = {{"protocol", "json"},
+                             {"mocap", options.mocap},
+                             {"gcs", gcs_text},
+                             {"duration_s", end},
+                             {"vehicles", nlohmann::json::array()}};
     for (const auto& v : vehicles) report["vehicles"].push_back(v->report());
     report["mocap_send_errors"] = mocap.send_errors;
     return write_vehicle_report(options.report_path, report);

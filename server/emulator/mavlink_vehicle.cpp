@@ -25,10 +25,10 @@
 #include <vector>
 
 #include "control/kinematics.hpp"
-#include "server/link/mavlink/mavlink.hpp"
 #include "server/core/clock.hpp"
 #include "server/emulator/rover_model.hpp"
 #include "server/emulator/vehicle_command.hpp"
+#include "server/link/mavlink/mavlink.hpp"
 
 namespace agv {
 
@@ -45,11 +45,13 @@ constexpr std::uint8_t kAutopilotPx4 = 12;
 constexpr std::uint8_t kFlagCustom = 1, kFlagGuided = 8, kFlagArmed = 128;
 constexpr std::uint8_t kStateStandby = 3, kStateActive = 4;  // MAV_STATE
 constexpr std::uint16_t kCmdDoSetMode = 176, kCmdArmDisarm = 400, kCmdRequestMessage = 512;
-constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3, kFailed = 4;
-constexpr std::uint32_t kPx4MainOffboard = 6, kPx4MainAuto = 4, kPx4SubMission = 4;  // DO_SET_MODE p2, p3
+constexpr std::uint8_t kAccepted = 0, kTemporarilyRejected = 1, kDenied = 2, kUnsupported = 3,
+                       kFailed = 4;
+constexpr std::uint32_t kPx4MainOffboard = 6, kPx4MainAuto = 4,
+                        kPx4SubMission = 4;  // DO_SET_MODE p2, p3
 constexpr double kHeartbeatPeriod_s = 1.0;
 // Mission upload (vehicle side): bounded, with the vehicle's retries.
-constexpr std::size_t kMaxMissionItems = 1000;  // more: MAV_MISSION_NO_SPACE
+constexpr std::size_t kMaxMissionItems = 1000;    // more: MAV_MISSION_NO_SPACE
 constexpr double kMissionRequestTimeout_s = 0.5;  // re-request an item not received after this
 constexpr int kMissionRequestRetries = 5;         // then the transfer is cancelled
 
@@ -99,7 +101,7 @@ struct MissionTransfer {
   std::uint16_t count = 0;
   std::uint16_t next = 0;  // seq requested
   std::vector<ml::MissionItemInt> items;
-  int requests = 0;        // sends of the current request
+  int requests = 0;  // sends of the current request
   double next_request_s = 0;
   std::uint8_t gcs_sys = 0, gcs_comp = 0;
 };
@@ -192,7 +194,8 @@ bool RoverEmulator::open_socket() {
   hints.ai_family = AF_UNSPEC;
   hints.ai_socktype = SOCK_DGRAM;
   addrinfo* res = nullptr;
-  if (::getaddrinfo(gcs_.substr(0, colon).c_str(), gcs_.substr(colon + 1).c_str(), &hints, &res) != 0 ||
+  if (::getaddrinfo(gcs_.substr(0, colon).c_str(), gcs_.substr(colon + 1).c_str(), &hints, &res) !=
+          0 ||
       !res) {
     std::cerr << "agv-station vehicle: cannot resolve --gcs " << gcs_ << "\n";
     return false;
@@ -217,7 +220,8 @@ void RoverEmulator::close_socket() {
 void RoverEmulator::run() {
   const StopSignals signals;  // SIGINT / SIGTERM end the loop below
   t0_ = std::chrono::steady_clock::now();
-  send_origin();  // once at start, as ArduPilot does when its EKF origin is set (may be lost: on request)
+  send_origin();  // once at start, as ArduPilot does when its EKF origin is set (may be lost: on
+                  // request)
   while (!StopSignals::requested()) {
     const double t = now_s();
     if (options_.duration_s > 0 && t >= options_.duration_s) break;
@@ -242,7 +246,8 @@ void RoverEmulator::send(std::initializer_list<ml::Message> msgs) {
     auto f = ml::encode(m, rover_.sysid, 1, seq_++);
     dg.insert(dg.end(), f.begin(), f.end());
   }
-  if (::send(fd_, dg.data(), dg.size(), 0) < 0) ++send_errors_;  // e.g. ECONNREFUSED: station not up yet
+  if (::send(fd_, dg.data(), dg.size(), 0) < 0)
+    ++send_errors_;  // e.g. ECONNREFUSED: station not up yet
 }
 
 void RoverEmulator::ack(std::uint16_t cmd, std::uint8_t result, const ml::FrameHeader& to) {
@@ -260,7 +265,8 @@ void RoverEmulator::mission_ack(std::uint8_t result) {
   a.target_system = transfer_.gcs_sys;
   a.target_component = transfer_.gcs_comp;
   a.type = result;
-  if (result != ml::mission_result::kAccepted) ++rover_.mission_nacks[ml::mission_result_name(result)];
+  if (result != ml::mission_result::kAccepted)
+    ++rover_.mission_nacks[ml::mission_result_name(result)];
   send({a});
 }
 
@@ -280,7 +286,8 @@ void RoverEmulator::request_item(double t) {
 /// GPS_GLOBAL_ORIGIN, if we have one.
 void RoverEmulator::send_origin() {
   if (!rover_.origin) return;
-  send({ml::GpsGlobalOrigin{rover_.origin->lat_e7, rover_.origin->lon_e7, rover_.origin->alt_mm, 0}});
+  send({ml::GpsGlobalOrigin{rover_.origin->lat_e7, rover_.origin->lon_e7, rover_.origin->alt_mm,
+                            0}});
 }
 
 void RoverEmulator::send_heartbeat() {
@@ -288,8 +295,9 @@ void RoverEmulator::send_heartbeat() {
   hb.custom_mode = rover_.mode;
   hb.type = kTypeGroundRover;
   hb.autopilot = rover_.px4 ? kAutopilotPx4 : kAutopilotArdupilot;
-  hb.base_mode = static_cast<std::uint8_t>(kFlagCustom | (rover_.armed ? kFlagArmed : 0) |
-                                           (rover_.mode == kRoverGuided && !rover_.px4 ? kFlagGuided : 0));
+  hb.base_mode =
+      static_cast<std::uint8_t>(kFlagCustom | (rover_.armed ? kFlagArmed : 0) |
+                                (rover_.mode == kRoverGuided && !rover_.px4 ? kFlagGuided : 0));
   hb.system_status = rover_.armed ? kStateActive : kStateStandby;
   send({hb});
 }
@@ -300,8 +308,8 @@ void RoverEmulator::send_pose(double t) {
   const Pose2& pose = rover_.pose;
   const Twist& applied = rover_.applied;
   const auto ned = ml::enu_to_ned({pose.x, pose.y, 0.0});
-  const auto vel =
-      ml::enu_to_ned({applied.v_mps * std::cos(pose.theta), applied.v_mps * std::sin(pose.theta), 0.0});
+  const auto vel = ml::enu_to_ned(
+      {applied.v_mps * std::cos(pose.theta), applied.v_mps * std::sin(pose.theta), 0.0});
   ml::LocalPositionNed lp;
   lp.time_boot_ms = tms;
   lp.x = static_cast<float>(ned.x);
@@ -365,14 +373,23 @@ void RoverEmulator::on_setpoint(const ml::SetPositionTargetLocalNed& sp, double 
 }
 
 /// Counted by MAV_CMD; every command is answered with a COMMAND_ACK to its sender.
-void RoverEmulator::on_command_long(const ml::CommandLong& c, const ml::FrameHeader& from, double t) {
+void RoverEmulator::on_command_long(const ml::CommandLong& c, const ml::FrameHeader& from,
+                                    double t) {
   if (!addressed_to_us(c.target_system)) return;
   ++rover_.command_longs[std::to_string(c.command)];
   switch (c.command) {
-    case kCmdDoSetMode: on_set_mode(c, from, t); break;
-    case kCmdRequestMessage: on_request_message(c, from); break;
-    case kCmdArmDisarm: on_arm(c, from, t); break;
-    default: ack(c.command, kUnsupported, from); break;
+    case kCmdDoSetMode:
+      on_set_mode(c, from, t);
+      break;
+    case kCmdRequestMessage:
+      on_request_message(c, from);
+      break;
+    case kCmdArmDisarm:
+      on_arm(c, from, t);
+      break;
+    default:
+      ack(c.command, kUnsupported, from);
+      break;
   }
 }
 
@@ -464,7 +481,8 @@ void RoverEmulator::on_relayed_state(const ml::FrameHeader& from) {
 
 /// MISSION_COUNT (mission_type 0, to our sysid) starts an upload from its sender; a new one
 /// restarts it. Too many items: NO_SPACE; none: the mission is cleared.
-void RoverEmulator::on_mission_count(const ml::MissionCount& mc, const ml::FrameHeader& from, double t) {
+void RoverEmulator::on_mission_count(const ml::MissionCount& mc, const ml::FrameHeader& from,
+                                     double t) {
   if (mc.target_system != rover_.sysid || mc.mission_type != 0) return;
   auto& tr = transfer_;
   tr = {};
@@ -534,7 +552,8 @@ void RoverEmulator::step(double t) {
   }
   if (t >= next_pose_s_) {
     next_pose_s_ += period_s_;
-    if (next_pose_s_ < t) next_pose_s_ = t + period_s_;  // fell behind (loaded machine): do not burst
+    if (next_pose_s_ < t)
+      next_pose_s_ = t + period_s_;  // fell behind (loaded machine): do not burst
     send_pose(t);
   }
 }
@@ -594,7 +613,9 @@ nlohmann::json RoverEmulator::report() const {
       {"armed", r.armed},
       {"malformed", malformed_},
       {"send_errors", send_errors_}};
-  return {{"protocol", "mavlink"}, {"gcs", gcs_}, {"duration_s", now_s()},
+  return {{"protocol", "mavlink"},
+          {"gcs", gcs_},
+          {"duration_s", now_s()},
           {"vehicles", nlohmann::json::array({v})}};
 }
 

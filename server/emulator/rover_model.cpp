@@ -13,16 +13,24 @@ namespace {
 
 // AUTO driving: a plain pure pursuit (emulator behaviour, not the paper's method).
 constexpr double kPursuitLookahead_m = 0.8;
-constexpr double kWaypointRadius_m = 0.3;   // a waypoint closer than this is reached
-constexpr double kSlowdownRadius_m = 1.0;   // the speed falls linearly to the last waypoint
-constexpr double kTurnInPlace_radps = 1.5;  // a carrot behind the vehicle: turn on the spot
+constexpr double kWaypointRadius_m = 0.3;    // a waypoint closer than this is reached
+constexpr double kSlowdownRadius_m = 1.0;    // the speed falls linearly to the last waypoint
+constexpr double kTurnInPlace_radps = 1.5;   // a carrot behind the vehicle: turn on the spot
 constexpr double kHeadingLookahead_s = 0.5;  // LOCAL_NED velocity: turn to its direction
 
 /// One mission item as the report shows it.
 nlohmann::json item_json(const ml::MissionItemInt& it) {
-  return {{"seq", it.seq}, {"command", it.command}, {"frame", it.frame}, {"x", it.x}, {"y", it.y},
-          {"z", it.z}, {"param1", it.param1}, {"param2", it.param2}, {"param3", it.param3},
-          {"param4", it.param4}, {"autocontinue", it.autocontinue}};
+  return {{"seq", it.seq},
+          {"command", it.command},
+          {"frame", it.frame},
+          {"x", it.x},
+          {"y", it.y},
+          {"z", it.z},
+          {"param1", it.param1},
+          {"param2", it.param2},
+          {"param3", it.param3},
+          {"param4", it.param4},
+          {"autocontinue", it.autocontinue}};
 }
 
 }  // namespace
@@ -43,8 +51,8 @@ void Rover::start_route() {
 }
 
 Twist Rover::pursue(std::vector<std::uint16_t>& just_reached) {
-  while (leg < route.size() &&
-         std::hypot(route[leg].second.x - pose.x, route[leg].second.y - pose.y) < kWaypointRadius_m) {
+  while (leg < route.size() && std::hypot(route[leg].second.x - pose.x,
+                                          route[leg].second.y - pose.y) < kWaypointRadius_m) {
     just_reached.push_back(route[leg].first);
     reached.push_back(route[leg].first);
     leg_start = route[leg].second;
@@ -69,7 +77,8 @@ Twist Rover::pursue(std::vector<std::uint16_t>& just_reached) {
   const double dx = cx - pose.x, dy = cy - pose.y;
   const double ld = std::max(std::hypot(dx, dy), 1e-6);
   const double alpha = std::remainder(std::atan2(dy, dx) - pose.theta, 2.0 * M_PI);
-  if (std::abs(alpha) > M_PI / 2) return {0.0, alpha > 0 ? kTurnInPlace_radps : -kTurnInPlace_radps};
+  if (std::abs(alpha) > M_PI / 2)
+    return {0.0, alpha > 0 ? kTurnInPlace_radps : -kTurnInPlace_radps};
   double v = mission_speed;
   if (leg + 1 == route.size())
     v *= std::min(1.0, std::hypot(goal.x - pose.x, goal.y - pose.y) / kSlowdownRadius_m);
@@ -90,8 +99,10 @@ bool Rover::moving_allowed(double t) const {
 Twist Rover::interpret(const ml::SetPositionTargetLocalNed& sp) const {
   const bool use_v = !(sp.type_mask & 8);
   const bool use_rate = !(sp.type_mask & 2048);
-  if (sp.coordinate_frame == ml::frame::kBodyNed || sp.coordinate_frame == ml::frame::kBodyOffsetNed) {
-    // PX4 differential rovers ignore yaw / yaw_rate in offboard setpoints; ArduPilot honours yaw_rate.
+  if (sp.coordinate_frame == ml::frame::kBodyNed ||
+      sp.coordinate_frame == ml::frame::kBodyOffsetNed) {
+    // PX4 differential rovers ignore yaw / yaw_rate in offboard setpoints; ArduPilot honours
+    // yaw_rate.
     return {use_v ? sp.vx : 0.0, (use_rate && !px4) ? ml::yaw_rate_ned_to_enu(sp.yaw_rate) : 0.0};
   }
   if (!use_v) return {};
@@ -104,8 +115,8 @@ Twist Rover::interpret(const ml::SetPositionTargetLocalNed& sp) const {
 
 std::string mode_name(bool px4, std::uint32_t custom) {
   if (px4) {
-    return custom == kPx4Offboard ? "OFFBOARD"
-           : custom == kPx4Hold   ? "HOLD"
+    return custom == kPx4Offboard  ? "OFFBOARD"
+           : custom == kPx4Hold    ? "HOLD"
            : custom == kPx4Mission ? "AUTO.MISSION"
                                    : "PX4:" + std::to_string(custom);
   }
@@ -126,7 +137,10 @@ nlohmann::json mission_report(const Rover& r) {
     if (i == 0 && !r.px4) continue;  // ArduPilot: item 0 is home, not a waypoint
     if (auto enu = r.item_enu(it)) wps.push_back({{"x", enu->x}, {"y", enu->y}});
   }
-  return {{"items", items}, {"waypoints", wps}, {"speed_mps", speed}, {"reached", r.reached},
+  return {{"items", items},
+          {"waypoints", wps},
+          {"speed_mps", speed},
+          {"reached", r.reached},
           {"complete", r.mission_complete && !r.route.empty()}};
 }
 

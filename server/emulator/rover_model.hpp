@@ -31,15 +31,16 @@ constexpr double kArduSetpointTimeout_s = 3.0;
 // over 0.5 s breaks it; OFFBOARD is accepted only after more than 1 s of unbroken stream.
 constexpr double kPx4StreamGap_s = 0.5;
 constexpr double kPx4StreamBeforeOffboard_s = 1.0;
-constexpr double kPx4LossTimeout_s = 1.0;  // COM_OF_LOSS_T default: no setpoint for this long → Hold
+constexpr double kPx4LossTimeout_s =
+    1.0;  // COM_OF_LOSS_T default: no setpoint for this long → Hold
 
 struct Rover {
   bool px4 = false;
   std::uint8_t sysid = 1;
   DriveParams drive;
   Pose2 pose;
-  Twist applied;       // after saturation, what the kinematics integrate
-  Twist target;        // from the last setpoint
+  Twist applied;  // after saturation, what the kinematics integrate
+  Twist target;   // from the last setpoint
   std::uint32_t mode = kRoverHold;
   bool armed = false;
   double last_sp_s = -1e9;
@@ -53,17 +54,17 @@ struct Rover {
   std::vector<mavlink::MissionItemInt> mission;  // the last accepted upload
   // EKF origin: where local NED (0, 0, 0) is; global mission items are placed from it
   std::optional<mavlink::GeoOrigin> origin;
-  std::uint64_t origin_sets_taken = 0;     // SET_GPS_GLOBAL_ORIGIN taken (we had none)
-  std::uint64_t origin_sets_ignored = 0;   // SET_GPS_GLOBAL_ORIGIN while we had one: kept ours
-  std::uint64_t origin_requests = 0;       // MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) received
+  std::uint64_t origin_sets_taken = 0;    // SET_GPS_GLOBAL_ORIGIN taken (we had none)
+  std::uint64_t origin_sets_ignored = 0;  // SET_GPS_GLOBAL_ORIGIN while we had one: kept ours
+  std::uint64_t origin_requests = 0;      // MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) received
   std::uint64_t missions_received = 0;
   std::map<std::string, std::uint64_t> mission_nacks;  // by MAV_MISSION_RESULT name, sent by us
   std::uint64_t mission_requests = 0;                  // MISSION_REQUEST_INT sent
   // AUTO: the route of the mission, driven with a pure pursuit
   std::vector<std::pair<std::uint16_t, Pose2>> route;  // (seq, ENU point) of its NAV_WAYPOINTs
   double mission_speed = 0.5;
-  std::size_t leg = 0;     // index in route of the waypoint driven to
-  Pose2 leg_start;         // where the current leg began
+  std::size_t leg = 0;  // index in route of the waypoint driven to
+  Pose2 leg_start;      // where the current leg began
   bool mission_complete = false;
   std::vector<std::uint16_t> reached;
 

@@ -56,9 +56,12 @@ int run_vehicle(const VehicleOptions& options) {
     return 2;
   }
   switch (options.protocol) {
-    case VehicleSource::mavlink: return run_mavlink_vehicle(options);
-    case VehicleSource::json: return run_json_vehicle(options);
-    case VehicleSource::sim: break;
+    case VehicleSource::mavlink:
+      return run_mavlink_vehicle(options);
+    case VehicleSource::json:
+      return run_json_vehicle(options);
+    case VehicleSource::sim:
+      break;
   }
   std::cerr << "agv-station vehicle: --protocol must be mavlink or json\n";
   return 2;

@@ -15,13 +15,13 @@ namespace agv {
 
 struct VehicleOptions {
   VehicleSource protocol = VehicleSource::mavlink;  ///< mavlink | json
-  std::vector<std::string> ids;      ///< one vehicle; several only with json --mocap
-  std::string gcs;                   ///< HOST:PORT of the station ("" = 127.0.0.1:14550 / :14560)
-  std::vector<Pose2> poses;          ///< start pose per id (x, y, theta; ENU); missing = origin
-  int system_id = 0;                 ///< mavlink: 0 = the number at the end of the id (agv2 → 2)
+  std::vector<std::string> ids;                     ///< one vehicle; several only with json --mocap
+  std::string gcs;           ///< HOST:PORT of the station ("" = 127.0.0.1:14550 / :14560)
+  std::vector<Pose2> poses;  ///< start pose per id (x, y, theta; ENU); missing = origin
+  int system_id = 0;         ///< mavlink: 0 = the number at the end of the id (agv2 → 2)
   Autopilot autopilot = Autopilot::ardupilot;
-  double rate_hz = 50.0;             ///< pose stream rate
-  double duration_s = 0.0;           ///< 0 = until SIGINT / SIGTERM
+  double rate_hz = 50.0;    ///< pose stream rate
+  double duration_s = 0.0;  ///< 0 = until SIGINT / SIGTERM
   /// json: one motion-capture socket streams the poses of every id in one packet; each vehicle
   /// still sends heartbeats and takes cmd_vel on its own socket.
   bool mocap = false;

@@ -18,6 +18,7 @@
 
 #include <pthread.h>
 
+#include <spdlog/spdlog.h>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
@@ -27,13 +28,12 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 
 #include "server/api/api.hpp"
 #include "server/core/clock.hpp"
-#include "server/runs/run_manager.hpp"
 #include "server/http/static_files.hpp"
 #include "server/http/ws_protocol.hpp"
+#include "server/runs/run_manager.hpp"
 
 namespace agv {
 
@@ -51,15 +51,17 @@ std::string iso_time(std::int64_t ms) {
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[96];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
-                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms % 1000));
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
+                static_cast<int>(ms % 1000));
   return buf;
 }
 
 const char* kPlaceholder =
     "<!doctype html><html><head><meta charset=\"utf-8\"><title>agv-station</title></head><body>"
     "<h1>agv-station</h1><p>The dashboard (web/) is not installed. The REST API is under "
-    "<a href=\"/api/v1/health\">/api/v1</a> (<a href=\"/api/v1/openapi.json\">OpenAPI</a>); the live "
+    "<a href=\"/api/v1/health\">/api/v1</a> (<a href=\"/api/v1/openapi.json\">OpenAPI</a>); the "
+    "live "
     "stream is the WebSocket at /api/v1/stream.</p></body></html>";
 
 }  // namespace
@@ -121,13 +123,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     ws_.read_message_max(server_->options.ws_read_max);
     if (server_->options.ws_send_buffer_bytes > 0) {
       beast::error_code ec;
-      ws_.next_layer().socket().set_option(net::socket_base::send_buffer_size(server_->options.ws_send_buffer_bytes), ec);
+      ws_.next_layer().socket().set_option(
+          net::socket_base::send_buffer_size(server_->options.ws_send_buffer_bytes), ec);
     }
     ws_.async_accept(req, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
   }
 
   // Called on the session's executor by the pump.
-  void on_tick(const std::shared_ptr<const Snapshot>& snap, const std::shared_ptr<const std::vector<LiveEvent>>& events) {
+  void on_tick(const std::shared_ptr<const Snapshot>& snap,
+               const std::shared_ptr<const std::vector<LiveEvent>>& events) {
     if (!open_ || closing_) return;
     const std::int64_t now = steady_ms();
     if (events_sub_.on) {
@@ -146,7 +150,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       if (auto v = vfh_json(*snap, vfh_sub_.vehicle_id)) put_slot(1, message("update", "vfh", *v));
     }
     if (grid_sub_.on) {
-      const auto g = grid_sub_.run_id.empty() ? snap->grid : server_->runs.live_grid(grid_sub_.run_id);
+      const auto g =
+          grid_sub_.run_id.empty() ? snap->grid : server_->runs.live_grid(grid_sub_.run_id);
       if (g && g->revision != grid_sub_.last_seq && due(grid_sub_, now)) {
         grid_sub_.last_seq = g->revision;
         put_slot(2, server_->shared_grid_update(*g));
@@ -181,12 +186,14 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   static bool due(Sub& s, std::int64_t now) {
     const auto period = static_cast<std::int64_t>(1000.0 / s.max_rate_hz);
     if (s.next_due_ms != 0 && now < s.next_due_ms) return false;
-    s.next_due_ms = s.next_due_ms != 0 && now - s.next_due_ms < period ? s.next_due_ms + period : now + period;
+    s.next_due_ms =
+        s.next_due_ms != 0 && now - s.next_due_ms < period ? s.next_due_ms + period : now + period;
     return true;
   }
 
   static WsMessage serialized(const json& m) {
-    return std::make_shared<const std::string>(m.dump(-1, ' ', false, json::error_handler_t::replace));
+    return std::make_shared<const std::string>(
+        m.dump(-1, ' ', false, json::error_handler_t::replace));
   }
 
   static WsMessage message(const char* type, const char* topic, json data) {
@@ -195,34 +202,47 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
  public:
   static json vehicles_json(const Snapshot& s) {
-    json v = snapshot_vehicles_json(s);  // REST's vehicle objects (source, link state, measured pose)
+    json v =
+        snapshot_vehicles_json(s);  // REST's vehicle objects (source, link state, measured pose)
     for (std::size_t i = 0; i < v.size() && i < s.vehicles.size(); ++i) {
       const VehicleState& x = s.vehicles[i];
       // Stream only (the live plots): VFH+ angles (robot frame) and the repulsion u_c (eq. 12).
-      v[i]["vfh"] = {{"target_rad", x.vfh_target_rad}, {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
-      v[i]["repulsion"] = {{"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
+      v[i]["vfh"] = {{"target_rad", x.vfh_target_rad},
+                     {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
+      v[i]["repulsion"] = {
+          {"x", x.repulsion.x}, {"y", x.repulsion.y}, {"magnitude", x.repulsion_magnitude}};
     }
-    return {{"snapshot_seq", s.seq}, {"run_id", s.run_id.empty() ? json() : json(s.run_id)}, {"run_status", s.run_status},
-            {"scenario", s.scenario}, {"sim_time_s", s.sim_time_s}, {"paused", s.paused}, {"runs", runs_json(s)},
-            {"vehicles", std::move(v)}};
+    return {{"snapshot_seq", s.seq},      {"run_id", s.run_id.empty() ? json() : json(s.run_id)},
+            {"run_status", s.run_status}, {"scenario", s.scenario},
+            {"sim_time_s", s.sim_time_s}, {"paused", s.paused},
+            {"runs", runs_json(s)},       {"vehicles", std::move(v)}};
   }
-  static WsMessage update_message(const char* topic, json data) { return message("update", topic, std::move(data)); }
+  static WsMessage update_message(const char* topic, json data) {
+    return message("update", topic, std::move(data));
+  }
 
  private:
-
   static json event_json(const LiveEvent& e) {
-    return {{"id", e.id}, {"run_id", e.run_id}, {"t_s", e.t_s}, {"wall_ms", e.wall_ms}, {"kind", e.kind},
+    return {{"id", e.id},
+            {"run_id", e.run_id},
+            {"t_s", e.t_s},
+            {"wall_ms", e.wall_ms},
+            {"kind", e.kind},
             {"vehicle_id", e.vehicle_id.empty() ? json() : json(e.vehicle_id)},
-            {"other", e.other.empty() ? json() : json(e.other)}, {"detail", e.detail.empty() ? json() : json(e.detail)}};
+            {"other", e.other.empty() ? json() : json(e.other)},
+            {"detail", e.detail.empty() ? json() : json(e.detail)}};
   }
 
   // The last lidar scan, compact: ranges in whole centimetres (null = no return), beam k at
   // angle_min_rad + k × angle_step_rad in the robot frame. 360 beams ≈ 1.5 KB.
   static json scan_json(const VfhSnapshot& v) {
     json r = json::array();
-    for (float x : v.scan_ranges) r.push_back(std::isfinite(x) ? json(std::lround(static_cast<double>(x) * 100.0)) : json());
-    return {{"angle_min_rad", v.scan_angle_min_rad}, {"angle_step_rad", v.scan_angle_step_rad},
-            {"range_max_m", v.scan_range_max_m}, {"ranges_cm", std::move(r)}};
+    for (float x : v.scan_ranges)
+      r.push_back(std::isfinite(x) ? json(std::lround(static_cast<double>(x) * 100.0)) : json());
+    return {{"angle_min_rad", v.scan_angle_min_rad},
+            {"angle_step_rad", v.scan_angle_step_rad},
+            {"range_max_m", v.scan_range_max_m},
+            {"ranges_cm", std::move(r)}};
   }
 
   static std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {
@@ -231,10 +251,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       if (v.vehicle_id != id) continue;
       // vfh[i] is vehicles[i]'s (one entry per vehicle, in the same order, in every world).
       const RunView* r = s.run_of_vehicle(i);
-      return json{{"vehicle_id", id}, {"sim_time_s", r ? r->sim_time_s : s.sim_time_s},
+      return json{{"vehicle_id", id},
+                  {"sim_time_s", r ? r->sim_time_s : s.sim_time_s},
                   {"run_id", r ? r->run_id : s.run_id},
-                  {"steering_rad", v.steering_rad ? json(*v.steering_rad) : json()}, {"target_rad", v.target_rad},
-                  {"polar", v.polar}, {"binary", v.binary}, {"masked", v.masked}, {"scan", scan_json(v)}};
+                  {"steering_rad", v.steering_rad ? json(*v.steering_rad) : json()},
+                  {"target_rad", v.target_rad},
+                  {"polar", v.polar},
+                  {"binary", v.binary},
+                  {"masked", v.masked},
+                  {"scan", scan_json(v)}};
     }
     return std::nullopt;
   }
@@ -299,14 +324,20 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   void handle(const ClientMessage& m, bool first) {
     using T = ClientMessage::Type;
     switch (m.type) {
-      case T::invalid: error_reply("bad_message", m.error); return;
-      case T::ping: push_reliable({{"type", "pong"}, {"server_time_ms", wall_ms()}}); return;
+      case T::invalid:
+        error_reply("bad_message", m.error);
+        return;
+      case T::ping:
+        push_reliable({{"type", "pong"}, {"server_time_ms", wall_ms()}});
+        return;
       case T::auth:
         if (!first) {
-          error_reply("auth_not_first", "the auth message must be the first message of the connection");
+          error_reply("auth_not_first",
+                      "the auth message must be the first message of the connection");
           return;
         }
-        if (server_->options.token.empty() || !constant_time_equal(m.token, server_->options.token)) {
+        if (server_->options.token.empty() ||
+            !constant_time_equal(m.token, server_->options.token)) {
           error_reply("unauthorized", "wrong token");
           return;
         }
@@ -315,7 +346,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         return;
       case T::cancel:
         if (!authed_) {
-          error_reply("unauthorized", "commands need {\"type\":\"auth\",\"token\":...} as the first message");
+          error_reply("unauthorized",
+                      "commands need {\"type\":\"auth\",\"token\":...} as the first message");
           return;
         }
         if (!server_->runs.cancel(m.run_id)) {
@@ -329,7 +361,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         push_reliable({{"type", "unsubscribed"}, {"topic", m.topic}});
         return;
       }
-      case T::subscribe: break;
+      case T::subscribe:
+        break;
     }
     Sub& s = sub_of(m.topic);
     s = Sub{};
@@ -341,12 +374,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     std::shared_ptr<const GridSnapshot> grid = snap->grid;
     if (m.topic == "grid" && !m.run_id.empty() && !(grid = server_->runs.live_grid(m.run_id))) {
       s.on = false;
-      error_reply("not_found", "run " + m.run_id + " is not active (a finished run's grid: GET /api/v1/maps/occupancy?run_id=" +
-                                   m.run_id + ")");
+      error_reply("not_found",
+                  "run " + m.run_id +
+                      " is not active (a finished run's grid: GET /api/v1/maps/occupancy?run_id=" +
+                      m.run_id + ")");
       return;
     }
     if (m.topic == "vfh" && !vfh_json(*snap, m.vehicle_id) &&
-        std::none_of(snap->vehicles.begin(), snap->vehicles.end(), [&](const VehicleState& v) { return v.id == m.vehicle_id; })) {
+        std::none_of(snap->vehicles.begin(), snap->vehicles.end(),
+                     [&](const VehicleState& v) { return v.id == m.vehicle_id; })) {
       s.on = false;
       error_reply("not_found", "no vehicle " + m.vehicle_id);
       return;
@@ -359,7 +395,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       push_reliable(message("snapshot", "vehicles", vehicles_json(*snap)));
     } else if (m.topic == "vfh") {
       s.last_seq = snap->seq;
-      json d = vfh_json(*snap, m.vehicle_id).value_or(json{{"vehicle_id", m.vehicle_id}, {"polar", json::array()}});
+      json d = vfh_json(*snap, m.vehicle_id)
+                   .value_or(json{{"vehicle_id", m.vehicle_id}, {"polar", json::array()}});
       push_reliable(message("snapshot", "vfh", d));
     } else if (m.topic == "grid") {
       if (grid) s.last_seq = grid->revision;
@@ -370,13 +407,15 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       const std::uint64_t from = upto > 100 ? upto - 100 : 0;
       json list = json::array();
       for (const LiveEvent& e : server_->runs.events_since(from, 100))
-        if (e.id <= upto && (snap->run_id.empty() || std::any_of(snap->runs.begin(), snap->runs.end(),
-                                                                  [&](const RunView& r) { return r.run_id == e.run_id; })))
+        if (e.id <= upto && (snap->run_id.empty() ||
+                             std::any_of(snap->runs.begin(), snap->runs.end(),
+                                         [&](const RunView& r) { return r.run_id == e.run_id; })))
           list.push_back(event_json(e));
       event_cursor_ = upto;
-      push_reliable(message("snapshot", "events", {{"run_id", snap->run_id.empty() ? json() : json(snap->run_id)},
-                                                    {"run_status", snap->run_status},
-                                                    {"events", list}}));
+      push_reliable(message("snapshot", "events",
+                            {{"run_id", snap->run_id.empty() ? json() : json(snap->run_id)},
+                             {"run_status", snap->run_status},
+                             {"events", list}}));
     }
   }
 
@@ -432,7 +471,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     out_body_ = std::move(next);
     writing_ = true;
     ws_.text(true);
-    const std::array<net::const_buffer, 2> bufs{net::buffer(out_prefix_), net::buffer(out_body_->data() + 1, out_body_->size() - 1)};
+    const std::array<net::const_buffer, 2> bufs{
+        net::buffer(out_prefix_), net::buffer(out_body_->data() + 1, out_body_->size() - 1)};
     ws_.async_write(bufs, beast::bind_front_handler(&WsSession::on_write, shared_from_this()));
   }
 
@@ -449,7 +489,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   void start_close() {
     if (close_started_ || !open_) return;
     close_started_ = true;
-    ws_.async_close(close_reason_, [self = shared_from_this()](beast::error_code) { self->finish(); });
+    ws_.async_close(close_reason_,
+                    [self = shared_from_this()](beast::error_code) { self->finish(); });
   }
 
   void finish() {
@@ -490,7 +531,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       std::lock_guard lock(server_->sessions_mutex);
       server_->http_sessions.insert(weak_from_this());
     }
-    net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
+    net::dispatch(stream_.get_executor(),
+                  beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
   }
 
   void close() {
@@ -508,14 +550,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     parser_->body_limit(server_->options.body_limit);
     parser_->header_limit(16 * 1024);
     stream_.expires_after(std::chrono::seconds(30));
-    http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+    http::async_read(stream_, buffer_, *parser_,
+                     beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
   }
 
   void on_read(beast::error_code ec, std::size_t) {
     if (ec == http::error::end_of_stream) return close();
     if (ec == http::error::body_limit) {
-      ApiResponse r = problem_response(413, "Content Too Large",
-                                       "the body exceeds " + std::to_string(server_->options.body_limit) + " bytes");
+      ApiResponse r = problem_response(
+          413, "Content Too Large",
+          "the body exceeds " + std::to_string(server_->options.body_limit) + " bytes");
       keep_alive_ = false;
       linger_ = true;  // the client is still sending the body: read it away so it sees the 413
       return send(r, 11, false);
@@ -530,7 +574,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
     if (path == "/api/v1/stream" && websocket::is_upgrade(req)) {
       if (!origin_allowed(req)) {
-        ApiResponse r = problem_response(403, "Forbidden", "Origin not allowed for the live stream");
+        ApiResponse r =
+            problem_response(403, "Forbidden", "Origin not allowed for the live stream");
         keep_alive_ = false;
         return send(r, version, false);
       }
@@ -583,7 +628,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return send(r, version, req.method() == http::verb::head);
     }
     if (f.status != 200) {
-      ApiResponse r = problem_response(f.status, f.status == 403 ? "Forbidden" : f.status == 400 ? "Bad Request" : "Not Found",
+      ApiResponse r = problem_response(f.status,
+                                       f.status == 403   ? "Forbidden"
+                                       : f.status == 400 ? "Bad Request"
+                                                         : "Not Found",
                                        f.status == 403 ? "outside the web root" : "no such file");
       return send(r, version, false);
     }
@@ -597,7 +645,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
   void send(ApiResponse& r, int version, bool head) {
     if (r.stream) return send_stream(r, version);
-    auto res = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status), version);
+    auto res = std::make_shared<http::response<http::string_body>>(
+        static_cast<http::status>(r.status), version);
     res->set(http::field::server, "agv-station");
     for (const auto& [k, v] : r.headers) res->set(k, v);
     res->keep_alive(keep_alive_);
@@ -608,10 +657,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       res->prepare_payload();
     }
     stream_.expires_after(std::chrono::seconds(30));
-    http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
-      if (ec) return self->close();
-      self->after_response();
-    });
+    http::async_write(stream_, *res,
+                      [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
+                        if (ec) return self->close();
+                        self->after_response();
+                      });
   }
 
   void after_response() {
@@ -632,11 +682,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   void drain_some() {
-    stream_.async_read_some(net::buffer(drain_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
-      self->drained_ += n;
-      if (ec || self->drained_ > 4 * 1024 * 1024) return self->close();
-      self->drain_some();
-    });
+    stream_.async_read_some(net::buffer(drain_),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                              self->drained_ += n;
+                              if (ec || self->drained_ > 4 * 1024 * 1024) return self->close();
+                              self->drain_some();
+                            });
   }
 
   // Chunked transfer: the header, then one chunk per ChunkSource call, then the last chunk.
@@ -649,10 +700,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     stream_res_->chunked(true);
     serializer_.emplace(*stream_res_);
     stream_.expires_after(std::chrono::seconds(60));
-    http::async_write_header(stream_, *serializer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) return self->close();
-      self->next_chunk();
-    });
+    http::async_write_header(stream_, *serializer_,
+                             [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                               if (ec) return self->close();
+                               self->next_chunk();
+                             });
   }
 
   void next_chunk() {
@@ -684,13 +736,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   void last_chunk() {
-    net::async_write(stream_, http::make_chunk_last(), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      self->serializer_.reset();
-      self->stream_res_.reset();
-      self->source_ = nullptr;
-      if (ec) return self->close();
-      self->after_response();
-    });
+    net::async_write(stream_, http::make_chunk_last(),
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       self->serializer_.reset();
+                       self->stream_res_.reset();
+                       self->source_ = nullptr;
+                       if (ec) return self->close();
+                       self->after_response();
+                     });
   }
 
   beast::tcp_stream stream_;
@@ -710,11 +763,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 // ---------------------------------------------------------------------------------------------
 
 void HttpServer::Impl::do_accept() {
-  acceptor.async_accept(net::make_strand(ioc), [self = this](beast::error_code ec, tcp::socket socket) {
-    if (self->stopping || !self->acceptor.is_open()) return;
-    if (!ec) std::make_shared<HttpSession>(std::move(socket), self)->run();
-    self->do_accept();
-  });
+  acceptor.async_accept(net::make_strand(ioc),
+                        [self = this](beast::error_code ec, tcp::socket socket) {
+                          if (self->stopping || !self->acceptor.is_open()) return;
+                          if (!ec) std::make_shared<HttpSession>(std::move(socket), self)->run();
+                          self->do_accept();
+                        });
 }
 
 WsMessage HttpServer::Impl::shared_vehicles_update(const Snapshot& s) {
@@ -751,12 +805,13 @@ std::vector<std::shared_ptr<WsSession>> HttpServer::Impl::live_ws() {
 void HttpServer::Impl::pump() {
   if (stopping) return;
   auto snap = runs.snapshot();
-  auto events = std::make_shared<std::vector<LiveEvent>>(runs.events_since(pump_event_cursor, 4096));
+  auto events =
+      std::make_shared<std::vector<LiveEvent>>(runs.events_since(pump_event_cursor, 4096));
   if (!events->empty()) pump_event_cursor = events->back().id;
   std::shared_ptr<const std::vector<LiveEvent>> ev = std::move(events);
-  for (auto& s : live_ws())
-    net::post(s->executor(), [s, snap, ev] { s->on_tick(snap, ev); });
-  const auto period = std::chrono::microseconds(static_cast<std::int64_t>(1e6 / std::max(options.pump_hz, 1.0)));
+  for (auto& s : live_ws()) net::post(s->executor(), [s, snap, ev] { s->on_tick(snap, ev); });
+  const auto period =
+      std::chrono::microseconds(static_cast<std::int64_t>(1e6 / std::max(options.pump_hz, 1.0)));
   pump_timer.expires_after(period);
   pump_timer.async_wait([self = this](beast::error_code ec) {
     if (!ec) self->pump();
@@ -783,7 +838,9 @@ bool HttpServer::start(std::string* error) {
   if (!ec) impl_->acceptor.bind(ep, ec);
   if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
   if (ec) {
-    if (error) *error = "cannot listen on " + impl_->options.host + ":" + std::to_string(impl_->options.port) + ": " + ec.message();
+    if (error)
+      *error = "cannot listen on " + impl_->options.host + ":" +
+               std::to_string(impl_->options.port) + ": " + ec.message();
     return false;
   }
   impl_->bound_port = impl_->acceptor.local_endpoint().port();
@@ -815,7 +872,8 @@ void HttpServer::shutdown(int grace_ms) {
     i->acceptor.close(ec);
     i->pump_timer.cancel();
     for (auto& s : i->live_ws())
-      net::post(s->executor(), [s] { s->close(websocket::close_code::going_away, "server shutting down"); });
+      net::post(s->executor(),
+                [s] { s->close(websocket::close_code::going_away, "server shutting down"); });
     std::vector<std::shared_ptr<HttpSession>> hs;
     {
       std::lock_guard lock(i->sessions_mutex);

@@ -11,8 +11,10 @@ namespace fs = std::filesystem;
 
 std::string mime_type(std::string_view path) {
   const std::size_t dot = path.rfind('.');
-  std::string ext = dot == std::string_view::npos ? std::string() : std::string(path.substr(dot + 1));
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::string ext =
+      dot == std::string_view::npos ? std::string() : std::string(path.substr(dot + 1));
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (ext == "html" || ext == "htm") return "text/html; charset=utf-8";
   if (ext == "css") return "text/css; charset=utf-8";
   if (ext == "js" || ext == "mjs") return "text/javascript; charset=utf-8";
@@ -35,7 +37,8 @@ StaticLookup resolve_static(const std::string& root, std::string_view target) {
   StaticLookup out;
   std::string_view raw = target.substr(0, std::min(target.find('?'), target.find('#')));
   auto decoded = percent_decode(raw, false);
-  if (!decoded || decoded->empty() || decoded->front() != '/' || decoded->find('\\') != std::string::npos) {
+  if (!decoded || decoded->empty() || decoded->front() != '/' ||
+      decoded->find('\\') != std::string::npos) {
     out.status = 400;
     return out;
   }

@@ -6,8 +6,8 @@
 namespace agv {
 
 struct StaticLookup {
-  int status = 404;          ///< 200: `path` is a regular file inside the root; else 400/403/404
-  std::string path;          ///< canonical file path
+  int status = 404;  ///< 200: `path` is a regular file inside the root; else 400/403/404
+  std::string path;  ///< canonical file path
   std::string content_type;
 };
 

@@ -56,7 +56,8 @@ ClientMessage parse_client_message(std::string_view text) {
     } else {
       m.max_rate_hz = kDefaultRateHz;
     }
-    m.type = type == "subscribe" ? ClientMessage::Type::subscribe : ClientMessage::Type::unsubscribe;
+    m.type =
+        type == "subscribe" ? ClientMessage::Type::subscribe : ClientMessage::Type::unsubscribe;
   } else if (type == "auth") {
     if (!str("token", m.token, true)) return m;
     m.type = ClientMessage::Type::auth;

@@ -10,12 +10,12 @@ namespace agv {
 struct ClientMessage {
   enum class Type { subscribe, unsubscribe, auth, ping, cancel, invalid };
   Type type = Type::invalid;
-  std::string topic;        ///< subscribe/unsubscribe: vehicles | events | vfh | grid
-  std::string vehicle_id;   ///< vfh: whose histograms
+  std::string topic;          ///< subscribe/unsubscribe: vehicles | events | vfh | grid
+  std::string vehicle_id;     ///< vfh: whose histograms
   double max_rate_hz = 10.0;  ///< subscribe: clamped to [kMinRateHz, kMaxRateHz]
-  std::string token;        ///< auth
-  std::string run_id;       ///< cancel; subscribe grid: that active run's grid ("" = the newest run's)
-  std::string error;        ///< invalid: what is wrong
+  std::string token;          ///< auth
+  std::string run_id;  ///< cancel; subscribe grid: that active run's grid ("" = the newest run's)
+  std::string error;   ///< invalid: what is wrong
 };
 
 inline constexpr double kMinRateHz = 0.1;

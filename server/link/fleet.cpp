@@ -8,33 +8,43 @@ namespace agv {
 namespace {
 
 std::string sender_name(const SenderKey& k) {
-  return k.source == VehicleSource::mavlink ? "sysid " + std::to_string(k.system_id) : "body " + k.body;
+  return k.source == VehicleSource::mavlink ? "sysid " + std::to_string(k.system_id)
+                                            : "body " + k.body;
 }
 
 }  // namespace
 
 const char* to_string(LinkState s) {
   switch (s) {
-    case LinkState::unknown: return "unknown";
-    case LinkState::ok: return "ok";
-    case LinkState::stale: return "stale";
-    case LinkState::lost: return "lost";
+    case LinkState::unknown:
+      return "unknown";
+    case LinkState::ok:
+      return "ok";
+    case LinkState::stale:
+      return "stale";
+    case LinkState::lost:
+      return "lost";
   }
   return "?";
 }
 
 const char* to_string(Engagement e) {
   switch (e) {
-    case Engagement::idle: return "idle";
-    case Engagement::pending: return "pending";
-    case Engagement::engaged: return "engaged";
-    case Engagement::failed: return "failed";
+    case Engagement::idle:
+      return "idle";
+    case Engagement::pending:
+      return "pending";
+    case Engagement::engaged:
+      return "engaged";
+    case Engagement::failed:
+      return "failed";
   }
   return "?";
 }
 
 bool TokenBucket::admit(double now_s) {
-  if (last_s_ >= 0.0 && now_s > last_s_) tokens_ = std::min(burst_, tokens_ + (now_s - last_s_) * rate_);
+  if (last_s_ >= 0.0 && now_s > last_s_)
+    tokens_ = std::min(burst_, tokens_ + (now_s - last_s_) * rate_);
   if (last_s_ < 0.0 || now_s > last_s_) last_s_ = now_s;
   if (tokens_ < 1.0) return false;
   tokens_ -= 1.0;
@@ -58,9 +68,10 @@ void Fleet::register_vehicles(const std::vector<VehicleSpec>& vehicles) {
   for (const VehicleSpec& v : vehicles) {
     if (v.source == VehicleSource::sim) continue;
     Entry e;
-    if (auto it = vehicles_.find(v.id);
-        it != vehicles_.end() && it->second.status.source == v.source && it->second.status.system_id == v.system_id &&
-        it->second.status.body == (v.body.empty() ? v.id : v.body))
+    if (auto it = vehicles_.find(v.id); it != vehicles_.end() &&
+                                        it->second.status.source == v.source &&
+                                        it->second.status.system_id == v.system_id &&
+                                        it->second.status.body == (v.body.empty() ? v.id : v.body))
       e = it->second;  // same vehicle: keep what was heard
     e.status.id = v.id;
     e.status.source = v.source;
@@ -84,11 +95,14 @@ void Fleet::set_commander(VehicleSource source, Commander* commander) {
   std::unique_lock lock(mutex_);
   Commander* old = nullptr;
   if (auto it = commanders_.find(source); it != commanders_.end()) old = it->second;
-  if (commander) commanders_[source] = commander;
-  else commanders_.erase(source);
+  if (commander)
+    commanders_[source] = commander;
+  else
+    commanders_.erase(source);
   // The caller may destroy the old commander once we return: wait for the calls into it that
   // other threads made outside the lock (new ones cannot start: it is no longer in the table).
-  if (old && old != commander) idle_cv_.wait(lock, [&] { return in_flight_.find(old) == in_flight_.end(); });
+  if (old && old != commander)
+    idle_cv_.wait(lock, [&] { return in_flight_.find(old) == in_flight_.end(); });
 }
 
 Commander* Fleet::acquire_for(const std::string& vehicle_id) {
@@ -126,12 +140,14 @@ std::optional<std::string> Fleet::resolve(const SenderKey& key, const std::strin
   for (auto& [id, e] : vehicles_) {
     const auto& s = e.status;
     if (s.source != key.source) continue;
-    const bool match = key.source == VehicleSource::mavlink ? s.system_id == key.system_id : s.body == key.body;
+    const bool match =
+        key.source == VehicleSource::mavlink ? s.system_id == key.system_id : s.body == key.body;
     if (!match) continue;
     e.status.endpoint = endpoint;
     return id;
   }
-  const std::string k = std::string(to_string(key.source)) + "/" + sender_name(key) + "@" + endpoint;
+  const std::string k =
+      std::string(to_string(key.source)) + "/" + sender_name(key) + "@" + endpoint;
   auto found = unregistered_.find(k);
   if (found == unregistered_.end()) {
     if (unregistered_.size() >= kMaxListed) {  // bounded: a spoofing flood cannot grow memory
@@ -162,7 +178,8 @@ Fleet::RelayTargets Fleet::acquire_relay_targets(const std::string& from) {
   return out;
 }
 
-void Fleet::forward_to(const RelayTargets& targets, const std::string& from, const ExternalPose& state) {
+void Fleet::forward_to(const RelayTargets& targets, const std::string& from,
+                       const ExternalPose& state) {
   Release done{this, {}};
   for (const auto& t : targets) done.commanders.push_back(t.first);
   for (const auto& [c, to] : targets) c->forward_state(to, from, state);
@@ -175,7 +192,8 @@ void Fleet::update_pose(const std::string& vehicle_id, ExternalPose pose) {
 }
 
 // By value: the poses are stamped (rx_ns, seq) in place before they are stored.
-void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>> poses) {  // NOLINT(performance-unnecessary-value-param)
+void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>>
+                             poses) {  // NOLINT(performance-unnecessary-value-param)
   std::vector<RelayTargets> forward;
   std::vector<std::pair<std::string, ExternalPose>> accepted;
   std::vector<std::string> ids;
@@ -203,7 +221,8 @@ void Fleet::update_poses(std::vector<std::pair<std::string, ExternalPose>> poses
         offered.push_back(&l);
       }
   }
-  for (std::size_t k = 0; k < accepted.size(); ++k) forward_to(forward[k], accepted[k].first, accepted[k].second);
+  for (std::size_t k = 0; k < accepted.size(); ++k)
+    forward_to(forward[k], accepted[k].first, accepted[k].second);
   bool handled = false;
   for (Listener* l : offered) handled = l->fn(ids) || handled;
   if (!offered.empty()) {
@@ -228,7 +247,8 @@ std::size_t Fleet::relay_state(const std::string& from, const ExternalPose& stat
 
 void Fleet::set_detail(const std::string& vehicle_id, std::string detail) {
   std::lock_guard lock(mutex_);
-  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end()) it->second.status.detail = std::move(detail);
+  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end())
+    it->second.status.detail = std::move(detail);
 }
 
 void Fleet::set_engagement(const std::string& vehicle_id, Engagement e, std::string detail) {
@@ -360,7 +380,8 @@ bool Fleet::command(const std::string& vehicle_id, const VelocityCommand& cmd) {
 
 bool Fleet::stop(const std::string& vehicle_id) {
   return through_commander(
-      vehicle_id, [](ExternalVehicleStatus& s) { ++s.commands_sent; }, [&](Commander& c) { c.send_stop(vehicle_id); });
+      vehicle_id, [](ExternalVehicleStatus& s) { ++s.commands_sent; },
+      [&](Commander& c) { c.send_stop(vehicle_id); });
 }
 
 bool Fleet::engage(const std::string& vehicle_id) {
@@ -371,12 +392,14 @@ bool Fleet::engage(const std::string& vehicle_id) {
 
 bool Fleet::send_mission(const std::string& vehicle_id, const MissionSpec& mission) {
   return through_commander(
-      vehicle_id, [](ExternalVehicleStatus&) {}, [&](Commander& c) { c.send_mission(vehicle_id, mission); });
+      vehicle_id, [](ExternalVehicleStatus&) {},
+      [&](Commander& c) { c.send_mission(vehicle_id, mission); });
 }
 
 bool Fleet::resume_mission(const std::string& vehicle_id) {
   return through_commander(
-      vehicle_id, [](ExternalVehicleStatus&) {}, [&](Commander& c) { c.resume_mission(vehicle_id); });
+      vehicle_id, [](ExternalVehicleStatus&) {},
+      [&](Commander& c) { c.resume_mission(vehicle_id); });
 }
 
 Engagement Fleet::engagement(const std::string& vehicle_id) const {

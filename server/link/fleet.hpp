@@ -34,11 +34,11 @@ struct WatchdogParams {
 
 /// What the station last heard from one external vehicle. ENU world frame, SI units.
 struct ExternalPose {
-  Pose2 pose{};               ///< x east, y north (m), theta CCW from east (rad)
-  Twist velocity{};           ///< body frame: forward m/s, yaw rate CCW rad/s
+  Pose2 pose{};      ///< x east, y north (m), theta CCW from east (rad)
+  Twist velocity{};  ///< body frame: forward m/s, yaw rate CCW rad/s
   bool has_velocity = false;
-  std::int64_t rx_ns = 0;     ///< Fleet::Clock time of reception (ns since the clock's epoch)
-  std::uint64_t seq = 0;      ///< set by the Fleet: 1, 2, ... per vehicle
+  std::int64_t rx_ns = 0;  ///< Fleet::Clock time of reception (ns since the clock's epoch)
+  std::uint64_t seq = 0;   ///< set by the Fleet: 1, 2, ... per vehicle
 };
 
 /// A velocity command (control mode), body frame, ENU conventions (CCW positive); each protocol
@@ -46,7 +46,7 @@ struct ExternalPose {
 struct VelocityCommand {
   double v_mps = 0.0;
   double omega_radps = 0.0;
-  double ttl_s = 0.5;         ///< the vehicle stops if no newer command arrives within ttl
+  double ttl_s = 0.5;  ///< the vehicle stops if no newer command arrives within ttl
 };
 
 /// Arming / mode change of a vehicle before a run moves it (MAVLink: GUIDED or OFFBOARD + arm,
@@ -57,8 +57,8 @@ const char* to_string(Engagement e);
 /// Who sent a datagram, within its protocol.
 struct SenderKey {
   VehicleSource source = VehicleSource::mavlink;
-  int system_id = 0;          ///< mavlink
-  std::string body;           ///< json
+  int system_id = 0;  ///< mavlink
+  std::string body;   ///< json
 };
 
 /// How one protocol delivers to its vehicles. Implementations must be thread-safe (they are
@@ -72,7 +72,8 @@ class Commander {
   /// Starts arming / mode change; reports progress with Fleet::set_engagement. Asynchronous.
   virtual void engage(const std::string& vehicle_id) = 0;
   /// Relay mode: deliver `from`'s state to vehicle `to` (one topology edge).
-  virtual void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) = 0;
+  virtual void forward_state(const std::string& to, const std::string& from,
+                             const ExternalPose& state) = 0;
   /// Relay mode: the mission for the leader (waypoints, speed; followers get the formation).
   virtual void send_mission(const std::string& vehicle_id, const MissionSpec& mission) = 0;
   /// Relay mode, after a pause the operator resumed: the leader goes on with its mission where
@@ -92,7 +93,7 @@ struct ExternalVehicleStatus {
   std::int64_t last_seen_wall_ms = 0;  ///< unix ms of the last pose, 0 = never
   std::string endpoint;                ///< "ip:port" learned from its datagrams ("" = none yet)
   Engagement engagement = Engagement::idle;
-  std::string detail;                  ///< protocol state, e.g. "GUIDED armed", last ack error
+  std::string detail;  ///< protocol state, e.g. "GUIDED armed", last ack error
   std::uint64_t commands_sent = 0;
 };
 
@@ -118,7 +119,8 @@ struct SourceCounters {
 /// Token bucket: `rate_hz` sustained, `burst` at once. Not thread-safe (one per source endpoint).
 class TokenBucket {
  public:
-  TokenBucket(double rate_hz = 500.0, double burst = 100.0) : rate_(rate_hz), burst_(burst), tokens_(burst) {}
+  TokenBucket(double rate_hz = 500.0, double burst = 100.0)
+      : rate_(rate_hz), burst_(burst), tokens_(burst) {}
   /// True when a datagram at time `now_s` (seconds, monotonic) is within the limit.
   bool admit(double now_s);
 
@@ -247,7 +249,7 @@ class Fleet {
   };
   std::map<std::uint64_t, Listener> listeners_;
   std::uint64_t next_listener_ = 1;
-  std::condition_variable idle_cv_;            ///< a commander's in-flight count fell to zero
+  std::condition_variable idle_cv_;                ///< a commander's in-flight count fell to zero
   std::multimap<std::string, std::string> relay_;  ///< from → to
   std::map<std::string, UnregisteredSender> unregistered_;  ///< key: "source/id@endpoint"
   std::map<std::string, SourceCounters> counters_;          ///< key: "source/endpoint"

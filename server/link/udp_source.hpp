@@ -9,9 +9,9 @@
 namespace agv {
 
 struct UdpSourceOptions {
-  std::string bind;                  ///< HOST:PORT to bind (port 0 = any free port)
-  double rate_limit_hz = 1000.0;     ///< sustained datagrams/s admitted per remote endpoint
-  double rate_burst = 200.0;         ///< datagrams admitted at once per remote endpoint
+  std::string bind;               ///< HOST:PORT to bind (port 0 = any free port)
+  double rate_limit_hz = 1000.0;  ///< sustained datagrams/s admitted per remote endpoint
+  double rate_burst = 200.0;      ///< datagrams admitted at once per remote endpoint
 };
 
 }  // namespace agv

@@ -18,27 +18,31 @@ namespace agv {
 
 struct ActiveRun {
   std::string id;
-  std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
-  std::uint64_t order = 0;                ///< dispatch order (1, 2, ...): the newest is shown first
-  std::vector<std::string> vehicles;      ///< every vehicle id of its scenario (its world)
-  std::vector<VehicleSpec> external;      ///< its external vehicles (source != sim)
-  std::vector<std::pair<std::string, std::string>> relay_edges;  ///< relay mode, (to, from); job_mutex_
-  std::atomic<bool> cancel{false};        ///< the operator canceled it
-  std::atomic<bool> paused{false};        ///< the watchdog holds it paused (a vehicle lost)
-  std::atomic<bool> resume{false};        ///< the operator asked to resume; the loop takes it
+  std::optional<std::string> key;     ///< Idempotency-Key of its dispatch
+  std::uint64_t order = 0;            ///< dispatch order (1, 2, ...): the newest is shown first
+  std::vector<std::string> vehicles;  ///< every vehicle id of its scenario (its world)
+  std::vector<VehicleSpec> external;  ///< its external vehicles (source != sim)
+  std::vector<std::pair<std::string, std::string>>
+      relay_edges;                  ///< relay mode, (to, from); job_mutex_
+  std::atomic<bool> cancel{false};  ///< the operator canceled it
+  std::atomic<bool> paused{false};  ///< the watchdog holds it paused (a vehicle lost)
+  std::atomic<bool> resume{false};  ///< the operator asked to resume; the loop takes it
   std::thread thread;
   // The grid shown. Run thread only (real-time runs: under the live loop's mutex).
   std::shared_ptr<const GridSnapshot> last_grid;
   std::int64_t last_grid_ms = 0;  ///< wall ms when last_grid was quantised
-  std::vector<float> grid_copy;   ///< real-time runs: the cells, copied to be quantised outside the mutex
+  std::vector<float>
+      grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex
 
   /// Whether the grid shown (last_grid) is to be quantised again from `grid` at wall time `t_ms`.
   /// Quantising costs a pass over every cell: at most every 200 ms of wall time, and for grids
   /// over 1 M cells (the 100-vehicle world has 10 M) at most once a second.
   bool grid_refresh_due(const OccupancyGrid& grid, std::int64_t t_ms) const {
     const GridView gv = grid.view();
-    const std::int64_t period_ms = static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
-    return !last_grid || (grid.revision() != last_grid->revision && t_ms - last_grid_ms >= period_ms);
+    const std::int64_t period_ms =
+        static_cast<std::int64_t>(gv.width) * gv.height > 1'000'000 ? 1000 : 200;
+    return !last_grid ||
+           (grid.revision() != last_grid->revision && t_ms - last_grid_ms >= period_ms);
   }
 };
 

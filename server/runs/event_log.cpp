@@ -20,7 +20,8 @@ void EventLog::push(LiveEvent e) {
   while (events_.size() > capacity_) events_.pop_front();
 }
 
-std::vector<LiveEvent> EventLog::since(std::uint64_t after, std::size_t max, std::uint64_t* gap) const {
+std::vector<LiveEvent> EventLog::since(std::uint64_t after, std::size_t max,
+                                       std::uint64_t* gap) const {
   std::lock_guard lock(mutex_);
   std::vector<LiveEvent> out;
   if (gap) *gap = 0;

@@ -14,7 +14,8 @@ LiveLoop::Clock::duration seconds(double s) {
 }
 
 /// The mission graph over [leader, followers...] as (to, from) edges: a_ij > 0 means i receives
-/// from j, so j's state goes to i. An empty adjacency is the star (every follower hears the leader).
+/// from j, so j's state goes to i. An empty adjacency is the star (every follower hears the
+/// leader).
 std::vector<std::pair<std::string, std::string>> mission_edges(const MissionSpec& m) {
   std::vector<std::string> nodes{m.leader};
   nodes.insert(nodes.end(), m.followers.begin(), m.followers.end());
@@ -31,8 +32,9 @@ std::vector<std::pair<std::string, std::string>> mission_edges(const MissionSpec
 
 }  // namespace
 
-LiveLoop::LiveLoop(Simulator& sim, ActiveRun& run, Fleet& fleet, const std::atomic<bool>& abort_requested,
-                   const LiveLoopTiming& timing, LiveLoopHooks hooks)
+LiveLoop::LiveLoop(Simulator& sim, ActiveRun& run, Fleet& fleet,
+                   const std::atomic<bool>& abort_requested, const LiveLoopTiming& timing,
+                   LiveLoopHooks hooks)
     : sim_(sim),
       run_(run),
       fleet_(fleet),
@@ -73,8 +75,8 @@ void LiveLoop::run() {
   last_stop_ = t_last_ - stop_period_;
   last_publish_ = t_last_;
 
-  const std::uint64_t listener =
-      fleet_.add_pose_listener([this](const std::vector<std::string>& ids) { return on_poses(ids); });
+  const std::uint64_t listener = fleet_.add_pose_listener(
+      [this](const std::vector<std::string>& ids) { return on_poses(ids); });
   std::uint64_t seen = fleet_.pose_updates();
   for (;;) {
     Clock::time_point deadline;
@@ -109,14 +111,16 @@ void LiveLoop::start_relay() {
   sent.formation.assignment = SlotAssignment::fixed;
   fleet_.send_mission(m.leader, sent);
   for (const std::string& v : m.followers) fleet_.send_mission(v, sent);
-  emit("relay", m.leader, "mission sent to the leader and the external followers; forwarding " + text);
+  emit("relay", m.leader,
+       "mission sent to the leader and the external followers; forwarding " + text);
 }
 
 bool LiveLoop::on_poses(const std::vector<std::string>& vehicle_ids) {
   const auto ours = [&](const std::string& v) { return own_ids_.count(v) > 0; };
   if (std::none_of(vehicle_ids.begin(), vehicle_ids.end(), ours)) return false;
   std::unique_lock lock(mu_, std::try_to_lock);
-  if (!lock.owns_lock() || done_ || run_.paused) return false;  // the run thread is at it, or pauses
+  if (!lock.owns_lock() || done_ || run_.paused)
+    return false;  // the run thread is at it, or pauses
   if (!iterate()) {
     done_ = true;
     return false;  // wakes the run thread, which ends the loop
@@ -145,7 +149,8 @@ void LiveLoop::refresh_grid() {
     if (!run_.grid_refresh_due(sim_.grid(), t)) return;
     gv = sim_.grid().view();
     revision = sim_.grid().revision();
-    const std::size_t cells = static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
+    const std::size_t cells =
+        static_cast<std::size_t>(gv.width) * static_cast<std::size_t>(gv.height);
     if (gv.certainty) run_.grid_copy.assign(gv.certainty, gv.certainty + cells);
     run_.last_grid_ms = t;
   }
@@ -179,8 +184,9 @@ std::string LiveLoop::watch_links(Clock::time_point now) {
   for (std::size_t i : external_) {
     const LinkState l = fleet_.link(vehicle_id(i), now);
     if (l != link_[i]) {
-      const char* kind =
-          l == LinkState::lost ? "link_lost" : l == LinkState::stale ? "link_stale" : "link_ok";
+      const char* kind = l == LinkState::lost    ? "link_lost"
+                         : l == LinkState::stale ? "link_stale"
+                                                 : "link_ok";
       emit(kind, vehicle_id(i), std::string(to_string(link_[i])) + "->" + to_string(l));
       link_[i] = l;
     }
@@ -195,8 +201,9 @@ void LiveLoop::pause_or_resume(Clock::time_point now, const std::string& lost) {
     run_.paused = true;
     run_.resume = false;
     last_stop_ = now - stop_period_;  // stop at once
-    emit("paused", "",
-         "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
+    emit(
+        "paused", "",
+        "lost: " + lost + "; every vehicle commanded to stop, simulation frozen; resume or cancel");
   }
   if (!run_.paused || !run_.resume.exchange(false)) return;
   if (!lost.empty()) {
@@ -241,8 +248,9 @@ void LiveLoop::step(Clock::time_point now, std::uint64_t updates_at_start) {
   // sync follow on a later step (Simulator::kMaxDeferredSteps at most).
   const double dt = std::min(std::chrono::duration<double>(now - t_last_).count(), max_step_s_);
   if (dt > 0.0)
-    sim_.step(dt, [&](const Simulator& s) { send_commands(s, now, true); },
-              [&] { return fleet_.pose_updates() != updates_at_start; });
+    sim_.step(
+        dt, [&](const Simulator& s) { send_commands(s, now, true); },
+        [&] { return fleet_.pose_updates() != updates_at_start; });
   else
     send_commands(sim_, now, true);
   t_last_ = now;
@@ -284,7 +292,8 @@ void LiveLoop::relay_sim_states(Clock::time_point now) {
   last_relay_ = now;
 }
 
-void LiveLoop::emit(const std::string& kind, const std::string& vehicle, const std::string& detail) {
+void LiveLoop::emit(const std::string& kind, const std::string& vehicle,
+                    const std::string& detail) {
   hooks_.emit({0, run_.id, sim_.time(), 0, kind, vehicle, "", detail});
 }
 

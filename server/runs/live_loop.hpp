@@ -37,9 +37,10 @@ namespace agv {
 
 /// The loop's periods (RunManagerOptions; the control period is the scenario's).
 struct LiveLoopTiming {
-  double command_period_s = 0.1;  ///< control mode: every external vehicle commanded at least this often
-  double stop_period_s = 0.1;     ///< paused: stop repeated this often
-  double max_step_s = 0.2;        ///< a longer gap between steps is stepped as this
+  double command_period_s =
+      0.1;  ///< control mode: every external vehicle commanded at least this often
+  double stop_period_s = 0.1;  ///< paused: stop repeated this often
+  double max_step_s = 0.2;     ///< a longer gap between steps is stepped as this
 };
 
 /// What the loop asks of the run manager; each is called under the loop's mutex.
@@ -83,11 +84,11 @@ class LiveLoop {
   bool iterate();
   std::string watch_links(Clock::time_point now);  ///< link transitions; returns the lost vehicles
   void pause_or_resume(Clock::time_point now, const std::string& lost);
-  void keep_stopped(Clock::time_point now);        ///< paused: stop repeated, the world published
-  bool take_poses();                               ///< new poses into the sim; true if any
+  void keep_stopped(Clock::time_point now);  ///< paused: stop repeated, the world published
+  bool take_poses();                         ///< new poses into the sim; true if any
   void step(Clock::time_point now, std::uint64_t updates_at_start);
   void send_commands(const Simulator& s, Clock::time_point now, bool step_due);
-  void after_step(Clock::time_point now);          ///< relay states, recording, snapshot
+  void after_step(Clock::time_point now);  ///< relay states, recording, snapshot
   void relay_sim_states(Clock::time_point now);
 
   void emit(const std::string& kind, const std::string& vehicle, const std::string& detail);
@@ -99,13 +100,13 @@ class LiveLoop {
   Fleet& fleet_;
   const std::atomic<bool>& abort_requested_;  ///< the server stops
   LiveLoopHooks hooks_;
-  const bool relay_;                    ///< relay mode: the vehicles run the mission, we forward states
-  const Clock::duration period_;        ///< the scenario's control period
+  const bool relay_;              ///< relay mode: the vehicles run the mission, we forward states
+  const Clock::duration period_;  ///< the scenario's control period
   const Clock::duration command_period_;
   const Clock::duration stop_period_;
   const double max_step_s_;
-  std::vector<std::size_t> external_;   ///< indices of the external vehicles in sim_.vehicles()
-  std::set<std::string> own_ids_;       ///< their ids: the poses this run's listener answers to
+  std::vector<std::size_t> external_;  ///< indices of the external vehicles in sim_.vehicles()
+  std::set<std::string> own_ids_;      ///< their ids: the poses this run's listener answers to
   /// Relay mode: the mission graph's edges (to, from), and the simulated vehicles that one of
   /// them leaves for an external vehicle (their state goes out at the control rate; an external
   /// vehicle's is forwarded by the Fleet as it arrives).

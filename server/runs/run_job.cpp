@@ -10,8 +10,8 @@
 #include "server/runs/active_run.hpp"
 #include "server/runs/live_loop.hpp"
 #include "server/runs/run_manager.hpp"
-#include "server/telemetry/telemetry_csv.hpp"
 #include "server/telemetry/run_summary.hpp"
+#include "server/telemetry/telemetry_csv.hpp"
 
 namespace agv {
 
@@ -43,7 +43,8 @@ Outcome outcome_of(const Simulator& sim, bool aborted, bool canceled) {
   std::string w;
   if (!m.goal_reached)
     w = "goal not reached within " + std::to_string(sim.scenario().params.sim.duration_s) + " s";
-  if (m.collisions > 0) w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
+  if (m.collisions > 0)
+    w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
   return {RunStatus::failed, w};
 }
 
@@ -73,7 +74,8 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   end_run(run_ptr, *sim, wall_s);
 }
 
-std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, Scenario scenario, std::string& fail) {
+std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, Scenario scenario,
+                                                      std::string& fail) {
   if (!run.external.empty()) fail = engage_external(run, scenario);
   if (!fail.empty()) return nullptr;
   try {
@@ -106,7 +108,8 @@ std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
     if (waiting.empty()) break;
     if (run.cancel || abort_requested_) return "canceled before every vehicle was engaged";
     if (clock_type::now() >= deadline) return waiting;
-    seen = fleet->wait_for_pose(seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
+    seen = fleet->wait_for_pose(
+        seen, std::min(deadline, clock_type::now() + std::chrono::milliseconds(20)));
   }
   // The measured poses replace the placeholders: the leader's path starts where it really is.
   for (VehicleSpec* v : ext)
@@ -114,7 +117,8 @@ std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
   return {};
 }
 
-std::string RunManager::engagement_pending(const std::vector<VehicleSpec*>& ext, std::string& failed) const {
+std::string RunManager::engagement_pending(const std::vector<VehicleSpec*>& ext,
+                                           std::string& failed) const {
   Fleet& fleet = *options_.fleet;
   for (VehicleSpec* v : ext) {
     const Engagement e = fleet.engagement(v->id);
@@ -129,12 +133,14 @@ std::string RunManager::engagement_pending(const std::vector<VehicleSpec*>& ext,
       return "vehicle " + v->id + ": not engaged within " + fmt_seconds(options_.engage_timeout_s) +
              " (engagement " + to_string(e) + ")";
     if (fleet.link(v->id) != LinkState::ok)
-      return "vehicle " + v->id + ": no pose received within " + fmt_seconds(options_.engage_timeout_s);
+      return "vehicle " + v->id + ": no pose received within " +
+             fmt_seconds(options_.engage_timeout_s);
   }
   return {};
 }
 
-void RunManager::run_headless(Simulator& sim, ActiveRun& run, std::chrono::steady_clock::time_point t0) {
+void RunManager::run_headless(Simulator& sim, ActiveRun& run,
+                              std::chrono::steady_clock::time_point t0) {
   const double speed = options_.speed;
   while (!sim.finished() && !run.cancel && !abort_requested_) {
     sim.step();
@@ -163,7 +169,8 @@ void RunManager::run_live(Simulator& sim, ActiveRun& run) {
     run.relay_edges = std::move(edges);
     update_fleet_locked();
   };
-  const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s, options_.max_step_s};
+  const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s,
+                              options_.max_step_s};
   LiveLoop(sim, run, *options_.fleet, abort_requested_, timing, std::move(hooks)).run();
 }
 
@@ -185,8 +192,9 @@ void RunManager::stop_external(ActiveRun& run) {
 void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
   stop_external(*run);
   const bool canceled = run->cancel && !abort_requested_;
-  const RunStatus st =
-      abort_requested_ ? RunStatus::aborted : canceled ? RunStatus::canceled : RunStatus::failed;
+  const RunStatus st = abort_requested_ ? RunStatus::aborted
+                       : canceled       ? RunStatus::canceled
+                                        : RunStatus::failed;
   const LiveEvent ended{0, run->id, 0.0, 0, "state_change", "", "", to_string(st)};  // see emit()
   writer_.enqueue(event_row(ended));
   writer_.flush(std::chrono::seconds(2));
@@ -200,7 +208,8 @@ void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wal
   const std::string& id = run.id;
   const Outcome out = outcome_of(sim, abort_requested_, run.cancel);
   if (out.status == RunStatus::canceled) emit(id, sim.time(), "operator_action", "", "cancel");
-  const LiveEvent ended{0, id, sim.time(), 0, "state_change", "", "", to_string(out.status)};  // see emit()
+  const LiveEvent ended{0,  id, sim.time(),           0, "state_change",
+                        "", "", to_string(out.status)};  // see emit()
   writer_.enqueue(event_row(ended));
   store_.set_summary(id, summary_json(sim, wall_s), hash_hex(sim.state_hash()));
   std::shared_ptr<const GridSnapshot> grid = store_final_grid(sim, id);
@@ -217,7 +226,7 @@ void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wal
 }
 
 std::shared_ptr<const GridSnapshot> RunManager::store_final_grid(const Simulator& sim,
-                                                                  const std::string& run_id) {
+                                                                 const std::string& run_id) {
   auto grid = quantise_grid(sim.grid(), run_id);
   GridRecord gr;
   gr.run_id = run_id;

@@ -15,7 +15,8 @@ using json = nlohmann::json;
 // A scenario problem path ("/mission/leader", "/params/smc/k1") as a pointer into a mission
 // definition body located at `prefix` ("/mission" for POST /runs, "" for POST /missions).
 std::string mission_pointer(const std::string& prefix, const std::string& path) {
-  if (path.rfind("/mission", 0) == 0 && (path.size() == 8 || path[8] == '/')) return prefix + path.substr(8);
+  if (path.rfind("/mission", 0) == 0 && (path.size() == 8 || path[8] == '/'))
+    return prefix + path.substr(8);
   return prefix + path;
 }
 
@@ -41,7 +42,8 @@ NewRun new_run_of(const Scenario& scenario, json config, const std::optional<std
   nr.vehicles.push_back({m.leader, "leader", source_of(m.leader)});
   for (const auto& f : m.followers) nr.vehicles.push_back({f, "follower", source_of(f)});
   for (const auto& v : scenario.vehicles)
-    if (v.id != m.leader && std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
+    if (v.id != m.leader &&
+        std::find(m.followers.begin(), m.followers.end(), v.id) == m.followers.end())
       nr.vehicles.push_back({v.id, "idle", to_string(v.source)});
   return nr;
 }
@@ -53,7 +55,9 @@ std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options,
   std::unique_ptr<RunManager> m(new RunManager(options, store, writer));
   ScenarioLoad def = load_scenario_file(options.default_scenario_path);
   if (!def.scenario) {
-    if (error) *error = options.default_scenario_path + " is not a valid scenario:\n" + format_problems(def.problems);
+    if (error)
+      *error = options.default_scenario_path + " is not a valid scenario:\n" +
+               format_problems(def.problems);
     return nullptr;
   }
   m->default_scenario_ = def.scenario->name;
@@ -86,7 +90,8 @@ std::shared_ptr<const Snapshot> RunManager::snapshot() const {
   return snapshot_;
 }
 
-std::vector<LiveEvent> RunManager::events_since(std::uint64_t after, std::size_t max, std::uint64_t* gap) const {
+std::vector<LiveEvent> RunManager::events_since(std::uint64_t after, std::size_t max,
+                                                std::uint64_t* gap) const {
   return events_.since(after, max, gap);
 }
 
@@ -194,11 +199,14 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
     r.detail = "no run " + run_id;
     return r;
   }
-  const json* sc = old->config.is_object() && old->config.contains("scenario") ? &old->config["scenario"] : nullptr;
+  const json* sc = old->config.is_object() && old->config.contains("scenario")
+                       ? &old->config["scenario"]
+                       : nullptr;
   ScenarioLoad l = sc ? parse_scenario_json(*sc) : ScenarioLoad{};
   if (!l.scenario) {
     r.kind = DispatchResult::Kind::invalid;
-    r.problems.push_back({"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
+    r.problems.push_back(
+        {"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
     return r;
   }
   if (has_external(*l.scenario)) {
@@ -208,7 +216,8 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
         which += (which.empty() ? "" : ", ") + v.id + " (" + to_string(v.source) + ")";
     r.kind = DispatchResult::Kind::conflict;
     r.detail = "run " + run_id + " drove real vehicles (" + which +
-               "); such runs are recorded, not re-simulated: replay its telemetry, or dispatch its mission again";
+               "); such runs are recorded, not re-simulated: replay its telemetry, or dispatch its "
+               "mission again";
     return r;
   }
   json config = old->config;
@@ -229,24 +238,28 @@ std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* w
     for (const VehicleSpec& v : scenario.vehicles) {
       if (std::find(run->vehicles.begin(), run->vehicles.end(), v.id) != run->vehicles.end()) {
         *with = run;
-        return "vehicle " + v.id + " belongs to run " + id + " (active); a run holds every vehicle of its scenario";
+        return "vehicle " + v.id + " belongs to run " + id +
+               " (active); a run holds every vehicle of its scenario";
       }
       if (v.source == VehicleSource::sim) continue;
       for (const VehicleSpec& o : run->external)
         if (o.source == v.source && sender(o) == sender(v)) {
           *with = run;
-          return "vehicle " + v.id + ": " + sender(v) + " is vehicle " + o.id + " of run " + id + " (active)";
+          return "vehicle " + v.id + ": " + sender(v) + " is vehicle " + o.id + " of run " + id +
+                 " (active)";
         }
     }
   }
   if (runs_.size() >= std::max<std::size_t>(options_.max_active_runs, 1)) {
     *with = runs_.rbegin()->second;
-    return std::to_string(runs_.size()) + " runs are active, the most this station runs at once (--max-runs)";
+    return std::to_string(runs_.size()) +
+           " runs are active, the most this station runs at once (--max-runs)";
   }
   return {};
 }
 
-DispatchResult RunManager::start(Scenario scenario, json config, const std::optional<std::string>& key,
+DispatchResult RunManager::start(Scenario scenario, json config,
+                                 const std::optional<std::string>& key,
                                  const std::optional<std::string>& rerun_of) {
   reap_finished();
   DispatchResult r;
@@ -295,12 +308,14 @@ DispatchResult RunManager::start(Scenario scenario, json config, const std::opti
   runs_[run->id] = run;
   update_fleet_locked();
   try {
-    run->thread = std::thread([this, run, sc = std::move(scenario)]() mutable { run_job(run, std::move(sc)); });
+    run->thread = std::thread(
+        [this, run, sc = std::move(scenario)]() mutable { run_job(run, std::move(sc)); });
   } catch (const std::system_error& e) {
     runs_.erase(run->id);
     update_fleet_locked();
     lock.unlock();
-    store_.set_status(run->id, RunStatus::failed, std::string("could not start the run's thread: ") + e.what());
+    store_.set_status(run->id, RunStatus::failed,
+                      std::string("could not start the run's thread: ") + e.what());
     r.kind = DispatchResult::Kind::error;
     r.detail = std::string("could not start the run's thread: ") + e.what();
     return r;
@@ -378,11 +393,13 @@ ResumeResult RunManager::resume(const std::string& run_id) {
   }
   std::string lost;
   for (const VehicleSpec& v : run->external)
-    if (options_.fleet && options_.fleet->link(v.id) == LinkState::lost) lost += (lost.empty() ? "" : ", ") + v.id;
+    if (options_.fleet && options_.fleet->link(v.id) == LinkState::lost)
+      lost += (lost.empty() ? "" : ", ") + v.id;
   if (!lost.empty()) {
     r.kind = ResumeResult::Kind::still_lost;
-    r.detail = "vehicle(s) still lost (no pose for " + std::to_string(options_.fleet->watchdog().lost_after_s) +
-               " s or more): " + lost + "; the run stays paused";
+    r.detail = "vehicle(s) still lost (no pose for " +
+               std::to_string(options_.fleet->watchdog().lost_after_s) + " s or more): " + lost +
+               "; the run stays paused";
     return r;
   }
   run->resume = true;
@@ -402,7 +419,8 @@ std::vector<std::string> RunManager::active_runs() const {
   std::lock_guard lock(job_mutex_);
   std::vector<const ActiveRun*> list;
   for (const auto& [id, run] : runs_) list.push_back(run.get());
-  std::sort(list.begin(), list.end(), [](const ActiveRun* a, const ActiveRun* b) { return a->order < b->order; });
+  std::sort(list.begin(), list.end(),
+            [](const ActiveRun* a, const ActiveRun* b) { return a->order < b->order; });
   std::vector<std::string> out;
   for (const ActiveRun* r : list) out.push_back(r->id);
   return out;
@@ -459,8 +477,8 @@ void RunManager::publish_idle(const Scenario& s) {
   compose_locked(snap);
 }
 
-void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
-                         bool final, bool refresh_grid) {
+void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string& status,
+                         bool with_grid, bool final, bool refresh_grid) {
   auto snap = std::make_shared<Snapshot>();
   snap->run_id = run.id;
   snap->run_status = status;
@@ -480,7 +498,8 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
   snap->grid = last;
   snap->paused = run.paused.load();
   if (options_.fleet) snap->external = options_.fleet->vehicles();
-  snap->runs.push_back({run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0, snap->vehicles.size()});
+  snap->runs.push_back(
+      {run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0, snap->vehicles.size()});
   std::lock_guard lock(snapshot_mutex_);
   if (final) {
     parts_.erase(run.order);
@@ -498,7 +517,8 @@ void RunManager::compose_locked(const std::shared_ptr<Snapshot>& fresh) {
   if (shown.empty()) return;
   if (shown.size() == 1) {
     // The common case, one world: the part itself (a copy only when another part changed).
-    std::shared_ptr<Snapshot> one = shown[0] == fresh.get() ? fresh : std::make_shared<Snapshot>(*shown[0]);
+    std::shared_ptr<Snapshot> one =
+        shown[0] == fresh.get() ? fresh : std::make_shared<Snapshot>(*shown[0]);
     one->seq = ++publish_seq_;
     snapshot_ = std::move(one);
     return;
@@ -530,8 +550,8 @@ void RunManager::emit(LiveEvent e) {
   events_.push(std::move(e));
 }
 
-void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
-                      const std::string& detail) {
+void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind,
+                      const std::string& vehicle, const std::string& detail) {
   emit({0, run_id, t_s, 0, kind, vehicle, "", detail});
 }
 

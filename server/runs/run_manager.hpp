@@ -23,24 +23,24 @@
 #include "server/link/fleet.hpp"
 #include "server/runs/event_log.hpp"
 #include "server/runs/snapshot.hpp"
-#include "server/store/run_store.hpp"
 #include "server/scenario/scenario_loader.hpp"
+#include "server/store/run_store.hpp"
 #include "sim/simulator.hpp"
 
 namespace agv {
 
 struct RunManagerOptions {
-  std::string default_scenario_path;     ///< shown idle at start; its name is the default
-  std::string scenario_dir;              ///< every *.json here is registered too ("" = none)
-  double speed = 1.0;                    ///< real time × speed; 0 = as fast as possible
-  std::size_t event_ring = 4096;         ///< live events kept for the stream
+  std::string default_scenario_path;  ///< shown idle at start; its name is the default
+  std::string scenario_dir;           ///< every *.json here is registered too ("" = none)
+  double speed = 1.0;                 ///< real time × speed; 0 = as fast as possible
+  std::size_t event_ring = 4096;      ///< live events kept for the stream
   /// The external vehicles' table (server/link/fleet.hpp); nullptr = simulation only (a run with
   /// external vehicles then fails at engagement). Not owned; must outlive the manager.
   Fleet* fleet = nullptr;
-  double engage_timeout_s = 5.0;         ///< per run: every external vehicle engaged and heard within
-  double command_period_s = 0.1;         ///< control mode: a command at least this often (>= 10 Hz)
-  double stop_period_s = 0.1;            ///< paused: stop repeated this often (>= 10 Hz)
-  double max_step_s = 0.2;               ///< real-time runs: a longer gap between steps is stepped as this
+  double engage_timeout_s = 5.0;  ///< per run: every external vehicle engaged and heard within
+  double command_period_s = 0.1;  ///< control mode: a command at least this often (>= 10 Hz)
+  double stop_period_s = 0.1;     ///< paused: stop repeated this often (>= 10 Hz)
+  double max_step_s = 0.2;        ///< real-time runs: a longer gap between steps is stepped as this
   /// Runs at once (each on its own thread, on disjoint vehicle sets); one more → conflict.
   std::size_t max_active_runs = 4;
 };
@@ -92,7 +92,8 @@ class RunManager {
   /// Dispatch of an inline mission / a stored run's config again.
   DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
                           const std::optional<std::string>& idempotency_key);
-  DispatchResult rerun(const std::string& run_id, const std::optional<std::string>& idempotency_key);
+  DispatchResult rerun(const std::string& run_id,
+                       const std::optional<std::string>& idempotency_key);
   /// Asks an active run to stop as canceled. False when `run_id` is not active.
   bool cancel(const std::string& run_id);
   /// The newest active run (nullopt: none).
@@ -116,13 +117,15 @@ class RunManager {
  private:
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
-  DispatchResult start(Scenario scenario, nlohmann::json config, const std::optional<std::string>& key,
+  DispatchResult start(Scenario scenario, nlohmann::json config,
+                       const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
   /// The run leaves the active set (free for the next dispatch on its vehicles).
   void release_run(const RunPtr& run);
-  /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_ held.
+  /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_
+  /// held.
   void update_fleet_locked();
   /// Joins the threads of runs that ended.
   void reap_finished();
@@ -149,14 +152,15 @@ class RunManager {
   /// on (samples, then the run released, then the status, then the live event).
   void end_run(const RunPtr& run, const Simulator& sim, double wall_s);
   /// The final grid quantised, stored with the run, and returned to be shown.
-  std::shared_ptr<const GridSnapshot> store_final_grid(const Simulator& sim, const std::string& run_id);
+  std::shared_ptr<const GridSnapshot> store_final_grid(const Simulator& sim,
+                                                       const std::string& run_id);
   /// Records an event of a run, the one way: its row into the store (through the writer, in order
   /// with the samples) and into the live log. The exception is a run's final state_change: its
   /// row is enqueued before the samples are flushed, its live event only after the final status
   /// is stored (a client that sees the event can read the run as ended).
   void emit(LiveEvent e);
-  void emit(const std::string& run_id, double t_s, const std::string& kind, const std::string& vehicle,
-            const std::string& detail);
+  void emit(const std::string& run_id, double t_s, const std::string& kind,
+            const std::string& vehicle, const std::string& detail);
   /// The events of the simulator's last step.
   void emit_step_events(const Simulator& sim, const std::string& run_id);
   void publish_idle(const Scenario& s);
@@ -164,8 +168,8 @@ class RunManager {
   /// run starts, when no other is active).
   /// `refresh_grid` false: the grid shown stays run.last_grid (a real-time run quantises it on its
   /// run thread, outside the mutex that the pose → command path takes).
-  void publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid, bool final = false,
-               bool refresh_grid = true);
+  void publish(const Simulator& sim, ActiveRun& run, const std::string& status, bool with_grid,
+               bool final = false, bool refresh_grid = true);
   /// snapshot_mutex_ held: composes the worlds into the published Snapshot (`fresh` = the part
   /// just built, published without a copy when it is the only world shown).
   void compose_locked(const std::shared_ptr<Snapshot>& fresh);
@@ -181,7 +185,8 @@ class RunManager {
   mutable std::mutex snapshot_mutex_;  // guards the fields below
   std::shared_ptr<const Snapshot> snapshot_;
   std::uint64_t publish_seq_ = 0;
-  std::map<std::uint64_t, std::shared_ptr<const Snapshot>> parts_;  ///< active worlds by dispatch order
+  std::map<std::uint64_t, std::shared_ptr<const Snapshot>>
+      parts_;                                   ///< active worlds by dispatch order
   std::shared_ptr<const Snapshot> ended_part_;  ///< the idle scenario or the world that ended last
 
   EventLog events_;  ///< the live stream's events (options_.event_ring kept)

@@ -12,7 +12,8 @@ std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std
   return quantise_grid(grid.view(), grid.revision(), run_id);
 }
 
-std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id) {
+std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision,
+                                            const std::string& run_id) {
   auto g = std::make_shared<GridSnapshot>();
   g->revision = revision;
   g->run_id = run_id;
@@ -64,11 +65,11 @@ json grid_json(const GridSnapshot& g) {
           {"origin", {{"x_m", g.origin_x_m}, {"y_m", g.origin_y_m}}},
           {"size", {{"width", g.width}, {"height", g.height}}},
           {"encoding", "u8-rle-base64"},
-          {"encoding_note", "base64 of (count-1, value) byte pairs; row-major from the lower-left cell; "
-                            "certainty = value / 255"},
+          {"encoding_note",
+           "base64 of (count-1, value) byte pairs; row-major from the lower-left cell; "
+           "certainty = value / 255"},
           {"cells", rle_base64(g.cells)}};
 }
-
 
 json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id) {
   return vehicle_json(v, last_seen_ms, run_id, nullptr);
@@ -100,12 +101,14 @@ json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::s
     if (ext->pose) {
       const ExternalPose& p = *ext->pose;
       // Idle: the scenario's pose is only a placeholder, so show where the vehicle really is.
-      if (run_id.empty()) j["pose"] = {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}};
-      j["measured"] = {{"pose", {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}}},
-                       {"velocity", p.has_velocity ? json{{"v_mps", p.velocity.v_mps},
-                                                          {"omega_radps", p.velocity.omega_radps}}
-                                                   : json()},
-                       {"seq", p.seq}};
+      if (run_id.empty())
+        j["pose"] = {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}};
+      j["measured"] = {
+          {"pose", {{"x_m", p.pose.x}, {"y_m", p.pose.y}, {"theta_rad", p.pose.theta}}},
+          {"velocity", p.has_velocity ? json{{"v_mps", p.velocity.v_mps},
+                                             {"omega_radps", p.velocity.omega_radps}}
+                                      : json()},
+          {"seq", p.seq}};
     } else {
       j["measured"] = nullptr;
     }
@@ -158,10 +161,14 @@ json runs_json(const Snapshot& s) {
   json out = json::array();
   for (const RunView& r : s.runs) {
     json ids = json::array();
-    for (std::size_t i = r.first_vehicle; i < r.first_vehicle + r.vehicle_count && i < s.vehicles.size(); ++i)
+    for (std::size_t i = r.first_vehicle;
+         i < r.first_vehicle + r.vehicle_count && i < s.vehicles.size(); ++i)
       ids.push_back(s.vehicles[i].id);
-    out.push_back({{"run_id", r.run_id.empty() ? json() : json(r.run_id)}, {"status", r.status},
-                   {"scenario", r.scenario}, {"sim_time_s", r.sim_time_s}, {"paused", r.paused},
+    out.push_back({{"run_id", r.run_id.empty() ? json() : json(r.run_id)},
+                   {"status", r.status},
+                   {"scenario", r.scenario},
+                   {"sim_time_s", r.sim_time_s},
+                   {"paused", r.paused},
                    {"vehicle_ids", std::move(ids)}});
   }
   return out;

@@ -61,14 +61,14 @@ struct RunView {
 /// together: `runs` lists them (oldest first) and the scalar fields below are the newest
 /// active run's (or, with none active, the last one that ended, or the idle scenario).
 struct Snapshot {
-  std::uint64_t seq = 0;              ///< publish counter, strictly increasing
-  std::string run_id;                 ///< "" when idle
-  std::string run_status;             ///< "idle" or the run's status
+  std::uint64_t seq = 0;   ///< publish counter, strictly increasing
+  std::string run_id;      ///< "" when idle
+  std::string run_status;  ///< "idle" or the run's status
   std::string scenario;
   double sim_time_s = 0.0;
-  std::int64_t wall_ms = 0;           ///< unix ms of the publish
+  std::int64_t wall_ms = 0;  ///< unix ms of the publish
   std::vector<VehicleState> vehicles;
-  std::vector<VfhSnapshot> vfh;       ///< empty when idle
+  std::vector<VfhSnapshot> vfh;  ///< empty when idle
   std::shared_ptr<const GridSnapshot> grid;
   /// The run is paused by the watchdog (a vehicle lost) until the operator resumes or cancels.
   bool paused = false;
@@ -85,7 +85,8 @@ VfhSnapshot vfh_snapshot(const Simulator& sim, std::size_t i);
 /// The grid quantised for snapshots and storage.
 std::shared_ptr<GridSnapshot> quantise_grid(const OccupancyGrid& grid, const std::string& run_id);
 /// The same from a view whose `certainty` points at a copy of the grid's cells.
-std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision, const std::string& run_id);
+std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t revision,
+                                            const std::string& run_id);
 /// Run-length encoding of bytes as (count − 1, value) pairs, runs up to 256, then base64.
 std::string rle_base64(const std::vector<std::uint8_t>& cells);
 /// Inverse of rle_base64 (tests, clients); nullopt on malformed input.
@@ -94,11 +95,12 @@ std::optional<std::vector<std::uint8_t>> rle_base64_decode(const std::string& te
 /// The grid as REST and the stream show it (RLE + base64 cells, see docs/server.md).
 nlohmann::json grid_json(const GridSnapshot& g);
 /// JSON of one vehicle state (REST /vehicles and the live stream).
-nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id);
+nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms,
+                            const std::string& run_id);
 /// The same for an external vehicle: source, link state, last seen, endpoint, engagement and
 /// detail from the Fleet (`ext` null = a simulated vehicle: link "ok").
-nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms, const std::string& run_id,
-                            const ExternalVehicleStatus* ext);
+nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms,
+                            const std::string& run_id, const ExternalVehicleStatus* ext);
 /// Every vehicle of a snapshot with its external status (REST /vehicles and the stream).
 nlohmann::json snapshot_vehicles_json(const Snapshot& s);
 /// The worlds of a snapshot (Snapshot::runs): run_id (null = idle), status, scenario, sim time,

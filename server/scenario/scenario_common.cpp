@@ -114,7 +114,8 @@ std::string json_pointer_escape(std::string_view token) {
 
 std::string format_problems(const std::vector<ScenarioProblem>& problems) {
   std::string out;
-  for (const auto& p : problems) out += (p.path.empty() ? std::string("(root)") : p.path) + ": " + p.message + "\n";
+  for (const auto& p : problems)
+    out += (p.path.empty() ? std::string("(root)") : p.path) + ": " + p.message + "\n";
   return out;
 }
 

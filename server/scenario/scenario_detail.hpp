@@ -91,16 +91,19 @@ inline constexpr EnumName<FormationShape> kShapeNames[] = {
     {FormationShape::triangle, "triangle"}, {FormationShape::line_abreast, "line_abreast"},
     {FormationShape::column, "column"},     {FormationShape::wedge, "wedge"},
     {FormationShape::diamond, "diamond"},   {FormationShape::custom, "custom"}};
-inline constexpr EnumName<SlotAssignment> kAssignmentNames[] = {{SlotAssignment::fixed, "fixed"},
-                                                         {SlotAssignment::optimal, "optimal"}};
+inline constexpr EnumName<SlotAssignment> kAssignmentNames[] = {
+    {SlotAssignment::fixed, "fixed"}, {SlotAssignment::optimal, "optimal"}};
 inline constexpr EnumName<VfhVariant> kVariantNames[] = {
     {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
 inline constexpr EnumName<SwitchingLaw> kLawNames[] = {{SwitchingLaw::sign, "sign"},
-                                                {SwitchingLaw::saturation, "saturation"}};
-inline constexpr EnumName<VehicleSource> kSourceNames[] = {
-    {VehicleSource::sim, "sim"}, {VehicleSource::mavlink, "mavlink"}, {VehicleSource::json, "json"}};
-inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"}, {Autopilot::px4, "px4"}};
-inline constexpr EnumName<RunMode> kModeNames[] = {{RunMode::control, "control"}, {RunMode::relay, "relay"}};
+                                                       {SwitchingLaw::saturation, "saturation"}};
+inline constexpr EnumName<VehicleSource> kSourceNames[] = {{VehicleSource::sim, "sim"},
+                                                           {VehicleSource::mavlink, "mavlink"},
+                                                           {VehicleSource::json, "json"}};
+inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"},
+                                                          {Autopilot::px4, "px4"}};
+inline constexpr EnumName<RunMode> kModeNames[] = {{RunMode::control, "control"},
+                                                   {RunMode::relay, "relay"}};
 
 template <class E, std::size_t N>
 const char* enum_name(const EnumName<E> (&table)[N], E v) {

@@ -42,11 +42,11 @@ bool read_int(const json& j, const std::string& path, Problems& p, int& out) {
                      (j.is_number_float() ? "a number with a fraction or exponent" : kind(j)));
     return false;
   }
-  const bool fits = j.is_number_unsigned()
-                        ? j.get<std::uint64_t>() <=
-                              static_cast<std::uint64_t>(std::numeric_limits<int>::max())
-                        : (j.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
-                           j.get<std::int64_t>() <= std::numeric_limits<int>::max());
+  const bool fits =
+      j.is_number_unsigned()
+          ? j.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<int>::max())
+          : (j.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
+             j.get<std::int64_t>() <= std::numeric_limits<int>::max());
   if (!fits) {
     p.fail(path, "integer out of range");
     return false;
@@ -132,7 +132,8 @@ bool read_points(const json& j, const std::string& path, Problems& p, std::vecto
   if (!read_array(j, path, p)) return false;
   std::vector<Vec2> pts(j.size());
   bool ok = true;
-  for (std::size_t i = 0; i < j.size(); ++i) ok = read_vec2(j[i], at_index(path, i), p, pts[i]) && ok;
+  for (std::size_t i = 0; i < j.size(); ++i)
+    ok = read_vec2(j[i], at_index(path, i), p, pts[i]) && ok;
   if (ok) out = std::move(pts);
   return ok;
 }
@@ -166,7 +167,6 @@ const json* required(const json& obj, const std::string& path, const char* key, 
   return m;
 }
 
-
 template <class E, std::size_t N>
 bool read_enum(const json& j, const std::string& path, Problems& p, const char* what,
                const EnumName<E> (&table)[N], E& out) {
@@ -180,15 +180,13 @@ bool read_enum(const json& j, const std::string& path, Problems& p, const char* 
   }
   std::string expected;
   for (const auto& e : table) expected += (expected.empty() ? "" : ", ") + std::string(e.name);
-  p.fail(path, std::string("unknown ") + what + " " + in_quotes(s) + " (expected one of: " +
-                   expected + ")");
+  p.fail(path, std::string("unknown ") + what + " " + in_quotes(s) +
+                   " (expected one of: " + expected + ")");
   return false;
 }
 
-
 template <class T>
-void read_fields(const json& obj, const std::string& path, Problems& p,
-                 Fields<T> fields, T& out) {
+void read_fields(const json& obj, const std::string& path, Problems& p, Fields<T> fields, T& out) {
   for (const auto& f : fields) {
     const json* m = member(obj, f.name);
     if (m == nullptr) continue;
@@ -207,34 +205,36 @@ void read_fields(const json& obj, const std::string& path, Problems& p,
 
 /// Unknown-key check over the table's names plus `extra`.
 template <class T>
-bool read_group_object(const json& j, const std::string& path, Problems& p,
-                       Fields<T> fields, const char* extra = nullptr) {
+bool read_group_object(const json& j, const std::string& path, Problems& p, Fields<T> fields,
+                       const char* extra = nullptr) {
   if (!j.is_object()) {
     p.fail(path, std::string("expected an object, got ") + kind(j));
     return false;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
-    const bool known =
-        std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) { return it.key() == f.name; }) ||
-        (extra != nullptr && it.key() == extra);
+    const bool known = std::any_of(fields.begin(), fields.end(),
+                                   [&](const ParamField<T>& f) { return it.key() == f.name; }) ||
+                       (extra != nullptr && it.key() == extra);
     if (!known) p.add(at_key(path, it.key()), "unknown key " + in_quotes(it.key()));
   }
   return true;
 }
-
 
 // ---------------------------------------------------------------------------------------------
 // Parsing (overlay onto a base scenario).
 
 void parse_bounds(const json& j, const std::string& path, Problems& p, Bounds& b) {
   if (!read_object(j, path, p, {"min_x_m", "min_y_m", "max_x_m", "max_y_m"})) return;
-  const std::pair<const char*, double*> fields[] = {
-      {"min_x_m", &b.min_x_m}, {"min_y_m", &b.min_y_m}, {"max_x_m", &b.max_x_m}, {"max_y_m", &b.max_y_m}};
+  const std::pair<const char*, double*> fields[] = {{"min_x_m", &b.min_x_m},
+                                                    {"min_y_m", &b.min_y_m},
+                                                    {"max_x_m", &b.max_x_m},
+                                                    {"max_y_m", &b.max_y_m}};
   for (const auto& [name, out] : fields)
     if (const json* m = member(j, name)) read_number(*m, at_key(path, name), p, *out);
 }
 
-StaticObstacle parse_obstacle(const json& j, const std::string& path, std::size_t index, Problems& p) {
+StaticObstacle parse_obstacle(const json& j, const std::string& path, std::size_t index,
+                              Problems& p) {
   StaticObstacle o;
   o.id = "obstacle-" + std::to_string(index);
   o.shape = Circle{};
@@ -252,38 +252,45 @@ StaticObstacle parse_obstacle(const json& j, const std::string& path, std::size_
   if (type == "circle") {
     read_object(j, path, p, {"id", "type", "center", "radius_m"});
     Circle c;
-    if (const json* m = required(j, path, "center", p)) read_vec2(*m, path + "/center", p, c.center);
+    if (const json* m = required(j, path, "center", p))
+      read_vec2(*m, path + "/center", p, c.center);
     if (const json* m = member(j, "radius_m")) read_number(*m, path + "/radius_m", p, c.radius_m);
     o.shape = c;
   } else if (type == "polygon") {
     read_object(j, path, p, {"id", "type", "vertices"});
     Polygon poly;
-    if (const json* m = required(j, path, "vertices", p)) read_points(*m, path + "/vertices", p, poly.vertices);
+    if (const json* m = required(j, path, "vertices", p))
+      read_points(*m, path + "/vertices", p, poly.vertices);
     o.shape = std::move(poly);
   } else if (type == "wall") {
     read_object(j, path, p, {"id", "type", "from", "to", "thickness_m"});
     Wall w;
     if (const json* m = required(j, path, "from", p)) read_vec2(*m, path + "/from", p, w.a);
     if (const json* m = required(j, path, "to", p)) read_vec2(*m, path + "/to", p, w.b);
-    if (const json* m = member(j, "thickness_m")) read_number(*m, path + "/thickness_m", p, w.thickness_m);
+    if (const json* m = member(j, "thickness_m"))
+      read_number(*m, path + "/thickness_m", p, w.thickness_m);
     o.shape = w;
   } else {
-    p.fail(path + "/type", "unknown obstacle type " + in_quotes(type) + " (expected one of: circle, polygon, wall)");
+    p.fail(path + "/type", "unknown obstacle type " + in_quotes(type) +
+                               " (expected one of: circle, polygon, wall)");
     p.broken.push_back(path);
   }
   return o;
 }
 
-DynamicObstacle parse_dynamic(const json& j, const std::string& path, std::size_t index, Problems& p) {
+DynamicObstacle parse_dynamic(const json& j, const std::string& path, std::size_t index,
+                              Problems& p) {
   DynamicObstacle d;
   d.id = "dynamic-" + std::to_string(index);
   d.path = {Vec2{}};
-  if (!read_object(j, path, p, {"id", "radius_m", "path", "speed_mps", "start_time_s", "loop"})) return d;
+  if (!read_object(j, path, p, {"id", "radius_m", "path", "speed_mps", "start_time_s", "loop"}))
+    return d;
   if (const json* m = member(j, "id")) read_string(*m, path + "/id", p, d.id);
   if (const json* m = member(j, "radius_m")) read_number(*m, path + "/radius_m", p, d.radius_m);
   if (const json* m = required(j, path, "path", p)) read_points(*m, path + "/path", p, d.path);
   if (const json* m = member(j, "speed_mps")) read_number(*m, path + "/speed_mps", p, d.speed_mps);
-  if (const json* m = member(j, "start_time_s")) read_number(*m, path + "/start_time_s", p, d.start_time_s);
+  if (const json* m = member(j, "start_time_s"))
+    read_number(*m, path + "/start_time_s", p, d.start_time_s);
   if (const json* m = member(j, "loop")) read_bool(*m, path + "/loop", p, d.loop);
   return d;
 }
@@ -297,23 +304,30 @@ void parse_world(const json& j, Problems& p, World& w) {
     for (std::size_t i = 0; i < m->size(); ++i)
       w.obstacles.push_back(parse_obstacle((*m)[i], at_index(path + "/obstacles", i), i, p));
   }
-  if (const json* m = member(j, "dynamic_obstacles"); m && read_array(*m, path + "/dynamic_obstacles", p)) {
+  if (const json* m = member(j, "dynamic_obstacles");
+      m && read_array(*m, path + "/dynamic_obstacles", p)) {
     w.dynamic_obstacles.clear();
     for (std::size_t i = 0; i < m->size(); ++i)
-      w.dynamic_obstacles.push_back(parse_dynamic((*m)[i], at_index(path + "/dynamic_obstacles", i), i, p));
+      w.dynamic_obstacles.push_back(
+          parse_dynamic((*m)[i], at_index(path + "/dynamic_obstacles", i), i, p));
   }
 }
 
 /// {"lat_deg", "lon_deg", "alt_m"}: lat and lon required, alt 0 when left out; ranges checked in
 /// validation.
-void parse_gps_origin(const json& j, const std::string& path, Problems& p, std::optional<GpsOrigin>& out) {
+void parse_gps_origin(const json& j, const std::string& path, Problems& p,
+                      std::optional<GpsOrigin>& out) {
   if (!read_object(j, path, p, {"lat_deg", "lon_deg", "alt_m"})) return;
   GpsOrigin o;
   bool ok = true;
-  if (const json* m = required(j, path, "lat_deg", p)) ok = read_number(*m, path + "/lat_deg", p, o.lat_deg) && ok;
-  else ok = false;
-  if (const json* m = required(j, path, "lon_deg", p)) ok = read_number(*m, path + "/lon_deg", p, o.lon_deg) && ok;
-  else ok = false;
+  if (const json* m = required(j, path, "lat_deg", p))
+    ok = read_number(*m, path + "/lat_deg", p, o.lat_deg) && ok;
+  else
+    ok = false;
+  if (const json* m = required(j, path, "lon_deg", p))
+    ok = read_number(*m, path + "/lon_deg", p, o.lon_deg) && ok;
+  else
+    ok = false;
   if (const json* m = member(j, "alt_m")) ok = read_number(*m, path + "/alt_m", p, o.alt_m) && ok;
   if (ok) out = o;
 }
@@ -326,15 +340,19 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
     const std::string vp = at_index(path, i);
     VehicleSpec v;
     if (read_object(j[i], vp, p,
-                    {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot", "gps_origin"})) {
+                    {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot",
+                     "gps_origin"})) {
       if (const json* m = required(j[i], vp, "id", p)) read_string(*m, vp + "/id", p, v.id);
-      if (const json* m = required(j[i], vp, "pose", p)) read_pose(*m, vp + "/pose", p, v.initial_pose);
-      if (const json* m = member(j[i], "body_radius_m")) read_number(*m, vp + "/body_radius_m", p, v.body_radius_m);
+      if (const json* m = required(j[i], vp, "pose", p))
+        read_pose(*m, vp + "/pose", p, v.initial_pose);
+      if (const json* m = member(j[i], "body_radius_m"))
+        read_number(*m, vp + "/body_radius_m", p, v.body_radius_m);
       bool source_ok = true;
       if (const json* m = member(j[i], "source"))
         source_ok = read_enum(*m, vp + "/source", p, "vehicle source", kSourceNames, v.source);
-      const json* sid = source_ok && v.source == VehicleSource::mavlink ? required(j[i], vp, "system_id", p)
-                                                                        : member(j[i], "system_id");
+      const json* sid = source_ok && v.source == VehicleSource::mavlink
+                            ? required(j[i], vp, "system_id", p)
+                            : member(j[i], "system_id");
       if (sid) read_int(*sid, vp + "/system_id", p, v.system_id);
       if (const json* m = member(j[i], "body")) {
         if (read_string(*m, vp + "/body", p, v.body) && v.body.empty())
@@ -342,8 +360,10 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
       }
       if (const json* m = member(j[i], "autopilot"))
         read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, v.autopilot);
-      if (const json* m = member(j[i], "gps_origin")) parse_gps_origin(*m, vp + "/gps_origin", p, v.gps_origin);
-      if (!source_ok) p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
+      if (const json* m = member(j[i], "gps_origin"))
+        parse_gps_origin(*m, vp + "/gps_origin", p, v.gps_origin);
+      if (!source_ok)
+        p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
       // Canonical form: a JSON vehicle's body is spelled out (default: the id).
       if (v.source == VehicleSource::json && v.body.empty()) v.body = v.id;
     }
@@ -353,7 +373,8 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
 
 void parse_formation(const json& j, const std::string& path, Problems& p, FormationSpec& f) {
   if (!read_object(j, path, p, {"shape", "spacing_m", "offsets", "assignment"})) return;
-  if (const json* m = member(j, "shape")) read_enum(*m, path + "/shape", p, "formation shape", kShapeNames, f.shape);
+  if (const json* m = member(j, "shape"))
+    read_enum(*m, path + "/shape", p, "formation shape", kShapeNames, f.shape);
   if (const json* m = member(j, "spacing_m")) read_number(*m, path + "/spacing_m", p, f.spacing_m);
   if (const json* m = member(j, "offsets")) read_points(*m, path + "/offsets", p, f.offsets);
   if (const json* m = member(j, "assignment"))
@@ -373,7 +394,8 @@ void parse_adjacency(const json& adj, const std::string& path, Problems& p, Miss
       continue;
     }
     a[i].assign(row.size(), 0.0);
-    for (std::size_t k = 0; k < row.size(); ++k) ok = read_number(row[k], at_index(rp, k), p, a[i][k]) && ok;
+    for (std::size_t k = 0; k < row.size(); ++k)
+      ok = read_number(row[k], at_index(rp, k), p, a[i][k]) && ok;
   }
   if (ok) m.adjacency = std::move(a);
 }
@@ -400,8 +422,10 @@ void parse_edges(const json& edges, const std::string& path, Problems& p, Missio
     }
     const auto from = index_of(e[0].get<std::string>());
     const auto to = index_of(e[1].get<std::string>());
-    if (!from) p.fail(kp + "/0", in_quotes(e[0].get<std::string>()) + " is not the leader or a follower");
-    if (!to) p.fail(kp + "/1", in_quotes(e[1].get<std::string>()) + " is not the leader or a follower");
+    if (!from)
+      p.fail(kp + "/0", in_quotes(e[0].get<std::string>()) + " is not the leader or a follower");
+    if (!to)
+      p.fail(kp + "/1", in_quotes(e[1].get<std::string>()) + " is not the leader or a follower");
     if (!from || !to) {
       ok = false;
       continue;
@@ -434,63 +458,83 @@ void parse_topology(const json& j, const std::string& path, Problems& p, Mission
   }
 }
 
-void parse_mission(const json& j, bool have_base, const std::vector<VehicleSpec>& vehicles, Problems& p,
-                   MissionSpec& m) {
+void parse_mission(const json& j, bool have_base, const std::vector<VehicleSpec>& vehicles,
+                   Problems& p, MissionSpec& m) {
   const std::string path = "/mission";
-  if (!read_object(j, path, p, {"leader", "followers", "formation", "topology", "waypoints", "speed_mps", "mode"}))
+  if (!read_object(
+          j, path, p,
+          {"leader", "followers", "formation", "topology", "waypoints", "speed_mps", "mode"}))
     return;
-  if (const json* v = member(j, "mode")) read_enum(*v, path + "/mode", p, "run mode", kModeNames, m.mode);
-  if (const json* v = have_base && !m.leader.empty() ? member(j, "leader") : required(j, path, "leader", p))
+  if (const json* v = member(j, "mode"))
+    read_enum(*v, path + "/mode", p, "run mode", kModeNames, m.mode);
+  if (const json* v =
+          have_base && !m.leader.empty() ? member(j, "leader") : required(j, path, "leader", p))
     read_string(*v, path + "/leader", p, m.leader);
   if (const json* v = member(j, "followers"); v && read_array(*v, path + "/followers", p)) {
     std::vector<std::string> f(v->size());
     bool ok = true;
-    for (std::size_t k = 0; k < v->size(); ++k) ok = read_string((*v)[k], at_index(path + "/followers", k), p, f[k]) && ok;
+    for (std::size_t k = 0; k < v->size(); ++k)
+      ok = read_string((*v)[k], at_index(path + "/followers", k), p, f[k]) && ok;
     if (ok) m.followers = std::move(f);
   } else if (v == nullptr && m.followers.empty()) {
     for (const auto& veh : vehicles)  // default: everyone else, in file order
       if (veh.id != m.leader) m.followers.push_back(veh.id);
   }
-  if (const json* v = member(j, "formation")) parse_formation(*v, path + "/formation", p, m.formation);
+  if (const json* v = member(j, "formation"))
+    parse_formation(*v, path + "/formation", p, m.formation);
   if (const json* v = member(j, "topology")) parse_topology(*v, path + "/topology", p, m);
-  if (const json* v = have_base && !m.waypoints.empty() ? member(j, "waypoints") : required(j, path, "waypoints", p))
+  if (const json* v = have_base && !m.waypoints.empty() ? member(j, "waypoints")
+                                                        : required(j, path, "waypoints", p))
     read_points(*v, path + "/waypoints", p, m.waypoints);
   if (const json* v = member(j, "speed_mps")) read_number(*v, path + "/speed_mps", p, m.speed_mps);
 }
 
 void parse_params(const json& j, Problems& p, Parameters& q) {
   const std::string path = "/params";
-  if (!read_object(j, path, p, {"drive", "smc", "vfh", "repulsion", "guidance", "lidar", "grid", "sim"})) return;
-  if (const json* m = member(j, "drive"); m && read_group_object(*m, path + "/drive", p, drive_fields()))
+  if (!read_object(j, path, p,
+                   {"drive", "smc", "vfh", "repulsion", "guidance", "lidar", "grid", "sim"}))
+    return;
+  if (const json* m = member(j, "drive");
+      m && read_group_object(*m, path + "/drive", p, drive_fields()))
     read_fields(*m, path + "/drive", p, drive_fields(), q.drive);
-  if (const json* m = member(j, "smc"); m && read_group_object(*m, path + "/smc", p, smc_fields(), "law")) {
+  if (const json* m = member(j, "smc");
+      m && read_group_object(*m, path + "/smc", p, smc_fields(), "law")) {
     read_fields(*m, path + "/smc", p, smc_fields(), q.smc);
-    if (const json* e = member(*m, "law")) read_enum(*e, path + "/smc/law", p, "switching law", kLawNames, q.smc.law);
+    if (const json* e = member(*m, "law"))
+      read_enum(*e, path + "/smc/law", p, "switching law", kLawNames, q.smc.law);
   }
-  if (const json* m = member(j, "vfh"); m && read_group_object(*m, path + "/vfh", p, vfh_fields(), "variant")) {
+  if (const json* m = member(j, "vfh");
+      m && read_group_object(*m, path + "/vfh", p, vfh_fields(), "variant")) {
     read_fields(*m, path + "/vfh", p, vfh_fields(), q.vfh);
     if (const json* e = member(*m, "variant"))
       read_enum(*e, path + "/vfh/variant", p, "VFH+ variant", kVariantNames, q.vfh.variant);
   }
-  if (const json* m = member(j, "repulsion"); m && read_group_object(*m, path + "/repulsion", p, repulsion_fields()))
+  if (const json* m = member(j, "repulsion");
+      m && read_group_object(*m, path + "/repulsion", p, repulsion_fields()))
     read_fields(*m, path + "/repulsion", p, repulsion_fields(), q.repulsion);
-  if (const json* m = member(j, "guidance"); m && read_group_object(*m, path + "/guidance", p, guidance_fields()))
+  if (const json* m = member(j, "guidance");
+      m && read_group_object(*m, path + "/guidance", p, guidance_fields()))
     read_fields(*m, path + "/guidance", p, guidance_fields(), q.guidance);
-  if (const json* m = member(j, "lidar"); m && read_group_object(*m, path + "/lidar", p, lidar_fields()))
+  if (const json* m = member(j, "lidar");
+      m && read_group_object(*m, path + "/lidar", p, lidar_fields()))
     read_fields(*m, path + "/lidar", p, lidar_fields(), q.lidar);
-  if (const json* m = member(j, "grid"); m && read_group_object(*m, path + "/grid", p, grid_fields()))
+  if (const json* m = member(j, "grid");
+      m && read_group_object(*m, path + "/grid", p, grid_fields()))
     read_fields(*m, path + "/grid", p, grid_fields(), q.grid);
   if (const json* m = member(j, "sim"); m && read_group_object(*m, path + "/sim", p, sim_fields()))
     read_fields(*m, path + "/sim", p, sim_fields(), q.sim);
 }
 
 void parse_root(const json& doc, bool have_base, Problems& p, Scenario& s) {
-  if (!read_object(doc, "", p, {"name", "description", "seed", "world", "vehicles", "mission", "params"})) return;
+  if (!read_object(doc, "", p,
+                   {"name", "description", "seed", "world", "vehicles", "mission", "params"}))
+    return;
   if (const json* m = member(doc, "name")) read_string(*m, "/name", p, s.name);
   if (const json* m = member(doc, "description")) read_string(*m, "/description", p, s.description);
   if (const json* m = member(doc, "seed")) read_seed(*m, "/seed", p, s.seed);
   if (const json* m = member(doc, "world")) parse_world(*m, p, s.world);
-  if (const json* m = have_base && !s.vehicles.empty() ? member(doc, "vehicles") : required(doc, "", "vehicles", p))
+  if (const json* m = have_base && !s.vehicles.empty() ? member(doc, "vehicles")
+                                                       : required(doc, "", "vehicles", p))
     parse_vehicles(*m, p, s.vehicles);
   if (const json* m = member(doc, "mission")) {
     parse_mission(*m, have_base, s.vehicles, p, s.mission);
@@ -515,7 +559,9 @@ ScenarioLoad parse_and_validate(const json& doc, const Scenario* base, Problems&
   Problems sem;
   validate_into(s, sem);
   for (auto& f : sem.findings) {
-    if (touches_broken(f.path, p.broken) || (!f.related.empty() && touches_broken(f.related, p.broken))) continue;
+    if (touches_broken(f.path, p.broken) ||
+        (!f.related.empty() && touches_broken(f.related, p.broken)))
+      continue;
     p.findings.push_back(std::move(f));
   }
   return finish(p, std::move(s));
@@ -599,8 +645,8 @@ class PathTracker {
   struct Frame {
     bool array = false;
     std::string path;
-    std::size_t index = 0;     ///< next element, in an array
-    std::string key;           ///< current key, in an object
+    std::size_t index = 0;  ///< next element, in an array
+    std::string key;        ///< current key, in an object
     std::set<std::string> keys;
   };
   void child_done() {
@@ -659,12 +705,14 @@ ScenarioLoad load_scenario_file(const std::string& path) {
     errno = 0;
     std::ifstream in(path, std::ios::binary);
     if (!in) {
-      return one_problem("", "cannot open " + path + ": " + std::strerror(errno != 0 ? errno : ENOENT));
+      return one_problem("",
+                         "cannot open " + path + ": " + std::strerror(errno != 0 ? errno : ENOENT));
     }
     std::ostringstream text;
     text << in.rdbuf();
     if (in.bad()) {
-      return one_problem("", "cannot read " + path + ": " + std::strerror(errno != 0 ? errno : EIO));
+      return one_problem("",
+                         "cannot read " + path + ": " + std::strerror(errno != 0 ? errno : EIO));
     }
     return parse_scenario(text.str());
   } catch (const std::exception& e) {
@@ -679,6 +727,5 @@ ScenarioLoad apply_mission_json(const Scenario& base, const nlohmann::json& miss
     return internal_error(e.what());
   }
 }
-
 
 }  // namespace agv

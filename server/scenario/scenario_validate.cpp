@@ -13,14 +13,15 @@ namespace {
 template <class T>
 void check_fields(const std::string& path, Fields<T> fields, const T& v, Problems& p) {
   for (const auto& f : fields) {
-    if (const ParamRange* r = f.violated(v)) p.add(at_key(path, f.name), describe(*r, f.integer != nullptr));
+    if (const ParamRange* r = f.violated(v))
+      p.add(at_key(path, f.name), describe(*r, f.integer != nullptr));
   }
 }
 
 /// A struct's declared orderings, each on its second field: "must be > clamp_min (0.12)".
 template <class T>
-void check_orders(const std::string& path, Fields<T> fields, std::span<const ParamOrder<T>> orders, const T& v,
-                  Problems& p) {
+void check_orders(const std::string& path, Fields<T> fields, std::span<const ParamOrder<T>> orders,
+                  const T& v, Problems& p) {
   auto in_range = [&](const char* name) {
     return std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) {
       return std::string_view(f.name) == name && f.admits(v);
@@ -46,7 +47,9 @@ void add_struct_messages(const std::string& path, Fields<T> fields,
   for (const auto& m : messages) {
     bool repeat = false;
     for (std::size_t i = 0; i < m.size() && !repeat;) {
-      const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+      const auto word = [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+      };
       if (!word(m[i])) {
         ++i;
         continue;
@@ -59,7 +62,6 @@ void add_struct_messages(const std::string& path, Fields<T> fields,
     if (!repeat) p.add(path, m);
   }
 }
-
 
 // ---------------------------------------------------------------------------------------------
 // Geometry for the placement checks: sim/world.hpp's, so that a scenario refused here is exactly
@@ -102,8 +104,8 @@ void check_id(const std::string& id, const std::string& path, IdIndex& ids, Prob
   }
   const auto [it, fresh] = ids.emplace(id, at_key(path, "id"));
   if (!fresh)
-    p.add(at_key(path, "id"), "duplicate id " + in_quotes(id) + " (first used at " + it->second + ")",
-          it->second);
+    p.add(at_key(path, "id"),
+          "duplicate id " + in_quotes(id) + " (first used at " + it->second + ")", it->second);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -111,8 +113,10 @@ void check_id(const std::string& id, const std::string& path, IdIndex& ids, Prob
 
 void check_bounds(const Bounds& b, Problems& p) {
   const std::string bp = "/world/bounds";
-  const std::pair<const char*, double> edges[] = {{"min_x_m", b.min_x_m}, {"min_y_m", b.min_y_m},
-                                                  {"max_x_m", b.max_x_m}, {"max_y_m", b.max_y_m}};
+  const std::pair<const char*, double> edges[] = {{"min_x_m", b.min_x_m},
+                                                  {"min_y_m", b.min_y_m},
+                                                  {"max_x_m", b.max_x_m},
+                                                  {"max_y_m", b.max_y_m}};
   for (const auto& [name, v] : edges)
     if (!std::isfinite(v)) p.add(at_key(bp, name), describe(kAny, false));
   if (std::isfinite(b.min_x_m) && std::isfinite(b.max_x_m) && !(b.max_x_m > b.min_x_m))
@@ -123,7 +127,8 @@ void check_bounds(const Bounds& b, Problems& p) {
 
 void check_polygon(const Polygon& poly, const std::string& op, Problems& p) {
   const auto& v = poly.vertices;
-  for (std::size_t k = 0; k < v.size(); ++k) check_finite_point(v[k], at_index(op + "/vertices", k), p);
+  for (std::size_t k = 0; k < v.size(); ++k)
+    check_finite_point(v[k], at_index(op + "/vertices", k), p);
   if (v.size() < 3) {
     p.add(op + "/vertices", "a polygon needs at least 3 vertices, got " + std::to_string(v.size()));
   } else if (std::all_of(v.begin(), v.end(), [](Vec2 q) { return finite(q); }) &&
@@ -149,11 +154,13 @@ void check_obstacle(const StaticObstacle& o, const std::string& op, IdIndex& ids
   }
 }
 
-void check_dynamic_obstacle(const DynamicObstacle& d, const std::string& dp, IdIndex& ids, Problems& p) {
+void check_dynamic_obstacle(const DynamicObstacle& d, const std::string& dp, IdIndex& ids,
+                            Problems& p) {
   check_id(d.id, dp, ids, p);
   check_positive(d.radius_m, dp + "/radius_m", p);
   if (d.path.empty()) p.add(dp + "/path", "must contain at least one point");
-  for (std::size_t k = 0; k < d.path.size(); ++k) check_finite_point(d.path[k], at_index(dp + "/path", k), p);
+  for (std::size_t k = 0; k < d.path.size(); ++k)
+    check_finite_point(d.path[k], at_index(dp + "/path", k), p);
   check_non_negative(d.speed_mps, dp + "/speed_mps", p);
   check_non_negative(d.start_time_s, dp + "/start_time_s", p);
 }
@@ -185,7 +192,8 @@ bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
   const Bounds& b = s.world.bounds;
   if (bounds_valid(b) &&
       (q.x - r < b.min_x_m || q.x + r > b.max_x_m || q.y - r < b.min_y_m || q.y + r > b.max_y_m))
-    p.add(vp + "/pose", "vehicle (body radius " + fmt(r) + " m) is outside the bounds (" + bounds_text(b) + ")",
+    p.add(vp + "/pose",
+          "vehicle (body radius " + fmt(r) + " m) is outside the bounds (" + bounds_text(b) + ")",
           "/world/bounds");
   for (std::size_t k = 0; k < s.world.obstacles.size(); ++k) {
     const StaticObstacle& o = s.world.obstacles[k];
@@ -193,13 +201,15 @@ bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
     const auto* poly = std::get_if<Polygon>(&o.shape);
     if (poly != nullptr && poly->vertices.size() < 3) continue;
     if (clearance(o.shape, q.position()) < r)
-      p.add(vp + "/pose", "vehicle overlaps static obstacle " + in_quotes(o.id), at_index("/world/obstacles", k));
+      p.add(vp + "/pose", "vehicle overlaps static obstacle " + in_quotes(o.id),
+            at_index("/world/obstacles", k));
   }
   for (std::size_t k = 0; k < s.world.dynamic_obstacles.size(); ++k) {
     const DynamicObstacle& d = s.world.dynamic_obstacles[k];
     if (d.path.empty() || !finite(d.path.front())) continue;
     if (norm(q.position() - d.path.front()) < r + d.radius_m)
-      p.add(vp + "/pose", "vehicle overlaps dynamic obstacle " + in_quotes(d.id) + " at its start point",
+      p.add(vp + "/pose",
+            "vehicle overlaps dynamic obstacle " + in_quotes(d.id) + " at its start point",
             at_index("/world/dynamic_obstacles", k));
   }
   return true;
@@ -208,19 +218,23 @@ bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
 /// MAVLink carries the origin as int32 1e-7 deg and int32 mm.
 void check_gps_origin(const GpsOrigin& o, const std::string& vp, Problems& p) {
   if (!(o.lat_deg >= -90.0 && o.lat_deg <= 90.0))
-    p.add(vp + "/gps_origin/lat_deg", "must be a latitude in degrees, -90..90, got " + fmt(o.lat_deg));
+    p.add(vp + "/gps_origin/lat_deg",
+          "must be a latitude in degrees, -90..90, got " + fmt(o.lat_deg));
   if (!(o.lon_deg >= -180.0 && o.lon_deg <= 180.0))
-    p.add(vp + "/gps_origin/lon_deg", "must be a longitude in degrees, -180..180, got " + fmt(o.lon_deg));
+    p.add(vp + "/gps_origin/lon_deg",
+          "must be a longitude in degrees, -180..180, got " + fmt(o.lon_deg));
   if (!(o.alt_m >= -2000.0 && o.alt_m <= 2000000.0))
-    p.add(vp + "/gps_origin/alt_m", "must be an altitude above mean sea level in metres, -2000..2000000, got " +
-                                        fmt(o.alt_m));
+    p.add(
+        vp + "/gps_origin/alt_m",
+        "must be an altitude above mean sea level in metres, -2000..2000000, got " + fmt(o.alt_m));
 }
 
 /// A key that only means something for source `wanted`, given on a vehicle of another source.
-void only_for_source(const VehicleSpec& v, const std::string& vp, const char* key, const char* wanted,
-                     Problems& p) {
+void only_for_source(const VehicleSpec& v, const std::string& vp, const char* key,
+                     const char* wanted, Problems& p) {
   p.add(vp + "/" + key,
-        std::string("only used with source '") + wanted + "' (source is '" + enum_name(kSourceNames, v.source) + "')",
+        std::string("only used with source '") + wanted + "' (source is '" +
+            enum_name(kSourceNames, v.source) + "')",
         vp + "/source");
 }
 
@@ -233,12 +247,15 @@ void check_sources(const std::vector<VehicleSpec>& vs, Problems& p) {
     const VehicleSpec& v = vs[i];
     if (v.source == VehicleSource::mavlink) {
       if (v.system_id < 1 || v.system_id > 255) {
-        p.add(vp + "/system_id", "must be an integer 1..255 (the vehicle's MAVLink system id), got " +
-                                     std::to_string(v.system_id));
+        p.add(vp + "/system_id",
+              "must be an integer 1..255 (the vehicle's MAVLink system id), got " +
+                  std::to_string(v.system_id));
       } else if (const auto [it, fresh] = system_ids.emplace(v.system_id, i); !fresh) {
         const std::string other = at_index("/vehicles", it->second) + "/system_id";
         p.add(vp + "/system_id",
-              "duplicate MAVLink system id " + std::to_string(v.system_id) + " (also at " + other + ")", other);
+              "duplicate MAVLink system id " + std::to_string(v.system_id) + " (also at " + other +
+                  ")",
+              other);
       }
     } else {
       if (v.system_id != 0) only_for_source(v, vp, "system_id", "mavlink", p);
@@ -250,8 +267,10 @@ void check_sources(const std::vector<VehicleSpec>& vs, Problems& p) {
       const std::string body = v.body.empty() ? v.id : v.body;
       if (body.empty()) continue;  // the empty id is reported with the ids
       if (const auto [it, fresh] = bodies.emplace(body, i); !fresh)
-        p.add(vp + "/body", "duplicate JSON body " + in_quotes(body) + " (also used by " +
-                                at_index("/vehicles", it->second) + ")", at_index("/vehicles", it->second));
+        p.add(vp + "/body",
+              "duplicate JSON body " + in_quotes(body) + " (also used by " +
+                  at_index("/vehicles", it->second) + ")",
+              at_index("/vehicles", it->second));
     } else if (!v.body.empty()) {
       only_for_source(v, vp, "body", "json", p);
     }
@@ -259,7 +278,8 @@ void check_sources(const std::vector<VehicleSpec>& vs, Problems& p) {
 }
 
 /// Pairwise; O(N²) is 4950 pairs for 100 vehicles, negligible next to loading.
-void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vector<bool>& placed, Problems& p) {
+void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vector<bool>& placed,
+                            Problems& p) {
   for (std::size_t j = 1; j < vs.size(); ++j) {
     if (!placed[j]) continue;
     for (std::size_t i = 0; i < j; ++i) {
@@ -320,7 +340,9 @@ void check_roles(const Scenario& s, Problems& p) {
     }
     const auto [it, fresh] = seen.emplace(id, k);
     if (!fresh && !id.empty())
-      p.add(fp, "duplicate follower " + in_quotes(id) + " (also at /mission/followers/" + std::to_string(it->second) + ")",
+      p.add(fp,
+            "duplicate follower " + in_quotes(id) + " (also at /mission/followers/" +
+                std::to_string(it->second) + ")",
             at_index("/mission/followers", it->second));
   }
 }
@@ -331,13 +353,15 @@ void check_formation(const MissionSpec& m, Problems& p) {
   for (std::size_t k = 0; k < f.offsets.size(); ++k)
     check_finite_point(f.offsets[k], at_index("/mission/formation/offsets", k), p);
   if (f.shape == FormationShape::custom && f.offsets.size() != m.followers.size()) {
-    p.add("/mission/formation/offsets",
-          "a custom formation needs one offset per follower: " + std::to_string(m.followers.size()) +
-              " followers, " + std::to_string(f.offsets.size()) + " offsets",
-          "/mission/followers");
+    p.add(
+        "/mission/formation/offsets",
+        "a custom formation needs one offset per follower: " + std::to_string(m.followers.size()) +
+            " followers, " + std::to_string(f.offsets.size()) + " offsets",
+        "/mission/followers");
   } else if (f.shape != FormationShape::custom && !f.offsets.empty()) {
-    p.add("/mission/formation/offsets", std::string("offsets are only used with shape 'custom' (shape is '") +
-                                            enum_name(kShapeNames, f.shape) + "')",
+    p.add("/mission/formation/offsets",
+          std::string("offsets are only used with shape 'custom' (shape is '") +
+              enum_name(kShapeNames, f.shape) + "')",
           "/mission/formation/shape");
   }
 }
@@ -362,13 +386,15 @@ std::vector<bool> reachable_from_leader(const std::vector<std::vector<double>>& 
 
 /// The entries of an n×n adjacency matrix; false when a row has the wrong length or an entry is
 /// not a finite number >= 0 (then reachability is not judged).
-bool check_adjacency_entries(const std::vector<std::vector<double>>& a, std::size_t n, Problems& p) {
+bool check_adjacency_entries(const std::vector<std::vector<double>>& a, std::size_t n,
+                             Problems& p) {
   const std::string tp = "/mission/topology/adjacency";
   bool rows_ok = true;
   for (std::size_t i = 0; i < a.size(); ++i) {
     if (a[i].size() != n) {
       rows_ok = false;
-      p.add(at_index(tp, i), "row must have " + std::to_string(n) + " entries, got " + std::to_string(a[i].size()),
+      p.add(at_index(tp, i),
+            "row must have " + std::to_string(n) + " entries, got " + std::to_string(a[i].size()),
             "/mission/followers");
       continue;
     }
@@ -395,8 +421,8 @@ void check_topology(const MissionSpec& m, Problems& p) {
   const std::size_t n = 1 + m.followers.size();
   if (a.size() != n) {
     p.add("/mission/topology/adjacency",
-          "must be " + std::to_string(n) + "x" + std::to_string(n) + " over [leader, followers...], got " +
-              std::to_string(a.size()) + " rows",
+          "must be " + std::to_string(n) + "x" + std::to_string(n) +
+              " over [leader, followers...], got " + std::to_string(a.size()) + " rows",
           "/mission/followers");
     return;
   }
@@ -404,7 +430,8 @@ void check_topology(const MissionSpec& m, Problems& p) {
   const std::vector<bool> seen_from_leader = reachable_from_leader(a);
   std::string missing;
   for (std::size_t i = 1; i < n; ++i)
-    if (!seen_from_leader[i]) missing += (missing.empty() ? "" : ", ") + in_quotes(m.followers[i - 1]);
+    if (!seen_from_leader[i])
+      missing += (missing.empty() ? "" : ", ") + in_quotes(m.followers[i - 1]);
   if (!missing.empty())
     p.add("/mission/topology", "no spanning tree rooted at the leader " + in_quotes(m.leader) +
                                    ": not reachable from it: " + missing);
@@ -416,8 +443,10 @@ void check_relay_leader(const Scenario& s, Problems& p) {
   if (m.mode != RunMode::relay || vehicle_path(s, m.leader).empty()) return;
   for (const VehicleSpec& v : s.vehicles)
     if (v.id == m.leader && v.source == VehicleSource::sim)
-      p.add("/mission/mode", "relay mode needs an external leader (source 'mavlink' or 'json'); the leader " +
-                                 in_quotes(m.leader) + " is simulated", vehicle_path(s, m.leader));
+      p.add("/mission/mode",
+            "relay mode needs an external leader (source 'mavlink' or 'json'); the leader " +
+                in_quotes(m.leader) + " is simulated",
+            vehicle_path(s, m.leader));
 }
 
 /// At least one waypoint, each inside the bounds; a speed the vehicles can drive.
@@ -429,13 +458,15 @@ void check_route(const Scenario& s, Problems& p) {
     if (!finite(m.waypoints[k])) {
       p.add(wp, "coordinates must be finite numbers");
     } else if (bounds_valid(s.world.bounds) && !s.world.bounds.contains(m.waypoints[k])) {
-      p.add(wp, "waypoint is outside the bounds (" + bounds_text(s.world.bounds) + ")", "/world/bounds");
+      p.add(wp, "waypoint is outside the bounds (" + bounds_text(s.world.bounds) + ")",
+            "/world/bounds");
     }
   }
   if (!kPositive.admits(m.speed_mps)) {
     p.add("/mission/speed_mps", describe(kPositive, false));
   } else if (m.speed_mps > s.params.drive.max_speed_mps) {
-    p.add("/mission/speed_mps", "must be <= max_speed_mps (" + fmt(s.params.drive.max_speed_mps) + ")",
+    p.add("/mission/speed_mps",
+          "must be <= max_speed_mps (" + fmt(s.params.drive.max_speed_mps) + ")",
           "/params/drive/max_speed_mps");
   }
 }
@@ -459,7 +490,8 @@ void validate_params(const Parameters& q, Problems& p) {
   check_fields("/params/sim", sim_fields(), q.sim, p);
 
   // Orderings between fields of one group (reported on the second field).
-  auto order = [&](bool ok_first, bool ok_second, bool holds, const std::string& path, const std::string& msg) {
+  auto order = [&](bool ok_first, bool ok_second, bool holds, const std::string& path,
+                   const std::string& msg) {
     if (ok_first && ok_second && !holds) p.add(path, msg);
   };
   const auto& v = q.vfh;
@@ -473,7 +505,8 @@ void validate_params(const Parameters& q, Problems& p) {
   // Eq. (11) acts on 2·r_in <= d <= r_out: the interval must not be empty.
   order(kPositive.admits(r.r_in_m), kPositive.admits(r.r_out_m), r.r_out_m > 2.0 * r.r_in_m,
         "/params/repulsion/r_out_m", "must be > 2·r_in_m (" + fmt(2.0 * r.r_in_m) + ")");
-  check_orders<GuidanceParams>("/params/guidance", guidance_fields(), kGuidanceOrders, q.guidance, p);
+  check_orders<GuidanceParams>("/params/guidance", guidance_fields(), kGuidanceOrders, q.guidance,
+                               p);
   check_orders<LidarParams>("/params/lidar", lidar_fields(), kLidarOrders, q.lidar, p);
   check_orders<GridParams>("/params/grid", grid_fields(), kGridOrders, q.grid, p);
 
@@ -492,7 +525,6 @@ void validate_into(const Scenario& s, Problems& p) {
   validate_mission(s, p);
   validate_params(s.params, p);
 }
-
 
 }  // namespace scenario_detail
 

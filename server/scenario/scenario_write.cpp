@@ -29,11 +29,16 @@ json points(const std::vector<Vec2>& v) {
 
 json obstacle_to_json(const StaticObstacle& o) {
   if (const auto* c = std::get_if<Circle>(&o.shape))
-    return {{"id", o.id}, {"type", "circle"}, {"center", point(c->center)}, {"radius_m", c->radius_m}};
+    return {
+        {"id", o.id}, {"type", "circle"}, {"center", point(c->center)}, {"radius_m", c->radius_m}};
   if (const auto* poly = std::get_if<Polygon>(&o.shape))
     return {{"id", o.id}, {"type", "polygon"}, {"vertices", points(poly->vertices)}};
   const auto& w = std::get<Wall>(o.shape);
-  return {{"id", o.id}, {"type", "wall"}, {"from", point(w.a)}, {"to", point(w.b)}, {"thickness_m", w.thickness_m}};
+  return {{"id", o.id},
+          {"type", "wall"},
+          {"from", point(w.a)},
+          {"to", point(w.b)},
+          {"thickness_m", w.thickness_m}};
 }
 
 json dynamic_obstacle_to_json(const DynamicObstacle& d) {
@@ -49,9 +54,14 @@ json world_to_json(const World& w) {
   json obstacles = json::array();
   for (const StaticObstacle& o : w.obstacles) obstacles.push_back(obstacle_to_json(o));
   json dynamic = json::array();
-  for (const DynamicObstacle& d : w.dynamic_obstacles) dynamic.push_back(dynamic_obstacle_to_json(d));
+  for (const DynamicObstacle& d : w.dynamic_obstacles)
+    dynamic.push_back(dynamic_obstacle_to_json(d));
   const Bounds& b = w.bounds;
-  return {{"bounds", {{"min_x_m", b.min_x_m}, {"min_y_m", b.min_y_m}, {"max_x_m", b.max_x_m}, {"max_y_m", b.max_y_m}}},
+  return {{"bounds",
+           {{"min_x_m", b.min_x_m},
+            {"min_y_m", b.min_y_m},
+            {"max_x_m", b.max_x_m},
+            {"max_y_m", b.max_y_m}}},
           {"obstacles", obstacles},
           {"dynamic_obstacles", dynamic}};
 }
@@ -66,7 +76,8 @@ json vehicle_to_json(const VehicleSpec& v) {
     jv["system_id"] = v.system_id;
     jv["autopilot"] = enum_name(kAutopilotNames, v.autopilot);
     if (v.gps_origin)
-      jv["gps_origin"] = {{"lat_deg", v.gps_origin->lat_deg}, {"lon_deg", v.gps_origin->lon_deg},
+      jv["gps_origin"] = {{"lat_deg", v.gps_origin->lat_deg},
+                          {"lon_deg", v.gps_origin->lon_deg},
                           {"alt_m", v.gps_origin->alt_m}};
   }
   if (v.source == VehicleSource::json) jv["body"] = v.body.empty() ? v.id : v.body;

@@ -7,9 +7,9 @@
 namespace agv {
 
 struct Migration {
-  int number = 0;              ///< NNNN of the file name; the schema version once applied
-  std::string_view name;       ///< file name, e.g. "0001_init.sql"
-  std::string_view sql;        ///< the file's contents, run as one script
+  int number = 0;         ///< NNNN of the file name; the schema version once applied
+  std::string_view name;  ///< file name, e.g. "0001_init.sql"
+  std::string_view sql;   ///< the file's contents, run as one script
 };
 
 /// All migrations found in migrations/ at build time, ascending by number, numbered 1..N.

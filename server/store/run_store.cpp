@@ -25,7 +25,9 @@ constexpr int kMaxPageSize = 500;
 // Decimation tolerance: rows whose spacing is the period up to floating-point noise still pass.
 constexpr double kRateToleranceS = 1e-6;
 
-void default_log(const std::string& line) { std::fprintf(stderr, "agv-station: %s\n", line.c_str()); }
+void default_log(const std::string& line) {
+  std::fprintf(stderr, "agv-station: %s\n", line.c_str());
+}
 
 std::string describe(const SQLite::Exception& e) {
   return std::string(e.what()) + " (sqlite error " + std::to_string(e.getExtendedErrorCode()) + ")";
@@ -63,7 +65,8 @@ int user_version(SQLite::Database& db) { return db.execAndGet("PRAGMA user_versi
 bool migrate(SQLite::Database& db, std::span<const Migration> migrations, std::string* error) {
   for (std::size_t i = 0; i < migrations.size(); ++i) {
     if (migrations[i].number != static_cast<int>(i) + 1) {
-      *error = "migration list is not numbered 1, 2, 3, ... (" + std::string(migrations[i].name) + ")";
+      *error =
+          "migration list is not numbered 1, 2, 3, ... (" + std::string(migrations[i].name) + ")";
       return false;
     }
   }
@@ -115,16 +118,26 @@ bool looks_like_id(std::string_view id, char prefix) {
   });
 }
 
-// --- binding and reading --------------------------------------------------------------------------
+// --- binding and reading
+// --------------------------------------------------------------------------
 
 void bind_opt(SQLite::Statement& st, int i, const std::optional<std::string>& v) {
-  if (v) st.bind(i, *v); else st.bind(i);
+  if (v)
+    st.bind(i, *v);
+  else
+    st.bind(i);
 }
 void bind_opt(SQLite::Statement& st, int i, const std::optional<std::int64_t>& v) {
-  if (v) st.bind(i, static_cast<std::int64_t>(*v)); else st.bind(i);
+  if (v)
+    st.bind(i, static_cast<std::int64_t>(*v));
+  else
+    st.bind(i);
 }
 void bind_text_or_null(SQLite::Statement& st, int i, const std::string& v) {
-  if (v.empty()) st.bind(i); else st.bindNoCopy(i, v);
+  if (v.empty())
+    st.bind(i);
+  else
+    st.bindNoCopy(i, v);
 }
 
 std::optional<std::string> opt_text(const SQLite::Statement& st, int i) {
@@ -193,8 +206,10 @@ void read_sample(const SQLite::Statement& st, SampleRow& s) {
   for (const SampleColumn& c : kSampleColumns) {
     if (c.number != nullptr) s.*c.number = st.getColumn(i).getDouble();
     if (c.maybe != nullptr) {
-      if (st.isColumnNull(i)) (s.*c.maybe).reset();
-      else s.*c.maybe = st.getColumn(i).getDouble();
+      if (st.isColumnNull(i))
+        (s.*c.maybe).reset();
+      else
+        s.*c.maybe = st.getColumn(i).getDouble();
     }
     if (c.text != nullptr) s.*c.text = st.getColumn(i).getText();
     ++i;
@@ -209,8 +224,10 @@ void bind_sample(SQLite::Statement& st, const SampleRow& s) {
   for (const SampleColumn& c : kSampleColumns) {
     if (c.number != nullptr) st.bind(i, s.*c.number);
     if (c.maybe != nullptr) {
-      if ((s.*c.maybe).has_value()) st.bind(i, *(s.*c.maybe));
-      else st.bind(i);
+      if ((s.*c.maybe).has_value())
+        st.bind(i, *(s.*c.maybe));
+      else
+        st.bind(i);
     }
     if (c.text != nullptr) st.bindNoCopy(i, s.*c.text);
     ++i;
@@ -247,12 +264,18 @@ std::unique_ptr<SQLite::Database> open_connection(const std::string& path, int f
 
 const char* to_string(RunStatus s) {
   switch (s) {
-    case RunStatus::queued: return "queued";
-    case RunStatus::running: return "running";
-    case RunStatus::succeeded: return "succeeded";
-    case RunStatus::failed: return "failed";
-    case RunStatus::canceled: return "canceled";
-    case RunStatus::aborted: return "aborted";
+    case RunStatus::queued:
+      return "queued";
+    case RunStatus::running:
+      return "running";
+    case RunStatus::succeeded:
+      return "succeeded";
+    case RunStatus::failed:
+      return "failed";
+    case RunStatus::canceled:
+      return "canceled";
+    case RunStatus::aborted:
+      return "aborted";
   }
   return "aborted";
 }
@@ -272,8 +295,8 @@ bool is_terminal(RunStatus s) { return s != RunStatus::queued && s != RunStatus:
 RunStore::RunStore(std::string path, StoreOptions options, std::unique_ptr<SQLite::Database> db)
     : path_(std::move(path)), options_(std::move(options)), db_(std::move(db)) {
   std::random_device rd;
-  rng_state_ = (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
-               static_cast<std::uint64_t>(wall_ms());
+  rng_state_ =
+      (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^ static_cast<std::uint64_t>(wall_ms());
   if (!options_.log) options_.log = default_log;
 }
 
@@ -363,88 +386,91 @@ std::vector<RunVehicle> RunStore::load_vehicles(const std::string& run_id) {
   st.bind(1, run_id);
   std::vector<RunVehicle> out;
   while (st.executeStep()) {
-    out.push_back({st.getColumn(0).getString(), st.getColumn(1).getString(),
-                   st.getColumn(2).getString()});
+    out.push_back(
+        {st.getColumn(0).getString(), st.getColumn(1).getString(), st.getColumn(2).getString()});
   }
   return out;
 }
 
 CreatedRun RunStore::create_run(const NewRun& run) {
   CreatedRun fail;
-  auto result = guarded("create_run", std::optional<CreatedRun>{}, [&]() -> std::optional<CreatedRun> {
-    std::lock_guard lock(mutex_);
-    const std::string config = run.config.dump();
-    const std::int64_t created = run.created_at_ms.value_or(wall_ms());
-    for (int attempt = 0;; ++attempt) {
-      std::string id = new_id('r');
-      if (run.created_at_ms) {  // the id carries the creation time, so it must be the given one
-        char buf[24];
-        std::snprintf(buf, sizeof buf, "r-%013lld-", static_cast<long long>(created));
-        id = buf + id.substr(id.size() - 8);
-      }
-      try {
-        SQLite::Transaction txn(*db_, SQLite::TransactionBehavior::IMMEDIATE);
-        SQLite::Statement ins(*db_,
-                              "INSERT INTO runs (id, status, created_at_ms, started_at_ms, "
-                              "ended_at_ms, config_json, rerun_of, idempotency_key) "
-                              "VALUES (?, ?, ?, ?, ?, ?, ?, ?) "
-                              "ON CONFLICT (idempotency_key) DO NOTHING");
-        ins.bind(1, id);
-        ins.bind(2, to_string(run.status));
-        ins.bind(3, static_cast<std::int64_t>(created));
-        bind_opt(ins, 4, run.status == RunStatus::queued ? std::nullopt
-                                                         : std::optional<std::int64_t>(created));
-        bind_opt(ins, 5, is_terminal(run.status) ? std::optional<std::int64_t>(created)
-                                                 : std::nullopt);
-        ins.bind(6, config);
-        bind_opt(ins, 7, run.rerun_of);
-        bind_opt(ins, 8, run.idempotency_key);
-        if (ins.exec() == 0) {  // the idempotency key is taken: hand back that run
-          SQLite::Statement sel(*db_, std::string("SELECT ") + kRunColumns +
-                                          " FROM runs WHERE idempotency_key = ?");
-          sel.bind(1, *run.idempotency_key);
-          if (!sel.executeStep()) throw std::runtime_error("idempotency key vanished");
-          CreatedRun out{read_run(sel), true, {}};
-          out.run.vehicles = load_vehicles(out.run.id);
-          return out;  // the transaction wrote nothing; rollback is fine
+  auto result =
+      guarded("create_run", std::optional<CreatedRun>{}, [&]() -> std::optional<CreatedRun> {
+        std::lock_guard lock(mutex_);
+        const std::string config = run.config.dump();
+        const std::int64_t created = run.created_at_ms.value_or(wall_ms());
+        for (int attempt = 0;; ++attempt) {
+          std::string id = new_id('r');
+          if (run.created_at_ms) {  // the id carries the creation time, so it must be the given one
+            char buf[24];
+            std::snprintf(buf, sizeof buf, "r-%013lld-", static_cast<long long>(created));
+            id = buf + id.substr(id.size() - 8);
+          }
+          try {
+            SQLite::Transaction txn(*db_, SQLite::TransactionBehavior::IMMEDIATE);
+            SQLite::Statement ins(*db_,
+                                  "INSERT INTO runs (id, status, created_at_ms, started_at_ms, "
+                                  "ended_at_ms, config_json, rerun_of, idempotency_key) "
+                                  "VALUES (?, ?, ?, ?, ?, ?, ?, ?) "
+                                  "ON CONFLICT (idempotency_key) DO NOTHING");
+            ins.bind(1, id);
+            ins.bind(2, to_string(run.status));
+            ins.bind(3, static_cast<std::int64_t>(created));
+            bind_opt(ins, 4,
+                     run.status == RunStatus::queued ? std::nullopt
+                                                     : std::optional<std::int64_t>(created));
+            bind_opt(ins, 5,
+                     is_terminal(run.status) ? std::optional<std::int64_t>(created) : std::nullopt);
+            ins.bind(6, config);
+            bind_opt(ins, 7, run.rerun_of);
+            bind_opt(ins, 8, run.idempotency_key);
+            if (ins.exec() == 0) {  // the idempotency key is taken: hand back that run
+              SQLite::Statement sel(*db_, std::string("SELECT ") + kRunColumns +
+                                              " FROM runs WHERE idempotency_key = ?");
+              sel.bind(1, *run.idempotency_key);
+              if (!sel.executeStep()) throw std::runtime_error("idempotency key vanished");
+              CreatedRun out{read_run(sel), true, {}};
+              out.run.vehicles = load_vehicles(out.run.id);
+              return out;  // the transaction wrote nothing; rollback is fine
+            }
+            SQLite::Statement veh(*db_,
+                                  "INSERT INTO run_vehicles (run_id, vehicle_id, role, source) "
+                                  "VALUES (?, ?, ?, ?)");
+            for (const RunVehicle& v : run.vehicles) {
+              veh.bind(1, id);
+              veh.bind(2, v.vehicle_id);
+              veh.bind(3, v.role);
+              veh.bind(4, v.source);
+              veh.exec();
+              veh.reset();
+            }
+            txn.commit();
+            SQLite::Statement sel(*db_,
+                                  std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?");
+            sel.bind(1, id);
+            if (!sel.executeStep()) throw std::runtime_error("new run vanished");
+            CreatedRun out{read_run(sel), false, {}};
+            out.run.vehicles = load_vehicles(id);
+            return out;
+          } catch (const SQLite::Exception& e) {
+            // Two ids from the same millisecond and the same 32 random bits: try another.
+            if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_PRIMARYKEY && attempt < 3) {
+              SQLite::Statement chk(*db_, "SELECT 1 FROM runs WHERE id = ?");
+              chk.bind(1, id);
+              if (chk.executeStep()) continue;
+            }
+            if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_FOREIGNKEY) {
+              fail.error = "rerun_of: no run '" + run.rerun_of.value_or("") + "'";
+              return std::nullopt;
+            }
+            if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_PRIMARYKEY) {
+              fail.error = "vehicle ids of a run must be unique";
+              return std::nullopt;
+            }
+            throw;
+          }
         }
-        SQLite::Statement veh(*db_,
-                              "INSERT INTO run_vehicles (run_id, vehicle_id, role, source) "
-                              "VALUES (?, ?, ?, ?)");
-        for (const RunVehicle& v : run.vehicles) {
-          veh.bind(1, id);
-          veh.bind(2, v.vehicle_id);
-          veh.bind(3, v.role);
-          veh.bind(4, v.source);
-          veh.exec();
-          veh.reset();
-        }
-        txn.commit();
-        SQLite::Statement sel(*db_, std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?");
-        sel.bind(1, id);
-        if (!sel.executeStep()) throw std::runtime_error("new run vanished");
-        CreatedRun out{read_run(sel), false, {}};
-        out.run.vehicles = load_vehicles(id);
-        return out;
-      } catch (const SQLite::Exception& e) {
-        // Two ids from the same millisecond and the same 32 random bits: try another.
-        if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_PRIMARYKEY && attempt < 3) {
-          SQLite::Statement chk(*db_, "SELECT 1 FROM runs WHERE id = ?");
-          chk.bind(1, id);
-          if (chk.executeStep()) continue;
-        }
-        if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_FOREIGNKEY) {
-          fail.error = "rerun_of: no run '" + run.rerun_of.value_or("") + "'";
-          return std::nullopt;
-        }
-        if (e.getExtendedErrorCode() == SQLITE_CONSTRAINT_PRIMARYKEY) {
-          fail.error = "vehicle ids of a run must be unique";
-          return std::nullopt;
-        }
-        throw;
-      }
-    }
-  });
+      });
   if (result) return std::move(*result);
   if (fail.error.empty()) fail.error = last_error();
   return fail;
@@ -453,9 +479,12 @@ CreatedRun RunStore::create_run(const NewRun& run) {
 bool RunStore::set_status(const std::string& id, const StatusUpdate& update) {
   // Allowed moves as SQL: the previous statuses from which update.status may be reached.
   const char* from = nullptr;
-  if (update.status == RunStatus::running) from = "('queued')";
-  else if (is_terminal(update.status)) from = "('queued', 'running')";
-  else return false;  // nothing goes back to queued
+  if (update.status == RunStatus::running)
+    from = "('queued')";
+  else if (is_terminal(update.status))
+    from = "('queued', 'running')";
+  else
+    return false;  // nothing goes back to queued
   return guarded("set_status", false, [&] {
     std::lock_guard lock(mutex_);
     const std::int64_t now = wall_ms();
@@ -463,7 +492,8 @@ bool RunStore::set_status(const std::string& id, const StatusUpdate& update) {
                                            "started_at_ms = COALESCE(?2, started_at_ms), "
                                            "ended_at_ms = COALESCE(?3, ended_at_ms), "
                                            "error = COALESCE(?4, error) "
-                                           "WHERE id = ?5 AND status IN ") + from);
+                                           "WHERE id = ?5 AND status IN ") +
+                                   from);
     st.bind(1, to_string(update.status));
     std::optional<std::int64_t> started = update.started_at_ms;
     if (!started && update.status == RunStatus::running) started = now;
@@ -558,12 +588,11 @@ bool RunStore::delete_run(const std::string& id) {
 int RunStore::mark_unfinished_runs_aborted() {
   return guarded("mark_unfinished_runs_aborted", -1, [&] {
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(
-        *db_,
-        "UPDATE runs SET status = 'aborted', ended_at_ms = ?1, "
-        "error = CASE WHEN error IS NULL THEN '' ELSE error || '; ' END || "
-        "'agv-station stopped while the run was ' || status "
-        "WHERE status IN ('queued', 'running')");
+    SQLite::Statement st(*db_,
+                         "UPDATE runs SET status = 'aborted', ended_at_ms = ?1, "
+                         "error = CASE WHEN error IS NULL THEN '' ELSE error || '; ' END || "
+                         "'agv-station stopped while the run was ' || status "
+                         "WHERE status IN ('queued', 'running')");
     st.bind(1, static_cast<std::int64_t>(wall_ms()));
     return st.exec();
   });
@@ -590,7 +619,7 @@ bool RunStore::for_each_sample(const SampleQuery& q, const SampleCallback& callb
     const bool decimate = std::isfinite(q.max_rate_hz) && q.max_rate_hz > 0.0;
     const double min_gap_s = decimate ? 1.0 / q.max_rate_hz - kRateToleranceS : 0.0;
     std::unordered_map<std::string, double> last_passed;  // vehicle → t_s of its last row out
-    SampleRow row;  // reused: one row in memory at a time
+    SampleRow row;                                        // reused: one row in memory at a time
     while (st.executeStep()) {
       read_sample(st, row);
       if (decimate) {
@@ -640,7 +669,10 @@ EventPage RunStore::list_events(const std::string& run_id, int page_size,
     if (ok) {
       for (std::size_t i = hash + 1; i < raw->size(); ++i) {
         const char c = (*raw)[i];
-        if (c < '0' || c > '9') { ok = false; break; }
+        if (c < '0' || c > '9') {
+          ok = false;
+          break;
+        }
         after = after * 10 + (c - '0');
       }
     }
@@ -692,40 +724,40 @@ std::optional<MissionRecord> RunStore::create_mission(const std::string& name,
                                                       const nlohmann::json& definition) {
   return guarded("create_mission", std::optional<MissionRecord>{},
                  [&]() -> std::optional<MissionRecord> {
-    MissionRecord m{{}, name, definition, wall_ms(), 0};
-    m.updated_at_ms = m.created_at_ms;
-    const std::string text = definition.dump();
-    std::lock_guard lock(mutex_);
-    m.id = new_id('m');
-    SQLite::Statement st(*db_, std::string("INSERT INTO missions (") + kMissionColumns +
-                                   ") VALUES (?, ?, ?, ?, ?)");
-    st.bind(1, m.id);
-    st.bind(2, m.name);
-    st.bind(3, text);
-    st.bind(4, static_cast<std::int64_t>(m.created_at_ms));
-    st.bind(5, static_cast<std::int64_t>(m.updated_at_ms));
-    st.exec();
-    return m;
-  });
+                   MissionRecord m{{}, name, definition, wall_ms(), 0};
+                   m.updated_at_ms = m.created_at_ms;
+                   const std::string text = definition.dump();
+                   std::lock_guard lock(mutex_);
+                   m.id = new_id('m');
+                   SQLite::Statement st(*db_, std::string("INSERT INTO missions (") +
+                                                  kMissionColumns + ") VALUES (?, ?, ?, ?, ?)");
+                   st.bind(1, m.id);
+                   st.bind(2, m.name);
+                   st.bind(3, text);
+                   st.bind(4, static_cast<std::int64_t>(m.created_at_ms));
+                   st.bind(5, static_cast<std::int64_t>(m.updated_at_ms));
+                   st.exec();
+                   return m;
+                 });
 }
 
 std::optional<MissionRecord> RunStore::get_mission(const std::string& id) {
-  return guarded("get_mission", std::optional<MissionRecord>{},
-                 [&]() -> std::optional<MissionRecord> {
-    std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, std::string("SELECT ") + kMissionColumns +
-                                   " FROM missions WHERE id = ?");
-    st.bind(1, id);
-    if (!st.executeStep()) return std::nullopt;
-    return read_mission(st);
-  });
+  return guarded(
+      "get_mission", std::optional<MissionRecord>{}, [&]() -> std::optional<MissionRecord> {
+        std::lock_guard lock(mutex_);
+        SQLite::Statement st(
+            *db_, std::string("SELECT ") + kMissionColumns + " FROM missions WHERE id = ?");
+        st.bind(1, id);
+        if (!st.executeStep()) return std::nullopt;
+        return read_mission(st);
+      });
 }
 
 std::vector<MissionRecord> RunStore::list_missions() {
   return guarded("list_missions", std::vector<MissionRecord>{}, [&] {
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, std::string("SELECT ") + kMissionColumns +
-                                   " FROM missions ORDER BY id DESC");
+    SQLite::Statement st(
+        *db_, std::string("SELECT ") + kMissionColumns + " FROM missions ORDER BY id DESC");
     std::vector<MissionRecord> out;
     while (st.executeStep()) out.push_back(read_mission(st));
     return out;
@@ -737,8 +769,9 @@ bool RunStore::update_mission(const std::string& id, const std::string& name,
   return guarded("update_mission", false, [&] {
     const std::string text = definition.dump();
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, "UPDATE missions SET name = ?, definition_json = ?, "
-                               "updated_at_ms = ? WHERE id = ?");
+    SQLite::Statement st(*db_,
+                         "UPDATE missions SET name = ?, definition_json = ?, "
+                         "updated_at_ms = ? WHERE id = ?");
     st.bind(1, name);
     st.bind(2, text);
     st.bind(3, static_cast<std::int64_t>(wall_ms()));
@@ -776,23 +809,25 @@ bool RunStore::put_scenario(const std::string& name, const nlohmann::json& defin
 }
 
 std::optional<ScenarioRecord> RunStore::get_scenario(const std::string& name) {
-  return guarded("get_scenario", std::optional<ScenarioRecord>{},
-                 [&]() -> std::optional<ScenarioRecord> {
-    std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, "SELECT name, definition_json, updated_at_ms FROM scenarios "
-                               "WHERE name = ?");
-    st.bind(1, name);
-    if (!st.executeStep()) return std::nullopt;
-    return ScenarioRecord{st.getColumn(0).getString(), parse_json(st, 1),
-                          st.getColumn(2).getInt64()};
-  });
+  return guarded(
+      "get_scenario", std::optional<ScenarioRecord>{}, [&]() -> std::optional<ScenarioRecord> {
+        std::lock_guard lock(mutex_);
+        SQLite::Statement st(*db_,
+                             "SELECT name, definition_json, updated_at_ms FROM scenarios "
+                             "WHERE name = ?");
+        st.bind(1, name);
+        if (!st.executeStep()) return std::nullopt;
+        return ScenarioRecord{st.getColumn(0).getString(), parse_json(st, 1),
+                              st.getColumn(2).getInt64()};
+      });
 }
 
 std::vector<ScenarioRecord> RunStore::list_scenarios() {
   return guarded("list_scenarios", std::vector<ScenarioRecord>{}, [&] {
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, "SELECT name, definition_json, updated_at_ms FROM scenarios "
-                               "ORDER BY name");
+    SQLite::Statement st(*db_,
+                         "SELECT name, definition_json, updated_at_ms FROM scenarios "
+                         "ORDER BY name");
     std::vector<ScenarioRecord> out;
     while (st.executeStep()) {
       out.push_back({st.getColumn(0).getString(), parse_json(st, 1), st.getColumn(2).getInt64()});

@@ -50,27 +50,27 @@ struct RunVehicle {
 };
 
 struct NewRun {
-  nlohmann::json config;                       ///< full snapshot (scenario, mission, params, seed, version)
+  nlohmann::json config;  ///< full snapshot (scenario, mission, params, seed, version)
   std::optional<std::string> idempotency_key;  ///< same key again → the run created the first time
   std::optional<std::string> rerun_of;         ///< id of the run this one repeats (must exist)
   std::vector<RunVehicle> vehicles;
   RunStatus status = RunStatus::queued;
-  std::optional<std::int64_t> created_at_ms;   ///< unix ms; now when unset (set for imports, tests)
+  std::optional<std::int64_t> created_at_ms;  ///< unix ms; now when unset (set for imports, tests)
 };
 
 struct RunRecord {
-  std::string id;                              ///< "r-" + 13-digit creation ms + "-" + 8 hex
+  std::string id;  ///< "r-" + 13-digit creation ms + "-" + 8 hex
   RunStatus status = RunStatus::queued;
-  std::int64_t created_at_ms = 0;              ///< unix epoch ms, UTC
+  std::int64_t created_at_ms = 0;  ///< unix epoch ms, UTC
   std::optional<std::int64_t> started_at_ms;
   std::optional<std::int64_t> ended_at_ms;
   nlohmann::json config;
-  nlohmann::json summary;                      ///< null until set_summary
+  nlohmann::json summary;  ///< null until set_summary
   std::optional<std::string> rerun_of;
   std::optional<std::string> idempotency_key;
   std::optional<std::string> state_hash;
   std::optional<std::string> error;
-  std::vector<RunVehicle> vehicles;            ///< ordered by vehicle_id
+  std::vector<RunVehicle> vehicles;  ///< ordered by vehicle_id
 };
 
 struct CreatedRun {
@@ -82,17 +82,16 @@ struct CreatedRun {
 
 struct StatusUpdate {
   RunStatus status = RunStatus::running;
-  std::optional<std::string> error;            ///< stored when set (kept otherwise)
-  std::optional<std::int64_t> started_at_ms;   ///< default: now, when moving to running
-  std::optional<std::int64_t> ended_at_ms;     ///< default: now, when moving to a final status
+  std::optional<std::string> error;           ///< stored when set (kept otherwise)
+  std::optional<std::int64_t> started_at_ms;  ///< default: now, when moving to running
+  std::optional<std::int64_t> ended_at_ms;    ///< default: now, when moving to a final status
 };
 
 struct RunPage {
-  std::vector<RunRecord> runs;   ///< newest first
-  std::string next_page_token;   ///< empty: no more pages
-  std::string error;             ///< non-empty: bad page_token or database error
+  std::vector<RunRecord> runs;  ///< newest first
+  std::string next_page_token;  ///< empty: no more pages
+  std::string error;            ///< non-empty: bad page_token or database error
 };
-
 
 struct EventRow {
   std::string run_id;
@@ -142,9 +141,9 @@ struct GridRecord {
   double resolution_m = 0.05;
   double origin_x_m = 0.0;  ///< world x of the lower-left corner of cell (0, 0)
   double origin_y_m = 0.0;
-  int width = 0;            ///< cells along x
-  int height = 0;           ///< cells along y
-  std::string encoding;     ///< e.g. "u8-certainty": one byte per cell, row-major, 255 = 1.0
+  int width = 0;         ///< cells along x
+  int height = 0;        ///< cells along y
+  std::string encoding;  ///< e.g. "u8-certainty": one byte per cell, row-major, 255 = 1.0
   std::vector<std::uint8_t> cells;
   std::int64_t stored_at_ms = 0;  ///< set by the store
 };
@@ -206,8 +205,8 @@ class RunStore {
   bool for_each_sample(const SampleQuery& query, const SampleCallback& callback,
                        std::string* error = nullptr);
   bool for_each_sample(const std::string& run_id, std::optional<std::string> vehicle_id,
-                       std::optional<double> from_s, std::optional<double> to_s,
-                       double max_rate_hz, const SampleCallback& callback);
+                       std::optional<double> from_s, std::optional<double> to_s, double max_rate_hz,
+                       const SampleCallback& callback);
   std::int64_t count_samples(const std::string& run_id);  ///< -1 on error
   /// Ascending seq; page_size clamped to 1..500.
   EventPage list_events(const std::string& run_id, int page_size, const std::string& page_token);
@@ -253,10 +252,10 @@ class RunStore {
 
 struct WriterOptions {
   std::size_t sample_capacity = std::size_t{1} << 16;  ///< queued samples; beyond: dropped
-  std::size_t batch_rows = 4096;  ///< wake the writer once this many rows wait
+  std::size_t batch_rows = 4096;                       ///< wake the writer once this many rows wait
   std::chrono::milliseconds max_batch_delay{250};  ///< commit at least this often while rows wait
   int busy_timeout_ms = 5000;
-  bool start_paused = false;  ///< see set_paused
+  bool start_paused = false;                    ///< see set_paused
   std::function<void(const std::string&)> log;  ///< default: stderr
 };
 
@@ -266,9 +265,9 @@ struct WriterStats {
   std::uint64_t samples_written = 0;   ///< committed
   std::uint64_t events_enqueued = 0;
   std::uint64_t events_written = 0;
-  std::uint64_t rows_failed = 0;       ///< taken from the queue but not committed (errors)
-  std::uint64_t batches = 0;           ///< committed transactions
-  std::uint64_t max_event_queue = 0;   ///< high-water mark of the (unbounded) event queue
+  std::uint64_t rows_failed = 0;      ///< taken from the queue but not committed (errors)
+  std::uint64_t batches = 0;          ///< committed transactions
+  std::uint64_t max_event_queue = 0;  ///< high-water mark of the (unbounded) event queue
 };
 
 /// The single writer of samples and events: a thread with its own connection that commits what

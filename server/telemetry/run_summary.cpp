@@ -12,7 +12,9 @@ std::string hash_hex(std::uint64_t h) {
 }
 
 namespace {
-nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+nlohmann::json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
 }  // namespace
 
 nlohmann::json summary_json(const Simulator& sim, double wall_time_s) {

@@ -24,6 +24,12 @@ void BM_OptimalSlotAssignment(benchmark::State& state) {
   }
   state.SetComplexityN(state.range(0));
 }
-BENCHMARK(BM_OptimalSlotAssignment)->Arg(9)->Arg(99)->Arg(299)->Arg(999)->Unit(benchmark::kMicrosecond)->Complexity();
+BENCHMARK(BM_OptimalSlotAssignment)
+    ->Arg(9)
+    ->Arg(99)
+    ->Arg(299)
+    ->Arg(999)
+    ->Unit(benchmark::kMicrosecond)
+    ->Complexity();
 
 }  // namespace

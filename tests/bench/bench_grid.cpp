@@ -107,7 +107,10 @@ void BM_GridOctomapInsertPointCloud(benchmark::State& state) {
   state.counters["leaves"] = static_cast<double>(tree->getNumLeafNodes());
   set_scan_counters(state);
 }
-BENCHMARK(BM_GridOctomapInsertPointCloud)->ArgName("fresh")->Arg(1)->Arg(0)
+BENCHMARK(BM_GridOctomapInsertPointCloud)
+    ->ArgName("fresh")
+    ->Arg(1)
+    ->Arg(0)
     ->Unit(benchmark::kMicrosecond);
 
 // (a2) OctoMap alone, returns through insertPointCloud, no-return beams as free-only rays
@@ -155,8 +158,12 @@ void BM_GridDenseInsertScan(benchmark::State& state) {
   state.counters["known_cells"] = static_cast<double>(grid->known_cell_count());
   set_scan_counters(state);
 }
-BENCHMARK(BM_GridDenseInsertScan)->ArgNames({"fresh", "dedupe"})
-    ->Args({1, 1})->Args({1, 0})->Args({0, 1})->Args({0, 0})
+BENCHMARK(BM_GridDenseInsertScan)
+    ->ArgNames({"fresh", "dedupe"})
+    ->Args({1, 1})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({0, 0})
     ->Unit(benchmark::kMicrosecond);
 
 // (c) sync_octomap after one scan's changes. fresh = first scan into an empty tree (every
@@ -189,8 +196,7 @@ void BM_GridSyncOctomap(benchmark::State& state) {
   state.counters["dirty_cells"] = benchmark::Counter(dirty, benchmark::Counter::kAvgIterations);
   state.counters["leaves"] = static_cast<double>(grid->octomap_leaf_count());
 }
-BENCHMARK(BM_GridSyncOctomap)->ArgName("fresh")->Arg(1)->Arg(0)
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GridSyncOctomap)->ArgName("fresh")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 // (c') How sync writes OctoMap: setNodeValue per dirty cell with lazy_eval and one
 // updateInnerOccupancy (what sync_octomap does) vs eager setNodeValue (16 ancestors per cell).
@@ -231,7 +237,8 @@ void BM_GridOctomapSetNodeValue(benchmark::State& state) {
   state.counters["cells"] = static_cast<double>(one_scan.size());
   state.counters["leaves"] = static_cast<double>(tree.getNumLeafNodes());
 }
-BENCHMARK(BM_GridOctomapSetNodeValue)->ArgNames({"lazy", "max_cells"})
+BENCHMARK(BM_GridOctomapSetNodeValue)
+    ->ArgNames({"lazy", "max_cells"})
     ->ArgsProduct({{1, 0}, {100, 1000, 100000}})
     ->Unit(benchmark::kMicrosecond);
 

@@ -22,12 +22,20 @@ std::vector<std::vector<std::uint8_t>> make_datagrams(int count, int frames_per_
     for (int k = 0; k < frames_per_datagram; ++k) {
       mav::Message m;
       switch (k % 3) {
-        case 0: m = mav::Heartbeat{15, 10, 3, 217, 4, 3}; break;
-        case 1: m = mav::Attitude{static_cast<std::uint32_t>(i), 0.01F, -0.02F, 1.2F, 0, 0, 0.1F};
+        case 0:
+          m = mav::Heartbeat{15, 10, 3, 217, 4, 3};
+          break;
+        case 1:
+          m = mav::Attitude{static_cast<std::uint32_t>(i), 0.01F, -0.02F, 1.2F, 0, 0, 0.1F};
           break;
         default:
-          m = mav::LocalPositionNed{static_cast<std::uint32_t>(i), 1.5F + static_cast<float>(i),
-                                    -2.0F, 0.0F, 0.4F, 0.1F, 0.0F};
+          m = mav::LocalPositionNed{static_cast<std::uint32_t>(i),
+                                    1.5F + static_cast<float>(i),
+                                    -2.0F,
+                                    0.0F,
+                                    0.4F,
+                                    0.1F,
+                                    0.0F};
       }
       const auto f = mav::encode(m, 1, 1, seq++);
       d.insert(d.end(), f.begin(), f.end());
@@ -44,9 +52,12 @@ struct Sink {
     std::visit(
         [&](const auto& m) {
           using T = std::decay_t<decltype(m)>;
-          if constexpr (std::is_same_v<T, mav::LocalPositionNed>) x += m.x;
-          else if constexpr (std::is_same_v<T, mav::Attitude>) yaw += m.yaw;
-          else if constexpr (std::is_same_v<T, mav::Heartbeat>) ++heartbeats;
+          if constexpr (std::is_same_v<T, mav::LocalPositionNed>)
+            x += m.x;
+          else if constexpr (std::is_same_v<T, mav::Attitude>)
+            yaw += m.yaw;
+          else if constexpr (std::is_same_v<T, mav::Heartbeat>)
+            ++heartbeats;
         },
         f.message);
   }

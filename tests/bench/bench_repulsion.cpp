@@ -15,8 +15,8 @@ std::vector<agv::Vec2> grid_positions(std::size_t n, double spacing_m) {
   std::vector<agv::Vec2> pos;
   pos.reserve(n);
   for (std::size_t i = 0; i < n; ++i)
-    pos.push_back({static_cast<double>(i % cols) * spacing_m,
-                   static_cast<double>(i / cols) * spacing_m});
+    pos.push_back(
+        {static_cast<double>(i % cols) * spacing_m, static_cast<double>(i / cols) * spacing_m});
   return pos;
 }
 
@@ -63,9 +63,20 @@ void RepulsionBruteForceDense(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(RepulsionScaling)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)
+BENCHMARK(RepulsionScaling)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)->Complexity();
+BENCHMARK(RepulsionScalingDense)
+    ->Arg(3)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(100)
+    ->Arg(300)
+    ->Arg(1000)
     ->Complexity();
-BENCHMARK(RepulsionScalingDense)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)
-    ->Complexity();
-BENCHMARK(RepulsionBruteForceDense)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)
+BENCHMARK(RepulsionBruteForceDense)
+    ->Arg(3)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(100)
+    ->Arg(300)
+    ->Arg(1000)
     ->Complexity();

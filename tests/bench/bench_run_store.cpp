@@ -87,7 +87,8 @@ void BM_RunStore_WriterCommit(benchmark::State& state) {
   const long rows = state.range(0);
   long step = 0;
   for (auto _ : state) {
-    for (long i = 0; i < rows; ++i) writer->enqueue(bench_sample(db.run_id(), static_cast<int>(i % 3), step + i / 3));
+    for (long i = 0; i < rows; ++i)
+      writer->enqueue(bench_sample(db.run_id(), static_cast<int>(i % 3), step + i / 3));
     step += rows / 3;
     if (!writer->flush()) state.SkipWithError("flush timed out");
   }
@@ -132,12 +133,13 @@ void BM_RunStore_AutocommitInsert(benchmark::State& state) {
   TempDb db("autocommit");
   SQLite::Database conn(db.path(), SQLite::OPEN_READWRITE);
   conn.exec("PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;");
-  SQLite::Statement ins(conn,
-                        "INSERT INTO samples (run_id, t_s, vehicle_id, x_m, y_m, theta_rad, v_mps, "
-                        "omega_radps, wheel_right_radps, wheel_left_radps, vfh_target_rad, "
-                        "vfh_steering_rad, repulsion_x, repulsion_y, repulsion_magnitude, "
-                        "formation_error_m, slot_x_m, slot_y_m, nearest_obstacle_m, mode) VALUES "
-                        "(?, ?, ?, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 'track')");
+  SQLite::Statement ins(
+      conn,
+      "INSERT INTO samples (run_id, t_s, vehicle_id, x_m, y_m, theta_rad, v_mps, "
+      "omega_radps, wheel_right_radps, wheel_left_radps, vfh_target_rad, "
+      "vfh_steering_rad, repulsion_x, repulsion_y, repulsion_magnitude, "
+      "formation_error_m, slot_x_m, slot_y_m, nearest_obstacle_m, mode) VALUES "
+      "(?, ?, ?, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 'track')");
   long n = 0;
   for (auto _ : state) {
     ins.bind(1, db.run_id());

@@ -27,8 +27,7 @@ void BM_SimPaperScenario(benchmark::State& state) {
     sim_s += sim.time();
     benchmark::DoNotOptimize(sim.state_hash());
   }
-  state.counters["sim_s_per_wall_s"] =
-      benchmark::Counter(sim_s, benchmark::Counter::kIsRate);
+  state.counters["sim_s_per_wall_s"] = benchmark::Counter(sim_s, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SimPaperScenario)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -45,8 +44,8 @@ Scenario fleet(int n) {
     s.vehicles.push_back({"v" + std::to_string(k), {x, y, 0.0}, 0.15});
   }
   for (int k = 0; k < 20; ++k)
-    s.world.obstacles.push_back(
-        {"o" + std::to_string(k), Circle{{6.0 + 2.5 * (k % 10), -span / 2 + span * (k / 10)}, 0.4}});
+    s.world.obstacles.push_back({"o" + std::to_string(k),
+                                 Circle{{6.0 + 2.5 * (k % 10), -span / 2 + span * (k / 10)}, 0.4}});
   s.mission.leader = "v0";
   for (int k = 1; k < n; ++k) s.mission.followers.push_back("v" + std::to_string(k));
   s.mission.formation.shape = FormationShape::line_abreast;
@@ -66,8 +65,14 @@ void BM_SimStepFleet(benchmark::State& state) {
   state.counters["us_per_vehicle"] = benchmark::Counter(
       n * 1e-6, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_SimStepFleet)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)
-    ->Unit(benchmark::kMicrosecond)->UseRealTime();
+BENCHMARK(BM_SimStepFleet)
+    ->Arg(3)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(100)
+    ->Arg(300)
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
 
 /// The spread of single step costs (what a real-time loop and its stream feel): 400 steps of the
 /// fleet timed one by one; counters p50/p90/p99/max in ms (400 steps = 20 s: four OctoMap syncs,
@@ -87,7 +92,8 @@ void BM_SimStepSpread(benchmark::State& state) {
     for (int k = 0; k < 400; ++k) {
       const auto t0 = std::chrono::steady_clock::now();
       sim.step();
-      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
   }
   std::sort(ms.begin(), ms.end());
@@ -96,7 +102,12 @@ void BM_SimStepSpread(benchmark::State& state) {
   state.counters["step_p99_ms"] = ms[ms.size() * 99 / 100];
   state.counters["step_max_ms"] = ms.back();
 }
-BENCHMARK(BM_SimStepSpread)->Args({100, 1})->Args({100, 0})->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SimStepSpread)
+    ->Args({100, 1})
+    ->Args({100, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace agv

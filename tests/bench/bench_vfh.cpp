@@ -82,7 +82,10 @@ void BM_VfhClassic(benchmark::State& s) { run(s, agv::VfhVariant::classic); }
 
 }  // namespace
 
-BENCHMARK(BM_VfhMatlab)->Args({360, 360})->Args({180, 360})->Args({180, 180})
+BENCHMARK(BM_VfhMatlab)
+    ->Args({360, 360})
+    ->Args({180, 360})
+    ->Args({180, 180})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VfhPaper)->Args({360, 360})->Args({180, 360})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VfhClassic)->Args({360, 360})->Args({180, 360})->Unit(benchmark::kMicrosecond);

@@ -95,7 +95,8 @@ TEST(FormationSlots, EverySlotPairAndTheLeaderAreAtLeastSpacingApart) {
       double closest = 1e300;
       for (std::size_t a = 0; a < s.size(); ++a) {
         EXPECT_LE(s[a].x, 1e-12) << to_string(shape) << " slot ahead of the leader";
-        for (std::size_t b = a + 1; b < s.size(); ++b) closest = std::min(closest, norm(s[a] - s[b]));
+        for (std::size_t b = a + 1; b < s.size(); ++b)
+          closest = std::min(closest, norm(s[a] - s[b]));
       }
       EXPECT_GE(closest, d * (1.0 - 1e-12)) << to_string(shape) << " n=" << n;
     }
@@ -159,8 +160,9 @@ TEST(FormationGraph, ChainAndWeightedGraphsAreAccepted) {
 TEST(FormationGraph, DisconnectedFollowerIsRejectedByIndex) {
   std::string err;
   EXPECT_FALSE(FormationGraph::create({{0, 0, 0}, {1, 0, 0}, {0, 0, 0}}, 0, &err).has_value());
-  EXPECT_EQ(err, "vehicle 2 is not reachable from the leader: the topology has no spanning tree "
-                 "rooted at the leader");
+  EXPECT_EQ(err,
+            "vehicle 2 is not reachable from the leader: the topology has no spanning tree "
+            "rooted at the leader");
   // Two followers hearing only each other: a cycle, but no path from the leader.
   EXPECT_FALSE(FormationGraph::create({{0, 0, 0}, {0, 0, 1}, {0, 1, 0}}, 0, &err).has_value());
   EXPECT_EQ(err.rfind("vehicle 1 is not reachable", 0), 0u) << err;
@@ -273,11 +275,11 @@ TEST(VehicleSlots, InsertsTheLeaderAtItsIndex) {
   EXPECT_THROW(vehicle_slots({{-1, 1}}, 3, 0), std::invalid_argument);
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // Slot assignment
 
-double assignment_cost(const std::vector<std::vector<double>>& c, const std::vector<std::size_t>& col) {
+double assignment_cost(const std::vector<std::vector<double>>& c,
+                       const std::vector<std::size_t>& col) {
   double sum = 0.0;
   for (std::size_t r = 0; r < col.size(); ++r) sum += c[r][col[r]];
   return sum;
@@ -306,7 +308,8 @@ TEST(MinCostAssignment, MatchesBruteForceOnRandomMatrices) {
     const std::size_t n = 1 + static_cast<std::size_t>(trial % 7);  // 1..7: 7! = 5040 permutations
     std::vector<std::vector<double>> c(n, std::vector<double>(n));
     for (auto& row : c)
-      for (double& x : row) x = trial % 3 == 0 ? std::round(u(rng)) : u(rng);  // integers: many ties
+      for (double& x : row)
+        x = trial % 3 == 0 ? std::round(u(rng)) : u(rng);  // integers: many ties
     const auto col = min_cost_assignment(c);
     std::vector<std::size_t> sorted = col;
     std::sort(sorted.begin(), sorted.end());
@@ -325,7 +328,8 @@ TEST(MinCostAssignment, RejectsBadMatrices) {
   EXPECT_THROW(min_cost_assignment({{1, 2}, {3}}), std::invalid_argument);
   EXPECT_THROW(min_cost_assignment({{1, 2}}), std::invalid_argument);
   EXPECT_THROW(min_cost_assignment({{1, std::nan("")}, {0, 1}}), std::invalid_argument);
-  EXPECT_THROW(min_cost_assignment({{std::numeric_limits<double>::infinity()}}), std::invalid_argument);
+  EXPECT_THROW(min_cost_assignment({{std::numeric_limits<double>::infinity()}}),
+               std::invalid_argument);
 }
 
 TEST(OptimalSlotAssignment, SwapsCrossedFollowers) {
@@ -376,7 +380,8 @@ TEST(OptimalSlotAssignment, SynchronisedStraightPathsKeepTheirSeparation) {
         const Vec2 ds = start[i] - start[j];
         const Vec2 dg = slot_position(leader, got[i]) - slot_position(leader, got[j]);
         EXPECT_GE(dot(ds, dg), -1e-9) << "trial " << trial << ", pair " << i << ", " << j;
-        const double bound = std::min(std::hypot(ds.x, ds.y), std::hypot(dg.x, dg.y)) / std::sqrt(2.0);
+        const double bound =
+            std::min(std::hypot(ds.x, ds.y), std::hypot(dg.x, dg.y)) / std::sqrt(2.0);
         for (int k = 0; k <= 20; ++k) {
           const double t = k / 20.0;
           const Vec2 d = (1.0 - t) * ds + t * dg;
@@ -386,7 +391,8 @@ TEST(OptimalSlotAssignment, SynchronisedStraightPathsKeepTheirSeparation) {
         if (dot(ds, dg_fixed) < 0.0) ++fixed_violations;
       }
   }
-  EXPECT_GT(fixed_violations, 1000) << "the fixed order should often violate it (the test would be vacuous)";
+  EXPECT_GT(fixed_violations, 1000)
+      << "the fixed order should often violate it (the test would be vacuous)";
 }
 
 }  // namespace

@@ -47,7 +47,8 @@ TEST(Saturate, KeepsCurvatureAndRespectsEveryLimit) {
     expect_within_limits(s, p);
     // Same direction of travel, same curvature: cross product zero, scale in (0, 1].
     EXPECT_NEAR(s.v_mps * cmd.omega_radps - s.omega_radps * cmd.v_mps, 0.0, 1e-12);
-    const double scale = std::abs(cmd.v_mps) > 0 ? s.v_mps / cmd.v_mps : s.omega_radps / cmd.omega_radps;
+    const double scale =
+        std::abs(cmd.v_mps) > 0 ? s.v_mps / cmd.v_mps : s.omega_radps / cmd.omega_radps;
     EXPECT_GT(scale, 0.0);
     EXPECT_LE(scale, 1.0);
   }

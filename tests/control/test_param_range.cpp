@@ -35,11 +35,13 @@ TEST(ParamRange, AdmitsOnlyFiniteValuesInside) {
 TEST(ParamRange, ValidateNamesFieldRangeAndNote) {
   DriveParams d;
   d.max_wheel_speed_radps = -1.0;
-  EXPECT_EQ(d.validate(), (std::vector<std::string>{"max_wheel_speed_radps must be >= 0 (0 = derived)"}));
+  EXPECT_EQ(d.validate(),
+            (std::vector<std::string>{"max_wheel_speed_radps must be >= 0 (0 = derived)"}));
   GuidanceParams g;
   g.capture_leave_m = 0.1;
-  EXPECT_EQ(g.validate(),
-            (std::vector<std::string>{"capture_leave_m must be >= capture_enter_m for the hysteresis"}));
+  EXPECT_EQ(
+      g.validate(),
+      (std::vector<std::string>{"capture_leave_m must be >= capture_enter_m for the hysteresis"}));
   // An ordering is not judged while one of its fields is out of range.
   g.capture_enter_m = -1.0;
   EXPECT_EQ(g.validate(), (std::vector<std::string>{"capture_enter_m must be > 0"}));

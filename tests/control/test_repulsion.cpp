@@ -10,10 +10,10 @@ namespace agv {
 namespace {
 
 TEST(RepulsionMagnitude, Eq10And11) {
-  const RepulsionParams p;  // r_in 0.15, r_out 1, k −2
+  const RepulsionParams p;                                      // r_in 0.15, r_out 1, k −2
   EXPECT_EQ(repulsion_magnitude(0.5, p), 0.36787944117144233);  // e^{−1}
-  EXPECT_EQ(repulsion_magnitude(1.0, p), std::exp(-2.0));         // r_out is inside (eq. 11 ≤)
-  EXPECT_EQ(repulsion_magnitude(0.3, p), std::exp(-0.6));         // exactly 2·r_in
+  EXPECT_EQ(repulsion_magnitude(1.0, p), std::exp(-2.0));       // r_out is inside (eq. 11 ≤)
+  EXPECT_EQ(repulsion_magnitude(0.3, p), std::exp(-0.6));       // exactly 2·r_in
   EXPECT_EQ(repulsion_magnitude(std::nextafter(1.0, 2.0), p), 0.0);
   EXPECT_EQ(repulsion_magnitude(1.5, p), 0.0);
   EXPECT_EQ(repulsion_magnitude(std::numeric_limits<double>::quiet_NaN(), p), 0.0);

@@ -96,8 +96,8 @@ TEST(SmcControl, FullEq8WorkedExample) {
   p.k_y = 2.0;
   p.law = SwitchingLaw::sign;
   const Twist u = smc_control({0.2, 0.4, 0.1}, {{}, 1.0, 0.3, 0.5}, p);
-  const double omega = (0.3 + 0.8 / 1.64 * 0.5 + 2.0 / 1.64 * std::sin(0.1) + 2.0) /
-                       (1.0 + 2.0 / 1.64 * 0.2);
+  const double omega =
+      (0.3 + 0.8 / 1.64 * 0.5 + 2.0 / 1.64 * std::sin(0.1) + 2.0) / (1.0 + 2.0 / 1.64 * 0.2);
   EXPECT_NEAR(u.omega_radps, omega, 1e-14);
   EXPECT_NEAR(u.v_mps, 0.4 * omega + std::cos(0.1) + 2.0, 1e-14);
 }
@@ -107,11 +107,11 @@ TEST(SmcControl, DenominatorGuard) {
   // Numerator = ω_r = 0.3 (e_θ = 0, s2 = 0 → sat 0). Guard 0.2.
   SmcParams p;
   const TrackingReference ref{{}, 1.0, 0.3, 0.0};
-  EXPECT_NEAR(smc_control({-1.0, 0.0, 0.0}, ref, p).omega_radps, 0.3 / 0.2, 1e-15);   // den 0 → +0.2
-  EXPECT_NEAR(smc_control({-0.9, 0.0, 0.0}, ref, p).omega_radps, 0.3 / 0.2, 1e-15);   // 0.1 → 0.2
+  EXPECT_NEAR(smc_control({-1.0, 0.0, 0.0}, ref, p).omega_radps, 0.3 / 0.2, 1e-15);  // den 0 → +0.2
+  EXPECT_NEAR(smc_control({-0.9, 0.0, 0.0}, ref, p).omega_radps, 0.3 / 0.2, 1e-15);  // 0.1 → 0.2
   EXPECT_NEAR(smc_control({-1.1, 0.0, 0.0}, ref, p).omega_radps, -0.3 / 0.2, 1e-15);  // −0.1 → −0.2
-  EXPECT_NEAR(smc_control({-2.0, 0.0, 0.0}, ref, p).omega_radps, -0.3, 1e-15);        // −1: untouched
-  EXPECT_NEAR(smc_control({-0.5, 0.0, 0.0}, ref, p).omega_radps, 0.6, 1e-15);         // 0.5: untouched
+  EXPECT_NEAR(smc_control({-2.0, 0.0, 0.0}, ref, p).omega_radps, -0.3, 1e-15);  // −1: untouched
+  EXPECT_NEAR(smc_control({-0.5, 0.0, 0.0}, ref, p).omega_radps, 0.6, 1e-15);   // 0.5: untouched
   // v from the first row with the guarded ω: e_y = 0 so v = v_r + k1·sat(−1/0.1) = 1 − 2.
   EXPECT_NEAR(smc_control({-1.0, 0.0, 0.0}, ref, p).v_mps, -1.0, 1e-15);
 }
@@ -137,7 +137,7 @@ struct RefState {
 };
 
 struct LoopResult {
-  double settle_time_s = -1.0;   ///< first time after which the position error stays < tol
+  double settle_time_s = -1.0;  ///< first time after which the position error stays < tol
   double final_position_error = 0.0;
   double final_heading_error = 0.0;
   double error_at_1s = 0.0;
@@ -155,8 +155,10 @@ LoopResult run_loop(Pose2 start, const std::function<RefState(double)>& referenc
     const RefState ref = reference(t);
     const PoseError e = pose_error(pose, ref.pose);
     const double pos_err = std::hypot(e.ex_m, e.ey_m);
-    if (pos_err >= tol_m) r.settle_time_s = -1.0;
-    else if (r.settle_time_s < 0.0) r.settle_time_s = t;
+    if (pos_err >= tol_m)
+      r.settle_time_s = -1.0;
+    else if (r.settle_time_s < 0.0)
+      r.settle_time_s = t;
     if (k == static_cast<int>(std::lround(1.0 / dt))) r.error_at_1s = pos_err;
     r.final_position_error = pos_err;
     r.final_heading_error = std::abs(e.etheta_rad);
@@ -174,10 +176,10 @@ TEST(SmcClosedLoop, StraightLineFromLateralOffsetConverges) {
   // 1/(k_y·v_r²) = 4 s, and ln(0.5/0.02) = 3.2 of them ≈ 13 s (measured: 13.0 s).
   SmcParams p;  // saturation law, k1 = k2 = 2, k_y = 1 (the paper)
   const LoopResult r = run_loop({0.0, -0.5, 0.0}, straight, p, 30.0, 0.02);
-  EXPECT_GT(r.error_at_1s, 0.3);           // not trivially converged
-  ASSERT_GE(r.settle_time_s, 0.0);         // converged and stayed converged
+  EXPECT_GT(r.error_at_1s, 0.3);    // not trivially converged
+  ASSERT_GE(r.settle_time_s, 0.0);  // converged and stayed converged
   EXPECT_LT(r.settle_time_s, 20.0);
-  EXPECT_GT(r.settle_time_s, 5.0);         // the slow lateral mode is real
+  EXPECT_GT(r.settle_time_s, 5.0);  // the slow lateral mode is real
   EXPECT_LT(r.final_position_error, 1e-3);
   EXPECT_LT(r.final_heading_error, 1e-3);
 }
@@ -224,8 +226,8 @@ TEST(SmcClosedLoop, SignLawChattersWhereTheBoundaryLayerDoesNot) {
     double last = 0.0;
     for (int k = 0; k < 1500; ++k) {  // 30 s at 50 Hz
       const RefState ref = straight(k * 0.02);
-      const Twist u = saturate(smc_control(pose_error(pose, ref.pose),
-                                           {ref.pose, ref.v, ref.omega, 0.0}, p), drive);
+      const Twist u = saturate(
+          smc_control(pose_error(pose, ref.pose), {ref.pose, ref.v, ref.omega, 0.0}, p), drive);
       if (k >= 1250 && u.omega_radps * last < 0.0) ++flips;
       last = u.omega_radps;
       pose = integrate(pose, u, 0.02);

@@ -40,8 +40,8 @@ VfhParams params_from_golden(const json& c) {
 std::vector<double> numbers(const json& a) {
   std::vector<double> v;
   v.reserve(a.size());
-  for (const auto& x : a) v.push_back(x.is_null() ? std::numeric_limits<double>::quiet_NaN()
-                                                  : x.get<double>());
+  for (const auto& x : a)
+    v.push_back(x.is_null() ? std::numeric_limits<double>::quiet_NaN() : x.get<double>());
   return v;
 }
 
@@ -88,7 +88,8 @@ TEST(VfhGolden, MatlabVariantMatchesEveryGoldenStep) {
           int bad = 0;
           for (std::size_t k = 0; k < polar.size(); ++k) {
             if (!(std::abs(polar[k] - r.polar[k]) <= 1e-9)) {
-              if (bad++ < 3) why << " polar[" << k << "] " << r.polar[k] << " expected " << polar[k] << ";";
+              if (bad++ < 3)
+                why << " polar[" << k << "] " << r.polar[k] << " expected " << polar[k] << ";";
             }
           }
           if (bad > 3) why << " (" << bad << " polar values differ);";
@@ -121,7 +122,6 @@ TEST(VfhGolden, MatlabVariantMatchesEveryGoldenStep) {
   EXPECT_EQ(steps, 853);
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // Pipeline pieces
 
@@ -144,7 +144,8 @@ TEST(Vfh, ValidateNamesEveryBadField) {
   p.window_cells = 4;  // even
   const auto e = p.validate();
   auto has = [&](const std::string& word) {
-    for (const auto& s : e) if (s.find(word) != std::string::npos) return true;
+    for (const auto& s : e)
+      if (s.find(word) != std::string::npos) return true;
     return false;
   };
   EXPECT_TRUE(has("sectors"));
@@ -236,7 +237,7 @@ TEST(Vfh, MatlabThreeReadingsGiveZeroDensity) {
   // MATLAB rule 5: exactly three kept readings → density all zero; four → not.
   VfhParams p;
   p.sectors = 36;
-  p.robot_radius_m = 0.15;  // R + d_s = 0.16
+  p.robot_radius_m = 0.15;                                                  // R + d_s = 0.16
   std::vector<double> r = {1.0, 1.0, 1.0, 9.0}, t = {-0.1, 0.0, 0.1, 0.0};  // 9 m is filtered
   Vfh vfh(p);
   VfhInput in;
@@ -409,7 +410,7 @@ TEST(VfhPaper, ObstacleDeadAheadDeviatesToAFreeSide) {
   ASSERT_TRUE(out.steering_rad);
   const double s = *out.steering_rad;
   EXPECT_GT(std::abs(s), std::atan2(0.4, 1.0));  // outside the box's angular span
-  EXPECT_LT(std::abs(s), 0.6);                    // the nearest free side, not a detour
+  EXPECT_LT(std::abs(s), 0.6);                   // the nearest free side, not a detour
   // The same scene seen from a half-certain map: m = 0.25·(16 − D²) ≈ 3.75 < 12, all free.
   TestGrid half;
   half.box(1.0, 1.3, -0.4, 0.4, 0.5f);
@@ -510,8 +511,12 @@ TEST(VfhClassic, WindowLimitsWhatIsSeen) {
 
 TEST(VfhClassic, FullySurroundedHasNoDirection) {
   TestGrid g;
-  g.fill([](double x, double y) { const double d = std::hypot(x, y); return d > 0.8 && d < 1.0; },
-         1.0f);
+  g.fill(
+      [](double x, double y) {
+        const double d = std::hypot(x, y);
+        return d > 0.8 && d < 1.0;
+      },
+      1.0f);
   Vfh vfh(grid_params(VfhVariant::classic));
   VfhInput in;
   in.grid = g.view;

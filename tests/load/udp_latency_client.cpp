@@ -61,14 +61,19 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (i + 1 >= argc) usage(("missing value after " + a).c_str());
     const std::string v = argv[++i];
-    if (a == "--udp") udp = v;
-    else if (a == "--rate") rate = std::atof(v.c_str());
-    else if (a == "--warmup") warmup_s = std::atof(v.c_str());
-    else if (a == "--seconds") seconds = std::atof(v.c_str());
+    if (a == "--udp")
+      udp = v;
+    else if (a == "--rate")
+      rate = std::atof(v.c_str());
+    else if (a == "--warmup")
+      warmup_s = std::atof(v.c_str());
+    else if (a == "--seconds")
+      seconds = std::atof(v.c_str());
     else if (a == "--vehicle") {
       Robot r;
       char name[65] = {};
-      if (std::sscanf(v.c_str(), "%64[^,],%lf,%lf,%lf", name, &r.pose.x, &r.pose.y, &r.pose.theta) != 4)
+      if (std::sscanf(v.c_str(), "%64[^,],%lf,%lf,%lf", name, &r.pose.x, &r.pose.y,
+                      &r.pose.theta) != 4)
         usage("--vehicle NAME,X,Y,THETA");
       r.name = name;
       robots.push_back(std::move(r));
@@ -84,9 +89,11 @@ int main(int argc, char** argv) {
   sockaddr_in station{};
   station.sin_family = AF_INET;
   station.sin_port = htons(port);
-  if (inet_pton(AF_INET, host.c_str(), &station.sin_addr) != 1) usage("--udp needs an IPv4 address");
+  if (inet_pton(AF_INET, host.c_str(), &station.sin_addr) != 1)
+    usage("--udp needs an IPv4 address");
 
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
   const auto t0 = Clock::now();
   for (std::size_t k = 0; k < robots.size(); ++k) {
     Robot& r = robots[k];
@@ -94,7 +101,8 @@ int main(int argc, char** argv) {
     sockaddr_in any{};
     any.sin_family = AF_INET;
     any.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (r.fd < 0 || ::bind(r.fd, reinterpret_cast<sockaddr*>(&any), sizeof any) != 0) usage("socket/bind failed");
+    if (r.fd < 0 || ::bind(r.fd, reinterpret_cast<sockaddr*>(&any), sizeof any) != 0)
+      usage("socket/bind failed");
     r.session = ju::new_session_id();
     r.next_pose = t0 + period * static_cast<int>(k) / static_cast<int>(robots.size());
     r.last_step = t0;
@@ -106,11 +114,14 @@ int main(int argc, char** argv) {
     e.seq = r.seq++;
     e.stamp = ju::stamp_now();
     const std::string d = ju::encode(e, p);
-    ::sendto(r.fd, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&station), sizeof station);
+    ::sendto(r.fd, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&station),
+             sizeof station);
   };
 
-  const auto measure_from = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup_s));
-  const auto measure_to = measure_from + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  const auto measure_from =
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(warmup_s));
+  const auto measure_to = measure_from + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(seconds));
   std::vector<double> lat_ms;
   std::vector<pollfd> fds;
   for (const Robot& r : robots) fds.push_back({r.fd, POLLIN, 0});
@@ -145,7 +156,8 @@ int main(int argc, char** argv) {
     }
     auto wake = measure_to;
     for (const Robot& r : robots) wake = std::min({wake, r.next_pose, r.next_heartbeat});
-    const auto wait_ms = std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count();
+    const auto wait_ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(wake - Clock::now()).count();
     // poll's timeout is in ms: sleep at most until 1 ms before the next send, then spin.
     const int timeout = wait_ms > 1 ? static_cast<int>(wait_ms - 1) : 0;
     if (::poll(fds.data(), fds.size(), timeout) <= 0) continue;
@@ -161,9 +173,11 @@ int main(int argc, char** argv) {
         const auto* c = std::get_if<ju::CmdVelPacket>(&pr.packet->payload);
         if (!c || c->vehicle != r.name) continue;
         r.cmd = {c->v_mps, c->omega_radps};
-        r.cmd_until = t + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c->ttl_s));
+        r.cmd_until = t + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(c->ttl_s));
         ++r.commands;
-        for (const auto& sent : r.pending) lat_ms.push_back(std::chrono::duration<double, std::milli>(t - sent).count());
+        for (const auto& sent : r.pending)
+          lat_ms.push_back(std::chrono::duration<double, std::milli>(t - sent).count());
         r.pending.clear();
       }
     }
@@ -171,11 +185,17 @@ int main(int argc, char** argv) {
   for (Robot& r : robots) ::close(r.fd);
   std::sort(lat_ms.begin(), lat_ms.end());
   auto q = [&](double f) {
-    return lat_ms.empty() ? 0.0 : lat_ms[std::min(lat_ms.size() - 1, static_cast<std::size_t>(f * static_cast<double>(lat_ms.size())))];
+    return lat_ms.empty()
+               ? 0.0
+               : lat_ms[std::min(lat_ms.size() - 1,
+                                 static_cast<std::size_t>(f * static_cast<double>(lat_ms.size())))];
   };
-  nlohmann::json out = {{"client", "cpp"}, {"vehicles", robots.size()}, {"rate_hz", rate}, {"seconds", seconds},
-                        {"samples", lat_ms.size()}, {"p50_ms", q(0.5)}, {"p90_ms", q(0.9)}, {"p99_ms", q(0.99)},
-                        {"p999_ms", q(0.999)}, {"max_ms", lat_ms.empty() ? 0.0 : lat_ms.back()}};
+  nlohmann::json out = {
+      {"client", "cpp"},          {"vehicles", robots.size()},
+      {"rate_hz", rate},          {"seconds", seconds},
+      {"samples", lat_ms.size()}, {"p50_ms", q(0.5)},
+      {"p90_ms", q(0.9)},         {"p99_ms", q(0.99)},
+      {"p999_ms", q(0.999)},      {"max_ms", lat_ms.empty() ? 0.0 : lat_ms.back()}};
   for (const Robot& r : robots) out["commands"][r.name] = r.commands;
   std::printf("%s\n", out.dump().c_str());
   return lat_ms.empty() ? 1 : 0;

@@ -32,7 +32,8 @@ inline std::filesystem::path make_temp_dir(const std::string& tag) {
 
 /// The smallest inline mission for the paper scenario (leader, followers, shape).
 inline nlohmann::json smallest_mission() {
-  return nlohmann::json::parse(R"({"scenario": "paper", "leader": "agv1", "followers": ["agv2", "agv3"],
+  return nlohmann::json::parse(
+      R"({"scenario": "paper", "leader": "agv1", "followers": ["agv2", "agv3"],
     "formation": {"shape": "triangle", "spacing_m": 1.5}, "waypoints": [[4, 0], [12, 2]], "speed_mps": 0.6})");
 }
 
@@ -92,8 +93,9 @@ struct ApiEnv {
     std::filesystem::remove_all(dir, ec);
   }
 
-  ApiResponse call(const std::string& method, const std::string& target, const std::string& body = "",
-                   bool auth = true, std::map<std::string, std::string> headers = {}) const {
+  ApiResponse call(const std::string& method, const std::string& target,
+                   const std::string& body = "", bool auth = true,
+                   std::map<std::string, std::string> headers = {}) const {
     ApiRequest r;
     r.method = method;
     r.target = target;
@@ -104,7 +106,8 @@ struct ApiEnv {
   }
 
   /// Waits until the run is in a final status; returns it (or the last seen one on timeout).
-  RunRecord wait_final(const std::string& id, std::chrono::seconds timeout = std::chrono::seconds(60)) const {
+  RunRecord wait_final(const std::string& id,
+                       std::chrono::seconds timeout = std::chrono::seconds(60)) const {
     const auto end = std::chrono::steady_clock::now() + timeout;
     std::optional<RunRecord> r;
     while (std::chrono::steady_clock::now() < end) {

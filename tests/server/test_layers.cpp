@@ -13,17 +13,17 @@ namespace {
 namespace fs = std::filesystem;
 
 int check(const fs::path& dir, const std::string& part, const std::string& allowed) {
-  const std::string cmd = std::string("\"") + AGV_CMAKE + "\" -DPART=" + part + " \"-DALLOWED=" +
-                          allowed + "\" -DDIR=" + dir.string() + " -DSTAMP=" +
-                          (dir / "stamp").string() + " -P \"" + AGV_SOURCE_DIR +
+  const std::string cmd = std::string("\"") + AGV_CMAKE + "\" -DPART=" + part +
+                          " \"-DALLOWED=" + allowed + "\" -DDIR=" + dir.string() +
+                          " -DSTAMP=" + (dir / "stamp").string() + " -P \"" + AGV_SOURCE_DIR +
                           "/server/check_layers.cmake\" >" + (dir / "log").string() + " 2>&1";
   return std::system(cmd.c_str());
 }
 
 fs::path part_with(const std::string& include_line) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("agv_layers_" + std::to_string(::getpid()) + "_" +
-                        std::to_string(std::hash<std::string>{}(include_line)));
+  const fs::path dir =
+      fs::temp_directory_path() / ("agv_layers_" + std::to_string(::getpid()) + "_" +
+                                   std::to_string(std::hash<std::string>{}(include_line)));
   fs::remove_all(dir);
   fs::create_directories(dir);
   std::ofstream(dir / "x.cpp") << "// a source\n" << include_line << "\nint x = 0;\n";
@@ -47,7 +47,8 @@ TEST(Layers, AHeaderOutsideAnyPartFails) {
 }
 
 TEST(Layers, AllowedAndOwnIncludesPass) {
-  const fs::path dir = part_with("#include \"server/core/clock.hpp\"\n#include \"server/store/x.hpp\"");
+  const fs::path dir =
+      part_with("#include \"server/core/clock.hpp\"\n#include \"server/store/x.hpp\"");
   EXPECT_EQ(check(dir, "store", "core"), 0);
   EXPECT_TRUE(fs::exists(dir / "stamp"));
   fs::remove_all(dir);

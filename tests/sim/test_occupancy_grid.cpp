@@ -61,7 +61,7 @@ TEST(OccupancyGrid, SingleBeamHitMarksEndOccupiedAndPathFree) {
   for (int ix = 2; ix <= 11; ++ix) EXPECT_NEAR(p_at(g, ix, 10), kOneMiss, kTol) << ix;
   EXPECT_NEAR(p_at(g, 12, 10), kOneHit, kTol);
   for (int ix = 13; ix < 40; ++ix) EXPECT_FALSE(known(g, ix, 10)) << ix;  // beyond the hit
-  for (int ix = 0; ix < 2; ++ix) EXPECT_FALSE(known(g, ix, 10));           // behind the origin
+  for (int ix = 0; ix < 2; ++ix) EXPECT_FALSE(known(g, ix, 10));          // behind the origin
   for (int ix = 0; ix < 40; ++ix) {
     EXPECT_FALSE(known(g, ix, 9));
     EXPECT_FALSE(known(g, ix, 11));
@@ -212,8 +212,7 @@ double overlap(double ax, double ay, double bx, double by, int ix, int iy) {
 
 TEST(OccupancyGrid, TraversalVisitsExactlyTheCellsTheBeamCrosses) {
   std::mt19937 rng(7);
-  std::uniform_real_distribution<double> ux(0.3, 3.7), uy(0.3, 1.7), ua(-kPi, kPi),
-      ur(0.05, 3.0);
+  std::uniform_real_distribution<double> ux(0.3, 3.7), uy(0.3, 1.7), ua(-kPi, kPi), ur(0.05, 3.0);
   for (int trial = 0; trial < 300; ++trial) {
     OccupancyGrid g(small_bounds(), params_01());
     const Vec2 o{ux(rng), uy(rng)};
@@ -282,10 +281,10 @@ TEST(OccupancyGrid, BeamsLeavingTheBoundsStopAtTheBoundary) {
 TEST(OccupancyGrid, NonFiniteScanIsIgnored) {
   OccupancyGrid g(small_bounds(), params_01());
   for (const TestScan& s : {TestScan{{kNaN, 1.0}, 0.0, {1.0}, {0.0}, {}, 4.0},
-                        TestScan{{1.0, kInf}, 0.0, {1.0}, {0.0}, {}, 4.0},
-                        TestScan{{1.0, 1.0}, kNaN, {1.0}, {0.0}, {}, 4.0},
-                        TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, kInf},
-                        TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, 0.0}}) {
+                            TestScan{{1.0, kInf}, 0.0, {1.0}, {0.0}, {}, 4.0},
+                            TestScan{{1.0, 1.0}, kNaN, {1.0}, {0.0}, {}, 4.0},
+                            TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, kInf},
+                            TestScan{{1.0, 1.0}, 0.0, {kNaN}, {0.0}, {}, 0.0}}) {
     g.insert_scan(s.insert());
   }
   EXPECT_EQ(g.revision(), 0u);
@@ -456,7 +455,7 @@ TEST(OccupancyGrid, ViewIsConsistentWithProbabilityLookups) {
   // The hit of the beam straight ahead (heading 0.3, beam angle 0) is on the wall y = 6 or
   // x = 10; the cell under the vehicle is free.
   EXPECT_LT(g.probability({3.0, 2.5}), 0.5);
-  EXPECT_EQ(g.probability({-5.0, 0.0}), 0.5);  // outside
+  EXPECT_EQ(g.probability({-5.0, 0.0}), 0.5);        // outside
   EXPECT_FALSE(g.cell_of({11.0, 0.0}).has_value());  // the far edge is outside
 }
 
@@ -503,7 +502,6 @@ TEST(GridParams, ValidateReportsEachProblem) {
   EXPECT_THROW(OccupancyGrid(Bounds{0, 0, 2000, 0.1}, GridParams{}), std::invalid_argument);
   EXPECT_THROW(OccupancyGrid(Bounds{0, 0, 1000, 1000}, GridParams{}), std::invalid_argument);
 }
-
 
 // The ray-template fast path against the exact traversal on the same scans: every occupied cell
 // is marked in both maps (hits are always marked exactly), every free cell of the fast path lies

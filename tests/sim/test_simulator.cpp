@@ -120,7 +120,8 @@ std::vector<int> rescanned(Simulator& sim) {
   sim.step();
   std::vector<int> out;
   for (std::size_t i = 0; i < sim.vehicles().size(); ++i)
-    if (!std::equal(before[i].begin(), before[i].end(), sim.scan(i).ranges.begin(), sim.scan(i).ranges.end(),
+    if (!std::equal(before[i].begin(), before[i].end(), sim.scan(i).ranges.begin(),
+                    sim.scan(i).ranges.end(),
                     [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }))
       out.push_back(static_cast<int>(i));  // NaN (no return) equal to NaN
   return out;
@@ -128,7 +129,7 @@ std::vector<int> rescanned(Simulator& sim) {
 
 Scenario four_near_a_wall(bool stagger) {
   Scenario s = three_vehicles();
-  s.vehicles.push_back({"agv4", {2, 3, 0}, 0.15});  // idle, not in the mission
+  s.vehicles.push_back({"agv4", {2, 3, 0}, 0.15});                    // idle, not in the mission
   s.world.obstacles.push_back({"wall", Wall{{-6, 5}, {6, 5}, 0.2}});  // every vehicle sees it
   s.params.lidar.noise_stddev_m = 0.01;
   s.params.lidar.stagger = stagger;
@@ -140,7 +141,8 @@ TEST(Simulator, StaggeredLidarsScanOnTheirOwnStep) {
   // agv3, step 3 → agv2, step 4 → agv1, and round again.
   Simulator sim(four_near_a_wall(true));
   for (int round = 0; round < 2; ++round)
-    for (int i = 3; i >= 0; --i) EXPECT_EQ(rescanned(sim), std::vector<int>{i}) << "round " << round;
+    for (int i = 3; i >= 0; --i)
+      EXPECT_EQ(rescanned(sim), std::vector<int>{i}) << "round " << round;
 }
 
 TEST(Simulator, UnstaggeredLidarsScanTogether) {

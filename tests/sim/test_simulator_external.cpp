@@ -1,5 +1,5 @@
-// External vehicles (real ones over UDP) in the simulator: measured poses instead of integration, the
-// variable real-time step with the lidar on its period in time, and relay mode.
+// External vehicles (real ones over UDP) in the simulator: measured poses instead of integration,
+// the variable real-time step with the lidar on its period in time, and relay mode.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -66,7 +66,8 @@ TEST(SimulatorExternal, VariableStepOfTheControlPeriodMatchesTheFixedStep) {
 /// three_vehicles() with agv3 (index 2 of 3) external, 1 m from a wall, 1 mm range noise (every
 /// scan differs from the one before); `steps` real-time steps of 10 ms. Returns the steps on which
 /// agv3's scan changed, and leaves the last scan in *last_scan.
-std::vector<int> external_scan_steps(bool stagger, int steps, bool busy, std::vector<double>* last_scan) {
+std::vector<int> external_scan_steps(bool stagger, int steps, bool busy,
+                                     std::vector<double>* last_scan) {
   Scenario sc = three_vehicles();
   sc.vehicles[2].source = VehicleSource::mavlink;
   sc.vehicles[2].system_id = 3;
@@ -122,8 +123,8 @@ TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFr
   ASSERT_TRUE(sim.set_external_pose(0, {0.5, 0, 0}, {0.4, 0.1}));
   sim.step(0.05);
   const VehicleState& lead = sim.vehicles()[0];
-  EXPECT_EQ(lead.mode, GuidanceMode::idle);             // no guidance run for it
-  EXPECT_EQ(lead.command.v_mps, 0.4);                   // its command is what it does
+  EXPECT_EQ(lead.mode, GuidanceMode::idle);  // no guidance run for it
+  EXPECT_EQ(lead.command.v_mps, 0.4);        // its command is what it does
   EXPECT_EQ(lead.command.omega_radps, 0.1);
   EXPECT_NE(sim.vehicles()[1].mode, GuidanceMode::idle);  // simulated followers are guided
   EXPECT_FALSE(sim.metrics().goal_reached);
@@ -132,7 +133,8 @@ TEST(SimulatorExternal, RelayRunsNoGuidanceForExternalVehiclesAndJudgesTheGoalFr
   sim.step(0.05);
   EXPECT_TRUE(sim.metrics().goal_reached);
   bool event = false;
-  for (const SimEvent& e : sim.step_events()) event |= e.kind == EventKind::goal_reached && e.vehicle == "agv1";
+  for (const SimEvent& e : sim.step_events())
+    event |= e.kind == EventKind::goal_reached && e.vehicle == "agv1";
   EXPECT_TRUE(event);
 }
 

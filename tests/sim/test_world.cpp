@@ -69,8 +69,8 @@ TEST(RayCastPolygon, Square) {
   const Shape s{square()};
   EXPECT_EQ(ray_cast(s, {0.0, 0.0}, kX, 10.0), 2.0);
   EXPECT_EQ(ray_cast(s, {0.0, 0.5}, kX, 10.0), 2.0);
-  EXPECT_EQ(ray_cast(s, {3.0, 3.0}, {0.0, -1.0}, 10.0), 2.0);   // top edge y = 1
-  EXPECT_EQ(ray_cast(s, {6.0, 0.0}, {-1.0, 0.0}, 10.0), 2.0);   // right edge x = 4
+  EXPECT_EQ(ray_cast(s, {3.0, 3.0}, {0.0, -1.0}, 10.0), 2.0);  // top edge y = 1
+  EXPECT_EQ(ray_cast(s, {6.0, 0.0}, {-1.0, 0.0}, 10.0), 2.0);  // right edge x = 4
   // y = x from the origin passes above the square (it reaches x = 2 at y = 2).
   EXPECT_FALSE(ray_cast(s, {0.0, 0.0}, {std::sqrt(0.5), std::sqrt(0.5)}, 10.0).has_value());
   EXPECT_FALSE(ray_cast(s, {0.0, 0.0}, kX, 1.9).has_value());
@@ -102,7 +102,7 @@ TEST(RayCastPolygon, RayAlongAnEdgeAndDegenerateEdges) {
 TEST(Clearance, SquareSignedDistance) {
   const Shape s{square()};
   EXPECT_DOUBLE_EQ(clearance(s, {0.0, 0.0}), 2.0);
-  EXPECT_DOUBLE_EQ(clearance(s, {3.0, 0.0}), -1.0);          // centre: 1 m from every edge
+  EXPECT_DOUBLE_EQ(clearance(s, {3.0, 0.0}), -1.0);  // centre: 1 m from every edge
   EXPECT_DOUBLE_EQ(clearance(s, {3.5, 0.0}), -0.5);
   EXPECT_DOUBLE_EQ(clearance(s, {5.0, 2.0}), std::sqrt(2.0));  // to the corner (4,1)
   EXPECT_DOUBLE_EQ(clearance(s, {2.0, 0.0}), 0.0);
@@ -159,7 +159,7 @@ TEST(Clearance, WallValues) {
   // Beyond the corner (2.1, 1): √(0.4² + 0.5²) = √0.41.
   EXPECT_NEAR(clearance(thick, {2.5, 1.5}), std::sqrt(0.41), 1e-15);
   const Shape thin{Wall{{2.0, -1.0}, {2.0, 1.0}, 0.0}};
-  EXPECT_DOUBLE_EQ(clearance(thin, {2.0, 0.0}), 0.0);   // a segment has no inside
+  EXPECT_DOUBLE_EQ(clearance(thin, {2.0, 0.0}), 0.0);  // a segment has no inside
   EXPECT_DOUBLE_EQ(clearance(thin, {3.0, 0.0}), 1.0);
   EXPECT_DOUBLE_EQ(clearance(Shape{Wall{{1.0, 1.0}, {1.0, 1.0}, 0.3}}, {4.0, 5.0}), 5.0);
 }
@@ -230,7 +230,7 @@ TEST(DynamicObstacle, LoopClosesBackToTheStart) {
   const DynamicObstacle d = mover(true);
   expect_at(d, 5.0, {4.0, 1.0});
   expect_at(d, 7.0, {4.0, 3.0});
-  expect_at(d, 9.0, {2.4, 1.8});   // 2 m along the closing segment: (4,3) + 0.4·(−4,−3)
+  expect_at(d, 9.0, {2.4, 1.8});  // 2 m along the closing segment: (4,3) + 0.4·(−4,−3)
   expect_at(d, 12.0, {0.0, 0.0});
   expect_at(d, 13.0, {1.0, 0.0});
 }
@@ -239,7 +239,7 @@ TEST(DynamicObstacle, StartTimeSpeedAndDegeneratePaths) {
   DynamicObstacle d = mover(false);
   d.start_time_s = 10.0;
   d.speed_mps = 2.0;
-  expect_at(d, 5.0, {0.0, 0.0});   // waits at path[0]
+  expect_at(d, 5.0, {0.0, 0.0});  // waits at path[0]
   expect_at(d, 11.0, {2.0, 0.0});
   expect_at(d, 13.0, {4.0, 2.0});  // s = 6
   d.speed_mps = 0.0;

@@ -5,8 +5,8 @@
 // only the I/O thread uses the Asio socket object.
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -15,10 +15,10 @@
 
 #include <boost/asio.hpp>
 
-#include "sim/scenario.hpp"
 #include "server/core/clock.hpp"
-#include "server/link/json/json_udp.hpp"
 #include "server/link/json/json_source.hpp"
+#include "server/link/json/json_udp.hpp"
+#include "sim/scenario.hpp"
 
 namespace agv {
 
@@ -34,7 +34,8 @@ struct JsonSource::Impl final : Commander {
   asio::io_context ioc;
   udp::socket socket{ioc};
   std::thread thread;
-  std::array<char, 4096> buffer{};  // > kMaxDatagram: a longer datagram is seen as longer, and rejected
+  std::array<char, 4096>
+      buffer{};  // > kMaxDatagram: a longer datagram is seen as longer, and rejected
   udp::endpoint remote;
   const std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   const std::uint64_t session = ju::new_session_id();
@@ -47,11 +48,13 @@ struct JsonSource::Impl final : Commander {
     ju::SequenceTracker seq;
     double last_s = 0.0;
   };
-  static constexpr std::size_t kMaxPeers = 1024;  // bounded: a spoofed-source flood cannot grow memory
+  static constexpr std::size_t kMaxPeers =
+      1024;  // bounded: a spoofed-source flood cannot grow memory
   std::map<udp::endpoint, Peer> peers;
   struct Destination {
     udp::endpoint endpoint;
-    std::uint64_t next_seq = 0;  // per destination; restarts at 0 when the vehicle's endpoint changes
+    std::uint64_t next_seq =
+        0;  // per destination; restarts at 0 when the vehicle's endpoint changes
   };
   std::map<std::string, std::string> heartbeat_endpoint;  // body → "ip:port" of its heartbeats
 
@@ -60,7 +63,7 @@ struct JsonSource::Impl final : Commander {
   // posted to the I/O thread: a post would be one more thread wake-up on the pose → command path.
   std::mutex send_mutex;
   std::map<std::string, Destination> destinations;  // vehicle id → where its commands go
-  std::map<std::string, std::string> body_of;         // vehicle id → body name
+  std::map<std::string, std::string> body_of;       // vehicle id → body name
 
   mutable std::mutex stats_mutex;
   JsonSourceStats st;
@@ -71,16 +74,17 @@ struct JsonSource::Impl final : Commander {
     f(st);
   }
 
-  double now_s() const {
-    return seconds_since(t0);
-  }
+  double now_s() const { return seconds_since(t0); }
 
   void start_receive() {
-    socket.async_receive_from(asio::buffer(buffer), remote, [this](const boost::system::error_code& ec, std::size_t n) {
-      if (ec == asio::error::operation_aborted || !socket.is_open()) return;
-      if (!ec) on_datagram(std::string_view(buffer.data(), n), remote);
-      start_receive();  // other errors (e.g. ICMP port unreachable reported late) do not stop us
-    });
+    socket.async_receive_from(asio::buffer(buffer), remote,
+                              [this](const boost::system::error_code& ec, std::size_t n) {
+                                if (ec == asio::error::operation_aborted || !socket.is_open())
+                                  return;
+                                if (!ec) on_datagram(std::string_view(buffer.data(), n), remote);
+                                start_receive();  // other errors (e.g. ICMP port unreachable
+                                                  // reported late) do not stop us
+                              });
   }
 
   Peer& peer_for(const udp::endpoint& ep, double now) {
@@ -92,7 +96,8 @@ struct JsonSource::Impl final : Commander {
           if (p->second.last_s < oldest->second.last_s) oldest = p;
         peers.erase(oldest);
       }
-      it = peers.emplace(ep, Peer{TokenBucket(options.rate_limit_hz, options.rate_burst), {}, now}).first;
+      it = peers.emplace(ep, Peer{TokenBucket(options.rate_limit_hz, options.rate_burst), {}, now})
+               .first;
     }
     it->second.last_s = now;
     return it->second;
@@ -109,8 +114,10 @@ struct JsonSource::Impl final : Commander {
       return;
     }
     ju::ParseResult r = ju::parse(data);
-    if (r.ok() && r.packet->payload.index() >= 2) {  // cmd_vel, state, mission: station → vehicle only
-      r.error = std::string("unexpected packet type ") + ju::type_name(r.packet->payload) + " (station → vehicle only)";
+    if (r.ok() &&
+        r.packet->payload.index() >= 2) {  // cmd_vel, state, mission: station → vehicle only
+      r.error = std::string("unexpected packet type ") + ju::type_name(r.packet->payload) +
+                " (station → vehicle only)";
       r.packet.reset();
     }
     if (!r.ok()) {
@@ -135,7 +142,8 @@ struct JsonSource::Impl final : Commander {
         // A mocap bridge is not where the robot's commands go: keep the heartbeat's endpoint.
         std::string shown = ep;
         if (!own)
-          if (auto hb = heartbeat_endpoint.find(b.name); hb != heartbeat_endpoint.end()) shown = hb->second;
+          if (auto hb = heartbeat_endpoint.find(b.name); hb != heartbeat_endpoint.end())
+            shown = hb->second;
         const auto id = fleet.resolve(SenderKey{VehicleSource::json, 0, b.name}, shown);
         if (!id) {
           stat([](JsonSourceStats& s) { ++s.unregistered; });
@@ -184,7 +192,9 @@ struct JsonSource::Impl final : Commander {
 
   std::string body_name(const std::string& id) const {  // send_mutex held
     auto it = body_of.find(id);
-    return it == body_of.end() ? id : it->second;  // a non-JSON vehicle (relay from a MAVLink leader): its id
+    return it == body_of.end()
+               ? id
+               : it->second;  // a non-JSON vehicle (relay from a MAVLink leader): its id
   }
 
   // Any thread: `make` builds the payload once the recipient's body name is known (send_mutex
@@ -200,7 +210,8 @@ struct JsonSource::Impl final : Commander {
       return;
     }
     Destination& d = it->second;
-    const ju::Envelope env{ju::kVersionMajor, ju::kVersionMinor, session, d.next_seq, ju::stamp_now()};
+    const ju::Envelope env{ju::kVersionMajor, ju::kVersionMinor, session, d.next_seq,
+                           ju::stamp_now()};
     std::string err;
     const std::string text = ju::encode(env, make(body_name(id)), &err);
     if (text.empty()) {
@@ -209,8 +220,8 @@ struct JsonSource::Impl final : Commander {
       return;
     }
     ++d.next_seq;
-    const ssize_t n = ::sendto(socket.native_handle(), text.data(), text.size(), MSG_DONTWAIT, d.endpoint.data(),
-                               static_cast<socklen_t>(d.endpoint.size()));
+    const ssize_t n = ::sendto(socket.native_handle(), text.data(), text.size(), MSG_DONTWAIT,
+                               d.endpoint.data(), static_cast<socklen_t>(d.endpoint.size()));
     stat([&](JsonSourceStats& s) { ++(n < 0 ? s.send_errors : s.sent); });
   }
 
@@ -218,17 +229,23 @@ struct JsonSource::Impl final : Commander {
   void send_velocity(const std::string& vehicle_id, const VelocityCommand& cmd) override {
     const double ttl = std::clamp(std::isfinite(cmd.ttl_s) ? cmd.ttl_s : 0.5, 1e-3, ju::kMaxTtl_s);
     const double v = cmd.v_mps, w = cmd.omega_radps;
-    send(vehicle_id, [&](const std::string& body) { return ju::Payload{ju::CmdVelPacket{body, v, w, ttl}}; });
+    send(vehicle_id, [&](const std::string& body) {
+      return ju::Payload{ju::CmdVelPacket{body, v, w, ttl}};
+    });
   }
-  void send_stop(const std::string& vehicle_id) override { send_velocity(vehicle_id, VelocityCommand{0.0, 0.0, 0.5}); }
+  void send_stop(const std::string& vehicle_id) override {
+    send_velocity(vehicle_id, VelocityCommand{0.0, 0.0, 0.5});
+  }
   void engage(const std::string& vehicle_id) override {
     fleet.set_engagement(vehicle_id, Engagement::engaged, "json: no arming needed");
   }
-  void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {
+  void forward_state(const std::string& to, const std::string& from,
+                     const ExternalPose& state) override {
     send(to, [&](const std::string& body) {
       return ju::Payload{ju::StatePacket{
-          body, ju::BodyState::from_pose(body_name(from), state.pose,
-                                         state.has_velocity ? std::optional<Twist>(state.velocity) : std::nullopt)}};
+          body, ju::BodyState::from_pose(
+                    body_name(from), state.pose,
+                    state.has_velocity ? std::optional<Twist>(state.velocity) : std::nullopt)}};
     });
   }
   void send_mission(const std::string& vehicle_id, const MissionSpec& mission) override {
@@ -246,7 +263,8 @@ struct JsonSource::Impl final : Commander {
 
   // The mission packet of one vehicle (docs/udp-protocol.md "mission"). Names are body names of
   // JSON vehicles, ids of others.
-  std::optional<ju::MissionPacket> mission_for(const std::string& id, const MissionSpec& m, std::string* err) const {
+  std::optional<ju::MissionPacket> mission_for(const std::string& id, const MissionSpec& m,
+                                               std::string* err) const {
     std::map<std::string, std::string> names;
     for (const auto& v : fleet.vehicles())
       if (v.source == VehicleSource::json) names[v.id] = v.body;
@@ -290,7 +308,8 @@ struct JsonSource::Impl final : Commander {
   }
 };
 
-std::unique_ptr<JsonSource> JsonSource::start(const JsonSourceOptions& options, Fleet& fleet, std::string* error) {
+std::unique_ptr<JsonSource> JsonSource::start(const JsonSourceOptions& options, Fleet& fleet,
+                                              std::string* error) {
   auto fail = [&](const std::string& why) {
     if (error) *error = why;
     return std::unique_ptr<JsonSource>();

@@ -15,7 +15,7 @@ namespace {
 using nlohmann::json;
 using ojson = nlohmann::ordered_json;
 
-constexpr std::size_t kMaxBodies = 32;      // a 1200-byte datagram holds at most ~8 anyway
+constexpr std::size_t kMaxBodies = 32;  // a 1200-byte datagram holds at most ~8 anyway
 constexpr std::size_t kMaxWaypoints = 64;
 constexpr std::size_t kMaxNeighbours = 16;
 constexpr std::size_t kMaxStatus = 128;
@@ -35,45 +35,50 @@ class Reader {
     return it == obj.end() ? nullptr : &*it;
   }
 
-  bool object(const json& obj, const char* key, const std::string& path, const json** out, bool required = true) {
+  bool object(const json& obj, const char* key, const std::string& path, const json** out,
+              bool required = true) {
     *out = member(obj, key);
     if (!*out) return required ? fail(path + key, "missing") : true;
     if (!(*out)->is_object()) return fail(path + key, "must be an object");
     return true;
   }
 
-  bool number(const json& obj, const char* key, const std::string& path, double lo, double hi, double* out,
-              bool required = true) {
+  bool number(const json& obj, const char* key, const std::string& path, double lo, double hi,
+              double* out, bool required = true) {
     const json* v = member(obj, key);
     if (!v) return required ? fail(path + key, "missing") : true;
     if (!v->is_number()) return fail(path + key, "must be a number");
     const double d = v->get<double>();
     if (!std::isfinite(d)) return fail(path + key, "must be finite");
-    if (d < lo || d > hi) return fail(path + key, "out of range [" + fmt(lo) + ", " + fmt(hi) + "]");
+    if (d < lo || d > hi)
+      return fail(path + key, "out of range [" + fmt(lo) + ", " + fmt(hi) + "]");
     *out = d;
     return true;
   }
 
-  bool integer(const json& obj, const char* key, const std::string& path, std::uint64_t lo, std::uint64_t hi,
-               std::uint64_t* out) {
+  bool integer(const json& obj, const char* key, const std::string& path, std::uint64_t lo,
+               std::uint64_t hi, std::uint64_t* out) {
     const json* v = member(obj, key);
     if (!v) return fail(path + key, "missing");
     if (!v->is_number_integer()) return fail(path + key, "must be an integer");
     if (!v->is_number_unsigned()) return fail(path + key, "must not be negative");
     const std::uint64_t u = v->get<std::uint64_t>();
-    if (u < lo || u > hi) return fail(path + key, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    if (u < lo || u > hi)
+      return fail(path + key,
+                  "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     *out = u;
     return true;
   }
 
-  bool string(const json& obj, const char* key, const std::string& path, std::size_t max_len, std::string* out,
-              bool required = true, bool allow_empty = false) {
+  bool string(const json& obj, const char* key, const std::string& path, std::size_t max_len,
+              std::string* out, bool required = true, bool allow_empty = false) {
     const json* v = member(obj, key);
     if (!v) return required ? fail(path + key, "missing") : true;
     if (!v->is_string()) return fail(path + key, "must be a string");
     const auto& s = v->get_ref<const std::string&>();
     if (s.empty() && !allow_empty) return fail(path + key, "must not be empty");
-    if (s.size() > max_len) return fail(path + key, "longer than " + std::to_string(max_len) + " bytes");
+    if (s.size() > max_len)
+      return fail(path + key, "longer than " + std::to_string(max_len) + " bytes");
     *out = s;
     return true;
   }
@@ -108,7 +113,8 @@ class Reader {
       return false;
     const double n = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
     // Senders with float32 quaternions are off by ~1e-7; 1e-2 still catches a yaw sent as w.
-    if (std::abs(n - 1.0) > 1e-2) return fail(p + "orientation", "not a unit quaternion (norm " + fmt(n) + ")");
+    if (std::abs(n - 1.0) > 1e-2)
+      return fail(p + "orientation", "not a unit quaternion (norm " + fmt(n) + ")");
     q = {q.x / n, q.y / n, q.z / n, q.w / n};
     const json* vel = nullptr;
     if (!object(b, "velocity", p, &vel, false)) return false;
@@ -133,11 +139,15 @@ class Reader {
 bool parse_version(const std::string& s, int* major, int* minor) {
   // "MAJOR.MINOR", each 1-4 decimal digits.
   const auto dot = s.find('.');
-  if (dot == std::string::npos || dot == 0 || dot > 4 || s.size() - dot - 1 == 0 || s.size() - dot - 1 > 4)
+  if (dot == std::string::npos || dot == 0 || dot > 4 || s.size() - dot - 1 == 0 ||
+      s.size() - dot - 1 > 4)
     return false;
   int parts[2] = {0, 0};
   for (std::size_t i = 0, k = 0; i < s.size(); ++i) {
-    if (i == dot) { k = 1; continue; }
+    if (i == dot) {
+      k = 1;
+      continue;
+    }
     if (s[i] < '0' || s[i] > '9') return false;
     parts[k] = parts[k] * 10 + (s[i] - '0');
   }
@@ -152,7 +162,8 @@ bool read_envelope(Reader& rd, const json& doc, Envelope* e, std::string* type) 
   if (!rd.string(doc, "proto", "", 32, &proto)) return false;
   if (proto != kProto) return rd.fail("proto", "not \"agv-udp\"");
   if (!rd.string(doc, "ver", "", 16, &ver)) return false;
-  if (!parse_version(ver, &e->ver_major, &e->ver_minor)) return rd.fail("ver", "must be \"MAJOR.MINOR\"");
+  if (!parse_version(ver, &e->ver_major, &e->ver_minor))
+    return rd.fail("ver", "must be \"MAJOR.MINOR\"");
   if (e->ver_major != kVersionMajor)
     return rd.fail("ver", "unsupported major version " + ver + " (this station speaks " +
                               std::to_string(kVersionMajor) + ".x)");
@@ -172,8 +183,10 @@ bool read_pose(Reader& rd, const json& doc, Payload* out) {
   PosePacket p;
   std::string origin = "self", frame = "enu";
   if (!rd.string(doc, "origin", "", 16, &origin, false)) return false;
-  if (origin == "mocap") p.origin = Origin::mocap;
-  else if (origin != "self") return rd.fail("origin", "must be \"self\" or \"mocap\"");
+  if (origin == "mocap")
+    p.origin = Origin::mocap;
+  else if (origin != "self")
+    return rd.fail("origin", "must be \"self\" or \"mocap\"");
   if (!rd.string(doc, "frame", "", 16, &frame, false)) return false;
   if (frame != "enu") return rd.fail("frame", "must be \"enu\"");
   const json* bodies = rd.member(doc, "bodies");
@@ -194,7 +207,8 @@ bool read_pose(Reader& rd, const json& doc, Payload* out) {
 
 bool read_heartbeat(Reader& rd, const json& doc, Payload* out) {
   HeartbeatPacket h;
-  if (!rd.name(doc, "vehicle", "", &h.vehicle) || !rd.string(doc, "status", "", kMaxStatus, &h.status, false, true))
+  if (!rd.name(doc, "vehicle", "", &h.vehicle) ||
+      !rd.string(doc, "status", "", kMaxStatus, &h.status, false, true))
     return false;
   *out = std::move(h);
   return true;
@@ -244,7 +258,8 @@ bool read_neighbours(Reader& rd, const json& doc, MissionPacket* m) {
   for (std::size_t i = 0; i < n->size(); ++i) {
     const json& e = (*n)[i];
     const std::string path = "neighbours[" + std::to_string(i) + "]";
-    if (!e.is_string() || e.get_ref<const std::string&>().empty() || e.get_ref<const std::string&>().size() > kMaxName)
+    if (!e.is_string() || e.get_ref<const std::string&>().empty() ||
+        e.get_ref<const std::string&>().size() > kMaxName)
       return rd.fail(path, "must be a name of 1.." + std::to_string(kMaxName) + " bytes");
     m->neighbours.push_back(e.get<std::string>());
   }
@@ -257,9 +272,12 @@ bool read_mission(Reader& rd, const json& doc, Payload* out) {
   if (!rd.name(doc, "vehicle", "", &m.vehicle) || !rd.string(doc, "role", "", 16, &role) ||
       !rd.name(doc, "leader", "", &m.leader))
     return false;
-  if (role == "leader") m.role = Role::leader;
-  else if (role == "follower") m.role = Role::follower;
-  else return rd.fail("role", "must be \"leader\" or \"follower\"");
+  if (role == "leader")
+    m.role = Role::leader;
+  else if (role == "follower")
+    m.role = Role::follower;
+  else
+    return rd.fail("role", "must be \"leader\" or \"follower\"");
   if (!read_waypoints(rd, doc, &m)) return false;
   if (!rd.number(doc, "speed", "", 0.0, kMaxSpeed_mps, &m.speed_mps, false)) return false;
   if (m.role == Role::leader && (m.waypoints.empty() || !(m.speed_mps > 0.0)))
@@ -269,7 +287,8 @@ bool read_mission(Reader& rd, const json& doc, Payload* out) {
     if (!rd.vec2(*s, "slot", &p)) return false;
     m.slot = p;
   }
-  if (m.role == Role::follower && !m.slot) return rd.fail("slot", "missing (a follower needs its slot)");
+  if (m.role == Role::follower && !m.slot)
+    return rd.fail("slot", "missing (a follower needs its slot)");
   if (!read_neighbours(rd, doc, &m)) return false;
   *out = std::move(m);
   return true;
@@ -288,10 +307,12 @@ bool read_payload(Reader& rd, const json& doc, const std::string& type, Payload*
 ParseResult parse_impl(std::string_view datagram) {
   ParseResult r;
   if (datagram.size() > kMaxDatagram) {
-    r.error = "datagram of " + std::to_string(datagram.size()) + " bytes (max " + std::to_string(kMaxDatagram) + ")";
+    r.error = "datagram of " + std::to_string(datagram.size()) + " bytes (max " +
+              std::to_string(kMaxDatagram) + ")";
     return r;
   }
-  const json doc = json::parse(datagram.begin(), datagram.end(), nullptr, /*allow_exceptions=*/false);
+  const json doc =
+      json::parse(datagram.begin(), datagram.end(), nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) {
     r.error = "not valid JSON (or not UTF-8)";
     return r;
@@ -321,16 +342,19 @@ ojson body_json(const BodyState& b, std::string* why) {
   const auto& p = b.position;
   const auto& q = b.orientation;
   if (!check_name(b.name)) *why = "body name must be 1.." + std::to_string(kMaxName) + " bytes";
-  if (!finite_in(p.x, kMaxPosition_m) || !finite_in(p.y, kMaxPosition_m) || !finite_in(p.z, kMaxPosition_m))
+  if (!finite_in(p.x, kMaxPosition_m) || !finite_in(p.y, kMaxPosition_m) ||
+      !finite_in(p.z, kMaxPosition_m))
     *why = "position of " + b.name + " out of range";
   const double n = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
-  if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-6) *why = "orientation of " + b.name + " is not a unit quaternion";
+  if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-6)
+    *why = "orientation of " + b.name + " is not a unit quaternion";
   ojson j;
   j["name"] = b.name;
   j["position"] = {{"x", q6(p.x)}, {"y", q6(p.y)}, {"z", q6(p.z)}};
   j["orientation"] = {{"x", q9(q.x)}, {"y", q9(q.y)}, {"z", q9(q.z)}, {"w", q9(q.w)}};
   if (b.velocity) {
-    if (!finite_in(b.velocity->v_mps, kMaxSpeed_mps) || !finite_in(b.velocity->omega_radps, kMaxYawRate_radps))
+    if (!finite_in(b.velocity->v_mps, kMaxSpeed_mps) ||
+        !finite_in(b.velocity->omega_radps, kMaxYawRate_radps))
       *why = "velocity of " + b.name + " out of range";
     j["velocity"] = {{"v", q6(b.velocity->v_mps)}, {"omega", q6(b.velocity->omega_radps)}};
   }
@@ -360,12 +384,14 @@ std::string encode_impl(const Envelope& e, const Payload& payload, std::string* 
           for (const auto& b : p.bodies) arr.push_back(body_json(b, &why));
           j["bodies"] = std::move(arr);
         } else if constexpr (std::is_same_v<T, HeartbeatPacket>) {
-          if (!check_name(p.vehicle)) why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
+          if (!check_name(p.vehicle))
+            why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
           if (p.status.size() > kMaxStatus) why = "status too long";
           j["vehicle"] = p.vehicle;
           if (!p.status.empty()) j["status"] = p.status;
         } else if constexpr (std::is_same_v<T, CmdVelPacket>) {
-          if (!check_name(p.vehicle)) why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
+          if (!check_name(p.vehicle))
+            why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
           if (!finite_in(p.v_mps, kMaxSpeed_mps) || !finite_in(p.omega_radps, kMaxYawRate_radps))
             why = "cmd_vel out of range";
           if (!(p.ttl_s > 0.0 && p.ttl_s <= kMaxTtl_s)) why = "ttl must be in (0, 10] s";
@@ -374,11 +400,13 @@ std::string encode_impl(const Envelope& e, const Payload& payload, std::string* 
           j["omega"] = q6(p.omega_radps);
           j["ttl"] = q6(p.ttl_s);
         } else if constexpr (std::is_same_v<T, StatePacket>) {
-          if (!check_name(p.vehicle)) why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
+          if (!check_name(p.vehicle))
+            why = "vehicle name must be 1.." + std::to_string(kMaxName) + " bytes";
           j["vehicle"] = p.vehicle;
           j["body"] = body_json(p.body, &why);
         } else {
-          if (!check_name(p.vehicle) || !check_name(p.leader)) why = "vehicle and leader names must be 1..64 bytes";
+          if (!check_name(p.vehicle) || !check_name(p.leader))
+            why = "vehicle and leader names must be 1..64 bytes";
           j["vehicle"] = p.vehicle;
           j["role"] = p.role == Role::leader ? "leader" : "follower";
           j["leader"] = p.leader;
@@ -386,7 +414,8 @@ std::string encode_impl(const Envelope& e, const Payload& payload, std::string* 
           if (!p.waypoints.empty()) {
             ojson arr = ojson::array();
             for (const Vec2& w : p.waypoints) {
-              if (!finite_in(w.x, kMaxPosition_m) || !finite_in(w.y, kMaxPosition_m)) why = "waypoint out of range";
+              if (!finite_in(w.x, kMaxPosition_m) || !finite_in(w.y, kMaxPosition_m))
+                why = "waypoint out of range";
               arr.push_back({{"x", q6(w.x)}, {"y", q6(w.y)}});
             }
             j["waypoints"] = std::move(arr);
@@ -394,7 +423,8 @@ std::string encode_impl(const Envelope& e, const Payload& payload, std::string* 
           if (!(p.speed_mps >= 0.0 && p.speed_mps <= kMaxSpeed_mps)) why = "speed out of range";
           if (p.role == Role::leader) j["speed"] = q6(p.speed_mps);
           if (p.slot) {
-            if (!finite_in(p.slot->x, kMaxPosition_m) || !finite_in(p.slot->y, kMaxPosition_m)) why = "slot out of range";
+            if (!finite_in(p.slot->x, kMaxPosition_m) || !finite_in(p.slot->y, kMaxPosition_m))
+              why = "slot out of range";
             j["slot"] = {{"x", q6(p.slot->x)}, {"y", q6(p.slot->y)}};
           }
           if (p.neighbours.size() > kMaxNeighbours) why = "too many neighbours";
@@ -407,8 +437,8 @@ std::string encode_impl(const Envelope& e, const Payload& payload, std::string* 
   if (why.empty()) {
     std::string text = j.dump(-1, ' ', false, json::error_handler_t::strict);
     if (text.size() <= kMaxDatagram) return text;
-    why = std::string(type_name(payload)) + " packet of " + std::to_string(text.size()) + " bytes exceeds " +
-          std::to_string(kMaxDatagram);
+    why = std::string(type_name(payload)) + " packet of " + std::to_string(text.size()) +
+          " bytes exceeds " + std::to_string(kMaxDatagram);
   }
   if (error) *error = why;
   return {};
@@ -421,7 +451,9 @@ double yaw_of(const Quat& q) {
   return wrap_angle(std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)));
 }
 
-Quat quat_of_yaw(double yaw_rad) { return {0.0, 0.0, std::sin(yaw_rad / 2.0), std::cos(yaw_rad / 2.0)}; }
+Quat quat_of_yaw(double yaw_rad) {
+  return {0.0, 0.0, std::sin(yaw_rad / 2.0), std::cos(yaw_rad / 2.0)};
+}
 
 BodyState BodyState::from_pose(std::string name, const Pose2& pose, std::optional<Twist> velocity) {
   BodyState b;
@@ -434,11 +466,16 @@ BodyState BodyState::from_pose(std::string name, const Pose2& pose, std::optiona
 
 const char* type_name(const Payload& p) {
   switch (p.index()) {
-    case 0: return "pose";
-    case 1: return "heartbeat";
-    case 2: return "cmd_vel";
-    case 3: return "state";
-    case 4: return "mission";
+    case 0:
+      return "pose";
+    case 1:
+      return "heartbeat";
+    case 2:
+      return "cmd_vel";
+    case 3:
+      return "state";
+    case 4:
+      return "mission";
   }
   return "?";
 }
@@ -473,18 +510,21 @@ Stamp stamp_now() {
 
 std::uint64_t new_session_id() {
   std::random_device rd;
-  std::mt19937_64 gen((static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
-                      static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  std::mt19937_64 gen(
+      (static_cast<std::uint64_t>(rd()) << 32) ^ rd() ^
+      static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
   std::uint64_t s = 0;
   while (s == 0) s = gen() & kMaxInteger;
   return s;
 }
 
-bool split_host_port(std::string_view text, std::string* host, unsigned short* port, bool allow_zero) {
+bool split_host_port(std::string_view text, std::string* host, unsigned short* port,
+                     bool allow_zero) {
   std::string_view h, p;
   if (!text.empty() && text.front() == '[') {
     const auto close = text.find(']');
-    if (close == std::string_view::npos || close + 1 >= text.size() || text[close + 1] != ':') return false;
+    if (close == std::string_view::npos || close + 1 >= text.size() || text[close + 1] != ':')
+      return false;
     h = text.substr(1, close - 1);
     p = text.substr(close + 2);
   } else {
@@ -508,12 +548,18 @@ bool split_host_port(std::string_view text, std::string* host, unsigned short* p
 
 const char* to_string(SeqVerdict v) {
   switch (v) {
-    case SeqVerdict::first: return "first";
-    case SeqVerdict::ok: return "ok";
-    case SeqVerdict::lost: return "lost";
-    case SeqVerdict::duplicate: return "duplicate";
-    case SeqVerdict::reordered: return "reordered";
-    case SeqVerdict::restarted: return "restarted";
+    case SeqVerdict::first:
+      return "first";
+    case SeqVerdict::ok:
+      return "ok";
+    case SeqVerdict::lost:
+      return "lost";
+    case SeqVerdict::duplicate:
+      return "duplicate";
+    case SeqVerdict::reordered:
+      return "reordered";
+    case SeqVerdict::restarted:
+      return "restarted";
   }
   return "?";
 }

@@ -55,7 +55,8 @@ struct BodyState {
   Quat orientation{};
   std::optional<Twist> velocity;  ///< v forward m/s, omega CCW rad/s
   Pose2 pose2() const { return {position.x, position.y, yaw_of(orientation)}; }
-  static BodyState from_pose(std::string name, const Pose2& pose, std::optional<Twist> velocity = {});
+  static BodyState from_pose(std::string name, const Pose2& pose,
+                             std::optional<Twist> velocity = {});
   friend bool operator==(const BodyState&, const BodyState&) = default;
 };
 
@@ -137,8 +138,10 @@ std::string encode(const Envelope& envelope, const Payload& payload, std::string
 Stamp stamp_now();
 /// A random session id in 1..kMaxInteger.
 std::uint64_t new_session_id();
-/// "host:port" / "[v6]:port" → host and port (1..65535, or 0 when allow_zero). False when malformed.
-bool split_host_port(std::string_view text, std::string* host, unsigned short* port, bool allow_zero = true);
+/// "host:port" / "[v6]:port" → host and port (1..65535, or 0 when allow_zero). False when
+/// malformed.
+bool split_host_port(std::string_view text, std::string* host, unsigned short* port,
+                     bool allow_zero = true);
 
 /// Verdict on one datagram of a sender.
 enum class SeqVerdict {
@@ -156,14 +159,14 @@ struct SeqResult {
   std::uint64_t lost = 0;  ///< for SeqVerdict::lost: datagrams missing before this one
   /// Whether the receiver should use the datagram (newer than anything seen in its session).
   bool accept() const {
-    return verdict == SeqVerdict::first || verdict == SeqVerdict::ok || verdict == SeqVerdict::lost ||
-           verdict == SeqVerdict::restarted;
+    return verdict == SeqVerdict::first || verdict == SeqVerdict::ok ||
+           verdict == SeqVerdict::lost || verdict == SeqVerdict::restarted;
   }
 };
 
 struct SeqCounters {
   std::uint64_t accepted = 0;
-  std::uint64_t lost = 0;        ///< gaps seen, minus late arrivals that filled them
+  std::uint64_t lost = 0;  ///< gaps seen, minus late arrivals that filled them
   std::uint64_t duplicates = 0;
   std::uint64_t reordered = 0;
   std::uint64_t restarts = 0;

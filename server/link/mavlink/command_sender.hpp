@@ -64,7 +64,9 @@ class CommandSender {
   /// `to` through `send`. Nullopt while it is still in flight (or nothing is).
   std::optional<Done> poll(double now, MavlinkTarget to, const Send& send);
   /// True when `ack` answers the command in flight (same MAV_CMD).
-  bool awaits(const mavlink::CommandAck& ack) const { return active_ && ack.command == cmd_.command; }
+  bool awaits(const mavlink::CommandAck& ack) const {
+    return active_ && ack.command == cmd_.command;
+  }
   /// An answer: IN_PROGRESS waits one more timeout without a resend (nullopt); any other result
   /// completes the command. Nullopt and no change for an ACK that does not answer it.
   std::optional<Done> on_ack(const mavlink::CommandAck& ack, double now);

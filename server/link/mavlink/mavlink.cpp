@@ -102,57 +102,145 @@ template <class IO, class M>
 void fields(IO& io, M& m) {
   using T = std::remove_const_t<M>;
   if constexpr (std::is_same_v<T, Heartbeat>) {
-    io(m.custom_mode); io(m.type); io(m.autopilot); io(m.base_mode); io(m.system_status);
+    io(m.custom_mode);
+    io(m.type);
+    io(m.autopilot);
+    io(m.base_mode);
+    io(m.system_status);
     io(m.mavlink_version);
   } else if constexpr (std::is_same_v<T, SysStatus>) {
-    io(m.onboard_control_sensors_present); io(m.onboard_control_sensors_enabled);
-    io(m.onboard_control_sensors_health); io(m.load); io(m.voltage_battery);
-    io(m.current_battery); io(m.drop_rate_comm); io(m.errors_comm); io(m.errors_count);
+    io(m.onboard_control_sensors_present);
+    io(m.onboard_control_sensors_enabled);
+    io(m.onboard_control_sensors_health);
+    io(m.load);
+    io(m.voltage_battery);
+    io(m.current_battery);
+    io(m.drop_rate_comm);
+    io(m.errors_comm);
+    io(m.errors_count);
     io(m.battery_remaining);
     io(m.onboard_control_sensors_present_extended);
     io(m.onboard_control_sensors_enabled_extended);
     io(m.onboard_control_sensors_health_extended);
   } else if constexpr (std::is_same_v<T, Attitude>) {
-    io(m.time_boot_ms); io(m.roll); io(m.pitch); io(m.yaw); io(m.rollspeed); io(m.pitchspeed);
+    io(m.time_boot_ms);
+    io(m.roll);
+    io(m.pitch);
+    io(m.yaw);
+    io(m.rollspeed);
+    io(m.pitchspeed);
     io(m.yawspeed);
   } else if constexpr (std::is_same_v<T, LocalPositionNed>) {
-    io(m.time_boot_ms); io(m.x); io(m.y); io(m.z); io(m.vx); io(m.vy); io(m.vz);
+    io(m.time_boot_ms);
+    io(m.x);
+    io(m.y);
+    io(m.z);
+    io(m.vx);
+    io(m.vy);
+    io(m.vz);
   } else if constexpr (std::is_same_v<T, CommandLong>) {
-    io(m.param); io(m.command); io(m.target_system); io(m.target_component);
+    io(m.param);
+    io(m.command);
+    io(m.target_system);
+    io(m.target_component);
     io(m.confirmation);
   } else if constexpr (std::is_same_v<T, CommandAck>) {
-    io(m.command); io(m.result); io(m.progress); io(m.result_param2); io(m.target_system);
+    io(m.command);
+    io(m.result);
+    io(m.progress);
+    io(m.result_param2);
+    io(m.target_system);
     io(m.target_component);
   } else if constexpr (std::is_same_v<T, SetPositionTargetLocalNed>) {
-    io(m.time_boot_ms); io(m.x); io(m.y); io(m.z); io(m.vx); io(m.vy); io(m.vz); io(m.afx);
-    io(m.afy); io(m.afz); io(m.yaw); io(m.yaw_rate); io(m.type_mask); io(m.target_system);
-    io(m.target_component); io(m.coordinate_frame);
+    io(m.time_boot_ms);
+    io(m.x);
+    io(m.y);
+    io(m.z);
+    io(m.vx);
+    io(m.vy);
+    io(m.vz);
+    io(m.afx);
+    io(m.afy);
+    io(m.afz);
+    io(m.yaw);
+    io(m.yaw_rate);
+    io(m.type_mask);
+    io(m.target_system);
+    io(m.target_component);
+    io(m.coordinate_frame);
   } else if constexpr (std::is_same_v<T, Odometry>) {
-    io(m.time_usec); io(m.x); io(m.y); io(m.z); io(m.q); io(m.vx); io(m.vy); io(m.vz);
-    io(m.rollspeed); io(m.pitchspeed); io(m.yawspeed); io(m.pose_covariance);
-    io(m.velocity_covariance); io(m.frame_id); io(m.child_frame_id); io(m.reset_counter);
-    io(m.estimator_type); io(m.quality);
+    io(m.time_usec);
+    io(m.x);
+    io(m.y);
+    io(m.z);
+    io(m.q);
+    io(m.vx);
+    io(m.vy);
+    io(m.vz);
+    io(m.rollspeed);
+    io(m.pitchspeed);
+    io(m.yawspeed);
+    io(m.pose_covariance);
+    io(m.velocity_covariance);
+    io(m.frame_id);
+    io(m.child_frame_id);
+    io(m.reset_counter);
+    io(m.estimator_type);
+    io(m.quality);
   } else if constexpr (std::is_same_v<T, MissionRequest> || std::is_same_v<T, MissionRequestInt>) {
-    io(m.seq); io(m.target_system); io(m.target_component); io(m.mission_type);
+    io(m.seq);
+    io(m.target_system);
+    io(m.target_component);
+    io(m.mission_type);
   } else if constexpr (std::is_same_v<T, MissionCurrent>) {
-    io(m.seq); io(m.total); io(m.mission_state); io(m.mission_mode); io(m.mission_id);
-    io(m.fence_id); io(m.rally_points_id);
+    io(m.seq);
+    io(m.total);
+    io(m.mission_state);
+    io(m.mission_mode);
+    io(m.mission_id);
+    io(m.fence_id);
+    io(m.rally_points_id);
   } else if constexpr (std::is_same_v<T, MissionCount>) {
-    io(m.count); io(m.target_system); io(m.target_component); io(m.mission_type);
+    io(m.count);
+    io(m.target_system);
+    io(m.target_component);
+    io(m.mission_type);
     io(m.opaque_id);
   } else if constexpr (std::is_same_v<T, MissionItemReached>) {
     io(m.seq);
   } else if constexpr (std::is_same_v<T, MissionAck>) {
-    io(m.target_system); io(m.target_component); io(m.type); io(m.mission_type);
+    io(m.target_system);
+    io(m.target_component);
+    io(m.type);
+    io(m.mission_type);
     io(m.opaque_id);
   } else if constexpr (std::is_same_v<T, MissionItemInt>) {
-    io(m.param1); io(m.param2); io(m.param3); io(m.param4); io(m.x); io(m.y); io(m.z);
-    io(m.seq); io(m.command); io(m.target_system); io(m.target_component); io(m.frame);
-    io(m.current); io(m.autocontinue); io(m.mission_type);
+    io(m.param1);
+    io(m.param2);
+    io(m.param3);
+    io(m.param4);
+    io(m.x);
+    io(m.y);
+    io(m.z);
+    io(m.seq);
+    io(m.command);
+    io(m.target_system);
+    io(m.target_component);
+    io(m.frame);
+    io(m.current);
+    io(m.autocontinue);
+    io(m.mission_type);
   } else if constexpr (std::is_same_v<T, SetGpsGlobalOrigin>) {
-    io(m.latitude); io(m.longitude); io(m.altitude); io(m.target_system); io(m.time_usec);
+    io(m.latitude);
+    io(m.longitude);
+    io(m.altitude);
+    io(m.target_system);
+    io(m.time_usec);
   } else if constexpr (std::is_same_v<T, GpsGlobalOrigin>) {
-    io(m.latitude); io(m.longitude); io(m.altitude); io(m.time_usec);
+    io(m.latitude);
+    io(m.longitude);
+    io(m.altitude);
+    io(m.time_usec);
   }
 }
 
@@ -178,25 +266,42 @@ std::uint32_t message_id(const Message& msg) {
   return std::visit(
       [](const auto& m) -> std::uint32_t {
         using T = std::decay_t<decltype(m)>;
-        if constexpr (std::is_same_v<T, Heartbeat>) return msgid::kHeartbeat;
-        else if constexpr (std::is_same_v<T, SysStatus>) return msgid::kSysStatus;
-        else if constexpr (std::is_same_v<T, Attitude>) return msgid::kAttitude;
-        else if constexpr (std::is_same_v<T, LocalPositionNed>) return msgid::kLocalPositionNed;
-        else if constexpr (std::is_same_v<T, CommandLong>) return msgid::kCommandLong;
-        else if constexpr (std::is_same_v<T, CommandAck>) return msgid::kCommandAck;
+        if constexpr (std::is_same_v<T, Heartbeat>)
+          return msgid::kHeartbeat;
+        else if constexpr (std::is_same_v<T, SysStatus>)
+          return msgid::kSysStatus;
+        else if constexpr (std::is_same_v<T, Attitude>)
+          return msgid::kAttitude;
+        else if constexpr (std::is_same_v<T, LocalPositionNed>)
+          return msgid::kLocalPositionNed;
+        else if constexpr (std::is_same_v<T, CommandLong>)
+          return msgid::kCommandLong;
+        else if constexpr (std::is_same_v<T, CommandAck>)
+          return msgid::kCommandAck;
         else if constexpr (std::is_same_v<T, SetPositionTargetLocalNed>)
           return msgid::kSetPositionTargetLocalNed;
-        else if constexpr (std::is_same_v<T, Odometry>) return msgid::kOdometry;
-        else if constexpr (std::is_same_v<T, MissionRequest>) return msgid::kMissionRequest;
-        else if constexpr (std::is_same_v<T, MissionCurrent>) return msgid::kMissionCurrent;
-        else if constexpr (std::is_same_v<T, MissionCount>) return msgid::kMissionCount;
-        else if constexpr (std::is_same_v<T, MissionItemReached>) return msgid::kMissionItemReached;
-        else if constexpr (std::is_same_v<T, MissionAck>) return msgid::kMissionAck;
-        else if constexpr (std::is_same_v<T, MissionRequestInt>) return msgid::kMissionRequestInt;
-        else if constexpr (std::is_same_v<T, MissionItemInt>) return msgid::kMissionItemInt;
-        else if constexpr (std::is_same_v<T, SetGpsGlobalOrigin>) return msgid::kSetGpsGlobalOrigin;
-        else if constexpr (std::is_same_v<T, GpsGlobalOrigin>) return msgid::kGpsGlobalOrigin;
-        else return m.msgid;
+        else if constexpr (std::is_same_v<T, Odometry>)
+          return msgid::kOdometry;
+        else if constexpr (std::is_same_v<T, MissionRequest>)
+          return msgid::kMissionRequest;
+        else if constexpr (std::is_same_v<T, MissionCurrent>)
+          return msgid::kMissionCurrent;
+        else if constexpr (std::is_same_v<T, MissionCount>)
+          return msgid::kMissionCount;
+        else if constexpr (std::is_same_v<T, MissionItemReached>)
+          return msgid::kMissionItemReached;
+        else if constexpr (std::is_same_v<T, MissionAck>)
+          return msgid::kMissionAck;
+        else if constexpr (std::is_same_v<T, MissionRequestInt>)
+          return msgid::kMissionRequestInt;
+        else if constexpr (std::is_same_v<T, MissionItemInt>)
+          return msgid::kMissionItemInt;
+        else if constexpr (std::is_same_v<T, SetGpsGlobalOrigin>)
+          return msgid::kSetGpsGlobalOrigin;
+        else if constexpr (std::is_same_v<T, GpsGlobalOrigin>)
+          return msgid::kGpsGlobalOrigin;
+        else
+          return m.msgid;
       },
       msg);
 }
@@ -205,7 +310,8 @@ std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uin
   const MessageInfo* info = find_message_info(id);
   if (info == nullptr) return std::nullopt;
   // Ids without a typed struct (GLOBAL_POSITION_INT, MANUAL_CONTROL, POSITION_TARGET_LOCAL_NED).
-  if (id == msgid::kGlobalPositionInt || id == msgid::kManualControl || id == msgid::kPositionTargetLocalNed) {
+  if (id == msgid::kGlobalPositionInt || id == msgid::kManualControl ||
+      id == msgid::kPositionTargetLocalNed) {
     RawMessage raw;
     raw.msgid = id;
     raw.len = static_cast<std::uint8_t>(std::min(payload.size(), kMaxPayloadLen));
@@ -218,44 +324,69 @@ std::optional<Message> decode_payload(std::uint32_t id, std::span<const std::uin
   if (n > 0) std::memcpy(buf.data(), payload.data(), n);
   std::memset(buf.data() + n, 0, info->len - n);
   switch (id) {
-    case msgid::kHeartbeat: return decode_as<Heartbeat>(buf.data());
-    case msgid::kSysStatus: return decode_as<SysStatus>(buf.data());
-    case msgid::kAttitude: return decode_as<Attitude>(buf.data());
-    case msgid::kLocalPositionNed: return decode_as<LocalPositionNed>(buf.data());
-    case msgid::kCommandLong: return decode_as<CommandLong>(buf.data());
-    case msgid::kCommandAck: return decode_as<CommandAck>(buf.data());
-    case msgid::kSetPositionTargetLocalNed: return decode_as<SetPositionTargetLocalNed>(buf.data());
-    case msgid::kMissionRequest: return decode_as<MissionRequest>(buf.data());
-    case msgid::kMissionCurrent: return decode_as<MissionCurrent>(buf.data());
-    case msgid::kMissionCount: return decode_as<MissionCount>(buf.data());
-    case msgid::kMissionItemReached: return decode_as<MissionItemReached>(buf.data());
-    case msgid::kMissionAck: return decode_as<MissionAck>(buf.data());
-    case msgid::kMissionRequestInt: return decode_as<MissionRequestInt>(buf.data());
-    case msgid::kMissionItemInt: return decode_as<MissionItemInt>(buf.data());
-    case msgid::kSetGpsGlobalOrigin: return decode_as<SetGpsGlobalOrigin>(buf.data());
-    case msgid::kGpsGlobalOrigin: return decode_as<GpsGlobalOrigin>(buf.data());
-    case msgid::kOdometry: return decode_as<Odometry>(buf.data());
-    default: return std::nullopt;  // unreachable: every id of the table is handled above
+    case msgid::kHeartbeat:
+      return decode_as<Heartbeat>(buf.data());
+    case msgid::kSysStatus:
+      return decode_as<SysStatus>(buf.data());
+    case msgid::kAttitude:
+      return decode_as<Attitude>(buf.data());
+    case msgid::kLocalPositionNed:
+      return decode_as<LocalPositionNed>(buf.data());
+    case msgid::kCommandLong:
+      return decode_as<CommandLong>(buf.data());
+    case msgid::kCommandAck:
+      return decode_as<CommandAck>(buf.data());
+    case msgid::kSetPositionTargetLocalNed:
+      return decode_as<SetPositionTargetLocalNed>(buf.data());
+    case msgid::kMissionRequest:
+      return decode_as<MissionRequest>(buf.data());
+    case msgid::kMissionCurrent:
+      return decode_as<MissionCurrent>(buf.data());
+    case msgid::kMissionCount:
+      return decode_as<MissionCount>(buf.data());
+    case msgid::kMissionItemReached:
+      return decode_as<MissionItemReached>(buf.data());
+    case msgid::kMissionAck:
+      return decode_as<MissionAck>(buf.data());
+    case msgid::kMissionRequestInt:
+      return decode_as<MissionRequestInt>(buf.data());
+    case msgid::kMissionItemInt:
+      return decode_as<MissionItemInt>(buf.data());
+    case msgid::kSetGpsGlobalOrigin:
+      return decode_as<SetGpsGlobalOrigin>(buf.data());
+    case msgid::kGpsGlobalOrigin:
+      return decode_as<GpsGlobalOrigin>(buf.data());
+    case msgid::kOdometry:
+      return decode_as<Odometry>(buf.data());
+    default:
+      return std::nullopt;  // unreachable: every id of the table is handled above
   }
 }
 
 std::string mission_result_name(std::uint8_t r) {
   // MAV_MISSION_RESULT (common.xml; values checked against mavlink-mappings' MavMissionResult).
-  static constexpr std::array<const char*, 16> kNames{
-      "MAV_MISSION_ACCEPTED",         "MAV_MISSION_ERROR",
-      "MAV_MISSION_UNSUPPORTED_FRAME", "MAV_MISSION_UNSUPPORTED",
-      "MAV_MISSION_NO_SPACE",         "MAV_MISSION_INVALID",
-      "MAV_MISSION_INVALID_PARAM1",   "MAV_MISSION_INVALID_PARAM2",
-      "MAV_MISSION_INVALID_PARAM3",   "MAV_MISSION_INVALID_PARAM4",
-      "MAV_MISSION_INVALID_PARAM5_X", "MAV_MISSION_INVALID_PARAM6_Y",
-      "MAV_MISSION_INVALID_PARAM7",   "MAV_MISSION_INVALID_SEQUENCE",
-      "MAV_MISSION_DENIED",           "MAV_MISSION_OPERATION_CANCELLED"};
+  static constexpr std::array<const char*, 16> kNames{"MAV_MISSION_ACCEPTED",
+                                                      "MAV_MISSION_ERROR",
+                                                      "MAV_MISSION_UNSUPPORTED_FRAME",
+                                                      "MAV_MISSION_UNSUPPORTED",
+                                                      "MAV_MISSION_NO_SPACE",
+                                                      "MAV_MISSION_INVALID",
+                                                      "MAV_MISSION_INVALID_PARAM1",
+                                                      "MAV_MISSION_INVALID_PARAM2",
+                                                      "MAV_MISSION_INVALID_PARAM3",
+                                                      "MAV_MISSION_INVALID_PARAM4",
+                                                      "MAV_MISSION_INVALID_PARAM5_X",
+                                                      "MAV_MISSION_INVALID_PARAM6_Y",
+                                                      "MAV_MISSION_INVALID_PARAM7",
+                                                      "MAV_MISSION_INVALID_SEQUENCE",
+                                                      "MAV_MISSION_DENIED",
+                                                      "MAV_MISSION_OPERATION_CANCELLED"};
   if (r < kNames.size()) return kNames[r];
   return "MAV_MISSION_RESULT_" + std::to_string(r);
 }
 
-std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
-                   std::uint8_t seq, std::span<std::uint8_t> out, Version version) {
+std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid, std::uint8_t seq,
+                   std::span<std::uint8_t> out, Version version) {
   const std::uint32_t id = message_id(msg);
   const MessageInfo* info = find_message_info(id);
   if (info == nullptr) return 0;  // RawMessage of an id we cannot checksum
@@ -345,7 +476,8 @@ HeaderCheck read_header(std::span<const std::uint8_t> f, FrameHeader& h, std::si
               (static_cast<std::uint32_t>(f[9]) << 16);
     if ((h.incompat_flags & ~kIflagSigned) != 0) return HeaderCheck::bad_incompat_flags;
     header_len = kHeaderLenV2;
-    total = header_len + h.len + kChecksumLen + ((h.incompat_flags & kIflagSigned) != 0 ? kSignatureLen : 0);
+    total = header_len + h.len + kChecksumLen +
+            ((h.incompat_flags & kIflagSigned) != 0 ? kSignatureLen : 0);
   } else {
     if (avail < kHeaderLenV1 + kChecksumLen) return HeaderCheck::incomplete;
     h.version = Version::v1;
@@ -361,7 +493,8 @@ HeaderCheck read_header(std::span<const std::uint8_t> f, FrameHeader& h, std::si
 }
 
 /// The CRC covers everything after the magic, then CRC_EXTRA; it follows the payload, LSB first.
-bool crc_matches(std::span<const std::uint8_t> f, std::size_t header_len, std::size_t len, std::uint8_t crc_extra) {
+bool crc_matches(std::span<const std::uint8_t> f, std::size_t header_len, std::size_t len,
+                 std::uint8_t crc_extra) {
   std::uint16_t crc = crc16_mcrf4xx(f.subspan(1, header_len - 1 + len));
   crc = crc_accumulate(crc_extra, crc);
   const std::size_t at = header_len + len;
@@ -392,9 +525,14 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
     std::size_t header_len = 0;
     std::size_t total = 0;
     switch (read_header(d.subspan(start), h, header_len, total)) {
-      case HeaderCheck::incomplete: reject(stats_.incomplete); continue;
-      case HeaderCheck::bad_incompat_flags: reject(stats_.bad_incompat_flags); continue;
-      case HeaderCheck::ok: break;
+      case HeaderCheck::incomplete:
+        reject(stats_.incomplete);
+        continue;
+      case HeaderCheck::bad_incompat_flags:
+        reject(stats_.bad_incompat_flags);
+        continue;
+      case HeaderCheck::ok:
+        break;
     }
 
     const MessageInfo* info = find_message_info(h.msgid);
@@ -405,7 +543,10 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
       pos = start + total;
       continue;
     }
-    if (!crc_matches(d.subspan(start), header_len, h.len, info->crc_extra)) { reject(stats_.crc_errors); continue; }
+    if (!crc_matches(d.subspan(start), header_len, h.len, info->crc_extra)) {
+      reject(stats_.crc_errors);
+      continue;
+    }
     pos = start + total;  // a real frame (valid CRC) from here on: skipped whole if refused
     if (!signing_admits(d.subspan(start, total), h)) continue;
     if (h.version == Version::v1 && !config_.accept_v1) {
@@ -530,8 +671,10 @@ constexpr std::uint32_t rotr(std::uint32_t x, int n) { return (x >> n) | (x << (
 void sha256_block(std::array<std::uint32_t, 8>& h, const std::uint8_t* p) {
   std::array<std::uint32_t, 64> w{};
   for (std::size_t i = 0; i < 16; ++i)
-    w[i] = (static_cast<std::uint32_t>(p[4 * i]) << 24) | (static_cast<std::uint32_t>(p[4 * i + 1]) << 16) |
-           (static_cast<std::uint32_t>(p[4 * i + 2]) << 8) | static_cast<std::uint32_t>(p[4 * i + 3]);
+    w[i] = (static_cast<std::uint32_t>(p[4 * i]) << 24) |
+           (static_cast<std::uint32_t>(p[4 * i + 1]) << 16) |
+           (static_cast<std::uint32_t>(p[4 * i + 2]) << 8) |
+           static_cast<std::uint32_t>(p[4 * i + 3]);
   for (std::size_t i = 16; i < 64; ++i) {
     const std::uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
     const std::uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
@@ -539,11 +682,27 @@ void sha256_block(std::array<std::uint32_t, 8>& h, const std::uint8_t* p) {
   }
   std::uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], k = h[7];
   for (std::size_t i = 0; i < 64; ++i) {
-    const std::uint32_t t1 = k + (rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25)) + ((e & f) ^ (~e & g)) + kSha256K[i] + w[i];
-    const std::uint32_t t2 = (rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22)) + ((a & b) ^ (a & c) ^ (b & c));
-    k = g; g = f; f = e; e = d + t1; d = c; c = b; b = a; a = t1 + t2;
+    const std::uint32_t t1 =
+        k + (rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25)) + ((e & f) ^ (~e & g)) + kSha256K[i] + w[i];
+    const std::uint32_t t2 =
+        (rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22)) + ((a & b) ^ (a & c) ^ (b & c));
+    k = g;
+    g = f;
+    f = e;
+    e = d + t1;
+    d = c;
+    c = b;
+    b = a;
+    a = t1 + t2;
   }
-  h[0] += a; h[1] += b; h[2] += c; h[3] += d; h[4] += e; h[5] += f; h[6] += g; h[7] += k;
+  h[0] += a;
+  h[1] += b;
+  h[2] += c;
+  h[3] += d;
+  h[4] += e;
+  h[5] += f;
+  h[6] += g;
+  h[7] += k;
 }
 }  // namespace
 
@@ -559,11 +718,13 @@ std::array<std::uint8_t, 32> sha256(std::span<const std::uint8_t> bytes) {
   tail[rest] = 0x80;
   const std::size_t blocks = rest + 1 + 8 <= 64 ? 1 : 2;
   const std::uint64_t bits = static_cast<std::uint64_t>(bytes.size()) * 8;
-  for (std::size_t j = 0; j < 8; ++j) tail[blocks * 64 - 1 - j] = static_cast<std::uint8_t>(bits >> (8 * j));
+  for (std::size_t j = 0; j < 8; ++j)
+    tail[blocks * 64 - 1 - j] = static_cast<std::uint8_t>(bits >> (8 * j));
   for (std::size_t b = 0; b < blocks; ++b) sha256_block(h, tail.data() + 64 * b);
   std::array<std::uint8_t, 32> out{};
   for (std::size_t j = 0; j < 8; ++j)
-    for (std::size_t k = 0; k < 4; ++k) out[4 * j + k] = static_cast<std::uint8_t>(h[j] >> (24 - 8 * k));
+    for (std::size_t k = 0; k < 4; ++k)
+      out[4 * j + k] = static_cast<std::uint8_t>(h[j] >> (24 - 8 * k));
   return out;
 }
 
@@ -574,7 +735,8 @@ SigningKey signing_key_from_passphrase(std::string_view passphrase) {
 
 namespace {
 /// First 48 bits of SHA-256(key ‖ frame[0, n − 6)), the signed part.
-std::array<std::uint8_t, 6> signature_of(std::span<const std::uint8_t> frame_without_sig, const SigningKey& key) {
+std::array<std::uint8_t, 6> signature_of(std::span<const std::uint8_t> frame_without_sig,
+                                         const SigningKey& key) {
   std::vector<std::uint8_t> buf(key.begin(), key.end());
   buf.insert(buf.end(), frame_without_sig.begin(), frame_without_sig.end());
   const auto digest = sha256(buf);
@@ -584,10 +746,13 @@ std::array<std::uint8_t, 6> signature_of(std::span<const std::uint8_t> frame_wit
 }
 }  // namespace
 
-bool sign_frame(std::vector<std::uint8_t>& f, const SigningKey& key, std::uint8_t link_id, std::uint64_t timestamp) {
-  if (f.size() < kHeaderLenV2 + kChecksumLen || f[0] != kMagicV2 || f.size() != kHeaderLenV2 + f[1] + kChecksumLen)
+bool sign_frame(std::vector<std::uint8_t>& f, const SigningKey& key, std::uint8_t link_id,
+                std::uint64_t timestamp) {
+  if (f.size() < kHeaderLenV2 + kChecksumLen || f[0] != kMagicV2 ||
+      f.size() != kHeaderLenV2 + f[1] + kChecksumLen)
     return false;
-  const std::uint32_t id = f[7] | (static_cast<std::uint32_t>(f[8]) << 8) | (static_cast<std::uint32_t>(f[9]) << 16);
+  const std::uint32_t id =
+      f[7] | (static_cast<std::uint32_t>(f[8]) << 8) | (static_cast<std::uint32_t>(f[9]) << 16);
   const MessageInfo* info = find_message_info(id);
   if (info == nullptr) return false;
   f[2] = static_cast<std::uint8_t>(f[2] | kIflagSigned);
@@ -625,7 +790,8 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   const auto want = signature_of(signed_part, *config_.signing_key);
   // Constant-time compare: a forger learns nothing from the timing.
   std::uint8_t diff = 0;
-  for (std::size_t i = 0; i < 6; ++i) diff = static_cast<std::uint8_t>(diff | (want[i] ^ frame[frame.size() - 6 + i]));
+  for (std::size_t i = 0; i < 6; ++i)
+    diff = static_cast<std::uint8_t>(diff | (want[i] ^ frame[frame.size() - 6 + i]));
   if (diff != 0) {
     ++stats_.bad_signatures;
     return false;
@@ -633,7 +799,8 @@ bool Parser::verify_signature(std::span<const std::uint8_t> frame, const FrameHe
   const std::size_t at = frame.size() - kSignatureLen;
   const std::uint8_t link_id = frame[at];
   std::uint64_t ts = 0;
-  for (std::size_t i = 0; i < 6; ++i) ts |= static_cast<std::uint64_t>(frame[at + 1 + i]) << (8 * i);
+  for (std::size_t i = 0; i < 6; ++i)
+    ts |= static_cast<std::uint64_t>(frame[at + 1 + i]) << (8 * i);
   // Replay rule of MAVLink 2 signing: per (sysid, compid, link_id) stream the timestamp must
   // grow. A new stream is accepted at any timestamp (we keep no wall-clock signing time).
   for (auto& s : sign_streams_) {

@@ -18,13 +18,13 @@ namespace agv::mavlink {
 inline constexpr std::uint8_t kMagicV2 = 0xFD;
 inline constexpr std::uint8_t kMagicV1 = 0xFE;
 inline constexpr std::uint8_t kIflagSigned = 0x01;  // the only defined incompat flag
-inline constexpr std::size_t kHeaderLenV2 = 10;      // magic + 9 core header bytes
+inline constexpr std::size_t kHeaderLenV2 = 10;     // magic + 9 core header bytes
 inline constexpr std::size_t kHeaderLenV1 = 6;
 inline constexpr std::size_t kChecksumLen = 2;
 inline constexpr std::size_t kSignatureLen = 13;
 inline constexpr std::size_t kMaxPayloadLen = 255;
-inline constexpr std::size_t kMaxFrameLen = kHeaderLenV2 + kMaxPayloadLen + kChecksumLen +
-                                            kSignatureLen;  // 280
+inline constexpr std::size_t kMaxFrameLen =
+    kHeaderLenV2 + kMaxPayloadLen + kChecksumLen + kSignatureLen;  // 280
 
 // ---- CRC-16/MCRF4XX (poly 0x1021 reflected, init 0xFFFF, no final xor; check 0x6F91) --------
 inline constexpr std::uint16_t kCrcInit = 0xFFFF;
@@ -68,7 +68,8 @@ struct MessageInfo {
   std::uint8_t len;      // base + extension fields (LEN)
   const char* name;
 };
-/// The messages we can verify (the table in mavlink.cpp); nullptr for any other id (its CRC cannot be checked).
+/// The messages we can verify (the table in mavlink.cpp); nullptr for any other id (its CRC cannot
+/// be checked).
 [[nodiscard]] const MessageInfo* find_message_info(std::uint32_t id);
 
 // ---- Typed messages (fields in wire order) -----------------------------------------------------
@@ -86,13 +87,13 @@ struct SysStatus {
   std::uint32_t onboard_control_sensors_present = 0;
   std::uint32_t onboard_control_sensors_enabled = 0;
   std::uint32_t onboard_control_sensors_health = 0;
-  std::uint16_t load = 0;                   // [d%]
-  std::uint16_t voltage_battery = 0xFFFF;   // [mV], UINT16_MAX = n/a
-  std::int16_t current_battery = -1;        // [cA], -1 = n/a
-  std::uint16_t drop_rate_comm = 0;         // [c%]
+  std::uint16_t load = 0;                  // [d%]
+  std::uint16_t voltage_battery = 0xFFFF;  // [mV], UINT16_MAX = n/a
+  std::int16_t current_battery = -1;       // [cA], -1 = n/a
+  std::uint16_t drop_rate_comm = 0;        // [c%]
   std::uint16_t errors_comm = 0;
   std::array<std::uint16_t, 4> errors_count{};
-  std::int8_t battery_remaining = -1;       // [%], -1 = n/a
+  std::int8_t battery_remaining = -1;                          // [%], -1 = n/a
   std::uint32_t onboard_control_sensors_present_extended = 0;  // ext
   std::uint32_t onboard_control_sensors_enabled_extended = 0;  // ext
   std::uint32_t onboard_control_sensors_health_extended = 0;   // ext
@@ -101,8 +102,8 @@ struct SysStatus {
 
 struct Attitude {
   std::uint32_t time_boot_ms = 0;
-  float roll = 0, pitch = 0, yaw = 0;                   // [rad], NED/FRD
-  float rollspeed = 0, pitchspeed = 0, yawspeed = 0;    // [rad/s]
+  float roll = 0, pitch = 0, yaw = 0;                 // [rad], NED/FRD
+  float rollspeed = 0, pitchspeed = 0, yawspeed = 0;  // [rad/s]
   bool operator==(const Attitude&) const = default;
 };
 
@@ -148,10 +149,10 @@ struct SetPositionTargetLocalNed {
 
 struct Odometry {
   std::uint64_t time_usec = 0;
-  float x = 0, y = 0, z = 0;                         // [m]
-  std::array<float, 4> q{1.0F, 0.0F, 0.0F, 0.0F};    // w, x, y, z
-  float vx = 0, vy = 0, vz = 0;                      // [m/s]
-  float rollspeed = 0, pitchspeed = 0, yawspeed = 0; // [rad/s]
+  float x = 0, y = 0, z = 0;                          // [m]
+  std::array<float, 4> q{1.0F, 0.0F, 0.0F, 0.0F};     // w, x, y, z
+  float vx = 0, vy = 0, vz = 0;                       // [m/s]
+  float rollspeed = 0, pitchspeed = 0, yawspeed = 0;  // [rad/s]
   std::array<float, 21> pose_covariance{};
   std::array<float, 21> velocity_covariance{};
   std::uint8_t frame_id = 0;        // MAV_FRAME
@@ -224,17 +225,18 @@ struct MissionItemInt {  // 73
   std::uint16_t command = 0;  // MAV_CMD
   std::uint8_t target_system = 0;
   std::uint8_t target_component = 0;
-  std::uint8_t frame = 0;     // MAV_FRAME
+  std::uint8_t frame = 0;  // MAV_FRAME
   std::uint8_t current = 0;
   std::uint8_t autocontinue = 0;
   std::uint8_t mission_type = 0;  // ext
   bool operator==(const MissionItemInt&) const = default;
 };
 
-// ---- EKF origin (the global position of local NED (0, 0, 0)) --------------------------------------
-// Layouts, CRC_EXTRA (SET 41, GPS 39), MIN_LEN and LEN checked against mavlink-mappings'
-// common.js (node-mavlink 2.3.0): time_usec is the only extension of both.
-struct SetGpsGlobalOrigin {  // 48, GCS -> vehicle
+// ---- EKF origin (the global position of local NED (0, 0, 0))
+// -------------------------------------- Layouts, CRC_EXTRA (SET 41, GPS 39), MIN_LEN and LEN
+// checked against mavlink-mappings' common.js (node-mavlink 2.3.0): time_usec is the only extension
+// of both.
+struct SetGpsGlobalOrigin {    // 48, GCS -> vehicle
   std::int32_t latitude = 0;   // [degE7]
   std::int32_t longitude = 0;  // [degE7]
   std::int32_t altitude = 0;   // [mm] above mean sea level
@@ -244,9 +246,9 @@ struct SetGpsGlobalOrigin {  // 48, GCS -> vehicle
 };
 
 struct GpsGlobalOrigin {  // 49, vehicle -> GCS (at start, after a SET, on MAV_CMD_REQUEST_MESSAGE)
-  std::int32_t latitude = 0;   // [degE7]
-  std::int32_t longitude = 0;  // [degE7]
-  std::int32_t altitude = 0;   // [mm] above mean sea level
+  std::int32_t latitude = 0;    // [degE7]
+  std::int32_t longitude = 0;   // [degE7]
+  std::int32_t altitude = 0;    // [mm] above mean sea level
   std::uint64_t time_usec = 0;  // ext, 0 = unknown
   bool operator==(const GpsGlobalOrigin&) const = default;
 };
@@ -273,11 +275,11 @@ struct RawMessage {
   std::array<std::uint8_t, kMaxPayloadLen> payload{};
 };
 
-using Message = std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, CommandLong,
-                             CommandAck, SetPositionTargetLocalNed, Odometry, MissionRequest,
-                             MissionCurrent, MissionCount, MissionItemReached, MissionAck,
-                             MissionRequestInt, MissionItemInt, SetGpsGlobalOrigin, GpsGlobalOrigin,
-                             RawMessage>;
+using Message =
+    std::variant<Heartbeat, SysStatus, Attitude, LocalPositionNed, CommandLong, CommandAck,
+                 SetPositionTargetLocalNed, Odometry, MissionRequest, MissionCurrent, MissionCount,
+                 MissionItemReached, MissionAck, MissionRequestInt, MissionItemInt,
+                 SetGpsGlobalOrigin, GpsGlobalOrigin, RawMessage>;
 
 [[nodiscard]] std::uint32_t message_id(const Message& msg);
 
@@ -292,8 +294,8 @@ enum class Version : std::uint8_t { v1 = 1, v2 = 2 };
 /// Writes one unsigned frame into `out` and returns its length, or 0 if `out` is too small or the
 /// message cannot go over v1 (id > 255). v2 payloads are truncated (trailing zeros, first byte
 /// kept); v1 payloads are the base fields, untruncated.
-std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid,
-                   std::uint8_t seq, std::span<std::uint8_t> out, Version version = Version::v2);
+std::size_t encode(const Message& msg, std::uint8_t sysid, std::uint8_t compid, std::uint8_t seq,
+                   std::span<std::uint8_t> out, Version version = Version::v2);
 /// The same into a new vector (empty when the message cannot be encoded).
 [[nodiscard]] std::vector<std::uint8_t> encode(const Message& msg, std::uint8_t sysid,
                                                std::uint8_t compid, std::uint8_t seq,
@@ -333,22 +335,23 @@ struct Frame {
 /// an accepted frame, a skipped frame (signed, unknown id) or garbage_bytes.
 struct ParseStats {
   std::uint64_t datagrams = 0;
-  std::uint64_t frames_ok = 0;          // CRC verified and decoded
-  std::uint64_t v1_frames = 0;          // of frames_ok, how many were MAVLink 1
-  std::uint64_t crc_errors = 0;         // known id, checksum mismatch
-  std::uint64_t unknown_ids = 0;        // no CRC_EXTRA: skipped unverified
-  std::uint64_t signed_skipped = 0;     // signed frames (signing not implemented): skipped
-  std::uint64_t bad_incompat_flags = 0; // unknown incompat bits: dropped
-  std::uint64_t incomplete = 0;         // header or payload runs past the end of the datagram
-  std::uint64_t truncated = 0;          // of frames_ok, payload shorter than LEN (zero-filled)
-  std::uint64_t extended = 0;           // of frames_ok, payload longer than LEN (extra ignored)
-  std::uint64_t garbage_bytes = 0;      // bytes skipped while looking for a start of frame
-  std::uint64_t lost = 0;               // sequence gaps summed over all (sysid, compid)
-  std::uint64_t v1_rejected = 0;        // valid v1 frames dropped because accept_v1 is false
-  std::uint64_t signed_ok = 0;          // of frames_ok, signature verified with the key
-  std::uint64_t bad_signatures = 0;     // signed, valid CRC, signature mismatch: dropped
-  std::uint64_t replayed = 0;           // signed, timestamp not newer than its stream's last: dropped
-  std::uint64_t unsigned_rejected = 0;  // valid unsigned frames dropped: a key is set, accept_unsigned false
+  std::uint64_t frames_ok = 0;           // CRC verified and decoded
+  std::uint64_t v1_frames = 0;           // of frames_ok, how many were MAVLink 1
+  std::uint64_t crc_errors = 0;          // known id, checksum mismatch
+  std::uint64_t unknown_ids = 0;         // no CRC_EXTRA: skipped unverified
+  std::uint64_t signed_skipped = 0;      // signed frames (signing not implemented): skipped
+  std::uint64_t bad_incompat_flags = 0;  // unknown incompat bits: dropped
+  std::uint64_t incomplete = 0;          // header or payload runs past the end of the datagram
+  std::uint64_t truncated = 0;           // of frames_ok, payload shorter than LEN (zero-filled)
+  std::uint64_t extended = 0;            // of frames_ok, payload longer than LEN (extra ignored)
+  std::uint64_t garbage_bytes = 0;       // bytes skipped while looking for a start of frame
+  std::uint64_t lost = 0;                // sequence gaps summed over all (sysid, compid)
+  std::uint64_t v1_rejected = 0;         // valid v1 frames dropped because accept_v1 is false
+  std::uint64_t signed_ok = 0;           // of frames_ok, signature verified with the key
+  std::uint64_t bad_signatures = 0;      // signed, valid CRC, signature mismatch: dropped
+  std::uint64_t replayed = 0;  // signed, timestamp not newer than its stream's last: dropped
+  std::uint64_t unsigned_rejected =
+      0;  // valid unsigned frames dropped: a key is set, accept_unsigned false
 };
 
 struct ParserConfig {
@@ -392,7 +395,10 @@ class Parser {
 
   [[nodiscard]] const ParseStats& stats() const { return stats_; }
   [[nodiscard]] const std::vector<LinkSeq>& links() const { return links_; }
-  void reset_stats() { stats_ = {}; links_.clear(); }
+  void reset_stats() {
+    stats_ = {};
+    links_.clear();
+  }
 
  private:
   void track_seq(const FrameHeader& h);
@@ -434,7 +440,7 @@ struct Vec3 {
 [[nodiscard]] double yaw_from_quaternion(const std::array<float, 4>& q_wxyz);
 
 namespace frame {
-inline constexpr std::uint8_t kGlobal = 0;             // lat/lon, altitude above mean sea level
+inline constexpr std::uint8_t kGlobal = 0;  // lat/lon, altitude above mean sea level
 inline constexpr std::uint8_t kLocalNed = 1;
 inline constexpr std::uint8_t kMission = 2;  // not a coordinate frame: a command without position
 inline constexpr std::uint8_t kGlobalRelativeAlt = 3;  // lat/lon, altitude above home
@@ -468,14 +474,16 @@ inline constexpr double kLocalItemScale = 1e4;
 /// ENU position of a NAV_WAYPOINT item in MAV_FRAME_LOCAL_NED; nullopt for any other item.
 [[nodiscard]] std::optional<Vec3> local_item_enu(const MissionItemInt& item);
 
-// ---- Local ENU <-> global, ArduPilot's flat-earth model ------------------------------------------
-// libraries/AP_Common/Location.cpp (ArduPilot master): get_distance_NE / get_vector_xy_from_origin_NE
+// ---- Local ENU <-> global, ArduPilot's flat-earth model
+// ------------------------------------------ libraries/AP_Common/Location.cpp (ArduPilot master):
+// get_distance_NE / get_vector_xy_from_origin_NE
 //   north = (lat − lat0) · LOCATION_SCALING_FACTOR
 //   east  = diff_longitude(lon, lon0) · LOCATION_SCALING_FACTOR · longitude_scale((lat + lat0) / 2)
 //   longitude_scale(lat) = max(cos(lat · 1e-7 · π/180), 0.01)
-// with lat, lon in 1e-7 deg (int32; (lat + lat0) / 2 an integer division), and Location::offset for the
-// other direction. A MISSION_ITEM_INT in a global frame lands, in the vehicle's local frame, where
-// get_vector_xy_from_origin_NE maps it, so our ENU → global is that formula solved for (lat, lon).
+// with lat, lon in 1e-7 deg (int32; (lat + lat0) / 2 an integer division), and Location::offset for
+// the other direction. A MISSION_ITEM_INT in a global frame lands, in the vehicle's local frame,
+// where get_vector_xy_from_origin_NE maps it, so our ENU → global is that formula solved for (lat,
+// lon).
 /// [m] per 1e-7 deg of latitude (and of longitude at the equator): 1e-7 · π/180 · 6378100 m.
 inline constexpr double kLocationScalingFactor = 0.011131884502145034;
 /// Beyond this offset from the origin a flat-earth conversion is refused (our bound: ArduPilot's
@@ -484,9 +492,9 @@ inline constexpr double kMaxGlobalOffsetM = 100000.0;
 
 /// A vehicle's EKF origin: where its local NED (0, 0, 0) is.
 struct GeoOrigin {
-  std::int32_t lat_e7 = 0;   // [degE7]
-  std::int32_t lon_e7 = 0;   // [degE7]
-  std::int32_t alt_mm = 0;   // [mm] above mean sea level
+  std::int32_t lat_e7 = 0;  // [degE7]
+  std::int32_t lon_e7 = 0;  // [degE7]
+  std::int32_t alt_mm = 0;  // [mm] above mean sea level
   bool operator==(const GeoOrigin&) const = default;
 };
 /// |lat| <= 90°, |lon| <= 180°.
@@ -516,7 +524,8 @@ struct GlobalIntE7 {
   std::int32_t lon_e7 = 0;
   bool operator==(const GlobalIntE7&) const = default;
 };
-[[nodiscard]] std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, double north_m);
+[[nodiscard]] std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m,
+                                                          double north_m);
 /// ArduPilot's get_vector_xy_from_origin_NE (integer mid-latitude) as ENU, z = 0.
 [[nodiscard]] Vec3 global_e7_to_enu(const GeoOrigin& o, std::int32_t lat_e7, std::int32_t lon_e7);
 
@@ -531,7 +540,8 @@ struct GlobalIntE7 {
     std::string* error);
 /// ENU position (relative to `origin`) of a NAV_WAYPOINT item in a global frame (0, 3, 5, 6);
 /// nullopt for any other item.
-[[nodiscard]] std::optional<Vec3> global_item_enu(const MissionItemInt& item, const GeoOrigin& origin);
+[[nodiscard]] std::optional<Vec3> global_item_enu(const MissionItemInt& item,
+                                                  const GeoOrigin& origin);
 [[nodiscard]] constexpr bool is_global_frame(std::uint8_t f) {
   return f == frame::kGlobal || f == frame::kGlobalRelativeAlt || f == frame::kGlobalInt ||
          f == frame::kGlobalRelativeAltInt;
@@ -541,13 +551,14 @@ struct GlobalIntE7 {
 /// ArduPilot Guided setpoint: frame BODY_NED (8) or BODY_OFFSET_NED (9), type_mask 1511,
 /// vx = v, vy = 0, vz = 0, yaw_rate = −ω (ENU counter-clockwise is NED clockwise).
 [[nodiscard]] SetPositionTargetLocalNed body_velocity_setpoint(
-    double v_mps, double omega_enu_rps, std::uint8_t target_system,
-    std::uint8_t target_component, std::uint32_t time_boot_ms = 0,
-    std::uint8_t coordinate_frame = frame::kBodyNed);
+    double v_mps, double omega_enu_rps, std::uint8_t target_system, std::uint8_t target_component,
+    std::uint32_t time_boot_ms = 0, std::uint8_t coordinate_frame = frame::kBodyNed);
 /// A world-frame velocity (ENU, [m/s]) as a LOCAL_NED velocity-only setpoint (type_mask 3559),
 /// the PX4 rover path.
-[[nodiscard]] SetPositionTargetLocalNed local_velocity_setpoint(
-    double vx_enu_mps, double vy_enu_mps, std::uint8_t target_system,
-    std::uint8_t target_component, std::uint32_t time_boot_ms = 0);
+[[nodiscard]] SetPositionTargetLocalNed local_velocity_setpoint(double vx_enu_mps,
+                                                                double vy_enu_mps,
+                                                                std::uint8_t target_system,
+                                                                std::uint8_t target_component,
+                                                                std::uint32_t time_boot_ms = 0);
 
 }  // namespace agv::mavlink

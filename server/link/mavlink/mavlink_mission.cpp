@@ -17,16 +17,20 @@ namespace {
 /// The route's items: [home,] DO_CHANGE_SPEED, one NAV_WAYPOINT per point; `place(enu, item)`
 /// fills x, y, z and frame of a position item or returns why it cannot.
 template <class Place>
-std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                             const std::optional<Vec3>& home_enu, std::uint8_t target_system,
-                                             std::uint8_t target_component, std::string* error, Place&& place) {
+std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_enu,
+                                             double speed_mps, const std::optional<Vec3>& home_enu,
+                                             std::uint8_t target_system,
+                                             std::uint8_t target_component, std::string* error,
+                                             Place&& place) {
   auto fail = [&](std::string why) {
     if (error) *error = std::move(why);
     return std::vector<MissionItemInt>{};
   };
   if (waypoints_enu.empty()) return fail("the mission has no waypoints");
-  if (waypoints_enu.size() > 60000) return fail("too many waypoints for a MAVLink mission (seq is 16 bits)");
-  if (!(speed_mps > 0.0) || !std::isfinite(speed_mps)) return fail("the mission speed must be > 0 m/s");
+  if (waypoints_enu.size() > 60000)
+    return fail("too many waypoints for a MAVLink mission (seq is 16 bits)");
+  if (!(speed_mps > 0.0) || !std::isfinite(speed_mps))
+    return fail("the mission speed must be > 0 m/s");
   std::vector<MissionItemInt> items;
   auto position = [&](const Vec3& enu) -> std::optional<std::string> {
     MissionItemInt it;
@@ -45,7 +49,8 @@ std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_
   speed.param3 = -1.0F;  // throttle: no change
   items.push_back(speed);
   for (std::size_t k = 0; k < waypoints_enu.size(); ++k)
-    if (auto why = position(waypoints_enu[k])) return fail("waypoint " + std::to_string(k) + " " + *why);
+    if (auto why = position(waypoints_enu[k]))
+      return fail("waypoint " + std::to_string(k) + " " + *why);
   for (std::size_t i = 0; i < items.size(); ++i) {
     items[i].seq = static_cast<std::uint16_t>(i);
     items[i].target_system = target_system;
@@ -56,14 +61,15 @@ std::vector<MissionItemInt> waypoint_mission(const std::vector<Vec3>& waypoints_
 }
 }  // namespace
 
-std::vector<MissionItemInt> local_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                                   const std::optional<Vec3>& home_enu, std::uint8_t target_system,
-                                                   std::uint8_t target_component, std::string* error) {
+std::vector<MissionItemInt> local_waypoint_mission(
+    const std::vector<Vec3>& waypoints_enu, double speed_mps, const std::optional<Vec3>& home_enu,
+    std::uint8_t target_system, std::uint8_t target_component, std::string* error) {
   constexpr double kLimit = 2147483647.0 / kLocalItemScale;  // ±214.7 km
-  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
+  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component,
+                          error,
                           [](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
-                            if (!std::isfinite(enu.x) || !std::isfinite(enu.y) || std::abs(enu.x) >= kLimit ||
-                                std::abs(enu.y) >= kLimit)
+                            if (!std::isfinite(enu.x) || !std::isfinite(enu.y) ||
+                                std::abs(enu.x) >= kLimit || std::abs(enu.y) >= kLimit)
                               return "is not finite or beyond ±214 km";
                             const Vec3 ned = enu_to_ned(enu);
                             it.x = static_cast<std::int32_t>(std::lround(ned.x * kLocalItemScale));
@@ -83,7 +89,8 @@ std::optional<Vec3> local_item_enu(const MissionItemInt& item) {
 
 namespace agv::mavlink {
 
-// ---- Local ENU <-> global (ArduPilot libraries/AP_Common/Location.cpp, see the header) -----------
+// ---- Local ENU <-> global (ArduPilot libraries/AP_Common/Location.cpp, see the header)
+// -----------
 namespace {
 constexpr double kDegE7ToRad = 1.0e-7 * std::numbers::pi / 180.0;
 constexpr double kLatLimitE7 = 900000000.0;
@@ -109,13 +116,16 @@ bool valid_origin(const GeoOrigin& o) {
 
 std::string origin_text(const GeoOrigin& o) {
   char buf[96];
-  std::snprintf(buf, sizeof buf, "lat %.7f lon %.7f alt %.3f m", o.lat_e7 * 1e-7, o.lon_e7 * 1e-7, o.alt_mm * 1e-3);
+  std::snprintf(buf, sizeof buf, "lat %.7f lon %.7f alt %.3f m", o.lat_e7 * 1e-7, o.lon_e7 * 1e-7,
+                o.alt_mm * 1e-3);
   return buf;
 }
 
 double longitude_scale(double lat_e7) { return std::max(std::cos(lat_e7 * kDegE7ToRad), 0.01); }
 
-std::int64_t diff_longitude_e7(std::int64_t lon1, std::int64_t lon2) { return wrap_longitude_e7(lon1 - lon2); }
+std::int64_t diff_longitude_e7(std::int64_t lon1, std::int64_t lon2) {
+  return wrap_longitude_e7(lon1 - lon2);
+}
 
 GlobalPointE7 enu_to_global(const GeoOrigin& o, double east_m, double north_m) {
   GlobalPointE7 g;
@@ -133,8 +143,8 @@ Vec3 global_to_enu(const GeoOrigin& o, GlobalPointE7 g) {
 }
 
 std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, double north_m) {
-  if (!valid_origin(o) || !std::isfinite(east_m) || !std::isfinite(north_m) || std::abs(east_m) > kMaxGlobalOffsetM ||
-      std::abs(north_m) > kMaxGlobalOffsetM)
+  if (!valid_origin(o) || !std::isfinite(east_m) || !std::isfinite(north_m) ||
+      std::abs(east_m) > kMaxGlobalOffsetM || std::abs(north_m) > kMaxGlobalOffsetM)
     return std::nullopt;
   const double lat = std::round(o.lat_e7 + north_m / kLocationScalingFactor);
   if (std::abs(lat) > kLatLimitE7) return std::nullopt;
@@ -142,37 +152,42 @@ std::optional<GlobalIntE7> enu_to_global_e7(const GeoOrigin& o, double east_m, d
   g.lat_e7 = static_cast<std::int32_t>(lat);
   // The mid-latitude exactly as ArduPilot computes it when it maps the item back: int32 sum / 2.
   const auto mid = (static_cast<std::int64_t>(g.lat_e7) + o.lat_e7) / 2;
-  const double dlon = std::round(east_m / (kLocationScalingFactor * longitude_scale(static_cast<double>(mid))));
-  g.lon_e7 = static_cast<std::int32_t>(wrap_longitude_e7(static_cast<std::int64_t>(o.lon_e7) + static_cast<std::int64_t>(dlon)));
+  const double dlon =
+      std::round(east_m / (kLocationScalingFactor * longitude_scale(static_cast<double>(mid))));
+  g.lon_e7 = static_cast<std::int32_t>(
+      wrap_longitude_e7(static_cast<std::int64_t>(o.lon_e7) + static_cast<std::int64_t>(dlon)));
   return g;
 }
 
 Vec3 global_e7_to_enu(const GeoOrigin& o, std::int32_t lat_e7, std::int32_t lon_e7) {
-  const double north = static_cast<double>(static_cast<std::int64_t>(lat_e7) - o.lat_e7) * kLocationScalingFactor;
+  const double north =
+      static_cast<double>(static_cast<std::int64_t>(lat_e7) - o.lat_e7) * kLocationScalingFactor;
   const auto mid = (static_cast<std::int64_t>(lat_e7) + o.lat_e7) / 2;
-  const double east = static_cast<double>(diff_longitude_e7(lon_e7, o.lon_e7)) * kLocationScalingFactor *
-                      longitude_scale(static_cast<double>(mid));
+  const double east = static_cast<double>(diff_longitude_e7(lon_e7, o.lon_e7)) *
+                      kLocationScalingFactor * longitude_scale(static_cast<double>(mid));
   return {east, north, 0.0};
 }
 
-std::vector<MissionItemInt> global_waypoint_mission(const std::vector<Vec3>& waypoints_enu, double speed_mps,
-                                                    const std::optional<Vec3>& home_enu, const GeoOrigin& origin,
-                                                    std::uint8_t target_system, std::uint8_t target_component,
-                                                    std::string* error) {
+std::vector<MissionItemInt> global_waypoint_mission(
+    const std::vector<Vec3>& waypoints_enu, double speed_mps, const std::optional<Vec3>& home_enu,
+    const GeoOrigin& origin, std::uint8_t target_system, std::uint8_t target_component,
+    std::string* error) {
   if (!valid_origin(origin)) {
-    if (error) *error = "the EKF origin is not a valid latitude / longitude (" + origin_text(origin) + ")";
+    if (error)
+      *error = "the EKF origin is not a valid latitude / longitude (" + origin_text(origin) + ")";
     return {};
   }
-  return waypoint_mission(waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
-                          [&](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
-                            const auto g = enu_to_global_e7(origin, enu.x, enu.y);
-                            if (!g) return "is not finite, beyond 100 km of the EKF origin or beyond a pole";
-                            it.x = g->lat_e7;
-                            it.y = g->lon_e7;
-                            it.z = 0.0F;  // on the ground: 0 m above home
-                            it.frame = frame::kGlobalRelativeAltInt;
-                            return std::nullopt;
-                          });
+  return waypoint_mission(
+      waypoints_enu, speed_mps, home_enu, target_system, target_component, error,
+      [&](const Vec3& enu, MissionItemInt& it) -> std::optional<std::string> {
+        const auto g = enu_to_global_e7(origin, enu.x, enu.y);
+        if (!g) return "is not finite, beyond 100 km of the EKF origin or beyond a pole";
+        it.x = g->lat_e7;
+        it.y = g->lon_e7;
+        it.z = 0.0F;  // on the ground: 0 m above home
+        it.frame = frame::kGlobalRelativeAltInt;
+        return std::nullopt;
+      });
 }
 
 std::optional<Vec3> global_item_enu(const MissionItemInt& item, const GeoOrigin& origin) {

@@ -39,14 +39,14 @@ constexpr std::uint8_t kMavTypeGcs = 6;
 constexpr std::uint8_t kAutopilotInvalid = 8;
 constexpr std::uint16_t kCmdArmDisarm = 400;
 constexpr std::uint16_t kCmdRequestMessage = 512;  // MAV_CMD_REQUEST_MESSAGE, param1 = message id
-constexpr std::uint32_t kRoverGuided = 15;   // ArduPilot ROVER_MODE
+constexpr std::uint32_t kRoverGuided = 15;         // ArduPilot ROVER_MODE
 constexpr std::uint32_t kRoverAuto = 10;
 constexpr std::uint32_t kRoverHold = 4;
 constexpr std::uint32_t kPx4MainOffboard = 6;  // PX4_CUSTOM_MAIN_MODE_OFFBOARD
 constexpr std::uint32_t kPx4MainAuto = 4;      // PX4_CUSTOM_MAIN_MODE_AUTO
 constexpr std::uint32_t kPx4SubMission = 4;    // PX4_CUSTOM_SUB_MODE_AUTO_MISSION
 constexpr std::uint32_t kPx4SubLoiter = 3;     // PX4_CUSTOM_SUB_MODE_AUTO_LOITER (rover "Hold")
-constexpr std::size_t kMaxEndpoints = 1024;    // parsers / buckets kept; more share one overflow slot
+constexpr std::size_t kMaxEndpoints = 1024;  // parsers / buckets kept; more share one overflow slot
 
 }  // namespace
 
@@ -59,7 +59,8 @@ struct MavlinkSource::Impl : Commander {
     Link(std::uint8_t system_id, const MavlinkSourceOptions& o)
         : sysid(system_id),
           engage_command(command_options(o)),
-          upload({o.mission_timeout_s, o.mission_retries, static_cast<std::uint8_t>(o.gcs_system_id)}),
+          upload(
+              {o.mission_timeout_s, o.mission_retries, static_cast<std::uint8_t>(o.gcs_system_id)}),
           origin_wait(command_options(o)),
           mode_req(command_options(o)) {}
     std::uint8_t sysid;
@@ -69,7 +70,8 @@ struct MavlinkSource::Impl : Commander {
     std::optional<ml::Heartbeat> heartbeat;
     std::optional<ml::Attitude> attitude;
     std::string error;  // last engagement problem, kept in the detail
-    std::string mission;  // relay: mission upload state ("mission uploaded (5 items)"), kept in the detail
+    std::string
+        mission;  // relay: mission upload state ("mission uploaded (5 items)"), kept in the detail
     // engagement: its steps in order, the current one in flight in engage_command
     std::vector<Step> engage_steps;
     std::size_t engage_step = 0;
@@ -96,7 +98,8 @@ struct MavlinkSource::Impl : Commander {
       double speed_mps = 0;
       std::optional<ml::Vec3> home;
       std::optional<ml::GeoOrigin> configured;
-      std::string refused;  // a COMMAND_ACK of the request that was not ACCEPTED, for the failure text
+      std::string
+          refused;  // a COMMAND_ACK of the request that was not ACCEPTED, for the failure text
     } origin_wait;
     // a mode change outside the engagement (AUTO after an upload, HOLD on stop); sent only while
     // no engagement is in flight
@@ -106,9 +109,10 @@ struct MavlinkSource::Impl : Commander {
       std::string name;  // "DO_SET_MODE(AUTO)"
       bool to_auto = false;
     } mode_req;
-    bool in_auto = false;  // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
-    bool mission_ready = false;               // the last upload was accepted (resume: AUTO again)
-    std::optional<MissionSpec> last_mission;  // what send_mission was last given (resume: upload again)
+    bool in_auto = false;        // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
+    bool mission_ready = false;  // the last upload was accepted (resume: AUTO again)
+    std::optional<MissionSpec>
+        last_mission;  // what send_mission was last given (resume: upload again)
     bool px4() const { return heartbeat && is_px4(*heartbeat); }
     bool engaging() const { return engage_command.active(); }
     MavlinkTarget target() const { return {sysid, compid}; }
@@ -135,9 +139,7 @@ struct MavlinkSource::Impl : Commander {
   }
 
   // ---- helpers (time, sending) ----
-  double now_s() const {
-    return seconds_since(t0);
-  }
+  double now_s() const { return seconds_since(t0); }
   std::uint32_t boot_ms() const { return static_cast<std::uint32_t>(now_s() * 1000.0); }
   std::uint8_t gcs_sys() const { return static_cast<std::uint8_t>(options.gcs_system_id); }
   std::uint8_t gcs_comp() const { return static_cast<std::uint8_t>(options.gcs_component_id); }
@@ -153,7 +155,8 @@ struct MavlinkSource::Impl : Commander {
     for (const auto& m : msgs) {
       auto f = ml::encode(m, sysid < 0 ? gcs_sys() : static_cast<std::uint8_t>(sysid),
                           sysid < 0 ? gcs_comp() : compid, seq++);
-      if (parser_config.signing_key) ml::sign_frame(f, *parser_config.signing_key, 0, next_sign_timestamp());
+      if (parser_config.signing_key)
+        ml::sign_frame(f, *parser_config.signing_key, 0, next_sign_timestamp());
       bytes->insert(bytes->end(), f.begin(), f.end());
     }
     (void)::sendto(socket.native_handle(), bytes->data(), bytes->size(), MSG_DONTWAIT, to.data(),
@@ -173,7 +176,8 @@ struct MavlinkSource::Impl : Commander {
   std::uint64_t next_sign_timestamp() {  // lock held
     constexpr std::int64_t k2015_unix_s = 1420070400;
     const std::int64_t now_us = wall_ns() / 1000;
-    const auto ts = static_cast<std::uint64_t>(std::max<std::int64_t>(0, (now_us - k2015_unix_s * 1000000) / 10));
+    const auto ts = static_cast<std::uint64_t>(
+        std::max<std::int64_t>(0, (now_us - k2015_unix_s * 1000000) / 10));
     last_sign_ts = std::max(ts, last_sign_ts + 1);
     return last_sign_ts;
   }
@@ -224,19 +228,23 @@ struct MavlinkSource::Impl : Commander {
 
   // ---- I/O thread ----
   void receive() {
-    socket.async_receive_from(asio::buffer(rx), sender, [this](boost::system::error_code ec, std::size_t n) {
-      if (ec == asio::error::operation_aborted || !socket.is_open()) return;
-      if (!ec) on_datagram(std::span<const std::uint8_t>(rx.data(), n), sender);
-      receive();
-    });
+    socket.async_receive_from(asio::buffer(rx), sender,
+                              [this](boost::system::error_code ec, std::size_t n) {
+                                if (ec == asio::error::operation_aborted || !socket.is_open())
+                                  return;
+                                if (!ec)
+                                  on_datagram(std::span<const std::uint8_t>(rx.data(), n), sender);
+                                receive();
+                              });
   }
 
   PerEndpoint& per_endpoint(const std::string& key) {
     auto it = endpoints.find(key);
     if (it != endpoints.end()) return it->second;
     if (endpoints.size() >= kMaxEndpoints) return overflow;  // bounded under a spoofing flood
-    return endpoints.emplace(key, PerEndpoint{TokenBucket(options.rate_limit_hz, options.rate_burst),
-                                              ml::Parser(parser_config)})
+    return endpoints
+        .emplace(key, PerEndpoint{TokenBucket(options.rate_limit_hz, options.rate_burst),
+                                  ml::Parser(parser_config)})
         .first->second;
   }
 
@@ -260,7 +268,8 @@ struct MavlinkSource::Impl : Commander {
         const int sys = f.header.sysid;
         auto r = resolved.find(sys);
         if (r == resolved.end())
-          r = resolved.emplace(sys, fleet.resolve(SenderKey{VehicleSource::mavlink, sys, {}}, ep)).first;
+          r = resolved.emplace(sys, fleet.resolve(SenderKey{VehicleSource::mavlink, sys, {}}, ep))
+                  .first;
         if (!r->second) {  // unregistered (listed by the Fleet) or no longer registered
           links.erase(sys);
           return;
@@ -278,7 +287,8 @@ struct MavlinkSource::Impl : Commander {
     }
     if (any_ok) fleet.count_datagram(VehicleSource::mavlink, ep);
     if (!malformed.empty() || !any_ok)
-      fleet.count_malformed(VehicleSource::mavlink, ep, malformed.empty() ? "no MAVLink frame" : malformed);
+      fleet.count_malformed(VehicleSource::mavlink, ep,
+                            malformed.empty() ? "no MAVLink frame" : malformed);
     // May call forward_state (relay) and a run's pose listener (its decision and commands, which
     // lock mu): not under mu.
     if (!poses.empty()) fleet.update_poses(std::move(poses));
@@ -300,11 +310,13 @@ struct MavlinkSource::Impl : Commander {
     } else if (const auto* od = std::get_if<ml::Odometry>(&m)) {
       poses.emplace_back(l.vehicle_id, pose_from_odometry(*od));
     } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&m)) {
-      l.upload.on_request(rq->seq, rq->target_system, rq->mission_type, l.target(), now, mission_out(l));
+      l.upload.on_request(rq->seq, rq->target_system, rq->mission_type, l.target(), now,
+                          mission_out(l));
     } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&m)) {
       // The deprecated float form: answered with MISSION_ITEM_INT all the same (what QGC and
       // MAVSDK do; a vehicle that sends it still takes the _INT item).
-      l.upload.on_request(rq1->seq, rq1->target_system, rq1->mission_type, l.target(), now, mission_out(l));
+      l.upload.on_request(rq1->seq, rq1->target_system, rq1->mission_type, l.target(), now,
+                          mission_out(l));
     } else if (const auto* mack = std::get_if<ml::MissionAck>(&m)) {
       on_mission_ack(l, *mack);
     } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&m)) {
@@ -318,7 +330,8 @@ struct MavlinkSource::Impl : Commander {
   /// request while no engagement is in flight, else the engagement's current step.
   void on_command_ack(Link& l, const ml::CommandAck& ack, double now) {  // lock held
     if (ack.command == kCmdRequestMessage) {
-      if (l.origin_wait.request.active() && ack.result != mav_result::kAccepted && ack.result != mav_result::kInProgress)
+      if (l.origin_wait.request.active() && ack.result != mav_result::kAccepted &&
+          ack.result != mav_result::kInProgress)
         l.origin_wait.refused = "; MAV_CMD_REQUEST_MESSAGE answered " + mav_result_text(ack.result);
       return;
     }
@@ -327,8 +340,10 @@ struct MavlinkSource::Impl : Commander {
       return;
     }
     if (auto done = l.engage_command.on_ack(ack, now)) {
-      if (done->accepted()) next_engage_step(l, now);
-      else fail(l, l.engage_steps[l.engage_step].name + " " + done->text());
+      if (done->accepted())
+        next_engage_step(l, now);
+      else
+        fail(l, l.engage_steps[l.engage_step].name + " " + done->text());
     }
   }
 
@@ -354,7 +369,8 @@ struct MavlinkSource::Impl : Commander {
         const bool streaming = l.px4() && (l.engaging() || l.engaged);
         poll_engagement(l, now);
         poll_origin_request(l, now);
-        if (auto done = l.upload.poll(now, l.target(), mission_out(l))) mission_failed(l, done->failure);
+        if (auto done = l.upload.poll(now, l.target(), mission_out(l)))
+          mission_failed(l, done->failure);
         poll_mode_request(l, now);
         stream_setpoints(l, now, streaming);
       }
@@ -391,7 +407,8 @@ struct MavlinkSource::Impl : Commander {
     const bool cmd_live = l.last_cmd && now - l.last_cmd_s < l.last_cmd->ttl_s;
     if (streaming && now >= l.next_stream_s) {
       l.next_stream_s = now + 1.0 / options.setpoint_stream_hz;
-      send_setpoint(l, cmd_live ? l.last_cmd->v_mps : 0.0, cmd_live ? l.last_cmd->omega_radps : 0.0);
+      send_setpoint(l, cmd_live ? l.last_cmd->v_mps : 0.0,
+                    cmd_live ? l.last_cmd->omega_radps : 0.0);
     } else if (!streaming && !cmd_live && !l.stop_sent) {
       send_setpoint(l, 0.0, 0.0);
     }
@@ -431,8 +448,9 @@ struct MavlinkSource::Impl : Commander {
     if ((l->in_auto || auto_pending) && !rq.command.active()) {
       l->in_auto = false;
       const bool px4 = l->px4();
-      start_mode_request(*l, set_mode_command(px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0), false,
-                         px4 ? "DO_SET_MODE(AUTO.LOITER)" : "DO_SET_MODE(HOLD)");
+      start_mode_request(*l,
+                         set_mode_command(px4 ? kPx4MainAuto : kRoverHold, px4 ? kPx4SubLoiter : 0),
+                         false, px4 ? "DO_SET_MODE(AUTO.LOITER)" : "DO_SET_MODE(HOLD)");
     }
   }
 
@@ -450,8 +468,9 @@ struct MavlinkSource::Impl : Commander {
     ml::CommandLong arm;
     arm.command = kCmdArmDisarm;
     arm.param[0] = 1.0F;
-    l->engage_steps = {l->px4() ? Step{set_mode_command(kPx4MainOffboard, 0), "DO_SET_MODE(OFFBOARD)"}
-                                : Step{set_mode_command(kRoverGuided, 0), "DO_SET_MODE(GUIDED)"},
+    l->engage_steps = {l->px4()
+                           ? Step{set_mode_command(kPx4MainOffboard, 0), "DO_SET_MODE(OFFBOARD)"}
+                           : Step{set_mode_command(kRoverGuided, 0), "DO_SET_MODE(GUIDED)"},
                        Step{arm, "COMPONENT_ARM_DISARM(arm)"}};
     l->engage_step = 0;
     l->engage_command.start(l->engage_steps[0].cmd);
@@ -469,7 +488,8 @@ struct MavlinkSource::Impl : Commander {
     fleet.set_engagement(id, Engagement::pending);
   }
 
-  void forward_state(const std::string& to, const std::string& from, const ExternalPose& state) override {
+  void forward_state(const std::string& to, const std::string& from,
+                     const ExternalPose& state) override {
     std::lock_guard lock(mu);
     Link* dst = link_by_id(to);
     auto src = sysid_of.find(from);
@@ -506,7 +526,8 @@ struct MavlinkSource::Impl : Commander {
     Link* l = link_by_id(id);
     if (id != mission.leader) {
       no_upload(id, l,
-                "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE with their system "
+                "relay follower: its neighbours' states arrive as LOCAL_POSITION_NED + ATTITUDE "
+                "with their system "
                 "ids; its formation offset must be configured on the vehicle");
       return;
     }
@@ -525,8 +546,8 @@ struct MavlinkSource::Impl : Commander {
     for (const auto& w : mission.waypoints) wps.push_back({w.x, w.y, 0.0});
     // Whatever cannot go out at any origin is said now, not after waiting for the origin.
     std::string err;
-    if (ml::global_waypoint_mission(wps, mission.speed_mps, home, l->origin.value_or(ml::GeoOrigin{}), l->sysid,
-                                    l->compid, &err)
+    if (ml::global_waypoint_mission(wps, mission.speed_mps, home,
+                                    l->origin.value_or(ml::GeoOrigin{}), l->sysid, l->compid, &err)
             .empty()) {
       l->upload.cancel();
       l->origin_wait.request.cancel();
@@ -547,8 +568,10 @@ struct MavlinkSource::Impl : Commander {
     const auto g = fleet.gps_origin(id);
     w.configured = g ? std::optional<ml::GeoOrigin>(geo_origin_of(*g)) : std::nullopt;
     w.refused.clear();
-    if (l->origin) start_upload(*l, now_s());
-    else request_origin(*l, now_s());
+    if (l->origin)
+      start_upload(*l, now_s());
+    else
+      request_origin(*l, now_s());
   }
 
   /// Why no mission goes out: in the link's mission state (kept across heartbeats) when the
@@ -571,9 +594,11 @@ struct MavlinkSource::Impl : Commander {
     rq.command = kCmdRequestMessage;
     rq.param[0] = static_cast<float>(ml::msgid::kGpsGlobalOrigin);
     w.request.start(rq);
-    l.mission = w.configured ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*w.configured) +
-                                   ") before the upload"
-                             : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
+    l.mission =
+        w.configured
+            ? "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN " + ml::origin_text(*w.configured) +
+                  ") before the upload"
+            : std::string("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload");
     refresh_detail(l);
     poll_origin_request(l, now);
   }
@@ -597,11 +622,12 @@ struct MavlinkSource::Impl : Commander {
     };
     const auto done = w.request.poll(now, l.target(), out);
     if (!done) return;
-    mission_failed(l, "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(done->attempts) +
-                          (w.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
-                                        : " MAV_CMD_REQUEST_MESSAGE") +
-                          " attempts" + w.refused +
-                          " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
+    mission_failed(l,
+                   "no EKF origin: no GPS_GLOBAL_ORIGIN after " + std::to_string(done->attempts) +
+                       (w.configured ? " SET_GPS_GLOBAL_ORIGIN + MAV_CMD_REQUEST_MESSAGE"
+                                     : " MAV_CMD_REQUEST_MESSAGE") +
+                       " attempts" + w.refused +
+                       " (global mission items need it: a GPS fix, or gps_origin in the scenario)");
   }
 
   void on_origin(Link& l, const ml::GeoOrigin& o, double now) {
@@ -617,7 +643,8 @@ struct MavlinkSource::Impl : Commander {
   void start_upload(Link& l, double now) {
     auto& w = l.origin_wait;
     std::string err;
-    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, l.sysid, l.compid, &err);
+    auto items = ml::global_waypoint_mission(w.waypoints, w.speed_mps, w.home, *l.origin, l.sysid,
+                                             l.compid, &err);
     if (items.empty()) {
       l.mission = "mission not uploaded: " + err;
       refresh_detail(l);
@@ -655,8 +682,9 @@ struct MavlinkSource::Impl : Commander {
   /// The uploaded mission runs: ArduPilot Rover AUTO, PX4 AUTO.MISSION.
   void request_auto(Link& l) {
     const bool px4 = l.px4();
-    start_mode_request(l, set_mode_command(px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0), true,
-                       px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
+    start_mode_request(l,
+                       set_mode_command(px4 ? kPx4MainAuto : kRoverAuto, px4 ? kPx4SubMission : 0),
+                       true, px4 ? "DO_SET_MODE(AUTO.MISSION)" : "DO_SET_MODE(AUTO)");
   }
 
   /// Replaces any mode request in flight; it goes out at once unless an engagement is in flight.
@@ -669,7 +697,8 @@ struct MavlinkSource::Impl : Commander {
 
   void poll_mode_request(Link& l, double now) {
     if (l.engaging()) return;
-    if (auto done = l.mode_req.command.poll(now, l.target(), command_out(l))) finish_mode_request(l, *done);
+    if (auto done = l.mode_req.command.poll(now, l.target(), command_out(l)))
+      finish_mode_request(l, *done);
   }
 
   /// The mode request's outcome, appended to the mission state.
@@ -706,27 +735,28 @@ struct MavlinkSource::Impl : Commander {
   unsigned short port_after_stop = 0;
 };
 
-std::unique_ptr<MavlinkSource> MavlinkSource::start(const MavlinkSourceOptions& options, Fleet& fleet,
-                                                    std::string* error) {
+std::unique_ptr<MavlinkSource> MavlinkSource::start(const MavlinkSourceOptions& options,
+                                                    Fleet& fleet, std::string* error) {
   auto fail = [&](const std::string& why) -> std::unique_ptr<MavlinkSource> {
     if (error) *error = why;
     return nullptr;
   };
-  if (!(options.heartbeat_hz > 0) || !(options.setpoint_stream_hz > 0) || options.command_retries < 0 ||
-      !(options.command_timeout_s > 0) || options.gcs_system_id < 1 || options.gcs_system_id > 255 ||
-      options.gcs_component_id < 0 || options.gcs_component_id > 255)
+  if (!(options.heartbeat_hz > 0) || !(options.setpoint_stream_hz > 0) ||
+      options.command_retries < 0 || !(options.command_timeout_s > 0) ||
+      options.gcs_system_id < 1 || options.gcs_system_id > 255 || options.gcs_component_id < 0 ||
+      options.gcs_component_id > 255)
     return fail("invalid MAVLink source options");
   if (!options.signing_key.empty() && options.signing_key.size() != 32)
     return fail("MAVLink signing key must be 32 bytes");
   const auto colon = options.bind.rfind(':');
   if (colon == std::string::npos) return fail("bind must be HOST:PORT, got '" + options.bind + "'");
   std::string host = options.bind.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   int port = -1;
   try {
     port = std::stoi(options.bind.substr(colon + 1));
-  } catch (...) {
-  }
+  } catch (...) {}
   if (port < 0 || port > 65535) return fail("bad port in '" + options.bind + "'");
   auto impl = std::make_unique<Impl>(options, fleet);
   boost::system::error_code ec;

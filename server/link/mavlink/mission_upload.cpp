@@ -41,7 +41,8 @@ void MissionUpload::send_last(MavlinkTarget to, double now, const Send& send) {
   }
 }
 
-std::optional<MissionUpload::Done> MissionUpload::poll(double now, MavlinkTarget to, const Send& send) {
+std::optional<MissionUpload::Done> MissionUpload::poll(double now, MavlinkTarget to,
+                                                       const Send& send) {
   if (!active_ || now < next_send_s_) return std::nullopt;
   if (attempts_ <= options_.retries) {
     send_last(to, now, send);
@@ -49,13 +50,15 @@ std::optional<MissionUpload::Done> MissionUpload::poll(double now, MavlinkTarget
   }
   active_ = false;
   const std::string n = std::to_string(attempts_);
-  if (last_sent_ < 0) return Done{false, "MISSION_COUNT timed out: no MISSION_REQUEST_INT after " + n + " attempts"};
+  if (last_sent_ < 0)
+    return Done{false, "MISSION_COUNT timed out: no MISSION_REQUEST_INT after " + n + " attempts"};
   return Done{false, "timed out after item " + std::to_string(last_sent_) +
                          ": no MISSION_REQUEST_INT or MISSION_ACK after " + n + " attempts"};
 }
 
-void MissionUpload::on_request(std::uint16_t seq, std::uint8_t target_system, std::uint8_t mission_type,
-                               MavlinkTarget to, double now, const Send& send) {
+void MissionUpload::on_request(std::uint16_t seq, std::uint8_t target_system,
+                               std::uint8_t mission_type, MavlinkTarget to, double now,
+                               const Send& send) {
   if (!ours(target_system, mission_type)) return;
   if (seq >= items_.size()) return;  // not ours to answer; the vehicle times out
   last_sent_ = seq;
@@ -71,11 +74,12 @@ std::optional<MissionUpload::Done> MissionUpload::on_ack(const mavlink::MissionA
   if (!ours(ack.target_system, ack.mission_type)) return std::nullopt;
   active_ = false;
   if (ack.type != mavlink::mission_result::kAccepted)
-    return Done{false, "refused: " + mavlink::mission_result_name(ack.type) + " (" + std::to_string(ack.type) + ")"};
+    return Done{false, "refused: " + mavlink::mission_result_name(ack.type) + " (" +
+                           std::to_string(ack.type) + ")"};
   const std::size_t n = items_.size();
   if (highest_requested_ + 1 != static_cast<int>(n))
-    return Done{false, "MISSION_ACK accepted after only " + std::to_string(highest_requested_ + 1) + " of " +
-                           std::to_string(n) + " items were requested"};
+    return Done{false, "MISSION_ACK accepted after only " + std::to_string(highest_requested_ + 1) +
+                           " of " + std::to_string(n) + " items were requested"};
   return Done{true, {}};
 }
 

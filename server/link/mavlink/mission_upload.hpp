@@ -17,8 +17,8 @@
 namespace agv {
 
 struct MissionUploadOptions {
-  double timeout_s = 1.0;          ///< [s] resend MISSION_COUNT / the last item after this silence
-  int retries = 2;                 ///< resends of one message after the first; then the upload fails
+  double timeout_s = 1.0;  ///< [s] resend MISSION_COUNT / the last item after this silence
+  int retries = 2;         ///< resends of one message after the first; then the upload fails
   std::uint8_t gcs_system_id = 255;  ///< requests and ACKs addressed to another system are not ours
 };
 
@@ -34,7 +34,8 @@ class MissionUpload {
   explicit MissionUpload(MissionUploadOptions options = {}) : options_(options) {}
 
   /// Replaces any upload in flight with `items` (seq 0..n-1) and sends MISSION_COUNT to `to`.
-  void start(std::vector<mavlink::MissionItemInt> items, MavlinkTarget to, double now, const Send& send);
+  void start(std::vector<mavlink::MissionItemInt> items, MavlinkTarget to, double now,
+             const Send& send);
   /// Forgets the upload in flight: no more sends, no outcome.
   void cancel() { active_ = false; }
   bool active() const { return active_; }

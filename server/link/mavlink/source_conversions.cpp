@@ -19,29 +19,44 @@ constexpr std::uint16_t kCmdDoSetMode = 176;
 
 std::string rover_mode_name(std::uint32_t m) {
   switch (m) {
-    case 0: return "MANUAL";
-    case 1: return "ACRO";
-    case 3: return "STEERING";
-    case 4: return "HOLD";
-    case 5: return "LOITER";
-    case 6: return "FOLLOW";
-    case 7: return "SIMPLE";
-    case 8: return "DOCK";
-    case 9: return "CIRCLE";
-    case 10: return "AUTO";
-    case 11: return "RTL";
-    case 12: return "SMART_RTL";
-    case 15: return "GUIDED";
-    case 16: return "INITIALIZING";
-    default: return "MODE" + std::to_string(m);
+    case 0:
+      return "MANUAL";
+    case 1:
+      return "ACRO";
+    case 3:
+      return "STEERING";
+    case 4:
+      return "HOLD";
+    case 5:
+      return "LOITER";
+    case 6:
+      return "FOLLOW";
+    case 7:
+      return "SIMPLE";
+    case 8:
+      return "DOCK";
+    case 9:
+      return "CIRCLE";
+    case 10:
+      return "AUTO";
+    case 11:
+      return "RTL";
+    case 12:
+      return "SMART_RTL";
+    case 15:
+      return "GUIDED";
+    case 16:
+      return "INITIALIZING";
+    default:
+      return "MODE" + std::to_string(m);
   }
 }
 
 std::string px4_mode_name(std::uint32_t custom) {
   const std::uint32_t main = (custom >> 16) & 0xFF;
   const std::uint32_t sub = (custom >> 24) & 0xFF;
-  static const char* const mains[] = {"?", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO",
-                                      "OFFBOARD", "STABILIZED"};
+  static const char* const mains[] = {"?",    "MANUAL", "ALTCTL",   "POSCTL",
+                                      "AUTO", "ACRO",   "OFFBOARD", "STABILIZED"};
   std::string s = main < 8 ? mains[main] : "MAIN" + std::to_string(main);
   if (main == 4) {
     static const char* const subs[] = {"", ".READY", ".TAKEOFF", ".LOITER", ".MISSION", ".RTL"};
@@ -56,9 +71,12 @@ bool is_px4(const ml::Heartbeat& hb) { return hb.autopilot == kAutopilotPx4; }
 
 std::string heartbeat_detail(const ml::Heartbeat& hb) {
   std::string mode;
-  if (!(hb.base_mode & kModeFlagCustom)) mode = "base_mode " + std::to_string(hb.base_mode);
-  else if (is_px4(hb)) mode = px4_mode_name(hb.custom_mode);
-  else mode = rover_mode_name(hb.custom_mode);
+  if (!(hb.base_mode & kModeFlagCustom))
+    mode = "base_mode " + std::to_string(hb.base_mode);
+  else if (is_px4(hb))
+    mode = px4_mode_name(hb.custom_mode);
+  else
+    mode = rover_mode_name(hb.custom_mode);
   return mode + ((hb.base_mode & kModeFlagArmed) ? " armed" : " disarmed");
 }
 
@@ -70,7 +88,8 @@ std::optional<ExternalPose> pose_from_local(const ml::LocalPositionNed& lp,
   const auto enu = ml::ned_to_enu({lp.x, lp.y, lp.z});
   p.pose = {enu.x, enu.y, ml::yaw_ned_to_enu(psi)};
   // World NED velocity projected on the heading = body forward speed; r_ned clockwise.
-  p.velocity = {lp.vx * std::cos(psi) + lp.vy * std::sin(psi), ml::yaw_rate_ned_to_enu(attitude->yawspeed)};
+  p.velocity = {lp.vx * std::cos(psi) + lp.vy * std::sin(psi),
+                ml::yaw_rate_ned_to_enu(attitude->yawspeed)};
   p.has_velocity = true;
   return p;
 }
@@ -88,10 +107,12 @@ ExternalPose pose_from_odometry(const ml::Odometry& od) {
   return p;
 }
 
-std::pair<ml::LocalPositionNed, ml::Attitude> relay_state(const ExternalPose& state, std::uint32_t time_boot_ms) {
+std::pair<ml::LocalPositionNed, ml::Attitude> relay_state(const ExternalPose& state,
+                                                          std::uint32_t time_boot_ms) {
   const auto ned = ml::enu_to_ned({state.pose.x, state.pose.y, 0.0});
   const double v = state.has_velocity ? state.velocity.v_mps : 0.0;
-  const auto vel = ml::enu_to_ned({v * std::cos(state.pose.theta), v * std::sin(state.pose.theta), 0.0});
+  const auto vel =
+      ml::enu_to_ned({v * std::cos(state.pose.theta), v * std::sin(state.pose.theta), 0.0});
   ml::LocalPositionNed lp;
   lp.time_boot_ms = time_boot_ms;
   lp.x = static_cast<float>(ned.x);
@@ -101,7 +122,8 @@ std::pair<ml::LocalPositionNed, ml::Attitude> relay_state(const ExternalPose& st
   ml::Attitude att;
   att.time_boot_ms = time_boot_ms;
   att.yaw = static_cast<float>(ml::yaw_enu_to_ned(state.pose.theta));
-  att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
+  att.yawspeed = static_cast<float>(
+      ml::yaw_rate_enu_to_ned(state.has_velocity ? state.velocity.omega_radps : 0.0));
   return {lp, att};
 }
 

@@ -27,7 +27,7 @@ ExternalPose pose_from_odometry(const mavlink::Odometry& od);
 /// A vehicle's state as its own autopilot would send it, for the relay: NED position, world NED
 /// velocity, NED yaw and clockwise yaw rate, stamped `time_boot_ms`.
 std::pair<mavlink::LocalPositionNed, mavlink::Attitude> relay_state(const ExternalPose& state,
-                                                                      std::uint32_t time_boot_ms);
+                                                                    std::uint32_t time_boot_ms);
 
 /// A DO_SET_MODE to a custom mode: ArduPilot Rover mode, or PX4 main mode + sub mode.
 mavlink::CommandLong set_mode_command(std::uint32_t mode, std::uint32_t sub);

@@ -39,7 +39,8 @@ TEST(ApiRoutes, RouteTableEqualsOpenApiPathsAndMethods) {
     for (auto& [method, op] : item.items())
       if (method != "parameters") {
         std::string m = method;
-        std::transform(m.begin(), m.end(), m.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+        std::transform(m.begin(), m.end(), m.begin(),
+                       [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
         documented.emplace(m, path);
       }
   const auto table = api_routes();
@@ -125,9 +126,11 @@ TEST(Api, ErrorClasses) {
   EXPECT_TRUE(r.header("WWW-Authenticate"));
   r = env.call("POST", "/api/v1/runs", dispatch_body(), false, {{"authorization", "Bearer wrong"}});
   EXPECT_EQ(r.status, 401);
-  r = env.call("POST", "/api/v1/runs", dispatch_body(), false, {{"authorization", std::string("Basic ") + test::kToken}});
+  r = env.call("POST", "/api/v1/runs", dispatch_body(), false,
+               {{"authorization", std::string("Basic ") + test::kToken}});
   EXPECT_EQ(r.status, 401);
-  // 400: malformed JSON, with the byte position: `{"mission": ` is 12 bytes, the parser fails at 13.
+  // 400: malformed JSON, with the byte position: `{"mission": ` is 12 bytes, the parser fails
+  // at 13.
   r = env.call("POST", "/api/v1/runs", R"({"mission": )");
   EXPECT_EQ(r.status, 400);
   json p = problem_of(r);
@@ -148,7 +151,8 @@ TEST(Api, ErrorClasses) {
   EXPECT_TRUE(pointers.count("/mission/speed_mps")) << p.dump();
   r = env.call("POST", "/api/v1/runs", "{}");
   EXPECT_EQ(r.status, 422);
-  r = env.call("POST", "/api/v1/runs", json{{"mission", smallest_mission()}, {"rerun_of", "x"}}.dump());
+  r = env.call("POST", "/api/v1/runs",
+               json{{"mission", smallest_mission()}, {"rerun_of", "x"}}.dump());
   EXPECT_EQ(r.status, 422);
   r = env.call("POST", "/api/v1/runs", R"({"rerun_of": "r-0000000000000-00000000"})");
   EXPECT_EQ(r.status, 422);
@@ -171,7 +175,8 @@ TEST(Api, ErrorClasses) {
   EXPECT_EQ(env.call("GET", "/api/v1/runs?page_token=%%%").status, 400);
   EXPECT_EQ(env.call("GET", "/api/v1/runs?page_token=bm9wZQ").status, 400);
   // 404 for a run that does not exist, on every run route.
-  for (const char* t : {"/api/v1/runs/r-1", "/api/v1/runs/r-1/telemetry", "/api/v1/runs/r-1/events"})
+  for (const char* t :
+       {"/api/v1/runs/r-1", "/api/v1/runs/r-1/telemetry", "/api/v1/runs/r-1/events"})
     EXPECT_EQ(env.call("GET", t).status, 404) << t;
   EXPECT_EQ(env.call("POST", "/api/v1/runs/r-1/cancellation").status, 404);
   EXPECT_EQ(env.call("DELETE", "/api/v1/runs/r-1").status, 404);
@@ -223,7 +228,8 @@ TEST(Api, MissionsCrud) {
   EXPECT_EQ(r.header("Location").value_or(""), "/api/v1/missions/" + id);
   EXPECT_EQ(created["name"], "triangle east");
   EXPECT_EQ(json::parse(env.call("GET", "/api/v1/missions").body)["missions"].size(), 1U);
-  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/missions/" + id).body)["definition"]["speed_mps"], 0.6);
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/missions/" + id).body)["definition"]["speed_mps"],
+            0.6);
   m["speed_mps"] = 0.4;
   r = env.call("PUT", "/api/v1/missions/" + id, m.dump());
   ASSERT_EQ(r.status, 200);
@@ -256,8 +262,10 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(got["summary"]["collisions"], 0);
   EXPECT_EQ(got["config"]["code_version"], AGV_VERSION);
   EXPECT_EQ(got["config"]["seed"], 1);
-  EXPECT_EQ(got["config"]["scenario"]["mission"]["waypoints"], json::parse("[[4.0, 0.0], [12.0, 2.0]]"));
-  EXPECT_EQ(got["config"]["scenario"]["params"]["smc"]["k1"], 2.0);  // every parameter is in the snapshot
+  EXPECT_EQ(got["config"]["scenario"]["mission"]["waypoints"],
+            json::parse("[[4.0, 0.0], [12.0, 2.0]]"));
+  EXPECT_EQ(got["config"]["scenario"]["params"]["smc"]["k1"],
+            2.0);  // every parameter is in the snapshot
   EXPECT_EQ(got["state_hash"], got["summary"]["state_hash"]);
   EXPECT_TRUE(got["started_at_ms"].is_number());
   EXPECT_TRUE(got["ended_at_ms"].is_number());
@@ -279,7 +287,8 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(drain(small.handle(req)), csv);
 
   // JSON, one vehicle, a time window and a rate: t in [1, 5] at 2 Hz → 1, 1.5, ..., 5 = 9 rows.
-  json tj = body_json(env.call("GET", "/api/v1/runs/" + id + "/telemetry?vehicle_id=agv2&from=1&to=5&max_rate_hz=2"));
+  json tj = body_json(env.call(
+      "GET", "/api/v1/runs/" + id + "/telemetry?vehicle_id=agv2&from=1&to=5&max_rate_hz=2"));
   ASSERT_EQ(tj["samples"].size(), 9U);
   EXPECT_EQ(tj["samples"][0]["t_s"], 1.0);
   EXPECT_EQ(tj["samples"][8]["t_s"], 5.0);
@@ -290,7 +299,8 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(env.call("GET", "/api/v1/runs/" + id + "/telemetry?from=x").status, 400);
   EXPECT_EQ(env.call("GET", "/api/v1/runs/" + id + "/telemetry?max_rate_hz=-1").status, 400);
   EXPECT_EQ(env.call("GET", "/api/v1/runs/" + id + "/telemetry?format=xml").status, 400);
-  auto accept_csv = env.call("GET", "/api/v1/runs/" + id + "/telemetry", "", false, {{"accept", "text/csv"}});
+  auto accept_csv =
+      env.call("GET", "/api/v1/runs/" + id + "/telemetry", "", false, {{"accept", "text/csv"}});
   EXPECT_EQ(accept_csv.header("Content-Type").value_or(""), "text/csv; charset=utf-8");
 
   // Events, paginated by 2: seq 1, 2, 3, ... without gaps; dispatch, running, ..., succeeded.
@@ -298,7 +308,8 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   std::string token;
   for (int page = 0; page < 100; ++page) {
     json e = json::parse(env.call("GET", "/api/v1/runs/" + id + "/events?page_size=2" +
-                                             (token.empty() ? "" : "&page_token=" + token)).body);
+                                             (token.empty() ? "" : "&page_token=" + token))
+                             .body);
     EXPECT_LE(e["events"].size(), 2U);
     for (auto& x : e["events"]) events.push_back(x);
     if (e["next_page_token"].is_null()) break;
@@ -311,7 +322,8 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(events[1]["detail"], "running");
   EXPECT_EQ(events.back()["kind"], "state_change");
   EXPECT_EQ(events.back()["detail"], "succeeded");
-  EXPECT_TRUE(std::any_of(events.begin(), events.end(), [](const json& x) { return x["kind"] == "goal_reached"; }));
+  EXPECT_TRUE(std::any_of(events.begin(), events.end(),
+                          [](const json& x) { return x["kind"] == "goal_reached"; }));
 
   // The run's final grid, and the live grid with ETag / If-None-Match.
   auto grid = env.call("GET", "/api/v1/maps/occupancy?run_id=" + id);
@@ -322,12 +334,16 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(gj["size"]["width"], 800);
   EXPECT_EQ(gj["size"]["height"], 360);
   EXPECT_EQ(cells.size(), 800U * 360U);
-  EXPECT_TRUE(std::any_of(cells.begin(), cells.end(), [](std::uint8_t c) { return c > 128; }));  // obstacles seen
+  EXPECT_TRUE(std::any_of(cells.begin(), cells.end(),
+                          [](std::uint8_t c) { return c > 128; }));  // obstacles seen
   auto live = env.call("GET", "/api/v1/maps/occupancy");
   ASSERT_EQ(live.status, 200);
   const std::string etag = live.header("ETag").value();
-  EXPECT_EQ(env.call("GET", "/api/v1/maps/occupancy", "", false, {{"if-none-match", etag}}).status, 304);
-  EXPECT_EQ(env.call("GET", "/api/v1/maps/occupancy", "", false, {{"if-none-match", "\"x-1\""}}).status, 200);
+  EXPECT_EQ(env.call("GET", "/api/v1/maps/occupancy", "", false, {{"if-none-match", etag}}).status,
+            304);
+  EXPECT_EQ(
+      env.call("GET", "/api/v1/maps/occupancy", "", false, {{"if-none-match", "\"x-1\""}}).status,
+      200);
   EXPECT_EQ(env.call("GET", "/api/v1/maps/occupancy?run_id=r-none").status, 404);
 
   // Rerun from the stored snapshot: same state hash, rerun_of recorded.
@@ -363,16 +379,22 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   EXPECT_EQ(problem_of(b2)["title"], "Idempotency-Key is already used");
   EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"rerun_of", id}}.dump(), true, key).status, 422);
   // Key order and whitespace are not a different body (JSON equality).
-  auto b3 = env.call("POST", "/api/v1/runs", "{ \"mission\": " + json::parse(smallest_mission().dump()).dump(2) + " }", true, key);
+  auto b3 = env.call("POST", "/api/v1/runs",
+                     "{ \"mission\": " + json::parse(smallest_mission().dump()).dump(2) + " }",
+                     true, key);
   EXPECT_EQ(b3.status, 202) << b3.body;
   // Another dispatch on the same vehicles: 409.
   auto c = env.call("POST", "/api/v1/runs", dispatch_body());
   EXPECT_EQ(c.status, 409);
   problem_of(c);
   EXPECT_EQ(env.call("DELETE", "/api/v1/runs/" + id).status, 409);  // still active
-  EXPECT_EQ(env.call("POST", "/api/v1/runs", dispatch_body(), true, {{"idempotency-key", std::string(201, 'k')}}).status, 400);
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", dispatch_body(), true,
+                     {{"idempotency-key", std::string(201, 'k')}})
+                .status,
+            400);
   // The live vehicles belong to the run now.
-  for (int i = 0; i < 100 && json::parse(env.call("GET", "/api/v1/vehicles").body)["run_id"].is_null(); ++i)
+  for (int i = 0;
+       i < 100 && json::parse(env.call("GET", "/api/v1/vehicles").body)["run_id"].is_null(); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   json v = json::parse(env.call("GET", "/api/v1/vehicles").body);
   EXPECT_EQ(v["run_id"], id);
@@ -388,7 +410,8 @@ TEST(Api, ConflictIdempotencyAndCancel) {
   auto d = env.call("POST", "/api/v1/runs", dispatch_body(), true, key);
   EXPECT_EQ(json::parse(d.body)["id"], id);
   // ... and still bound to its body (the store's replay path).
-  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key).status, 422);
+  EXPECT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", other}}.dump(), true, key).status,
+            422);
   // Filter by status.
   json page = json::parse(env.call("GET", "/api/v1/runs?status=canceled").body);
   ASSERT_EQ(page["runs"].size(), 1U);
@@ -402,8 +425,14 @@ std::string run_id_of(const ApiResponse& r) { return json::parse(r.body)["id"]; 
 // active run holds, or one run over --max-runs, is 409 naming why; canceling one leaves the other.
 TEST(Api, ConcurrentRunsOnDisjointVehicles) {
   ApiEnv env(1.0, 2000, [](RunManagerOptions& o) { o.max_active_runs = 2; });
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump()).status, 201);
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_c", test::renamed_scenario("paper", "c").dump()).status, 201);
+  ASSERT_EQ(
+      env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump())
+          .status,
+      201);
+  ASSERT_EQ(
+      env.call("PUT", "/api/v1/scenarios/paper_c", test::renamed_scenario("paper", "c").dump())
+          .status,
+      201);
   auto a = env.call("POST", "/api/v1/runs", dispatch_body());
   ASSERT_EQ(a.status, 202) << a.body;
   auto b = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump());
@@ -419,11 +448,14 @@ TEST(Api, ConcurrentRunsOnDisjointVehicles) {
   one["topology"] = {{"adjacency", {{0, 0}, {1, 0}}}};
   auto c = env.call("POST", "/api/v1/runs", json{{"mission", one}}.dump());
   ASSERT_EQ(c.status, 409) << c.body;
-  EXPECT_NE(problem_of(c)["detail"].get<std::string>().find("vehicle agv1 belongs to run " + ida), std::string::npos) << c.body;
+  EXPECT_NE(problem_of(c)["detail"].get<std::string>().find("vehicle agv1 belongs to run " + ida),
+            std::string::npos)
+      << c.body;
   // Disjoint but one run too many: 409 naming the limit.
   auto d = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "paper_c"}}}}.dump());
   ASSERT_EQ(d.status, 409) << d.body;
-  EXPECT_NE(problem_of(d)["detail"].get<std::string>().find("2 runs are active"), std::string::npos) << d.body;
+  EXPECT_NE(problem_of(d)["detail"].get<std::string>().find("2 runs are active"), std::string::npos)
+      << d.body;
 
   // Both worlds are live: /vehicles lists the six vehicles, each with its run, and both runs.
   json v;
@@ -443,8 +475,10 @@ TEST(Api, ConcurrentRunsOnDisjointVehicles) {
   EXPECT_EQ(run_of["agv3"], ida);
   EXPECT_EQ(run_of["b1"], idb);
   // Each run's live grid by its id.
-  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + ida).body)["run_id"], ida);
-  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + idb).body)["run_id"], idb);
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + ida).body)["run_id"],
+            ida);
+  EXPECT_EQ(json::parse(env.call("GET", "/api/v1/maps/occupancy?run_id=" + idb).body)["run_id"],
+            idb);
 
   // Cancel a: b goes on, and a's vehicles are free again (c on them now starts).
   ASSERT_EQ(env.call("POST", "/api/v1/runs/" + ida + "/cancellation").status, 202);
@@ -459,17 +493,22 @@ TEST(Api, ConcurrentRunsOnDisjointVehicles) {
   EXPECT_EQ(env.wait_final(idb, std::chrono::seconds(5)).status, RunStatus::canceled);
   EXPECT_EQ(env.wait_final(ide, std::chrono::seconds(5)).status, RunStatus::canceled);
   // Each run's samples are its own vehicles' only.
-  for (const auto& [id, prefix] : {std::pair{ida, std::string("agv")}, std::pair{idb, std::string("b")}}) {
+  for (const auto& [id, prefix] :
+       {std::pair{ida, std::string("agv")}, std::pair{idb, std::string("b")}}) {
     json t = body_json(env.call("GET", "/api/v1/runs/" + id + "/telemetry?max_rate_hz=1"));
     ASSERT_FALSE(t["samples"].empty()) << id;
-    for (const auto& row : t["samples"]) EXPECT_EQ(row["id"].get<std::string>().rfind(prefix, 0), 0U) << row;
+    for (const auto& row : t["samples"])
+      EXPECT_EQ(row["id"].get<std::string>().rfind(prefix, 0), 0U) << row;
   }
 }
 
 // Each run is its own world: a run that ran beside another gives the same state hash as alone.
 TEST(Api, ConcurrentRunsAreEachDeterministic) {
   ApiEnv env(0.0);
-  ASSERT_EQ(env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump()).status, 201);
+  ASSERT_EQ(
+      env.call("PUT", "/api/v1/scenarios/paper_b", test::renamed_scenario("paper", "b").dump())
+          .status,
+      201);
   const std::string solo = run_id_of(env.call("POST", "/api/v1/runs", dispatch_body()));
   const RunRecord alone = env.wait_final(solo);
   ASSERT_EQ(alone.status, RunStatus::succeeded);
@@ -485,8 +524,8 @@ TEST(Api, ConcurrentRunsAreEachDeterministic) {
 }
 
 // GET /runs/{id} of a finished run comes from the cache of serialized bodies (for the latency
-// goal, p99 < 5 ms under load); an active run is read from the store every time, so its status is never stale, and
-// DELETE drops the cached body.
+// goal, p99 < 5 ms under load); an active run is read from the store every time, so its status is
+// never stale, and DELETE drops the cached body.
 TEST(Api, FinishedRunIsServedFromTheCacheUntilDeleted) {
   ApiEnv env(1.0);  // real time: the run is still running for the first GETs
   auto a = env.call("POST", "/api/v1/runs", dispatch_body());
@@ -525,7 +564,9 @@ TEST(Api, RunsCursorPagination) {
   EXPECT_EQ(p1["runs"][0]["id"], ids[2]);  // newest first
   EXPECT_EQ(p1["runs"][1]["id"], ids[1]);
   ASSERT_TRUE(p1["next_page_token"].is_string());
-  json p2 = json::parse(env.call("GET", "/api/v1/runs?page_size=2&page_token=" + p1["next_page_token"].get<std::string>()).body);
+  json p2 = json::parse(env.call("GET", "/api/v1/runs?page_size=2&page_token=" +
+                                            p1["next_page_token"].get<std::string>())
+                            .body);
   ASSERT_EQ(p2["runs"].size(), 1U);
   EXPECT_EQ(p2["runs"][0]["id"], ids[0]);
   EXPECT_TRUE(p2["next_page_token"].is_null());
@@ -534,14 +575,29 @@ TEST(Api, RunsCursorPagination) {
 TEST(ApiFuzz, RandomRequestsNeverCrashAndAlwaysAnswerAValidStatus) {
   ApiEnv env(0.0);
   std::mt19937_64 rng(12345);
-  const std::vector<std::string> methods = {"GET", "POST", "PUT", "DELETE", "PATCH", "HEAD", "OPTIONS", "", "G\r\nET"};
-  const std::vector<std::string> pieces = {"/api/v1", "/runs", "/missions", "/scenarios", "/paper", "/r-1", "/telemetry",
-                                           "/events", "/cancellation", "/maps", "/occupancy", "/%", "/%2e%2e", "/..",
-                                           "?", "&", "=", "page_size=", "-1", "format=csv", "%00", "//", "{", "é"};
-  const std::vector<std::string> bodies = {"", "{", "}", "[]", "null", "{\"mission\":{}}", "{\"rerun_of\":1}",
-                                           "{\"mission_id\":null}", "{\"mission\":{\"leader\":[]}}", "\xff\xfe",
+  const std::vector<std::string> methods = {"GET",  "POST",    "PUT", "DELETE", "PATCH",
+                                            "HEAD", "OPTIONS", "",    "G\r\nET"};
+  const std::vector<std::string> pieces = {"/api/v1",    "/runs",      "/missions",
+                                           "/scenarios", "/paper",     "/r-1",
+                                           "/telemetry", "/events",    "/cancellation",
+                                           "/maps",      "/occupancy", "/%",
+                                           "/%2e%2e",    "/..",        "?",
+                                           "&",          "=",          "page_size=",
+                                           "-1",         "format=csv", "%00",
+                                           "//",         "{",          "é"};
+  const std::vector<std::string> bodies = {"",
+                                           "{",
+                                           "}",
+                                           "[]",
+                                           "null",
+                                           "{\"mission\":{}}",
+                                           "{\"rerun_of\":1}",
+                                           "{\"mission_id\":null}",
+                                           "{\"mission\":{\"leader\":[]}}",
+                                           "\xff\xfe",
                                            "{\"mission\":{\"waypoints\":[[1e400,0]]}}"};
-  const std::set<int> valid = {200, 201, 202, 204, 304, 400, 401, 404, 405, 409, 413, 422, 426, 503};
+  const std::set<int> valid = {200, 201, 202, 204, 304, 400, 401,
+                               404, 405, 409, 413, 422, 426, 503};
   for (int i = 0; i < 1500; ++i) {
     ApiRequest r;
     r.method = methods[rng() % methods.size()];
@@ -553,7 +609,8 @@ TEST(ApiFuzz, RandomRequestsNeverCrashAndAlwaysAnswerAValidStatus) {
     r.body = bodies[rng() % bodies.size()];
     if (rng() % 3 != 0) r.headers["authorization"] = std::string("Bearer ") + test::kToken;
     ApiResponse resp = env.api->handle(r);
-    ASSERT_TRUE(valid.count(resp.status)) << r.method << " " << r.target << " → " << resp.status << " " << resp.body;
+    ASSERT_TRUE(valid.count(resp.status))
+        << r.method << " " << r.target << " → " << resp.status << " " << resp.body;
     if (resp.status >= 400) {
       ASSERT_TRUE(json::accept(resp.body)) << resp.body;
     }
@@ -567,21 +624,29 @@ TEST(WsProtocol, ParsesEveryMessageAndRejectsTheRest) {
   EXPECT_EQ(s.type, ClientMessage::Type::subscribe);
   EXPECT_EQ(s.topic, "vehicles");
   EXPECT_EQ(s.max_rate_hz, 5.0);
-  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid"})").max_rate_hz, kDefaultRateHz);
-  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid","max_rate_hz":1000})").max_rate_hz, kMaxRateHz);
+  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid"})").max_rate_hz,
+            kDefaultRateHz);
+  EXPECT_EQ(
+      parse_client_message(R"({"type":"subscribe","topic":"grid","max_rate_hz":1000})").max_rate_hz,
+      kMaxRateHz);
   auto v = parse_client_message(R"({"type":"subscribe","topic":"vfh","vehicle_id":"agv2"})");
   EXPECT_EQ(v.type, ClientMessage::Type::subscribe);
   EXPECT_EQ(v.vehicle_id, "agv2");
-  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"vfh"})").type, ClientMessage::Type::invalid);
+  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"vfh"})").type,
+            ClientMessage::Type::invalid);
   EXPECT_EQ(parse_client_message(R"({"type":"auth","token":"t"})").token, "t");
-  EXPECT_EQ(parse_client_message(R"({"type":"cancel","run_id":"r-1"})").type, ClientMessage::Type::cancel);
+  EXPECT_EQ(parse_client_message(R"({"type":"cancel","run_id":"r-1"})").type,
+            ClientMessage::Type::cancel);
   EXPECT_EQ(parse_client_message(R"({"type":"ping"})").type, ClientMessage::Type::ping);
-  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid","run_id":"r-2"})").run_id, "r-2");
-  for (const char* bad : {"", "{", "[]", "3", R"({"type":1})", R"({"type":"x"})", R"({"topic":"vehicles"})",
-                          R"({"type":"subscribe","topic":"vehicles","run_id":"r-2"})",
-                          R"({"type":"subscribe","topic":"grid","run_id":7})",
-                          R"({"type":"subscribe","topic":"weather"})", R"({"type":"subscribe","topic":"grid","max_rate_hz":0})",
-                          R"({"type":"subscribe","topic":"grid","max_rate_hz":"fast"})", R"({"type":"auth"})"}) {
+  EXPECT_EQ(parse_client_message(R"({"type":"subscribe","topic":"grid","run_id":"r-2"})").run_id,
+            "r-2");
+  for (const char* bad :
+       {"", "{", "[]", "3", R"({"type":1})", R"({"type":"x"})", R"({"topic":"vehicles"})",
+        R"({"type":"subscribe","topic":"vehicles","run_id":"r-2"})",
+        R"({"type":"subscribe","topic":"grid","run_id":7})",
+        R"({"type":"subscribe","topic":"weather"})",
+        R"({"type":"subscribe","topic":"grid","max_rate_hz":0})",
+        R"({"type":"subscribe","topic":"grid","max_rate_hz":"fast"})", R"({"type":"auth"})"}) {
     auto m = parse_client_message(bad);
     EXPECT_EQ(m.type, ClientMessage::Type::invalid) << bad;
     EXPECT_FALSE(m.error.empty()) << bad;
@@ -619,14 +684,16 @@ TEST(StaticFiles, ServesTheRootAndRefusesHostilePaths) {
   auto ok = resolve_static(r, "/");
   EXPECT_EQ(ok.status, 200);
   EXPECT_EQ(ok.content_type, "text/html; charset=utf-8");
-  EXPECT_EQ(resolve_static(r, "/sub/app.js?v=1#top").content_type, "text/javascript; charset=utf-8");
+  EXPECT_EQ(resolve_static(r, "/sub/app.js?v=1#top").content_type,
+            "text/javascript; charset=utf-8");
   EXPECT_EQ(resolve_static(r, "/sub/").status, 404);  // a directory without index.html
   EXPECT_EQ(resolve_static(r, "/style.CSS").content_type, "text/css; charset=utf-8");
   EXPECT_EQ(resolve_static(r, "/sub/./app.js").status, 200);
   EXPECT_EQ(resolve_static(r, "/%73ub/app.js").status, 200);  // %73 = 's'
   EXPECT_EQ(resolve_static(r, "/missing.html").status, 404);
-  for (const char* hostile : {"/../secret.txt", "/%2e%2e/secret.txt", "/sub/%2E%2E/%2e%2e/secret.txt",
-                              "/sub/..%2f..%2fsecret.txt", "/link.txt", "/up/secret.txt"})
+  for (const char* hostile :
+       {"/../secret.txt", "/%2e%2e/secret.txt", "/sub/%2E%2E/%2e%2e/secret.txt",
+        "/sub/..%2f..%2fsecret.txt", "/link.txt", "/up/secret.txt"})
     EXPECT_EQ(resolve_static(r, hostile).status, 403) << hostile;
   for (const char* bad : {"/a%00b", "/%zz", "relative", "/sub\\..\\..\\secret.txt", ""})
     EXPECT_EQ(resolve_static(r, bad).status, 400) << bad;

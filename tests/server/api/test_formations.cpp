@@ -36,7 +36,8 @@ TEST(FormationPreview, OptimalAssignmentIsTheSimulatorsAndCustomOffsetsAreKept) 
   auto r = env.call("POST", "/api/v1/formations/preview", R"({"scenario": "ten_vehicles"})", false);
   ASSERT_EQ(r.status, 200) << r.body;
   const json j = json::parse(r.body);
-  const ScenarioLoad l = env.runs->resolve_mission(json::parse(R"({"scenario": "ten_vehicles"})"), "");
+  const ScenarioLoad l =
+      env.runs->resolve_mission(json::parse(R"({"scenario": "ten_vehicles"})"), "");
   ASSERT_TRUE(l.scenario);
   EXPECT_EQ(j["slots"], points(mission_follower_slots(*l.scenario)));
   EXPECT_EQ(j["shape_slots"], points(mission_shape_slots(l.scenario->mission)));

@@ -9,8 +9,12 @@
 namespace agv {
 namespace {
 
-ApiResponse answer_a(const api::ApiServices&, const api::RequestContext&) { return api::empty_response(200); }
-ApiResponse answer_b(const api::ApiServices&, const api::RequestContext&) { return api::empty_response(201); }
+ApiResponse answer_a(const api::ApiServices&, const api::RequestContext&) {
+  return api::empty_response(200);
+}
+ApiResponse answer_b(const api::ApiServices&, const api::RequestContext&) {
+  return api::empty_response(201);
+}
 
 TEST(Router, MatchesTemplatesAndListsAllowedMethodsInTableOrder) {
   const api::Router router({{"GET", "/runs", api::Auth::none, answer_a},

@@ -19,7 +19,8 @@ struct Result {
 
 // Runs a shell command line, capturing stdout (stderr to stdout when merge_stderr).
 Result run(const std::string& args, bool merge_stderr = false) {
-  std::string cmd = std::string(AGV_BINARY) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
+  std::string cmd =
+      std::string(AGV_BINARY) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;
@@ -49,14 +50,14 @@ std::filesystem::path temp_dir() {
 TEST(Cli, SimulatePrintsTheSummaryAsTheLastLineAndWritesTheCsv) {
   const auto dir = temp_dir();
   const auto csv = dir / "paper.csv";
-  const Result r = run("simulate --scenario " AGV_SCENARIO_DIR "/paper.json --duration 5 --csv " +
-                       csv.string());
+  const Result r =
+      run("simulate --scenario " AGV_SCENARIO_DIR "/paper.json --duration 5 --csv " + csv.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(last_line(r.out));
-  for (const char* key : {"goal_reached", "collisions", "min_inter_agv_distance_m",
-                          "min_obstacle_clearance_m", "formation_rms_error_m",
-                          "final_formation_error_m", "sim_time_s", "wall_time_s",
-                          "real_time_factor", "state_hash"})
+  for (const char* key :
+       {"goal_reached", "collisions", "min_inter_agv_distance_m", "min_obstacle_clearance_m",
+        "formation_rms_error_m", "final_formation_error_m", "sim_time_s", "wall_time_s",
+        "real_time_factor", "state_hash"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_DOUBLE_EQ(j["sim_time_s"].get<double>(), 5.0);  // --duration 5 at 20 Hz: 100 steps
   EXPECT_EQ(j["steps"], 100);
@@ -73,7 +74,8 @@ TEST(Cli, SimulatePrintsTheSummaryAsTheLastLineAndWritesTheCsv) {
 }
 
 TEST(Cli, SameSeedSameHashAcrossProcesses) {
-  const std::string args = "simulate --scenario " AGV_SCENARIO_DIR "/paper.json --duration 20 --noise 0.01";
+  const std::string args =
+      "simulate --scenario " AGV_SCENARIO_DIR "/paper.json --duration 20 --noise 0.01";
   // 20 s: the formation meets the first obstacle, where noisy ranges change VFH+ decisions.
   const auto a = nlohmann::json::parse(last_line(run(args + " --seed 3").out));
   const auto b = nlohmann::json::parse(last_line(run(args + " --seed 3").out));
@@ -103,7 +105,8 @@ TEST(Cli, VehicleOriginFlagIsParsedCheckedAndReported) {
   for (const char* bad : {"91,0", "0,181", "abc", "1,2,", "1;2", "1,2,3,4"}) {
     const Result r = run(base + " --origin '" + bad + "'", true);
     EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.out;
-    EXPECT_NE(r.out.find("--origin must be lat,lon[,alt]"), std::string::npos) << bad << ": " << r.out;
+    EXPECT_NE(r.out.find("--origin must be lat,lon[,alt]"), std::string::npos)
+        << bad << ": " << r.out;
   }
   const auto dir = temp_dir();
   auto report = [&](const std::string& flag) {

@@ -109,21 +109,21 @@ TEST(VfhCases, BadLinesAreReportedSkippedAndCounted) {
   big_ranges += "]";
   std::string deep(100000, '[');
   const std::vector<std::string> input = {
-      with_cfg("good-1", cfg, "[" + good_step + "]"),                               // 1
-      "not json at all",                                                           // 2
-      R"({"id":"x"})",                                                             // 3
-      with_cfg("s", R"("config":{"sectors":"180"})", "[]"),                        // 4
-      with_cfg("n", cfg, R"([{"ranges":["NaN"],"angles":[0],"target":0}])"),      // 5
-      with_cfg("m", cfg, R"([{"ranges":[1,2,3],"angles":[0],"target":0}])"),      // 6
+      with_cfg("good-1", cfg, "[" + good_step + "]"),                         // 1
+      "not json at all",                                                      // 2
+      R"({"id":"x"})",                                                        // 3
+      with_cfg("s", R"("config":{"sectors":"180"})", "[]"),                   // 4
+      with_cfg("n", cfg, R"([{"ranges":["NaN"],"angles":[0],"target":0}])"),  // 5
+      with_cfg("m", cfg, R"([{"ranges":[1,2,3],"angles":[0],"target":0}])"),  // 6
       with_cfg("h", cfg, "[{\"ranges\":" + big_ranges + ",\"angles\":[0,1,2],\"target\":0}]"),
-      with_cfg("z", make_cfg("0", "[5,2,2]"), "[]"), // 8
-      with_cfg("b", make_cfg("1e300", "[5,2,2]"), "[]"), // 9
-      with_cfg("t", cfg, R"([{"ranges":[1],"angles":[0]}])"),                      // 10
-      "",                                                                          // 11 blank
-      deep,                                                                        // 12
-      with_cfg("w", make_cfg("20", "[5,2]"), "[]"),  // 13
-      R"([1,2,3])",                                                                // 14
-      with_cfg("good-2", cfg, "[" + good_step + "," + good_step + "]"),             // 15
+      with_cfg("z", make_cfg("0", "[5,2,2]"), "[]"),                     // 8
+      with_cfg("b", make_cfg("1e300", "[5,2,2]"), "[]"),                 // 9
+      with_cfg("t", cfg, R"([{"ranges":[1],"angles":[0]}])"),            // 10
+      "",                                                                // 11 blank
+      deep,                                                              // 12
+      with_cfg("w", make_cfg("20", "[5,2]"), "[]"),                      // 13
+      R"([1,2,3])",                                                      // 14
+      with_cfg("good-2", cfg, "[" + good_step + "," + good_step + "]"),  // 15
   };
   std::string text;
   for (const auto& l : input) text += l + "\n";

@@ -9,9 +9,13 @@ namespace {
 
 // RFC 4648 section 10 test vectors.
 TEST(Base64, Rfc4648Vectors) {
-  const std::pair<const char*, const char*> vectors[] = {
-      {"", ""},         {"f", "Zg=="},         {"fo", "Zm8="},        {"foo", "Zm9v"},
-      {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"}};
+  const std::pair<const char*, const char*> vectors[] = {{"", ""},
+                                                         {"f", "Zg=="},
+                                                         {"fo", "Zm8="},
+                                                         {"foo", "Zm9v"},
+                                                         {"foob", "Zm9vYg=="},
+                                                         {"fooba", "Zm9vYmE="},
+                                                         {"foobar", "Zm9vYmFy"}};
   for (const auto& [plain, coded] : vectors) {
     EXPECT_EQ(base64_encode(plain), coded);
     EXPECT_EQ(base64_decode(coded), std::string(plain)) << coded;
@@ -34,10 +38,10 @@ TEST(Base64, UrlFormIsUnpadded) {
 }
 
 TEST(Base64, MalformedStandardTextIsRefused) {
-  EXPECT_EQ(base64_decode("Zg="), std::nullopt);      // not whole quartets
-  EXPECT_EQ(base64_decode("Z==="), std::nullopt);     // three pad characters
-  EXPECT_EQ(base64_decode("Zg==Zm8="), std::nullopt); // padding before the end
-  EXPECT_EQ(base64_decode("Zm9*"), std::nullopt);     // outside the alphabet
+  EXPECT_EQ(base64_decode("Zg="), std::nullopt);       // not whole quartets
+  EXPECT_EQ(base64_decode("Z==="), std::nullopt);      // three pad characters
+  EXPECT_EQ(base64_decode("Zg==Zm8="), std::nullopt);  // padding before the end
+  EXPECT_EQ(base64_decode("Zm9*"), std::nullopt);      // outside the alphabet
 }
 
 TEST(Base64, EveryByteRoundTrips) {

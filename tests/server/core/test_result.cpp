@@ -8,8 +8,7 @@ namespace agv {
 namespace {
 
 Result<int> half(int n) {
-  if (n % 2 != 0)
-    return Problem::of(Problem::Kind::invalid, "not even", {{"/n", "must be even"}});
+  if (n % 2 != 0) return Problem::of(Problem::Kind::invalid, "not even", {{"/n", "must be even"}});
   return n / 2;
 }
 

@@ -22,8 +22,8 @@
 #include <thread>
 
 #include "control/geometry.hpp"
-#include "server/http/http_server.hpp"
 #include "server/cli/serve_command.hpp"
+#include "server/http/http_server.hpp"
 #include "tests/server/server_test_env.hpp"
 
 namespace agv {
@@ -50,9 +50,9 @@ struct HttpClient {
     stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   }
 
-  http::response<http::string_body> request(http::verb verb, const std::string& target, const std::string& body = "",
-                                            bool auth = false,
-                                            const std::vector<std::pair<std::string, std::string>>& headers = {}) {
+  http::response<http::string_body> request(
+      http::verb verb, const std::string& target, const std::string& body = "", bool auth = false,
+      const std::vector<std::pair<std::string, std::string>>& headers = {}) {
     http::request<http::string_body> req{verb, target, 11};
     req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
     if (auth) req.set(http::field::authorization, std::string("Bearer ") + kTok);
@@ -69,7 +69,9 @@ struct HttpClient {
     http::read(stream, buffer, parser);
     return parser.release();
   }
-  http::response<http::string_body> get(const std::string& target) { return request(http::verb::get, target); }
+  http::response<http::string_body> get(const std::string& target) {
+    return request(http::verb::get, target);
+  }
 };
 
 struct WsClient {
@@ -140,7 +142,8 @@ struct StationEnv {
   unsigned short port() const { return station->port(); }
 };
 
-json wait_run(HttpClient& c, const std::string& id, const std::string& want, std::chrono::seconds timeout = 60s) {
+json wait_run(HttpClient& c, const std::string& id, const std::string& want,
+              std::chrono::seconds timeout = 60s) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   json r;
   while (std::chrono::steady_clock::now() < end) {
@@ -198,14 +201,18 @@ TEST(HttpE2E, DispatchCompleteTelemetryEventsRerunOverRealSockets) {
   auto g = c.get("/api/v1/maps/occupancy");
   ASSERT_EQ(g.result_int(), 200);
   const std::string etag(g[http::field::etag]);
-  EXPECT_EQ(c.request(http::verb::get, "/api/v1/maps/occupancy", "", false, {{"If-None-Match", etag}}).result_int(), 304);
+  EXPECT_EQ(
+      c.request(http::verb::get, "/api/v1/maps/occupancy", "", false, {{"If-None-Match", etag}})
+          .result_int(),
+      304);
   EXPECT_EQ(json::parse(c.get("/api/v1/openapi.json").body())["openapi"], "3.1.0");
 
   // Static files: the web root, MIME types, hostile targets.
   auto idx = c.get("/");
   EXPECT_EQ(idx.result_int(), 200);
   EXPECT_EQ(std::string(idx[http::field::content_type]), "text/html; charset=utf-8");
-  EXPECT_EQ(std::string(c.get("/app.js")[http::field::content_type]), "text/javascript; charset=utf-8");
+  EXPECT_EQ(std::string(c.get("/app.js")[http::field::content_type]),
+            "text/javascript; charset=utf-8");
   EXPECT_EQ(c.get("/../secret.txt").result_int(), 403);
   EXPECT_EQ(c.get("/%2e%2e/secret.txt").result_int(), 403);
   EXPECT_EQ(c.get("/nope.css").result_int(), 404);
@@ -213,7 +220,8 @@ TEST(HttpE2E, DispatchCompleteTelemetryEventsRerunOverRealSockets) {
 
   // Body over 1 MiB: 413 (the server then closes the connection).
   HttpClient big(env.port());
-  auto r413 = big.request(http::verb::put, "/api/v1/scenarios/x", std::string(1024 * 1024 + 10, ' '), true);
+  auto r413 =
+      big.request(http::verb::put, "/api/v1/scenarios/x", std::string(1024 * 1024 + 10, ' '), true);
   EXPECT_EQ(r413.result_int(), 413);
 }
 
@@ -266,7 +274,8 @@ TEST(HttpE2E, WebSocketHelloSnapshotUpdatesErrorsAndGoingAway) {
   // 7 m away, o1 is at x = 8 m; the browser test checks beams with returns later in the run.)
   ws.send(R"({"type":"subscribe","topic":"vfh","vehicle_id":"agv1","max_rate_hz":20})");
   json scan = ws.read_until([](const json& x) {
-    return x["topic"] == "vfh" && x["type"] == "update" && x["data"]["scan"]["ranges_cm"].size() == 360U;
+    return x["topic"] == "vfh" && x["type"] == "update" &&
+           x["data"]["scan"]["ranges_cm"].size() == 360U;
   })["data"]["scan"];
   EXPECT_DOUBLE_EQ(scan["angle_min_rad"].get<double>(), -kPi);
   EXPECT_DOUBLE_EQ(scan["angle_step_rad"].get<double>(), 2.0 * kPi / 360.0);
@@ -308,7 +317,8 @@ TEST(HttpE2E, WebSocketHelloSnapshotUpdatesErrorsAndGoingAway) {
   cmd.send(R"({"type":"cancel","run_id":")" + id + "\"}");
   EXPECT_EQ(cmd.read_until([](const json& x) { return x["type"] == "ack"; })["run_id"], id);
   json canceled = cmd.read_until([](const json& x) {
-    return x["type"] == "event" && x["data"]["kind"] == "state_change" && x["data"]["detail"] == "canceled";
+    return x["type"] == "event" && x["data"]["kind"] == "state_change" &&
+           x["data"]["detail"] == "canceled";
   });
   EXPECT_EQ(canceled["data"]["run_id"], id);
 
@@ -335,12 +345,14 @@ TEST(HttpE2E, TwoConcurrentRunsAreBothStreamed) {
   ASSERT_TRUE(env.station);
   HttpClient c(env.port());
   const json b = test::renamed_scenario("paper", "b");
-  ASSERT_EQ(c.request(http::verb::put, "/api/v1/scenarios/paper_b", b.dump(), true).result_int(), 201);
+  ASSERT_EQ(c.request(http::verb::put, "/api/v1/scenarios/paper_b", b.dump(), true).result_int(),
+            201);
   WsClient ws(env.port());
   ws.read();  // hello
   ws.send(R"({"type":"subscribe","topic":"vehicles","max_rate_hz":20})");
   auto r1 = c.request(http::verb::post, "/api/v1/runs", mission_body(), true);
-  auto r2 = c.request(http::verb::post, "/api/v1/runs", json{{"mission", {{"scenario", "paper_b"}}}}.dump(), true);
+  auto r2 = c.request(http::verb::post, "/api/v1/runs",
+                      json{{"mission", {{"scenario", "paper_b"}}}}.dump(), true);
   ASSERT_EQ(r1.result_int(), 202) << r1.body();
   ASSERT_EQ(r2.result_int(), 202) << r2.body();
   const std::string id1 = json::parse(r1.body())["id"], id2 = json::parse(r2.body())["id"];
@@ -361,11 +373,16 @@ TEST(HttpE2E, TwoConcurrentRunsAreBothStreamed) {
   ws.send(R"({"type":"subscribe","topic":"grid","run_id":"r-nope"})");
   const json nf = ws.read_until([](const json& m) { return m.value("type", "") == "error"; });
   EXPECT_EQ(nf["code"], "not_found") << nf.dump();
-  ws.send(json{{"type", "subscribe"}, {"topic", "grid"}, {"run_id", id1}, {"max_rate_hz", 5}}.dump());
-  const json g = ws.read_until([](const json& m) { return m.value("type", "") == "snapshot" && m.value("topic", "") == "grid"; });
+  ws.send(
+      json{{"type", "subscribe"}, {"topic", "grid"}, {"run_id", id1}, {"max_rate_hz", 5}}.dump());
+  const json g = ws.read_until([](const json& m) {
+    return m.value("type", "") == "snapshot" && m.value("topic", "") == "grid";
+  });
   EXPECT_EQ(g["data"]["run_id"], id1) << g.dump().substr(0, 300);
   for (const std::string& id : {id1, id2})
-    EXPECT_EQ(c.request(http::verb::post, "/api/v1/runs/" + id + "/cancellation", "", true).result_int(), 202);
+    EXPECT_EQ(
+        c.request(http::verb::post, "/api/v1/runs/" + id + "/cancellation", "", true).result_int(),
+        202);
   wait_run(c, id1, "canceled", 10s);
   wait_run(c, id2, "canceled", 10s);
 }
@@ -401,9 +418,9 @@ struct Child {
       close(fds[0]);
       const std::string db = (dir / "child.db").string();
       const std::string web = dir.string();
-      execl(AGV_BINARY, AGV_BINARY, "serve", "--http", "127.0.0.1:0", "--db", db.c_str(), "--web", web.c_str(),
-            "--token", kTok, "--speed", speed.c_str(), "--mavlink-udp", "127.0.0.1:0", "--json-udp", "127.0.0.1:0",
-            static_cast<char*>(nullptr));
+      execl(AGV_BINARY, AGV_BINARY, "serve", "--http", "127.0.0.1:0", "--db", db.c_str(), "--web",
+            web.c_str(), "--token", kTok, "--speed", speed.c_str(), "--mavlink-udp", "127.0.0.1:0",
+            "--json-udp", "127.0.0.1:0", static_cast<char*>(nullptr));
       _exit(127);
     }
     close(fds[1]);
@@ -426,7 +443,8 @@ struct Child {
     while (std::chrono::steady_clock::now() - t0 < limit) {
       int status = 0;
       if (waitpid(pid, &status, WNOHANG) == pid) {
-        *took = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0);
+        *took = std::chrono::duration_cast<std::chrono::milliseconds>(
+            std::chrono::steady_clock::now() - t0);
         pid = -1;
         return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
       }
@@ -547,7 +565,9 @@ TEST(HttpE2E, SlowWebSocketClientDoesNotDisturbANormalOne) {
   WsClient normal(server.port());
   EXPECT_EQ(normal.read()["type"], "hello");
   normal.send(R"({"type":"subscribe","topic":"vehicles","max_rate_hz":20})");
-  ASSERT_EQ(env.call("POST", "/api/v1/runs", json{{"mission", test::smallest_mission()}}.dump()).status, 202);
+  ASSERT_EQ(
+      env.call("POST", "/api/v1/runs", json{{"mission", test::smallest_mission()}}.dump()).status,
+      202);
 
   // The normal client: 40 updates at ≤ 20 Hz take ≥ 2 s of wall time, with increasing seq.
   const auto t0 = std::chrono::steady_clock::now();
@@ -568,7 +588,8 @@ TEST(HttpE2E, SlowWebSocketClientDoesNotDisturbANormalOne) {
   const HttpServerStats st = server.stats();
   EXPECT_GT(st.telemetry_dropped, 0U);
   EXPECT_EQ(st.slow_clients_closed, 1U);
-  EXPECT_EQ(normal.read()["seq"].get<std::int64_t>(), last_seq + 1);  // the normal one is still open
+  EXPECT_EQ(normal.read()["seq"].get<std::int64_t>(),
+            last_seq + 1);  // the normal one is still open
   server.shutdown();
 }
 

@@ -71,11 +71,13 @@ struct FakeVehicle {
     send({hb});
   }
   /// Raw datagrams received within `limit`.
-  std::vector<std::vector<std::uint8_t>> recv_raw(std::chrono::milliseconds limit, std::size_t max_n = 1000) {
+  std::vector<std::vector<std::uint8_t>> recv_raw(std::chrono::milliseconds limit,
+                                                  std::size_t max_n = 1000) {
     std::vector<std::vector<std::uint8_t>> out;
     const auto end = std::chrono::steady_clock::now() + limit;
     while (out.size() < max_n) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
       if (left.count() <= 0) break;
       pollfd p{fd, POLLIN, 0};
       if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) break;
@@ -88,10 +90,12 @@ struct FakeVehicle {
     return out;
   }
   /// The first received frame for which `pred` holds, within `limit`.
-  std::optional<ml::Frame> wait_frame(std::chrono::milliseconds limit, const std::function<bool(const ml::Frame&)>& pred) {
+  std::optional<ml::Frame> wait_frame(std::chrono::milliseconds limit,
+                                      const std::function<bool(const ml::Frame&)>& pred) {
     const auto end = std::chrono::steady_clock::now() + limit;
     while (std::chrono::steady_clock::now() < end) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
       for (const auto& dg : recv_raw(left, 1))
         for (const auto& f : parser.parse_datagram(dg))
           if (pred(f)) return f;
@@ -107,7 +111,9 @@ struct FakeVehicle {
     return std::get<ml::CommandLong>(f->message);
   }
   std::optional<ml::SetPositionTargetLocalNed> wait_setpoint(std::chrono::milliseconds limit) {
-    auto f = wait_frame(limit, [](const ml::Frame& fr) { return std::holds_alternative<ml::SetPositionTargetLocalNed>(fr.message); });
+    auto f = wait_frame(limit, [](const ml::Frame& fr) {
+      return std::holds_alternative<ml::SetPositionTargetLocalNed>(fr.message);
+    });
     if (!f) return std::nullopt;
     return std::get<ml::SetPositionTargetLocalNed>(f->message);
   }
@@ -119,8 +125,8 @@ struct FakeVehicle {
   }
   /// HEARTBEAT and GPS_GLOBAL_ORIGIN in one datagram: once the heartbeat shows in the detail, the
   /// source knows the vehicle's EKF origin too.
-  void heartbeat_with_origin(const ml::GeoOrigin& o, std::uint8_t autopilot = 3, std::uint32_t custom = 4,
-                             std::uint8_t base = 1) {
+  void heartbeat_with_origin(const ml::GeoOrigin& o, std::uint8_t autopilot = 3,
+                             std::uint32_t custom = 4, std::uint8_t base = 1) {
     ml::Heartbeat hb;
     hb.type = 10;
     hb.autopilot = autopilot;
@@ -167,7 +173,6 @@ struct SourceFixture : ::testing::Test {
   }
 };
 
-
 inline std::string detail_of(Fleet& fleet, const std::string& id) {
   for (const auto& s : fleet.vehicles())
     if (s.id == id) return s.detail;
@@ -187,17 +192,22 @@ inline MissionSpec route_mission() { return route_mission_for("agv1"); }
 
 template <class T>
 std::optional<T> wait_msg(FakeVehicle& v, std::chrono::milliseconds limit) {
-  auto f = v.wait_frame(limit, [](const ml::Frame& fr) { return std::holds_alternative<T>(fr.message); });
+  auto f = v.wait_frame(limit,
+                        [](const ml::Frame& fr) { return std::holds_alternative<T>(fr.message); });
   if (!f) return std::nullopt;
   return std::get<T>(f->message);
 }
 
 inline void request(FakeVehicle& v, std::uint16_t seq, bool legacy = false) {
-  if (legacy) v.send({ml::MissionRequest{seq, 255, 190, 0}});
-  else v.send({ml::MissionRequestInt{seq, 255, 190, 0}});
+  if (legacy)
+    v.send({ml::MissionRequest{seq, 255, 190, 0}});
+  else
+    v.send({ml::MissionRequestInt{seq, 255, 190, 0}});
 }
 
-inline void mission_ack(FakeVehicle& v, std::uint8_t type) { v.send({ml::MissionAck{255, 190, type, 0, 0}}); }
+inline void mission_ack(FakeVehicle& v, std::uint8_t type) {
+  v.send({ml::MissionAck{255, 190, type, 0, 0}});
+}
 
 /// The vehicle's side of a whole upload of route_mission() to ArduPilot (4 items): COUNT heard,
 /// every item requested and received, then MISSION_ACK accepted.
@@ -227,7 +237,8 @@ template <class T>
 std::vector<ml::Frame> datagram_with(FakeVehicle& v, std::chrono::milliseconds limit) {
   const auto end = std::chrono::steady_clock::now() + limit;
   while (std::chrono::steady_clock::now() < end) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        end - std::chrono::steady_clock::now());
     for (const auto& dg : v.recv_raw(left, 1)) {
       auto frames = v.parser.parse_datagram(dg);
       for (const auto& f : frames)
@@ -238,7 +249,8 @@ std::vector<ml::Frame> datagram_with(FakeVehicle& v, std::chrono::milliseconds l
 }
 
 /// The next COMMAND_LONG MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) the vehicle receives.
-inline std::optional<ml::CommandLong> wait_origin_request(FakeVehicle& v, std::chrono::milliseconds limit) {
+inline std::optional<ml::CommandLong> wait_origin_request(FakeVehicle& v,
+                                                          std::chrono::milliseconds limit) {
   auto c = v.wait_command(limit, 512);
   if (c) {
     EXPECT_EQ(c->param[0], 49.0F);

@@ -34,16 +34,16 @@ inline const Bytes kHeartbeatV2 =
     hex("fd 09 00 00 00 ff be 00 00 00 00 00 00 00 06 08 00 00 03 5c 2b");
 inline const Bytes kHeartbeatV1 = hex("fe 09 00 ff be 00 00 00 00 00 06 08 00 00 03 28 42");
 inline const Bytes kCommandAck = hex("fd 02 00 00 07 01 01 4d 00 00 90 01 42 b1");
-inline const Bytes kCommandLong = hex(
-    "fd 20 00 00 02 ff be 4c 00 00 00 00 80 3f 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 "
-    "00 00 00 00 00 00 00 00 90 01 01 01 42 db");
-inline const Bytes kLocalPosition = hex(
-    "fd 14 00 00 2a 01 01 20 00 00 40 e2 01 00 00 00 c0 3f 00 00 10 c0 00 00 00 00 00 00 00 3f "
-    "59 21");
-inline const Bytes kSetPositionTarget = hex(
-    "fd 35 00 00 01 ff be 54 00 00 e8 03 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 3f "
-    "00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 cd cc 4c 3e e7 05 "
-    "01 01 08 e4 38");
+inline const Bytes kCommandLong =
+    hex("fd 20 00 00 02 ff be 4c 00 00 00 00 80 3f 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 "
+        "00 00 00 00 00 00 00 00 90 01 01 01 42 db");
+inline const Bytes kLocalPosition =
+    hex("fd 14 00 00 2a 01 01 20 00 00 40 e2 01 00 00 00 c0 3f 00 00 10 c0 00 00 00 00 00 00 00 3f "
+        "59 21");
+inline const Bytes kSetPositionTarget =
+    hex("fd 35 00 00 01 ff be 54 00 00 e8 03 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 3f "
+        "00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 cd cc 4c 3e e7 05 "
+        "01 01 08 e4 38");
 
 // Re-computes the CRC of a v2 frame in place (after editing its header), given CRC_EXTRA.
 inline void fix_crc_v2(Bytes& f, std::uint8_t crc_extra) {

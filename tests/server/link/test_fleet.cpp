@@ -20,7 +20,8 @@ struct RecordingCommander : Commander {
   }
   void send_stop(const std::string& id) override { log.push_back("stop " + id); }
   void engage(const std::string& id) override { log.push_back("engage " + id); }
-  void forward_state(const std::string& to, const std::string& from, const ExternalPose& p) override {
+  void forward_state(const std::string& to, const std::string& from,
+                     const ExternalPose& p) override {
     log.push_back("fwd " + from + "->" + to + " " + std::to_string(p.pose.x));
   }
   void send_mission(const std::string& id, const MissionSpec& m) override {
@@ -30,9 +31,14 @@ struct RecordingCommander : Commander {
 
 std::vector<VehicleSpec> three() {
   std::vector<VehicleSpec> v(4);
-  v[0].id = "agv1"; v[0].source = VehicleSource::mavlink; v[0].system_id = 1;
-  v[1].id = "agv2"; v[1].source = VehicleSource::json;   // body defaults to the id
-  v[2].id = "agv3"; v[2].source = VehicleSource::json; v[2].body = "rigid3";
+  v[0].id = "agv1";
+  v[0].source = VehicleSource::mavlink;
+  v[0].system_id = 1;
+  v[1].id = "agv2";
+  v[1].source = VehicleSource::json;  // body defaults to the id
+  v[2].id = "agv3";
+  v[2].source = VehicleSource::json;
+  v[2].body = "rigid3";
   v[3].id = "sim4";  // simulated: not in the fleet
   return v;
 }
@@ -46,12 +52,14 @@ TEST(Fleet, ResolvesRegisteredSendersAndListsTheOthers) {
   EXPECT_FALSE(f.resolve({VehicleSource::json, 0, "agv3"}, "127.0.0.1:5002"));  // name is the body
   EXPECT_FALSE(f.resolve({VehicleSource::mavlink, 7, ""}, "127.0.0.1:5003"));
   EXPECT_FALSE(f.resolve({VehicleSource::mavlink, 7, ""}, "127.0.0.1:5003"));
-  EXPECT_FALSE(f.resolve({VehicleSource::json, 0, "sim4"}, "127.0.0.1:5004"));  // sim vehicles never
+  EXPECT_FALSE(
+      f.resolve({VehicleSource::json, 0, "sim4"}, "127.0.0.1:5004"));  // sim vehicles never
   EXPECT_EQ(f.endpoint("agv1"), "127.0.0.1:5000");
   const auto u = f.unregistered();
   ASSERT_EQ(u.size(), 3u);
   std::uint64_t sysid7 = 0;
-  for (const auto& x : u) if (x.key.system_id == 7) sysid7 = x.datagrams;
+  for (const auto& x : u)
+    if (x.key.system_id == 7) sysid7 = x.datagrams;
   EXPECT_EQ(sysid7, 2u);
   EXPECT_EQ(f.vehicles().size(), 3u);
 }
@@ -93,7 +101,8 @@ TEST(Fleet, CommandsGoThroughTheSourcesCommander) {
   MissionSpec m;
   m.waypoints = {{1, 2}, {3, 4}};
   EXPECT_TRUE(f.send_mission("agv2", m));
-  EXPECT_EQ(json.log, (std::vector<std::string>{"vel agv2 0.500000", "stop agv3", "engage agv3", "mission agv2 2"}));
+  EXPECT_EQ(json.log, (std::vector<std::string>{"vel agv2 0.500000", "stop agv3", "engage agv3",
+                                                "mission agv2 2"}));
   f.set_commander(VehicleSource::json, nullptr);
   EXPECT_FALSE(f.command("agv2", {}));
 }
@@ -112,7 +121,8 @@ TEST(Fleet, RelayForwardsAlongTheGivenEdgesOnly) {
   f.update_pose("agv2", p);
   p.pose.x = 3;
   f.update_pose("agv3", p);
-  EXPECT_EQ(json.log, (std::vector<std::string>{"fwd agv1->agv2 1.000000", "fwd agv2->agv3 2.000000"}));
+  EXPECT_EQ(json.log,
+            (std::vector<std::string>{"fwd agv1->agv2 1.000000", "fwd agv2->agv3 2.000000"}));
   EXPECT_TRUE(mav.log.empty());
   f.set_relay_edges({});
   f.update_pose("agv1", p);
@@ -128,7 +138,9 @@ struct SlowCommander : RecordingCommander {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     finished = true;
   }
-  void forward_state(const std::string&, const std::string&, const ExternalPose&) override { block(); }
+  void forward_state(const std::string&, const std::string&, const ExternalPose&) override {
+    block();
+  }
   void send_velocity(const std::string&, const VelocityCommand&) override { block(); }
 };
 
@@ -151,11 +163,13 @@ TEST(Fleet, RemovingACommanderWaitsForCallsInFlight) {
     });
     while (!json.entered) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     std::atomic<bool> removed{false};
-    std::thread remover([&] {
-      f.set_commander(VehicleSource::json, nullptr);
-      removed = true;
-      EXPECT_TRUE(json.finished) << "set_commander returned while a call was still inside the commander";
-    });
+    std::thread remover(
+        [&] {
+          f.set_commander(VehicleSource::json, nullptr);
+          removed = true;
+          EXPECT_TRUE(json.finished)
+              << "set_commander returned while a call was still inside the commander";
+        });
     std::this_thread::sleep_for(std::chrono::milliseconds(30));
     EXPECT_FALSE(removed) << "relay " << relay;  // still waiting
     json.go = true;
@@ -218,12 +232,13 @@ TEST(TokenBucket, AdmitsTheBurstThenTheRate) {
   TokenBucket b(10.0, 5.0);
   int admitted = 0;
   for (int i = 0; i < 20; ++i) admitted += b.admit(0.0) ? 1 : 0;
-  EXPECT_EQ(admitted, 5);            // the burst
-  EXPECT_FALSE(b.admit(0.05));       // half a token refilled
-  EXPECT_TRUE(b.admit(0.1));         // one token after 0.1 s at 10 Hz
+  EXPECT_EQ(admitted, 5);       // the burst
+  EXPECT_FALSE(b.admit(0.05));  // half a token refilled
+  EXPECT_TRUE(b.admit(0.1));    // one token after 0.1 s at 10 Hz
   admitted = 0;
-  for (int i = 1; i <= 100; ++i) admitted += b.admit(0.1 + i * 0.01) ? 1 : 0;  // 1 s at 100 Hz offered
-  EXPECT_NEAR(admitted, 10, 1);      // 10 Hz sustained
+  for (int i = 1; i <= 100; ++i)
+    admitted += b.admit(0.1 + i * 0.01) ? 1 : 0;  // 1 s at 100 Hz offered
+  EXPECT_NEAR(admitted, 10, 1);                   // 10 Hz sustained
 }
 
 }  // namespace
@@ -252,7 +267,8 @@ TEST(FleetListener, OffersPosesTakesOrDeclinesAndRemovalWaitsForCallsInFlight) {
   });
   f.update_poses({{"a", ExternalPose{}}, {"nobody", ExternalPose{}}, {"b", ExternalPose{}}});
   ASSERT_EQ(calls.size(), 1u);
-  EXPECT_EQ(calls[0], (std::vector<std::string>{"a", "b"}));  // one call, unregistered ones left out
+  EXPECT_EQ(calls[0],
+            (std::vector<std::string>{"a", "b"}));  // one call, unregistered ones left out
   EXPECT_EQ(f.pose_updates(), 2u);
   f.update_pose("nobody", ExternalPose{});
   EXPECT_EQ(calls.size(), 1u);  // nothing registered: nothing offered
@@ -275,7 +291,8 @@ TEST(FleetListener, OffersPosesTakesOrDeclinesAndRemovalWaitsForCallsInFlight) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     f.update_pose("a", ExternalPose{});
   });
-  const std::uint64_t after = f.wait_for_pose(seen, Fleet::Clock::now() + std::chrono::milliseconds(300));
+  const std::uint64_t after =
+      f.wait_for_pose(seen, Fleet::Clock::now() + std::chrono::milliseconds(300));
   poser2.join();
   EXPECT_EQ(after, 4u);  // the update is counted, seen at the deadline
   f.remove_pose_listener(t);

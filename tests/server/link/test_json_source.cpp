@@ -21,8 +21,8 @@
 #include <nlohmann/json.hpp>
 
 #include "control/kinematics.hpp"
-#include "server/link/json/json_udp.hpp"
 #include "server/link/json/json_source.hpp"
+#include "server/link/json/json_udp.hpp"
 
 namespace agv {
 namespace {
@@ -153,7 +153,8 @@ TEST(JsonSource, UnregisteredBodyIsListedAndNeverCommanded) {
   SourceEnv env({json_vehicle("agv1")});
   TestSocket ghost;
   TestSender tx;
-  ghost.send(env.port(), tx.packet(ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose("ghost", {1, 2, 0})}}));
+  ghost.send(env.port(), tx.packet(ju::PosePacket{ju::Origin::self,
+                                                  {ju::BodyState::from_pose("ghost", {1, 2, 0})}}));
   ghost.send(env.port(), tx.packet(ju::HeartbeatPacket{"ghost", ""}));
   ASSERT_TRUE(eventually([&] { return env.source->stats().unregistered == 2; }));
   const auto u = env.fleet.unregistered();
@@ -212,7 +213,9 @@ TEST(JsonSource, DuplicateAndReorderedPosesAreDropped) {
   SourceEnv env({json_vehicle("agv1")});
   TestSocket robot;
   auto pose_at = [](double x, std::uint64_t seq) {
-    return ju::encode({1, 0, 77, seq, {0, 0}}, ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose("agv1", {x, 0, 0})}});
+    return ju::encode(
+        {1, 0, 77, seq, {0, 0}},
+        ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose("agv1", {x, 0, 0})}});
   };
   robot.send(env.port(), pose_at(1.0, 5));
   robot.send(env.port(), pose_at(2.0, 5));  // duplicate seq
@@ -226,7 +229,10 @@ TEST(JsonSource, DuplicateAndReorderedPosesAreDropped) {
   EXPECT_EQ(s.lost, 2u);
   EXPECT_EQ(env.fleet.pose("agv1")->pose.x, 4.0);
   // The robot restarts: new session, seq from 0 — accepted at once.
-  robot.send(env.port(), ju::encode({1, 0, 78, 0, {0, 0}}, ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose("agv1", {5.0, 0, 0})}}));
+  robot.send(env.port(),
+             ju::encode({1, 0, 78, 0, {0, 0}},
+                        ju::PosePacket{ju::Origin::self,
+                                       {ju::BodyState::from_pose("agv1", {5.0, 0, 0})}}));
   ASSERT_TRUE(eventually([&] { return env.fleet.pose_updates() == 3; }));
   EXPECT_EQ(env.fleet.pose("agv1")->pose.x, 5.0);
   EXPECT_EQ(env.source->stats().restarts, 1u);
@@ -236,7 +242,9 @@ TEST(JsonSource, CommandsGoToTheHeartbeatEndpointNotTheBridge) {
   SourceEnv env({json_vehicle("agv1", "robot-a")});
   TestSocket robot, bridge;
   TestSender rtx, btx;
-  bridge.send(env.port(), btx.packet(ju::PosePacket{ju::Origin::mocap, {ju::BodyState::from_pose("robot-a", {1, 1, 0})}}));
+  bridge.send(env.port(),
+              btx.packet(ju::PosePacket{ju::Origin::mocap,
+                                        {ju::BodyState::from_pose("robot-a", {1, 1, 0})}}));
   ASSERT_EQ(env.fleet.wait_for_pose(0, Fleet::Clock::now() + 3s), 1u);
   EXPECT_TRUE(env.fleet.command("agv1", {0.5, 0.1, 0.3}));  // no endpoint yet: nothing sent
   ASSERT_TRUE(eventually([&] { return env.source->stats().no_endpoint == 1; }));
@@ -245,13 +253,16 @@ TEST(JsonSource, CommandsGoToTheHeartbeatEndpointNotTheBridge) {
   robot.send(env.port(), rtx.packet(ju::HeartbeatPacket{"robot-a", "ready"}));
   ASSERT_TRUE(eventually([&] { return env.fleet.endpoint("agv1") == robot.endpoint(); }));
   // Another mocap frame keeps the endpoint the robot's.
-  bridge.send(env.port(), btx.packet(ju::PosePacket{ju::Origin::mocap, {ju::BodyState::from_pose("robot-a", {2, 1, 0})}}));
+  bridge.send(env.port(),
+              btx.packet(ju::PosePacket{ju::Origin::mocap,
+                                        {ju::BodyState::from_pose("robot-a", {2, 1, 0})}}));
   ASSERT_EQ(env.fleet.wait_for_pose(1, Fleet::Clock::now() + 3s), 2u);
   EXPECT_EQ(env.fleet.endpoint("agv1"), robot.endpoint());
 
   EXPECT_TRUE(env.fleet.command("agv1", {0.5, -0.25, 0.3}));
   const ju::Packet c = parse_ok(robot.receive());
-  EXPECT_EQ(std::get<ju::CmdVelPacket>(c.payload), (ju::CmdVelPacket{"robot-a", 0.5, -0.25, 0.3}));  // body name
+  EXPECT_EQ(std::get<ju::CmdVelPacket>(c.payload),
+            (ju::CmdVelPacket{"robot-a", 0.5, -0.25, 0.3}));  // body name
   EXPECT_EQ(c.envelope.seq, 0u);  // the first datagram to this destination
   EXPECT_TRUE(env.fleet.stop("agv1"));
   const ju::Packet s = parse_ok(robot.receive());
@@ -271,8 +282,12 @@ TEST(JsonSource, RelayForwardsStateAlongEdgesOnly) {
   TestSender ltx, tx2, tx3;
   f2.send(env.port(), tx2.packet(ju::HeartbeatPacket{"agv2", ""}));
   f3.send(env.port(), tx3.packet(ju::HeartbeatPacket{"agv3", ""}));
-  ASSERT_TRUE(eventually([&] { return !env.fleet.endpoint("agv2").empty() && !env.fleet.endpoint("agv3").empty(); }));
-  leader.send(env.port(), ltx.packet(ju::PosePacket{ju::Origin::self, {ju::BodyState::from_pose("agv1", {3.5, -1.25, 0.0}, Twist{0.5, 0.0})}}));
+  ASSERT_TRUE(eventually(
+      [&] { return !env.fleet.endpoint("agv2").empty() && !env.fleet.endpoint("agv3").empty(); }));
+  leader.send(env.port(),
+              ltx.packet(ju::PosePacket{
+                  ju::Origin::self,
+                  {ju::BodyState::from_pose("agv1", {3.5, -1.25, 0.0}, Twist{0.5, 0.0})}}));
   const ju::Packet p = parse_ok(f2.receive());
   const auto& st = std::get<ju::StatePacket>(p.payload);
   EXPECT_EQ(st.vehicle, "agv2");
@@ -289,7 +304,8 @@ TEST(JsonSource, MissionPacketsForLeaderAndFollowers) {
   TestSender tx1, tx2;
   s1.send(env.port(), tx1.packet(ju::HeartbeatPacket{"agv1", ""}));
   s2.send(env.port(), tx2.packet(ju::HeartbeatPacket{"robot-b", ""}));
-  ASSERT_TRUE(eventually([&] { return !env.fleet.endpoint("agv1").empty() && !env.fleet.endpoint("agv2").empty(); }));
+  ASSERT_TRUE(eventually(
+      [&] { return !env.fleet.endpoint("agv1").empty() && !env.fleet.endpoint("agv2").empty(); }));
   MissionSpec m;
   m.leader = "agv1";
   m.followers = {"agv2", "agv3"};
@@ -360,8 +376,8 @@ TEST(JsonEmulator, MocapBridgeAndPerVehicleSockets) {
   SourceEnv env({json_vehicle("agv1"), json_vehicle("agv2")});
   env.fleet.set_relay_edges({{"agv2", "agv1"}});
   const std::string gcs = "127.0.0.1:" + std::to_string(env.port());
-  Emulator emu({"--mocap", "--id", "agv1", "--id", "agv2", "--pose", "1,2,0", "--pose", "-1,0.5,1.5", "--gcs", gcs,
-                "--rate-hz", "50", "--duration", "8"});
+  Emulator emu({"--mocap", "--id", "agv1", "--id", "agv2", "--pose", "1,2,0", "--pose",
+                "-1,0.5,1.5", "--gcs", gcs, "--rate-hz", "50", "--duration", "8"});
   ASSERT_GT(emu.pid, 0);
   ASSERT_TRUE(eventually([&] { return env.fleet.pose("agv1") && env.fleet.pose("agv2"); }, 5000ms));
   EXPECT_EQ(env.fleet.pose("agv1")->pose, (Pose2{1, 2, 0}));
@@ -381,7 +397,9 @@ TEST(JsonEmulator, MocapBridgeAndPerVehicleSockets) {
     env.fleet.command("agv2", {0.5, 0.0, 0.3});
     std::this_thread::sleep_for(20ms);
   }
-  ASSERT_TRUE(eventually([&] { return env.fleet.pose("agv2")->velocity.v_mps == 0.0 && env.fleet.pose("agv2")->pose.x != -1.0; }));
+  ASSERT_TRUE(eventually([&] {
+    return env.fleet.pose("agv2")->velocity.v_mps == 0.0 && env.fleet.pose("agv2")->pose.x != -1.0;
+  }));
   nlohmann::json r;
   ASSERT_EQ(emu.terminate(&r), 0);
   ASSERT_FALSE(r.is_discarded());
@@ -392,7 +410,8 @@ TEST(JsonEmulator, MocapBridgeAndPerVehicleSockets) {
   EXPECT_EQ(v1["final_pose"]["x"], 1.0);  // never commanded: did not move
   EXPECT_EQ(v2["commands_received"], 10);
   // Straight along θ = 1.5 rad: the displacement keeps that direction.
-  const double dx = v2["final_pose"]["x"].get<double>() + 1.0, dy = v2["final_pose"]["y"].get<double>() - 0.5;
+  const double dx = v2["final_pose"]["x"].get<double>() + 1.0,
+               dy = v2["final_pose"]["y"].get<double>() - 0.5;
   EXPECT_GT(std::hypot(dx, dy), 0.1);
   EXPECT_NEAR(std::atan2(dy, dx), 1.5, 1e-9);
   EXPECT_GT(v2["states_received"]["agv1"].get<int>(), 10);  // relay: agv1's poses forwarded to agv2
@@ -404,13 +423,15 @@ TEST(JsonEmulator, MocapBridgeAndPerVehicleSockets) {
 TEST(JsonEmulator, DrivesTheCommandedArcAndObeysTtl) {
   SourceEnv env({json_vehicle("agv1")});
   std::random_device rd;
-  const auto report = std::filesystem::temp_directory_path() /
-                      ("agv-json-emu-" + std::to_string(::getpid()) + "-" + std::to_string(rd()) + ".json");
+  const auto report =
+      std::filesystem::temp_directory_path() /
+      ("agv-json-emu-" + std::to_string(::getpid()) + "-" + std::to_string(rd()) + ".json");
   const std::string gcs = "127.0.0.1:" + std::to_string(env.port());
   const pid_t pid = fork();
   if (pid == 0) {
-    execl(AGV_BINARY, AGV_BINARY, "vehicle", "--protocol", "json", "--id", "agv1", "--gcs", gcs.c_str(), "--rate-hz",
-          "50", "--duration", "8", "--report", report.c_str(), static_cast<char*>(nullptr));
+    execl(AGV_BINARY, AGV_BINARY, "vehicle", "--protocol", "json", "--id", "agv1", "--gcs",
+          gcs.c_str(), "--rate-hz", "50", "--duration", "8", "--report", report.c_str(),
+          static_cast<char*>(nullptr));
     _exit(127);
   }
   ASSERT_GT(pid, 0);
@@ -423,7 +444,8 @@ TEST(JsonEmulator, DrivesTheCommandedArcAndObeysTtl) {
       }
     }
   } reaper{pid};
-  ASSERT_TRUE(eventually([&] { return !env.fleet.endpoint("agv1").empty() && env.fleet.pose("agv1"); }, 5000ms));
+  ASSERT_TRUE(eventually(
+      [&] { return !env.fleet.endpoint("agv1").empty() && env.fleet.pose("agv1"); }, 5000ms));
   const Pose2 start = env.fleet.pose("agv1")->pose;
   EXPECT_EQ(start, (Pose2{0, 0, 0}));
 
@@ -443,7 +465,12 @@ TEST(JsonEmulator, DrivesTheCommandedArcAndObeysTtl) {
   EXPECT_NEAR(moving->velocity.v_mps, sat.v_mps, 1e-6);
   EXPECT_NEAR(moving->velocity.omega_radps, sat.omega_radps, 1e-6);
   // ttl: it stops by itself 0.3 s after the last command.
-  ASSERT_TRUE(eventually([&] { auto p = env.fleet.pose("agv1"); return p && p->velocity.v_mps == 0.0; }, 2000ms));
+  ASSERT_TRUE(eventually(
+      [&] {
+        auto p = env.fleet.pose("agv1");
+        return p && p->velocity.v_mps == 0.0;
+      },
+      2000ms));
   ASSERT_EQ(kill(pid, SIGTERM), 0);
   int status = 0;
   ASSERT_TRUE(eventually([&] { return waitpid(pid, &status, WNOHANG) == pid; }, 3000ms));

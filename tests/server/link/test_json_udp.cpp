@@ -29,7 +29,9 @@ std::string envelope(const std::string& type, const std::string& ver = "1.0") {
 const std::string kBody =
     R"({"name":"agv1","position":{"x":1.5,"y":-2.25,"z":0.5},"orientation":{"x":0,"y":0,"z":0,"w":1}})";
 
-std::string pose_with(const std::string& body) { return envelope("pose") + R"("bodies":[)" + body + "]}"; }
+std::string pose_with(const std::string& body) {
+  return envelope("pose") + R"("bodies":[)" + body + "]}";
+}
 
 std::string error_of(const std::string& text) {
   const ParseResult r = parse(text);
@@ -38,11 +40,12 @@ std::string error_of(const std::string& text) {
 }
 
 TEST(JsonUdp, ParsesEnvelopeAndPoseFields) {
-  const std::string text = envelope("pose", "1.7") +
-                           R"("origin":"mocap","bodies":[{"name":"agv1","position":{"x":1.5,"y":-2.25,"z":0.5},)"
-                           R"("orientation":{"x":0,"y":0,"z":0.5,"w":0.8660254037844386},)"
-                           R"("velocity":{"v":0.25,"omega":-0.5}},)"
-                           R"({"name":"agv2","position":{"x":0,"y":3},"orientation":{"x":0,"y":0,"z":0,"w":1}}]})";
+  const std::string text =
+      envelope("pose", "1.7") +
+      R"("origin":"mocap","bodies":[{"name":"agv1","position":{"x":1.5,"y":-2.25,"z":0.5},)"
+      R"("orientation":{"x":0,"y":0,"z":0.5,"w":0.8660254037844386},)"
+      R"("velocity":{"v":0.25,"omega":-0.5}},)"
+      R"({"name":"agv2","position":{"x":0,"y":3},"orientation":{"x":0,"y":0,"z":0,"w":1}}]})";
   const ParseResult r = parse(text);
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_EQ(r.packet->envelope.ver_major, 1);
@@ -91,9 +94,10 @@ TEST(JsonUdp, ParsesEveryStationPacket) {
   EXPECT_EQ(s.body.name, "agv1");
   EXPECT_EQ(s.body.position, (Vec3{1.5, -2.25, 0.5}));
 
-  auto lm = parse(envelope("mission") +
-                  R"("vehicle":"agv1","role":"leader","leader":"agv1","waypoints":[{"x":1,"y":2},{"x":3,"y":-4}],)"
-                  R"("speed":0.6})");
+  auto lm = parse(
+      envelope("mission") +
+      R"("vehicle":"agv1","role":"leader","leader":"agv1","waypoints":[{"x":1,"y":2},{"x":3,"y":-4}],)"
+      R"("speed":0.6})");
   ASSERT_TRUE(lm.ok()) << lm.error;
   const auto& m = std::get<MissionPacket>(lm.packet->payload);
   EXPECT_EQ(m.role, Role::leader);
@@ -101,8 +105,9 @@ TEST(JsonUdp, ParsesEveryStationPacket) {
   EXPECT_EQ(m.waypoints[1], (Vec2{3, -4}));
   EXPECT_EQ(m.speed_mps, 0.6);
 
-  auto fm = parse(envelope("mission") +
-                  R"("vehicle":"agv2","role":"follower","leader":"agv1","slot":{"x":-1.5,"y":0.75},"neighbours":["agv1","agv3"]})");
+  auto fm = parse(
+      envelope("mission") +
+      R"("vehicle":"agv2","role":"follower","leader":"agv1","slot":{"x":-1.5,"y":0.75},"neighbours":["agv1","agv3"]})");
   ASSERT_TRUE(fm.ok()) << fm.error;
   const auto& f = std::get<MissionPacket>(fm.packet->payload);
   EXPECT_EQ(f.role, Role::follower);
@@ -151,7 +156,8 @@ TEST(JsonUdp, EncoderRefusesWhatWouldNotParse) {
   EXPECT_TRUE(encode(e, CmdVelPacket{"agv1", 0, 0, 0.0}, &err).empty());
   EXPECT_TRUE(encode(e, HeartbeatPacket{"", ""}, &err).empty());
   EXPECT_TRUE(encode(e, PosePacket{Origin::self, {}}, &err).empty());
-  EXPECT_TRUE(encode(Envelope{1, 0, 0, 0, {}}, HeartbeatPacket{"a", ""}, &err).empty());  // session 0
+  EXPECT_TRUE(
+      encode(Envelope{1, 0, 0, 0, {}}, HeartbeatPacket{"a", ""}, &err).empty());  // session 0
   EXPECT_EQ(err, "session out of range");
   EXPECT_TRUE(encode(e, HeartbeatPacket{std::string("\xff\xfe"), ""}, &err).empty());  // not UTF-8
   EXPECT_NE(err.find("cannot encode"), std::string::npos);
@@ -167,7 +173,8 @@ TEST(JsonUdp, EncoderRefusesWhatWouldNotParse) {
 // like "agv12", |x|, |y| < 100 m at 1e-6, z = 0, a yaw-only quaternion, velocity. The doc quotes
 // these numbers.
 int bodies_that_fit(bool worst, bool velocity) {
-  const Envelope e{1, 0, kMaxInteger, kMaxInteger, {static_cast<std::int64_t>(kMaxInteger), 999'999'999}};
+  const Envelope e{
+      1, 0, kMaxInteger, kMaxInteger, {static_cast<std::int64_t>(kMaxInteger), 999'999'999}};
   PosePacket p{Origin::mocap, {}};
   for (int n = 1;; ++n) {
     BodyState b;
@@ -211,8 +218,9 @@ TEST(JsonUdp, WaypointsPerMission) {
 }
 
 TEST(JsonUdp, UnknownFieldsAreIgnored) {
-  const ParseResult r = parse(envelope("heartbeat") +
-                              R"("vehicle":"agv1","battery":{"volts":12.1,"nested":[1,[2,{"x":null}]]},"z_extra":true})");
+  const ParseResult r = parse(
+      envelope("heartbeat") +
+      R"("vehicle":"agv1","battery":{"volts":12.1,"nested":[1,[2,{"x":null}]]},"z_extra":true})");
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_EQ(std::get<HeartbeatPacket>(r.packet->payload).vehicle, "agv1");
   const ParseResult b = parse(pose_with(
@@ -225,23 +233,38 @@ TEST(JsonUdp, RejectsVersionsAndEnvelopes) {
             "ver: unsupported major version 2.0 (this station speaks 1.x)");
   EXPECT_EQ(error_of(envelope("heartbeat", "0.9") + R"("vehicle":"a"})"),
             "ver: unsupported major version 0.9 (this station speaks 1.x)");
-  EXPECT_EQ(error_of(envelope("heartbeat", "1") + R"("vehicle":"a"})"), "ver: must be \"MAJOR.MINOR\"");
-  EXPECT_EQ(error_of(envelope("heartbeat", "1.x") + R"("vehicle":"a"})"), "ver: must be \"MAJOR.MINOR\"");
+  EXPECT_EQ(error_of(envelope("heartbeat", "1") + R"("vehicle":"a"})"),
+            "ver: must be \"MAJOR.MINOR\"");
+  EXPECT_EQ(error_of(envelope("heartbeat", "1.x") + R"("vehicle":"a"})"),
+            "ver: must be \"MAJOR.MINOR\"");
   EXPECT_EQ(error_of(R"({"proto":"ros","ver":"1.0"})"), "proto: not \"agv-udp\"");
   EXPECT_EQ(error_of(R"({"ver":"1.0"})"), "proto: missing");
-  EXPECT_EQ(error_of(envelope("teleport") + R"("vehicle":"a"})"), "type: unknown packet type \"teleport\"");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":0,"seq":1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-            "session: out of range [1, 9007199254740991]");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":-1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-            "seq: must not be negative");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1.0,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-            "seq: must be an integer");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":9007199254740992,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-            "seq: out of range [0, 9007199254740991]");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":{"sec":0,"nsec":1000000000},"vehicle":"a"})"),
-            "stamp.nsec: out of range [0, 999999999]");
-  EXPECT_EQ(error_of(R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":[0,0],"vehicle":"a"})"),
-            "stamp: must be an object");
+  EXPECT_EQ(error_of(envelope("teleport") + R"("vehicle":"a"})"),
+            "type: unknown packet type \"teleport\"");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":0,"seq":1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
+      "session: out of range [1, 9007199254740991]");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":-1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
+      "seq: must not be negative");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1.0,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
+      "seq: must be an integer");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":9007199254740992,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
+      "seq: out of range [0, 9007199254740991]");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":{"sec":0,"nsec":1000000000},"vehicle":"a"})"),
+      "stamp.nsec: out of range [0, 999999999]");
+  EXPECT_EQ(
+      error_of(
+          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":[0,0],"vehicle":"a"})"),
+      "stamp: must be an object");
 }
 
 TEST(JsonUdp, RejectsHostileInput) {
@@ -256,57 +279,80 @@ TEST(JsonUdp, RejectsHostileInput) {
             "not valid JSON (or not UTF-8)");
   EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":1e300,"omega":0,"ttl":0.5})"),
             "v: out of range [-100, 100]");
-  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":"1","omega":0,"ttl":0.5})"), "v: must be a number");
-  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":true,"omega":0,"ttl":0.5})"), "v: must be a number");
-  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":1,"omega":0,"ttl":0})"), "ttl: must be > 0");
+  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":"1","omega":0,"ttl":0.5})"),
+            "v: must be a number");
+  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":true,"omega":0,"ttl":0.5})"),
+            "v: must be a number");
+  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":1,"omega":0,"ttl":0})"),
+            "ttl: must be > 0");
   EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":"a","v":1,"omega":0})"), "ttl: missing");
-  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":7,"v":1,"omega":0,"ttl":1})"), "vehicle: must be a string");
+  EXPECT_EQ(error_of(envelope("cmd_vel") + R"("vehicle":7,"v":1,"omega":0,"ttl":1})"),
+            "vehicle: must be a string");
   EXPECT_EQ(error_of(envelope("heartbeat") + R"("vehicle":""})"), "vehicle: must not be empty");
   EXPECT_EQ(error_of(envelope("heartbeat") + R"("vehicle":")" + std::string(65, 'a') + "\"}"),
             "vehicle: longer than 64 bytes");
   // Bad UTF-8 inside a string, and a lone surrogate escape.
-  EXPECT_EQ(error_of(envelope("heartbeat") + "\"vehicle\":\"a\xc3\x28\"}"), "not valid JSON (or not UTF-8)");
-  EXPECT_EQ(error_of(envelope("heartbeat") + R"("vehicle":"\ud800"})"), "not valid JSON (or not UTF-8)");
+  EXPECT_EQ(error_of(envelope("heartbeat") + "\"vehicle\":\"a\xc3\x28\"}"),
+            "not valid JSON (or not UTF-8)");
+  EXPECT_EQ(error_of(envelope("heartbeat") + R"("vehicle":"\ud800"})"),
+            "not valid JSON (or not UTF-8)");
   // Deep nesting within the size limit: parsed (the ignored field), no stack trouble.
   const std::string deep = envelope("heartbeat") + R"("vehicle":"a","x":)" + std::string(500, '[') +
                            std::string(500, ']') + "}";
   ASSERT_LE(deep.size(), kMaxDatagram);
   EXPECT_TRUE(parse(deep).ok());
-  EXPECT_EQ(error_of(std::string(600, '[') + std::string(600, ']')), "packet must be a JSON object");
+  EXPECT_EQ(error_of(std::string(600, '[') + std::string(600, ']')),
+            "packet must be a JSON object");
   // Over the datagram limit: rejected before parsing.
-  const std::string big = envelope("heartbeat") + R"("vehicle":"a","pad":")" + std::string(1200, ' ') + "\"}";
+  const std::string big =
+      envelope("heartbeat") + R"("vehicle":"a","pad":")" + std::string(1200, ' ') + "\"}";
   EXPECT_EQ(error_of(big), "datagram of " + std::to_string(big.size()) + " bytes (max 1200)");
   // Embedded NUL bytes.
   EXPECT_FALSE(parse(std::string("{\"proto\"\0:1}", 12)).ok());
 }
 
 TEST(JsonUdp, RejectsBadBodies) {
-  EXPECT_EQ(error_of(envelope("pose") + R"("bodies":[]})"), "bodies: must be an array of 1..32 bodies");
-  EXPECT_EQ(error_of(envelope("pose") + R"("bodies":{}})"), "bodies: must be an array of 1..32 bodies");
+  EXPECT_EQ(error_of(envelope("pose") + R"("bodies":[]})"),
+            "bodies: must be an array of 1..32 bodies");
+  EXPECT_EQ(error_of(envelope("pose") + R"("bodies":{}})"),
+            "bodies: must be an array of 1..32 bodies");
   EXPECT_EQ(error_of(envelope("pose") + R"("x":1})"), "bodies: missing");
   EXPECT_EQ(error_of(pose_with("3")), "bodies[0]: must be an object");
   EXPECT_EQ(error_of(pose_with(kBody + "," + kBody)), "bodies[1].name: repeats \"agv1\"");
-  EXPECT_EQ(error_of(pose_with(R"({"name":"a","position":{"x":0},"orientation":{"x":0,"y":0,"z":0,"w":1}})")),
+  EXPECT_EQ(error_of(pose_with(
+                R"({"name":"a","position":{"x":0},"orientation":{"x":0,"y":0,"z":0,"w":1}})")),
             "bodies[0].position.y: missing");
-  EXPECT_EQ(error_of(pose_with(R"({"name":"a","position":{"x":2e6,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":1}})")),
-            "bodies[0].position.x: out of range [-1e+06, 1e+06]");
-  EXPECT_EQ(error_of(pose_with(R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":0.5}})")),
-            "bodies[0].orientation: not a unit quaternion (norm 0.5)");
-  EXPECT_EQ(error_of(pose_with(R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0}})")),
+  EXPECT_EQ(
+      error_of(pose_with(
+          R"({"name":"a","position":{"x":2e6,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":1}})")),
+      "bodies[0].position.x: out of range [-1e+06, 1e+06]");
+  EXPECT_EQ(
+      error_of(pose_with(
+          R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":0.5}})")),
+      "bodies[0].orientation: not a unit quaternion (norm 0.5)");
+  EXPECT_EQ(error_of(pose_with(
+                R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0}})")),
             "bodies[0].orientation.w: missing");
-  EXPECT_EQ(error_of(pose_with(R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":1},"velocity":{"v":1}})")),
-            "bodies[0].velocity.omega: missing");
-  EXPECT_EQ(error_of(envelope("pose") + R"("frame":"ned","bodies":[)" + kBody + "]}"), "frame: must be \"enu\"");
+  EXPECT_EQ(
+      error_of(pose_with(
+          R"({"name":"a","position":{"x":0,"y":0},"orientation":{"x":0,"y":0,"z":0,"w":1},"velocity":{"v":1}})")),
+      "bodies[0].velocity.omega: missing");
+  EXPECT_EQ(error_of(envelope("pose") + R"("frame":"ned","bodies":[)" + kBody + "]}"),
+            "frame: must be \"enu\"");
   EXPECT_EQ(error_of(envelope("pose") + R"("origin":"gps","bodies":[)" + kBody + "]}"),
             "origin: must be \"self\" or \"mocap\"");
-  EXPECT_EQ(error_of(envelope("mission") + R"("vehicle":"a","role":"leader","leader":"a","speed":0.5})"),
-            "waypoints: a leader's mission needs waypoints and a speed > 0");
+  EXPECT_EQ(
+      error_of(envelope("mission") + R"("vehicle":"a","role":"leader","leader":"a","speed":0.5})"),
+      "waypoints: a leader's mission needs waypoints and a speed > 0");
   EXPECT_EQ(error_of(envelope("mission") + R"("vehicle":"b","role":"follower","leader":"a"})"),
             "slot: missing (a follower needs its slot)");
   EXPECT_EQ(error_of(envelope("mission") + R"("vehicle":"b","role":"boss","leader":"a"})"),
             "role: must be \"leader\" or \"follower\"");
-  EXPECT_EQ(error_of(envelope("mission") + R"("vehicle":"b","role":"follower","leader":"a","slot":{"x":0,"y":1},"neighbours":[""]})"),
-            "neighbours[0]: must be a name of 1..64 bytes");
+  EXPECT_EQ(
+      error_of(
+          envelope("mission") +
+          R"("vehicle":"b","role":"follower","leader":"a","slot":{"x":0,"y":1},"neighbours":[""]})"),
+      "neighbours[0]: must be a name of 1..64 bytes");
 }
 
 std::vector<std::string> doc_examples() {
@@ -316,7 +362,8 @@ std::vector<std::string> doc_examples() {
   const std::string doc = ss.str();
   std::vector<std::string> out;
   const std::regex fence("```json\\n([\\s\\S]*?)```");
-  for (auto it = std::sregex_iterator(doc.begin(), doc.end(), fence); it != std::sregex_iterator(); ++it)
+  for (auto it = std::sregex_iterator(doc.begin(), doc.end(), fence); it != std::sregex_iterator();
+       ++it)
     out.push_back((*it)[1].str());
   return out;
 }
@@ -355,7 +402,8 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
       envelope("state") + R"("vehicle":"b","body":)" + kBody + "}",
       envelope("state") + R"("vehicle":"b"})",
       envelope("mission") + R"("vehicle":"a","role":"leader","leader":"a","speed":0.5})",
-      envelope("mission") + R"("vehicle":"a","role":"leader","leader":"a","waypoints":[{"x":1,"y":1}],"speed":0})",
+      envelope("mission") +
+          R"("vehicle":"a","role":"leader","leader":"a","waypoints":[{"x":1,"y":1}],"speed":0})",
       envelope("mission") + R"("vehicle":"b","role":"follower","leader":"a"})",
       envelope("mission") + R"("vehicle":"b","role":"follower","leader":"a","slot":{"x":0,"y":1}})",
       R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":0,"seq":1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})",
@@ -379,7 +427,8 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
       "s=json.load(open(sys.argv[1]))\n"
       "jsonschema.Draft202012Validator.check_schema(s)\n"
       "v=jsonschema.Draft202012Validator(s)\n"
-      "print(''.join('1' if v.is_valid(json.loads(c)) else '0' for c in json.load(open(sys.argv[2]))))\n";
+      "print(''.join('1' if v.is_valid(json.loads(c)) else '0' for c in "
+      "json.load(open(sys.argv[2]))))\n";
   {
     std::ofstream f(dir / "check.py");
     f << script;
@@ -391,7 +440,8 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
   std::string verdicts;
   out >> verdicts;
   std::filesystem::remove_all(dir);
-  if (rc != 0 && verdicts.empty()) GTEST_SKIP() << "python3 not available";  // one python start: slow under load
+  if (rc != 0 && verdicts.empty())
+    GTEST_SKIP() << "python3 not available";  // one python start: slow under load
   ASSERT_EQ(rc, 0);
   if (verdicts == "skip") GTEST_SKIP() << "python3 has no jsonschema";
   ASSERT_EQ(verdicts.size(), cases.size());
@@ -399,7 +449,8 @@ TEST(JsonUdp, SchemaAgreesWithParser) {
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const ParseResult r = parse(cases[i]);
     valid += r.ok();
-    EXPECT_EQ(verdicts[i] == '1', r.ok()) << "case " << i << ": " << cases[i] << "\nparser: " << r.error;
+    EXPECT_EQ(verdicts[i] == '1', r.ok())
+        << "case " << i << ": " << cases[i] << "\nparser: " << r.error;
   }
   EXPECT_EQ(valid, 7 + 4);  // the doc's 7 examples + 4 valid ones above
 }
@@ -432,7 +483,7 @@ TEST(SequenceTracker, ReportsEveryCase) {
   EXPECT_EQ(t.observe(5, 80).verdict, SeqVerdict::reordered);
   EXPECT_EQ(t.observe(99, 2).verdict, SeqVerdict::ok);
   const SeqCounters& c = t.counters();
-  EXPECT_EQ(c.accepted, 7u);   // 10, 11, 15, 79, restart 0, 1, 2
+  EXPECT_EQ(c.accepted, 7u);  // 10, 11, 15, 79, restart 0, 1, 2
   EXPECT_EQ(c.lost, 2u + 63u);
   EXPECT_EQ(c.duplicates, 3u);
   EXPECT_EQ(c.reordered, 3u);  // 13, 15 (too old), old-session 80

@@ -33,17 +33,20 @@ TEST(MavlinkCrc, CheckValueOf123456789Is0x6F91) {
 
 TEST(MavlinkCrc, TableMatchesSpec) {
   // id, CRC_EXTRA, MIN_LEN, LEN of each message.
-  struct Row { std::uint32_t id; int extra, min_len, len; };
-  for (const Row r : {Row{0, 50, 9, 9}, Row{1, 124, 31, 43}, Row{30, 39, 28, 28},
-                      Row{32, 185, 28, 28}, Row{33, 104, 28, 28}, Row{69, 243, 11, 30},
-                      Row{76, 152, 33, 33}, Row{77, 143, 3, 10}, Row{84, 143, 53, 53},
-                      Row{85, 140, 51, 51}, Row{331, 91, 230, 233},
-                      // Mission protocol: MAGIC_NUMBER and PAYLOAD_LENGTH of mavlink-mappings'
-                      // common.js (node-mavlink 2.3.0); MIN_LEN = offset of the first extension.
-                      Row{40, 230, 4, 5}, Row{42, 28, 2, 18}, Row{44, 221, 4, 9}, Row{46, 11, 2, 2},
-                      Row{47, 153, 3, 8}, Row{51, 196, 4, 5}, Row{73, 38, 37, 38},
-                      // EKF origin: SET_GPS_GLOBAL_ORIGIN / GPS_GLOBAL_ORIGIN, same source.
-                      Row{48, 41, 13, 21}, Row{49, 39, 12, 20}}) {
+  struct Row {
+    std::uint32_t id;
+    int extra, min_len, len;
+  };
+  for (const Row r :
+       {Row{0, 50, 9, 9}, Row{1, 124, 31, 43}, Row{30, 39, 28, 28}, Row{32, 185, 28, 28},
+        Row{33, 104, 28, 28}, Row{69, 243, 11, 30}, Row{76, 152, 33, 33}, Row{77, 143, 3, 10},
+        Row{84, 143, 53, 53}, Row{85, 140, 51, 51}, Row{331, 91, 230, 233},
+        // Mission protocol: MAGIC_NUMBER and PAYLOAD_LENGTH of mavlink-mappings'
+        // common.js (node-mavlink 2.3.0); MIN_LEN = offset of the first extension.
+        Row{40, 230, 4, 5}, Row{42, 28, 2, 18}, Row{44, 221, 4, 9}, Row{46, 11, 2, 2},
+        Row{47, 153, 3, 8}, Row{51, 196, 4, 5}, Row{73, 38, 37, 38},
+        // EKF origin: SET_GPS_GLOBAL_ORIGIN / GPS_GLOBAL_ORIGIN, same source.
+        Row{48, 41, 13, 21}, Row{49, 39, 12, 20}}) {
     const MessageInfo* info = find_message_info(r.id);
     ASSERT_NE(info, nullptr) << r.id;
     EXPECT_EQ(info->crc_extra, r.extra) << r.id;
@@ -192,8 +195,8 @@ TEST(MavlinkGolden, SetPositionTargetDecodes) {
 
 TEST(MavlinkGolden, AllGoldenFramesInOneDatagram) {
   Parser p;
-  const Bytes d = cat({kHeartbeatV2, kHeartbeatV1, kCommandAck, kCommandLong, kLocalPosition,
-                       kSetPositionTarget});
+  const Bytes d = cat(
+      {kHeartbeatV2, kHeartbeatV1, kCommandAck, kCommandLong, kLocalPosition, kSetPositionTarget});
   const auto frames = parse(p, d);
   ASSERT_EQ(frames.size(), 6U);
   EXPECT_EQ(frames[5].header.msgid, msgid::kSetPositionTargetLocalNed);
@@ -485,8 +488,8 @@ TEST(MavlinkHostile, EveryPrefixAndEveryByteFlipIsSafe) {
   }
   std::size_t total_ok = 0;
   for (std::size_t i = 0; i < d.size(); ++i) {
-    for (const std::uint8_t v : {std::uint8_t{0x00}, std::uint8_t{0xFD}, std::uint8_t{0xFE},
-                                 std::uint8_t{0xFF}}) {
+    for (const std::uint8_t v :
+         {std::uint8_t{0x00}, std::uint8_t{0xFD}, std::uint8_t{0xFE}, std::uint8_t{0xFF}}) {
       Bytes c = d;
       c[i] = v;
       Parser p;
@@ -510,20 +513,25 @@ ParserConfig keyed(const SigningKey& key, bool accept_unsigned = false) {
 std::string hexstr(const std::array<std::uint8_t, 32>& d) {
   std::string out;
   static const char* digits = "0123456789abcdef";
-  for (auto b : d) { out += digits[b >> 4]; out += digits[b & 15]; }
+  for (auto b : d) {
+    out += digits[b >> 4];
+    out += digits[b & 15];
+  }
   return out;
 }
 
 TEST(MavlinkSigning, Sha256MatchesTheFipsVectors) {
   const std::string abc = "abc";
-  const std::string two_blocks = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";  // 56 bytes
+  const std::string two_blocks =
+      "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";  // 56 bytes
   EXPECT_EQ(hexstr(sha256({})), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(hexstr(sha256(Bytes(abc.begin(), abc.end()))),
             "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   EXPECT_EQ(hexstr(sha256(Bytes(two_blocks.begin(), two_blocks.end()))),
             "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
   const Bytes a200(200, 'a');  // several full blocks + a tail
-  EXPECT_EQ(hexstr(sha256(a200)), "c2a908d98f5df987ade41b5fce213067efbcc21ef2240212a41e54b5e7c28ae5");
+  EXPECT_EQ(hexstr(sha256(a200)),
+            "c2a908d98f5df987ade41b5fce213067efbcc21ef2240212a41e54b5e7c28ae5");
 }
 
 TEST(MavlinkSigning, VerifiedFramesAcceptedForgedAndReplayedDropped) {
@@ -533,8 +541,8 @@ TEST(MavlinkSigning, VerifiedFramesAcceptedForgedAndReplayedDropped) {
   auto f1 = encode(hb, 1, 1, 0);
   ASSERT_TRUE(sign_frame(f1, key, 0, 1000));
   ASSERT_EQ(f1.size(), 10U + 9U + 2U + 13U);
-  EXPECT_EQ(f1[2], 0x01);  // MAVLINK_IFLAG_SIGNED
-  EXPECT_EQ(f1[10 + 9 + 2], 0);      // link_id
+  EXPECT_EQ(f1[2], 0x01);               // MAVLINK_IFLAG_SIGNED
+  EXPECT_EQ(f1[10 + 9 + 2], 0);         // link_id
   EXPECT_EQ(f1[10 + 9 + 2 + 1], 0xE8);  // timestamp 1000 LE
   EXPECT_EQ(f1[10 + 9 + 2 + 2], 0x03);
 

@@ -22,13 +22,15 @@ constexpr double kPi = std::numbers::pi;
 // trailing zero bytes of the payload as MAVLink 2 requires).
 const Bytes kMissionCount =  // count 5 to 1/1, from 255/190, seq 3
     hex("fd 04 00 00 03 ff be 2c 00 00 05 00 01 01 2c 89");
-const Bytes kMissionItemInt = hex(  // seq 2, NAV_WAYPOINT, LOCAL_NED, x 20000, y -15000, autocontinue
-    "fd 25 00 00 04 ff be 49 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 20 4e 00 00 "
-    "68 c5 ff ff 00 00 00 00 02 00 10 00 01 01 01 00 01 2e 2e");
+const Bytes kMissionItemInt =
+    hex(  // seq 2, NAV_WAYPOINT, LOCAL_NED, x 20000, y -15000, autocontinue
+        "fd 25 00 00 04 ff be 49 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 20 4e 00 00 "
+        "68 c5 ff ff 00 00 00 00 02 00 10 00 01 01 01 00 01 2e 2e");
 const Bytes kMissionRequestInt =  // seq 2 to 255/190, from 1/1, seq 9
     hex("fd 04 00 00 09 01 01 33 00 00 02 00 ff be b8 ba");
 const Bytes kMissionAckNoSpace = hex("fd 03 00 00 0a 01 01 2f 00 00 ff be 04 12 88");
-const Bytes kMissionAckAccepted = hex("fd 02 00 00 0b 01 01 2f 00 00 ff be 11 fd");  // len 2 < MIN_LEN 3
+const Bytes kMissionAckAccepted =
+    hex("fd 02 00 00 0b 01 01 2f 00 00 ff be 11 fd");  // len 2 < MIN_LEN 3
 
 MissionItemInt golden_item() {
   MissionItemInt it;
@@ -66,8 +68,8 @@ TEST(MavlinkMission, GoldenFramesEncodeByteExact) {
 
 TEST(MavlinkMission, GoldenFramesDecodeInOneDatagram) {
   Parser p;
-  const auto frames = parse(p, cat({kMissionCount, kMissionItemInt, kMissionRequestInt, kMissionAckNoSpace,
-                                    kMissionAckAccepted}));
+  const auto frames = parse(p, cat({kMissionCount, kMissionItemInt, kMissionRequestInt,
+                                    kMissionAckNoSpace, kMissionAckAccepted}));
   ASSERT_EQ(frames.size(), 5U);
   EXPECT_EQ(p.stats().crc_errors, 0U);
   EXPECT_EQ(std::get<MissionCount>(frames[0].message).count, 5);
@@ -124,9 +126,12 @@ TEST(MavlinkMission, RoundTripsWithExtensionsV2AndBaseOnlyV1) {
   round_trip(reached);
   round_trip(it);
   Parser p;
-  auto one = [&](const Message& m) { return parse(p, encode(m, 1, 1, 0, Version::v1)).at(0).message; };
+  auto one = [&](const Message& m) {
+    return parse(p, encode(m, 1, 1, 0, Version::v1)).at(0).message;
+  };
   EXPECT_EQ(std::get<MissionCount>(one(c)), (MissionCount{300, 7, 1, 0, 0}));
-  EXPECT_EQ(std::get<MissionAck>(one(a)), (MissionAck{255, 190, mission_result::kInvalidSequence, 0, 0}));
+  EXPECT_EQ(std::get<MissionAck>(one(a)),
+            (MissionAck{255, 190, mission_result::kInvalidSequence, 0, 0}));
   EXPECT_EQ(std::get<MissionCurrent>(one(cur)), (MissionCurrent{4, 0, 0, 0, 0, 0, 0}));
   MissionItemInt it1 = it;
   it1.mission_type = 0;
@@ -150,7 +155,8 @@ TEST(MavlinkMission, TruncatedAndHostilePayloadsAreSafe) {
     const auto got = parse(p, f);
     ASSERT_EQ(got.size(), 1U) << len;
     const auto& d = std::get<MissionItemInt>(got[0].message);
-    // 3.0F = 00 00 40 40: a cut inside it leaves a tiny non-zero float, so only whole reads are checked.
+    // 3.0F = 00 00 40 40: a cut inside it leaves a tiny non-zero float, so only whole reads are
+    // checked.
     if (len >= 4 || len <= 2) {
       EXPECT_EQ(d.param1, len >= 4 ? 3.0F : 0.0F) << len;
     }
@@ -189,7 +195,10 @@ TEST(MavlinkMission, TruncatedAndHostilePayloadsAreSafe) {
     c[i] ^= 0x5A;
     Parser r;
     EXPECT_EQ(parse(r, c).size(), 3U) << i;  // the hit frame is lost, the three others are found
-    EXPECT_GE(r.stats().crc_errors + r.stats().garbage_bytes + r.stats().incomplete + r.stats().unknown_ids, 1U) << i;
+    EXPECT_GE(r.stats().crc_errors + r.stats().garbage_bytes + r.stats().incomplete +
+                  r.stats().unknown_ids,
+              1U)
+        << i;
   }
 }
 
@@ -205,7 +214,8 @@ TEST(MavlinkMission, ResultNames) {
 TEST(MavlinkMission, LocalWaypointMissionConvertsEnuToNed) {
   std::string err;
   // ArduPilot: home placeholder first; 3 m east, 4 m north → x_ned 4 m, y_ned 3 m (· 1e4).
-  const auto items = local_waypoint_mission({{3, 4, 0}, {-1.23456, 0.5, 0}}, 0.6, Vec3{1, 2, 0}, 7, 1, &err);
+  const auto items =
+      local_waypoint_mission({{3, 4, 0}, {-1.23456, 0.5, 0}}, 0.6, Vec3{1, 2, 0}, 7, 1, &err);
   ASSERT_EQ(items.size(), 4U) << err;
   for (std::size_t i = 0; i < items.size(); ++i) {
     EXPECT_EQ(items[i].seq, i);
@@ -238,18 +248,22 @@ TEST(MavlinkMission, LocalWaypointMissionConvertsEnuToNed) {
   EXPECT_EQ(err, "the mission has no waypoints");
   EXPECT_TRUE(local_waypoint_mission({{1, 1, 0}}, 0.0, std::nullopt, 7, 1, &err).empty());
   EXPECT_NE(err.find("speed"), std::string::npos);
-  EXPECT_TRUE(local_waypoint_mission({{1, std::nan(""), 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
+  EXPECT_TRUE(
+      local_waypoint_mission({{1, std::nan(""), 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
   EXPECT_NE(err.find("waypoint 0"), std::string::npos) << err;
-  EXPECT_TRUE(local_waypoint_mission({{0, 0, 0}, {300e3, 0, 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
+  EXPECT_TRUE(
+      local_waypoint_mission({{0, 0, 0}, {300e3, 0, 0}}, 0.6, std::nullopt, 7, 1, &err).empty());
   EXPECT_NE(err.find("waypoint 1"), std::string::npos) << err;
 }
 
 // ---- EKF origin messages ----------------------------------------------------------------------
 // Golden frames serialized by node-mavlink 2.3.0 (MavLinkProtocolV2/V1.serialize; see
 // tests/interop for the same messages both ways with every field).
-const Bytes kSetGpsGlobalOrigin = hex(  // 47.3977419 N, 8.5455938 E, 488 m, to 1, from 255/190, seq 5
-    "fd 0d 00 00 05 ff be 30 00 00 4b 52 40 1c 42 f4 17 05 40 72 07 00 01 24 a4");
-const Bytes kGpsGlobalOrigin = hex(  // 33.7 S, 151.1 E, −1.5 m, time_usec 1700000000123456, from 1/1
+const Bytes kSetGpsGlobalOrigin =
+    hex(  // 47.3977419 N, 8.5455938 E, 488 m, to 1, from 255/190, seq 5
+        "fd 0d 00 00 05 ff be 30 00 00 4b 52 40 1c 42 f4 17 05 40 72 07 00 01 24 a4");
+const Bytes kGpsGlobalOrigin = hex(  // 33.7 S, 151.1 E, −1.5 m, time_usec 1700000000123456, from
+                                     // 1/1
     "fd 13 00 00 06 01 01 31 00 00 c0 c9 e9 eb c0 07 10 5a 24 fa ff ff 40 22 20 18 24 0a 06 4b 57");
 const Bytes kGpsGlobalOriginV1 = hex(  // node-mavlink's v1 carries the extension too (len 20)
     "fe 14 07 01 01 31 c0 c9 e9 eb c0 07 10 5a 24 fa ff ff 40 22 20 18 24 0a 06 00 28 0b");
@@ -278,12 +292,14 @@ TEST(MavlinkOrigin, GoldenFramesEncodeByteExact) {
   Parser p;
   const auto back = parse(p, v1);
   ASSERT_EQ(back.size(), 1U);
-  EXPECT_EQ(std::get<GpsGlobalOrigin>(back[0].message), (GpsGlobalOrigin{-337000000, 1511000000, -1500, 0}));
+  EXPECT_EQ(std::get<GpsGlobalOrigin>(back[0].message),
+            (GpsGlobalOrigin{-337000000, 1511000000, -1500, 0}));
 }
 
 TEST(MavlinkOrigin, GoldenFramesDecode) {
   Parser p;
-  const auto f = parse(p, cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin, kGpsGlobalOriginV1, kRequestOrigin}));
+  const auto f =
+      parse(p, cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin, kGpsGlobalOriginV1, kRequestOrigin}));
   ASSERT_EQ(f.size(), 4U);
   EXPECT_EQ(p.stats().crc_errors, 0U);
   const auto& s = std::get<SetGpsGlobalOrigin>(f[0].message);
@@ -324,7 +340,7 @@ TEST(MavlinkGlobal, HandComputedValuesOfArduPilotsFormulas) {
   const GeoOrigin eq{0, 0, 0};
   EXPECT_EQ(enu_to_global_e7(eq, 1.0, 1.0), (GlobalIntE7{90, 90}));
   EXPECT_EQ(enu_to_global_e7(eq, -1.0, 0.0), (GlobalIntE7{0, -90}));
-  const Vec3 back = global_e7_to_enu(eq, 90, 90);  // get_distance_NE of the integer item
+  const Vec3 back = global_e7_to_enu(eq, 90, 90);           // get_distance_NE of the integer item
   EXPECT_NEAR(back.x, 90 * kLocationScalingFactor, 1e-12);  // cos(45e-7 deg) = 1 − 3e-15
   EXPECT_DOUBLE_EQ(back.y, 90 * kLocationScalingFactor);
   // ENU x = east = NED y = longitude; ENU y = north = latitude.
@@ -349,7 +365,8 @@ TEST(MavlinkGlobal, HandComputedValuesOfArduPilotsFormulas) {
   const auto over = enu_to_global_e7(am, 1.0, 0.0);
   ASSERT_TRUE(over);
   EXPECT_EQ(over->lon_e7, -1799999911);
-  EXPECT_NEAR(global_e7_to_enu(am, over->lat_e7, over->lon_e7).x, 90 * kLocationScalingFactor, 1e-12);
+  EXPECT_NEAR(global_e7_to_enu(am, over->lat_e7, over->lon_e7).x, 90 * kLocationScalingFactor,
+              1e-12);
   EXPECT_EQ(diff_longitude_e7(-1799999911, 1799999999), 90);
   EXPECT_EQ(diff_longitude_e7(100, -100), 200);
   // Refused: not finite, too far for a flat earth, beyond the pole, an invalid origin.
@@ -366,8 +383,9 @@ TEST(MavlinkGlobal, RoundTripsOverAKilometreBox) {
   // Four origins (mid-latitude, southern hemisphere, near the antimeridian, high latitude); a 1 km
   // box around each, 25 m grid. Continuous form: sub-micrometre. Wire form (1e-7 deg ints): at
   // most half a unit per axis, 0.5 · 1.11 cm = 5.6 mm (east: times the scale, less).
-  for (const GeoOrigin o : {GeoOrigin{473977419, 85455938, 488000}, GeoOrigin{-337000000, 1511000000, 0},
-                            GeoOrigin{0, 1799990000, 0}, GeoOrigin{780000000, 155000000, 0}}) {
+  for (const GeoOrigin o :
+       {GeoOrigin{473977419, 85455938, 488000}, GeoOrigin{-337000000, 1511000000, 0},
+        GeoOrigin{0, 1799990000, 0}, GeoOrigin{780000000, 155000000, 0}}) {
     double worst_cont = 0, worst_int_n = 0, worst_int_e = 0;
     for (double e = -500; e <= 500; e += 25) {
       for (double n = -500; n <= 500; n += 25) {
@@ -390,7 +408,8 @@ TEST(MavlinkGlobal, RoundTripsOverAKilometreBox) {
 TEST(MavlinkGlobal, GlobalWaypointMissionUsesRelativeAltIntItems) {
   const GeoOrigin o{473977419, 85455938, 488000};
   std::string err;
-  const auto items = global_waypoint_mission({{3, 4, 0}, {-100, 250, 0}}, 0.6, Vec3{1, 2, 0}, o, 7, 1, &err);
+  const auto items =
+      global_waypoint_mission({{3, 4, 0}, {-100, 250, 0}}, 0.6, Vec3{1, 2, 0}, o, 7, 1, &err);
   ASSERT_EQ(items.size(), 4U) << err;
   for (std::size_t i = 0; i < items.size(); ++i) {
     EXPECT_EQ(items[i].seq, i);
@@ -411,19 +430,24 @@ TEST(MavlinkGlobal, GlobalWaypointMissionUsesRelativeAltIntItems) {
   ASSERT_TRUE(back);
   EXPECT_NEAR(back->x, -100, 0.006);
   EXPECT_NEAR(back->y, 250, 0.006);
-  EXPECT_FALSE(global_item_enu(items[1], o));           // no position
+  EXPECT_FALSE(global_item_enu(items[1], o));  // no position
   MissionItemInt local = items[2];
   local.frame = frame::kLocalNed;
-  EXPECT_FALSE(global_item_enu(local, o));              // not a global frame
-  EXPECT_FALSE(local_item_enu(items[2]));               // and the reverse
+  EXPECT_FALSE(global_item_enu(local, o));  // not a global frame
+  EXPECT_FALSE(local_item_enu(items[2]));   // and the reverse
   for (int f : {0, 3, 5, 6}) EXPECT_TRUE(is_global_frame(static_cast<std::uint8_t>(f))) << f;
   for (int f : {1, 2, 4, 7, 10}) EXPECT_FALSE(is_global_frame(static_cast<std::uint8_t>(f))) << f;
-  EXPECT_EQ(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, o, 7, 1, &err).size(), 2U);  // PX4
-  EXPECT_TRUE(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, GeoOrigin{910000000, 0, 0}, 7, 1, &err).empty());
+  EXPECT_EQ(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, o, 7, 1, &err).size(),
+            2U);  // PX4
+  EXPECT_TRUE(global_waypoint_mission({{3, 4, 0}}, 0.6, std::nullopt, GeoOrigin{910000000, 0, 0}, 7,
+                                      1, &err)
+                  .empty());
   EXPECT_NE(err.find("EKF origin is not a valid"), std::string::npos) << err;
-  EXPECT_TRUE(global_waypoint_mission({{0, 0, 0}, {0, 2e5, 0}}, 0.6, std::nullopt, o, 7, 1, &err).empty());
+  EXPECT_TRUE(
+      global_waypoint_mission({{0, 0, 0}, {0, 2e5, 0}}, 0.6, std::nullopt, o, 7, 1, &err).empty());
   EXPECT_EQ(err, "waypoint 1 is not finite, beyond 100 km of the EKF origin or beyond a pole");
-  EXPECT_TRUE(global_waypoint_mission({{0, 0, 0}}, 0.6, Vec3{std::nan(""), 0, 0}, o, 7, 1, &err).empty());
+  EXPECT_TRUE(
+      global_waypoint_mission({{0, 0, 0}}, 0.6, Vec3{std::nan(""), 0, 0}, o, 7, 1, &err).empty());
   EXPECT_NE(err.find("the home position"), std::string::npos) << err;
   EXPECT_TRUE(global_waypoint_mission({}, 0.6, std::nullopt, o, 7, 1, &err).empty());
   EXPECT_EQ(err, "the mission has no waypoints");
@@ -442,11 +466,11 @@ TEST(MavlinkFrames, PositionSwapAndZFlip) {
 
 TEST(MavlinkFrames, YawEveryQuadrant) {
   // ENU yaw from east counter-clockwise; NED yaw from north clockwise.
-  EXPECT_NEAR(yaw_enu_to_ned(0.0), kPi / 2, 1e-12);         // east
-  EXPECT_NEAR(yaw_enu_to_ned(kPi / 2), 0.0, 1e-12);         // north
-  EXPECT_NEAR(yaw_enu_to_ned(kPi), -kPi / 2, 1e-12);        // west
-  EXPECT_NEAR(yaw_enu_to_ned(-kPi / 2), kPi, 1e-12);        // south: π, not −π
-  EXPECT_NEAR(yaw_enu_to_ned(kPi / 4), kPi / 4, 1e-12);     // north-east
+  EXPECT_NEAR(yaw_enu_to_ned(0.0), kPi / 2, 1e-12);      // east
+  EXPECT_NEAR(yaw_enu_to_ned(kPi / 2), 0.0, 1e-12);      // north
+  EXPECT_NEAR(yaw_enu_to_ned(kPi), -kPi / 2, 1e-12);     // west
+  EXPECT_NEAR(yaw_enu_to_ned(-kPi / 2), kPi, 1e-12);     // south: π, not −π
+  EXPECT_NEAR(yaw_enu_to_ned(kPi / 4), kPi / 4, 1e-12);  // north-east
   // South-west, −135° ENU: π/2 + 3π/4 = 5π/4 (225° from north) wrapped to −3π/4.
   EXPECT_NEAR(yaw_enu_to_ned(-3 * kPi / 4), -3 * kPi / 4, 1e-12);
   EXPECT_NEAR(yaw_enu_to_ned(3 * kPi / 4), -kPi / 4, 1e-12);  // north-west

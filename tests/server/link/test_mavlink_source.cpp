@@ -35,13 +35,16 @@ TEST_F(SourceFixture, LearnsEndpointsBySysidHeartbeatsRegisteredOnlyAndNeverTheU
   v1.heartbeat(3, 15, 1 | 128);
   v2.heartbeat();
   stranger.heartbeat();
-  ASSERT_TRUE(eventually([&] { return fleet.endpoint("agv1") == v1.endpoint() && fleet.endpoint("agv2") == v2.endpoint(); }));
+  ASSERT_TRUE(eventually([&] {
+    return fleet.endpoint("agv1") == v1.endpoint() && fleet.endpoint("agv2") == v2.endpoint();
+  }));
   ASSERT_TRUE(eventually([&] { return !fleet.unregistered().empty(); }));
   EXPECT_EQ(fleet.unregistered().front().key.system_id, 9);
   EXPECT_EQ(fleet.unregistered().front().endpoint, stranger.endpoint());
   // The HEARTBEAT's custom_mode 15 with the armed flag reads as the ArduPilot Rover mode.
   ASSERT_TRUE(eventually([&] {
-    for (const auto& s : fleet.vehicles()) if (s.id == "agv1") return s.detail == "GUIDED armed";
+    for (const auto& s : fleet.vehicles())
+      if (s.id == "agv1") return s.detail == "GUIDED armed";
     return false;
   }));
   fleet.command("agv9", {0.5, 0.0, 1.0});  // not registered: nothing to command
@@ -49,19 +52,21 @@ TEST_F(SourceFixture, LearnsEndpointsBySysidHeartbeatsRegisteredOnlyAndNeverTheU
   int beats = 0;
   const auto end = std::chrono::steady_clock::now() + 2500ms;
   while (beats < 2 && std::chrono::steady_clock::now() < end) {
-    auto f = v1.wait_frame(std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now()),
-                           [](const ml::Frame& fr) { return std::holds_alternative<ml::Heartbeat>(fr.message); });
+    auto f = v1.wait_frame(
+        std::chrono::duration_cast<std::chrono::milliseconds>(end -
+                                                              std::chrono::steady_clock::now()),
+        [](const ml::Frame& fr) { return std::holds_alternative<ml::Heartbeat>(fr.message); });
     if (!f) break;
     const auto& hb = std::get<ml::Heartbeat>(f->message);
-    EXPECT_EQ(hb.type, 6);        // MAV_TYPE_GCS
-    EXPECT_EQ(hb.autopilot, 8);   // MAV_AUTOPILOT_INVALID
+    EXPECT_EQ(hb.type, 6);       // MAV_TYPE_GCS
+    EXPECT_EQ(hb.autopilot, 8);  // MAV_AUTOPILOT_INVALID
     EXPECT_EQ(f->header.sysid, 255);
     EXPECT_EQ(f->header.compid, 190);
     ++beats;
   }
   EXPECT_EQ(beats, 2);
-  EXPECT_FALSE(v2.recv_raw(10ms).empty());           // registered: heartbeats too
-  EXPECT_TRUE(stranger.recv_raw(100ms).empty());     // unregistered: never a byte
+  EXPECT_FALSE(v2.recv_raw(10ms).empty());        // registered: heartbeats too
+  EXPECT_TRUE(stranger.recv_raw(100ms).empty());  // unregistered: never a byte
 }
 
 TEST_F(SourceFixture, PosesAreConvertedToEnuWithEverySign) {
@@ -73,7 +78,7 @@ TEST_F(SourceFixture, PosesAreConvertedToEnuWithEverySign) {
   lp.x = 2.0F;  // 2 m north
   lp.y = 1.0F;  // 1 m east
   const float c = static_cast<float>(0.8 / std::sqrt(2.0));
-  lp.vx = c;    // moving north-east at 0.8 m/s
+  lp.vx = c;  // moving north-east at 0.8 m/s
   lp.vy = c;
   v.send({lp});
   std::this_thread::sleep_for(100ms);
@@ -144,12 +149,14 @@ TEST_F(SourceFixture, GarbageCrcErrorsAndUnknownIdsAreCountedWithTheReason) {
   unknown[7] = 2;  // msgid 2 (SYSTEM_TIME): no CRC_EXTRA in our table → unverifiable
   v.send_raw(unknown);
   const auto counters = [&] {
-    for (const auto& c : fleet.counters()) if (c.endpoint == v.endpoint()) return c;
+    for (const auto& c : fleet.counters())
+      if (c.endpoint == v.endpoint()) return c;
     return SourceCounters{};
   };
   ASSERT_TRUE(eventually([&] { return counters().malformed == 3; }));
   EXPECT_EQ(counters().datagrams, 0u);
-  EXPECT_NE(counters().last_error.find("unknown message ids"), std::string::npos) << counters().last_error;
+  EXPECT_NE(counters().last_error.find("unknown message ids"), std::string::npos)
+      << counters().last_error;
   v.send_raw(bad);
   ASSERT_TRUE(eventually([&] { return counters().malformed == 4; }));
   EXPECT_NE(counters().last_error.find("crc errors 1"), std::string::npos) << counters().last_error;
@@ -165,7 +172,8 @@ TEST_F(SourceFixture, EngageSetsGuidedThenArmsEachOnItsAck) {
   FakeVehicle v(source->port(), 1);
   v.heartbeat();
   ASSERT_TRUE(eventually([&] { return !fleet.endpoint("agv1").empty(); }));
-  ASSERT_TRUE(eventually([&] { return !fleet.vehicles().front().detail.empty(); }));  // heartbeat seen
+  ASSERT_TRUE(
+      eventually([&] { return !fleet.vehicles().front().detail.empty(); }));  // heartbeat seen
   ASSERT_TRUE(fleet.engage("agv1"));
   EXPECT_EQ(fleet.engagement("agv1"), Engagement::pending);
   auto mode = v.wait_command(2000ms, 176);
@@ -197,7 +205,7 @@ TEST_F(SourceFixture, EngageDeniedFailsNamingCommandAndResult) {
   const std::string d = fleet.vehicles().front().detail;
   EXPECT_NE(d.find("DO_SET_MODE(GUIDED) refused: MAV_RESULT_DENIED (2)"), std::string::npos) << d;
   EXPECT_FALSE(v.wait_command(300ms, 400));  // never armed after a refusal
-  v.heartbeat();  // a later heartbeat keeps the error in the detail
+  v.heartbeat();                             // a later heartbeat keeps the error in the detail
   std::this_thread::sleep_for(100ms);
   EXPECT_NE(fleet.vehicles().front().detail.find("MAV_RESULT_DENIED"), std::string::npos);
 }
@@ -221,7 +229,9 @@ TEST_F(SourceFixture, EngageWithoutAnswerRetriesThenFails) {
   EXPECT_FALSE(v.wait_command(250ms, 176));
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::failed; }));
   const std::string d = fleet.vehicles().front().detail;
-  EXPECT_NE(d.find("DO_SET_MODE(GUIDED) timed out: no COMMAND_ACK after 3 attempts"), std::string::npos) << d;
+  EXPECT_NE(d.find("DO_SET_MODE(GUIDED) timed out: no COMMAND_ACK after 3 attempts"),
+            std::string::npos)
+      << d;
 }
 
 TEST_F(SourceFixture, EngageBeforeAnyHeartbeatFails) {
@@ -239,7 +249,8 @@ TEST_F(SourceFixture, SetpointBytesArduPilotAndPx4) {
   ASSERT_TRUE(eventually([&] { return !fleet.endpoint("agv1").empty(); }));
   // (0.5 m/s, +0.2 rad/s CCW = turning left) → vx 0.5, yaw_rate −0.2 (NED: positive clockwise).
   ASSERT_TRUE(fleet.command("agv1", {0.5, 0.2, 0.3}));
-  std::optional<ml::Frame> f = v.wait_frame(1000ms, [](const ml::Frame& fr) { return fr.header.msgid == 84; });
+  std::optional<ml::Frame> f =
+      v.wait_frame(1000ms, [](const ml::Frame& fr) { return fr.header.msgid == 84; });
   ASSERT_TRUE(f);
   const auto& sp = std::get<ml::SetPositionTargetLocalNed>(f->message);
   // Bytes: type_mask 1511 = e7 05 at payload 48, frame BODY_NED = 8 at 52, yaw_rate at 44.
@@ -332,11 +343,13 @@ TEST_F(SourceFixture, SigningKeyVerifiesSignedFramesRejectsUnsignedAndSignsOurs)
   ASSERT_TRUE(eventually([&] { return fleet.endpoint("agv1") == v.endpoint(); }));
   plain.heartbeat();  // unsigned on a signed link: rejected, counted with the reason
   const auto counters = [&] {
-    for (const auto& c : fleet.counters()) if (c.endpoint == plain.endpoint()) return c;
+    for (const auto& c : fleet.counters())
+      if (c.endpoint == plain.endpoint()) return c;
     return SourceCounters{};
   };
   ASSERT_TRUE(eventually([&] { return counters().malformed == 1; }));
-  EXPECT_NE(counters().last_error.find("unsigned frames rejected"), std::string::npos) << counters().last_error;
+  EXPECT_NE(counters().last_error.find("unsigned frames rejected"), std::string::npos)
+      << counters().last_error;
   EXPECT_TRUE(fleet.endpoint("agv2").empty());
   v.send_raw(f);  // the same signed frame again: a replay
   ASSERT_TRUE(eventually([&] {

@@ -20,14 +20,16 @@ using namespace mavlink_source_test;
 struct Emulator {
   pid_t pid = -1;
   std::filesystem::path report;
-  Emulator(unsigned short port, const std::string& id, const std::string& autopilot, const std::string& origin = "") {
+  Emulator(unsigned short port, const std::string& id, const std::string& autopilot,
+           const std::string& origin = "") {
     report = std::filesystem::temp_directory_path() /
              ("agv_mav_emu_" + std::to_string(::getpid()) + "_" + id + ".json");
     std::filesystem::remove(report);
     const std::string gcs = "127.0.0.1:" + std::to_string(port);
-    std::vector<std::string> args{AGV_BINARY, "vehicle", "--protocol", "mavlink", "--id", id, "--gcs", gcs,
-                                  "--autopilot", autopilot, "--rate-hz", "50", "--pose", "1,2,0",
-                                  "--report", report.string(), "--duration", "30"};
+    std::vector<std::string> args{
+        AGV_BINARY, "vehicle", "--protocol",  "mavlink",       "--id",       id,
+        "--gcs",    gcs,       "--autopilot", autopilot,       "--rate-hz",  "50",
+        "--pose",   "1,2,0",   "--report",    report.string(), "--duration", "30"};
     if (!origin.empty()) {
       args.push_back("--origin");
       args.push_back(origin);
@@ -62,10 +64,12 @@ TEST_F(SourceFixture, EmulatorEngagesMovesAsTheKinematicsSayAndStops3sAfterTheLa
   auto p0 = *fleet.pose("agv7");
   EXPECT_NEAR(p0.pose.x, 1.0, 1e-5);
   EXPECT_NEAR(p0.pose.y, 2.0, 1e-5);
-  ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "HOLD disarmed"; }, 3000ms));
+  ASSERT_TRUE(
+      eventually([&] { return fleet.vehicles().front().detail == "HOLD disarmed"; }, 3000ms));
   fleet.engage("agv7");
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
-  ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "GUIDED armed"; }, 3000ms));
+  ASSERT_TRUE(
+      eventually([&] { return fleet.vehicles().front().detail == "GUIDED armed"; }, 3000ms));
   // 0.5 m/s straight east (θ = 0) for 1 s, at 10 Hz; ttl long so only the vehicle's own 3 s
   // timeout stops it. It moves from the first setpoint until 3 s after the last one:
   // x = 1 + 0.5 · ((t_last − t_first) + 3 s) ≈ 3.0 m, y and θ unchanged.
@@ -114,10 +118,13 @@ TEST_F(SourceFixture, Px4EmulatorEntersOffboardOnlyWithStreamingAndLeavesWhenItS
   start(o);
   Emulator emu(source->port(), "rover3", "px4");
   ASSERT_TRUE(eventually([&] { return fleet.pose("rover3").has_value(); }, 5000ms));
-  ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "AUTO.LOITER disarmed"; }, 3000ms));
+  ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "AUTO.LOITER disarmed"; },
+                         3000ms));
   fleet.engage("rover3");  // streams zero setpoints for 1.2 s, then OFFBOARD, then arm
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("rover3") == Engagement::engaged; }, 4000ms));
-  ASSERT_TRUE(eventually([&] { return fleet.vehicles().front().detail == "OFFBOARD armed"; }, 3000ms));
+  ASSERT_TRUE(
+      eventually([&] { return fleet.engagement("rover3") == Engagement::engaged; }, 4000ms));
+  ASSERT_TRUE(
+      eventually([&] { return fleet.vehicles().front().detail == "OFFBOARD armed"; }, 3000ms));
   // Straight east (θ = 0): LOCAL_NED velocity east.
   for (int i = 0; i < 10; ++i) {
     fleet.command("rover3", {0.5, 0.0, 0.5});
@@ -137,7 +144,6 @@ TEST_F(SourceFixture, Px4EmulatorEntersOffboardOnlyWithStreamingAndLeavesWhenItS
   EXPECT_EQ(h[h.size() - 1]["mode"], "HOLD");
 }
 
-
 TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   fleet.register_vehicles({mav("agv7", 7)});
   start();
@@ -152,21 +158,31 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   m.speed_mps = 1.0;
   m.mode = RunMode::relay;
   fleet.send_mission("agv7", m);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted") != std::string::npos; },
-                         4000ms)) << detail_of(fleet, "agv7");
+  ASSERT_TRUE(eventually(
+      [&] {
+        return detail_of(fleet, "agv7")
+                   .find("AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted") !=
+               std::string::npos;
+      },
+      4000ms))
+      << detail_of(fleet, "agv7");
   // Pure pursuit at 1 m/s, slowing down within 1 m of the end: there within ~6 s. The emulator
   // stops within 0.3 m of the waypoint as it decoded it, which the 1e-7 deg items place up to
   // 5.6 mm from (3, 4): hence 0.306.
-  ASSERT_TRUE(eventually([&] {
-    const auto p = fleet.pose("agv7");
-    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.306;
-  }, 10000ms)) << fleet.pose("agv7")->pose.x << ", " << fleet.pose("agv7")->pose.y;
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto p = fleet.pose("agv7");
+        return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.306;
+      },
+      10000ms))
+      << fleet.pose("agv7")->pose.x << ", " << fleet.pose("agv7")->pose.y;
   std::this_thread::sleep_for(300ms);
   const auto p1 = *fleet.pose("agv7");
   std::this_thread::sleep_for(300ms);
   EXPECT_DOUBLE_EQ(fleet.pose("agv7")->pose.x, p1.pose.x);  // mission complete: stopped
-  fleet.stop("agv7");  // HOLD
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("HOLD armed") == 0; }, 3000ms)) << detail_of(fleet, "agv7");
+  fleet.stop("agv7");                                       // HOLD
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("HOLD armed") == 0; }, 3000ms))
+      << detail_of(fleet, "agv7");
   EXPECT_EQ(emu.terminate(), 0);
   std::ifstream in(emu.report);
   const auto r = nlohmann::json::parse(in)["vehicles"][0];
@@ -182,7 +198,8 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   EXPECT_EQ(r["origin_requests"], 0);
   const auto& mi = r["mission"];
   ASSERT_EQ(mi["items"].size(), 4U);
-  const auto home = ml::enu_to_global_e7(cmac, 1.0, 2.0);  // home placeholder: where it stood, (1 E, 2 N)
+  const auto home =
+      ml::enu_to_global_e7(cmac, 1.0, 2.0);  // home placeholder: where it stood, (1 E, 2 N)
   EXPECT_EQ(mi["items"][0]["frame"], 6);
   EXPECT_EQ(mi["items"][0]["x"], home->lat_e7);
   EXPECT_EQ(mi["items"][0]["y"], home->lon_e7);
@@ -221,7 +238,8 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
       socklen_t fl = sizeof from;
       const auto n = ::recvfrom(fd, b.data(), b.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
       if (n <= 0) continue;
-      for (const auto& f : parser.parse_datagram(std::span<const std::uint8_t>(b.data(), static_cast<std::size_t>(n))))
+      for (const auto& f : parser.parse_datagram(
+               std::span<const std::uint8_t>(b.data(), static_cast<std::size_t>(n))))
         if (pred(f)) return f;
     }
     return std::nullopt;
@@ -231,14 +249,19 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
     ::sendto(fd, f.data(), f.size(), 0, reinterpret_cast<const sockaddr*>(&from), sizeof from);
   };
   auto ack = [&] {
-    auto f = recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::MissionAck>(fr.message); });
+    auto f = recv_until(
+        [](const ml::Frame& fr) { return std::holds_alternative<ml::MissionAck>(fr.message); });
     return f ? std::optional<ml::MissionAck>(std::get<ml::MissionAck>(f->message)) : std::nullopt;
   };
   auto req = [&] {
-    auto f = recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::MissionRequestInt>(fr.message); });
-    return f ? std::optional<ml::MissionRequestInt>(std::get<ml::MissionRequestInt>(f->message)) : std::nullopt;
+    auto f = recv_until([](const ml::Frame& fr) {
+      return std::holds_alternative<ml::MissionRequestInt>(fr.message);
+    });
+    return f ? std::optional<ml::MissionRequestInt>(std::get<ml::MissionRequestInt>(f->message))
+             : std::nullopt;
   };
-  ASSERT_TRUE(recv_until([](const ml::Frame& fr) { return std::holds_alternative<ml::Heartbeat>(fr.message); }));
+  ASSERT_TRUE(recv_until(
+      [](const ml::Frame& fr) { return std::holds_alternative<ml::Heartbeat>(fr.message); }));
   send(ml::MissionCount{1001, 5, 1, 0, 0});
   auto a1 = ack();
   ASSERT_TRUE(a1);
@@ -288,7 +311,8 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
   const auto r = nlohmann::json::parse(in)["vehicles"][0];
   EXPECT_EQ(r["missions_received"], 1);
   ASSERT_EQ(r["mission"]["waypoints"].size(), 1U);  // item 0 is ArduPilot's home
-  EXPECT_NEAR(r["mission"]["waypoints"][0]["y"].get<double>(), 898 * ml::kLocationScalingFactor, 1e-9);
+  EXPECT_NEAR(r["mission"]["waypoints"][0]["y"].get<double>(), 898 * ml::kLocationScalingFactor,
+              1e-9);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_NO_SPACE"], 1);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_INVALID_SEQUENCE"], 1);
   EXPECT_EQ(r["mission_nacks_sent"]["MAV_MISSION_UNSUPPORTED_FRAME"], 1);
@@ -311,12 +335,20 @@ TEST_F(SourceFixture, EmulatorWithoutOriginTakesTheConfiguredOneAndDrivesTheGlob
   m.speed_mps = 1.0;
   m.mode = RunMode::relay;
   fleet.send_mission("agv7", m);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("mission uploaded (3 items), DO_SET_MODE(AUTO) accepted") != std::string::npos; },
-                         4000ms)) << detail_of(fleet, "agv7");
-  ASSERT_TRUE(eventually([&] {
-    const auto p = fleet.pose("agv7");
-    return p && std::hypot(p->pose.x - 3.0, p->pose.y - 2.0) < 0.3;
-  }, 8000ms));
+  ASSERT_TRUE(eventually(
+      [&] {
+        return detail_of(fleet, "agv7")
+                   .find("mission uploaded (3 items), DO_SET_MODE(AUTO) accepted") !=
+               std::string::npos;
+      },
+      4000ms))
+      << detail_of(fleet, "agv7");
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto p = fleet.pose("agv7");
+        return p && std::hypot(p->pose.x - 3.0, p->pose.y - 2.0) < 0.3;
+      },
+      8000ms));
   EXPECT_EQ(emu.terminate(), 0);
   std::ifstream in(emu.report);
   const auto r = nlohmann::json::parse(in)["vehicles"][0];
@@ -338,11 +370,14 @@ TEST_F(SourceFixture, EmulatorWithoutOriginAndNoneConfiguredFailsTheUploadNamed)
   Emulator emu(source->port(), "agv7", "ardupilot", "none");
   ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
   fleet.send_mission("agv7", route_mission_for("agv7"));
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("failed") != std::string::npos; }, 3000ms));
-  EXPECT_NE(detail_of(fleet, "agv7").find("mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 2 "
-                                          "MAV_CMD_REQUEST_MESSAGE attempts; MAV_CMD_REQUEST_MESSAGE answered "
-                                          "MAV_RESULT_FAILED (4)"),
-            std::string::npos) << detail_of(fleet, "agv7");
+  ASSERT_TRUE(eventually(
+      [&] { return detail_of(fleet, "agv7").find("failed") != std::string::npos; }, 3000ms));
+  EXPECT_NE(detail_of(fleet, "agv7")
+                .find("mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 2 "
+                      "MAV_CMD_REQUEST_MESSAGE attempts; MAV_CMD_REQUEST_MESSAGE answered "
+                      "MAV_RESULT_FAILED (4)"),
+            std::string::npos)
+      << detail_of(fleet, "agv7");
   EXPECT_EQ(emu.terminate(), 0);
   std::ifstream in(emu.report);
   const auto r = nlohmann::json::parse(in)["vehicles"][0];

@@ -23,10 +23,12 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   EXPECT_EQ(count->target_system, 1);
   EXPECT_EQ(count->target_component, 1);
   EXPECT_EQ(count->mission_type, 0);
-  EXPECT_NE(detail_of(fleet, "agv1").find("uploading mission (4 items)"), std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv1").find("uploading mission (4 items)"), std::string::npos)
+      << detail_of(fleet, "agv1");
   std::vector<ml::MissionItemInt> got;
   for (std::uint16_t seq = 0; seq < 4; ++seq) {
-    request(v, seq, seq == 3);  // the last one with the deprecated MISSION_REQUEST: answered the same
+    request(v, seq,
+            seq == 3);  // the last one with the deprecated MISSION_REQUEST: answered the same
     auto it = wait_msg<ml::MissionItemInt>(v, 2000ms);
     ASSERT_TRUE(it) << seq;
     EXPECT_EQ(it->seq, seq);
@@ -43,8 +45,10 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   EXPECT_EQ(got[0].y, kOrigin.lon_e7);
   EXPECT_EQ(got[1].command, 178);
   EXPECT_EQ(got[1].param2, 0.6F);
-  // (3 E, 4 N) and (6 E, 4 N) as lat/lon from the vehicle's EKF origin; frame GLOBAL_RELATIVE_ALT_INT, z 0.
-  const auto w0 = ml::enu_to_global_e7(kOrigin, 3.0, 4.0), w1 = ml::enu_to_global_e7(kOrigin, 6.0, 4.0);
+  // (3 E, 4 N) and (6 E, 4 N) as lat/lon from the vehicle's EKF origin; frame
+  // GLOBAL_RELATIVE_ALT_INT, z 0.
+  const auto w0 = ml::enu_to_global_e7(kOrigin, 3.0, 4.0),
+             w1 = ml::enu_to_global_e7(kOrigin, 6.0, 4.0);
   EXPECT_EQ(got[2].frame, ml::frame::kGlobalRelativeAltInt);
   EXPECT_EQ(got[2].x, w0->lat_e7);
   EXPECT_EQ(got[2].y, w0->lon_e7);
@@ -59,8 +63,9 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   for (const auto& it : got) EXPECT_EQ(it.target_system, 1);
   EXPECT_FALSE(v.wait_command(50ms, 512));  // the origin was known: never asked for
   mission_ack(v, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission uploaded (4 items)") != std::string::npos; }))
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("mission uploaded (4 items)") != std::string::npos;
+  })) << detail_of(fleet, "agv1");
   // Not engaged by the station: the mode is left alone.
   EXPECT_FALSE(v.wait_command(400ms, 176));
   v.heartbeat();  // the upload state stays in the detail across heartbeats
@@ -94,16 +99,22 @@ TEST_F(SourceFixture, MissionCountAndItemsAreResentOnTimeoutThenTheUploadFails) 
   EXPECT_EQ(r1->seq, 0);
   EXPECT_EQ(r2->seq, 0);
   EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 400ms));
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission upload failed") != std::string::npos; }));
-  EXPECT_NE(detail_of(fleet, "agv1").find("timed out after item 0: no MISSION_REQUEST_INT or MISSION_ACK after 3 attempts"),
-            std::string::npos) << detail_of(fleet, "agv1");
+  ASSERT_TRUE(eventually(
+      [&] { return detail_of(fleet, "agv1").find("mission upload failed") != std::string::npos; }));
+  EXPECT_NE(
+      detail_of(fleet, "agv1")
+          .find("timed out after item 0: no MISSION_REQUEST_INT or MISSION_ACK after 3 attempts"),
+      std::string::npos)
+      << detail_of(fleet, "agv1");
   // A new upload with no answer at all: 3 COUNTs, then the COUNT timeout.
   fleet.send_mission("agv1", route_mission());
   int counts = 0;
   while (wait_msg<ml::MissionCount>(v, 400ms)) ++counts;
   EXPECT_EQ(counts, 3);
-  EXPECT_NE(detail_of(fleet, "agv1").find("MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts"),
-            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv1")
+                .find("MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts"),
+            std::string::npos)
+      << detail_of(fleet, "agv1");
   request(v, 0);  // too late: nothing is sent any more
   EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 300ms));
 }
@@ -116,11 +127,14 @@ TEST_F(SourceFixture, MissionNackIsReportedByName) {
   ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
-  v.send({ml::MissionAck{255, 190, 0, 2, 0}});        // a FENCE ack: not this transfer's
-  v.send({ml::MissionAck{254, 190, 4, 0, 0}});        // to another GCS: ignored
+  v.send({ml::MissionAck{255, 190, 0, 2, 0}});  // a FENCE ack: not this transfer's
+  v.send({ml::MissionAck{254, 190, 4, 0, 0}});  // to another GCS: ignored
   mission_ack(v, ml::mission_result::kNoSpace);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload failed: refused: MAV_MISSION_NO_SPACE (4)"), std::string::npos)
+  ASSERT_TRUE(
+      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  EXPECT_NE(
+      detail_of(fleet, "agv1").find("mission upload failed: refused: MAV_MISSION_NO_SPACE (4)"),
+      std::string::npos)
       << detail_of(fleet, "agv1");
   // An accepted ACK before every item was requested is not a success.
   fleet.send_mission("agv1", route_mission());
@@ -128,8 +142,11 @@ TEST_F(SourceFixture, MissionNackIsReportedByName) {
   request(v, 0);
   ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
   mission_ack(v, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
-  EXPECT_NE(detail_of(fleet, "agv1").find("MISSION_ACK accepted after only 1 of 4 items were requested"), std::string::npos)
+  ASSERT_TRUE(
+      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  EXPECT_NE(
+      detail_of(fleet, "agv1").find("MISSION_ACK accepted after only 1 of 4 items were requested"),
+      std::string::npos)
       << detail_of(fleet, "agv1");
 }
 TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
@@ -144,8 +161,9 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   EXPECT_EQ(mode->param[0], 1.0F);
   EXPECT_EQ(mode->param[1], 10.0F);  // ROVER_MODE AUTO
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos; }))
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos;
+  })) << detail_of(fleet, "agv1");
   EXPECT_EQ(fleet.engagement("agv1"), Engagement::engaged);
   // A stop: the zero setpoint, and HOLD, since a vehicle in AUTO ignores setpoints.
   fleet.stop("agv1");
@@ -153,8 +171,10 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);  // ROVER_MODE HOLD
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") != std::string::npos; }))
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") !=
+           std::string::npos;
+  })) << detail_of(fleet, "agv1");
   fleet.stop("agv1");  // already in HOLD: no second mode change
   EXPECT_FALSE(v.wait_command(300ms, 176));
 }
@@ -207,7 +227,8 @@ TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   FakeVehicle v(source->port(), 1), f(source->port(), 2);
   v.heartbeat_with_origin(kOrigin, 12, 0, 1);
   f.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty() && !detail_of(fleet, "agv2").empty(); }));
+  ASSERT_TRUE(eventually(
+      [&] { return !detail_of(fleet, "agv1").empty() && !detail_of(fleet, "agv2").empty(); }));
   fleet.engage("agv1");
   ASSERT_TRUE(v.wait_command(2000ms, 176));
   v.ack(176, 0);
@@ -228,10 +249,15 @@ TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   EXPECT_EQ(mode->param[1], 4.0F);  // PX4 main mode AUTO
   EXPECT_EQ(mode->param[2], 4.0F);  // sub mode MISSION
   v.ack(176, 2);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("refused") != std::string::npos; }));
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission uploaded (3 items); DO_SET_MODE(AUTO.MISSION) refused: MAV_RESULT_DENIED (2)"),
-            std::string::npos) << detail_of(fleet, "agv1");
-  EXPECT_NE(detail_of(fleet, "agv2").find("its formation offset must be configured on the vehicle"), std::string::npos);
+  ASSERT_TRUE(
+      eventually([&] { return detail_of(fleet, "agv1").find("refused") != std::string::npos; }));
+  EXPECT_NE(detail_of(fleet, "agv1")
+                .find("mission uploaded (3 items); DO_SET_MODE(AUTO.MISSION) refused: "
+                      "MAV_RESULT_DENIED (2)"),
+            std::string::npos)
+      << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv2").find("its formation offset must be configured on the vehicle"),
+            std::string::npos);
   EXPECT_FALSE(wait_msg<ml::MissionCount>(f, 200ms));  // a follower gets no upload
 }
 
@@ -239,7 +265,8 @@ TEST_F(SourceFixture, MissionBeforeAnyHeartbeatIsNotUploaded) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   fleet.send_mission("agv1", route_mission());
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission not uploaded: no MAVLink HEARTBEAT"), std::string::npos)
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission not uploaded: no MAVLink HEARTBEAT"),
+            std::string::npos)
       << detail_of(fleet, "agv1");
 }
 
@@ -257,11 +284,14 @@ TEST_F(SourceFixture, UnknownOriginIsRequestedAndTheUploadStartsWhenItArrives) {
   EXPECT_EQ(rq->target_system, 1);
   EXPECT_EQ(rq->target_component, 1);
   EXPECT_EQ(rq->confirmation, 0);
-  EXPECT_NE(detail_of(fleet, "agv1").find("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload"),
-            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv1")
+                .find("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload"),
+            std::string::npos)
+      << detail_of(fleet, "agv1");
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));  // nothing goes up without the origin
   const ml::GeoOrigin o{-353632610, 1491652300, 584000};
-  v.send({ml::CommandAck{512, 0, 0, 0, 255, 190}, ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
+  v.send({ml::CommandAck{512, 0, 0, 0, 255, 190},
+          ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
   auto count = wait_msg<ml::MissionCount>(v, 2000ms);
   ASSERT_TRUE(count);
   EXPECT_EQ(count->count, 4);
@@ -293,10 +323,13 @@ TEST_F(SourceFixture, NoOriginFailsTheUploadWithANamedReasonAndNeverFallsBackToL
     v.ack(512, 4);  // MAV_RESULT_FAILED
   }
   EXPECT_FALSE(wait_origin_request(v, 300ms));
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  ASSERT_TRUE(
+      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
   EXPECT_EQ(detail_of(fleet, "agv1"),
-            "HOLD disarmed; mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 3 MAV_CMD_REQUEST_MESSAGE "
-            "attempts; MAV_CMD_REQUEST_MESSAGE answered MAV_RESULT_FAILED (4) (global mission items need it: a GPS "
+            "HOLD disarmed; mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 3 "
+            "MAV_CMD_REQUEST_MESSAGE "
+            "attempts; MAV_CMD_REQUEST_MESSAGE answered MAV_RESULT_FAILED (4) (global mission "
+            "items need it: a GPS "
             "fix, or gps_origin in the scenario)");
   // Never a silent local-frame upload; an origin that arrives late starts nothing by itself, but
   // it is learned: the next mission goes up at once.
@@ -336,9 +369,11 @@ TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerI
   const auto& rq = std::get<ml::CommandLong>(dg[1].message);
   EXPECT_EQ(rq.command, 512);
   EXPECT_EQ(rq.param[0], 49.0F);
-  EXPECT_NE(detail_of(fleet, "agv1").find("setting the EKF origin (SET_GPS_GLOBAL_ORIGIN lat 47.3977419 lon 8.5455938 "
-                                          "alt 488.000 m) before the upload"),
-            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv1")
+                .find("setting the EKF origin (SET_GPS_GLOBAL_ORIGIN lat 47.3977419 lon 8.5455938 "
+                      "alt 488.000 m) before the upload"),
+            std::string::npos)
+      << detail_of(fleet, "agv1");
   // Unanswered: both again, after the command timeout.
   const auto again = datagram_with<ml::SetGpsGlobalOrigin>(v, 2000ms);
   ASSERT_EQ(again.size(), 2U);
@@ -346,8 +381,9 @@ TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerI
   // The echo: the configured origin taken. The upload uses it and says nothing more.
   v.send({ml::GpsGlobalOrigin{473977419, 85455938, 488000, 0}});
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1") == "HOLD disarmed; mission uploaded (4 items)"; }))
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1") == "HOLD disarmed; mission uploaded (4 items)";
+  })) << detail_of(fleet, "agv1");
 }
 
 TEST_F(SourceFixture, ConfiguredOriginNotTakenByTheVehicleTheVehiclesOwnIsUsedAndSaid) {
@@ -367,11 +403,14 @@ TEST_F(SourceFixture, ConfiguredOriginNotTakenByTheVehicleTheVehiclesOwnIsUsedAn
   request(v, 2);
   auto it = wait_msg<ml::MissionItemInt>(v, 2000ms);
   ASSERT_TRUE(it);
-  EXPECT_EQ(it->x, ml::enu_to_global_e7(own, 3.0, 4.0)->lat_e7);  // where the vehicle's local frame is
+  EXPECT_EQ(it->x,
+            ml::enu_to_global_e7(own, 3.0, 4.0)->lat_e7);  // where the vehicle's local frame is
   EXPECT_EQ(it->y, ml::enu_to_global_e7(own, 3.0, 4.0)->lon_e7);
-  EXPECT_NE(detail_of(fleet, "agv1").find("relative to the vehicle's own EKF origin (lat -35.3632610 lon 149.1652300 "
-                                          "alt 584.000 m), not the configured gps_origin"),
-            std::string::npos) << detail_of(fleet, "agv1");
+  EXPECT_NE(detail_of(fleet, "agv1")
+                .find("relative to the vehicle's own EKF origin (lat -35.3632610 lon 149.1652300 "
+                      "alt 584.000 m), not the configured gps_origin"),
+            std::string::npos)
+      << detail_of(fleet, "agv1");
 }
 
 TEST_F(SourceFixture, StopWhileWaitingForTheOriginAbandonsTheMission) {
@@ -385,7 +424,8 @@ TEST_F(SourceFixture, StopWhileWaitingForTheOriginAbandonsTheMission) {
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_origin_request(v, 2000ms));
   fleet.stop("agv1");
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload abandoned: the vehicle was told to stop"), std::string::npos);
+  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload abandoned: the vehicle was told to stop"),
+            std::string::npos);
   v.send({ml::GpsGlobalOrigin{kOrigin.lat_e7, kOrigin.lon_e7, kOrigin.alt_mm, 0}});
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 400ms));
 }
@@ -405,8 +445,10 @@ TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
     EXPECT_EQ(mode->param[1], 10.0F) << round;  // AUTO
     v.ack(176, 0);
     ASSERT_TRUE(eventually([&] {
-      return detail_of(fleet, "agv1") == "HOLD disarmed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted";
-    })) << round << ": " << detail_of(fleet, "agv1");
+      return detail_of(fleet, "agv1") ==
+             "HOLD disarmed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted";
+    })) << round
+        << ": " << detail_of(fleet, "agv1");
   };
   ASSERT_NO_FATAL_FAILURE(upload_and_auto(1));
   // Pause: stop → HOLD.
@@ -415,7 +457,10 @@ TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") != std::string::npos; }));
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") !=
+           std::string::npos;
+  }));
   // Resume: the same mission again, then a rerun while still in AUTO.
   ASSERT_NO_FATAL_FAILURE(upload_and_auto(2));
   ASSERT_NO_FATAL_FAILURE(upload_and_auto(3));
@@ -441,13 +486,17 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   ASSERT_TRUE(v.wait_command(2000ms, 176));
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos; }));
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos;
+  }));
   fleet.stop("agv1");
   auto hold = v.wait_command(2000ms, 176);
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);  // HOLD
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("DO_SET_MODE(HOLD) accepted") != std::string::npos; }));
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("DO_SET_MODE(HOLD) accepted") != std::string::npos;
+  }));
   fleet.resume_mission("agv1");
   auto again = v.wait_command(2000ms, 176);
   ASSERT_TRUE(again);
@@ -455,7 +504,8 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));
   v.ack(176, 0);
   ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("mission resumed, DO_SET_MODE(AUTO) accepted") != std::string::npos;
+    return detail_of(fleet, "agv1").find("mission resumed, DO_SET_MODE(AUTO) accepted") !=
+           std::string::npos;
   })) << detail_of(fleet, "agv1");
   fleet.resume_mission("agv1");  // already in AUTO: nothing more
   EXPECT_FALSE(v.wait_command(200ms, 176));
@@ -464,11 +514,14 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
   fleet.stop("agv1");
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv1").find("mission upload abandoned") != std::string::npos; }));
+  ASSERT_TRUE(eventually([&] {
+    return detail_of(fleet, "agv1").find("mission upload abandoned") != std::string::npos;
+  }));
   fleet.resume_mission("agv1");
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   auto mode = v.wait_command(2000ms, 176);
-  while (mode && mode->param[1] != 10.0F) mode = v.wait_command(2000ms, 176);  // past the stop's HOLD
+  while (mode && mode->param[1] != 10.0F)
+    mode = v.wait_command(2000ms, 176);  // past the stop's HOLD
   ASSERT_TRUE(mode);
 }
 

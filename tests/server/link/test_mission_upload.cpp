@@ -71,7 +71,7 @@ TEST(MissionUpload, IgnoresRequestsAndAcksNotOurs) {
   MissionUpload u({1.0, 2, 255});
   Wire w;
   u.start(items(2), kVehicle, 0, w.out());
-  u.on_request(0, 42, 0, kVehicle, 0.1, w.out());  // another GCS
+  u.on_request(0, 42, 0, kVehicle, 0.1, w.out());   // another GCS
   u.on_request(0, 255, 1, kVehicle, 0.1, w.out());  // the fence, not the mission
   u.on_request(2, 255, 0, kVehicle, 0.1, w.out());  // beyond the mission
   EXPECT_EQ(w.sent.size(), 1U);
@@ -129,7 +129,8 @@ TEST(MissionUpload, LastItemResentThenTimesOut) {
   EXPECT_EQ(std::get<ml::MissionItemInt>(w.sent[2]).seq, 1);
   const auto done = u.poll(1.2, kVehicle, w.out());
   ASSERT_TRUE(done);
-  EXPECT_EQ(done->failure, "timed out after item 1: no MISSION_REQUEST_INT or MISSION_ACK after 2 attempts");
+  EXPECT_EQ(done->failure,
+            "timed out after item 1: no MISSION_REQUEST_INT or MISSION_ACK after 2 attempts");
 }
 
 TEST(MissionUpload, CancelStopsEverything) {

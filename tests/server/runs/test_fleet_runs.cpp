@@ -73,7 +73,8 @@ class FakeVehicles : public Commander {
     v.cmd_at = Fleet::Clock::now();
     ++v.velocity_cmds;
     if (v.awaiting_command) {  // pose in → command out, in-process (no sockets)
-      latencies_us_.push_back(std::chrono::duration<double, std::micro>(v.cmd_at - v.pose_at).count());
+      latencies_us_.push_back(
+          std::chrono::duration<double, std::micro>(v.cmd_at - v.pose_at).count());
       v.awaiting_command = false;
       // Decided on the thread that delivered the pose (the Fleet's pose listener), or not.
       ++(std::this_thread::get_id() == thread_.get_id() ? answered_inline_ : answered_elsewhere_);
@@ -124,7 +125,8 @@ class FakeVehicles : public Commander {
     std::lock_guard lock(mutex_);
     return latencies_us_;
   }
-  /// Poses answered by a command sent on this fake's own thread (inside its update_pose) / on another.
+  /// Poses answered by a command sent on this fake's own thread (inside its update_pose) / on
+  /// another.
   std::pair<int, int> answered_inline_elsewhere() {
     std::lock_guard lock(mutex_);
     return {answered_inline_, answered_elsewhere_};
@@ -238,11 +240,12 @@ struct FleetHolder {
 /// scenario paper_json.
 struct FleetEnv : FleetHolder, test::ApiEnv {
   FleetEnv()
-      : ApiEnv(0.0 /* ignored by runs with external vehicles: they run at 1 */, 2000, [this](RunManagerOptions& ro) {
-          ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper_json.json";
-          ro.fleet = &fleet;
-          ro.engage_timeout_s = 2.0;
-        }) {}
+      : ApiEnv(0.0 /* ignored by runs with external vehicles: they run at 1 */, 2000,
+               [this](RunManagerOptions& ro) {
+                 ro.default_scenario_path = std::string(AGV_SCENARIO_DIR) + "/paper_json.json";
+                 ro.fleet = &fleet;
+                 ro.engage_timeout_s = 2.0;
+               }) {}
   /// Stores `doc` as a scenario and dispatches it; returns the run id.
   std::string dispatch(const json& doc, json mission = json::object()) {
     EXPECT_TRUE(runs->put_scenario(doc["name"], doc).empty());
@@ -309,11 +312,14 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
   const std::string id = env.dispatch(near_slots_doc("near_json"));
   // The live grid keeps up during the run (quantised on the run thread, not on the pose's).
   std::uint64_t first_revision = 0;
-  ASSERT_TRUE(wait_until([&] {
-    auto g = env.runs->live_grid(id);
-    if (g && first_revision == 0) first_revision = g->revision + 1;
-    return g && first_revision != 0 && g->revision >= first_revision;
-  }, 3s)) << "the live grid of a real-time run never advanced";
+  ASSERT_TRUE(wait_until(
+      [&] {
+        auto g = env.runs->live_grid(id);
+        if (g && first_revision == 0) first_revision = g->revision + 1;
+        return g && first_revision != 0 && g->revision >= first_revision;
+      },
+      3s))
+      << "the live grid of a real-time run never advanced";
   const RunRecord r = env.wait_final(id);
   EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
   EXPECT_EQ(r.summary["collisions"], 0);
@@ -333,22 +339,26 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
   std::vector<double> lat = fake.latencies_us();
   ASSERT_GT(lat.size(), 3u * 50u * 3u);  // > 3 s of 3 vehicles at 50 Hz
   std::sort(lat.begin(), lat.end());
-  const auto pct = [&](double q) { return lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))]; };
-  std::cout << "pose in -> command out (in-process, " << lat.size() << " poses): p50 " << pct(0.5) << " us, p99 "
-            << pct(0.99) << " us, max " << lat.back() << " us\n";
+  const auto pct = [&](double q) {
+    return lat[static_cast<std::size_t>(q * static_cast<double>(lat.size() - 1))];
+  };
+  std::cout << "pose in -> command out (in-process, " << lat.size() << " poses): p50 " << pct(0.5)
+            << " us, p99 " << pct(0.99) << " us, max " << lat.back() << " us\n";
   RecordProperty("latency_p50_us", std::to_string(pct(0.5)));
   RecordProperty("latency_p99_us", std::to_string(pct(0.99)));
   // The decision runs on the thread that delivered the pose (no thread wake-up in between),
   // except when the run thread happened to hold the simulator at that moment.
   const auto [inline_n, elsewhere] = fake.answered_inline_elsewhere();
-  std::cout << "poses answered on the receiving thread: " << inline_n << ", on the run thread: " << elsewhere << "\n";
+  std::cout << "poses answered on the receiving thread: " << inline_n
+            << ", on the run thread: " << elsewhere << "\n";
   EXPECT_GT(inline_n, 9 * elsewhere) << "most commands must be sent from the pose's own thread";
   // Stored like a simulated run, the source per vehicle, replayable, not re-simulated.
   const json run = body_json(env.call("GET", "/api/v1/runs/" + id));
   for (const auto& v : run["vehicles"]) EXPECT_EQ(v["source"], "json");
   EXPECT_EQ(run["config"]["speed"], 1.0);
   EXPECT_EQ(run["paused"], false);
-  const std::string csv = test::drain(env.call("GET", "/api/v1/runs/" + id + "/telemetry?format=csv"));
+  const std::string csv =
+      test::drain(env.call("GET", "/api/v1/runs/" + id + "/telemetry?format=csv"));
   EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 100);
   const ApiResponse rerun = env.call("POST", "/api/v1/runs", json{{"rerun_of", id}}.dump());
   EXPECT_EQ(rerun.status, 409) << rerun.body;
@@ -367,7 +377,8 @@ TEST(FleetRuns, MixedOneExternalTwoSimulatedCompletes) {
   EXPECT_GT(fake.get("agv1").velocity_cmds, 20);
   std::map<std::string, std::string> sources;
   for (const RunVehicle& v : r.vehicles) sources[v.vehicle_id] = v.source;
-  EXPECT_EQ(sources, (std::map<std::string, std::string>{{"agv1", "json"}, {"agv2", "sim"}, {"agv3", "sim"}}));
+  EXPECT_EQ(sources, (std::map<std::string, std::string>{
+                         {"agv1", "json"}, {"agv2", "sim"}, {"agv3", "sim"}}));
   // The simulated followers kept formation behind the real leader: within 0.3 m of their slots.
   const auto snap = env.runs->snapshot();
   for (const VehicleState& v : snap->vehicles)
@@ -384,7 +395,8 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
   env.fleet.set_commander(VehicleSource::json, &fake);
   fake.start_thread();
   const std::string ext = env.dispatch(near_slots_doc("near_json"));
-  ASSERT_TRUE(wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
+  ASSERT_TRUE(
+      wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
   json sim = test::renamed_scenario("paper", "b");
   sim["name"] = "paper_b";
   const std::string simulated = env.dispatch(sim);
@@ -397,9 +409,11 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
   twin["mission"]["leader"] = "tagv1";
   twin["mission"]["followers"] = {"tagv2", "tagv3"};
   ASSERT_TRUE(env.runs->put_scenario("twin", twin).empty());
-  const ApiResponse c = env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
+  const ApiResponse c =
+      env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
   EXPECT_EQ(c.status, 409) << c.body;
-  EXPECT_NE(c.body.find("json body \\\"agv1\\\" is vehicle agv1 of run " + ext), std::string::npos) << c.body;
+  EXPECT_NE(c.body.find("json body \\\"agv1\\\" is vehicle agv1 of run " + ext), std::string::npos)
+      << c.body;
   const RunRecord rs = env.wait_final(simulated);
   EXPECT_EQ(rs.status, RunStatus::succeeded) << rs.error.value_or("");
   EXPECT_EQ(env.store->get_run(ext)->status, RunStatus::running);  // the simulated run ended first
@@ -415,7 +429,8 @@ TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
   fake.start_thread();
   json doc = near_slots_doc("relay_chain");
   doc["mission"]["mode"] = "relay";
-  doc["mission"]["topology"] = {{"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
+  doc["mission"]["topology"] = {
+      {"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
   doc["mission"]["waypoints"] = json::array({json::array({2.0, 0.0})});
   doc["params"]["sim"]["settle_time_s"] = 1.0;
   const std::string id = env.dispatch(doc);
@@ -448,18 +463,21 @@ TEST(FleetRuns, RelayForwardsASimulatedVehiclesStateToItsExternalReceivers) {
   // Chain agv1 (JSON, drives itself) -> agv2 (simulated) -> agv3 (JSON): agv2's state leaves the
   // simulator at the control rate (20 Hz) towards agv3; agv1's goes to the simulator only.
   FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, {{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
+  FakeVehicles fake(env.fleet, VehicleSource::json,
+                    {{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
   env.fleet.set_commander(VehicleSource::json, &fake);
   fake.start_thread();
   json doc = near_slots_doc("relay_sim_middle", {"agv2"});
   doc["mission"]["mode"] = "relay";
-  doc["mission"]["topology"] = {{"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
+  doc["mission"]["topology"] = {
+      {"edges", json::array({json::array({"agv1", "agv2"}), json::array({"agv2", "agv3"})})}};
   doc["mission"]["waypoints"] = json::array({json::array({2.0, 0.0})});
   doc["params"]["sim"]["settle_time_s"] = 1.0;
   const auto t0 = std::chrono::steady_clock::now();
   const std::string id = env.dispatch(doc);
   const RunRecord r = env.wait_final(id);
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
   auto a1 = fake.get("agv1"), a3 = fake.get("agv3");
   EXPECT_TRUE(a1.forwarded_from.empty());
@@ -517,7 +535,8 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
     const std::string k = e["kind"];
     if (k.rfind("link_", 0) == 0 || k == "paused" || k == "resumed") kinds.push_back(k);
   }
-  EXPECT_EQ(kinds, (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
+  EXPECT_EQ(kinds,
+            (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
 }
 
 // Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
@@ -577,7 +596,8 @@ TEST(FleetRuns, NoSourceOrNoPoseFailsTheRun) {
   // No commander for json at all.
   RunRecord r = env.wait_final(env.dispatch(near_slots_doc("no_source")), 4s);
   EXPECT_EQ(r.status, RunStatus::failed);
-  EXPECT_NE(r.error.value_or("").find("vehicle agv1: no json source"), std::string::npos) << r.error.value_or("");
+  EXPECT_NE(r.error.value_or("").find("vehicle agv1: no json source"), std::string::npos)
+      << r.error.value_or("");
   // A commander, but the vehicles are never heard: timeout (2 s) naming the first.
   FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
   env.fleet.set_commander(VehicleSource::json, &fake);

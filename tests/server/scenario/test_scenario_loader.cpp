@@ -47,11 +47,11 @@ bool has_problem(const ScenarioLoad& l, const std::string& path, const std::stri
 }
 
 // Asserts exactly one problem, at `path`, containing `substring`.
-#define EXPECT_ONLY_PROBLEM(load, path, substring)                               \
-  do {                                                                           \
-    const ScenarioLoad& l_ = (load);                                             \
-    EXPECT_FALSE(l_.scenario.has_value());                                       \
-    EXPECT_EQ(l_.problems.size(), 1u) << format_problems(l_.problems);           \
+#define EXPECT_ONLY_PROBLEM(load, path, substring)                                 \
+  do {                                                                             \
+    const ScenarioLoad& l_ = (load);                                               \
+    EXPECT_FALSE(l_.scenario.has_value());                                         \
+    EXPECT_EQ(l_.problems.size(), 1u) << format_problems(l_.problems);             \
     EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(l_.problems); \
   } while (0)
 
@@ -88,7 +88,8 @@ TEST(ScenarioFiles, PaperMatchesSection51) {
   EXPECT_EQ(s.mission.formation.shape, FormationShape::triangle);
   EXPECT_DOUBLE_EQ(s.mission.formation.spacing_m, 1.5);
   // A rows: AGV1 none; AGV2 <- AGV1; AGV3 <- AGV1 (paper §5).
-  EXPECT_EQ(s.mission.adjacency, (std::vector<std::vector<double>>{{0, 0, 0}, {1, 0, 0}, {1, 0, 0}}));
+  EXPECT_EQ(s.mission.adjacency,
+            (std::vector<std::vector<double>>{{0, 0, 0}, {1, 0, 0}, {1, 0, 0}}));
   EXPECT_DOUBLE_EQ(s.params.smc.k1, 2.0);
   EXPECT_DOUBLE_EQ(s.params.smc.k2, 2.0);
   EXPECT_DOUBLE_EQ(s.mission.speed_mps, 0.6);
@@ -112,7 +113,7 @@ TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
   ASSERT_EQ(a.size(), 10u);
   double total = 0.0;
   for (const auto& row : a) total += std::accumulate(row.begin(), row.end(), 0.0);
-  EXPECT_DOUBLE_EQ(total, 9.0);  // nine edges, one per follower
+  EXPECT_DOUBLE_EQ(total, 9.0);    // nine edges, one per follower
   EXPECT_DOUBLE_EQ(a[1][0], 1.0);  // agv2 receives from agv1
   EXPECT_DOUBLE_EQ(a[2][0], 1.0);  // agv3 receives from agv1
   EXPECT_DOUBLE_EQ(a[3][1], 1.0);  // agv4 receives from agv2
@@ -221,14 +222,16 @@ TEST(ScenarioJson, MinimalFileGetsDefaultsAndFollowersDefaultToTheOtherVehicles)
   ASSERT_TRUE(l.scenario) << format_problems(l.problems);
   EXPECT_EQ(l.scenario->mission.followers, (std::vector<std::string>{"a", "c"}));
   EXPECT_TRUE(l.scenario->mission.adjacency.empty());
-  EXPECT_EQ(scenario_to_json(*l.scenario)["params"].dump(), scenario_to_json(Scenario{})["params"].dump());
+  EXPECT_EQ(scenario_to_json(*l.scenario)["params"].dump(),
+            scenario_to_json(Scenario{})["params"].dump());
   EXPECT_DOUBLE_EQ(l.scenario->world.bounds.max_x_m, 10.0);
 }
 
 TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
   const ScenarioLoad base = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(base.scenario);
-  const ScenarioLoad l = parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base.scenario);
+  const ScenarioLoad l =
+      parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base.scenario);
   ASSERT_TRUE(l.scenario) << format_problems(l.problems);
   EXPECT_DOUBLE_EQ(l.scenario->params.smc.k1, 3.5);
   EXPECT_DOUBLE_EQ(l.scenario->params.smc.k2, 2.0);  // from the base, key by key
@@ -287,16 +290,21 @@ TEST(ScenarioErrors, DuplicateKeyInTheText) {
 }
 
 TEST(ScenarioErrors, WrongTypes) {
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", "2"), "/params/smc/k1", "expected a number, got string");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 360.5), "/params/lidar/beams", "expected an integer");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds", json::array()), "/world/bounds", "expected an object, got array");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/center", json::array({1.0})), "/world/obstacles/0/center",
-                      "expected a point [x, y], got an array of 1");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", 3), "/mission/followers/1", "expected a string, got number");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", "2"), "/params/smc/k1",
+                      "expected a number, got string");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 360.5), "/params/lidar/beams",
+                      "expected an integer");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds", json::array()), "/world/bounds",
+                      "expected an object, got array");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/center", json::array({1.0})),
+                      "/world/obstacles/0/center", "expected a point [x, y], got an array of 1");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", 3), "/mission/followers/1",
+                      "expected a string, got number");
   EXPECT_ONLY_PROBLEM(paper_with("/name", nullptr), "/name", "expected a string, got null");
   // A vehicle whose pose cannot be read stays at the default [0, 0, 0], on top of agv1: that
   // consequence must not be reported as an overlap.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose/1", "x"), "/vehicles/2/pose/1", "expected a number");
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose/1", "x"), "/vehicles/2/pose/1",
+                      "expected a number");
 }
 
 TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
@@ -318,24 +326,29 @@ TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
 }
 
 TEST(ScenarioErrors, OutOfRangeParameters) {
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", 0), "/params/smc/k1", "must be a finite number > 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/safety_distance_m", -0.01), "/params/vfh/safety_distance_m",
-                      "must be a finite number >= 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/k", 2), "/params/repulsion/k", "must be a finite number < 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", 0), "/params/smc/k1",
+                      "must be a finite number > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/safety_distance_m", -0.01),
+                      "/params/vfh/safety_distance_m", "must be a finite number >= 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/k", 2), "/params/repulsion/k",
+                      "must be a finite number < 0");
   EXPECT_ONLY_PROBLEM(paper_with("/params/grid/prob_hit", 0.4), "/params/grid/prob_hit",
                       "must be a finite number in (0.5, 1)");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 0), "/params/lidar/beams", "must be an integer > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 0), "/params/lidar/beams",
+                      "must be an integer > 0");
   EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/range_min_m", 5.0), "/params/lidar/range_max_m",
                       "must be > range_min_m (5)");
   EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/r_out_m", 0.3), "/params/repulsion/r_out_m",
                       "must be > 2·r_in_m (0.3)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/speed_mps", 1.5), "/mission/speed_mps", "must be <= max_speed_mps (1)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/spacing_m", 0), "/mission/formation/spacing_m", "> 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/speed_mps", 1.5), "/mission/speed_mps",
+                      "must be <= max_speed_mps (1)");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/spacing_m", 0), "/mission/formation/spacing_m",
+                      "> 0");
 }
 
 TEST(ScenarioErrors, NonPositiveRadii) {
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/radius_m", -0.5), "/world/obstacles/0/radius_m",
-                      "must be a finite number > 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/radius_m", -0.5),
+                      "/world/obstacles/0/radius_m", "must be a finite number > 0");
   EXPECT_ONLY_PROBLEM(paper_with("/vehicles/1/body_radius_m", 0), "/vehicles/1/body_radius_m",
                       "must be a finite number > 0");
   EXPECT_ONLY_PROBLEM(paper_with("/world/dynamic_obstacles",
@@ -345,7 +358,8 @@ TEST(ScenarioErrors, NonPositiveRadii) {
 
 TEST(ScenarioErrors, PolygonWithFewerThanThreeVertices) {
   EXPECT_ONLY_PROBLEM(
-      paper_with("/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon", "vertices": [[1, 1], [2, 2]]})")),
+      paper_with("/world/obstacles/0",
+                 json::parse(R"({"id": "p", "type": "polygon", "vertices": [[1, 1], [2, 2]]})")),
       "/world/obstacles/0/vertices", "at least 3 vertices, got 2");
   EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon",
                                   "vertices": [[10, 1], [11, 2], [12, 3]]})")),
@@ -354,31 +368,38 @@ TEST(ScenarioErrors, PolygonWithFewerThanThreeVertices) {
 
 TEST(ScenarioErrors, WallOfZeroLength) {
   EXPECT_ONLY_PROBLEM(
-      paper_with("/world/obstacles/0", json::parse(R"({"id": "w", "type": "wall", "from": [10, 3], "to": [10, 3]})")),
+      paper_with("/world/obstacles/0",
+                 json::parse(R"({"id": "w", "type": "wall", "from": [10, 3], "to": [10, 3]})")),
       "/world/obstacles/0", "wall has zero length");
 }
 
 TEST(ScenarioErrors, ObstacleTypeMissingOrUnknown) {
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "center": [10, 3]})")),
-                      "/world/obstacles/0", "missing required key 'type'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "center": [10, 3]})")),
+      "/world/obstacles/0", "missing required key 'type'");
   EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/type", "cone"), "/world/obstacles/0/type",
                       "unknown obstacle type 'cone'");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "type": "circle"})")),
-                      "/world/obstacles/0", "missing required key 'center'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "type": "circle"})")),
+      "/world/obstacles/0", "missing required key 'center'");
 }
 
 TEST(ScenarioErrors, DuplicateIds) {
   json j = paper_json();
   j["vehicles"].push_back(json::parse(R"({"id": "agv2", "pose": [10, 5, 0]})"));
-  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/vehicles/3/id", "duplicate id 'agv2' (first used at /vehicles/1/id)");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/2/id", "o1"), "/world/obstacles/2/id", "duplicate id 'o1'");
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/vehicles/3/id",
+                      "duplicate id 'agv2' (first used at /vehicles/1/id)");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/2/id", "o1"), "/world/obstacles/2/id",
+                      "duplicate id 'o1'");
   // Vehicles and obstacles share one namespace.
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/1/id", "agv3"), "/vehicles/2/id", "duplicate id 'agv3'");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/1/id", "agv3"), "/vehicles/2/id",
+                      "duplicate id 'agv3'");
 }
 
 TEST(ScenarioErrors, VehiclesOverlappingEachOther) {
   // agv3 at (0.29, 0): centre distance 0.29 m < 0.15 + 0.15 m.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({0.29, 0.0, 0.0})), "/vehicles/2/pose",
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({0.29, 0.0, 0.0})),
+                      "/vehicles/2/pose",
                       "overlaps vehicle 'agv1' (centre distance 0.29 m < 0.3 m");
   // Exactly touching (0.3 m) is allowed.
   EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({0.3, 0.0, 0.0})).problems.empty());
@@ -387,11 +408,13 @@ TEST(ScenarioErrors, VehiclesOverlappingEachOther) {
 TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
   // o1: circle r 0.5 at (8, 0.2); a vehicle at (8, -0.4) is 0.6 m from its centre: clearance
   // 0.1 m < r_in 0.15 m.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({8.0, -0.4, 0.0})), "/vehicles/2/pose",
-                      "overlaps static obstacle 'o1'");
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({8.0, -0.4, 0.0})),
+                      "/vehicles/2/pose", "overlaps static obstacle 'o1'");
   json j = paper_json();
-  j["world"]["obstacles"].push_back(json::parse(R"({"id": "w", "type": "wall", "from": [4, -6], "to": [6, -6],
-                                                    "thickness_m": 1.6})"));  // 0.8 m half thickness
+  j["world"]["obstacles"].push_back(
+      json::parse(R"({"id": "w", "type": "wall", "from": [4, -6], "to": [6, -6],
+                                                    "thickness_m": 1.6})"));  // 0.8 m half
+                                                                              // thickness
   j["world"]["obstacles"].push_back(json::parse(R"({"id": "box", "type": "polygon",
                                                     "vertices": [[-6, 4], [-4, 4], [-4, 6], [-6, 6]]})"));
   const ScenarioLoad l = parse_scenario(j.dump());
@@ -399,34 +422,39 @@ TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
   // inside the box.
   EXPECT_ONLY_PROBLEM(l, "/vehicles/1/pose", "overlaps static obstacle 'box'");
   j["world"]["obstacles"][3]["thickness_m"] = 1.8;  // clearance 0.1 m < 0.15 m
-  EXPECT_TRUE(has_problem(parse_scenario(j.dump()), "/vehicles/2/pose", "overlaps static obstacle 'w'"));
+  EXPECT_TRUE(
+      has_problem(parse_scenario(j.dump()), "/vehicles/2/pose", "overlaps static obstacle 'w'"));
 }
 
 TEST(ScenarioErrors, VehicleOverlappingDynamicObstacleStart) {
-  EXPECT_ONLY_PROBLEM(paper_with("/world/dynamic_obstacles",
-                                 json::parse(R"([{"id": "d", "radius_m": 0.3, "path": [[5.2, -5.2], [5, 5]]}])")),
-                      "/vehicles/2/pose", "overlaps dynamic obstacle 'd'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/world/dynamic_obstacles",
+                 json::parse(R"([{"id": "d", "radius_m": 0.3, "path": [[5.2, -5.2], [5, 5]]}])")),
+      "/vehicles/2/pose", "overlaps dynamic obstacle 'd'");
 }
 
 TEST(ScenarioErrors, VehicleOutsideTheBounds) {
   // max_x 32: a centre at 31.9 with r 0.15 reaches 32.05.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({31.9, 0.0, 0.0})), "/vehicles/2/pose",
-                      "outside the bounds (x in [-8, 32], y in [-9, 9])");
+  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({31.9, 0.0, 0.0})),
+                      "/vehicles/2/pose", "outside the bounds (x in [-8, 32], y in [-9, 9])");
   EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({31.85, 0.0, 0.0})).problems.empty());
 }
 
 TEST(ScenarioErrors, WaypointOutsideTheBounds) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({33.0, 0.0})), "/mission/waypoints/1",
-                      "outside the bounds");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints", json::array()), "/mission/waypoints", "at least one waypoint");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({33.0, 0.0})),
+                      "/mission/waypoints/1", "outside the bounds");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints", json::array()), "/mission/waypoints",
+                      "at least one waypoint");
 }
 
 TEST(ScenarioErrors, BoundsOrdering) {
-  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds/max_y_m", -9.0), "/world/bounds/max_y_m", "must be > min_y_m (-9)");
+  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds/max_y_m", -9.0), "/world/bounds/max_y_m",
+                      "must be > min_y_m (-9)");
 }
 
 TEST(ScenarioErrors, MissionLeaderAndFollowers) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/leader", "agv9"), "/mission/leader", "unknown vehicle id 'agv9'");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/leader", "agv9"), "/mission/leader",
+                      "unknown vehicle id 'agv9'");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv7"), "/mission/followers/1",
                       "unknown vehicle id 'agv7'");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv1"), "/mission/followers/1",
@@ -444,42 +472,52 @@ TEST(ScenarioErrors, MissionLeaderAndFollowers) {
 
 TEST(ScenarioErrors, TopologyOfWrongSize) {
   EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0], [1, 0]]")),
-                      "/mission/topology/adjacency", "must be 3x3 over [leader, followers...], got 2 rows");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0], [1, 0, 0]]")),
-                      "/mission/topology/adjacency/1", "row must have 3 entries, got 2");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/2/0", -1), "/mission/topology/adjacency/2/0",
-                      "must be a finite number >= 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/0/1", 1), "/mission/topology/adjacency/0/1",
-                      "the leader receives from no one");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/1/1", 1), "/mission/topology/adjacency/1/1",
-                      "does not receive from itself");
+                      "/mission/topology/adjacency",
+                      "must be 3x3 over [leader, followers...], got 2 rows");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0], [1, 0, 0]]")),
+      "/mission/topology/adjacency/1", "row must have 3 entries, got 2");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/2/0", -1),
+                      "/mission/topology/adjacency/2/0", "must be a finite number >= 0");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/0/1", 1),
+                      "/mission/topology/adjacency/0/1", "the leader receives from no one");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/1/1", 1),
+                      "/mission/topology/adjacency/1/1", "does not receive from itself");
 }
 
 TEST(ScenarioErrors, TopologyWithoutSpanningTreeRootedAtTheLeader) {
   // agv3 hears no one.
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 0, 0]]")),
-                      "/mission/topology", "no spanning tree rooted at the leader 'agv1': not reachable from it: 'agv3'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 0, 0]]")),
+      "/mission/topology",
+      "no spanning tree rooted at the leader 'agv1': not reachable from it: 'agv3'");
   // agv2 and agv3 hear each other only: a cycle the leader does not reach.
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [0, 0, 1], [0, 1, 0]]")),
-                      "/mission/topology", "'agv2', 'agv3'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [0, 0, 1], [0, 1, 0]]")),
+      "/mission/topology", "'agv2', 'agv3'");
   // A chain agv1 -> agv2 -> agv3 is a spanning tree.
-  EXPECT_TRUE(paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 1, 0]]"))
-                  .problems.empty());
+  EXPECT_TRUE(
+      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 1, 0]]"))
+          .problems.empty());
   // The same through edges.
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv2", "agv3"]]})")),
-                      "/mission/topology", "not reachable from it: 'agv2'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology", json::parse(R"({"edges": [["agv2", "agv3"]]})")),
+      "/mission/topology", "not reachable from it: 'agv2'");
 }
 
 TEST(ScenarioErrors, TopologyEdgesNameMissionVehicles) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv1", "agv5"]]})")),
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology",
+                                 json::parse(R"({"edges": [["agv1", "agv2"], ["agv1", "agv5"]]})")),
                       "/mission/topology/edges/1/1", "'agv5' is not the leader or a follower");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv2", "agv1"],
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv2", "agv1"],
                                                                                ["agv1", "agv3"]]})")),
-                      "/mission/topology/edges/1/1", "the leader receives from no one");
+      "/mission/topology/edges/1/1", "the leader receives from no one");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1"]]})")),
                       "/mission/topology/edges/0", "expected an edge [from_id, to_id]");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [], "adjacency": []})")),
-                      "/mission/topology", "either 'adjacency' or 'edges'");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/topology", json::parse(R"({"edges": [], "adjacency": []})")),
+      "/mission/topology", "either 'adjacency' or 'edges'");
 }
 
 TEST(ScenarioErrors, CustomFormationOffsetsCount) {
@@ -490,40 +528,48 @@ TEST(ScenarioErrors, CustomFormationOffsetsCount) {
   j["mission"]["formation"]["offsets"].push_back(json::array({-1, -1}));
   EXPECT_TRUE(parse_scenario(j.dump()).problems.empty());
   j["mission"]["formation"]["shape"] = "triangle";
-  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets", "only used with shape 'custom'");
+  EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets",
+                      "only used with shape 'custom'");
 }
 
 TEST(ScenarioErrors, SlotAssignment) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", "best"), "/mission/formation/assignment",
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", "best"),
+                      "/mission/formation/assignment",
                       "unknown slot assignment 'best' (expected one of: fixed, optimal)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1), "/mission/formation/assignment", "string");
+  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1),
+                      "/mission/formation/assignment", "string");
   const ScenarioLoad l = paper_with("/mission/formation/assignment", "optimal");
   ASSERT_TRUE(l.scenario) << (l.problems.empty() ? "" : l.problems[0].message);
   EXPECT_EQ(l.scenario->mission.formation.assignment, SlotAssignment::optimal);
   EXPECT_EQ(scenario_to_json(*l.scenario)["mission"]["formation"]["assignment"], "optimal");
-  EXPECT_EQ(scenario_to_json(*load_scenario_file(scenario_path("paper")).scenario)["mission"]["formation"]["assignment"],
+  EXPECT_EQ(scenario_to_json(*load_scenario_file(scenario_path("paper"))
+                                  .scenario)["mission"]["formation"]["assignment"],
             "fixed");
 }
 
 TEST(ScenarioErrors, UnknownEnumStrings) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/shape", "hexagon"), "/mission/formation/shape",
-                      "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "
-                      "diamond, custom)");
+  EXPECT_ONLY_PROBLEM(
+      paper_with("/mission/formation/shape", "hexagon"), "/mission/formation/shape",
+      "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "
+      "diamond, custom)");
   EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/variant", "fancy"), "/params/vfh/variant",
                       "unknown VFH+ variant 'fancy'");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/law", "tanh"), "/params/smc/law", "unknown switching law 'tanh'");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/law", "tanh"), "/params/smc/law",
+                      "unknown switching law 'tanh'");
   // Every spelling is accepted.
   for (const char* s : {"triangle", "line_abreast", "column", "wedge", "diamond"})
     EXPECT_TRUE(paper_with("/mission/formation/shape", s).problems.empty()) << s;
   for (const char* s : {"matlab", "paper", "classic"})
     EXPECT_TRUE(paper_with("/params/vfh/variant", s).problems.empty()) << s;
-  for (const char* s : {"sign", "saturation"}) EXPECT_TRUE(paper_with("/params/smc/law", s).problems.empty()) << s;
+  for (const char* s : {"sign", "saturation"})
+    EXPECT_TRUE(paper_with("/params/smc/law", s).problems.empty()) << s;
 }
 
 TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
   EXPECT_ONLY_PROBLEM(paper_with("/seed", -1), "/seed", "must be a non-negative integer");
   EXPECT_ONLY_PROBLEM(paper_with("/seed", 1.5), "/seed", "must be a non-negative integer");
-  EXPECT_ONLY_PROBLEM(paper_with("/seed", "7"), "/seed", "expected a non-negative integer, got string");
+  EXPECT_ONLY_PROBLEM(paper_with("/seed", "7"), "/seed",
+                      "expected a non-negative integer, got string");
   const ScenarioLoad big = paper_with("/seed", 18446744073709551615ull);
   ASSERT_TRUE(big.scenario);
   EXPECT_EQ(big.scenario->seed, 18446744073709551615ull);
@@ -547,8 +593,9 @@ TEST(ScenarioErrors, EveryProblemIsReportedAtOnce) {
   EXPECT_FALSE(l.scenario);
   std::set<std::string> paths;
   for (const auto& p : l.problems) paths.insert(p.path);
-  EXPECT_EQ(paths, (std::set<std::string>{"/seed", "/params/smc/k1", "/params/vfh/variant", "/vehicles/2/pose",
-                                          "/mission/waypoints/0", "/world/obstacles/1/radius_m", "/bogus"}))
+  EXPECT_EQ(paths, (std::set<std::string>{"/seed", "/params/smc/k1", "/params/vfh/variant",
+                                          "/vehicles/2/pose", "/mission/waypoints/0",
+                                          "/world/obstacles/1/radius_m", "/bogus"}))
       << format_problems(l.problems);
   EXPECT_EQ(l.problems.size(), 7u) << format_problems(l.problems);
 }
@@ -571,13 +618,15 @@ TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
   smc.min_denominator = 1.5;
   EXPECT_EQ(smc.validate(), (std::vector<std::string>{"min_denominator must be in (0, 1]"}));
   // GuidanceParams' declared ordering, on its second field.
-  EXPECT_ONLY_PROBLEM(paper_with("/params/guidance/capture_leave_m", 0.1), "/params/guidance/capture_leave_m",
+  EXPECT_ONLY_PROBLEM(paper_with("/params/guidance/capture_leave_m", 0.1),
+                      "/params/guidance/capture_leave_m",
                       "must be >= capture_enter_m (0.4) for the hysteresis");
   EXPECT_ONLY_PROBLEM(paper_with("/params/grid/clamp_max", 0.1), "/params/grid/clamp_max",
                       "must be > clamp_min (0.12)");
   // A field's supported limit is checked once the value makes sense (beams > 0, at most
   // 3..10000; duration_s > 0, at most a day).
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 2), "/params/lidar/beams", "must be an integer in [3, 10000]");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 2), "/params/lidar/beams",
+                      "must be an integer in [3, 10000]");
   EXPECT_ONLY_PROBLEM(paper_with("/params/sim/duration_s", 1e6), "/params/sim/duration_s",
                       "must be a finite number <= 86400");
   LidarParams lidar;
@@ -603,20 +652,23 @@ TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
 
 TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
   const Scenario base = *load_scenario_file(scenario_path("paper")).scenario;
-  const ScenarioLoad ok = apply_mission_json(base, json::parse(R"({"waypoints": [[3, 3], [10, -4]], "speed_mps": 0.4})"));
+  const ScenarioLoad ok = apply_mission_json(
+      base, json::parse(R"({"waypoints": [[3, 3], [10, -4]], "speed_mps": 0.4})"));
   ASSERT_TRUE(ok.scenario) << format_problems(ok.problems);
   EXPECT_EQ(ok.scenario->mission.waypoints, (std::vector<Vec2>{{3, 3}, {10, -4}}));
   EXPECT_DOUBLE_EQ(ok.scenario->mission.speed_mps, 0.4);
-  EXPECT_EQ(ok.scenario->mission.leader, "agv1");                 // kept
+  EXPECT_EQ(ok.scenario->mission.leader, "agv1");                     // kept
   EXPECT_EQ(ok.scenario->mission.adjacency, base.mission.adjacency);  // kept
   EXPECT_EQ(scenario_to_json(*ok.scenario)["params"], scenario_to_json(base)["params"]);
 
-  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"leader": "nobody"})")), "/mission/leader",
-                      "unknown vehicle id 'nobody'");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"leader": "nobody"})")),
+                      "/mission/leader", "unknown vehicle id 'nobody'");
   EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"waypoints": [[0, 50]]})")),
                       "/mission/waypoints/0", "outside the bounds");
-  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"([1, 2])")), "/mission", "expected an object, got array");
-  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"go": true})")), "/mission/go", "unknown key 'go'");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"([1, 2])")), "/mission",
+                      "expected an object, got array");
+  EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"go": true})")), "/mission/go",
+                      "unknown key 'go'");
   // mission_to_json is accepted back unchanged.
   const ScenarioLoad same = apply_mission_json(base, mission_to_json(base.mission));
   ASSERT_TRUE(same.scenario) << format_problems(same.problems);
@@ -624,7 +676,8 @@ TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
 }
 
 TEST(ScenarioFormat, OneLinePerProblem) {
-  EXPECT_EQ(format_problems({{"", "malformed"}, {"/a/0", "bad"}}), "(root): malformed\n/a/0: bad\n");
+  EXPECT_EQ(format_problems({{"", "malformed"}, {"/a/0", "bad"}}),
+            "(root): malformed\n/a/0: bad\n");
   EXPECT_EQ(json_pointer_escape("a/b~c"), "a~1b~0c");
 }
 
@@ -644,10 +697,18 @@ TEST(ScenarioFuzz, RandomMutationsNeverThrow) {
     for (int e = 0; e < edits && !text.empty(); ++e) {
       const std::size_t pos = rng() % text.size();
       switch (rng() % 4) {
-        case 0: text[pos] = static_cast<char>(rng() % 256); break;                       // flip
-        case 1: text.erase(pos, 1 + rng() % 3); break;                                  // delete
-        case 2: text.insert(pos, 1, alphabet[rng() % alphabet.size()]); break;          // insert
-        default: text[pos] = alphabet[rng() % alphabet.size()]; break;                  // replace
+        case 0:
+          text[pos] = static_cast<char>(rng() % 256);
+          break;  // flip
+        case 1:
+          text.erase(pos, 1 + rng() % 3);
+          break;  // delete
+        case 2:
+          text.insert(pos, 1, alphabet[rng() % alphabet.size()]);
+          break;  // insert
+        default:
+          text[pos] = alphabet[rng() % alphabet.size()];
+          break;  // replace
       }
     }
     ScenarioLoad l;
@@ -697,7 +758,8 @@ TEST(ScenarioDocs, EveryKeyIsDocumented) {
   collect_keys(scenario_to_json(s), keys);
   // Table rows name a key as `key` or, nested, as `parent.key`.
   for (const auto& k : keys)
-    EXPECT_TRUE(doc.find("`" + k + "`") != std::string::npos || doc.find("." + k + "`") != std::string::npos)
+    EXPECT_TRUE(doc.find("`" + k + "`") != std::string::npos ||
+                doc.find("." + k + "`") != std::string::npos)
         << "undocumented key " << k;
 }
 

@@ -26,7 +26,8 @@ json paper_json() {
 
 bool overlaps_wall(const ScenarioLoad& l) {
   for (const auto& p : l.problems)
-    if (p.path == "/vehicles/2/pose" && p.message.find("overlaps static obstacle 'w'") != std::string::npos)
+    if (p.path == "/vehicles/2/pose" &&
+        p.message.find("overlaps static obstacle 'w'") != std::string::npos)
       return true;
   return false;
 }

@@ -79,10 +79,15 @@ TEST(ScenarioSources, ShippedMavlinkAndJsonScenarios) {
 
 TEST(ScenarioSources, RoundTripOfEveryNewField) {
   json doc = load_json("paper");
-  doc["vehicles"][0] = {{"id", "agv1"}, {"pose", {0, 0, 0}}, {"source", "mavlink"}, {"system_id", 42},
+  doc["vehicles"][0] = {{"id", "agv1"},
+                        {"pose", {0, 0, 0}},
+                        {"source", "mavlink"},
+                        {"system_id", 42},
                         {"autopilot", "px4"}};
-  doc["vehicles"][1] = {{"id", "agv2"}, {"pose", {-5, 5, 0}}, {"source", "json"}};  // body defaults to the id
-  doc["vehicles"][2] = {{"id", "agv3"}, {"pose", {5, -5, 0}}, {"source", "json"}, {"body", "rigid_body_7"}};
+  doc["vehicles"][1] = {
+      {"id", "agv2"}, {"pose", {-5, 5, 0}}, {"source", "json"}};  // body defaults to the id
+  doc["vehicles"][2] = {
+      {"id", "agv3"}, {"pose", {5, -5, 0}}, {"source", "json"}, {"body", "rigid_body_7"}};
   doc["mission"]["mode"] = "relay";
   const ScenarioLoad l = parse_scenario(doc.dump());
   ASSERT_TRUE(l.scenario) << problems_of(l);
@@ -108,9 +113,12 @@ TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
   json no_id = m;
   no_id["vehicles"][1].erase("system_id");
   expect_only(parse_scenario(no_id.dump()), "/vehicles/1", "missing required key 'system_id'");
-  expect_only(with(m, "/vehicles/1/system_id", 0), "/vehicles/1/system_id", "must be an integer 1..255");
-  expect_only(with(m, "/vehicles/1/system_id", 256), "/vehicles/1/system_id", "must be an integer 1..255");
-  expect_only(with(m, "/vehicles/1/system_id", 2.5), "/vehicles/1/system_id", "expected an integer");
+  expect_only(with(m, "/vehicles/1/system_id", 0), "/vehicles/1/system_id",
+              "must be an integer 1..255");
+  expect_only(with(m, "/vehicles/1/system_id", 256), "/vehicles/1/system_id",
+              "must be an integer 1..255");
+  expect_only(with(m, "/vehicles/1/system_id", 2.5), "/vehicles/1/system_id",
+              "expected an integer");
   expect_only(with(m, "/vehicles/2/system_id", 1), "/vehicles/2/system_id",
               "duplicate MAVLink system id 1 (also at /vehicles/0/system_id)");
   // The same number on a JSON vehicle is no clash: only a sim/json vehicle may not carry the key.
@@ -118,7 +126,8 @@ TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
               "only used with source 'mavlink' (source is 'sim')");
   expect_only(with(load_json("paper"), "/vehicles/0/autopilot", "px4"), "/vehicles/0/autopilot",
               "only used with source 'mavlink'");
-  expect_only(with(m, "/vehicles/0/autopilot", "inav"), "/vehicles/0/autopilot", "unknown autopilot 'inav'");
+  expect_only(with(m, "/vehicles/0/autopilot", "inav"), "/vehicles/0/autopilot",
+              "unknown autopilot 'inav'");
 }
 
 TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
@@ -127,7 +136,8 @@ TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
   ASSERT_TRUE(none.scenario) << problems_of(none);
   EXPECT_FALSE(none.scenario->vehicles[0].gps_origin);  // default: the vehicle's own origin
   EXPECT_FALSE(scenario_to_json(*none.scenario)["vehicles"][0].contains("gps_origin"));
-  const ScenarioLoad l = with(m, "/vehicles/0/gps_origin", {{"lat_deg", -35.363261}, {"lon_deg", 149.16523}, {"alt_m", 584}});
+  const ScenarioLoad l = with(m, "/vehicles/0/gps_origin",
+                              {{"lat_deg", -35.363261}, {"lon_deg", 149.16523}, {"alt_m", 584}});
   ASSERT_TRUE(l.scenario) << problems_of(l);
   ASSERT_TRUE(l.scenario->vehicles[0].gps_origin);
   EXPECT_EQ(*l.scenario->vehicles[0].gps_origin, (GpsOrigin{-35.363261, 149.16523, 584.0}));
@@ -142,16 +152,16 @@ TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
   ASSERT_TRUE(no_alt.scenario) << problems_of(no_alt);
   EXPECT_EQ(no_alt.scenario->vehicles[1].gps_origin->alt_m, 0.0);
   // Every mistake at its pointer.
-  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 91}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
-              "must be a latitude in degrees, -90..90, got 91");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 91}, {"lon_deg", 0}}),
+              "/vehicles/0/gps_origin/lat_deg", "must be a latitude in degrees, -90..90, got 91");
   expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", -180.5}}),
               "/vehicles/0/gps_origin/lon_deg", "must be a longitude in degrees, -180..180");
   expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 1e7}}),
               "/vehicles/0/gps_origin/alt_m", "must be an altitude above mean sea level");
   expect_only(with(m, "/vehicles/0/gps_origin", {{"lon_deg", 0}}), "/vehicles/0/gps_origin",
               "missing required key 'lat_deg'");
-  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", "47N"}, {"lon_deg", 0}}), "/vehicles/0/gps_origin/lat_deg",
-              "expected a number");
+  expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", "47N"}, {"lon_deg", 0}}),
+              "/vehicles/0/gps_origin/lat_deg", "expected a number");
   expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}, {"height", 3}}),
               "/vehicles/0/gps_origin/height", "unknown key 'height'");
   expect_only(with(m, "/vehicles/0/gps_origin", json::array({47, 8})), "/vehicles/0/gps_origin",

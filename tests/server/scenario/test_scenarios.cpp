@@ -20,10 +20,10 @@ Scenario load(const std::string& name) {
 
 struct Trace {
   RunMetrics metrics;
-  double formation_distance = 0.0;       // |slot| of follower 1 (triangle: spacing)
-  double last_disturbed_time = -1.0;     // last tick a follower–leader distance was off by > 5 %
-  double last_avoid_time = -1.0;         // last tick any vehicle was in avoid or blocked mode
-  double max_distance_deviation = 0.0;   // largest relative deviation seen during the run
+  double formation_distance = 0.0;      // |slot| of follower 1 (triangle: spacing)
+  double last_disturbed_time = -1.0;    // last tick a follower–leader distance was off by > 5 %
+  double last_avoid_time = -1.0;        // last tick any vehicle was in avoid or blocked mode
+  double max_distance_deviation = 0.0;  // largest relative deviation seen during the run
   double end_time = 0.0;
   double goal_time = -1.0;
 };
@@ -116,7 +116,8 @@ double synchronised_clearance(const Scenario& sc, const std::vector<Vec2>& slots
   double best = 1e9;
   for (std::size_t i = 0; i < slots.size(); ++i)
     for (std::size_t j = i + 1; j < slots.size(); ++j) {
-      const Vec2 ds = start.at(sc.mission.followers[i]).position() - start.at(sc.mission.followers[j]).position();
+      const Vec2 ds = start.at(sc.mission.followers[i]).position() -
+                      start.at(sc.mission.followers[j]).position();
       const Vec2 dg = slot_position(leader, slots[i]) - slot_position(leader, slots[j]);
       for (int k = 0; k <= 100; ++k) {
         const double t = k / 100.0;

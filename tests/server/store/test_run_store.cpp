@@ -24,8 +24,9 @@ class RunStoreTest : public ::testing::Test {
   void SetUp() override {
     std::random_device rd;
     dir_ = fs::temp_directory_path() /
-           ("agv_store_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            "_" + std::to_string(rd()));
+           ("agv_store_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(rd()));
     fs::create_directories(dir_);
     path_ = (dir_ / "agv.db").string();
   }
@@ -118,8 +119,8 @@ TEST_F(RunStoreTest, FreshFileGetsSchemaAndUserVersion) {
   EXPECT_EQ(store->schema_version(), known_version());
   SQLite::Database db(path_, SQLite::OPEN_READONLY);
   EXPECT_EQ(db.execAndGet("PRAGMA user_version").getInt(), known_version());
-  for (const char* t : {"runs", "run_vehicles", "samples", "events", "missions", "scenarios",
-                        "run_grids"}) {
+  for (const char* t :
+       {"runs", "run_vehicles", "samples", "events", "missions", "scenarios", "run_grids"}) {
     EXPECT_TRUE(db.tableExists(t)) << t;
   }
 }
@@ -178,8 +179,9 @@ TEST_F(RunStoreTest, MessageNamesBothVersions) {
   o.migrations = one;
   std::string error;
   EXPECT_EQ(RunStore::open(path_, &error, o), nullptr);
-  EXPECT_EQ(error, "database schema version 7 is newer than this agv-station (knows up to 1); "
-                   "upgrade agv-station");
+  EXPECT_EQ(error,
+            "database schema version 7 is newer than this agv-station (knows up to 1); "
+            "upgrade agv-station");
 }
 
 TEST_F(RunStoreTest, FailingMigrationLeavesTheFileAsItWas) {
@@ -272,7 +274,8 @@ TEST_F(RunStoreTest, CreateAndGetRoundTrip) {
   NewRun nr = new_run();
   nr.vehicles = {{"f1", "follower", "sim"}, {"leader", "leader", "sim"}};
   const auto before = std::chrono::duration_cast<std::chrono::milliseconds>(
-                          std::chrono::system_clock::now().time_since_epoch()).count();
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
   const CreatedRun c = store->create_run(nr);
   ASSERT_TRUE(c.ok()) << c.error;
   EXPECT_FALSE(c.existing);
@@ -414,13 +417,14 @@ TEST_F(RunStoreTest, StatusMovesForwardOnly) {
   ASSERT_TRUE(store->set_status(id, {RunStatus::running, std::nullopt, 5000, std::nullopt}));
   EXPECT_EQ(store->get_run(id)->started_at_ms, std::optional<std::int64_t>(5000));
   EXPECT_FALSE(store->set_status(id, RunStatus::running));  // already running
-  ASSERT_TRUE(store->set_status(id, {RunStatus::failed, "controller diverged", std::nullopt, 9000}));
+  ASSERT_TRUE(
+      store->set_status(id, {RunStatus::failed, "controller diverged", std::nullopt, 9000}));
   auto r = store->get_run(id);
   EXPECT_EQ(r->status, RunStatus::failed);
   EXPECT_EQ(r->ended_at_ms, std::optional<std::int64_t>(9000));
   EXPECT_EQ(r->error, std::optional<std::string>("controller diverged"));
   EXPECT_EQ(r->started_at_ms, std::optional<std::int64_t>(5000));  // kept
-  EXPECT_FALSE(store->set_status(id, RunStatus::succeeded));  // final is final
+  EXPECT_FALSE(store->set_status(id, RunStatus::succeeded));       // final is final
   EXPECT_EQ(store->get_run(id)->status, RunStatus::failed);
 
   // Defaults: started/ended now.
@@ -495,10 +499,11 @@ TEST_F(RunStoreTest, WriterCommitsTenThousandSamplesOnFlush) {
 
   // The first row comes back field for field (t = 0, vehicle a comes first: insertion order).
   std::vector<SampleRow> rows;
-  store->for_each_sample(id, std::nullopt, std::nullopt, std::nullopt, 0.0, [&](const SampleRow& r) {
-    rows.push_back(r);
-    return rows.size() < 2;
-  });
+  store->for_each_sample(id, std::nullopt, std::nullopt, std::nullopt, 0.0,
+                         [&](const SampleRow& r) {
+                           rows.push_back(r);
+                           return rows.size() < 2;
+                         });
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0], sample(id, "a", 0.0));
   EXPECT_EQ(rows[1], sample(id, "b", 0.0));
@@ -514,7 +519,10 @@ TEST_F(RunStoreTest, NullSteeringRoundTrips) {
   writer->enqueue(s);
   ASSERT_TRUE(writer->flush());
   std::optional<SampleRow> got;
-  store->for_each_sample(sq(id), [&](const SampleRow& r) { got = r; return true; });
+  store->for_each_sample(sq(id), [&](const SampleRow& r) {
+    got = r;
+    return true;
+  });
   ASSERT_TRUE(got);
   EXPECT_FALSE(got->vfh_steering_rad);
   EXPECT_EQ(*got, s);
@@ -733,8 +741,8 @@ TEST_F(RunStoreTest, EventsPaginateInSeqOrder) {
   for (int i = 0; i < 23; ++i) {
     std::string vehicle = "f";
     vehicle += std::to_string(i);  // not "f" + ...: GCC 12's -Wrestrict false positive (PR 105651)
-    writer->enqueue(EventRow{a, i * 0.5, "near_miss", vehicle, "obstacle-3",
-                             i % 2 ? "{\"d_m\":0.2}" : ""});
+    writer->enqueue(
+        EventRow{a, i * 0.5, "near_miss", vehicle, "obstacle-3", i % 2 ? "{\"d_m\":0.2}" : ""});
     if (i < 4) writer->enqueue(EventRow{b, i * 1.0, "collision", "", "", ""});
   }
   ASSERT_TRUE(writer->flush());
@@ -750,11 +758,13 @@ TEST_F(RunStoreTest, EventsPaginateInSeqOrder) {
     token = page.next_page_token;
   } while (!token.empty() && sizes.size() < 10);
   EXPECT_EQ(sizes, (std::vector<std::size_t>{10, 10, 3}));
-  for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_EQ(seqs[i], static_cast<std::int64_t>(i) + 1);
+  for (std::size_t i = 0; i < seqs.size(); ++i)
+    EXPECT_EQ(seqs[i], static_cast<std::int64_t>(i) + 1);
 
   const EventPage first = store->list_events(a, 2, "");
   ASSERT_EQ(first.events.size(), 2u);
-  EXPECT_EQ(first.events[1], (EventRow{a, 0.5, "near_miss", "f1", "obstacle-3", "{\"d_m\":0.2}", 2}));
+  EXPECT_EQ(first.events[1],
+            (EventRow{a, 0.5, "near_miss", "f1", "obstacle-3", "{\"d_m\":0.2}", 2}));
 
   // Run b has its own numbering, and run a's token is refused for it.
   const EventPage eb = store->list_events(b, 10, "");
@@ -798,7 +808,8 @@ TEST_F(RunStoreTest, DeleteCascadesToEverythingOfTheRun) {
   EXPECT_EQ(store->get_run(kept)->vehicles.size(), 1u);
 }
 
-// --- missions, scenarios, grids -------------------------------------------------------------------
+// --- missions, scenarios, grids
+// -------------------------------------------------------------------
 
 TEST_F(RunStoreTest, MissionsCrud) {
   auto store = open_store();
@@ -920,7 +931,8 @@ TEST_F(RunStoreTest, DatabaseErrorsAreReportedNotThrown) {
   EXPECT_NE(store->last_error().find("no such table"), std::string::npos) << store->last_error();
   EXPECT_FALSE(store->create_run(new_run()).ok());
   std::string error;
-  EXPECT_FALSE(store->for_each_sample(sq(id), [](const SampleRow&) { return true; }, &error));
+  EXPECT_FALSE(store->for_each_sample(
+      sq(id), [](const SampleRow&) { return true; }, &error));
   EXPECT_NE(error.find("no such table"), std::string::npos) << error;
   EXPECT_EQ(store->count_samples(id), -1);
   EXPECT_EQ(store->list_runs(10, "").error, "database error");
