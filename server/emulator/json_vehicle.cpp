@@ -228,7 +228,7 @@ int run_json_vehicle(const VehicleOptions& options) {
   asio::io_context ioc;
   const std::optional<udp::endpoint> resolved = resolve_gcs(ioc, gcs_text);
   if (!resolved) return 2;
-  const udp::endpoint gcs = *resolved;
+  const udp::endpoint& gcs = *resolved;
 
   std::vector<std::unique_ptr<EmulatedVehicle>> vehicles;
   std::string err;

@@ -129,7 +129,9 @@ struct Fleet::Release {
   }
 };
 
-void Fleet::set_relay_edges(const std::vector<std::pair<std::string, std::string>>& to_from) {
+// By value: the names are moved into the table.
+void Fleet::set_relay_edges(std::vector<std::pair<std::string, std::string>>
+                                to_from) {  // NOLINT(performance-unnecessary-value-param)
   std::lock_guard lock(mutex_);
   relay_.clear();
   for (auto& [to, from] : to_from) relay_.emplace(std::move(from), std::move(to));

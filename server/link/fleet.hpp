@@ -147,7 +147,7 @@ class Fleet {
   void set_commander(VehicleSource source, Commander* commander);
   /// Relay mode edges as (to, from): a pose from `from` is forwarded to `to` as soon as it
   /// arrives. Empty = no relaying.
-  void set_relay_edges(const std::vector<std::pair<std::string, std::string>>& to_from);
+  void set_relay_edges(std::vector<std::pair<std::string, std::string>> to_from);
   /// Relay: the state of a vehicle that is not external (a simulated one) sent along the relay
   /// edges from it, as update_pose does for an external vehicle's pose. Returns how many
   /// vehicles it went to (0 when no edge leaves `from` or no commander serves the receivers).

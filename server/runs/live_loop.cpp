@@ -99,7 +99,12 @@ void LiveLoop::run() {
 void LiveLoop::start_relay() {
   const MissionSpec& m = sim_.scenario().mission;
   std::string text;
-  for (const auto& [to, from] : relay_edges_) text += (text.empty() ? "" : ", ") + from + "->" + to;
+  for (const auto& [to, from] : relay_edges_) {
+    if (!text.empty()) text += ", ";
+    text += from;
+    text += "->";
+    text += to;
+  }
   hooks_.set_relay_edges(relay_edges_);
   // The leader gets the route; each external follower its slot and neighbours (JSON vehicles;
   // see docs/udp-protocol.md "mission"). Simulated ones are not in the Fleet (false, skipped).

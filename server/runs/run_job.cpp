@@ -103,7 +103,7 @@ std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
   std::uint64_t seen = fleet->pose_updates();
   for (;;) {
     std::string failed;
-    const std::string waiting = engagement_pending(ext, failed);
+    std::string waiting = engagement_pending(ext, failed);
     if (!failed.empty()) return failed;
     if (waiting.empty()) break;
     if (run.cancel || abort_requested_) return "canceled before every vehicle was engaged";

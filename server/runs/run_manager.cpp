@@ -422,6 +422,7 @@ std::vector<std::string> RunManager::active_runs() const {
   std::sort(list.begin(), list.end(),
             [](const ActiveRun* a, const ActiveRun* b) { return a->order < b->order; });
   std::vector<std::string> out;
+  out.reserve(list.size());
   for (const ActiveRun* r : list) out.push_back(r->id);
   return out;
 }

@@ -29,7 +29,9 @@ std::shared_ptr<GridSnapshot> quantise_grid(const GridView& v, std::uint64_t rev
   // world; lroundf was a quarter of the server's CPU there).
   for (std::size_t i = 0; i < n && v.certainty != nullptr; ++i) {
     const double c = std::clamp(static_cast<double>(v.certainty[i]), 0.0, 1.0);
-    g->cells[i] = static_cast<std::uint8_t>(c * 255.0 + 0.5);
+    // Half up, as the dashboard and the stored grids have always been quantised.
+    g->cells[i] =
+        static_cast<std::uint8_t>(c * 255.0 + 0.5);  // NOLINT(bugprone-incorrect-roundings)
   }
   return g;
 }

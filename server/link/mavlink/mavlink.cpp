@@ -97,9 +97,10 @@ class Reader {
   std::size_t off_ = 0;
 };
 
-// Field lists in wire order; M is the message, possibly const.
+// Field lists in wire order; M is the message, possibly const. A table, one branch per message
+// (exempt from the function-size rule: splitting it would scatter the wire layout).
 template <class IO, class M>
-void fields(IO& io, M& m) {
+void fields(IO& io, M& m) {  // NOLINT(readability-function-size)
   using T = std::remove_const_t<M>;
   if constexpr (std::is_same_v<T, Heartbeat>) {
     io(m.custom_mode);
@@ -559,7 +560,7 @@ std::optional<Frame> Parser::next(std::span<const std::uint8_t> d, std::size_t& 
     if (h.len < info->len) ++stats_.truncated;
     if (h.len > info->len) ++stats_.extended;
     track_seq(h);
-    return Frame{h, std::move(*msg)};
+    return Frame{h, *msg};
   }
   return std::nullopt;
 }
