@@ -22,40 +22,16 @@ void set_error(std::string* error, std::string message) {
 
 }  // namespace
 
-const char* to_string(FormationShape s) {
-  switch (s) {
-    case FormationShape::triangle:
-      return "triangle";
-    case FormationShape::line_abreast:
-      return "line_abreast";
-    case FormationShape::column:
-      return "column";
-    case FormationShape::wedge:
-      return "wedge";
-    case FormationShape::diamond:
-      return "diamond";
-    case FormationShape::custom:
-      return "custom";
-  }
-  return "unknown";
-}
+const char* to_string(FormationShape s) { return enum_name(kFormationShapeNames, s, "unknown"); }
 
 std::optional<FormationShape> parse_formation_shape(const std::string& s) {
-  for (FormationShape f :
-       {FormationShape::triangle, FormationShape::line_abreast, FormationShape::column,
-        FormationShape::wedge, FormationShape::diamond, FormationShape::custom})
-    if (s == to_string(f)) return f;
-  return std::nullopt;
+  return enum_parse(kFormationShapeNames, s);
 }
 
-const char* to_string(SlotAssignment a) {
-  return a == SlotAssignment::optimal ? "optimal" : "fixed";
-}
+const char* to_string(SlotAssignment a) { return enum_name(kSlotAssignmentNames, a, "fixed"); }
 
 std::optional<SlotAssignment> parse_slot_assignment(const std::string& s) {
-  if (s == "fixed") return SlotAssignment::fixed;
-  if (s == "optimal") return SlotAssignment::optimal;
-  return std::nullopt;
+  return enum_parse(kSlotAssignmentNames, s);
 }
 
 // Hungarian method, shortest augmenting paths with row/column potentials u, v (Kuhn–Munkres in

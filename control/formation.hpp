@@ -7,11 +7,16 @@
 #include <string>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 
 namespace agv {
 
 enum class FormationShape { triangle, line_abreast, column, wedge, diamond, custom };
+inline constexpr EnumName<FormationShape> kFormationShapeNames[] = {
+    {FormationShape::triangle, "triangle"}, {FormationShape::line_abreast, "line_abreast"},
+    {FormationShape::column, "column"},     {FormationShape::wedge, "wedge"},
+    {FormationShape::diamond, "diamond"},   {FormationShape::custom, "custom"}};
 
 const char* to_string(FormationShape s);
 std::optional<FormationShape> parse_formation_shape(const std::string& s);
@@ -34,6 +39,8 @@ std::vector<Vec2> vehicle_slots(const std::vector<Vec2>& follower_slots, std::si
 /// followers' start positions and their slots (CAPT, Turpin, Michael & Kumar 2014: on synchronised
 /// straight paths two vehicles stay ≥ min(start separation, slot separation)/√2 apart).
 enum class SlotAssignment { fixed, optimal };
+inline constexpr EnumName<SlotAssignment> kSlotAssignmentNames[] = {
+    {SlotAssignment::fixed, "fixed"}, {SlotAssignment::optimal, "optimal"}};
 
 const char* to_string(SlotAssignment a);  ///< "fixed" | "optimal"
 std::optional<SlotAssignment> parse_slot_assignment(const std::string& s);

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 #include "control/param_range.hpp"
 
@@ -22,6 +23,8 @@ enum class SwitchingLaw {
   sign,        ///< sgn(s): the paper's constant-rate reaching law, eq. (7)
   saturation,  ///< sat(s/phi): boundary layer against discrete-time chattering (docs/algorithms.md)
 };
+inline constexpr EnumName<SwitchingLaw> kSwitchingLawNames[] = {
+    {SwitchingLaw::sign, "sign"}, {SwitchingLaw::saturation, "saturation"}};
 
 struct SmcParams {
   double k1 = 2.0;   ///< eq. (7) gain on s1, m/s; paper §5.1

@@ -69,23 +69,10 @@ double grid_certainty(const GridView& g, double x, double y) {
 
 }  // namespace
 
-const char* to_string(VfhVariant v) {
-  switch (v) {
-    case VfhVariant::matlab:
-      return "matlab";
-    case VfhVariant::paper:
-      return "paper";
-    case VfhVariant::classic:
-      return "classic";
-  }
-  return "unknown";
-}
+const char* to_string(VfhVariant v) { return enum_name(kVfhVariantNames, v, "unknown"); }
 
 std::optional<VfhVariant> parse_vfh_variant(const std::string& s) {
-  if (s == "matlab") return VfhVariant::matlab;
-  if (s == "paper") return VfhVariant::paper;
-  if (s == "classic") return VfhVariant::classic;
-  return std::nullopt;
+  return enum_parse(kVfhVariantNames, s);
 }
 
 std::vector<std::string> VfhParams::validate() const {

@@ -13,12 +13,15 @@
 #include <string>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 #include "control/grid_view.hpp"
 
 namespace agv {
 
 enum class VfhVariant { matlab, paper, classic };
+inline constexpr EnumName<VfhVariant> kVfhVariantNames[] = {
+    {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
 
 const char* to_string(VfhVariant v);
 std::optional<VfhVariant> parse_vfh_variant(const std::string& s);

@@ -55,38 +55,19 @@ std::vector<std::string> Parameters::validate() const {
   return out;
 }
 
-const char* to_string(VehicleSource s) {
-  switch (s) {
-    case VehicleSource::sim:
-      return "sim";
-    case VehicleSource::mavlink:
-      return "mavlink";
-    case VehicleSource::json:
-      return "json";
-  }
-  return "?";
-}
+const char* to_string(VehicleSource s) { return enum_name(kVehicleSourceNames, s, "unknown"); }
 
-const char* to_string(Autopilot a) { return a == Autopilot::px4 ? "px4" : "ardupilot"; }
-const char* to_string(RunMode m) { return m == RunMode::relay ? "relay" : "control"; }
+const char* to_string(Autopilot a) { return enum_name(kAutopilotNames, a, "ardupilot"); }
+const char* to_string(RunMode m) { return enum_name(kRunModeNames, m, "control"); }
 
 std::optional<VehicleSource> parse_vehicle_source(std::string_view t) {
-  if (t == "sim") return VehicleSource::sim;
-  if (t == "mavlink") return VehicleSource::mavlink;
-  if (t == "json") return VehicleSource::json;
-  return std::nullopt;
+  return enum_parse(kVehicleSourceNames, t);
 }
 
 std::optional<Autopilot> parse_autopilot(std::string_view t) {
-  if (t == "ardupilot") return Autopilot::ardupilot;
-  if (t == "px4") return Autopilot::px4;
-  return std::nullopt;
+  return enum_parse(kAutopilotNames, t);
 }
 
-std::optional<RunMode> parse_run_mode(std::string_view t) {
-  if (t == "control") return RunMode::control;
-  if (t == "relay") return RunMode::relay;
-  return std::nullopt;
-}
+std::optional<RunMode> parse_run_mode(std::string_view t) { return enum_parse(kRunModeNames, t); }
 
 }  // namespace agv

@@ -88,8 +88,14 @@ struct Parameters {
 
 /// Where a vehicle's pose comes from and where its commands go.
 enum class VehicleSource { sim, mavlink, json };
-/// The MAVLink autopilot family (arming/mode rules differ, see protocols/MAVLINK.md).
+inline constexpr EnumName<VehicleSource> kVehicleSourceNames[] = {
+    {VehicleSource::sim, "sim"},
+    {VehicleSource::mavlink, "mavlink"},
+    {VehicleSource::json, "json"}};
+/// The MAVLink autopilot family (arming and mode rules differ, docs/mavlink.md).
 enum class Autopilot { ardupilot, px4 };
+inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"},
+                                                          {Autopilot::px4, "px4"}};
 
 /// A geodetic point: a MAVLink vehicle's EKF origin (where its local NED (0, 0, 0) is).
 struct GpsOrigin {
@@ -116,6 +122,8 @@ struct VehicleSpec {
 /// relay (paper Fig. 4): the station sends the mission to the leader and forwards states along
 /// the topology's edges; external vehicles run their own control.
 enum class RunMode { control, relay };
+inline constexpr EnumName<RunMode> kRunModeNames[] = {{RunMode::control, "control"},
+                                                      {RunMode::relay, "relay"}};
 
 struct FormationSpec {
   FormationShape shape = FormationShape::triangle;

@@ -79,38 +79,15 @@ inline std::string at_index(const std::string& parent, std::size_t i) {
 inline bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 
 // ---------------------------------------------------------------------------------------------
-// Enumerations: spelled here, since the scenario file format is defined by this module.
+// Enumerations: the scenario file spells each value as the table next to its enum does
+// (control/enum_names.hpp); these are the loader's short names for those tables.
 
-template <class E>
-struct EnumName {
-  E value;
-  const char* name;
-};
-
-inline constexpr EnumName<FormationShape> kShapeNames[] = {
-    {FormationShape::triangle, "triangle"}, {FormationShape::line_abreast, "line_abreast"},
-    {FormationShape::column, "column"},     {FormationShape::wedge, "wedge"},
-    {FormationShape::diamond, "diamond"},   {FormationShape::custom, "custom"}};
-inline constexpr EnumName<SlotAssignment> kAssignmentNames[] = {
-    {SlotAssignment::fixed, "fixed"}, {SlotAssignment::optimal, "optimal"}};
-inline constexpr EnumName<VfhVariant> kVariantNames[] = {
-    {VfhVariant::matlab, "matlab"}, {VfhVariant::paper, "paper"}, {VfhVariant::classic, "classic"}};
-inline constexpr EnumName<SwitchingLaw> kLawNames[] = {{SwitchingLaw::sign, "sign"},
-                                                       {SwitchingLaw::saturation, "saturation"}};
-inline constexpr EnumName<VehicleSource> kSourceNames[] = {{VehicleSource::sim, "sim"},
-                                                           {VehicleSource::mavlink, "mavlink"},
-                                                           {VehicleSource::json, "json"}};
-inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"},
-                                                          {Autopilot::px4, "px4"}};
-inline constexpr EnumName<RunMode> kModeNames[] = {{RunMode::control, "control"},
-                                                   {RunMode::relay, "relay"}};
-
-template <class E, std::size_t N>
-const char* enum_name(const EnumName<E> (&table)[N], E v) {
-  for (const auto& e : table)
-    if (e.value == v) return e.name;
-  return "?";
-}
+inline constexpr const auto& kShapeNames = kFormationShapeNames;
+inline constexpr const auto& kAssignmentNames = kSlotAssignmentNames;
+inline constexpr const auto& kVariantNames = kVfhVariantNames;
+inline constexpr const auto& kLawNames = kSwitchingLawNames;
+inline constexpr const auto& kSourceNames = kVehicleSourceNames;
+inline constexpr const auto& kModeNames = kRunModeNames;
 
 // ---------------------------------------------------------------------------------------------
 // Parameter groups: one field table per struct (control/param_range.hpp) drives parsing, writing
