@@ -58,7 +58,8 @@ agv_server_part(NAME scenario
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
-agv_server_part(NAME store SOURCES run_store.cpp
+agv_server_part(NAME store
+  SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
   DEPENDS core telemetry LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)

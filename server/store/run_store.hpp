@@ -11,6 +11,10 @@
 //    simulation thread enqueues rows without waiting for the disk.
 // Neither throws out of its API: SQLite errors are caught at the boundary, logged, counted and
 // reported as false / nullopt / an error string.
+//
+// The sources: store_database.cpp (connections, migrations, opening), store_runs.cpp (runs),
+// store_catalog.cpp (missions, scenarios, grids), store_samples.cpp (sample and event rows and
+// their reads), sample_writer.cpp; store_detail.hpp holds what they share.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -238,7 +242,6 @@ class RunStore {
   template <class R, class F>
   R guarded(const char* what, R fallback, F&& body);
   std::string new_id(char prefix);
-  std::vector<RunVehicle> load_vehicles(const std::string& run_id);
 
   std::string path_;
   StoreOptions options_;
