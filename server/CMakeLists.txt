@@ -66,7 +66,8 @@ agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 
 # link: the vehicle table (Fleet) and the UDP sources, MAVLink and JSON.
 agv_server_part(NAME link
-  SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
+  SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_messages.cpp mavlink/mavlink_signing.cpp
+          mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
           mavlink/mission_upload.cpp mavlink/source_conversions.cpp mavlink/mavlink_source.cpp
           json/json_udp.cpp json/json_source.cpp
   DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)

@@ -68,8 +68,8 @@ struct MessageInfo {
   std::uint8_t len;      // base + extension fields (LEN)
   const char* name;
 };
-/// The messages we can verify (the table in mavlink.cpp); nullptr for any other id (its CRC cannot
-/// be checked).
+/// The messages we can verify (the table in mavlink_messages.cpp); nullptr for any other id (its
+/// CRC cannot be checked).
 [[nodiscard]] const MessageInfo* find_message_info(std::uint32_t id);
 
 // ---- Typed messages (fields in wire order) -----------------------------------------------------
