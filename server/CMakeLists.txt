@@ -91,7 +91,8 @@ add_custom_command(
 target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 
 # http: Beast and Asio (the only part that includes Beast), the WebSocket protocol, static files.
-agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.cpp
+agv_server_part(NAME http
+  SOURCES http_server.cpp ws_session.cpp ws_messages.cpp ws_protocol.cpp static_files.cpp
   DEPENDS core api runs LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.

@@ -1,7 +1,8 @@
 #pragma once
 // The network edge: one Asio io_context on one thread serving HTTP/1.1 (REST via agv::Api,
 // static files from the web root) and the WebSocket live stream on one port. Beast is confined
-// to http_server.cpp; this header has none of it.
+// to http_server.cpp and ws_session.cpp (their shared inside: server_impl.hpp); this header has
+// none of it.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -51,7 +52,7 @@ class HttpServer {
   void shutdown(int grace_ms = 700);
   HttpServerStats stats() const;
 
-  struct Impl;  // public only so that the sessions in http_server.cpp can name it
+  struct Impl;  // public only so that the sessions (server_impl.hpp) can name it
 
  private:
   std::unique_ptr<Impl> impl_;

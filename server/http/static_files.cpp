@@ -1,7 +1,10 @@
 #include "server/http/static_files.hpp"
 
+// Static files of the web root (see static_files.hpp).
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "server/api/api.hpp"
 
@@ -77,6 +80,47 @@ StaticLookup resolve_static(const std::string& root, std::string_view target) {
   out.path = real.string();
   out.content_type = mime_type(out.path);
   return out;
+}
+
+namespace {
+
+const char* kPlaceholder =
+    "<!doctype html><html><head><meta charset=\"utf-8\"><title>agv-station</title></head><body>"
+    "<h1>agv-station</h1><p>The dashboard (web/) is not installed. The REST API is under "
+    "<a href=\"/api/v1/health\">/api/v1</a> (<a href=\"/api/v1/openapi.json\">OpenAPI</a>); the "
+    "live "
+    "stream is the WebSocket at /api/v1/stream.</p></body></html>";
+
+}  // namespace
+
+ApiResponse static_response(const std::string& web_root, std::string_view method,
+                            const std::string& target) {
+  if (method != "GET" && method != "HEAD") {
+    ApiResponse r = problem_response(405, "Method Not Allowed", "static files are GET/HEAD only");
+    r.headers.emplace_back("Allow", "GET, HEAD");
+    return r;
+  }
+  StaticLookup f = web_root.empty() ? StaticLookup{} : resolve_static(web_root, target);
+  const std::string path = target.substr(0, target.find('?'));
+  if (f.status == 404 && (path == "/" || path == "/index.html")) {
+    ApiResponse r;
+    r.headers.emplace_back("Content-Type", "text/html; charset=utf-8");
+    r.body = kPlaceholder;
+    return r;
+  }
+  if (f.status != 200) {
+    return problem_response(f.status,
+                            f.status == 403   ? "Forbidden"
+                            : f.status == 400 ? "Bad Request"
+                                              : "Not Found",
+                            f.status == 403 ? "outside the web root" : "no such file");
+  }
+  std::ifstream in(f.path, std::ios::binary);
+  ApiResponse r;
+  r.body.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  r.headers.emplace_back("Content-Type", f.content_type);
+  r.headers.emplace_back("X-Content-Type-Options", "nosniff");
+  return r;
 }
 
 }  // namespace agv

@@ -1,3 +1,4 @@
+// The live stream's client → server messages and the origin rule (see ws_protocol.hpp).
 #include "server/http/ws_protocol.hpp"
 
 #include <algorithm>
@@ -70,6 +71,16 @@ ClientMessage parse_client_message(std::string_view text) {
     m.error = "unknown message type \"" + type + "\" (subscribe, unsubscribe, auth, ping, cancel)";
   }
   return m;
+}
+
+bool stream_origin_allowed(std::string_view origin, std::string_view host,
+                           const std::vector<std::string>& allow_origins) {
+  if (origin.empty()) return true;  // not a browser
+  const std::string o(origin);
+  if (o == "http://" + std::string(host) || o == "https://" + std::string(host)) return true;
+  for (const auto& a : allow_origins)
+    if (a == "*" || a == o) return true;
+  return false;
 }
 
 }  // namespace agv

@@ -1,9 +1,11 @@
 #pragma once
 // The live stream's client → server messages (JSON text frames), parsed without Beast so that the
-// parser can be unit- and fuzz-tested alone. Server → client messages are built in
-// server/http/http_server.cpp; both directions are documented in docs/server.md.
+// parser can be unit- and fuzz-tested alone, and the rule of which browser origins may open the
+// stream. Server → client messages: ws_messages.hpp; both directions are documented in
+// docs/server.md.
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace agv {
 
@@ -24,5 +26,10 @@ inline constexpr double kDefaultRateHz = 10.0;
 
 /// Never throws; anything that is not a well-formed message becomes Type::invalid with a reason.
 ClientMessage parse_client_message(std::string_view text);
+
+/// Whether a WebSocket upgrade with this Origin header may open the stream: no Origin (not a
+/// browser), the server's own host (http or https), or one of `allow_origins` ("*" = any).
+bool stream_origin_allowed(std::string_view origin, std::string_view host,
+                           const std::vector<std::string>& allow_origins);
 
 }  // namespace agv

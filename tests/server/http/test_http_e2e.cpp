@@ -12,10 +12,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <boost/asio/ip/tcp.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
-#include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -23,17 +19,13 @@
 
 #include "control/geometry.hpp"
 #include "server/cli/serve_command.hpp"
+#include "server/http/beast.hpp"
 #include "server/http/http_server.hpp"
 #include "tests/server/server_test_env.hpp"
 
 namespace agv {
 namespace {
 
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
