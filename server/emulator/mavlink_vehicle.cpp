@@ -29,6 +29,7 @@
 #include "server/emulator/rover_model.hpp"
 #include "server/emulator/vehicle_command.hpp"
 #include "server/link/mavlink/mavlink.hpp"
+#include "server/link/mavlink/source_conversions.hpp"
 
 namespace agv {
 
@@ -302,24 +303,14 @@ void RoverEmulator::send_heartbeat() {
   send({hb});
 }
 
-/// ATTITUDE + LOCAL_POSITION_NED (NED, as the wire wants) of the pose and the twist applied.
+/// ATTITUDE + LOCAL_POSITION_NED (NED, as the wire wants) of the pose and the twist applied: the
+/// same messages the station's relay sends for a vehicle (relay_state).
 void RoverEmulator::send_pose(double t) {
-  const auto tms = static_cast<std::uint32_t>(t * 1000.0);
-  const Pose2& pose = rover_.pose;
-  const Twist& applied = rover_.applied;
-  const auto ned = ml::enu_to_ned({pose.x, pose.y, 0.0});
-  const auto vel = ml::enu_to_ned(
-      {applied.v_mps * std::cos(pose.theta), applied.v_mps * std::sin(pose.theta), 0.0});
-  ml::LocalPositionNed lp;
-  lp.time_boot_ms = tms;
-  lp.x = static_cast<float>(ned.x);
-  lp.y = static_cast<float>(ned.y);
-  lp.vx = static_cast<float>(vel.x);
-  lp.vy = static_cast<float>(vel.y);
-  ml::Attitude att;
-  att.time_boot_ms = tms;
-  att.yaw = static_cast<float>(ml::yaw_enu_to_ned(pose.theta));
-  att.yawspeed = static_cast<float>(ml::yaw_rate_enu_to_ned(applied.omega_radps));
+  ExternalPose state;
+  state.pose = rover_.pose;
+  state.velocity = rover_.applied;
+  state.has_velocity = true;
+  const auto [lp, att] = relay_state(state, static_cast<std::uint32_t>(t * 1000.0));
   send({att, lp});  // ATTITUDE first: the station pairs a position with the latest attitude
 }
 
