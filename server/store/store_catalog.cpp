@@ -40,25 +40,20 @@ std::optional<MissionRecord> RunStore::create_mission(const std::string& name,
 }
 
 std::optional<MissionRecord> RunStore::get_mission(const std::string& id) {
-  return guarded(
-      "get_mission", std::optional<MissionRecord>{}, [&]() -> std::optional<MissionRecord> {
-        std::lock_guard lock(mutex_);
-        SQLite::Statement st(
-            *db_, std::string("SELECT ") + kMissionColumns + " FROM missions WHERE id = ?");
-        st.bind(1, id);
-        if (!st.executeStep()) return std::nullopt;
-        return read_mission(st);
-      });
+  return guarded("get_mission", std::optional<MissionRecord>{}, [&] {
+    std::lock_guard lock(mutex_);
+    return select_one(*db_,
+                      std::string("SELECT ") + kMissionColumns + " FROM missions WHERE id = ?", id,
+                      read_mission);
+  });
 }
 
 std::vector<MissionRecord> RunStore::list_missions() {
   return guarded("list_missions", std::vector<MissionRecord>{}, [&] {
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(
-        *db_, std::string("SELECT ") + kMissionColumns + " FROM missions ORDER BY id DESC");
-    std::vector<MissionRecord> out;
-    while (st.executeStep()) out.push_back(read_mission(st));
-    return out;
+    return select_all(*db_,
+                      std::string("SELECT ") + kMissionColumns + " FROM missions ORDER BY id DESC",
+                      read_mission);
   });
 }
 
@@ -109,23 +104,16 @@ bool RunStore::put_scenario(const std::string& name, const nlohmann::json& defin
 }
 
 std::optional<ScenarioRecord> RunStore::get_scenario(const std::string& name) {
-  return guarded("get_scenario", std::optional<ScenarioRecord>{},
-                 [&]() -> std::optional<ScenarioRecord> {
-                   std::lock_guard lock(mutex_);
-                   SQLite::Statement st(*db_, std::string(kSelectScenarios) + " WHERE name = ?");
-                   st.bind(1, name);
-                   if (!st.executeStep()) return std::nullopt;
-                   return read_scenario(st);
-                 });
+  return guarded("get_scenario", std::optional<ScenarioRecord>{}, [&] {
+    std::lock_guard lock(mutex_);
+    return select_one(*db_, std::string(kSelectScenarios) + " WHERE name = ?", name, read_scenario);
+  });
 }
 
 std::vector<ScenarioRecord> RunStore::list_scenarios() {
   return guarded("list_scenarios", std::vector<ScenarioRecord>{}, [&] {
     std::lock_guard lock(mutex_);
-    SQLite::Statement st(*db_, std::string(kSelectScenarios) + " ORDER BY name");
-    std::vector<ScenarioRecord> out;
-    while (st.executeStep()) out.push_back(read_scenario(st));
-    return out;
+    return select_all(*db_, std::string(kSelectScenarios) + " ORDER BY name", read_scenario);
   });
 }
 

@@ -10,6 +10,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -73,6 +75,26 @@ int exec(SQLite::Database& db, const std::string& sql, const Args&... args) {
 }
 
 // --- reading ---------------------------------------------------------------------------------
+
+/// The first row of `sql` with `key` bound to ?1, as read(statement) makes it; nullopt for none.
+template <class Read>
+auto select_one(SQLite::Database& db, const std::string& sql, const std::string& key, Read read)
+    -> std::optional<decltype(read(std::declval<const SQLite::Statement&>()))> {
+  SQLite::Statement st(db, sql);
+  st.bind(1, key);
+  if (!st.executeStep()) return std::nullopt;
+  return read(st);
+}
+
+/// Every row of `sql`, as read(statement) makes it.
+template <class Read>
+auto select_all(SQLite::Database& db, const std::string& sql, Read read)
+    -> std::vector<decltype(read(std::declval<const SQLite::Statement&>()))> {
+  SQLite::Statement st(db, sql);
+  std::vector<decltype(read(std::declval<const SQLite::Statement&>()))> out;
+  while (st.executeStep()) out.push_back(read(st));
+  return out;
+}
 
 std::optional<std::string> opt_text(const SQLite::Statement& st, int i);
 std::optional<std::int64_t> opt_int64(const SQLite::Statement& st, int i);

@@ -82,12 +82,10 @@ std::vector<RunVehicle> load_vehicles(SQLite::Database& db, const std::string& r
 /// The run whose `column` (id or idempotency_key) is `value`, with its vehicles.
 std::optional<RunRecord> select_run(SQLite::Database& db, const char* column,
                                     const std::string& value) {
-  SQLite::Statement st(
-      db, std::string("SELECT ") + kRunColumns + " FROM runs WHERE " + column + " = ?");
-  st.bind(1, value);
-  if (!st.executeStep()) return std::nullopt;
-  RunRecord r = read_run(st);
-  r.vehicles = load_vehicles(db, r.id);
+  std::optional<RunRecord> r =
+      select_one(db, std::string("SELECT ") + kRunColumns + " FROM runs WHERE " + column + " = ?",
+                 value, read_run);
+  if (r) r->vehicles = load_vehicles(db, r->id);
   return r;
 }
 
