@@ -65,7 +65,8 @@ json vehicles_json(const Snapshot& s) {
   json v = snapshot_vehicles_json(s);  // REST's vehicle objects (source, link state, measured pose)
   for (std::size_t i = 0; i < v.size() && i < s.vehicles.size(); ++i) {
     const VehicleState& x = s.vehicles[i];
-    // Stream only (the live plots): VFH+ angles (robot frame) and the repulsion u_c (eq. 12).
+    // Stream only (the live plots): VFH+ angles (robot frame) and the repulsion u_c
+    // (docs/algorithms.md, eq. 12).
     v[i]["vfh"] = {{"target_rad", x.vfh_target_rad},
                    {"steering_rad", x.vfh_steering_rad ? json(*x.vfh_steering_rad) : json()}};
     v[i]["repulsion"] = {
