@@ -58,14 +58,16 @@ agv_server_part(NAME scenario
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
-agv_server_part(NAME store SOURCES run_store.cpp
+agv_server_part(NAME store
+  SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
   DEPENDS core telemetry LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 
 # link: the vehicle table (Fleet) and the UDP sources, MAVLink and JSON.
 agv_server_part(NAME link
-  SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
+  SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_messages.cpp mavlink/mavlink_signing.cpp
+          mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
           mavlink/mission_upload.cpp mavlink/source_conversions.cpp mavlink/mavlink_source.cpp
           json/json_udp.cpp json/json_source.cpp
   DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
@@ -89,7 +91,8 @@ add_custom_command(
 target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 
 # http: Beast and Asio (the only part that includes Beast), the WebSocket protocol, static files.
-agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.cpp
+agv_server_part(NAME http
+  SOURCES http_server.cpp ws_session.cpp ws_messages.cpp ws_protocol.cpp static_files.cpp
   DEPENDS core api runs LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
