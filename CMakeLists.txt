@@ -71,7 +71,8 @@ endif()
 # The codec is built straight from its source so the fuzzer needs none of the other libraries'
 # link dependencies instrumented.
 if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
-  add_executable(mavlink_fuzz fuzz/mavlink_fuzz.cpp server/link/mavlink/mavlink.cpp)
+  add_executable(mavlink_fuzz fuzz/mavlink_fuzz.cpp server/link/mavlink/mavlink.cpp
+    server/link/mavlink/mavlink_messages.cpp server/link/mavlink/mavlink_signing.cpp)
   target_include_directories(mavlink_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(mavlink_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
     -fno-sanitize-recover=undefined)
