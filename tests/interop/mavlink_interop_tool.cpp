@@ -6,13 +6,27 @@
 //   "passphrase")
 //   {"op":"decode","hex":"fd..."} -> {"frames":[{"msg":..,"msgid":..,"sysid":..,"compid":..,
 //                                     "seq":..,"len":..,"fields":{...}}],"stats":{...}}
-// Field names are node-mavlink's (camelCase) so the test compares objects directly. JSON has no
-// NaN: null stands for NaN in float fields (the ODOMETRY covariance "unknown" marker).
+// Message and field names are node-mavlink's (the MAVLink names: messages in lower case, fields
+// in camelCase) so the test compares objects directly. Each message is one list of its members
+// (fields_of below), which both directions read. Values by member type: floats are numbers with
+// null for NaN (JSON has none; the ODOMETRY covariance "unknown" marker), 64-bit times are decimal
+// strings (a JavaScript number cannot hold them), float arrays are arrays, other integers are
+// numbers. A field absent from a request keeps the message's default.
+#include <array>
+#include <cctype>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <iostream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
 #include <string>
+#include <tuple>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 #include "server/link/mavlink/mavlink.hpp"
 
@@ -21,385 +35,223 @@ using nlohmann::json;
 
 namespace {
 
-float f32(const json& j, const char* k) {
-  if (!j.contains(k) || j[k].is_null())
-    return j.contains(k) ? std::numeric_limits<float>::quiet_NaN() : 0.0F;
-  return static_cast<float>(j[k].get<double>());
-}
+// ---- One value, by type ---------------------------------------------------------------------
+
+json to_value(float v) { return std::isnan(v) ? json(nullptr) : json(static_cast<double>(v)); }
+json to_value(std::uint64_t v) { return std::to_string(v); }
 template <class T>
-T uint_of(const json& j, const char* k) {
-  return j.contains(k) ? static_cast<T>(j[k].get<long long>()) : T{};
-}
-json num(float v) { return std::isnan(v) ? json(nullptr) : json(static_cast<double>(v)); }
+requires std::is_integral_v<T> json to_value(T v) { return v; }
 template <std::size_t N>
-json arr(const std::array<float, N>& a) {
+json to_value(const std::array<float, N>& a) {
   json out = json::array();
-  for (float v : a) out.push_back(num(v));
+  for (float v : a) out.push_back(to_value(v));
   return out;
 }
+
+void read_value(const json& j, float& v) {
+  v = j.is_null() ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(j.get<double>());
+}
+void read_value(const json& j, std::uint64_t& v) {
+  v = j.is_string() ? std::stoull(j.get<std::string>()) : j.get<std::uint64_t>();
+}
+template <class T>
+requires std::is_integral_v<T>
+void read_value(const json& j, T& v) { v = static_cast<T>(j.get<long long>()); }
 template <std::size_t N>
-void read_arr(const json& j, const char* k, std::array<float, N>& a) {
-  if (!j.contains(k)) return;
-  for (std::size_t i = 0; i < N && i < j[k].size(); ++i)
-    a[i] = j[k][i].is_null() ? std::numeric_limits<float>::quiet_NaN()
-                             : static_cast<float>(j[k][i].get<double>());
+void read_value(const json& j, std::array<float, N>& a) {
+  for (std::size_t i = 0; i < N && i < j.size(); ++i) read_value(j[i], a[i]);
 }
 
-std::optional<ml::Message> from_json(const std::string& name, const json& f) {
-  if (name == "heartbeat") {
-    ml::Heartbeat m;
-    m.custom_mode = uint_of<std::uint32_t>(f, "customMode");
-    m.type = uint_of<std::uint8_t>(f, "type");
-    m.autopilot = uint_of<std::uint8_t>(f, "autopilot");
-    m.base_mode = uint_of<std::uint8_t>(f, "baseMode");
-    m.system_status = uint_of<std::uint8_t>(f, "systemStatus");
-    m.mavlink_version =
-        f.contains("mavlinkVersion") ? uint_of<std::uint8_t>(f, "mavlinkVersion") : 3;
-    return m;
+// ---- Fields: a JSON name and where it lives in the message -----------------------------------
+
+/// node-mavlink's name of a MAVLink field: the XML name (ours) in camelCase ("time_boot_ms" ->
+/// "timeBootMs").
+std::string camel_case(const char* name) {
+  std::string out;
+  for (bool up = false; *name != '\0'; ++name) {
+    if (*name == '_') {
+      up = true;
+      continue;
+    }
+    out += up ? static_cast<char>(std::toupper(static_cast<unsigned char>(*name))) : *name;
+    up = false;
   }
-  if (name == "command_long") {
-    ml::CommandLong m;
-    for (int i = 0; i < 7; ++i)
-      m.param[static_cast<std::size_t>(i)] = f32(f, ("_param" + std::to_string(i + 1)).c_str());
-    m.command = uint_of<std::uint16_t>(f, "command");
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    m.confirmation = uint_of<std::uint8_t>(f, "confirmation");
-    return m;
+  return out;
+}
+
+/// A whole member carried as one JSON field, named after the member.
+template <class M, class T>
+struct Field {
+  const char* member_name;
+  T M::*member;
+  std::string json_name() const { return camel_case(member_name); }
+  T& in(M& m) const { return m.*member; }
+  const T& in(const M& m) const { return m.*member; }
+};
+
+/// The Field of member `name` of the message type M in scope.
+#define FIELD(name) \
+  Field { #name, &M::name }
+
+/// COMMAND_LONG's param[i] carried as its own JSON field: node-mavlink's raw _param1.._param7.
+template <std::size_t I>
+struct CommandParam {
+  std::string json_name() const { return "_param" + std::to_string(I + 1); }
+  float& in(ml::CommandLong& m) const { return m.param[I]; }
+  const float& in(const ml::CommandLong& m) const { return m.param[I]; }
+};
+
+// ---- The messages the tool speaks with their fields, in wire order ---------------------------
+
+template <class M>
+struct Type {};
+
+constexpr auto fields_of(Type<ml::Heartbeat>) {
+  using M = ml::Heartbeat;
+  return std::make_tuple(FIELD(custom_mode), FIELD(type), FIELD(autopilot), FIELD(base_mode),
+                         FIELD(system_status), FIELD(mavlink_version));
+}
+constexpr auto fields_of(Type<ml::CommandLong>) {
+  using M = ml::CommandLong;
+  return std::make_tuple(CommandParam<0>{}, CommandParam<1>{}, CommandParam<2>{}, CommandParam<3>{},
+                         CommandParam<4>{}, CommandParam<5>{}, CommandParam<6>{}, FIELD(command),
+                         FIELD(target_system), FIELD(target_component), FIELD(confirmation));
+}
+constexpr auto fields_of(Type<ml::CommandAck>) {
+  using M = ml::CommandAck;
+  return std::make_tuple(FIELD(command), FIELD(result), FIELD(progress), FIELD(result_param2),
+                         FIELD(target_system), FIELD(target_component));
+}
+constexpr auto fields_of(Type<ml::LocalPositionNed>) {
+  using M = ml::LocalPositionNed;
+  return std::make_tuple(FIELD(time_boot_ms), FIELD(x), FIELD(y), FIELD(z), FIELD(vx), FIELD(vy),
+                         FIELD(vz));
+}
+constexpr auto fields_of(Type<ml::Attitude>) {
+  using M = ml::Attitude;
+  return std::make_tuple(FIELD(time_boot_ms), FIELD(roll), FIELD(pitch), FIELD(yaw),
+                         FIELD(rollspeed), FIELD(pitchspeed), FIELD(yawspeed));
+}
+constexpr auto fields_of(Type<ml::SetPositionTargetLocalNed>) {
+  using M = ml::SetPositionTargetLocalNed;
+  return std::make_tuple(FIELD(time_boot_ms), FIELD(x), FIELD(y), FIELD(z), FIELD(vx), FIELD(vy),
+                         FIELD(vz), FIELD(afx), FIELD(afy), FIELD(afz), FIELD(yaw), FIELD(yaw_rate),
+                         FIELD(type_mask), FIELD(target_system), FIELD(target_component),
+                         FIELD(coordinate_frame));
+}
+constexpr auto fields_of(Type<ml::Odometry>) {
+  using M = ml::Odometry;
+  return std::make_tuple(FIELD(time_usec), FIELD(x), FIELD(y), FIELD(z), FIELD(q), FIELD(vx),
+                         FIELD(vy), FIELD(vz), FIELD(rollspeed), FIELD(pitchspeed), FIELD(yawspeed),
+                         FIELD(pose_covariance), FIELD(velocity_covariance), FIELD(frame_id),
+                         FIELD(child_frame_id), FIELD(reset_counter), FIELD(estimator_type),
+                         FIELD(quality));
+}
+constexpr auto fields_of(Type<ml::MissionCount>) {
+  using M = ml::MissionCount;
+  return std::make_tuple(FIELD(count), FIELD(target_system), FIELD(target_component),
+                         FIELD(mission_type), FIELD(opaque_id));
+}
+/// MISSION_REQUEST_INT and its deprecated twin MISSION_REQUEST: one layout.
+template <class M>
+constexpr auto mission_request_fields() {
+  return std::make_tuple(FIELD(seq), FIELD(target_system), FIELD(target_component),
+                         FIELD(mission_type));
+}
+constexpr auto fields_of(Type<ml::MissionRequestInt>) {
+  return mission_request_fields<ml::MissionRequestInt>();
+}
+constexpr auto fields_of(Type<ml::MissionRequest>) {
+  return mission_request_fields<ml::MissionRequest>();
+}
+constexpr auto fields_of(Type<ml::MissionItemInt>) {
+  using M = ml::MissionItemInt;
+  return std::make_tuple(FIELD(param1), FIELD(param2), FIELD(param3), FIELD(param4), FIELD(x),
+                         FIELD(y), FIELD(z), FIELD(seq), FIELD(command), FIELD(target_system),
+                         FIELD(target_component), FIELD(frame), FIELD(current), FIELD(autocontinue),
+                         FIELD(mission_type));
+}
+constexpr auto fields_of(Type<ml::MissionAck>) {
+  using M = ml::MissionAck;
+  return std::make_tuple(FIELD(target_system), FIELD(target_component), FIELD(type),
+                         FIELD(mission_type), FIELD(opaque_id));
+}
+constexpr auto fields_of(Type<ml::MissionCurrent>) {
+  using M = ml::MissionCurrent;
+  return std::make_tuple(FIELD(seq), FIELD(total), FIELD(mission_state), FIELD(mission_mode),
+                         FIELD(mission_id), FIELD(fence_id), FIELD(rally_points_id));
+}
+constexpr auto fields_of(Type<ml::MissionItemReached>) {
+  using M = ml::MissionItemReached;
+  return std::make_tuple(FIELD(seq));
+}
+constexpr auto fields_of(Type<ml::SetGpsGlobalOrigin>) {
+  using M = ml::SetGpsGlobalOrigin;
+  return std::make_tuple(FIELD(latitude), FIELD(longitude), FIELD(altitude), FIELD(target_system),
+                         FIELD(time_usec));
+}
+constexpr auto fields_of(Type<ml::GpsGlobalOrigin>) {
+  using M = ml::GpsGlobalOrigin;
+  return std::make_tuple(FIELD(latitude), FIELD(longitude), FIELD(altitude), FIELD(time_usec));
+}
+
+#undef FIELD
+
+/// The messages with fields_of: the ones the tool encodes and decodes field by field.
+template <class M>
+concept Described = requires {
+  fields_of(Type<M>{});
+};
+
+/// The tool's name of a message: its MAVLink name in lower case ("heartbeat").
+template <class M>
+std::string message_name() {
+  std::string name = ml::find_message_info(ml::message_id(ml::Message{M{}}))->name;
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
+}
+
+// ---- Message <-> JSON, by the tables ----------------------------------------------------------
+
+template <class M>
+M read_message(const json& fields) {
+  M m{};
+  const auto read = [&](const auto& field) {
+    const std::string name = field.json_name();
+    if (fields.contains(name)) read_value(fields[name], field.in(m));
+  };
+  std::apply([&](const auto&... field) { (read(field), ...); }, fields_of(Type<M>{}));
+  return m;
+}
+
+/// The message named `name` (message_name) read from `fields`; nullopt for a name the tool does
+/// not know.
+template <std::size_t I = 0>
+std::optional<ml::Message> from_json(const std::string& name, const json& fields) {
+  if constexpr (I == std::variant_size_v<ml::Message>) {
+    return std::nullopt;
+  } else {
+    using M = std::variant_alternative_t<I, ml::Message>;
+    if constexpr (Described<M>)
+      if (name == message_name<M>()) return read_message<M>(fields);
+    return from_json<I + 1>(name, fields);
   }
-  if (name == "command_ack") {
-    ml::CommandAck m;
-    m.command = uint_of<std::uint16_t>(f, "command");
-    m.result = uint_of<std::uint8_t>(f, "result");
-    m.progress = uint_of<std::uint8_t>(f, "progress");
-    m.result_param2 = uint_of<std::int32_t>(f, "resultParam2");
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    return m;
-  }
-  if (name == "local_position_ned") {
-    ml::LocalPositionNed m;
-    m.time_boot_ms = uint_of<std::uint32_t>(f, "timeBootMs");
-    m.x = f32(f, "x");
-    m.y = f32(f, "y");
-    m.z = f32(f, "z");
-    m.vx = f32(f, "vx");
-    m.vy = f32(f, "vy");
-    m.vz = f32(f, "vz");
-    return m;
-  }
-  if (name == "attitude") {
-    ml::Attitude m;
-    m.time_boot_ms = uint_of<std::uint32_t>(f, "timeBootMs");
-    m.roll = f32(f, "roll");
-    m.pitch = f32(f, "pitch");
-    m.yaw = f32(f, "yaw");
-    m.rollspeed = f32(f, "rollspeed");
-    m.pitchspeed = f32(f, "pitchspeed");
-    m.yawspeed = f32(f, "yawspeed");
-    return m;
-  }
-  if (name == "set_position_target_local_ned") {
-    ml::SetPositionTargetLocalNed m;
-    m.time_boot_ms = uint_of<std::uint32_t>(f, "timeBootMs");
-    m.x = f32(f, "x");
-    m.y = f32(f, "y");
-    m.z = f32(f, "z");
-    m.vx = f32(f, "vx");
-    m.vy = f32(f, "vy");
-    m.vz = f32(f, "vz");
-    m.afx = f32(f, "afx");
-    m.afy = f32(f, "afy");
-    m.afz = f32(f, "afz");
-    m.yaw = f32(f, "yaw");
-    m.yaw_rate = f32(f, "yawRate");
-    m.type_mask = uint_of<std::uint16_t>(f, "typeMask");
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    m.coordinate_frame = uint_of<std::uint8_t>(f, "coordinateFrame");
-    return m;
-  }
-  if (name == "odometry") {
-    ml::Odometry m;
-    m.time_usec = f.contains("timeUsec")
-                      ? std::stoull(f["timeUsec"].is_string()
-                                        ? f["timeUsec"].get<std::string>()
-                                        : std::to_string(f["timeUsec"].get<unsigned long long>()))
-                      : 0;
-    m.x = f32(f, "x");
-    m.y = f32(f, "y");
-    m.z = f32(f, "z");
-    read_arr(f, "q", m.q);
-    m.vx = f32(f, "vx");
-    m.vy = f32(f, "vy");
-    m.vz = f32(f, "vz");
-    m.rollspeed = f32(f, "rollspeed");
-    m.pitchspeed = f32(f, "pitchspeed");
-    m.yawspeed = f32(f, "yawspeed");
-    read_arr(f, "poseCovariance", m.pose_covariance);
-    read_arr(f, "velocityCovariance", m.velocity_covariance);
-    m.frame_id = uint_of<std::uint8_t>(f, "frameId");
-    m.child_frame_id = uint_of<std::uint8_t>(f, "childFrameId");
-    m.reset_counter = uint_of<std::uint8_t>(f, "resetCounter");
-    m.estimator_type = uint_of<std::uint8_t>(f, "estimatorType");
-    m.quality = f.contains("quality") ? static_cast<std::int8_t>(f["quality"].get<int>()) : 0;
-    return m;
-  }
-  if (name == "mission_count") {
-    ml::MissionCount m;
-    m.count = uint_of<std::uint16_t>(f, "count");
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
-    m.opaque_id = uint_of<std::uint32_t>(f, "opaqueId");
-    return m;
-  }
-  if (name == "mission_request_int" || name == "mission_request") {
-    const auto seq = uint_of<std::uint16_t>(f, "seq");
-    const auto ts = uint_of<std::uint8_t>(f, "targetSystem"),
-               tc = uint_of<std::uint8_t>(f, "targetComponent");
-    const auto mt = uint_of<std::uint8_t>(f, "missionType");
-    if (name == "mission_request") return ml::MissionRequest{seq, ts, tc, mt};
-    return ml::MissionRequestInt{seq, ts, tc, mt};
-  }
-  if (name == "mission_item_int") {
-    ml::MissionItemInt m;
-    m.param1 = f32(f, "param1");
-    m.param2 = f32(f, "param2");
-    m.param3 = f32(f, "param3");
-    m.param4 = f32(f, "param4");
-    m.x = uint_of<std::int32_t>(f, "x");
-    m.y = uint_of<std::int32_t>(f, "y");
-    m.z = f32(f, "z");
-    m.seq = uint_of<std::uint16_t>(f, "seq");
-    m.command = uint_of<std::uint16_t>(f, "command");
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    m.frame = uint_of<std::uint8_t>(f, "frame");
-    m.current = uint_of<std::uint8_t>(f, "current");
-    m.autocontinue = uint_of<std::uint8_t>(f, "autocontinue");
-    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
-    return m;
-  }
-  if (name == "mission_ack") {
-    ml::MissionAck m;
-    m.target_system = uint_of<std::uint8_t>(f, "targetSystem");
-    m.target_component = uint_of<std::uint8_t>(f, "targetComponent");
-    m.type = uint_of<std::uint8_t>(f, "type");
-    m.mission_type = uint_of<std::uint8_t>(f, "missionType");
-    m.opaque_id = uint_of<std::uint32_t>(f, "opaqueId");
-    return m;
-  }
-  if (name == "mission_current") {
-    ml::MissionCurrent m;
-    m.seq = uint_of<std::uint16_t>(f, "seq");
-    m.total = uint_of<std::uint16_t>(f, "total");
-    m.mission_state = uint_of<std::uint8_t>(f, "missionState");
-    m.mission_mode = uint_of<std::uint8_t>(f, "missionMode");
-    m.mission_id = uint_of<std::uint32_t>(f, "missionId");
-    m.fence_id = uint_of<std::uint32_t>(f, "fenceId");
-    m.rally_points_id = uint_of<std::uint32_t>(f, "rallyPointsId");
-    return m;
-  }
-  if (name == "mission_item_reached")
-    return ml::MissionItemReached{uint_of<std::uint16_t>(f, "seq")};
-  if (name == "set_gps_global_origin" || name == "gps_global_origin") {
-    const std::uint64_t t =
-        f.contains("timeUsec")
-            ? std::stoull(f["timeUsec"].is_string()
-                              ? f["timeUsec"].get<std::string>()
-                              : std::to_string(f["timeUsec"].get<unsigned long long>()))
-            : 0;
-    const auto lat = uint_of<std::int32_t>(f, "latitude"),
-               lon = uint_of<std::int32_t>(f, "longitude");
-    const auto alt = uint_of<std::int32_t>(f, "altitude");
-    if (name == "gps_global_origin") return ml::GpsGlobalOrigin{lat, lon, alt, t};
-    return ml::SetGpsGlobalOrigin{lat, lon, alt, uint_of<std::uint8_t>(f, "targetSystem"), t};
-  }
-  return std::nullopt;
 }
 
 struct ToJson {
-  json operator()(const ml::Heartbeat& m) const {
-    return {{"msg", "heartbeat"},
-            {"fields",
-             {{"customMode", m.custom_mode},
-              {"type", m.type},
-              {"autopilot", m.autopilot},
-              {"baseMode", m.base_mode},
-              {"systemStatus", m.system_status},
-              {"mavlinkVersion", m.mavlink_version}}}};
-  }
-  json operator()(const ml::CommandLong& m) const {
-    json f = {{"command", m.command},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"confirmation", m.confirmation}};
-    for (int i = 0; i < 7; ++i)
-      f["_param" + std::to_string(i + 1)] = num(m.param[static_cast<std::size_t>(i)]);
-    return {{"msg", "command_long"}, {"fields", f}};
-  }
-  json operator()(const ml::CommandAck& m) const {
-    return {{"msg", "command_ack"},
-            {"fields",
-             {{"command", m.command},
-              {"result", m.result},
-              {"progress", m.progress},
-              {"resultParam2", m.result_param2},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component}}}};
-  }
-  json operator()(const ml::LocalPositionNed& m) const {
-    return {{"msg", "local_position_ned"},
-            {"fields",
-             {{"timeBootMs", m.time_boot_ms},
-              {"x", num(m.x)},
-              {"y", num(m.y)},
-              {"z", num(m.z)},
-              {"vx", num(m.vx)},
-              {"vy", num(m.vy)},
-              {"vz", num(m.vz)}}}};
-  }
-  json operator()(const ml::Attitude& m) const {
-    return {{"msg", "attitude"},
-            {"fields",
-             {{"timeBootMs", m.time_boot_ms},
-              {"roll", num(m.roll)},
-              {"pitch", num(m.pitch)},
-              {"yaw", num(m.yaw)},
-              {"rollspeed", num(m.rollspeed)},
-              {"pitchspeed", num(m.pitchspeed)},
-              {"yawspeed", num(m.yawspeed)}}}};
-  }
-  json operator()(const ml::SetPositionTargetLocalNed& m) const {
-    return {{"msg", "set_position_target_local_ned"},
-            {"fields",
-             {{"timeBootMs", m.time_boot_ms},
-              {"x", num(m.x)},
-              {"y", num(m.y)},
-              {"z", num(m.z)},
-              {"vx", num(m.vx)},
-              {"vy", num(m.vy)},
-              {"vz", num(m.vz)},
-              {"afx", num(m.afx)},
-              {"afy", num(m.afy)},
-              {"afz", num(m.afz)},
-              {"yaw", num(m.yaw)},
-              {"yawRate", num(m.yaw_rate)},
-              {"typeMask", m.type_mask},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"coordinateFrame", m.coordinate_frame}}}};
-  }
-  json operator()(const ml::Odometry& m) const {
-    return {{"msg", "odometry"},
-            {"fields",
-             {{"timeUsec", std::to_string(m.time_usec)},
-              {"x", num(m.x)},
-              {"y", num(m.y)},
-              {"z", num(m.z)},
-              {"q", arr(m.q)},
-              {"vx", num(m.vx)},
-              {"vy", num(m.vy)},
-              {"vz", num(m.vz)},
-              {"rollspeed", num(m.rollspeed)},
-              {"pitchspeed", num(m.pitchspeed)},
-              {"yawspeed", num(m.yawspeed)},
-              {"poseCovariance", arr(m.pose_covariance)},
-              {"velocityCovariance", arr(m.velocity_covariance)},
-              {"frameId", m.frame_id},
-              {"childFrameId", m.child_frame_id},
-              {"resetCounter", m.reset_counter},
-              {"estimatorType", m.estimator_type},
-              {"quality", m.quality}}}};
-  }
-  json operator()(const ml::MissionCount& m) const {
-    return {{"msg", "mission_count"},
-            {"fields",
-             {{"count", m.count},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"missionType", m.mission_type},
-              {"opaqueId", m.opaque_id}}}};
-  }
-  json operator()(const ml::MissionRequestInt& m) const {
-    return {{"msg", "mission_request_int"},
-            {"fields",
-             {{"seq", m.seq},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"missionType", m.mission_type}}}};
-  }
-  json operator()(const ml::MissionRequest& m) const {
-    return {{"msg", "mission_request"},
-            {"fields",
-             {{"seq", m.seq},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"missionType", m.mission_type}}}};
-  }
-  json operator()(const ml::MissionItemInt& m) const {
-    return {{"msg", "mission_item_int"},
-            {"fields",
-             {{"param1", num(m.param1)},
-              {"param2", num(m.param2)},
-              {"param3", num(m.param3)},
-              {"param4", num(m.param4)},
-              {"x", m.x},
-              {"y", m.y},
-              {"z", num(m.z)},
-              {"seq", m.seq},
-              {"command", m.command},
-              {"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"frame", m.frame},
-              {"current", m.current},
-              {"autocontinue", m.autocontinue},
-              {"missionType", m.mission_type}}}};
-  }
-  json operator()(const ml::MissionAck& m) const {
-    return {{"msg", "mission_ack"},
-            {"fields",
-             {{"targetSystem", m.target_system},
-              {"targetComponent", m.target_component},
-              {"type", m.type},
-              {"missionType", m.mission_type},
-              {"opaqueId", m.opaque_id}}}};
-  }
-  json operator()(const ml::MissionCurrent& m) const {
-    return {{"msg", "mission_current"},
-            {"fields",
-             {{"seq", m.seq},
-              {"total", m.total},
-              {"missionState", m.mission_state},
-              {"missionMode", m.mission_mode},
-              {"missionId", m.mission_id},
-              {"fenceId", m.fence_id},
-              {"rallyPointsId", m.rally_points_id}}}};
-  }
-  json operator()(const ml::SetGpsGlobalOrigin& m) const {
-    return {{"msg", "set_gps_global_origin"},
-            {"fields",
-             {{"latitude", m.latitude},
-              {"longitude", m.longitude},
-              {"altitude", m.altitude},
-              {"targetSystem", m.target_system},
-              {"timeUsec", std::to_string(m.time_usec)}}}};
-  }
-  json operator()(const ml::GpsGlobalOrigin& m) const {
-    return {{"msg", "gps_global_origin"},
-            {"fields",
-             {{"latitude", m.latitude},
-              {"longitude", m.longitude},
-              {"altitude", m.altitude},
-              {"timeUsec", std::to_string(m.time_usec)}}}};
-  }
-  json operator()(const ml::MissionItemReached& m) const {
-    return {{"msg", "mission_item_reached"}, {"fields", {{"seq", m.seq}}}};
+  template <Described M>
+  json operator()(const M& m) const {
+    json fields = json::object();
+    std::apply(
+        [&](const auto&... field) { ((fields[field.json_name()] = to_value(field.in(m))), ...); },
+        fields_of(Type<M>{}));
+    return {{"msg", message_name<M>()}, {"fields", fields}};
   }
   json operator()(const ml::SysStatus&) const { return {{"msg", "sys_status"}}; }
   json operator()(const ml::RawMessage& m) const { return {{"msg", "raw"}, {"len", m.len}}; }
 };
+
+// ---- Requests ---------------------------------------------------------------------------------
 
 std::string to_hex(const std::vector<std::uint8_t>& b) {
   static const char* d = "0123456789abcdef";
@@ -417,6 +269,49 @@ std::vector<std::uint8_t> from_hex(const std::string& s) {
   return b;
 }
 
+json encode_request(const json& in) {
+  auto m = from_json(in.at("msg").get<std::string>(), in.value("fields", json::object()));
+  if (!m) throw std::runtime_error("unknown msg");
+  auto frame = ml::encode(*m, static_cast<std::uint8_t>(in.value("sysid", 1)),
+                          static_cast<std::uint8_t>(in.value("compid", 1)),
+                          static_cast<std::uint8_t>(in.value("seq", 0)),
+                          in.value("v1", false) ? ml::Version::v1 : ml::Version::v2);
+  if (in.contains("sign")) {  // {"passphrase": .., "link_id": .., "timestamp": ..}
+    const auto& sg = in["sign"];
+    if (!ml::sign_frame(frame,
+                        ml::signing_key_from_passphrase(sg.at("passphrase").get<std::string>()),
+                        static_cast<std::uint8_t>(sg.value("link_id", 0)),
+                        sg.value("timestamp", std::uint64_t{1})))
+      throw std::runtime_error("cannot sign");
+  }
+  return {{"hex", to_hex(frame)}};
+}
+
+json decode_request(const json& in) {
+  ml::ParserConfig config;
+  if (in.contains("passphrase"))
+    config.signing_key = ml::signing_key_from_passphrase(in["passphrase"].get<std::string>());
+  ml::Parser parser(config);
+  json out;
+  out["frames"] = json::array();
+  parser.parse_datagram(from_hex(in.at("hex").get<std::string>()), [&](const ml::Frame& f) {
+    json j = std::visit(ToJson{}, f.message);
+    j["msgid"] = f.header.msgid;
+    j["sysid"] = f.header.sysid;
+    j["compid"] = f.header.compid;
+    j["seq"] = f.header.seq;
+    j["len"] = f.header.len;
+    j["v1"] = f.header.version == ml::Version::v1;
+    out["frames"].push_back(j);
+  });
+  const auto& s = parser.stats();
+  out["stats"] = {{"frames_ok", s.frames_ok},           {"crc_errors", s.crc_errors},
+                  {"garbage_bytes", s.garbage_bytes},   {"unknown_ids", s.unknown_ids},
+                  {"signed_skipped", s.signed_skipped}, {"signed_ok", s.signed_ok},
+                  {"bad_signatures", s.bad_signatures}};
+  return out;
+}
+
 }  // namespace
 
 int main() {
@@ -426,45 +321,7 @@ int main() {
     json out;
     try {
       const json in = json::parse(line);
-      if (in.at("op") == "encode") {
-        auto m = from_json(in.at("msg").get<std::string>(), in.value("fields", json::object()));
-        if (!m) throw std::runtime_error("unknown msg");
-        const auto bytes = ml::encode(*m, static_cast<std::uint8_t>(in.value("sysid", 1)),
-                                      static_cast<std::uint8_t>(in.value("compid", 1)),
-                                      static_cast<std::uint8_t>(in.value("seq", 0)),
-                                      in.value("v1", false) ? ml::Version::v1 : ml::Version::v2);
-        auto frame = bytes;
-        if (in.contains("sign")) {  // {"passphrase": .., "link_id": .., "timestamp": ..}
-          const auto& sg = in["sign"];
-          if (!ml::sign_frame(
-                  frame, ml::signing_key_from_passphrase(sg.at("passphrase").get<std::string>()),
-                  static_cast<std::uint8_t>(sg.value("link_id", 0)),
-                  sg.value("timestamp", std::uint64_t{1})))
-            throw std::runtime_error("cannot sign");
-        }
-        out["hex"] = to_hex(frame);
-      } else {
-        ml::ParserConfig config;
-        if (in.contains("passphrase"))
-          config.signing_key = ml::signing_key_from_passphrase(in["passphrase"].get<std::string>());
-        ml::Parser parser(config);
-        out["frames"] = json::array();
-        parser.parse_datagram(from_hex(in.at("hex").get<std::string>()), [&](const ml::Frame& f) {
-          json j = std::visit(ToJson{}, f.message);
-          j["msgid"] = f.header.msgid;
-          j["sysid"] = f.header.sysid;
-          j["compid"] = f.header.compid;
-          j["seq"] = f.header.seq;
-          j["len"] = f.header.len;
-          j["v1"] = f.header.version == ml::Version::v1;
-          out["frames"].push_back(j);
-        });
-        const auto& s = parser.stats();
-        out["stats"] = {{"frames_ok", s.frames_ok},           {"crc_errors", s.crc_errors},
-                        {"garbage_bytes", s.garbage_bytes},   {"unknown_ids", s.unknown_ids},
-                        {"signed_skipped", s.signed_skipped}, {"signed_ok", s.signed_ok},
-                        {"bad_signatures", s.bad_signatures}};
-      }
+      out = in.at("op") == "encode" ? encode_request(in) : decode_request(in);
     } catch (const std::exception& e) {
       out = {{"error", e.what()}};
     }
