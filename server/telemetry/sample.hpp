@@ -16,23 +16,17 @@ struct SampleRow {
   std::string run_id;
   double t_s = 0.0;  ///< simulation time since run start
   std::string vehicle_id;
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double theta_rad = 0.0;
-  double v_mps = 0.0;
-  double omega_radps = 0.0;
-  double wheel_right_radps = 0.0;
-  double wheel_left_radps = 0.0;
-  double vfh_target_rad = 0.0;
-  std::optional<double> vfh_steering_rad;  ///< nullopt: VFH+ found no free sector
-  double repulsion_x = 0.0;
-  double repulsion_y = 0.0;
-  double repulsion_magnitude = 0.0;
-  double formation_error_m = 0.0;
-  double slot_x_m = 0.0;
-  double slot_y_m = 0.0;
-  double nearest_obstacle_m = 0.0;
-  std::string mode;
+  double x_m = 0.0, y_m = 0.0, theta_rad = 0.0;            ///< pose (world frame, CCW from x)
+  double v_mps = 0.0, omega_radps = 0.0;                   ///< command applied over the step
+  double wheel_right_radps = 0.0, wheel_left_radps = 0.0;  ///< wheel speeds of that command
+  double vfh_target_rad = 0.0;                             ///< VFH+ target direction, robot frame
+  std::optional<double> vfh_steering_rad;                  ///< nullopt: VFH+ found no free sector
+  double repulsion_x = 0.0, repulsion_y = 0.0,
+         repulsion_magnitude = 0.0;       ///< repulsion u_c from the neighbours
+  double formation_error_m = 0.0;         ///< |slot − position| for followers, 0 for the leader
+  double slot_x_m = 0.0, slot_y_m = 0.0;  ///< a follower's slot (world)
+  double nearest_obstacle_m = 0.0;        ///< body surface to the nearest obstacle surface
+  std::string mode;                       ///< guidance mode (to_string(GuidanceMode))
   bool operator==(const SampleRow&) const = default;
 };
 
