@@ -16,23 +16,7 @@ std::vector<std::string> GuidanceParams::validate() const {
   return check_params<GuidanceParams>(*this, kGuidanceFields, kGuidanceOrders);
 }
 
-const char* to_string(GuidanceMode m) {
-  switch (m) {
-    case GuidanceMode::idle:
-      return "idle";
-    case GuidanceMode::approach:
-      return "approach";
-    case GuidanceMode::track:
-      return "track";
-    case GuidanceMode::avoid:
-      return "avoid";
-    case GuidanceMode::blocked:
-      return "blocked";
-    case GuidanceMode::hold:
-      return "hold";
-  }
-  return "idle";
-}
+const char* to_string(GuidanceMode m) { return enum_name(kGuidanceModeNames, m, "idle"); }
 
 // ---------------------------------------------------------------------------------------------
 // WaypointPath

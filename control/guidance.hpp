@@ -1,12 +1,13 @@
 #pragma once
-// The guidance module (eq. 13 as docs/algorithms.md reads it): composes path following (leader),
-// slot tracking (followers, eq. 9), repulsion (eq. 10-12) and VFH+ (§4.3) into the reference that
-// the sliding-mode controller (eq. 6-8) tracks.
+// The guidance module, eq. (13) with the equation numbers of docs/algorithms.md: composes path
+// following (leader), slot tracking (followers, eq. 9), repulsion (eq. 10-12) and VFH+ into the
+// reference that the sliding-mode controller (eq. 6-8) tracks.
 #include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 #include "control/kinematics.hpp"
 #include "control/param_range.hpp"
@@ -100,6 +101,11 @@ enum class GuidanceMode {
   blocked,   ///< no free direction: stop and turn in place
   hold,      ///< at goal / in slot: stand still
 };
+inline constexpr EnumName<GuidanceMode> kGuidanceModeNames[] = {
+    {GuidanceMode::idle, "idle"},       {GuidanceMode::approach, "approach"},
+    {GuidanceMode::track, "track"},     {GuidanceMode::avoid, "avoid"},
+    {GuidanceMode::blocked, "blocked"}, {GuidanceMode::hold, "hold"}};
+/// The mode's name ("idle" for a value outside the table).
 const char* to_string(GuidanceMode m);
 
 /// What one vehicle knows at a decision instant (one snapshot for all vehicles).

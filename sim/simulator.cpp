@@ -48,35 +48,9 @@ std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h) {
   return h;
 }
 
-const char* to_string(VehicleRole r) {
-  switch (r) {
-    case VehicleRole::leader:
-      return "leader";
-    case VehicleRole::follower:
-      return "follower";
-    case VehicleRole::idle:
-      return "idle";
-  }
-  return "idle";
-}
+const char* to_string(VehicleRole r) { return enum_name(kVehicleRoleNames, r, "idle"); }
 
-const char* to_string(EventKind k) {
-  switch (k) {
-    case EventKind::collision_vehicle:
-      return "collision_vehicle";
-    case EventKind::collision_obstacle:
-      return "collision_obstacle";
-    case EventKind::no_free_direction:
-      return "no_free_direction";
-    case EventKind::goal_reached:
-      return "goal_reached";
-    case EventKind::mode_change:
-      return "mode_change";
-    case EventKind::finished:
-      return "finished";
-  }
-  return "finished";
-}
+const char* to_string(EventKind k) { return enum_name(kEventKindNames, k, "finished"); }
 
 Simulator::Simulator(Scenario scenario)
     : scenario_(std::move(scenario)), lidar_(scenario_.params.lidar) {

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/formation.hpp"
 #include "control/guidance.hpp"
 #include "control/neighbour_grid.hpp"
@@ -22,6 +23,10 @@
 namespace agv {
 
 enum class VehicleRole { leader, follower, idle };
+inline constexpr EnumName<VehicleRole> kVehicleRoleNames[] = {{VehicleRole::leader, "leader"},
+                                                              {VehicleRole::follower, "follower"},
+                                                              {VehicleRole::idle, "idle"}};
+/// The role's name ("idle" for a value outside the table).
 const char* to_string(VehicleRole r);
 
 /// One vehicle after a step: pose, command and what its guidance saw and decided.
@@ -51,6 +56,14 @@ enum class EventKind {
   mode_change,
   finished
 };
+inline constexpr EnumName<EventKind> kEventKindNames[] = {
+    {EventKind::collision_vehicle, "collision_vehicle"},
+    {EventKind::collision_obstacle, "collision_obstacle"},
+    {EventKind::no_free_direction, "no_free_direction"},
+    {EventKind::goal_reached, "goal_reached"},
+    {EventKind::mode_change, "mode_change"},
+    {EventKind::finished, "finished"}};
+/// The kind's name ("finished" for a value outside the table).
 const char* to_string(EventKind k);
 
 struct SimEvent {

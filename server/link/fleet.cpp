@@ -14,33 +14,9 @@ std::string sender_name(const SenderKey& k) {
 
 }  // namespace
 
-const char* to_string(LinkState s) {
-  switch (s) {
-    case LinkState::unknown:
-      return "unknown";
-    case LinkState::ok:
-      return "ok";
-    case LinkState::stale:
-      return "stale";
-    case LinkState::lost:
-      return "lost";
-  }
-  return "?";
-}
+const char* to_string(LinkState s) { return enum_name(kLinkStateNames, s); }
 
-const char* to_string(Engagement e) {
-  switch (e) {
-    case Engagement::idle:
-      return "idle";
-    case Engagement::pending:
-      return "pending";
-    case Engagement::engaged:
-      return "engaged";
-    case Engagement::failed:
-      return "failed";
-  }
-  return "?";
-}
+const char* to_string(Engagement e) { return enum_name(kEngagementNames, e); }
 
 bool TokenBucket::admit(double now_s) {
   if (last_s_ >= 0.0 && now_s > last_s_)

@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 #include "sim/scenario.hpp"
 
@@ -25,6 +26,11 @@ namespace agv {
 /// ok: a pose within stale_after_s; stale: none for stale_after_s; lost: none for lost_after_s;
 /// unknown: registered but never heard.
 enum class LinkState { unknown, ok, stale, lost };
+inline constexpr EnumName<LinkState> kLinkStateNames[] = {{LinkState::unknown, "unknown"},
+                                                          {LinkState::ok, "ok"},
+                                                          {LinkState::stale, "stale"},
+                                                          {LinkState::lost, "lost"}};
+/// The state's name ("?" for a value outside the table).
 const char* to_string(LinkState s);
 
 struct WatchdogParams {
@@ -52,6 +58,11 @@ struct VelocityCommand {
 /// Arming / mode change of a vehicle before a run moves it (MAVLink: GUIDED or OFFBOARD + arm,
 /// each COMMAND_ACK checked; JSON vehicles need none and are engaged at once).
 enum class Engagement { idle, pending, engaged, failed };
+inline constexpr EnumName<Engagement> kEngagementNames[] = {{Engagement::idle, "idle"},
+                                                            {Engagement::pending, "pending"},
+                                                            {Engagement::engaged, "engaged"},
+                                                            {Engagement::failed, "failed"}};
+/// The engagement's name ("?" for a value outside the table).
 const char* to_string(Engagement e);
 
 /// Who sent a datagram, within its protocol.
