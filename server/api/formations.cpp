@@ -3,7 +3,7 @@
 // that a client draws the formation without a copy of the formation geometry. It changes
 // nothing, so it needs no token.
 #include "server/api/handlers.hpp"
-#include "server/runs/run_manager.hpp"
+#include "server/api/mission_body.hpp"
 
 #include <stdexcept>
 
@@ -23,18 +23,17 @@ json points_json(const std::vector<Vec2>& points) {
 
 ApiResponse preview_formation(const ApiServices& api, const RequestContext& request) {
   ApiResponse error;
-  auto body = parse_body(request.body(), error);
-  if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
-  const MissionSpec& m = l.scenario->mission;
+  const auto mission = read_mission_body(api, request, error);
+  if (!mission) return error;
+  const Scenario& scenario = mission->scenario;
+  const MissionSpec& m = scenario.mission;
   std::vector<Vec2> slots;
   try {
-    slots = mission_follower_slots(*l.scenario);
+    slots = mission_follower_slots(scenario);
   } catch (const std::invalid_argument& e) {
     return unprocessable({{"/formation", e.what()}});
   }
-  return json_response(200, {{"scenario", l.scenario->name},
+  return json_response(200, {{"scenario", scenario.name},
                              {"leader", m.leader},
                              {"followers", m.followers},
                              {"slots", points_json(slots)},

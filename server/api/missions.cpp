@@ -2,6 +2,7 @@
 // list, create, read, replace and delete. A mission is validated against its scenario when it is
 // created or replaced, so a saved mission can always be dispatched.
 #include "server/api/handlers.hpp"
+#include "server/api/mission_body.hpp"
 #include "server/api/views.hpp"
 #include "server/runs/run_manager.hpp"
 #include "server/store/run_store.hpp"
@@ -9,6 +10,18 @@
 namespace agv::api {
 
 using json = nlohmann::json;
+
+std::optional<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request,
+                                             ApiResponse& error) {
+  auto body = parse_body(request.body(), error);
+  if (!body) return std::nullopt;
+  ScenarioLoad l = api.runs.resolve_mission(*body, "");
+  if (!l.scenario) {
+    error = unprocessable(l.problems);
+    return std::nullopt;
+  }
+  return MissionBody{std::move(*body), std::move(*l.scenario)};
+}
 
 ApiResponse list_missions(const ApiServices& api, const RequestContext&) {
   json list = json::array();
@@ -18,12 +31,10 @@ ApiResponse list_missions(const ApiServices& api, const RequestContext&) {
 
 ApiResponse create_mission(const ApiServices& api, const RequestContext& request) {
   ApiResponse error;
-  auto body = parse_body(request.body(), error);
-  if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
-  const std::string name = body->value("name", std::string("mission"));
-  auto rec = api.store.create_mission(name, *body);
+  const auto mission = read_mission_body(api, request, error);
+  if (!mission) return error;
+  const std::string name = mission->body.value("name", std::string("mission"));
+  auto rec = api.store.create_mission(name, mission->body);
   if (!rec) return internal_error("could not store the mission");
   ApiResponse r = json_response(201, mission_json(*rec));
   r.headers.emplace_back("Location", std::string(kApiPrefix) + "/missions/" + rec->id);
@@ -41,12 +52,10 @@ ApiResponse replace_mission(const ApiServices& api, const RequestContext& reques
   auto rec = api.store.get_mission(id);
   if (!rec) return not_found("no mission " + id);
   ApiResponse error;
-  auto body = parse_body(request.body(), error);
-  if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
-  const std::string name = body->value("name", rec->name);
-  if (!api.store.update_mission(id, name, *body))
+  const auto mission = read_mission_body(api, request, error);
+  if (!mission) return error;
+  const std::string name = mission->body.value("name", rec->name);
+  if (!api.store.update_mission(id, name, mission->body))
     return internal_error("could not update the mission");
   return json_response(200, mission_json(*api.store.get_mission(id)));
 }

@@ -1,0 +1,25 @@
+#pragma once
+// A request body that is a mission (POST /missions, PUT /missions/{id}, POST /formations/preview):
+// read as JSON and resolved against its scenario in one step, so that every such handler answers
+// a bad body the same way. Private to server/api/.
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "server/api/handlers.hpp"
+#include "server/scenario/scenario_loader.hpp"
+
+namespace agv::api {
+
+/// A mission body its scenario accepts, with the scenario it resolves to.
+struct MissionBody {
+  nlohmann::json body;
+  Scenario scenario;
+};
+
+/// The request's body as a MissionBody; nullopt, with `error` the response to send (400 with the
+/// byte position for a body that is not JSON, 422 listing the problems of an invalid mission),
+/// otherwise.
+std::optional<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request,
+                                             ApiResponse& error);
+
+}  // namespace agv::api
