@@ -64,6 +64,21 @@ bool load_or_create_token(const std::string& path, std::string& token, std::stri
   return ok;
 }
 
+/// Starts the UDP source `source` listening on `bind` (the value of `flag`; "off": none) and
+/// feeding `fleet`. False, with *error naming the flag, when it cannot listen there.
+template <class Options, class Source>
+bool start_udp_source(const char* flag, const std::string& bind, Fleet& fleet,
+                      std::unique_ptr<Source>& source, std::string* error) {
+  if (bind == "off") return true;
+  Options options;
+  options.bind = bind;
+  std::string err;
+  source = Source::start(options, fleet, &err);
+  if (source) return true;
+  if (error) *error = flag + (" " + bind) + ": " + err + " (give another HOST:PORT, or off)";
+  return false;
+}
+
 }  // namespace
 
 double parse_speed(const std::string& text) {
@@ -143,27 +158,11 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   // The external vehicles' table; the UDP sources (server/link/udp_source.hpp) plug into it.
   impl->fleet = std::make_unique<Fleet>();
   ro.fleet = impl->fleet.get();
-  if (o.mavlink_udp != "off") {
-    MavlinkSourceOptions mo;
-    mo.bind = o.mavlink_udp;
-    impl->mavlink = MavlinkSource::start(mo, *impl->fleet, &err);
-    if (!impl->mavlink) {
-      if (error)
-        *error =
-            "--mavlink-udp " + o.mavlink_udp + ": " + err + " (give another HOST:PORT, or off)";
-      return nullptr;
-    }
-  }
-  if (o.json_udp != "off") {
-    JsonSourceOptions jo;
-    jo.bind = o.json_udp;
-    impl->json = JsonSource::start(jo, *impl->fleet, &err);
-    if (!impl->json) {
-      if (error)
-        *error = "--json-udp " + o.json_udp + ": " + err + " (give another HOST:PORT, or off)";
-      return nullptr;
-    }
-  }
+  if (!start_udp_source<MavlinkSourceOptions>("--mavlink-udp", o.mavlink_udp, *impl->fleet,
+                                              impl->mavlink, error) ||
+      !start_udp_source<JsonSourceOptions>("--json-udp", o.json_udp, *impl->fleet, impl->json,
+                                           error))
+    return nullptr;
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
     if (error) *error = err;
