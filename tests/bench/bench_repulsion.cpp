@@ -61,22 +61,13 @@ void RepulsionBruteForceDense(benchmark::State& state) {
   state.SetComplexityN(state.range(0));
 }
 
+/// The fleet sizes every repulsion benchmark runs at.
+void fleet_sizes(benchmark::internal::Benchmark* b) {
+  for (int n : {3, 10, 30, 100, 300, 1000}) b->Arg(n);
+}
+
 }  // namespace
 
-BENCHMARK(RepulsionScaling)->Arg(3)->Arg(10)->Arg(30)->Arg(100)->Arg(300)->Arg(1000)->Complexity();
-BENCHMARK(RepulsionScalingDense)
-    ->Arg(3)
-    ->Arg(10)
-    ->Arg(30)
-    ->Arg(100)
-    ->Arg(300)
-    ->Arg(1000)
-    ->Complexity();
-BENCHMARK(RepulsionBruteForceDense)
-    ->Arg(3)
-    ->Arg(10)
-    ->Arg(30)
-    ->Arg(100)
-    ->Arg(300)
-    ->Arg(1000)
-    ->Complexity();
+BENCHMARK(RepulsionScaling)->Apply(fleet_sizes)->Complexity();
+BENCHMARK(RepulsionScalingDense)->Apply(fleet_sizes)->Complexity();
+BENCHMARK(RepulsionBruteForceDense)->Apply(fleet_sizes)->Complexity();

@@ -7,6 +7,8 @@
 #include <random>
 #include <vector>
 
+#include "tests/control/random_points.hpp"
+
 namespace agv {
 namespace {
 
@@ -28,8 +30,7 @@ std::vector<std::size_t> grid_query(const NeighbourGrid& g, Vec2 p, double r) {
 TEST(NeighbourGrid, QueryEqualsBruteForceAscending) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-10.0, 10.0);
-  std::vector<Vec2> pts(400);
-  for (Vec2& q : pts) q = {u(rng), u(rng)};
+  const std::vector<Vec2> pts = test::random_points(400, rng, u);
   NeighbourGrid g;
   g.build(pts, 1.0);
   for (const double r : {0.3, 1.0, 2.5}) {

@@ -6,6 +6,8 @@
 #include <limits>
 #include <random>
 
+#include "tests/control/random_points.hpp"
+
 namespace agv {
 namespace {
 
@@ -117,8 +119,7 @@ TEST(ComputeRepulsion, HashGridEqualsBruteForceOn500RandomPoints) {
   // 500 points in a 12 m square (about 3.5 neighbours within 1 m each), some negative
   // coordinates so cells on both sides of zero are exercised, plus duplicates.
   std::uniform_real_distribution<double> u(-6.0, 6.0);
-  std::vector<Vec2> pos(500);
-  for (Vec2& q : pos) q = {u(rng), u(rng)};
+  std::vector<Vec2> pos = test::random_points(500, rng, u);
   pos[17] = pos[3];
   pos[400] = {0.0, 0.0};
   pos[401] = {1.0, 0.0};  // exactly r_out from 400, on a cell boundary
@@ -147,8 +148,7 @@ TEST(ComputeRepulsion, BothCodePathsAgreeWithBruteForceAroundTheSwitch) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
   for (std::size_t n : {2u, 5u, 15u, 16u, 17u, 40u}) {
-    std::vector<Vec2> pos(n);
-    for (Vec2& q : pos) q = {u(rng), u(rng)};
+    const std::vector<Vec2> pos = test::random_points(n, rng, u);
     RepulsionResult r;
     compute_repulsion(pos, RepulsionParams{}, r);
     const RepulsionResult ref = brute_force(pos, RepulsionParams{});

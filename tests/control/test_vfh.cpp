@@ -340,13 +340,30 @@ struct TestGrid {
   }
 };
 
+/// A 360-beam scan of a TestGrid from `pose` and the VFH+ input that reads it and the grid. Not
+/// copied: the input's spans point into the scan.
+struct GridScan {
+  std::vector<double> ranges, angles;
+  VfhInput in;
+  GridScan(const TestGrid& g, const Pose2& pose) {
+    g.scan(pose, 360, ranges, angles);
+    in.ranges = ranges;
+    in.angles = angles;
+    in.pose = pose;
+    in.grid = g.view;
+  }
+  GridScan(const GridScan&) = delete;
+  GridScan& operator=(const GridScan&) = delete;
+};
+
 VfhParams grid_params(VfhVariant v) {
   VfhParams p;  // 360 sectors, D_max 4 m, R + d_s = 0.16 m, r_min 0.1 m, μ = 7, 2, 2
   p.variant = v;
   return p;
 }
 
-// The output index that holds paper sector l (centre l·f): (l + N/2) mod N, see docs.
+// The output index that holds paper sector l (centre l·f): (l + N/2) mod N (docs/algorithms.md,
+// VFH+).
 std::size_t paper_index(int l, int n) { return static_cast<std::size_t>((l + n / 2) % n); }
 
 TEST(VfhPaper, FreeSpaceSteersAtTheTargetSector) {
@@ -394,16 +411,10 @@ TEST(VfhPaper, DensityIsCertaintySquaredTimesDistanceTerm) {
 TEST(VfhPaper, ObstacleDeadAheadDeviatesToAFreeSide) {
   TestGrid g;
   g.box(1.0, 1.3, -0.4, 0.4, 1.0f);
-  const Pose2 pose{0.0, 0.0, 0.0};
-  std::vector<double> r, t;
-  g.scan(pose, 360, r, t);
+  GridScan scan(g, Pose2{0.0, 0.0, 0.0});
+  const std::vector<double>& r = scan.ranges;
   Vfh vfh(grid_params(VfhVariant::paper));
-  VfhInput in;
-  in.ranges = r;
-  in.angles = t;
-  in.pose = pose;
-  in.grid = g.view;
-  const auto out = vfh.step(in);
+  const auto out = vfh.step(scan.in);
   // Straight ahead the box face is 1 m away: m = 1²·(16 − D²) with D the beam's range ≈ 1.
   EXPECT_DOUBLE_EQ(out.polar[paper_index(0, 360)], 16.0 - r[180] * r[180]);
   EXPECT_NEAR(out.polar[paper_index(0, 360)], 15.0, 0.01);
@@ -414,9 +425,9 @@ TEST(VfhPaper, ObstacleDeadAheadDeviatesToAFreeSide) {
   // The same scene seen from a half-certain map: m = 0.25·(16 − D²) ≈ 3.75 < 12, all free.
   TestGrid half;
   half.box(1.0, 1.3, -0.4, 0.4, 0.5f);
-  in.grid = half.view;
+  scan.in.grid = half.view;
   vfh.reset();
-  const auto out2 = vfh.step(in);
+  const auto out2 = vfh.step(scan.in);
   EXPECT_DOUBLE_EQ(out2.polar[paper_index(0, 360)], 0.25 * (16.0 - r[180] * r[180]));
   ASSERT_TRUE(out2.steering_rad);
   EXPECT_EQ(*out2.steering_rad, 0.0);
@@ -426,17 +437,11 @@ TEST(VfhPaper, ReadsTheGridInTheWorldFrame) {
   // The vehicle at (2, −1) facing +y; the box 1 m ahead of it in its own frame.
   TestGrid g;
   g.box(1.6, 2.4, 0.0, 0.3, 1.0f);
-  const Pose2 pose{2.0, -1.0, kPi / 2};
-  std::vector<double> r, t;
-  g.scan(pose, 360, r, t);
+  GridScan scan(g, Pose2{2.0, -1.0, kPi / 2});
+  const std::vector<double>& r = scan.ranges;
   EXPECT_NEAR(r[180], 1.0, 0.002);
   Vfh vfh(grid_params(VfhVariant::paper));
-  VfhInput in;
-  in.ranges = r;
-  in.angles = t;
-  in.pose = pose;
-  in.grid = g.view;
-  const auto out = vfh.step(in);
+  const auto out = vfh.step(scan.in);
   EXPECT_DOUBLE_EQ(out.polar[paper_index(0, 360)], 16.0 - r[180] * r[180]);  // c_v = 1 found
   ASSERT_TRUE(out.steering_rad);
   EXPECT_GT(std::abs(*out.steering_rad), std::atan2(0.4, 1.0));
