@@ -13,6 +13,8 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <string>
+#include <vector>
 
 namespace agv {
 namespace {
@@ -55,6 +57,23 @@ bool has_problem(const ScenarioLoad& l, const std::string& path, const std::stri
     EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(l_.problems); \
   } while (0)
 
+/// One mistake written into paper.json: `value` at `pointer` gives exactly one problem, at `at`,
+/// containing `text`.
+struct Mistake {
+  std::string pointer;
+  json value;
+  std::string at;
+  std::string text;
+};
+
+/// EXPECT_ONLY_PROBLEM for each mistake, each on its own copy of paper.json.
+void expect_only_problems(const std::vector<Mistake>& mistakes) {
+  for (const Mistake& m : mistakes) {
+    SCOPED_TRACE(m.pointer + " = " + m.value.dump());
+    EXPECT_ONLY_PROBLEM(paper_with(m.pointer, m.value), m.at, m.text);
+  }
+}
+
 // ----------------------------------------------------------------------------------------------
 // Shipped files.
 
@@ -87,7 +106,7 @@ TEST(ScenarioFiles, PaperMatchesSection51) {
   EXPECT_EQ(s.mission.followers, (std::vector<std::string>{"agv2", "agv3"}));
   EXPECT_EQ(s.mission.formation.shape, FormationShape::triangle);
   EXPECT_DOUBLE_EQ(s.mission.formation.spacing_m, 1.5);
-  // A rows: AGV1 none; AGV2 <- AGV1; AGV3 <- AGV1 (paper §5).
+  // A rows: AGV1 hears no one; AGV2 and AGV3 hear AGV1.
   EXPECT_EQ(s.mission.adjacency,
             (std::vector<std::vector<double>>{{0, 0, 0}, {1, 0, 0}, {1, 0, 0}}));
   EXPECT_DOUBLE_EQ(s.params.smc.k1, 2.0);
@@ -290,21 +309,18 @@ TEST(ScenarioErrors, DuplicateKeyInTheText) {
 }
 
 TEST(ScenarioErrors, WrongTypes) {
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", "2"), "/params/smc/k1",
-                      "expected a number, got string");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 360.5), "/params/lidar/beams",
-                      "expected an integer");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/bounds", json::array()), "/world/bounds",
-                      "expected an object, got array");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/center", json::array({1.0})),
-                      "/world/obstacles/0/center", "expected a point [x, y], got an array of 1");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", 3), "/mission/followers/1",
-                      "expected a string, got number");
-  EXPECT_ONLY_PROBLEM(paper_with("/name", nullptr), "/name", "expected a string, got null");
-  // A vehicle whose pose cannot be read stays at the default [0, 0, 0], on top of agv1: that
-  // consequence must not be reported as an overlap.
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose/1", "x"), "/vehicles/2/pose/1",
-                      "expected a number");
+  expect_only_problems({
+      {"/params/smc/k1", "2", "/params/smc/k1", "expected a number, got string"},
+      {"/params/lidar/beams", 360.5, "/params/lidar/beams", "expected an integer"},
+      {"/world/bounds", json::array(), "/world/bounds", "expected an object, got array"},
+      {"/world/obstacles/0/center", json::array({1.0}), "/world/obstacles/0/center",
+       "expected a point [x, y], got an array of 1"},
+      {"/mission/followers/1", 3, "/mission/followers/1", "expected a string, got number"},
+      {"/name", nullptr, "/name", "expected a string, got null"},
+      // A vehicle whose pose cannot be read stays at the default [0, 0, 0], on top of agv1: that
+      // consequence must not be reported as an overlap.
+      {"/vehicles/2/pose/1", "x", "/vehicles/2/pose/1", "expected a number"},
+  });
 }
 
 TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
@@ -326,44 +342,41 @@ TEST(ScenarioErrors, NonFiniteNumbersAreRejected) {
 }
 
 TEST(ScenarioErrors, OutOfRangeParameters) {
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/k1", 0), "/params/smc/k1",
-                      "must be a finite number > 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/safety_distance_m", -0.01),
-                      "/params/vfh/safety_distance_m", "must be a finite number >= 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/k", 2), "/params/repulsion/k",
-                      "must be a finite number < 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/grid/prob_hit", 0.4), "/params/grid/prob_hit",
-                      "must be a finite number in (0.5, 1)");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 0), "/params/lidar/beams",
-                      "must be an integer > 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/range_min_m", 5.0), "/params/lidar/range_max_m",
-                      "must be > range_min_m (5)");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/r_out_m", 0.3), "/params/repulsion/r_out_m",
-                      "must be > 2·r_in_m (0.3)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/speed_mps", 1.5), "/mission/speed_mps",
-                      "must be <= max_speed_mps (1)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/spacing_m", 0), "/mission/formation/spacing_m",
-                      "> 0");
+  expect_only_problems({
+      {"/params/smc/k1", 0, "/params/smc/k1", "must be a finite number > 0"},
+      {"/params/vfh/safety_distance_m", -0.01, "/params/vfh/safety_distance_m",
+       "must be a finite number >= 0"},
+      {"/params/repulsion/k", 2, "/params/repulsion/k", "must be a finite number < 0"},
+      {"/params/grid/prob_hit", 0.4, "/params/grid/prob_hit",
+       "must be a finite number in (0.5, 1)"},
+      {"/params/lidar/beams", 0, "/params/lidar/beams", "must be an integer > 0"},
+      {"/params/lidar/range_min_m", 5.0, "/params/lidar/range_max_m", "must be > range_min_m (5)"},
+      {"/params/repulsion/r_out_m", 0.3, "/params/repulsion/r_out_m", "must be > 2·r_in_m (0.3)"},
+      {"/mission/speed_mps", 1.5, "/mission/speed_mps", "must be <= max_speed_mps (1)"},
+      {"/mission/formation/spacing_m", 0, "/mission/formation/spacing_m", "> 0"},
+  });
 }
 
 TEST(ScenarioErrors, NonPositiveRadii) {
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/radius_m", -0.5),
-                      "/world/obstacles/0/radius_m", "must be a finite number > 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/vehicles/1/body_radius_m", 0), "/vehicles/1/body_radius_m",
-                      "must be a finite number > 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/dynamic_obstacles",
-                                 json::parse(R"([{"id": "d", "radius_m": 0, "path": [[20, 5]]}])")),
-                      "/world/dynamic_obstacles/0/radius_m", "> 0");
+  expect_only_problems({
+      {"/world/obstacles/0/radius_m", -0.5, "/world/obstacles/0/radius_m",
+       "must be a finite number > 0"},
+      {"/vehicles/1/body_radius_m", 0, "/vehicles/1/body_radius_m", "must be a finite number > 0"},
+      {"/world/dynamic_obstacles",
+       json::parse(R"([{"id": "d", "radius_m": 0, "path": [[20, 5]]}])"),
+       "/world/dynamic_obstacles/0/radius_m", "> 0"},
+  });
 }
 
 TEST(ScenarioErrors, PolygonWithFewerThanThreeVertices) {
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/world/obstacles/0",
-                 json::parse(R"({"id": "p", "type": "polygon", "vertices": [[1, 1], [2, 2]]})")),
-      "/world/obstacles/0/vertices", "at least 3 vertices, got 2");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon",
-                                  "vertices": [[10, 1], [11, 2], [12, 3]]})")),
-                      "/world/obstacles/0/vertices", "zero area");
+  expect_only_problems({
+      {"/world/obstacles/0",
+       json::parse(R"({"id": "p", "type": "polygon", "vertices": [[1, 1], [2, 2]]})"),
+       "/world/obstacles/0/vertices", "at least 3 vertices, got 2"},
+      {"/world/obstacles/0", json::parse(R"({"id": "p", "type": "polygon",
+                                  "vertices": [[10, 1], [11, 2], [12, 3]]})"),
+       "/world/obstacles/0/vertices", "zero area"},
+  });
 }
 
 TEST(ScenarioErrors, WallOfZeroLength) {
@@ -374,14 +387,14 @@ TEST(ScenarioErrors, WallOfZeroLength) {
 }
 
 TEST(ScenarioErrors, ObstacleTypeMissingOrUnknown) {
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "center": [10, 3]})")),
-      "/world/obstacles/0", "missing required key 'type'");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/0/type", "cone"), "/world/obstacles/0/type",
-                      "unknown obstacle type 'cone'");
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/world/obstacles/0", json::parse(R"({"id": "x", "type": "circle"})")),
-      "/world/obstacles/0", "missing required key 'center'");
+  expect_only_problems({
+      {"/world/obstacles/0", json::parse(R"({"id": "x", "center": [10, 3]})"), "/world/obstacles/0",
+       "missing required key 'type'"},
+      {"/world/obstacles/0/type", "cone", "/world/obstacles/0/type",
+       "unknown obstacle type 'cone'"},
+      {"/world/obstacles/0", json::parse(R"({"id": "x", "type": "circle"})"), "/world/obstacles/0",
+       "missing required key 'center'"},
+  });
 }
 
 TEST(ScenarioErrors, DuplicateIds) {
@@ -389,11 +402,11 @@ TEST(ScenarioErrors, DuplicateIds) {
   j["vehicles"].push_back(json::parse(R"({"id": "agv2", "pose": [10, 5, 0]})"));
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/vehicles/3/id",
                       "duplicate id 'agv2' (first used at /vehicles/1/id)");
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/2/id", "o1"), "/world/obstacles/2/id",
-                      "duplicate id 'o1'");
-  // Vehicles and obstacles share one namespace.
-  EXPECT_ONLY_PROBLEM(paper_with("/world/obstacles/1/id", "agv3"), "/vehicles/2/id",
-                      "duplicate id 'agv3'");
+  expect_only_problems({
+      {"/world/obstacles/2/id", "o1", "/world/obstacles/2/id", "duplicate id 'o1'"},
+      // Vehicles and obstacles share one namespace.
+      {"/world/obstacles/1/id", "agv3", "/vehicles/2/id", "duplicate id 'agv3'"},
+  });
 }
 
 TEST(ScenarioErrors, VehiclesOverlappingEachOther) {
@@ -441,10 +454,11 @@ TEST(ScenarioErrors, VehicleOutsideTheBounds) {
 }
 
 TEST(ScenarioErrors, WaypointOutsideTheBounds) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints/1", json::array({33.0, 0.0})),
-                      "/mission/waypoints/1", "outside the bounds");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/waypoints", json::array()), "/mission/waypoints",
-                      "at least one waypoint");
+  expect_only_problems({
+      {"/mission/waypoints/1", json::array({33.0, 0.0}), "/mission/waypoints/1",
+       "outside the bounds"},
+      {"/mission/waypoints", json::array(), "/mission/waypoints", "at least one waypoint"},
+  });
 }
 
 TEST(ScenarioErrors, BoundsOrdering) {
@@ -453,14 +467,14 @@ TEST(ScenarioErrors, BoundsOrdering) {
 }
 
 TEST(ScenarioErrors, MissionLeaderAndFollowers) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/leader", "agv9"), "/mission/leader",
-                      "unknown vehicle id 'agv9'");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv7"), "/mission/followers/1",
-                      "unknown vehicle id 'agv7'");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv1"), "/mission/followers/1",
-                      "the leader 'agv1' cannot also be a follower");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/followers/1", "agv2"), "/mission/followers/1",
-                      "duplicate follower 'agv2' (also at /mission/followers/0)");
+  expect_only_problems({
+      {"/mission/leader", "agv9", "/mission/leader", "unknown vehicle id 'agv9'"},
+      {"/mission/followers/1", "agv7", "/mission/followers/1", "unknown vehicle id 'agv7'"},
+      {"/mission/followers/1", "agv1", "/mission/followers/1",
+       "the leader 'agv1' cannot also be a follower"},
+      {"/mission/followers/1", "agv2", "/mission/followers/1",
+       "duplicate follower 'agv2' (also at /mission/followers/0)"},
+  });
   json j = paper_json();
   j["mission"].erase("leader");
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission", "missing required key 'leader'");
@@ -471,30 +485,30 @@ TEST(ScenarioErrors, MissionLeaderAndFollowers) {
 }
 
 TEST(ScenarioErrors, TopologyOfWrongSize) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency", json::parse("[[0, 0], [1, 0]]")),
-                      "/mission/topology/adjacency",
-                      "must be 3x3 over [leader, followers...], got 2 rows");
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0], [1, 0, 0]]")),
-      "/mission/topology/adjacency/1", "row must have 3 entries, got 2");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/2/0", -1),
-                      "/mission/topology/adjacency/2/0", "must be a finite number >= 0");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/0/1", 1),
-                      "/mission/topology/adjacency/0/1", "the leader receives from no one");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology/adjacency/1/1", 1),
-                      "/mission/topology/adjacency/1/1", "does not receive from itself");
+  expect_only_problems({
+      {"/mission/topology/adjacency", json::parse("[[0, 0], [1, 0]]"),
+       "/mission/topology/adjacency", "must be 3x3 over [leader, followers...], got 2 rows"},
+      {"/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0], [1, 0, 0]]"),
+       "/mission/topology/adjacency/1", "row must have 3 entries, got 2"},
+      {"/mission/topology/adjacency/2/0", -1, "/mission/topology/adjacency/2/0",
+       "must be a finite number >= 0"},
+      {"/mission/topology/adjacency/0/1", 1, "/mission/topology/adjacency/0/1",
+       "the leader receives from no one"},
+      {"/mission/topology/adjacency/1/1", 1, "/mission/topology/adjacency/1/1",
+       "does not receive from itself"},
+  });
 }
 
 TEST(ScenarioErrors, TopologyWithoutSpanningTreeRootedAtTheLeader) {
   // agv3 hears no one.
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 0, 0]]")),
-      "/mission/topology",
-      "no spanning tree rooted at the leader 'agv1': not reachable from it: 'agv3'");
-  // agv2 and agv3 hear each other only: a cycle the leader does not reach.
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [0, 0, 1], [0, 1, 0]]")),
-      "/mission/topology", "'agv2', 'agv3'");
+  expect_only_problems({
+      {"/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 0, 0]]"),
+       "/mission/topology",
+       "no spanning tree rooted at the leader 'agv1': not reachable from it: 'agv3'"},
+      // agv2 and agv3 hear each other only: a cycle the leader does not reach.
+      {"/mission/topology/adjacency", json::parse("[[0, 0, 0], [0, 0, 1], [0, 1, 0]]"),
+       "/mission/topology", "'agv2', 'agv3'"},
+  });
   // A chain agv1 -> agv2 -> agv3 is a spanning tree.
   EXPECT_TRUE(
       paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 1, 0]]"))
@@ -506,18 +520,17 @@ TEST(ScenarioErrors, TopologyWithoutSpanningTreeRootedAtTheLeader) {
 }
 
 TEST(ScenarioErrors, TopologyEdgesNameMissionVehicles) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology",
-                                 json::parse(R"({"edges": [["agv1", "agv2"], ["agv1", "agv5"]]})")),
-                      "/mission/topology/edges/1/1", "'agv5' is not the leader or a follower");
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv2", "agv1"],
-                                                                               ["agv1", "agv3"]]})")),
-      "/mission/topology/edges/1/1", "the leader receives from no one");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/topology", json::parse(R"({"edges": [["agv1"]]})")),
-                      "/mission/topology/edges/0", "expected an edge [from_id, to_id]");
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/topology", json::parse(R"({"edges": [], "adjacency": []})")),
-      "/mission/topology", "either 'adjacency' or 'edges'");
+  expect_only_problems({
+      {"/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv1", "agv5"]]})"),
+       "/mission/topology/edges/1/1", "'agv5' is not the leader or a follower"},
+      {"/mission/topology", json::parse(R"({"edges": [["agv1", "agv2"], ["agv2", "agv1"],
+                                                                               ["agv1", "agv3"]]})"),
+       "/mission/topology/edges/1/1", "the leader receives from no one"},
+      {"/mission/topology", json::parse(R"({"edges": [["agv1"]]})"), "/mission/topology/edges/0",
+       "expected an edge [from_id, to_id]"},
+      {"/mission/topology", json::parse(R"({"edges": [], "adjacency": []})"), "/mission/topology",
+       "either 'adjacency' or 'edges'"},
+  });
 }
 
 TEST(ScenarioErrors, CustomFormationOffsetsCount) {
@@ -533,11 +546,11 @@ TEST(ScenarioErrors, CustomFormationOffsetsCount) {
 }
 
 TEST(ScenarioErrors, SlotAssignment) {
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", "best"),
-                      "/mission/formation/assignment",
-                      "unknown slot assignment 'best' (expected one of: fixed, optimal)");
-  EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1),
-                      "/mission/formation/assignment", "string");
+  expect_only_problems({
+      {"/mission/formation/assignment", "best", "/mission/formation/assignment",
+       "unknown slot assignment 'best' (expected one of: fixed, optimal)"},
+      {"/mission/formation/assignment", 1, "/mission/formation/assignment", "string"},
+  });
   const ScenarioLoad l = paper_with("/mission/formation/assignment", "optimal");
   ASSERT_TRUE(l.scenario) << (l.problems.empty() ? "" : l.problems[0].message);
   EXPECT_EQ(l.scenario->mission.formation.assignment, SlotAssignment::optimal);
@@ -548,14 +561,13 @@ TEST(ScenarioErrors, SlotAssignment) {
 }
 
 TEST(ScenarioErrors, UnknownEnumStrings) {
-  EXPECT_ONLY_PROBLEM(
-      paper_with("/mission/formation/shape", "hexagon"), "/mission/formation/shape",
-      "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "
-      "diamond, custom)");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/variant", "fancy"), "/params/vfh/variant",
-                      "unknown VFH+ variant 'fancy'");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/smc/law", "tanh"), "/params/smc/law",
-                      "unknown switching law 'tanh'");
+  expect_only_problems({
+      {"/mission/formation/shape", "hexagon", "/mission/formation/shape",
+       "unknown formation shape 'hexagon' (expected one of: triangle, line_abreast, column, wedge, "
+       "diamond, custom)"},
+      {"/params/vfh/variant", "fancy", "/params/vfh/variant", "unknown VFH+ variant 'fancy'"},
+      {"/params/smc/law", "tanh", "/params/smc/law", "unknown switching law 'tanh'"},
+  });
   // Every spelling is accepted.
   for (const char* s : {"triangle", "line_abreast", "column", "wedge", "diamond"})
     EXPECT_TRUE(paper_with("/mission/formation/shape", s).problems.empty()) << s;
@@ -566,10 +578,11 @@ TEST(ScenarioErrors, UnknownEnumStrings) {
 }
 
 TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
-  EXPECT_ONLY_PROBLEM(paper_with("/seed", -1), "/seed", "must be a non-negative integer");
-  EXPECT_ONLY_PROBLEM(paper_with("/seed", 1.5), "/seed", "must be a non-negative integer");
-  EXPECT_ONLY_PROBLEM(paper_with("/seed", "7"), "/seed",
-                      "expected a non-negative integer, got string");
+  expect_only_problems({
+      {"/seed", -1, "/seed", "must be a non-negative integer"},
+      {"/seed", 1.5, "/seed", "must be a non-negative integer"},
+      {"/seed", "7", "/seed", "expected a non-negative integer, got string"},
+  });
   const ScenarioLoad big = paper_with("/seed", 18446744073709551615ull);
   ASSERT_TRUE(big.scenario);
   EXPECT_EQ(big.scenario->seed, 18446744073709551615ull);
@@ -618,17 +631,15 @@ TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
   smc.min_denominator = 1.5;
   EXPECT_EQ(smc.validate(), (std::vector<std::string>{"min_denominator must be in (0, 1]"}));
   // GuidanceParams' declared ordering, on its second field.
-  EXPECT_ONLY_PROBLEM(paper_with("/params/guidance/capture_leave_m", 0.1),
-                      "/params/guidance/capture_leave_m",
-                      "must be >= capture_enter_m (0.4) for the hysteresis");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/grid/clamp_max", 0.1), "/params/grid/clamp_max",
-                      "must be > clamp_min (0.12)");
-  // A field's supported limit is checked once the value makes sense (beams > 0, at most
-  // 3..10000; duration_s > 0, at most a day).
-  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 2), "/params/lidar/beams",
-                      "must be an integer in [3, 10000]");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/sim/duration_s", 1e6), "/params/sim/duration_s",
-                      "must be a finite number <= 86400");
+  expect_only_problems({
+      {"/params/guidance/capture_leave_m", 0.1, "/params/guidance/capture_leave_m",
+       "must be >= capture_enter_m (0.4) for the hysteresis"},
+      {"/params/grid/clamp_max", 0.1, "/params/grid/clamp_max", "must be > clamp_min (0.12)"},
+      // A field's supported limit is checked once the value makes sense (beams > 0, at most
+      // 3..10000; duration_s > 0, at most a day).
+      {"/params/lidar/beams", 2, "/params/lidar/beams", "must be an integer in [3, 10000]"},
+      {"/params/sim/duration_s", 1e6, "/params/sim/duration_s", "must be a finite number <= 86400"},
+  });
   LidarParams lidar;
   lidar.beams = 2;
   EXPECT_EQ(lidar.validate(), (std::vector<std::string>{"beams must be in [3, 10000]"}));
