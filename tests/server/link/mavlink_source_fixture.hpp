@@ -27,6 +27,18 @@ namespace agv::mavlink_source_test {
 namespace ml = mavlink;
 using namespace std::chrono_literals;
 
+/// Binds the UDP socket `fd` to 127.0.0.1 on a free port; `addr` gets the address it is bound to.
+/// False if it cannot be bound.
+inline bool bind_loopback(int fd, sockaddr_in& addr) {
+  addr = {};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return false;
+  socklen_t len = sizeof addr;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  return true;
+}
+
 /// A vehicle's UDP socket on 127.0.0.1:0, sending to the source.
 struct FakeVehicle {
   int fd = -1;
@@ -39,11 +51,7 @@ struct FakeVehicle {
   FakeVehicle(unsigned short source_port, std::uint8_t sys) : sysid(sys) {
     fd = ::socket(AF_INET, SOCK_DGRAM, 0);
     sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-    socklen_t len = sizeof a;
-    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    EXPECT_TRUE(bind_loopback(fd, a));
     port = ntohs(a.sin_port);
     to = a;
     to.sin_port = htons(source_port);
@@ -62,13 +70,18 @@ struct FakeVehicle {
     }
     send_raw(dg);
   }
-  void heartbeat(std::uint8_t autopilot = 3, std::uint32_t custom = 4, std::uint8_t base = 1) {
+  /// A ground rover's HEARTBEAT (MAV_TYPE 10); autopilot 3 ArduPilot, 12 PX4.
+  static ml::Heartbeat rover_heartbeat(std::uint8_t autopilot, std::uint32_t custom,
+                                       std::uint8_t base) {
     ml::Heartbeat hb;
     hb.type = 10;
     hb.autopilot = autopilot;
     hb.custom_mode = custom;
     hb.base_mode = base;
-    send({hb});
+    return hb;
+  }
+  void heartbeat(std::uint8_t autopilot = 3, std::uint32_t custom = 4, std::uint8_t base = 1) {
+    send({rover_heartbeat(autopilot, custom, base)});
   }
   /// Raw datagrams received within `limit`.
   std::vector<std::vector<std::uint8_t>> recv_raw(std::chrono::milliseconds limit,
@@ -127,12 +140,8 @@ struct FakeVehicle {
   /// source knows the vehicle's EKF origin too.
   void heartbeat_with_origin(const ml::GeoOrigin& o, std::uint8_t autopilot = 3,
                              std::uint32_t custom = 4, std::uint8_t base = 1) {
-    ml::Heartbeat hb;
-    hb.type = 10;
-    hb.autopilot = autopilot;
-    hb.custom_mode = custom;
-    hb.base_mode = base;
-    send({hb, ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
+    send({rover_heartbeat(autopilot, custom, base),
+          ml::GpsGlobalOrigin{o.lat_e7, o.lon_e7, o.alt_mm, 0}});
   }
 };
 
@@ -158,6 +167,16 @@ bool eventually(F&& cond, std::chrono::milliseconds limit = 2000ms) {
   return cond();
 }
 
+/// Source options with COMMAND_LONG retransmitted every `timeout_s` while unacknowledged, up to
+/// `retries` times: short, for the tests of retries and failures.
+inline MavlinkSourceOptions command_timing(double timeout_s,
+                                           int retries = MavlinkSourceOptions{}.command_retries) {
+  MavlinkSourceOptions o;
+  o.command_timeout_s = timeout_s;
+  o.command_retries = retries;
+  return o;
+}
+
 struct SourceFixture : ::testing::Test {
   Fleet fleet;
   std::unique_ptr<MavlinkSource> source;
@@ -177,6 +196,28 @@ inline std::string detail_of(Fleet& fleet, const std::string& id) {
   for (const auto& s : fleet.vehicles())
     if (s.id == id) return s.detail;
   return {};
+}
+
+/// Whether the source has heard vehicle `id` within 2 s: its detail shows a HEARTBEAT.
+inline bool heard(Fleet& fleet, const std::string& id) {
+  return eventually([&] { return !detail_of(fleet, id).empty(); });
+}
+
+/// Whether the detail of vehicle `id` contains `text`; a failure shows the detail.
+inline ::testing::AssertionResult detail_has(Fleet& fleet, const std::string& id,
+                                             const std::string& text) {
+  const std::string detail = detail_of(fleet, id);
+  if (detail.find(text) != std::string::npos) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "the detail of " << id << " is \"" << detail << "\", without \"" << text << "\"";
+}
+
+/// detail_has within `limit`.
+inline ::testing::AssertionResult detail_comes_to_have(Fleet& fleet, const std::string& id,
+                                                       const std::string& text,
+                                                       std::chrono::milliseconds limit = 2000ms) {
+  eventually([&] { return detail_of(fleet, id).find(text) != std::string::npos; }, limit);
+  return detail_has(fleet, id, text);
 }
 
 inline MissionSpec route_mission_for(const std::string& leader) {
@@ -220,16 +261,33 @@ inline void accept_route_upload(FakeVehicle& v) {
   mission_ack(v, 0);
 }
 
-// agv1 heard (HEARTBEAT with its EKF origin) and engaged: GUIDED, then armed, each acknowledged.
-inline void hear_and_engage_agv1(Fleet& fleet, FakeVehicle& v) {
-  v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+/// agv1, already heard, engaged: GUIDED (or PX4 OFFBOARD), then armed, each acknowledged.
+inline void engage_heard_agv1(Fleet& fleet, FakeVehicle& v) {
   fleet.engage("agv1");
   ASSERT_TRUE(v.wait_command(2000ms, 176));
   v.ack(176, 0);
   ASSERT_TRUE(v.wait_command(2000ms, 400));
   v.ack(400, 0);
   ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+}
+
+/// agv1 heard (HEARTBEAT with its EKF origin) and engaged.
+inline void hear_and_engage_agv1(Fleet& fleet, FakeVehicle& v) {
+  v.heartbeat_with_origin(kOrigin);
+  ASSERT_TRUE(heard(fleet, "agv1"));
+  engage_heard_agv1(fleet, v);
+}
+
+/// route_mission() sent to agv1 once the source has heard it.
+inline void send_route_once_heard(Fleet& fleet) {
+  ASSERT_TRUE(heard(fleet, "agv1"));
+  fleet.send_mission("agv1", route_mission());
+}
+
+/// agv1's plain HEARTBEAT (no EKF origin) heard, then route_mission() sent to it.
+inline void hear_agv1_then_send_route(Fleet& fleet, FakeVehicle& v) {
+  v.heartbeat();
+  send_route_once_heard(fleet);
 }
 
 /// Every frame of the first datagram (within `limit`) that holds a frame of type T.

@@ -212,10 +212,7 @@ TEST_F(SourceFixture, EngageDeniedFailsNamingCommandAndResult) {
 
 TEST_F(SourceFixture, EngageWithoutAnswerRetriesThenFails) {
   fleet.register_vehicles({mav("agv1", 1)});
-  MavlinkSourceOptions o;
-  o.command_timeout_s = 0.1;
-  o.command_retries = 2;
-  start(o);
+  start(command_timing(0.1, 2));
   FakeVehicle v(source->port(), 1);
   v.heartbeat();
   ASSERT_TRUE(eventually([&] { return !fleet.vehicles().front().detail.empty(); }));

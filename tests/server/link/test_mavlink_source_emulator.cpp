@@ -50,11 +50,43 @@ struct Emulator {
     pid = -1;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
+  /// The report's entry of the (one) emulated vehicle, once terminate() has written it.
+  nlohmann::json vehicle_report() const {
+    std::ifstream in(report);
+    return nlohmann::json::parse(in)["vehicles"][0];
+  }
   ~Emulator() {
     if (pid > 0) terminate();
     std::filesystem::remove(report);
   }
 };
+
+/// The emulated agv7, once heard in HOLD, engaged and sent a relay mission of its own at 1 m/s.
+void engage_agv7_and_send_mission(Fleet& fleet, std::vector<Vec2> waypoints) {
+  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
+  fleet.engage("agv7");
+  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
+  MissionSpec m;
+  m.leader = "agv7";
+  m.waypoints = std::move(waypoints);
+  m.speed_mps = 1.0;
+  m.mode = RunMode::relay;
+  fleet.send_mission("agv7", m);
+}
+
+/// Whether the pose of agv7 comes within `tolerance_m` of `target` within `limit`; a failure
+/// shows the last pose.
+::testing::AssertionResult agv7_comes_near(Fleet& fleet, Vec2 target, double tolerance_m,
+                                           std::chrono::milliseconds limit) {
+  const auto near = [&] {
+    const auto p = fleet.pose("agv7");
+    return p && std::hypot(p->pose.x - target.x, p->pose.y - target.y) < tolerance_m;
+  };
+  if (eventually(near, limit)) return ::testing::AssertionSuccess();
+  const auto p = fleet.pose("agv7");
+  if (!p) return ::testing::AssertionFailure() << "agv7 has no pose";
+  return ::testing::AssertionFailure() << "agv7 at " << p->pose.x << ", " << p->pose.y;
+}
 
 TEST_F(SourceFixture, EmulatorEngagesMovesAsTheKinematicsSayAndStops3sAfterTheLastSetpoint) {
   fleet.register_vehicles({mav("agv7", 7)});
@@ -135,8 +167,7 @@ TEST_F(SourceFixture, Px4EmulatorEntersOffboardOnlyWithStreamingAndLeavesWhenItS
   source.reset();
   std::this_thread::sleep_for(1500ms);
   EXPECT_EQ(emu.terminate(), 0);
-  std::ifstream in(emu.report);
-  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  const auto r = emu.vehicle_report();
   EXPECT_EQ(r["final_mode"], "HOLD");
   const auto& h = r["mode_history"];
   ASSERT_GE(h.size(), 4u);
@@ -149,33 +180,14 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   start();
   Emulator emu(source->port(), "agv7", "ardupilot");  // starts at (1, 2), facing east
   ASSERT_TRUE(eventually([&] { return fleet.pose("agv7").has_value(); }, 5000ms));
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 3000ms));
-  fleet.engage("agv7");
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
-  MissionSpec m;
-  m.leader = "agv7";
-  m.waypoints = {{3.0, 2.0}, {3.0, 4.0}};  // east 2 m, then north 2 m
-  m.speed_mps = 1.0;
-  m.mode = RunMode::relay;
-  fleet.send_mission("agv7", m);
-  ASSERT_TRUE(eventually(
-      [&] {
-        return detail_of(fleet, "agv7")
-                   .find("AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted") !=
-               std::string::npos;
-      },
-      4000ms))
-      << detail_of(fleet, "agv7");
+  // East 2 m, then north 2 m.
+  ASSERT_NO_FATAL_FAILURE(engage_agv7_and_send_mission(fleet, {{3.0, 2.0}, {3.0, 4.0}}));
+  ASSERT_TRUE(detail_comes_to_have(
+      fleet, "agv7", "AUTO armed; mission uploaded (4 items), DO_SET_MODE(AUTO) accepted", 4000ms));
   // Pure pursuit at 1 m/s, slowing down within 1 m of the end: there within ~6 s. The emulator
   // stops within 0.3 m of the waypoint as it decoded it, which the 1e-7 deg items place up to
   // 5.6 mm from (3, 4): hence 0.306.
-  ASSERT_TRUE(eventually(
-      [&] {
-        const auto p = fleet.pose("agv7");
-        return p && std::hypot(p->pose.x - 3.0, p->pose.y - 4.0) < 0.306;
-      },
-      10000ms))
-      << fleet.pose("agv7")->pose.x << ", " << fleet.pose("agv7")->pose.y;
+  ASSERT_TRUE(agv7_comes_near(fleet, {3.0, 4.0}, 0.306, 10000ms));
   std::this_thread::sleep_for(300ms);
   const auto p1 = *fleet.pose("agv7");
   std::this_thread::sleep_for(300ms);
@@ -184,8 +196,7 @@ TEST_F(SourceFixture, EmulatorTakesTheUploadAndDrivesItInAuto) {
   ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7").find("HOLD armed") == 0; }, 3000ms))
       << detail_of(fleet, "agv7");
   EXPECT_EQ(emu.terminate(), 0);
-  std::ifstream in(emu.report);
-  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  const auto r = emu.vehicle_report();
   EXPECT_EQ(r["missions_received"], 1);
   EXPECT_EQ(r["mission_requests_sent"], 4);
   EXPECT_TRUE(r["mission_nacks_sent"].empty());
@@ -220,11 +231,7 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
   // socket: our own UDP socket speaking as 255/190 to an emulator started against it.
   int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-  socklen_t alen = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &alen);
+  ASSERT_TRUE(bind_loopback(fd, a));
   Emulator emu(ntohs(a.sin_port), "agv5", "ardupilot");
   sockaddr_in from{};
   ml::Parser parser;
@@ -307,8 +314,7 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
   EXPECT_EQ(a4->type, ml::mission_result::kAccepted);
   EXPECT_EQ(emu.terminate(), 0);
   ::close(fd);
-  std::ifstream in(emu.report);
-  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  const auto r = emu.vehicle_report();
   EXPECT_EQ(r["missions_received"], 1);
   ASSERT_EQ(r["mission"]["waypoints"].size(), 1U);  // item 0 is ArduPilot's home
   EXPECT_NEAR(r["mission"]["waypoints"][0]["y"].get<double>(), 898 * ml::kLocationScalingFactor,
@@ -326,32 +332,12 @@ TEST_F(SourceFixture, EmulatorWithoutOriginTakesTheConfiguredOneAndDrivesTheGlob
   fleet.register_vehicles({spec});
   start();
   Emulator emu(source->port(), "agv7", "ardupilot", "none");
-  ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
-  fleet.engage("agv7");
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv7") == Engagement::engaged; }, 3000ms));
-  MissionSpec m;
-  m.leader = "agv7";
-  m.waypoints = {{3.0, 2.0}};
-  m.speed_mps = 1.0;
-  m.mode = RunMode::relay;
-  fleet.send_mission("agv7", m);
-  ASSERT_TRUE(eventually(
-      [&] {
-        return detail_of(fleet, "agv7")
-                   .find("mission uploaded (3 items), DO_SET_MODE(AUTO) accepted") !=
-               std::string::npos;
-      },
-      4000ms))
-      << detail_of(fleet, "agv7");
-  ASSERT_TRUE(eventually(
-      [&] {
-        const auto p = fleet.pose("agv7");
-        return p && std::hypot(p->pose.x - 3.0, p->pose.y - 2.0) < 0.3;
-      },
-      8000ms));
+  ASSERT_NO_FATAL_FAILURE(engage_agv7_and_send_mission(fleet, {{3.0, 2.0}}));
+  ASSERT_TRUE(detail_comes_to_have(
+      fleet, "agv7", "mission uploaded (3 items), DO_SET_MODE(AUTO) accepted", 4000ms));
+  ASSERT_TRUE(agv7_comes_near(fleet, {3.0, 2.0}, 0.3, 8000ms));
   EXPECT_EQ(emu.terminate(), 0);
-  std::ifstream in(emu.report);
-  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  const auto r = emu.vehicle_report();
   EXPECT_EQ(r["origin"]["lat_e7"], 525162746);
   EXPECT_EQ(r["origin"]["lon_e7"], 133777041);
   EXPECT_EQ(r["origin"]["alt_mm"], 34000);
@@ -363,24 +349,17 @@ TEST_F(SourceFixture, EmulatorWithoutOriginTakesTheConfiguredOneAndDrivesTheGlob
 
 TEST_F(SourceFixture, EmulatorWithoutOriginAndNoneConfiguredFailsTheUploadNamed) {
   fleet.register_vehicles({mav("agv7", 7)});
-  MavlinkSourceOptions o;
-  o.command_timeout_s = 0.2;
-  o.command_retries = 1;
-  start(o);
+  start(command_timing(0.2, 1));
   Emulator emu(source->port(), "agv7", "ardupilot", "none");
   ASSERT_TRUE(eventually([&] { return detail_of(fleet, "agv7") == "HOLD disarmed"; }, 5000ms));
   fleet.send_mission("agv7", route_mission_for("agv7"));
-  ASSERT_TRUE(eventually(
-      [&] { return detail_of(fleet, "agv7").find("failed") != std::string::npos; }, 3000ms));
-  EXPECT_NE(detail_of(fleet, "agv7")
-                .find("mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 2 "
-                      "MAV_CMD_REQUEST_MESSAGE attempts; MAV_CMD_REQUEST_MESSAGE answered "
-                      "MAV_RESULT_FAILED (4)"),
-            std::string::npos)
-      << detail_of(fleet, "agv7");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv7", "failed", 3000ms));
+  EXPECT_TRUE(detail_has(fleet, "agv7",
+                         "mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 2 "
+                         "MAV_CMD_REQUEST_MESSAGE attempts; MAV_CMD_REQUEST_MESSAGE answered "
+                         "MAV_RESULT_FAILED (4)"));
   EXPECT_EQ(emu.terminate(), 0);
-  std::ifstream in(emu.report);
-  const auto r = nlohmann::json::parse(in)["vehicles"][0];
+  const auto r = emu.vehicle_report();
   EXPECT_EQ(r["origin"], nullptr);
   EXPECT_EQ(r["origin_requests"], 2);
   EXPECT_EQ(r["missions_received"], 0);  // nothing went up in a local frame either

@@ -9,12 +9,19 @@ namespace {
 
 using namespace mavlink_source_test;
 
+/// agv1 with a configured EKF origin (a scenario's gps_origin): kOrigin's place, Zurich at 488 m.
+VehicleSpec mav_configured_at_zurich() {
+  VehicleSpec spec = mav("agv1", 1);
+  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
+  return spec;
+}
+
 TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
   v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  ASSERT_TRUE(heard(fleet, "agv1"));
   ASSERT_TRUE(fleet.send_mission("agv1", route_mission()));
   // ArduPilot: home placeholder, DO_CHANGE_SPEED, two waypoints.
   auto count = wait_msg<ml::MissionCount>(v, 2000ms);
@@ -23,8 +30,7 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   EXPECT_EQ(count->target_system, 1);
   EXPECT_EQ(count->target_component, 1);
   EXPECT_EQ(count->mission_type, 0);
-  EXPECT_NE(detail_of(fleet, "agv1").find("uploading mission (4 items)"), std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(detail_has(fleet, "agv1", "uploading mission (4 items)"));
   std::vector<ml::MissionItemInt> got;
   for (std::uint16_t seq = 0; seq < 4; ++seq) {
     request(v, seq,
@@ -63,9 +69,7 @@ TEST_F(SourceFixture, MissionUploadAnswersEveryRequestAndFinishesOnTheAck) {
   for (const auto& it : got) EXPECT_EQ(it.target_system, 1);
   EXPECT_FALSE(v.wait_command(50ms, 512));  // the origin was known: never asked for
   mission_ack(v, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("mission uploaded (4 items)") != std::string::npos;
-  })) << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "mission uploaded (4 items)"));
   // Not engaged by the station: the mode is left alone.
   EXPECT_FALSE(v.wait_command(400ms, 176));
   v.heartbeat();  // the upload state stays in the detail across heartbeats
@@ -81,8 +85,7 @@ TEST_F(SourceFixture, MissionCountAndItemsAreResentOnTimeoutThenTheUploadFails) 
   start(o);
   FakeVehicle v(source->port(), 1);
   v.heartbeat_with_origin(kOrigin, 12, 0, 1);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(send_route_once_heard(fleet));
   // PX4: no home item: DO_CHANGE_SPEED + 2 waypoints. The first COUNT is "lost": it comes again.
   auto c1 = wait_msg<ml::MissionCount>(v, 1000ms);
   auto c2 = wait_msg<ml::MissionCount>(v, 1000ms);
@@ -99,22 +102,17 @@ TEST_F(SourceFixture, MissionCountAndItemsAreResentOnTimeoutThenTheUploadFails) 
   EXPECT_EQ(r1->seq, 0);
   EXPECT_EQ(r2->seq, 0);
   EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 400ms));
-  ASSERT_TRUE(eventually(
-      [&] { return detail_of(fleet, "agv1").find("mission upload failed") != std::string::npos; }));
-  EXPECT_NE(
-      detail_of(fleet, "agv1")
-          .find("timed out after item 0: no MISSION_REQUEST_INT or MISSION_ACK after 3 attempts"),
-      std::string::npos)
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "mission upload failed"));
+  EXPECT_TRUE(
+      detail_has(fleet, "agv1",
+                 "timed out after item 0: no MISSION_REQUEST_INT or MISSION_ACK after 3 attempts"));
   // A new upload with no answer at all: 3 COUNTs, then the COUNT timeout.
   fleet.send_mission("agv1", route_mission());
   int counts = 0;
   while (wait_msg<ml::MissionCount>(v, 400ms)) ++counts;
   EXPECT_EQ(counts, 3);
-  EXPECT_NE(detail_of(fleet, "agv1")
-                .find("MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(detail_has(fleet, "agv1",
+                         "MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts"));
   request(v, 0);  // too late: nothing is sent any more
   EXPECT_FALSE(wait_msg<ml::MissionItemInt>(v, 300ms));
 }
@@ -124,30 +122,23 @@ TEST_F(SourceFixture, MissionNackIsReportedByName) {
   start();
   FakeVehicle v(source->port(), 1);
   v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(send_route_once_heard(fleet));
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
   v.send({ml::MissionAck{255, 190, 0, 2, 0}});  // a FENCE ack: not this transfer's
   v.send({ml::MissionAck{254, 190, 4, 0, 0}});  // to another GCS: ignored
   mission_ack(v, ml::mission_result::kNoSpace);
-  ASSERT_TRUE(
-      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
-  EXPECT_NE(
-      detail_of(fleet, "agv1").find("mission upload failed: refused: MAV_MISSION_NO_SPACE (4)"),
-      std::string::npos)
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "failed"));
+  EXPECT_TRUE(
+      detail_has(fleet, "agv1", "mission upload failed: refused: MAV_MISSION_NO_SPACE (4)"));
   // An accepted ACK before every item was requested is not a success.
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
   request(v, 0);
   ASSERT_TRUE(wait_msg<ml::MissionItemInt>(v, 2000ms));
   mission_ack(v, 0);
-  ASSERT_TRUE(
-      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
-  EXPECT_NE(
-      detail_of(fleet, "agv1").find("MISSION_ACK accepted after only 1 of 4 items were requested"),
-      std::string::npos)
-      << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "failed"));
+  EXPECT_TRUE(
+      detail_has(fleet, "agv1", "MISSION_ACK accepted after only 1 of 4 items were requested"));
 }
 TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   fleet.register_vehicles({mav("agv1", 1)});
@@ -161,9 +152,7 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   EXPECT_EQ(mode->param[0], 1.0F);
   EXPECT_EQ(mode->param[1], 10.0F);  // ROVER_MODE AUTO
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos;
-  })) << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "DO_SET_MODE(AUTO) accepted"));
   EXPECT_EQ(fleet.engagement("agv1"), Engagement::engaged);
   // A stop: the zero setpoint, and HOLD, since a vehicle in AUTO ignores setpoints.
   fleet.stop("agv1");
@@ -171,22 +160,17 @@ TEST_F(SourceFixture, EngagedLeaderGoesAutoAfterTheUploadAndHoldOnStop) {
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);  // ROVER_MODE HOLD
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") !=
-           std::string::npos;
-  })) << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "stopped: DO_SET_MODE(HOLD) accepted"));
   fleet.stop("agv1");  // already in HOLD: no second mode change
   EXPECT_FALSE(v.wait_command(300ms, 176));
 }
 
 TEST_F(SourceFixture, StopWhileAutoIsUnacknowledgedStillAsksForHoldAndANewEngagementCancelsIt) {
   fleet.register_vehicles({mav("agv1", 1)});
-  MavlinkSourceOptions o;
-  o.command_timeout_s = 0.2;
-  start(o);
+  start(command_timing(0.2));
   FakeVehicle v(source->port(), 1);
   v.heartbeat_with_origin(kOrigin);
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
+  ASSERT_TRUE(heard(fleet, "agv1"));
   auto engage = [&] {
     fleet.engage("agv1");
     // DO_SET_MODE(GUIDED): HOLD retries sent before engage() are skipped over.
@@ -229,12 +213,7 @@ TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   f.heartbeat();
   ASSERT_TRUE(eventually(
       [&] { return !detail_of(fleet, "agv1").empty() && !detail_of(fleet, "agv2").empty(); }));
-  fleet.engage("agv1");
-  ASSERT_TRUE(v.wait_command(2000ms, 176));
-  v.ack(176, 0);
-  ASSERT_TRUE(v.wait_command(2000ms, 400));
-  v.ack(400, 0);
-  ASSERT_TRUE(eventually([&] { return fleet.engagement("agv1") == Engagement::engaged; }));
+  ASSERT_NO_FATAL_FAILURE(engage_heard_agv1(fleet, v));
   const auto m = route_mission();
   fleet.send_mission("agv1", m);
   fleet.send_mission("agv2", m);
@@ -249,15 +228,11 @@ TEST_F(SourceFixture, MissionAutoRefusedIsReportedAndFollowersKeepTheirDetail) {
   EXPECT_EQ(mode->param[1], 4.0F);  // PX4 main mode AUTO
   EXPECT_EQ(mode->param[2], 4.0F);  // sub mode MISSION
   v.ack(176, 2);
-  ASSERT_TRUE(
-      eventually([&] { return detail_of(fleet, "agv1").find("refused") != std::string::npos; }));
-  EXPECT_NE(detail_of(fleet, "agv1")
-                .find("mission uploaded (3 items); DO_SET_MODE(AUTO.MISSION) refused: "
-                      "MAV_RESULT_DENIED (2)"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
-  EXPECT_NE(detail_of(fleet, "agv2").find("its formation offset must be configured on the vehicle"),
-            std::string::npos);
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "refused"));
+  EXPECT_TRUE(detail_has(fleet, "agv1",
+                         "mission uploaded (3 items); DO_SET_MODE(AUTO.MISSION) refused: "
+                         "MAV_RESULT_DENIED (2)"));
+  EXPECT_TRUE(detail_has(fleet, "agv2", "its formation offset must be configured on the vehicle"));
   EXPECT_FALSE(wait_msg<ml::MissionCount>(f, 200ms));  // a follower gets no upload
 }
 
@@ -265,9 +240,7 @@ TEST_F(SourceFixture, MissionBeforeAnyHeartbeatIsNotUploaded) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   fleet.send_mission("agv1", route_mission());
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission not uploaded: no MAVLink HEARTBEAT"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(detail_has(fleet, "agv1", "mission not uploaded: no MAVLink HEARTBEAT"));
 }
 
 // ---- EKF origin for global mission items -----------------------------------------------------
@@ -276,18 +249,15 @@ TEST_F(SourceFixture, UnknownOriginIsRequestedAndTheUploadStartsWhenItArrives) {
   fleet.register_vehicles({mav("agv1", 1)});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();  // no GPS_GLOBAL_ORIGIN yet
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  // A HEARTBEAT, no GPS_GLOBAL_ORIGIN yet.
+  ASSERT_NO_FATAL_FAILURE(hear_agv1_then_send_route(fleet, v));
   auto rq = wait_origin_request(v, 2000ms);
   ASSERT_TRUE(rq);
   EXPECT_EQ(rq->target_system, 1);
   EXPECT_EQ(rq->target_component, 1);
   EXPECT_EQ(rq->confirmation, 0);
-  EXPECT_NE(detail_of(fleet, "agv1")
-                .find("waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(detail_has(fleet, "agv1",
+                         "waiting for the EKF origin (GPS_GLOBAL_ORIGIN) before the upload"));
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));  // nothing goes up without the origin
   const ml::GeoOrigin o{-353632610, 1491652300, 584000};
   v.send({ml::CommandAck{512, 0, 0, 0, 255, 190},
@@ -307,14 +277,9 @@ TEST_F(SourceFixture, UnknownOriginIsRequestedAndTheUploadStartsWhenItArrives) {
 
 TEST_F(SourceFixture, NoOriginFailsTheUploadWithANamedReasonAndNeverFallsBackToLocal) {
   fleet.register_vehicles({mav("agv1", 1)});
-  MavlinkSourceOptions o;
-  o.command_timeout_s = 0.1;
-  o.command_retries = 2;
-  start(o);
+  start(command_timing(0.1, 2));
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(hear_agv1_then_send_route(fleet, v));
   // The first request and two retries (confirmation 0, 1, 2); the vehicle says it has no origin.
   for (int k = 0; k < 3; ++k) {
     auto rq = wait_origin_request(v, 1000ms);
@@ -323,8 +288,7 @@ TEST_F(SourceFixture, NoOriginFailsTheUploadWithANamedReasonAndNeverFallsBackToL
     v.ack(512, 4);  // MAV_RESULT_FAILED
   }
   EXPECT_FALSE(wait_origin_request(v, 300ms));
-  ASSERT_TRUE(
-      eventually([&] { return detail_of(fleet, "agv1").find("failed") != std::string::npos; }));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "failed"));
   EXPECT_EQ(detail_of(fleet, "agv1"),
             "HOLD disarmed; mission upload failed: no EKF origin: no GPS_GLOBAL_ORIGIN after 3 "
             "MAV_CMD_REQUEST_MESSAGE "
@@ -344,20 +308,15 @@ TEST_F(SourceFixture, InvalidOriginIsIgnored) {
   start();
   FakeVehicle v(source->port(), 1);
   v.heartbeat_with_origin(ml::GeoOrigin{950000000, 0, 0});  // 95° N: not a position
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(send_route_once_heard(fleet));
   EXPECT_TRUE(wait_origin_request(v, 2000ms));  // still unknown: asked for
 }
 
 TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerIsUsed) {
-  VehicleSpec spec = mav("agv1", 1);
-  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
-  fleet.register_vehicles({spec});
+  fleet.register_vehicles({mav_configured_at_zurich()});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(hear_agv1_then_send_route(fleet, v));
   // SET_GPS_GLOBAL_ORIGIN first, then the request, in one datagram.
   const auto dg = datagram_with<ml::SetGpsGlobalOrigin>(v, 2000ms);
   ASSERT_EQ(dg.size(), 2U);
@@ -369,11 +328,10 @@ TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerI
   const auto& rq = std::get<ml::CommandLong>(dg[1].message);
   EXPECT_EQ(rq.command, 512);
   EXPECT_EQ(rq.param[0], 49.0F);
-  EXPECT_NE(detail_of(fleet, "agv1")
-                .find("setting the EKF origin (SET_GPS_GLOBAL_ORIGIN lat 47.3977419 lon 8.5455938 "
-                      "alt 488.000 m) before the upload"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(
+      detail_has(fleet, "agv1",
+                 "setting the EKF origin (SET_GPS_GLOBAL_ORIGIN lat 47.3977419 lon 8.5455938 "
+                 "alt 488.000 m) before the upload"));
   // Unanswered: both again, after the command timeout.
   const auto again = datagram_with<ml::SetGpsGlobalOrigin>(v, 2000ms);
   ASSERT_EQ(again.size(), 2U);
@@ -387,14 +345,10 @@ TEST_F(SourceFixture, ConfiguredOriginIsSetBeforeTheRequestAndTheVehiclesAnswerI
 }
 
 TEST_F(SourceFixture, ConfiguredOriginNotTakenByTheVehicleTheVehiclesOwnIsUsedAndSaid) {
-  VehicleSpec spec = mav("agv1", 1);
-  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
-  fleet.register_vehicles({spec});
+  fleet.register_vehicles({mav_configured_at_zurich()});
   start();
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(hear_agv1_then_send_route(fleet, v));
   ASSERT_TRUE(wait_msg<ml::SetGpsGlobalOrigin>(v, 2000ms));
   // The EKF already had an origin (from its GPS): it keeps it and reports that one.
   const ml::GeoOrigin own{-353632610, 1491652300, 584000};
@@ -406,26 +360,20 @@ TEST_F(SourceFixture, ConfiguredOriginNotTakenByTheVehicleTheVehiclesOwnIsUsedAn
   EXPECT_EQ(it->x,
             ml::enu_to_global_e7(own, 3.0, 4.0)->lat_e7);  // where the vehicle's local frame is
   EXPECT_EQ(it->y, ml::enu_to_global_e7(own, 3.0, 4.0)->lon_e7);
-  EXPECT_NE(detail_of(fleet, "agv1")
-                .find("relative to the vehicle's own EKF origin (lat -35.3632610 lon 149.1652300 "
-                      "alt 584.000 m), not the configured gps_origin"),
-            std::string::npos)
-      << detail_of(fleet, "agv1");
+  EXPECT_TRUE(
+      detail_has(fleet, "agv1",
+                 "relative to the vehicle's own EKF origin (lat -35.3632610 lon 149.1652300 "
+                 "alt 584.000 m), not the configured gps_origin"));
 }
 
 TEST_F(SourceFixture, StopWhileWaitingForTheOriginAbandonsTheMission) {
   fleet.register_vehicles({mav("agv1", 1)});
-  MavlinkSourceOptions o;
-  o.command_timeout_s = 0.1;
-  start(o);
+  start(command_timing(0.1));
   FakeVehicle v(source->port(), 1);
-  v.heartbeat();
-  ASSERT_TRUE(eventually([&] { return !detail_of(fleet, "agv1").empty(); }));
-  fleet.send_mission("agv1", route_mission());
+  ASSERT_NO_FATAL_FAILURE(hear_agv1_then_send_route(fleet, v));
   ASSERT_TRUE(wait_origin_request(v, 2000ms));
   fleet.stop("agv1");
-  EXPECT_NE(detail_of(fleet, "agv1").find("mission upload abandoned: the vehicle was told to stop"),
-            std::string::npos);
+  EXPECT_TRUE(detail_has(fleet, "agv1", "mission upload abandoned: the vehicle was told to stop"));
   v.send({ml::GpsGlobalOrigin{kOrigin.lat_e7, kOrigin.lon_e7, kOrigin.alt_mm, 0}});
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 400ms));
 }
@@ -457,10 +405,7 @@ TEST_F(SourceFixture, SendingTheMissionAgainReuploadsAndSwitchesToAutoAgain) {
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("stopped: DO_SET_MODE(HOLD) accepted") !=
-           std::string::npos;
-  }));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "stopped: DO_SET_MODE(HOLD) accepted"));
   // Resume: the same mission again, then a rerun while still in AUTO.
   ASSERT_NO_FATAL_FAILURE(upload_and_auto(2));
   ASSERT_NO_FATAL_FAILURE(upload_and_auto(3));
@@ -486,27 +431,20 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   ASSERT_TRUE(v.wait_command(2000ms, 176));
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("DO_SET_MODE(AUTO) accepted") != std::string::npos;
-  }));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "DO_SET_MODE(AUTO) accepted"));
   fleet.stop("agv1");
   auto hold = v.wait_command(2000ms, 176);
   ASSERT_TRUE(hold);
   EXPECT_EQ(hold->param[1], 4.0F);  // HOLD
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("DO_SET_MODE(HOLD) accepted") != std::string::npos;
-  }));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "DO_SET_MODE(HOLD) accepted"));
   fleet.resume_mission("agv1");
   auto again = v.wait_command(2000ms, 176);
   ASSERT_TRUE(again);
   EXPECT_EQ(again->param[1], 10.0F);  // AUTO, with no new upload
   EXPECT_FALSE(wait_msg<ml::MissionCount>(v, 200ms));
   v.ack(176, 0);
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("mission resumed, DO_SET_MODE(AUTO) accepted") !=
-           std::string::npos;
-  })) << detail_of(fleet, "agv1");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "mission resumed, DO_SET_MODE(AUTO) accepted"));
   fleet.resume_mission("agv1");  // already in AUTO: nothing more
   EXPECT_FALSE(v.wait_command(200ms, 176));
 
@@ -514,9 +452,7 @@ TEST_F(SourceFixture, ResumeAfterAPauseGoesBackToAutoOrUploadsAnAbandonedMission
   fleet.send_mission("agv1", route_mission());
   ASSERT_TRUE(wait_msg<ml::MissionCount>(v, 2000ms));
   fleet.stop("agv1");
-  ASSERT_TRUE(eventually([&] {
-    return detail_of(fleet, "agv1").find("mission upload abandoned") != std::string::npos;
-  }));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv1", "mission upload abandoned"));
   fleet.resume_mission("agv1");
   ASSERT_NO_FATAL_FAILURE(accept_route_upload(v));
   auto mode = v.wait_command(2000ms, 176);
