@@ -23,6 +23,39 @@ Heartbeat gcs_heartbeat() {
   return hb;
 }
 
+// The messages of the other golden frames, as node-mavlink was given them.
+CommandAck golden_ack() {
+  // 0x0190 -> 90 01; result 0 and all extensions zero are truncated: len 2
+  return CommandAck{.command = 400, .result = 0};
+}
+CommandLong golden_arm() {
+  // param1 00 00 80 3f; the trailing zero (confirmation) is truncated: len 32
+  return CommandLong{.param = {1.0F},
+                     .command = 400,
+                     .target_system = 1,
+                     .target_component = 1,
+                     .confirmation = 0};
+}
+LocalPositionNed golden_local_position() {
+  // vy, vz zero: truncated to len 20
+  return LocalPositionNed{.time_boot_ms = 123456, .x = 1.5F, .y = -2.25F, .vx = 0.5F};
+}
+SetPositionTargetLocalNed golden_setpoint() {
+  return SetPositionTargetLocalNed{.time_boot_ms = 1000,
+                                   .vx = 0.5F,
+                                   .yaw_rate = 0.2F,
+                                   .type_mask = 1511,
+                                   .target_system = 1,
+                                   .target_component = 1,
+                                   .coordinate_frame = 8};
+}
+
+/// The datagrams held nothing but frames that passed their CRC: no byte skipped, no CRC error.
+void expect_every_byte_in_a_good_frame(const ParseStats& s) {
+  EXPECT_EQ(s.garbage_bytes, 0U);
+  EXPECT_EQ(s.crc_errors, 0U);
+}
+
 // ---- CRC ------------------------------------------------------------------------------------
 
 TEST(MavlinkCrc, CheckValueOf123456789Is0x6F91) {
@@ -68,41 +101,19 @@ TEST(MavlinkGolden, HeartbeatV1EncodesByteExact) {
 }
 
 TEST(MavlinkGolden, CommandAckTruncatedBelowMinLen) {
-  CommandAck ack;
-  ack.command = 400;  // 0x0190 -> 90 01; result 0 and all extensions zero are truncated: len 2
-  ack.result = 0;
-  EXPECT_EQ(encode(ack, 1, 1, 7), kCommandAck);
+  EXPECT_EQ(encode(golden_ack(), 1, 1, 7), kCommandAck);
 }
 
 TEST(MavlinkGolden, CommandLongArmEncodesByteExact) {
-  CommandLong cmd;
-  cmd.param[0] = 1.0F;  // 00 00 80 3f
-  cmd.command = 400;
-  cmd.target_system = 1;
-  cmd.target_component = 1;
-  cmd.confirmation = 0;  // the trailing zero is truncated: len 32
-  EXPECT_EQ(encode(cmd, 255, 190, 2), kCommandLong);
+  EXPECT_EQ(encode(golden_arm(), 255, 190, 2), kCommandLong);
 }
 
 TEST(MavlinkGolden, LocalPositionNedEncodesByteExact) {
-  LocalPositionNed lp;
-  lp.time_boot_ms = 123456;
-  lp.x = 1.5F;
-  lp.y = -2.25F;
-  lp.vx = 0.5F;  // vy, vz zero: truncated to len 20
-  EXPECT_EQ(encode(lp, 1, 1, 42), kLocalPosition);
+  EXPECT_EQ(encode(golden_local_position(), 1, 1, 42), kLocalPosition);
 }
 
 TEST(MavlinkGolden, SetPositionTargetEncodesByteExact) {
-  SetPositionTargetLocalNed sp;
-  sp.time_boot_ms = 1000;
-  sp.vx = 0.5F;
-  sp.yaw_rate = 0.2F;
-  sp.type_mask = 1511;
-  sp.target_system = 1;
-  sp.target_component = 1;
-  sp.coordinate_frame = 8;
-  EXPECT_EQ(encode(sp, 255, 190, 1), kSetPositionTarget);
+  EXPECT_EQ(encode(golden_setpoint(), 255, 190, 1), kSetPositionTarget);
 }
 
 // ---- Golden frames: decode to the documented fields -------------------------------------------
@@ -143,54 +154,28 @@ TEST(MavlinkGolden, CommandAckDecodesZeroFilled) {
   ASSERT_EQ(frames.size(), 1U);
   EXPECT_EQ(frames[0].header.len, 2);
   EXPECT_EQ(frames[0].header.seq, 7);
-  const auto& ack = std::get<CommandAck>(frames[0].message);
-  EXPECT_EQ(ack.command, 400);
-  EXPECT_EQ(ack.result, 0);
-  EXPECT_EQ(ack.progress, 0);
-  EXPECT_EQ(ack.result_param2, 0);
-  EXPECT_EQ(p.stats().truncated, 1U);  // 2 < LEN 10
+  EXPECT_EQ(std::get<CommandAck>(frames[0].message), golden_ack());  // extensions zero-filled
+  EXPECT_EQ(p.stats().truncated, 1U);                                // 2 < LEN 10
 }
 
-TEST(MavlinkGolden, CommandLongDecodes) {
+/// The golden frame `frame` decodes alone to `want`, with sequence number `seq`.
+template <class M>
+void expect_golden_decodes(const Bytes& frame, const M& want, int seq) {
   Parser p;
-  const auto frames = parse(p, kCommandLong);
+  const auto frames = parse(p, frame);
   ASSERT_EQ(frames.size(), 1U);
-  const auto& cmd = std::get<CommandLong>(frames[0].message);
-  EXPECT_EQ(cmd.param[0], 1.0F);
-  for (std::size_t i = 1; i < 7; ++i) EXPECT_EQ(cmd.param[i], 0.0F);
-  EXPECT_EQ(cmd.command, 400);
-  EXPECT_EQ(cmd.target_system, 1);
-  EXPECT_EQ(cmd.target_component, 1);
-  EXPECT_EQ(cmd.confirmation, 0);
+  EXPECT_EQ(frames[0].header.seq, seq);
+  EXPECT_EQ(std::get<M>(frames[0].message), want);
 }
+
+TEST(MavlinkGolden, CommandLongDecodes) { expect_golden_decodes(kCommandLong, golden_arm(), 2); }
 
 TEST(MavlinkGolden, LocalPositionNedDecodes) {
-  Parser p;
-  const auto frames = parse(p, kLocalPosition);
-  ASSERT_EQ(frames.size(), 1U);
-  EXPECT_EQ(frames[0].header.seq, 42);
-  const auto& lp = std::get<LocalPositionNed>(frames[0].message);
-  EXPECT_EQ(lp.time_boot_ms, 123456U);
-  EXPECT_EQ(lp.x, 1.5F);
-  EXPECT_EQ(lp.y, -2.25F);
-  EXPECT_EQ(lp.z, 0.0F);
-  EXPECT_EQ(lp.vx, 0.5F);
-  EXPECT_EQ(lp.vy, 0.0F);
-  EXPECT_EQ(lp.vz, 0.0F);
+  expect_golden_decodes(kLocalPosition, golden_local_position(), 42);
 }
 
 TEST(MavlinkGolden, SetPositionTargetDecodes) {
-  Parser p;
-  const auto frames = parse(p, kSetPositionTarget);
-  ASSERT_EQ(frames.size(), 1U);
-  const auto& sp = std::get<SetPositionTargetLocalNed>(frames[0].message);
-  EXPECT_EQ(sp.time_boot_ms, 1000U);
-  EXPECT_EQ(sp.vx, 0.5F);
-  EXPECT_EQ(sp.yaw_rate, 0.2F);
-  EXPECT_EQ(sp.type_mask, 1511);
-  EXPECT_EQ(sp.target_system, 1);
-  EXPECT_EQ(sp.target_component, 1);
-  EXPECT_EQ(sp.coordinate_frame, 8);
+  expect_golden_decodes(kSetPositionTarget, golden_setpoint(), 1);
 }
 
 TEST(MavlinkGolden, AllGoldenFramesInOneDatagram) {
@@ -201,8 +186,7 @@ TEST(MavlinkGolden, AllGoldenFramesInOneDatagram) {
   ASSERT_EQ(frames.size(), 6U);
   EXPECT_EQ(frames[5].header.msgid, msgid::kSetPositionTargetLocalNed);
   EXPECT_EQ(p.stats().frames_ok, 6U);
-  EXPECT_EQ(p.stats().garbage_bytes, 0U);
-  EXPECT_EQ(p.stats().crc_errors, 0U);
+  expect_every_byte_in_a_good_frame(p.stats());
 }
 
 // ---- Round trips ------------------------------------------------------------------------------
@@ -397,8 +381,7 @@ TEST(MavlinkHostile, SignedFrameSkippedWhole) {
   ASSERT_EQ(frames.size(), 1U);
   EXPECT_EQ(frames[0].header.msgid, msgid::kLocalPositionNed);
   EXPECT_EQ(p.stats().signed_skipped, 1U);
-  EXPECT_EQ(p.stats().garbage_bytes, 0U);
-  EXPECT_EQ(p.stats().crc_errors, 0U);
+  expect_every_byte_in_a_good_frame(p.stats());
   // Signed but the signature block is cut off: incomplete.
   Parser q;
   EXPECT_TRUE(parse(q, cat({f, hex("01 02 03")})).empty());
@@ -426,32 +409,31 @@ TEST(MavlinkHostile, UnknownIncompatFlagDropped) {
   EXPECT_EQ(p.stats().bad_incompat_flags, 1U);
 }
 
-TEST(MavlinkHostile, ZeroLengthPayloadZeroFilled) {
-  // A HEARTBEAT of len 0: every field, mavlink_version too, decodes as 0.
-  Bytes f = hex("fd 00 00 00 05 01 01 00 00 00 00 00");
-  fix_crc_v2(f, 50);
+/// The v2 frame `frame_hex`, its CRC made right for `crc_extra`, decodes alone to `want`, and
+/// the parser counts it in `counter`.
+template <class M>
+void expect_decodes_alone(const std::string& frame_hex, std::uint8_t crc_extra, const M& want,
+                          std::uint64_t ParseStats::*counter) {
+  Bytes f = hex(frame_hex);
+  fix_crc_v2(f, crc_extra);
   Parser p;
   const auto frames = parse(p, f);
   ASSERT_EQ(frames.size(), 1U);
-  EXPECT_EQ(std::get<Heartbeat>(frames[0].message), (Heartbeat{0, 0, 0, 0, 0, 0}));
-  EXPECT_EQ(p.stats().truncated, 1U);
+  EXPECT_EQ(std::get<M>(frames[0].message), want);
+  EXPECT_EQ(p.stats().*counter, 1U);
+}
+
+TEST(MavlinkHostile, ZeroLengthPayloadZeroFilled) {
+  // A HEARTBEAT of len 0: every field, mavlink_version too, decodes as 0.
+  expect_decodes_alone("fd 00 00 00 05 01 01 00 00 00 00 00", 50, Heartbeat{0, 0, 0, 0, 0, 0},
+                       &ParseStats::truncated);
 }
 
 TEST(MavlinkHostile, LongerPayloadThanKnownAccepted) {
-  // COMMAND_ACK with LEN 10 + 2 bytes of a future extension.
-  Bytes f = hex("fd 0c 00 00 00 01 01 4d 00 00 b0 00 04 32 78 56 34 12 ff be aa bb 00 00");
-  fix_crc_v2(f, 143);
-  Parser p;
-  const auto frames = parse(p, f);
-  ASSERT_EQ(frames.size(), 1U);
-  const auto& ack = std::get<CommandAck>(frames[0].message);
-  EXPECT_EQ(ack.command, 176);  // 0x00b0 DO_SET_MODE
-  EXPECT_EQ(ack.result, 4);     // FAILED
-  EXPECT_EQ(ack.progress, 0x32);
-  EXPECT_EQ(ack.result_param2, 0x12345678);
-  EXPECT_EQ(ack.target_system, 255);
-  EXPECT_EQ(ack.target_component, 190);
-  EXPECT_EQ(p.stats().extended, 1U);
+  // COMMAND_ACK with LEN 10 + 2 bytes of a future extension: command 0x00b0 DO_SET_MODE, result
+  // 4 FAILED, progress 0x32, result_param2 0x12345678, target 255/190.
+  expect_decodes_alone("fd 0c 00 00 00 01 01 4d 00 00 b0 00 04 32 78 56 34 12 ff be aa bb 00 00",
+                       143, CommandAck{176, 4, 0x32, 0x12345678, 255, 190}, &ParseStats::extended);
 }
 
 TEST(MavlinkHostile, SequenceLossPerLink) {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -43,6 +44,26 @@ MissionItemInt golden_item() {
   it.frame = frame::kLocalNed;
   it.autocontinue = 1;
   return it;
+}
+
+/// `d`, a datagram of `frames` frames, cut anywhere: no crash and never more frames; with any one
+/// byte flipped (0x5A): the hit frame is lost and the others are found; `on_flip` checks the
+/// parser of each flipped copy (i: the flipped byte) further.
+void expect_cuts_and_flips_lose_only_the_hit_frame(
+    const Bytes& d, std::size_t frames,
+    const std::function<void(const Parser&, std::size_t)>& on_flip = {}) {
+  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
+    Parser r;
+    EXPECT_LE(parse(r, Bytes(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut))).size(),
+              frames);
+  }
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    Bytes c = d;
+    c[i] ^= 0x5A;
+    Parser r;
+    EXPECT_EQ(parse(r, c).size(), frames - 1) << i;
+    if (on_flip) on_flip(r, i);
+  }
 }
 
 TEST(MavlinkMission, GoldenFramesEncodeByteExact) {
@@ -185,21 +206,14 @@ TEST(MavlinkMission, TruncatedAndHostilePayloadsAreSafe) {
   EXPECT_TRUE(parse(q, wrong).empty());
   EXPECT_EQ(q.stats().crc_errors, 1U);
   // Every cut of the mission datagram and every flipped byte: no crash, never more frames.
-  const Bytes d = cat({kMissionCount, kMissionItemInt, kMissionRequestInt, kMissionAckNoSpace});
-  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
-    Parser r;
-    EXPECT_LE(parse(r, Bytes(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut))).size(), 4U);
-  }
-  for (std::size_t i = 0; i < d.size(); ++i) {
-    Bytes c = d;
-    c[i] ^= 0x5A;
-    Parser r;
-    EXPECT_EQ(parse(r, c).size(), 3U) << i;  // the hit frame is lost, the three others are found
-    EXPECT_GE(r.stats().crc_errors + r.stats().garbage_bytes + r.stats().incomplete +
-                  r.stats().unknown_ids,
-              1U)
-        << i;
-  }
+  expect_cuts_and_flips_lose_only_the_hit_frame(
+      cat({kMissionCount, kMissionItemInt, kMissionRequestInt, kMissionAckNoSpace}), 4,
+      [](const Parser& r, std::size_t i) {
+        EXPECT_GE(r.stats().crc_errors + r.stats().garbage_bytes + r.stats().incomplete +
+                      r.stats().unknown_ids,
+                  1U)
+            << i;
+      });
 }
 
 TEST(MavlinkMission, ResultNames) {
@@ -320,17 +334,7 @@ TEST(MavlinkOrigin, GoldenFramesDecode) {
 }
 
 TEST(MavlinkOrigin, TruncatedAndFlippedFramesAreSafe) {
-  const Bytes d = cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin});
-  for (std::size_t cut = 0; cut <= d.size(); ++cut) {
-    Parser r;
-    EXPECT_LE(parse(r, Bytes(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(cut))).size(), 2U);
-  }
-  for (std::size_t i = 0; i < d.size(); ++i) {
-    Bytes c = d;
-    c[i] ^= 0x5A;
-    Parser r;
-    EXPECT_EQ(parse(r, c).size(), 1U) << i;  // the hit frame is lost, the other one found
-  }
+  expect_cuts_and_flips_lose_only_the_hit_frame(cat({kSetGpsGlobalOrigin, kGpsGlobalOrigin}), 2);
 }
 
 // ---- Local ENU <-> global (ArduPilot's flat-earth formulas) -------------------------------------
