@@ -228,43 +228,38 @@ TEST(JsonUdp, UnknownFieldsAreIgnored) {
   ASSERT_TRUE(b.ok()) << b.error;
 }
 
+/// A heartbeat of vehicle "a" whose envelope has `header` (session, seq, stamp) after its type.
+std::string heartbeat_with_header(const std::string& header) {
+  return R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat",)" + header + R"(,"vehicle":"a"})";
+}
+
 TEST(JsonUdp, RejectsVersionsAndEnvelopes) {
-  EXPECT_EQ(error_of(envelope("heartbeat", "2.0") + R"("vehicle":"a"})"),
-            "ver: unsupported major version 2.0 (this station speaks 1.x)");
-  EXPECT_EQ(error_of(envelope("heartbeat", "0.9") + R"("vehicle":"a"})"),
-            "ver: unsupported major version 0.9 (this station speaks 1.x)");
-  EXPECT_EQ(error_of(envelope("heartbeat", "1") + R"("vehicle":"a"})"),
-            "ver: must be \"MAJOR.MINOR\"");
-  EXPECT_EQ(error_of(envelope("heartbeat", "1.x") + R"("vehicle":"a"})"),
-            "ver: must be \"MAJOR.MINOR\"");
-  EXPECT_EQ(error_of(R"({"proto":"ros","ver":"1.0"})"), "proto: not \"agv-udp\"");
-  EXPECT_EQ(error_of(R"({"ver":"1.0"})"), "proto: missing");
-  EXPECT_EQ(error_of(envelope("teleport") + R"("vehicle":"a"})"),
-            "type: unknown packet type \"teleport\"");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":0,"seq":1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-      "session: out of range [1, 9007199254740991]");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":-1,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-      "seq: must not be negative");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1.0,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-      "seq: must be an integer");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":9007199254740992,"stamp":{"sec":0,"nsec":0},"vehicle":"a"})"),
-      "seq: out of range [0, 9007199254740991]");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":{"sec":0,"nsec":1000000000},"vehicle":"a"})"),
-      "stamp.nsec: out of range [0, 999999999]");
-  EXPECT_EQ(
-      error_of(
-          R"({"proto":"agv-udp","ver":"1.0","type":"heartbeat","session":1,"seq":1,"stamp":[0,0],"vehicle":"a"})"),
-      "stamp: must be an object");
+  const struct {
+    std::string datagram;
+    std::string error;
+  } cases[] = {
+      {envelope("heartbeat", "2.0") + R"("vehicle":"a"})",
+       "ver: unsupported major version 2.0 (this station speaks 1.x)"},
+      {envelope("heartbeat", "0.9") + R"("vehicle":"a"})",
+       "ver: unsupported major version 0.9 (this station speaks 1.x)"},
+      {envelope("heartbeat", "1") + R"("vehicle":"a"})", "ver: must be \"MAJOR.MINOR\""},
+      {envelope("heartbeat", "1.x") + R"("vehicle":"a"})", "ver: must be \"MAJOR.MINOR\""},
+      {R"({"proto":"ros","ver":"1.0"})", "proto: not \"agv-udp\""},
+      {R"({"ver":"1.0"})", "proto: missing"},
+      {envelope("teleport") + R"("vehicle":"a"})", "type: unknown packet type \"teleport\""},
+      {heartbeat_with_header(R"("session":0,"seq":1,"stamp":{"sec":0,"nsec":0})"),
+       "session: out of range [1, 9007199254740991]"},
+      {heartbeat_with_header(R"("session":1,"seq":-1,"stamp":{"sec":0,"nsec":0})"),
+       "seq: must not be negative"},
+      {heartbeat_with_header(R"("session":1,"seq":1.0,"stamp":{"sec":0,"nsec":0})"),
+       "seq: must be an integer"},
+      {heartbeat_with_header(R"("session":1,"seq":9007199254740992,"stamp":{"sec":0,"nsec":0})"),
+       "seq: out of range [0, 9007199254740991]"},
+      {heartbeat_with_header(R"("session":1,"seq":1,"stamp":{"sec":0,"nsec":1000000000})"),
+       "stamp.nsec: out of range [0, 999999999]"},
+      {heartbeat_with_header(R"("session":1,"seq":1,"stamp":[0,0])"), "stamp: must be an object"},
+  };
+  for (const auto& c : cases) EXPECT_EQ(error_of(c.datagram), c.error) << c.datagram;
 }
 
 TEST(JsonUdp, RejectsHostileInput) {
