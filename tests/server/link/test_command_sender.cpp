@@ -4,18 +4,14 @@
 #include <vector>
 
 #include "server/link/mavlink/command_sender.hpp"
+#include "tests/server/link/recording_wire.hpp"
 
 namespace agv {
 namespace {
 
 namespace ml = mavlink;
 
-struct Wire {
-  std::vector<ml::CommandLong> sent;
-  CommandSender::Send out() {
-    return [this](const ml::CommandLong& c) { sent.push_back(c); };
-  }
-};
+using Wire = test::RecordingWire<ml::CommandLong, CommandSender::Send>;
 
 ml::CommandLong arm_command() {
   ml::CommandLong c;

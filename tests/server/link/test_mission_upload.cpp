@@ -1,22 +1,20 @@
 // MissionUpload without sockets: the mission protocol's upload direction against a fake clock.
 #include <gtest/gtest.h>
 
+#include <optional>
+#include <string>
 #include <variant>
 #include <vector>
 
 #include "server/link/mavlink/mission_upload.hpp"
+#include "tests/server/link/recording_wire.hpp"
 
 namespace agv {
 namespace {
 
 namespace ml = mavlink;
 
-struct Wire {
-  std::vector<ml::Message> sent;
-  MissionUpload::Send out() {
-    return [this](const ml::Message& m) { sent.push_back(m); };
-  }
-};
+using Wire = test::RecordingWire<ml::Message, MissionUpload::Send>;
 
 std::vector<ml::MissionItemInt> items(std::size_t n) {
   std::vector<ml::MissionItemInt> v(n);
@@ -33,10 +31,25 @@ ml::MissionAck ack(std::uint8_t type, std::uint8_t target = 255) {
 
 constexpr MavlinkTarget kVehicle{3, 1};
 
-TEST(MissionUpload, StartSendsTheCount) {
-  MissionUpload u({1.0, 2, 255});
+/// An upload to kVehicle of `n` items started at t = 0, and the wire it sends on.
+struct StartedUpload {
+  MissionUpload u;
   Wire w;
-  u.start(items(3), kVehicle, 0, w.out());
+  explicit StartedUpload(std::size_t n, MissionUploadOptions options = {}) : u(options) {
+    u.start(items(n), kVehicle, 0, w.out());
+  }
+};
+
+/// The upload ended, and failed saying `failure`.
+void expect_failure(const std::optional<MissionUpload::Done>& done, const std::string& failure) {
+  ASSERT_TRUE(done);
+  EXPECT_FALSE(done->accepted);
+  EXPECT_EQ(done->failure, failure);
+}
+
+TEST(MissionUpload, StartSendsTheCount) {
+  StartedUpload started(3);
+  auto& [u, w] = started;
   EXPECT_TRUE(u.active());
   EXPECT_EQ(u.size(), 3U);
   ASSERT_EQ(w.sent.size(), 1U);
@@ -48,9 +61,8 @@ TEST(MissionUpload, StartSendsTheCount) {
 }
 
 TEST(MissionUpload, AnswersEveryRequestAndAcceptsTheAckAfterAllItems) {
-  MissionUpload u({1.0, 2, 255});
-  Wire w;
-  u.start(items(2), kVehicle, 0, w.out());
+  StartedUpload started(2);
+  auto& [u, w] = started;
   u.on_request(0, 255, 0, kVehicle, 0.1, w.out());
   u.on_request(0, 0, 0, kVehicle, 0.2, w.out());  // repeated (our item was lost), target 0 = any
   u.on_request(1, 255, 0, kVehicle, 0.3, w.out());
@@ -68,9 +80,8 @@ TEST(MissionUpload, AnswersEveryRequestAndAcceptsTheAckAfterAllItems) {
 }
 
 TEST(MissionUpload, IgnoresRequestsAndAcksNotOurs) {
-  MissionUpload u({1.0, 2, 255});
-  Wire w;
-  u.start(items(2), kVehicle, 0, w.out());
+  StartedUpload started(2);
+  auto& [u, w] = started;
   u.on_request(0, 42, 0, kVehicle, 0.1, w.out());   // another GCS
   u.on_request(0, 255, 1, kVehicle, 0.1, w.out());  // the fence, not the mission
   u.on_request(2, 255, 0, kVehicle, 0.1, w.out());  // beyond the mission
@@ -83,60 +94,47 @@ TEST(MissionUpload, IgnoresRequestsAndAcksNotOurs) {
 }
 
 TEST(MissionUpload, EarlyAcceptedAckFails) {
-  MissionUpload u({1.0, 2, 255});
-  Wire w;
-  u.start(items(3), kVehicle, 0, w.out());
+  StartedUpload started(3);
+  auto& [u, w] = started;
   u.on_request(0, 255, 0, kVehicle, 0.1, w.out());
-  const auto done = u.on_ack(ack(ml::mission_result::kAccepted));
-  ASSERT_TRUE(done);
-  EXPECT_FALSE(done->accepted);
-  EXPECT_EQ(done->failure, "MISSION_ACK accepted after only 1 of 3 items were requested");
+  expect_failure(u.on_ack(ack(ml::mission_result::kAccepted)),
+                 "MISSION_ACK accepted after only 1 of 3 items were requested");
 }
 
 TEST(MissionUpload, RefusalIsNamed) {
-  MissionUpload u({1.0, 2, 255});
-  Wire w;
-  u.start(items(3), kVehicle, 0, w.out());
-  const auto done = u.on_ack(ack(ml::mission_result::kNoSpace));
-  ASSERT_TRUE(done);
-  EXPECT_FALSE(done->accepted);
-  EXPECT_EQ(done->failure, "refused: MAV_MISSION_NO_SPACE (4)");
+  StartedUpload started(3);
+  auto& [u, w] = started;
+  expect_failure(u.on_ack(ack(ml::mission_result::kNoSpace)), "refused: MAV_MISSION_NO_SPACE (4)");
   EXPECT_FALSE(u.active());
 }
 
 TEST(MissionUpload, CountResentThenTimesOut) {
-  MissionUpload u({1.0, 2, 255});
-  Wire w;
-  u.start(items(2), kVehicle, 0, w.out());
+  StartedUpload started(2);
+  auto& [u, w] = started;
   EXPECT_FALSE(u.poll(0.99, kVehicle, w.out()));
   EXPECT_FALSE(u.poll(1.0, kVehicle, w.out()));
   EXPECT_FALSE(u.poll(2.0, kVehicle, w.out()));
   ASSERT_EQ(w.sent.size(), 3U);
   for (const auto& m : w.sent) EXPECT_TRUE(std::holds_alternative<ml::MissionCount>(m));
-  const auto done = u.poll(3.0, kVehicle, w.out());
-  ASSERT_TRUE(done);
-  EXPECT_EQ(done->failure, "MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts");
+  expect_failure(u.poll(3.0, kVehicle, w.out()),
+                 "MISSION_COUNT timed out: no MISSION_REQUEST_INT after 3 attempts");
   EXPECT_FALSE(u.active());
 }
 
 TEST(MissionUpload, LastItemResentThenTimesOut) {
-  MissionUpload u({0.5, 1, 255});
-  Wire w;
-  u.start(items(3), kVehicle, 0, w.out());
+  StartedUpload started(3, MissionUploadOptions{0.5, 1, 255});
+  auto& [u, w] = started;
   u.on_request(1, 255, 0, kVehicle, 0.2, w.out());
   EXPECT_FALSE(u.poll(0.7, kVehicle, w.out()));
   ASSERT_EQ(w.sent.size(), 3U);
   EXPECT_EQ(std::get<ml::MissionItemInt>(w.sent[2]).seq, 1);
-  const auto done = u.poll(1.2, kVehicle, w.out());
-  ASSERT_TRUE(done);
-  EXPECT_EQ(done->failure,
-            "timed out after item 1: no MISSION_REQUEST_INT or MISSION_ACK after 2 attempts");
+  expect_failure(u.poll(1.2, kVehicle, w.out()),
+                 "timed out after item 1: no MISSION_REQUEST_INT or MISSION_ACK after 2 attempts");
 }
 
 TEST(MissionUpload, CancelStopsEverything) {
-  MissionUpload u;
-  Wire w;
-  u.start(items(1), kVehicle, 0, w.out());
+  StartedUpload started(1);
+  auto& [u, w] = started;
   u.cancel();
   EXPECT_FALSE(u.active());
   EXPECT_FALSE(u.poll(10, kVehicle, w.out()));
