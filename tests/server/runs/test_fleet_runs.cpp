@@ -1,4 +1,4 @@
-// Runs with external vehicles (issue 5), station side: control and relay modes, the watchdog's
+// Runs with external vehicles, station side: control and relay modes, the watchdog's
 // stale / lost / pause / resume, REST. The vehicles are an in-process fake Commander whose thread
 // integrates the commanded velocities (control/kinematics) and feeds poses into the Fleet at
 // 50 Hz, as the UDP sources would. Runs are real time, so the missions are short.
@@ -262,6 +262,19 @@ struct FleetEnv : FleetHolder, test::ApiEnv {
   }
 };
 
+/// A FleetEnv whose json vehicles are FakeVehicles starting at `start`, commanding them and
+/// streaming their poses; the vehicle `fail_engage` refuses to be engaged.
+struct FakeFleetEnv : FleetEnv {
+  FakeVehicles fake;
+  explicit FakeFleetEnv(std::map<std::string, Pose2> start = kNearSlots,
+                        std::string fail_engage = "")
+      : fake(fleet, VehicleSource::json, std::move(start)) {
+    fake.fail_engage_ = std::move(fail_engage);
+    fleet.set_commander(VehicleSource::json, &fake);
+    fake.start_thread();
+  }
+};
+
 TEST(FleetRuns, IdleVehiclesAndDiagnosticsShowTheFleet) {
   FleetEnv env;
   FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
@@ -305,10 +318,8 @@ TEST(FleetRuns, IdleVehiclesAndDiagnosticsShowTheFleet) {
 }
 
 TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   const std::string id = env.dispatch(near_slots_doc("near_json"));
   // The live grid keeps up during the run (quantised on the run thread, not on the pose's).
   std::uint64_t first_revision = 0;
@@ -366,10 +377,8 @@ TEST(FleetRuns, ControlModeAllExternalCompletesWithoutCollision) {
 }
 
 TEST(FleetRuns, MixedOneExternalTwoSimulatedCompletes) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, {{"agv1", kNearSlots.at("agv1")}});
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env({{"agv1", kNearSlots.at("agv1")}});
+  FakeVehicles& fake = env.fake;
   const std::string id = env.dispatch(near_slots_doc("mixed", {"agv2", "agv3"}));
   const RunRecord r = env.wait_final(id);
   EXPECT_EQ(r.status, RunStatus::succeeded) << r.error.value_or("");
@@ -390,10 +399,8 @@ TEST(FleetRuns, MixedOneExternalTwoSimulatedCompletes) {
 // A run of real (here fake JSON) vehicles and a simulated run on other vehicles at once: both
 // complete; a third run whose vehicle is the same JSON body under another id is 409.
 TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   const std::string ext = env.dispatch(near_slots_doc("near_json"));
   ASSERT_TRUE(
       wait_until([&] { return env.store->get_run(ext)->status == RunStatus::running; }, 2s));
@@ -423,10 +430,8 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
 }
 
 TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   json doc = near_slots_doc("relay_chain");
   doc["mission"]["mode"] = "relay";
   doc["mission"]["topology"] = {
@@ -462,11 +467,8 @@ TEST(FleetRuns, RelayForwardsAlongTheChainOnlyAndCommandsNothing) {
 TEST(FleetRuns, RelayForwardsASimulatedVehiclesStateToItsExternalReceivers) {
   // Chain agv1 (JSON, drives itself) -> agv2 (simulated) -> agv3 (JSON): agv2's state leaves the
   // simulator at the control rate (20 Hz) towards agv3; agv1's goes to the simulator only.
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json,
-                    {{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env({{"agv1", kNearSlots.at("agv1")}, {"agv3", kNearSlots.at("agv3")}});
+  FakeVehicles& fake = env.fake;
   json doc = near_slots_doc("relay_sim_middle", {"agv2"});
   doc["mission"]["mode"] = "relay";
   doc["mission"]["topology"] = {
@@ -491,10 +493,8 @@ TEST(FleetRuns, RelayForwardsASimulatedVehiclesStateToItsExternalReceivers) {
 }
 
 TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   const std::string id = env.dispatch(near_slots_doc("watchdog"));
   ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
   fake.set_streaming("agv3", false);
@@ -542,10 +542,8 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
 // Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
 // each to go on with its mission (Commander::resume_mission), once.
 TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   json doc = near_slots_doc("relay_pause");
   doc["mission"]["mode"] = "relay";
   doc["mission"]["waypoints"] = json::array({json::array({4.0, 0.0})});
@@ -565,10 +563,8 @@ TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
 }
 
 TEST(FleetRuns, CancelWhilePaused) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
   const std::string id = env.dispatch(near_slots_doc("cancel_paused"));
   ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
   fake.set_streaming("agv2", false);
@@ -581,11 +577,7 @@ TEST(FleetRuns, CancelWhilePaused) {
 }
 
 TEST(FleetRuns, EngagementFailureFailsTheRunNamingTheVehicle) {
-  FleetEnv env;
-  FakeVehicles fake(env.fleet, VehicleSource::json, kNearSlots);
-  fake.fail_engage_ = "agv2";
-  env.fleet.set_commander(VehicleSource::json, &fake);
-  fake.start_thread();
+  FakeFleetEnv env(kNearSlots, "agv2");
   const RunRecord r = env.wait_final(env.dispatch(near_slots_doc("engage_fail")), 4s);
   EXPECT_EQ(r.status, RunStatus::failed);
   EXPECT_EQ(r.error.value_or(""), "vehicle agv2: engagement failed: COMMAND_ACK denied (fake)");
