@@ -8,6 +8,7 @@
 #include <random>
 
 #include "server/store/run_store.hpp"
+#include "tests/server/store/sample_rows.hpp"
 
 namespace agv {
 namespace {
@@ -50,28 +51,8 @@ class TempDb {
 
 SampleRow bench_sample(const std::string& run_id, int vehicle, long step) {
   static const char* kVehicles[] = {"leader", "f1", "f2"};
-  SampleRow s;
-  s.run_id = run_id;
-  s.vehicle_id = kVehicles[vehicle % 3];
-  s.t_s = static_cast<double>(step) / 20.0;  // 20 Hz
-  s.x_m = 0.01 * static_cast<double>(step);
-  s.y_m = 0.5 * vehicle;
-  s.theta_rad = 0.1;
-  s.v_mps = 0.8;
-  s.omega_radps = 0.05;
-  s.wheel_right_radps = 8.1;
-  s.wheel_left_radps = 7.9;
-  s.vfh_target_rad = 0.2;
-  s.vfh_steering_rad = 0.15;
-  s.repulsion_x = 0.01;
-  s.repulsion_y = -0.02;
-  s.repulsion_magnitude = 0.022;
-  s.formation_error_m = 0.03;
-  s.slot_x_m = 1.0;
-  s.slot_y_m = -1.0;
-  s.nearest_obstacle_m = 1.7;
-  s.mode = "track";
-  return s;
+  return test::full_sample(run_id, kVehicles[vehicle % 3],
+                           static_cast<double>(step) / 20.0);  // 20 Hz
 }
 
 // Samples committed per second: enqueue a 3-vehicle, 20 Hz stream and flush; everything counted

@@ -14,10 +14,13 @@
 #include <set>
 #include <thread>
 
+#include "tests/server/store/sample_rows.hpp"
+
 namespace agv {
 namespace {
 
 namespace fs = std::filesystem;
+using test::full_sample;
 
 class RunStoreTest : public ::testing::Test {
  protected:
@@ -58,30 +61,6 @@ class RunStoreTest : public ::testing::Test {
     r.config = {{"scenario", "corridor"}, {"seed", 42}};
     if (created_at_ms > 0) r.created_at_ms = created_at_ms;
     return r;
-  }
-  static SampleRow sample(const std::string& run_id, const std::string& vehicle, double t_s) {
-    SampleRow s;
-    s.run_id = run_id;
-    s.vehicle_id = vehicle;
-    s.t_s = t_s;
-    s.x_m = t_s * 2.0;
-    s.y_m = -t_s;
-    s.theta_rad = 0.25;
-    s.v_mps = 0.5;
-    s.omega_radps = -0.125;
-    s.wheel_right_radps = 3.0;
-    s.wheel_left_radps = 2.5;
-    s.vfh_target_rad = 1.0;
-    s.vfh_steering_rad = 0.75;
-    s.repulsion_x = 0.1;
-    s.repulsion_y = 0.2;
-    s.repulsion_magnitude = 0.3;
-    s.formation_error_m = 0.04;
-    s.slot_x_m = 1.5;
-    s.slot_y_m = -1.5;
-    s.nearest_obstacle_m = 2.25;
-    s.mode = "track";
-    return s;
   }
   std::int64_t raw_count(const std::string& sql) {
     SQLite::Database db(path_, SQLite::OPEN_READONLY);
@@ -485,7 +464,7 @@ TEST_F(RunStoreTest, WriterCommitsTenThousandSamplesOnFlush) {
   auto writer = start_writer(wo);
   ASSERT_TRUE(writer);
   for (int k = 0; k < 10'000; ++k) {
-    ASSERT_TRUE(writer->enqueue(sample(id, k % 2 ? "b" : "a", (k / 2) / 20.0)));
+    ASSERT_TRUE(writer->enqueue(full_sample(id, k % 2 ? "b" : "a", (k / 2) / 20.0)));
   }
   ASSERT_TRUE(writer->flush());
   EXPECT_EQ(store->count_samples(id), 10'000);
@@ -505,8 +484,8 @@ TEST_F(RunStoreTest, WriterCommitsTenThousandSamplesOnFlush) {
                            return rows.size() < 2;
                          });
   ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[0], sample(id, "a", 0.0));
-  EXPECT_EQ(rows[1], sample(id, "b", 0.0));
+  EXPECT_EQ(rows[0], full_sample(id, "a", 0.0));
+  EXPECT_EQ(rows[1], full_sample(id, "b", 0.0));
 }
 
 TEST_F(RunStoreTest, NullSteeringRoundTrips) {
@@ -514,7 +493,7 @@ TEST_F(RunStoreTest, NullSteeringRoundTrips) {
   ASSERT_TRUE(store);
   const std::string id = store->create_run(new_run()).run.id;
   auto writer = start_writer();
-  SampleRow s = sample(id, "a", 1.0);
+  SampleRow s = full_sample(id, "a", 1.0);
   s.vfh_steering_rad.reset();
   writer->enqueue(s);
   ASSERT_TRUE(writer->flush());
@@ -538,7 +517,7 @@ TEST_F(RunStoreTest, FullQueueDropsSamplesAndCountsThem) {
   auto writer = start_writer(wo);
   ASSERT_TRUE(writer);
   int accepted = 0;
-  for (int k = 0; k < 20; ++k) accepted += writer->enqueue(sample(id, "a", k * 0.1)) ? 1 : 0;
+  for (int k = 0; k < 20; ++k) accepted += writer->enqueue(full_sample(id, "a", k * 0.1)) ? 1 : 0;
   EXPECT_EQ(accepted, 8);
   for (int k = 0; k < 5; ++k) {  // events are not subject to the sample capacity
     EXPECT_TRUE(writer->enqueue(EventRow{id, k * 0.1, "mode_change", "a", "", "detail"}));
@@ -558,7 +537,7 @@ TEST_F(RunStoreTest, FullQueueDropsSamplesAndCountsThem) {
   EXPECT_EQ(s.events_written, 5u);
   EXPECT_EQ(store->count_samples(id), 8);
   // The queue has room again.
-  EXPECT_TRUE(writer->enqueue(sample(id, "a", 5.0)));
+  EXPECT_TRUE(writer->enqueue(full_sample(id, "a", 5.0)));
 }
 
 TEST_F(RunStoreTest, RowsOfUnknownRunsFailAloneAndAreCounted) {
@@ -567,9 +546,9 @@ TEST_F(RunStoreTest, RowsOfUnknownRunsFailAloneAndAreCounted) {
   const std::string id = store->create_run(new_run()).run.id;
   auto writer = start_writer();
   ASSERT_TRUE(writer);
-  writer->enqueue(sample(id, "a", 0.0));
-  writer->enqueue(sample("r-0000000000000-00000000", "a", 0.0));  // no such run
-  writer->enqueue(sample(id, "a", 0.05));
+  writer->enqueue(full_sample(id, "a", 0.0));
+  writer->enqueue(full_sample("r-0000000000000-00000000", "a", 0.0));  // no such run
+  writer->enqueue(full_sample(id, "a", 0.05));
   ASSERT_TRUE(writer->flush());
   const WriterStats s = writer->stats();
   EXPECT_EQ(s.samples_written, 2u);
@@ -586,7 +565,7 @@ TEST_F(RunStoreTest, WriterCommitsOnItsOwnWithinTheBatchDelay) {
   WriterOptions wo;
   wo.max_batch_delay = std::chrono::milliseconds(50);
   auto writer = start_writer(wo);
-  writer->enqueue(sample(id, "a", 0.0));  // far below batch_rows: only the timer commits it
+  writer->enqueue(full_sample(id, "a", 0.0));  // far below batch_rows: only the timer commits it
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (store->count_samples(id) == 0 && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -603,7 +582,7 @@ TEST_F(RunStoreTest, StopDrainsTheQueue) {
     WriterOptions wo;
     wo.start_paused = true;  // even a paused writer drains on stop
     auto writer = start_writer(wo);
-    for (int k = 0; k < 1000; ++k) writer->enqueue(sample(id, "a", k * 0.05));
+    for (int k = 0; k < 1000; ++k) writer->enqueue(full_sample(id, "a", k * 0.05));
     writer->enqueue(EventRow{id, 1.0, "goal_reached", "a", "", ""});
   }
   EXPECT_EQ(store->count_samples(id), 1000);
@@ -616,7 +595,7 @@ TEST_F(RunStoreTest, EnqueueAfterStopIsRefused) {
   auto writer = start_writer();
   writer->stop();
   writer->stop();  // idempotent
-  EXPECT_FALSE(writer->enqueue(sample("x", "a", 0.0)));
+  EXPECT_FALSE(writer->enqueue(full_sample("x", "a", 0.0)));
   EXPECT_FALSE(writer->enqueue(EventRow{"x", 0.0, "k", "", "", ""}));
   EXPECT_EQ(writer->stats().samples_dropped, 1u);
   EXPECT_FALSE(writer->flush());
@@ -641,8 +620,8 @@ class SampleQueries : public RunStoreTest {
     id_ = store_->create_run(new_run()).run.id;
     auto writer = start_writer();
     for (int k = 0; k < 200; ++k) {
-      writer->enqueue(sample(id_, "a", k / 20.0));
-      writer->enqueue(sample(id_, "b", k / 20.0));
+      writer->enqueue(full_sample(id_, "a", k / 20.0));
+      writer->enqueue(full_sample(id_, "b", k / 20.0));
     }
     ASSERT_TRUE(writer->flush());
   }
@@ -787,7 +766,7 @@ TEST_F(RunStoreTest, DeleteCascadesToEverythingOfTheRun) {
   const std::string kept = store->create_run(nr).run.id;
   auto writer = start_writer();
   for (const std::string& id : {gone, kept}) {
-    for (int k = 0; k < 50; ++k) writer->enqueue(sample(id, "a", k * 0.05));
+    for (int k = 0; k < 50; ++k) writer->enqueue(full_sample(id, "a", k * 0.05));
     writer->enqueue(EventRow{id, 0.0, "start", "", "", ""});
     ASSERT_TRUE(store->store_grid({id, 0.1, 0.0, 0.0, 2, 2, "u8-certainty", {0, 255, 128, 0}, 0}));
   }
