@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <thread>
 
 #include "control/geometry.hpp"
@@ -469,25 +470,43 @@ std::string start_run_and_wait_running(unsigned short port) {
   return id;
 }
 
-TEST(ServeProcess, SigtermAbortsTheRunAndExitsZeroWithinTwoSeconds) {
-  const auto dir = test::make_temp_dir("sigterm");
-  std::string id;
+/// `agv-station serve` as a child process on a database in a temporary directory of its own.
+class ServeProcess : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    child.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  /// Starts the child (speed 1) and a run on it, and waits until the run is running.
+  void start_child_with_a_running_run() {
+    child.emplace(dir, "1");
+    ASSERT_GT(child->port, 0);
+    id = start_run_and_wait_running(child->port);
+  }
+
+  const std::filesystem::path dir =
+      test::make_temp_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  std::optional<Child> child;
+  std::string id;  ///< the run started on the child
+};
+
+TEST_F(ServeProcess, SigtermAbortsTheRunAndExitsZeroWithinTwoSeconds) {
+  ASSERT_NO_FATAL_FAILURE(start_child_with_a_running_run());
   {
-    Child child(dir, "1");
-    ASSERT_GT(child.port, 0);
-    id = start_run_and_wait_running(child.port);
-    WsClient ws(child.port);
+    WsClient ws(child->port);
     EXPECT_EQ(ws.read()["type"], "hello");
     std::this_thread::sleep_for(300ms);  // some samples on disk
-    ASSERT_EQ(kill(child.pid, SIGTERM), 0);
+    ASSERT_EQ(kill(child->pid, SIGTERM), 0);
     std::chrono::milliseconds took{0};
-    const int code = child.wait_exit(3000ms, &took);
+    const int code = child->wait_exit(3000ms, &took);
     EXPECT_EQ(code, 0);
     EXPECT_LT(took.count(), 2000);
     beast::error_code ec;
     for (int i = 0; i < 1000 && !ec; ++i) ws.ws.read(ws.buffer, ec);
     EXPECT_EQ(ws.ws.reason().code, websocket::close_code::going_away);
   }
+  child.reset();
   std::string err;
   auto store = RunStore::open((dir / "child.db").string(), &err);
   ASSERT_TRUE(store) << err;
@@ -495,23 +514,15 @@ TEST(ServeProcess, SigtermAbortsTheRunAndExitsZeroWithinTwoSeconds) {
   ASSERT_TRUE(run);
   EXPECT_EQ(run->status, RunStatus::aborted);
   EXPECT_GT(store->count_samples(id), 0);
-  store.reset();
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
 }
 
-TEST(ServeProcess, KillNineDuringARunIsRecoveredAsAbortedOnNextStart) {
-  const auto dir = test::make_temp_dir("kill9");
-  std::string id;
-  {
-    Child child(dir, "1");
-    ASSERT_GT(child.port, 0);
-    id = start_run_and_wait_running(child.port);
-    std::this_thread::sleep_for(1500ms);  // > 1 s of samples, committed by the 250 ms batches
-    ASSERT_EQ(kill(child.pid, SIGKILL), 0);
-    std::chrono::milliseconds took{0};
-    EXPECT_EQ(child.wait_exit(3000ms, &took), 128 + SIGKILL);
-  }
+TEST_F(ServeProcess, KillNineDuringARunIsRecoveredAsAbortedOnNextStart) {
+  ASSERT_NO_FATAL_FAILURE(start_child_with_a_running_run());
+  std::this_thread::sleep_for(1500ms);  // > 1 s of samples, committed by the 250 ms batches
+  ASSERT_EQ(kill(child->pid, SIGKILL), 0);
+  std::chrono::milliseconds took{0};
+  EXPECT_EQ(child->wait_exit(3000ms, &took), 128 + SIGKILL);
+  child.reset();
   // The next start marks the run aborted and keeps the samples older than 1 s before the kill:
   // at 20 Hz, 1.5 s of real time at speed 1 is ~30 ticks × 3 vehicles; at least the first 0.5 s
   // (10 ticks, 30 rows) must be there.
@@ -523,10 +534,7 @@ TEST(ServeProcess, KillNineDuringARunIsRecoveredAsAbortedOnNextStart) {
   const std::string csv = c.get("/api/v1/runs/" + id + "/telemetry?format=csv").body();
   EXPECT_GE(std::count(csv.begin(), csv.end(), '\n'), 1 + 30);
   kill(again.pid, SIGTERM);
-  std::chrono::milliseconds took{0};
   EXPECT_EQ(again.wait_exit(3000ms, &took), 0);
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
 }
 
 }  // namespace
