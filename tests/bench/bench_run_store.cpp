@@ -55,16 +55,21 @@ SampleRow bench_sample(const std::string& run_id, int vehicle, long step) {
                            static_cast<double>(step) / 20.0);  // 20 Hz
 }
 
+/// A sample writer on `db`; null, with the benchmark skipped and the reason given, if it cannot
+/// start.
+std::unique_ptr<SampleWriter> start_writer(const TempDb& db, benchmark::State& state) {
+  std::string error;
+  auto writer = SampleWriter::start(db.path(), &error);
+  if (!writer) state.SkipWithError(error.c_str());
+  return writer;
+}
+
 // Samples committed per second: enqueue a 3-vehicle, 20 Hz stream and flush; everything counted
 // is on disk (WAL, synchronous=NORMAL) when an iteration ends.
 void BM_RunStore_WriterCommit(benchmark::State& state) {
   TempDb db("writer");
-  std::string error;
-  auto writer = SampleWriter::start(db.path(), &error);
-  if (!writer) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const auto writer = start_writer(db, state);
+  if (!writer) return;
   const long rows = state.range(0);
   long step = 0;
   for (auto _ : state) {
@@ -86,12 +91,8 @@ BENCHMARK(BM_RunStore_WriterCommit)->Arg(30'000)->Unit(benchmark::kMillisecond)-
 // the queue is drained between timed rounds so nothing is dropped).
 void BM_RunStore_Enqueue(benchmark::State& state) {
   TempDb db("enqueue");
-  std::string error;
-  auto writer = SampleWriter::start(db.path(), &error);
-  if (!writer) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const auto writer = start_writer(db, state);
+  if (!writer) return;
   const SampleRow proto = bench_sample(db.run_id(), 0, 0);
   long n = 0;
   for (auto _ : state) {
