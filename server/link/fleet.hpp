@@ -1,6 +1,6 @@
 #pragma once
 // The fleet table: every external (non-simulated) vehicle the station knows, what was last heard
-// from it and how to command it. The UDP sources (server/mavlink_source, server/json_source)
+// from it and how to command it. The UDP sources (server/link/mavlink, server/link/json)
 // write poses into it from their I/O thread; the run thread reads poses, link states and sends
 // commands through it. No sockets here: each protocol plugs in as a Commander.
 //
