@@ -58,10 +58,25 @@ agv_server_part(NAME scenario
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
-agv_server_part(NAME store SOURCES run_store.cpp
+agv_server_part(NAME store SOURCES run_store.cpp sample_cursor.cpp
   DEPENDS core telemetry LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
+
+# foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
+# topics and their well-known schemas, and the MCAP export of a stored run.
+find_package(zstd REQUIRED)
+agv_server_part(NAME foxglove SOURCES mcap_writer.cpp topics.cpp run_export.cpp
+  DEPENDS core telemetry scenario store LINK zstd::libzstd_shared Boost::headers)
+set(_schemas_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/foxglove_schemas.cpp)
+file(GLOB _schema_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas/*.json)
+add_custom_command(
+  OUTPUT ${_schemas_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN_DIR=${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas -DOUT=${_schemas_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
+  DEPENDS ${_schema_files} ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
+  COMMENT "Embedding server/foxglove/schemas")
+target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 
 # link: the vehicle table (Fleet) and the UDP sources, MAVLink and JSON.
 agv_server_part(NAME link
@@ -76,8 +91,8 @@ agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snap
 
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
-  missions.cpp runs.cpp telemetry.cpp events.cpp formations.cpp maps.cpp diagnostics.cpp
-  DEPENDS core telemetry scenario store runs)
+  missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
+  DEPENDS core telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(
   OUTPUT ${_openapi_cpp}
@@ -97,8 +112,8 @@ agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlin
   DEPENDS core link)
 
 # cli: the sub-commands; the executable is main.cpp alone.
-agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp
-  DEPENDS core telemetry scenario store link runs api http emulator)
+agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp export_command.cpp
+  DEPENDS core telemetry scenario store foxglove link runs api http emulator)
 target_compile_definitions(agv_server_cli PRIVATE AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Everything at once, for tests and tools.

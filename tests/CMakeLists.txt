@@ -14,7 +14,8 @@ set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
-  server/store/test_run_store.cpp
+  server/store/test_run_store.cpp server/store/test_sample_cursor.cpp
+  server/foxglove/test_mcap_writer.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_mission.cpp
   server/link/test_mavlink_source.cpp
@@ -77,6 +78,14 @@ add_test(NAME interop.mavlink
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
   ENVIRONMENT "AGV_MAVLINK_TOOL=$<TARGET_FILE:mavlink_interop_tool>")
+
+# A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's
+# schemas (npm @foxglove/schemas); label interop.
+add_test(NAME interop.mcap_export
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/mcap_export.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(interop.mcap_export PROPERTIES LABELS interop TIMEOUT 120
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # End to end over loopback UDP: `agv-station serve` + `agv-station vehicle` emulators as
 # separate processes, driven by node --test (tests/e2e). One CTest test per case so they run in

@@ -33,6 +33,7 @@ const api::Router& router() {
       {"POST", "/runs/{id}/resumption", Auth::bearer, api::resume_run},
       {"GET", "/runs/{id}/telemetry", Auth::none, api::get_telemetry},
       {"GET", "/runs/{id}/events", Auth::none, api::list_events},
+      {"GET", "/runs/{id}/export.mcap", Auth::none, api::get_run_mcap},
       {"POST", "/formations/preview", Auth::none, api::preview_formation},
       {"GET", "/maps/occupancy", Auth::none, api::get_occupancy},
       {"GET", "/openapi.json", Auth::none, api::get_openapi},

@@ -71,6 +71,8 @@ ApiResponse cancel_run(const ApiServices& api, const RequestContext& request);
 ApiResponse resume_run(const ApiServices& api, const RequestContext& request);
 // telemetry.cpp
 ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request);
+// export.cpp
+ApiResponse get_run_mcap(const ApiServices& api, const RequestContext& request);
 // events.cpp
 ApiResponse list_events(const ApiServices& api, const RequestContext& request);
 // formations.cpp

@@ -9,6 +9,7 @@
 #include <optional>
 #include <sstream>
 
+#include "server/cli/export_command.hpp"
 #include "server/cli/serve_command.hpp"
 #include "server/cli/simulate_command.hpp"
 #include "server/cli/vfh_cases.hpp"
@@ -213,6 +214,25 @@ struct VehicleArgs {
   }
 };
 
+struct ExportArgs {
+  agv::ExportCommandOptions opt;
+  bool no_zstd = false;
+
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand(
+        "export", "Write a stored run as an MCAP file (open it in Foxglove or Lichtblick)");
+    c->add_option("--db", opt.db_path, "The station's database file")->required();
+    c->add_option("--run", opt.run_id, "Run id, e.g. r-0001734500000000-1a2b3c4d")->required();
+    c->add_option("--out", opt.out_path, "The MCAP file to write, e.g. run.mcap")->required();
+    c->add_flag("--no-zstd", no_zstd, "Store chunks uncompressed");
+    return c;
+  }
+  int run() {
+    opt.zstd = !no_zstd;
+    return agv::run_export(opt, std::cout, std::cerr);
+  }
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -225,10 +245,12 @@ int main(int argc, char** argv) {
   VfhArgs vfh;
   ServeArgs serve;
   VehicleArgs vehicle;
+  ExportArgs exporter;
   CLI::App* simulate_cmd = simulate.add(app);
   CLI::App* vfh_cmd = vfh.add(app);
   CLI::App* serve_cmd = serve.add(app);
   CLI::App* vehicle_cmd = vehicle.add(app);
+  CLI::App* export_cmd = exporter.add(app);
 
   CLI11_PARSE(app, argc, argv);
 
@@ -236,5 +258,6 @@ int main(int argc, char** argv) {
   if (*serve_cmd) return serve.run();
   if (*simulate_cmd) return simulate.run();
   if (*vfh_cmd) return vfh.run();
+  if (*export_cmd) return exporter.run();
   return 0;
 }

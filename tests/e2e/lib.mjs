@@ -18,10 +18,12 @@ export function tmpdir(prefix) {
   return fs.mkdtempSync(path.join(os.tmpdir(), prefix));
 }
 
-/// Starts the station; resolves with {url, mavlinkPort, jsonPort, proc, log()}.
-export function startStation({ scenario, dir }) {
+/// Starts the station; resolves with {url, mavlinkPort, jsonPort, proc, log()}. `extra`: more
+/// `serve` options (e.g. ['--speed', 'max']).
+export function startStation({ scenario, dir, extra = [] }) {
   const args = ['serve', '--http', '127.0.0.1:0', '--db', path.join(dir, 'runs.db'), '--token', TOKEN,
-                '--scenario', path.join(SCENARIOS, scenario), '--mavlink-udp', '127.0.0.1:0', '--json-udp', '127.0.0.1:0'];
+                '--scenario', path.join(SCENARIOS, scenario), '--mavlink-udp', '127.0.0.1:0', '--json-udp', '127.0.0.1:0',
+                ...extra];
   const proc = spawn(BIN, args, { stdio: ['ignore', 'pipe', 'pipe'] });
   children.add(proc);
   let out = '', err = '';

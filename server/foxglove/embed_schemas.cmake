@@ -1,0 +1,27 @@
+# Embeds server/foxglove/schemas/*.json (Foxglove's well-known JSON Schemas, copied from npm
+# @foxglove/schemas, MIT; schemas/README.md) into the binary: agv::foxglove::embedded_schema(name),
+# name = the file name without ".json". Run with `cmake -DIN_DIR=... -DOUT=... -P` by the custom
+# command in server/CMakeLists.txt, so that editing a schema rebuilds only the generated file.
+file(GLOB _files "${IN_DIR}/*.json")
+list(SORT _files)
+set(_out "// Generated from server/foxglove/schemas/*.json by server/foxglove/embed_schemas.cmake.\n")
+string(APPEND _out "#include <string_view>\n\nnamespace agv::foxglove {\n")
+string(APPEND _out "std::string_view embedded_schema(std::string_view name) {\n")
+string(APPEND _out "  struct Entry {\n    std::string_view name;\n    std::string_view text;\n  };\n")
+string(APPEND _out "  static constexpr Entry kSchemas[] = {\n")
+foreach(_f IN LISTS _files)
+  get_filename_component(_name "${_f}" NAME_WE)
+  get_filename_component(_full "${_f}" NAME)
+  string(REGEX REPLACE "\\.json$" "" _name "${_full}")
+  file(READ "${_f}" _doc)
+  string(FIND "${_doc}" ")agv_schema\"" _clash)
+  if(NOT _clash EQUAL -1)
+    message(FATAL_ERROR "${_f} contains the raw-string delimiter )agv_schema\"")
+  endif()
+  string(APPEND _out "      {\"${_name}\", R\"agv_schema(${_doc})agv_schema\"},\n")
+endforeach()
+string(APPEND _out "  };\n  for (const Entry& e : kSchemas)\n    if (e.name == name) return e.text;\n")
+string(APPEND _out "  return {};\n}\n}  // namespace agv::foxglove\n")
+file(WRITE "${OUT}.tmp" "${_out}")
+file(COPY_FILE "${OUT}.tmp" "${OUT}" ONLY_IF_DIFFERENT)
+file(REMOVE "${OUT}.tmp")
