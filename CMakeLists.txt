@@ -84,4 +84,12 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
     -fno-sanitize-recover=undefined)
   target_link_options(json_udp_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(json_udp_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
+  # What a Foxglove WebSocket client sends; corpus in fuzz/corpus/foxglove_client.
+  add_executable(foxglove_client_fuzz fuzz/foxglove_client_fuzz.cpp
+    server/foxglove/live_client.cpp server/core/json_depth.cpp)
+  target_include_directories(foxglove_client_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(foxglove_client_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+    -fno-sanitize-recover=undefined)
+  target_link_options(foxglove_client_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(foxglove_client_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
 endif()

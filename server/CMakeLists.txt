@@ -44,7 +44,7 @@ function(agv_server_part)
 endfunction()
 
 # core: the vocabulary every part shares (clock, base64, the problem/result type). No sim.
-agv_server_part(NAME core SOURCES base64.cpp
+agv_server_part(NAME core SOURCES base64.cpp json_depth.cpp
   LINK nlohmann_json::nlohmann_json)
 
 # telemetry: what a run records: the sample row and its one column list (sample.hpp), the CSV,
@@ -63,20 +63,6 @@ agv_server_part(NAME store SOURCES run_store.cpp sample_cursor.cpp
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 
-# foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
-# topics and their well-known schemas, and the MCAP export of a stored run.
-find_package(zstd REQUIRED)
-agv_server_part(NAME foxglove SOURCES mcap_writer.cpp topics.cpp run_export.cpp
-  DEPENDS core telemetry scenario store LINK zstd::libzstd_shared Boost::headers)
-set(_schemas_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/foxglove_schemas.cpp)
-file(GLOB _schema_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas/*.json)
-add_custom_command(
-  OUTPUT ${_schemas_cpp}
-  COMMAND ${CMAKE_COMMAND} -DIN_DIR=${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas -DOUT=${_schemas_cpp}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
-  DEPENDS ${_schema_files} ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
-  COMMENT "Embedding server/foxglove/schemas")
-target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 
 # link: the vehicle table (Fleet) and the UDP sources, MAVLink and JSON.
 agv_server_part(NAME link
@@ -88,6 +74,21 @@ agv_server_part(NAME link
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp
   DEPENDS core telemetry scenario store link LINK spdlog::spdlog)
+
+# foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
+# topics and their well-known schemas, the MCAP export of a stored run, the live protocol.
+find_package(zstd REQUIRED)
+agv_server_part(NAME foxglove SOURCES mcap_writer.cpp topics.cpp run_export.cpp live.cpp live_client.cpp
+  DEPENDS core telemetry scenario store runs LINK zstd::libzstd_shared Boost::headers)
+set(_schemas_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/foxglove_schemas.cpp)
+file(GLOB _schema_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas/*.json)
+add_custom_command(
+  OUTPUT ${_schemas_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN_DIR=${CMAKE_CURRENT_SOURCE_DIR}/foxglove/schemas -DOUT=${_schemas_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
+  DEPENDS ${_schema_files} ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/embed_schemas.cmake
+  COMMENT "Embedding server/foxglove/schemas")
+target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
@@ -104,8 +105,8 @@ add_custom_command(
 target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 
 # http: Beast and Asio (the only part that includes Beast), the WebSocket protocol, static files.
-agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.cpp
-  DEPENDS core api runs LINK Boost::headers spdlog::spdlog)
+agv_server_part(NAME http SOURCES http_server.cpp ws_protocol.cpp static_files.cpp foxglove_server.cpp
+  DEPENDS core api runs foxglove LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
 agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp

@@ -11,11 +11,11 @@ set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp)
 set(AGV_TESTS_server
-  server/core/test_base64.cpp server/core/test_result.cpp
+  server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
   server/store/test_run_store.cpp server/store/test_sample_cursor.cpp
-  server/foxglove/test_mcap_writer.cpp
+  server/foxglove/test_mcap_writer.cpp server/foxglove/test_live.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_mission.cpp
   server/link/test_mavlink_source.cpp
@@ -85,6 +85,14 @@ add_test(NAME interop.mcap_export
   COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/mcap_export.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(interop.mcap_export PROPERTIES LABELS interop TIMEOUT 120
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
+
+# The live Foxglove endpoint, spoken to by npm @foxglove/ws-protocol's FoxgloveClient; label
+# interop.
+add_test(NAME interop.foxglove_live
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/live.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(interop.foxglove_live PROPERTIES LABELS interop TIMEOUT 150
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # End to end over loopback UDP: `agv-station serve` + `agv-station vehicle` emulators as

@@ -109,6 +109,10 @@ struct ServeArgs {
     c->add_option("--json-udp", opt.json_udp,
                   "JSON-over-UDP vehicles and pose streams: bind UDP HOST:PORT (off: none)")
         ->capture_default_str();
+    c->add_option("--foxglove", opt.foxglove,
+                  "Live Foxglove WebSocket endpoint (foxglove.websocket.v1): listen on "
+                  "HOST:PORT, e.g. 127.0.0.1:8765 (port 0: any free port; off: none)")
+        ->capture_default_str();
     return c;
   }
   int run() {

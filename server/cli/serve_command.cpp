@@ -20,9 +20,11 @@
 #include <spdlog/spdlog.h>
 
 #include "server/api/api.hpp"
+#include "server/http/foxglove_server.hpp"
 #include "server/http/http_server.hpp"
 #include "server/link/fleet.hpp"
 #include "server/link/json/json_source.hpp"
+#include "server/link/json/json_udp.hpp"
 #include "server/link/mavlink/mavlink_source.hpp"
 #include "server/runs/run_manager.hpp"
 #include "server/store/run_store.hpp"
@@ -87,6 +89,7 @@ struct Station::Impl {
   std::unique_ptr<RunManager> runs;
   std::unique_ptr<Api> api;
   std::unique_ptr<HttpServer> http;
+  std::unique_ptr<FoxgloveServer> foxglove;
   bool stopped = false;
 };
 
@@ -186,6 +189,19 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
     if (error) *error = err;
     return nullptr;
   }
+  if (o.foxglove != "off") {
+    FoxgloveServerOptions fo;
+    fo.session_id = session_id;
+    if (!json_udp::split_host_port(o.foxglove, &fo.host, &fo.port)) {
+      if (error) *error = "--foxglove must be HOST:PORT or off, got " + o.foxglove;
+      return nullptr;
+    }
+    impl->foxglove = std::make_unique<FoxgloveServer>(fo, *impl->runs);
+    if (!impl->foxglove->start(&err)) {
+      if (error) *error = err;
+      return nullptr;
+    }
+  }
   return std::unique_ptr<Station>(new Station(std::move(impl)));
 }
 
@@ -196,11 +212,13 @@ void Station::stop() {
   if (!impl_ || impl_->stopped) return;
   impl_->stopped = true;
   impl_->http->shutdown();  // stop accepting, WebSockets closed with 1001
+  if (impl_->foxglove) impl_->foxglove->shutdown();
   impl_->runs
       ->stop();  // the active run ends as aborted (its vehicles told to stop), samples flushed
   if (impl_->mavlink) impl_->mavlink->stop();  // after the run's stop commands went out
   if (impl_->json) impl_->json->stop();
   impl_->writer->stop();  // drain and close the writer's connection
+  impl_->foxglove.reset();
   impl_->http.reset();
   impl_->api.reset();
   impl_->runs.reset();
@@ -213,6 +231,9 @@ const std::string& Station::token() const { return impl_->token; }
 const std::string& Station::token_file() const { return impl_->token_file; }
 unsigned short Station::mavlink_port() const { return impl_->mavlink ? impl_->mavlink->port() : 0; }
 unsigned short Station::json_port() const { return impl_->json ? impl_->json->port() : 0; }
+unsigned short Station::foxglove_port() const {
+  return impl_->foxglove ? impl_->foxglove->port() : 0;
+}
 std::string Station::base_url() const {
   return "http://" + impl_->host + ":" + std::to_string(port());
 }
@@ -244,6 +265,9 @@ int run_serve(const ServeOptions& options) {
                station->json_port()
                    ? options.json_udp + " (port " + std::to_string(station->json_port()) + ")"
                    : "off");
+  if (station->foxglove_port() != 0)
+    spdlog::info("Foxglove WebSocket ws://{}:{} (foxglove.websocket.v1)",
+                 options.foxglove.substr(0, options.foxglove.rfind(':')), station->foxglove_port());
   std::cout << "listening on " << station->base_url() << std::endl;
   int sig = 0;
   sigwait(&set, &sig);

@@ -22,6 +22,9 @@ struct ServeOptions {
   /// default to the ground-station conventions 127.0.0.1:14550 and 127.0.0.1:14560.
   std::string mavlink_udp = "off";
   std::string json_udp = "off";
+  /// The live Foxglove WebSocket endpoint (docs/foxglove.md): HOST:PORT, port 0 = any free
+  /// port, "off" (the default) = none.
+  std::string foxglove = "off";
 };
 
 /// "max" → 0, a number >= 0 → itself; nullopt-like -1 for anything else.
@@ -41,7 +44,9 @@ class Station {
   const std::string& token_file() const;  ///< "" when the token came from the option/env
   std::string base_url() const;           ///< "http://HOST:PORT"
   unsigned short mavlink_port() const;    ///< bound UDP port of the MAVLink source, 0 = off
-  unsigned short json_port() const;       ///< bound UDP port of the JSON source, 0 = off
+  unsigned short json_port() const;
+  unsigned short foxglove_port() const;  ///< bound port of the Foxglove endpoint, 0 = off ///<
+                                         ///< bound UDP port of the JSON source, 0 = off
 
   struct Impl;
 
