@@ -41,10 +41,9 @@ std::string status_json(int level, std::string_view message) {
 std::string message_data_head(std::uint32_t subscription_id, std::uint64_t t_ns) {
   std::string h(13, '\0');
   h[0] = '\x01';
-  for (int i = 0; i < 4; ++i)
-    h[static_cast<std::size_t>(1 + i)] = static_cast<char>((subscription_id >> (8 * i)) & 0xFFu);
-  for (int i = 0; i < 8; ++i)
-    h[static_cast<std::size_t>(5 + i)] = static_cast<char>((t_ns >> (8 * i)) & 0xFFu);
+  for (std::size_t i = 0; i < 4; ++i)
+    h[1 + i] = static_cast<char>((subscription_id >> (8 * i)) & 0xFFu);
+  for (std::size_t i = 0; i < 8; ++i) h[5 + i] = static_cast<char>((t_ns >> (8 * i)) & 0xFFu);
   return h;
 }
 
