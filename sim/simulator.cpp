@@ -237,28 +237,40 @@ bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist&
   return true;
 }
 
-void Simulator::step() { advance(scenario_.params.sim.control_period_s, true); }
-
-void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& decided,
-                     const std::function<bool()>& busy) {
-  if (!(dt_s > 0.0)) return;
-  decided_ = &decided;
-  busy_ = &busy;
-  advance(dt_s, false);
-  decided_ = nullptr;
-  busy_ = nullptr;
+void Simulator::step() {
+  if (decide_phase(scenario_.params.sim.control_period_s, true)) sense_phase(true, false);
 }
 
-void Simulator::advance(double dt, bool fixed) {
-  if (finished_) return;
+void Simulator::step(double dt_s) {
+  if (step_decide(dt_s)) step_sense(false);
+}
+
+bool Simulator::step_decide(double dt_s) {
+  if (!(dt_s > 0.0)) return false;
+  sense_pending_ = decide_phase(dt_s, false);
+  return sense_pending_;
+}
+
+void Simulator::step_sense(bool defer) {
+  if (!sense_pending_) return;
+  sense_pending_ = false;
+  sense_phase(false, defer);
+}
+
+bool Simulator::decide_phase(double dt, bool fixed) {
+  if (finished_) return false;
   step_events_.clear();
   decide_all();
   integrate_all(dt);
-  bool sync_due = schedule_sensing(dt, fixed);
-  if (decided_ && *decided_) (*decided_)(*this);
-  // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
-  // postpone the sensing by a few steps while the caller has the next decision waiting.
-  if (!fixed) sync_due = defer_sensing(sync_due);
+  sync_due_ = schedule_sensing(dt, fixed);
+  return true;
+}
+
+void Simulator::sense_phase(bool fixed, bool defer) {
+  // 4. Sense the new state (lidar at its own rate), then metrics and events. A real-time step
+  // may postpone the sensing by a few steps while the caller has the next decision waiting.
+  bool sync_due = sync_due_;
+  if (!fixed) sync_due = defer_sensing(sync_due, defer);
   sense(lidar_due_);
   if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();
@@ -390,14 +402,14 @@ bool Simulator::schedule_sensing(double dt, bool fixed) {
   return sync_due;
 }
 
-bool Simulator::defer_sensing(bool sync_due) {
+bool Simulator::defer_sensing(bool sync_due, bool defer) {
   const std::size_t n = states_.size();
   for (std::size_t i = 0; i < n; ++i)
     lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
   sync_due = sync_due || sync_deferred_;
   const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(),
                                              std::uint8_t{1}) != lidar_due_.end();
-  if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
+  if (any_due && deferred_steps_ < kMaxDeferredSteps && defer) {
     lidar_deferred_ = lidar_due_;
     sync_deferred_ = sync_due;
     ++deferred_steps_;

@@ -3,7 +3,6 @@
 // snapshot, then all integrate (RVO2/Box2D style). A run is a pure function of the scenario
 // (world, vehicles, mission, parameters, seed); the state hash proves it bit for bit.
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <random>
@@ -89,14 +88,18 @@ class Simulator {
   /// Advances dt_s of real time (runs with external vehicles, woken by their poses): the lidar
   /// scans and the grid syncs when their periods have elapsed in time, not in steps. Not
   /// reproducible bit for bit (dt follows the poses' arrival); dt_s <= 0 does nothing.
-  /// `decided`, when given, is called once the commands of this step are known (vehicles()[i]
-  /// .command) and before the lidar scans, grid update and OctoMap sync: a ground station sends
-  /// its commands there, so sensing is not on the pose-in → command-out path.
-  /// `busy`, when given, is asked after `decided`: true (e.g. another pose is already waiting)
-  /// postpones this step's due lidar scans and OctoMap sync to the next step, at most
-  /// kMaxDeferredSteps steps in a row, so that the next decision does not wait behind them.
-  void step(double dt_s, const std::function<void(const Simulator&)>& decided = {},
-            const std::function<bool()>& busy = {});
+  /// The same as step_decide(dt_s) followed by step_sense(false).
+  void step(double dt_s);
+  /// Real-time step, first phase: every vehicle decides, the commands (vehicles()[i].command) are
+  /// applied, time advances and the due sensing is scheduled. A ground station sends its commands
+  /// between the two phases, so sensing is not on the pose-in → command-out path. False (nothing
+  /// done, no second phase due) when dt_s <= 0 or the run has finished.
+  bool step_decide(double dt_s);
+  /// Real-time step, second phase (after step_decide returned true): `defer` (e.g. another pose
+  /// is already waiting) postpones the due lidar scans and OctoMap sync to the next step, at most
+  /// kMaxDeferredSteps steps in a row, so that the next decision does not wait behind them; then
+  /// metrics, events and the end-of-run check.
+  void step_sense(bool defer);
   static constexpr int kMaxDeferredSteps = 3;
   /// External vehicles (source != sim) are not integrated: their pose is what was measured, set
   /// here before a step (velocity: the measured body twist, used as their velocity in relay mode).
@@ -131,10 +134,12 @@ class Simulator {
   const FormationGraph& graph() const { return *graph_; }
 
  private:
-  /// One step of dt; `fixed`: time = steps × dt and the periods counted in steps (step()).
-  /// In order: decide_all, integrate_all, schedule_sensing, the `decided` callback, the
-  /// (possibly deferred) lidar scans and grid sync, metrics and events, the end-of-run check.
-  void advance(double dt, bool fixed);
+  /// First phase of a step of dt: decide_all, integrate_all, schedule_sensing. `fixed`: time =
+  /// steps × dt and the periods counted in steps (step()). False when the run has finished.
+  bool decide_phase(double dt, bool fixed);
+  /// Second phase: the (possibly deferred, real-time steps only) lidar scans and grid sync,
+  /// metrics and events, the end-of-run check.
+  void sense_phase(bool fixed, bool defer);
   /// What every vehicle's decision of one step reads: the snapshot taken before the first.
   struct DecisionContext {
     const VehicleState& lead;
@@ -152,9 +157,9 @@ class Simulator {
   /// Counts the step, advances time and marks which lidars (lidar_due_) and whether the OctoMap
   /// sync are due; returns the latter.
   bool schedule_sensing(double dt, bool fixed);
-  /// step(dt) only: puts off due scans and sync (at most kMaxDeferredSteps) while busy_ says the
-  /// next pose is waiting; returns whether the sync is still due now.
-  bool defer_sensing(bool sync_due);
+  /// Real-time steps only: puts off due scans and sync (at most kMaxDeferredSteps in a row) when
+  /// `defer`; returns whether the sync is still due now.
+  bool defer_sensing(bool sync_due, bool defer);
   /// Relay mode: the goal judged from the external leader's measured pose.
   void judge_measured_goal();
   /// Settled, settle timeout or duration: the run ends, final metrics and event.
@@ -192,10 +197,9 @@ class Simulator {
   std::vector<std::uint8_t> lidar_due_;  ///< per vehicle, this step (reused)
   std::uint64_t sync_every_ = 1;
   std::vector<double> next_lidar_s_;  ///< step(dt): time of each vehicle's next scan
-  const std::function<void(const Simulator&)>* decided_ =
-      nullptr;                                   ///< step(dt)'s callback, during it
-  const std::function<bool()>* busy_ = nullptr;  ///< step(dt)'s busy test, during it
-  std::vector<std::uint8_t> lidar_deferred_;     ///< per vehicle: a due scan postponed by `busy`
+  bool sense_pending_ = false;        ///< step_decide ran; step_sense is due
+  bool sync_due_ = false;             ///< the OctoMap sync is due in this step's sense phase
+  std::vector<std::uint8_t> lidar_deferred_;  ///< per vehicle: a due scan postponed (defer)
   bool sync_deferred_ = false;
   int deferred_steps_ = 0;                ///< consecutive steps that postponed sensing
   double next_sync_s_ = 0.0;              ///< step(dt): time of the next octomap sync

@@ -247,17 +247,17 @@ bool LiveLoop::take_poses() {
 }
 
 void LiveLoop::step(Clock::time_point now, std::uint64_t updates_at_start) {
-  // Commands go out as soon as they are decided, before the step's lidar scans, grid update and
-  // OctoMap sync (Simulator::step's callback): those are not on the pose-in → command-out path.
-  // Another pose arrived meanwhile: its decision goes first, this step's lidar scans and OctoMap
-  // sync follow on a later step (Simulator::kMaxDeferredSteps at most).
+  // Commands go out as soon as they are decided (Simulator::step_decide), before the step's
+  // lidar scans, grid update and OctoMap sync (step_sense): those are not on the pose-in →
+  // command-out path. Another pose arrived meanwhile: its decision goes first, this step's lidar
+  // scans and OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
   const double dt = std::min(std::chrono::duration<double>(now - t_last_).count(), max_step_s_);
-  if (dt > 0.0)
-    sim_.step(
-        dt, [&](const Simulator& s) { send_commands(s, now, true); },
-        [&] { return fleet_.pose_updates() != updates_at_start; });
-  else
+  if (dt <= 0.0) {
     send_commands(sim_, now, true);
+  } else if (sim_.step_decide(dt)) {
+    send_commands(sim_, now, true);
+    sim_.step_sense(fleet_.pose_updates() != updates_at_start);
+  }
   t_last_ = now;
 }
 

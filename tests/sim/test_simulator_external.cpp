@@ -79,7 +79,7 @@ std::vector<int> external_scan_steps(bool stagger, int steps, bool busy,
   std::vector<int> changed_at;
   std::vector<double> last = sim.scan(2).ranges;
   for (int k = 1; k <= steps; ++k) {
-    sim.step(0.01, {}, [&] { return busy; });
+    if (sim.step_decide(0.01)) sim.step_sense(busy);
     if (!same_ranges(sim.scan(2).ranges, last)) changed_at.push_back(k);
     last = sim.scan(2).ranges;
   }
