@@ -107,6 +107,7 @@ Simulator::Simulator(Scenario scenario)
     rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
   }
   scans_.resize(n);
+  motion_.resize(n);
   graph_node_.assign(n, -1);
 
   // Mission: graph nodes are [leader, followers...].
@@ -160,6 +161,12 @@ Simulator::Simulator(Scenario scenario)
 }
 
 Simulator::~Simulator() = default;
+
+MotionQuality Simulator::motion_total() const {
+  MotionQuality total;
+  for (const MotionQualityMeter& m : motion_) total.combine(m.result());
+  return total;
+}
 
 const std::vector<Vec2>& Simulator::refresh_positions() {
   pos_.resize(states_.size());
@@ -369,6 +376,7 @@ void Simulator::integrate_all(double dt) {
     s.command = commands_[i];
     s.wheels = wheel_speeds(s.command, prm.drive);
     if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
+    motion_[i].add(time_s_, dt, s.mode, s.command);
   }
 }
 

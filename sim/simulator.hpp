@@ -12,6 +12,7 @@
 
 #include "control/formation.hpp"
 #include "control/guidance.hpp"
+#include "control/motion_quality.hpp"
 #include "control/neighbour_grid.hpp"
 #include "control/repulsion.hpp"
 #include "sim/lidar.hpp"
@@ -122,6 +123,10 @@ class Simulator {
   /// Events recorded in the last step.
   const std::vector<SimEvent>& step_events() const { return step_events_; }
   const RunMetrics& metrics() const { return metrics_; }
+  /// Motion quality of vehicle i's applied commands so far (chatter, accelerations).
+  const MotionQuality& motion(std::size_t i) const { return motion_[i].result(); }
+  /// The same over every vehicle.
+  MotionQuality motion_total() const;
   std::uint64_t state_hash() const { return metrics_.state_hash; }
   const OccupancyGrid& grid() const { return *grid_; }
   OccupancyGrid& grid() { return *grid_; }
@@ -191,6 +196,7 @@ class Simulator {
   std::vector<std::uint8_t> obstacle_contact_;
   std::vector<std::uint8_t> blocked_;
   RunMetrics metrics_;
+  std::vector<MotionQualityMeter> motion_;  ///< per vehicle
   double time_s_ = 0.0;
   std::uint64_t steps_ = 0;
   std::uint64_t lidar_every_ = 1;

@@ -6,7 +6,7 @@ include(GoogleTest)
 set(AGV_TESTS_control
   control/test_formation.cpp control/test_guidance.cpp control/test_kinematics.cpp
   control/test_neighbour_grid.cpp control/test_repulsion.cpp control/test_smc.cpp
-  control/test_vfh.cpp control/test_param_range.cpp)
+  control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp)
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp)
@@ -14,7 +14,7 @@ set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
-  server/store/test_run_store.cpp
+  server/store/test_run_store.cpp server/telemetry/test_run_summary.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
   server/link/test_mavlink.cpp server/link/test_mavlink_mission.cpp
   server/link/test_mavlink_source.cpp

@@ -15,7 +15,22 @@ namespace {
 nlohmann::json finite_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
 }
+nlohmann::json motion_json(const MotionQuality& q) {
+  return {{"mode_changes", q.mode_changes},
+          {"quick_mode_changes", q.quick_mode_changes},
+          {"turn_rate_reversals", q.turn_reversals},
+          {"peak_linear_accel_mps2", q.peak_linear_accel_mps2},
+          {"peak_angular_accel_radps2", q.peak_angular_accel_radps2},
+          {"rms_angular_accel_radps2", q.rms_angular_accel_radps2()}};
+}
 }  // namespace
+
+nlohmann::json motion_summary_json(const Simulator& sim) {
+  nlohmann::json per_vehicle = nlohmann::json::object();
+  for (std::size_t i = 0; i < sim.vehicles().size(); ++i)
+    per_vehicle[sim.vehicles()[i].id] = motion_json(sim.motion(i));
+  return {{"total", motion_json(sim.motion_total())}, {"vehicles", per_vehicle}};
+}
 
 nlohmann::json summary_json(const Simulator& sim, double wall_time_s) {
   const RunMetrics& m = sim.metrics();
@@ -29,6 +44,7 @@ nlohmann::json summary_json(const Simulator& sim, double wall_time_s) {
   j["min_obstacle_clearance_m"] = finite_or_null(m.min_obstacle_clearance_m);
   j["formation_rms_error_m"] = m.formation_rms_error_m;
   j["final_formation_error_m"] = m.final_formation_error_m;
+  j["motion"] = motion_summary_json(sim);
   j["no_free_direction_events"] = m.no_free_direction_events;
   j["steps"] = m.steps;
   j["sim_time_s"] = m.sim_time_s;

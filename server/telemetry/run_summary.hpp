@@ -9,8 +9,13 @@
 
 namespace agv {
 
-/// Summary object: goal_reached, collisions, distances, formation errors, times, state hash.
+/// Summary object: goal_reached, collisions, distances, formation errors, motion quality, times,
+/// state hash.
 nlohmann::json summary_json(const Simulator& sim, double wall_time_s);
+/// The summary's "motion" object: {"total": {...}, "vehicles": {id: {...}}}, each with
+/// mode_changes, quick_mode_changes, turn_rate_reversals, peak_linear_accel_mps2,
+/// peak_angular_accel_radps2, rms_angular_accel_radps2.
+nlohmann::json motion_summary_json(const Simulator& sim);
 /// 16 lower-case hex digits.
 std::string hash_hex(std::uint64_t h);
 
