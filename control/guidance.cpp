@@ -112,8 +112,9 @@ Guidance::Guidance(const GuidanceParams& g, const SmcParams& smc, const DrivePar
 void Guidance::reset() {
   vfh_.reset();
   segment_ = 0;
-  tracking_ = false;
   goal_reached_ = false;
+  mode_ = GuidanceMode::idle;
+  mode_since_s_ = 0.0;
 }
 
 std::optional<Guidance::Plan> Guidance::plan_leader(const GuidanceInput& in) {
@@ -168,32 +169,112 @@ Guidance::Plan Guidance::plan_follower(const GuidanceInput& in) const {
   return plan;
 }
 
-void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
-  out = GuidanceOutput{};
-  const Pose2& pose = in.pose;
-
-  // 1. Desired planar velocity and the pose-tracking reference (used in track mode).
-  std::optional<Plan> planned = in.is_leader ? plan_leader(in) : plan_follower(in);
-  if (!planned) {
-    out.mode = GuidanceMode::idle;
-    return;
-  }
-  Vec2 desired = planned->desired;
-  const TrackingReference& track_ref = planned->track_ref;
-  const double track_error_m = planned->track_error_m;
-  const bool hold = planned->hold;
-  const double hold_heading = planned->hold_heading;
-
+Vec2 Guidance::desired_velocity(const GuidanceInput& in, const Plan& plan) const {
   // Repulsion (eq. 12) joins as a velocity term, eq. (13) read as docs/algorithms.md explains.
-  desired += g_.repulsion_gain_mps * in.repulsion;
+  Vec2 desired = plan.desired + g_.repulsion_gain_mps * in.repulsion;
   const double v_cap = in.is_leader ? std::min(in.speed_mps, drive_.max_speed_mps)
                                     : drive_.max_speed_mps * g_.follower_speed_margin;
   const double speed = norm(desired);
   if (speed > v_cap) desired = (v_cap / speed) * desired;
+  return desired;
+}
+
+Guidance::Wanted Guidance::wanted_mode(const GuidanceInput& in, const Plan& plan, double speed,
+                                       const GuidanceOutput& out) const {
+  if (plan.hold || speed < g_.min_speed_mps) return {GuidanceMode::hold, false};
+  // No free direction: stop and turn in place; a safety rule, taken at once.
+  if (!out.steering_rad) return {GuidanceMode::blocked, true};
+  const bool deflected = std::abs(wrap_angle(*out.steering_rad - out.target_rad)) > 1e-3;
+  const bool repelled = squared_norm(in.repulsion) > 0.0;
+  // Full pose tracking near the path/slot with nothing in the way (capture hysteresis);
+  // otherwise heading guidance along the VFH+ direction. Once the leader holds, the slot stands
+  // still and eq. (6)-(8) cannot remove a lateral error (v_r = 0): creep in with heading
+  // guidance instead.
+  const bool creeping = !in.is_leader && in.leader_holding;
+  const bool clear = !deflected && !repelled && !creeping;
+  const bool tracking = mode_ == GuidanceMode::track;
+  if (tracking ? clear && plan.track_error_m <= g_.capture_leave_m
+               : clear && plan.track_error_m < g_.capture_enter_m)
+    return {GuidanceMode::track, false};
+  if (!deflected && !repelled) return {GuidanceMode::approach, false};
+  // Avoid at once when an obstacle is within the override distance.
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const double r : in.vfh.ranges)
+    if (r < nearest) nearest = r;  // NaN (fleet vehicles) compares false
+  return {GuidanceMode::avoid, nearest < g_.mode_dwell_override_m};
+}
+
+GuidanceMode Guidance::settle_mode(const Wanted& wanted, double time_s) {
+  const bool free =
+      mode_ == GuidanceMode::idle || wanted.safety || time_s - mode_since_s_ >= g_.mode_dwell_s;
+  if (wanted.mode != mode_ && free) {
+    mode_ = wanted.mode;
+    mode_since_s_ = time_s;
+  }
+  return mode_;
+}
+
+void Guidance::command(const GuidanceInput& in, const Plan& plan, double speed,
+                       GuidanceOutput& out) const {
+  const Pose2& pose = in.pose;
+  switch (out.mode) {
+    case GuidanceMode::idle:
+      return;
+    case GuidanceMode::hold:
+      // Stand still; turn to the hold heading with the SMC's heading row (v_r = 0,
+      // e_x = e_y = 0). Without a hold heading the vehicle's own: it just stands.
+      out.reference.pose = {pose.x, pose.y, plan.hold ? plan.hold_heading : pose.theta};
+      out.error = pose_error(pose, out.reference.pose);
+      if (std::abs(out.error.etheta_rad) > g_.hold_heading_tolerance_rad) {
+        Twist c = smc_control(out.error, out.reference, smc_);
+        c.v_mps = 0.0;
+        out.command = saturate(c, drive_);
+      }
+      return;
+    case GuidanceMode::blocked:
+      // Stop and turn in place towards the target (MathWorks' TurtleBot example does the same);
+      // the simulator records the event.
+      out.reference.pose = pose;
+      out.command = {0.0, out.target_rad >= 0.0 ? g_.turn_in_place_radps : -g_.turn_in_place_radps};
+      out.command = saturate(out.command, drive_);
+      return;
+    case GuidanceMode::track:
+      out.reference = plan.track_ref;
+      out.error = pose_error(pose, plan.track_ref.pose);
+      out.command = saturate(smc_control(out.error, plan.track_ref, smc_), drive_);
+      return;
+    case GuidanceMode::approach:
+    case GuidanceMode::avoid:
+      break;
+  }
+  // Heading guidance along the VFH+ direction (kept by the dwell only while one exists).
+  const double steering = out.steering_rad.value_or(out.target_rad);
+  out.reference.pose = {pose.x, pose.y, wrap_angle(pose.theta + steering)};
+  out.reference.v_mps = speed;
+  out.reference.omega_radps = in.is_leader ? 0.0 : in.leader_omega_radps;
+  out.error = pose_error(pose, out.reference.pose);
+  Twist c = smc_control(out.error, out.reference, smc_);
+  // VFH+ picks forward directions; do not let v_r·cos(e_θ) reverse the vehicle: turn first.
+  c.v_mps = std::max(0.0, c.v_mps);
+  out.command = saturate(c, drive_);
+}
+
+void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
+  out = GuidanceOutput{};
+  const Pose2& pose = in.pose;
+  // 1. Desired planar velocity and the pose-tracking reference (used in track mode).
+  const std::optional<Plan> plan = in.is_leader ? plan_leader(in) : plan_follower(in);
+  if (!plan) {
+    out.mode = mode_ = GuidanceMode::idle;
+    return;
+  }
+  // 2. Repulsion, speed cap.
+  const Vec2 desired = desired_velocity(in, *plan);
   out.desired_velocity = desired;
   out.goal_reached = goal_reached_;
+  const double speed = norm(desired);
 
-  // 2. VFH+ on the desired direction (always run, so every tick has its histograms).
+  // 3. VFH+ on the desired direction (always run, so every tick has its histograms).
   out.target_rad = speed > 0.0 ? wrap_angle(std::atan2(desired.y, desired.x) - pose.theta) : 0.0;
   VfhInput vin = in.vfh;
   vin.target_rad = out.target_rad;
@@ -201,71 +282,10 @@ void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
   vfh_.step(vin, vfh_result_);
   out.steering_rad = vfh_result_.steering_rad;
 
-  if (hold) {
-    // Stand still; turn to the hold heading with the SMC's heading row (v_r = 0, e_x = e_y = 0).
-    tracking_ = false;
-    out.mode = GuidanceMode::hold;
-    out.reference.pose = {pose.x, pose.y, hold_heading};
-    out.error = pose_error(pose, out.reference.pose);
-    if (std::abs(out.error.etheta_rad) > g_.hold_heading_tolerance_rad) {
-      Twist c = smc_control(out.error, out.reference, smc_);
-      c.v_mps = 0.0;
-      out.command = saturate(c, drive_);
-    }
-    return;
-  }
-
-  const double speed_now = norm(desired);
-  if (speed_now < g_.min_speed_mps) {
-    tracking_ = false;
-    out.mode = GuidanceMode::hold;
-    out.reference.pose = pose;
-    return;
-  }
-
-  if (!out.steering_rad) {
-    // No free direction: stop and turn in place towards the target (MathWorks' TurtleBot
-    // example does the same); the simulator records the event.
-    tracking_ = false;
-    out.no_free_direction = true;
-    out.mode = GuidanceMode::blocked;
-    out.reference.pose = pose;
-    out.command = {0.0, out.target_rad >= 0.0 ? g_.turn_in_place_radps : -g_.turn_in_place_radps};
-    out.command = saturate(out.command, drive_);
-    return;
-  }
-
-  const double steering = *out.steering_rad;
-  const bool deflected = std::abs(wrap_angle(steering - out.target_rad)) > 1e-3;
-  const bool repelled = squared_norm(in.repulsion) > 0.0;
-
-  // 3. Mode with hysteresis: full pose tracking near the path/slot with nothing in the way;
-  //    otherwise heading guidance along the VFH+ direction.
-  // Once the leader holds, the slot stands still and eq. (6)-(8) cannot remove a lateral error
-  // (v_r = 0): creep in with heading guidance instead.
-  const bool creeping = !in.is_leader && in.leader_holding;
-  if (tracking_ && (track_error_m > g_.capture_leave_m || deflected || repelled || creeping))
-    tracking_ = false;
-  if (!tracking_ && track_error_m < g_.capture_enter_m && !deflected && !repelled && !creeping)
-    tracking_ = true;
-
-  if (tracking_) {
-    out.mode = GuidanceMode::track;
-    out.reference = track_ref;
-    out.error = pose_error(pose, track_ref.pose);
-    out.command = saturate(smc_control(out.error, track_ref, smc_), drive_);
-    return;
-  }
-
-  out.mode = (deflected || repelled) ? GuidanceMode::avoid : GuidanceMode::approach;
-  out.reference.pose = {pose.x, pose.y, wrap_angle(pose.theta + steering)};
-  out.reference.v_mps = speed_now;
-  out.reference.omega_radps = in.is_leader ? 0.0 : in.leader_omega_radps;
-  out.error = pose_error(pose, out.reference.pose);
-  Twist c = smc_control(out.error, out.reference, smc_);
-  // VFH+ picks forward directions; do not let v_r·cos(e_θ) reverse the vehicle: turn first.
-  c.v_mps = std::max(0.0, c.v_mps);
-  out.command = saturate(c, drive_);
+  // 4. Mode (hysteresis and dwell), then its command.
+  out.mode = settle_mode(wanted_mode(in, *plan, speed, out), in.time_s);
+  out.no_free_direction = out.mode == GuidanceMode::blocked && !out.steering_rad;
+  command(in, *plan, speed, out);
 }
 
 }  // namespace agv

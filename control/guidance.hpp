@@ -28,6 +28,13 @@ struct GuidanceParams {
   double turn_in_place_radps = 1.0;    ///< yaw rate when VFH+ finds no free direction
   double min_speed_mps = 0.05;         ///< below this, a desired velocity means "stand"
   double follower_speed_margin = 1.0;  ///< followers may drive up to v_max (catch up)
+  /// Minimum time in a guidance mode before another is taken, s, unless a safety rule demands
+  /// the switch (mode_dwell_override_m, no free direction). Our choice, against chatter: 0.5 s,
+  /// ten control periods at 20 Hz; 0 = switch at once (the paper's reading).
+  double mode_dwell_s = 0.5;
+  /// A switch into avoid overrides the dwell when an obstacle return is this close to the vehicle
+  /// centre, m: operating speed × dwell (paper Table 4: 1 m/s × 0.5 s), our choice.
+  double mode_dwell_override_m = 0.5;
 
   /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
@@ -61,7 +68,14 @@ inline constexpr ParamField<GuidanceParams> kGuidanceFields[] = {
     {.name = "min_speed_mps", .real = &GuidanceParams::min_speed_mps, .range = kNonNegativeRange},
     {.name = "follower_speed_margin",
      .real = &GuidanceParams::follower_speed_margin,
-     .range = kPositiveRange}};
+     .range = kPositiveRange},
+    {.name = "mode_dwell_s",
+     .real = &GuidanceParams::mode_dwell_s,
+     .range = kNonNegativeRange,
+     .note = "(0 = none)"},
+    {.name = "mode_dwell_override_m",
+     .real = &GuidanceParams::mode_dwell_override_m,
+     .range = kNonNegativeRange}};
 
 /// Orderings between GuidanceParams fields.
 inline constexpr ParamOrder<GuidanceParams> kGuidanceOrders[] = {
@@ -118,7 +132,8 @@ struct GuidanceInput {
   Vec2 repulsion{};        ///< eq. (12) sum
   double speed_mps = 0.6;  ///< mission speed
   // VFH+
-  VfhInput vfh{};  ///< ranges/angles/grid; target is filled in by guidance
+  VfhInput vfh{};       ///< ranges/angles/grid; target is filled in by guidance
+  double time_s = 0.0;  ///< the decision instant (for the mode dwell)
 };
 
 struct GuidanceOutput {
@@ -138,8 +153,8 @@ class Guidance {
  public:
   Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
            const VfhParams& vfh);
-  /// One decision from the snapshot `in`. Memoryless in time apart from the mode hysteresis and
-  /// path progress, so it needs no time step.
+  /// One decision from the snapshot `in`. Memoryless apart from the mode (hysteresis, dwell
+  /// from in.time_s) and path progress.
   void step(const GuidanceInput& in, GuidanceOutput& out);
   const VfhResult& vfh_result() const { return vfh_result_; }
   void reset();
@@ -157,6 +172,21 @@ class Guidance {
   std::optional<Plan> plan_leader(const GuidanceInput& in);
   /// A follower closes its formation error (eq. 9) with the slot's velocity as feed-forward.
   Plan plan_follower(const GuidanceInput& in) const;
+  /// Step 2: the plan's velocity plus repulsion (eq. 12/13), capped at the vehicle's speed.
+  Vec2 desired_velocity(const GuidanceInput& in, const Plan& plan) const;
+  /// Step 3: the mode the situation asks for (capture hysteresis included) and whether a safety
+  /// rule demands it at once.
+  struct Wanted {
+    GuidanceMode mode = GuidanceMode::idle;
+    bool safety = false;
+  };
+  Wanted wanted_mode(const GuidanceInput& in, const Plan& plan, double speed,
+                     const GuidanceOutput& out) const;
+  /// Step 4: the wanted mode, unless the current one is younger than mode_dwell_s and no safety
+  /// rule demands the switch.
+  GuidanceMode settle_mode(const Wanted& wanted, double time_s);
+  /// Step 5: the command (and reference, error) of `out.mode`.
+  void command(const GuidanceInput& in, const Plan& plan, double speed, GuidanceOutput& out) const;
 
   GuidanceParams g_;
   SmcParams smc_;
@@ -164,8 +194,9 @@ class Guidance {
   Vfh vfh_;
   VfhResult vfh_result_;
   std::size_t segment_ = 0;
-  bool tracking_ = false;
   bool goal_reached_ = false;
+  GuidanceMode mode_ = GuidanceMode::idle;  ///< the mode of the last decision
+  double mode_since_s_ = 0.0;               ///< when mode_ was taken
 };
 
 }  // namespace agv

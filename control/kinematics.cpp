@@ -46,6 +46,24 @@ Twist saturate(const Twist& cmd, const DriveParams& p) {
   return {cmd.v_mps * scale, cmd.omega_radps * scale};
 }
 
+namespace {
+/// `to`, but at most `max_step` away from `from` (max_step <= 0: unlimited).
+double step_towards(double from, double to, double max_step) {
+  return max_step > 0.0 ? std::clamp(to, from - max_step, from + max_step) : to;
+}
+}  // namespace
+
+Twist limit_acceleration(const Twist& previous, const Twist& wanted, double dt_s,
+                         const DriveParams& p) {
+  if (!(dt_s > 0.0)) return wanted;
+  const Twist limited{
+      step_towards(previous.v_mps, wanted.v_mps, p.max_linear_accel_mps2 * dt_s),
+      step_towards(previous.omega_radps, wanted.omega_radps, p.max_angular_accel_radps2 * dt_s)};
+  if (limited == wanted) return wanted;  // within the limits: bit for bit the command
+  // Per axis, the result may leave the wheel limit where the previous command was at it.
+  return saturate(limited, p);
+}
+
 // Eq. (2) integrated exactly for constant (v, ω) over dt: the vehicle moves on an arc of radius
 // v/ω. For small |ω·dt| the series form avoids the 0/0 of sin(ω dt)/ω.
 Pose2 integrate(const Pose2& pose, const Twist& cmd, double dt_s) {

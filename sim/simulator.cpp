@@ -267,7 +267,7 @@ void Simulator::step_sense(bool defer) {
 bool Simulator::decide_phase(double dt, bool fixed) {
   if (finished_) return false;
   step_events_.clear();
-  decide_all();
+  decide_all(dt);
   integrate_all(dt);
   sync_due_ = schedule_sensing(dt, fixed);
   return true;
@@ -285,7 +285,7 @@ void Simulator::sense_phase(bool fixed, bool defer) {
   finish_if_done();
 }
 
-void Simulator::decide_all() {
+void Simulator::decide_all(double dt) {
   const std::size_t n = states_.size();
   // 1. Snapshot quantities shared by every decision.
   const std::vector<Vec2>& pos = refresh_positions();
@@ -301,10 +301,10 @@ void Simulator::decide_all() {
                             Vec2{std::cos(lead.pose.theta), std::sin(lead.pose.theta)}};
   // 2. Decide (all from the snapshot).
   commands_.assign(n, Twist{});
-  for (std::size_t i = 0; i < n; ++i) decide(i, ctx);
+  for (std::size_t i = 0; i < n; ++i) decide(i, ctx, dt);
 }
 
-void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
+void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   const VehicleState& lead = ctx.lead;
   const std::vector<Vec2>& pos = ctx.pos;
   const std::vector<Vec2>& node_pos = node_pos_;
@@ -327,6 +327,7 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
   in.vfh.ranges = scans_[i].vfh_ranges;
   in.vfh.angles = lidar_.angles();
   in.vfh.grid = ctx.view;
+  in.time_s = time_s_;
   if (!in.is_leader) {
     const auto k = static_cast<std::size_t>(node);
     const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
@@ -355,7 +356,9 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
   s.mode = out.mode;
   s.vfh_target_rad = out.target_rad;
   s.vfh_steering_rad = out.steering_rad;
-  commands[i] = out.command;
+  // What a platform can follow: the command changes by at most the acceleration limits. External
+  // vehicles are sent this same command (the live loop sends vehicles()[i].command).
+  commands[i] = limit_acceleration(s.command, out.command, dt, scenario_.params.drive);
   if (out.no_free_direction && !blocked_[i]) {
     step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
     ++metrics_.no_free_direction_events;

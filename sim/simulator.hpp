@@ -154,9 +154,10 @@ class Simulator {
     bool leader_holding;
     Vec2 lead_dir;  ///< unit vector of the leader's heading
   };
-  /// Repulsion for all, then each vehicle's guidance and command (commands_) from one snapshot.
-  void decide_all();
-  void decide(std::size_t i, const DecisionContext& ctx);
+  /// Repulsion for all, then each vehicle's guidance and command (commands_) from one snapshot;
+  /// the commands are acceleration-limited over dt against the ones applied last.
+  void decide_all(double dt);
+  void decide(std::size_t i, const DecisionContext& ctx, double dt);
   /// Commands to wheel speeds; simulated vehicles' poses integrated over dt.
   void integrate_all(double dt);
   /// Counts the step, advances time and marks which lidars (lidar_due_) and whether the OctoMap

@@ -85,6 +85,7 @@ TEST(Guidance, LeaderSlowsNearGoalThenHolds) {
   // 0.5 m to go: v_r = min(0.6, 0.8·0.5) = 0.4.
   EXPECT_NEAR(out.command.v_mps, 0.4, 1e-12);
   in.pose = {9.9, 0.0, 0.0};
+  in.time_s = 1.0;  // after the mode dwell (GuidanceParams::mode_dwell_s)
   g.step(in, out);
   EXPECT_EQ(out.mode, GuidanceMode::hold);
   EXPECT_TRUE(out.goal_reached);
@@ -180,6 +181,89 @@ TEST(GuidanceParams, ValidateNamesTheField) {
   ASSERT_EQ(e.size(), 2u);
   EXPECT_NE(e[0].find("lookahead_m"), std::string::npos);
   EXPECT_NE(e[1].find("capture_leave_m"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace agv
+
+namespace agv {
+namespace {
+
+// The leader tracking a straight path in free space, then an obstacle ahead at `range`.
+GuidanceMode mode_with_obstacle_after_tracking(double range, double half_width, double t_s) {
+  Guidance g = make();
+  WaypointPath path({{0, 0}, {20, 0}});
+  Scan free;
+  GuidanceInput in = input(free, &path);
+  GuidanceOutput out;
+  in.time_s = 0.0;
+  g.step(in, out);
+  EXPECT_EQ(out.mode, GuidanceMode::track);
+  Scan blocked;
+  blocked.block(range, half_width);
+  GuidanceInput in2 = input(blocked, &path);
+  in2.time_s = t_s;
+  g.step(in2, out);
+  return out.mode;
+}
+
+TEST(GuidanceDwell, KeepsTheModeForTheDwellTime) {
+  // An obstacle 1 m ahead (beyond the 0.5 m override) asks for avoid: not within 0.5 s.
+  EXPECT_EQ(mode_with_obstacle_after_tracking(1.0, 0.35, 0.05), GuidanceMode::track);
+  EXPECT_EQ(mode_with_obstacle_after_tracking(1.0, 0.35, 0.45), GuidanceMode::track);
+  EXPECT_EQ(mode_with_obstacle_after_tracking(1.0, 0.35, 0.5), GuidanceMode::avoid);
+}
+
+TEST(GuidanceDwell, ObstacleInsideTheOverrideDistanceSwitchesAtOnce) {
+  EXPECT_EQ(mode_with_obstacle_after_tracking(0.4, 0.35, 0.05), GuidanceMode::avoid);
+}
+
+TEST(GuidanceDwell, NoFreeDirectionSwitchesAtOnce) {
+  EXPECT_EQ(mode_with_obstacle_after_tracking(0.3, kPi, 0.05), GuidanceMode::blocked);
+}
+
+TEST(GuidanceDwell, NoSwitchBackWithinTheDwell) {
+  Guidance g = make();
+  WaypointPath path({{0, 0}, {20, 0}});
+  Scan near;
+  near.block(0.4, 0.35);
+  Scan free;
+  GuidanceOutput out;
+  GuidanceInput a = input(near, &path);
+  a.time_s = 0.0;
+  g.step(a, out);
+  EXPECT_EQ(out.mode, GuidanceMode::avoid);
+  GuidanceInput b = input(free, &path);
+  for (const double t : {0.05, 0.25, 0.45}) {
+    b.time_s = t;
+    g.step(b, out);
+    EXPECT_EQ(out.mode, GuidanceMode::avoid) << t;
+  }
+  b.time_s = 0.5;
+  g.step(b, out);
+  EXPECT_EQ(out.mode, GuidanceMode::track);
+}
+
+TEST(GuidanceDwell, ZeroDwellSwitchesAtOnce) {
+  GuidanceParams p;
+  p.mode_dwell_s = 0.0;
+  Guidance g(p, SmcParams{}, DriveParams{}, VfhParams{});
+  WaypointPath path({{0, 0}, {20, 0}});
+  Scan free, ahead;
+  ahead.block(1.0, 0.35);
+  GuidanceOutput out;
+  g.step(input(free, &path), out);
+  EXPECT_EQ(out.mode, GuidanceMode::track);
+  g.step(input(ahead, &path), out);
+  EXPECT_EQ(out.mode, GuidanceMode::avoid);
+}
+
+TEST(GuidanceDwell, ParamsValidated) {
+  GuidanceParams p;
+  EXPECT_TRUE(p.validate().empty());
+  p.mode_dwell_s = -1.0;
+  ASSERT_EQ(p.validate().size(), 1u);
+  EXPECT_EQ(p.validate().front(), "mode_dwell_s must be >= 0 (0 = none)");
 }
 
 }  // namespace

@@ -135,3 +135,38 @@ TEST(Integrate, HeadingWrapsToMinusPiPi) {
 
 }  // namespace
 }  // namespace agv
+
+namespace agv {
+namespace {
+
+TEST(AccelerationLimit, EachAxisMovesAtMostLimitTimesDt) {
+  const DriveParams p;  // 2.5 m/s², 10 rad/s²
+  const Twist c = limit_acceleration({0.0, 0.0}, {0.5, 1.0}, 0.05, p);
+  EXPECT_NEAR(c.v_mps, 0.125, 1e-12);
+  EXPECT_NEAR(c.omega_radps, 0.5, 1e-12);
+  const Twist back = limit_acceleration({0.5, 1.0}, {0.0, -1.0}, 0.05, p);  // braking too
+  EXPECT_NEAR(back.v_mps, 0.375, 1e-12);
+  EXPECT_NEAR(back.omega_radps, 0.5, 1e-12);
+}
+
+TEST(AccelerationLimit, WithinTheLimitsTheCommandIsKeptBitForBit) {
+  const DriveParams p;
+  const Twist w{0.51, 0.2};
+  EXPECT_EQ(limit_acceleration({0.5, 0.1}, w, 0.05, p), w);
+  DriveParams none;
+  none.max_linear_accel_mps2 = 0.0;
+  none.max_angular_accel_radps2 = 0.0;
+  EXPECT_EQ(limit_acceleration({0.0, 0.0}, {1.0, -3.0}, 0.05, none), (Twist{1.0, -3.0}));
+  EXPECT_EQ(limit_acceleration({0.0, 0.0}, {1.0, -3.0}, 0.0, p), (Twist{1.0, -3.0}));
+}
+
+TEST(AccelerationLimit, ResultStaysWithinTheVelocityLimits) {
+  const DriveParams p;
+  // At the wheel limit turning one way; the wanted command turns hard the other way.
+  const Twist prev = saturate({1.0, 3.0}, p);
+  const Twist c = limit_acceleration(prev, saturate({0.0, -6.0}, p), 0.05, p);
+  expect_within_limits(c, p);
+}
+
+}  // namespace
+}  // namespace agv

@@ -200,11 +200,11 @@ TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
   // fails here: drive 5, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 12,
   // lidar 6, grid 9, sim 3.
   EXPECT_EQ(p.size(), 8u);
-  EXPECT_EQ(p["drive"].size(), 5u);
+  EXPECT_EQ(p["drive"].size(), 7u);
   EXPECT_EQ(p["smc"].size(), 7u);
   EXPECT_EQ(p["vfh"].size(), 15u);
   EXPECT_EQ(p["repulsion"].size(), 3u);
-  EXPECT_EQ(p["guidance"].size(), 12u);
+  EXPECT_EQ(p["guidance"].size(), 14u);
   EXPECT_EQ(p["lidar"].size(), 6u);
   EXPECT_EQ(p["grid"].size(), 9u);
   EXPECT_EQ(p["sim"].size(), 3u);
