@@ -6,6 +6,16 @@ import { Plot } from './plot.js';
 import { get, post, ApiError } from './api.js';
 import { el, fmt, fmtDuration, fmtTime, lowerIndex, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
+/** Summary rows of the motion quality (run summary "motion"): the total, then per vehicle. */
+function motionRows(m) {
+  if (!m || !m.total) return [];
+  const line = (q) => `${q.mode_changes} mode changes (${q.quick_mode_changes} quick), ` +
+    `${q.turn_rate_reversals} turn reversals, angular accel peak ${fmt(q.peak_angular_accel_radps2, 2)} / ` +
+    `RMS ${fmt(q.rms_angular_accel_radps2, 2)} rad/s², linear peak ${fmt(q.peak_linear_accel_mps2, 2)} m/s²`;
+  return [['motion (all)', line(m.total)],
+    ...Object.entries(m.vehicles || {}).map(([id, q]) => [`motion ${id}`, line(q)])];
+}
+
 const $ = (id) => document.getElementById(id);
 const MAX_SERIES = 8;
 
@@ -113,7 +123,8 @@ export class RunPage {
       ['collisions', s.collisions ?? '—'], ['min AGV–AGV', s.min_inter_agv_distance_m == null ? '—' : `${fmt(s.min_inter_agv_distance_m, 3)} m`],
       ['min obstacle clearance', `${fmt(s.min_obstacle_clearance_m, 3)} m`], ['final formation error', `${fmt(s.final_formation_error_m, 3)} m`],
       ['formation RMS error', `${fmt(s.formation_rms_error_m, 3)} m`], ['no-free-direction events', s.no_free_direction_events ?? '—'],
-      ['vehicles', s.vehicles ?? (run.vehicles || []).length], ['state hash', run.state_hash || '—']];
+      ['vehicles', s.vehicles ?? (run.vehicles || []).length], ['state hash', run.state_hash || '—'],
+      ...motionRows(s.motion)];
     $('run-summary').replaceChildren(...kv.flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: String(v) })]));
     $('run-config').textContent = JSON.stringify(run.config, null, 1);
     get(`/maps/occupancy?run_id=${encodeURIComponent(id)}`).then((g) => { if (this.id === id) this.map.setGrid(g); }).catch(() => this.map.setGrid(null));
