@@ -81,6 +81,7 @@ Simulator::Simulator(Scenario scenario)
     rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
   }
   scans_.resize(n);
+  motion_.resize(n);
   graph_node_.assign(n, -1);
 
   // Mission: graph nodes are [leader, followers...].
@@ -134,6 +135,12 @@ Simulator::Simulator(Scenario scenario)
 }
 
 Simulator::~Simulator() = default;
+
+MotionQuality Simulator::motion_total() const {
+  MotionQuality total;
+  for (const MotionQualityMeter& m : motion_) total.combine(m.result());
+  return total;
+}
 
 const std::vector<Vec2>& Simulator::refresh_positions() {
   pos_.resize(states_.size());
@@ -211,28 +218,40 @@ bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist&
   return true;
 }
 
-void Simulator::step() { advance(scenario_.params.sim.control_period_s, true); }
-
-void Simulator::step(double dt_s, const std::function<void(const Simulator&)>& decided,
-                     const std::function<bool()>& busy) {
-  if (!(dt_s > 0.0)) return;
-  decided_ = &decided;
-  busy_ = &busy;
-  advance(dt_s, false);
-  decided_ = nullptr;
-  busy_ = nullptr;
+void Simulator::step() {
+  if (decide_phase(scenario_.params.sim.control_period_s, true)) sense_phase(true, false);
 }
 
-void Simulator::advance(double dt, bool fixed) {
-  if (finished_) return;
+void Simulator::step(double dt_s) {
+  if (step_decide(dt_s)) step_sense(false);
+}
+
+bool Simulator::step_decide(double dt_s) {
+  if (!(dt_s > 0.0)) return false;
+  sense_pending_ = decide_phase(dt_s, false);
+  return sense_pending_;
+}
+
+void Simulator::step_sense(bool defer) {
+  if (!sense_pending_) return;
+  sense_pending_ = false;
+  sense_phase(false, defer);
+}
+
+bool Simulator::decide_phase(double dt, bool fixed) {
+  if (finished_) return false;
   step_events_.clear();
-  decide_all();
+  decide_all(dt);
   integrate_all(dt);
-  bool sync_due = schedule_sensing(dt, fixed);
-  if (decided_ && *decided_) (*decided_)(*this);
-  // 4. Sense the new state (lidar at its own rate), then metrics and events. step(dt) may
-  // postpone the sensing by a few steps while the caller has the next decision waiting.
-  if (!fixed) sync_due = defer_sensing(sync_due);
+  sync_due_ = schedule_sensing(dt, fixed);
+  return true;
+}
+
+void Simulator::sense_phase(bool fixed, bool defer) {
+  // 4. Sense the new state (lidar at its own rate), then metrics and events. A real-time step
+  // may postpone the sensing by a few steps while the caller has the next decision waiting.
+  bool sync_due = sync_due_;
+  if (!fixed) sync_due = defer_sensing(sync_due, defer);
   sense(lidar_due_);
   if (sync_due) grid_->sync_octomap();
   update_metrics_and_events();
@@ -240,7 +259,7 @@ void Simulator::advance(double dt, bool fixed) {
   finish_if_done();
 }
 
-void Simulator::decide_all() {
+void Simulator::decide_all(double dt) {
   const std::size_t n = states_.size();
   // 1. Snapshot quantities shared by every decision.
   const std::vector<Vec2>& pos = refresh_positions();
@@ -256,10 +275,10 @@ void Simulator::decide_all() {
                             Vec2{std::cos(lead.pose.theta), std::sin(lead.pose.theta)}};
   // 2. Decide (all from the snapshot).
   commands_.assign(n, Twist{});
-  for (std::size_t i = 0; i < n; ++i) decide(i, ctx);
+  for (std::size_t i = 0; i < n; ++i) decide(i, ctx, dt);
 }
 
-void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
+void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   const VehicleState& lead = ctx.lead;
   const std::vector<Vec2>& pos = ctx.pos;
   const std::vector<Vec2>& node_pos = node_pos_;
@@ -282,6 +301,7 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
   in.vfh.ranges = scans_[i].vfh_ranges;
   in.vfh.angles = lidar_.angles();
   in.vfh.grid = ctx.view;
+  in.time_s = time_s_;
   if (!in.is_leader) {
     const auto k = static_cast<std::size_t>(node);
     const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
@@ -310,7 +330,9 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx) {
   s.mode = out.mode;
   s.vfh_target_rad = out.target_rad;
   s.vfh_steering_rad = out.steering_rad;
-  commands[i] = out.command;
+  // What a platform can follow: the command changes by at most the acceleration limits. External
+  // vehicles are sent this same command (the live loop sends vehicles()[i].command).
+  commands[i] = limit_acceleration(s.command, out.command, dt, scenario_.params.drive);
   if (out.no_free_direction && !blocked_[i]) {
     step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
     ++metrics_.no_free_direction_events;
@@ -331,6 +353,7 @@ void Simulator::integrate_all(double dt) {
     s.command = commands_[i];
     s.wheels = wheel_speeds(s.command, prm.drive);
     if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
+    motion_[i].add(time_s_, dt, s.mode, s.command);
   }
 }
 
@@ -364,14 +387,14 @@ bool Simulator::schedule_sensing(double dt, bool fixed) {
   return sync_due;
 }
 
-bool Simulator::defer_sensing(bool sync_due) {
+bool Simulator::defer_sensing(bool sync_due, bool defer) {
   const std::size_t n = states_.size();
   for (std::size_t i = 0; i < n; ++i)
     lidar_due_[i] = static_cast<std::uint8_t>(lidar_due_[i] | lidar_deferred_[i]);
   sync_due = sync_due || sync_deferred_;
   const bool any_due = sync_due || std::find(lidar_due_.begin(), lidar_due_.end(),
                                              std::uint8_t{1}) != lidar_due_.end();
-  if (any_due && deferred_steps_ < kMaxDeferredSteps && busy_ && *busy_ && (*busy_)()) {
+  if (any_due && deferred_steps_ < kMaxDeferredSteps && defer) {
     lidar_deferred_ = lidar_due_;
     sync_deferred_ = sync_due;
     ++deferred_steps_;
