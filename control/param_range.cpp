@@ -34,4 +34,8 @@ std::string param_note(const char* note) {
   return note == nullptr ? std::string() : std::string(" ") + note;
 }
 
+std::string param_factor(double factor) {
+  return factor == 1.0 ? std::string() : number(factor) + "·";
+}
+
 }  // namespace agv

@@ -56,8 +56,13 @@ struct ParamField {
   bool admits(const T& v) const { return violated(v) == nullptr; }
 };
 
-/// An ordering between two fields of T: `second` > `first` (strict) or >= (not strict). Checked
-/// only when both fields are in their ranges.
+/// " " + note, or "" without one.
+std::string param_note(const char* note);
+/// "" for 1, else the factor and a middle dot ("2·").
+std::string param_factor(double factor);
+
+/// An ordering between two fields of T: `second` > factor·`first` (strict) or >= (not strict).
+/// Checked only when both fields are in their ranges.
 template <class T>
 struct ParamOrder {
   const char* first = "";
@@ -66,19 +71,21 @@ struct ParamOrder {
   double T::*second_member = nullptr;
   bool strict = true;
   const char* note = nullptr;  ///< appended to the message, e.g. "for the hysteresis"
+  double factor = 1.0;         ///< the bound is factor·first, e.g. 2·r_in_m
 
+  /// The bound `second` is compared with.
+  double bound(const T& v) const { return factor * (v.*first_member); }
   bool holds(const T& v) const {
-    return strict ? v.*second_member > v.*first_member : v.*second_member >= v.*first_member;
+    return strict ? v.*second_member > bound(v) : v.*second_member >= bound(v);
   }
   const char* relation() const { return strict ? ">" : ">="; }
+  /// The bound in words: "capture_enter_m", "2·r_in_m".
+  std::string bound_text() const { return param_factor(factor) + first; }
 };
 
-/// " " + note, or "" without one.
-std::string param_note(const char* note);
-
 /// validate()'s messages from a struct's tables, fields first: "<name> must be <range>[ <note>]"
-/// for a field out of its range (or limit), "<second> must be <relation> <first>[ <note>]" for an
-/// ordering that does not hold.
+/// for a field out of its range (or limit), "<second> must be <relation> [factor·]<first>[ <note>]"
+/// for an ordering that does not hold.
 template <class T>
 std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>> fields,
                                       std::span<const ParamOrder<T>> orders = {}) {
@@ -97,7 +104,7 @@ std::vector<std::string> check_params(const T& v, std::span<const ParamField<T>>
       e.push_back(std::string(f.name) + " must be " + r->text() + param_note(f.note));
   for (const auto& o : orders)
     if (in_range(o.first) && in_range(o.second) && !o.holds(v))
-      e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.first +
+      e.push_back(std::string(o.second) + " must be " + o.relation() + " " + o.bound_text() +
                   param_note(o.note));
   return e;
 }

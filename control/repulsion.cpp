@@ -10,17 +10,7 @@
 namespace agv {
 
 std::vector<std::string> RepulsionParams::validate() const {
-  std::vector<std::string> e;
-  if (!std::isfinite(r_in_m) || r_in_m <= 0.0) e.emplace_back("r_in_m must be > 0");
-  if (!std::isfinite(r_out_m) || r_out_m <= 0.0) {
-    e.emplace_back("r_out_m must be > 0");
-  } else if (std::isfinite(r_in_m) && r_out_m < 2.0 * r_in_m) {
-    // Contacts (d < 2·r_in) are found among pairs within r_out, and eq. (11)'s band
-    // [2·r_in, r_out] must exist.
-    e.emplace_back("r_out_m must be >= 2·r_in_m");
-  }
-  if (!std::isfinite(k) || k > 0.0) e.emplace_back("k must be <= 0 (a decay)");
-  return e;
+  return check_params<RepulsionParams>(*this, kRepulsionFields, kRepulsionOrders);
 }
 
 // Eq. (10)-(11). Below 2·r_in the paper's zero would switch the push off exactly when bodies

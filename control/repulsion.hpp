@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "control/param_range.hpp"
 
 namespace agv {
 
@@ -13,8 +14,31 @@ struct RepulsionParams {
   double r_in_m = 0.15;  ///< rigid-body radius, paper Table 3
   double r_out_m = 1.0;  ///< repulsion range, paper Table 3
   double k = -2.0;       ///< decay coefficient (1/m), paper Table 3
+  /// Empty when valid; otherwise one message per field out of its range or ordering broken.
   std::vector<std::string> validate() const;
 };
+
+/// Every field of RepulsionParams with its range, in the order of a scenario file's "repulsion"
+/// object. k = 0 is admitted: a constant push within r_out, still bounded. k > 0 is not: the
+/// push would grow with distance, so far neighbours would outweigh the nearest one.
+inline constexpr ParamField<RepulsionParams> kRepulsionFields[] = {
+    {.name = "r_in_m", .real = &RepulsionParams::r_in_m, .range = kPositiveRange},
+    {.name = "r_out_m", .real = &RepulsionParams::r_out_m, .range = kPositiveRange},
+    {.name = "k",
+     .real = &RepulsionParams::k,
+     .range = {-kUnbounded, false, 0.0, false},
+     .note = "(a decay)"}};
+
+/// Orderings between RepulsionParams fields. r_out >= 2·r_in: contacts (d < 2·r_in) are found
+/// among the pairs within r_out, so r_out below 2·r_in would miss some; at equality eq. (11)'s
+/// band [2·r_in, r_out] is one point and the push is constant up to r_out, which still works.
+inline constexpr ParamOrder<RepulsionParams> kRepulsionOrders[] = {
+    {.first = "r_in_m",
+     .first_member = &RepulsionParams::r_in_m,
+     .second = "r_out_m",
+     .second_member = &RepulsionParams::r_out_m,
+     .strict = false,
+     .factor = 2.0}};
 
 /// Eq. (10)-(11) for one pair at distance d: e^{k·d} for d <= r_out, the value at 2·r_in below
 /// 2·r_in (saturated instead of the paper's zero, see docs/algorithms.md), 0 beyond r_out.

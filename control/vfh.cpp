@@ -76,33 +76,10 @@ std::optional<VfhVariant> parse_vfh_variant(const std::string& s) {
 }
 
 std::vector<std::string> VfhParams::validate() const {
-  std::vector<std::string> e;
-  auto nonneg = [&](double v, const char* name) {
-    if (!std::isfinite(v) || v < 0.0) e.push_back(std::string(name) + " must be finite and >= 0");
-  };
-  if (sectors < 2 || sectors > kMaxSectors)
-    e.push_back("sectors must be in [2, " + std::to_string(kMaxSectors) + "]");
-  nonneg(distance_min_m, "distance_min_m");
-  nonneg(distance_max_m, "distance_max_m");
-  if (distance_min_m > distance_max_m) e.emplace_back("distance_min_m must be <= distance_max_m");
-  nonneg(robot_radius_m, "robot_radius_m");
-  nonneg(safety_distance_m, "safety_distance_m");
-  nonneg(min_turning_radius_m, "min_turning_radius_m");
-  nonneg(target_weight, "target_weight");
-  nonneg(current_weight, "current_weight");
-  nonneg(previous_weight, "previous_weight");
-  nonneg(threshold_low, "threshold_low");
-  nonneg(threshold_high, "threshold_high");
-  if (threshold_low > threshold_high) e.emplace_back("threshold_low must be <= threshold_high");
-  if (!std::isfinite(narrow_opening_rad) || narrow_opening_rad <= 0.0)
-    e.emplace_back("narrow_opening_rad must be finite and > 0");
-  nonneg(paper_threshold, "paper_threshold");
-  if (window_cells != 0 &&
-      (window_cells < 3 || window_cells > kMaxWindowCells || window_cells % 2 == 0))
-    e.push_back("window_cells must be 0 (derived) or odd in [3, " +
-                std::to_string(kMaxWindowCells) + "]");
-  if (variant == VfhVariant::classic && window_cells == 0 && distance_max_m <= 0.0)
-    e.emplace_back("classic with window_cells = 0 needs distance_max_m > 0");
+  auto e = check_params<VfhParams>(*this, kVfhFields, kVfhOrders);
+  const bool window_in_range = window_cells >= 0 && window_cells <= kMaxWindowCells;
+  if (window_in_range && !vfh_window_cells_ok(window_cells))
+    e.push_back(std::string("window_cells ") + kVfhWindowCellsRule);
   return e;
 }
 

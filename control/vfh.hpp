@@ -16,6 +16,7 @@
 #include "control/enum_names.hpp"
 #include "control/geometry.hpp"
 #include "control/grid_view.hpp"
+#include "control/param_range.hpp"
 
 namespace agv {
 
@@ -47,13 +48,72 @@ struct VfhParams {
   double paper_threshold = 0.0;  ///< M in Step 3; 0 = derive (see vfh.cpp)
   int window_cells = 0;          ///< active window edge, cells; 0 = 2·D_max/res + 1
 
-  static constexpr int kMaxSectors = 7200;      ///< validate() bound (0.05° sectors)
-  static constexpr int kMaxWindowCells = 4001;  ///< validate() bound on window_cells
+  static constexpr int kMaxSectors = 7200;      ///< array bound on sectors (0.05° sectors)
+  static constexpr int kMaxWindowCells = 4001;  ///< array bound on window_cells
 
+  /// Empty when valid; otherwise one message per field out of its range, ordering broken, or
+  /// window_cells not of the active window's shape (vfh_window_cells_ok).
   std::vector<std::string> validate() const;
   /// M actually used by the paper variant: paper_threshold, or 0.75·D_max² when it is 0.
   double paper_threshold_value() const;
 };
+
+/// Every numeric field of VfhParams with its range, in the order of a scenario file's "vfh"
+/// object (the variant is an enumeration, kVfhVariantNames). What breaks outside them:
+///   sectors < 2: no second midpoint to measure the sector width by (at most kMaxSectors);
+///   distance_max_m = 0: every kept reading weighs D_max − r = 0 (and the classic variant's
+///     derived window has zero width), so no obstacle is ever seen;
+///   narrow_opening_rad = 0: every valley is wide and its borders coincide.
+/// Negative radii, weights and thresholds have no meaning; 0 is admitted for each.
+inline constexpr ParamField<VfhParams> kVfhFields[] = {
+    {.name = "sectors",
+     .integer = &VfhParams::sectors,
+     .range = {2.0, false, VfhParams::kMaxSectors, false}},
+    {.name = "distance_min_m", .real = &VfhParams::distance_min_m, .range = kNonNegativeRange},
+    {.name = "distance_max_m", .real = &VfhParams::distance_max_m, .range = kPositiveRange},
+    {.name = "robot_radius_m", .real = &VfhParams::robot_radius_m, .range = kNonNegativeRange},
+    {.name = "safety_distance_m",
+     .real = &VfhParams::safety_distance_m,
+     .range = kNonNegativeRange},
+    {.name = "min_turning_radius_m",
+     .real = &VfhParams::min_turning_radius_m,
+     .range = kNonNegativeRange},
+    {.name = "target_weight", .real = &VfhParams::target_weight, .range = kNonNegativeRange},
+    {.name = "current_weight", .real = &VfhParams::current_weight, .range = kNonNegativeRange},
+    {.name = "previous_weight", .real = &VfhParams::previous_weight, .range = kNonNegativeRange},
+    {.name = "threshold_low", .real = &VfhParams::threshold_low, .range = kNonNegativeRange},
+    {.name = "threshold_high", .real = &VfhParams::threshold_high, .range = kNonNegativeRange},
+    {.name = "narrow_opening_rad", .real = &VfhParams::narrow_opening_rad, .range = kPositiveRange},
+    {.name = "paper_threshold",
+     .real = &VfhParams::paper_threshold,
+     .range = kNonNegativeRange,
+     .note = "(0 = derived)"},
+    {.name = "window_cells",
+     .integer = &VfhParams::window_cells,
+     .range = kNonNegativeRange,
+     .limit = {0.0, false, VfhParams::kMaxWindowCells, false},
+     .note = "(0 = derived)"}};
+
+/// Orderings between VfhParams fields. distance_max_m > distance_min_m: with equal limits only
+/// readings at r = D_max are kept and each weighs D_max − r = 0. Equal thresholds are admitted
+/// (no hysteresis band).
+inline constexpr ParamOrder<VfhParams> kVfhOrders[] = {{.first = "distance_min_m",
+                                                        .first_member = &VfhParams::distance_min_m,
+                                                        .second = "distance_max_m",
+                                                        .second_member = &VfhParams::distance_max_m,
+                                                        .strict = true},
+                                                       {.first = "threshold_low",
+                                                        .first_member = &VfhParams::threshold_low,
+                                                        .second = "threshold_high",
+                                                        .second_member = &VfhParams::threshold_high,
+                                                        .strict = false}};
+
+/// The classic variant's active window is centred on the vehicle's cell: an odd edge of at least
+/// 3 cells (one cell has no extent, d_max = 0 divides by zero), or 0 for the derived edge.
+constexpr bool vfh_window_cells_ok(int cells) {
+  return cells == 0 || (cells >= 3 && cells % 2 == 1);
+}
+inline constexpr const char* kVfhWindowCellsRule = "must be 0 (derived) or odd and >= 3";
 
 /// One call's input. Ranges/angles are the lidar scan in the robot frame (0 ahead, CCW positive);
 /// NaN range = no return; if the spans differ in length the extra entries are ignored. The grid

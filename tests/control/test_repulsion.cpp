@@ -31,9 +31,9 @@ TEST(RepulsionParams, Validate) {
   bad.r_out_m = 0.2;  // < 2·r_in = 0.3
   bad.k = 1.0;
   const auto e = bad.validate();
-  ASSERT_EQ(e.size(), 2u);
-  EXPECT_EQ(e[0], "r_out_m must be >= 2·r_in_m");
-  EXPECT_EQ(e[1], "k must be <= 0 (a decay)");
+  ASSERT_EQ(e.size(), 2u);  // fields first, then orderings (check_params)
+  EXPECT_EQ(e[0], "k must be <= 0 (a decay)");
+  EXPECT_EQ(e[1], "r_out_m must be >= 2·r_in_m");
   RepulsionParams zero;
   zero.r_in_m = 0.0;
   EXPECT_EQ(zero.validate(), (std::vector<std::string>{"r_in_m must be > 0"}));

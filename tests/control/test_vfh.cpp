@@ -149,7 +149,7 @@ TEST(Vfh, ValidateNamesEveryBadField) {
     return false;
   };
   EXPECT_TRUE(has("sectors"));
-  EXPECT_TRUE(has("distance_min_m must be <="));
+  EXPECT_TRUE(has("distance_max_m must be > distance_min_m"));
   EXPECT_TRUE(has("robot_radius_m"));
   EXPECT_TRUE(has("threshold_low"));
   EXPECT_TRUE(has("narrow_opening_rad"));
