@@ -62,9 +62,8 @@ std::uint64_t Api::run_cache_hits() const { return services_->finished_runs.hits
 // exception anywhere is 500 naming it.
 ApiResponse Api::handle(const ApiRequest& request) const {
   try {
-    ApiResponse error;
-    std::optional<api::DecodedTarget> target = api::decode_target(request.target, error);
-    if (!target) return error;
+    Result<api::DecodedTarget> target = api::decode_target(request.target);
+    if (!target) return api::respond(target.problem());
     api::RouteMatch m = router().match(request.method, target->segments);
     if (m.allow.empty()) return api::not_found("no such resource: " + target->path);
     if (m.route == nullptr) return api::method_not_allowed(request.method, m.allow);
@@ -75,7 +74,7 @@ ApiResponse Api::handle(const ApiRequest& request) const {
     const api::RequestContext context{request, std::move(m.params), std::move(target->query)};
     return m.route->handler(*services_, context);
   } catch (const std::exception& e) {
-    return problem_response(500, "Internal Server Error", e.what());
+    return api::internal_error(e.what());
   }
 }
 

@@ -25,16 +25,17 @@ ApiResponse preview_formation(const ApiServices& api, const RequestContext& requ
   ApiResponse error;
   auto body = parse_body(request.body(), error);
   if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
-  const MissionSpec& m = l.scenario->mission;
+  Result<Scenario> l = api.runs.resolve_mission(*body, "");
+  if (!l) return respond(l.problem());
+  const MissionSpec& m = l->mission;
   std::vector<Vec2> slots;
   try {
-    slots = mission_follower_slots(*l.scenario);
+    slots = mission_follower_slots(*l);
   } catch (const std::invalid_argument& e) {
+    // sim/ signals a formation it cannot lay out by this exception.
     return unprocessable({{"/formation", e.what()}});
   }
-  return json_response(200, {{"scenario", l.scenario->name},
+  return json_response(200, {{"scenario", l->name},
                              {"leader", m.leader},
                              {"followers", m.followers},
                              {"slots", points_json(slots)},

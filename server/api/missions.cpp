@@ -20,8 +20,7 @@ ApiResponse create_mission(const ApiServices& api, const RequestContext& request
   ApiResponse error;
   auto body = parse_body(request.body(), error);
   if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
+  if (Result<Scenario> l = api.runs.resolve_mission(*body, ""); !l) return respond(l.problem());
   const std::string name = body->value("name", std::string("mission"));
   auto rec = api.store.create_mission(name, *body);
   if (!rec) return internal_error("could not store the mission");
@@ -43,8 +42,7 @@ ApiResponse replace_mission(const ApiServices& api, const RequestContext& reques
   ApiResponse error;
   auto body = parse_body(request.body(), error);
   if (!body) return error;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) return unprocessable(l.problems);
+  if (Result<Scenario> l = api.runs.resolve_mission(*body, ""); !l) return respond(l.problem());
   const std::string name = body->value("name", rec->name);
   if (!api.store.update_mission(id, name, *body))
     return internal_error("could not update the mission");

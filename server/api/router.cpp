@@ -163,31 +163,26 @@ RouteMatch Router::match(std::string_view method, const std::vector<std::string>
   return m;
 }
 
-std::optional<DecodedTarget> decode_target(std::string_view target, ApiResponse& error) {
+Result<DecodedTarget> decode_target(std::string_view target) {
   const std::size_t qpos = target.find('?');
   const std::string_view raw_path = target.substr(0, qpos);
   const std::string_view raw_query =
       qpos == std::string_view::npos ? std::string_view() : target.substr(qpos + 1);
   if (raw_path.substr(0, kApiPrefix.size()) != kApiPrefix ||
       (raw_path.size() > kApiPrefix.size() && raw_path[kApiPrefix.size()] != '/')) {
-    error = not_found("no such resource (the API is under /api/v1)");
-    return std::nullopt;
+    return Problem::of(Problem::Kind::not_found, "no such resource (the API is under /api/v1)");
   }
   DecodedTarget out;
   out.path = std::string(raw_path);
   for (std::string_view s :
        split_path(raw_path.substr(std::min(raw_path.size(), kApiPrefix.size() + 1)))) {
     auto d = percent_decode(s, false);
-    if (!d) {
-      error = bad_request("malformed percent-encoding in the path");
-      return std::nullopt;
-    }
+    if (!d)
+      return Problem::of(Problem::Kind::bad_request, "malformed percent-encoding in the path");
     out.segments.push_back(std::move(*d));
   }
-  if (!decode_query(raw_query, out.query)) {
-    error = bad_request("malformed percent-encoding in the query");
-    return std::nullopt;
-  }
+  if (!decode_query(raw_query, out.query))
+    return Problem::of(Problem::Kind::bad_request, "malformed percent-encoding in the query");
   return out;
 }
 
@@ -221,17 +216,52 @@ ApiResponse empty_response(int status) {
   return r;
 }
 
+namespace {
+
+const char* title_of(Problem::Kind kind) {
+  switch (kind) {
+    case Problem::Kind::bad_request:
+      return "Bad Request";
+    case Problem::Kind::invalid:
+      return "Validation failed";
+    case Problem::Kind::not_found:
+      return "Not Found";
+    case Problem::Kind::conflict:
+      return "Conflict";
+    case Problem::Kind::unavailable:
+      return "Service Unavailable";
+    case Problem::Kind::internal:
+      break;
+  }
+  return "Internal Server Error";
+}
+
+}  // namespace
+
+ApiResponse respond(const Problem& problem) {
+  const int status = status_of(problem.kind);
+  if (problem.kind != Problem::Kind::invalid)
+    return problem_response(status, title_of(problem.kind), problem.detail);
+  json errors = json::array();
+  for (const Issue& i : problem.issues)
+    errors.push_back({{"pointer", i.pointer}, {"detail", i.detail}});
+  return problem_response(
+      status, title_of(problem.kind),
+      std::to_string(problem.issues.size()) + " problem(s) in the request body; see errors",
+      errors);
+}
+
 ApiResponse not_found(const std::string& detail) {
-  return problem_response(404, "Not Found", detail);
+  return respond(Problem::of(Problem::Kind::not_found, detail));
 }
 ApiResponse bad_request(const std::string& detail) {
-  return problem_response(400, "Bad Request", detail);
+  return respond(Problem::of(Problem::Kind::bad_request, detail));
 }
 ApiResponse conflict(const std::string& detail) {
-  return problem_response(409, "Conflict", detail);
+  return respond(Problem::of(Problem::Kind::conflict, detail));
 }
 ApiResponse internal_error(const std::string& detail) {
-  return problem_response(500, "Internal Server Error", detail);
+  return respond(Problem::of(Problem::Kind::internal, detail));
 }
 
 ApiResponse method_not_allowed(const std::string& method, const std::string& allow) {
@@ -246,12 +276,8 @@ ApiResponse content_too_large(std::size_t limit) {
                           "the body exceeds " + std::to_string(limit) + " bytes");
 }
 
-ApiResponse unprocessable(const std::vector<ScenarioProblem>& problems) {
-  json errors = json::array();
-  for (const auto& p : problems) errors.push_back({{"pointer", p.path}, {"detail", p.message}});
-  return problem_response(
-      422, "Validation failed",
-      std::to_string(problems.size()) + " problem(s) in the request body; see errors", errors);
+ApiResponse unprocessable(std::vector<Issue> issues) {
+  return respond(Problem::of(Problem::Kind::invalid, "", std::move(issues)));
 }
 
 std::optional<json> parse_body(const std::string& body, ApiResponse& error) {

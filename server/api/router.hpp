@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/api/api.hpp"
-#include "server/scenario/scenario_loader.hpp"
+#include "server/core/result.hpp"
 
 namespace agv::api {
 
@@ -77,8 +77,8 @@ struct DecodedTarget {
   std::map<std::string, std::string> query;
 };
 
-/// Decodes a target; nullopt and *error = 404 outside kApiPrefix, 400 on a malformed escape.
-std::optional<DecodedTarget> decode_target(std::string_view target, ApiResponse& error);
+/// Decodes a target; not_found outside kApiPrefix, bad_request on a malformed escape.
+Result<DecodedTarget> decode_target(std::string_view target);
 
 /// nullopt when the request carries `Authorization: Bearer <token>`; otherwise the 401 to send.
 std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request, const std::string& token);
@@ -87,6 +87,11 @@ std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request, const 
 ApiResponse json_response(int status, const nlohmann::json& body);
 /// A response with a status and no body (204, 304).
 ApiResponse empty_response(int status);
+/// The one place a Problem becomes HTTP: problem+json with the status of its kind (status_of) and
+/// the kind's title. An invalid problem lists its issues as "errors" ({pointer, detail} each,
+/// pointers into the request body) under the detail "<n> problem(s) in the request body; see
+/// errors"; every other kind carries the problem's own detail.
+ApiResponse respond(const Problem& problem);
 ApiResponse not_found(const std::string& detail);
 ApiResponse bad_request(const std::string& detail);
 ApiResponse conflict(const std::string& detail);
@@ -95,8 +100,8 @@ ApiResponse internal_error(const std::string& detail);
 ApiResponse method_not_allowed(const std::string& method, const std::string& allow);
 /// 413 naming the limit in bytes.
 ApiResponse content_too_large(std::size_t limit);
-/// 422 with one {pointer, detail} per problem.
-ApiResponse unprocessable(const std::vector<ScenarioProblem>& problems);
+/// 422 with one {pointer, detail} per issue.
+ApiResponse unprocessable(std::vector<Issue> issues);
 
 // Request parsing.
 /// Parses a JSON body; a parse error is nullopt and *error = 400 with the byte position.

@@ -48,32 +48,35 @@ bool is_run_source(std::string_view key) {
   return false;
 }
 
-// What is wrong with the shape of a POST /runs body (empty: nothing): every key but the run
-// sources, then a missing or second source.
-std::vector<ScenarioProblem> run_body_problems(const json& body) {
-  if (!body.is_object()) return {{"", "must be an object with mission_id, mission or rerun_of"}};
+Problem invalid(std::vector<Issue> issues) {
+  return Problem::of(Problem::Kind::invalid, "", std::move(issues));
+}
+
+// The shape of a POST /runs body: every key but the run sources is unknown, and exactly one
+// source is given.
+Status check_run_body(const json& body) {
+  if (!body.is_object())
+    return invalid({{"", "must be an object with mission_id, mission or rerun_of"}});
   int given = 0;
-  std::vector<ScenarioProblem> problems;
+  std::vector<Issue> issues;
   for (auto it = body.begin(); it != body.end(); ++it) {
     if (is_run_source(it.key()))
       ++given;
     else
-      problems.push_back({"/" + json_pointer_escape(it.key()), "unknown key"});
+      issues.push_back({"/" + json_pointer_escape(it.key()), "unknown key"});
   }
-  if (given != 1) problems.push_back({"", "give exactly one of mission_id, mission, rerun_of"});
-  return problems;
+  if (given != 1) issues.push_back({"", "give exactly one of mission_id, mission, rerun_of"});
+  if (!issues.empty()) return invalid(std::move(issues));
+  return Ok{};
 }
 
-// The Idempotency-Key header into *key (nullopt when absent); false and *error = 400 when it is
-// not 1..200 characters.
-bool read_idempotency_key(const RequestContext& request, std::optional<std::string>& key,
-                          ApiResponse& error) {
-  key = request.header("idempotency-key");
-  if (key && (key->empty() || key->size() > 200)) {
-    error = bad_request("Idempotency-Key must be 1..200 characters");
-    return false;
-  }
-  return true;
+// The Idempotency-Key header (nullopt when absent); bad_request when it is not 1..200
+// characters.
+Result<std::optional<std::string>> read_idempotency_key(const RequestContext& request) {
+  std::optional<std::string> key = request.header("idempotency-key");
+  if (key && (key->empty() || key->size() > 200))
+    return Problem::of(Problem::Kind::bad_request, "Idempotency-Key must be 1..200 characters");
+  return key;
 }
 
 // A run dispatched for a POST /runs body, and what the run's config holds when the body is the
@@ -83,31 +86,21 @@ struct Dispatched {
   json same_as;
 };
 
-// Sets *error; the value to return from a function that failed with it.
-std::nullopt_t fail_with(ApiResponse& error, ApiResponse response) {
-  error = std::move(response);
-  return std::nullopt;
-}
-
-std::optional<Dispatched> dispatch(const ApiServices& api, const json& body,
-                                   const std::optional<std::string>& key, ApiResponse& error) {
+Result<Dispatched> dispatch(const ApiServices& api, const json& body,
+                            const std::optional<std::string>& key) {
   Dispatched d;
   if (body.contains("rerun_of")) {
     const json& of = body.at("rerun_of");
-    if (!of.is_string())
-      return fail_with(error, unprocessable({{"/rerun_of", "must be a run id (string)"}}));
+    if (!of.is_string()) return invalid({{"/rerun_of", "must be a run id (string)"}});
     d.result = api.runs.rerun(of.get<std::string>(), key);
     if (d.result.kind == DispatchResult::Kind::not_found)
-      return fail_with(error, unprocessable({{"/rerun_of", d.result.detail}}));
+      return invalid({{"/rerun_of", d.result.detail}});
     d.same_as = {{"rerun_of", of}};
   } else if (body.contains("mission_id")) {
     const json& id = body.at("mission_id");
-    if (!id.is_string())
-      return fail_with(error, unprocessable({{"/mission_id", "must be a mission id (string)"}}));
+    if (!id.is_string()) return invalid({{"/mission_id", "must be a mission id (string)"}});
     auto rec = api.store.get_mission(id.get<std::string>());
-    if (!rec)
-      return fail_with(error,
-                       unprocessable({{"/mission_id", "no mission " + id.get<std::string>()}}));
+    if (!rec) return invalid({{"/mission_id", "no mission " + id.get<std::string>()}});
     d.same_as = {{"mission", rec->definition}};
     d.result = api.runs.dispatch(rec->definition, "/mission_id", key);
   } else {
@@ -139,7 +132,7 @@ ApiResponse dispatch_response(const DispatchResult& d) {
       return r;
     }
     case DispatchResult::Kind::invalid:
-      return unprocessable(d.problems);
+      return unprocessable(d.issues);
     case DispatchResult::Kind::not_found:
       return not_found(d.detail);
     case DispatchResult::Kind::conflict:
@@ -147,7 +140,7 @@ ApiResponse dispatch_response(const DispatchResult& d) {
     case DispatchResult::Kind::error:
       break;
   }
-  return problem_response(503, "Service Unavailable", d.detail);
+  return respond(Problem::of(Problem::Kind::unavailable, d.detail));
 }
 
 ApiResponse no_run(const std::string& id) { return not_found("no run " + id); }
@@ -183,17 +176,17 @@ ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
   ApiResponse error;
   auto body = parse_body(request.body(), error);
   if (!body) return error;
-  if (auto problems = run_body_problems(*body); !problems.empty()) return unprocessable(problems);
-  std::optional<std::string> key;
-  if (!read_idempotency_key(request, key, error)) return error;
-  std::optional<Dispatched> d = dispatch(api, *body, key, error);
-  if (!d) return error;
+  if (Status shape = check_run_body(*body); !shape) return respond(shape.problem());
+  Result<std::optional<std::string>> key = read_idempotency_key(request);
+  if (!key) return respond(key.problem());
+  Result<Dispatched> d = dispatch(api, *body, *key);
+  if (!d) return respond(d.problem());
   const DispatchResult& result = d->result;
   const bool replay = result.kind == DispatchResult::Kind::existing && result.run;
   if (replay && !is_same_request(*result.run, d->same_as))
     return problem_response(
         422, "Idempotency-Key is already used",
-        "the Idempotency-Key " + key.value_or("") + " was used for run " + result.run->id +
+        "the Idempotency-Key " + key->value_or("") + " was used for run " + result.run->id +
             " with a different request body; use a new key for a different request");
   return dispatch_response(result);
 }

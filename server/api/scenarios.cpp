@@ -36,8 +36,7 @@ ApiResponse put_scenario(const ApiServices& api, const RequestContext& request) 
   auto body = parse_body(request.body(), error);
   if (!body) return error;
   const bool existed = api.runs.scenario(name).has_value();
-  auto problems = api.runs.put_scenario(name, *body);
-  if (!problems.empty()) return unprocessable(problems);
+  if (Status stored = api.runs.put_scenario(name, *body); !stored) return respond(stored.problem());
   ApiResponse r = json_response(existed ? 200 : 201, scenario_to_json(*api.runs.scenario(name)));
   r.headers.emplace_back("Location", std::string(kApiPrefix) + "/scenarios/" + name);
   return r;

@@ -95,25 +95,26 @@ struct TelemetryCursor {
   }
 };
 
-// The query's filters into the cursor; the 400 to send on a bad value.
-std::optional<ApiResponse> read_filters(const RequestContext& request, TelemetryCursor& cur) {
+Problem bad_filter(const char* detail) { return Problem::of(Problem::Kind::bad_request, detail); }
+
+// The query's filters into the cursor; bad_request on a bad value.
+Status read_filters(const RequestContext& request, TelemetryCursor& cur) {
   if (auto v = request.query_value("vehicle_id"); v && !v->empty()) cur.query.vehicle_id = *v;
   double d = 0.0;
   if (auto v = request.query_value("from")) {
     if (!parse_double(*v, d))
-      return bad_request("from must be a number (seconds of simulation time)");
+      return bad_filter("from must be a number (seconds of simulation time)");
     cur.query.from_s = d;
   }
   if (auto v = request.query_value("to")) {
-    if (!parse_double(*v, d))
-      return bad_request("to must be a number (seconds of simulation time)");
+    if (!parse_double(*v, d)) return bad_filter("to must be a number (seconds of simulation time)");
     cur.query.to_s = d;
   }
   if (auto v = request.query_value("max_rate_hz")) {
-    if (!parse_double(*v, d) || d < 0.0) return bad_request("max_rate_hz must be a number >= 0");
+    if (!parse_double(*v, d) || d < 0.0) return bad_filter("max_rate_hz must be a number >= 0");
     cur.max_rate_hz = d;
   }
-  return std::nullopt;
+  return Ok{};
 }
 
 // format=json|csv; without it, CSV when the Accept header names text/csv, else JSON. Empty when
@@ -137,7 +138,7 @@ ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request)
   cur->store = &api.store;
   cur->chunk_rows = std::max<std::size_t>(api.options.telemetry_chunk_rows, 1);
   cur->query.run_id = run->id;
-  if (auto error = read_filters(request, *cur)) return *error;
+  if (Status filters = read_filters(request, *cur); !filters) return respond(filters.problem());
   const std::string format = requested_format(request);
   if (format.empty()) return bad_request("format must be json or csv");
   cur->csv = format == "csv";

@@ -12,13 +12,13 @@
 namespace agv {
 
 int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& err) {
-  ScenarioLoad load = load_scenario_file(opt.scenario_path);
-  if (!load.scenario) {
+  Result<Scenario> load = load_scenario_file(opt.scenario_path);
+  if (!load) {
     err << "agv-station simulate: " << opt.scenario_path << " is not a valid scenario:\n"
-        << format_problems(load.problems);
+        << format_problems(load.problem().issues);
     return 2;
   }
-  Scenario sc = std::move(*load.scenario);
+  Scenario sc = std::move(load).value();
   if (opt.seed) sc.seed = *opt.seed;
   if (opt.duration_s) sc.params.sim.duration_s = *opt.duration_s;
   if (opt.noise_stddev_m) sc.params.lidar.noise_stddev_m = *opt.noise_stddev_m;

@@ -53,30 +53,30 @@ NewRun new_run_of(const Scenario& scenario, json config, const std::optional<std
 std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
                                                SampleWriter& writer, std::string* error) {
   std::unique_ptr<RunManager> m(new RunManager(options, store, writer));
-  ScenarioLoad def = load_scenario_file(options.default_scenario_path);
-  if (!def.scenario) {
+  Result<Scenario> def = load_scenario_file(options.default_scenario_path);
+  if (!def) {
     if (error)
       *error = options.default_scenario_path + " is not a valid scenario:\n" +
-               format_problems(def.problems);
+               format_problems(def.problem().issues);
     return nullptr;
   }
-  m->default_scenario_ = def.scenario->name;
+  m->default_scenario_ = def->name;
   if (!options.scenario_dir.empty()) {
     std::error_code ec;
     for (const auto& entry : std::filesystem::directory_iterator(options.scenario_dir, ec)) {
       if (entry.path().extension() != ".json") continue;
-      ScenarioLoad l = load_scenario_file(entry.path().string());
-      if (l.scenario) m->registry_.emplace(l.scenario->name, std::move(*l.scenario));
+      Result<Scenario> l = load_scenario_file(entry.path().string());
+      if (l) m->registry_.emplace(l->name, std::move(*l));
     }
   }
   // Database scenarios override files of the same name (they were PUT later).
   for (const ScenarioRecord& r : store.list_scenarios()) {
-    ScenarioLoad l = parse_scenario_json(r.definition);
-    if (l.scenario) m->registry_[r.name] = std::move(*l.scenario);
+    Result<Scenario> l = parse_scenario_json(r.definition);
+    if (l) m->registry_[r.name] = std::move(*l);
   }
-  m->registry_[m->default_scenario_] = *def.scenario;
-  if (options.fleet) options.fleet->register_vehicles(def.scenario->vehicles);  // shown idle
-  m->publish_idle(*def.scenario);
+  m->registry_[m->default_scenario_] = *def;
+  if (options.fleet) options.fleet->register_vehicles(def->vehicles);  // shown idle
+  m->publish_idle(*def);
   return m;
 }
 
@@ -111,40 +111,38 @@ std::optional<Scenario> RunManager::scenario(const std::string& name) const {
   return it->second;
 }
 
-std::vector<ScenarioProblem> RunManager::put_scenario(const std::string& name, const json& doc) {
-  if (!doc.is_object()) return {{"", "must be a JSON object (a scenario document)"}};
+Status RunManager::put_scenario(const std::string& name, const json& doc) {
+  if (!doc.is_object())
+    return invalid_scenario({{"", "must be a JSON object (a scenario document)"}});
   json d = doc;
   if (d.contains("name") && d["name"] != name)
-    return {{"/name", "must equal the name in the URL (" + name + ") or be left out"}};
+    return invalid_scenario(
+        {{"/name", "must equal the name in the URL (" + name + ") or be left out"}});
   d["name"] = name;
-  ScenarioLoad l = parse_scenario_json(d);
-  if (!l.scenario) return l.problems;
-  if (!store_.put_scenario(name, scenario_to_json(*l.scenario)))
-    return {{"", "could not store the scenario: " + store_.last_error()}};
+  Result<Scenario> l = parse_scenario_json(d);
+  if (!l) return std::move(l).take_problem();
+  // Answered as the other 422s so far; a store failure would rather be `unavailable`.
+  if (!store_.put_scenario(name, scenario_to_json(*l)))
+    return invalid_scenario({{"", "could not store the scenario: " + store_.last_error()}});
   std::lock_guard lock(registry_mutex_);
-  registry_[name] = std::move(*l.scenario);
-  return {};
+  registry_[name] = std::move(*l);
+  return Ok{};
 }
 
-ScenarioLoad RunManager::resolve_mission(const json& mission, const std::string& prefix) const {
-  ScenarioLoad out;
-  if (!mission.is_object()) {
-    out.problems.push_back({prefix, "must be a JSON object (a mission definition)"});
-    return out;
-  }
+Result<Scenario> RunManager::resolve_mission(const json& mission, const std::string& prefix) const {
+  auto one_issue = [](std::string pointer, std::string detail) {
+    return invalid_scenario({{std::move(pointer), std::move(detail)}});
+  };
+  if (!mission.is_object())
+    return one_issue(prefix, "must be a JSON object (a mission definition)");
   std::string name = default_scenario_;
   if (auto it = mission.find("scenario"); it != mission.end()) {
-    if (!it->is_string()) {
-      out.problems.push_back({prefix + "/scenario", "must be a string (a scenario name)"});
-      return out;
-    }
+    if (!it->is_string())
+      return one_issue(prefix + "/scenario", "must be a string (a scenario name)");
     name = it->get<std::string>();
   }
   std::optional<Scenario> base = scenario(name);
-  if (!base) {
-    out.problems.push_back({prefix + "/scenario", "unknown scenario \"" + name + "\""});
-    return out;
-  }
+  if (!base) return one_issue(prefix + "/scenario", "unknown scenario \"" + name + "\"");
   json block = json::object();
   json doc = json::object();
   for (auto it = mission.begin(); it != mission.end(); ++it) {
@@ -156,39 +154,36 @@ ScenarioLoad RunManager::resolve_mission(const json& mission, const std::string&
       block[k] = it.value();
     }
   }
+  std::vector<Issue> issues;
   if (auto it = mission.find("name"); it != mission.end() && !it->is_string())
-    out.problems.push_back({prefix + "/name", "must be a string"});
+    issues.push_back({prefix + "/name", "must be a string"});
   if (auto it = mission.find("description"); it != mission.end() && !it->is_string())
-    out.problems.push_back({prefix + "/description", "must be a string"});
+    issues.push_back({prefix + "/description", "must be a string"});
   doc["mission"] = std::move(block);
-  ScenarioLoad l;
-  try {
-    l = parse_scenario_json(doc, &*base);
-  } catch (const std::exception& e) {
-    l.problems.push_back({"", e.what()});
-  }
-  for (auto& p : l.problems) out.problems.push_back({mission_pointer(prefix, p.path), p.message});
-  if (out.problems.empty()) out.scenario = std::move(l.scenario);
-  return out;
+  Result<Scenario> l = parse_scenario_json(doc, &*base);
+  for (const Issue& i : issues_of(l))
+    issues.push_back({mission_pointer(prefix, i.pointer), i.detail});
+  if (!issues.empty()) return invalid_scenario(std::move(issues));
+  return l;
 }
 
 DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
                                     const std::optional<std::string>& key) {
-  ScenarioLoad l = resolve_mission(mission, pointer_prefix);
-  if (!l.scenario) {
+  Result<Scenario> l = resolve_mission(mission, pointer_prefix);
+  if (!l) {
     DispatchResult r;
     r.kind = DispatchResult::Kind::invalid;
-    r.problems = std::move(l.problems);
+    r.issues = std::move(l).take_problem().issues;
     return r;
   }
   json config;
-  config["scenario"] = scenario_to_json(*l.scenario);
+  config["scenario"] = scenario_to_json(*l);
   config["mission"] = mission;
-  config["seed"] = l.scenario->seed;
+  config["seed"] = l->seed;
   config["code_version"] = AGV_VERSION;
   // Real vehicles move in real time: a run with any is stepped at speed 1 whatever --speed says.
-  config["speed"] = has_external(*l.scenario) ? 1.0 : options_.speed;
-  return start(std::move(*l.scenario), std::move(config), key, std::nullopt);
+  config["speed"] = has_external(*l) ? 1.0 : options_.speed;
+  return start(std::move(*l), std::move(config), key, std::nullopt);
 }
 
 DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<std::string>& key) {
@@ -202,16 +197,16 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   const json* sc = old->config.is_object() && old->config.contains("scenario")
                        ? &old->config["scenario"]
                        : nullptr;
-  ScenarioLoad l = sc ? parse_scenario_json(*sc) : ScenarioLoad{};
-  if (!l.scenario) {
+  Result<Scenario> l = sc != nullptr ? parse_scenario_json(*sc) : Result<Scenario>(Problem{});
+  if (!l) {
     r.kind = DispatchResult::Kind::invalid;
-    r.problems.push_back(
+    r.issues.push_back(
         {"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
     return r;
   }
-  if (has_external(*l.scenario)) {
+  if (has_external(*l)) {
     std::string which;
-    for (const VehicleSpec& v : l.scenario->vehicles)
+    for (const VehicleSpec& v : l->vehicles)
       if (v.source != VehicleSource::sim)
         which += (which.empty() ? "" : ", ") + v.id + " (" + to_string(v.source) + ")";
     r.kind = DispatchResult::Kind::conflict;
@@ -223,7 +218,7 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   json config = old->config;
   config["code_version"] = AGV_VERSION;
   config["rerun_of"] = run_id;
-  return start(std::move(*l.scenario), std::move(config), key, run_id);
+  return start(std::move(*l), std::move(config), key, run_id);
 }
 
 std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* with) const {

@@ -55,7 +55,7 @@ struct ResumeResult {
 struct DispatchResult {
   enum class Kind { started, existing, invalid, not_found, conflict, error } kind = Kind::error;
   std::optional<RunRecord> run;
-  std::vector<ScenarioProblem> problems;  ///< invalid: paths rooted at the request body
+  std::vector<Issue> issues;  ///< invalid: pointers rooted at the request body
   std::string detail;
 };
 
@@ -81,13 +81,14 @@ class RunManager {
   std::vector<std::string> scenario_names() const;
   std::optional<Scenario> scenario(const std::string& name) const;
   const std::string& default_scenario() const { return default_scenario_; }
-  /// Validates and stores (database + registry); problems when invalid.
-  std::vector<ScenarioProblem> put_scenario(const std::string& name, const nlohmann::json& doc);
+  /// Validates and stores (database + registry); an invalid problem when it is not a scenario.
+  Status put_scenario(const std::string& name, const nlohmann::json& doc);
 
   /// Validates a mission definition (the REST body): `scenario` (name, default: the default
   /// scenario), `seed`, `params` (overrides), `name`, `description`, and the keys of a scenario's
-  /// "mission" block. Problem paths are JSON Pointers into `mission`, prefixed with `prefix`.
-  ScenarioLoad resolve_mission(const nlohmann::json& mission, const std::string& prefix) const;
+  /// "mission" block. Failure: an invalid problem whose issues' pointers point into `mission`,
+  /// prefixed with `prefix`.
+  Result<Scenario> resolve_mission(const nlohmann::json& mission, const std::string& prefix) const;
 
   /// Dispatch of an inline mission / a stored run's config again.
   DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,

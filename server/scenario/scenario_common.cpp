@@ -1,6 +1,6 @@
 // The shared helpers of server/scenario/ (scenario_detail.hpp): problem bookkeeping, number
-// formatting, the parameter tables, and the two public text helpers json_pointer_escape and
-// format_problems.
+// formatting, the parameter tables, and the public helpers json_pointer_escape, format_problems
+// and invalid_scenario.
 #include <iomanip>
 #include <sstream>
 
@@ -24,8 +24,8 @@ bool touches_broken(const std::string& p, const std::vector<std::string>& broken
   });
 }
 
-std::vector<ScenarioProblem> to_problems(std::vector<Finding> findings) {
-  std::vector<ScenarioProblem> out;
+std::vector<Issue> to_issues(std::vector<Finding> findings) {
+  std::vector<Issue> out;
   out.reserve(findings.size());
   for (auto& f : findings) out.push_back({std::move(f.path), std::move(f.message)});
   return out;
@@ -44,52 +44,12 @@ std::string describe(const ParamRange& r, bool integer) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Parameter tables, in the order scenario_to_json writes the keys. Drive, smc, guidance, lidar,
-// grid and sim are their structs' own; vfh and repulsion are this format's, since their structs'
-// validate() states different bounds (see scenario_detail.hpp).
-
-namespace {
-
-template <class T>
-constexpr ParamField<T> real(const char* name, double T::*m, ParamRange r) {
-  return {.name = name, .real = m, .range = r};
-}
-template <class T>
-constexpr ParamField<T> integer(const char* name, int T::*m, ParamRange r) {
-  return {.name = name, .integer = m, .range = r};
-}
-template <class T>
-constexpr ParamField<T> boolean(const char* name, bool T::*m) {
-  return {.name = name, .boolean = m};
-}
-
-constexpr ParamField<VfhParams> kVfhFileFields[] = {
-    integer("sectors", &VfhParams::sectors, kPositive),
-    real("distance_min_m", &VfhParams::distance_min_m, kNonNegative),
-    real("distance_max_m", &VfhParams::distance_max_m, kPositive),
-    real("robot_radius_m", &VfhParams::robot_radius_m, kNonNegative),
-    real("safety_distance_m", &VfhParams::safety_distance_m, kNonNegative),
-    real("min_turning_radius_m", &VfhParams::min_turning_radius_m, kNonNegative),
-    real("target_weight", &VfhParams::target_weight, kNonNegative),
-    real("current_weight", &VfhParams::current_weight, kNonNegative),
-    real("previous_weight", &VfhParams::previous_weight, kNonNegative),
-    real("threshold_low", &VfhParams::threshold_low, kNonNegative),
-    real("threshold_high", &VfhParams::threshold_high, kNonNegative),
-    real("narrow_opening_rad", &VfhParams::narrow_opening_rad, kPositive),
-    real("paper_threshold", &VfhParams::paper_threshold, kNonNegative),
-    integer("window_cells", &VfhParams::window_cells, kNonNegative)};
-
-constexpr ParamField<RepulsionParams> kRepulsionFileFields[] = {
-    real("r_in_m", &RepulsionParams::r_in_m, kPositive),
-    real("r_out_m", &RepulsionParams::r_out_m, kPositive),
-    real("k", &RepulsionParams::k, kNegative)};
-
-}  // namespace
+// Parameter tables, in the order scenario_to_json writes the keys: the structs' own.
 
 Fields<DriveParams> drive_fields() { return kDriveFields; }
 Fields<SmcParams> smc_fields() { return kSmcFields; }
-Fields<VfhParams> vfh_fields() { return kVfhFileFields; }
-Fields<RepulsionParams> repulsion_fields() { return kRepulsionFileFields; }
+Fields<VfhParams> vfh_fields() { return kVfhFields; }
+Fields<RepulsionParams> repulsion_fields() { return kRepulsionFields; }
 Fields<GuidanceParams> guidance_fields() { return kGuidanceFields; }
 Fields<LidarParams> lidar_fields() { return kLidarFields; }
 Fields<GridParams> grid_fields() { return kGridFields; }
@@ -112,11 +72,16 @@ std::string json_pointer_escape(std::string_view token) {
   return out;
 }
 
-std::string format_problems(const std::vector<ScenarioProblem>& problems) {
+std::string format_problems(const std::vector<Issue>& issues) {
   std::string out;
-  for (const auto& p : problems)
-    out += (p.path.empty() ? std::string("(root)") : p.path) + ": " + p.message + "\n";
+  for (const auto& i : issues)
+    out += (i.pointer.empty() ? std::string("(root)") : i.pointer) + ": " + i.detail + "\n";
   return out;
+}
+
+Problem invalid_scenario(std::vector<Issue> issues) {
+  std::string detail = std::to_string(issues.size()) + " problem(s) in the scenario";
+  return Problem::of(Problem::Kind::invalid, std::move(detail), std::move(issues));
 }
 
 }  // namespace agv

@@ -58,8 +58,8 @@ struct Problems {
 /// True when `p` is at, above or below a broken location (the root only when equal).
 bool touches_broken(const std::string& p, const std::vector<std::string>& broken);
 
-/// The findings as the public problem list (paths and messages, in order).
-std::vector<ScenarioProblem> to_problems(std::vector<Finding> findings);
+/// The findings as the public issue list (pointers and details, in order).
+std::vector<Issue> to_issues(std::vector<Finding> findings);
 
 /// Every semantic check of validate_scenario, into `p`.
 void validate_into(const Scenario& s, Problems& p);
@@ -79,29 +79,14 @@ inline std::string at_index(const std::string& parent, std::size_t i) {
 inline bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 
 // ---------------------------------------------------------------------------------------------
-// Enumerations: the scenario file spells each value as the table next to its enum does
-// (control/enum_names.hpp); these are the loader's short names for those tables.
-
-inline constexpr const auto& kShapeNames = kFormationShapeNames;
-inline constexpr const auto& kAssignmentNames = kSlotAssignmentNames;
-inline constexpr const auto& kVariantNames = kVfhVariantNames;
-inline constexpr const auto& kLawNames = kSwitchingLawNames;
-inline constexpr const auto& kSourceNames = kVehicleSourceNames;
-inline constexpr const auto& kModeNames = kRunModeNames;
-
-// ---------------------------------------------------------------------------------------------
-// Parameter groups: one field table per struct (control/param_range.hpp) drives parsing, writing
-// and range checks. DriveParams, SmcParams, GuidanceParams, LidarParams, GridParams and SimParams
-// declare theirs next to the struct, and their validate() checks nothing else, so it is not
-// called here. VfhParams and RepulsionParams still have a table in scenario_common.cpp whose
-// bounds differ from their validate() (VFH+: sectors, window_cells, distance ordering; repulsion:
-// k < 0 and r_out > 2·r_in here, k <= 0 and r_out >= 2·r_in there); validation adds those
-// structs' own messages unless they repeat a field's problem.
+// Parameter groups: one field table per struct, declared next to the struct
+// (control/param_range.hpp), drives parsing, writing and range checks; the scenario file spells
+// each enumeration as the name table next to its enum does (control/enum_names.hpp). A struct's
+// validate() checks nothing beyond its tables except VfhParams' window shape
+// (vfh_window_cells_ok), which validation checks at the field, so validate() is not called here.
 
 inline constexpr ParamRange kPositive = kPositiveRange;
 inline constexpr ParamRange kNonNegative = kNonNegativeRange;
-inline constexpr ParamRange kNegative{-kInf, false, 0.0, true};
-inline constexpr ParamRange kOpenUnit = kOpenUnitRange;
 inline constexpr ParamRange kAny{};
 
 /// A scenario file's message for a value outside `r`: "must be a finite number > 0", "must be an

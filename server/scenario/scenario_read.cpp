@@ -349,7 +349,8 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
         read_number(*m, vp + "/body_radius_m", p, v.body_radius_m);
       bool source_ok = true;
       if (const json* m = member(j[i], "source"))
-        source_ok = read_enum(*m, vp + "/source", p, "vehicle source", kSourceNames, v.source);
+        source_ok =
+            read_enum(*m, vp + "/source", p, "vehicle source", kVehicleSourceNames, v.source);
       const json* sid = source_ok && v.source == VehicleSource::mavlink
                             ? required(j[i], vp, "system_id", p)
                             : member(j[i], "system_id");
@@ -374,11 +375,11 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
 void parse_formation(const json& j, const std::string& path, Problems& p, FormationSpec& f) {
   if (!read_object(j, path, p, {"shape", "spacing_m", "offsets", "assignment"})) return;
   if (const json* m = member(j, "shape"))
-    read_enum(*m, path + "/shape", p, "formation shape", kShapeNames, f.shape);
+    read_enum(*m, path + "/shape", p, "formation shape", kFormationShapeNames, f.shape);
   if (const json* m = member(j, "spacing_m")) read_number(*m, path + "/spacing_m", p, f.spacing_m);
   if (const json* m = member(j, "offsets")) read_points(*m, path + "/offsets", p, f.offsets);
   if (const json* m = member(j, "assignment"))
-    read_enum(*m, path + "/assignment", p, "slot assignment", kAssignmentNames, f.assignment);
+    read_enum(*m, path + "/assignment", p, "slot assignment", kSlotAssignmentNames, f.assignment);
 }
 
 /// "adjacency": a matrix of numbers; its shape and values are checked in validation.
@@ -466,7 +467,7 @@ void parse_mission(const json& j, bool have_base, const std::vector<VehicleSpec>
           {"leader", "followers", "formation", "topology", "waypoints", "speed_mps", "mode"}))
     return;
   if (const json* v = member(j, "mode"))
-    read_enum(*v, path + "/mode", p, "run mode", kModeNames, m.mode);
+    read_enum(*v, path + "/mode", p, "run mode", kRunModeNames, m.mode);
   if (const json* v =
           have_base && !m.leader.empty() ? member(j, "leader") : required(j, path, "leader", p))
     read_string(*v, path + "/leader", p, m.leader);
@@ -501,13 +502,13 @@ void parse_params(const json& j, Problems& p, Parameters& q) {
       m && read_group_object(*m, path + "/smc", p, smc_fields(), "law")) {
     read_fields(*m, path + "/smc", p, smc_fields(), q.smc);
     if (const json* e = member(*m, "law"))
-      read_enum(*e, path + "/smc/law", p, "switching law", kLawNames, q.smc.law);
+      read_enum(*e, path + "/smc/law", p, "switching law", kSwitchingLawNames, q.smc.law);
   }
   if (const json* m = member(j, "vfh");
       m && read_group_object(*m, path + "/vfh", p, vfh_fields(), "variant")) {
     read_fields(*m, path + "/vfh", p, vfh_fields(), q.vfh);
     if (const json* e = member(*m, "variant"))
-      read_enum(*e, path + "/vfh/variant", p, "VFH+ variant", kVariantNames, q.vfh.variant);
+      read_enum(*e, path + "/vfh/variant", p, "VFH+ variant", kVfhVariantNames, q.vfh.variant);
   }
   if (const json* m = member(j, "repulsion");
       m && read_group_object(*m, path + "/repulsion", p, repulsion_fields()))
@@ -545,15 +546,13 @@ void parse_root(const json& doc, bool have_base, Problems& p, Scenario& s) {
   if (const json* m = member(doc, "params")) parse_params(*m, p, s.params);
 }
 
-ScenarioLoad finish(Problems& p, Scenario s) {
-  ScenarioLoad out;
-  out.problems = to_problems(std::move(p.findings));
-  if (out.problems.empty()) out.scenario = std::move(s);
-  return out;
+Result<Scenario> finish(Problems& p, Scenario s) {
+  if (p.findings.empty()) return s;
+  return invalid_scenario(to_issues(std::move(p.findings)));
 }
 
 /// Parse-level problems first, then semantic ones that do not merely echo a parse failure.
-ScenarioLoad parse_and_validate(const json& doc, const Scenario* base, Problems& p) {
+Result<Scenario> parse_and_validate(const json& doc, const Scenario* base, Problems& p) {
   Scenario s = base != nullptr ? *base : Scenario{};
   parse_root(doc, base != nullptr, p, s);
   Problems sem;
@@ -591,14 +590,14 @@ std::string parse_error_detail(const std::string& what) {
   return bracket == std::string::npos ? what : what.substr(bracket + 2);
 }
 
-ScenarioLoad one_problem(std::string path, std::string message) {
-  ScenarioLoad out;
-  out.problems.push_back({std::move(path), std::move(message)});
-  return out;
+/// A problem of one issue, whose detail is also the problem's.
+Problem one_problem(Problem::Kind kind, std::string pointer, std::string detail) {
+  return Problem::of(kind, detail, {{std::move(pointer), detail}});
 }
 
-ScenarioLoad internal_error(const char* what) {
-  return one_problem("", std::string("internal error while loading: ") + what);
+Problem internal_error(const char* what) {
+  return one_problem(Problem::Kind::internal, "",
+                     std::string("internal error while loading: ") + what);
 }
 
 /// Follows the parser through the document to give a path to what it reports: a duplicate key
@@ -659,7 +658,7 @@ class PathTracker {
 
 }  // namespace
 
-ScenarioLoad parse_scenario(std::string_view json_text, const Scenario* base) {
+Result<Scenario> parse_scenario(std::string_view json_text, const Scenario* base) {
   try {
     Problems p;
     PathTracker tracker(p);
@@ -671,13 +670,14 @@ ScenarioLoad parse_scenario(std::string_view json_text, const Scenario* base) {
       doc = json::parse(json_text.begin(), json_text.end(), callback);
     } catch (const json::parse_error& e) {
       const auto [line, column] = line_column(json_text, e.byte);
-      return one_problem("", "malformed JSON at line " + std::to_string(line) + ", column " +
-                                 std::to_string(column) + ": " + parse_error_detail(e.what()));
+      return one_problem(Problem::Kind::bad_request, "",
+                         "malformed JSON at line " + std::to_string(line) + ", column " +
+                             std::to_string(column) + ": " + parse_error_detail(e.what()));
     } catch (const json::out_of_range& e) {
       // 1e999 and the like: nlohmann refuses to produce inf.
       const std::string what = e.what();
       const auto q = what.find('\'');
-      return one_problem(tracker.child_path(),
+      return one_problem(Problem::Kind::invalid, tracker.child_path(),
                          "number is not a finite double" +
                              (q == std::string::npos ? std::string() : ": " + what.substr(q)));
     }
@@ -689,7 +689,7 @@ ScenarioLoad parse_scenario(std::string_view json_text, const Scenario* base) {
   }
 }
 
-ScenarioLoad parse_scenario_json(const nlohmann::json& doc, const Scenario* base) {
+Result<Scenario> parse_scenario_json(const nlohmann::json& doc, const Scenario* base) {
   try {
     Problems p;
     return parse_and_validate(doc, base, p);
@@ -700,18 +700,18 @@ ScenarioLoad parse_scenario_json(const nlohmann::json& doc, const Scenario* base
   }
 }
 
-ScenarioLoad load_scenario_file(const std::string& path) {
+Result<Scenario> load_scenario_file(const std::string& path) {
   try {
     errno = 0;
     std::ifstream in(path, std::ios::binary);
     if (!in) {
-      return one_problem("",
+      return one_problem(Problem::Kind::not_found, "",
                          "cannot open " + path + ": " + std::strerror(errno != 0 ? errno : ENOENT));
     }
     std::ostringstream text;
     text << in.rdbuf();
     if (in.bad()) {
-      return one_problem("",
+      return one_problem(Problem::Kind::unavailable, "",
                          "cannot read " + path + ": " + std::strerror(errno != 0 ? errno : EIO));
     }
     return parse_scenario(text.str());
@@ -720,7 +720,7 @@ ScenarioLoad load_scenario_file(const std::string& path) {
   }
 }
 
-ScenarioLoad apply_mission_json(const Scenario& base, const nlohmann::json& mission) {
+Result<Scenario> apply_mission_json(const Scenario& base, const nlohmann::json& mission) {
   try {
     return parse_scenario_json(json{{"mission", mission}}, &base);
   } catch (const std::exception& e) {

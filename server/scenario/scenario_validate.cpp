@@ -29,38 +29,8 @@ void check_orders(const std::string& path, Fields<T> fields, std::span<const Par
   };
   for (const auto& o : orders)
     if (in_range(o.first) && in_range(o.second) && !o.holds(v))
-      p.add(at_key(path, o.second), std::string("must be ") + o.relation() + " " + o.first + " (" +
-                                        fmt(v.*o.first_member) + ")" + param_note(o.note));
-}
-
-/// The struct's own validate() messages, at the group path. A message that names a field our
-/// table already flagged (or that failed to parse) is the same problem and is not repeated.
-template <class T>
-void add_struct_messages(const std::string& path, Fields<T> fields,
-                         const std::vector<std::string>& messages, Problems& p) {
-  auto flagged = [&](const std::string& token) {
-    return std::any_of(fields.begin(), fields.end(), [&](const ParamField<T>& f) {
-      return token == f.name &&
-             (p.has_path(at_key(path, f.name)) || touches_broken(at_key(path, f.name), p.broken));
-    });
-  };
-  for (const auto& m : messages) {
-    bool repeat = false;
-    for (std::size_t i = 0; i < m.size() && !repeat;) {
-      const auto word = [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
-      };
-      if (!word(m[i])) {
-        ++i;
-        continue;
-      }
-      std::size_t j = i;
-      while (j < m.size() && word(m[j])) ++j;
-      repeat = flagged(m.substr(i, j - i));
-      i = j;
-    }
-    if (!repeat) p.add(path, m);
-  }
+      p.add(at_key(path, o.second), std::string("must be ") + o.relation() + " " + o.bound_text() +
+                                        " (" + fmt(o.bound(v)) + ")" + param_note(o.note));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -234,7 +204,7 @@ void only_for_source(const VehicleSpec& v, const std::string& vp, const char* ke
                      const char* wanted, Problems& p) {
   p.add(vp + "/" + key,
         std::string("only used with source '") + wanted + "' (source is '" +
-            enum_name(kSourceNames, v.source) + "')",
+            enum_name(kVehicleSourceNames, v.source) + "')",
         vp + "/source");
 }
 
@@ -361,7 +331,7 @@ void check_formation(const MissionSpec& m, Problems& p) {
   } else if (f.shape != FormationShape::custom && !f.offsets.empty()) {
     p.add("/mission/formation/offsets",
           std::string("offsets are only used with shape 'custom' (shape is '") +
-              enum_name(kShapeNames, f.shape) + "')",
+              enum_name(kFormationShapeNames, f.shape) + "')",
           "/mission/formation/shape");
   }
 }
@@ -490,30 +460,25 @@ void validate_params(const Parameters& q, Problems& p) {
   check_fields("/params/sim", sim_fields(), q.sim, p);
 
   // Orderings between fields of one group (reported on the second field).
-  auto order = [&](bool ok_first, bool ok_second, bool holds, const std::string& path,
-                   const std::string& msg) {
-    if (ok_first && ok_second && !holds) p.add(path, msg);
-  };
-  const auto& v = q.vfh;
-  order(kNonNegative.admits(v.distance_min_m), kPositive.admits(v.distance_max_m),
-        v.distance_max_m > v.distance_min_m, "/params/vfh/distance_max_m",
-        "must be > distance_min_m (" + fmt(v.distance_min_m) + ")");
-  order(kNonNegative.admits(v.threshold_low), kNonNegative.admits(v.threshold_high),
-        v.threshold_high >= v.threshold_low, "/params/vfh/threshold_high",
-        "must be >= threshold_low (" + fmt(v.threshold_low) + ")");
-  const auto& r = q.repulsion;
-  // Eq. (11) acts on 2·r_in <= d <= r_out: the interval must not be empty.
-  order(kPositive.admits(r.r_in_m), kPositive.admits(r.r_out_m), r.r_out_m > 2.0 * r.r_in_m,
-        "/params/repulsion/r_out_m", "must be > 2·r_in_m (" + fmt(2.0 * r.r_in_m) + ")");
+  check_orders<VfhParams>("/params/vfh", vfh_fields(), kVfhOrders, q.vfh, p);
+  check_orders<RepulsionParams>("/params/repulsion", repulsion_fields(), kRepulsionOrders,
+                                q.repulsion, p);
   check_orders<GuidanceParams>("/params/guidance", guidance_fields(), kGuidanceOrders, q.guidance,
                                p);
   check_orders<LidarParams>("/params/lidar", lidar_fields(), kLidarOrders, q.lidar, p);
   check_orders<GridParams>("/params/grid", grid_fields(), kGridOrders, q.grid, p);
 
-  // The own validate() of the structs whose ranges are not yet their table's: it may know more
-  // than the table above. The other structs' validate() checks nothing beyond their tables.
-  add_struct_messages("/params/vfh", vfh_fields(), q.vfh.validate(), p);
-  add_struct_messages("/params/repulsion", repulsion_fields(), q.repulsion.validate(), p);
+  // Rules across groups and shapes no range can state.
+  const std::string window = "/params/vfh/window_cells";
+  if (!p.has_path(window) && !vfh_window_cells_ok(q.vfh.window_cells))
+    p.add(window, kVfhWindowCellsRule);
+  // The simulator scans on control steps: a lidar faster than the control loop cannot be met.
+  const std::string lidar_period = "/params/lidar/period_s";
+  const std::string control_period = "/params/sim/control_period_s";
+  if (!p.has_path(lidar_period) && !p.has_path(control_period) &&
+      q.lidar.period_s < q.sim.control_period_s)
+    p.add(lidar_period, "must be >= sim.control_period_s (" + fmt(q.sim.control_period_s) + ")",
+          control_period);
 }
 
 }  // namespace
@@ -528,10 +493,11 @@ void validate_into(const Scenario& s, Problems& p) {
 
 }  // namespace scenario_detail
 
-std::vector<ScenarioProblem> validate_scenario(const Scenario& s) {
+Status validate_scenario(const Scenario& s) {
   scenario_detail::Problems p;
   scenario_detail::validate_into(s, p);
-  return scenario_detail::to_problems(std::move(p.findings));
+  if (p.findings.empty()) return Ok{};
+  return invalid_scenario(scenario_detail::to_issues(std::move(p.findings)));
 }
 
 }  // namespace agv

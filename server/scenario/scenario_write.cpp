@@ -70,7 +70,7 @@ json vehicle_to_json(const VehicleSpec& v) {
   json jv = {{"id", v.id},
              {"pose", json::array({v.initial_pose.x, v.initial_pose.y, v.initial_pose.theta})},
              {"body_radius_m", v.body_radius_m},
-             {"source", enum_name(kSourceNames, v.source)}};
+             {"source", enum_name(kVehicleSourceNames, v.source)}};
   // The protocol keys only where they mean something (elsewhere the loader refuses them).
   if (v.source == VehicleSource::mavlink) {
     jv["system_id"] = v.system_id;
@@ -88,9 +88,9 @@ json params_to_json(const Parameters& q) {
   json params = json::object();
   write_fields(params["drive"], drive_fields(), q.drive);
   write_fields(params["smc"], smc_fields(), q.smc);
-  params["smc"]["law"] = enum_name(kLawNames, q.smc.law);
+  params["smc"]["law"] = enum_name(kSwitchingLawNames, q.smc.law);
   write_fields(params["vfh"], vfh_fields(), q.vfh);
-  params["vfh"]["variant"] = enum_name(kVariantNames, q.vfh.variant);
+  params["vfh"]["variant"] = enum_name(kVfhVariantNames, q.vfh.variant);
   write_fields(params["repulsion"], repulsion_fields(), q.repulsion);
   write_fields(params["guidance"], guidance_fields(), q.guidance);
   write_fields(params["lidar"], lidar_fields(), q.lidar);
@@ -107,14 +107,14 @@ json mission_to_json(const MissionSpec& m) {
   return {{"leader", m.leader},
           {"followers", m.followers},
           {"formation",
-           {{"shape", enum_name(kShapeNames, m.formation.shape)},
+           {{"shape", enum_name(kFormationShapeNames, m.formation.shape)},
             {"spacing_m", m.formation.spacing_m},
             {"offsets", points(m.formation.offsets)},
-            {"assignment", enum_name(kAssignmentNames, m.formation.assignment)}}},
+            {"assignment", enum_name(kSlotAssignmentNames, m.formation.assignment)}}},
           {"topology", {{"adjacency", adjacency}}},
           {"waypoints", points(m.waypoints)},
           {"speed_mps", m.speed_mps},
-          {"mode", enum_name(kModeNames, m.mode)}};
+          {"mode", enum_name(kRunModeNames, m.mode)}};
 }
 
 json scenario_to_json(const Scenario& s) {

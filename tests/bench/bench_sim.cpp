@@ -15,14 +15,14 @@ namespace {
 
 // Paper scenario end to end; reports the real-time factor (simulated s per wall s).
 void BM_SimPaperScenario(benchmark::State& state) {
-  ScenarioLoad l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
-  if (!l.scenario) {
+  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  if (!l) {
     state.SkipWithError("paper.json did not load");
     return;
   }
   double sim_s = 0.0;
   for (auto _ : state) {
-    Simulator sim(*l.scenario);
+    Simulator sim(*l);
     while (!sim.finished()) sim.step();
     sim_s += sim.time();
     benchmark::DoNotOptimize(sim.state_hash());

@@ -36,11 +36,11 @@ TEST(FormationPreview, OptimalAssignmentIsTheSimulatorsAndCustomOffsetsAreKept) 
   auto r = env.call("POST", "/api/v1/formations/preview", R"({"scenario": "ten_vehicles"})", false);
   ASSERT_EQ(r.status, 200) << r.body;
   const json j = json::parse(r.body);
-  const ScenarioLoad l =
+  const Result<Scenario> l =
       env.runs->resolve_mission(json::parse(R"({"scenario": "ten_vehicles"})"), "");
-  ASSERT_TRUE(l.scenario);
-  EXPECT_EQ(j["slots"], points(mission_follower_slots(*l.scenario)));
-  EXPECT_EQ(j["shape_slots"], points(mission_shape_slots(l.scenario->mission)));
+  ASSERT_TRUE(l.ok());
+  EXPECT_EQ(j["slots"], points(mission_follower_slots(*l)));
+  EXPECT_EQ(j["shape_slots"], points(mission_shape_slots(l->mission)));
   EXPECT_NE(j["slots"], j["shape_slots"]);  // the assignment permutes the wedge's slots
 
   json custom = test::smallest_mission();

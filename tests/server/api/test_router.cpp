@@ -34,18 +34,38 @@ TEST(Router, MatchesTemplatesAndListsAllowedMethodsInTableOrder) {
 }
 
 TEST(Router, DecodesTargetsUnderThePrefixOnly) {
-  ApiResponse error;
-  auto t = api::decode_target("/api/v1/scenarios/a%20b?x=1&&y=a+b&x=2&flag", error);
+  auto t = api::decode_target("/api/v1/scenarios/a%20b?x=1&&y=a+b&x=2&flag");
   ASSERT_TRUE(t);
   EXPECT_EQ(t->path, "/api/v1/scenarios/a%20b");
   EXPECT_EQ(t->segments, (std::vector<std::string>{"scenarios", "a b"}));
   EXPECT_EQ(t->query, (std::map<std::string, std::string>{{"x", "2"}, {"y", "a b"}, {"flag", ""}}));
-  EXPECT_FALSE(api::decode_target("/api/v1x/health", error));
-  EXPECT_EQ(error.status, 404);
-  EXPECT_FALSE(api::decode_target("/api/v1/ru%zzns", error));
-  EXPECT_EQ(error.status, 400);
-  EXPECT_FALSE(api::decode_target("/api/v1/runs?a=%00", error));
-  EXPECT_EQ(error.status, 400);
+  auto status = [](std::string_view target) {
+    auto d = api::decode_target(target);
+    return d ? 200 : api::respond(d.problem()).status;
+  };
+  EXPECT_EQ(status("/api/v1x/health"), 404);
+  EXPECT_EQ(status("/api/v1/ru%zzns"), 400);
+  EXPECT_EQ(status("/api/v1/runs?a=%00"), 400);
+}
+
+TEST(Router, RespondsToEachProblemKindWithItsStatusAndTitle) {
+  const auto title = [](const ApiResponse& r) { return nlohmann::json::parse(r.body)["title"]; };
+  const ApiResponse gone = api::respond(Problem::of(Problem::Kind::not_found, "no run r-9"));
+  EXPECT_EQ(gone.status, 404);
+  EXPECT_EQ(title(gone), "Not Found");
+  EXPECT_EQ(nlohmann::json::parse(gone.body)["detail"], "no run r-9");
+  EXPECT_EQ(api::respond(Problem::of(Problem::Kind::conflict, "x")).status, 409);
+  EXPECT_EQ(title(api::respond(Problem::of(Problem::Kind::unavailable, "x"))),
+            "Service Unavailable");
+  EXPECT_EQ(api::respond(Problem::of(Problem::Kind::internal, "x")).status, 500);
+  // An invalid problem lists its issues; its own detail gives way to the count.
+  const ApiResponse bad = api::respond(
+      Problem::of(Problem::Kind::invalid, "ignored", {{"/a", "must be > 0"}, {"", "missing b"}}));
+  const auto j = nlohmann::json::parse(bad.body);
+  EXPECT_EQ(bad.status, 422);
+  EXPECT_EQ(j["title"], "Validation failed");
+  EXPECT_EQ(j["detail"], "2 problem(s) in the request body; see errors");
+  EXPECT_EQ(j["errors"][0], (nlohmann::json{{"pointer", "/a"}, {"detail", "must be > 0"}}));
 }
 
 TEST(Router, BearerCheck) {

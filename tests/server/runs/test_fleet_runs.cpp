@@ -1,7 +1,7 @@
-// Runs with external vehicles (issue 5), station side: control and relay modes, the watchdog's
-// stale / lost / pause / resume, REST. The vehicles are an in-process fake Commander whose thread
-// integrates the commanded velocities (control/kinematics) and feeds poses into the Fleet at
-// 50 Hz, as the UDP sources would. Runs are real time, so the missions are short.
+// Runs with external vehicles (MAVLink and JSON sources), station side: control and relay modes,
+// the watchdog's stale / lost / pause / resume, REST. The vehicles are an in-process fake Commander
+// whose thread integrates the commanded velocities (control/kinematics) and feeds poses into the
+// Fleet at 50 Hz, as the UDP sources would. Runs are real time, so the missions are short.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -248,7 +248,7 @@ struct FleetEnv : FleetHolder, test::ApiEnv {
                }) {}
   /// Stores `doc` as a scenario and dispatches it; returns the run id.
   std::string dispatch(const json& doc, json mission = json::object()) {
-    EXPECT_TRUE(runs->put_scenario(doc["name"], doc).empty());
+    EXPECT_TRUE(runs->put_scenario(doc["name"], doc).ok());
     mission["scenario"] = doc["name"];
     const ApiResponse r = call("POST", "/api/v1/runs", json{{"mission", mission}}.dump());
     EXPECT_EQ(r.status, 202) << r.body;
@@ -408,7 +408,7 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
   }
   twin["mission"]["leader"] = "tagv1";
   twin["mission"]["followers"] = {"tagv2", "tagv3"};
-  ASSERT_TRUE(env.runs->put_scenario("twin", twin).empty());
+  ASSERT_TRUE(env.runs->put_scenario("twin", twin).ok());
   const ApiResponse c =
       env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
   EXPECT_EQ(c.status, 409) << c.body;

@@ -34,25 +34,29 @@ std::string read_text(const std::string& path) {
 json paper_json() { return json::parse(read_text(scenario_path("paper"))); }
 
 /// paper.json with `value` at `pointer`.
-ScenarioLoad paper_with(const std::string& pointer, const json& value) {
+Result<Scenario> paper_with(const std::string& pointer, const json& value) {
   json j = paper_json();
   j[json_pointer(pointer)] = value;
   return parse_scenario(j.dump());
 }
 
-bool has_problem(const ScenarioLoad& l, const std::string& path, const std::string& substring) {
-  return std::any_of(l.problems.begin(), l.problems.end(), [&](const ScenarioProblem& p) {
-    return p.path == path && p.message.find(substring) != std::string::npos;
+bool has_problem(const std::vector<Issue>& issues, const std::string& path,
+                 const std::string& substring) {
+  return std::any_of(issues.begin(), issues.end(), [&](const Issue& p) {
+    return p.pointer == path && p.detail.find(substring) != std::string::npos;
   });
+}
+bool has_problem(const Result<Scenario>& l, const std::string& path, const std::string& substring) {
+  return has_problem(issues_of(l), path, substring);
 }
 
 // Asserts exactly one problem, at `path`, containing `substring`.
-#define EXPECT_ONLY_PROBLEM(load, path, substring)                                 \
-  do {                                                                             \
-    const ScenarioLoad& l_ = (load);                                               \
-    EXPECT_FALSE(l_.scenario.has_value());                                         \
-    EXPECT_EQ(l_.problems.size(), 1u) << format_problems(l_.problems);             \
-    EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(l_.problems); \
+#define EXPECT_ONLY_PROBLEM(load, path, substring)                                   \
+  do {                                                                               \
+    const Result<Scenario>& l_ = (load);                                             \
+    EXPECT_FALSE(l_.ok());                                                           \
+    EXPECT_EQ(issues_of(l_).size(), 1u) << format_problems(issues_of(l_));           \
+    EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(issues_of(l_)); \
   } while (0)
 
 // ----------------------------------------------------------------------------------------------
@@ -63,10 +67,10 @@ TEST(ScenarioFiles, EveryShippedScenarioLoadsWithoutProblems) {
   for (const auto& e : std::filesystem::directory_iterator(AGV_SCENARIO_DIR)) {
     if (e.path().extension() != ".json") continue;
     names.insert(e.path().stem().string());
-    const ScenarioLoad l = load_scenario_file(e.path().string());
-    EXPECT_TRUE(l.problems.empty()) << e.path() << "\n" << format_problems(l.problems);
-    ASSERT_TRUE(l.scenario.has_value()) << e.path();
-    EXPECT_EQ(l.scenario->name, e.path().stem().string());
+    const Result<Scenario> l = load_scenario_file(e.path().string());
+    EXPECT_TRUE(l.ok()) << e.path() << "\n" << format_problems(issues_of(l));
+    ASSERT_TRUE(l.ok()) << e.path();
+    EXPECT_EQ(l->name, e.path().stem().string());
   }
   for (const char* expected :
        {"paper", "corridor", "dynamic_crossing", "cluttered", "ten_vehicles", "hundred_vehicles"})
@@ -74,9 +78,9 @@ TEST(ScenarioFiles, EveryShippedScenarioLoadsWithoutProblems) {
 }
 
 TEST(ScenarioFiles, PaperMatchesSection51) {
-  const ScenarioLoad l = load_scenario_file(scenario_path("paper"));
-  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
-  const Scenario& s = *l.scenario;
+  const Result<Scenario> l = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
+  const Scenario& s = *l;
   ASSERT_EQ(s.vehicles.size(), 3u);
   EXPECT_EQ(s.vehicles[0].id, "agv1");
   EXPECT_EQ(s.vehicles[0].initial_pose, (Pose2{0.0, 0.0, 0.0}));
@@ -107,9 +111,9 @@ TEST(ScenarioFiles, PaperMatchesSection51) {
 
 TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
   // ten_vehicles: agv1 -> agv2, agv1 -> agv3, then agv(i-2) -> agv(i).
-  const ScenarioLoad l = load_scenario_file(scenario_path("ten_vehicles"));
-  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
-  const auto& a = l.scenario->mission.adjacency;
+  const Result<Scenario> l = load_scenario_file(scenario_path("ten_vehicles"));
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
+  const auto& a = l->mission.adjacency;
   ASSERT_EQ(a.size(), 10u);
   double total = 0.0;
   for (const auto& row : a) total += std::accumulate(row.begin(), row.end(), 0.0);
@@ -122,11 +126,11 @@ TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
 }
 
 TEST(ScenarioFiles, HundredVehiclesHasAHundredVehiclesInAStar) {
-  const ScenarioLoad l = load_scenario_file(scenario_path("hundred_vehicles"));
-  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
-  EXPECT_EQ(l.scenario->vehicles.size(), 100u);
-  EXPECT_EQ(l.scenario->mission.followers.size(), 99u);
-  EXPECT_TRUE(l.scenario->mission.adjacency.empty());  // star
+  const Result<Scenario> l = load_scenario_file(scenario_path("hundred_vehicles"));
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
+  EXPECT_EQ(l->vehicles.size(), 100u);
+  EXPECT_EQ(l->mission.followers.size(), 99u);
+  EXPECT_TRUE(l->mission.adjacency.empty());  // star
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -135,19 +139,19 @@ TEST(ScenarioFiles, HundredVehiclesHasAHundredVehiclesInAStar) {
 TEST(ScenarioJson, RoundTripOfEveryShippedFileIsExact) {
   for (const char* name :
        {"paper", "corridor", "dynamic_crossing", "cluttered", "ten_vehicles", "hundred_vehicles"}) {
-    const ScenarioLoad a = load_scenario_file(scenario_path(name));
-    ASSERT_TRUE(a.scenario) << name << format_problems(a.problems);
-    const json j = scenario_to_json(*a.scenario);
-    const ScenarioLoad b = parse_scenario(j.dump(2));
-    ASSERT_TRUE(b.scenario) << name << format_problems(b.problems);
-    EXPECT_EQ(scenario_to_json(*b.scenario).dump(), j.dump()) << name;
+    const Result<Scenario> a = load_scenario_file(scenario_path(name));
+    ASSERT_TRUE(a.ok()) << name << format_problems(issues_of(a));
+    const json j = scenario_to_json(*a);
+    const Result<Scenario> b = parse_scenario(j.dump(2));
+    ASSERT_TRUE(b.ok()) << name << format_problems(issues_of(b));
+    EXPECT_EQ(scenario_to_json(*b).dump(), j.dump()) << name;
   }
 }
 
 TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
-  ScenarioLoad a = load_scenario_file(scenario_path("paper"));
-  ASSERT_TRUE(a.scenario);
-  Scenario s = *a.scenario;
+  Result<Scenario> a = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(a.ok());
+  Scenario s = *a;
   s.seed = 18446744073709551615ull;  // largest uint64
   s.description = "quote \" slash / tilde ~ ünïcode";
   s.vehicles[1].initial_pose.theta = -2.5;
@@ -172,23 +176,23 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
   d.loop = true;
   d.start_time_s = 3.5;
   s.world.dynamic_obstacles.push_back(d);
-  ASSERT_TRUE(validate_scenario(s).empty()) << format_problems(validate_scenario(s));
+  ASSERT_TRUE(validate_scenario(s).ok()) << format_problems(issues_of(validate_scenario(s)));
 
   const json j = scenario_to_json(s);
-  const ScenarioLoad b = parse_scenario(j.dump());
-  ASSERT_TRUE(b.scenario) << format_problems(b.problems);
-  EXPECT_EQ(scenario_to_json(*b.scenario).dump(), j.dump());
+  const Result<Scenario> b = parse_scenario(j.dump());
+  ASSERT_TRUE(b.ok()) << format_problems(issues_of(b));
+  EXPECT_EQ(scenario_to_json(*b).dump(), j.dump());
   // Spot checks on the struct itself, not only the dump.
-  EXPECT_EQ(b.scenario->seed, s.seed);
-  EXPECT_EQ(b.scenario->description, s.description);
-  EXPECT_EQ(b.scenario->params.smc.k_y, 1.0 / 3.0);
-  EXPECT_EQ(b.scenario->params.smc.law, SwitchingLaw::sign);
-  EXPECT_EQ(b.scenario->params.vfh.variant, VfhVariant::classic);
-  EXPECT_EQ(b.scenario->params.vfh.window_cells, 17);
-  EXPECT_EQ(b.scenario->mission.formation.offsets[1], (Vec2{-1.0, -1.0}));
-  EXPECT_TRUE(b.scenario->world.dynamic_obstacles[0].loop);
-  EXPECT_EQ(b.scenario->world.dynamic_obstacles[0].path.size(), 3u);
-  const auto* w = std::get_if<Wall>(&b.scenario->world.obstacles[4].shape);
+  EXPECT_EQ(b->seed, s.seed);
+  EXPECT_EQ(b->description, s.description);
+  EXPECT_EQ(b->params.smc.k_y, 1.0 / 3.0);
+  EXPECT_EQ(b->params.smc.law, SwitchingLaw::sign);
+  EXPECT_EQ(b->params.vfh.variant, VfhVariant::classic);
+  EXPECT_EQ(b->params.vfh.window_cells, 17);
+  EXPECT_EQ(b->mission.formation.offsets[1], (Vec2{-1.0, -1.0}));
+  EXPECT_TRUE(b->world.dynamic_obstacles[0].loop);
+  EXPECT_EQ(b->world.dynamic_obstacles[0].path.size(), 3u);
+  const auto* w = std::get_if<Wall>(&b->world.obstacles[4].shape);
   ASSERT_NE(w, nullptr);
   EXPECT_EQ(w->b, (Vec2{5.0, 8.0}));
   EXPECT_DOUBLE_EQ(w->thickness_m, 0.3);
@@ -215,36 +219,35 @@ TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
 }
 
 TEST(ScenarioJson, MinimalFileGetsDefaultsAndFollowersDefaultToTheOtherVehicles) {
-  const ScenarioLoad l = parse_scenario(R"({
+  const Result<Scenario> l = parse_scenario(R"({
     "vehicles": [{"id": "a", "pose": [0, 0, 0]}, {"id": "b", "pose": [-2, 1, 0]},
                  {"id": "c", "pose": [-2, -1, 0]}],
     "mission": {"leader": "b", "waypoints": [[5, 0]]}})");
-  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
-  EXPECT_EQ(l.scenario->mission.followers, (std::vector<std::string>{"a", "c"}));
-  EXPECT_TRUE(l.scenario->mission.adjacency.empty());
-  EXPECT_EQ(scenario_to_json(*l.scenario)["params"].dump(),
-            scenario_to_json(Scenario{})["params"].dump());
-  EXPECT_DOUBLE_EQ(l.scenario->world.bounds.max_x_m, 10.0);
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
+  EXPECT_EQ(l->mission.followers, (std::vector<std::string>{"a", "c"}));
+  EXPECT_TRUE(l->mission.adjacency.empty());
+  EXPECT_EQ(scenario_to_json(*l)["params"].dump(), scenario_to_json(Scenario{})["params"].dump());
+  EXPECT_DOUBLE_EQ(l->world.bounds.max_x_m, 10.0);
 }
 
 TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
-  const ScenarioLoad base = load_scenario_file(scenario_path("paper"));
-  ASSERT_TRUE(base.scenario);
-  const ScenarioLoad l =
-      parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base.scenario);
-  ASSERT_TRUE(l.scenario) << format_problems(l.problems);
-  EXPECT_DOUBLE_EQ(l.scenario->params.smc.k1, 3.5);
-  EXPECT_DOUBLE_EQ(l.scenario->params.smc.k2, 2.0);  // from the base, key by key
-  EXPECT_EQ(l.scenario->seed, 9u);
-  EXPECT_EQ(l.scenario->vehicles.size(), 3u);
-  EXPECT_EQ(l.scenario->world.obstacles.size(), 3u);
+  const Result<Scenario> base = load_scenario_file(scenario_path("paper"));
+  ASSERT_TRUE(base.ok());
+  const Result<Scenario> l =
+      parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base);
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
+  EXPECT_DOUBLE_EQ(l->params.smc.k1, 3.5);
+  EXPECT_DOUBLE_EQ(l->params.smc.k2, 2.0);  // from the base, key by key
+  EXPECT_EQ(l->seed, 9u);
+  EXPECT_EQ(l->vehicles.size(), 3u);
+  EXPECT_EQ(l->world.obstacles.size(), 3u);
   // Arrays replace: one obstacle in the document means one obstacle.
-  const ScenarioLoad r = parse_scenario(
-      R"({"world": {"obstacles": [{"type": "circle", "center": [10, 5]}]}})", &*base.scenario);
-  ASSERT_TRUE(r.scenario) << format_problems(r.problems);
-  ASSERT_EQ(r.scenario->world.obstacles.size(), 1u);
-  EXPECT_EQ(r.scenario->world.obstacles[0].id, "obstacle-0");  // generated id
-  EXPECT_DOUBLE_EQ(r.scenario->world.bounds.max_x_m, 32.0);    // bounds kept from the base
+  const Result<Scenario> r = parse_scenario(
+      R"({"world": {"obstacles": [{"type": "circle", "center": [10, 5]}]}})", &*base);
+  ASSERT_TRUE(r.ok()) << format_problems(issues_of(r));
+  ASSERT_EQ(r->world.obstacles.size(), 1u);
+  EXPECT_EQ(r->world.obstacles[0].id, "obstacle-0");  // generated id
+  EXPECT_DOUBLE_EQ(r->world.bounds.max_x_m, 32.0);    // bounds kept from the base
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -252,9 +255,9 @@ TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
 
 TEST(ScenarioErrors, MalformedJsonGivesLineAndColumn) {
   // Line 3 is `  "seed" 1`: the '1' where ':' belongs is column 2 + 6 + 1 + 1 = 10.
-  const ScenarioLoad l = parse_scenario("{\n  \"name\": \"x\",\n  \"seed\" 1\n}");
+  const Result<Scenario> l = parse_scenario("{\n  \"name\": \"x\",\n  \"seed\" 1\n}");
   EXPECT_ONLY_PROBLEM(l, "", "malformed JSON at line 3, column 10");
-  EXPECT_TRUE(has_problem(l, "", "expected ':'")) << format_problems(l.problems);
+  EXPECT_TRUE(has_problem(l, "", "expected ':'")) << format_problems(issues_of(l));
   EXPECT_ONLY_PROBLEM(parse_scenario(""), "", "malformed JSON at line 1, column 1");
   EXPECT_ONLY_PROBLEM(parse_scenario("{} x"), "", "malformed JSON at line 1, column 4");
 }
@@ -270,8 +273,8 @@ TEST(ScenarioErrors, UnknownKeysAtEveryLevel) {
   j["params"]["smc"]["k3"] = 1;
   j["params"]["gravity"] = {};
   j["a/b~c"] = 1;  // escaped per RFC 6901
-  const ScenarioLoad l = parse_scenario(j.dump());
-  EXPECT_EQ(l.problems.size(), 9u) << format_problems(l.problems);
+  const Result<Scenario> l = parse_scenario(j.dump());
+  EXPECT_EQ(issues_of(l).size(), 9u) << format_problems(issues_of(l));
   EXPECT_TRUE(has_problem(l, "/colour", "unknown key 'colour'"));
   EXPECT_TRUE(has_problem(l, "/world/bounds/min_z_m", "unknown key 'min_z_m'"));
   EXPECT_TRUE(has_problem(l, "/world/obstacles/1/height_m", "unknown key"));
@@ -331,18 +334,44 @@ TEST(ScenarioErrors, OutOfRangeParameters) {
   EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/safety_distance_m", -0.01),
                       "/params/vfh/safety_distance_m", "must be a finite number >= 0");
   EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/k", 2), "/params/repulsion/k",
-                      "must be a finite number < 0");
+                      "must be a finite number <= 0");
   EXPECT_ONLY_PROBLEM(paper_with("/params/grid/prob_hit", 0.4), "/params/grid/prob_hit",
                       "must be a finite number in (0.5, 1)");
   EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/beams", 0), "/params/lidar/beams",
                       "must be an integer > 0");
   EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/range_min_m", 5.0), "/params/lidar/range_max_m",
                       "must be > range_min_m (5)");
-  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/r_out_m", 0.3), "/params/repulsion/r_out_m",
-                      "must be > 2·r_in_m (0.3)");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/repulsion/r_out_m", 0.2), "/params/repulsion/r_out_m",
+                      "must be >= 2·r_in_m (0.3)");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/speed_mps", 1.5), "/mission/speed_mps",
                       "must be <= max_speed_mps (1)");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/spacing_m", 0), "/mission/formation/spacing_m",
+                      "> 0");
+}
+
+TEST(ScenarioErrors, VfhAndRepulsionBoundsAreTheStructs) {
+  // The bounds are control/vfh.hpp's and control/repulsion.hpp's tables: the edge values that
+  // still work are admitted, the ones that break the algorithm are not.
+  EXPECT_TRUE(paper_with("/params/repulsion/k", 0).ok());           // a constant push
+  EXPECT_TRUE(paper_with("/params/repulsion/r_out_m", 0.3).ok());   // = 2·r_in
+  EXPECT_TRUE(paper_with("/params/vfh/threshold_high", 3.0).ok());  // = threshold_low
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/distance_max_m", 0.05), "/params/vfh/distance_max_m",
+                      "must be > distance_min_m (0.05)");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/sectors", 1), "/params/vfh/sectors",
+                      "must be an integer in [2, 7200]");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/sectors", 7201), "/params/vfh/sectors",
+                      "must be an integer in [2, 7200]");
+  EXPECT_ONLY_PROBLEM(paper_with("/params/vfh/window_cells", 4), "/params/vfh/window_cells",
+                      "must be 0 (derived) or odd and >= 3");
+}
+
+TEST(ScenarioErrors, LidarPeriodShorterThanTheControlPeriod) {
+  // The simulator scans on control steps; before, such a file loaded and the Simulator threw.
+  EXPECT_ONLY_PROBLEM(paper_with("/params/lidar/period_s", 0.01), "/params/lidar/period_s",
+                      "must be >= sim.control_period_s (0.05)");
+  EXPECT_TRUE(paper_with("/params/lidar/period_s", 0.05).ok());
+  // Reported once when the control period is what is wrong.
+  EXPECT_ONLY_PROBLEM(paper_with("/params/sim/control_period_s", 0), "/params/sim/control_period_s",
                       "> 0");
 }
 
@@ -402,7 +431,7 @@ TEST(ScenarioErrors, VehiclesOverlappingEachOther) {
                       "/vehicles/2/pose",
                       "overlaps vehicle 'agv1' (centre distance 0.29 m < 0.3 m");
   // Exactly touching (0.3 m) is allowed.
-  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({0.3, 0.0, 0.0})).problems.empty());
+  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({0.3, 0.0, 0.0})).ok());
 }
 
 TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
@@ -417,7 +446,7 @@ TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
                                                                               // thickness
   j["world"]["obstacles"].push_back(json::parse(R"({"id": "box", "type": "polygon",
                                                     "vertices": [[-6, 4], [-4, 4], [-4, 6], [-6, 6]]})"));
-  const ScenarioLoad l = parse_scenario(j.dump());
+  const Result<Scenario> l = parse_scenario(j.dump());
   // agv3 (5, -5) is 1.0 m from the wall line: clearance 0.2 m >= 0.15, free. agv2 (-5, 5) is
   // inside the box.
   EXPECT_ONLY_PROBLEM(l, "/vehicles/1/pose", "overlaps static obstacle 'box'");
@@ -437,7 +466,7 @@ TEST(ScenarioErrors, VehicleOutsideTheBounds) {
   // max_x 32: a centre at 31.9 with r 0.15 reaches 32.05.
   EXPECT_ONLY_PROBLEM(paper_with("/vehicles/2/pose", json::array({31.9, 0.0, 0.0})),
                       "/vehicles/2/pose", "outside the bounds (x in [-8, 32], y in [-9, 9])");
-  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({31.85, 0.0, 0.0})).problems.empty());
+  EXPECT_TRUE(paper_with("/vehicles/2/pose", json::array({31.85, 0.0, 0.0})).ok());
 }
 
 TEST(ScenarioErrors, WaypointOutsideTheBounds) {
@@ -466,8 +495,9 @@ TEST(ScenarioErrors, MissionLeaderAndFollowers) {
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission", "missing required key 'leader'");
   json k = paper_json();
   k.erase("vehicles");
-  const ScenarioLoad l = parse_scenario(k.dump());
-  EXPECT_TRUE(has_problem(l, "", "missing required key 'vehicles'")) << format_problems(l.problems);
+  const Result<Scenario> l = parse_scenario(k.dump());
+  EXPECT_TRUE(has_problem(l, "", "missing required key 'vehicles'"))
+      << format_problems(issues_of(l));
 }
 
 TEST(ScenarioErrors, TopologyOfWrongSize) {
@@ -498,7 +528,7 @@ TEST(ScenarioErrors, TopologyWithoutSpanningTreeRootedAtTheLeader) {
   // A chain agv1 -> agv2 -> agv3 is a spanning tree.
   EXPECT_TRUE(
       paper_with("/mission/topology/adjacency", json::parse("[[0, 0, 0], [1, 0, 0], [0, 1, 0]]"))
-          .problems.empty());
+          .ok());
   // The same through edges.
   EXPECT_ONLY_PROBLEM(
       paper_with("/mission/topology", json::parse(R"({"edges": [["agv2", "agv3"]]})")),
@@ -526,7 +556,7 @@ TEST(ScenarioErrors, CustomFormationOffsetsCount) {
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets",
                       "one offset per follower: 2 followers, 1 offsets");
   j["mission"]["formation"]["offsets"].push_back(json::array({-1, -1}));
-  EXPECT_TRUE(parse_scenario(j.dump()).problems.empty());
+  EXPECT_TRUE(parse_scenario(j.dump()).ok());
   j["mission"]["formation"]["shape"] = "triangle";
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission/formation/offsets",
                       "only used with shape 'custom'");
@@ -538,12 +568,12 @@ TEST(ScenarioErrors, SlotAssignment) {
                       "unknown slot assignment 'best' (expected one of: fixed, optimal)");
   EXPECT_ONLY_PROBLEM(paper_with("/mission/formation/assignment", 1),
                       "/mission/formation/assignment", "string");
-  const ScenarioLoad l = paper_with("/mission/formation/assignment", "optimal");
-  ASSERT_TRUE(l.scenario) << (l.problems.empty() ? "" : l.problems[0].message);
-  EXPECT_EQ(l.scenario->mission.formation.assignment, SlotAssignment::optimal);
-  EXPECT_EQ(scenario_to_json(*l.scenario)["mission"]["formation"]["assignment"], "optimal");
-  EXPECT_EQ(scenario_to_json(*load_scenario_file(scenario_path("paper"))
-                                  .scenario)["mission"]["formation"]["assignment"],
+  const Result<Scenario> l = paper_with("/mission/formation/assignment", "optimal");
+  ASSERT_TRUE(l.ok()) << (l.ok() ? "" : issues_of(l)[0].detail);
+  EXPECT_EQ(l->mission.formation.assignment, SlotAssignment::optimal);
+  EXPECT_EQ(scenario_to_json(*l)["mission"]["formation"]["assignment"], "optimal");
+  EXPECT_EQ(scenario_to_json(
+                *load_scenario_file(scenario_path("paper")))["mission"]["formation"]["assignment"],
             "fixed");
 }
 
@@ -558,11 +588,11 @@ TEST(ScenarioErrors, UnknownEnumStrings) {
                       "unknown switching law 'tanh'");
   // Every spelling is accepted.
   for (const char* s : {"triangle", "line_abreast", "column", "wedge", "diamond"})
-    EXPECT_TRUE(paper_with("/mission/formation/shape", s).problems.empty()) << s;
+    EXPECT_TRUE(paper_with("/mission/formation/shape", s).ok()) << s;
   for (const char* s : {"matlab", "paper", "classic"})
-    EXPECT_TRUE(paper_with("/params/vfh/variant", s).problems.empty()) << s;
+    EXPECT_TRUE(paper_with("/params/vfh/variant", s).ok()) << s;
   for (const char* s : {"sign", "saturation"})
-    EXPECT_TRUE(paper_with("/params/smc/law", s).problems.empty()) << s;
+    EXPECT_TRUE(paper_with("/params/smc/law", s).ok()) << s;
 }
 
 TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
@@ -570,13 +600,13 @@ TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
   EXPECT_ONLY_PROBLEM(paper_with("/seed", 1.5), "/seed", "must be a non-negative integer");
   EXPECT_ONLY_PROBLEM(paper_with("/seed", "7"), "/seed",
                       "expected a non-negative integer, got string");
-  const ScenarioLoad big = paper_with("/seed", 18446744073709551615ull);
-  ASSERT_TRUE(big.scenario);
-  EXPECT_EQ(big.scenario->seed, 18446744073709551615ull);
+  const Result<Scenario> big = paper_with("/seed", 18446744073709551615ull);
+  ASSERT_TRUE(big.ok());
+  EXPECT_EQ(big->seed, 18446744073709551615ull);
 }
 
 TEST(ScenarioErrors, MissingFile) {
-  const ScenarioLoad l = load_scenario_file("/nonexistent/dir/x.json");
+  const Result<Scenario> l = load_scenario_file("/nonexistent/dir/x.json");
   EXPECT_ONLY_PROBLEM(l, "", "/nonexistent/dir/x.json: No such file or directory");
 }
 
@@ -589,24 +619,24 @@ TEST(ScenarioErrors, EveryProblemIsReportedAtOnce) {
   j["mission"]["waypoints"][0] = json::array({100.0, 0.0});
   j["world"]["obstacles"][1]["radius_m"] = 0;
   j["bogus"] = true;
-  const ScenarioLoad l = parse_scenario(j.dump());
-  EXPECT_FALSE(l.scenario);
+  const Result<Scenario> l = parse_scenario(j.dump());
+  EXPECT_FALSE(l.ok());
   std::set<std::string> paths;
-  for (const auto& p : l.problems) paths.insert(p.path);
+  for (const auto& p : issues_of(l)) paths.insert(p.pointer);
   EXPECT_EQ(paths, (std::set<std::string>{"/seed", "/params/smc/k1", "/params/vfh/variant",
                                           "/vehicles/2/pose", "/mission/waypoints/0",
                                           "/world/obstacles/1/radius_m", "/bogus"}))
-      << format_problems(l.problems);
-  EXPECT_EQ(l.problems.size(), 7u) << format_problems(l.problems);
+      << format_problems(issues_of(l));
+  EXPECT_EQ(issues_of(l).size(), 7u) << format_problems(issues_of(l));
 }
 
 TEST(ScenarioErrors, OwnFieldCheckAndStructValidateDoNotReportTwice) {
   // Both the loader's table and SmcParams::validate reject k1 = -1: one problem, at the field.
-  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  Scenario s = *load_scenario_file(scenario_path("paper"));
   s.params.smc.k1 = -1.0;
-  const auto problems = validate_scenario(s);
+  const auto problems = issues_of(validate_scenario(s));
   ASSERT_EQ(problems.size(), 1u) << format_problems(problems);
-  EXPECT_EQ(problems[0], (ScenarioProblem{"/params/smc/k1", "must be a finite number > 0"}));
+  EXPECT_EQ(problems[0], (Issue{"/params/smc/k1", "must be a finite number > 0"}));
 }
 
 TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
@@ -635,31 +665,29 @@ TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
 }
 
 TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
-  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  Scenario s = *load_scenario_file(scenario_path("paper"));
   s.vehicles[1].initial_pose.x = std::nan("");
   s.params.sim.duration_s = std::numeric_limits<double>::infinity();
   s.world.obstacles[0].shape = Circle{{std::nan(""), 0.0}, 0.5};
-  const auto problems = validate_scenario(s);
-  ScenarioLoad l;
-  l.problems = problems;
-  EXPECT_TRUE(has_problem(l, "/vehicles/1/pose", "finite")) << format_problems(problems);
-  EXPECT_TRUE(has_problem(l, "/params/sim/duration_s", "must be a finite number > 0"));
-  EXPECT_TRUE(has_problem(l, "/world/obstacles/0/center", "finite"));
+  const auto problems = issues_of(validate_scenario(s));
+  EXPECT_TRUE(has_problem(problems, "/vehicles/1/pose", "finite")) << format_problems(problems);
+  EXPECT_TRUE(has_problem(problems, "/params/sim/duration_s", "must be a finite number > 0"));
+  EXPECT_TRUE(has_problem(problems, "/world/obstacles/0/center", "finite"));
 }
 
 // ----------------------------------------------------------------------------------------------
 // Missions (REST body) and formatting.
 
 TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
-  const Scenario base = *load_scenario_file(scenario_path("paper")).scenario;
-  const ScenarioLoad ok = apply_mission_json(
+  const Scenario base = *load_scenario_file(scenario_path("paper"));
+  const Result<Scenario> ok = apply_mission_json(
       base, json::parse(R"({"waypoints": [[3, 3], [10, -4]], "speed_mps": 0.4})"));
-  ASSERT_TRUE(ok.scenario) << format_problems(ok.problems);
-  EXPECT_EQ(ok.scenario->mission.waypoints, (std::vector<Vec2>{{3, 3}, {10, -4}}));
-  EXPECT_DOUBLE_EQ(ok.scenario->mission.speed_mps, 0.4);
-  EXPECT_EQ(ok.scenario->mission.leader, "agv1");                     // kept
-  EXPECT_EQ(ok.scenario->mission.adjacency, base.mission.adjacency);  // kept
-  EXPECT_EQ(scenario_to_json(*ok.scenario)["params"], scenario_to_json(base)["params"]);
+  ASSERT_TRUE(ok.ok()) << format_problems(issues_of(ok));
+  EXPECT_EQ(ok->mission.waypoints, (std::vector<Vec2>{{3, 3}, {10, -4}}));
+  EXPECT_DOUBLE_EQ(ok->mission.speed_mps, 0.4);
+  EXPECT_EQ(ok->mission.leader, "agv1");                     // kept
+  EXPECT_EQ(ok->mission.adjacency, base.mission.adjacency);  // kept
+  EXPECT_EQ(scenario_to_json(*ok)["params"], scenario_to_json(base)["params"]);
 
   EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"leader": "nobody"})")),
                       "/mission/leader", "unknown vehicle id 'nobody'");
@@ -670,9 +698,9 @@ TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
   EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"go": true})")), "/mission/go",
                       "unknown key 'go'");
   // mission_to_json is accepted back unchanged.
-  const ScenarioLoad same = apply_mission_json(base, mission_to_json(base.mission));
-  ASSERT_TRUE(same.scenario) << format_problems(same.problems);
-  EXPECT_EQ(scenario_to_json(*same.scenario).dump(), scenario_to_json(base).dump());
+  const Result<Scenario> same = apply_mission_json(base, mission_to_json(base.mission));
+  ASSERT_TRUE(same.ok()) << format_problems(issues_of(same));
+  EXPECT_EQ(scenario_to_json(*same).dump(), scenario_to_json(base).dump());
 }
 
 TEST(ScenarioFormat, OneLinePerProblem) {
@@ -711,19 +739,19 @@ TEST(ScenarioFuzz, RandomMutationsNeverThrow) {
           break;  // replace
       }
     }
-    ScenarioLoad l;
+    Result<Scenario> l = Problem{};
     ASSERT_NO_THROW(l = parse_scenario(text)) << text;
-    EXPECT_EQ(l.scenario.has_value(), l.problems.empty());
-    for (const auto& p : l.problems) {
-      EXPECT_FALSE(p.message.empty());
-      EXPECT_TRUE(p.path.empty() || p.path[0] == '/') << p.path;
+    EXPECT_EQ(l.ok(), issues_of(l).empty());
+    for (const auto& p : issues_of(l)) {
+      EXPECT_FALSE(p.detail.empty());
+      EXPECT_TRUE(p.pointer.empty() || p.pointer[0] == '/') << p.pointer;
     }
-    if (l.scenario) {
+    if (l.ok()) {
       ++accepted;
-      const json j = scenario_to_json(*l.scenario);
-      const ScenarioLoad again = parse_scenario(j.dump());
-      ASSERT_TRUE(again.scenario) << format_problems(again.problems);
-      EXPECT_EQ(scenario_to_json(*again.scenario).dump(), j.dump());
+      const json j = scenario_to_json(*l);
+      const Result<Scenario> again = parse_scenario(j.dump());
+      ASSERT_TRUE(again.ok()) << format_problems(issues_of(again));
+      EXPECT_EQ(scenario_to_json(*again).dump(), j.dump());
     } else {
       ++rejected;
     }
@@ -750,7 +778,7 @@ void collect_keys(const json& j, std::set<std::string>& keys) {
 TEST(ScenarioDocs, EveryKeyIsDocumented) {
   const std::string doc = read_text(std::string(AGV_SOURCE_DIR) + "/docs/scenarios.md");
   ASSERT_FALSE(doc.empty());
-  Scenario s = *load_scenario_file(scenario_path("paper")).scenario;
+  Scenario s = *load_scenario_file(scenario_path("paper"));
   s.world.obstacles.push_back({"p", Polygon{{{1, 1}, {2, 1}, {2, 2}}}});
   s.world.obstacles.push_back({"w", Wall{}});
   s.world.dynamic_obstacles.push_back({});

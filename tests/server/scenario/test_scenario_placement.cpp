@@ -24,10 +24,10 @@ json paper_json() {
   return json::parse(s.str());
 }
 
-bool overlaps_wall(const ScenarioLoad& l) {
-  for (const auto& p : l.problems)
-    if (p.path == "/vehicles/2/pose" &&
-        p.message.find("overlaps static obstacle 'w'") != std::string::npos)
+bool overlaps_wall(const Result<Scenario>& l) {
+  for (const auto& p : issues_of(l))
+    if (p.pointer == "/vehicles/2/pose" &&
+        p.detail.find("overlaps static obstacle 'w'") != std::string::npos)
       return true;
   return false;
 }
@@ -38,7 +38,7 @@ struct WallEnd {
   Wall wall{{-6.0, -6.0}, {-2.0, -6.0}, 0.2};
   double body_radius_m = 0.15;
 
-  ScenarioLoad place_at(Vec2 p) const {
+  Result<Scenario> place_at(Vec2 p) const {
     json j = paper_json();
     j["world"]["obstacles"].push_back({{"id", "w"},
                                        {"type", "wall"},
@@ -56,11 +56,11 @@ TEST(ScenarioPlacement, BeyondAWallsEndIsFreeAsInTheSimulator) {
   // 0.2 m beyond the end: 0.2 m from the box, but only 0.1 m from a capsule of radius 0.1.
   const Vec2 p{-1.8, -6.0};
   ASSERT_GE(clearance(w.wall, p), w.body_radius_m);
-  const ScenarioLoad l = w.place_at(p);
-  ASSERT_TRUE(l.scenario.has_value()) << format_problems(l.problems);
+  const Result<Scenario> l = w.place_at(p);
+  ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   EXPECT_FALSE(overlaps_wall(l));
 
-  const Simulator sim(*l.scenario);
+  const Simulator sim(*l);
   EXPECT_EQ(sim.metrics().collisions, 0);
   for (const SimEvent& e : sim.step_events()) EXPECT_NE(e.kind, EventKind::collision_obstacle);
   EXPECT_GE(sim.metrics().min_obstacle_clearance_m, 0.0);
@@ -71,10 +71,10 @@ TEST(ScenarioPlacement, ReachingIntoTheBoxNearItsEndIsRefused) {
   // 0.14 m beyond the end: the body reaches 0.01 m into the box.
   const Vec2 p{-1.86, -6.0};
   ASSERT_LT(clearance(w.wall, p), w.body_radius_m);
-  const ScenarioLoad l = w.place_at(p);
-  EXPECT_FALSE(l.scenario.has_value());
-  EXPECT_TRUE(overlaps_wall(l)) << format_problems(l.problems);
-  EXPECT_EQ(l.problems.size(), 1u) << format_problems(l.problems);
+  const Result<Scenario> l = w.place_at(p);
+  EXPECT_FALSE(l.ok());
+  EXPECT_TRUE(overlaps_wall(l)) << format_problems(issues_of(l));
+  EXPECT_EQ(issues_of(l).size(), 1u) << format_problems(issues_of(l));
 }
 
 TEST(ScenarioPlacement, NearTheWallsCornerFollowsTheBox) {
@@ -82,7 +82,7 @@ TEST(ScenarioPlacement, NearTheWallsCornerFollowsTheBox) {
   // Diagonally off the corner (-2, -5.9): the box is 0.16 m away, the capsule 0.14 m.
   const Vec2 free{-2.0 + 0.16 / std::sqrt(2.0), -5.9 + 0.16 / std::sqrt(2.0)};
   ASSERT_GE(clearance(w.wall, free), w.body_radius_m);
-  EXPECT_TRUE(w.place_at(free).scenario.has_value()) << format_problems(w.place_at(free).problems);
+  EXPECT_TRUE(w.place_at(free).ok()) << format_problems(issues_of(w.place_at(free)));
   const Vec2 touching{-2.0 + 0.14 / std::sqrt(2.0), -5.9 + 0.14 / std::sqrt(2.0)};
   ASSERT_LT(clearance(w.wall, touching), w.body_radius_m);
   EXPECT_TRUE(overlaps_wall(w.place_at(touching)));

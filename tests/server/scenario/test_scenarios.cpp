@@ -13,9 +13,9 @@ namespace agv {
 namespace {
 
 Scenario load(const std::string& name) {
-  ScenarioLoad l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
-  EXPECT_TRUE(l.scenario.has_value()) << format_problems(l.problems);
-  return l.scenario ? *l.scenario : Scenario{};
+  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
+  EXPECT_TRUE(l.ok()) << format_problems(issues_of(l));
+  return l.ok() ? *l : Scenario{};
 }
 
 struct Trace {
