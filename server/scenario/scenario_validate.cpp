@@ -1,6 +1,8 @@
 // Semantic checks of a scenario however it was built (from a file, the REST API or code): ranges,
-// geometry, placement, ids, vehicle sources, mission and topology, and each parameter group's own
-// validate(). Every problem is reported at the JSON Pointer the value has in a scenario file.
+// geometry, placement, ids, vehicle sources, mission and topology, and every parameter group's
+// ranges and orderings from the table next to its struct, plus the rules across groups (the lidar
+// period against the control period). Every problem is reported at the JSON Pointer the value has
+// in a scenario file.
 #include <string>
 
 #include "server/scenario/scenario_detail.hpp"
