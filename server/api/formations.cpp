@@ -31,6 +31,7 @@ ApiResponse preview_formation(const ApiServices& api, const RequestContext& requ
   try {
     slots = mission_follower_slots(scenario);
   } catch (const std::invalid_argument& e) {
+    // sim/ signals a formation it cannot lay out by this exception.
     return unprocessable({{"/formation", e.what()}});
   }
   return json_response(200, {{"scenario", scenario.name},

@@ -15,12 +15,12 @@ std::optional<MissionBody> read_mission_body(const ApiServices& api, const Reque
                                              ApiResponse& error) {
   auto body = parse_body(request.body(), error);
   if (!body) return std::nullopt;
-  ScenarioLoad l = api.runs.resolve_mission(*body, "");
-  if (!l.scenario) {
-    error = unprocessable(l.problems);
+  Result<Scenario> l = api.runs.resolve_mission(*body, "");
+  if (!l) {
+    error = respond(l.problem());
     return std::nullopt;
   }
-  return MissionBody{std::move(*body), std::move(*l.scenario)};
+  return MissionBody{std::move(*body), std::move(l).value()};
 }
 
 ApiResponse list_missions(const ApiServices& api, const RequestContext&) {

@@ -33,9 +33,9 @@ struct RunScene {
 RunScene scene_of(const RunRecord& run) {
   RunScene s;
   if (!run.config.is_object() || !run.config.contains("scenario")) return s;
-  const ScenarioLoad load = parse_scenario_json(run.config["scenario"]);
-  if (!load.scenario) return s;
-  const Scenario& sc = *load.scenario;
+  const Result<Scenario> load = parse_scenario_json(run.config["scenario"]);
+  if (!load) return s;
+  const Scenario& sc = *load;
   s.world = sc.world;
   s.leader = sc.mission.leader;
   for (const VehicleSpec& v : sc.vehicles)

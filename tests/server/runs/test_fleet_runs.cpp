@@ -248,7 +248,7 @@ struct FleetEnv : FleetHolder, test::ApiEnv {
                }) {}
   /// Stores `doc` as a scenario and dispatches it; returns the run id.
   std::string dispatch(const json& doc, json mission = json::object()) {
-    EXPECT_TRUE(runs->put_scenario(doc["name"], doc).empty());
+    EXPECT_TRUE(runs->put_scenario(doc["name"], doc).ok());
     mission["scenario"] = doc["name"];
     const ApiResponse r = call("POST", "/api/v1/runs", json{{"mission", mission}}.dump());
     EXPECT_EQ(r.status, 202) << r.body;
@@ -415,7 +415,7 @@ TEST(FleetRuns, ExternalRunBesideASimulatedRun) {
   }
   twin["mission"]["leader"] = "tagv1";
   twin["mission"]["followers"] = {"tagv2", "tagv3"};
-  ASSERT_TRUE(env.runs->put_scenario("twin", twin).empty());
+  ASSERT_TRUE(env.runs->put_scenario("twin", twin).ok());
   const ApiResponse c =
       env.call("POST", "/api/v1/runs", json{{"mission", {{"scenario", "twin"}}}}.dump());
   EXPECT_EQ(c.status, 409) << c.body;
