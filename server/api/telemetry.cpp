@@ -1,29 +1,30 @@
 // GET /runs/{id}/telemetry: a run's samples as JSON ({"samples": [...]}) or CSV, streamed in
 // chunks, filtered by vehicle and time window and decimated to a maximum rate per vehicle.
+#include <optional>
 #include <unordered_map>
 
 #include "server/api/handlers.hpp"
 #include "server/api/views.hpp"
 #include "server/store/run_store.hpp"
+#include "server/store/sample_cursor.hpp"
 #include "server/telemetry/sample.hpp"
 
 namespace agv::api {
 
 namespace {
 
-// Telemetry streamed in chunks: each chunk is a fresh bounded query continuing after the last row
-// passed on (t_s, then the count of rows already seen at that t_s), so neither the store nor this
-// side ever holds more than one chunk. Decimation (max_rate_hz) is applied here, per vehicle.
+// Telemetry streamed in chunks: each chunk is one batch of the store's SampleCursor (a fresh
+// bounded query continuing after the last row read), so neither the store nor this side ever
+// holds more than one chunk. Decimation (max_rate_hz) is applied here, per vehicle; every row
+// read counts towards the chunk, decimated or not.
 struct TelemetryCursor {
-  RunStore* store = nullptr;
   SampleQuery query;
+  std::optional<SampleCursor> rows;  ///< set once the filters are read
   bool csv = true;
   std::size_t chunk_rows = 2000;
   std::unordered_map<std::string, std::string> roles;   ///< vehicle id → role; absent = "idle"
   std::unordered_map<std::string, double> last_passed;  ///< vehicle id → t_s of its last row out
   double max_rate_hz = 0.0;
-  std::optional<double> cursor_t;
-  std::size_t seen_at_cursor = 0;
   bool started = false;
   bool done = false;
   bool first_row = true;
@@ -35,41 +36,15 @@ struct TelemetryCursor {
       started = true;
       chunk += csv ? telemetry_csv_header() : "{\"samples\":[";
     }
-    SampleQuery q = query;
-    q.max_rate_hz = 0.0;
-    if (cursor_t) q.from_s = *cursor_t;
-    std::size_t skip = cursor_t ? seen_at_cursor : 0;
-    std::size_t taken = 0;
-    bool hit_limit = false;
-    // Every row read counts towards the chunk, decimated or not: the cursor counts rows read.
-    auto count = [&] {
-      if (++taken < chunk_rows) return true;
-      hit_limit = true;
-      return false;
-    };
-    const bool ok = store->for_each_sample(q, [&](const SampleRow& r) {
-      if (skip > 0 && cursor_t && r.t_s == *cursor_t) {
-        --skip;
-        return true;
-      }
-      advance_cursor(r.t_s);
+    const bool ok = rows->next_batch(chunk_rows, [&](const SampleRow& r) {
       if (!decimated_out(r)) append(chunk, r);
-      return count();
+      return true;
     });
-    if (!ok || !hit_limit) {
+    if (!ok || rows->done()) {
       done = true;
       if (!csv) chunk += ok ? "]}" : "],\"error\":\"database error while streaming\"}";
     }
     return !chunk.empty() || !done;
-  }
-
-  void advance_cursor(double t_s) {
-    if (cursor_t && t_s == *cursor_t) {
-      ++seen_at_cursor;
-    } else {
-      cursor_t = t_s;
-      seen_at_cursor = 1;
-    }
   }
 
   // True when the vehicle's last row passed on is less than 1/max_rate_hz (less 1 µs) ago;
@@ -135,7 +110,6 @@ ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request)
   auto run = api.store.get_run(request.param(0));
   if (!run) return not_found("no run " + request.param(0));
   auto cur = std::make_shared<TelemetryCursor>();
-  cur->store = &api.store;
   cur->chunk_rows = std::max<std::size_t>(api.options.telemetry_chunk_rows, 1);
   cur->query.run_id = run->id;
   if (Status filters = read_filters(request, *cur); !filters) return respond(filters.problem());
@@ -143,6 +117,7 @@ ApiResponse get_telemetry(const ApiServices& api, const RequestContext& request)
   if (format.empty()) return bad_request("format must be json or csv");
   cur->csv = format == "csv";
   for (const auto& v : run->vehicles) cur->roles[v.vehicle_id] = v.role;
+  cur->rows.emplace(api.store, cur->query);
   ApiResponse r;
   r.headers.emplace_back("Content-Type", cur->csv ? "text/csv; charset=utf-8" : kJsonType);
   r.stream = [cur](std::string& chunk) { return cur->next(chunk); };
