@@ -1,8 +1,8 @@
 #pragma once
 // The Beast and Asio headers of the network edge and the short names its code uses (beast, http,
 // websocket, net, tcp). Included only by the Beast translation units of server/http/
-// (http_server.cpp, ws_session.cpp) and by the tests that talk to them: each such unit costs
-// tens of seconds to compile, so keep their number small.
+// (http_server.cpp, ws_session.cpp, foxglove_server.cpp) and by the tests that talk to them: each
+// such unit costs tens of seconds to compile, so keep their number small.
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>

@@ -2,10 +2,6 @@
 #include "server/http/foxglove_server.hpp"
 
 #include <atomic>
-#include <boost/asio.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
-#include <boost/beast/websocket.hpp>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -13,15 +9,10 @@
 #include <thread>
 
 #include "server/foxglove/live.hpp"
+#include "server/http/beast.hpp"
 #include "server/runs/run_manager.hpp"
 
 namespace agv {
-
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
 
 namespace {
 
