@@ -79,7 +79,8 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
   target_link_options(mavlink_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(mavlink_fuzz PRIVATE agv_warnings)
   # The JSON-over-UDP parser; corpus in fuzz/corpus/json_udp (the examples of docs/udp-protocol.md).
-  add_executable(json_udp_fuzz fuzz/json_udp_fuzz.cpp server/link/json/json_udp.cpp)
+  add_executable(json_udp_fuzz fuzz/json_udp_fuzz.cpp server/link/json/json_udp.cpp
+    server/core/json_depth.cpp)
   target_include_directories(json_udp_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(json_udp_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
     -fno-sanitize-recover=undefined)

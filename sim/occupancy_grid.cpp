@@ -287,26 +287,39 @@ struct OccupancyGrid::Impl {
   }
 };
 
-OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : params_(params) {
+std::string OccupancyGrid::why_not(const Bounds& bounds, const GridParams& params) {
   if (const auto errors = params.validate(); !errors.empty())
-    throw std::invalid_argument("GridParams: " + errors.front());
+    return "GridParams: " + errors.front();
   if (!(std::isfinite(bounds.min_x_m) && std::isfinite(bounds.min_y_m) &&
         std::isfinite(bounds.max_x_m) && std::isfinite(bounds.max_y_m)) ||
       !(bounds.max_x_m > bounds.min_x_m && bounds.max_y_m > bounds.min_y_m))
-    throw std::invalid_argument("OccupancyGrid: bounds must be finite and non-empty");
+    return "bounds must be finite and non-empty";
   const double res = params.resolution_m;
   const double lim = static_cast<double>(kMaxCells);
   if (std::abs(bounds.min_x_m / res) > lim || std::abs(bounds.max_x_m / res) > lim ||
       std::abs(bounds.min_y_m / res) > lim || std::abs(bounds.max_y_m / res) > lim)
-    throw std::invalid_argument("OccupancyGrid: bounds too large for the resolution");
+    return "bounds too large for the grid resolution";
   const long x0 = snap_down(bounds.min_x_m, res);
   const long y0 = snap_down(bounds.min_y_m, res);
   const long x1 = std::max(snap_up(bounds.max_x_m, res), x0 + 1);
   const long y1 = std::max(snap_up(bounds.max_y_m, res), y0 + 1);
   if ((x1 - x0) * (y1 - y0) > kMaxCells)
-    throw std::invalid_argument("OccupancyGrid: more than kMaxCells cells");
+    return "the grid would have " + std::to_string((x1 - x0) * (y1 - y0)) + " cells, more than " +
+           std::to_string(kMaxCells);
   if (x0 < -kKeyCentre || y0 < -kKeyCentre || x1 > kKeyCentre || y1 > kKeyCentre)
-    throw std::invalid_argument("OccupancyGrid: bounds leave OctoMap's key range");
+    return "the grid would leave OctoMap's key range (" + std::to_string(kKeyCentre) +
+           " cells either side of 0)";
+  return {};
+}
+
+OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : params_(params) {
+  if (const std::string why = why_not(bounds, params); !why.empty())
+    throw std::invalid_argument("OccupancyGrid: " + why);
+  const double res = params.resolution_m;
+  const long x0 = snap_down(bounds.min_x_m, res);
+  const long y0 = snap_down(bounds.min_y_m, res);
+  const long x1 = std::max(snap_up(bounds.max_x_m, res), x0 + 1);
+  const long y1 = std::max(snap_up(bounds.max_y_m, res), y0 + 1);
 
   impl_ = std::make_unique<Impl>(res);
   Impl& m = *impl_;

@@ -116,6 +116,9 @@ class OccupancyGrid {
   /// when params.validate() fails, the bounds are empty or non-finite, the grid would exceed
   /// kMaxCells or leave OctoMap's key range (±32768 cells around 0).
   OccupancyGrid(const Bounds& bounds, const GridParams& params);
+  /// Why a grid over `bounds` with `params` cannot be built, in words ("" = it can): the checks
+  /// the constructor makes, for validation to judge a scenario as the simulator will.
+  static std::string why_not(const Bounds& bounds, const GridParams& params);
   ~OccupancyGrid();
   OccupancyGrid(const OccupancyGrid&) = delete;
   OccupancyGrid& operator=(const OccupancyGrid&) = delete;

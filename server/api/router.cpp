@@ -9,6 +9,8 @@
 #include <cmath>
 #include <utility>
 
+#include "server/core/json_parse.hpp"
+
 namespace agv {
 
 using json = nlohmann::json;
@@ -281,17 +283,14 @@ ApiResponse unprocessable(std::vector<Issue> issues) {
 }
 
 std::optional<json> parse_body(const std::string& body, ApiResponse& error) {
-  try {
-    return json::parse(body);
-  } catch (const json::parse_error& e) {
-    error = problem_response(
-        400, "Malformed JSON",
-        "the body is not valid JSON: parse error at byte " + std::to_string(e.byte));
-    json j = json::parse(error.body);
-    j["position"] = e.byte;
-    error.body = j.dump();
-    return std::nullopt;
-  }
+  JsonError e;
+  std::optional<json> doc = parse_json(body, e);
+  if (doc) return doc;
+  error = problem_response(400, "Malformed JSON", "the body is not valid JSON: " + e.detail);
+  json j = json::parse(error.body);
+  if (e.byte > 0) j["position"] = e.byte;
+  error.body = j.dump();
+  return std::nullopt;
 }
 
 bool parse_double(const std::string& s, double& out) {

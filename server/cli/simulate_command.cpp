@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 
 #include "server/scenario/scenario_loader.hpp"
 #include "server/telemetry/run_summary.hpp"
@@ -41,7 +42,17 @@ int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& er
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   auto last_progress = t0;
-  Simulator sim(std::move(sc));
+  // Validation judges a scenario as the Simulator does; should a rule be missed there, the
+  // Simulator's own refusal still ends the command with a message, never an abort.
+  std::unique_ptr<Simulator> made;
+  try {
+    made = std::make_unique<Simulator>(std::move(sc));
+  } catch (const std::exception& e) {
+    err << "agv-station simulate: cannot simulate " << opt.scenario_path << ": " << e.what()
+        << "\n";
+    return 2;
+  }
+  Simulator& sim = *made;
   if (csv.is_open()) write_telemetry_csv_rows(csv, sim);
   const double duration = sim.scenario().params.sim.duration_s;
   while (!sim.finished()) {

@@ -6,17 +6,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/core/json_parse.hpp"
+
 namespace agv {
 
 ClientMessage parse_client_message(std::string_view text) {
   ClientMessage m;
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    m.error = "not valid JSON (parse error at byte " + std::to_string(e.byte) + ")";
+  JsonError error;
+  std::optional<nlohmann::json> parsed = parse_json(text, error);
+  if (!parsed) {
+    m.error = "not valid JSON (" + error.detail + ")";
     return m;
   }
+  const nlohmann::json& j = *parsed;
   if (!j.is_object()) {
     m.error = "a message must be a JSON object with a \"type\"";
     return m;

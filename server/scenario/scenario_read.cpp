@@ -10,6 +10,8 @@
 #include <sstream>
 #include <utility>
 
+#include "server/core/json_depth.hpp"
+#include "server/core/json_parse.hpp"
 #include "server/scenario/scenario_detail.hpp"
 
 namespace agv {
@@ -659,6 +661,10 @@ class PathTracker {
 }  // namespace
 
 Result<Scenario> parse_scenario(std::string_view json_text, const Scenario* base) {
+  if (json_nesting_exceeds(json_text, kMaxJsonDepth))
+    return one_problem(Problem::Kind::bad_request, "",
+                       "malformed JSON: nested deeper than " + std::to_string(kMaxJsonDepth) +
+                           " levels (a scenario needs 6)");
   try {
     Problems p;
     PathTracker tracker(p);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "server/scenario/scenario_detail.hpp"
+#include "sim/occupancy_grid.hpp"
 #include "sim/world.hpp"
 
 namespace agv {
@@ -485,12 +486,25 @@ void validate_params(const Parameters& q, Problems& p) {
 
 }  // namespace
 
+/// The simulator's grid must fit the world at the grid's resolution (OccupancyGrid's own rule).
+void check_grid_fits(const Scenario& s, Problems& p) {
+  // Problems already found in the bounds or the grid parameters are the cause: say only those.
+  for (const auto& f : p.findings)
+    if (f.path.starts_with("/world/bounds") || f.path.starts_with("/params/grid")) return;
+  if (const std::string why = OccupancyGrid::why_not(s.world.bounds, s.params.grid); !why.empty())
+    p.add("/world/bounds",
+          why + " at params.grid.resolution_m " + fmt(s.params.grid.resolution_m) +
+              " m: make the world smaller or the cells larger",
+          "/params/grid/resolution_m");
+}
+
 void validate_into(const Scenario& s, Problems& p) {
   IdIndex ids;
   validate_world(s.world, p, ids);
   validate_vehicles(s, p, ids);
   validate_mission(s, p);
   validate_params(s.params, p);
+  check_grid_fits(s, p);
 }
 
 }  // namespace scenario_detail

@@ -1,5 +1,7 @@
 #include "server/link/json/json_udp.hpp"
 #include "server/core/clock.hpp"
+#include "server/core/json_depth.hpp"
+#include "server/core/json_parse.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -309,6 +311,10 @@ ParseResult parse_impl(std::string_view datagram) {
   if (datagram.size() > kMaxDatagram) {
     r.error = "datagram of " + std::to_string(datagram.size()) + " bytes (max " +
               std::to_string(kMaxDatagram) + ")";
+    return r;
+  }
+  if (json_nesting_exceeds(datagram, kMaxJsonDepth)) {
+    r.error = "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels";
     return r;
   }
   const json doc =

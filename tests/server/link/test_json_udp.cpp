@@ -291,13 +291,19 @@ TEST(JsonUdp, RejectsHostileInput) {
             "not valid JSON (or not UTF-8)");
   EXPECT_EQ(error_of(envelope("heartbeat") + R"("vehicle":"\ud800"})"),
             "not valid JSON (or not UTF-8)");
-  // Deep nesting within the size limit: parsed (the ignored field), no stack trouble.
-  const std::string deep = envelope("heartbeat") + R"("vehicle":"a","x":)" + std::string(500, '[') +
-                           std::string(500, ']') + "}";
+  // Nesting is bounded like every document the server parses (kMaxJsonDepth = 64 levels): 64
+  // levels in all pass (the ignored field), 65 and more are refused before parsing.
+  const auto nested = [](std::size_t levels) {
+    return envelope("heartbeat") + R"("vehicle":"a","x":)" + std::string(levels, '[') +
+           std::string(levels, ']') + "}";
+  };
+  EXPECT_TRUE(parse(nested(63)).ok());
+  const std::string deep = nested(500);
   ASSERT_LE(deep.size(), kMaxDatagram);
-  EXPECT_TRUE(parse(deep).ok());
+  EXPECT_EQ(error_of(nested(64)), "nested deeper than 64 levels");
+  EXPECT_EQ(error_of(deep), "nested deeper than 64 levels");
   EXPECT_EQ(error_of(std::string(600, '[') + std::string(600, ']')),
-            "packet must be a JSON object");
+            "nested deeper than 64 levels");
   // Over the datagram limit: rejected before parsing.
   const std::string big =
       envelope("heartbeat") + R"("vehicle":"a","pad":")" + std::string(1200, ' ') + "\"}";
