@@ -112,7 +112,7 @@ target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 agv_server_part(NAME http
   SOURCES http_server.cpp ws_session.cpp ws_messages.cpp ws_protocol.cpp static_files.cpp
           foxglove_server.cpp
-  DEPENDS core api runs foxglove LINK Boost::headers spdlog::spdlog)
+  DEPENDS core store api runs foxglove LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
 agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp

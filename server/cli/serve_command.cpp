@@ -195,7 +195,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
       if (error) *error = "--foxglove must be HOST:PORT or off, got " + o.foxglove;
       return nullptr;
     }
-    impl->foxglove = std::make_unique<FoxgloveServer>(fo, *impl->runs);
+    impl->foxglove = std::make_unique<FoxgloveServer>(fo, *impl->runs, *impl->store);
     if (!impl->foxglove->start(&err)) {
       if (error) *error = err;
       return nullptr;

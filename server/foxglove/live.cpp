@@ -113,7 +113,7 @@ std::optional<std::uint32_t> LiveCatalog::id_of(const std::string& world,
 // --- messages --------------------------------------------------------------------------------
 
 std::vector<LiveMessage> live_messages(const Snapshot& s, const LiveCatalog& catalog,
-                                       const WorldLookup& worlds, bool with_world, bool with_grid) {
+                                       const SceneLookup& scenes, bool with_world, bool with_grid) {
   std::vector<LiveMessage> out;
   const std::uint64_t t = snapshot_ns(s);
   const std::string every{kEveryWorld};
@@ -135,9 +135,12 @@ std::vector<LiveMessage> live_messages(const Snapshot& s, const LiveCatalog& cat
       if (s.vehicles[i].id == v.vehicle_id && !v.scan_ranges.empty())
         put(world_of(s, i), scan_topic(v.vehicle_id), laser_scan(t, v.vehicle_id, v));
   put(every, std::string{kTransformsTopic}, frame_transforms(t, rows));
-  static const World kEmpty{};
+  static const WorldScene kEmpty{};
+  bool first_world = true;
   for (const RunView& w : s.runs) {
-    const World* world = worlds ? worlds(w.scenario) : nullptr;
+    const WorldScene* found = scenes ? scenes(w.run_id, w.scenario) : nullptr;
+    const WorldScene& scene = found != nullptr ? *found : kEmpty;
+    const std::string world_id = w.run_id.empty() ? std::string{"idle"} : w.run_id;
     std::vector<SampleRow> mine(
         rows.begin() + static_cast<std::ptrdiff_t>(w.first_vehicle),
         rows.begin() +
@@ -146,18 +149,24 @@ std::vector<LiveMessage> live_messages(const Snapshot& s, const LiveCatalog& cat
     for (std::size_t i = w.first_vehicle;
          i < w.first_vehicle + w.vehicle_count && i < s.vehicles.size(); ++i)
       if (s.vehicles[i].role == VehicleRole::leader) leader = s.vehicles[i].id;
-    json update = scene_formation(t, w.sim_time_s, world ? *world : kEmpty, mine, leader);
-    update["entities"][0]["id"] =
-        "formation/" + (w.run_id.empty() ? std::string{"idle"} : w.run_id);
+    json update = scene_formation(t, w.sim_time_s, scene.world, mine, leader);
+    update["entities"][0]["id"] = "formation/" + world_id;
     if (with_world) {
       std::vector<SceneVehicle> bodies;
       for (std::size_t i = w.first_vehicle;
            i < w.first_vehicle + w.vehicle_count && i < s.vehicles.size(); ++i)
         bodies.push_back({s.vehicles[i].id, s.vehicles[i].body_radius_m,
                           s.vehicles[i].role == VehicleRole::leader});
-      json statics = scene_world(t, world ? *world : kEmpty, bodies);
+      json statics = scene_world(t, scene, bodies, world_id);
       for (json& e : statics["entities"]) update["entities"].push_back(std::move(e));
+      // The worlds changed: what the previous ones drew goes (deletions apply before entities).
+      if (first_world)
+        update["deletions"].push_back(
+            {{"timestamp", {{"sec", t / 1'000'000'000u}, {"nsec", t % 1'000'000'000u}}},
+             {"type", 1},
+             {"id", ""}});
     }
+    first_world = false;
     put(every, std::string{kSceneTopic}, update);
   }
   if (with_grid && s.grid && s.grid->width > 0) {

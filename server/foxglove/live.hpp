@@ -65,14 +65,16 @@ struct LiveMessage {
   std::shared_ptr<const std::string> payload;
 };
 
-/// What the scene draws of a world: its static obstacles (the scenario's, by name).
-using WorldLookup = std::function<const World*(const std::string& scenario)>;
+/// What the scene draws of a world (its obstacles and its mission's route), by the world's run
+/// id ("" = the idle scenario) and scenario name; nullptr = nothing known.
+using SceneLookup =
+    std::function<const WorldScene*(const std::string& run_id, const std::string& scenario)>;
 
 /// The messages of one snapshot: /tf, /scene (formation), and per vehicle pose, state and scan.
 /// `with_world` adds the static scene (obstacles, vehicle bodies: sent when the worlds change),
 /// `with_grid` the occupancy grid (sent when its revision changes).
 std::vector<LiveMessage> live_messages(const Snapshot& s, const LiveCatalog& catalog,
-                                       const WorldLookup& worlds, bool with_world, bool with_grid);
+                                       const SceneLookup& scenes, bool with_world, bool with_grid);
 /// The /events messages of live events.
 std::vector<LiveMessage> event_messages(const std::vector<LiveEvent>& events,
                                         const LiveCatalog& catalog);

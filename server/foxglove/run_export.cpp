@@ -25,23 +25,33 @@ struct VehicleChannels {
 /// What the scene needs from the run's configuration snapshot; an unreadable scenario leaves
 /// the world empty (the samples still export).
 struct RunScene {
-  World world;
+  WorldScene scene;
   std::vector<SceneVehicle> vehicles;
   std::string leader;
 };
 
 RunScene scene_of(const RunRecord& run) {
   RunScene s;
-  if (!run.config.is_object() || !run.config.contains("scenario")) return s;
-  const Result<Scenario> load = parse_scenario_json(run.config["scenario"]);
+  const std::optional<Scenario> load = run_scenario(run);
   if (!load) return s;
   const Scenario& sc = *load;
-  s.world = sc.world;
+  s.scene = world_scene(sc);
   s.leader = sc.mission.leader;
   for (const VehicleSpec& v : sc.vehicles)
     s.vehicles.push_back({v.id, v.body_radius_m, v.id == sc.mission.leader});
   return s;
 }
+
+}  // namespace
+
+std::optional<Scenario> run_scenario(const RunRecord& run) {
+  if (!run.config.is_object() || !run.config.contains("scenario")) return std::nullopt;
+  Result<Scenario> load = parse_scenario_json(run.config["scenario"]);
+  if (!load) return std::nullopt;
+  return std::move(load).value();
+}
+
+namespace {
 
 std::vector<EventRow> all_events(RunStore& store, const std::string& run_id) {
   std::vector<EventRow> out;
@@ -107,7 +117,7 @@ void RunMcapExport::Impl::start() {
   events_channel = channel(SchemaKind::log, std::string{kEventsTopic});
   grid_channel = channel(SchemaKind::grid, std::string{kGridTopic});
   for (const RunVehicle& v : run.vehicles) vehicle(v.vehicle_id).role = v.role;
-  put(scene_channel, ns(0.0), scene_world(ns(0.0), scene.world, scene.vehicles));
+  put(scene_channel, ns(0.0), scene_world(ns(0.0), scene.scene, scene.vehicles, run.id));
 }
 
 VehicleChannels& RunMcapExport::Impl::vehicle(const std::string& id) {
@@ -136,7 +146,7 @@ void RunMcapExport::Impl::flush_step() {
   const double t_s = step.front().t_s;
   const std::uint64_t t = ns(t_s);
   put(tf, t, frame_transforms(t, step));
-  put(scene_channel, t, scene_formation(t, t_s, scene.world, step, scene.leader));
+  put(scene_channel, t, scene_formation(t, t_s, scene.scene.world, step, scene.leader));
   step.clear();
 }
 

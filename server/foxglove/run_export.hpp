@@ -7,11 +7,13 @@
 // end. docs/foxglove.md lists every topic.
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "server/core/result.hpp"
 #include "server/foxglove/mcap_writer.hpp"
 #include "server/store/run_store.hpp"
+#include "sim/scenario.hpp"
 
 namespace agv::foxglove {
 
@@ -20,6 +22,10 @@ struct ExportOptions {
   std::size_t chunk_size_bytes = std::size_t{1} << 20;  ///< MCAP chunk, uncompressed [bytes]
   std::size_t batch_rows = 4000;                        ///< samples read per next()
 };
+
+/// The scenario a stored run ran (its configuration snapshot, mission included); nullopt when
+/// the snapshot holds none that reads.
+std::optional<Scenario> run_scenario(const RunRecord& run);
 
 class RunMcapExport {
  public:

@@ -185,10 +185,19 @@ json vehicle_state(const SampleRow& row, std::string_view role) {
   return j;
 }
 
-json scene_world(std::uint64_t t_ns, const World& world,
-                 const std::vector<SceneVehicle>& vehicles) {
+WorldScene world_scene(const Scenario& s) {
+  WorldScene w{s.world, {}};
+  for (const VehicleSpec& v : s.vehicles)
+    if (v.id == s.mission.leader) w.route.push_back({v.initial_pose.x, v.initial_pose.y});
+  for (const Vec2& p : s.mission.waypoints) w.route.push_back(p);
+  return w;
+}
+
+json scene_world(std::uint64_t t_ns, const WorldScene& scene,
+                 const std::vector<SceneVehicle>& vehicles, std::string_view id) {
+  const World& world = scene.world;
   json entities = json::array();
-  json obstacles = entity(t_ns, kWorldFrame, "obstacles");
+  json obstacles = entity(t_ns, kWorldFrame, "obstacles/" + std::string{id});
   for (const StaticObstacle& o : world.obstacles) add_obstacle(obstacles, o);
   const Bounds& b = world.bounds;
   obstacles["lines"].push_back(line(kLineLoop,
@@ -197,6 +206,12 @@ json scene_world(std::uint64_t t_ns, const World& world,
                                      {b.max_x_m, b.max_y_m},
                                      {b.min_x_m, b.max_y_m}},
                                     0.03, rgba(0.2, 0.2, 0.2, 1.0)));
+  if (scene.route.size() >= 2)
+    obstacles["lines"].push_back(line(kLineStrip, scene.route, 0.04, rgba(0.93, 0.69, 0.13, 0.9)));
+  for (const Vec2& p : scene.route)
+    obstacles["spheres"].push_back({{"pose", pose(p.x, p.y, 0.0)},
+                                    {"size", vec3(0.15, 0.15, 0.15)},
+                                    {"color", rgba(0.93, 0.69, 0.13, 1.0)}});
   entities.push_back(std::move(obstacles));
   for (const SceneVehicle& v : vehicles) {
     json body = entity(t_ns, v.id, "vehicle/" + v.id);

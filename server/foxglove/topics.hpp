@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "server/telemetry/sample.hpp"
+#include "sim/scenario.hpp"
 #include "sim/world.hpp"
 
 namespace agv::foxglove {
@@ -49,6 +50,15 @@ std::string pose_topic(std::string_view vehicle_id);   ///< "/vehicles/<id>/pose
 std::string state_topic(std::string_view vehicle_id);  ///< "/vehicles/<id>/state"
 std::string scan_topic(std::string_view vehicle_id);   ///< "/vehicles/<id>/scan" (live only)
 
+/// What the scene draws of a world besides its vehicles: the static obstacles and the mission's
+/// route (the leader's start, then its waypoints).
+struct WorldScene {
+  World world;
+  std::vector<Vec2> route;
+};
+/// The scene of a scenario (its world and its mission's route).
+WorldScene world_scene(const Scenario& s);
+
 /// A vehicle as the scene draws it.
 struct SceneVehicle {
   std::string id;
@@ -63,10 +73,11 @@ nlohmann::json pose_in_frame(std::uint64_t t_ns, const SampleRow& row);
 /// Every quantity of the sample (kSampleColumns) plus t_s and role; a follower-only column of a
 /// non-follower is null, like the REST telemetry.
 nlohmann::json vehicle_state(const SampleRow& row, std::string_view role);
-/// The static world (walls, circles, polygons, bounds) and each vehicle's body, drawn in the
-/// vehicle's frame so that it follows /tf. Sent once; its entities do not expire.
-nlohmann::json scene_world(std::uint64_t t_ns, const World& world,
-                           const std::vector<SceneVehicle>& vehicles);
+/// The static world (walls, circles, polygons, bounds), the mission's route, and each vehicle's
+/// body, drawn in the vehicle's frame so that it follows /tf. Sent once; its entities do not
+/// expire. `id` names the world's entities apart ("idle" or the run id).
+nlohmann::json scene_world(std::uint64_t t_ns, const WorldScene& scene,
+                           const std::vector<SceneVehicle>& vehicles, std::string_view id = "run");
 /// The formation of one step: each follower's slot and a link from the leader to it, plus the
 /// dynamic obstacles where they are at `t_s`. Replaces the previous step's.
 nlohmann::json scene_formation(std::uint64_t t_ns, double t_s, const World& world,

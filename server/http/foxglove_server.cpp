@@ -9,8 +9,10 @@
 #include <thread>
 
 #include "server/foxglove/live.hpp"
+#include "server/foxglove/run_export.hpp"
 #include "server/http/beast.hpp"
 #include "server/runs/run_manager.hpp"
+#include "server/store/run_store.hpp"
 
 namespace agv {
 
@@ -46,6 +48,7 @@ class FoxgloveSession;
 struct FoxgloveServer::Impl {
   FoxgloveServerOptions options;
   RunManager& runs;
+  RunStore& store;  ///< a run's configuration: the mission its scene draws
   net::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
   net::steady_timer pump_timer{ioc};
@@ -61,14 +64,16 @@ struct FoxgloveServer::Impl {
   std::uint64_t grid_revision = 0;
   std::string grid_run;
   std::chrono::steady_clock::time_point last_grid{};
-  std::map<std::string, std::optional<World>> worlds;  ///< scenario name → its world
+  /// (run id, scenario name) → what its scene draws; cleared when the worlds change.
+  std::map<std::pair<std::string, std::string>, std::optional<foxglove::WorldScene>> scenes;
 
   std::atomic<std::uint64_t> connections{0}, open{0}, refused{0}, sent{0}, dropped{0}, bad{0};
 
-  Impl(FoxgloveServerOptions o, RunManager& r) : options(std::move(o)), runs(r) {}
+  Impl(FoxgloveServerOptions o, RunManager& r, RunStore& s)
+      : options(std::move(o)), runs(r), store(s) {}
   void do_accept();
   void pump();
-  const World* world(const std::string& scenario);
+  const foxglove::WorldScene* scene(const std::string& run_id, const std::string& scenario);
 };
 
 class FoxgloveSession : public std::enable_shared_from_this<FoxgloveSession> {
@@ -279,11 +284,22 @@ void FoxgloveServer::Impl::do_accept() {
   });
 }
 
-const World* FoxgloveServer::Impl::world(const std::string& scenario) {
-  auto it = worlds.find(scenario);
-  if (it == worlds.end()) {
-    auto sc = runs.scenario(scenario);
-    it = worlds.emplace(scenario, sc ? std::optional<World>(sc->world) : std::nullopt).first;
+// A run's scene comes from its stored configuration (the mission it was dispatched with), the
+// idle world's from the scenario registry.
+const foxglove::WorldScene* FoxgloveServer::Impl::scene(const std::string& run_id,
+                                                        const std::string& scenario) {
+  auto it = scenes.find({run_id, scenario});
+  if (it == scenes.end()) {
+    std::optional<Scenario> sc;
+    if (run_id.empty()) {
+      sc = runs.scenario(scenario);
+    } else if (auto run = store.get_run(run_id)) {
+      sc = foxglove::run_scenario(*run);
+    }
+    it = scenes
+             .emplace(std::make_pair(run_id, scenario),
+                      sc ? std::optional(foxglove::world_scene(*sc)) : std::nullopt)
+             .first;
   }
   return it->second ? &*it->second : nullptr;
 }
@@ -300,7 +316,7 @@ void FoxgloveServer::Impl::pump() {
     const auto delta = catalog.update(*snap);
     if (!delta.removed.empty()) texts.push_back(foxglove::unadvertise_json(delta.removed));
     if (!delta.added.empty()) texts.push_back(foxglove::advertise_json(delta.added));
-    if (!delta.empty()) worlds.clear();  // a world came or went: its scenario may be new
+    if (!delta.empty()) scenes.clear();  // a world came or went: its scenario may be new
     removed = delta.removed;
     const auto now = std::chrono::steady_clock::now();
     const bool grid_due =
@@ -312,8 +328,8 @@ void FoxgloveServer::Impl::pump() {
       last_grid = now;
     }
     messages = foxglove::live_messages(
-        *snap, catalog, [this](const std::string& s) { return world(s); }, first || !delta.empty(),
-        grid_due);
+        *snap, catalog, [this](const std::string& r, const std::string& s) { return scene(r, s); },
+        first || !delta.empty(), grid_due);
   }
   const auto events = runs.events_since(event_cursor, 4096);
   if (!events.empty()) event_cursor = events.back().id;
@@ -332,8 +348,8 @@ void FoxgloveServer::Impl::pump() {
   });
 }
 
-FoxgloveServer::FoxgloveServer(FoxgloveServerOptions options, RunManager& runs)
-    : impl_(std::make_unique<Impl>(std::move(options), runs)) {}
+FoxgloveServer::FoxgloveServer(FoxgloveServerOptions options, RunManager& runs, RunStore& store)
+    : impl_(std::make_unique<Impl>(std::move(options), runs, store)) {}
 
 FoxgloveServer::~FoxgloveServer() { shutdown(); }
 

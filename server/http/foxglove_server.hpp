@@ -12,6 +12,7 @@
 namespace agv {
 
 class RunManager;
+class RunStore;
 
 struct FoxgloveServerOptions {
   std::string host = "127.0.0.1";
@@ -35,7 +36,7 @@ struct FoxgloveServerStats {
 
 class FoxgloveServer {
  public:
-  FoxgloveServer(FoxgloveServerOptions options, RunManager& runs);
+  FoxgloveServer(FoxgloveServerOptions options, RunManager& runs, RunStore& store);
   ~FoxgloveServer();  ///< shutdown()
   FoxgloveServer(const FoxgloveServer&) = delete;
   FoxgloveServer& operator=(const FoxgloveServer&) = delete;

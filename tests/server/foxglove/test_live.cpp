@@ -157,5 +157,34 @@ TEST(LiveMessages, OnePosePerVehicleAndOneTransformMessage) {
     }
 }
 
+TEST(LiveMessages, TheSceneDrawsTheWorldsRouteAndClearsThePreviousWorlds) {
+  LiveCatalog c;
+  Snapshot s = world_of("r-1", {"a", "b"});
+  c.update(s);
+  WorldScene scene;
+  scene.route = {{0.0, 0.0}, {6.0, 0.0}, {28.0, 0.0}};
+  const SceneLookup lookup = [&](const std::string& run_id, const std::string&) {
+    return run_id == "r-1" ? &scene : nullptr;
+  };
+  const auto scene_id = *c.id_of(std::string{kEveryWorld}, "/scene");
+  int seen = 0;
+  for (const auto& m : live_messages(s, c, lookup, true, false)) {
+    if (m.channel_id != scene_id) continue;
+    ++seen;
+    const json u = json::parse(*m.payload);
+    ASSERT_EQ(u["deletions"].size(), 1u);
+    EXPECT_EQ(u["deletions"][0]["type"], 1) << "delete all: the worlds changed";
+    bool route = false;
+    for (const json& e : u["entities"])
+      if (e["id"] == "obstacles/r-1")
+        for (const json& l : e["lines"]) route = route || l["points"].size() == 3;
+    EXPECT_TRUE(route) << u.dump().substr(0, 400);
+  }
+  EXPECT_EQ(seen, 1);
+  // Without the world's statics (worlds unchanged) nothing is deleted.
+  for (const auto& m : live_messages(s, c, lookup, false, false))
+    if (m.channel_id == scene_id) EXPECT_TRUE(json::parse(*m.payload)["deletions"].empty());
+}
+
 }  // namespace
 }  // namespace agv::foxglove
