@@ -182,8 +182,11 @@ TEST(LiveMessages, TheSceneDrawsTheWorldsRouteAndClearsThePreviousWorlds) {
   }
   EXPECT_EQ(seen, 1);
   // Without the world's statics (worlds unchanged) nothing is deleted.
-  for (const auto& m : live_messages(s, c, lookup, false, false))
-    if (m.channel_id == scene_id) EXPECT_TRUE(json::parse(*m.payload)["deletions"].empty());
+  for (const auto& m : live_messages(s, c, lookup, false, false)) {
+    if (m.channel_id == scene_id) {
+      EXPECT_TRUE(json::parse(*m.payload)["deletions"].empty());
+    }
+  }
 }
 
 }  // namespace
