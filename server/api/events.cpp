@@ -12,16 +12,13 @@ ApiResponse list_events(const ApiServices& api, const RequestContext& request) {
   if (!run) return not_found("no run " + request.param(0));
   const std::optional<int> size = page_size(request);
   if (!size) return bad_request("page_size must be an integer in 1..500");
-  EventPage page =
+  Result<EventPage> page =
       api.store.list_events(run->id, *size, request.query_value("page_token").value_or(""));
-  if (!page.error.empty()) {
-    if (page.error.find("page_token") != std::string::npos) return bad_request(page.error);
-    return internal_error(page.error);
-  }
+  if (!page) return respond(page.problem());
   json list = json::array();
-  for (const auto& e : page.events) list.push_back(event_json(e));
+  for (const auto& e : page->events) list.push_back(event_json(e));
   return json_response(
-      200, {{"events", list}, {"next_page_token", null_if_empty(page.next_page_token)}});
+      200, {{"events", list}, {"next_page_token", null_if_empty(page->next_page_token)}});
 }
 
 }  // namespace agv::api

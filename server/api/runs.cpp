@@ -161,15 +161,13 @@ ApiResponse list_runs(const ApiServices& api, const RequestContext& request) {
       return bad_request(
           "status must be one of queued, running, succeeded, failed, canceled, aborted");
   }
-  RunPage page = api.store.list_runs(*size, request.query_value("page_token").value_or(""), status);
-  if (!page.error.empty()) {
-    if (page.error.find("page_token") != std::string::npos) return bad_request(page.error);
-    return internal_error(page.error);
-  }
+  Result<RunPage> page =
+      api.store.list_runs(*size, request.query_value("page_token").value_or(""), status);
+  if (!page) return respond(page.problem());
   json list = json::array();
-  for (const auto& r : page.runs) list.push_back(run_json(r));
+  for (const auto& r : page->runs) list.push_back(run_json(r));
   return json_response(200,
-                       {{"runs", list}, {"next_page_token", null_if_empty(page.next_page_token)}});
+                       {{"runs", list}, {"next_page_token", null_if_empty(page->next_page_token)}});
 }
 
 ApiResponse create_run(const ApiServices& api, const RequestContext& request) {

@@ -57,10 +57,10 @@ std::vector<EventRow> all_events(RunStore& store, const std::string& run_id) {
   std::vector<EventRow> out;
   std::string token;
   do {
-    EventPage page = store.list_events(run_id, 500, token);
-    if (!page.error.empty()) break;
-    for (EventRow& e : page.events) out.push_back(std::move(e));
-    token = page.next_page_token;
+    Result<EventPage> page = store.list_events(run_id, 500, token);
+    if (!page) break;
+    for (EventRow& e : page->events) out.push_back(std::move(e));
+    token = page->next_page_token;
   } while (!token.empty());
   return out;
 }

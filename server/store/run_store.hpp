@@ -29,6 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/core/result.hpp"
 #include "server/store/migrations.hpp"
 #include "server/telemetry/sample.hpp"
 
@@ -94,7 +95,6 @@ struct StatusUpdate {
 struct RunPage {
   std::vector<RunRecord> runs;  ///< newest first
   std::string next_page_token;  ///< empty: no more pages
-  std::string error;            ///< non-empty: bad page_token or database error
 };
 
 struct EventRow {
@@ -111,7 +111,6 @@ struct EventRow {
 struct EventPage {
   std::vector<EventRow> events;  ///< ascending seq
   std::string next_page_token;   ///< empty: no more pages
-  std::string error;
 };
 
 struct SampleQuery {
@@ -195,9 +194,10 @@ class RunStore {
                    const std::string& state_hash);
   std::optional<RunRecord> get_run(const std::string& id);
   /// Newest first. page_size is clamped to 1..500; page_token is "" or a next_page_token from
-  /// an earlier call with the same status filter.
-  RunPage list_runs(int page_size, const std::string& page_token,
-                    std::optional<RunStatus> status = std::nullopt);
+  /// an earlier call with the same status filter. Problems: bad_request (a page_token that is not
+  /// one of ours), internal (a database error).
+  Result<RunPage> list_runs(int page_size, const std::string& page_token,
+                            std::optional<RunStatus> status = std::nullopt);
   bool delete_run(const std::string& id);  ///< with its vehicles, samples, events and grid
   /// Crash recovery, at startup: queued and running runs left by a previous process become
   /// aborted (ended now, with an error note). Returns how many; -1 on error.
@@ -212,8 +212,9 @@ class RunStore {
                        std::optional<double> from_s, std::optional<double> to_s, double max_rate_hz,
                        const SampleCallback& callback);
   std::int64_t count_samples(const std::string& run_id);  ///< -1 on error
-  /// Ascending seq; page_size clamped to 1..500.
-  EventPage list_events(const std::string& run_id, int page_size, const std::string& page_token);
+  /// Ascending seq; page_size clamped to 1..500. Problems as list_runs.
+  Result<EventPage> list_events(const std::string& run_id, int page_size,
+                                const std::string& page_token);
 
   std::optional<MissionRecord> create_mission(const std::string& name,
                                               const nlohmann::json& definition);

@@ -19,6 +19,12 @@
 
 namespace agv::store_detail {
 
+/// The two ways a list call fails: a page_token that is not one of ours, a database error.
+inline Problem bad_page_token() {
+  return Problem::of(Problem::Kind::bad_request, "invalid page_token");
+}
+inline Problem database_error() { return Problem::of(Problem::Kind::internal, "database error"); }
+
 /// Page sizes are clamped to 1..kMaxPageSize.
 inline constexpr int kMaxPageSize = 500;
 inline int clamp_page(int page_size) { return std::clamp(page_size, 1, kMaxPageSize); }

@@ -244,20 +244,18 @@ std::optional<RunRecord> RunStore::get_run(const std::string& id) {
   });
 }
 
-RunPage RunStore::list_runs(int page_size, const std::string& page_token,
-                            std::optional<RunStatus> status) {
+Result<RunPage> RunStore::list_runs(int page_size, const std::string& page_token,
+                                    std::optional<RunStatus> status) {
   // Keyset pagination on the id (which starts with the creation time): the token is the last
   // id of the page, base64url-encoded so that clients treat it as opaque. Stable under inserts
   // and deletes, unlike OFFSET.
   std::optional<std::string> after;
   if (!page_token.empty()) {
     after = base64url_decode(page_token);
-    if (!after || !looks_like_id(*after, 'r')) return RunPage{{}, {}, "invalid page_token"};
+    if (!after || !looks_like_id(*after, 'r')) return store_detail::bad_page_token();
   }
   const int n = clamp_page(page_size);
-  RunPage failed;
-  failed.error = "database error";
-  return guarded("list_runs", failed, [&] {
+  return guarded<Result<RunPage>>("list_runs", store_detail::database_error(), [&] {
     std::lock_guard lock(mutex_);
     std::string sql = std::string("SELECT ") + kRunColumns + " FROM runs WHERE 1";
     if (status) sql += " AND status = :status";

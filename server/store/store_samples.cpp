@@ -196,14 +196,12 @@ std::int64_t RunStore::count_samples(const std::string& run_id) {
   });
 }
 
-EventPage RunStore::list_events(const std::string& run_id, int page_size,
-                                const std::string& page_token) {
+Result<EventPage> RunStore::list_events(const std::string& run_id, int page_size,
+                                        const std::string& page_token) {
   const std::optional<std::int64_t> after = events_after(run_id, page_token);
-  if (!after) return EventPage{{}, {}, "invalid page_token"};
+  if (!after) return store_detail::bad_page_token();
   const int n = clamp_page(page_size);
-  EventPage failed;
-  failed.error = "database error";
-  return guarded("list_events", failed, [&] {
+  return guarded<Result<EventPage>>("list_events", store_detail::database_error(), [&] {
     std::lock_guard lock(mutex_);
     SQLite::Statement st(*db_,
                          "SELECT seq, t_s, kind, vehicle_id, other, detail FROM events "
