@@ -1,11 +1,11 @@
 // POST /formations/preview: the follower slots a mission body would run with, computed by the
 // simulator's own functions (sim/scenario.hpp: mission_shape_slots, mission_follower_slots), so
 // that a client draws the formation without a copy of the formation geometry. It changes
-// nothing, so it needs no token.
+// nothing, so it needs no token. The mission is validated before the slots are computed, and
+// validation rejects everything sim/ refuses to lay out (unknown vehicles, a custom shape without
+// one offset per follower), so an exception from sim/ here is a programming error.
 #include "server/api/handlers.hpp"
 #include "server/api/mission_body.hpp"
-
-#include <stdexcept>
 
 namespace agv::api {
 
@@ -27,13 +27,7 @@ ApiResponse preview_formation(const ApiServices& api, const RequestContext& requ
   if (!mission) return error;
   const Scenario& scenario = mission->scenario;
   const MissionSpec& m = scenario.mission;
-  std::vector<Vec2> slots;
-  try {
-    slots = mission_follower_slots(scenario);
-  } catch (const std::invalid_argument& e) {
-    // sim/ signals a formation it cannot lay out by this exception.
-    return unprocessable({{"/formation", e.what()}});
-  }
+  const std::vector<Vec2> slots = mission_follower_slots(scenario);
   return json_response(200, {{"scenario", scenario.name},
                              {"leader", m.leader},
                              {"followers", m.followers},
