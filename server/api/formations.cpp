@@ -22,9 +22,8 @@ json points_json(const std::vector<Vec2>& points) {
 }  // namespace
 
 ApiResponse preview_formation(const ApiServices& api, const RequestContext& request) {
-  ApiResponse error;
-  const auto mission = read_mission_body(api, request, error);
-  if (!mission) return error;
+  const Result<MissionBody> mission = read_mission_body(api, request);
+  if (!mission) return respond(mission.problem());
   const Scenario& scenario = mission->scenario;
   const MissionSpec& m = scenario.mission;
   const std::vector<Vec2> slots = mission_follower_slots(scenario);

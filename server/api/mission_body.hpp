@@ -16,10 +16,8 @@ struct MissionBody {
   Scenario scenario;
 };
 
-/// The request's body as a MissionBody; nullopt, with `error` the response to send (400 with the
-/// byte position for a body that is not JSON, 422 listing the problems of an invalid mission),
-/// otherwise.
-std::optional<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request,
-                                             ApiResponse& error);
+/// The request's body as a MissionBody, or the Problem: malformed (with the byte position) for a
+/// body that is not JSON, invalid (listing the problems) for an invalid mission.
+Result<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request);
 
 }  // namespace agv::api

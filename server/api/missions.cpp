@@ -11,15 +11,11 @@ namespace agv::api {
 
 using json = nlohmann::json;
 
-std::optional<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request,
-                                             ApiResponse& error) {
-  auto body = parse_body(request.body(), error);
-  if (!body) return std::nullopt;
+Result<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request) {
+  Result<json> body = parse_body(request.body());
+  if (!body) return std::move(body).take_problem();
   Result<Scenario> l = api.runs.resolve_mission(*body, "");
-  if (!l) {
-    error = respond(l.problem());
-    return std::nullopt;
-  }
+  if (!l) return std::move(l).take_problem();
   return MissionBody{std::move(*body), std::move(l).value()};
 }
 
@@ -30,9 +26,8 @@ ApiResponse list_missions(const ApiServices& api, const RequestContext&) {
 }
 
 ApiResponse create_mission(const ApiServices& api, const RequestContext& request) {
-  ApiResponse error;
-  const auto mission = read_mission_body(api, request, error);
-  if (!mission) return error;
+  const Result<MissionBody> mission = read_mission_body(api, request);
+  if (!mission) return respond(mission.problem());
   const std::string name = mission->body.value("name", std::string("mission"));
   auto rec = api.store.create_mission(name, mission->body);
   if (!rec) return internal_error("could not store the mission");
@@ -51,9 +46,8 @@ ApiResponse replace_mission(const ApiServices& api, const RequestContext& reques
   const std::string& id = request.param(0);
   auto rec = api.store.get_mission(id);
   if (!rec) return not_found("no mission " + id);
-  ApiResponse error;
-  const auto mission = read_mission_body(api, request, error);
-  if (!mission) return error;
+  const Result<MissionBody> mission = read_mission_body(api, request);
+  if (!mission) return respond(mission.problem());
   const std::string name = mission->body.value("name", rec->name);
   if (!api.store.update_mission(id, name, mission->body))
     return internal_error("could not update the mission");

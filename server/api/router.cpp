@@ -222,6 +222,8 @@ namespace {
 
 const char* title_of(Problem::Kind kind) {
   switch (kind) {
+    case Problem::Kind::malformed:
+      return "Malformed JSON";  // every body the API reads is JSON
     case Problem::Kind::bad_request:
       return "Bad Request";
     case Problem::Kind::invalid:
@@ -242,6 +244,13 @@ const char* title_of(Problem::Kind kind) {
 
 ApiResponse respond(const Problem& problem) {
   const int status = status_of(problem.kind);
+  if (problem.kind == Problem::Kind::malformed && problem.position > 0) {
+    ApiResponse r = problem_response(status, title_of(problem.kind), problem.detail);
+    json j = json::parse(r.body);
+    j["position"] = problem.position;
+    r.body = j.dump();
+    return r;
+  }
   if (problem.kind != Problem::Kind::invalid)
     return problem_response(status, title_of(problem.kind), problem.detail);
   json errors = json::array();
@@ -282,15 +291,13 @@ ApiResponse unprocessable(std::vector<Issue> issues) {
   return respond(Problem::of(Problem::Kind::invalid, "", std::move(issues)));
 }
 
-std::optional<json> parse_body(const std::string& body, ApiResponse& error) {
+Result<json> parse_body(const std::string& body) {
   JsonError e;
   std::optional<json> doc = parse_json(body, e);
-  if (doc) return doc;
-  error = problem_response(400, "Malformed JSON", "the body is not valid JSON: " + e.detail);
-  json j = json::parse(error.body);
-  if (e.byte > 0) j["position"] = e.byte;
-  error.body = j.dump();
-  return std::nullopt;
+  if (doc) return std::move(*doc);
+  Problem p = Problem::of(Problem::Kind::malformed, "the body is not valid JSON: " + e.detail);
+  p.position = e.byte;
+  return p;
 }
 
 bool parse_double(const std::string& s, double& out) {

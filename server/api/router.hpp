@@ -104,8 +104,8 @@ ApiResponse content_too_large(std::size_t limit);
 ApiResponse unprocessable(std::vector<Issue> issues);
 
 // Request parsing.
-/// Parses a JSON body; a parse error is nullopt and *error = 400 with the byte position.
-std::optional<nlohmann::json> parse_body(const std::string& body, ApiResponse& error);
+/// Parses a JSON body; a parse error is a malformed Problem with the byte position.
+Result<nlohmann::json> parse_body(const std::string& body);
 /// A finite decimal number, the whole string.
 bool parse_double(const std::string& s, double& out);
 /// An integer, the whole string.

@@ -171,9 +171,8 @@ ApiResponse list_runs(const ApiServices& api, const RequestContext& request) {
 }
 
 ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
-  ApiResponse error;
-  auto body = parse_body(request.body(), error);
-  if (!body) return error;
+  Result<nlohmann::json> body = parse_body(request.body());
+  if (!body) return respond(body.problem());
   if (Status shape = check_run_body(*body); !shape) return respond(shape.problem());
   Result<std::optional<std::string>> key = read_idempotency_key(request);
   if (!key) return respond(key.problem());

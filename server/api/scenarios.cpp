@@ -32,9 +32,8 @@ ApiResponse get_scenario(const ApiServices& api, const RequestContext& request) 
 
 ApiResponse put_scenario(const ApiServices& api, const RequestContext& request) {
   const std::string& name = request.param(0);
-  ApiResponse error;
-  auto body = parse_body(request.body(), error);
-  if (!body) return error;
+  Result<nlohmann::json> body = parse_body(request.body());
+  if (!body) return respond(body.problem());
   const bool existed = api.runs.scenario(name).has_value();
   if (Status stored = api.runs.put_scenario(name, *body); !stored) return respond(stored.problem());
   ApiResponse r = json_response(existed ? 200 : 201, scenario_to_json(*api.runs.scenario(name)));

@@ -3,6 +3,7 @@
 // for a person, and the places in the input it concerns as JSON Pointers) and Result<T>, which
 // holds either a value or a Problem. The API turns a Problem into RFC 9457 problem+json; the CLI
 // prints it. Exceptions are for programming errors only.
+#include <cstddef>
 #include <string>
 #include <utility>
 #include <variant>
@@ -20,7 +21,8 @@ struct Issue {
 struct Problem {
   /// The kind decides the HTTP status (status_of) and the CLI's exit code.
   enum class Kind {
-    bad_request,  ///< malformed input (not JSON, wrong type at the top): 400
+    malformed,    ///< not the expected format at all (not JSON): 400, with `position`
+    bad_request,  ///< wrong type at the top, a bad query parameter: 400
     invalid,      ///< well-formed but wrong in the places `issues` names: 422
     not_found,    ///< 404
     conflict,     ///< the state forbids it now (a vehicle in use, a run not paused): 409
@@ -30,6 +32,7 @@ struct Problem {
   Kind kind = Kind::invalid;
   std::string detail;
   std::vector<Issue> issues;
+  std::size_t position = 0;  ///< malformed: 1-based byte where reading stopped (0: not known)
 
   static Problem of(Kind k, std::string detail, std::vector<Issue> issues = {}) {
     return Problem{k, std::move(detail), std::move(issues)};
@@ -39,6 +42,7 @@ struct Problem {
 /// The HTTP status of a problem kind.
 constexpr int status_of(Problem::Kind k) {
   switch (k) {
+    case Problem::Kind::malformed:
     case Problem::Kind::bad_request:
       return 400;
     case Problem::Kind::invalid:
