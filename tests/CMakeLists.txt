@@ -53,6 +53,11 @@ if(AGV_BUILD_BENCHMARKS)
   target_compile_definitions(agv_bench PRIVATE
     AGV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+  # The route planner's benchmark needs only agv::control: its own target builds without the
+  # server.
+  add_executable(agv_bench_route_planner bench/bench_route_planner.cpp)
+  target_link_libraries(agv_bench_route_planner PRIVATE agv::control benchmark::benchmark_main
+    agv_warnings)
 endif()
 
 # Browser test of the dashboard (web/): node + playwright-core (npm ci from package-lock.json)
