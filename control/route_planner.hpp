@@ -3,7 +3,7 @@
 // the goal (the last waypoint) on a prepared site map (control/site_map.hpp), as a drivable
 // polyline that keeps the footprint radius from every obstacle. A pure function: same map and
 // input, same route. The rules (any-angle search, levels, corner arcs, stops) are in
-// docs/algorithms.md, "Route planner".
+// docs/algorithms.md, "The leader's route planner".
 #include <cstddef>
 #include <cstdint>
 #include <span>

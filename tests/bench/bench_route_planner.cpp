@@ -1,5 +1,5 @@
 // Route planner cost on a generated warehouse: the one-time preparation of a map and the plan
-// per query. Target (docs/algorithms.md, "Route planner"): 300 m × 200 m at 5 cm (24 M cells),
+// per query. Target (docs/benchmarks.md, "Route planner"): 300 m × 200 m at 5 cm (24 M cells),
 // corner to corner, <= 100 ms per plan on one core.
 #include <benchmark/benchmark.h>
 
