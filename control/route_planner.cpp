@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 
 #include "control/route_search.hpp"
@@ -57,19 +58,50 @@ std::optional<RouteResult> check_points(const SiteMap& map, std::span<const Vec2
   return std::nullopt;
 }
 
+/// Where a leg end `p` (fine-cell units) joins `level`: p itself when its cell there is free,
+/// else the nearest centre of a free cell at most kEntryReach cells away that p sees on the fine
+/// grid (a point near an obstacle often lies in a coarse cell that is not all free); none when
+/// there is no such cell.
+std::optional<Vec2> level_entry(const ClearGrid& fine, const ClearGrid& level, Vec2 p) {
+  constexpr int kEntryReach = 2;
+  const double f = level.factor;
+  const int x = static_cast<int>(std::floor(p.x / f)), y = static_cast<int>(std::floor(p.y / f));
+  if (level.is_free(x, y)) return p;
+  std::optional<Vec2> best;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (int dy = -kEntryReach; dy <= kEntryReach; ++dy) {
+    for (int dx = -kEntryReach; dx <= kEntryReach; ++dx) {
+      if (!level.is_free(x + dx, y + dy)) continue;
+      const Vec2 c = f * Vec2{x + dx + 0.5, y + dy + 0.5};
+      const double d2 = squared_norm(c - p);
+      if (d2 < best_d2 && line_of_sight(fine, p, c)) {
+        best = c;
+        best_d2 = d2;
+      }
+    }
+  }
+  return best;
+}
+
 /// The vertices of one leg a → b (world), a and b exact. The straight line when it is clear;
 /// otherwise the any-angle path on the coarsest level that finds one (a coarse level may close
 /// a passage a finer one keeps open), shortened on the fine grid. Empty when no level finds one.
 std::vector<Vec2> plan_leg(const SiteMap& map, Vec2 a, Vec2 b) {
   const std::vector<ClearGrid>& levels = map.levels();
+  const ClearGrid& fine = levels.front();
   const Vec2 ca = map.to_cells(a), cb = map.to_cells(b);
-  if (line_of_sight(levels.front(), ca, cb)) return {a, b};
+  if (line_of_sight(fine, ca, cb)) return {a, b};
   for (auto level = levels.rbegin(); level != levels.rend(); ++level) {
+    const std::optional<Vec2> ea = level_entry(fine, *level, ca),
+                              eb = level_entry(fine, *level, cb);
+    if (!ea || !eb) continue;
     const double f = level->factor;  // a power of two: scaling is exact
-    std::vector<Vec2> path = any_angle_path(*level, (1.0 / f) * ca, (1.0 / f) * cb);
+    std::vector<Vec2> path = any_angle_path(*level, (1.0 / f) * *ea, (1.0 / f) * *eb);
     if (path.empty()) continue;
     for (Vec2& p : path) p = f * p;
-    pull_string(levels.front(), path);
+    if (!(*ea == ca)) path.insert(path.begin(), ca);
+    if (!(*eb == cb)) path.push_back(cb);
+    pull_string(fine, path);
     for (Vec2& p : path) p = map.to_world(p);
     path.front() = a;
     path.back() = b;

@@ -110,6 +110,11 @@ void BM_RoutePlanViaPoints(benchmark::State& state) {
 }
 BENCHMARK(BM_RoutePlanViaPoints)->Unit(benchmark::kMillisecond);
 
+/// A goal 0.1 m inside the edge of an aisle's free band: its 0.4 m search cell is not all free,
+/// so the leg joins the coarse level at a free cell nearby.
+void BM_RoutePlanNearRack(benchmark::State& state) { plan(state, {1.5, 1.5}, {{150.0, 61.7}}); }
+BENCHMARK(BM_RoutePlanNearRack)->Unit(benchmark::kMillisecond);
+
 /// A goal inside the closed office room: answered by the regions, without a search.
 void BM_RoutePlanUnreachable(benchmark::State& state) { plan(state, {1.5, 1.5}, {{270.0, 180.0}}); }
 BENCHMARK(BM_RoutePlanUnreachable)->Unit(benchmark::kMicrosecond);

@@ -313,6 +313,21 @@ TEST(RoutePlanner, NarrowPassageIsFoundOnAFinerLevel) {
   EXPECT_GE(clearance(r.route.points, site.obstacle_centres(UnknownCells::occupied)), 0.3);
 }
 
+// The goal 7 cells from a wall, just clear of it: its 0.4 m coarse cell is not all free, so the
+// leg joins the coarse level at a free cell nearby (seen from the goal on the fine grid).
+TEST(RoutePlanner, PointNearAnObstacleJoinsTheCoarseLevel) {
+  Site site(200, 120, 0.05);
+  site.fill(100, 0, 101, 80);
+  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.3));
+  const Vec2 goal = site.centre(107, 40);
+  ASSERT_TRUE(map.is_clear(goal));
+  ASSERT_FALSE(map.levels()[3].is_free(107 / 8, 40 / 8));
+  const RouteResult r = plan(map, {1.0, 2.0}, {goal});
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.route.points.back(), goal);
+  EXPECT_GE(clearance(r.route.points, site.obstacle_centres(UnknownCells::occupied)), 0.3);
+}
+
 TEST(RoutePlanner, SameInputGivesTheSameRoute) {
   std::mt19937_64 rng(5);
   Site site(150, 100, 0.1);
