@@ -6,7 +6,8 @@ include(GoogleTest)
 set(AGV_TESTS_control
   control/test_formation.cpp control/test_guidance.cpp control/test_kinematics.cpp
   control/test_neighbour_grid.cpp control/test_repulsion.cpp control/test_smc.cpp
-  control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp)
+  control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp
+  control/test_route_planner.cpp)
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp)
@@ -53,6 +54,11 @@ if(AGV_BUILD_BENCHMARKS)
   target_compile_definitions(agv_bench PRIVATE
     AGV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+  # The route planner's benchmark needs only agv::control: its own target builds without the
+  # server.
+  add_executable(agv_bench_route_planner bench/bench_route_planner.cpp)
+  target_link_libraries(agv_bench_route_planner PRIVATE agv::control benchmark::benchmark_main
+    agv_warnings)
 endif()
 
 # Browser test of the dashboard (web/): node + playwright-core (npm ci from package-lock.json)
