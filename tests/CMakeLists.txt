@@ -9,7 +9,8 @@ set(AGV_TESTS_control
   control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp)
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
-  sim/test_world.cpp)
+  sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
+  sim/test_site_map_octomap.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
@@ -42,6 +43,8 @@ foreach(area control sim server)
   gtest_discover_tests(agv_${area}_tests DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS ${area})
 endforeach()
+# The site map tests write PNG and BMP images with stb_image_write (sim/CMakeLists.txt's agv_stb).
+target_link_libraries(agv_sim_tests PRIVATE agv_stb)
 
 if(AGV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
