@@ -50,11 +50,24 @@ if(AGV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(agv_bench
     bench/bench_formation.cpp bench/bench_grid.cpp bench/bench_mavlink.cpp
-    bench/bench_repulsion.cpp bench/bench_run_store.cpp bench/bench_sim.cpp bench/bench_vfh.cpp)
+    bench/bench_repulsion.cpp bench/bench_run_store.cpp bench/bench_sim.cpp bench/bench_vfh.cpp
+    bench/bench_site_map.cpp)
   target_link_libraries(agv_bench PRIVATE agv::server benchmark::benchmark_main agv_warnings)
+  # bench_site_map loads the 300 m x 200 m site at 5 cm (24 MB, too big to check in), drawn here
+  # by the generator of the shipped warehouse map.
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  set(AGV_SITE_MAP_DIR ${CMAKE_CURRENT_BINARY_DIR}/site_map)
+  set(_generator ${PROJECT_SOURCE_DIR}/sim/scenarios/maps/make_warehouse.py)
+  add_custom_command(OUTPUT ${AGV_SITE_MAP_DIR}/site.yaml ${AGV_SITE_MAP_DIR}/site.pgm
+    COMMAND Python3::Interpreter ${_generator} --width 300 --height 200 --name site
+      --out ${AGV_SITE_MAP_DIR}
+    DEPENDS ${_generator} COMMENT "Drawing the 300 m x 200 m site map of bench_site_map")
+  add_custom_target(agv_bench_site_map DEPENDS ${AGV_SITE_MAP_DIR}/site.yaml)
+  add_dependencies(agv_bench agv_bench_site_map)
   target_compile_definitions(agv_bench PRIVATE
     AGV_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+    AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+    AGV_SITE_MAP_DIR="${AGV_SITE_MAP_DIR}")
 endif()
 
 # Browser test of the dashboard (web/): node + playwright-core (npm ci from package-lock.json)
