@@ -7,6 +7,7 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -100,7 +101,11 @@ std::optional<std::string> truncated_pnm(std::span<const std::uint8_t> bytes, in
 
 MapResult<DecodedImage> decode(std::span<const std::uint8_t> bytes) {
   if (bytes.empty()) return MapError{"/image", "the image is empty (0 bytes)"};
-  const int length = static_cast<int>(std::min<std::size_t>(bytes.size(), INT32_MAX));
+  // stb_image takes an int length; an image within the cell limit is far smaller.
+  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    return MapError{"/image", "the image file is larger than 2 GiB"};
+  }
+  const int length = static_cast<int>(bytes.size());
   DecodedImage img;
   if (stbi_info_from_memory(bytes.data(), length, &img.width, &img.height, &img.channels) == 0) {
     return MapError{"/image", std::string("not an image of a known format (PGM, PPM, PNG, BMP): ") +
