@@ -1,5 +1,5 @@
-// decode_map_image: map_server's pixel rule (loadMapFromFile of nav2_map_server) applied to an
-// image decoded by stb_image, the image's top row becoming the map's highest row, and the
+// decode_map_image: ROS map_server's pixel rule (pixel_rule, fill_cells; docs/maps.md) applied
+// to an image decoded by stb_image, the image's top row becoming the map's highest row, and the
 // resampling of a rotated map (origin yaw != 0) into the world-aligned grid.
 #include <stb_image.h>
 
@@ -181,9 +181,9 @@ MapResult<SiteMap> resample_rotated(const SiteMap& src, double yaw) {
   const double nx = std::ceil((max_x - min_x) / src.resolution_m - 0.01);
   const double ny = std::ceil((max_y - min_y) / src.resolution_m - 0.01);
   if (nx * ny > static_cast<double>(kMaxMapCells)) {
-    return MapError{"/origin", "the rotated map needs " + std::to_string(nx * ny) +
-                                   " cells, more than the limit of " +
-                                   std::to_string(kMaxMapCells)};
+    return MapError{"/origin",
+                    "the rotated map needs " + std::to_string(static_cast<long long>(nx * ny)) +
+                        " cells, more than the limit of " + std::to_string(kMaxMapCells)};
   }
   SiteMap out = blank_site_map(src.resolution_m, src.origin_x_m + min_x, src.origin_y_m + min_y,
                                static_cast<int>(nx), static_cast<int>(ny), src.mode);

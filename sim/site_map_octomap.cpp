@@ -55,7 +55,8 @@ MapResult<SiteMap> parse_octomap_slice(std::span<const std::uint8_t> bytes, doub
   const double res = tree.getResolution();
   const double nx = std::round((max_x - min_x) / res), ny = std::round((max_y - min_y) / res);
   if (nx * ny > static_cast<double>(kMaxMapCells)) {
-    return MapError{"", "the OctoMap's slice has " + str(nx * ny) +
+    return MapError{"", "the OctoMap's slice has " +
+                            std::to_string(static_cast<long long>(nx * ny)) +
                             " cells, more than the limit of " + std::to_string(kMaxMapCells)};
   }
   SiteMap map = blank_site_map(res, min_x, min_y, static_cast<int>(nx), static_cast<int>(ny));

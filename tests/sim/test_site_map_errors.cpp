@@ -83,6 +83,14 @@ TEST(SiteMapErrors, ImageOverTheCellLimitIsRefusedBeforeDecoding) {
       << e.message;
 }
 
+TEST(SiteMapErrors, RotationOverTheCellLimit) {
+  // 100000 × 1 pixels turned 45° need a 70711 × 70711 grid: 5 G cells.
+  const MapError e = error_of(map_yaml({{"origin", "[0, 0, 0.785398]"}}),
+                              pgm({std::vector<std::uint8_t>(100000, 255)}));
+  EXPECT_EQ(e.field, "/origin");
+  EXPECT_NE(e.message.find("more than the limit of 100000000"), std::string::npos) << e.message;
+}
+
 TEST(SiteMapErrors, YamlSyntax) {
   const MapError e = error_of("image: map.pgm\nresolution: [0.05\n");
   EXPECT_EQ(e.field, "");

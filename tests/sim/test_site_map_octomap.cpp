@@ -107,5 +107,19 @@ TEST(SiteMapOctomap, EmptyTreeAndOtherTreeTypes) {
   EXPECT_EQ(r.error().message, "the OctoMap file holds a ColorOcTree, not an OcTree");
 }
 
+TEST(SiteMapOctomap, SliceOverTheCellLimit) {
+  // Two voxels 2 km apart at 0.1 m: a 20000 × 20000 slice, 400 M cells.
+  octomap::OcTree tree(kRes);
+  tree.updateNode(0.05, 0.05, 0.05, true);
+  tree.updateNode(1999.95, 1999.95, 0.05, true);
+  const test::ScratchDir dir;
+  const auto path = dir.path / "wide.bt";
+  ASSERT_TRUE(tree.writeBinary(path.string()));
+  const MapResult<SiteMap> r = load_octomap_slice(path, 0.05);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("more than the limit of 100000000"), std::string::npos)
+      << r.error().message;
+}
+
 }  // namespace
 }  // namespace agv
