@@ -33,7 +33,7 @@ RouteResult failure(RouteError e, int waypoint, std::string message) {
 }
 
 /// The first start/waypoint that is off the map or not clear, in order; none when all are fine.
-std::optional<RouteResult> check_points(const SiteMap& map, std::span<const Vec2> points) {
+std::optional<RouteResult> check_points(const RouteMap& map, std::span<const Vec2> points) {
   for (std::size_t i = 0; i < points.size(); ++i) {
     const int id = static_cast<int>(i) - 1;  // points[0] is the start
     const Vec2 p = points[i];
@@ -86,7 +86,7 @@ std::optional<Vec2> level_entry(const ClearGrid& fine, const ClearGrid& level, V
 /// The vertices of one leg a → b (world), a and b exact. The straight line when it is clear;
 /// otherwise the any-angle path on the coarsest level that finds one (a coarse level may close
 /// a passage a finer one keeps open), shortened on the fine grid. Empty when no level finds one.
-std::vector<Vec2> plan_leg(const SiteMap& map, Vec2 a, Vec2 b) {
+std::vector<Vec2> plan_leg(const RouteMap& map, Vec2 a, Vec2 b) {
   const std::vector<ClearGrid>& levels = map.levels();
   const ClearGrid& fine = levels.front();
   const Vec2 ca = map.to_cells(a), cb = map.to_cells(b);
@@ -111,7 +111,7 @@ std::vector<Vec2> plan_leg(const SiteMap& map, Vec2 a, Vec2 b) {
 }
 
 /// True when the polyline `points` lies in free fine cells.
-bool clear_polyline(const SiteMap& map, std::span<const Vec2> points) {
+bool clear_polyline(const RouteMap& map, std::span<const Vec2> points) {
   for (std::size_t i = 1; i < points.size(); ++i)
     if (!line_of_sight(map.levels().front(), map.to_cells(points[i - 1]), map.to_cells(points[i])))
       return false;
@@ -139,7 +139,7 @@ std::optional<std::vector<Vec2>> corner_arc(Vec2 prev, Vec2 p, Vec2 next, double
 
 /// The clear arc of the largest radius (turn_radius_m halved while it does not fit, down to
 /// min_turn_radius_m) for the corner at p; none: the vehicle stops there.
-std::optional<std::vector<Vec2>> fit_corner(const SiteMap& map, const RoutePlannerParams& params,
+std::optional<std::vector<Vec2>> fit_corner(const RouteMap& map, const RoutePlannerParams& params,
                                             Vec2 prev, Vec2 p, Vec2 next) {
   for (double r = params.turn_radius_m; r >= params.min_turn_radius_m * (1.0 - 1e-12); r *= 0.5) {
     std::optional<std::vector<Vec2>> arc = corner_arc(prev, p, next, r, params.arc_step_m);
@@ -160,7 +160,7 @@ void append(Route& route, Vec2 p) {
 /// The drivable route through `vertices`: every corner gets an arc (fit_corner) except at the
 /// vertices marked `fixed` (the start, the via-points, the goal), which the route passes exactly
 /// and stops at when it turns there.
-Route smooth(const SiteMap& map, const RoutePlannerParams& params, std::span<const Vec2> vertices,
+Route smooth(const RouteMap& map, const RoutePlannerParams& params, std::span<const Vec2> vertices,
              std::span<const std::uint8_t> fixed) {
   Route route;
   append(route, vertices.front());
@@ -211,7 +211,7 @@ const char* to_string(RouteError e) {
   return "?";
 }
 
-RouteResult plan_route(const SiteMap& map, const RoutePlannerParams& params, const Pose2& start,
+RouteResult plan_route(const RouteMap& map, const RoutePlannerParams& params, const Pose2& start,
                        std::span<const Vec2> waypoints) {
   if (!map.problem().empty()) return failure(RouteError::bad_input, -1, map.problem());
   if (const std::string p = params.validate(); !p.empty())

@@ -1,6 +1,6 @@
 #pragma once
 // The leader's route planner: from a start pose through the operator's waypoints, in order, to
-// the goal (the last waypoint) on a prepared site map (control/site_map.hpp), as a drivable
+// the goal (the last waypoint) on a prepared site map (control/route_map.hpp), as a drivable
 // polyline that keeps the footprint radius from every obstacle. A pure function: same map and
 // input, same route. The rules (any-angle search, levels, corner arcs, stops) are in
 // docs/algorithms.md, "The leader's route planner".
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
-#include "control/site_map.hpp"
+#include "control/route_map.hpp"
 
 namespace agv {
 
@@ -65,7 +65,7 @@ struct RouteResult {
 
 /// Plans from `start` (its position; the heading is not constrained: the vehicle turns on the
 /// spot onto the first leg) through every waypoint in order. The goal is waypoints.back().
-RouteResult plan_route(const SiteMap& map, const RoutePlannerParams& params, const Pose2& start,
+RouteResult plan_route(const RouteMap& map, const RoutePlannerParams& params, const Pose2& start,
                        std::span<const Vec2> waypoints);
 
 }  // namespace agv

@@ -1,12 +1,12 @@
 #pragma once
-// Any-angle search on one level of a prepared site map (control/site_map.hpp): line of sight
+// Any-angle search on one level of a prepared site map (control/route_map.hpp): line of sight
 // through free cells, and Lazy Theta* (Nash, Koenig & Tovey, AAAI 2010) between two points.
 // Pure: no I/O.
 #include <optional>
 #include <vector>
 
 #include "control/geometry.hpp"
-#include "control/site_map.hpp"
+#include "control/route_map.hpp"
 
 namespace agv {
 

@@ -125,7 +125,7 @@ std::optional<MapError> read_mode(const YAML::Node& doc, MapMetadata& out) {
 }  // namespace
 
 SiteMap blank_site_map(double resolution_m, double origin_x_m, double origin_y_m, int width,
-                       int height, MapMode mode, CellState fill) {
+                       int height, MapMode mode, SiteCell fill) {
   SiteMap map;
   map.resolution_m = resolution_m;
   map.origin_x_m = origin_x_m;

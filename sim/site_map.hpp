@@ -13,10 +13,9 @@
 #include <variant>
 #include <vector>
 
-namespace agv {
+#include "control/site_grid.hpp"
 
-/// What a map says about one cell.
-enum class CellState : std::uint8_t { free, occupied, unknown };
+namespace agv {
 
 /// How map_server turns a pixel into a cell (the YAML key `mode`).
 enum class MapMode : std::uint8_t {
@@ -45,7 +44,7 @@ struct SiteMap {
   int width = 0;               ///< cells along x
   int height = 0;              ///< cells along y
   MapMode mode = MapMode::trinary;
-  std::vector<CellState> cells;  ///< width·height states
+  std::vector<SiteCell> cells;  ///< width·height states
   /// Empty in trinary mode (and for OctoMap slices). scale: the occupancy percentage 0..100 of
   /// every cell (0 free, 100 occupied, kNoMapValue where unknown); raw: the pixel value 0..255.
   std::vector<std::uint8_t> values;
@@ -54,24 +53,28 @@ struct SiteMap {
     return static_cast<std::size_t>(iy) * static_cast<std::size_t>(width) +
            static_cast<std::size_t>(ix);
   }
-  CellState at(int ix, int iy) const { return cells[index(ix, iy)]; }
+  SiteCell at(int ix, int iy) const { return cells[index(ix, iy)]; }
   /// The state of the cell holding world point (x, y); unknown outside the map (or for NaN).
-  CellState state_at(double x, double y) const {
+  SiteCell state_at(double x, double y) const {
     const double fx = (x - origin_x_m) / resolution_m;
     const double fy = (y - origin_y_m) / resolution_m;
     // Written so that NaN fails every comparison and lands outside.
-    if (!(fx >= 0.0 && fy >= 0.0 && fx < width && fy < height)) return CellState::unknown;
+    if (!(fx >= 0.0 && fy >= 0.0 && fx < width && fy < height)) return SiteCell::unknown;
     return cells[index(static_cast<int>(fx), static_cast<int>(fy))];
   }
   /// True when the cell holding (x, y) is occupied; false outside the map.
-  bool occupied_at(double x, double y) const { return state_at(x, y) == CellState::occupied; }
+  bool occupied_at(double x, double y) const { return state_at(x, y) == SiteCell::occupied; }
+  /// The cells as control/ reads them (the route planner); valid while this map lives.
+  SiteGridView view() const {
+    return SiteGridView{cells, width, height, resolution_m, Vec2{origin_x_m, origin_y_m}};
+  }
 };
 
 /// A map of width × height cells, every one `fill`; `values` is sized (kNoMapValue) unless the
 /// mode is trinary.
 SiteMap blank_site_map(double resolution_m, double origin_x_m, double origin_y_m, int width,
                        int height, MapMode mode = MapMode::trinary,
-                       CellState fill = CellState::unknown);
+                       SiteCell fill = SiteCell::unknown);
 
 /// Why a map could not be read: `field` is a JSON-Pointer-like name of the YAML key (or reader
 /// argument) at fault ("/resolution", "/image", "/z"; "" = the file as a whole).

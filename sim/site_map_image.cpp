@@ -21,7 +21,7 @@ constexpr int kMaxChannelSum = 4 * 255;
 
 /// What a pixel becomes, by the sum of its averaged channels (see pixel_rule).
 struct PixelRule {
-  std::array<CellState, kMaxChannelSum + 1> state{};
+  std::array<SiteCell, kMaxChannelSum + 1> state{};
   std::array<std::uint8_t, kMaxChannelSum + 1> value{};
 };
 
@@ -34,9 +34,9 @@ struct PixelRule {
 PixelRule pixel_rule(const MapMetadata& meta, int averaged) {
   PixelRule rule;
   const auto classify = [&](double p) {
-    if (p > meta.occupied_thresh) return CellState::occupied;
-    if (p < meta.free_thresh) return CellState::free;
-    return CellState::unknown;
+    if (p > meta.occupied_thresh) return SiteCell::occupied;
+    if (p < meta.free_thresh) return SiteCell::free;
+    return SiteCell::unknown;
   };
   for (int s = 0; s <= kMaxChannelSum; ++s) {
     const double shade = static_cast<double>(s) / averaged / 255.0;
@@ -44,13 +44,13 @@ PixelRule pixel_rule(const MapMetadata& meta, int averaged) {
     if (meta.mode == MapMode::raw) {
       const auto v = static_cast<std::uint8_t>(std::min(255.0, std::rint(shade * 255.0)));
       rule.value[s] = v;
-      rule.state[s] = v > 100 ? CellState::unknown : classify(v / 100.0);
+      rule.state[s] = v > 100 ? SiteCell::unknown : classify(v / 100.0);
       continue;
     }
     rule.state[s] = classify(p);
-    if (rule.state[s] == CellState::occupied) {
+    if (rule.state[s] == SiteCell::occupied) {
       rule.value[s] = 100;
-    } else if (rule.state[s] == CellState::free) {
+    } else if (rule.state[s] == SiteCell::free) {
       rule.value[s] = 0;
     } else {
       const double f = (p - meta.free_thresh) / (meta.occupied_thresh - meta.free_thresh);
@@ -152,7 +152,7 @@ void fill_cells(const MapMetadata& meta, const DecodedImage& img, SiteMap& map) 
       int sum = colour == 3 ? px[0] + px[1] + px[2] : 3 * px[0];
       if (alpha_averaged) sum += px[colour];
       if (alpha_unknown && px[colour] != 255) {
-        map.cells[out + x] = CellState::unknown;
+        map.cells[out + x] = SiteCell::unknown;
         map.values[out + x] = kNoMapValue;
         continue;
       }

@@ -66,7 +66,7 @@ MapResult<SiteMap> parse_octomap_slice(std::span<const std::uint8_t> bytes, doub
       const octomap::OcTreeNode* node = tree.search(min_x + (ix + 0.5) * res, y, z_m);
       if (node == nullptr) continue;
       map.cells[map.index(ix, iy)] =
-          tree.isNodeOccupied(node) ? CellState::occupied : CellState::free;
+          tree.isNodeOccupied(node) ? SiteCell::occupied : SiteCell::free;
     }
   }
   return map;

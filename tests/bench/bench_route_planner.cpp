@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "control/route_map.hpp"
 #include "control/route_planner.hpp"
-#include "control/site_map.hpp"
 
 namespace {
 
@@ -58,14 +58,14 @@ const Warehouse& warehouse() {
   return w;
 }
 
-agv::SiteMapParams params() {
-  agv::SiteMapParams p;
+agv::RouteMapParams params() {
+  agv::RouteMapParams p;
   p.footprint_radius_m = kFootprint;
   return p;
 }
 
-const agv::SiteMap& prepared() {
-  static const agv::SiteMap map = agv::SiteMap::prepare(warehouse().view(), params());
+const agv::RouteMap& prepared() {
+  static const agv::RouteMap map = agv::RouteMap::prepare(warehouse().view(), params());
   return map;
 }
 
@@ -74,7 +74,7 @@ void BM_RouteMapPrepare(benchmark::State& state) {
   const Warehouse& w = warehouse();
   std::size_t bytes = 0;
   for (auto _ : state) {
-    const agv::SiteMap map = agv::SiteMap::prepare(w.view(), params());
+    const agv::RouteMap map = agv::RouteMap::prepare(w.view(), params());
     bytes = map.memory_bytes();
     benchmark::DoNotOptimize(bytes);
   }
@@ -84,7 +84,7 @@ BENCHMARK(BM_RouteMapPrepare)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 /// Per query on the prepared map, from `start` through `waypoints`.
 void plan(benchmark::State& state, Vec2 start, const std::vector<Vec2>& waypoints) {
-  const agv::SiteMap& map = prepared();
+  const agv::RouteMap& map = prepared();
   const agv::RoutePlannerParams p;
   agv::RouteResult r;
   for (auto _ : state) {

@@ -12,8 +12,8 @@
 #include <random>
 #include <vector>
 
+#include "control/route_map.hpp"
 #include "control/route_search.hpp"
-#include "control/site_map.hpp"
 
 namespace agv {
 namespace {
@@ -56,8 +56,8 @@ struct Site {
   }
 };
 
-SiteMapParams map_params(double radius_m, UnknownCells unknown = UnknownCells::occupied) {
-  SiteMapParams p;
+RouteMapParams map_params(double radius_m, UnknownCells unknown = UnknownCells::occupied) {
+  RouteMapParams p;
   p.footprint_radius_m = radius_m;
   p.unknown = unknown;
   return p;
@@ -94,7 +94,7 @@ double around_disc(Vec2 s, Vec2 g, Vec2 o, double rho) {
   return std::sqrt(ds * ds - rho * rho) + std::sqrt(dg * dg - rho * rho) + rho * arc;
 }
 
-RouteResult plan(const SiteMap& map, Vec2 start, std::vector<Vec2> waypoints,
+RouteResult plan(const RouteMap& map, Vec2 start, std::vector<Vec2> waypoints,
                  const RoutePlannerParams& params = {}) {
   return plan_route(map, params, Pose2{start.x, start.y, 0.0}, waypoints);
 }
@@ -110,7 +110,7 @@ TEST(RoutePlanner, InflationEqualsBruteForce) {
     c = v == 0 ? SiteCell::occupied : v == 1 ? SiteCell::unknown : SiteCell::free;
   }
   for (const UnknownCells unknown : {UnknownCells::occupied, UnknownCells::free}) {
-    const SiteMapParams p = map_params(0.27, unknown);
+    const RouteMapParams p = map_params(0.27, unknown);
     const ClearGrid g = inflate_obstacles(site.view(), p);
     std::vector<Vec2> centres = site.obstacle_centres(unknown);
     if (unknown == UnknownCells::occupied) {
@@ -136,7 +136,7 @@ TEST(RoutePlanner, InflationEqualsBruteForce) {
 
 TEST(RoutePlanner, EmptyGridGivesTheStraightLine) {
   const Site site(100, 80, 0.1, {-3.0, 2.0});
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.3));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.3));
   ASSERT_EQ(map.problem(), "");
   const Vec2 a{-2.0, 3.0}, b{6.0, 9.0};
   const RouteResult r = plan(map, a, {b});
@@ -159,9 +159,9 @@ TEST(RoutePlanner, SingleWallDetourIsNearTheShortest) {
   site.fill(100, 0, 101, 140);  // top cell (100, 139): centre (5.025, 6.975)
   const double r = 0.3;
   for (const double coarse_m : {0.4, 0.05}) {
-    SiteMapParams p = map_params(r);
+    RouteMapParams p = map_params(r);
     p.coarse_cell_m = coarse_m;
-    const SiteMap map = SiteMap::prepare(site.view(), p);
+    const RouteMap map = RouteMap::prepare(site.view(), p);
     const Vec2 s{2.0, 5.0}, g{8.0, 5.0}, tip = site.centre(100, 139);
     const RouteResult route = plan(map, s, {g});
     ASSERT_TRUE(route.ok()) << route.message;
@@ -191,7 +191,7 @@ TEST(RoutePlanner, RandomMapsKeepClearanceAndTurnRadius) {
       site.fill(x, y, std::min(90, x + w), std::min(70, y + h),
                 k % 5 == 0 ? SiteCell::unknown : SiteCell::occupied);
     }
-    const SiteMap map = SiteMap::prepare(site.view(), map_params(r));
+    const RouteMap map = RouteMap::prepare(site.view(), map_params(r));
     const auto random_clear = [&] {
       for (;;) {
         const Vec2 p{0.01 * static_cast<double>(rng() % 900),
@@ -224,7 +224,7 @@ TEST(RoutePlanner, ViaPointsAreVisitedInOrder) {
   Site site(120, 80, 0.1);
   site.fill(40, 0, 42, 60);   // wall from the bottom
   site.fill(80, 20, 82, 80);  // wall from the top
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.3));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.3));
   const std::vector<Vec2> waypoints{{3.0, 7.0}, {6.0, 1.0}, {10.0, 6.0}, {11.0, 1.0}};
   const RouteResult r = plan(map, {1.0, 1.0}, waypoints);
   ASSERT_TRUE(r.ok()) << r.message;
@@ -249,7 +249,7 @@ TEST(RoutePlanner, UnreachableWaypointIsNamed) {
   site.fill(60, 88, 90, 90);
   site.fill(60, 60, 62, 90);
   site.fill(88, 60, 90, 90);
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.2));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.2));
   const RouteResult r = plan(map, {1.0, 1.0}, {{3.0, 3.0}, {7.5, 7.5}, {2.0, 8.0}});
   EXPECT_EQ(r.error, RouteError::unreachable);
   EXPECT_EQ(r.waypoint, 1);
@@ -259,7 +259,7 @@ TEST(RoutePlanner, UnreachableWaypointIsNamed) {
 TEST(RoutePlanner, StartInsideAnInflatedObstacleIsNamed) {
   Site site(100, 100, 0.1);
   site.fill(50, 50, 52, 52);
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.5));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.5));
   for (const Vec2 start : {Vec2{5.1, 5.1}, Vec2{5.1, 5.5}}) {  // on it; 0.35 m from it
     const RouteResult r = plan(map, start, {{1.0, 1.0}});
     EXPECT_EQ(r.error, RouteError::blocked) << start.x << "," << start.y;
@@ -272,7 +272,7 @@ TEST(RoutePlanner, StartInsideAnInflatedObstacleIsNamed) {
 
 TEST(RoutePlanner, WaypointOffTheMapIsNamed) {
   const Site site(100, 100, 0.1, {10.0, 10.0});
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.2, UnknownCells::free));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.2, UnknownCells::free));
   const RouteResult r = plan(map, {11.0, 11.0}, {{15.0, 15.0}, {20.5, 15.0}, {12.0, 12.0}});
   EXPECT_EQ(r.error, RouteError::off_map);
   EXPECT_EQ(r.waypoint, 1);
@@ -287,11 +287,11 @@ TEST(RoutePlanner, UnknownCellPolicyBothWays) {
   Site site(100, 60, 0.1);
   site.fill(48, 0, 52, 60, SiteCell::unknown);
   const Vec2 a{2.0, 3.0}, b{8.0, 3.0};
-  const SiteMap safe = SiteMap::prepare(site.view(), map_params(0.3));
+  const RouteMap safe = RouteMap::prepare(site.view(), map_params(0.3));
   const RouteResult blocked = plan(safe, a, {b});
   EXPECT_EQ(blocked.error, RouteError::unreachable);
   EXPECT_EQ(blocked.waypoint, 0);
-  const SiteMap open = SiteMap::prepare(site.view(), map_params(0.3, UnknownCells::free));
+  const RouteMap open = RouteMap::prepare(site.view(), map_params(0.3, UnknownCells::free));
   const RouteResult crossed = plan(open, a, {b});
   ASSERT_TRUE(crossed.ok()) << crossed.message;
   EXPECT_EQ(crossed.route.points, (std::vector<Vec2>{a, b}));
@@ -306,7 +306,7 @@ TEST(RoutePlanner, NarrowPassageIsFoundOnAFinerLevel) {
   Site site(200, 120, 0.05);
   site.fill(100, 0, 101, 52);
   site.fill(100, 70, 101, 120);  // gap: cells 52..69, 0.9 m
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.3));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.3));
   ASSERT_GE(map.levels().size(), 4u);
   const RouteResult r = plan(map, {1.0, 1.0}, {{9.0, 5.0}});
   ASSERT_TRUE(r.ok()) << r.message;
@@ -318,7 +318,7 @@ TEST(RoutePlanner, NarrowPassageIsFoundOnAFinerLevel) {
 TEST(RoutePlanner, PointNearAnObstacleJoinsTheCoarseLevel) {
   Site site(200, 120, 0.05);
   site.fill(100, 0, 101, 80);
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.3));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.3));
   const Vec2 goal = site.centre(107, 40);
   ASSERT_TRUE(map.is_clear(goal));
   ASSERT_FALSE(map.levels()[3].is_free(107 / 8, 40 / 8));
@@ -336,8 +336,8 @@ TEST(RoutePlanner, SameInputGivesTheSameRoute) {
     site.fill(x, y, x + 1 + static_cast<int>(rng() % 8), y + 1 + static_cast<int>(rng() % 8));
   }
   const std::vector<Vec2> waypoints{{7.0, 9.0}, {14.0, 0.8}};
-  const SiteMap first = SiteMap::prepare(site.view(), map_params(0.2));
-  const SiteMap second = SiteMap::prepare(site.view(), map_params(0.2));
+  const RouteMap first = RouteMap::prepare(site.view(), map_params(0.2));
+  const RouteMap second = RouteMap::prepare(site.view(), map_params(0.2));
   const RouteResult a = plan(first, {0.6, 0.6}, waypoints);
   const RouteResult b = plan(second, {0.6, 0.6}, waypoints);
   const RouteResult c = plan(first, {0.6, 0.6}, waypoints);
@@ -351,10 +351,10 @@ TEST(RoutePlanner, BadInputIsReported) {
   Site site(10, 10, 0.1);
   SiteGridView v = site.view();
   v.width = 11;  // cells no longer hold width · height
-  const SiteMap bad = SiteMap::prepare(v, map_params(0.1));
+  const RouteMap bad = RouteMap::prepare(v, map_params(0.1));
   EXPECT_NE(bad.problem(), "");
   EXPECT_EQ(plan(bad, {0.5, 0.5}, {{0.6, 0.6}}).error, RouteError::bad_input);
-  const SiteMap map = SiteMap::prepare(site.view(), map_params(0.1, UnknownCells::free));
+  const RouteMap map = RouteMap::prepare(site.view(), map_params(0.1, UnknownCells::free));
   EXPECT_EQ(plan(map, {0.5, 0.5}, {}).error, RouteError::bad_input);
   RoutePlannerParams p;
   p.min_turn_radius_m = 0.0;

@@ -12,6 +12,7 @@
 #include <numbers>
 #include <string>
 
+#include "control/route_planner.hpp"
 #include "tests/sim/site_map_fixture.hpp"
 
 namespace agv {
@@ -22,9 +23,9 @@ using test::map_yaml;
 using test::parse;
 using test::pgm;
 
-constexpr auto F = CellState::free;
-constexpr auto O = CellState::occupied;
-constexpr auto U = CellState::unknown;
+constexpr auto F = SiteCell::free;
+constexpr auto O = SiteCell::occupied;
+constexpr auto U = SiteCell::unknown;
 
 SiteMap ok(MapResult<SiteMap> r) {
   EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().field + ": " + r.error().message);
@@ -64,20 +65,20 @@ TEST(SiteMapImage, TrinaryGreyCells) {
   EXPECT_EQ(m.width, 5);
   EXPECT_EQ(m.height, 1);
   EXPECT_DOUBLE_EQ(m.resolution_m, 0.5);
-  EXPECT_EQ(m.cells, (std::vector<CellState>{O, O, U, F, F}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{O, O, U, F, F}));
   EXPECT_TRUE(m.values.empty());
 }
 
 TEST(SiteMapImage, NegateSwapsBlackAndWhite) {
   const SiteMap m = ok(parse(map_yaml({{"negate", "1"}}), pgm({{0, 10, 128, 254, 255}})));
-  EXPECT_EQ(m.cells, (std::vector<CellState>{F, F, U, O, O}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{F, F, U, O, O}));
 }
 
 TEST(SiteMapImage, ThresholdsAreStrict) {
   // v = 89: p = 166/255 = 0.651 > 0.65 occupied; v = 90: p = 0.647, unknown.
   // v = 192: p = 0.247 < 0.25 free; v = 191: p = 0.251, unknown.
   const SiteMap m = ok(parse(map_yaml(), pgm({{89, 90, 191, 192}})));
-  EXPECT_EQ(m.cells, (std::vector<CellState>{O, U, U, F}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{O, U, U, F}));
 }
 
 TEST(SiteMapImage, ImageRowZeroIsTheTopOfTheMap) {
@@ -110,7 +111,7 @@ TEST(SiteMapImage, OutsideTheMapAndNaNAreUnknown) {
 TEST(SiteMapImage, ScaleKeepsTheInBetweenPercentage) {
   const SiteMap m = ok(parse(map_yaml({{"mode", "scale"}}), pgm({{0, 128, 200, 255}})));
   EXPECT_EQ(m.mode, MapMode::scale);
-  EXPECT_EQ(m.cells, (std::vector<CellState>{O, U, F, F}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{O, U, F, F}));
   // v = 128: p = 127/255; (p − 0.25) / (0.65 − 0.25) · 100 = 62.25 → 62.
   const auto pct = static_cast<std::uint8_t>(std::rint((127.0 / 255.0 - 0.25) / 0.4 * 100.0));
   EXPECT_EQ(pct, 62);
@@ -122,14 +123,14 @@ TEST(SiteMapImage, RawKeepsThePixelValue) {
   const SiteMap m =
       ok(parse(map_yaml({{"mode", "raw"}, {"negate", "1"}}), pgm({{0, 50, 100, 101, 200}})));
   EXPECT_EQ(m.values, (std::vector<std::uint8_t>{0, 50, 100, 101, 200}));
-  EXPECT_EQ(m.cells, (std::vector<CellState>{F, U, O, U, U}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{F, U, O, U, U}));
 }
 
 TEST(SiteMapImage, ColourChannelsAreAveraged) {
   // RGB: red averages to 85 (p = 0.667, occupied), cyan to 170 (p = 0.333, unknown), white free,
   // (64, 64, 65) to 64.33 (occupied).
   const Bytes rgb = {255, 0, 0, 0, 255, 255, 255, 255, 255, 64, 64, 65};
-  const std::vector<CellState> want = {O, U, F, O};
+  const std::vector<SiteCell> want = {O, U, F, O};
   EXPECT_EQ(ok(parse(map_yaml(), test::png(4, 1, 3, rgb))).cells, want);
   EXPECT_EQ(ok(parse(map_yaml(), test::bmp(4, 1, 3, rgb))).cells, want);
   // The same as a binary PPM (P6).
@@ -144,7 +145,7 @@ TEST(SiteMapImage, TrinaryAveragesAlphaIntoTheShade) {
   // p = 0.25, unknown; transparent black stays occupied; half-transparent white (alpha 128):
   // 893 / 4, p = 0.125, free.
   const Bytes rgba = {255, 255, 255, 0, 0, 0, 0, 0, 255, 255, 255, 128, 255, 255, 255, 255};
-  const std::vector<CellState> want = {U, O, F, F};
+  const std::vector<SiteCell> want = {U, O, F, F};
   EXPECT_EQ(ok(parse(map_yaml(), test::png(4, 1, 4, rgba))).cells, want);
   EXPECT_EQ(ok(parse(map_yaml(), test::bmp(4, 1, 4, rgba))).cells, want);
   // Grey + alpha counts the grey three times: (3·255 + 0) / 4 as for RGBA.
@@ -155,7 +156,7 @@ TEST(SiteMapImage, TrinaryAveragesAlphaIntoTheShade) {
 TEST(SiteMapImage, ScaleMakesEveryNotOpaquePixelUnknown) {
   const Bytes ga = {255, 254, 0, 0, 255, 255, 0, 255};
   const SiteMap m = ok(parse(map_yaml({{"mode", "scale"}}), test::png(4, 1, 2, ga)));
-  EXPECT_EQ(m.cells, (std::vector<CellState>{U, U, F, O}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{U, U, F, O}));
   EXPECT_EQ(m.values, (std::vector<std::uint8_t>{kNoMapValue, kNoMapValue, 0, 100}));
 }
 
@@ -212,11 +213,11 @@ TEST(SiteMapFile, LoadsTheImageRelativeToTheYaml) {
   dir.write("img/site.pgm", pgm({{0, 255}}));
   const auto yaml = dir.write("site.yaml", map_yaml({{"image", "img/site.pgm"}}));
   const SiteMap m = ok(load_site_map(yaml));
-  EXPECT_EQ(m.cells, (std::vector<CellState>{O, F}));
+  EXPECT_EQ(m.cells, (std::vector<SiteCell>{O, F}));
   // An absolute path is used as it is.
   const auto abs =
       dir.write("abs.yaml", map_yaml({{"image", (dir.path / "img/site.pgm").string()}}));
-  EXPECT_EQ(ok(load_site_map(abs)).cells, (std::vector<CellState>{O, F}));
+  EXPECT_EQ(ok(load_site_map(abs)).cells, (std::vector<SiteCell>{O, F}));
 }
 
 TEST(SiteMapFile, ShippedWarehouseMap) {
@@ -233,6 +234,23 @@ TEST(SiteMapFile, ShippedWarehouseMap) {
   const auto occupied = std::count(m.cells.begin(), m.cells.end(), O);
   EXPECT_GT(occupied, m.cells.size() / 10);  // walls and racks
   EXPECT_LT(occupied, m.cells.size() / 2);
+}
+
+// The reader's grid is what the route planner reads: the shipped map, viewed without a copy,
+// plans from the cross aisle along the south wall to the far end of it, clear of every wall.
+TEST(SiteMapFile, ShippedWarehouseMapPlansARoute) {
+  const SiteMap m = ok(load_site_map(AGV_SCENARIO_DIR "/maps/warehouse.yaml"));
+  RouteMapParams params;
+  params.footprint_radius_m = 0.6;
+  const RouteMap route_map = RouteMap::prepare(m.view(), params);
+  ASSERT_EQ(route_map.problem(), "");
+  const std::vector<Vec2> goal{{55.0, 2.5}};
+  const RouteResult r = plan_route(route_map, RoutePlannerParams{}, Pose2{5.0, 2.5, 0.0}, goal);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_GE(r.route.length_m, 50.0);
+  for (const Vec2& p : r.route.points) {
+    EXPECT_FALSE(m.occupied_at(p.x, p.y)) << p.x << ", " << p.y;
+  }
 }
 
 }  // namespace

@@ -39,11 +39,11 @@ void expect_small_slice(const MapResult<SiteMap>& r, bool occupied_layer) {
   EXPECT_NEAR(m.origin_x_m, 0.0, 1e-9);
   EXPECT_NEAR(m.origin_y_m, 0.0, 1e-9);
   EXPECT_TRUE(m.values.empty());
-  EXPECT_EQ(m.at(5, 2), occupied_layer ? CellState::occupied : CellState::free);
-  EXPECT_EQ(m.at(9, 4), CellState::unknown);
-  EXPECT_EQ(m.at(0, 0), CellState::free);
-  EXPECT_EQ(m.at(9, 3), CellState::free);
-  EXPECT_EQ(std::count(m.cells.begin(), m.cells.end(), CellState::free), occupied_layer ? 48 : 49);
+  EXPECT_EQ(m.at(5, 2), occupied_layer ? SiteCell::occupied : SiteCell::free);
+  EXPECT_EQ(m.at(9, 4), SiteCell::unknown);
+  EXPECT_EQ(m.at(0, 0), SiteCell::free);
+  EXPECT_EQ(m.at(9, 3), SiteCell::free);
+  EXPECT_EQ(std::count(m.cells.begin(), m.cells.end(), SiteCell::free), occupied_layer ? 48 : 49);
   EXPECT_EQ(m.occupied_at(0.55, 0.25), occupied_layer);
 }
 

@@ -1,4 +1,4 @@
-#include "control/site_map.hpp"
+#include "control/route_map.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -107,7 +107,7 @@ ClearGrid coarsen(const ClearGrid& fine) {
 
 std::string validate_grid(const SiteGridView& g) {
   if (g.width <= 0 || g.height <= 0) return "site grid: width and height must be positive";
-  if (static_cast<double>(g.width) * g.height > SiteMapParams::kMaxCells)
+  if (static_cast<double>(g.width) * g.height > RouteMapParams::kMaxCells)
     return "site grid: more than 2^28 cells";
   if (g.cells.size() != static_cast<std::size_t>(g.width) * static_cast<std::size_t>(g.height))
     return "site grid: cells must hold width * height values";
@@ -129,7 +129,7 @@ std::uint32_t find_root(std::vector<std::uint32_t>& parent, std::uint32_t i) {
 
 }  // namespace
 
-std::string SiteMapParams::validate() const {
+std::string RouteMapParams::validate() const {
   if (!(footprint_radius_m >= 0.0) || !std::isfinite(footprint_radius_m))
     return "footprint_radius_m must be finite and >= 0";
   if (!(coarse_cell_m >= 0.0) || !std::isfinite(coarse_cell_m))
@@ -137,7 +137,7 @@ std::string SiteMapParams::validate() const {
   return {};
 }
 
-ClearGrid inflate_obstacles(const SiteGridView& grid, const SiteMapParams& params) {
+ClearGrid inflate_obstacles(const SiteGridView& grid, const RouteMapParams& params) {
   const int w = grid.width, h = grid.height;
   // Free when the centre distance d >= r + √2/2 (cells): every point of the cell keeps r.
   const double reach = params.footprint_radius_m / grid.resolution_m + std::sqrt(0.5);
@@ -169,8 +169,8 @@ ClearGrid inflate_obstacles(const SiteGridView& grid, const SiteMapParams& param
   return out;
 }
 
-SiteMap SiteMap::prepare(const SiteGridView& grid, const SiteMapParams& params) {
-  SiteMap m;
+RouteMap RouteMap::prepare(const SiteGridView& grid, const RouteMapParams& params) {
+  RouteMap m;
   m.params_ = params;
   m.problem_ = validate_grid(grid);
   if (m.problem_.empty()) m.problem_ = params.validate();
@@ -180,7 +180,7 @@ SiteMap SiteMap::prepare(const SiteGridView& grid, const SiteMapParams& params) 
   m.resolution_ = grid.resolution_m;
   m.origin_ = grid.origin_m;
   m.levels_.push_back(inflate_obstacles(grid, params));
-  while (static_cast<int>(m.levels_.size()) <= SiteMapParams::kMaxLevel &&
+  while (static_cast<int>(m.levels_.size()) <= RouteMapParams::kMaxLevel &&
          2.0 * m.levels_.back().factor * grid.resolution_m <= params.coarse_cell_m * (1 + 1e-9) &&
          m.levels_.back().width > 1 && m.levels_.back().height > 1) {
     m.levels_.push_back(coarsen(m.levels_.back()));
@@ -189,7 +189,7 @@ SiteMap SiteMap::prepare(const SiteGridView& grid, const SiteMapParams& params) 
   return m;
 }
 
-void SiteMap::label_regions() {
+void RouteMap::label_regions() {
   const ClearGrid& g = levels_.front();
   runs_.clear();
   row_runs_.assign(static_cast<std::size_t>(g.height) + 1, 0);
@@ -222,19 +222,19 @@ void SiteMap::label_regions() {
   for (Run& r : runs_) r.region = find_root(parent, r.region) + 1;  // 0 = not clear
 }
 
-bool SiteMap::on_map(Vec2 world) const {
+bool RouteMap::on_map(Vec2 world) const {
   if (levels_.empty()) return false;
   const Vec2 c = to_cells(world);
   return c.x >= 0.0 && c.y >= 0.0 && c.x < levels_.front().width && c.y < levels_.front().height;
 }
 
-bool SiteMap::is_clear(Vec2 world) const {
+bool RouteMap::is_clear(Vec2 world) const {
   if (!on_map(world)) return false;
   const Vec2 c = to_cells(world);
   return levels_.front().is_free(static_cast<int>(c.x), static_cast<int>(c.y));
 }
 
-std::uint32_t SiteMap::region(Vec2 world) const {
+std::uint32_t RouteMap::region(Vec2 world) const {
   if (!is_clear(world)) return 0;
   const Vec2 c = to_cells(world);
   const int x = static_cast<int>(c.x), y = static_cast<int>(c.y);
@@ -247,7 +247,7 @@ std::uint32_t SiteMap::region(Vec2 world) const {
   return it == first ? 0 : std::prev(it)->region;
 }
 
-std::size_t SiteMap::memory_bytes() const {
+std::size_t RouteMap::memory_bytes() const {
   std::size_t bytes =
       sizeof(*this) + runs_.size() * sizeof(Run) + row_runs_.size() * sizeof(std::size_t);
   for (const ClearGrid& g : levels_) bytes += sizeof(g) + g.free.size();

@@ -10,29 +10,17 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "control/site_grid.hpp"
 
 namespace agv {
-
-/// What the site map knows about one cell.
-enum class SiteCell : std::uint8_t { free = 0, occupied = 1, unknown = 2 };
 
 /// How the planner treats unknown cells. `occupied` (the default) is the safe choice: a route
 /// never crosses ground nobody has seen. `free` is for maps whose unknown cells are merely
 /// unscanned floor the operator vouches for.
 enum class UnknownCells : std::uint8_t { occupied, free };
 
-/// A read-only view of a site's occupancy grid: dense, row-major (row = y index), cell (0, 0)
-/// at the lower left, its lower-left corner at `origin_m`.
-struct SiteGridView {
-  std::span<const SiteCell> cells;  ///< width · height cells
-  int width = 0;                    ///< cells along x
-  int height = 0;                   ///< cells along y
-  double resolution_m = 0.05;       ///< cell edge
-  Vec2 origin_m;                    ///< world position of the lower-left corner of cell (0, 0)
-};
-
 /// Parameters of the preparation.
-struct SiteMapParams {
+struct RouteMapParams {
   /// Clearance every route point keeps from every obstacle cell centre: the leader's body radius
   /// plus the formation's extent, so the followers fit too. The caller computes it.
   double footprint_radius_m = 0.5;
@@ -68,15 +56,15 @@ struct ClearGrid {
 
 /// The prepared map. Build with `prepare`, then plan any number of routes on it (const, so
 /// several threads may plan at once).
-class SiteMap {
+class RouteMap {
  public:
   /// Prepares `grid` (copies what it needs; `grid` may go away afterwards). On a bad grid or bad
   /// parameters the map is empty and `problem()` says why.
-  static SiteMap prepare(const SiteGridView& grid, const SiteMapParams& params);
+  static RouteMap prepare(const SiteGridView& grid, const RouteMapParams& params);
 
   /// Empty when prepared; otherwise why not.
   const std::string& problem() const { return problem_; }
-  const SiteMapParams& params() const { return params_; }
+  const RouteMapParams& params() const { return params_; }
   double resolution_m() const { return resolution_; }
   Vec2 origin_m() const { return origin_; }
 
@@ -106,7 +94,7 @@ class SiteMap {
   void label_regions();
 
   std::string problem_;
-  SiteMapParams params_;
+  RouteMapParams params_;
   double resolution_ = 0.05;
   Vec2 origin_;
   std::vector<ClearGrid> levels_;
@@ -119,6 +107,6 @@ class SiteMap {
 /// the cells just outside the map) is at least footprint_radius_m + resolution·√2/2, so every
 /// point of the cell keeps footprint_radius_m. Exact Euclidean distance transform
 /// (Felzenszwalb & Huttenlocher 2012, "Distance Transforms of Sampled Functions"), O(cells).
-ClearGrid inflate_obstacles(const SiteGridView& grid, const SiteMapParams& params);
+ClearGrid inflate_obstacles(const SiteGridView& grid, const RouteMapParams& params);
 
 }  // namespace agv
