@@ -55,6 +55,7 @@ agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
 # scenario: the scenario file format (read, validate, write).
 agv_server_part(NAME scenario
   SOURCES scenario_common.cpp scenario_read.cpp scenario_validate.cpp scenario_write.cpp
+          station_scenario.cpp
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
@@ -72,7 +73,7 @@ agv_server_part(NAME link
           mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
           mavlink/mission_upload.cpp mavlink/source_conversions.cpp mavlink/mavlink_source.cpp
           json/json_udp.cpp json/json_source.cpp
-  DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
+  DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp
@@ -116,7 +117,7 @@ agv_server_part(NAME http
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
 agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp
-  DEPENDS core link)
+  DEPENDS core scenario link)
 
 # cli: the sub-commands; the executable is main.cpp alone.
 agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp export_command.cpp

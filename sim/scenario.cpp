@@ -57,15 +57,10 @@ std::vector<std::string> Parameters::validate() const {
 
 const char* to_string(VehicleSource s) { return enum_name(kVehicleSourceNames, s, "unknown"); }
 
-const char* to_string(Autopilot a) { return enum_name(kAutopilotNames, a, "ardupilot"); }
 const char* to_string(RunMode m) { return enum_name(kRunModeNames, m, "control"); }
 
 std::optional<VehicleSource> parse_vehicle_source(std::string_view t) {
   return enum_parse(kVehicleSourceNames, t);
-}
-
-std::optional<Autopilot> parse_autopilot(std::string_view t) {
-  return enum_parse(kAutopilotNames, t);
 }
 
 std::optional<RunMode> parse_run_mode(std::string_view t) { return enum_parse(kRunModeNames, t); }

@@ -92,30 +92,13 @@ inline constexpr EnumName<VehicleSource> kVehicleSourceNames[] = {
     {VehicleSource::sim, "sim"},
     {VehicleSource::mavlink, "mavlink"},
     {VehicleSource::json, "json"}};
-/// The MAVLink autopilot family (arming and mode rules differ, docs/mavlink.md).
-enum class Autopilot { ardupilot, px4 };
-inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"},
-                                                          {Autopilot::px4, "px4"}};
-
-/// A geodetic point: a MAVLink vehicle's EKF origin (where its local NED (0, 0, 0) is).
-struct GpsOrigin {
-  double lat_deg = 0.0;  ///< [deg] WGS84, −90..90
-  double lon_deg = 0.0;  ///< [deg] WGS84, −180..180
-  double alt_m = 0.0;    ///< [m] above mean sea level
-  bool operator==(const GpsOrigin&) const = default;
-};
-
+/// A vehicle as the simulator sees it. How the station reaches an external one (MAVLink system
+/// id, JSON body name, ...) is the station's business (server/scenario/station_scenario.hpp).
 struct VehicleSpec {
   std::string id;
   Pose2 initial_pose{};         ///< sim: start pose; external: only a placeholder until heard
   double body_radius_m = 0.15;  ///< r_in, paper Table 3
-  VehicleSource source = VehicleSource::sim;
-  int system_id = 0;   ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
-  std::string body{};  ///< json: body/vehicle name in pose packets ("" = id)
-  Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
-  /// mavlink only: the EKF origin the station sets (SET_GPS_GLOBAL_ORIGIN) before a mission upload
-  /// when the vehicle reports none (indoors, no GPS). Unset: the vehicle's own origin is required.
-  std::optional<GpsOrigin> gps_origin{};
+  VehicleSource source = VehicleSource::sim;  ///< not sim: the pose comes from outside
 };
 
 /// control: the station runs guidance + SMC for every vehicle and commands the external ones;
@@ -166,10 +149,8 @@ std::vector<Vec2> mission_follower_slots(const Scenario& sc);
 std::vector<Vec2> mission_shape_slots(const MissionSpec& m);
 
 const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json"
-const char* to_string(Autopilot a);      ///< "ardupilot" | "px4"
 const char* to_string(RunMode m);        ///< "control" | "relay"
 std::optional<VehicleSource> parse_vehicle_source(std::string_view text);
-std::optional<Autopilot> parse_autopilot(std::string_view text);
 std::optional<RunMode> parse_run_mode(std::string_view text);
 
 }  // namespace agv

@@ -13,7 +13,7 @@ namespace agv::api {
 /// A mission body its scenario accepts, with the scenario it resolves to.
 struct MissionBody {
   nlohmann::json body;
-  Scenario scenario;
+  StationScenario scenario;
 };
 
 /// The request's body as a MissionBody, or the Problem: malformed (with the byte position) for a

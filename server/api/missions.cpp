@@ -14,7 +14,7 @@ using json = nlohmann::json;
 Result<MissionBody> read_mission_body(const ApiServices& api, const RequestContext& request) {
   Result<json> body = parse_body(request.body());
   if (!body) return std::move(body).take_problem();
-  Result<Scenario> l = api.runs.resolve_mission(*body, "");
+  Result<StationScenario> l = api.runs.resolve_mission(*body, "");
   if (!l) return std::move(l).take_problem();
   return MissionBody{std::move(*body), std::move(l).value()};
 }

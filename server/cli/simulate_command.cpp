@@ -13,7 +13,7 @@
 namespace agv {
 
 int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& err) {
-  Result<Scenario> load = load_scenario_file(opt.scenario_path);
+  Result<StationScenario> load = load_scenario_file(opt.scenario_path);
   if (!load) {
     err << "agv-station simulate: " << opt.scenario_path << " is not a valid scenario:\n"
         << format_problems(load.problem().issues);

@@ -9,6 +9,7 @@
 
 #include "control/geometry.hpp"
 #include "control/kinematics.hpp"
+#include "server/scenario/station_scenario.hpp"
 #include "sim/scenario.hpp"
 
 namespace agv {

@@ -46,9 +46,10 @@ RunScene scene_of(const RunRecord& run) {
 
 std::optional<Scenario> run_scenario(const RunRecord& run) {
   if (!run.config.is_object() || !run.config.contains("scenario")) return std::nullopt;
-  Result<Scenario> load = parse_scenario_json(run.config["scenario"]);
+  Result<StationScenario> load = parse_scenario_json(run.config["scenario"]);
   if (!load) return std::nullopt;
-  return std::move(load).value();
+  Scenario world = std::move(load).value();  // the scene needs the simulator's part only
+  return world;
 }
 
 namespace {

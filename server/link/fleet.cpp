@@ -38,23 +38,23 @@ std::int64_t Fleet::to_ns(Clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
 }
 
-void Fleet::register_vehicles(const std::vector<VehicleSpec>& vehicles) {
+void Fleet::register_vehicles(const std::vector<ExternalVehicle>& vehicles) {
   std::lock_guard lock(mutex_);
   std::map<std::string, Entry> next;
-  for (const VehicleSpec& v : vehicles) {
+  for (const ExternalVehicle& x : vehicles) {
+    const VehicleSpec& v = x.spec;
     if (v.source == VehicleSource::sim) continue;
     Entry e;
-    if (auto it = vehicles_.find(v.id); it != vehicles_.end() &&
-                                        it->second.status.source == v.source &&
-                                        it->second.status.system_id == v.system_id &&
-                                        it->second.status.body == (v.body.empty() ? v.id : v.body))
+    if (auto it = vehicles_.find(v.id);
+        it != vehicles_.end() && it->second.status.source == v.source &&
+        it->second.status.system_id == x.link.system_id && it->second.status.body == x.body_name())
       e = it->second;  // same vehicle: keep what was heard
     e.status.id = v.id;
     e.status.source = v.source;
-    e.status.system_id = v.system_id;
-    e.status.body = v.body.empty() ? v.id : v.body;
-    e.autopilot = v.autopilot;
-    e.gps_origin = v.gps_origin;
+    e.status.system_id = x.link.system_id;
+    e.status.body = x.body_name();
+    e.autopilot = x.link.autopilot;
+    e.gps_origin = x.link.gps_origin;
     next.emplace(v.id, std::move(e));
   }
   vehicles_ = std::move(next);

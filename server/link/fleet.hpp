@@ -19,6 +19,7 @@
 
 #include "control/enum_names.hpp"
 #include "control/geometry.hpp"
+#include "server/scenario/station_scenario.hpp"
 #include "sim/scenario.hpp"
 
 namespace agv {
@@ -148,9 +149,9 @@ class Fleet {
   Fleet& operator=(const Fleet&) = delete;
 
   // --- configuration (run manager) ---
-  /// The external vehicles of a scenario (source != sim); replaces the registered set. Poses of
-  /// vehicles registered before and now are kept.
-  void register_vehicles(const std::vector<VehicleSpec>& vehicles);
+  /// The external vehicles of the active runs (StationScenario::external_vehicles); replaces the
+  /// registered set. Poses of vehicles registered before and now are kept.
+  void register_vehicles(const std::vector<ExternalVehicle>& vehicles);
   /// A protocol's commander (nullptr to remove; the caller keeps ownership). Calls into a
   /// commander happen outside the Fleet's lock; replacing or removing one waits until every such
   /// call into the old one has returned, so the caller may destroy it afterwards. Must not be
@@ -207,7 +208,7 @@ class Fleet {
   bool send_mission(const std::string& vehicle_id, const MissionSpec& mission);
   bool resume_mission(const std::string& vehicle_id);
   Engagement engagement(const std::string& vehicle_id) const;
-  /// The configured EKF origin of a registered vehicle (VehicleSpec::gps_origin); nullopt when it
+  /// The configured EKF origin of a registered vehicle (VehicleLink::gps_origin); nullopt when it
   /// has none or is not registered.
   std::optional<GpsOrigin> gps_origin(const std::string& vehicle_id) const;
 

@@ -12,16 +12,17 @@
 #include <vector>
 
 #include "server/runs/snapshot.hpp"
+#include "server/scenario/station_scenario.hpp"
 #include "sim/scenario.hpp"
 
 namespace agv {
 
 struct ActiveRun {
   std::string id;
-  std::optional<std::string> key;     ///< Idempotency-Key of its dispatch
-  std::uint64_t order = 0;            ///< dispatch order (1, 2, ...): the newest is shown first
-  std::vector<std::string> vehicles;  ///< every vehicle id of its scenario (its world)
-  std::vector<VehicleSpec> external;  ///< its external vehicles (source != sim)
+  std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
+  std::uint64_t order = 0;                ///< dispatch order (1, 2, ...): the newest is shown first
+  std::vector<std::string> vehicles;      ///< every vehicle id of its scenario (its world)
+  std::vector<ExternalVehicle> external;  ///< its external vehicles (source != sim)
   std::vector<std::pair<std::string, std::string>>
       relay_edges;                  ///< relay mode, (to, from); job_mutex_
   std::atomic<bool> cancel{false};  ///< the operator canceled it

@@ -50,7 +50,7 @@ Outcome outcome_of(const Simulator& sim, bool aborted, bool canceled) {
 
 }  // namespace
 
-void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
+void RunManager::run_job(const RunPtr& run_ptr, StationScenario scenario) {
   ActiveRun& run = *run_ptr;
   store_.set_status(run.id, RunStatus::running);
   emit(run.id, 0.0, "state_change", "", "running");
@@ -74,7 +74,7 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
   end_run(run_ptr, *sim, wall_s);
 }
 
-std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, Scenario scenario,
+std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, StationScenario scenario,
                                                       std::string& fail) {
   if (!run.external.empty()) fail = engage_external(run, scenario);
   if (!fail.empty()) return nullptr;
@@ -86,7 +86,7 @@ std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, Scenario s
   }
 }
 
-std::string RunManager::engage_external(ActiveRun& run, Scenario& scenario) {
+std::string RunManager::engage_external(ActiveRun& run, StationScenario& scenario) {
   Fleet* fleet = options_.fleet;
   std::vector<VehicleSpec*> ext;
   for (VehicleSpec& v : scenario.vehicles)
@@ -186,7 +186,7 @@ void RunManager::stop_external(ActiveRun& run) {
     run.relay_edges.clear();
     update_fleet_locked();
   }
-  for (const VehicleSpec& v : run.external) fleet->stop(v.id);
+  for (const ExternalVehicle& v : run.external) fleet->stop(v.spec.id);
 }
 
 void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {

@@ -20,14 +20,15 @@ std::string mission_pointer(const std::string& prefix, const std::string& path) 
   return prefix + path;
 }
 
-bool has_external(const Scenario& s) {
+bool has_external(const StationScenario& s) {
   return std::any_of(s.vehicles.begin(), s.vehicles.end(),
                      [](const VehicleSpec& v) { return v.source != VehicleSource::sim; });
 }
 
 // The stored run of a dispatch: its configuration and its vehicles with their roles (leader,
 // followers, then the scenario's other vehicles as "idle") and sources.
-NewRun new_run_of(const Scenario& scenario, json config, const std::optional<std::string>& key,
+NewRun new_run_of(const StationScenario& scenario, json config,
+                  const std::optional<std::string>& key,
                   const std::optional<std::string>& rerun_of) {
   NewRun nr;
   nr.config = std::move(config);
@@ -53,7 +54,7 @@ NewRun new_run_of(const Scenario& scenario, json config, const std::optional<std
 std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options, RunStore& store,
                                                SampleWriter& writer, std::string* error) {
   std::unique_ptr<RunManager> m(new RunManager(options, store, writer));
-  Result<Scenario> def = load_scenario_file(options.default_scenario_path);
+  Result<StationScenario> def = load_scenario_file(options.default_scenario_path);
   if (!def) {
     if (error)
       *error = options.default_scenario_path + " is not a valid scenario:\n" +
@@ -65,17 +66,17 @@ std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options,
     std::error_code ec;
     for (const auto& entry : std::filesystem::directory_iterator(options.scenario_dir, ec)) {
       if (entry.path().extension() != ".json") continue;
-      Result<Scenario> l = load_scenario_file(entry.path().string());
+      Result<StationScenario> l = load_scenario_file(entry.path().string());
       if (l) m->registry_.emplace(l->name, std::move(*l));
     }
   }
   // Database scenarios override files of the same name (they were PUT later).
   for (const ScenarioRecord& r : store.list_scenarios()) {
-    Result<Scenario> l = parse_scenario_json(r.definition);
+    Result<StationScenario> l = parse_scenario_json(r.definition);
     if (l) m->registry_[r.name] = std::move(*l);
   }
   m->registry_[m->default_scenario_] = *def;
-  if (options.fleet) options.fleet->register_vehicles(def->vehicles);  // shown idle
+  if (options.fleet) options.fleet->register_vehicles(def->external_vehicles());  // shown idle
   m->publish_idle(*def);
   return m;
 }
@@ -104,7 +105,7 @@ std::vector<std::string> RunManager::scenario_names() const {
   return names;
 }
 
-std::optional<Scenario> RunManager::scenario(const std::string& name) const {
+std::optional<StationScenario> RunManager::scenario(const std::string& name) const {
   std::lock_guard lock(registry_mutex_);
   auto it = registry_.find(name);
   if (it == registry_.end()) return std::nullopt;
@@ -119,7 +120,7 @@ Status RunManager::put_scenario(const std::string& name, const json& doc) {
     return invalid_scenario(
         {{"/name", "must equal the name in the URL (" + name + ") or be left out"}});
   d["name"] = name;
-  Result<Scenario> l = parse_scenario_json(d);
+  Result<StationScenario> l = parse_scenario_json(d);
   if (!l) return std::move(l).take_problem();
   // Answered as the other 422s so far; a store failure would rather be `unavailable`.
   if (!store_.put_scenario(name, scenario_to_json(*l)))
@@ -129,7 +130,8 @@ Status RunManager::put_scenario(const std::string& name, const json& doc) {
   return Ok{};
 }
 
-Result<Scenario> RunManager::resolve_mission(const json& mission, const std::string& prefix) const {
+Result<StationScenario> RunManager::resolve_mission(const json& mission,
+                                                    const std::string& prefix) const {
   auto one_issue = [](std::string pointer, std::string detail) {
     return invalid_scenario({{std::move(pointer), std::move(detail)}});
   };
@@ -141,7 +143,7 @@ Result<Scenario> RunManager::resolve_mission(const json& mission, const std::str
       return one_issue(prefix + "/scenario", "must be a string (a scenario name)");
     name = it->get<std::string>();
   }
-  std::optional<Scenario> base = scenario(name);
+  std::optional<StationScenario> base = scenario(name);
   if (!base) return one_issue(prefix + "/scenario", "unknown scenario \"" + name + "\"");
   json block = json::object();
   json doc = json::object();
@@ -160,7 +162,7 @@ Result<Scenario> RunManager::resolve_mission(const json& mission, const std::str
   if (auto it = mission.find("description"); it != mission.end() && !it->is_string())
     issues.push_back({prefix + "/description", "must be a string"});
   doc["mission"] = std::move(block);
-  Result<Scenario> l = parse_scenario_json(doc, &*base);
+  Result<StationScenario> l = parse_scenario_json(doc, &*base);
   for (const Issue& i : issues_of(l))
     issues.push_back({mission_pointer(prefix, i.pointer), i.detail});
   if (!issues.empty()) return invalid_scenario(std::move(issues));
@@ -169,7 +171,7 @@ Result<Scenario> RunManager::resolve_mission(const json& mission, const std::str
 
 DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
                                     const std::optional<std::string>& key) {
-  Result<Scenario> l = resolve_mission(mission, pointer_prefix);
+  Result<StationScenario> l = resolve_mission(mission, pointer_prefix);
   if (!l) {
     DispatchResult r;
     r.kind = DispatchResult::Kind::invalid;
@@ -197,7 +199,8 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   const json* sc = old->config.is_object() && old->config.contains("scenario")
                        ? &old->config["scenario"]
                        : nullptr;
-  Result<Scenario> l = sc != nullptr ? parse_scenario_json(*sc) : Result<Scenario>(Problem{});
+  Result<StationScenario> l =
+      sc != nullptr ? parse_scenario_json(*sc) : Result<StationScenario>(Problem{});
   if (!l) {
     r.kind = DispatchResult::Kind::invalid;
     r.issues.push_back(
@@ -221,13 +224,14 @@ DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<
   return start(std::move(*l), std::move(config), key, run_id);
 }
 
-std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* with) const {
+std::string RunManager::conflict_with_active(const StationScenario& scenario, RunPtr* with) const {
   // A run holds every vehicle of its scenario (its world, idle ones too) and, for an external
   // vehicle, the sender that speaks for it (MAVLink system id, JSON body): two runs never command
   // or read the same vehicle.
-  auto sender = [](const VehicleSpec& v) {
-    return v.source == VehicleSource::mavlink ? "mavlink system id " + std::to_string(v.system_id)
-                                              : "json body \"" + v.body + "\"";
+  auto sender = [](const ExternalVehicle& v) {
+    return v.spec.source == VehicleSource::mavlink
+               ? "mavlink system id " + std::to_string(v.link.system_id)
+               : "json body \"" + v.body_name() + "\"";
   };
   for (const auto& [id, run] : runs_) {
     for (const VehicleSpec& v : scenario.vehicles) {
@@ -237,11 +241,12 @@ std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* w
                " (active); a run holds every vehicle of its scenario";
       }
       if (v.source == VehicleSource::sim) continue;
-      for (const VehicleSpec& o : run->external)
-        if (o.source == v.source && sender(o) == sender(v)) {
+      const ExternalVehicle x{v, scenario.link_of(v.id)};
+      for (const ExternalVehicle& o : run->external)
+        if (o.spec.source == v.source && sender(o) == sender(x)) {
           *with = run;
-          return "vehicle " + v.id + ": " + sender(v) + " is vehicle " + o.id + " of run " + id +
-                 " (active)";
+          return "vehicle " + v.id + ": " + sender(x) + " is vehicle " + o.spec.id + " of run " +
+                 id + " (active)";
         }
     }
   }
@@ -253,7 +258,7 @@ std::string RunManager::conflict_with_active(const Scenario& scenario, RunPtr* w
   return {};
 }
 
-DispatchResult RunManager::start(Scenario scenario, json config,
+DispatchResult RunManager::start(StationScenario scenario, json config,
                                  const std::optional<std::string>& key,
                                  const std::optional<std::string>& rerun_of) {
   reap_finished();
@@ -293,10 +298,8 @@ DispatchResult RunManager::start(Scenario scenario, json config,
   run->id = created.run.id;
   run->key = key;
   run->order = next_order_++;
-  for (const VehicleSpec& v : scenario.vehicles) {  // it holds every vehicle of its world
-    run->vehicles.push_back(v.id);
-    if (v.source != VehicleSource::sim) run->external.push_back(v);
-  }
+  for (const VehicleSpec& v : scenario.vehicles) run->vehicles.push_back(v.id);  // its world's
+  run->external = scenario.external_vehicles();
   // The operator action is recorded before the thread can see the run (event order = seq order).
   const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
   emit(run->id, 0.0, "operator_action", "", action);
@@ -323,7 +326,7 @@ DispatchResult RunManager::start(Scenario scenario, json config,
 void RunManager::update_fleet_locked() {
   Fleet* fleet = options_.fleet;
   if (!fleet) return;
-  std::vector<VehicleSpec> specs;
+  std::vector<ExternalVehicle> specs;
   std::vector<std::pair<std::string, std::string>> edges;
   for (const auto& [id, run] : runs_) {
     specs.insert(specs.end(), run->external.begin(), run->external.end());
@@ -387,9 +390,9 @@ ResumeResult RunManager::resume(const std::string& run_id) {
     }
   }
   std::string lost;
-  for (const VehicleSpec& v : run->external)
-    if (options_.fleet && options_.fleet->link(v.id) == LinkState::lost)
-      lost += (lost.empty() ? "" : ", ") + v.id;
+  for (const ExternalVehicle& v : run->external)
+    if (options_.fleet && options_.fleet->link(v.spec.id) == LinkState::lost)
+      lost += (lost.empty() ? "" : ", ") + v.spec.id;
   if (!lost.empty()) {
     r.kind = ResumeResult::Kind::still_lost;
     r.detail = "vehicle(s) still lost (no pose for " +
@@ -447,7 +450,7 @@ void RunManager::stop() {
 
 std::uint64_t RunManager::samples_dropped() const { return writer_.stats().samples_dropped; }
 
-void RunManager::publish_idle(const Scenario& s) {
+void RunManager::publish_idle(const StationScenario& s) {
   auto snap = std::make_shared<Snapshot>();
   snap->run_status = "idle";
   snap->scenario = s.name;

@@ -79,7 +79,7 @@ class RunManager {
 
   // Scenario registry (files + database).
   std::vector<std::string> scenario_names() const;
-  std::optional<Scenario> scenario(const std::string& name) const;
+  std::optional<StationScenario> scenario(const std::string& name) const;
   const std::string& default_scenario() const { return default_scenario_; }
   /// Validates and stores (database + registry); an invalid problem when it is not a scenario.
   Status put_scenario(const std::string& name, const nlohmann::json& doc);
@@ -88,7 +88,8 @@ class RunManager {
   /// scenario), `seed`, `params` (overrides), `name`, `description`, and the keys of a scenario's
   /// "mission" block. Failure: an invalid problem whose issues' pointers point into `mission`,
   /// prefixed with `prefix`.
-  Result<Scenario> resolve_mission(const nlohmann::json& mission, const std::string& prefix) const;
+  Result<StationScenario> resolve_mission(const nlohmann::json& mission,
+                                          const std::string& prefix) const;
 
   /// Dispatch of an inline mission / a stored run's config again.
   DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
@@ -118,11 +119,11 @@ class RunManager {
  private:
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
-  DispatchResult start(Scenario scenario, nlohmann::json config,
+  DispatchResult start(StationScenario scenario, nlohmann::json config,
                        const std::optional<std::string>& key,
                        const std::optional<std::string>& rerun_of);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
-  std::string conflict_with_active(const Scenario& scenario, RunPtr* with) const;
+  std::string conflict_with_active(const StationScenario& scenario, RunPtr* with) const;
   /// The run leaves the active set (free for the next dispatch on its vehicles).
   void release_run(const RunPtr& run);
   /// The Fleet's registered vehicles and relay edges: the union over the active runs. job_mutex_
@@ -131,12 +132,13 @@ class RunManager {
   /// Joins the threads of runs that ended.
   void reap_finished();
   // The run job (server/runs/run_job.cpp), on the run's thread.
-  void run_job(const RunPtr& run, Scenario scenario);
+  void run_job(const RunPtr& run, StationScenario scenario);
   /// The run's simulator, its external vehicles engaged first; nullptr and `fail` = why not.
-  std::unique_ptr<Simulator> make_simulator(ActiveRun& run, Scenario scenario, std::string& fail);
+  std::unique_ptr<Simulator> make_simulator(ActiveRun& run, StationScenario scenario,
+                                            std::string& fail);
   /// Engages every external vehicle and waits for it to be heard; the measured poses replace the
   /// scenario's placeholders. "" or why the run fails.
-  std::string engage_external(ActiveRun& run, Scenario& scenario);
+  std::string engage_external(ActiveRun& run, StationScenario& scenario);
   /// What engagement still waits for ("" = nothing); `failed` = why it failed for good.
   std::string engagement_pending(const std::vector<VehicleSpec*>& ext, std::string& failed) const;
   /// A simulated world: fixed steps, step k due at t0 + its sim time / speed (0: at once).
@@ -164,7 +166,7 @@ class RunManager {
             const std::string& vehicle, const std::string& detail);
   /// The events of the simulator's last step.
   void emit_step_events(const Simulator& sim, const std::string& run_id);
-  void publish_idle(const Scenario& s);
+  void publish_idle(const StationScenario& s);
   /// The run's world after a step; `final` = the run ended (its world stays shown until another
   /// run starts, when no other is active).
   /// `refresh_grid` false: the grid shown stays run.last_grid (a real-time run quantises it on its
@@ -181,7 +183,7 @@ class RunManager {
   std::string default_scenario_;
 
   mutable std::mutex registry_mutex_;
-  std::map<std::string, Scenario> registry_;
+  std::map<std::string, StationScenario> registry_;
 
   mutable std::mutex snapshot_mutex_;  // guards the fields below
   std::shared_ptr<const Snapshot> snapshot_;

@@ -62,7 +62,7 @@ bool touches_broken(const std::string& p, const std::vector<std::string>& broken
 std::vector<Issue> to_issues(std::vector<Finding> findings);
 
 /// Every semantic check of validate_scenario, into `p`.
-void validate_into(const Scenario& s, Problems& p);
+void validate_into(const StationScenario& s, Problems& p);
 
 // ---------------------------------------------------------------------------------------------
 // Text and JSON Pointers.

@@ -334,13 +334,16 @@ void parse_gps_origin(const json& j, const std::string& path, Problems& p,
   if (ok) out = o;
 }
 
-void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
+void parse_vehicles(const json& j, Problems& p, StationScenario& s) {
   const std::string path = "/vehicles";
   if (!read_array(j, path, p)) return;
+  std::vector<VehicleSpec>& out = s.vehicles;
   out.clear();
+  s.links.clear();
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string vp = at_index(path, i);
     VehicleSpec v;
+    VehicleLink l;
     if (read_object(j[i], vp, p,
                     {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot",
                      "gps_origin"})) {
@@ -356,20 +359,23 @@ void parse_vehicles(const json& j, Problems& p, std::vector<VehicleSpec>& out) {
       const json* sid = source_ok && v.source == VehicleSource::mavlink
                             ? required(j[i], vp, "system_id", p)
                             : member(j[i], "system_id");
-      if (sid) read_int(*sid, vp + "/system_id", p, v.system_id);
+      if (sid) read_int(*sid, vp + "/system_id", p, l.system_id);
       if (const json* m = member(j[i], "body")) {
-        if (read_string(*m, vp + "/body", p, v.body) && v.body.empty())
+        if (read_string(*m, vp + "/body", p, l.body) && l.body.empty())
           p.fail(vp + "/body", "must be a non-empty string (or left out: the id)");
       }
       if (const json* m = member(j[i], "autopilot"))
-        read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, v.autopilot);
+        read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, l.autopilot);
       if (const json* m = member(j[i], "gps_origin"))
-        parse_gps_origin(*m, vp + "/gps_origin", p, v.gps_origin);
+        parse_gps_origin(*m, vp + "/gps_origin", p, l.gps_origin);
       if (!source_ok)
         p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
       // Canonical form: a JSON vehicle's body is spelled out (default: the id).
-      if (v.source == VehicleSource::json && v.body.empty()) v.body = v.id;
+      if (v.source == VehicleSource::json && l.body.empty()) l.body = v.id;
     }
+    // A link is kept for every external vehicle, and for any vehicle that spells a link key
+    // (validation then says the key does not belong to its source).
+    if (v.source != VehicleSource::sim || l != VehicleLink{}) s.links[v.id] = std::move(l);
     out.push_back(std::move(v));
   }
 }
@@ -528,7 +534,7 @@ void parse_params(const json& j, Problems& p, Parameters& q) {
     read_fields(*m, path + "/sim", p, sim_fields(), q.sim);
 }
 
-void parse_root(const json& doc, bool have_base, Problems& p, Scenario& s) {
+void parse_root(const json& doc, bool have_base, Problems& p, StationScenario& s) {
   if (!read_object(doc, "", p,
                    {"name", "description", "seed", "world", "vehicles", "mission", "params"}))
     return;
@@ -538,7 +544,7 @@ void parse_root(const json& doc, bool have_base, Problems& p, Scenario& s) {
   if (const json* m = member(doc, "world")) parse_world(*m, p, s.world);
   if (const json* m = have_base && !s.vehicles.empty() ? member(doc, "vehicles")
                                                        : required(doc, "", "vehicles", p))
-    parse_vehicles(*m, p, s.vehicles);
+    parse_vehicles(*m, p, s);
   if (const json* m = member(doc, "mission")) {
     parse_mission(*m, have_base, s.vehicles, p, s.mission);
   } else if (!have_base || s.mission.leader.empty()) {
@@ -548,14 +554,15 @@ void parse_root(const json& doc, bool have_base, Problems& p, Scenario& s) {
   if (const json* m = member(doc, "params")) parse_params(*m, p, s.params);
 }
 
-Result<Scenario> finish(Problems& p, Scenario s) {
+Result<StationScenario> finish(Problems& p, StationScenario s) {
   if (p.findings.empty()) return s;
   return invalid_scenario(to_issues(std::move(p.findings)));
 }
 
 /// Parse-level problems first, then semantic ones that do not merely echo a parse failure.
-Result<Scenario> parse_and_validate(const json& doc, const Scenario* base, Problems& p) {
-  Scenario s = base != nullptr ? *base : Scenario{};
+Result<StationScenario> parse_and_validate(const json& doc, const StationScenario* base,
+                                           Problems& p) {
+  StationScenario s = base != nullptr ? *base : StationScenario{};
   parse_root(doc, base != nullptr, p, s);
   Problems sem;
   validate_into(s, sem);
@@ -660,7 +667,7 @@ class PathTracker {
 
 }  // namespace
 
-Result<Scenario> parse_scenario(std::string_view json_text, const Scenario* base) {
+Result<StationScenario> parse_scenario(std::string_view json_text, const StationScenario* base) {
   if (json_nesting_exceeds(json_text, kMaxJsonDepth))
     return one_problem(Problem::Kind::bad_request, "",
                        "malformed JSON: nested deeper than " + std::to_string(kMaxJsonDepth) +
@@ -695,7 +702,8 @@ Result<Scenario> parse_scenario(std::string_view json_text, const Scenario* base
   }
 }
 
-Result<Scenario> parse_scenario_json(const nlohmann::json& doc, const Scenario* base) {
+Result<StationScenario> parse_scenario_json(const nlohmann::json& doc,
+                                            const StationScenario* base) {
   try {
     Problems p;
     return parse_and_validate(doc, base, p);
@@ -706,7 +714,7 @@ Result<Scenario> parse_scenario_json(const nlohmann::json& doc, const Scenario* 
   }
 }
 
-Result<Scenario> load_scenario_file(const std::string& path) {
+Result<StationScenario> load_scenario_file(const std::string& path) {
   try {
     errno = 0;
     std::ifstream in(path, std::ios::binary);
@@ -726,7 +734,8 @@ Result<Scenario> load_scenario_file(const std::string& path) {
   }
 }
 
-Result<Scenario> apply_mission_json(const Scenario& base, const nlohmann::json& mission) {
+Result<StationScenario> apply_mission_json(const StationScenario& base,
+                                           const nlohmann::json& mission) {
   try {
     return parse_scenario_json(json{{"mission", mission}}, &base);
   } catch (const std::exception& e) {

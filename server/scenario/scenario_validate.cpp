@@ -152,7 +152,7 @@ void validate_world(const World& w, Problems& p, IdIndex& ids) {
 /// Inside the bounds with the whole body, clear of every static obstacle (the simulator's
 /// clearance) and of every dynamic obstacle's start point. Returns whether the vehicle has a
 /// finite pose and radius, i.e. whether its pairwise checks apply.
-bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
+bool check_placement(const StationScenario& s, std::size_t i, Problems& p) {
   const std::string vp = at_index("/vehicles", i);
   const VehicleSpec& v = s.vehicles[i];
   const Pose2& q = v.initial_pose;
@@ -212,39 +212,41 @@ void only_for_source(const VehicleSpec& v, const std::string& vp, const char* ke
 }
 
 /// A MAVLink vehicle is keyed by its system id, a JSON vehicle by its body name: both unique.
-void check_sources(const std::vector<VehicleSpec>& vs, Problems& p) {
+void check_sources(const StationScenario& s, Problems& p) {
+  const std::vector<VehicleSpec>& vs = s.vehicles;
   std::map<int, std::size_t> system_ids;
   std::map<std::string, std::size_t> bodies;
   for (std::size_t i = 0; i < vs.size(); ++i) {
     const std::string vp = at_index("/vehicles", i);
     const VehicleSpec& v = vs[i];
+    const VehicleLink l = s.link_of(v.id);
     if (v.source == VehicleSource::mavlink) {
-      if (v.system_id < 1 || v.system_id > 255) {
+      if (l.system_id < 1 || l.system_id > 255) {
         p.add(vp + "/system_id",
               "must be an integer 1..255 (the vehicle's MAVLink system id), got " +
-                  std::to_string(v.system_id));
-      } else if (const auto [it, fresh] = system_ids.emplace(v.system_id, i); !fresh) {
+                  std::to_string(l.system_id));
+      } else if (const auto [it, fresh] = system_ids.emplace(l.system_id, i); !fresh) {
         const std::string other = at_index("/vehicles", it->second) + "/system_id";
         p.add(vp + "/system_id",
-              "duplicate MAVLink system id " + std::to_string(v.system_id) + " (also at " + other +
+              "duplicate MAVLink system id " + std::to_string(l.system_id) + " (also at " + other +
                   ")",
               other);
       }
     } else {
-      if (v.system_id != 0) only_for_source(v, vp, "system_id", "mavlink", p);
-      if (v.autopilot != Autopilot::ardupilot) only_for_source(v, vp, "autopilot", "mavlink", p);
-      if (v.gps_origin) only_for_source(v, vp, "gps_origin", "mavlink", p);
+      if (l.system_id != 0) only_for_source(v, vp, "system_id", "mavlink", p);
+      if (l.autopilot != Autopilot::ardupilot) only_for_source(v, vp, "autopilot", "mavlink", p);
+      if (l.gps_origin) only_for_source(v, vp, "gps_origin", "mavlink", p);
     }
-    if (v.gps_origin) check_gps_origin(*v.gps_origin, vp, p);
+    if (l.gps_origin) check_gps_origin(*l.gps_origin, vp, p);
     if (v.source == VehicleSource::json) {
-      const std::string body = v.body.empty() ? v.id : v.body;
+      const std::string body = l.body.empty() ? v.id : l.body;
       if (body.empty()) continue;  // the empty id is reported with the ids
       if (const auto [it, fresh] = bodies.emplace(body, i); !fresh)
         p.add(vp + "/body",
               "duplicate JSON body " + in_quotes(body) + " (also used by " +
                   at_index("/vehicles", it->second) + ")",
               at_index("/vehicles", it->second));
-    } else if (!v.body.empty()) {
+    } else if (!l.body.empty()) {
       only_for_source(v, vp, "body", "json", p);
     }
   }
@@ -268,7 +270,7 @@ void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vecto
   }
 }
 
-void validate_vehicles(const Scenario& s, Problems& p, IdIndex& ids) {
+void validate_vehicles(const StationScenario& s, Problems& p, IdIndex& ids) {
   const auto& vs = s.vehicles;
   if (vs.empty()) p.add("/vehicles", "must contain at least one vehicle");
   std::vector<bool> placed(vs.size(), false);
@@ -278,7 +280,7 @@ void validate_vehicles(const Scenario& s, Problems& p, IdIndex& ids) {
     check_positive(vs[i].body_radius_m, vp + "/body_radius_m", p);
     placed[i] = check_placement(s, i, p);
   }
-  check_sources(vs, p);
+  check_sources(s, p);
   check_vehicle_overlaps(vs, placed, p);
 }
 
@@ -286,14 +288,14 @@ void validate_vehicles(const Scenario& s, Problems& p, IdIndex& ids) {
 // Mission.
 
 /// The path of the vehicle with this id ("/vehicles/2/id"), "" when there is none.
-std::string vehicle_path(const Scenario& s, const std::string& id) {
+std::string vehicle_path(const StationScenario& s, const std::string& id) {
   for (std::size_t i = 0; i < s.vehicles.size(); ++i)
     if (s.vehicles[i].id == id) return at_index("/vehicles", i) + "/id";
   return {};
 }
 
 /// The leader and every follower name a vehicle; the leader is not a follower, no follower twice.
-void check_roles(const Scenario& s, Problems& p) {
+void check_roles(const StationScenario& s, Problems& p) {
   const MissionSpec& m = s.mission;
   if (m.leader.empty()) {
     p.add("/mission/leader", "must name a vehicle");
@@ -411,7 +413,7 @@ void check_topology(const MissionSpec& m, Problems& p) {
 }
 
 /// Relay mode sends the mission to the leader, so the leader must be an external vehicle.
-void check_relay_leader(const Scenario& s, Problems& p) {
+void check_relay_leader(const StationScenario& s, Problems& p) {
   const MissionSpec& m = s.mission;
   if (m.mode != RunMode::relay || vehicle_path(s, m.leader).empty()) return;
   for (const VehicleSpec& v : s.vehicles)
@@ -423,7 +425,7 @@ void check_relay_leader(const Scenario& s, Problems& p) {
 }
 
 /// At least one waypoint, each inside the bounds; a speed the vehicles can drive.
-void check_route(const Scenario& s, Problems& p) {
+void check_route(const StationScenario& s, Problems& p) {
   const MissionSpec& m = s.mission;
   if (m.waypoints.empty()) p.add("/mission/waypoints", "must contain at least one waypoint");
   for (std::size_t k = 0; k < m.waypoints.size(); ++k) {
@@ -444,7 +446,7 @@ void check_route(const Scenario& s, Problems& p) {
   }
 }
 
-void validate_mission(const Scenario& s, Problems& p) {
+void validate_mission(const StationScenario& s, Problems& p) {
   check_roles(s, p);
   check_formation(s.mission, p);
   check_topology(s.mission, p);
@@ -487,7 +489,7 @@ void validate_params(const Parameters& q, Problems& p) {
 }  // namespace
 
 /// The simulator's grid must fit the world at the grid's resolution (OccupancyGrid's own rule).
-void check_grid_fits(const Scenario& s, Problems& p) {
+void check_grid_fits(const StationScenario& s, Problems& p) {
   // Problems already found in the bounds or the grid parameters are the cause: say only those.
   for (const auto& f : p.findings)
     if (f.path.starts_with("/world/bounds") || f.path.starts_with("/params/grid")) return;
@@ -498,7 +500,7 @@ void check_grid_fits(const Scenario& s, Problems& p) {
           "/params/grid/resolution_m");
 }
 
-void validate_into(const Scenario& s, Problems& p) {
+void validate_into(const StationScenario& s, Problems& p) {
   IdIndex ids;
   validate_world(s.world, p, ids);
   validate_vehicles(s, p, ids);
@@ -509,7 +511,7 @@ void validate_into(const Scenario& s, Problems& p) {
 
 }  // namespace scenario_detail
 
-Status validate_scenario(const Scenario& s) {
+Status validate_scenario(const StationScenario& s) {
   scenario_detail::Problems p;
   scenario_detail::validate_into(s, p);
   if (p.findings.empty()) return Ok{};

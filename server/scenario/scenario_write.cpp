@@ -66,21 +66,21 @@ json world_to_json(const World& w) {
           {"dynamic_obstacles", dynamic}};
 }
 
-json vehicle_to_json(const VehicleSpec& v) {
+json vehicle_to_json(const VehicleSpec& v, const VehicleLink& l) {
   json jv = {{"id", v.id},
              {"pose", json::array({v.initial_pose.x, v.initial_pose.y, v.initial_pose.theta})},
              {"body_radius_m", v.body_radius_m},
              {"source", enum_name(kVehicleSourceNames, v.source)}};
   // The protocol keys only where they mean something (elsewhere the loader refuses them).
   if (v.source == VehicleSource::mavlink) {
-    jv["system_id"] = v.system_id;
-    jv["autopilot"] = enum_name(kAutopilotNames, v.autopilot);
-    if (v.gps_origin)
-      jv["gps_origin"] = {{"lat_deg", v.gps_origin->lat_deg},
-                          {"lon_deg", v.gps_origin->lon_deg},
-                          {"alt_m", v.gps_origin->alt_m}};
+    jv["system_id"] = l.system_id;
+    jv["autopilot"] = enum_name(kAutopilotNames, l.autopilot);
+    if (l.gps_origin)
+      jv["gps_origin"] = {{"lat_deg", l.gps_origin->lat_deg},
+                          {"lon_deg", l.gps_origin->lon_deg},
+                          {"alt_m", l.gps_origin->alt_m}};
   }
-  if (v.source == VehicleSource::json) jv["body"] = v.body.empty() ? v.id : v.body;
+  if (v.source == VehicleSource::json) jv["body"] = l.body.empty() ? v.id : l.body;
   return jv;
 }
 
@@ -117,9 +117,9 @@ json mission_to_json(const MissionSpec& m) {
           {"mode", enum_name(kRunModeNames, m.mode)}};
 }
 
-json scenario_to_json(const Scenario& s) {
+json scenario_to_json(const StationScenario& s) {
   json vehicles = json::array();
-  for (const VehicleSpec& v : s.vehicles) vehicles.push_back(vehicle_to_json(v));
+  for (const VehicleSpec& v : s.vehicles) vehicles.push_back(vehicle_to_json(v, s.link_of(v.id)));
   return {{"name", s.name},
           {"description", s.description},
           {"seed", s.seed},

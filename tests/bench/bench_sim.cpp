@@ -15,7 +15,7 @@ namespace {
 
 // Paper scenario end to end; reports the real-time factor (simulated s per wall s).
 void BM_SimPaperScenario(benchmark::State& state) {
-  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  Result<StationScenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
   if (!l) {
     state.SkipWithError("paper.json did not load");
     return;

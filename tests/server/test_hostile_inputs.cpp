@@ -51,7 +51,7 @@ TEST(HostileInput, DeeplyNestedRestBodyIs400) {
 }
 
 TEST(HostileInput, ScenarioFileNestedDeepIsAProblemAtTheRoot) {
-  const Result<Scenario> r = parse_scenario(deep(200'000));
+  const Result<StationScenario> r = parse_scenario(deep(200'000));
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.problem().kind, Problem::Kind::bad_request);
   EXPECT_NE(r.problem().issues.at(0).detail.find("nested deeper than 64"), std::string::npos);
@@ -72,7 +72,7 @@ TEST(HostileInput, AWorldLargerThanTheGridIsAScenarioProblem) {
   json j = json::parse(R"({"name":"huge","world":{"bounds":{"min_x_m":-1000000,"min_y_m":-10,
     "max_x_m":1000000,"max_y_m":10}},"vehicles":[{"id":"a","pose":[0,0,0]}],
     "mission":{"leader":"a","followers":[],"waypoints":[[1,0]]}})");
-  Result<Scenario> r = parse_scenario(j.dump());
+  Result<StationScenario> r = parse_scenario(j.dump());
   ASSERT_FALSE(r.ok());
   bool found = false;
   for (const Issue& i : r.problem().issues)

@@ -70,7 +70,6 @@ std::vector<int> external_scan_steps(bool stagger, int steps, bool busy,
                                      std::vector<double>* last_scan) {
   Scenario sc = three_vehicles();
   sc.vehicles[2].source = VehicleSource::mavlink;
-  sc.vehicles[2].system_id = 3;
   sc.world.obstacles.push_back({"wall", Wall{{-6, -7}, {6, -7}, 0.1}});
   sc.params.lidar.stagger = stagger;
   sc.params.lidar.noise_stddev_m = 0.001;

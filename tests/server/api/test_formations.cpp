@@ -36,7 +36,7 @@ TEST(FormationPreview, OptimalAssignmentIsTheSimulatorsAndCustomOffsetsAreKept) 
   auto r = env.call("POST", "/api/v1/formations/preview", R"({"scenario": "ten_vehicles"})", false);
   ASSERT_EQ(r.status, 200) << r.body;
   const json j = json::parse(r.body);
-  const Result<Scenario> l =
+  const Result<StationScenario> l =
       env.runs->resolve_mission(json::parse(R"({"scenario": "ten_vehicles"})"), "");
   ASSERT_TRUE(l.ok());
   EXPECT_EQ(j["slots"], points(mission_follower_slots(*l)));

@@ -148,12 +148,12 @@ struct FakeVehicle {
 /// The EKF origin our fake vehicles report (Zurich, 488 m).
 inline constexpr ml::GeoOrigin kOrigin{473977419, 85455938, 488000};
 
-inline VehicleSpec mav(const std::string& id, int sys, Autopilot ap = Autopilot::ardupilot) {
-  VehicleSpec v;
-  v.id = id;
-  v.source = VehicleSource::mavlink;
-  v.system_id = sys;
-  v.autopilot = ap;
+inline ExternalVehicle mav(const std::string& id, int sys, Autopilot ap = Autopilot::ardupilot) {
+  ExternalVehicle v;
+  v.spec.id = id;
+  v.spec.source = VehicleSource::mavlink;
+  v.link.system_id = sys;
+  v.link.autopilot = ap;
   return v;
 }
 

@@ -29,17 +29,17 @@ struct RecordingCommander : Commander {
   }
 };
 
-std::vector<VehicleSpec> three() {
-  std::vector<VehicleSpec> v(4);
-  v[0].id = "agv1";
-  v[0].source = VehicleSource::mavlink;
-  v[0].system_id = 1;
-  v[1].id = "agv2";
-  v[1].source = VehicleSource::json;  // body defaults to the id
-  v[2].id = "agv3";
-  v[2].source = VehicleSource::json;
-  v[2].body = "rigid3";
-  v[3].id = "sim4";  // simulated: not in the fleet
+std::vector<ExternalVehicle> three() {
+  std::vector<ExternalVehicle> v(4);
+  v[0].spec.id = "agv1";
+  v[0].spec.source = VehicleSource::mavlink;
+  v[0].link.system_id = 1;
+  v[1].spec.id = "agv2";
+  v[1].spec.source = VehicleSource::json;  // body defaults to the id
+  v[2].spec.id = "agv3";
+  v[2].spec.source = VehicleSource::json;
+  v[2].link.body = "rigid3";
+  v[3].spec.id = "sim4";  // simulated: not in the fleet
   return v;
 }
 
@@ -211,7 +211,7 @@ TEST(Fleet, ReRegistrationKeepsWhatWasHeardOfTheSameVehicle) {
   ASSERT_TRUE(f.pose("agv1"));
   EXPECT_EQ(f.pose("agv1")->pose.y, 4);
   auto changed = three();
-  changed[0].system_id = 9;  // another vehicle under the same id
+  changed[0].link.system_id = 9;  // another vehicle under the same id
   f.register_vehicles(changed);
   EXPECT_FALSE(f.pose("agv1"));
 }
@@ -251,12 +251,12 @@ namespace {
 // pose does not wake wait_for_pose, a declined one does; removal waits for a call in flight.
 TEST(FleetListener, OffersPosesTakesOrDeclinesAndRemovalWaitsForCallsInFlight) {
   Fleet f;
-  VehicleSpec a, b;
-  a.id = "a";
-  a.source = VehicleSource::json;
-  a.body = "a";
+  ExternalVehicle a, b;
+  a.spec.id = "a";
+  a.spec.source = VehicleSource::json;
+  a.link.body = "a";
   b = a;
-  b.id = b.body = "b";
+  b.spec.id = b.link.body = "b";
   f.register_vehicles({a, b});
   std::vector<std::vector<std::string>> calls;
   std::atomic<bool> take{true};

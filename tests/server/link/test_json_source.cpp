@@ -78,11 +78,11 @@ bool eventually(const std::function<bool()>& cond, std::chrono::milliseconds lim
   return cond();
 }
 
-VehicleSpec json_vehicle(const std::string& id, const std::string& body = "") {
-  VehicleSpec v;
-  v.id = id;
-  v.source = VehicleSource::json;
-  v.body = body;
+ExternalVehicle json_vehicle(const std::string& id, const std::string& body = "") {
+  ExternalVehicle v;
+  v.spec.id = id;
+  v.spec.source = VehicleSource::json;
+  v.link.body = body;
   return v;
 }
 
@@ -104,7 +104,7 @@ ju::Packet parse_ok(const std::optional<std::string>& text) {
 struct SourceEnv {
   Fleet fleet;
   std::unique_ptr<JsonSource> source;
-  explicit SourceEnv(std::vector<VehicleSpec> vehicles, JsonSourceOptions opt = {}) {
+  explicit SourceEnv(std::vector<ExternalVehicle> vehicles, JsonSourceOptions opt = {}) {
     fleet.register_vehicles(vehicles);
     opt.bind = "127.0.0.1:0";
     std::string err;

@@ -327,8 +327,8 @@ TEST_F(SourceFixture, EmulatorRefusesTooLargeMissionsAndOutOfOrderItems) {
 TEST_F(SourceFixture, EmulatorWithoutOriginTakesTheConfiguredOneAndDrivesTheGlobalMission) {
   // Indoors without GPS: the emulator has no EKF origin (--origin none); the scenario configures
   // one; the station sets it, the emulator takes it and echoes it, and the upload goes global.
-  VehicleSpec spec = mav("agv7", 7);
-  spec.gps_origin = GpsOrigin{52.5162746, 13.3777041, 34.0};
+  ExternalVehicle spec = mav("agv7", 7);
+  spec.link.gps_origin = GpsOrigin{52.5162746, 13.3777041, 34.0};
   fleet.register_vehicles({spec});
   start();
   Emulator emu(source->port(), "agv7", "ardupilot", "none");

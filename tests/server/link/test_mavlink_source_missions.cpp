@@ -10,9 +10,9 @@ namespace {
 using namespace mavlink_source_test;
 
 /// agv1 with a configured EKF origin (a scenario's gps_origin): kOrigin's place, Zurich at 488 m.
-VehicleSpec mav_configured_at_zurich() {
-  VehicleSpec spec = mav("agv1", 1);
-  spec.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
+ExternalVehicle mav_configured_at_zurich() {
+  ExternalVehicle spec = mav("agv1", 1);
+  spec.link.gps_origin = GpsOrigin{47.3977419, 8.5455938, 488.0};
   return spec;
 }
 

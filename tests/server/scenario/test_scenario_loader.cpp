@@ -36,7 +36,7 @@ std::string read_text(const std::string& path) {
 json paper_json() { return json::parse(read_text(scenario_path("paper"))); }
 
 /// paper.json with `value` at `pointer`.
-Result<Scenario> paper_with(const std::string& pointer, const json& value) {
+Result<StationScenario> paper_with(const std::string& pointer, const json& value) {
   json j = paper_json();
   j[json_pointer(pointer)] = value;
   return parse_scenario(j.dump());
@@ -48,14 +48,15 @@ bool has_problem(const std::vector<Issue>& issues, const std::string& path,
     return p.pointer == path && p.detail.find(substring) != std::string::npos;
   });
 }
-bool has_problem(const Result<Scenario>& l, const std::string& path, const std::string& substring) {
+bool has_problem(const Result<StationScenario>& l, const std::string& path,
+                 const std::string& substring) {
   return has_problem(issues_of(l), path, substring);
 }
 
 // Asserts exactly one problem, at `path`, containing `substring`.
 #define EXPECT_ONLY_PROBLEM(load, path, substring)                                   \
   do {                                                                               \
-    const Result<Scenario>& l_ = (load);                                             \
+    const Result<StationScenario>& l_ = (load);                                      \
     EXPECT_FALSE(l_.ok());                                                           \
     EXPECT_EQ(issues_of(l_).size(), 1u) << format_problems(issues_of(l_));           \
     EXPECT_TRUE(has_problem(l_, path, substring)) << format_problems(issues_of(l_)); \
@@ -86,7 +87,7 @@ TEST(ScenarioFiles, EveryShippedScenarioLoadsWithoutProblems) {
   for (const auto& e : std::filesystem::directory_iterator(AGV_SCENARIO_DIR)) {
     if (e.path().extension() != ".json") continue;
     names.insert(e.path().stem().string());
-    const Result<Scenario> l = load_scenario_file(e.path().string());
+    const Result<StationScenario> l = load_scenario_file(e.path().string());
     EXPECT_TRUE(l.ok()) << e.path() << "\n" << format_problems(issues_of(l));
     ASSERT_TRUE(l.ok()) << e.path();
     EXPECT_EQ(l->name, e.path().stem().string());
@@ -97,9 +98,9 @@ TEST(ScenarioFiles, EveryShippedScenarioLoadsWithoutProblems) {
 }
 
 TEST(ScenarioFiles, PaperMatchesSection51) {
-  const Result<Scenario> l = load_scenario_file(scenario_path("paper"));
+  const Result<StationScenario> l = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
-  const Scenario& s = *l;
+  const StationScenario& s = *l;
   ASSERT_EQ(s.vehicles.size(), 3u);
   EXPECT_EQ(s.vehicles[0].id, "agv1");
   EXPECT_EQ(s.vehicles[0].initial_pose, (Pose2{0.0, 0.0, 0.0}));
@@ -130,7 +131,7 @@ TEST(ScenarioFiles, PaperMatchesSection51) {
 
 TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
   // ten_vehicles: agv1 -> agv2, agv1 -> agv3, then agv(i-2) -> agv(i).
-  const Result<Scenario> l = load_scenario_file(scenario_path("ten_vehicles"));
+  const Result<StationScenario> l = load_scenario_file(scenario_path("ten_vehicles"));
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   const auto& a = l->mission.adjacency;
   ASSERT_EQ(a.size(), 10u);
@@ -145,7 +146,7 @@ TEST(ScenarioFiles, EdgesTopologyBuildsAdjacencyOverLeaderThenFollowers) {
 }
 
 TEST(ScenarioFiles, HundredVehiclesHasAHundredVehiclesInAStar) {
-  const Result<Scenario> l = load_scenario_file(scenario_path("hundred_vehicles"));
+  const Result<StationScenario> l = load_scenario_file(scenario_path("hundred_vehicles"));
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   EXPECT_EQ(l->vehicles.size(), 100u);
   EXPECT_EQ(l->mission.followers.size(), 99u);
@@ -158,19 +159,19 @@ TEST(ScenarioFiles, HundredVehiclesHasAHundredVehiclesInAStar) {
 TEST(ScenarioJson, RoundTripOfEveryShippedFileIsExact) {
   for (const char* name :
        {"paper", "corridor", "dynamic_crossing", "cluttered", "ten_vehicles", "hundred_vehicles"}) {
-    const Result<Scenario> a = load_scenario_file(scenario_path(name));
+    const Result<StationScenario> a = load_scenario_file(scenario_path(name));
     ASSERT_TRUE(a.ok()) << name << format_problems(issues_of(a));
     const json j = scenario_to_json(*a);
-    const Result<Scenario> b = parse_scenario(j.dump(2));
+    const Result<StationScenario> b = parse_scenario(j.dump(2));
     ASSERT_TRUE(b.ok()) << name << format_problems(issues_of(b));
     EXPECT_EQ(scenario_to_json(*b).dump(), j.dump()) << name;
   }
 }
 
 TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
-  Result<Scenario> a = load_scenario_file(scenario_path("paper"));
+  Result<StationScenario> a = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(a.ok());
-  Scenario s = *a;
+  StationScenario s = *a;
   s.seed = 18446744073709551615ull;  // largest uint64
   s.description = "quote \" slash / tilde ~ ünïcode";
   s.vehicles[1].initial_pose.theta = -2.5;
@@ -198,7 +199,7 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
   ASSERT_TRUE(validate_scenario(s).ok()) << format_problems(issues_of(validate_scenario(s)));
 
   const json j = scenario_to_json(s);
-  const Result<Scenario> b = parse_scenario(j.dump());
+  const Result<StationScenario> b = parse_scenario(j.dump());
   ASSERT_TRUE(b.ok()) << format_problems(issues_of(b));
   EXPECT_EQ(scenario_to_json(*b).dump(), j.dump());
   // Spot checks on the struct itself, not only the dump.
@@ -218,7 +219,7 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
 }
 
 TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
-  const json p = scenario_to_json(Scenario{})["params"];
+  const json p = scenario_to_json(StationScenario{})["params"];
   // Member counts of the structs (methods excluded), so that a new member without a JSON key
   // fails here: drive 5, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 12,
   // lidar 6, grid 9, sim 3.
@@ -238,21 +239,22 @@ TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
 }
 
 TEST(ScenarioJson, MinimalFileGetsDefaultsAndFollowersDefaultToTheOtherVehicles) {
-  const Result<Scenario> l = parse_scenario(R"({
+  const Result<StationScenario> l = parse_scenario(R"({
     "vehicles": [{"id": "a", "pose": [0, 0, 0]}, {"id": "b", "pose": [-2, 1, 0]},
                  {"id": "c", "pose": [-2, -1, 0]}],
     "mission": {"leader": "b", "waypoints": [[5, 0]]}})");
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   EXPECT_EQ(l->mission.followers, (std::vector<std::string>{"a", "c"}));
   EXPECT_TRUE(l->mission.adjacency.empty());
-  EXPECT_EQ(scenario_to_json(*l)["params"].dump(), scenario_to_json(Scenario{})["params"].dump());
+  EXPECT_EQ(scenario_to_json(*l)["params"].dump(),
+            scenario_to_json(StationScenario{})["params"].dump());
   EXPECT_DOUBLE_EQ(l->world.bounds.max_x_m, 10.0);
 }
 
 TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
-  const Result<Scenario> base = load_scenario_file(scenario_path("paper"));
+  const Result<StationScenario> base = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(base.ok());
-  const Result<Scenario> l =
+  const Result<StationScenario> l =
       parse_scenario(R"({"params": {"smc": {"k1": 3.5}}, "seed": 9})", &*base);
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   EXPECT_DOUBLE_EQ(l->params.smc.k1, 3.5);
@@ -261,7 +263,7 @@ TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
   EXPECT_EQ(l->vehicles.size(), 3u);
   EXPECT_EQ(l->world.obstacles.size(), 3u);
   // Arrays replace: one obstacle in the document means one obstacle.
-  const Result<Scenario> r = parse_scenario(
+  const Result<StationScenario> r = parse_scenario(
       R"({"world": {"obstacles": [{"type": "circle", "center": [10, 5]}]}})", &*base);
   ASSERT_TRUE(r.ok()) << format_problems(issues_of(r));
   ASSERT_EQ(r->world.obstacles.size(), 1u);
@@ -274,7 +276,7 @@ TEST(ScenarioJson, BaseScenarioSuppliesEveryKeyTheDocumentOmits) {
 
 TEST(ScenarioErrors, MalformedJsonGivesLineAndColumn) {
   // Line 3 is `  "seed" 1`: the '1' where ':' belongs is column 2 + 6 + 1 + 1 = 10.
-  const Result<Scenario> l = parse_scenario("{\n  \"name\": \"x\",\n  \"seed\" 1\n}");
+  const Result<StationScenario> l = parse_scenario("{\n  \"name\": \"x\",\n  \"seed\" 1\n}");
   EXPECT_ONLY_PROBLEM(l, "", "malformed JSON at line 3, column 10");
   EXPECT_TRUE(has_problem(l, "", "expected ':'")) << format_problems(issues_of(l));
   EXPECT_ONLY_PROBLEM(parse_scenario(""), "", "malformed JSON at line 1, column 1");
@@ -292,7 +294,7 @@ TEST(ScenarioErrors, UnknownKeysAtEveryLevel) {
   j["params"]["smc"]["k3"] = 1;
   j["params"]["gravity"] = {};
   j["a/b~c"] = 1;  // escaped per RFC 6901
-  const Result<Scenario> l = parse_scenario(j.dump());
+  const Result<StationScenario> l = parse_scenario(j.dump());
   EXPECT_EQ(issues_of(l).size(), 9u) << format_problems(issues_of(l));
   EXPECT_TRUE(has_problem(l, "/colour", "unknown key 'colour'"));
   EXPECT_TRUE(has_problem(l, "/world/bounds/min_z_m", "unknown key 'min_z_m'"));
@@ -459,7 +461,7 @@ TEST(ScenarioErrors, VehicleOverlappingStaticObstacles) {
                                                                               // thickness
   j["world"]["obstacles"].push_back(json::parse(R"({"id": "box", "type": "polygon",
                                                     "vertices": [[-6, 4], [-4, 4], [-4, 6], [-6, 6]]})"));
-  const Result<Scenario> l = parse_scenario(j.dump());
+  const Result<StationScenario> l = parse_scenario(j.dump());
   // agv3 (5, -5) is 1.0 m from the wall line: clearance 0.2 m >= 0.15, free. agv2 (-5, 5) is
   // inside the box.
   EXPECT_ONLY_PROBLEM(l, "/vehicles/1/pose", "overlaps static obstacle 'box'");
@@ -509,7 +511,7 @@ TEST(ScenarioErrors, MissionLeaderAndFollowers) {
   EXPECT_ONLY_PROBLEM(parse_scenario(j.dump()), "/mission", "missing required key 'leader'");
   json k = paper_json();
   k.erase("vehicles");
-  const Result<Scenario> l = parse_scenario(k.dump());
+  const Result<StationScenario> l = parse_scenario(k.dump());
   EXPECT_TRUE(has_problem(l, "", "missing required key 'vehicles'"))
       << format_problems(issues_of(l));
 }
@@ -581,7 +583,7 @@ TEST(ScenarioErrors, SlotAssignment) {
        "unknown slot assignment 'best' (expected one of: fixed, optimal)"},
       {"/mission/formation/assignment", 1, "/mission/formation/assignment", "string"},
   });
-  const Result<Scenario> l = paper_with("/mission/formation/assignment", "optimal");
+  const Result<StationScenario> l = paper_with("/mission/formation/assignment", "optimal");
   ASSERT_TRUE(l.ok()) << (l.ok() ? "" : issues_of(l)[0].detail);
   EXPECT_EQ(l->mission.formation.assignment, SlotAssignment::optimal);
   EXPECT_EQ(scenario_to_json(*l)["mission"]["formation"]["assignment"], "optimal");
@@ -613,13 +615,13 @@ TEST(ScenarioErrors, SeedMustBeANonNegativeInteger) {
       {"/seed", 1.5, "/seed", "must be a non-negative integer"},
       {"/seed", "7", "/seed", "expected a non-negative integer, got string"},
   });
-  const Result<Scenario> big = paper_with("/seed", 18446744073709551615ull);
+  const Result<StationScenario> big = paper_with("/seed", 18446744073709551615ull);
   ASSERT_TRUE(big.ok());
   EXPECT_EQ(big->seed, 18446744073709551615ull);
 }
 
 TEST(ScenarioErrors, MissingFile) {
-  const Result<Scenario> l = load_scenario_file("/nonexistent/dir/x.json");
+  const Result<StationScenario> l = load_scenario_file("/nonexistent/dir/x.json");
   EXPECT_ONLY_PROBLEM(l, "", "/nonexistent/dir/x.json: No such file or directory");
 }
 
@@ -632,7 +634,7 @@ TEST(ScenarioErrors, EveryProblemIsReportedAtOnce) {
   j["mission"]["waypoints"][0] = json::array({100.0, 0.0});
   j["world"]["obstacles"][1]["radius_m"] = 0;
   j["bogus"] = true;
-  const Result<Scenario> l = parse_scenario(j.dump());
+  const Result<StationScenario> l = parse_scenario(j.dump());
   EXPECT_FALSE(l.ok());
   std::set<std::string> paths;
   for (const auto& p : issues_of(l)) paths.insert(p.pointer);
@@ -645,7 +647,7 @@ TEST(ScenarioErrors, EveryProblemIsReportedAtOnce) {
 
 TEST(ScenarioErrors, OwnFieldCheckAndStructValidateDoNotReportTwice) {
   // Both the loader's table and SmcParams::validate reject k1 = -1: one problem, at the field.
-  Scenario s = *load_scenario_file(scenario_path("paper"));
+  StationScenario s = *load_scenario_file(scenario_path("paper"));
   s.params.smc.k1 = -1.0;
   const auto problems = issues_of(validate_scenario(s));
   ASSERT_EQ(problems.size(), 1u) << format_problems(problems);
@@ -676,7 +678,7 @@ TEST(ScenarioErrors, RangesDeclaredWithTheStructAreReportedAtTheField) {
 }
 
 TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
-  Scenario s = *load_scenario_file(scenario_path("paper"));
+  StationScenario s = *load_scenario_file(scenario_path("paper"));
   s.vehicles[1].initial_pose.x = std::nan("");
   s.params.sim.duration_s = std::numeric_limits<double>::infinity();
   s.world.obstacles[0].shape = Circle{{std::nan(""), 0.0}, 0.5};
@@ -690,8 +692,8 @@ TEST(ScenarioErrors, ValidateCatchesNonFiniteValuesBuiltInCode) {
 // Missions (REST body) and formatting.
 
 TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
-  const Scenario base = *load_scenario_file(scenario_path("paper"));
-  const Result<Scenario> ok = apply_mission_json(
+  const StationScenario base = *load_scenario_file(scenario_path("paper"));
+  const Result<StationScenario> ok = apply_mission_json(
       base, json::parse(R"({"waypoints": [[3, 3], [10, -4]], "speed_mps": 0.4})"));
   ASSERT_TRUE(ok.ok()) << format_problems(issues_of(ok));
   EXPECT_EQ(ok->mission.waypoints, (std::vector<Vec2>{{3, 3}, {10, -4}}));
@@ -709,7 +711,7 @@ TEST(ScenarioMission, ApplyMissionOverlaysAndValidates) {
   EXPECT_ONLY_PROBLEM(apply_mission_json(base, json::parse(R"({"go": true})")), "/mission/go",
                       "unknown key 'go'");
   // mission_to_json is accepted back unchanged.
-  const Result<Scenario> same = apply_mission_json(base, mission_to_json(base.mission));
+  const Result<StationScenario> same = apply_mission_json(base, mission_to_json(base.mission));
   ASSERT_TRUE(same.ok()) << format_problems(issues_of(same));
   EXPECT_EQ(scenario_to_json(*same).dump(), scenario_to_json(base).dump());
 }
@@ -750,7 +752,7 @@ TEST(ScenarioFuzz, RandomMutationsNeverThrow) {
           break;  // replace
       }
     }
-    Result<Scenario> l = Problem{};
+    Result<StationScenario> l = Problem{};
     ASSERT_NO_THROW(l = parse_scenario(text)) << text;
     EXPECT_EQ(l.ok(), issues_of(l).empty());
     for (const auto& p : issues_of(l)) {
@@ -760,7 +762,7 @@ TEST(ScenarioFuzz, RandomMutationsNeverThrow) {
     if (l.ok()) {
       ++accepted;
       const json j = scenario_to_json(*l);
-      const Result<Scenario> again = parse_scenario(j.dump());
+      const Result<StationScenario> again = parse_scenario(j.dump());
       ASSERT_TRUE(again.ok()) << format_problems(issues_of(again));
       EXPECT_EQ(scenario_to_json(*again).dump(), j.dump());
     } else {
@@ -789,7 +791,7 @@ void collect_keys(const json& j, std::set<std::string>& keys) {
 TEST(ScenarioDocs, EveryKeyIsDocumented) {
   const std::string doc = read_text(std::string(AGV_SOURCE_DIR) + "/docs/scenarios.md");
   ASSERT_FALSE(doc.empty());
-  Scenario s = *load_scenario_file(scenario_path("paper"));
+  StationScenario s = *load_scenario_file(scenario_path("paper"));
   s.world.obstacles.push_back({"p", Polygon{{{1, 1}, {2, 1}, {2, 2}}}});
   s.world.obstacles.push_back({"w", Wall{}});
   s.world.dynamic_obstacles.push_back({});

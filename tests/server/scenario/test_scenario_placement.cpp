@@ -24,7 +24,7 @@ json paper_json() {
   return json::parse(s.str());
 }
 
-bool overlaps_wall(const Result<Scenario>& l) {
+bool overlaps_wall(const Result<StationScenario>& l) {
   for (const auto& p : issues_of(l))
     if (p.pointer == "/vehicles/2/pose" &&
         p.detail.find("overlaps static obstacle 'w'") != std::string::npos)
@@ -38,7 +38,7 @@ struct WallEnd {
   Wall wall{{-6.0, -6.0}, {-2.0, -6.0}, 0.2};
   double body_radius_m = 0.15;
 
-  Result<Scenario> place_at(Vec2 p) const {
+  Result<StationScenario> place_at(Vec2 p) const {
     json j = paper_json();
     j["world"]["obstacles"].push_back({{"id", "w"},
                                        {"type", "wall"},
@@ -56,7 +56,7 @@ TEST(ScenarioPlacement, BeyondAWallsEndIsFreeAsInTheSimulator) {
   // 0.2 m beyond the end: 0.2 m from the box, but only 0.1 m from a capsule of radius 0.1.
   const Vec2 p{-1.8, -6.0};
   ASSERT_GE(clearance(w.wall, p), w.body_radius_m);
-  const Result<Scenario> l = w.place_at(p);
+  const Result<StationScenario> l = w.place_at(p);
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   EXPECT_FALSE(overlaps_wall(l));
 
@@ -71,7 +71,7 @@ TEST(ScenarioPlacement, ReachingIntoTheBoxNearItsEndIsRefused) {
   // 0.14 m beyond the end: the body reaches 0.01 m into the box.
   const Vec2 p{-1.86, -6.0};
   ASSERT_LT(clearance(w.wall, p), w.body_radius_m);
-  const Result<Scenario> l = w.place_at(p);
+  const Result<StationScenario> l = w.place_at(p);
   EXPECT_FALSE(l.ok());
   EXPECT_TRUE(overlaps_wall(l)) << format_problems(issues_of(l));
   EXPECT_EQ(issues_of(l).size(), 1u) << format_problems(issues_of(l));

@@ -1,5 +1,6 @@
-// Scenario fields of external vehicles: per-vehicle sources (sim / mavlink / json) with their keys,
-// and the mission's run mode. Every mistake at its JSON Pointer; the canonical dump round-trips.
+// StationScenario fields of external vehicles: per-vehicle sources (sim / mavlink / json) with
+// their keys, and the mission's run mode. Every mistake at its JSON Pointer; the canonical dump
+// round-trips.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,15 +25,16 @@ json load_json(const std::string& name) {
   return json::parse(s.str());
 }
 
-Result<Scenario> with(json j, const std::string& pointer, const json& value) {
+Result<StationScenario> with(json j, const std::string& pointer, const json& value) {
   j[json::json_pointer(pointer)] = value;
   return parse_scenario(j.dump());
 }
 
-std::string problems_of(const Result<Scenario>& l) { return format_problems(issues_of(l)); }
+std::string problems_of(const Result<StationScenario>& l) { return format_problems(issues_of(l)); }
 
 // Exactly one problem, at `path`, containing `text`.
-void expect_only(const Result<Scenario>& l, const std::string& path, const std::string& text) {
+void expect_only(const Result<StationScenario>& l, const std::string& path,
+                 const std::string& text) {
   EXPECT_FALSE(l.ok());
   ASSERT_EQ(issues_of(l).size(), 1u) << problems_of(l);
   EXPECT_EQ(issues_of(l)[0].pointer, path) << problems_of(l);
@@ -40,12 +42,12 @@ void expect_only(const Result<Scenario>& l, const std::string& path, const std::
 }
 
 TEST(ScenarioSources, DefaultsAreSimAndControl) {
-  const Result<Scenario> l = load_scenario_file(scenario_path("paper"));
+  const Result<StationScenario> l = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(l.ok()) << problems_of(l);
   for (const VehicleSpec& v : l->vehicles) {
     EXPECT_EQ(v.source, VehicleSource::sim);
-    EXPECT_EQ(v.system_id, 0);
-    EXPECT_EQ(v.body, "");
+    EXPECT_EQ(l->link_of(v.id), VehicleLink{});
+    EXPECT_FALSE(l->links.contains(v.id));
   }
   EXPECT_EQ(l->mission.mode, RunMode::control);
   const json dump = scenario_to_json(*l);
@@ -56,22 +58,22 @@ TEST(ScenarioSources, DefaultsAreSimAndControl) {
 }
 
 TEST(ScenarioSources, ShippedMavlinkAndJsonScenarios) {
-  const Result<Scenario> m = load_scenario_file(scenario_path("paper_mavlink"));
+  const Result<StationScenario> m = load_scenario_file(scenario_path("paper_mavlink"));
   ASSERT_TRUE(m.ok()) << problems_of(m);
   ASSERT_EQ(m->vehicles.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_EQ(m->vehicles[i].source, VehicleSource::mavlink);
-    EXPECT_EQ(m->vehicles[i].system_id, static_cast<int>(i) + 1);
-    EXPECT_EQ(m->vehicles[i].autopilot, Autopilot::ardupilot);
+    EXPECT_EQ(m->link_of(m->vehicles[i].id).system_id, static_cast<int>(i) + 1);
+    EXPECT_EQ(m->link_of(m->vehicles[i].id).autopilot, Autopilot::ardupilot);
   }
-  const Result<Scenario> j = load_scenario_file(scenario_path("paper_json"));
+  const Result<StationScenario> j = load_scenario_file(scenario_path("paper_json"));
   ASSERT_TRUE(j.ok()) << problems_of(j);
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_EQ(j->vehicles[i].source, VehicleSource::json);
-    EXPECT_EQ(j->vehicles[i].body, "agv" + std::to_string(i + 1));
+    EXPECT_EQ(j->link_of(j->vehicles[i].id).body, "agv" + std::to_string(i + 1));
   }
   // Same world and mission as paper.json: only the sources differ.
-  const Result<Scenario> p = load_scenario_file(scenario_path("paper"));
+  const Result<StationScenario> p = load_scenario_file(scenario_path("paper"));
   ASSERT_TRUE(p.ok());
   EXPECT_EQ(scenario_to_json(*m)["world"], scenario_to_json(*p)["world"]);
   EXPECT_EQ(scenario_to_json(*j)["mission"], scenario_to_json(*p)["mission"]);
@@ -89,13 +91,13 @@ TEST(ScenarioSources, RoundTripOfEveryNewField) {
   doc["vehicles"][2] = {
       {"id", "agv3"}, {"pose", {5, -5, 0}}, {"source", "json"}, {"body", "rigid_body_7"}};
   doc["mission"]["mode"] = "relay";
-  const Result<Scenario> l = parse_scenario(doc.dump());
+  const Result<StationScenario> l = parse_scenario(doc.dump());
   ASSERT_TRUE(l.ok()) << problems_of(l);
-  const Scenario& s = *l;
-  EXPECT_EQ(s.vehicles[0].system_id, 42);
-  EXPECT_EQ(s.vehicles[0].autopilot, Autopilot::px4);
-  EXPECT_EQ(s.vehicles[1].body, "agv2");
-  EXPECT_EQ(s.vehicles[2].body, "rigid_body_7");
+  const StationScenario& s = *l;
+  EXPECT_EQ(s.link_of(s.vehicles[0].id).system_id, 42);
+  EXPECT_EQ(s.link_of(s.vehicles[0].id).autopilot, Autopilot::px4);
+  EXPECT_EQ(s.link_of(s.vehicles[1].id).body, "agv2");
+  EXPECT_EQ(s.link_of(s.vehicles[2].id).body, "rigid_body_7");
   EXPECT_EQ(s.mission.mode, RunMode::relay);
   const json dump = scenario_to_json(s);
   EXPECT_EQ(dump["vehicles"][0]["source"], "mavlink");
@@ -103,7 +105,7 @@ TEST(ScenarioSources, RoundTripOfEveryNewField) {
   EXPECT_EQ(dump["vehicles"][0]["autopilot"], "px4");
   EXPECT_EQ(dump["vehicles"][1]["body"], "agv2");
   EXPECT_EQ(dump["mission"]["mode"], "relay");
-  const Result<Scenario> again = parse_scenario(dump.dump());
+  const Result<StationScenario> again = parse_scenario(dump.dump());
   ASSERT_TRUE(again.ok()) << problems_of(again);
   EXPECT_EQ(scenario_to_json(*again).dump(), dump.dump());
 }
@@ -132,27 +134,28 @@ TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
 
 TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
   const json m = load_json("paper_mavlink");
-  const Result<Scenario> none = parse_scenario(m.dump());
+  const Result<StationScenario> none = parse_scenario(m.dump());
   ASSERT_TRUE(none.ok()) << problems_of(none);
-  EXPECT_FALSE(none->vehicles[0].gps_origin);  // default: the vehicle's own origin
+  EXPECT_FALSE(
+      none->link_of(none->vehicles[0].id).gps_origin);  // default: the vehicle's own origin
   EXPECT_FALSE(scenario_to_json(*none)["vehicles"][0].contains("gps_origin"));
-  const Result<Scenario> l =
+  const Result<StationScenario> l =
       with(m, "/vehicles/0/gps_origin",
            {{"lat_deg", -35.363261}, {"lon_deg", 149.16523}, {"alt_m", 584}});
   ASSERT_TRUE(l.ok()) << problems_of(l);
-  ASSERT_TRUE(l->vehicles[0].gps_origin);
-  EXPECT_EQ(*l->vehicles[0].gps_origin, (GpsOrigin{-35.363261, 149.16523, 584.0}));
+  ASSERT_TRUE(l->link_of(l->vehicles[0].id).gps_origin);
+  EXPECT_EQ(*l->link_of(l->vehicles[0].id).gps_origin, (GpsOrigin{-35.363261, 149.16523, 584.0}));
   const json dump = scenario_to_json(*l);
   EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["lat_deg"], -35.363261);
   EXPECT_EQ(dump["vehicles"][0]["gps_origin"]["alt_m"], 584.0);
-  const Result<Scenario> again = parse_scenario(dump.dump());
+  const Result<StationScenario> again = parse_scenario(dump.dump());
   ASSERT_TRUE(again.ok()) << problems_of(again);
   EXPECT_EQ(scenario_to_json(*again).dump(), dump.dump());
   // alt_m may be left out (0).
-  const Result<Scenario> no_alt =
+  const Result<StationScenario> no_alt =
       with(m, "/vehicles/1/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}});
   ASSERT_TRUE(no_alt.ok()) << problems_of(no_alt);
-  EXPECT_EQ(no_alt->vehicles[1].gps_origin->alt_m, 0.0);
+  EXPECT_EQ(no_alt->link_of(no_alt->vehicles[1].id).gps_origin->alt_m, 0.0);
   // Every mistake at its pointer.
   expect_only(with(m, "/vehicles/0/gps_origin", {{"lat_deg", 91}, {"lon_deg", 0}}),
               "/vehicles/0/gps_origin/lat_deg", "must be a latitude in degrees, -90..90, got 91");
@@ -202,7 +205,7 @@ TEST(ScenarioSources, RelayNeedsAnExternalLeader) {
   json j = load_json("paper");
   j["vehicles"][0]["source"] = "json";
   j["mission"]["mode"] = "relay";
-  const Result<Scenario> l = parse_scenario(j.dump());
+  const Result<StationScenario> l = parse_scenario(j.dump());
   EXPECT_TRUE(l.ok()) << problems_of(l);
   expect_only(with(load_json("paper"), "/mission/mode", "autonomous"), "/mission/mode",
               "unknown run mode 'autonomous' (expected one of: control, relay)");
@@ -210,15 +213,15 @@ TEST(ScenarioSources, RelayNeedsAnExternalLeader) {
 
 TEST(ScenarioSources, InlineMissionTakesTheMode) {
   json j = load_json("paper_json");
-  const Scenario base = *parse_scenario(j.dump());
-  const Result<Scenario> l = apply_mission_json(base, json{{"mode", "relay"}});
+  const StationScenario base = *parse_scenario(j.dump());
+  const Result<StationScenario> l = apply_mission_json(base, json{{"mode", "relay"}});
   ASSERT_TRUE(l.ok()) << problems_of(l);
   EXPECT_EQ(l->mission.mode, RunMode::relay);
   expect_only(apply_mission_json(base, json{{"mode", 3}}), "/mission/mode", "expected a string");
 }
 
 TEST(ScenarioSources, ValidateOfBuiltScenario) {
-  Scenario s = *load_scenario_file(scenario_path("paper"));
+  StationScenario s = *load_scenario_file(scenario_path("paper"));
   s.vehicles[0].source = VehicleSource::mavlink;  // system_id left 0
   const auto problems = issues_of(validate_scenario(s));
   ASSERT_EQ(problems.size(), 1u) << format_problems(problems);

@@ -12,10 +12,11 @@
 namespace agv {
 namespace {
 
-Scenario load(const std::string& name) {
-  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
+StationScenario load(const std::string& name) {
+  Result<StationScenario> l =
+      load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
   EXPECT_TRUE(l.ok()) << format_problems(issues_of(l));
-  return l.ok() ? *l : Scenario{};
+  return l.ok() ? *l : StationScenario{};
 }
 
 struct Trace {
@@ -28,7 +29,7 @@ struct Trace {
   double goal_time = -1.0;
 };
 
-Trace run(Scenario sc) {
+Trace run(StationScenario sc) {
   Trace t;
   Simulator sim(std::move(sc));
   const std::vector<Vec2> slots = mission_follower_slots(sim.scenario());  // as assigned
@@ -55,7 +56,7 @@ Trace run(Scenario sc) {
 }
 
 TEST(PaperScenario, ReproducesSection51) {
-  Scenario sc = load("paper");
+  StationScenario sc = load("paper");
   ASSERT_EQ(sc.vehicles.size(), 3u);
   EXPECT_EQ(sc.mission.leader, "agv1");
   // Initial poses and gains of §5.1.
@@ -109,7 +110,7 @@ TEST(TenVehicleScenario, GoalReachedInFormation) {
 
 /// Smallest distance between two followers moving on synchronised straight paths from their start
 /// positions to their slots (placed at the leader's start pose), sampled at 1 % steps.
-double synchronised_clearance(const Scenario& sc, const std::vector<Vec2>& slots) {
+double synchronised_clearance(const StationScenario& sc, const std::vector<Vec2>& slots) {
   std::map<std::string, Pose2> start;
   for (const VehicleSpec& v : sc.vehicles) start[v.id] = v.initial_pose;
   const Pose2 leader = start.at(sc.mission.leader);
@@ -129,7 +130,7 @@ double synchronised_clearance(const Scenario& sc, const std::vector<Vec2>& slots
 }
 
 TEST(HundredVehicleScenario, OptimalAssignmentKeepsTheFormUpPathsApart) {
-  Scenario sc = load("hundred_vehicles");
+  StationScenario sc = load("hundred_vehicles");
   ASSERT_EQ(sc.mission.formation.assignment, SlotAssignment::optimal);
   // Start grid pitch 2 m, slot spacing 1.5 m: CAPT's bound min(2, 1.5)/√2 = 1.06 m.
   EXPECT_GE(synchronised_clearance(sc, mission_follower_slots(sc)), 1.5 / std::sqrt(2.0) - 1e-9);
@@ -140,7 +141,7 @@ TEST(HundredVehicleScenario, OptimalAssignmentKeepsTheFormUpPathsApart) {
 }
 
 TEST(PaperScenario, FixedAssignmentKeepsThePapersRoles) {
-  const Scenario sc = load("paper");
+  const StationScenario sc = load("paper");
   EXPECT_EQ(sc.mission.formation.assignment, SlotAssignment::fixed);
   const auto slots = mission_follower_slots(sc);
   const auto shape = formation_slots(sc.mission.formation.shape, 2, sc.mission.formation.spacing_m);
@@ -162,7 +163,7 @@ TEST(HundredVehicleScenario, FormsUpAndReachesTheGoalWithoutCollision) {
 }
 
 TEST(HundredVehicleScenario, LoadsAndSteps) {
-  Scenario sc = load("hundred_vehicles");
+  StationScenario sc = load("hundred_vehicles");
   ASSERT_EQ(sc.vehicles.size(), 100u);
   sc.params.sim.duration_s = 2.0;
   Simulator sim(std::move(sc));

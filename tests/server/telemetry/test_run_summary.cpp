@@ -40,9 +40,9 @@ namespace agv {
 namespace {
 
 std::unique_ptr<Simulator> run_paper(bool paper_motion) {
-  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  Result<StationScenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
   EXPECT_TRUE(l.ok());
-  Scenario sc = *l;
+  StationScenario sc = *l;
   if (paper_motion) {  // the paper's unlimited, memoryless motion
     sc.params.guidance.mode_dwell_s = 0.0;
     sc.params.drive.max_linear_accel_mps2 = 0.0;

@@ -1,0 +1,23 @@
+#include "server/scenario/station_scenario.hpp"
+
+namespace agv {
+
+const char* to_string(Autopilot a) { return enum_name(kAutopilotNames, a, "ardupilot"); }
+
+std::optional<Autopilot> parse_autopilot(std::string_view t) {
+  return enum_parse(kAutopilotNames, t);
+}
+
+VehicleLink StationScenario::link_of(std::string_view id) const {
+  const auto it = links.find(id);
+  return it == links.end() ? VehicleLink{} : it->second;
+}
+
+std::vector<ExternalVehicle> StationScenario::external_vehicles() const {
+  std::vector<ExternalVehicle> out;
+  for (const VehicleSpec& v : vehicles)
+    if (v.source != VehicleSource::sim) out.push_back({v, link_of(v.id)});
+  return out;
+}
+
+}  // namespace agv

@@ -1,0 +1,62 @@
+#pragma once
+// The scenario as the station runs it: the simulator's Scenario (sim/scenario.hpp: the world, the
+// vehicles, the mission, the parameters) plus how the station reaches each vehicle it does not
+// simulate (its MAVLink system id and autopilot, its JSON body name, its EKF origin). sim/ knows
+// only that a vehicle's pose comes from outside (VehicleSource); the link facts live here, in
+// the station, so that the simulator does not depend on the protocols.
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "control/enum_names.hpp"
+#include "sim/scenario.hpp"
+
+namespace agv {
+
+/// The MAVLink autopilot family (arming and mode rules differ, docs/mavlink.md).
+enum class Autopilot { ardupilot, px4 };
+inline constexpr EnumName<Autopilot> kAutopilotNames[] = {{Autopilot::ardupilot, "ardupilot"},
+                                                          {Autopilot::px4, "px4"}};
+const char* to_string(Autopilot a);  ///< "ardupilot" | "px4"
+std::optional<Autopilot> parse_autopilot(std::string_view text);
+
+/// A geodetic point: a MAVLink vehicle's EKF origin (where its local NED (0, 0, 0) is).
+struct GpsOrigin {
+  double lat_deg = 0.0;  ///< [deg] WGS84, −90..90
+  double lon_deg = 0.0;  ///< [deg] WGS84, −180..180
+  double alt_m = 0.0;    ///< [m] above mean sea level
+  bool operator==(const GpsOrigin&) const = default;
+};
+
+/// How the station reaches one external vehicle (scenario keys of docs/scenarios.md).
+struct VehicleLink {
+  int system_id = 0;   ///< mavlink: MAVLink system id 1..255 (keys the vehicle)
+  std::string body{};  ///< json: body/vehicle name in pose packets ("" = the vehicle id)
+  Autopilot autopilot = Autopilot::ardupilot;  ///< mavlink only
+  /// mavlink only: the EKF origin the station sets (SET_GPS_GLOBAL_ORIGIN) before a mission upload
+  /// when the vehicle reports none (indoors, no GPS). Unset: the vehicle's own origin is required.
+  std::optional<GpsOrigin> gps_origin{};
+  bool operator==(const VehicleLink&) const = default;
+};
+
+/// A vehicle the station does not simulate: what sim/ knows of it and how it is reached.
+struct ExternalVehicle {
+  VehicleSpec spec;
+  VehicleLink link;
+  /// The name its JSON pose packets carry: link.body, or the id when that is empty.
+  const std::string& body_name() const { return link.body.empty() ? spec.id : link.body; }
+};
+
+struct StationScenario : Scenario {
+  /// By vehicle id; only vehicles whose source is not sim have one (absent = the defaults).
+  std::map<std::string, VehicleLink, std::less<>> links;
+
+  /// The link of vehicle `id` (the defaults when it has none).
+  VehicleLink link_of(std::string_view id) const;
+  /// The vehicles whose source is not sim, in scenario order, with their links.
+  std::vector<ExternalVehicle> external_vehicles() const;
+};
+
+}  // namespace agv
