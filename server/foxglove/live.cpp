@@ -16,9 +16,7 @@ std::shared_ptr<const std::string> shared(const json& j) {
   return std::make_shared<const std::string>(j.dump());
 }
 
-std::uint64_t snapshot_ns(const Snapshot& s) {
-  return s.wall_ms <= 0 ? 0u : static_cast<std::uint64_t>(s.wall_ms) * 1'000'000u;
-}
+std::uint64_t snapshot_ns(const Snapshot& s) { return unix_ms_to_ns(s.wall_ms); }
 
 /// The world (RunView) of each vehicle of the snapshot, "" for the idle scenario.
 std::string world_of(const Snapshot& s, std::size_t i) {
@@ -33,7 +31,7 @@ json laser_scan(std::uint64_t t_ns, const std::string& vehicle_id, const VfhSnap
   for (const float r : v.scan_ranges)
     ranges.push_back(std::isfinite(r) ? static_cast<double>(r) : 0.0);
   const double n = static_cast<double>(v.scan_ranges.size());
-  return {{"timestamp", {{"sec", t_ns / 1'000'000'000u}, {"nsec", t_ns % 1'000'000'000u}}},
+  return {{"timestamp", stamp(t_ns)},
           {"frame_id", vehicle_id},
           {"pose",
            {{"position", {{"x", 0.0}, {"y", 0.0}, {"z", 0.0}}},
@@ -161,10 +159,7 @@ std::vector<LiveMessage> live_messages(const Snapshot& s, const LiveCatalog& cat
       for (json& e : statics["entities"]) update["entities"].push_back(std::move(e));
       // The worlds changed: what the previous ones drew goes (deletions apply before entities).
       if (first_world)
-        update["deletions"].push_back(
-            {{"timestamp", {{"sec", t / 1'000'000'000u}, {"nsec", t % 1'000'000'000u}}},
-             {"type", 1},
-             {"id", ""}});
+        update["deletions"].push_back({{"timestamp", stamp(t)}, {"type", 1}, {"id", ""}});
     }
     first_world = false;
     put(every, std::string{kSceneTopic}, update);
@@ -188,8 +183,7 @@ std::vector<LiveMessage> event_messages(const std::vector<LiveEvent>& events,
   const auto id = catalog.id_of(std::string{kEveryWorld}, std::string{kEventsTopic});
   if (!id) return out;
   for (const LiveEvent& e : events) {
-    const std::uint64_t t =
-        e.wall_ms <= 0 ? 0u : static_cast<std::uint64_t>(e.wall_ms) * 1'000'000u;
+    const std::uint64_t t = unix_ms_to_ns(e.wall_ms);
     json line = log_line(t, e.kind, e.vehicle_id, e.other, e.detail);
     line["name"] = e.run_id.empty() ? "agv-station" : e.run_id;
     out.push_back({*id, t, shared(line)});

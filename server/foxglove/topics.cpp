@@ -13,13 +13,18 @@ namespace agv::foxglove {
 // Defined in the generated file that embeds server/foxglove/schemas/*.json.
 std::string_view embedded_schema(std::string_view name);
 
-namespace {
-
 using nlohmann::json;
 
 json stamp(std::uint64_t t_ns) {
   return {{"sec", t_ns / 1'000'000'000u}, {"nsec", t_ns % 1'000'000'000u}};
 }
+
+std::uint64_t unix_ms_to_ns(std::int64_t wall_ms) {
+  return wall_ms <= 0 ? 0u : static_cast<std::uint64_t>(wall_ms) * 1'000'000u;
+}
+
+namespace {
+
 json vec3(double x, double y, double z) { return {{"x", x}, {"y", y}, {"z", z}}; }
 /// A rotation about z by yaw [rad].
 json yaw_quaternion(double yaw) {

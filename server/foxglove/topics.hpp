@@ -66,6 +66,11 @@ struct SceneVehicle {
   bool leader = false;
 };
 
+/// Foxglove's time: {sec, nsec} of nanoseconds since the unix epoch.
+nlohmann::json stamp(std::uint64_t t_ns);
+/// Milliseconds since the unix epoch as nanoseconds; 0 for a time not set (<= 0).
+std::uint64_t unix_ms_to_ns(std::int64_t wall_ms);
+
 /// Messages (t_ns: nanoseconds since the unix epoch, the message's time).
 /// World → each vehicle of one recorded step.
 nlohmann::json frame_transforms(std::uint64_t t_ns, const std::vector<SampleRow>& step);

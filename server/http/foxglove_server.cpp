@@ -354,21 +354,9 @@ FoxgloveServer::FoxgloveServer(FoxgloveServerOptions options, RunManager& runs, 
 FoxgloveServer::~FoxgloveServer() { shutdown(); }
 
 bool FoxgloveServer::start(std::string* error) {
-  beast::error_code ec;
-  const auto addr = net::ip::make_address(impl_->options.host, ec);
-  if (ec) {
-    if (error) *error = "--foxglove: bad address " + impl_->options.host;
-    return false;
-  }
-  const tcp::endpoint ep{addr, impl_->options.port};
-  impl_->acceptor.open(ep.protocol(), ec);
-  if (!ec) impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
-  if (!ec) impl_->acceptor.bind(ep, ec);
-  if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
-  if (ec) {
-    if (error)
-      *error = "--foxglove: cannot listen on " + impl_->options.host + ":" +
-               std::to_string(impl_->options.port) + ": " + ec.message();
+  std::string why;
+  if (!listen_on(impl_->acceptor, impl_->options.host, impl_->options.port, &why)) {
+    if (error) *error = "--foxglove: " + why;
     return false;
   }
   impl_->bound_port = impl_->acceptor.local_endpoint().port();

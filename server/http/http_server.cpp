@@ -254,23 +254,7 @@ HttpServer::HttpServer(HttpServerOptions options, Api& api, RunManager& runs)
 HttpServer::~HttpServer() { shutdown(); }
 
 bool HttpServer::start(std::string* error) {
-  beast::error_code ec;
-  const auto addr = net::ip::make_address(impl_->options.host, ec);
-  if (ec) {
-    if (error) *error = "bad address " + impl_->options.host + ": " + ec.message();
-    return false;
-  }
-  const tcp::endpoint ep(addr, impl_->options.port);
-  impl_->acceptor.open(ep.protocol(), ec);
-  if (!ec) impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
-  if (!ec) impl_->acceptor.bind(ep, ec);
-  if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
-  if (ec) {
-    if (error)
-      *error = "cannot listen on " + impl_->options.host + ":" +
-               std::to_string(impl_->options.port) + ": " + ec.message();
-    return false;
-  }
+  if (!listen_on(impl_->acceptor, impl_->options.host, impl_->options.port, error)) return false;
   impl_->bound_port = impl_->acceptor.local_endpoint().port();
   impl_->pump_event_cursor = impl_->runs.last_event_id();
   impl_->do_accept();
