@@ -47,6 +47,11 @@ endfunction()
 agv_server_part(NAME core SOURCES base64.cpp json_depth.cpp json_parse.cpp
   LINK nlohmann_json::nlohmann_json)
 
+# alarms: the one alarm model (kinds, severities, the state machine) and the registry of the open
+# alarms; the store keeps them, the runs raise and clear them.
+agv_server_part(NAME alarms SOURCES alarm.cpp alarm_registry.cpp alarm_json.cpp DEPENDS core
+  LINK nlohmann_json::nlohmann_json)
+
 # telemetry: what a run records: the sample row and its one column list (sample.hpp), the CSV,
 # the summary object.
 agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
@@ -60,8 +65,8 @@ agv_server_part(NAME scenario
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp
-  DEPENDS core telemetry LINK SQLiteCpp)
+          sample_cursor.cpp store_alarms.cpp
+  DEPENDS core telemetry alarms LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 

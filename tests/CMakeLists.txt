@@ -14,7 +14,8 @@ set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
-  server/store/test_run_store.cpp server/store/test_sample_cursor.cpp
+  server/alarms/test_alarms.cpp
+  server/store/test_run_store.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
   server/telemetry/test_run_summary.cpp
   server/foxglove/test_mcap_writer.cpp server/foxglove/test_live.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp

@@ -13,8 +13,9 @@
 // reported as false / nullopt / an error string.
 //
 // The sources: store_database.cpp (connections, migrations, opening), store_runs.cpp (runs),
-// store_catalog.cpp (missions, scenarios, grids), store_samples.cpp (sample and event rows and
-// their reads), sample_writer.cpp; store_detail.hpp holds what they share.
+// store_catalog.cpp (missions, scenarios, grids), store_alarms.cpp (alarms), store_samples.cpp
+// (sample and event rows and their reads), sample_writer.cpp; store_detail.hpp holds what they
+// share.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -29,6 +30,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/alarms/alarm.hpp"
 #include "server/store/migrations.hpp"
 #include "server/telemetry/sample.hpp"
 
@@ -152,6 +154,18 @@ struct GridRecord {
   std::int64_t stored_at_ms = 0;  ///< set by the store
 };
 
+/// Which alarms a listing shows (GET /alarms?state=): active = the condition holds and nobody
+/// acknowledged it; acknowledged = the condition holds, acknowledged; cleared = the condition is
+/// over (acknowledged or not); open = not yet both cleared and acknowledged.
+enum class AlarmFilter { any, active, acknowledged, cleared, open };
+std::optional<AlarmFilter> parse_alarm_filter(std::string_view s);
+
+struct AlarmPage {
+  std::vector<AlarmRecord> alarms;  ///< newest first
+  std::string next_page_token;      ///< empty: no more pages
+  std::string error;                ///< non-empty: bad page_token or database error
+};
+
 /// Settings read back from a live connection (health checks, tests).
 struct ConnectionSettings {
   std::string journal_mode;  ///< "wal"
@@ -230,6 +244,17 @@ class RunStore {
 
   bool store_grid(const GridRecord& grid);  ///< replaces the run's grid; false: unknown run
   std::optional<GridRecord> get_grid(const std::string& run_id);
+
+  // Alarms (store_alarms.cpp): one row per alarm, written again at each transition.
+  bool save_alarm(const AlarmRecord& alarm);  ///< insert or replace
+  std::optional<AlarmRecord> get_alarm(std::int64_t id);
+  /// Every alarm not yet both cleared and acknowledged, oldest first.
+  std::vector<AlarmRecord> open_alarms();
+  std::int64_t max_alarm_id();  ///< 0 when there is none; -1 on error
+  /// Newest first; page_size clamped to 1..500; page_token "" or a next_page_token of an earlier
+  /// call with the same filter.
+  AlarmPage list_alarms(int page_size, const std::string& page_token,
+                        AlarmFilter filter = AlarmFilter::any);
 
   /// The last error reported by any call ("" if none) and how many there were.
   std::string last_error() const;
