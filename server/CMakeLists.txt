@@ -80,8 +80,9 @@ agv_server_part(NAME link
   DEPENDS core LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
-agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp
-  DEPENDS core telemetry scenario store link LINK spdlog::spdlog)
+agv_server_part(NAME runs
+  SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp run_alarms.cpp
+  DEPENDS core alarms telemetry scenario store link LINK spdlog::spdlog)
 
 # foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
 # topics and their well-known schemas, the MCAP export of a stored run, the live protocol.
@@ -101,7 +102,8 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
-  DEPENDS core telemetry scenario store foxglove runs)
+  alarms.cpp stop.cpp
+  DEPENDS core alarms telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(
   OUTPUT ${_openapi_cpp}
@@ -117,7 +119,7 @@ target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 agv_server_part(NAME http
   SOURCES http_server.cpp ws_session.cpp ws_messages.cpp ws_protocol.cpp static_files.cpp
           foxglove_server.cpp
-  DEPENDS core store api runs foxglove LINK Boost::headers spdlog::spdlog)
+  DEPENDS core alarms store api runs foxglove LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
 agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp

@@ -25,6 +25,7 @@ set(AGV_TESTS_server
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
+  server/api/test_alarms_api.cpp
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
@@ -107,7 +108,7 @@ foreach(_case mavlink json mixed)
   set_tests_properties(e2e.control.${_case} PROPERTIES LABELS e2e TIMEOUT 180
     ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;E2E_CASE=${_case}")
 endforeach()
-foreach(_case relay relay_mavlink watchdog)
+foreach(_case relay relay_mavlink watchdog alarms)
   add_test(NAME e2e.${_case}
     COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/e2e/safety.test.mjs
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

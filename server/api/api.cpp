@@ -39,6 +39,10 @@ const api::Router& router() {
       {"GET", "/openapi.json", Auth::none, api::get_openapi},
       {"GET", "/stream", Auth::none, api::get_stream},
       {"GET", "/diagnostics/udp", Auth::none, api::get_udp_diagnostics},
+      {"GET", "/alarms", Auth::none, api::list_alarms},
+      {"GET", "/alarms/{id}", Auth::none, api::get_alarm},
+      {"POST", "/alarms/{id}/acknowledgement", Auth::bearer, api::acknowledge_alarm},
+      {"POST", "/stop", Auth::bearer, api::stop_all},
   });
   return r;
 }

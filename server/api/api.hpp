@@ -45,6 +45,7 @@ struct ApiOptions {
   std::size_t body_limit = 1024 * 1024;     ///< bytes; more → 413
   std::string session_id;                   ///< shown by /health
   std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
+  std::string token_name = "operator";      ///< who holds the token: an alarm's acknowledger
 };
 
 namespace api {

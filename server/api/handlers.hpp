@@ -2,7 +2,8 @@
 // What the route handlers share (ApiServices: the run manager, the store, the options, the cache
 // of finished runs) and every handler, one per (method, path) of the route table in api.cpp. Each
 // resource's handlers are in its own file (service.cpp, vehicles.cpp, scenarios.cpp, missions.cpp,
-// runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp). Private to
+// runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp, alarms.cpp,
+// stop.cpp). Private to
 // server/api/.
 #include <cstddef>
 #include <cstdint>
@@ -81,5 +82,11 @@ ApiResponse preview_formation(const ApiServices& api, const RequestContext& requ
 ApiResponse get_occupancy(const ApiServices& api, const RequestContext& request);
 // diagnostics.cpp
 ApiResponse get_udp_diagnostics(const ApiServices& api, const RequestContext& request);
+// alarms.cpp
+ApiResponse list_alarms(const ApiServices& api, const RequestContext& request);
+ApiResponse get_alarm(const ApiServices& api, const RequestContext& request);
+ApiResponse acknowledge_alarm(const ApiServices& api, const RequestContext& request);
+// stop.cpp
+ApiResponse stop_all(const ApiServices& api, const RequestContext& request);
 
 }  // namespace agv::api

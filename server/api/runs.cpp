@@ -1,6 +1,7 @@
 // Runs: list (paginated, filtered by status), dispatch (a saved mission, an inline mission or a
 // rerun of a stored run; idempotent under an Idempotency-Key), read (finished runs from a cache),
-// delete (finished runs only), cancel and resume.
+// delete (finished runs only), cancel and resume (refused while a vehicle is lost or a blocking
+// alarm of the run is not acknowledged).
 #include <array>
 #include <string_view>
 
@@ -237,6 +238,14 @@ ApiResponse resume_run(const ApiServices& api, const RequestContext& request) {
       json j = run_json(*run);
       j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
       return json_response(202, j);
+    }
+    case ResumeResult::Kind::unacknowledged: {
+      // The refusal names the alarms to acknowledge: in its words and as alarm_ids.
+      ApiResponse res = conflict(r.detail);
+      json j = json::parse(res.body);
+      j["alarm_ids"] = r.alarm_ids;
+      res.body = j.dump();
+      return res;
     }
     case ResumeResult::Kind::still_lost:
     case ResumeResult::Kind::not_paused:

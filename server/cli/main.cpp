@@ -91,6 +91,9 @@ struct ServeArgs {
     c->add_option("--token", opt.token,
                   "Bearer token for mutating routes (default: $AGV_STATION_TOKEN, else generated "
                   "once and stored 0600 as agv-station.token beside the database)");
+    c->add_option("--token-name", opt.token_name,
+                  "Name recorded as the acknowledger of alarms by whoever holds the token "
+                  "(default: operator)");
     c->add_option("--speed", speed_text,
                   "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
         ->capture_default_str();

@@ -174,6 +174,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   const std::string session_id = random_hex(8);
   ApiOptions ao;
   ao.token = impl->token;
+  ao.token_name = o.token_name;
   ao.session_id = session_id;
   impl->api = std::make_unique<Api>(*impl->runs, *impl->store, ao);
   HttpServerOptions ho;

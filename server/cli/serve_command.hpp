@@ -14,6 +14,8 @@ struct ServeOptions {
   std::string scenario;      ///< "" = AGV_SOURCE_DIR/sim/scenarios/paper.json
   std::string scenario_dir;  ///< "" = the default scenario's directory
   std::string token;         ///< "" = $AGV_STATION_TOKEN, else the token file
+  /// Who holds the token, as alarm acknowledgements record it (one token, one name today).
+  std::string token_name = "operator";
   double speed = 1.0;        ///< real time × speed; 0 = as fast as possible
   std::size_t max_runs = 4;  ///< runs at once (disjoint vehicle sets), >= 1
   std::vector<std::string> allow_origins;

@@ -273,6 +273,7 @@ bool HttpServer::start(std::string* error) {
   }
   impl_->bound_port = impl_->acceptor.local_endpoint().port();
   impl_->pump_event_cursor = impl_->runs.last_event_id();
+  impl_->pump_alarm_cursor = impl_->runs.alarms().last_change();
   impl_->do_accept();
   net::post(impl_->ioc, [i = impl_.get()] { i->pump(); });
   impl_->thread = std::thread([i = impl_.get()] {

@@ -40,6 +40,7 @@ struct HttpServer::Impl {
   std::set<std::weak_ptr<WsSession>, std::owner_less<std::weak_ptr<WsSession>>> ws_sessions;
   std::set<std::weak_ptr<HttpSession>, std::owner_less<std::weak_ptr<HttpSession>>> http_sessions;
   std::uint64_t pump_event_cursor = 0;  // I/O thread only
+  std::uint64_t pump_alarm_cursor = 0;  // I/O thread only: the last alarm change sent
   // The `vehicles` update of the latest snapshot, serialized once and shared by every session
   // (one I/O thread: no lock). Without it, 50 clients × 100 vehicles × 20 Hz meant 1000 JSON
   // builds of 37 KB a second.

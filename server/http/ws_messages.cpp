@@ -1,6 +1,8 @@
 // The live stream's server → client messages (see ws_messages.hpp).
 #include "server/http/ws_messages.hpp"
 
+#include "server/alarms/alarm_json.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -54,7 +56,7 @@ json hello_json(const std::string& session_id, std::size_t max_message_bytes) {
           {"server_time_ms", wall_ms()},
           {"version", AGV_VERSION},
           {"capabilities",
-           {{"topics", {"vehicles", "events", "vfh", "grid"}},
+           {{"topics", {"vehicles", "events", "vfh", "grid", "alarms"}},
             {"messages", {"subscribe", "unsubscribe", "auth", "ping", "cancel"}},
             {"max_rate_hz", kMaxRateHz},
             {"max_message_bytes", max_message_bytes},
@@ -87,6 +89,16 @@ json event_json(const LiveEvent& e) {
           {"vehicle_id", e.vehicle_id.empty() ? json() : json(e.vehicle_id)},
           {"other", e.other.empty() ? json() : json(e.other)},
           {"detail", e.detail.empty() ? json() : json(e.detail)}};
+}
+
+json alarm_change_json(const AlarmChange& c) {
+  return {{"change", to_string(c.what)}, {"alarm", alarm_json(c.alarm)}};
+}
+
+json open_alarms_json(const std::vector<AlarmRecord>& open) {
+  json list = json::array();
+  for (const AlarmRecord& a : open) list.push_back(alarm_json(a));
+  return {{"open", open.size()}, {"alarms", list}};
 }
 
 std::optional<json> vfh_json(const Snapshot& s, const std::string& id) {

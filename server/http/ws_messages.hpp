@@ -1,7 +1,7 @@
 #pragma once
 // The live stream's server → client messages (JSON text frames), built without Beast: the hello,
-// snapshots and updates of the vehicles, vfh, grid and events topics, and the cadence rule of a
-// subscription. Client → server messages: ws_protocol.hpp; both directions: docs/server.md.
+// snapshots and updates of the vehicles, vfh, grid, events and alarms topics, and the cadence rule
+// of a subscription. Client → server messages: ws_protocol.hpp; both directions: docs/server.md.
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/alarms/alarm_registry.hpp"
 #include "server/http/ws_protocol.hpp"
 #include "server/runs/event_log.hpp"
 #include "server/runs/snapshot.hpp"
@@ -29,6 +30,10 @@ nlohmann::json hello_json(const std::string& session_id, std::size_t max_message
 /// The vehicles topic: REST's vehicle objects plus the stream-only VFH+ angles and repulsion.
 nlohmann::json vehicles_json(const Snapshot& s);
 nlohmann::json event_json(const LiveEvent& e);
+/// The alarms topic: one change ({change: raised | acknowledged | cleared, alarm}).
+nlohmann::json alarm_change_json(const AlarmChange& c);
+/// The alarms topic's snapshot: {open: count, alarms: [the open alarms, oldest first]}.
+nlohmann::json open_alarms_json(const std::vector<AlarmRecord>& open);
 /// The vfh topic for one vehicle; nullopt when the snapshot has no histograms of `id`.
 std::optional<nlohmann::json> vfh_json(const Snapshot& s, const std::string& id);
 

@@ -40,8 +40,9 @@ ClientMessage parse_client_message(std::string_view text) {
   if (!str("type", type, true)) return m;
   if (type == "subscribe" || type == "unsubscribe") {
     if (!str("topic", m.topic, true)) return m;
-    if (m.topic != "vehicles" && m.topic != "events" && m.topic != "vfh" && m.topic != "grid") {
-      m.error = "unknown topic \"" + m.topic + "\" (vehicles, events, vfh, grid)";
+    if (m.topic != "vehicles" && m.topic != "events" && m.topic != "vfh" && m.topic != "grid" &&
+        m.topic != "alarms") {
+      m.error = "unknown topic \"" + m.topic + "\" (vehicles, events, vfh, grid, alarms)";
       return m;
     }
     if (!str("vehicle_id", m.vehicle_id, type == "subscribe" && m.topic == "vfh")) return m;

@@ -12,7 +12,7 @@ namespace agv {
 struct ClientMessage {
   enum class Type { subscribe, unsubscribe, auth, ping, cancel, invalid };
   Type type = Type::invalid;
-  std::string topic;          ///< subscribe/unsubscribe: vehicles | events | vfh | grid
+  std::string topic;          ///< subscribe/unsubscribe: vehicles | events | vfh | grid | alarms
   std::string vehicle_id;     ///< vfh: whose histograms
   double max_rate_hz = 10.0;  ///< subscribe: clamped to [kMinRateHz, kMaxRateHz]
   std::string token;          ///< auth

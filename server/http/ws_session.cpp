@@ -1,7 +1,7 @@
 // The WebSocket side of the network edge (a Beast translation unit): one WsSession per live
 // stream connection — the handshake, client messages, subscriptions, and back-pressure (a queue
 // of never-dropped messages, latest-value slots for telemetry, one write in flight) — and the
-// pump that fans the RunManager's snapshots and events out to every session.
+// pump that fans the RunManager's snapshots, events and alarm changes out to every session.
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -43,9 +43,18 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
   // Called on the session's executor by the pump.
   void on_tick(const std::shared_ptr<const Snapshot>& snap,
-               const std::shared_ptr<const std::vector<LiveEvent>>& events) {
+               const std::shared_ptr<const std::vector<LiveEvent>>& events,
+               const std::shared_ptr<const std::vector<WsMessage>>& alarm_changes,
+               std::uint64_t alarm_cursor) {
     if (!open_ || closing_) return;
     const std::int64_t now = steady_ms();
+    if (alarms_sub_.on && alarm_cursor > alarm_cursor_) {
+      // One message per change since the last tick (changes the snapshot already held included:
+      // a client keeps each alarm by id, so a repeated state is harmless).
+      alarm_cursor_ = alarm_cursor;
+      for (const WsMessage& m : *alarm_changes)
+        if (!push_reliable(m)) return;
+    }
     if (events_sub_.on) {
       for (const LiveEvent& e : *events) {
         if (e.id <= event_cursor_) continue;
@@ -217,6 +226,11 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     } else if (m.topic == "grid") {
       if (grid) s.last_seq = grid->revision;
       push_reliable(topic_message("snapshot", "grid", grid ? grid_json(*grid) : json()));
+    } else if (m.topic == "alarms") {
+      // The open alarms now, then (from the pump) every change after the pump's cursor.
+      alarm_cursor_ = server_->pump_alarm_cursor;
+      push_reliable(topic_message("snapshot", "alarms",
+                                  open_alarms_json(server_->runs.alarms().open_alarms())));
     } else {
       push_reliable(events_snapshot(*snap));
     }
@@ -243,6 +257,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     if (topic == "vehicles") return vehicles_sub_;
     if (topic == "vfh") return vfh_sub_;
     if (topic == "grid") return grid_sub_;
+    if (topic == "alarms") return alarms_sub_;
     return events_sub_;
   }
 
@@ -328,7 +343,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   WsMessage out_body_;
   std::uint64_t seq_ = 0;
   std::uint64_t event_cursor_ = 0;
-  Subscription vehicles_sub_, events_sub_, vfh_sub_, grid_sub_;
+  std::uint64_t alarm_cursor_ = 0;  ///< the last alarm change sent (or in the snapshot)
+  Subscription vehicles_sub_, events_sub_, vfh_sub_, grid_sub_, alarms_sub_;
   bool open_ = false;
   bool writing_ = false;
   bool closing_ = false;
@@ -380,7 +396,16 @@ void HttpServer::Impl::pump() {
       std::make_shared<std::vector<LiveEvent>>(runs.events_since(pump_event_cursor, 4096));
   if (!events->empty()) pump_event_cursor = events->back().id;
   std::shared_ptr<const std::vector<LiveEvent>> ev = std::move(events);
-  for (auto& s : live_ws()) net::post(s->executor(), [s, snap, ev] { s->on_tick(snap, ev); });
+  // Alarm changes serialized once for every session.
+  auto changes = std::make_shared<std::vector<WsMessage>>();
+  for (const AlarmChange& c : runs.alarms().changes_since(pump_alarm_cursor, 4096)) {
+    changes->push_back(topic_message("alarm", "alarms", alarm_change_json(c)));
+    pump_alarm_cursor = c.seq;
+  }
+  std::shared_ptr<const std::vector<WsMessage>> al = std::move(changes);
+  const std::uint64_t cursor = pump_alarm_cursor;
+  for (auto& s : live_ws())
+    net::post(s->executor(), [s, snap, ev, al, cursor] { s->on_tick(snap, ev, al, cursor); });
   const auto period =
       std::chrono::microseconds(static_cast<std::int64_t>(1e6 / std::max(options.pump_hz, 1.0)));
   pump_timer.expires_after(period);

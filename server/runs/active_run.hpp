@@ -5,12 +5,15 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
 
+#include "server/alarms/alarm.hpp"
+#include "server/alarms/condition_timer.hpp"
 #include "server/runs/snapshot.hpp"
 #include "sim/scenario.hpp"
 
@@ -25,14 +28,22 @@ struct ActiveRun {
   std::vector<std::pair<std::string, std::string>>
       relay_edges;                  ///< relay mode, (to, from); job_mutex_
   std::atomic<bool> cancel{false};  ///< the operator canceled it
-  std::atomic<bool> paused{false};  ///< the watchdog holds it paused (a vehicle lost)
-  std::atomic<bool> resume{false};  ///< the operator asked to resume; the loop takes it
+  /// Held while `paused` is written and while a command (not a stop) goes out to an external
+  /// vehicle: a stop-all sets `paused` and sends its stops under it, so no command follows them.
+  std::mutex control_mutex;
+  /// Held paused: by the watchdog (a vehicle lost) or by a stop-all. Written under control_mutex.
+  std::atomic<bool> paused{false};
+  std::atomic<bool> resume{false};    ///< the operator asked to resume; the run thread takes it
+  std::atomic<bool> stop_all{false};  ///< a stop-all paused it; the run thread records the pause
   std::thread thread;
   // The grid shown. Run thread only (real-time runs: under the live loop's mutex).
   std::shared_ptr<const GridSnapshot> last_grid;
   std::int64_t last_grid_ms = 0;  ///< wall ms when last_grid was quantised
   std::vector<float>
       grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex
+  /// Per vehicle (as the simulator orders them), how long guidance has had no free direction
+  /// (the no_free_direction alarm). Run thread only (real-time runs: under the loop's mutex).
+  ConditionTimer blocked{AlarmParams{}.no_free_direction_s};
 
   /// Whether the grid shown (last_grid) is to be quantised again from `grid` at wall time `t_ms`.
   /// Quantising costs a pass over every cell: at most every 200 ms of wall time, and for grids

@@ -1,6 +1,7 @@
 #include "server/runs/live_loop.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 
 #include "server/core/clock.hpp"
@@ -11,6 +12,12 @@ namespace {
 
 LiveLoop::Clock::duration seconds(double s) {
   return std::chrono::duration_cast<LiveLoop::Clock::duration>(std::chrono::duration<double>(s));
+}
+
+std::string fmt_seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g s", s);
+  return buf;
 }
 
 /// The mission graph over [leader, followers...] as (to, from) edges: a_ij > 0 means i receives
@@ -193,6 +200,7 @@ std::string LiveLoop::watch_links(Clock::time_point now) {
                          : l == LinkState::stale ? "link_stale"
                                                  : "link_ok";
       emit(kind, vehicle_id(i), std::string(to_string(link_[i])) + "->" + to_string(l));
+      link_alarms(i, link_[i], l);
       link_[i] = l;
     }
     if (l == LinkState::lost) lost += (lost.empty() ? "" : ", ") + vehicle_id(i);
@@ -200,10 +208,38 @@ std::string LiveLoop::watch_links(Clock::time_point now) {
   return lost;
 }
 
+void LiveLoop::link_alarms(std::size_t i, LinkState from, LinkState to) {
+  // One alarm per present condition: lost replaces stale, ok clears both.
+  const std::string& v = vehicle_id(i);
+  const WatchdogParams& w = fleet_.watchdog();
+  if (to == LinkState::stale) {
+    hooks_.raise_alarm(AlarmKind::link_stale, v,
+                       "vehicle " + v + " not heard for " + fmt_seconds(w.stale_after_s));
+  } else if (to == LinkState::lost) {
+    hooks_.raise_alarm(AlarmKind::link_lost, v,
+                       "vehicle " + v + " lost (not heard for " + fmt_seconds(w.lost_after_s) +
+                           "); the run is paused");
+  }
+  if (to != LinkState::stale && from == LinkState::stale)
+    hooks_.clear_alarm(AlarmKind::link_stale, v);
+  if (to == LinkState::ok) hooks_.clear_alarm(AlarmKind::link_lost, v);
+}
+
+void LiveLoop::set_paused(bool paused) {
+  std::lock_guard lock(run_.control_mutex);
+  run_.paused = paused;
+}
+
 void LiveLoop::pause_or_resume(Clock::time_point now, const std::string& lost) {
+  // A stop-all paused the run from the operator's thread (its stops are sent): recorded here.
+  if (run_.stop_all.exchange(false)) {
+    last_stop_ = now - stop_period_;  // and repeated from now on
+    emit("paused", "",
+         "stop-all: every vehicle commanded to stop, simulation frozen; resume or cancel");
+  }
   // A lost vehicle pauses the run; the operator's resume is taken once none is lost.
   if (!lost.empty() && !run_.paused) {
-    run_.paused = true;
+    set_paused(true);
     run_.resume = false;
     last_stop_ = now - stop_period_;  // stop at once
     emit(
@@ -215,7 +251,7 @@ void LiveLoop::pause_or_resume(Clock::time_point now, const std::string& lost) {
     emit("resume_refused", "", "still lost: " + lost);
     return;
   }
-  run_.paused = false;
+  set_paused(false);
   t_last_ = now;  // the pause is not simulated time
   emit("operator_action", "", "resume");
   emit("resumed", "", "");
@@ -265,6 +301,8 @@ void LiveLoop::send_commands(const Simulator& s, Clock::time_point now, bool ste
   // Control mode: a vehicle whose pose just came is commanded from this step; every vehicle at
   // least every command_period_. Relay mode: the vehicles run the mission themselves.
   if (relay_) return;
+  std::lock_guard lock(run_.control_mutex);
+  if (run_.paused) return;  // a stop-all since the iteration began
   for (std::size_t i : external_) {
     if ((fresh_[i] && step_due) || now - last_cmd_[i] >= command_period_) {
       const Twist& c = s.vehicles()[i].command;

@@ -17,7 +17,10 @@
 //
 // mu_ guards: the Simulator, every member under "Loop state" below, and the run's shown grid
 // (ActiveRun::last_grid, last_grid_ms; grid_copy is written under it and read by the run thread).
-// The run's controls (cancel, paused, resume) are atomics; paused is written only under mu_.
+// The run's controls (cancel, paused, resume, stop_all) are atomics; paused is written under the
+// run's control_mutex, by the loop (under mu_) or by a stop-all (RunManager::stop_all), which the
+// loop then records at its next iteration. Commands go out under control_mutex and not while
+// paused, so none follows a stop-all's stops.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -28,6 +31,7 @@
 #include <utility>
 #include <vector>
 
+#include "server/alarms/alarm.hpp"
 #include "server/link/fleet.hpp"
 #include "server/runs/active_run.hpp"
 #include "server/runs/event_log.hpp"
@@ -53,6 +57,10 @@ struct LiveLoopHooks {
   std::function<void(LiveEvent)> emit;
   /// Relay mode: the run's relay edges, (to, from), into the Fleet.
   std::function<void(std::vector<std::pair<std::string, std::string>>)> set_relay_edges;
+  /// The alarm of `kind` about one of the run's vehicles is raised / its condition is over.
+  std::function<void(AlarmKind kind, const std::string& vehicle, const std::string& message)>
+      raise_alarm;
+  std::function<void(AlarmKind kind, const std::string& vehicle)> clear_alarm;
 };
 
 class LiveLoop {
@@ -83,7 +91,9 @@ class LiveLoop {
   // One iteration and its parts, mu_ held, on either thread. False: the loop is over.
   bool iterate();
   std::string watch_links(Clock::time_point now);  ///< link transitions; returns the lost vehicles
+  void link_alarms(std::size_t i, LinkState from, LinkState to);  ///< the link's alarms follow it
   void pause_or_resume(Clock::time_point now, const std::string& lost);
+  void set_paused(bool paused);              ///< under the run's control_mutex
   void keep_stopped(Clock::time_point now);  ///< paused: stop repeated, the world published
   bool take_poses();                         ///< new poses into the sim; true if any
   void step(Clock::time_point now, std::uint64_t updates_at_start);

@@ -77,7 +77,11 @@ void RunManager::run_job(const RunPtr& run_ptr, Scenario scenario) {
 std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, Scenario scenario,
                                                       std::string& fail) {
   if (!run.external.empty()) fail = engage_external(run, scenario);
-  if (!fail.empty()) return nullptr;
+  if (!fail.empty()) {
+    if (!run.cancel && !abort_requested_)
+      raise_alarm(AlarmKind::engage_refused, run.id, "", "engagement refused: " + fail);
+    return nullptr;
+  }
   try {
     return std::make_unique<Simulator>(std::move(scenario));
   } catch (const std::exception& e) {
@@ -143,17 +147,44 @@ void RunManager::run_headless(Simulator& sim, ActiveRun& run,
                               std::chrono::steady_clock::time_point t0) {
   const double speed = options_.speed;
   while (!sim.finished() && !run.cancel && !abort_requested_) {
+    if (run.paused) {  // a stop-all: no step until the operator resumes
+      t0 += hold_paused(sim, run);
+      continue;
+    }
     sim.step();
     record_samples(sim, run.id);
     emit_step_events(sim, run.id);
+    step_alarms(sim, run);
     publish(sim, run, "running", false);
     if (speed > 0.0) {
-      // Step k is due at t0 + its sim time / speed; cancel and stop wake the wait.
+      // Step k is due at t0 + its sim time / speed; cancel, stop and a stop-all wake the wait.
       const auto due = t0 + seconds(sim.time() / speed);
       std::unique_lock lock(job_mutex_);
-      job_cv_.wait_until(lock, due, [&] { return run.cancel.load() || abort_requested_.load(); });
+      job_cv_.wait_until(lock, due, [&] {
+        return run.cancel.load() || abort_requested_.load() || run.paused.load();
+      });
     }
   }
+}
+
+std::chrono::steady_clock::duration RunManager::hold_paused(const Simulator& sim, ActiveRun& run) {
+  const auto from = clock_type::now();
+  if (run.stop_all.exchange(false))
+    emit(run.id, sim.time(), "paused", "", "stop-all: simulation frozen; resume or cancel");
+  publish(sim, run, "running", false);  // shown paused
+  {
+    std::unique_lock lock(job_mutex_);
+    job_cv_.wait(lock, [&] { return run.resume.load() || run.cancel.load() || abort_requested_; });
+  }
+  if (run.resume.exchange(false)) {
+    {
+      std::lock_guard control(run.control_mutex);
+      run.paused = false;
+    }
+    emit(run.id, sim.time(), "operator_action", "", "resume");
+    emit(run.id, sim.time(), "resumed", "", "");
+  }
+  return clock_type::now() - from;
 }
 
 void RunManager::run_live(Simulator& sim, ActiveRun& run) {
@@ -161,6 +192,7 @@ void RunManager::run_live(Simulator& sim, ActiveRun& run) {
   hooks.record_step = [&] {
     record_samples(sim, run.id);
     emit_step_events(sim, run.id);
+    step_alarms(sim, run);
   };
   hooks.publish = [&] { publish(sim, run, "running", false, false, false); };
   hooks.emit = [this](LiveEvent e) { emit(std::move(e)); };
@@ -169,13 +201,24 @@ void RunManager::run_live(Simulator& sim, ActiveRun& run) {
     run.relay_edges = std::move(edges);
     update_fleet_locked();
   };
+  hooks.raise_alarm = [&](AlarmKind kind, const std::string& vehicle, const std::string& message) {
+    raise_alarm(kind, run.id, vehicle, message);
+  };
+  hooks.clear_alarm = [&](AlarmKind kind, const std::string& vehicle) {
+    clear_alarm(kind, run.id, vehicle);
+  };
   const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s,
                               options_.max_step_s};
   LiveLoop(sim, run, *options_.fleet, abort_requested_, timing, std::move(hooks)).run();
 }
 
 void RunManager::record_samples(const Simulator& sim, const std::string& run_id) {
-  for (const VehicleState& s : sim.vehicles()) writer_.enqueue(sample_of(run_id, sim.time(), s));
+  std::size_t dropped = 0;
+  for (const VehicleState& s : sim.vehicles())
+    if (!writer_.enqueue(sample_of(run_id, sim.time(), s))) ++dropped;
+  if (dropped > 0)
+    raise_alarm(AlarmKind::store_error, run_id, "",
+                "telemetry samples dropped: the database writer's queue is full");
 }
 
 void RunManager::stop_external(ActiveRun& run) {
@@ -200,6 +243,7 @@ void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
   writer_.flush(std::chrono::seconds(2));
   release_run(run);
   store_.set_status(run->id, st, why);
+  end_alarms(run->id, st, why);
   events_.push(ended);
 }
 
@@ -220,6 +264,7 @@ void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wal
   // that sees it may dispatch at once).
   release_run(run_ptr);
   store_.set_status(id, out.status, out.why);
+  end_alarms(id, out.status, out.why.value_or(""));
   run.last_grid = std::move(grid);
   publish(sim, run, to_string(out.status), false, true);
   events_.push(ended);

@@ -75,6 +75,7 @@ std::unique_ptr<RunManager> RunManager::create(const RunManagerOptions& options,
     if (l) m->registry_[r.name] = std::move(*l);
   }
   m->registry_[m->default_scenario_] = *def;
+  m->open_alarms();
   if (options.fleet) options.fleet->register_vehicles(def->vehicles);  // shown idle
   m->publish_idle(*def);
   return m;
@@ -397,8 +398,20 @@ ResumeResult RunManager::resume(const std::string& run_id) {
                "; the run stays paused";
     return r;
   }
+  if (std::vector<AlarmRecord> blocking = alarms_->blocking(run_id); !blocking.empty()) {
+    std::string which;
+    for (const AlarmRecord& a : blocking) {
+      r.alarm_ids.push_back(a.id);
+      which += (which.empty() ? "" : ", ") + std::to_string(a.id) + " (" + to_string(a.kind) + ")";
+    }
+    r.kind = ResumeResult::Kind::unacknowledged;
+    r.detail = "alarm(s) not acknowledged: " + which + "; acknowledge them to resume run " + run_id;
+    return r;
+  }
+  clear_alarm(AlarmKind::stop_all, run_id, "");
   run->resume = true;
-  options_.fleet->interrupt();
+  job_cv_.notify_all();  // a headless run waits on it
+  if (options_.fleet) options_.fleet->interrupt();
   r.kind = ResumeResult::Kind::accepted;
   r.detail = "resuming run " + run_id;
   return r;

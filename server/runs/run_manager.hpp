@@ -5,7 +5,10 @@
 // vehicles, in the real-time loop (server/runs/live_loop.hpp). After every step the thread
 // publishes an immutable Snapshot (server/runs/snapshot.hpp; the network only ever reads
 // snapshots, so nothing it does can stall the sim) and enqueues every vehicle's sample and every
-// event into the SampleWriter. No sockets here.
+// event into the SampleWriter. It also owns the alarm registry (server/alarms/alarm_registry.hpp):
+// the runs raise and clear their alarms (server/runs/run_alarms.cpp), a paused run resumes only
+// once its blocking alarms are acknowledged, and stop_all() stops every active run at once. No
+// sockets here.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -20,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/alarms/alarm_registry.hpp"
 #include "server/link/fleet.hpp"
 #include "server/runs/event_log.hpp"
 #include "server/runs/snapshot.hpp"
@@ -43,12 +47,28 @@ struct RunManagerOptions {
   double max_step_s = 0.2;        ///< real-time runs: a longer gap between steps is stepped as this
   /// Runs at once (each on its own thread, on disjoint vehicle sets); one more → conflict.
   std::size_t max_active_runs = 4;
+  AlarmParams alarms;  ///< thresholds of the conditions that raise alarms
 };
 
 /// Outcome of a resumption request (POST /runs/{id}/resumption).
 struct ResumeResult {
-  enum class Kind { accepted, not_active, not_paused, still_lost } kind = Kind::not_active;
+  enum class Kind {
+    accepted,
+    not_active,
+    not_paused,
+    still_lost,
+    unacknowledged  ///< blocking alarms of the run wait for an acknowledgement (alarm_ids)
+  } kind = Kind::not_active;
   std::string detail;
+  std::vector<std::int64_t> alarm_ids;
+};
+
+/// Outcome of a stop-all (POST /stop).
+struct StopAllResult {
+  std::vector<std::string> runs;        ///< the runs stopped and paused, oldest first
+  std::size_t external_vehicles = 0;    ///< stop commands sent at once (one per external vehicle)
+  std::vector<std::int64_t> alarm_ids;  ///< the stop_all alarms raised, one per run
+  double stop_ms = 0.0;  ///< from the call to the last vehicle's stop command (steady clock)
 };
 
 /// Outcome of a dispatch request.
@@ -105,8 +125,21 @@ class RunManager {
   std::shared_ptr<const GridSnapshot> live_grid(const std::string& run_id) const;
   /// True while `run_id` is active and the watchdog holds it paused.
   bool paused(const std::string& run_id) const;
-  /// Resumes a paused run: refused (still_lost, naming the vehicle) while a vehicle is lost.
+  /// Resumes a paused run: refused (still_lost, naming the vehicle) while a vehicle is lost, then
+  /// (unacknowledged, naming the alarms) while an alarm of a blocking kind of the run is not
+  /// acknowledged. Accepted: the run's stop_all alarm is cleared.
   ResumeResult resume(const std::string& run_id);
+  /// Stops every vehicle of every active run at once and pauses the runs: each external vehicle
+  /// gets its stop command on this thread, before it returns (a run thread keeps repeating it as
+  /// in the watchdog's pause); a simulated world is frozen before its next step. Raises one
+  /// stop_all alarm per run (which blocks its resumption until acknowledged).
+  StopAllResult stop_all();
+  /// The alarms (open ones; the store keeps every one).
+  AlarmRegistry& alarms() { return *alarms_; }
+  const AlarmRegistry& alarms() const { return *alarms_; }
+  /// `by` acknowledges alarm `id`; not_open when no alarm has that id, already_acknowledged
+  /// for one acknowledged before (open or not).
+  AckOutcome acknowledge_alarm(std::int64_t id, const std::string& by);
   Fleet* fleet() const { return options_.fleet; }
 
   /// Ends every active run as aborted (flushing its samples) and joins the threads. Idempotent.
@@ -143,8 +176,22 @@ class RunManager {
   void run_headless(Simulator& sim, ActiveRun& run, std::chrono::steady_clock::time_point t0);
   /// The real-time loop of a run with external vehicles (server/runs/live_loop.hpp).
   void run_live(Simulator& sim, ActiveRun& run);
-  /// Every vehicle's sample at the simulator's time, into the writer.
+  /// Every vehicle's sample at the simulator's time, into the writer (dropped ones: an alarm).
   void record_samples(const Simulator& sim, const std::string& run_id);
+  /// Headless: while a stop-all holds the run paused, its world frozen; returns how long it was
+  /// held (the pacing moves on by as much). Woken by resume, cancel and stop.
+  std::chrono::steady_clock::duration hold_paused(const Simulator& sim, ActiveRun& run);
+
+  // Alarms (server/runs/run_alarms.cpp).
+  void open_alarms();  ///< at create(): the store's open alarms; those of runs are cleared
+  void raise_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle,
+                   const std::string& message);
+  void clear_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle);
+  /// The alarms of the last step's events (collisions) and of the vehicles' guidance (no free
+  /// direction for longer than options_.alarms says).
+  void step_alarms(const Simulator& sim, ActiveRun& run);
+  /// The end of a run: its alarms cleared; failed: a run_failed alarm (raised, then cleared).
+  void end_alarms(const std::string& run_id, RunStatus status, const std::string& why);
   /// End of a run, whatever its status: no relay edges, every external vehicle told to stop.
   void stop_external(ActiveRun& run);
   /// A run that failed (or was canceled) before its simulator ran: status and event.
@@ -190,7 +237,8 @@ class RunManager {
       parts_;                                   ///< active worlds by dispatch order
   std::shared_ptr<const Snapshot> ended_part_;  ///< the idle scenario or the world that ended last
 
-  EventLog events_;  ///< the live stream's events (options_.event_ring kept)
+  EventLog events_;                        ///< the live stream's events (options_.event_ring kept)
+  std::unique_ptr<AlarmRegistry> alarms_;  ///< set by create()
 
   mutable std::mutex job_mutex_;  // guards the fields below
   std::condition_variable job_cv_;

@@ -105,6 +105,16 @@ struct ApiEnv {
     return api->handle(r);
   }
 
+  /// Acknowledges every open alarm of run `id` (POST /alarms/{id}/acknowledgement); how many.
+  int acknowledge_alarms(const std::string& id) const {
+    int n = 0;
+    for (const AlarmRecord& a : runs->alarms().open_alarms())
+      if (a.source.run_id == id && a.state != AlarmState::acknowledged &&
+          call("POST", "/api/v1/alarms/" + std::to_string(a.id) + "/acknowledgement").status == 200)
+        ++n;
+    return n;
+  }
+
   /// Waits until the run is in a final status; returns it (or the last seen one on timeout).
   RunRecord wait_final(const std::string& id,
                        std::chrono::seconds timeout = std::chrono::seconds(60)) const {

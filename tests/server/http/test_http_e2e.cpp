@@ -227,7 +227,7 @@ TEST(HttpE2E, WebSocketHelloSnapshotUpdatesErrorsAndGoingAway) {
   EXPECT_EQ(hello["seq"], 1);
   EXPECT_EQ(hello["session_id"].get<std::string>().size(), 16U);
   EXPECT_TRUE(hello["server_time"].is_string());
-  EXPECT_EQ(hello["capabilities"]["topics"].size(), 4U);
+  EXPECT_EQ(hello["capabilities"]["topics"].size(), 5U);
 
   ws.send(R"({"type":"subscribe","topic":"vehicles","max_rate_hz":20})");
   json m = ws.read();

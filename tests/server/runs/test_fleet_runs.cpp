@@ -518,9 +518,11 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
   ApiResponse res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
   EXPECT_EQ(res.status, 409);
   EXPECT_NE(res.body.find("agv3"), std::string::npos) << res.body;
-  // Poses return: link ok, resumption accepted, the run completes.
+  // Poses return: link ok, the link_lost alarm acknowledged, resumption accepted, the run
+  // completes.
   fake.set_streaming("agv3", true);
   ASSERT_TRUE(wait_until([&] { return !env.events(id, "link_ok").empty(); }, 1s));
+  EXPECT_GE(env.acknowledge_alarms(id), 1);
   res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
   EXPECT_EQ(res.status, 202) << res.body;
   ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
@@ -539,6 +541,93 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
             (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
 }
 
+// The watchdog's alarms: stale then lost raise one alarm each (lost replaces stale); the link's
+// return clears link_lost, but the resumption is refused, naming it, until it is acknowledged.
+TEST(FleetRuns, LostVehicleRaisesAnAlarmAndResumeWaitsForItsAcknowledgement) {
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
+  const std::string id = env.dispatch(near_slots_doc("lost_alarm"));
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
+  fake.set_streaming("agv3", false);
+  ASSERT_TRUE(wait_until([&] { return env.runs->paused(id); }, 4s));
+  const json open = body_json(env.call("GET", "/api/v1/alarms?state=open"));
+  std::map<std::string, json> by_kind;
+  for (const auto& a : open["alarms"]) by_kind[a["kind"]] = a;
+  ASSERT_TRUE(by_kind.count("link_lost")) << open.dump();
+  const json lost = by_kind["link_lost"];
+  EXPECT_EQ(lost["severity"], "critical");
+  EXPECT_EQ(lost["state"], "active");
+  EXPECT_EQ(lost["source"]["run_id"], id);
+  EXPECT_EQ(lost["source"]["vehicle_id"], "agv3");
+  ASSERT_TRUE(by_kind.count("link_stale"));
+  EXPECT_EQ(by_kind["link_stale"]["state"], "cleared_unacknowledged");  // lost replaced it
+  // The link returns: the alarm is cleared but not acknowledged; the run stays paused.
+  fake.set_streaming("agv3", true);
+  ASSERT_TRUE(wait_until([&] { return env.fleet.link("agv3") == LinkState::ok; }, 1s));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return body_json(env.call("GET", "/api/v1/alarms/" + lost["id"].dump()))["state"] ==
+               "cleared_unacknowledged";
+      },
+      1s));
+  ApiResponse res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
+  EXPECT_EQ(res.status, 409);
+  const json refusal = body_json(res);
+  EXPECT_EQ(refusal["alarm_ids"], json::array({lost["id"]})) << res.body;
+  EXPECT_NE(refusal["detail"].get<std::string>().find("link_lost"), std::string::npos);
+  EXPECT_TRUE(env.runs->paused(id));
+  // Acknowledged (by the token's name): the resumption is accepted.
+  res = env.call("POST", "/api/v1/alarms/" + lost["id"].dump() + "/acknowledgement");
+  ASSERT_EQ(res.status, 200) << res.body;
+  EXPECT_EQ(body_json(res)["state"], "cleared");
+  EXPECT_EQ(body_json(res)["acknowledged_by"], "operator");
+  res = env.call("POST", "/api/v1/runs/" + id + "/resumption");
+  EXPECT_EQ(res.status, 202) << res.body;
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  env.wait_final(id);
+  // The run ended: none of its alarms' conditions is present any more.
+  for (const AlarmRecord& a : env.runs->alarms().open_alarms())
+    if (a.source.run_id == id) {
+      EXPECT_EQ(a.state, AlarmState::cleared_unacknowledged);
+    }
+}
+
+// Stop-all: every external vehicle gets its stop at once, the run pauses (stops repeated at
+// >= 10 Hz), and the resumption waits for the stop_all alarm's acknowledgement.
+TEST(FleetRuns, StopAllStopsEveryVehicleAndPausesUntilItsAlarmIsAcknowledged) {
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
+  const std::string id = env.dispatch(near_slots_doc("stop_all"));
+  ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
+  const int stops_before = fake.get("agv2").stops;
+  ApiResponse res = env.call("POST", "/api/v1/stop", "", false);
+  EXPECT_EQ(res.status, 401);
+  res = env.call("POST", "/api/v1/stop");
+  ASSERT_EQ(res.status, 202) << res.body;
+  const json stopped = body_json(res);
+  EXPECT_EQ(stopped["runs"], json::array({id}));
+  EXPECT_EQ(stopped["external_vehicles"], 3);
+  ASSERT_EQ(stopped["alarm_ids"].size(), 1u);
+  EXPECT_GT(fake.get("agv2").stops, stops_before);  // sent before the answer
+  EXPECT_TRUE(env.runs->paused(id));
+  const auto a1 = fake.get("agv1");
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(fake.get("agv1").velocity_cmds, a1.velocity_cmds);
+  EXPECT_GE(fake.get("agv1").stops - a1.stops, 3);
+  EXPECT_FALSE(env.events(id, "paused").empty());
+  const std::string alarm = "/api/v1/alarms/" + stopped["alarm_ids"][0].dump();
+  EXPECT_EQ(body_json(env.call("GET", alarm))["kind"], "stop_all");
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 409);
+  ASSERT_EQ(env.call("POST", alarm + "/acknowledgement").status, 200);
+  EXPECT_EQ(env.call("POST", alarm + "/acknowledgement").status, 409);  // twice
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
+  EXPECT_EQ(body_json(env.call("GET", alarm))["state"], "cleared");  // resumed: over
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  env.wait_final(id);
+}
+
 // Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
 // each to go on with its mission (Commander::resume_mission), once.
 TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
@@ -554,6 +643,7 @@ TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
   EXPECT_EQ(fake.get("agv1").resumes, 0);
   fake.set_streaming("agv3", true);
   ASSERT_TRUE(wait_until([&] { return env.fleet.link("agv3") == LinkState::ok; }, 1s));
+  EXPECT_GE(env.acknowledge_alarms(id), 1);
   ASSERT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
   ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
   for (const char* v : {"agv1", "agv2", "agv3"}) EXPECT_EQ(fake.get(v).resumes, 1) << v;
