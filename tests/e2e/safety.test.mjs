@@ -3,7 +3,9 @@
 // stop and the run pauses until the operator resumes (refused while lost) or cancels.
 // relay_mavlink: the same with MAVLink rovers: the leader's mission goes up with the MAVLink
 // mission protocol and the leader drives it in AUTO.
-// E2E_CASE=relay|relay_mavlink|watchdog selects one case (one CTest test each).
+// alarms: the lost vehicle's alarm blocks the resumption until acknowledged, and stop-all pauses
+// every run with a stop_all alarm of its own.
+// E2E_CASE=relay|relay_mavlink|watchdog|alarms selects one case (one CTest test each).
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
@@ -167,6 +169,55 @@ test('watchdog: a silent vehicle goes stale, then lost; the others stop and the 
       const r = f.emus[k].report().vehicles[0];
       assert.ok(r.stops_received >= 10, `${k} got ${r.stops_received} stop commands (>= 10 Hz while paused)`);
     }
+  } finally {
+    await teardown(f);
+  }
+});
+
+test('alarms: a lost link raises an alarm, resume waits for its acknowledgement; stop-all pauses the run', { skip: only && only !== 'alarms', timeout: 60000 }, async () => {
+  const f = await fleet('alarms');
+  try {
+    const id = await dispatch(f.station, { scenario: 'paper_json' });
+    await until(async () => (await api(f.station, 'GET', `/runs/${id}`)).body.status === 'running', 10000, 'running');
+    await sleep(1000);
+    await stop(f.emus.agv3.proc, 'SIGKILL');
+    await until(async () => (await api(f.station, 'GET', `/runs/${id}`)).body.paused, 8000, 'the run to pause');
+    const lost = await until(async () => (await api(f.station, 'GET', '/alarms?state=open')).body.alarms
+      .find((a) => a.kind === 'link_lost' && a.source.vehicle_id === 'agv3'), 3000, 'the link_lost alarm');
+    assert.equal(lost.severity, 'critical');
+    assert.equal(lost.source.run_id, id);
+    assert.equal(lost.state, 'active');
+    assert.equal((await api(f.station, 'POST', `/runs/${id}/resumption`, {})).status, 409, 'refused while lost');
+    // agv3 comes back where it was: the link is ok, the alarm cleared but not acknowledged.
+    const pose = (await api(f.station, 'GET', '/vehicles')).body.vehicles.find((v) => v.id === 'agv3').measured.pose;
+    const dir = tmpdir('agv-e2e-alarms-agv3-');
+    f.emus.agv3 = startVehicle({ protocol: 'json', ids: ['agv3'], poses: [[pose.x_m, pose.y_m, pose.theta_rad]], dir, port: f.station.jsonPort });
+    await untilHeard(f.station, ['agv3']);
+    await until(async () => (await api(f.station, 'GET', `/alarms/${lost.id}`)).body.state === 'cleared_unacknowledged', 3000, 'the alarm cleared');
+    const refused = await api(f.station, 'POST', `/runs/${id}/resumption`, {});
+    assert.equal(refused.status, 409);
+    assert.deepEqual(refused.body.alarm_ids, [lost.id], JSON.stringify(refused.body));
+    const ack = await api(f.station, 'POST', `/alarms/${lost.id}/acknowledgement`, {});
+    assert.equal(ack.status, 200);
+    assert.equal(ack.body.acknowledged_by, 'operator');
+    assert.equal((await api(f.station, 'POST', `/alarms/${lost.id}/acknowledgement`, {})).status, 409, 'twice');
+    assert.equal((await api(f.station, 'POST', `/runs/${id}/resumption`, {})).status, 202);
+    await until(async () => !(await api(f.station, 'GET', `/runs/${id}`)).body.paused, 3000, 'resumed');
+    // Stop-all: every vehicle stopped before the answer, the run paused with a stop_all alarm.
+    const t0 = Date.now();
+    const st = await api(f.station, 'POST', '/stop', {});
+    const rtt = Date.now() - t0;
+    assert.equal(st.status, 202);
+    assert.deepEqual(st.body.runs, [id]);
+    assert.equal(st.body.external_vehicles, 3);
+    console.log(`stop-all: ${st.body.stop_ms} ms to the last stop command, ${rtt} ms round trip`);
+    assert.equal((await api(f.station, 'GET', `/runs/${id}`)).body.paused, true);
+    const sa = (await api(f.station, 'GET', `/alarms/${st.body.alarm_ids[0]}`)).body;
+    assert.equal(sa.kind, 'stop_all');
+    assert.equal(sa.severity, 'critical');
+    assert.equal((await api(f.station, 'POST', `/runs/${id}/resumption`, {})).status, 409, 'until acknowledged');
+    assert.equal((await api(f.station, 'POST', `/runs/${id}/cancellation`, {})).status, 202);
+    assert.equal((await untilTerminal(f.station, id, 10000)).status, 'canceled');
   } finally {
     await teardown(f);
   }

@@ -399,6 +399,47 @@ test('a custom formation: slots dragged on the map become the mission\'s offsets
   await page.selectOption('#f-shape', 'triangle');
 });
 
+test('the alarm counter, the Stop-all button (and Shift+S) and Acknowledge work on every view', async () => {
+  await page.goto(server.url + '/#/runs');
+  await page.waitForSelector('body[data-conn="live"]');
+  assert.ok(await page.isVisible('#stop-all'), 'Stop-all shown on the runs view');
+  assert.ok(await page.isVisible('#alarm-count'), 'the counter shown on the runs view');
+  const count = () => page.evaluate(() => Number(document.getElementById('alarm-count').dataset.count));
+  const before = await count();
+  const r = await rest(server, 'POST', '/runs', { mission: { scenario: 'paper' } });
+  assert.equal(r.status, 202);
+  const id = r.body.id;
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'running', 10000, 'running');
+  // The button, no confirmation: the run pauses, its stop_all alarm shows in the counter.
+  await page.click('#stop-all');
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.paused, 5000, 'paused by the button');
+  await page.waitForFunction((n) => Number(document.getElementById('alarm-count').dataset.count) > n, before);
+  assert.match(await page.textContent('#alarm-count'), /alarm/);
+  await page.click('#alarm-count');
+  await page.waitForSelector('#alarm-list li.sev-critical[data-state="active"] button[data-ack]');
+  await shot('14a-alarms');
+  const alarm = Number(await page.getAttribute('#alarm-list li.sev-critical[data-state="active"]', 'data-alarm'));
+  assert.equal((await rest(server, 'POST', `/runs/${id}/resumption`)).status, 409, 'refused until acknowledged');
+  await page.click(`#alarm-list li[data-alarm="${alarm}"] button[data-ack]`);
+  await waitFor(async () => (await rest(server, 'GET', `/alarms/${alarm}`)).body.state === 'acknowledged', 5000, 'acknowledged');
+  await page.waitForSelector(`#alarm-list li[data-alarm="${alarm}"][data-state="acknowledged"]`);
+  assert.equal((await rest(server, 'POST', `/runs/${id}/resumption`)).status, 202);
+  // Resumed: the alarm is over and acknowledged, it leaves the list and the counter.
+  await page.waitForFunction((a) => !document.querySelector(`#alarm-list li[data-alarm="${a}"]`), alarm);
+  await page.waitForFunction((n) => Number(document.getElementById('alarm-count').dataset.count) === n, before);
+  // The keyboard shortcut on the live view.
+  await page.click('#alarm-close');
+  await page.goto(server.url + '/#/live');
+  await page.waitForSelector('body[data-conn="live"]');
+  assert.ok(await page.isVisible('#stop-all'), 'Stop-all shown on the live view');
+  await page.keyboard.press('Shift+S');
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.paused, 5000, 'paused by Shift+S');
+  await page.waitForFunction((n) => Number(document.getElementById('alarm-count').dataset.count) > n, before);
+  await shot('14b-stopped-by-shortcut');
+  assert.equal((await rest(server, 'POST', `/runs/${id}/cancellation`)).status, 202);
+  await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'canceled', 10000, 'canceled');
+});
+
 test('the page reconnects after a server restart and notices the new session', async () => {
   const oldSession = await page.evaluate(() => document.body.dataset.sessionId);
   assert.ok(oldSession);

@@ -1,7 +1,9 @@
 // The dashboard shell: hash routes (#/live, #/runs, #/run/<id>), the connection indicator and the
-// token dialog. Live view and review live in live.js and review.js.
+// token dialog. Live view and review live in live.js and review.js; the alarms and the Stop-all
+// button (on every view) in alarms.js.
 import { Stream } from './stream.js';
 import { token } from './api.js';
+import { AlarmsView } from './alarms.js';
 import { LiveView } from './live.js';
 import { RunsList, RunPage } from './review.js';
 
@@ -43,6 +45,7 @@ function setConn(state, wait) {
 app.live = new LiveView(app);
 app.runs = new RunsList(app);
 app.run = new RunPage(app);
+app.alarms = new AlarmsView(app);
 
 app.stream = new Stream({
   onState: (s, wait) => {
@@ -63,6 +66,7 @@ app.stream = new Stream({
     if (current === 'runs') app.runs.load();
   },
   onMessage: (m) => {
+    if (m.topic === 'alarms') { app.alarms.onMessage(m); return; }
     app.live.onMessage(m);
     if (m.type === 'event' && m.data && m.data.kind === 'state_change' && current === 'runs') app.runs.load();
   },

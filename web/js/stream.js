@@ -1,4 +1,4 @@
-// The live WebSocket (/api/v1/stream): subscribes to vehicles, events and grid, reconnects with
+// The live WebSocket (/api/v1/stream): subscribes to vehicles, events, grid and alarms, reconnects with
 // exponential back-off (0.5 s doubling to 8 s, with jitter), resubscribes after every hello and
 // reports a new session_id (a server restart) to the caller.
 export class Stream {
@@ -31,6 +31,7 @@ export class Stream {
         this.send({ type: 'subscribe', topic: 'vehicles', max_rate_hz: this.vehiclesHz });
         this.send({ type: 'subscribe', topic: 'events' });
         this.send({ type: 'subscribe', topic: 'grid', max_rate_hz: 1 });
+        this.send({ type: 'subscribe', topic: 'alarms' });
         if (this.vfhVehicle) this.send({ type: 'subscribe', topic: 'vfh', vehicle_id: this.vfhVehicle, max_rate_hz: 10 });
         this.onState('live');
         this.onHello(m, restarted);
