@@ -86,6 +86,12 @@ AckOutcome RunManager::acknowledge_alarm(std::int64_t id, const std::string& by)
   return r;
 }
 
+double RunManager::shown_sim_time(const ActiveRun& run) const {
+  std::lock_guard lock(snapshot_mutex_);
+  auto it = parts_.find(run.order);
+  return it == parts_.end() ? 0.0 : it->second->sim_time_s;
+}
+
 StopAllResult RunManager::stop_all() {
   const auto t0 = std::chrono::steady_clock::now();
   StopAllResult out;
@@ -115,7 +121,7 @@ StopAllResult RunManager::stop_all() {
                 out.external_vehicles, out.stop_ms);
   for (const RunPtr& run : runs) {
     out.runs.push_back(run->id);
-    emit(run->id, 0.0, "operator_action", "", detail);
+    emit(run->id, shown_sim_time(*run), "operator_action", "", detail);
     AlarmRegistry::Raised a = alarms_->raise(
         AlarmKind::stop_all, {run->id, ""},
         "stop-all: every vehicle of run " + run->id + " stopped by the operator", wall_ms());

@@ -190,6 +190,8 @@ class RunManager {
   /// The alarms of the last step's events (collisions) and of the vehicles' guidance (no free
   /// direction for longer than options_.alarms says).
   void step_alarms(const Simulator& sim, ActiveRun& run);
+  /// The simulated time of the run's world as last published (0 before its first snapshot).
+  double shown_sim_time(const ActiveRun& run) const;
   /// The end of a run: its alarms cleared; failed: a run_failed alarm (raised, then cleared).
   void end_alarms(const std::string& run_id, RunStatus status, const std::string& why);
   /// End of a run, whatever its status: no relay edges, every external vehicle told to stop.
