@@ -47,6 +47,11 @@ endfunction()
 agv_server_part(NAME core SOURCES base64.cpp json_depth.cpp json_parse.cpp
   LINK nlohmann_json::nlohmann_json)
 
+# alarms: the one alarm model (kinds, severities, the state machine) and the registry of the open
+# alarms; the store keeps them, the runs raise and clear them.
+agv_server_part(NAME alarms SOURCES alarm.cpp alarm_registry.cpp alarm_json.cpp DEPENDS core
+  LINK nlohmann_json::nlohmann_json)
+
 # telemetry: what a run records: the sample row and its one column list (sample.hpp), the CSV,
 # the summary object.
 agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
@@ -61,8 +66,8 @@ agv_server_part(NAME scenario
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp
-  DEPENDS core telemetry LINK SQLiteCpp)
+          sample_cursor.cpp store_alarms.cpp
+  DEPENDS core telemetry alarms LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 
@@ -76,8 +81,9 @@ agv_server_part(NAME link
   DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
-agv_server_part(NAME runs SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp
-  DEPENDS core telemetry scenario store link LINK spdlog::spdlog)
+agv_server_part(NAME runs
+  SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp run_alarms.cpp
+  DEPENDS core alarms telemetry scenario store link LINK spdlog::spdlog)
 
 # foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
 # topics and their well-known schemas, the MCAP export of a stored run, the live protocol.
@@ -97,7 +103,8 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
-  DEPENDS core telemetry scenario store foxglove runs)
+  alarms.cpp stop.cpp
+  DEPENDS core alarms telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(
   OUTPUT ${_openapi_cpp}
@@ -113,7 +120,7 @@ target_sources(agv_server_api PRIVATE ${_openapi_cpp})
 agv_server_part(NAME http
   SOURCES http_server.cpp ws_session.cpp ws_messages.cpp ws_protocol.cpp static_files.cpp
           foxglove_server.cpp
-  DEPENDS core store api runs foxglove LINK Boost::headers spdlog::spdlog)
+  DEPENDS core alarms store api runs foxglove LINK Boost::headers spdlog::spdlog)
 
 # emulator: `agv-station vehicle`, emulated MAVLink rovers and JSON robots.
 agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlink_vehicle.cpp json_vehicle.cpp

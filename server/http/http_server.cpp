@@ -257,6 +257,7 @@ bool HttpServer::start(std::string* error) {
   if (!listen_on(impl_->acceptor, impl_->options.host, impl_->options.port, error)) return false;
   impl_->bound_port = impl_->acceptor.local_endpoint().port();
   impl_->pump_event_cursor = impl_->runs.last_event_id();
+  impl_->pump_alarm_cursor = impl_->runs.alarms().last_change();
   impl_->do_accept();
   net::post(impl_->ioc, [i = impl_.get()] { i->pump(); });
   impl_->thread = std::thread([i = impl_.get()] {
