@@ -90,11 +90,17 @@ Vec2 WaypointPath::tangent_at(double s) const {
 // Guidance
 
 Guidance::Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
-                   const VfhParams& vfh)
-    : g_(g), smc_(smc), drive_(drive), vfh_(vfh) {}
+                   const VfhParams& vfh, const RecoveryParams& recovery)
+    : g_(g),
+      smc_(smc),
+      drive_(drive),
+      vfh_(vfh),
+      recovery_params_(recovery),
+      recovery_(recovery, g.turn_in_place_radps) {}
 
 void Guidance::reset() {
   vfh_.reset();
+  recovery_.reset();
   segment_ = 0;
   goal_reached_ = false;
   mode_ = GuidanceMode::idle;
@@ -132,7 +138,12 @@ std::optional<Guidance::Plan> Guidance::plan_leader(const GuidanceInput& in) {
 Guidance::Plan Guidance::plan_follower(const GuidanceInput& in) const {
   Plan plan;
   plan.hold_heading = in.pose.theta;
-  const Vec2 e = in.formation_error;  // eq. (9), metres from the vehicle to its slot
+  // Eq. (9), metres from the vehicle to its slot; to the slot's nearest free point instead when
+  // the slot lies in an obstacle of the grid (control/recovery.hpp, slot_free_point).
+  const std::optional<Vec2> free =
+      slot_free_point(in.vfh.grid, in.leader_position, in.slot_pose.position(), recovery_params_);
+  plan.target = free.value_or(in.slot_pose.position());
+  const Vec2 e = free ? *free - in.pose.position() : in.formation_error;
   plan.track_error_m = norm(e);
   if (in.leader_holding && plan.track_error_m < g_.slot_tolerance_m) {
     plan.hold = true;
@@ -146,7 +157,7 @@ Guidance::Plan Guidance::plan_follower(const GuidanceInput& in) const {
     const double floor = std::min(2.0 * g_.min_speed_mps + 1e-9, 0.1);
     if (sp > 0.0 && sp < floor) plan.desired = (floor / sp) * plan.desired;
   }
-  plan.track_ref.pose = in.slot_pose;
+  plan.track_ref.pose = {plan.target.x, plan.target.y, in.slot_pose.theta};
   const Vec2 heading = unit(in.slot_pose.theta);
   plan.track_ref.v_mps = dot(in.slot_velocity, heading);
   plan.track_ref.omega_radps = in.leader_omega_radps;
@@ -166,7 +177,7 @@ Vec2 Guidance::desired_velocity(const GuidanceInput& in, const Plan& plan) const
 Guidance::Wanted Guidance::wanted_mode(const GuidanceInput& in, const Plan& plan, double speed,
                                        const GuidanceOutput& out) const {
   if (plan.hold || speed < g_.min_speed_mps) return {GuidanceMode::hold, false};
-  // No free direction: stop and turn in place; a safety rule, taken at once.
+  // No free direction: the recovery has taken it (Guidance::recover); a safety rule.
   if (!out.steering_rad) return {GuidanceMode::blocked, true};
   const bool deflected = std::abs(wrap_angle(*out.steering_rad - out.target_rad)) > 1e-3;
   const bool repelled = squared_norm(in.repulsion) > 0.0;
@@ -216,11 +227,8 @@ void Guidance::command(const GuidanceInput& in, const Plan& plan, double speed,
       }
       return;
     case GuidanceMode::blocked:
-      // Stop and turn in place towards the target (MathWorks' TurtleBot example does the same);
-      // the simulator records the event.
+      // Commanded by the recovery (Guidance::recover); kept by the dwell only: stand.
       out.reference.pose = pose;
-      out.command = {0.0, out.target_rad >= 0.0 ? g_.turn_in_place_radps : -g_.turn_in_place_radps};
-      out.command = saturate(out.command, drive_);
       return;
     case GuidanceMode::track:
       out.reference = plan.track_ref;
@@ -241,6 +249,30 @@ void Guidance::command(const GuidanceInput& in, const Plan& plan, double speed,
   // VFH+ picks forward directions; do not let v_r·cos(e_θ) reverse the vehicle: turn first.
   c.v_mps = std::max(0.0, c.v_mps);
   out.command = saturate(c, drive_);
+}
+
+bool Guidance::recover(const GuidanceInput& in, bool hold, GuidanceOutput& out) {
+  RecoveryInput rin;
+  rin.time_s = in.time_s;
+  rin.pose = in.pose;
+  // A vehicle that stands (goal, slot) needs no free direction.
+  rin.steering_rad = hold ? std::optional<double>(0.0) : out.steering_rad;
+  rin.target_rad = out.target_rad;
+  rin.ranges = in.vfh.ranges;
+  rin.angles = in.vfh.angles;
+  RecoveryOutput rout;
+  recovery_.step(rin, rout);
+  out.recovery = rout.phase;
+  if (rout.phase == RecoveryPhase::none) return false;
+  if (mode_ != GuidanceMode::blocked) {
+    mode_ = GuidanceMode::blocked;
+    mode_since_s_ = in.time_s;
+  }
+  out.mode = GuidanceMode::blocked;
+  out.no_free_direction = !out.steering_rad;
+  out.reference.pose = in.pose;
+  out.command = saturate(rout.command, drive_);
+  return true;
 }
 
 void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
@@ -266,7 +298,10 @@ void Guidance::step(const GuidanceInput& in, GuidanceOutput& out) {
   vfh_.step(vin, vfh_result_);
   out.steering_rad = vfh_result_.steering_rad;
 
-  // 4. Mode (hysteresis and dwell), then its command.
+  out.target = plan->target;
+  // 4. No free direction: the recovery commands (a safety rule, no dwell). Otherwise the mode
+  // (hysteresis and dwell), then its command.
+  if (recover(in, plan->hold || speed < g_.min_speed_mps, out)) return;
   out.mode = settle_mode(wanted_mode(in, *plan, speed, out), in.time_s);
   out.no_free_direction = out.mode == GuidanceMode::blocked && !out.steering_rad;
   command(in, *plan, speed, out);

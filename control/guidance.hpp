@@ -11,6 +11,7 @@
 #include "control/geometry.hpp"
 #include "control/kinematics.hpp"
 #include "control/param_range.hpp"
+#include "control/recovery.hpp"
 #include "control/smc.hpp"
 #include "control/vfh.hpp"
 
@@ -26,7 +27,7 @@ struct GuidanceParams {
   double capture_leave_m = 0.8;       ///< leave tracking mode when above (hysteresis)
   double slot_tolerance_m = 0.05;     ///< follower holds when within this of its slot, leader held
   double hold_heading_tolerance_rad = 0.05;
-  double turn_in_place_radps = 1.0;    ///< yaw rate when VFH+ finds no free direction
+  double turn_in_place_radps = 1.0;    ///< yaw rate of a recovery's rotation (control/recovery)
   double min_speed_mps = 0.05;         ///< below this, a desired velocity means "stand"
   double follower_speed_margin = 1.0;  ///< followers may drive up to v_max (catch up)
   /// Minimum time in a guidance mode before another is taken, s, unless a safety rule demands
@@ -112,7 +113,7 @@ enum class GuidanceMode {
   approach,  ///< heading guidance: desired velocity → VFH+ → reference heading
   track,     ///< full pose tracking of the path point / slot by the SMC
   avoid,     ///< VFH+ deflects the desired direction or repulsion acts
-  blocked,   ///< no free direction: stop and turn in place
+  blocked,   ///< no free direction: the recovery drives (control/recovery.hpp)
   hold,      ///< at goal / in slot: stand still
 };
 inline constexpr EnumName<GuidanceMode> kGuidanceModeNames[] = {
@@ -131,6 +132,7 @@ struct GuidanceInput {
   // follower
   Vec2 formation_error{};           ///< eq. (9) term, metres (slot − position)
   Pose2 slot_pose{};                ///< slot position (position + formation error), leader heading
+  Vec2 leader_position{};           ///< a blocked slot is pulled back towards it (slot_free_point)
   Vec2 slot_velocity{};             ///< world velocity of the slot (feed-forward)
   double leader_omega_radps = 0.0;  ///< the formation's yaw rate (feed-forward ω_r)
   bool leader_holding = false;
@@ -152,13 +154,15 @@ struct GuidanceOutput {
   PoseError error{};
   bool goal_reached = false;  ///< leader: within goal tolerance of its last waypoint
   bool no_free_direction = false;
+  RecoveryPhase recovery = RecoveryPhase::none;  ///< the phase when mode is blocked
+  Vec2 target{};  ///< follower: the point steered to (its slot, or the slot's free point)
 };
 
 /// Per-vehicle guidance state: mode hysteresis, path progress, the VFH+ object.
 class Guidance {
  public:
   Guidance(const GuidanceParams& g, const SmcParams& smc, const DriveParams& drive,
-           const VfhParams& vfh);
+           const VfhParams& vfh, const RecoveryParams& recovery = {});
   /// One decision from the snapshot `in`. Memoryless apart from the mode (hysteresis, dwell
   /// from in.time_s) and path progress.
   void step(const GuidanceInput& in, GuidanceOutput& out);
@@ -173,6 +177,7 @@ class Guidance {
     double track_error_m = 0.0;     ///< the error that decides capture (path lateral / slot)
     bool hold = false;              ///< stand still (leader at its goal, follower in its slot)
     double hold_heading = 0.0;      ///< the heading to turn to while holding
+    Vec2 target{};                  ///< follower: the point it closes on
   };
   /// The leader follows the path (pure pursuit on a carrot); nullopt without a path.
   std::optional<Plan> plan_leader(const GuidanceInput& in);
@@ -191,6 +196,9 @@ class Guidance {
   /// Step 4: the wanted mode, unless the current one is younger than mode_dwell_s and no safety
   /// rule demands the switch.
   GuidanceMode settle_mode(const Wanted& wanted, double time_s);
+  /// Steps 3-4 when VFH+ finds no free direction, or a recovery is under way: true when the
+  /// recovery commands this decision (mode blocked, out filled in).
+  bool recover(const GuidanceInput& in, bool hold, GuidanceOutput& out);
   /// Step 5: the command (and reference, error) of `out.mode`.
   void command(const GuidanceInput& in, const Plan& plan, double speed, GuidanceOutput& out) const;
 
@@ -199,6 +207,8 @@ class Guidance {
   DriveParams drive_;
   Vfh vfh_;
   VfhResult vfh_result_;
+  RecoveryParams recovery_params_;
+  Recovery recovery_;
   std::size_t segment_ = 0;
   bool goal_reached_ = false;
   GuidanceMode mode_ = GuidanceMode::idle;  ///< the mode of the last decision
