@@ -47,6 +47,7 @@ std::vector<std::string> Parameters::validate() const {
   add("vfh", vfh.validate());
   add("repulsion", repulsion.validate());
   add("guidance", guidance.validate());
+  add("recovery", recovery.validate());
   add("lidar", lidar.validate());
   add("grid", grid.validate());
   add("sim", sim.validate());

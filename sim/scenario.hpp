@@ -10,6 +10,7 @@
 #include "control/formation.hpp"
 #include "control/guidance.hpp"
 #include "control/kinematics.hpp"
+#include "control/recovery.hpp"
 #include "control/repulsion.hpp"
 #include "control/smc.hpp"
 #include "control/vfh.hpp"
@@ -57,6 +58,20 @@ struct SimParams {
   double control_period_s = 0.05;  ///< 20 Hz control (our choice; paper does not say)
   double duration_s = 120.0;       ///< hard stop
   double settle_time_s = 15.0;     ///< after the leader's goal: time for followers to settle
+  /// A follower farther than this from its slot when the run ends is out of formation and the run
+  /// fails naming it, m: the required final formation error, twice guidance.slot_tolerance_m
+  /// (our choice).
+  double formation_tolerance_m = 0.1;
+  /// Age of the poses a decision reads, s: simulated vehicles' poses reach the decision this late
+  /// (a real link's pose latency; 0 = none, the paper's reading). External vehicles' poses carry
+  /// their real link's latency; for them this is the age assumed by the prediction.
+  double pose_latency_s = 0.0;
+  /// Delay from a decision to when its command acts, s: simulated vehicles apply commands this
+  /// late (a real link's command latency; 0 = none). External vehicles: assumed by the prediction.
+  double command_latency_s = 0.0;
+  /// Decide from the pose dead-reckoned over pose + command latency with the commands already
+  /// sent (control/latency.hpp); false: from the latest measured pose as it is.
+  bool latency_prediction = true;
   /// Empty when valid; otherwise one message per field out of its range.
   std::vector<std::string> validate() const;
 };
@@ -71,7 +86,21 @@ inline constexpr ParamField<SimParams> kSimFields[] = {
      .real = &SimParams::duration_s,
      .range = kPositiveRange,
      .limit = {-kUnbounded, false, 86400.0, false}},
-    {.name = "settle_time_s", .real = &SimParams::settle_time_s, .range = kNonNegativeRange}};
+    {.name = "settle_time_s", .real = &SimParams::settle_time_s, .range = kNonNegativeRange},
+    {.name = "formation_tolerance_m",
+     .real = &SimParams::formation_tolerance_m,
+     .range = kPositiveRange},
+    {.name = "pose_latency_s",
+     .real = &SimParams::pose_latency_s,
+     .range = kNonNegativeRange,
+     .limit = {-kUnbounded, false, 2.0, false},
+     .note = "(0 = none)"},
+    {.name = "command_latency_s",
+     .real = &SimParams::command_latency_s,
+     .range = kNonNegativeRange,
+     .limit = {-kUnbounded, false, 2.0, false},
+     .note = "(0 = none)"},
+    {.name = "latency_prediction", .boolean = &SimParams::latency_prediction}};
 
 /// Everything tunable, grouped per module; each group has in-class defaults with sources.
 struct Parameters {
@@ -80,6 +109,7 @@ struct Parameters {
   VfhParams vfh{};
   RepulsionParams repulsion{};
   GuidanceParams guidance{};
+  RecoveryParams recovery{};
   LidarParams lidar{};
   GridParams grid{};
   SimParams sim{};

@@ -77,7 +77,7 @@ Simulator::Simulator(Scenario scenario)
     s.pose = v.initial_pose;
     s.source = v.source;
     states_.push_back(s);
-    guidance_.emplace_back(prm.guidance, prm.smc, prm.drive, prm.vfh);
+    guidance_.emplace_back(prm.guidance, prm.smc, prm.drive, prm.vfh, prm.recovery);
     rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
   }
   scans_.resize(n);
@@ -116,6 +116,10 @@ Simulator::Simulator(Scenario scenario)
   path_ = WaypointPath(std::move(pts));
 
   measured_velocity_.assign(n, Twist{});
+  decision_pose_.resize(n);
+  sent_.assign(n, Twist{});
+  pose_history_.resize(n);
+  sent_history_.resize(n);
   // step(dt): vehicle i's first scan at period·(1 + i/n) when staggered (spread over one period).
   next_lidar_s_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
@@ -259,27 +263,65 @@ void Simulator::sense_phase(bool fixed, bool defer) {
   finish_if_done();
 }
 
+void Simulator::perceive_poses(double dt) {
+  const SimParams& sp = scenario_.params.sim;
+  const bool latency = has_latency();
+  const double keep = sp.pose_latency_s + sp.command_latency_s + dt;
+  for (std::size_t i = 0; i < states_.size(); ++i) {
+    const VehicleState& s = states_[i];
+    if (!latency) {
+      decision_pose_[i] = s.pose;
+      continue;
+    }
+    Pose2 measured = s.pose;  // external: as measured, its link's latency included
+    double measured_s = time_s_ - sp.pose_latency_s;
+    if (s.source == VehicleSource::sim) {
+      pose_history_[i].push(time_s_, s.pose, keep);
+      const auto* taken = pose_history_[i].item_at(measured_s);
+      measured = taken->value;
+      measured_s = taken->time_s;
+    }
+    decision_pose_[i] = sp.latency_prediction
+                            ? predict_pose(measured, measured_s, time_s_ + sp.command_latency_s,
+                                           sent_history_[i], sp.command_latency_s)
+                            : measured;
+  }
+}
+
+Twist Simulator::applied_command(std::size_t i) const {
+  const SimParams& sp = scenario_.params.sim;
+  if (!has_latency() || states_[i].source != VehicleSource::sim) return commands_[i];
+  return acting_command(sent_history_[i], time_s_, sp.command_latency_s);
+}
+
 void Simulator::decide_all(double dt) {
   const std::size_t n = states_.size();
-  // 1. Snapshot quantities shared by every decision.
-  const std::vector<Vec2>& pos = refresh_positions();
+  // 1. Snapshot quantities shared by every decision, from the decision poses.
+  perceive_poses(dt);
+  pos_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) pos_[i] = decision_pose_[i].position();
+  const std::vector<Vec2>& pos = pos_;
   compute_repulsion(pos, scenario_.params.repulsion, repulsion_);
   node_pos_.resize(mission_index_.size());
   for (std::size_t k = 0; k < mission_index_.size(); ++k) node_pos_[k] = pos[mission_index_[k]];
   const VehicleState& lead = states_[leader_];
+  const Pose2& lead_pose = decision_pose_[leader_];
   const DecisionContext ctx{lead,
+                            lead_pose,
+                            sent_[leader_],
                             pos,
                             grid_->view(),
                             relay(),
                             lead.mode == GuidanceMode::hold,
-                            Vec2{std::cos(lead.pose.theta), std::sin(lead.pose.theta)}};
+                            Vec2{std::cos(lead_pose.theta), std::sin(lead_pose.theta)}};
   // 2. Decide (all from the snapshot).
   commands_.assign(n, Twist{});
   for (std::size_t i = 0; i < n; ++i) decide(i, ctx, dt);
 }
 
 void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
-  const VehicleState& lead = ctx.lead;
+  const Pose2& lead_pose = ctx.lead_pose;
+  const Twist& lead_command = ctx.lead_command;
   const std::vector<Vec2>& pos = ctx.pos;
   const std::vector<Vec2>& node_pos = node_pos_;
   std::vector<Twist>& commands = commands_;
@@ -293,7 +335,7 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
     return;
   }
   GuidanceInput in;
-  in.pose = s.pose;
+  in.pose = decision_pose_[i];
   in.is_leader = node == 0;
   in.path = &path_;
   in.repulsion = s.repulsion;
@@ -304,15 +346,16 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   in.time_s = time_s_;
   if (!in.is_leader) {
     const auto k = static_cast<std::size_t>(node);
-    const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead.pose.theta);
+    const Vec2 e = formation_error(*graph_, k, node_pos, slots_, lead_pose.theta);
     in.formation_error = e;
     const Vec2 slot = pos[i] + e;
-    in.slot_pose = {slot.x, slot.y, lead.pose.theta};
+    in.slot_pose = {slot.x, slot.y, lead_pose.theta};
+    in.leader_position = lead_pose.position();
     // Slot velocity: the leader's velocity plus ω × (slot offset), eq. (9) differentiated.
-    const Vec2 r = rotate(slots_[k], lead.pose.theta);
+    const Vec2 r = rotate(slots_[k], lead_pose.theta);
     in.slot_velocity =
-        lead.command.v_mps * ctx.lead_dir + lead.command.omega_radps * Vec2{-r.y, r.x};
-    in.leader_omega_radps = lead.command.omega_radps;
+        lead_command.v_mps * ctx.lead_dir + lead_command.omega_radps * Vec2{-r.y, r.x};
+    in.leader_omega_radps = lead_command.omega_radps;
     in.leader_holding = ctx.leader_holding;
     s.slot = slot;
     s.formation_error_m = norm(e);
@@ -328,11 +371,12 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
     step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
                             std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
   s.mode = out.mode;
+  if (!in.is_leader) s.slot = out.target;  // the slot, or its free point (slot_free_point)
   s.vfh_target_rad = out.target_rad;
   s.vfh_steering_rad = out.steering_rad;
   // What a platform can follow: the command changes by at most the acceleration limits. External
   // vehicles are sent this same command (the live loop sends vehicles()[i].command).
-  commands[i] = limit_acceleration(s.command, out.command, dt, scenario_.params.drive);
+  commands[i] = limit_acceleration(sent_[i], out.command, dt, scenario_.params.drive);
   if (out.no_free_direction && !blocked_[i]) {
     step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
     ++metrics_.no_free_direction_events;
@@ -350,7 +394,12 @@ void Simulator::integrate_all(double dt) {
   // 3. Integrate all (external vehicles move by themselves: their next pose is measured).
   for (std::size_t i = 0; i < states_.size(); ++i) {
     VehicleState& s = states_[i];
-    s.command = commands_[i];
+    sent_[i] = commands_[i];
+    if (has_latency()) {
+      const SimParams& sp = prm.sim;
+      sent_history_[i].push(time_s_, commands_[i], sp.pose_latency_s + sp.command_latency_s + dt);
+    }
+    s.command = applied_command(i);
     s.wheels = wheel_speeds(s.command, prm.drive);
     if (s.source == VehicleSource::sim) s.pose = integrate(s.pose, s.command, dt);
     motion_[i].add(time_s_, dt, s.mode, s.command);
@@ -423,6 +472,24 @@ void Simulator::judge_measured_goal() {
   }
 }
 
+void Simulator::judge_formation() {
+  const Parameters& prm = scenario_.params;
+  const bool relay_mode = relay();
+  double final_err = 0.0;
+  metrics_.out_of_formation.clear();
+  for (std::size_t k = 1; k < mission_index_.size(); ++k) {
+    const VehicleState& f = states_[mission_index_[k]];
+    final_err = std::max(final_err, f.formation_error_m);
+    // An external follower in relay mode runs its own control: judged as for settling.
+    const double tolerance = relay_mode && f.source != VehicleSource::sim
+                                 ? prm.guidance.capture_enter_m
+                                 : prm.sim.formation_tolerance_m;
+    if (f.formation_error_m > tolerance)
+      metrics_.out_of_formation.push_back({f.id, f.formation_error_m});
+  }
+  metrics_.final_formation_error_m = final_err;
+}
+
 void Simulator::finish_if_done() {
   const Parameters& prm = scenario_.params;
   const bool relay_mode = relay();
@@ -438,10 +505,7 @@ void Simulator::finish_if_done() {
   if (settled || settle_timeout || time_s_ >= prm.sim.duration_s - 1e-9) {
     finished_ = true;
     grid_->sync_octomap();
-    double final_err = 0.0;
-    for (std::size_t k = 1; k < mission_index_.size(); ++k)
-      final_err = std::max(final_err, states_[mission_index_[k]].formation_error_m);
-    metrics_.final_formation_error_m = final_err;
+    judge_formation();
     step_events_.push_back(
         {time_s_, EventKind::finished, "", "",
          settled ? "settled" : (settle_timeout ? "settle_timeout" : "duration")});

@@ -13,6 +13,7 @@
 #include "control/enum_names.hpp"
 #include "control/formation.hpp"
 #include "control/guidance.hpp"
+#include "control/latency.hpp"
 #include "control/motion_quality.hpp"
 #include "control/neighbour_grid.hpp"
 #include "control/repulsion.hpp"
@@ -74,14 +75,21 @@ struct SimEvent {
   std::string detail;
 };
 
+/// A follower that ended the run farther than sim.formation_tolerance_m from its slot.
+struct FormationMiss {
+  std::string vehicle;
+  double error_m = 0.0;  ///< |slot − position| at the end
+};
+
 /// Running metrics of a run (the summary of `agv-station simulate`).
 struct RunMetrics {
   bool goal_reached = false;
   int collisions = 0;
-  double min_inter_agv_distance_m = 0.0;  ///< centre to centre
-  double min_obstacle_clearance_m = 0.0;  ///< body surface to obstacle surface
-  double formation_rms_error_m = 0.0;     ///< over followers and ticks with a moving mission
-  double final_formation_error_m = 0.0;   ///< max over followers at the end
+  double min_inter_agv_distance_m = 0.0;        ///< centre to centre
+  double min_obstacle_clearance_m = 0.0;        ///< body surface to obstacle surface
+  double formation_rms_error_m = 0.0;           ///< over followers and ticks with a moving mission
+  double final_formation_error_m = 0.0;         ///< max over followers at the end
+  std::vector<FormationMiss> out_of_formation;  ///< set when the run ends, in follower order
   int no_free_direction_events = 0;
   double sim_time_s = 0.0;
   std::uint64_t steps = 0;
@@ -161,6 +169,8 @@ class Simulator {
   /// What every vehicle's decision of one step reads: the snapshot taken before the first.
   struct DecisionContext {
     const VehicleState& lead;
+    const Pose2& lead_pose;        ///< the leader's decision pose (decision_pose_)
+    Twist lead_command;            ///< the leader's last command sent
     const std::vector<Vec2>& pos;  ///< every vehicle's position
     GridView view;                 ///< the shared grid as VFH+ reads it
     bool relay_mode;
@@ -171,6 +181,17 @@ class Simulator {
   /// the commands are acceleration-limited over dt against the ones applied last.
   void decide_all(double dt);
   void decide(std::size_t i, const DecisionContext& ctx, double dt);
+  /// Every vehicle's decision pose (decision_pose_): the pose measured sim.pose_latency_s ago
+  /// (simulated vehicles; external ones as measured), dead-reckoned to when the new command acts
+  /// (latency_prediction); the current pose when both latencies are 0.
+  void perceive_poses(double dt);
+  /// The command vehicle i applies over the coming step: the one sent sim.command_latency_s ago
+  /// (simulated vehicles), the one just decided otherwise.
+  Twist applied_command(std::size_t i) const;
+  bool has_latency() const {
+    return scenario_.params.sim.pose_latency_s > 0.0 ||
+           scenario_.params.sim.command_latency_s > 0.0;
+  }
   /// Commands to wheel speeds; simulated vehicles' poses integrated over dt.
   void integrate_all(double dt);
   /// Counts the step, advances time and marks which lidars (lidar_due_) and whether the OctoMap
@@ -181,6 +202,8 @@ class Simulator {
   bool defer_sensing(bool sync_due, bool defer);
   /// Relay mode: the goal judged from the external leader's measured pose.
   void judge_measured_goal();
+  /// The final formation error and the followers out of formation (RunMetrics).
+  void judge_formation();
   /// Settled, settle timeout or duration: the run ends, final metrics and event.
   void finish_if_done();
   /// Lidar scans (then grid inserts, in vehicle order) of the vehicles with due[i] != 0; the
@@ -221,9 +244,13 @@ class Simulator {
   bool sync_due_ = false;             ///< the OctoMap sync is due in this step's sense phase
   std::vector<std::uint8_t> lidar_deferred_;  ///< per vehicle: a due scan postponed (defer)
   bool sync_deferred_ = false;
-  int deferred_steps_ = 0;                ///< consecutive steps that postponed sensing
-  double next_sync_s_ = 0.0;              ///< step(dt): time of the next octomap sync
-  std::vector<Twist> measured_velocity_;  ///< external vehicles: last measured body twist
+  int deferred_steps_ = 0;                      ///< consecutive steps that postponed sensing
+  double next_sync_s_ = 0.0;                    ///< step(dt): time of the next octomap sync
+  std::vector<Twist> measured_velocity_;        ///< external vehicles: last measured body twist
+  std::vector<Pose2> decision_pose_;            ///< per vehicle: the pose its decision reads
+  std::vector<Twist> sent_;                     ///< per vehicle: the last command decided (sent)
+  std::vector<DelayLine<Pose2>> pose_history_;  ///< per vehicle, with latency: poses taken
+  std::vector<DelayLine<Twist>> sent_history_;  ///< per vehicle, with latency: commands sent
   double formation_sq_sum_ = 0.0;
   std::uint64_t formation_samples_ = 0;
   std::optional<double> goal_time_s_;

@@ -38,13 +38,17 @@ struct Outcome {
 Outcome outcome_of(const Simulator& sim, bool aborted, bool canceled) {
   if (aborted) return {RunStatus::aborted, "server shutdown during the run"};
   if (canceled) return {RunStatus::canceled, "canceled by the operator"};
+  // Succeeded only with the goal reached, no collision and every follower in formation at the
+  // end: a leader at its goal alone is not success.
   const RunMetrics& m = sim.metrics();
-  if (m.goal_reached && m.collisions == 0) return {};
+  const std::optional<std::string> formation = formation_failure(sim);
+  if (m.goal_reached && m.collisions == 0 && !formation) return {};
   std::string w;
   if (!m.goal_reached)
     w = "goal not reached within " + std::to_string(sim.scenario().params.sim.duration_s) + " s";
   if (m.collisions > 0)
     w += (w.empty() ? "" : "; ") + std::to_string(m.collisions) + " collision(s)";
+  if (formation) w += (w.empty() ? "" : "; ") + *formation;
   return {RunStatus::failed, w};
 }
 

@@ -25,6 +25,21 @@ nlohmann::json motion_json(const MotionQuality& q) {
 }
 }  // namespace
 
+std::optional<std::string> formation_failure(const Simulator& sim) {
+  const RunMetrics& m = sim.metrics();
+  if (m.out_of_formation.empty()) return std::nullopt;
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g", sim.scenario().params.sim.settle_time_s);
+  std::string w = std::string("formation not restored within the settle time (") + buf + " s):";
+  const char* sep = " ";
+  for (const FormationMiss& f : m.out_of_formation) {
+    std::snprintf(buf, sizeof buf, "%.3g", f.error_m);
+    w += sep + f.vehicle + " " + buf + " m from its slot";
+    sep = ", ";
+  }
+  return w;
+}
+
 nlohmann::json motion_summary_json(const Simulator& sim) {
   nlohmann::json per_vehicle = nlohmann::json::object();
   for (std::size_t i = 0; i < sim.vehicles().size(); ++i)
@@ -44,6 +59,10 @@ nlohmann::json summary_json(const Simulator& sim, double wall_time_s) {
   j["min_obstacle_clearance_m"] = finite_or_null(m.min_obstacle_clearance_m);
   j["formation_rms_error_m"] = m.formation_rms_error_m;
   j["final_formation_error_m"] = m.final_formation_error_m;
+  nlohmann::json misses = nlohmann::json::array();
+  for (const FormationMiss& f : m.out_of_formation)
+    misses.push_back({{"vehicle", f.vehicle}, {"error_m", f.error_m}});
+  j["out_of_formation"] = std::move(misses);
   j["motion"] = motion_summary_json(sim);
   j["no_free_direction_events"] = m.no_free_direction_events;
   j["steps"] = m.steps;

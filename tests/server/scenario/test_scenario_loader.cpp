@@ -221,7 +221,7 @@ TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
   const json p = scenario_to_json(Scenario{})["params"];
   // Member counts of the structs (methods excluded), so that a new member without a JSON key
   // fails here: drive 5, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 12,
-  // lidar 6, grid 9, sim 3.
+  // lidar 6, grid 9, sim 7 (incl. the latencies, formation tolerance, latency prediction).
   EXPECT_EQ(p.size(), 8u);
   EXPECT_EQ(p["drive"].size(), 7u);
   EXPECT_EQ(p["smc"].size(), 7u);
@@ -230,7 +230,7 @@ TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
   EXPECT_EQ(p["guidance"].size(), 14u);
   EXPECT_EQ(p["lidar"].size(), 6u);
   EXPECT_EQ(p["grid"].size(), 9u);
-  EXPECT_EQ(p["sim"].size(), 3u);
+  EXPECT_EQ(p["sim"].size(), 7u);
   EXPECT_EQ(p["smc"]["law"], "saturation");
   EXPECT_EQ(p["vfh"]["variant"], "matlab");
   EXPECT_EQ(p["vfh"]["sectors"], 360);

@@ -56,9 +56,11 @@ std::unique_ptr<Simulator> run_paper(bool paper_motion) {
 TEST(MotionQuality, WithoutDwellAndLimitsThePaperRunIsUnchanged) {
   const auto run = run_paper(true);
   const Simulator& sim = *run;
-  EXPECT_EQ(hash_hex(sim.state_hash()), "88416a29cab22145");
-  EXPECT_EQ(sim.motion(1).mode_changes, 35);  // agv2, chattering
-  EXPECT_EQ(sim.motion(1).quick_mode_changes, 11);
+  // 88416a29cab22145 (agv2: 35 changes, 11 quick) before the slot's free point
+  // (control/recovery.hpp): near o1 a follower's slot lies in the obstacle and is pulled back.
+  EXPECT_EQ(hash_hex(sim.state_hash()), "58a837e5ba7467ad");
+  EXPECT_EQ(sim.motion(1).mode_changes, 37);  // agv2, chattering
+  EXPECT_EQ(sim.motion(1).quick_mode_changes, 13);
 }
 
 TEST(MotionQuality, PaperScenarioKeepsItsMetricsWithLessChatter) {
@@ -72,6 +74,93 @@ TEST(MotionQuality, PaperScenarioKeepsItsMetricsWithLessChatter) {
   EXPECT_LE(q.mode_changes, 30);  // 62 without the dwell
   EXPECT_LE(q.peak_linear_accel_mps2, 2.5 + 1e-9);
   EXPECT_LE(q.peak_angular_accel_radps2, 12.0);  // 10 rad/s², but saturate may scale further
+}
+
+}  // namespace
+}  // namespace agv
+
+namespace agv {
+namespace {
+
+std::unique_ptr<Simulator> run_file(const std::string& name, void (*edit)(Scenario&) = nullptr) {
+  Result<Scenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
+  EXPECT_TRUE(l.ok());
+  Scenario sc = *l;
+  if (edit != nullptr) edit(sc);
+  auto sim = std::make_unique<Simulator>(sc);
+  while (!sim->finished()) sim->step();
+  return sim;
+}
+
+TEST(RunOutcome, PaperRunStateHash) {
+  // Changed from 72aaaf976db479bd with the slot's free point (control/recovery.hpp): near o1 a
+  // follower's slot lies in the obstacle and is pulled back towards the leader.
+  EXPECT_EQ(hash_hex(run_file("paper")->state_hash()), "85cc3bd86d7248ce");
+}
+
+TEST(RunOutcome, AFollowerWhoseSlotEndsInAnObstacleIsNamed) {
+  // An obstacle on agv2's final slot (goal (28, 0), slot (−1.3, +0.75) behind and left).
+  const auto sim = run_file("paper", [](Scenario& sc) {
+    sc.world.obstacles.push_back({"on_slot", Circle{{26.7, 0.75}, 0.4}});
+  });
+  const RunMetrics& m = sim->metrics();
+  EXPECT_TRUE(m.goal_reached);
+  EXPECT_EQ(m.collisions, 0);
+  ASSERT_EQ(m.out_of_formation.size(), 1u);
+  EXPECT_EQ(m.out_of_formation[0].vehicle, "agv2");
+  EXPECT_GT(m.out_of_formation[0].error_m, sim->scenario().params.sim.formation_tolerance_m);
+  const std::optional<std::string> why = formation_failure(*sim);
+  ASSERT_TRUE(why.has_value());
+  EXPECT_NE(why->find("agv2"), std::string::npos) << *why;
+  EXPECT_EQ(why->find("agv3"), std::string::npos) << *why;
+  const nlohmann::json j = summary_json(*sim, 1.0);
+  ASSERT_EQ(j["out_of_formation"].size(), 1u);
+  EXPECT_EQ(j["out_of_formation"][0]["vehicle"], "agv2");
+}
+
+TEST(RunOutcome, AFormedRunNamesNobody) {
+  const auto sim = run_file("paper");
+  EXPECT_TRUE(sim->metrics().out_of_formation.empty());
+  EXPECT_FALSE(formation_failure(*sim).has_value());
+  EXPECT_TRUE(summary_json(*sim, 1.0)["out_of_formation"].empty());
+}
+
+TEST(SlotThroughObstacle, EndsWithoutCollisionAndTheFollowerRejoins) {
+  const auto sim = run_file("slot_through_obstacle");
+  const RunMetrics& m = sim->metrics();
+  EXPECT_EQ(m.collisions, 0);
+  EXPECT_TRUE(m.goal_reached);
+  // agv2 left its slot for the wall's free side and is back in it at the end.
+  EXPECT_TRUE(m.out_of_formation.empty());
+  EXPECT_LE(m.final_formation_error_m, 0.05);
+  EXPECT_GT(m.min_obstacle_clearance_m, 0.05);
+}
+
+TEST(Latency, ZeroLatencyIsTheInstantRunAndPredictionHelps) {
+  // The latencies 0 (explicitly) reproduce the instant decisions bit for bit.
+  const auto instant = run_file("paper");
+  const auto zero = run_file("paper", [](Scenario& sc) {
+    sc.params.sim.pose_latency_s = 0.0;
+    sc.params.sim.command_latency_s = 0.0;
+    sc.params.sim.latency_prediction = false;
+  });
+  EXPECT_EQ(instant->state_hash(), zero->state_hash());
+  // 100 ms + 100 ms: with the prediction the paper run keeps its figures, with less chatter
+  // than without it (without: one collision, 270 turn reversals against 110).
+  const auto predicted = run_file("paper", [](Scenario& sc) {
+    sc.params.sim.pose_latency_s = 0.1;
+    sc.params.sim.command_latency_s = 0.1;
+  });
+  const auto raw = run_file("paper", [](Scenario& sc) {
+    sc.params.sim.pose_latency_s = 0.1;
+    sc.params.sim.command_latency_s = 0.1;
+    sc.params.sim.latency_prediction = false;
+  });
+  EXPECT_TRUE(predicted->metrics().goal_reached);
+  EXPECT_EQ(predicted->metrics().collisions, 0);
+  EXPECT_LE(predicted->metrics().final_formation_error_m, 0.05);
+  EXPECT_LT(predicted->motion_total().turn_reversals, raw->motion_total().turn_reversals);
+  EXPECT_LT(predicted->motion_total().mode_changes, raw->motion_total().mode_changes);
 }
 
 }  // namespace
