@@ -1,6 +1,7 @@
 #pragma once
 // A 2D lidar: beams over 360° in the robot frame, ray-cast against the world's static and dynamic
-// obstacles and the other vehicles. A beam with no return within range is NaN.
+// obstacles, its site map's occupied cells and the other vehicles. A beam with no return within
+// range is NaN.
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "sim/map_geometry.hpp"
 #include "sim/scenario.hpp"
 #include "sim/world.hpp"
 
@@ -34,7 +36,8 @@ class Lidar {
   explicit Lidar(const LidarParams& p);
   const std::vector<double>& angles() const { return angles_; }  ///< robot frame, [-pi, pi)
   /// Scans from `pose`. `statics` are indices into world.obstacles worth testing (culled by the
-  /// caller), `moving` the dynamic obstacles' discs, `vehicles` the other vehicles' discs.
+  /// caller), `moving` the dynamic obstacles' discs, `vehicles` the other vehicles' discs; the
+  /// world's map, if any, is traversed cell by cell along every beam (ray_cast_map).
   /// `noise` gives standard-normal samples when noise is enabled.
   template <class Noise>
   void scan(const Pose2& pose, const World& world, std::span<const std::size_t> statics,
@@ -79,6 +82,7 @@ void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::siz
   const Vec2 o = pose.position();
   const double c0 = std::cos(pose.theta), s0 = std::sin(pose.theta);
   const double max_r = p_.range_max_m;
+  const SiteMap* const map = world.map.get();
   for (std::size_t k = 0; k < n; ++k) {
     const Vec2 dir{c0 * cos_[k] - s0 * sin_[k], s0 * cos_[k] + c0 * sin_[k]};
     double best = max_r;
@@ -88,6 +92,12 @@ void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::siz
       if (const auto* c = std::get_if<Circle>(&shape)) {
         if (disc_hit(c->center, c->radius_m, o, dir, best)) what = BeamHit::obstacle;
       } else if (auto d = ray_cast(shape, o, dir, best); d && *d < best) {
+        best = *d;
+        what = BeamHit::obstacle;
+      }
+    }
+    if (map != nullptr) {
+      if (const auto d = ray_cast_map(*map, o, dir, best); d && *d < best) {
         best = *d;
         what = BeamHit::obstacle;
       }

@@ -359,6 +359,26 @@ OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : p
 
 OccupancyGrid::~OccupancyGrid() = default;
 
+void OccupancyGrid::seed_prior(const SiteGridView& map) {
+  Impl& m = *impl_;
+  if (map.width <= 0 || map.height <= 0 || !(map.resolution_m > 0.0)) return;
+  m.changed = false;
+  const double res = params_.resolution_m;
+  for (int iy = 0; iy < height_; ++iy) {
+    const double fy = (origin_.y + (iy + 0.5) * res - map.origin_m.y) / map.resolution_m;
+    if (!(fy >= 0.0 && fy < map.height)) continue;
+    const auto row = static_cast<std::size_t>(fy) * static_cast<std::size_t>(map.width);
+    for (int ix = 0; ix < width_; ++ix) {
+      const double fx = (origin_.x + (ix + 0.5) * res - map.origin_m.x) / map.resolution_m;
+      if (!(fx >= 0.0 && fx < map.width)) continue;
+      const SiteCell cell = map.cells[row + static_cast<std::size_t>(fx)];
+      if (cell == SiteCell::occupied) m.update(m.index(ix, iy), m.lo_max - m.lo_min);
+      if (cell == SiteCell::free) m.update(m.index(ix, iy), m.miss);
+    }
+  }
+  if (m.changed) ++revision_;
+}
+
 void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   Impl& m = *impl_;
   if (!finite(scan.origin) || !std::isfinite(scan.heading_rad) ||

@@ -29,6 +29,7 @@
 #include "control/geometry.hpp"
 #include "control/grid_view.hpp"
 #include "control/param_range.hpp"
+#include "control/site_grid.hpp"
 #include "sim/world.hpp"
 
 namespace agv {
@@ -123,6 +124,14 @@ class OccupancyGrid {
   OccupancyGrid(const OccupancyGrid&) = delete;
   OccupancyGrid& operator=(const OccupancyGrid&) = delete;
 
+  /// Adds a site map as evidence, each grid cell judged by the map cell holding its centre:
+  /// occupied → the full clamp range (a fresh cell lands on clamp_max), free → one miss, unknown
+  /// or off the map → nothing. Called on a fresh grid, before any scan, this makes the map the
+  /// prior. Free cells are seeded, not left unknown, so the grid (and its OctoMap, and the
+  /// dashboard) show the mapped floor as known; they start at one miss rather than at
+  /// clamp_min so that an object placed since the map was drawn is occupied at its first hit,
+  /// as in unmapped space. Seeded cells are dirty: the next sync_octomap writes them.
+  void seed_prior(const SiteGridView& map);
   /// Integrates one scan into the dense grid (ray traversal, hit and miss log-odds updates).
   void insert_scan(const ScanInsert& scan);
   /// Pushes the cells changed since the last sync into OctoMap (the map of record), with

@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "control/neighbour_grid.hpp"
+#include "sim/map_geometry.hpp"
 
 namespace agv {
 
@@ -37,6 +38,37 @@ void hash_double(std::uint64_t& h, double v) {
 
 double steps_ratio(double a, double b) { return std::max(1.0, std::round(a / b)); }
 
+/// The nearest obstacle to a body of `radius` at p: clearance of its surface (negative in
+/// contact) and the obstacle's id ("map" for a map cell). Map cells count within `reach` of the
+/// body (the lidar's range: nothing farther matters to a decision); +inf when nothing is near.
+std::pair<double, std::string> nearest_obstacle(const World& w, const std::vector<Disc>& moving,
+                                                Vec2 p, double radius, double reach) {
+  double best = kInf;
+  std::string best_id;
+  for (const auto& o : w.obstacles) {
+    const double c = clearance(o.shape, p) - radius;
+    if (c < best) {
+      best = c;
+      best_id = o.id;
+    }
+  }
+  if (w.map) {
+    const double c = map_clearance(*w.map, p, radius + reach).distance_m - radius;
+    if (c < best) {
+      best = c;
+      best_id = "map";
+    }
+  }
+  for (std::size_t k = 0; k < moving.size(); ++k) {
+    const double c = norm(moving[k].center - p) - moving[k].radius_m - radius;
+    if (c < best) {
+      best = c;
+      best_id = w.dynamic_obstacles[k].id;
+    }
+  }
+  return {best, best_id};
+}
+
 }  // namespace
 
 std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h) {
@@ -59,7 +91,9 @@ Simulator::Simulator(Scenario scenario)
     throw std::invalid_argument("invalid parameters: " + problems.front());
   if (scenario_.vehicles.empty()) throw std::invalid_argument("scenario has no vehicles");
 
-  grid_ = std::make_unique<OccupancyGrid>(scenario_.world.bounds, prm.grid);
+  // The grid covers the bounds and the map, and starts from the map (OccupancyGrid::seed_prior).
+  grid_ = std::make_unique<OccupancyGrid>(world_bounds(scenario_.world), prm.grid);
+  if (scenario_.world.map) grid_->seed_prior(scenario_.world.map->view());
   lidar_every_ =
       static_cast<std::uint64_t>(steps_ratio(prm.lidar.period_s, prm.sim.control_period_s));
   sync_every_ = static_cast<std::uint64_t>(
@@ -458,22 +492,8 @@ void Simulator::update_metrics_and_events() {
   for (std::size_t i = 0; i < n; ++i) {
     VehicleState& s = states_[i];
     const Vec2 p = s.pose.position();
-    double best = kInf;
-    std::string best_id;
-    for (const auto& o : w.obstacles) {
-      const double c = clearance(o.shape, p) - s.body_radius_m;
-      if (c < best) {
-        best = c;
-        best_id = o.id;
-      }
-    }
-    for (std::size_t k = 0; k < moving.size(); ++k) {
-      const double c = norm(moving[k].center - p) - moving[k].radius_m - s.body_radius_m;
-      if (c < best) {
-        best = c;
-        best_id = w.dynamic_obstacles[k].id;
-      }
-    }
+    const auto [best, best_id] =
+        nearest_obstacle(w, moving, p, s.body_radius_m, scenario_.params.lidar.range_max_m);
     s.nearest_obstacle_m = best;
     metrics_.min_obstacle_clearance_m = std::min(metrics_.min_obstacle_clearance_m, best);
     const bool contact = best < 0.0;

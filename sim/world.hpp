@@ -1,6 +1,8 @@
 #pragma once
-// The simulated world: bounds, static obstacles (circles, polygons, walls) and dynamic obstacles
-// moving along paths. Geometry only; no I/O.
+// The simulated world: bounds, static obstacles (circles, polygons, walls), dynamic obstacles
+// moving along paths and optionally a site map (sim/site_map.hpp) whose occupied cells are
+// obstacles too (sim/map_geometry.hpp). Geometry only; no I/O.
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -51,10 +53,19 @@ struct DynamicObstacle {
   Vec2 position_at(double t_s) const;
 };
 
+struct SiteMap;
+
 struct World {
   Bounds bounds{};
   std::vector<StaticObstacle> obstacles;
   std::vector<DynamicObstacle> dynamic_obstacles;
+  /// The site map's name as a scenario file writes it ("" = no map).
+  std::string map_name;
+  /// The map itself, resolved from map_name by the scenario loader; shared (a site map can be
+  /// tens of MB) and immutable. Null = a world of drawn obstacles only. Its occupied cells are
+  /// obstacles for the lidar and the collision check; the simulator's grid covers bounds and the
+  /// map (world_bounds in sim/map_geometry.hpp) and starts from the map as its prior.
+  std::shared_ptr<const SiteMap> map;
 };
 
 /// Ray cast against one shape: distance along the unit direction `dir` from `origin` to the first

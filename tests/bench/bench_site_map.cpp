@@ -1,15 +1,18 @@
 // Site map loading: the 300 m × 200 m site at 5 cm (24 M cells, drawn at build time by
 // sim/scenarios/maps/make_warehouse.py) from its files and from memory, its resident memory, and
-// the occupied_at lookup. Numbers: docs/benchmarks.md ("Site maps").
+// the occupied_at lookup, and a lidar scan against the shipped warehouse map (the per-beam grid
+// traversal of sim/map_geometry.hpp). Numbers: docs/benchmarks.md ("Site maps").
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "sim/lidar.hpp"
 #include "sim/site_map.hpp"
 
 namespace agv {
@@ -103,6 +106,38 @@ void BM_SiteMapOccupiedAt(benchmark::State& state) {
   benchmark::DoNotOptimize(hits);
 }
 BENCHMARK(BM_SiteMapOccupiedAt);
+
+/// One 360-beam, 4 m scan (the defaults) from a free cell of the warehouse map (60 m × 40 m at
+/// 5 cm), poses drawn once with seed 7. Arg 0: the same scans in a world without the map (the
+/// cost of the beams alone); 1: with the map's cells traversed along every beam.
+void BM_LidarScanWarehouse(benchmark::State& state) {
+  const MapResult<SiteMap> r = load_site_map(AGV_SCENARIO_DIR "/maps/warehouse.yaml");
+  if (!r.ok()) {
+    state.SkipWithError(r.error().message.c_str());
+    return;
+  }
+  World world;
+  world.bounds = {0, 0, 60, 40};
+  if (state.range(0) != 0) world.map = std::make_shared<const SiteMap>(r.value());
+  const SiteMap& map = r.value();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> x(0.0, 60.0), y(0.0, 40.0), th(-3.14, 3.14);
+  std::vector<Pose2> poses;
+  while (poses.size() < 256) {
+    const Pose2 p{x(rng), y(rng), th(rng)};
+    if (map.state_at(p.x, p.y) == SiteCell::free) poses.push_back(p);
+  }
+  const Lidar lidar(LidarParams{});
+  LidarScan scan;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    lidar.scan(
+        poses[i++ & 255], world, {}, {}, {}, [] { return 0.0; }, scan);
+    benchmark::DoNotOptimize(scan.ranges.data());
+  }
+  state.counters["beams"] = static_cast<double>(scan.ranges.size());
+}
+BENCHMARK(BM_LidarScanWarehouse)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace agv
