@@ -55,6 +55,7 @@ agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
 # scenario: the scenario file format (read, validate, write).
 agv_server_part(NAME scenario
   SOURCES scenario_common.cpp scenario_read.cpp scenario_validate.cpp scenario_write.cpp
+          map_catalog.cpp
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.

@@ -16,6 +16,7 @@ set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
+  server/scenario/test_scenario_map.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp
   server/telemetry/test_run_summary.cpp

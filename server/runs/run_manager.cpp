@@ -5,6 +5,7 @@
 
 #include "server/core/clock.hpp"
 #include "server/runs/active_run.hpp"
+#include "sim/map_geometry.hpp"
 
 namespace agv {
 
@@ -461,7 +462,9 @@ void RunManager::publish_idle(const Scenario& s) {
     snap->vehicles.push_back(std::move(st));
   }
   try {
-    OccupancyGrid g(s.world.bounds, s.params.grid);
+    // The grid a run would start from: over the bounds and the map, the map as its prior.
+    OccupancyGrid g(world_bounds(s.world), s.params.grid);
+    if (s.world.map) g.seed_prior(s.world.map->view());
     snap->grid = quantise_grid(g, "");
   } catch (const std::exception&) {
     snap->grid = std::make_shared<GridSnapshot>();

@@ -4,6 +4,7 @@
 // apply_mission_json.
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <set>
@@ -12,6 +13,7 @@
 
 #include "server/core/json_depth.hpp"
 #include "server/core/json_parse.hpp"
+#include "server/scenario/map_catalog.hpp"
 #include "server/scenario/scenario_detail.hpp"
 
 namespace agv {
@@ -297,10 +299,27 @@ DynamicObstacle parse_dynamic(const json& j, const std::string& path, std::size_
   return d;
 }
 
+/// "map": a map name, resolved by the process's map catalog (map_catalog.hpp); null or "" = no
+/// map. An unknown or unreadable map is a problem at /world/map.
+void parse_map(const json& j, Problems& p, World& w) {
+  const std::string path = "/world/map";
+  std::string name;
+  if (!j.is_null() && !read_string(j, path, p, name)) return;
+  w.map_name = name;
+  w.map.reset();
+  if (name.empty()) return;
+  auto found = map_catalog().find(name);
+  if (found)
+    w.map = *found;
+  else
+    p.add(path, found.problem().detail);
+}
+
 void parse_world(const json& j, Problems& p, World& w) {
   const std::string path = "/world";
-  if (!read_object(j, path, p, {"bounds", "obstacles", "dynamic_obstacles"})) return;
+  if (!read_object(j, path, p, {"bounds", "obstacles", "dynamic_obstacles", "map"})) return;
   if (const json* m = member(j, "bounds")) parse_bounds(*m, path + "/bounds", p, w.bounds);
+  if (const json* m = member(j, "map")) parse_map(*m, p, w);
   if (const json* m = member(j, "obstacles"); m && read_array(*m, path + "/obstacles", p)) {
     w.obstacles.clear();
     for (std::size_t i = 0; i < m->size(); ++i)
@@ -720,6 +739,8 @@ Result<Scenario> load_scenario_file(const std::string& path) {
       return one_problem(Problem::Kind::unavailable, "",
                          "cannot read " + path + ": " + std::strerror(errno != 0 ? errno : EIO));
     }
+    // The file's map names resolve against the maps/ folder beside it, too.
+    map_catalog().add_directory(std::filesystem::path(path).parent_path() / "maps");
     return parse_scenario(text.str());
   } catch (const std::exception& e) {
     return internal_error(e.what());

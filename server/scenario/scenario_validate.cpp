@@ -1,11 +1,13 @@
 // Semantic checks of a scenario however it was built (from a file, the REST API or code): ranges,
 // geometry, placement, ids, vehicle sources, mission and topology, and every parameter group's
 // ranges and orderings from the table next to its struct, plus the rules across groups (the lidar
-// period against the control period). Every problem is reported at the JSON Pointer the value has
-// in a scenario file.
+// period against the control period) and the site map's (vehicles and waypoints clear of its
+// occupied cells, the grid covering it). Every problem is reported at the JSON Pointer the value
+// has in a scenario file.
 #include <string>
 
 #include "server/scenario/scenario_detail.hpp"
+#include "sim/map_geometry.hpp"
 #include "sim/occupancy_grid.hpp"
 #include "sim/world.hpp"
 
@@ -46,6 +48,25 @@ bool finite(Vec2 v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 bool bounds_valid(const Bounds& b) {
   return std::isfinite(b.min_x_m) && std::isfinite(b.max_x_m) && std::isfinite(b.min_y_m) &&
          std::isfinite(b.max_y_m) && b.max_x_m > b.min_x_m && b.max_y_m > b.min_y_m;
+}
+
+/// A map cell as messages name it: "cell (ix, iy) at (x, y) m", the cell's centre.
+std::string cell_text(const SiteMap& map, int ix, int iy) {
+  return "cell (" + std::to_string(ix) + ", " + std::to_string(iy) + ") at (" +
+         fmt(map.origin_x_m + (ix + 0.5) * map.resolution_m) + ", " +
+         fmt(map.origin_y_m + (iy + 0.5) * map.resolution_m) + ") m";
+}
+
+/// A body of radius r at q is clear of the map's occupied cells (the simulator's collision
+/// rule, sim/map_geometry.hpp); otherwise a problem at `path` naming the nearest cell.
+void check_clear_of_map(const World& w, Vec2 q, double r, const std::string& path, Problems& p) {
+  if (!w.map) return;
+  const MapClearance c = map_clearance(*w.map, q, r);
+  if (c.ix >= 0 && c.distance_m < r)
+    p.add(path,
+          "body (radius " + fmt(r) + " m) overlaps the occupied map " +
+              cell_text(*w.map, c.ix, c.iy) + " of map " + in_quotes(w.map_name),
+          "/world/map");
 }
 
 std::string bounds_text(const Bounds& b) {
@@ -162,7 +183,7 @@ bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
   }
   if (!kPositive.admits(v.body_radius_m)) return false;
   const double r = v.body_radius_m;
-  const Bounds& b = s.world.bounds;
+  const Bounds b = world_bounds(s.world);
   if (bounds_valid(b) &&
       (q.x - r < b.min_x_m || q.x + r > b.max_x_m || q.y - r < b.min_y_m || q.y + r > b.max_y_m))
     p.add(vp + "/pose",
@@ -177,6 +198,7 @@ bool check_placement(const Scenario& s, std::size_t i, Problems& p) {
       p.add(vp + "/pose", "vehicle overlaps static obstacle " + in_quotes(o.id),
             at_index("/world/obstacles", k));
   }
+  check_clear_of_map(s.world, q.position(), r, vp + "/pose", p);
   for (std::size_t k = 0; k < s.world.dynamic_obstacles.size(); ++k) {
     const DynamicObstacle& d = s.world.dynamic_obstacles[k];
     if (d.path.empty() || !finite(d.path.front())) continue;
@@ -422,17 +444,32 @@ void check_relay_leader(const Scenario& s, Problems& p) {
             vehicle_path(s, m.leader));
 }
 
-/// At least one waypoint, each inside the bounds; a speed the vehicles can drive.
+/// At least one waypoint, each inside the bounds (grown to the map) and, with a map, on it and
+/// not in an occupied cell; a speed the vehicles can drive.
 void check_route(const Scenario& s, Problems& p) {
   const MissionSpec& m = s.mission;
   if (m.waypoints.empty()) p.add("/mission/waypoints", "must contain at least one waypoint");
+  const Bounds b = world_bounds(s.world);
   for (std::size_t k = 0; k < m.waypoints.size(); ++k) {
     const std::string wp = at_index("/mission/waypoints", k);
     if (!finite(m.waypoints[k])) {
       p.add(wp, "coordinates must be finite numbers");
-    } else if (bounds_valid(s.world.bounds) && !s.world.bounds.contains(m.waypoints[k])) {
-      p.add(wp, "waypoint is outside the bounds (" + bounds_text(s.world.bounds) + ")",
-            "/world/bounds");
+    } else if (bounds_valid(b) && !b.contains(m.waypoints[k])) {
+      p.add(wp, "waypoint is outside the bounds (" + bounds_text(b) + ")", "/world/bounds");
+    } else if (s.world.map && !map_extent(*s.world.map).contains(m.waypoints[k])) {
+      p.add(wp,
+            "waypoint is off the map " + in_quotes(s.world.map_name) + " (" +
+                bounds_text(map_extent(*s.world.map)) + ")",
+            "/world/map");
+    } else if (s.world.map && s.world.map->occupied_at(m.waypoints[k].x, m.waypoints[k].y)) {
+      const SiteMap& map = *s.world.map;
+      const Vec2 q = m.waypoints[k];
+      p.add(wp,
+            "waypoint lies in the occupied map " +
+                cell_text(map, static_cast<int>((q.x - map.origin_x_m) / map.resolution_m),
+                          static_cast<int>((q.y - map.origin_y_m) / map.resolution_m)) +
+                " of map " + in_quotes(s.world.map_name),
+            "/world/map");
     }
   }
   if (!kPositive.admits(m.speed_mps)) {
@@ -487,20 +524,33 @@ void validate_params(const Parameters& q, Problems& p) {
 }  // namespace
 
 /// The simulator's grid must fit the world at the grid's resolution (OccupancyGrid's own rule).
+/// With a map, the grid covers the map too (world_bounds): when the bounds alone fit, the map is
+/// the one too big, and the problem is at /world/map.
 void check_grid_fits(const Scenario& s, Problems& p) {
   // Problems already found in the bounds or the grid parameters are the cause: say only those.
   for (const auto& f : p.findings)
     if (f.path.starts_with("/world/bounds") || f.path.starts_with("/params/grid")) return;
-  if (const std::string why = OccupancyGrid::why_not(s.world.bounds, s.params.grid); !why.empty())
-    p.add("/world/bounds",
-          why + " at params.grid.resolution_m " + fmt(s.params.grid.resolution_m) +
-              " m: make the world smaller or the cells larger",
-          "/params/grid/resolution_m");
+  const std::string why = OccupancyGrid::why_not(world_bounds(s.world), s.params.grid);
+  if (why.empty()) return;
+  const bool map_too_big =
+      s.world.map && OccupancyGrid::why_not(s.world.bounds, s.params.grid).empty();
+  p.add(map_too_big ? "/world/map" : "/world/bounds",
+        why + " at params.grid.resolution_m " + fmt(s.params.grid.resolution_m) +
+            (map_too_big ? " m: the map is too large for the simulator's grid"
+                         : " m: make the world smaller or the cells larger"),
+        "/params/grid/resolution_m");
+}
+
+/// A map name must have been resolved (the reader reports why not at /world/map).
+void check_map_resolved(const World& w, Problems& p) {
+  if (!w.map_name.empty() && !w.map && !p.has_path("/world/map"))
+    p.add("/world/map", "map " + in_quotes(w.map_name) + " was not found");
 }
 
 void validate_into(const Scenario& s, Problems& p) {
   IdIndex ids;
   validate_world(s.world, p, ids);
+  check_map_resolved(s.world, p);
   validate_vehicles(s, p, ids);
   validate_mission(s, p);
   validate_params(s.params, p);

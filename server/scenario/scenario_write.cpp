@@ -57,13 +57,15 @@ json world_to_json(const World& w) {
   for (const DynamicObstacle& d : w.dynamic_obstacles)
     dynamic.push_back(dynamic_obstacle_to_json(d));
   const Bounds& b = w.bounds;
-  return {{"bounds",
-           {{"min_x_m", b.min_x_m},
-            {"min_y_m", b.min_y_m},
-            {"max_x_m", b.max_x_m},
-            {"max_y_m", b.max_y_m}}},
-          {"obstacles", obstacles},
-          {"dynamic_obstacles", dynamic}};
+  json out = {{"bounds",
+               {{"min_x_m", b.min_x_m},
+                {"min_y_m", b.min_y_m},
+                {"max_x_m", b.max_x_m},
+                {"max_y_m", b.max_y_m}}},
+              {"obstacles", obstacles},
+              {"dynamic_obstacles", dynamic}};
+  if (!w.map_name.empty()) out["map"] = w.map_name;  // only with a map: old dumps stay the same
+  return out;
 }
 
 json vehicle_to_json(const VehicleSpec& v) {
