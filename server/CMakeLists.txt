@@ -61,7 +61,7 @@ agv_server_part(NAME scenario
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp
+          sample_cursor.cpp map_store.cpp
   DEPENDS core telemetry LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
@@ -97,6 +97,7 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
+  site_maps.cpp
   DEPENDS core telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(

@@ -4,6 +4,8 @@
 
 #include "server/api/handlers.hpp"
 #include "server/api/router.hpp"
+#include "server/api/site_maps.hpp"
+#include "server/store/run_store.hpp"
 
 namespace agv {
 
@@ -35,6 +37,12 @@ const api::Router& router() {
       {"GET", "/runs/{id}/events", Auth::none, api::list_events},
       {"GET", "/runs/{id}/export.mcap", Auth::none, api::get_run_mcap},
       {"POST", "/formations/preview", Auth::none, api::preview_formation},
+      // Before /maps/occupancy: of two matching routes the later wins, so "occupancy" stays the
+      // grid (PUT refuses it as a map name).
+      {"GET", "/maps", Auth::none, api::list_maps},
+      {"GET", "/maps/{name}", Auth::none, api::get_map},
+      {"PUT", "/maps/{name}", Auth::bearer, api::put_map},
+      {"GET", "/maps/{name}/image.pgm", Auth::none, api::get_map_image},
       {"GET", "/maps/occupancy", Auth::none, api::get_occupancy},
       {"GET", "/openapi.json", Auth::none, api::get_openapi},
       {"GET", "/stream", Auth::none, api::get_stream},
@@ -52,7 +60,10 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
 }
 
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
-    : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}}) {}
+    : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}}) {
+  // Scenarios (REST and files alike) then find the maps stored in this database.
+  api::install_stored_map_lookup(store.path());
+}
 
 Api::~Api() = default;
 

@@ -1,0 +1,120 @@
+// The site map routes: PUT /maps/{name} round trip, every bad upload refused with the field
+// named and nothing stored, the list (stored and file maps), metadata, the PGM, and a scenario
+// naming a stored map.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "server/core/base64.hpp"
+#include "tests/server/server_test_env.hpp"
+
+namespace agv {
+namespace {
+
+using json = nlohmann::json;
+using test::ApiEnv;
+
+/// A 4 × 2 PGM at 0.5 m: the top row free, the bottom row occupied but for its last pixel.
+std::string tiny_pgm() {
+  std::string s = "P5\n4 2\n255\n";
+  s += std::string("\xfe\xfe\xfe\xfe", 4);
+  s += std::string("\x00\x00\x00\xfe", 4);
+  return s;
+}
+
+const char* const kYaml =
+    "image: tiny.pgm\nresolution: 0.5\norigin: [1.0, 2.0, 0.0]\nnegate: 0\n"
+    "occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+
+std::string upload(const std::string& yaml, const std::string& image) {
+  return json{{"yaml", yaml}, {"image_base64", base64_encode(image)}}.dump();
+}
+
+std::string first_pointer(const std::string& body) {
+  const json j = json::parse(body);
+  return j.contains("errors") && !j["errors"].empty() ? j["errors"][0]["pointer"].get<std::string>()
+                                                      : std::string("(none)");
+}
+
+TEST(SiteMapRoutes, UploadRoundTrip) {
+  ApiEnv env(0.0);
+  auto r = env.call("PUT", "/api/v1/maps/tiny", upload(kYaml, tiny_pgm()), true);
+  ASSERT_EQ(r.status, 201) << r.body;
+  json j = json::parse(r.body);
+  EXPECT_EQ(j["width"], 4);
+  EXPECT_EQ(j["height"], 2);
+  EXPECT_EQ(j["resolution_m"], 0.5);
+  EXPECT_EQ(j["origin"], json::array({1.0, 2.0}));
+  EXPECT_EQ(j["source"], "stored");
+  r = env.call("PUT", "/api/v1/maps/tiny", upload(kYaml, tiny_pgm()), true);
+  EXPECT_EQ(r.status, 200) << r.body;  // replaced
+
+  r = env.call("GET", "/api/v1/maps/tiny", "", false);
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["size_m"], json::array({2.0, 1.0}));
+  r = env.call("GET", "/api/v1/maps/tiny/image.pgm", "", false);
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "P5\n4 2\n255\n" + std::string("\xfe\xfe\xfe\xfe", 4) +
+                        std::string("\x00\x00\x00\xfe", 4));
+
+  r = env.call("GET", "/api/v1/maps", "", false);
+  ASSERT_EQ(r.status, 200);
+  bool tiny = false, warehouse = false;
+  const json list = json::parse(r.body);
+  for (const json& m : list["maps"]) {
+    tiny = tiny || (m["name"] == "tiny" && m["source"] == "stored");
+    warehouse = warehouse || (m["name"] == "warehouse" && m["source"] == "file");
+  }
+  EXPECT_TRUE(tiny) << r.body;
+  EXPECT_TRUE(warehouse) << r.body;
+  // The occupancy grid's route is still the grid.
+  EXPECT_EQ(env.call("GET", "/api/v1/maps/occupancy", "", false).status, 200);
+}
+
+TEST(SiteMapRoutes, BadUploadsNameTheFieldAndStoreNothing) {
+  ApiEnv env(0.0);
+  struct Case {
+    std::string body;
+    std::string pointer;
+  };
+  const std::string no_resolution = "image: t.pgm\norigin: [0, 0, 0]\n";
+  std::string bad_thresh = kYaml;
+  bad_thresh.replace(bad_thresh.find("0.65"), 4, "1.5");
+  const Case cases[] = {
+      {upload(kYaml, "not an image at all"), "/image_base64"},
+      {upload(no_resolution, tiny_pgm()), "/yaml/resolution"},
+      {upload(bad_thresh, tiny_pgm()), "/yaml/occupied_thresh"},
+      {json{{"yaml", kYaml}, {"image_base64", "***"}}.dump(), "/image_base64"},
+      {json{{"yaml", kYaml}}.dump(), "/image_base64"},
+      {json{{"image_base64", base64_encode(tiny_pgm())}}.dump(), "/yaml"},
+  };
+  for (const Case& c : cases) {
+    const auto r = env.call("PUT", "/api/v1/maps/bad", c.body, true);
+    EXPECT_EQ(r.status, 422) << c.body << "\n" << r.body;
+    EXPECT_EQ(first_pointer(r.body), c.pointer) << r.body;
+  }
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/bad", "{not json", true).status, 400);
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/bad", upload(kYaml, tiny_pgm()), false).status, 401);
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/a.b", upload(kYaml, tiny_pgm()), true).status, 422);
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/occupancy", upload(kYaml, tiny_pgm()), true).status, 422);
+  EXPECT_EQ(env.call("GET", "/api/v1/maps/bad", "", false).status, 404);
+}
+
+TEST(SiteMapRoutes, AScenarioNamesAStoredMap) {
+  ApiEnv env(0.0);
+  ASSERT_EQ(env.call("PUT", "/api/v1/maps/tiny2", upload(kYaml, tiny_pgm()), true).status, 201);
+  // The map covers x 1..3, y 2..3; its bottom row (y 2..2.5) is occupied but for x 2.5..3.
+  json s = {{"name", "on_tiny"},
+            {"world", {{"map", "tiny2"}}},
+            {"vehicles", json::array({{{"id", "a"}, {"pose", {1.5, 2.75, 0.0}}}})},
+            {"mission", {{"leader", "a"}, {"waypoints", json::array({{2.5, 2.75}})}}}};
+  auto r = env.call("PUT", "/api/v1/scenarios/on_tiny", s.dump(), true);
+  EXPECT_EQ(r.status, 201) << r.body;
+  s["vehicles"][0]["pose"] = {1.5, 2.3, 0.0};  // in the occupied row
+  r = env.call("PUT", "/api/v1/scenarios/on_tiny", s.dump(), true);
+  EXPECT_EQ(r.status, 422) << r.body;
+  EXPECT_EQ(first_pointer(r.body), "/vehicles/0/pose") << r.body;
+}
+
+}  // namespace
+}  // namespace agv
