@@ -97,7 +97,7 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
-  site_maps.cpp
+  site_maps.cpp route_preview.cpp
   DEPENDS core telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(

@@ -3,6 +3,7 @@
 #include "server/api/api.hpp"
 
 #include "server/api/handlers.hpp"
+#include "server/api/route_preview.hpp"
 #include "server/api/router.hpp"
 #include "server/api/site_maps.hpp"
 #include "server/store/run_store.hpp"
@@ -14,7 +15,8 @@ namespace {
 using api::Auth;
 
 // A route that changes state needs the bearer token; one that only reads or computes does not:
-// every GET, and POST /formations/preview (a POST only because its input is a mission body).
+// every GET, and POST /formations/preview and /routes/preview (POSTs only because their input
+// is a mission body).
 const api::Router& router() {
   static const api::Router r({
       {"GET", "/health", Auth::none, api::get_health},
@@ -37,6 +39,7 @@ const api::Router& router() {
       {"GET", "/runs/{id}/events", Auth::none, api::list_events},
       {"GET", "/runs/{id}/export.mcap", Auth::none, api::get_run_mcap},
       {"POST", "/formations/preview", Auth::none, api::preview_formation},
+      {"POST", "/routes/preview", Auth::none, api::preview_route},
       // Before /maps/occupancy: of two matching routes the later wins, so "occupancy" stays the
       // grid (PUT refuses it as a map name).
       {"GET", "/maps", Auth::none, api::list_maps},

@@ -58,10 +58,14 @@ Result<std::shared_ptr<const SiteMap>> MapCatalog::read(const std::string& name)
     stored = stored_;
     dirs = dirs_;
   }
+  // A failing store does not hide the files; it is the answer only when no file has the name.
+  std::optional<Problem> store_problem;
   if (stored) {
     auto hit = stored(name);
-    if (!hit) return hit.problem();
-    if (*hit) return **hit;
+    if (!hit)
+      store_problem = hit.problem();
+    else if (*hit)
+      return **hit;
   }
   for (const auto& dir : dirs) {
     const std::filesystem::path yaml = dir / (name + ".yaml");
@@ -74,6 +78,7 @@ Result<std::shared_ptr<const SiteMap>> MapCatalog::read(const std::string& name)
                                                      map.error().message);
     return std::shared_ptr<const SiteMap>(std::make_shared<SiteMap>(std::move(map).value()));
   }
+  if (store_problem) return *store_problem;
   return Problem::of(Problem::Kind::not_found, "no map named '" + name + "'");
 }
 

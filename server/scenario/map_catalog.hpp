@@ -36,7 +36,8 @@ class MapCatalog {
   /// Installs the lookup of stored maps (searched before the folders); empty = none.
   void set_stored_lookup(StoredLookup lookup);
   /// The map named `name`: not_found naming it when no source has it; invalid when the name is
-  /// not a map name or its files are not a map (the MapError's sentence).
+  /// not a map name or its files are not a map (the MapError's sentence). A failing stored
+  /// lookup falls through to the folders, and is the answer only when no folder has the name.
   Result<std::shared_ptr<const SiteMap>> find(const std::string& name);
   /// Drops the kept copy of `name` (the next find reads it again).
   void forget(const std::string& name);

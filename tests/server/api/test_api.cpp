@@ -47,7 +47,7 @@ TEST(ApiRoutes, RouteTableEqualsOpenApiPathsAndMethods) {
   const std::set<std::pair<std::string, std::string>> routed(table.begin(), table.end());
   EXPECT_EQ(routed.size(), table.size()) << "duplicate route";
   EXPECT_EQ(routed, documented);
-  EXPECT_EQ(routed.size(), 28U);  // 24 + the four site map routes
+  EXPECT_EQ(routed.size(), 29U);  // 24 + four site map routes + the route preview
 }
 
 TEST(ApiHelpers, PercentDecodeAndConstantTimeEqual) {
