@@ -65,7 +65,7 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
     : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}}) {
   // Scenarios (REST and files alike) then find the maps stored in this database.
-  api::install_stored_map_lookup(store.path());
+  install_stored_map_lookup(store.path());
 }
 
 Api::~Api() = default;

@@ -71,6 +71,10 @@ class Api {
 /// Every (method, path template) the router answers, paths relative to /api/v1
 /// (e.g. {"GET", "/runs/{id}"}).
 std::vector<std::pair<std::string, std::string>> api_routes();
+/// Makes scenarios (server/scenario/map_catalog.hpp) find the site maps stored in the database at
+/// `db_path` (PUT /maps/{name}) before the map files. Api's constructor calls it; a station calls
+/// it once more before its run manager loads the stored scenarios, which may name stored maps.
+void install_stored_map_lookup(const std::string& db_path);
 /// server/api/openapi.json, embedded at build time.
 std::string_view openapi_document();
 

@@ -164,7 +164,7 @@ ApiResponse get_map_image(const ApiServices& api, const RequestContext& request)
 
 }  // namespace agv::api
 
-namespace agv::api {
+namespace agv {
 
 void install_stored_map_lookup(const std::string& db_path) {
   map_catalog().set_stored_lookup(
@@ -182,4 +182,4 @@ void install_stored_map_lookup(const std::string& db_path) {
       });
 }
 
-}  // namespace agv::api
+}  // namespace agv

@@ -1,7 +1,7 @@
 #pragma once
 // The site map routes (site_maps.cpp): PUT /maps/{name}, GET /maps, GET /maps/{name}, GET
-// /maps/{name}/image.pgm; and the lookup that lets scenarios name stored maps. Private to
-// server/api/.
+// /maps/{name}/image.pgm (the lookup that lets scenarios name stored maps is declared in
+// api.hpp). Private to server/api/.
 #include <string>
 
 #include "server/api/router.hpp"
@@ -18,9 +18,5 @@ ApiResponse put_map(const ApiServices& api, const RequestContext& request);
 ApiResponse list_maps(const ApiServices& api, const RequestContext& request);
 ApiResponse get_map(const ApiServices& api, const RequestContext& request);
 ApiResponse get_map_image(const ApiServices& api, const RequestContext& request);
-
-/// Makes the process's map catalog (server/scenario/map_catalog.hpp) find the maps stored in the
-/// database at `db_path` before the map files.
-void install_stored_map_lookup(const std::string& db_path);
 
 }  // namespace agv::api

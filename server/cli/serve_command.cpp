@@ -166,6 +166,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
       !start_udp_source<JsonSourceOptions>("--json-udp", o.json_udp, *impl->fleet, impl->json,
                                            error))
     return nullptr;
+  install_stored_map_lookup(impl->store->path());  // before the stored scenarios are loaded
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
     if (error) *error = err;
