@@ -11,12 +11,13 @@ set(AGV_TESTS_control
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
-  sim/test_site_map_octomap.cpp)
+  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
   server/alarms/test_alarms.cpp
+  server/scenario/test_scenario_map.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
   server/telemetry/test_run_summary.cpp
@@ -29,6 +30,7 @@ set(AGV_TESTS_server
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
+  server/api/test_site_maps.cpp server/api/test_route_preview.cpp
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
