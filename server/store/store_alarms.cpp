@@ -117,8 +117,7 @@ Result<AlarmPage> RunStore::list_alarms(int page_size, const std::string& page_t
   if (!page_token.empty()) {
     const char* end = page_token.data() + page_token.size();
     auto [p, ec] = std::from_chars(page_token.data(), end, before);
-    if (ec != std::errc() || p != end || before <= 0)
-      return store_detail::bad_page_token();
+    if (ec != std::errc() || p != end || before <= 0) return store_detail::bad_page_token();
   }
   const int n = clamp_page(page_size);
   return guarded<Result<AlarmPage>>("list_alarms", store_detail::database_error(), [&] {

@@ -54,7 +54,8 @@ TEST_F(ScenarioMap, TheMapKeyResolvesAndRoundTrips) {
 }
 
 TEST_F(ScenarioMap, WorldsWithoutAMapWriteNoMapKey) {
-  const Result<StationScenario> r = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  const Result<StationScenario> r =
+      load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
   ASSERT_TRUE(r.ok());
   EXPECT_FALSE(scenario_to_json(*r)["world"].contains("map"));
   EXPECT_EQ(r->world.map, nullptr);
@@ -87,7 +88,8 @@ TEST_F(ScenarioMap, AVehicleInsideAWallIsAProblemNamingTheCell) {
 }
 
 TEST_F(ScenarioMap, WaypointsMustBeOnTheMapAndNotInAWall) {
-  Result<StationScenario> r = parse_scenario(on_warehouse("[7.2, 5.0, 1.57]", "[[7.2, 21.0], [4.5, 12]]"));
+  Result<StationScenario> r =
+      parse_scenario(on_warehouse("[7.2, 5.0, 1.57]", "[[7.2, 21.0], [4.5, 12]]"));
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(first_pointer(r), "/mission/waypoints/1");
   // Bounds wider than the map: inside the bounds but off the map.
@@ -135,7 +137,8 @@ TEST_F(ScenarioMap, ABrokenMapFileIsAProblemAtTheMapKey) {
 }
 
 TEST(WarehouseScenario, DrivesTheAislesWithoutCollision) {
-  const Result<StationScenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/warehouse.json");
+  const Result<StationScenario> l =
+      load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/warehouse.json");
   ASSERT_TRUE(l.ok()) << format_problems(issues_of(l));
   ASSERT_NE(l->world.map, nullptr);
   Simulator sim(*l);

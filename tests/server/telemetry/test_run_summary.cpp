@@ -83,7 +83,8 @@ namespace agv {
 namespace {
 
 std::unique_ptr<Simulator> run_file(const std::string& name, void (*edit)(Scenario&) = nullptr) {
-  Result<StationScenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
+  Result<StationScenario> l =
+      load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/" + name + ".json");
   EXPECT_TRUE(l.ok());
   Scenario sc = *l;
   if (edit != nullptr) edit(sc);
