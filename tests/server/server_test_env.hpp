@@ -115,6 +115,34 @@ struct ApiEnv {
     return n;
   }
 
+  /// POST /stop, which needs the token (401 without): 202 naming exactly `run` and one alarm,
+  /// with `external` vehicles stopped at once. Returns the answer's body.
+  nlohmann::json stop_all(const std::string& run, int external) const {
+    EXPECT_EQ(call("POST", "/api/v1/stop", "", false).status, 401);
+    const ApiResponse r = call("POST", "/api/v1/stop");
+    EXPECT_EQ(r.status, 202) << r.body;
+    nlohmann::json j = nlohmann::json::parse(r.body, nullptr, false);
+    EXPECT_EQ(j["runs"], nlohmann::json::array({run}));
+    EXPECT_EQ(j["external_vehicles"], external);
+    EXPECT_EQ(j["alarm_ids"].size(), 1u);
+    return j;
+  }
+
+  /// A run that `stopped` (stop_all's answer) holds: its resumption is refused (409, naming the
+  /// stop_all alarm) until the alarm is acknowledged (200; a second time 409), then accepted.
+  void resume_after_stop(const std::string& run, const nlohmann::json& stopped) const {
+    const std::string resumption = "/api/v1/runs/" + run + "/resumption";
+    const std::string alarm = "/api/v1/alarms/" + stopped["alarm_ids"][0].dump();
+    ApiResponse r = call("POST", resumption);
+    EXPECT_EQ(r.status, 409) << r.body;
+    EXPECT_EQ(nlohmann::json::parse(r.body, nullptr, false)["alarm_ids"], stopped["alarm_ids"]);
+    EXPECT_EQ(nlohmann::json::parse(call("GET", alarm).body, nullptr, false)["kind"], "stop_all");
+    EXPECT_EQ(call("POST", alarm + "/acknowledgement").status, 200);
+    EXPECT_EQ(call("POST", alarm + "/acknowledgement").status, 409);  // twice
+    r = call("POST", resumption);
+    EXPECT_EQ(r.status, 202) << r.body;
+  }
+
   /// Waits until the run is in a final status; returns it (or the last seen one on timeout).
   RunRecord wait_final(const std::string& id,
                        std::chrono::seconds timeout = std::chrono::seconds(60)) const {

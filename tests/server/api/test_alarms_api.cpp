@@ -87,12 +87,7 @@ TEST(AlarmsApi, StopAllPausesASimulatedRunUntilItsAlarmIsAcknowledged) {
   const std::string id = body_json(r)["id"];
   ASSERT_TRUE(
       eventually([&] { return env.runs->snapshot()->sim_time_s > 0.2; }, std::chrono::seconds(10)));
-  EXPECT_EQ(env.call("POST", "/api/v1/stop", "", false).status, 401);
-  r = env.call("POST", "/api/v1/stop");
-  ASSERT_EQ(r.status, 202) << r.body;
-  const json stopped = body_json(r);
-  EXPECT_EQ(stopped["runs"], json::array({id}));
-  EXPECT_EQ(stopped["external_vehicles"], 0);
+  const json stopped = env.stop_all(id, 0);
   ASSERT_EQ(stopped["alarm_ids"].size(), 1u);
   EXPECT_EQ(body_json(env.call("GET", "/api/v1/runs/" + id))["paused"], true);
   // Frozen: the simulated time stands still.
@@ -100,15 +95,8 @@ TEST(AlarmsApi, StopAllPausesASimulatedRunUntilItsAlarmIsAcknowledged) {
   const double t = env.runs->snapshot()->sim_time_s;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_EQ(env.runs->snapshot()->sim_time_s, t);
-  // Refused, naming the alarm, until it is acknowledged.
-  r = env.call("POST", "/api/v1/runs/" + id + "/resumption");
-  EXPECT_EQ(r.status, 409);
-  EXPECT_EQ(body_json(r)["alarm_ids"], stopped["alarm_ids"]);
+  env.resume_after_stop(id, stopped);
   const std::string alarm = "/api/v1/alarms/" + stopped["alarm_ids"][0].dump();
-  EXPECT_EQ(body_json(env.call("GET", alarm))["kind"], "stop_all");
-  ASSERT_EQ(env.call("POST", alarm + "/acknowledgement").status, 200);
-  r = env.call("POST", "/api/v1/runs/" + id + "/resumption");
-  EXPECT_EQ(r.status, 202) << r.body;
   EXPECT_TRUE(
       eventually([&] { return env.runs->snapshot()->sim_time_s > t; }, std::chrono::seconds(2)));
   EXPECT_EQ(body_json(env.call("GET", alarm))["state"], "cleared");

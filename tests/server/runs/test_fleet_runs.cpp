@@ -601,13 +601,7 @@ TEST(FleetRuns, StopAllStopsEveryVehicleAndPausesUntilItsAlarmIsAcknowledged) {
   const std::string id = env.dispatch(near_slots_doc("stop_all"));
   ASSERT_TRUE(wait_until([&] { return fake.get("agv1").velocity_cmds > 5; }, 3s));
   const int stops_before = fake.get("agv2").stops;
-  ApiResponse res = env.call("POST", "/api/v1/stop", "", false);
-  EXPECT_EQ(res.status, 401);
-  res = env.call("POST", "/api/v1/stop");
-  ASSERT_EQ(res.status, 202) << res.body;
-  const json stopped = body_json(res);
-  EXPECT_EQ(stopped["runs"], json::array({id}));
-  EXPECT_EQ(stopped["external_vehicles"], 3);
+  const json stopped = env.stop_all(id, 3);
   ASSERT_EQ(stopped["alarm_ids"].size(), 1u);
   EXPECT_GT(fake.get("agv2").stops, stops_before);  // sent before the answer
   EXPECT_TRUE(env.runs->paused(id));
@@ -616,12 +610,8 @@ TEST(FleetRuns, StopAllStopsEveryVehicleAndPausesUntilItsAlarmIsAcknowledged) {
   EXPECT_EQ(fake.get("agv1").velocity_cmds, a1.velocity_cmds);
   EXPECT_GE(fake.get("agv1").stops - a1.stops, 3);
   EXPECT_FALSE(env.events(id, "paused").empty());
+  env.resume_after_stop(id, stopped);
   const std::string alarm = "/api/v1/alarms/" + stopped["alarm_ids"][0].dump();
-  EXPECT_EQ(body_json(env.call("GET", alarm))["kind"], "stop_all");
-  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 409);
-  ASSERT_EQ(env.call("POST", alarm + "/acknowledgement").status, 200);
-  EXPECT_EQ(env.call("POST", alarm + "/acknowledgement").status, 409);  // twice
-  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
   ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 1s));
   EXPECT_EQ(body_json(env.call("GET", alarm))["state"], "cleared");  // resumed: over
   EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);

@@ -4,31 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
 #include "server/scenario/scenario_loader.hpp"
+#include "tests/server/scenario/scenario_test_util.hpp"
 
 namespace agv {
 namespace {
 
-using json = nlohmann::json;
-
-std::string scenario_path(const std::string& name) {
-  return std::string(AGV_SCENARIO_DIR) + "/" + name + ".json";
-}
-
-json load_json(const std::string& name) {
-  std::ifstream in(scenario_path(name), std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return json::parse(s.str());
-}
-
-Result<StationScenario> with(json j, const std::string& pointer, const json& value) {
-  j[json::json_pointer(pointer)] = value;
-  return parse_scenario(j.dump());
-}
+using namespace scenario_test;
 
 std::string problems_of(const Result<StationScenario>& l) { return format_problems(issues_of(l)); }
 
@@ -80,7 +63,7 @@ TEST(ScenarioSources, ShippedMavlinkAndJsonScenarios) {
 }
 
 TEST(ScenarioSources, RoundTripOfEveryNewField) {
-  json doc = load_json("paper");
+  json doc = scenario_json("paper");
   doc["vehicles"][0] = {{"id", "agv1"},
                         {"pose", {0, 0, 0}},
                         {"source", "mavlink"},
@@ -111,7 +94,7 @@ TEST(ScenarioSources, RoundTripOfEveryNewField) {
 }
 
 TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
-  const json m = load_json("paper_mavlink");
+  const json m = scenario_json("paper_mavlink");
   json no_id = m;
   no_id["vehicles"][1].erase("system_id");
   expect_only(parse_scenario(no_id.dump()), "/vehicles/1", "missing required key 'system_id'");
@@ -124,16 +107,16 @@ TEST(ScenarioSources, MavlinkSystemIdRequiredInRangeAndUnique) {
   expect_only(with(m, "/vehicles/2/system_id", 1), "/vehicles/2/system_id",
               "duplicate MAVLink system id 1 (also at /vehicles/0/system_id)");
   // The same number on a JSON vehicle is no clash: only a sim/json vehicle may not carry the key.
-  expect_only(with(load_json("paper"), "/vehicles/0/system_id", 1), "/vehicles/0/system_id",
+  expect_only(with(scenario_json("paper"), "/vehicles/0/system_id", 1), "/vehicles/0/system_id",
               "only used with source 'mavlink' (source is 'sim')");
-  expect_only(with(load_json("paper"), "/vehicles/0/autopilot", "px4"), "/vehicles/0/autopilot",
+  expect_only(with(scenario_json("paper"), "/vehicles/0/autopilot", "px4"), "/vehicles/0/autopilot",
               "only used with source 'mavlink'");
   expect_only(with(m, "/vehicles/0/autopilot", "inav"), "/vehicles/0/autopilot",
               "unknown autopilot 'inav'");
 }
 
 TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
-  const json m = load_json("paper_mavlink");
+  const json m = scenario_json("paper_mavlink");
   const Result<StationScenario> none = parse_scenario(m.dump());
   ASSERT_TRUE(none.ok()) << problems_of(none);
   EXPECT_FALSE(
@@ -171,13 +154,14 @@ TEST(ScenarioSources, MavlinkGpsOriginParsedValidatedAndRoundTripped) {
               "/vehicles/0/gps_origin/height", "unknown key 'height'");
   expect_only(with(m, "/vehicles/0/gps_origin", json::array({47, 8})), "/vehicles/0/gps_origin",
               "expected an object");
-  expect_only(with(load_json("paper"), "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}}),
-              "/vehicles/0/gps_origin", "only used with source 'mavlink' (source is 'sim')");
+  expect_only(
+      with(scenario_json("paper"), "/vehicles/0/gps_origin", {{"lat_deg", 0}, {"lon_deg", 0}}),
+      "/vehicles/0/gps_origin", "only used with source 'mavlink' (source is 'sim')");
 }
 
 TEST(ScenarioSources, UnknownSourceIsOneProblem) {
   // The source is unknown, so the system_id it would need is not also reported.
-  json j = load_json("paper_mavlink");
+  json j = scenario_json("paper_mavlink");
   j["vehicles"][0]["source"] = "ros";
   j["vehicles"][0].erase("system_id");
   expect_only(parse_scenario(j.dump()), "/vehicles/0/source",
@@ -185,7 +169,7 @@ TEST(ScenarioSources, UnknownSourceIsOneProblem) {
 }
 
 TEST(ScenarioSources, JsonBodiesAreUniqueAndOnlyOnJsonVehicles) {
-  const json j = load_json("paper_json");
+  const json j = scenario_json("paper_json");
   expect_only(with(j, "/vehicles/2/body", "agv1"), "/vehicles/2/body",
               "duplicate JSON body 'agv1' (also used by /vehicles/0)");
   expect_only(with(j, "/vehicles/2/body", ""), "/vehicles/2/body", "must be a non-empty string");
@@ -194,25 +178,25 @@ TEST(ScenarioSources, JsonBodiesAreUniqueAndOnlyOnJsonVehicles) {
   k["vehicles"][2].erase("body");
   k["vehicles"][0]["body"] = "agv3";
   expect_only(parse_scenario(k.dump()), "/vehicles/2/body", "duplicate JSON body 'agv3'");
-  expect_only(with(load_json("paper"), "/vehicles/1/body", "b"), "/vehicles/1/body",
+  expect_only(with(scenario_json("paper"), "/vehicles/1/body", "b"), "/vehicles/1/body",
               "only used with source 'json' (source is 'sim')");
 }
 
 TEST(ScenarioSources, RelayNeedsAnExternalLeader) {
-  expect_only(with(load_json("paper"), "/mission/mode", "relay"), "/mission/mode",
+  expect_only(with(scenario_json("paper"), "/mission/mode", "relay"), "/mission/mode",
               "relay mode needs an external leader");
   // A real leader with simulated followers is fine in relay mode.
-  json j = load_json("paper");
+  json j = scenario_json("paper");
   j["vehicles"][0]["source"] = "json";
   j["mission"]["mode"] = "relay";
   const Result<StationScenario> l = parse_scenario(j.dump());
   EXPECT_TRUE(l.ok()) << problems_of(l);
-  expect_only(with(load_json("paper"), "/mission/mode", "autonomous"), "/mission/mode",
+  expect_only(with(scenario_json("paper"), "/mission/mode", "autonomous"), "/mission/mode",
               "unknown run mode 'autonomous' (expected one of: control, relay)");
 }
 
 TEST(ScenarioSources, InlineMissionTakesTheMode) {
-  json j = load_json("paper_json");
+  json j = scenario_json("paper_json");
   const StationScenario base = *parse_scenario(j.dump());
   const Result<StationScenario> l = apply_mission_json(base, json{{"mode", "relay"}});
   ASSERT_TRUE(l.ok()) << problems_of(l);

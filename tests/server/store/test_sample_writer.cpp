@@ -4,12 +4,6 @@
 #include <SQLiteCpp/SQLiteCpp.h>
 
 #include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <random>
-#include <regex>
-#include <set>
 #include <thread>
 
 #include "server/store/run_store.hpp"
@@ -18,11 +12,7 @@
 namespace agv {
 namespace {
 
-namespace fs = std::filesystem;
-using test::full_sample;
-using test::known_version;
-using test::RunStoreTest;
-using test::sq;
+using namespace test;  // the fixture and its row builders
 
 TEST_F(RunStoreTest, WriterCommitsTenThousandSamplesOnFlush) {
   auto store = open_store();
@@ -155,7 +145,7 @@ TEST_F(RunStoreTest, StopDrainsTheQueue) {
     writer->enqueue(EventRow{id, 1.0, "goal_reached", "a", "", ""});
   }
   EXPECT_EQ(store->count_samples(id), 1000);
-  EXPECT_EQ(store->list_events(id, 10, "")->events.size(), 1u);
+  EXPECT_EQ(store->list_events(id, 10, "").value().events.size(), 1u);
 }
 
 TEST_F(RunStoreTest, EnqueueAfterStopIsRefused) {

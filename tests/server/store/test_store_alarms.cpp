@@ -103,7 +103,7 @@ TEST_F(StoreAlarmsTest, OpenAlarmsAndFilteredPagesNewestFirst) {
   ASSERT_EQ(p1->alarms.size(), 2u);
   EXPECT_EQ(p1->next_page_token, "4");
   const Result<AlarmPage> p3 =
-      store->list_alarms(2, store->list_alarms(2, p1->next_page_token)->next_page_token);
+      store->list_alarms(2, store->list_alarms(2, p1->next_page_token).value().next_page_token);
   ASSERT_EQ(p3->alarms.size(), 1u);
   EXPECT_EQ(p3->alarms[0].id, 1);
   EXPECT_TRUE(p3->next_page_token.empty());

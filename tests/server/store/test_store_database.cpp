@@ -4,13 +4,6 @@
 #include <SQLiteCpp/SQLiteCpp.h>
 
 #include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <random>
-#include <regex>
-#include <set>
-#include <thread>
 
 #include "server/store/run_store.hpp"
 #include "tests/server/store/run_store_fixture.hpp"
@@ -18,11 +11,7 @@
 namespace agv {
 namespace {
 
-namespace fs = std::filesystem;
-using test::full_sample;
-using test::known_version;
-using test::RunStoreTest;
-using test::sq;
+using namespace test;  // the fixture and its row builders
 
 // --- migrations ---------------------------------------------------------------------------------
 
