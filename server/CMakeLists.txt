@@ -66,7 +66,7 @@ agv_server_part(NAME scenario
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp store_alarms.cpp map_store.cpp
+          sample_cursor.cpp store_alarms.cpp store_maps.cpp
   DEPENDS core telemetry alarms LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)

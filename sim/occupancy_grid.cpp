@@ -41,6 +41,18 @@ long snap_up(double v, double res) {
                                                               : static_cast<long>(std::ceil(q));
 }
 
+/// The grid's cells in OctoMap keys: [x0, x1) x [y0, y1), at least one cell each way.
+struct KeyRange {
+  long x0, y0, x1, y1;
+  long cells() const { return (x1 - x0) * (y1 - y0); }
+};
+KeyRange key_range(const Bounds& bounds, double res) {
+  const long x0 = snap_down(bounds.min_x_m, res);
+  const long y0 = snap_down(bounds.min_y_m, res);
+  return {x0, y0, std::max(snap_up(bounds.max_x_m, res), x0 + 1),
+          std::max(snap_up(bounds.max_y_m, res), y0 + 1)};
+}
+
 constexpr std::uint8_t kKnown = 1;
 constexpr std::uint8_t kDirty = 2;
 constexpr long kKeyCentre = 32768;  // OcTree (16 levels): key = floor(x / res) + 32768
@@ -299,14 +311,11 @@ std::string OccupancyGrid::why_not(const Bounds& bounds, const GridParams& param
   if (std::abs(bounds.min_x_m / res) > lim || std::abs(bounds.max_x_m / res) > lim ||
       std::abs(bounds.min_y_m / res) > lim || std::abs(bounds.max_y_m / res) > lim)
     return "bounds too large for the grid resolution";
-  const long x0 = snap_down(bounds.min_x_m, res);
-  const long y0 = snap_down(bounds.min_y_m, res);
-  const long x1 = std::max(snap_up(bounds.max_x_m, res), x0 + 1);
-  const long y1 = std::max(snap_up(bounds.max_y_m, res), y0 + 1);
-  if ((x1 - x0) * (y1 - y0) > kMaxCells)
-    return "the grid would have " + std::to_string((x1 - x0) * (y1 - y0)) + " cells, more than " +
+  const KeyRange k = key_range(bounds, res);
+  if (k.cells() > kMaxCells)
+    return "the grid would have " + std::to_string(k.cells()) + " cells, more than " +
            std::to_string(kMaxCells);
-  if (x0 < -kKeyCentre || y0 < -kKeyCentre || x1 > kKeyCentre || y1 > kKeyCentre)
+  if (k.x0 < -kKeyCentre || k.y0 < -kKeyCentre || k.x1 > kKeyCentre || k.y1 > kKeyCentre)
     return "the grid would leave OctoMap's key range (" + std::to_string(kKeyCentre) +
            " cells either side of 0)";
   return {};
@@ -316,10 +325,7 @@ OccupancyGrid::OccupancyGrid(const Bounds& bounds, const GridParams& params) : p
   if (const std::string why = why_not(bounds, params); !why.empty())
     throw std::invalid_argument("OccupancyGrid: " + why);
   const double res = params.resolution_m;
-  const long x0 = snap_down(bounds.min_x_m, res);
-  const long y0 = snap_down(bounds.min_y_m, res);
-  const long x1 = std::max(snap_up(bounds.max_x_m, res), x0 + 1);
-  const long y1 = std::max(snap_up(bounds.max_y_m, res), y0 + 1);
+  const auto [x0, y0, x1, y1] = key_range(bounds, res);
 
   impl_ = std::make_unique<Impl>(res);
   Impl& m = *impl_;

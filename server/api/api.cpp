@@ -67,14 +67,18 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
 }
 
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
-    : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}}) {
+    : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}, {}}) {
   // Scenarios (REST and files alike) then find the maps stored in this database.
-  install_stored_map_lookup(store.path());
+  install_stored_map_lookup(store);
 }
 
-Api::~Api() = default;
+Api::~Api() { clear_stored_map_lookup(); }
 
 std::uint64_t Api::run_cache_hits() const { return services_->finished_runs.hits(); }
+
+void Api::add_health_section(std::string name, std::function<nlohmann::json()> section) {
+  services_->health.add(std::move(name), std::move(section));
+}
 
 // Decode the target (404 outside the API, 400 on a bad escape), match it (404 no such path, 405
 // with Allow), check the body limit (413) and the token (401), then the route's handler. An

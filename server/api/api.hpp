@@ -63,6 +63,10 @@ class Api {
   const ApiOptions& options() const { return options_; }
   /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
   std::uint64_t run_cache_hits() const;
+  /// Adds the member `name` to GET /health, filled by `section` at each request, for a part
+  /// above the API (the Foxglove server's counters). `section` runs on the HTTP thread: it must
+  /// be thread-safe and outlive the Api's requests.
+  void add_health_section(std::string name, std::function<nlohmann::json()> section);
 
  private:
   ApiOptions options_;
@@ -72,10 +76,12 @@ class Api {
 /// Every (method, path template) the router answers, paths relative to /api/v1
 /// (e.g. {"GET", "/runs/{id}"}).
 std::vector<std::pair<std::string, std::string>> api_routes();
-/// Makes scenarios (server/scenario/map_catalog.hpp) find the site maps stored in the database at
-/// `db_path` (PUT /maps/{name}) before the map files. Api's constructor calls it; a station calls
-/// it once more before its run manager loads the stored scenarios, which may name stored maps.
-void install_stored_map_lookup(const std::string& db_path);
+/// Makes scenarios (server/scenario/map_catalog.hpp) find the site maps stored in `store`
+/// (PUT /maps/{name}) before the map files, until clear_stored_map_lookup(). `store` must outlive
+/// the lookup: Api's constructor installs it and its destructor clears it; a station installs it
+/// once more before its run manager loads the stored scenarios, which may name stored maps.
+void install_stored_map_lookup(RunStore& store);
+void clear_stored_map_lookup();
 /// server/api/openapi.json, embedded at build time.
 std::string_view openapi_document();
 

@@ -7,10 +7,13 @@
 // server/api/.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <unordered_map>
+#include <utility>
+#include <vector>
 
 #include "server/api/api.hpp"
 #include "server/api/router.hpp"
@@ -40,11 +43,29 @@ class FinishedRunCache {
   std::uint64_t hits_ = 0;
 };
 
+/// Members of GET /health that parts above the API add (Api::add_health_section).
+class HealthSections {
+ public:
+  void add(std::string name, std::function<nlohmann::json()> section) {
+    std::lock_guard lock(mutex_);
+    sections_.emplace_back(std::move(name), std::move(section));
+  }
+  void fill(nlohmann::json& health) const {
+    std::lock_guard lock(mutex_);
+    for (const auto& [name, section] : sections_) health[name] = section();
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<std::pair<std::string, std::function<nlohmann::json()>>> sections_;
+};
+
 struct ApiServices {
   RunManager& runs;
   RunStore& store;
   const ApiOptions& options;
   mutable FinishedRunCache finished_runs;
+  HealthSections health;
 };
 
 // service.cpp

@@ -244,22 +244,26 @@ const char* title_of(Problem::Kind kind) {
 
 ApiResponse respond(const Problem& problem) {
   const int status = status_of(problem.kind);
-  if (problem.kind == Problem::Kind::malformed && problem.position > 0) {
-    ApiResponse r = problem_response(status, title_of(problem.kind), problem.detail);
-    json j = json::parse(r.body);
-    j["position"] = problem.position;
-    r.body = j.dump();
-    return r;
+  ApiResponse r;
+  if (problem.kind == Problem::Kind::invalid) {
+    json errors = json::array();
+    for (const Issue& i : problem.issues)
+      errors.push_back({{"pointer", i.pointer}, {"detail", i.detail}});
+    r = problem_response(
+        status, title_of(problem.kind),
+        std::to_string(problem.issues.size()) + " problem(s) in the request body; see errors",
+        errors);
+  } else {
+    r = problem_response(status, title_of(problem.kind), problem.detail);
   }
-  if (problem.kind != Problem::Kind::invalid)
-    return problem_response(status, title_of(problem.kind), problem.detail);
-  json errors = json::array();
-  for (const Issue& i : problem.issues)
-    errors.push_back({{"pointer", i.pointer}, {"detail", i.detail}});
-  return problem_response(
-      status, title_of(problem.kind),
-      std::to_string(problem.issues.size()) + " problem(s) in the request body; see errors",
-      errors);
+  // RFC 9457 extension members, where the kind has them.
+  const bool with_position = problem.kind == Problem::Kind::malformed && problem.position > 0;
+  if (!with_position && problem.alarm_ids.empty()) return r;
+  json j = json::parse(r.body);
+  if (with_position) j["position"] = problem.position;
+  if (!problem.alarm_ids.empty()) j["alarm_ids"] = problem.alarm_ids;
+  r.body = j.dump();
+  return r;
 }
 
 ApiResponse not_found(const std::string& detail) {

@@ -83,7 +83,7 @@ Result<std::optional<std::string>> read_idempotency_key(const RequestContext& re
 // A run dispatched for a POST /runs body, and what the run's config holds when the body is the
 // one that started it (a replay of its idempotency key).
 struct Dispatched {
-  DispatchResult result;
+  Result<DispatchedRun> result = Problem{};
   json same_as;
 };
 
@@ -94,8 +94,8 @@ Result<Dispatched> dispatch(const ApiServices& api, const json& body,
     const json& of = body.at("rerun_of");
     if (!of.is_string()) return invalid({{"/rerun_of", "must be a run id (string)"}});
     d.result = api.runs.rerun(of.get<std::string>(), key);
-    if (d.result.kind == DispatchResult::Kind::not_found)
-      return invalid({{"/rerun_of", d.result.detail}});
+    if (!d.result && d.result.problem().kind == Problem::Kind::not_found)
+      return invalid({{"/rerun_of", d.result.problem().detail}});
     d.same_as = {{"rerun_of", of}};
   } else if (body.contains("mission_id")) {
     const json& id = body.at("mission_id");
@@ -122,26 +122,11 @@ bool is_same_request(const RunRecord& run, const json& same_as) {
   return same;
 }
 
-ApiResponse dispatch_response(const DispatchResult& d) {
-  switch (d.kind) {
-    case DispatchResult::Kind::started:
-    case DispatchResult::Kind::existing: {
-      ApiResponse r = json_response(202, run_json(*d.run));
-      r.headers.emplace_back("Location", std::string(kApiPrefix) + "/runs/" + d.run->id);
-      if (d.kind == DispatchResult::Kind::existing)
-        r.headers.emplace_back("Idempotent-Replayed", "true");
-      return r;
-    }
-    case DispatchResult::Kind::invalid:
-      return unprocessable(d.issues);
-    case DispatchResult::Kind::not_found:
-      return not_found(d.detail);
-    case DispatchResult::Kind::conflict:
-      return conflict(d.detail);
-    case DispatchResult::Kind::error:
-      break;
-  }
-  return respond(Problem::of(Problem::Kind::unavailable, d.detail));
+ApiResponse dispatch_response(const DispatchedRun& d) {
+  ApiResponse r = json_response(202, run_json(d.run));
+  r.headers.emplace_back("Location", std::string(kApiPrefix) + "/runs/" + d.run.id);
+  if (d.replayed) r.headers.emplace_back("Idempotent-Replayed", "true");
+  return r;
 }
 
 ApiResponse no_run(const std::string& id) { return not_found("no run " + id); }
@@ -179,14 +164,14 @@ ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
   if (!key) return respond(key.problem());
   Result<Dispatched> d = dispatch(api, *body, *key);
   if (!d) return respond(d.problem());
-  const DispatchResult& result = d->result;
-  const bool replay = result.kind == DispatchResult::Kind::existing && result.run;
-  if (replay && !is_same_request(*result.run, d->same_as))
+  if (!d->result) return respond(d->result.problem());
+  const DispatchedRun& run = *d->result;
+  if (run.replayed && !is_same_request(run.run, d->same_as))
     return problem_response(
         422, "Idempotency-Key is already used",
-        "the Idempotency-Key " + key->value_or("") + " was used for run " + result.run->id +
+        "the Idempotency-Key " + key->value_or("") + " was used for run " + run.run.id +
             " with a different request body; use a new key for a different request");
-  return dispatch_response(result);
+  return dispatch_response(run);
 }
 
 ApiResponse get_run(const ApiServices& api, const RequestContext& request) {
@@ -229,27 +214,10 @@ ApiResponse resume_run(const ApiServices& api, const RequestContext& request) {
   auto run = api.store.get_run(request.param(0));
   if (!run) return no_run(request.param(0));
   if (is_terminal(run->status)) return already_ended(*run);
-  const ResumeResult r = api.runs.resume(run->id);
-  switch (r.kind) {
-    case ResumeResult::Kind::accepted: {
-      json j = run_json(*run);
-      j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
-      return json_response(202, j);
-    }
-    case ResumeResult::Kind::unacknowledged: {
-      // The refusal names the alarms to acknowledge: in its words and as alarm_ids.
-      ApiResponse res = conflict(r.detail);
-      json j = json::parse(res.body);
-      j["alarm_ids"] = r.alarm_ids;
-      res.body = j.dump();
-      return res;
-    }
-    case ResumeResult::Kind::still_lost:
-    case ResumeResult::Kind::not_paused:
-    case ResumeResult::Kind::not_active:
-      break;
-  }
-  return conflict(r.detail);
+  if (Status resumed = api.runs.resume(run->id); !resumed) return respond(resumed.problem());
+  json j = run_json(*run);
+  j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
+  return json_response(202, j);
 }
 
 }  // namespace agv::api

@@ -11,18 +11,20 @@ namespace agv::api {
 ApiResponse get_health(const ApiServices& api, const RequestContext&) {
   const auto snap = api.runs.snapshot();
   const ConnectionSettings cs = api.store.connection_settings();
-  return json_response(200, {{"status", "ok"},
-                             {"version", AGV_VERSION},
-                             {"session_id", api.options.session_id},
-                             {"active_run", opt_json(api.runs.active_run())},
-                             {"active_runs", api.runs.active_runs()},
-                             {"speed", api.runs.speed()},
-                             {"sim_time_s", snap->sim_time_s},
-                             {"database",
-                              {{"schema_version", api.store.schema_version()},
-                               {"journal_mode", cs.journal_mode},
-                               {"errors", api.store.error_count()}}},
-                             {"samples_dropped", api.runs.samples_dropped()}});
+  nlohmann::json health = {{"status", "ok"},
+                           {"version", AGV_VERSION},
+                           {"session_id", api.options.session_id},
+                           {"active_run", opt_json(api.runs.active_run())},
+                           {"active_runs", api.runs.active_runs()},
+                           {"speed", api.runs.speed()},
+                           {"sim_time_s", snap->sim_time_s},
+                           {"database",
+                            {{"schema_version", api.store.schema_version()},
+                             {"journal_mode", cs.journal_mode},
+                             {"errors", api.store.error_count()}}},
+                           {"samples_dropped", api.runs.samples_dropped()}};
+  api.health.fill(health);
+  return json_response(200, health);
 }
 
 ApiResponse get_openapi(const ApiServices&, const RequestContext&) {

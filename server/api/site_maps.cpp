@@ -11,7 +11,6 @@
 #include "server/api/handlers.hpp"
 #include "server/core/base64.hpp"
 #include "server/scenario/map_catalog.hpp"
-#include "server/store/map_store.hpp"
 #include "server/store/run_store.hpp"
 
 namespace agv::api {
@@ -96,7 +95,7 @@ ApiResponse put_map(const ApiServices& api, const RequestContext& request) {
   rec.resolution_m = m.resolution_m;
   rec.origin_x_m = m.origin_x_m;
   rec.origin_y_m = m.origin_y_m;
-  const Result<bool> created = put_stored_map(api.store.path(), rec);
+  const Result<bool> created = api.store.put_map(rec);
   if (!created) return respond(created.problem());
   map_catalog().forget(name);
   ApiResponse r = json_response(*created ? 201 : 200, map_json(name, m, "stored"));
@@ -107,7 +106,7 @@ ApiResponse put_map(const ApiServices& api, const RequestContext& request) {
 ApiResponse list_maps(const ApiServices& api, const RequestContext&) {
   json list = json::array();
   std::vector<std::string> seen;
-  const Result<std::vector<MapRecord>> stored = list_stored_maps(api.store.path());
+  const Result<std::vector<MapRecord>> stored = api.store.list_maps();
   if (!stored) return respond(stored.problem());
   for (const MapRecord& m : *stored) {
     seen.push_back(m.name);
@@ -138,7 +137,7 @@ Result<std::pair<std::shared_ptr<const SiteMap>, bool>> find_map(const ApiServic
     return map.problem().kind == Problem::Kind::invalid
                ? Problem::of(Problem::Kind::not_found, map.problem().detail)
                : map.problem();
-  const auto stored = get_stored_map(api.store.path(), name);
+  const auto stored = api.store.get_map(name);
   return std::pair{*map, stored && stored->has_value()};
 }
 
@@ -166,10 +165,10 @@ ApiResponse get_map_image(const ApiServices& api, const RequestContext& request)
 
 namespace agv {
 
-void install_stored_map_lookup(const std::string& db_path) {
+void install_stored_map_lookup(RunStore& store) {
   map_catalog().set_stored_lookup(
-      [db_path](const std::string& name) -> Result<std::optional<std::shared_ptr<const SiteMap>>> {
-        const Result<std::optional<MapRecord>> rec = get_stored_map(db_path, name);
+      [&store](const std::string& name) -> Result<std::optional<std::shared_ptr<const SiteMap>>> {
+        const Result<std::optional<MapRecord>> rec = store.get_map(name);
         if (!rec) return rec.problem();
         if (!rec->has_value()) return std::optional<std::shared_ptr<const SiteMap>>{};
         const MapRecord& m = **rec;
@@ -181,5 +180,7 @@ void install_stored_map_lookup(const std::string& db_path) {
             std::make_shared<const SiteMap>(std::move(map).value())};
       });
 }
+
+void clear_stored_map_lookup() { map_catalog().set_stored_lookup({}); }
 
 }  // namespace agv

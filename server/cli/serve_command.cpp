@@ -106,6 +106,10 @@ struct Station::Impl {
   std::unique_ptr<HttpServer> http;
   std::unique_ptr<FoxgloveServer> foxglove;
   bool stopped = false;
+  ~Impl() { clear_stored_map_lookup(); }  // the lookup refers to `store`, destroyed next
+  Impl() = default;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 };
 
 std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* error) {
@@ -166,7 +170,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
       !start_udp_source<JsonSourceOptions>("--json-udp", o.json_udp, *impl->fleet, impl->json,
                                            error))
     return nullptr;
-  install_stored_map_lookup(impl->store->path());  // before the stored scenarios are loaded
+  install_stored_map_lookup(*impl->store);  // before the stored scenarios are loaded
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
     if (error) *error = err;
@@ -202,6 +206,9 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
       if (error) *error = err;
       return nullptr;
     }
+    // The HTTP server is shut down before the Foxglove server is destroyed (Station::stop).
+    impl->api->add_health_section(
+        "foxglove", [fox = impl->foxglove.get()] { return stats_json(fox->stats()); });
   }
   return std::unique_ptr<Station>(new Station(std::move(impl)));
 }

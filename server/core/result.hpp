@@ -4,6 +4,7 @@
 // holds either a value or a Problem. The API turns a Problem into RFC 9457 problem+json; the CLI
 // prints it. Exceptions are for programming errors only.
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <variant>
@@ -33,9 +34,11 @@ struct Problem {
   std::string detail;
   std::vector<Issue> issues;
   std::size_t position = 0;  ///< malformed: 1-based byte where reading stopped (0: not known)
+  /// conflict: the alarms that must be acknowledged first (problem+json member `alarm_ids`).
+  std::vector<std::int64_t> alarm_ids;
 
   static Problem of(Kind k, std::string detail, std::vector<Issue> issues = {}) {
-    return Problem{k, std::move(detail), std::move(issues)};
+    return Problem{k, std::move(detail), std::move(issues), 0, {}};
   }
 };
 
@@ -67,13 +70,17 @@ class [[nodiscard]] Result {
   Result(Problem problem) : v_(std::move(problem)) {}  // NOLINT(google-explicit-constructor)
   bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
+  // On a temporary Result the value is moved out, never referenced: `for (auto& x : f().value())`
+  // and `f()->member` in a range-for would otherwise refer into a Result already destroyed.
   T& value() & { return std::get<0>(v_); }
   const T& value() const& { return std::get<0>(v_); }
-  T&& value() && { return std::get<0>(std::move(v_)); }
+  T value() && { return std::get<0>(std::move(v_)); }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
-  T* operator->() { return &value(); }
-  const T* operator->() const { return &value(); }
+  T operator*() && { return std::move(*this).value(); }
+  T* operator->() & { return &value(); }
+  const T* operator->() const& { return &value(); }
+  T* operator->() && = delete;
   const Problem& problem() const { return std::get<1>(v_); }
   Problem&& take_problem() && { return std::get<1>(std::move(v_)); }
 

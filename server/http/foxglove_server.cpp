@@ -394,4 +394,13 @@ FoxgloveServerStats FoxgloveServer::stats() const {
   return s;
 }
 
+nlohmann::json stats_json(const FoxgloveServerStats& s) {
+  return {{"connections", s.connections},
+          {"open", s.open},
+          {"refused", s.refused},
+          {"messages_sent", s.messages_sent},
+          {"messages_dropped", s.messages_dropped},
+          {"bad_messages", s.bad_messages}};
+}
+
 }  // namespace agv

@@ -9,6 +9,8 @@
 #include <memory>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 namespace agv {
 
 class RunManager;
@@ -33,6 +35,9 @@ struct FoxgloveServerStats {
   std::uint64_t messages_dropped = 0;  ///< replaced unsent, or pushed out of the event queue
   std::uint64_t bad_messages = 0;      ///< client messages answered with an error status
 };
+
+/// The counters as GET /health shows them (member "foxglove").
+nlohmann::json stats_json(const FoxgloveServerStats& s);
 
 class FoxgloveServer {
  public:

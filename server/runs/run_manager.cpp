@@ -124,9 +124,10 @@ Status RunManager::put_scenario(const std::string& name, const json& doc) {
   d["name"] = name;
   Result<StationScenario> l = parse_scenario_json(d);
   if (!l) return std::move(l).take_problem();
-  // Answered as the other 422s so far; a store failure would rather be `unavailable`.
+  // A valid scenario the store cannot keep is the station's failure, not the client's: 503.
   if (!store_.put_scenario(name, scenario_to_json(*l)))
-    return invalid_scenario({{"", "could not store the scenario: " + store_.last_error()}});
+    return Problem::of(Problem::Kind::unavailable,
+                       "could not store the scenario: " + store_.last_error());
   std::lock_guard lock(registry_mutex_);
   registry_[name] = std::move(*l);
   return Ok{};
@@ -171,15 +172,10 @@ Result<StationScenario> RunManager::resolve_mission(const json& mission,
   return l;
 }
 
-DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
-                                    const std::optional<std::string>& key) {
+Result<DispatchedRun> RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
+                                           const std::optional<std::string>& key) {
   Result<StationScenario> l = resolve_mission(mission, pointer_prefix);
-  if (!l) {
-    DispatchResult r;
-    r.kind = DispatchResult::Kind::invalid;
-    r.issues = std::move(l).take_problem().issues;
-    return r;
-  }
+  if (!l) return std::move(l).take_problem();
   json config;
   config["scenario"] = scenario_to_json(*l);
   config["mission"] = mission;
@@ -190,35 +186,27 @@ DispatchResult RunManager::dispatch(const json& mission, const std::string& poin
   return start(std::move(*l), std::move(config), key, std::nullopt);
 }
 
-DispatchResult RunManager::rerun(const std::string& run_id, const std::optional<std::string>& key) {
-  DispatchResult r;
+Result<DispatchedRun> RunManager::rerun(const std::string& run_id,
+                                        const std::optional<std::string>& key) {
   std::optional<RunRecord> old = store_.get_run(run_id);
-  if (!old) {
-    r.kind = DispatchResult::Kind::not_found;
-    r.detail = "no run " + run_id;
-    return r;
-  }
+  if (!old) return Problem::of(Problem::Kind::not_found, "no run " + run_id);
   const json* sc = old->config.is_object() && old->config.contains("scenario")
                        ? &old->config["scenario"]
                        : nullptr;
   Result<StationScenario> l =
       sc != nullptr ? parse_scenario_json(*sc) : Result<StationScenario>(Problem{});
-  if (!l) {
-    r.kind = DispatchResult::Kind::invalid;
-    r.issues.push_back(
-        {"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"});
-    return r;
-  }
+  if (!l)
+    return invalid_scenario(
+        {{"/rerun_of", "the stored configuration of " + run_id + " is not a valid scenario"}});
   if (has_external(*l)) {
     std::string which;
     for (const VehicleSpec& v : l->vehicles)
       if (v.source != VehicleSource::sim)
         which += (which.empty() ? "" : ", ") + v.id + " (" + to_string(v.source) + ")";
-    r.kind = DispatchResult::Kind::conflict;
-    r.detail = "run " + run_id + " drove real vehicles (" + which +
-               "); such runs are recorded, not re-simulated: replay its telemetry, or dispatch its "
-               "mission again";
-    return r;
+    return Problem::of(Problem::Kind::conflict,
+                       "run " + run_id + " drove real vehicles (" + which +
+                           "); such runs are recorded, not re-simulated: replay its telemetry, "
+                           "or dispatch its mission again");
   }
   json config = old->config;
   config["code_version"] = AGV_VERSION;
@@ -260,42 +248,28 @@ std::string RunManager::conflict_with_active(const StationScenario& scenario, Ru
   return {};
 }
 
-DispatchResult RunManager::start(StationScenario scenario, json config,
-                                 const std::optional<std::string>& key,
-                                 const std::optional<std::string>& rerun_of) {
+Result<DispatchedRun> RunManager::start(StationScenario scenario, json config,
+                                        const std::optional<std::string>& key,
+                                        const std::optional<std::string>& rerun_of) {
+  auto unavailable = [](std::string detail) {
+    return Problem::of(Problem::Kind::unavailable, std::move(detail));
+  };
   reap_finished();
-  DispatchResult r;
   std::unique_lock lock(job_mutex_);
-  if (stopping_) {
-    r.kind = DispatchResult::Kind::error;
-    r.detail = "the server is shutting down";
-    return r;
-  }
+  if (stopping_) return unavailable("the server is shutting down");
   if (key)
     for (const auto& [id, run] : runs_)
       if (run->key == key) {
-        r.kind = DispatchResult::Kind::existing;
-        r.run = store_.get_run(id);
-        return r;
+        std::optional<RunRecord> same = store_.get_run(id);
+        if (!same) return unavailable("could not read run " + id + ": " + store_.last_error());
+        return DispatchedRun{std::move(*same), true};
       }
   RunPtr with;
-  if (std::string why = conflict_with_active(scenario, &with); !why.empty()) {
-    r.kind = DispatchResult::Kind::conflict;
-    r.detail = std::move(why);
-    r.run = store_.get_run(with->id);
-    return r;
-  }
+  if (std::string why = conflict_with_active(scenario, &with); !why.empty())
+    return Problem::of(Problem::Kind::conflict, std::move(why));
   CreatedRun created = store_.create_run(new_run_of(scenario, std::move(config), key, rerun_of));
-  if (!created.ok()) {
-    r.kind = DispatchResult::Kind::error;
-    r.detail = created.error;
-    return r;
-  }
-  if (created.existing) {
-    r.kind = DispatchResult::Kind::existing;
-    r.run = std::move(created.run);
-    return r;
-  }
+  if (!created.ok()) return unavailable(created.error);
+  if (created.existing) return DispatchedRun{std::move(created.run), true};
   auto run = std::make_shared<ActiveRun>();
   run->id = created.run.id;
   run->key = key;
@@ -316,13 +290,9 @@ DispatchResult RunManager::start(StationScenario scenario, json config,
     lock.unlock();
     store_.set_status(run->id, RunStatus::failed,
                       std::string("could not start the run's thread: ") + e.what());
-    r.kind = DispatchResult::Kind::error;
-    r.detail = std::string("could not start the run's thread: ") + e.what();
-    return r;
+    return unavailable(std::string("could not start the run's thread: ") + e.what());
   }
-  r.kind = DispatchResult::Kind::started;
-  r.run = std::move(created.run);
-  return r;
+  return DispatchedRun{std::move(created.run), false};
 }
 
 void RunManager::update_fleet_locked() {
@@ -374,51 +344,41 @@ bool RunManager::paused(const std::string& run_id) const {
   return it != runs_.end() && it->second->paused.load();
 }
 
-ResumeResult RunManager::resume(const std::string& run_id) {
-  ResumeResult r;
+Status RunManager::resume(const std::string& run_id) {
+  auto refused = [](std::string detail) {
+    return Problem::of(Problem::Kind::conflict, std::move(detail));
+  };
   RunPtr run;
   {
     std::lock_guard lock(job_mutex_);
     auto it = runs_.find(run_id);
-    if (it == runs_.end()) {
-      r.detail = "run " + run_id + " is not active";
-      return r;
-    }
+    if (it == runs_.end()) return refused("run " + run_id + " is not active");
     run = it->second;
-    if (!run->paused) {
-      r.kind = ResumeResult::Kind::not_paused;
-      r.detail = "run " + run_id + " is not paused";
-      return r;
-    }
+    if (!run->paused) return refused("run " + run_id + " is not paused");
   }
   std::string lost;
   for (const ExternalVehicle& v : run->external)
     if (options_.fleet && options_.fleet->link(v.spec.id) == LinkState::lost)
       lost += (lost.empty() ? "" : ", ") + v.spec.id;
-  if (!lost.empty()) {
-    r.kind = ResumeResult::Kind::still_lost;
-    r.detail = "vehicle(s) still lost (no pose for " +
-               std::to_string(options_.fleet->watchdog().lost_after_s) + " s or more): " + lost +
-               "; the run stays paused";
-    return r;
-  }
+  if (!lost.empty())
+    return refused("vehicle(s) still lost (no pose for " +
+                   std::to_string(options_.fleet->watchdog().lost_after_s) +
+                   " s or more): " + lost + "; the run stays paused");
   if (std::vector<AlarmRecord> blocking = alarms_->blocking(run_id); !blocking.empty()) {
     std::string which;
+    Problem p = refused("");
     for (const AlarmRecord& a : blocking) {
-      r.alarm_ids.push_back(a.id);
+      p.alarm_ids.push_back(a.id);
       which += (which.empty() ? "" : ", ") + std::to_string(a.id) + " (" + to_string(a.kind) + ")";
     }
-    r.kind = ResumeResult::Kind::unacknowledged;
-    r.detail = "alarm(s) not acknowledged: " + which + "; acknowledge them to resume run " + run_id;
-    return r;
+    p.detail = "alarm(s) not acknowledged: " + which + "; acknowledge them to resume run " + run_id;
+    return p;
   }
   clear_alarm(AlarmKind::stop_all, run_id, "");
   run->resume = true;
   job_cv_.notify_all();  // a headless run waits on it
   if (options_.fleet) options_.fleet->interrupt();
-  r.kind = ResumeResult::Kind::accepted;
-  r.detail = "resuming run " + run_id;
-  return r;
+  return Ok{};
 }
 
 std::optional<std::string> RunManager::active_run() const {

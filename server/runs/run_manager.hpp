@@ -50,19 +50,6 @@ struct RunManagerOptions {
   AlarmParams alarms;  ///< thresholds of the conditions that raise alarms
 };
 
-/// Outcome of a resumption request (POST /runs/{id}/resumption).
-struct ResumeResult {
-  enum class Kind {
-    accepted,
-    not_active,
-    not_paused,
-    still_lost,
-    unacknowledged  ///< blocking alarms of the run wait for an acknowledgement (alarm_ids)
-  } kind = Kind::not_active;
-  std::string detail;
-  std::vector<std::int64_t> alarm_ids;
-};
-
 /// Outcome of a stop-all (POST /stop).
 struct StopAllResult {
   std::vector<std::string> runs;        ///< the runs stopped and paused, oldest first
@@ -71,12 +58,10 @@ struct StopAllResult {
   double stop_ms = 0.0;  ///< from the call to the last vehicle's stop command (steady clock)
 };
 
-/// Outcome of a dispatch request.
-struct DispatchResult {
-  enum class Kind { started, existing, invalid, not_found, conflict, error } kind = Kind::error;
-  std::optional<RunRecord> run;
-  std::vector<Issue> issues;  ///< invalid: pointers rooted at the request body
-  std::string detail;
+/// A run a dispatch started, or the one its idempotency key already started (`replayed`).
+struct DispatchedRun {
+  RunRecord run;
+  bool replayed = false;
 };
 
 struct ActiveRun;  // server/runs/active_run.hpp
@@ -101,7 +86,8 @@ class RunManager {
   std::vector<std::string> scenario_names() const;
   std::optional<StationScenario> scenario(const std::string& name) const;
   const std::string& default_scenario() const { return default_scenario_; }
-  /// Validates and stores (database + registry); an invalid problem when it is not a scenario.
+  /// Validates and stores (database + registry). Problems: invalid (not a scenario, at its JSON
+  /// Pointers), unavailable (the store failed).
   Status put_scenario(const std::string& name, const nlohmann::json& doc);
 
   /// Validates a mission definition (the REST body): `scenario` (name, default: the default
@@ -111,11 +97,14 @@ class RunManager {
   Result<StationScenario> resolve_mission(const nlohmann::json& mission,
                                           const std::string& prefix) const;
 
-  /// Dispatch of an inline mission / a stored run's config again.
-  DispatchResult dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
-                          const std::optional<std::string>& idempotency_key);
-  DispatchResult rerun(const std::string& run_id,
-                       const std::optional<std::string>& idempotency_key);
+  /// Dispatch of an inline mission / a stored run's config again. Problems: invalid (the mission,
+  /// at pointers under pointer_prefix; a rerun: at /rerun_of), not_found (no such run to rerun),
+  /// conflict (a vehicle or the run slots are taken; a rerun of real vehicles), unavailable
+  /// (shutting down, the store failed, no thread).
+  Result<DispatchedRun> dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
+                                 const std::optional<std::string>& idempotency_key);
+  Result<DispatchedRun> rerun(const std::string& run_id,
+                              const std::optional<std::string>& idempotency_key);
   /// Asks an active run to stop as canceled. False when `run_id` is not active.
   bool cancel(const std::string& run_id);
   /// The newest active run (nullopt: none).
@@ -126,10 +115,10 @@ class RunManager {
   std::shared_ptr<const GridSnapshot> live_grid(const std::string& run_id) const;
   /// True while `run_id` is active and the watchdog holds it paused.
   bool paused(const std::string& run_id) const;
-  /// Resumes a paused run: refused (still_lost, naming the vehicle) while a vehicle is lost, then
-  /// (unacknowledged, naming the alarms) while an alarm of a blocking kind of the run is not
-  /// acknowledged. Accepted: the run's stop_all alarm is cleared.
-  ResumeResult resume(const std::string& run_id);
+  /// Resumes a paused run; the run's stop_all alarm is cleared. Refused (conflict) when the run
+  /// is not active or not paused, while a vehicle is lost (naming it), and while an alarm of a
+  /// blocking kind of the run is not acknowledged (naming them, and in Problem::alarm_ids).
+  Status resume(const std::string& run_id);
   /// Stops every vehicle of every active run at once and pauses the runs: each external vehicle
   /// gets its stop command on this thread, before it returns (a run thread keeps repeating it as
   /// in the watchdog's pause); a simulated world is frozen before its next step. Raises one
@@ -152,9 +141,9 @@ class RunManager {
  private:
   using RunPtr = std::shared_ptr<ActiveRun>;
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
-  DispatchResult start(StationScenario scenario, nlohmann::json config,
-                       const std::optional<std::string>& key,
-                       const std::optional<std::string>& rerun_of);
+  Result<DispatchedRun> start(StationScenario scenario, nlohmann::json config,
+                              const std::optional<std::string>& key,
+                              const std::optional<std::string>& rerun_of);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const StationScenario& scenario, RunPtr* with) const;
   /// The run leaves the active set (free for the next dispatch on its vehicles).

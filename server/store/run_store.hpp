@@ -13,9 +13,9 @@
 // reported as false / nullopt / an error string.
 //
 // The sources: store_database.cpp (connections, migrations, opening), store_runs.cpp (runs),
-// store_catalog.cpp (missions, scenarios, grids), store_alarms.cpp (alarms), store_samples.cpp
-// (sample and event rows and their reads), sample_writer.cpp; store_detail.hpp holds what they
-// share.
+// store_catalog.cpp (missions, scenarios, grids), store_maps.cpp (site maps), store_alarms.cpp
+// (alarms), store_samples.cpp (sample and event rows and their reads), sample_writer.cpp;
+// store_detail.hpp holds what they share.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -140,6 +140,21 @@ struct ScenarioRecord {
   std::int64_t updated_at_ms = 0;
 };
 
+/// A site map as uploaded: the map_server YAML text, the image bytes it names, and the facts a
+/// list shows without decoding.
+struct MapRecord {
+  std::string name;
+  std::string yaml;                 ///< empty in a list
+  std::vector<std::uint8_t> image;  ///< empty in a list
+  std::size_t image_bytes = 0;      ///< the image's size, also in a list
+  int width = 0;                    ///< cells along x
+  int height = 0;                   ///< cells along y
+  double resolution_m = 0.0;
+  double origin_x_m = 0.0;  ///< world x of the lower-left corner of cell (0, 0)
+  double origin_y_m = 0.0;
+  std::int64_t updated_at_ms = 0;
+};
+
 /// A run's final occupancy grid. The store does not interpret `cells`; `encoding` says how to.
 struct GridRecord {
   std::string run_id;
@@ -208,7 +223,7 @@ class RunStore {
   std::optional<RunRecord> get_run(const std::string& id);
   /// Newest first. page_size is clamped to 1..500; page_token is "" or a next_page_token from
   /// an earlier call with the same status filter. Problems: bad_request (a page_token that is not
-  /// one of ours), internal (a database error).
+  /// one of ours), unavailable (a database error).
   Result<RunPage> list_runs(int page_size, const std::string& page_token,
                             std::optional<RunStatus> status = std::nullopt);
   bool delete_run(const std::string& id);  ///< with its vehicles, samples, events and grid
@@ -241,6 +256,15 @@ class RunStore {
   std::optional<ScenarioRecord> get_scenario(const std::string& name);
   std::vector<ScenarioRecord> list_scenarios();  ///< by name
   bool delete_scenario(const std::string& name);
+
+  // Site maps (store_maps.cpp), by name. A put is one transaction: nothing is half-stored.
+  /// Inserts or replaces the map `m.name`; true when it was new. Problems: invalid (an empty
+  /// name or image, a size that is not positive), unavailable (the database failed).
+  Result<bool> put_map(const MapRecord& m);
+  /// The map with its YAML and image; nullopt when none is stored under `name`.
+  Result<std::optional<MapRecord>> get_map(const std::string& name);
+  /// Every stored map without its YAML and image, by name.
+  Result<std::vector<MapRecord>> list_maps();
 
   bool store_grid(const GridRecord& grid);  ///< replaces the run's grid; false: unknown run
   std::optional<GridRecord> get_grid(const std::string& run_id);

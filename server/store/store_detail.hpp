@@ -23,7 +23,11 @@ namespace agv::store_detail {
 inline Problem bad_page_token() {
   return Problem::of(Problem::Kind::bad_request, "invalid page_token");
 }
-inline Problem database_error() { return Problem::of(Problem::Kind::internal, "database error"); }
+/// A call the database failed (the cause is logged and counted by RunStore::report): 503, the
+/// station cannot do it now.
+inline Problem database_error() {
+  return Problem::of(Problem::Kind::unavailable, "database error");
+}
 
 /// Page sizes are clamped to 1..kMaxPageSize.
 inline constexpr int kMaxPageSize = 500;

@@ -1,28 +1,20 @@
-// The site maps table over a connection of its own (map_store.hpp).
-#include "server/store/map_store.hpp"
-
-#include <SQLiteCpp/SQLiteCpp.h>
-
-#include <chrono>
+// The site maps table (migrations/0003_maps.sql): RunStore's maps, by name.
 #include <limits>
-#include <utility>
+
+#include "server/core/clock.hpp"
+#include "server/store/run_store.hpp"
+#include "server/store/store_detail.hpp"
 
 namespace agv {
 
+using namespace store_detail;
+
 namespace {
 
-constexpr int kBusyTimeoutMs = 5000;  // as StoreOptions::busy_timeout_ms: wait for the other lock
-
-constexpr const char* kInfoColumns =
+constexpr const char* kMapInfoColumns =
     "name, width, height, resolution_m, origin_x_m, origin_y_m, updated_at_ms, length(image)";
 
-SQLite::Database connect(const std::string& db_path, int flags) {
-  SQLite::Database db(db_path, flags);
-  db.setBusyTimeout(kBusyTimeoutMs);
-  return db;
-}
-
-MapRecord read_info(const SQLite::Statement& st) {
+MapRecord read_map_info(const SQLite::Statement& st) {
   MapRecord m;
   m.name = st.getColumn(0).getString();
   m.width = st.getColumn(1).getInt();
@@ -35,31 +27,36 @@ MapRecord read_info(const SQLite::Statement& st) {
   return m;
 }
 
-Problem failed(const char* what, const std::exception& e) {
-  return Problem::of(Problem::Kind::unavailable, std::string(what) + ": " + e.what());
+MapRecord read_map(const SQLite::Statement& st) {
+  MapRecord m = read_map_info(st);
+  m.yaml = st.getColumn(8).getString();
+  const SQLite::Column image = st.getColumn(9);
+  const auto* p = static_cast<const std::uint8_t*>(image.getBlob());
+  if (p != nullptr && image.getBytes() > 0) m.image.assign(p, p + image.getBytes());
+  return m;
 }
 
-std::int64_t now_ms() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
+bool storable(const MapRecord& m) {
+  return !m.name.empty() && !m.image.empty() && m.width > 0 && m.height > 0 &&
+         m.resolution_m > 0.0 &&
+         m.image.size() <= static_cast<std::size_t>(std::numeric_limits<int>::max());
 }
 
 }  // namespace
 
-Result<bool> put_stored_map(const std::string& db_path, const MapRecord& m) {
-  if (m.name.empty() || m.image.empty() || m.width <= 0 || m.height <= 0 ||
-      !(m.resolution_m > 0.0) ||
-      m.image.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+Result<bool> RunStore::put_map(const MapRecord& m) {
+  if (!storable(m))
     return Problem::of(Problem::Kind::invalid, "a stored map needs a name, an image and a size");
-  try {
-    SQLite::Database db = connect(db_path, SQLite::OPEN_READWRITE);
-    SQLite::Transaction txn(db, SQLite::TransactionBehavior::IMMEDIATE);
-    SQLite::Statement chk(db, "SELECT 1 FROM maps WHERE name = ?");
-    chk.bind(1, m.name);
-    const bool existed = chk.executeStep();
-    chk.reset();
-    SQLite::Statement st(db,
+  return guarded<Result<bool>>("put_map", database_error(), [&]() -> Result<bool> {
+    std::lock_guard lock(mutex_);
+    // IMMEDIATE: the write lock first, so the check and the write see the same database (see
+    // store_grid).
+    SQLite::Transaction txn(*db_, SQLite::TransactionBehavior::IMMEDIATE);
+    const bool existed =
+        select_one(*db_, "SELECT 1 FROM maps WHERE name = ?", m.name, [](const SQLite::Statement&) {
+          return true;
+        }).has_value();
+    SQLite::Statement st(*db_,
                          "INSERT INTO maps (name, yaml, image, width, height, resolution_m, "
                          "origin_x_m, origin_y_m, updated_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, "
                          "?) ON CONFLICT (name) DO UPDATE SET yaml = excluded.yaml, "
@@ -75,44 +72,30 @@ Result<bool> put_stored_map(const std::string& db_path, const MapRecord& m) {
     st.bind(6, m.resolution_m);
     st.bind(7, m.origin_x_m);
     st.bind(8, m.origin_y_m);
-    st.bind(9, now_ms());
+    st.bind(9, wall_ms());
     st.exec();
     txn.commit();
     return !existed;
-  } catch (const std::exception& e) {
-    return failed("put_stored_map", e);
-  }
+  });
 }
 
-Result<std::optional<MapRecord>> get_stored_map(const std::string& db_path,
-                                                const std::string& name) {
-  try {
-    SQLite::Database db = connect(db_path, SQLite::OPEN_READONLY);
-    SQLite::Statement st(
-        db, std::string("SELECT ") + kInfoColumns + ", yaml, image FROM maps WHERE name = ?");
-    st.bind(1, name);
-    if (!st.executeStep()) return std::optional<MapRecord>{};
-    MapRecord m = read_info(st);
-    m.yaml = st.getColumn(8).getString();
-    const SQLite::Column image = st.getColumn(9);
-    const auto* p = static_cast<const std::uint8_t*>(image.getBlob());
-    if (p != nullptr && image.getBytes() > 0) m.image.assign(p, p + image.getBytes());
-    return std::optional<MapRecord>{std::move(m)};
-  } catch (const std::exception& e) {
-    return failed("get_stored_map", e);
-  }
+Result<std::optional<MapRecord>> RunStore::get_map(const std::string& name) {
+  using Found = Result<std::optional<MapRecord>>;
+  return guarded<Found>("get_map", database_error(), [&]() -> Found {
+    std::lock_guard lock(mutex_);
+    return select_one(
+        *db_, std::string("SELECT ") + kMapInfoColumns + ", yaml, image FROM maps WHERE name = ?",
+        name, read_map);
+  });
 }
 
-Result<std::vector<MapRecord>> list_stored_maps(const std::string& db_path) {
-  try {
-    SQLite::Database db = connect(db_path, SQLite::OPEN_READONLY);
-    SQLite::Statement st(db, std::string("SELECT ") + kInfoColumns + " FROM maps ORDER BY name");
-    std::vector<MapRecord> out;
-    while (st.executeStep()) out.push_back(read_info(st));
-    return out;
-  } catch (const std::exception& e) {
-    return failed("list_stored_maps", e);
-  }
+Result<std::vector<MapRecord>> RunStore::list_maps() {
+  using Maps = Result<std::vector<MapRecord>>;
+  return guarded<Maps>("list_maps", database_error(), [&]() -> Maps {
+    std::lock_guard lock(mutex_);
+    return select_all(*db_, std::string("SELECT ") + kMapInfoColumns + " FROM maps ORDER BY name",
+                      read_map_info);
+  });
 }
 
 }  // namespace agv

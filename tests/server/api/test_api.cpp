@@ -1,6 +1,8 @@
 // The REST router called directly (no sockets): every route and every error class.
 #include <gtest/gtest.h>
 
+#include <SQLiteCpp/SQLiteCpp.h>
+
 #include <algorithm>
 #include <fstream>
 #include <random>
@@ -181,6 +183,25 @@ TEST(Api, ErrorClasses) {
     EXPECT_EQ(env.call("GET", t).status, 404) << t;
   EXPECT_EQ(env.call("POST", "/api/v1/runs/r-1/cancellation").status, 404);
   EXPECT_EQ(env.call("DELETE", "/api/v1/runs/r-1").status, 404);
+}
+
+// A valid scenario the store cannot keep is the station's failure (503), and nothing is kept.
+TEST(Api, PutScenarioTheStoreCannotKeepIs503AndChangesNothing) {
+  ApiEnv env(0.0);
+  {
+    SQLite::Database db(env.store->path(), SQLite::OPEN_READWRITE);
+    db.exec("DROP TABLE scenarios");
+  }
+  std::ifstream in(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+  std::stringstream paper;
+  paper << in.rdbuf();
+  json doc = json::parse(paper.str());
+  doc.erase("name");  // the URL names it
+  const ApiResponse r = env.call("PUT", "/api/v1/scenarios/kept", doc.dump());
+  EXPECT_EQ(r.status, 503) << r.body;
+  EXPECT_NE(json::parse(r.body)["detail"].get<std::string>().find("could not store the scenario"),
+            std::string::npos);
+  EXPECT_EQ(env.call("GET", "/api/v1/scenarios/kept").status, 404);
 }
 
 TEST(Api, PutScenarioValidatesLikeFiles) {

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "server/core/result.hpp"
 
@@ -37,6 +40,26 @@ TEST(Result, MovesTheValueOut) {
   Result<std::string> r = std::string(100, 'x');
   const std::string s = std::move(r).value();
   EXPECT_EQ(s.size(), 100u);
+}
+
+// A temporary Result gives its value away, never a reference into itself: `f()->member` and
+// `*f()` in a range-for would otherwise refer into a Result destroyed before the loop body.
+template <class R>
+concept ArrowOnTemporary = requires(R&& r) {
+  std::forward<R>(r).operator->();
+};
+
+TEST(Result, ATemporaryHasNoArrowAndMovesItsValueOut) {
+  static_assert(!ArrowOnTemporary<Result<std::vector<int>>>);
+  static_assert(ArrowOnTemporary<Result<std::vector<int>>&>);
+  static_assert(
+      std::is_same_v<decltype(*std::declval<Result<std::vector<int>>>()), std::vector<int>>);
+  static_assert(
+      std::is_same_v<decltype(std::declval<Result<std::vector<int>>>().value()), std::vector<int>>);
+  auto make = [] { return Result<std::vector<int>>(std::vector<int>{1, 2, 3}); };
+  int sum = 0;
+  for (int v : *make()) sum += v;  // the loop owns the moved-out vector
+  EXPECT_EQ(sum, 6);
 }
 
 }  // namespace

@@ -111,7 +111,7 @@ struct WsClient {
 struct StationEnv {
   std::filesystem::path dir = test::make_temp_dir("e2e");
   std::unique_ptr<Station> station;
-  explicit StationEnv(double speed) {
+  explicit StationEnv(double speed, std::string foxglove = "off") {
     std::filesystem::create_directories(dir / "web");
     std::ofstream(dir / "web" / "index.html") << "<!doctype html><title>dash</title>";
     std::ofstream(dir / "web" / "app.js") << "console.log(1);";
@@ -123,6 +123,7 @@ struct StationEnv {
     o.scenario = std::string(AGV_SCENARIO_DIR) + "/paper.json";
     o.token = kTok;
     o.speed = speed;
+    o.foxglove = std::move(foxglove);
     std::string err;
     station = Station::start(o, &err);
     EXPECT_TRUE(station) << err;
@@ -149,6 +150,21 @@ json wait_run(HttpClient& c, const std::string& id, const std::string& want,
 }
 
 std::string mission_body() { return json{{"mission", test::smallest_mission()}}.dump(); }
+
+// /health shows the Foxglove server's counters when it runs, and nothing of it when it is off.
+TEST(HttpE2E, HealthShowsTheFoxgloveServerWhenItRuns) {
+  StationEnv off(0.0);
+  ASSERT_TRUE(off.station);
+  EXPECT_FALSE(
+      json::parse(HttpClient(off.port()).get("/api/v1/health").body()).contains("foxglove"));
+  StationEnv on(0.0, "127.0.0.1:0");
+  ASSERT_TRUE(on.station);
+  const json h = json::parse(HttpClient(on.port()).get("/api/v1/health").body());
+  ASSERT_TRUE(h.contains("foxglove")) << h.dump();
+  EXPECT_EQ(h["foxglove"]["open"], 0);
+  EXPECT_EQ(h["foxglove"]["connections"], 0);
+  EXPECT_TRUE(h["foxglove"].contains("messages_dropped"));
+}
 
 TEST(HttpE2E, DispatchCompleteTelemetryEventsRerunOverRealSockets) {
   StationEnv env(0.0);

@@ -4,13 +4,9 @@
 #include <SQLiteCpp/SQLiteCpp.h>
 
 #include <chrono>
-#include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <random>
 #include <regex>
 #include <set>
-#include <thread>
 
 #include "server/store/run_store.hpp"
 #include "tests/server/store/run_store_fixture.hpp"
@@ -18,11 +14,7 @@
 namespace agv {
 namespace {
 
-namespace fs = std::filesystem;
-using test::full_sample;
-using test::known_version;
-using test::RunStoreTest;
-using test::sq;
+using namespace test;  // the fixture and its row builders
 
 TEST_F(RunStoreTest, CreateAndGetRoundTrip) {
   auto store = open_store();
@@ -100,17 +92,17 @@ TEST_F(RunStoreTest, StatusFilterPaginates) {
     }
   }
   EXPECT_EQ(got, running);
-  EXPECT_EQ(store->list_runs(500, "", RunStatus::queued)->runs.size(), 18u);  // 25 - 7
-  EXPECT_TRUE(store->list_runs(500, "", RunStatus::failed)->runs.empty());
+  EXPECT_EQ(store->list_runs(500, "", RunStatus::queued).value().runs.size(), 18u);  // 25 - 7
+  EXPECT_TRUE(store->list_runs(500, "", RunStatus::failed).value().runs.empty());
 }
 
 TEST_F(RunStoreTest, PageSizeIsClampedAndBadTokensRejected) {
   auto store = open_store();
   ASSERT_TRUE(store);
   for (int i = 0; i < 3; ++i) store->create_run(new_run());
-  EXPECT_EQ(store->list_runs(0, "")->runs.size(), 1u);
-  EXPECT_EQ(store->list_runs(-5, "")->runs.size(), 1u);
-  EXPECT_EQ(store->list_runs(100000, "")->runs.size(), 3u);
+  EXPECT_EQ(store->list_runs(0, "").value().runs.size(), 1u);
+  EXPECT_EQ(store->list_runs(-5, "").value().runs.size(), 1u);
+  EXPECT_EQ(store->list_runs(100000, "").value().runs.size(), 3u);
   EXPECT_EQ(store->list_runs(10, "!!not a token!!").problem().detail, "invalid page_token");
   EXPECT_EQ(store->list_runs(10, "!!not a token!!").problem().kind, Problem::Kind::bad_request);
   EXPECT_EQ(store->list_runs(10, "aGVsbG8").problem().detail,
@@ -136,7 +128,7 @@ TEST_F(RunStoreTest, IdempotencyKeyReturnsTheSameRun) {
   const CreatedRun c = store->create_run(nr);
   EXPECT_FALSE(c.existing);
   EXPECT_NE(c.run.id, a.run.id);
-  EXPECT_EQ(store->list_runs(500, "")->runs.size(), 2u);
+  EXPECT_EQ(store->list_runs(500, "").value().runs.size(), 2u);
 }
 
 TEST_F(RunStoreTest, RerunOfMustNameAnExistingRun) {
@@ -164,7 +156,7 @@ TEST_F(RunStoreTest, DuplicateVehicleIdsAreAnError) {
   nr.vehicles = {{"a", "leader", "sim"}, {"a", "follower", "sim"}};
   const CreatedRun c = store->create_run(nr);
   EXPECT_FALSE(c.ok());
-  EXPECT_TRUE(store->list_runs(10, "")->runs.empty());  // nothing half-created
+  EXPECT_TRUE(store->list_runs(10, "").value().runs.empty());  // nothing half-created
 }
 
 TEST_F(RunStoreTest, StatusMovesForwardOnly) {
@@ -301,12 +293,12 @@ TEST_F(RunStoreTest, DeleteCascadesToEverythingOfTheRun) {
   EXPECT_FALSE(store->delete_run(gone));  // already gone
   EXPECT_FALSE(store->get_run(gone));
   EXPECT_EQ(store->count_samples(gone), 0);
-  EXPECT_TRUE(store->list_events(gone, 10, "")->events.empty());
+  EXPECT_TRUE(store->list_events(gone, 10, "").value().events.empty());
   EXPECT_FALSE(store->get_grid(gone));
   EXPECT_EQ(raw_count("SELECT count(*) FROM run_vehicles WHERE run_id = '" + gone + "'"), 0);
   // The other run is untouched.
   EXPECT_EQ(store->count_samples(kept), 50);
-  EXPECT_EQ(store->list_events(kept, 10, "")->events.size(), 1u);
+  EXPECT_EQ(store->list_events(kept, 10, "").value().events.size(), 1u);
   EXPECT_TRUE(store->get_grid(kept));
   EXPECT_EQ(store->get_run(kept)->vehicles.size(), 1u);
 }
@@ -408,7 +400,7 @@ TEST_F(RunStoreTest, UnknownIdsAreNotErrors) {
   EXPECT_FALSE(store->delete_run(nope));
   EXPECT_FALSE(store->get_grid(nope));
   EXPECT_FALSE(store->get_mission("m-0"));
-  EXPECT_TRUE(store->list_events(nope, 10, "")->events.empty());
+  EXPECT_TRUE(store->list_events(nope, 10, "").value().events.empty());
   EXPECT_TRUE(store->list_events(nope, 10, "").ok());
   EXPECT_EQ(store->count_samples(nope), 0);
   EXPECT_EQ(store->error_count(), 0u);
@@ -439,7 +431,7 @@ TEST_F(RunStoreTest, DatabaseErrorsAreReportedNotThrown) {
   EXPECT_NE(error.find("no such table"), std::string::npos) << error;
   EXPECT_EQ(store->count_samples(id), -1);
   EXPECT_EQ(store->list_runs(10, "").problem().detail, "database error");
-  EXPECT_EQ(store->list_runs(10, "").problem().kind, Problem::Kind::internal);
+  EXPECT_EQ(store->list_runs(10, "").problem().kind, Problem::Kind::unavailable);
   EXPECT_GE(store->error_count(), 5u);
   EXPECT_EQ(lines.size(), store->error_count());
 }
