@@ -94,4 +94,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
     -fno-sanitize-recover=undefined)
   target_link_options(foxglove_client_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(foxglove_client_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
+  # The VDA 5050 message parsers, every topic; corpus in fuzz/corpus/vda5050 (schema-valid
+  # messages of each topic). Runs for at most fuzz/vda5050.seconds in .ci/fuzz.
+  add_executable(vda5050_fuzz fuzz/vda5050_fuzz.cpp server/vda5050/json_reader.cpp
+    server/vda5050/message_read.cpp server/vda5050/message_write.cpp server/core/json_parse.cpp
+    server/core/json_depth.cpp)
+  target_include_directories(vda5050_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(vda5050_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+    -fno-sanitize-recover=undefined)
+  target_link_options(vda5050_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(vda5050_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
 endif()

@@ -80,6 +80,11 @@ agv_server_part(NAME link
           json/json_udp.cpp json/json_source.cpp
   DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
+# vda5050: VDA 5050 2.0 over MQTT: the messages (structs, parse, write), the topics and headers.
+agv_server_part(NAME vda5050
+  SOURCES json_reader.cpp message_read.cpp message_write.cpp topics.cpp
+  DEPENDS core LINK nlohmann_json::nlohmann_json)
+
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs
   SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp run_alarms.cpp
@@ -134,7 +139,7 @@ target_compile_definitions(agv_server_cli PRIVATE AGV_SOURCE_DIR="${PROJECT_SOUR
 # Everything at once, for tests and tools.
 add_library(agv_server INTERFACE)
 add_library(agv::server ALIAS agv_server)
-target_link_libraries(agv_server INTERFACE agv_server_cli)
+target_link_libraries(agv_server INTERFACE agv_server_cli agv_server_vda5050)
 
 add_executable(agv-station cli/main.cpp)
 target_link_libraries(agv-station PRIVATE agv_server_cli CLI11::CLI11 agv_warnings)
