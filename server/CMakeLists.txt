@@ -80,10 +80,14 @@ agv_server_part(NAME link
           json/json_udp.cpp json/json_source.cpp
   DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
-# vda5050: VDA 5050 2.0 over MQTT: the messages (structs, parse, write), the topics and headers.
+# vda5050: VDA 5050 2.0 over MQTT: the messages (structs, parse, write), the topics and headers,
+# the MQTT client.
+# The MQTT client is Eclipse Mosquitto's C library (libmosquitto), found through pkg-config.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 agv_server_part(NAME vda5050
-  SOURCES json_reader.cpp message_read.cpp message_write.cpp topics.cpp
-  DEPENDS core LINK nlohmann_json::nlohmann_json)
+  SOURCES json_reader.cpp message_read.cpp message_write.cpp topics.cpp mqtt_client.cpp
+  DEPENDS core LINK nlohmann_json::nlohmann_json PkgConfig::MOSQUITTO Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs
