@@ -108,6 +108,18 @@ add_test(NAME interop.mavlink
 set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
   ENVIRONMENT "AGV_MAVLINK_TOOL=$<TARGET_FILE:mavlink_interop_tool>")
 
+# VDA 5050: npm vda-5050-lib's vehicles and master control over a real broker (mosquitto on a
+# loopback port, tests/vda5050/broker.mjs) against our parsers and writers (the test-only
+# vda5050_tool), every message we write validated against vda-5050-cli's 2.0 JSON schemas;
+# label vda5050.
+add_executable(vda5050_tool vda5050/vda5050_tool.cpp)
+target_link_libraries(vda5050_tool PRIVATE agv::server_vda5050 agv_warnings)
+add_test(NAME vda5050.interop
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_interop.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vda5050.interop PROPERTIES LABELS vda5050 TIMEOUT 60
+  ENVIRONMENT "AGV_VDA5050_TOOL=$<TARGET_FILE:vda5050_tool>")
+
 # A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's
 # schemas (npm @foxglove/schemas); label interop.
 add_test(NAME interop.mcap_export
