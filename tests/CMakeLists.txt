@@ -112,6 +112,9 @@ set_tests_properties(interop.mavlink PROPERTIES LABELS interop TIMEOUT 60
 # loopback port, tests/vda5050/broker.mjs) against our parsers and writers (the test-only
 # vda5050_tool), every message we write validated against vda-5050-cli's 2.0 JSON schemas;
 # label vda5050.
+# Load tool for tests/load/vda5050_rate.sh (not a test).
+add_executable(vda5050_rate load/vda5050_rate.cpp)
+target_link_libraries(vda5050_rate PRIVATE agv::server_vda5050 agv_warnings)
 add_executable(vda5050_tool vda5050/vda5050_tool.cpp)
 target_link_libraries(vda5050_tool PRIVATE agv::server_vda5050 agv_warnings)
 add_test(NAME vda5050.interop
