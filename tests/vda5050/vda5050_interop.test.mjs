@@ -2,7 +2,7 @@
 // npm vda-5050-lib's AgvController + VirtualAgvAdapter as a vehicle and its MasterController as a
 // site. What the library publishes must parse with our parsers (the test-only vda5050_tool);
 // every message we write must validate against vda-5050-cli's 2.0 JSON schemas; the vehicle
-// must take our order and our instant actions; and the library's departures from 2.0 that
+// must take our order, our instant actions and our rolling order with its stitched update; and the library's departures from 2.0 that
 // docs/vda5050.md lists (instantActions key, QoS of connection) are checked, so the day the
 // library changes, this test says so.
 import { test, before, after } from 'node:test';
@@ -186,4 +186,35 @@ test('the library vehicle takes our order, and our instantActions once the test 
   await until(() => states().some((s) => s.paused === true), 'the library vehicle to pause on our startPause');
   const acted = states().at(-1).actionStates.find((a) => a.actionId === 'station-pause');
   assert.ok(acted, 'our action is in the vehicle\'s actionStates');
+
+  const [resume] = tool([{ write: 'instantActions', ...AGV,
+    actions: [{ actionType: 'stopPause', actionId: 'station-resume', blockingType: 'HARD' }] }]);
+  const r = JSON.parse(resume.payload);
+  spy.publish(resume.topic, JSON.stringify({ ...r, instantActions: r.actions, actions: undefined }), { qos: 0 });
+  await until(() => states().at(-1).paused === false, 'the library vehicle to resume on our stopPause');
+});
+
+test('the library vehicle drives a rolling order of ours: the order, then an update stitched on its base', async () => {
+  const before = seen.length;
+  const [rolling] = tool([{ write: 'rolling', ...AGV, orderId: 'rolling-1', mapId: 'world',
+    points: [[1, 1], [2, 1], [2, 2], [3, 2]], releases: [2, 4] }]);
+  assert.ok(rolling.ok, JSON.stringify(rolling));
+  assert.equal(rolling.messages.length, 2);
+  const [order, update] = rolling.messages.map((m) => JSON.parse(m.payload));
+  for (const m of [order, update]) assert.equal(schemaErrors('order', m), null, JSON.stringify(m));
+  assert.deepEqual([order.orderUpdateId, update.orderUpdateId], [0, 1]);
+  assert.deepEqual([order.headerId + 1], [update.headerId]);
+  assert.deepEqual(update.nodes[0], order.nodes[1]);  // the stitching node, resent unchanged
+  const states = () => seen.slice(before).filter((m) => m.subtopic === 'state').map((m) => JSON.parse(m.payload));
+
+  spy.publish(rolling.messages[0].topic, rolling.messages[0].payload, { qos: 0 });
+  await until(() => states().some((s) => s.orderId === 'rolling-1' && s.lastNodeId === 'rolling-1-n1' && !s.driving),
+    'the vehicle to stop at the end of the base');
+  spy.publish(rolling.messages[1].topic, rolling.messages[1].payload, { qos: 0 });
+  await until(() => states().some((s) => s.orderUpdateId === 1 && s.lastNodeId === 'rolling-1-n3' && !s.driving),
+    'the vehicle to drive the update to its end');
+  const last = states().at(-1);
+  assert.deepEqual(last.errors, []);
+  assert.equal(last.lastNodeSequenceId, 6);
+  assert.ok(Math.hypot(last.agvPosition.x - 3, last.agvPosition.y - 2) < 0.5, JSON.stringify(last.agvPosition));
 });

@@ -13,10 +13,12 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "server/vda5050/message_json.hpp"
+#include "server/vda5050/rolling_order.hpp"
 #include "server/vda5050/topics.hpp"
 
 namespace {
@@ -70,10 +72,32 @@ class Writer {
         body[k] = header[k];
       return published<v::Order>(address, v::Topic::order, body, v::order_from_json);
     }
+    if (what == "rolling") return rolling(address, counter, q);
     return {{"ok", false}, {"detail", "unknown write " + what}};
   }
 
  private:
+  json rolling(const v::VehicleAddress& a, v::HeaderCounter& counter, const json& q) {
+    v::OrderOptions options;
+    options.mapId = q.value("mapId", "world");
+    v::RollingOrder order(q.value("orderId", "order"), options);
+    std::vector<v::RoutePoint> points;
+    for (const json& p : q.at("points"))
+      points.push_back({p.at(0).get<double>(), p.at(1).get<double>()});
+    if (const agv::Status s = order.append(points); !s) return problem_json(s.problem());
+    json messages = json::array();
+    for (const json& n : q.at("releases")) {
+      auto m = order.next(n.get<std::size_t>());
+      if (!m) continue;
+      m->header = counter.next(v::Topic::order);
+      messages.push_back({{"topic", v::topic_of(a, v::Topic::order)},
+                          {"qos", v::qos_of(v::Topic::order)},
+                          {"retain", v::retained(v::Topic::order)},
+                          {"payload", v::serialize(*m)}});
+    }
+    return {{"ok", true}, {"messages", messages}};
+  }
+
   template <class Message, class FromJson>
   json published(const v::VehicleAddress& a, v::Topic t, const json& body, FromJson from_json) {
     const agv::Result<Message> m = from_json(body);
