@@ -57,10 +57,10 @@ agv_server_part(NAME alarms SOURCES alarm.cpp alarm_registry.cpp alarm_json.cpp 
 agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
   DEPENDS core LINK agv::sim)
 
-# scenario: the scenario file format (read, validate, write).
+# scenario: the scenario file format (read, validate, write) and the leader's route on its map.
 agv_server_part(NAME scenario
   SOURCES scenario_common.cpp scenario_read.cpp scenario_validate.cpp scenario_write.cpp
-          station_scenario.cpp map_catalog.cpp
+          station_scenario.cpp map_catalog.cpp leader_route.cpp
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.

@@ -154,6 +154,10 @@ struct MissionSpec {
   /// star (every follower hears the leader), the paper's Fig. 4.
   std::vector<std::vector<double>> adjacency;
   std::vector<Vec2> waypoints;
+  /// The leader's planned route on the site map, its start first and the last waypoint last
+  /// (the scenario loader plans it when the world has a map: server/scenario/leader_route.hpp);
+  /// empty = straight legs through the waypoints. Derived from the rest: not in the file format.
+  std::vector<Vec2> route;
   double speed_mps = 0.6;
   RunMode mode = RunMode::control;
 };

@@ -144,9 +144,14 @@ Simulator::Simulator(Scenario scenario)
   slots_.push_back({0.0, 0.0});
   slots_.insert(slots_.end(), follower_slots.begin(), follower_slots.end());
 
+  // The leader's path starts where it is; then the planned route (past its start) or the
+  // waypoints.
   std::vector<Vec2> pts;
   pts.push_back(states_[leader_].pose.position());
-  pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
+  if (m.route.size() >= 2)
+    pts.insert(pts.end(), m.route.begin() + 1, m.route.end());
+  else
+    pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
   path_ = WaypointPath(std::move(pts));
 
   measured_velocity_.assign(n, Twist{});

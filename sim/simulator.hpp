@@ -140,6 +140,8 @@ class Simulator {
   std::uint64_t steps() const { return steps_; }
 
   const Scenario& scenario() const { return scenario_; }
+  /// The path the leader follows: its start, then the planned route or the waypoints.
+  const WaypointPath& leader_path() const { return path_; }
   const std::vector<VehicleState>& vehicles() const { return states_; }
   /// Events recorded in the last step.
   const std::vector<SimEvent>& step_events() const { return step_events_; }

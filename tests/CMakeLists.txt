@@ -17,7 +17,7 @@ set(AGV_TESTS_server
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
   server/alarms/test_alarms.cpp
-  server/scenario/test_scenario_map.cpp
+  server/scenario/test_scenario_map.cpp server/scenario/test_leader_route.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
   server/telemetry/test_run_summary.cpp

@@ -10,6 +10,7 @@
 #include "server/runs/active_run.hpp"
 #include "server/runs/live_loop.hpp"
 #include "server/runs/run_manager.hpp"
+#include "server/scenario/leader_route.hpp"
 #include "server/telemetry/run_summary.hpp"
 #include "server/telemetry/telemetry_csv.hpp"
 
@@ -81,6 +82,13 @@ void RunManager::run_job(const RunPtr& run_ptr, StationScenario scenario) {
 std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, StationScenario scenario,
                                                       std::string& fail) {
   if (!run.external.empty()) fail = engage_external(run, scenario);
+  // On a site map, the leader's route starts where the leader was measured to be.
+  if (fail.empty() && !run.external.empty() && scenario.world.map) {
+    if (const Status route = attach_leader_route(scenario); !route)
+      fail = "the leader's route from its measured pose: " +
+             (route.problem().issues.empty() ? route.problem().detail
+                                             : route.problem().issues.front().detail);
+  }
   if (!fail.empty()) {
     if (!run.cancel && !abort_requested_)
       raise_alarm(AlarmKind::engage_refused, run.id, "", "engagement refused: " + fail);

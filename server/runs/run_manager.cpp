@@ -183,6 +183,12 @@ DispatchResult RunManager::dispatch(const json& mission, const std::string& poin
   json config;
   config["scenario"] = scenario_to_json(*l);
   config["mission"] = mission;
+  // The planned route is derived (a rerun plans it again, the same); kept for the run's review.
+  if (!l->mission.route.empty()) {
+    json route = json::array();
+    for (const Vec2& p : l->mission.route) route.push_back({p.x, p.y});
+    config["leader_route"] = std::move(route);
+  }
   config["seed"] = l->seed;
   config["code_version"] = AGV_VERSION;
   // Real vehicles move in real time: a run with any is stepped at speed 1 whatever --speed says.

@@ -13,6 +13,7 @@
 
 #include "server/core/json_depth.hpp"
 #include "server/core/json_parse.hpp"
+#include "server/scenario/leader_route.hpp"
 #include "server/scenario/map_catalog.hpp"
 #include "server/scenario/scenario_detail.hpp"
 
@@ -590,6 +591,13 @@ Result<StationScenario> parse_and_validate(const json& doc, const StationScenari
         (!f.related.empty() && touches_broken(f.related, p.broken)))
       continue;
     p.findings.push_back(std::move(f));
+  }
+  if (!p.findings.empty() || !s.world.map) return finish(p, std::move(s));
+  // A valid scenario on a site map: its leader drives the planned route.
+  if (Status route = attach_leader_route(s); !route) {
+    Problem problem = std::move(route).take_problem();
+    if (problem.kind != Problem::Kind::invalid) return problem;
+    for (Issue& i : problem.issues) p.add(std::move(i.pointer), std::move(i.detail));
   }
   return finish(p, std::move(s));
 }

@@ -102,12 +102,16 @@ TEST(SiteMapRoutes, BadUploadsNameTheFieldAndStoreNothing) {
 
 TEST(SiteMapRoutes, AScenarioNamesAStoredMap) {
   ApiEnv env(0.0);
-  ASSERT_EQ(env.call("PUT", "/api/v1/maps/tiny2", upload(kYaml, tiny_pgm()), true).status, 201);
-  // The map covers x 1..3, y 2..3; its bottom row (y 2..2.5) is occupied but for x 2.5..3.
+  // 5 m × 3 m at 0.5 m (x 1..6, y 2..5), its bottom row (y 2..2.5) occupied but for its last
+  // pixel: room for the leader's route, which keeps 0.45 m from obstacles and the map's edge.
+  std::string room = "P5\n10 6\n255\n" + std::string(50, '\xfe');
+  room += std::string(9, '\x00') + std::string(1, '\xfe');
+  const std::string yaml = std::string(kYaml).replace(7, 8, "room.pgm");
+  ASSERT_EQ(env.call("PUT", "/api/v1/maps/tiny2", upload(yaml, room), true).status, 201);
   json s = {{"name", "on_tiny"},
             {"world", {{"map", "tiny2"}}},
-            {"vehicles", json::array({{{"id", "a"}, {"pose", {1.5, 2.75, 0.0}}}})},
-            {"mission", {{"leader", "a"}, {"waypoints", json::array({{2.5, 2.75}})}}}};
+            {"vehicles", json::array({{{"id", "a"}, {"pose", {2.0, 3.5, 0.0}}}})},
+            {"mission", {{"leader", "a"}, {"waypoints", json::array({{4.0, 3.5}})}}}};
   auto r = env.call("PUT", "/api/v1/scenarios/on_tiny", s.dump(), true);
   EXPECT_EQ(r.status, 201) << r.body;
   s["vehicles"][0]["pose"] = {1.5, 2.3, 0.0};  // in the occupied row

@@ -84,7 +84,12 @@ TEST_F(ScenarioMap, AVehicleInsideAWallIsAProblemNamingTheCell) {
   EXPECT_NE(issues[0].detail.find("'warehouse'"), std::string::npos) << issues[0].detail;
   // Touching the rack's face with the body is a problem too.
   EXPECT_FALSE(parse_scenario(on_warehouse("[5.8, 12.0, 1.57]")).ok());
-  EXPECT_TRUE(parse_scenario(on_warehouse("[6.0, 12.0, 1.57]")).ok());
+  // Clear of the face (0.3 m from it): no placement problem. This vehicle leads, and its route
+  // keeps 0.45 m (server/scenario/leader_route.hpp), so the route cannot start there.
+  const Result<StationScenario> near = parse_scenario(on_warehouse("[6.0, 12.0, 1.57]"));
+  ASSERT_EQ(issues_of(near).size(), 1u) << format_problems(issues_of(near));
+  EXPECT_EQ(first_pointer(near), "/mission/leader");
+  EXPECT_TRUE(parse_scenario(on_warehouse("[6.2, 12.0, 1.57]")).ok());
 }
 
 TEST_F(ScenarioMap, WaypointsMustBeOnTheMapAndNotInAWall) {
