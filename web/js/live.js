@@ -1,9 +1,12 @@
 // The live view: map with vehicles, trails, formation links and slots; the vehicle list; the VFH+
 // polar panel; the dispatch form (waypoints clicked on the map, server errors at their fields).
+// With no run active the map shows the dispatch form's scenario: its site map and the leader's
+// planned route (js/site.js).
 import { MapView } from './map.js';
 import { Plot } from './plot.js';
 import { drawVfh } from './vfh.js';
 import { get, post, ApiError } from './api.js';
+import { siteMap, RoutePreview } from './site.js';
 import { el, fmt, slotsInWorld, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 const $ = (id) => document.getElementById(id);
@@ -23,6 +26,9 @@ export class LiveView {
     // for and not answered yet, and the last shape's slots before assignment (custom's start).
     this.preview = { key: null, slots: null, pending: null, shapeSlots: [] };
     this.scenarioDoc = null;         // scenario shown in the dispatch form
+    this.runWorld = null;            // the active run's world (its scenario's "world")
+    this.runRoute = null;            // the active run's planned leader route (config.leader_route)
+    this.routePreview = new RoutePreview((r, err) => this.showRoute(r, err));
     this.selected = null; this.vfh = null;
     this.connected = false;
     this.lastTable = 0;
@@ -129,12 +135,17 @@ export class LiveView {
         const sc = r.config && r.config.scenario;
         this.runMission = sc && sc.mission;
         this.runScenario = sc && sc.name;
-        if (sc) { this.map.setWorld(sc.world); this.setRadii(sc); }
+        this.runWorld = sc ? sc.world : null;
+        this.runRoute = r.config.leader_route || null;
+        if (sc) this.setRadii(sc);
+        this.showWorld();
         this.updateScene();
       }).catch(() => {});
     }
+    const wasActive = this.activeRun();
     this.runStatus = d.run_status;
     this.simTime = d.sim_time_s;
+    if (wasActive !== this.activeRun()) this.showWorld();
     if (this.app.firstVehiclesMs == null && d.vehicles.length) this.app.firstVehiclesMs = performance.now();
     const seen = new Set();
     for (const v of d.vehicles) {
@@ -156,7 +167,7 @@ export class LiveView {
     $('cancel-btn').hidden = !(this.runId && (d.run_status === 'running' || d.run_status === 'queued'));
     this.renderOtherRuns(d.runs || []);
     this.renderAlarm(d);
-    if (!this.selected && d.vehicles.length) this.select(d.vehicles[0].id);
+    if ((!this.selected || !this.vehicles.has(this.selected)) && d.vehicles.length) this.select(d.vehicles[0].id);
     this.updateScene();
     const now = performance.now();
     this.record(d);
@@ -190,7 +201,6 @@ export class LiveView {
   async loadWorld(name) {
     try {
       const sc = await get(`/scenarios/${encodeURIComponent(name)}`);
-      if (!this.runId) this.map.setWorld(sc.world);
       this.setRadii(sc);
       if (!this.scenarioDoc) { $('f-scenario').value = name; this.fillForm(sc); }
       this.updateScene();
@@ -224,10 +234,66 @@ export class LiveView {
       v ? v.pose.theta_rad : null);
   }
 
+  activeRun() { return !!(this.runId && ['running', 'queued'].includes(this.runStatus)); }
+
+  // The world on the map: the active run's, else the dispatch form's scenario's; with its site
+  // map (fetched once per map) and the route the leader drives or would drive.
+  showWorld() {
+    const active = this.activeRun() && this.runWorld;
+    const world = active ? this.runWorld : (this.scenarioDoc && this.scenarioDoc.world);
+    if (!world) return;
+    this.map.setWorld(world);
+    const name = world.map || null;
+    this.siteName = name;
+    if (!name) this.map.setSite(null);
+    else siteMap(name).then((m) => { if (this.siteName === name) this.map.setSite(m); });
+    if (active) {
+      this.routePreview.request(null);
+      this.map.setRoute(this.runRoute);
+      $('route-status').hidden = true;
+    } else {
+      this.routePreview.reset();
+    }
+    this.updateScene();
+  }
+
+  // The preview's answer: the route drawn, its length or the 422's detail beside the waypoints.
+  showRoute(r, err) {
+    const status = $('route-status');
+    if (this.activeRun()) return;
+    this.map.setRoute(r ? r.points : null);
+    for (const li of $('wp-list').querySelectorAll('li.route-bad')) li.classList.remove('route-bad', 'invalid');
+    status.classList.toggle('bad', !!err);
+    if (err) {
+      const e = err.errors[0] || { detail: err.message };
+      const wp = /^\/waypoints\/(\d+)/.exec(String(e.pointer || ''));
+      const li = wp && $('wp-list').children[Number(wp[1])];
+      if (li) li.classList.add('route-bad', 'invalid');
+      status.textContent = `no route${wp ? ` to waypoint ${Number(wp[1]) + 1}` : ''}: ${e.detail}`;
+    } else {
+      status.textContent = r ? `planned route: ${fmt(r.length_m, 1)} m, clearance ${fmt(r.footprint_radius_m, 2)} m` : '';
+    }
+    status.hidden = !status.textContent;
+  }
+
+  // The form's mission, previewed when its scenario has a site map and no run is active.
+  previewRoute() {
+    const world = this.scenarioDoc && this.scenarioDoc.world;
+    const wanted = !this.activeRun() && world && world.map && this.map.waypoints.length;
+    this.routePreview.request(wanted ? this.buildMission() : null);
+  }
+
   // Everything the map shows, rebuilt from the latest state (cheap: a few arrays).
   updateScene() {
     const vs = [];
-    for (const v of this.vehicles.values())
+    const doc = this.scenarioDoc;
+    // Idle on another scenario than the last run's: that scenario's vehicles where they start.
+    if (!this.activeRun() && doc && doc.name && this.scenarioName && doc.name !== this.scenarioName && doc.name !== this.runScenario) {
+      for (const v of doc.vehicles || [])
+        vs.push({ id: v.id, role: v.id === $('f-leader').value ? 'leader' : this.formFollowers.has(v.id) ? 'follower' : 'idle',
+          x: v.pose[0], y: v.pose[1], theta: v.pose[2] || 0, radius: v.body_radius_m || 0.15, lost: false });
+    }
+    if (!vs.length) for (const v of this.vehicles.values())
       vs.push({ id: v.id, role: v.role, x: v.pose.x_m, y: v.pose.y_m, theta: v.pose.theta_rad, radius: this.radii.get(v.id),
         lost: !this.connected || (v.link && v.link.state === 'lost'),
         lastSeen: v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : null });
@@ -256,6 +322,7 @@ export class LiveView {
     }
     const rep = this.scenarioDoc && this.scenarioDoc.params && this.scenarioDoc.params.repulsion;
     sc.rings = rep ? { r_in: rep.r_in_m, r_out: rep.r_out_m } : null;
+    this.previewRoute();
     this.map.invalidate();
   }
 
@@ -360,7 +427,8 @@ export class LiveView {
     for (const id of ['f-shape', 'f-spacing', 'f-leader', 'f-assignment']) $(id).addEventListener('input', () => { if (id === 'f-leader') this.renderFollowers(); this.syncCustom(); this.updateScene(); });
     this.customOffsets = [];
     $('wp-edit').addEventListener('click', () => this.setEditing(!this.map.editing));
-    $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.renderWaypoints(); this.map.invalidate(); });
+    $('wp-clear').addEventListener('click', () => { this.map.waypoints.length = 0; this.map.defaultWaypoints = false; this.renderWaypoints(); this.updateScene(); });
+    $('f-speed').addEventListener('input', () => this.updateScene());
     $('dispatch').addEventListener('submit', (e) => { e.preventDefault(); this.dispatch(this.dispatchBody()); });
     $('cancel-btn').addEventListener('click', () => this.cancel());
     $('resume-btn').addEventListener('click', () => this.resume());
@@ -392,12 +460,12 @@ export class LiveView {
     $('f-assignment').value = f.assignment === 'optimal' ? 'optimal' : 'fixed';
     $('f-speed').value = m.speed_mps != null ? m.speed_mps : 0.6;
     this.map.waypoints.splice(0, this.map.waypoints.length, ...(m.waypoints || []).map((p) => [p[0], p[1]]));
+    this.map.defaultWaypoints = !mission;  // the scenario's own route: the first click replaces it
     this.renderWaypoints();
     this.renderParams(sc.params || {}, (mission && mission.params) || {});
     this.syncCustom();
     this.clearErrors();
-    if (!this.runId) this.map.setWorld(sc.world);
-    this.updateScene();
+    this.showWorld();
   }
 
   renderFollowers() {
@@ -416,7 +484,7 @@ export class LiveView {
     const list = $('wp-list');
     list.replaceChildren(...this.map.waypoints.map(([x, y], i) => el('li', { 'data-pointer': `/mission/waypoints/${i}` },
       `(${fmt(x, 2)}, ${fmt(y, 2)}) m `,
-      el('button', { type: 'button', title: 'remove', text: '×', onclick: () => { this.map.waypoints.splice(i, 1); this.renderWaypoints(); this.map.invalidate(); } }))));
+      el('button', { type: 'button', title: 'remove', text: '×', onclick: () => { this.map.waypoints.splice(i, 1); this.map.defaultWaypoints = false; this.renderWaypoints(); this.updateScene(); } }))));
     if (!this.map.waypoints.length) list.append(el('li', { class: 'muted', text: 'none: click “Edit on map”, then click on the map' }));
   }
 

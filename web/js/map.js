@@ -1,6 +1,7 @@
 // The 2D map renderer shared by the live view and the replay: world frame ENU in metres, pan
 // (drag) and zoom (wheel, around the cursor), axes labelled in metres. Drawing happens in one
 // requestAnimationFrame after invalidate(), so 20 Hz updates for 100 vehicles cost one frame each.
+// Under the live grid: the site map (js/site.js); over it the leader's planned route.
 import { ROLE_COLORS, niceStep, fmt } from './util.js';
 
 const MARGIN_L = 46, MARGIN_B = 24;
@@ -17,6 +18,10 @@ export class MapView {
     this.scene = { vehicles: [], trails: new Map(), links: [], slots: [], rings: null, selected: null, steering: null,
       target: null, ghosts: [] };
     this.waypoints = [];           // [[x, y]] of the mission being edited / replayed
+    // True while the waypoints are the scenario's defaults: the first click replaces them.
+    this.defaultWaypoints = false;
+    this.site = null;              // the site map: {canvas, resolution_m, origin, width, height}
+    this.route = null;             // [[x, y]] the leader's planned route (null: straight legs)
     this.invalidWaypoints = new Set();
     this.editing = false;
     this.layers = { trails: true, links: true, slots: true, grid: true, rings: false, beams: true };
@@ -30,7 +35,30 @@ export class MapView {
     this._resize();
   }
 
-  setWorld(world) { this.world = world; if (!this.fitted) this.fit(); this.invalidate(); }
+  // Another world (other bounds) is fitted to the view; the same one keeps the user's pan and zoom.
+  setWorld(world) {
+    const key = JSON.stringify(world && world.bounds);
+    if (key !== this.worldKey) { this.worldKey = key; this.fitted = false; }
+    this.world = world; if (!this.fitted) this.fit(); this.invalidate();
+  }
+  // A new site map is fitted to the view as a new world is.
+  setSite(site) {
+    const fresh = (site && site.name) !== (this.site && this.site.name);
+    this.site = site;
+    if (fresh) this.fit();
+    this.invalidate();
+  }
+
+  // The world's box: its bounds grown to cover the site map, as the simulator grows them.
+  worldBox() {
+    const b = this.world && this.world.bounds, m = this.site;
+    if (!b) return null;
+    if (!m) return b;
+    const x1 = m.origin[0] + m.width * m.resolution_m, y1 = m.origin[1] + m.height * m.resolution_m;
+    return { min_x_m: Math.min(b.min_x_m, m.origin[0]), min_y_m: Math.min(b.min_y_m, m.origin[1]),
+      max_x_m: Math.max(b.max_x_m, x1), max_y_m: Math.max(b.max_y_m, y1) };
+  }
+  setRoute(points) { this.route = points && points.length >= 2 ? points : null; this.invalidate(); }
 
   // Grid JSON of the REST API / stream: u8 cells RLE-encoded as (count-1, value) pairs, base64.
   setGrid(g) {
@@ -64,7 +92,7 @@ export class MapView {
   }
 
   fit() {
-    const b = this.world && this.world.bounds;
+    const b = this.worldBox();
     if (b) this.fitBox(b.min_x_m, b.min_y_m, b.max_x_m, b.max_y_m);
   }
 
@@ -140,6 +168,7 @@ export class MapView {
       if (!d.moved) return;
       if (d.wp >= 0) {
         this.waypoints[d.wp] = [round2(this.wx(px)), round2(this.wy(py))];
+        this.defaultWaypoints = false;
         this.onWaypointsChanged && this.onWaypointsChanged(this.waypoints);
       } else if (d.slot >= 0) {
         this.onSlotDragged(d.slot, this.wx(px), this.wy(py));
@@ -153,8 +182,12 @@ export class MapView {
       if (!d || d.moved) return;
       const [px, py] = pos(e);
       if (this.editing) {
-        if (d.wp >= 0) this.waypoints.splice(d.wp, 1);
-        else this.waypoints.push([round2(this.wx(px)), round2(this.wy(py))]);
+        const p = [round2(this.wx(px)), round2(this.wy(py))];
+        // The scenario's default route is shown, not extended: a click starts a new one.
+        if (this.defaultWaypoints) this.waypoints.splice(0, this.waypoints.length, p);
+        else if (d.wp >= 0) this.waypoints.splice(d.wp, 1);
+        else this.waypoints.push(p);
+        this.defaultWaypoints = false;
         this.onWaypointsChanged && this.onWaypointsChanged(this.waypoints);
         this.invalidate();
         return;
@@ -198,11 +231,12 @@ export class MapView {
     ctx.save();
     ctx.beginPath(); ctx.rect(MARGIN_L, 0, W - MARGIN_L, H - MARGIN_B); ctx.clip();
     this._drawGridLines(false);
-    const b = this.world && this.world.bounds;
+    const b = this.worldBox();
     if (b) {
       ctx.fillStyle = '#10161d';
       ctx.fillRect(this.sx(b.min_x_m), this.sy(b.max_y_m), (b.max_x_m - b.min_x_m) * s, (b.max_y_m - b.min_y_m) * s);
       this._drawGridLines(true);
+      this._drawSite();
       ctx.strokeStyle = '#3a4554'; ctx.lineWidth = 1.5;
       ctx.strokeRect(this.sx(b.min_x_m), this.sy(b.max_y_m), (b.max_x_m - b.min_x_m) * s, (b.max_y_m - b.min_y_m) * s);
     }
@@ -234,6 +268,15 @@ export class MapView {
     this.frameTimes.push(dt);
     this.frameCount = (this.frameCount || 0) + 1;
     if (this.frameTimes.length > 600) this.frameTimes.splice(0, this.frameTimes.length - 600);
+  }
+
+  // The site map, one image pixel per cell, its lower-left corner at the map's origin.
+  _drawSite() {
+    const m = this.site; if (!m) return;
+    const ctx = this.ctx, s = this.view.s, res = m.resolution_m;
+    ctx.save(); ctx.imageSmoothingEnabled = res * s < 1;
+    ctx.drawImage(m.canvas, this.sx(m.origin[0]), this.sy(m.origin[1] + m.height * res), m.width * res * s, m.height * res * s);
+    ctx.restore();
   }
 
   _drawGridLines(inside) {
@@ -343,12 +386,21 @@ export class MapView {
     const wps = this.waypoints; if (!wps.length) return;
     const ctx = this.ctx;
     const leader = this.scene.vehicles.find((v) => v.role === 'leader');
-    ctx.save(); ctx.setLineDash([6, 5]); ctx.strokeStyle = this.editing ? '#4aa3ff' : '#4aa3ff88'; ctx.lineWidth = 1.5;
-    ctx.beginPath();
-    if (leader && this.editing) ctx.moveTo(this.sx(leader.x), this.sy(leader.y));
-    else ctx.moveTo(this.sx(wps[0][0]), this.sy(wps[0][1]));
-    for (const [x, y] of wps) ctx.lineTo(this.sx(x), this.sy(y));
-    ctx.stroke(); ctx.restore();
+    ctx.save();
+    if (this.route) {  // the planned route, solid: what the leader will drive
+      ctx.strokeStyle = '#3fb950'; ctx.lineWidth = 2.5; ctx.lineJoin = 'round';
+      ctx.beginPath();
+      this.route.forEach(([x, y], i) => (i ? ctx.lineTo(this.sx(x), this.sy(y)) : ctx.moveTo(this.sx(x), this.sy(y))));
+      ctx.stroke();
+    } else {  // straight legs, dashed
+      ctx.setLineDash([6, 5]); ctx.strokeStyle = this.editing ? '#4aa3ff' : '#4aa3ff88'; ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      if (leader && this.editing) ctx.moveTo(this.sx(leader.x), this.sy(leader.y));
+      else ctx.moveTo(this.sx(wps[0][0]), this.sy(wps[0][1]));
+      for (const [x, y] of wps) ctx.lineTo(this.sx(x), this.sy(y));
+      ctx.stroke();
+    }
+    ctx.restore();
     ctx.font = 'bold 10px system-ui, sans-serif'; ctx.textAlign = 'center'; ctx.textBaseline = 'middle';
     wps.forEach(([x, y], i) => {
       const bad = this.invalidWaypoints.has(i);
