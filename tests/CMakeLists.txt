@@ -93,6 +93,12 @@ add_test(NAME web.dashboard
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL TRUE
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
+# The site on the dashboard: an uploaded map, the route preview, clicked waypoints, a run on it.
+add_test(NAME web.site
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/site.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.site PROPERTIES LABELS web TIMEOUT 60 RUN_SERIAL TRUE
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
 
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
 # interop. The tool is test-only: it drives server/link/mavlink/mavlink.cpp with JSON lines.
