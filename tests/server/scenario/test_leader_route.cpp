@@ -1,6 +1,7 @@
 // The leader's route on a site map (server/scenario/leader_route.hpp): the clearance rule per
 // formation, the loader planning the route of a scenario with a map (and the simulator driving
-// it), nothing planned without a map, and an unreachable waypoint as a problem naming it.
+// it, on the shipped warehouse too), nothing planned without a map, and an unreachable waypoint
+// as a problem naming it.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -59,6 +60,22 @@ TEST_F(LeaderRoute, TheLoaderPlansTheRouteAndTheSimulatorDrivesIt) {
   for (const Vec2& p : route)
     EXPECT_FALSE(p.x < 11.1 + route_clearance_m(*s) - 0.05 && p.y > 8.0 && p.y < 14.0)
         << p.x << ", " << p.y;
+}
+
+TEST_F(LeaderRoute, TheWarehouseColumnDrivesAPlannedRouteWithoutCollision) {
+  // The shipped warehouse with the goal alone: the route is the planner's, round the rack
+  // corners at the clearance, and the followers behind the leader still clear them.
+  const Result<StationScenario> base =
+      load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/warehouse.json");
+  ASSERT_TRUE(base.ok()) << format_problems(issues_of(base));
+  const Result<StationScenario> s = apply_mission_json(*base, {{"waypoints", {{30.0, 37.0}}}});
+  ASSERT_TRUE(s.ok()) << format_problems(issues_of(s));
+  ASSERT_GT(s->mission.route.size(), 2u);
+  Simulator sim(*s);
+  while (!sim.finished()) sim.step();
+  EXPECT_TRUE(sim.metrics().goal_reached);
+  EXPECT_EQ(sim.metrics().collisions, 0);
+  EXPECT_GT(sim.metrics().min_obstacle_clearance_m, 0.0);
 }
 
 TEST_F(LeaderRoute, WithoutAMapTheLeaderDrivesStraightLegs) {
