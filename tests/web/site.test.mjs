@@ -2,7 +2,7 @@
 // by playwright-core: a site map uploaded over REST and a scenario on it, chosen in the dispatch
 // form; the map drawn under the live grid and the leader's route previewed; two waypoints clicked
 // (the scenario's route replaced, not extended) and the new route previewed round a wall; the
-// mission dispatched and the leader seen driving that route to success. Screenshots go to
+// mission dispatched and the leader seen driving that route to success; its replay over the map. Screenshots go to
 // $AGV_WEB_ARTIFACTS (default build/web-artifacts).
 //
 //   node --test tests/web/site.test.mjs            (binary from $AGV_BINARY or build/agv-station)
@@ -179,6 +179,11 @@ test('an uploaded site map: route previewed, waypoints clicked anew, the run dri
   }
   assert.equal(final && final.status, 'succeeded', `run ended ${final && final.status}: ${final && final.error}`);
   await shot('site-04-succeeded');
+  // The run's page replays it over the same site map and route.
+  await page.goto(`${url}/#/run/${runId}`);
+  await page.waitForFunction((route) => { const m = window.__agv.run.map;
+    return m.site && m.site.name === 'web_site' && JSON.stringify(m.route) === JSON.stringify(route); }, route);
+  await shot('site-05-replay');
   assert.deepEqual(pageErrors, []);
   assert.deepEqual(consoleErrors.filter((e) => !/status of 422/.test(e)), []);
 });

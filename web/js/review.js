@@ -4,6 +4,7 @@
 import { MapView } from './map.js';
 import { Plot } from './plot.js';
 import { get, post, ApiError } from './api.js';
+import { siteMap } from './site.js';
 import { el, fmt, fmtDuration, fmtTime, lowerIndex, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 /** Summary rows of the motion quality (run summary "motion"): the total, then per vehicle. */
@@ -114,6 +115,11 @@ export class RunPage {
     this.mission = sc && sc.mission;
     this.map.fitted = false; this.map.fitBoxPending = null;
     if (sc) this.map.setWorld(sc.world);
+    // The site map under the replay and the route the leader drove.
+    const mapName = sc && sc.world && sc.world.map;
+    this.map.setSite(null);
+    if (mapName) siteMap(mapName).then((m) => { if (this.id === id) this.map.setSite(m); });
+    this.map.setRoute((run.config && run.config.leader_route) || null);
     this.radii = new Map((sc && sc.vehicles || []).map((v) => [v.id, v.body_radius_m]));
     this.map.waypoints = (this.mission && this.mission.waypoints || []).map((p) => [p[0], p[1]]);
     const s = run.summary || {};
