@@ -283,17 +283,23 @@ export class LiveView {
     this.routePreview.request(wanted ? this.buildMission() : null);
   }
 
+  // The vehicles shown (map and table): the stream's, or, idle on another scenario than the one
+  // the server shows, that scenario's vehicles where they start (in the stream's JSON shape).
+  shownVehicles() {
+    const doc = this.scenarioDoc;
+    if (this.activeRun() || !doc || !doc.name || !this.scenarioName || doc.name === this.scenarioName || doc.name === this.runScenario)
+      return this.vehicles;
+    const role = (id) => (id === $('f-leader').value ? 'leader' : this.formFollowers.has(id) ? 'follower' : 'idle');
+    return new Map((doc.vehicles || []).map((v) => [v.id, { id: v.id, role: role(v.id), source: v.source || 'sim',
+      pose: { x_m: v.pose[0], y_m: v.pose[1], theta_rad: v.pose[2] || 0 }, velocity: { v_mps: 0 }, formation_error_m: 0 }]));
+  }
+
   // Everything the map shows, rebuilt from the latest state (cheap: a few arrays).
   updateScene() {
     const vs = [];
-    const doc = this.scenarioDoc;
-    // Idle on another scenario than the last run's: that scenario's vehicles where they start.
-    if (!this.activeRun() && doc && doc.name && this.scenarioName && doc.name !== this.scenarioName && doc.name !== this.runScenario) {
-      for (const v of doc.vehicles || [])
-        vs.push({ id: v.id, role: v.id === $('f-leader').value ? 'leader' : this.formFollowers.has(v.id) ? 'follower' : 'idle',
-          x: v.pose[0], y: v.pose[1], theta: v.pose[2] || 0, radius: v.body_radius_m || 0.15, lost: false });
-    }
-    if (!vs.length) for (const v of this.vehicles.values())
+    const shown = this.shownVehicles();
+    if (shown !== this.vehicles) this.renderTable(false, shown);
+    for (const v of shown.values())
       vs.push({ id: v.id, role: v.role, x: v.pose.x_m, y: v.pose.y_m, theta: v.pose.theta_rad, radius: this.radii.get(v.id),
         lost: !this.connected || (v.link && v.link.state === 'lost'),
         lastSeen: v.last_seen_ms ? new Date(v.last_seen_ms).toLocaleTimeString() : null });
@@ -326,15 +332,15 @@ export class LiveView {
     this.map.invalidate();
   }
 
-  renderTable(force) {
+  renderTable(force, shown = this.shownVehicles()) {
     const tb = $('veh-table').tBodies[0];
-    const ids = [...this.vehicles.keys()];
+    const ids = [...shown.keys()];
     if (force || tb.rows.length !== ids.length || ids.some((id, i) => tb.rows[i].dataset.id !== id)) {
       tb.replaceChildren(...ids.map((id) => el('tr', { 'data-id': id },
         el('td', { class: 'mono' }), el('td'), el('td'), el('td'), el('td', { class: 'num' }), el('td', { class: 'num' }))));
     }
     ids.forEach((id, i) => {
-      const v = this.vehicles.get(id), tr = tb.rows[i], c = tr.cells;
+      const v = shown.get(id), tr = tb.rows[i], c = tr.cells;
       const state = !this.connected ? 'lost' : ({ up: 'ok' }[v.link && v.link.state] || (v.link && v.link.state) || 'ok');
       tr.classList.toggle('selected', id === this.selected);
       tr.classList.toggle('lost', state !== 'ok');
