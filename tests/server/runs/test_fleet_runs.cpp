@@ -673,6 +673,26 @@ TEST(FleetRuns, EngagementFailureFailsTheRunNamingTheVehicle) {
   EXPECT_EQ(r.error.value_or(""), "vehicle agv2: engagement failed: COMMAND_ACK denied (fake)");
 }
 
+TEST(FleetRuns, OnASiteMapTheRouteIsPlannedFromTheMeasuredPose) {
+  // The scenario's placeholder (7.2, 5) plans; the leader is measured 0.3 m from a rack's face,
+  // within its route's clearance (0.45 m): the run fails before it starts, saying so.
+  FakeFleetEnv env({{"agv1", Pose2{6.0, 12.0, 1.5707963267948966}}});
+  json d = near_slots_doc("route_measured", {"agv2", "agv3"});
+  d["world"] = {{"map", "warehouse"},
+                {"bounds", {{"min_x_m", 0}, {"min_y_m", 0}, {"max_x_m", 60}, {"max_y_m", 40}}}};
+  const double up = 1.5707963267948966;
+  d["vehicles"][0]["pose"] = {7.2, 5.0, up};
+  d["vehicles"][1]["pose"] = {7.2, 3.8, up};
+  d["vehicles"][2]["pose"] = {7.2, 2.6, up};
+  d["mission"]["formation"] = {{"shape", "column"}, {"spacing_m", 1.2}};
+  d["mission"]["waypoints"] = json::array({json::array({7.2, 21.0})});
+  const RunRecord r = env.wait_final(env.dispatch(d), 4s);
+  EXPECT_EQ(r.status, RunStatus::failed);
+  EXPECT_NE(r.error.value_or("").find("the leader's route from its measured pose: blocked"),
+            std::string::npos)
+      << r.error.value_or("");
+}
+
 TEST(FleetRuns, NoSourceOrNoPoseFailsTheRun) {
   FleetEnv env;
   // No commander for json at all.
