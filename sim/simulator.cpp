@@ -69,6 +69,17 @@ std::pair<double, std::string> nearest_obstacle(const World& w, const std::vecto
   return {best, best_id};
 }
 
+/// The leader's path: from where it is, then the planned route (past its start) or, without one,
+/// the waypoints.
+WaypointPath build_leader_path(Vec2 start, const MissionSpec& m) {
+  std::vector<Vec2> pts{start};
+  if (m.route.size() >= 2)
+    pts.insert(pts.end(), m.route.begin() + 1, m.route.end());
+  else
+    pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
+  return WaypointPath(std::move(pts));
+}
+
 }  // namespace
 
 std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h) {
@@ -144,15 +155,7 @@ Simulator::Simulator(Scenario scenario)
   slots_.push_back({0.0, 0.0});
   slots_.insert(slots_.end(), follower_slots.begin(), follower_slots.end());
 
-  // The leader's path starts where it is; then the planned route (past its start) or the
-  // waypoints.
-  std::vector<Vec2> pts;
-  pts.push_back(states_[leader_].pose.position());
-  if (m.route.size() >= 2)
-    pts.insert(pts.end(), m.route.begin() + 1, m.route.end());
-  else
-    pts.insert(pts.end(), m.waypoints.begin(), m.waypoints.end());
-  path_ = WaypointPath(std::move(pts));
+  path_ = build_leader_path(states_[leader_].pose.position(), m);
 
   measured_velocity_.assign(n, Twist{});
   decision_pose_.resize(n);
