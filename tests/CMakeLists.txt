@@ -18,7 +18,7 @@ set(AGV_TESTS_server
   server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
   server/alarms/test_alarms.cpp
-  server/scenario/test_scenario_map.cpp
+  server/scenario/test_scenario_map.cpp server/scenario/test_leader_route.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
   server/telemetry/test_run_summary.cpp
@@ -95,6 +95,12 @@ add_test(NAME web.dashboard
   COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 180 RUN_SERIAL TRUE
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
+# The site on the dashboard: an uploaded map, the route preview, clicked waypoints, a run on it.
+add_test(NAME web.site
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/site.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.site PROPERTIES LABELS web TIMEOUT 60 RUN_SERIAL TRUE
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
 
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
