@@ -4,7 +4,9 @@
 // sessions and the pump: ws_session.cpp; threads: server_impl.hpp.
 #include <chrono>
 #include <fstream>
+#include <iterator>
 #include <optional>
+#include <string_view>
 
 #include <pthread.h>
 
@@ -20,8 +22,13 @@ namespace agv {
 
 namespace {
 
-// Limits of one HTTP connection (the body limit is HttpServerOptions::body_limit).
+// Limits of one HTTP connection (the body limit is HttpServerOptions::body_limit; all of them are
+// listed in docs/server.md). The request line and the header fields together may take
+// kHeaderLimitBytes; the request line alone kRequestLineLimitBytes (414 beyond); at most
+// kMaxHeaderFields fields (431 beyond, as for a header over its byte limit).
 constexpr std::size_t kHeaderLimitBytes = 16 * 1024;
+constexpr std::size_t kRequestLineLimitBytes = 8 * 1024;
+constexpr std::size_t kMaxHeaderFields = 100;
 constexpr std::chrono::seconds kRequestTimeout{30};  // to read a request, or write a response
 constexpr std::chrono::seconds kChunkTimeout{60};    // per chunk of a streamed response
 constexpr std::chrono::seconds kLingerTimeout{5};
@@ -73,9 +80,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       linger_ = true;  // the client is still sending the body: read it away so it sees the 413
       return send(r, 11, false);
     }
+    if (ec == http::error::header_limit) return refuse_header(request_line_too_long());
     if (ec) return close();
     server_->http_requests++;
     http::request<http::string_body> req = parser_->release();
+    if (req.target().size() > kRequestLineLimitBytes) return refuse_header(true);
+    if (field_count(req) > kMaxHeaderFields) return refuse_header(false);
     keep_alive_ = req.keep_alive();
     const int version = req.version();
     const std::string target(req.target());
@@ -106,6 +116,33 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return send(r, version, req.method() == http::verb::head);
     }
     serve_static(req);
+  }
+
+  // Beast hands the request line to the message as soon as it is complete: with no target yet,
+  // the header limit was reached inside the request line.
+  bool request_line_too_long() const {
+    const std::string_view target = parser_->get().target();
+    return target.empty() || target.size() > kRequestLineLimitBytes;
+  }
+
+  static std::size_t field_count(const http::request<http::string_body>& req) {
+    return static_cast<std::size_t>(std::distance(req.begin(), req.end()));
+  }
+
+  // 414 for a request line over its limit, else 431; the client may still be sending the header,
+  // so the connection closes the lingering way (it reads the response before a reset).
+  void refuse_header(bool request_line) {
+    ApiResponse r =
+        request_line
+            ? problem_response(
+                  414, "URI Too Long",
+                  "the request line exceeds " + std::to_string(kRequestLineLimitBytes) + " bytes")
+            : problem_response(431, "Request Header Fields Too Large",
+                               "the header exceeds " + std::to_string(kHeaderLimitBytes) +
+                                   " bytes or " + std::to_string(kMaxHeaderFields) + " fields");
+    keep_alive_ = false;
+    linger_ = true;
+    send(r, 11, false);
   }
 
   bool origin_allowed(const http::request<http::string_body>& req) const {
