@@ -44,7 +44,7 @@ function(agv_server_part)
 endfunction()
 
 # core: the vocabulary every part shares (clock, base64, the problem/result type). No sim.
-agv_server_part(NAME core SOURCES base64.cpp json_depth.cpp json_parse.cpp
+agv_server_part(NAME core SOURCES base64.cpp file_paths.cpp json_depth.cpp json_parse.cpp
   LINK nlohmann_json::nlohmann_json)
 
 # alarms: the one alarm model (kinds, severities, the state machine) and the registry of the open

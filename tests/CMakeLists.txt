@@ -32,7 +32,7 @@ set(AGV_TESTS_server
   server/api/test_alarms_api.cpp
   server/api/test_site_maps.cpp server/api/test_route_preview.cpp
   server/http/test_http_e2e.cpp server/http/test_http_limits.cpp
-  server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
+  server/cli/test_cli.cpp server/cli/test_cli_sweep.cpp server/cli/test_vfh_cases.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
 # Test data lives in the repository (tests/data/): a clone alone builds and passes.
 foreach(area control sim server)

@@ -1,10 +1,12 @@
 // `agv-station export --db FILE --run ID --out run.mcap`.
 #include "server/cli/export_command.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <ostream>
 
+#include "server/core/file_paths.hpp"
 #include "server/foxglove/run_export.hpp"
 
 namespace agv {
@@ -34,12 +36,30 @@ bool write_file(foxglove::RunMcapExport& exporter, const std::string& path, std:
   return error.empty();
 }
 
+// SQLite's file header: the 16 bytes every database file starts with.
+bool is_sqlite_file(const std::string& path) {
+  static constexpr char kHeader[] = "SQLite format 3";  // and its NUL
+  char head[sizeof kHeader] = {};
+  std::ifstream in(path, std::ios::binary);
+  return in.read(head, sizeof head) && std::equal(head, head + sizeof head, kHeader);
+}
+
 }  // namespace
 
 int run_export(const ExportCommandOptions& options, std::ostream& out, std::ostream& err) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(options.db_path, ec)) {
     err << "agv-station export: no database at " << options.db_path << "\n";
+    return 2;
+  }
+  // Opening a store migrates it: a file that is not already a database (an empty one, or any
+  // other) would be written to. Only read what starts with SQLite's header.
+  if (!is_sqlite_file(options.db_path)) {
+    err << "agv-station export: " << options.db_path << " is not a station database\n";
+    return 2;
+  }
+  if (const Status writable = check_output_file(options.out_path); !writable) {
+    err << "agv-station export: --out " << writable.problem().detail << "\n";
     return 2;
   }
   std::string error;

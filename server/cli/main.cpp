@@ -13,6 +13,7 @@
 #include "server/cli/serve_command.hpp"
 #include "server/cli/simulate_command.hpp"
 #include "server/cli/vfh_cases.hpp"
+#include "server/core/file_paths.hpp"
 #include "server/emulator/vehicle_command.hpp"
 
 namespace {
@@ -63,10 +64,14 @@ struct VfhArgs {
   int run() const {
     const auto variant = agv::parse_vfh_variant(variant_name).value_or(agv::VfhVariant::matlab);
     if (cases_path == "-") return agv::run_vfh_cases(std::cin, std::cout, std::cerr, variant);
-    std::ifstream in(cases_path);
-    if (!in) {
-      std::cerr << "agv-station vfh: cannot read " << cases_path << "\n";
-      return 1;
+    const agv::Status readable = agv::check_input_file(cases_path);
+    std::ifstream in;
+    if (readable) in.open(cases_path, std::ios::binary);
+    if (!in.is_open()) {
+      std::cerr << "agv-station vfh: --cases "
+                << (readable ? cases_path + " cannot be opened" : readable.problem().detail)
+                << "\n";
+      return 2;
     }
     return agv::run_vfh_cases(in, std::cout, std::cerr, variant);
   }
@@ -242,6 +247,8 @@ struct ExportArgs {
 
 }  // namespace
 
+/// Exit codes: 0 done, 2 the command line or an input is wrong (a message says which), 1 the work
+/// failed on the way (a write, a socket); an exception escaping a command is a defect, reported.
 int main(int argc, char** argv) {
   CLI::App app{
       "agv-station: ground station and simulator for formations of differential-drive AGVs"};
@@ -259,12 +266,26 @@ int main(int argc, char** argv) {
   CLI::App* vehicle_cmd = vehicle.add(app);
   CLI::App* export_cmd = exporter.add(app);
 
-  CLI11_PARSE(app, argc, argv);
-
-  if (*vehicle_cmd) return vehicle.run();
-  if (*serve_cmd) return serve.run();
-  if (*simulate_cmd) return simulate.run();
-  if (*vfh_cmd) return vfh.run();
-  if (*export_cmd) return exporter.run();
+  try {
+    if (argc > 1 && argv[1][0] != '-') app.get_subcommand(argv[1]);
+  } catch (const CLI::OptionNotFound&) {
+    std::cerr << "agv-station: unknown sub-command '" << argv[1] << "' (--help lists them)\n";
+    return 2;
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help and --version print and succeed
+  }
+  try {
+    if (*vehicle_cmd) return vehicle.run();
+    if (*serve_cmd) return serve.run();
+    if (*simulate_cmd) return simulate.run();
+    if (*vfh_cmd) return vfh.run();
+    if (*export_cmd) return exporter.run();
+  } catch (const std::exception& e) {
+    std::cerr << "agv-station: internal error: " << e.what() << "\n";
+    return 1;
+  }
   return 0;
 }

@@ -251,9 +251,9 @@ int run_serve(const ServeOptions& options) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("agv-station"));
   std::string error;
   auto station = Station::start(options, &error);
-  if (!station) {
+  if (!station) {  // a path, an address or a scenario of the command line: exit code 2
     spdlog::error("{}", error);
-    return 1;
+    return 2;
   }
   if (!station->token_file().empty())
     spdlog::info("API token stored in {} (mode 0600)", station->token_file());

@@ -1,3 +1,4 @@
+// agv-station simulate: a scenario file run headless, the telemetry CSV and the summary line.
 #include "server/cli/simulate_command.hpp"
 
 #include <chrono>
@@ -6,6 +7,7 @@
 #include <fstream>
 #include <memory>
 
+#include "server/core/file_paths.hpp"
 #include "server/scenario/scenario_loader.hpp"
 #include "server/telemetry/run_summary.hpp"
 #include "server/telemetry/telemetry_csv.hpp"
@@ -31,10 +33,14 @@ int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& er
 
   std::ofstream csv;
   if (!opt.csv_path.empty()) {
+    if (const Status writable = check_output_file(opt.csv_path); !writable) {
+      err << "agv-station simulate: --csv " << writable.problem().detail << "\n";
+      return 2;
+    }
     csv.open(opt.csv_path, std::ios::binary | std::ios::trunc);
     if (!csv) {
       err << "agv-station simulate: cannot write " << opt.csv_path << "\n";
-      return 1;
+      return 2;
     }
     write_telemetry_csv_header(csv);
   }

@@ -197,9 +197,11 @@ int run_vfh_cases(std::istream& in, std::ostream& out, std::ostream& err, VfhVar
   std::string line;
   std::size_t line_no = 0;
   bool failed = false;
+  std::size_t cases = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    ++cases;
     const std::string where = "line " + std::to_string(line_no) + ": ";
     try {
       if (!nesting_ok(line)) {
@@ -223,7 +225,11 @@ int run_vfh_cases(std::istream& in, std::ostream& out, std::ostream& err, VfhVar
       failed = true;
     }
   }
-  return failed ? 1 : 0;
+  if (cases == 0) {
+    err << "no cases: the input has no line that is not blank\n";
+    return 2;
+  }
+  return failed ? 2 : 0;
 }
 
 }  // namespace agv

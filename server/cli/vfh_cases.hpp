@@ -13,7 +13,8 @@ namespace agv {
 ///                          "masked": [...]}, ...]}
 /// per case to `out`. A line that is not valid JSON, misses a field, has a wrong type or an
 /// invalid configuration is reported on `err` with its line number and JSON path and skipped.
-/// Blank lines are ignored. Returns 0 when every line ran, 1 when any line failed.
+/// Blank lines are ignored. Returns 0 when every line ran, 2 (bad input, like every sub-command)
+/// when any line failed or there was no case at all.
 int run_vfh_cases(std::istream& in, std::ostream& out, std::ostream& err,
                   VfhVariant variant = VfhVariant::matlab);
 

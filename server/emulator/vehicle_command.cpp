@@ -1,8 +1,12 @@
+// agv-station vehicle: the options checked, the emulator of the protocol run, the report.
 #include "server/emulator/vehicle_command.hpp"
 
 #include <csignal>
 #include <fstream>
 #include <iostream>
+
+#include "server/core/file_paths.hpp"
+#include "server/link/json/json_udp.hpp"
 
 namespace agv {
 
@@ -54,6 +58,20 @@ int run_vehicle(const VehicleOptions& options) {
   if (const auto problems = options.drive.validate(); !problems.empty()) {
     std::cerr << "agv-station vehicle: " << problems.front() << "\n";
     return 2;
+  }
+  std::string host;
+  unsigned short port = 0;
+  if (!options.gcs.empty() &&
+      !json_udp::split_host_port(options.gcs, &host, &port, /*allow_zero=*/false)) {
+    std::cerr << "agv-station vehicle: --gcs must be HOST:PORT with a port 1..65535, got "
+              << options.gcs << "\n";
+    return 2;
+  }
+  if (!options.report_path.empty()) {  // told now, not after the run
+    if (const Status writable = check_output_file(options.report_path); !writable) {
+      std::cerr << "agv-station vehicle: --report " << writable.problem().detail << "\n";
+      return 2;
+    }
   }
   switch (options.protocol) {
     case VehicleSource::mavlink:

@@ -140,7 +140,7 @@ TEST(Cli, VfhCasesPrintsOneLinePerCase) {
     std::ofstream(cases) << first << "\n{not json\n";
   }
   const Result r = run("vfh --cases " + cases.string());
-  EXPECT_EQ(r.exit_code, 1);  // one bad line
+  EXPECT_EQ(r.exit_code, 2);  // one bad line
   std::istringstream lines(r.out);
   std::string line;
   int n = 0;

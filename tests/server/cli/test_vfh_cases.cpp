@@ -129,7 +129,7 @@ TEST(VfhCases, BadLinesAreReportedSkippedAndCounted) {
   for (const auto& l : input) text += l + "\n";
   std::istringstream in(text);
   std::ostringstream out, err;
-  EXPECT_EQ(run_vfh_cases(in, out, err), 1);
+  EXPECT_EQ(run_vfh_cases(in, out, err), 2);
   const auto got = lines_of(out.str());
   ASSERT_EQ(got.size(), 2u) << out.str();
   EXPECT_EQ(json::parse(got[0])["id"], "good-1");
