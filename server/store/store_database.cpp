@@ -1,7 +1,10 @@
 // The store's database: connection setup (the pragmas every connection gets), the forward-only
 // migrations, RunStore's opening and error reporting, ids, and the column readers the other
 // store files share.
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <random>
@@ -88,10 +91,23 @@ bool migrate(SQLite::Database& db, std::span<const Migration> migrations, std::s
   return true;
 }
 
+// The database will hold the hashes of the API tokens: only its owner may read it, whatever the
+// umask. The file is created (or narrowed) to 0600 before SQLite opens it; SQLite gives the -wal
+// and -shm files the mode of the database file, and any left from an earlier run are narrowed too.
+void restrict_to_owner(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, S_IRUSR | S_IWUSR);
+  if (fd < 0) return;  // a missing folder or a directory: SQLite's open reports it
+  ::fchmod(fd, S_IRUSR | S_IWUSR);
+  ::close(fd);
+  for (const char* suffix : {"-wal", "-shm", "-journal"})
+    ::chmod((path + suffix).c_str(), S_IRUSR | S_IWUSR);  // ENOENT when absent: nothing to do
+}
+
 }  // namespace
 
 std::unique_ptr<SQLite::Database> open_connection(const std::string& path, int flags,
                                                   int busy_timeout_ms) {
+  if (flags & SQLite::OPEN_CREATE) restrict_to_owner(path);
   auto db = std::make_unique<SQLite::Database>(path, flags, busy_timeout_ms);
   configure_connection(*db, busy_timeout_ms);
   return db;
