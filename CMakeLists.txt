@@ -42,6 +42,12 @@ if(AGV_SANITIZE)
   endif()
   target_link_options(agv_warnings INTERFACE -fsanitize=address,undefined)
 endif()
+if(AGV_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES Clang)
+  # Every library of ours is instrumented for libFuzzer's coverage and the sanitizers, so that the
+  # targets that drive whole parts (the scenario loader, the REST router) see into them.
+  target_compile_options(agv_warnings INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -94,4 +100,22 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
     -fno-sanitize-recover=undefined)
   target_link_options(foxglove_client_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(foxglove_client_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
+  # Targets on whole parts of the station, linked against its (instrumented) libraries; each has
+  # its corpus in fuzz/corpus/<name without _fuzz>/ (docs/benchmarks.md, "Fuzzing").
+  foreach(_target scenario site_map ws_client api_router telemetry_query)
+    add_executable(${_target}_fuzz fuzz/${_target}_fuzz.cpp)
+    target_include_directories(${_target}_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+    target_compile_options(${_target}_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+      -fno-sanitize-recover=undefined)
+    target_link_options(${_target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${_target}_fuzz PRIVATE agv_warnings)
+  endforeach()
+  target_sources(ws_client_fuzz PRIVATE server/http/ws_protocol.cpp)
+  target_link_libraries(ws_client_fuzz PRIVATE agv::server_core)
+  target_link_libraries(scenario_fuzz PRIVATE agv::server_scenario)
+  target_link_libraries(site_map_fuzz PRIVATE agv::sim)
+  target_link_libraries(api_router_fuzz PRIVATE agv::server_api)
+  target_link_libraries(telemetry_query_fuzz PRIVATE agv::server_api)
+  target_compile_definitions(api_router_fuzz PRIVATE AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+  target_compile_definitions(telemetry_query_fuzz PRIVATE AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endif()
