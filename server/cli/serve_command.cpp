@@ -121,6 +121,11 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
     return nullptr;
   }
   impl->host = o.http.substr(0, colon);
+  std::error_code web_ec;
+  if (!o.web.empty() && !std::filesystem::is_directory(o.web, web_ec)) {
+    if (error) *error = "--web " + o.web + " is not a directory";
+    return nullptr;
+  }
   if (o.speed < 0.0) {
     if (error) *error = "--speed must be a number >= 0 or max";
     return nullptr;

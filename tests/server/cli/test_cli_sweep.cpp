@@ -140,6 +140,8 @@ TEST(CliSweep, ServeRefusesBadDatabasesScenariosAndAddresses) {
                          {"serve --http nonsense --db s5.db", "--http must be HOST:PORT"},
                          {"serve --http 127.0.0.1:99999 --db s6.db", "--http must be HOST:PORT"},
                          {serve + "--db s7.db --max-runs 0", "--max-runs"},
+                         {serve + "--db s8.db --web missing", "--web missing is not a directory"},
+                         {serve + "--db s9.db --web garbage.bin", "is not a directory"},
                      });
   // The garbage file given as a database is not written to.
   EXPECT_EQ(fs::file_size(in.dir / "garbage.bin"), 4096u);
