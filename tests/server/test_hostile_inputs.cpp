@@ -1,7 +1,8 @@
 // Hostile input, each answered with a clear error that changes nothing (and never an exception
 // or a signal): numbers that do not fit a double in REST bodies and WebSocket messages, documents
-// nested thousands of levels deep (refused in one pass, not in time quadratic in the depth), and
-// worlds larger than the occupancy grid can hold, in validation and in `simulate`.
+// nested thousands of levels deep (refused in one pass, not in time quadratic in the depth; site
+// map YAML by yaml-cpp's own depth bound), and worlds larger than the occupancy grid can hold, in
+// validation and in `simulate`.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -15,6 +16,7 @@
 #include "server/http/ws_protocol.hpp"
 #include "server/link/json/json_udp.hpp"
 #include "server/scenario/scenario_loader.hpp"
+#include "sim/site_map.hpp"
 #include "tests/server/server_test_env.hpp"
 
 namespace agv {
@@ -66,6 +68,19 @@ TEST(HostileInput, WebSocketAndUdpMessagesWithHugeNumbersOrDeepNesting) {
   const auto udp = json_udp::parse("{\"a\":" + deep(500) + "}");
   EXPECT_FALSE(udp.ok());
   EXPECT_NE(udp.error.find("nested deeper"), std::string::npos) << udp.error;
+}
+
+TEST(HostileInput, SiteMapYamlNestedDeepIsRefusedQuickly) {
+  // yaml-cpp bounds its own recursion (DepthGuard, 2000 levels) and throws; the map reader turns
+  // that into a MapError. 200,000 levels would otherwise overflow the stack.
+  for (const std::size_t levels : {std::size_t{20'000}, std::size_t{200'000}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string yaml = "image: m.pgm\nresolution: 0.05\norigin: " + deep(levels) + "\n";
+    const auto r = parse_site_map(yaml, {});
+    ASSERT_FALSE(r.ok()) << levels;
+    EXPECT_FALSE(r.error().message.empty());
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(20)) << levels;
+  }
 }
 
 TEST(HostileInput, AWorldLargerThanTheGridIsAScenarioProblem) {
