@@ -108,26 +108,33 @@ struct Station::Impl {
   bool stopped = false;
 };
 
-std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* error) {
-  auto impl = std::make_unique<Impl>();
-  impl->options = o;
+namespace {
+
+// The options that need no file, socket or database to be judged: "" when they are right, else
+// the sentence that says which is wrong. Sets the host and port of --http.
+std::string check_options(const ServeOptions& o, std::string& host, unsigned& port) {
   const std::size_t colon = o.http.rfind(':');
-  unsigned port = 0;
   if (colon == std::string::npos ||
       std::from_chars(o.http.data() + colon + 1, o.http.data() + o.http.size(), port).ec !=
           std::errc() ||
-      port > 65535) {
-    if (error) *error = "--http must be HOST:PORT, got " + o.http;
-    return nullptr;
-  }
-  impl->host = o.http.substr(0, colon);
-  std::error_code web_ec;
-  if (!o.web.empty() && !std::filesystem::is_directory(o.web, web_ec)) {
-    if (error) *error = "--web " + o.web + " is not a directory";
-    return nullptr;
-  }
-  if (o.speed < 0.0) {
-    if (error) *error = "--speed must be a number >= 0 or max";
+      port > 65535)
+    return "--http must be HOST:PORT, got " + o.http;
+  host = o.http.substr(0, colon);
+  std::error_code ec;
+  if (!o.web.empty() && !std::filesystem::is_directory(o.web, ec))
+    return "--web " + o.web + " is not a directory";
+  if (o.speed < 0.0) return "--speed must be a number >= 0 or max";
+  return "";
+}
+
+}  // namespace
+
+std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* error) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = o;
+  unsigned port = 0;
+  if (std::string wrong = check_options(o, impl->host, port); !wrong.empty()) {
+    if (error) *error = std::move(wrong);
     return nullptr;
   }
 
