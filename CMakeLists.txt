@@ -14,6 +14,10 @@ option(AGV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(AGV_BUILD_TESTS "Build the unit tests" ON)
 option(AGV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(AGV_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+# The targets that drive the whole REST API need every part of the server instrumented (about 90
+# sources): CI's short runs leave them out (its budget), the deep runs (tests/load/fuzz_deep.sh)
+# build them.
+option(AGV_FUZZ_WHOLE_STATION "Also build the fuzz targets of the whole REST API" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -41,6 +45,12 @@ if(AGV_SANITIZE)
     target_compile_options(agv_warnings INTERFACE -Wno-maybe-uninitialized)
   endif()
   target_link_options(agv_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+if(AGV_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES Clang)
+  # Every library of ours is instrumented for libFuzzer's coverage and the sanitizers, so that the
+  # targets that drive whole parts (the scenario loader, the REST router) see into them.
+  target_compile_options(agv_warnings INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -95,7 +105,7 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
   target_link_options(foxglove_client_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(foxglove_client_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
   # The VDA 5050 message parsers, every topic; corpus in fuzz/corpus/vda5050 (schema-valid
-  # messages of each topic). Runs for at most fuzz/vda5050.seconds in .ci/fuzz.
+  # messages of each topic).
   add_executable(vda5050_fuzz fuzz/vda5050_fuzz.cpp server/vda5050/json_reader.cpp
     server/vda5050/message_read.cpp server/vda5050/message_write.cpp server/core/json_parse.cpp
     server/core/json_depth.cpp)
@@ -104,4 +114,29 @@ if(CMAKE_CXX_COMPILER_ID MATCHES Clang AND AGV_FUZZ)
     -fno-sanitize-recover=undefined)
   target_link_options(vda5050_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(vda5050_fuzz PRIVATE agv_warnings nlohmann_json::nlohmann_json)
+  # Targets on whole parts of the station, linked against its (instrumented) libraries; each has
+  # its corpus in fuzz/corpus/<name without _fuzz>/ (docs/benchmarks.md, "Fuzzing").
+  set(_part_targets scenario site_map ws_client)
+  if(AGV_FUZZ_WHOLE_STATION)
+    list(APPEND _part_targets api_router telemetry_query)
+  endif()
+  foreach(_target ${_part_targets})
+    add_executable(${_target}_fuzz fuzz/${_target}_fuzz.cpp)
+    target_include_directories(${_target}_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+    target_compile_options(${_target}_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
+      -fno-sanitize-recover=undefined)
+    target_link_options(${_target}_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${_target}_fuzz PRIVATE agv_warnings)
+  endforeach()
+  target_sources(ws_client_fuzz PRIVATE server/http/ws_protocol.cpp)
+  target_link_libraries(ws_client_fuzz PRIVATE agv::server_core)
+  target_link_libraries(scenario_fuzz PRIVATE agv::server_scenario)
+  target_link_libraries(site_map_fuzz PRIVATE agv::sim)
+  if(AGV_FUZZ_WHOLE_STATION)
+    foreach(_target api_router telemetry_query)
+      target_link_libraries(${_target}_fuzz PRIVATE agv::server_api)
+      target_compile_definitions(${_target}_fuzz PRIVATE
+        AGV_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+    endforeach()
+  endif()
 endif()

@@ -21,6 +21,7 @@ set(AGV_TESTS_server
   server/scenario/test_scenario_map.cpp server/scenario/test_leader_route.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
+  server/store/test_store_permissions.cpp
   server/telemetry/test_run_summary.cpp
   server/foxglove/test_mcap_writer.cpp server/foxglove/test_live.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
@@ -32,8 +33,8 @@ set(AGV_TESTS_server
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
   server/api/test_site_maps.cpp server/api/test_route_preview.cpp
-  server/http/test_http_e2e.cpp
-  server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
+  server/http/test_http_e2e.cpp server/http/test_http_limits.cpp
+  server/cli/test_cli.cpp server/cli/test_cli_sweep.cpp server/cli/test_vfh_cases.cpp
   server/vda5050/test_vda5050_messages.cpp server/vda5050/test_mqtt_client.cpp
   server/vda5050/test_rolling_order.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
