@@ -60,7 +60,7 @@ agv_server_part(NAME telemetry SOURCES telemetry_csv.cpp run_summary.cpp
 # scenario: the scenario file format (read, validate, write).
 agv_server_part(NAME scenario
   SOURCES scenario_common.cpp scenario_read.cpp scenario_validate.cpp scenario_write.cpp
-          station_scenario.cpp map_catalog.cpp
+          station_scenario.cpp map_catalog.cpp zone_json.cpp
   DEPENDS core LINK agv::sim)
 
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.

@@ -1,6 +1,7 @@
 #pragma once
 // A 2D lidar: beams over 360° in the robot frame, ray-cast against the world's static and dynamic
-// obstacles, its site map's occupied cells and the other vehicles. A beam with no return within
+// obstacles, its site map's occupied cells, the boundaries of its keep-out zones (virtual returns:
+// docs/zones.md) and the other vehicles. A beam with no return within
 // range is NaN.
 #include <cmath>
 #include <cstdint>
@@ -50,6 +51,13 @@ class Lidar {
   std::vector<double> cos_, sin_;
 };
 
+/// True when the lidar at `origin` returns zone `z` as an obstacle: a keep-out zone the origin
+/// is outside of. From inside, the zone is not seen, so that a vehicle that got in can drive out
+/// (the breach is the station's alarm, docs/zones.md).
+inline bool zone_seen(const Zone& z, Vec2 origin) {
+  return z.kind == ZoneKind::keep_out && zone_signed_distance(z, origin) > 0.0;
+}
+
 /// Ray (unit `dir`) against a disc, the lidar's hot path: lowers `best` and returns true when
 /// the disc is hit closer than `best`. Same result as ray_cast_circle for a unit direction, with
 /// the quick rejections first (most beams miss most discs). Origin inside → range 0.
@@ -98,6 +106,13 @@ void Lidar::scan(const Pose2& pose, const World& world, std::span<const std::siz
     }
     if (map != nullptr) {
       if (const auto d = ray_cast_map(*map, o, dir, best); d && *d < best) {
+        best = *d;
+        what = BeamHit::obstacle;
+      }
+    }
+    for (std::size_t z = 0; z < world.zones.size(); ++z) {
+      if (!zone_seen(world.zones[z], o)) continue;
+      if (const auto d = zone_ray_cast(world.zones[z], o, dir, best); d && *d < best) {
         best = *d;
         what = BeamHit::obstacle;
       }

@@ -410,7 +410,7 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   s.vfh_steering_rad = out.steering_rad;
   // What a platform can follow: the command changes by at most the acceleration limits. External
   // vehicles are sent this same command (the live loop sends vehicles()[i].command).
-  commands[i] = limit_acceleration(sent_[i], out.command, dt, scenario_.params.drive);
+  commands[i] = zone_limited(i, out.command, dt);
   if (out.no_free_direction && !blocked_[i]) {
     step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
     ++metrics_.no_free_direction_events;
@@ -421,6 +421,19 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
     goal_time_s_ = time_s_;
     step_events_.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
   }
+}
+
+Twist Simulator::zone_limited(std::size_t i, const Twist& wanted, double dt) const {
+  const DriveParams& drive = scenario_.params.drive;
+  const std::vector<Zone>& zones = scenario_.world.zones;
+  if (zones.empty()) return limit_acceleration(sent_[i], wanted, dt, drive);
+  // Slow zones: the wanted speed is capped from the braking distance on, so the acceleration
+  // limit slows the vehicle down before it enters; inside, the command itself is capped.
+  const Vec2 p = pos_[i];
+  const double r = states_[i].body_radius_m;
+  const Twist capped =
+      cap_speed(wanted, slow_zone_cap(zones, p, r, sent_[i].v_mps, drive.max_linear_accel_mps2));
+  return cap_speed(limit_acceleration(sent_[i], capped, dt, drive), speed_limit_at(zones, p, r));
 }
 
 void Simulator::integrate_all(double dt) {

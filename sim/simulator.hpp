@@ -128,6 +128,8 @@ class Simulator {
   /// Their simulated lidar is taken against the scenario's world at this pose. False (and no
   /// effect) for a simulated vehicle or an index out of range.
   bool set_external_pose(std::size_t i, const Pose2& pose, const Twist& velocity = {});
+  /// External vehicle i's last measured body twist (zero when its poses carry none).
+  const Twist& measured_velocity(std::size_t i) const { return measured_velocity_[i]; }
   bool is_external(std::size_t i) const {
     return i < states_.size() && states_[i].source != VehicleSource::sim;
   }
@@ -181,6 +183,9 @@ class Simulator {
   /// the commands are acceleration-limited over dt against the ones applied last.
   void decide_all(double dt);
   void decide(std::size_t i, const DecisionContext& ctx, double dt);
+  /// Guidance's command for vehicle i made one a platform follows: acceleration-limited against
+  /// the one applied last, and capped in and before the world's slow zones.
+  Twist zone_limited(std::size_t i, const Twist& wanted, double dt) const;
   /// Every vehicle's decision pose (decision_pose_): the pose measured sim.pose_latency_s ago
   /// (simulated vehicles; external ones as measured), dead-reckoned to when the new command acts
   /// (latency_prediction); the current pose when both latencies are 0.

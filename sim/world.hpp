@@ -1,7 +1,7 @@
 #pragma once
 // The simulated world: bounds, static obstacles (circles, polygons, walls), dynamic obstacles
-// moving along paths and optionally a site map (sim/site_map.hpp) whose occupied cells are
-// obstacles too (sim/map_geometry.hpp). Geometry only; no I/O.
+// moving along paths, optionally a site map (sim/site_map.hpp) whose occupied cells are
+// obstacles too (sim/map_geometry.hpp), and the operator's zones. Geometry only; no I/O.
 #include <memory>
 #include <optional>
 #include <string>
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "control/geometry.hpp"
+#include "control/zones.hpp"
 
 namespace agv {
 
@@ -66,6 +67,11 @@ struct World {
   /// obstacles for the lidar and the collision check; the simulator's grid covers bounds and the
   /// map (world_bounds in sim/map_geometry.hpp) and starts from the map as its prior.
   std::shared_ptr<const SiteMap> map;
+  /// Operator zones (control/zones.hpp). No lidar sees them: the simulator's lidar returns a
+  /// keep-out zone's boundary as an obstacle (so VFH+ and the grid see it) and guidance's speed is
+  /// capped in slow zones; the collision check ignores them. Empty = the world as before, bit for
+  /// bit (docs/zones.md).
+  std::vector<Zone> zones;
 };
 
 /// Ray cast against one shape: distance along the unit direction `dir` from `origin` to the first

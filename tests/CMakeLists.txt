@@ -12,7 +12,7 @@ set(AGV_TESTS_control
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
-  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp)
+  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp sim/test_sim_zones.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_sources.cpp

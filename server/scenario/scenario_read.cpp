@@ -15,6 +15,7 @@
 #include "server/core/json_parse.hpp"
 #include "server/scenario/map_catalog.hpp"
 #include "server/scenario/scenario_detail.hpp"
+#include "server/scenario/zone_json.hpp"
 
 namespace agv {
 namespace {
@@ -317,7 +318,8 @@ void parse_map(const json& j, Problems& p, World& w) {
 
 void parse_world(const json& j, Problems& p, World& w) {
   const std::string path = "/world";
-  if (!read_object(j, path, p, {"bounds", "obstacles", "dynamic_obstacles", "map"})) return;
+  if (!read_object(j, path, p, {"bounds", "obstacles", "dynamic_obstacles", "map", "zones"}))
+    return;
   if (const json* m = member(j, "bounds")) parse_bounds(*m, path + "/bounds", p, w.bounds);
   if (const json* m = member(j, "map")) parse_map(*m, p, w);
   if (const json* m = member(j, "obstacles"); m && read_array(*m, path + "/obstacles", p)) {
@@ -331,6 +333,13 @@ void parse_world(const json& j, Problems& p, World& w) {
     for (std::size_t i = 0; i < m->size(); ++i)
       w.dynamic_obstacles.push_back(
           parse_dynamic((*m)[i], at_index(path + "/dynamic_obstacles", i), i, p));
+  }
+  if (const json* m = member(j, "zones")) {
+    Result<std::vector<Zone>> zones = zones_from_json(*m, path + "/zones");
+    if (zones)
+      w.zones = std::move(*zones);
+    else
+      for (const Issue& i : zones.problem().issues) p.fail(i.pointer, i.detail);
   }
 }
 

@@ -1,6 +1,7 @@
 // Writing a scenario: agv::Scenario → the JSON document parse_scenario reads back to the same
 // scenario (every field and parameter spelled out).
 #include "server/scenario/scenario_detail.hpp"
+#include "server/scenario/zone_json.hpp"
 
 namespace agv {
 namespace {
@@ -65,6 +66,7 @@ json world_to_json(const World& w) {
               {"obstacles", obstacles},
               {"dynamic_obstacles", dynamic}};
   if (!w.map_name.empty()) out["map"] = w.map_name;  // only with a map: old dumps stay the same
+  if (!w.zones.empty()) out["zones"] = zones_to_json(w.zones);  // likewise
   return out;
 }
 
