@@ -66,7 +66,7 @@ agv_server_part(NAME scenario
 # store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp store_alarms.cpp map_store.cpp
+          sample_cursor.cpp store_alarms.cpp map_store.cpp store_zones.cpp
   DEPENDS core telemetry alarms LINK SQLiteCpp)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
@@ -83,6 +83,7 @@ agv_server_part(NAME link
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs
   SOURCES run_manager.cpp run_job.cpp live_loop.cpp snapshot.cpp event_log.cpp run_alarms.cpp
+          run_zones.cpp
   DEPENDS core alarms telemetry scenario store link LINK spdlog::spdlog)
 
 # foxglove: the station in Foxglove's terms: an MCAP writer (zstd chunks, summary, index), the
@@ -103,7 +104,7 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
-  alarms.cpp stop.cpp site_maps.cpp route_preview.cpp
+  alarms.cpp stop.cpp site_maps.cpp route_preview.cpp zones.cpp
   DEPENDS core alarms telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(

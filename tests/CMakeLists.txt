@@ -31,7 +31,7 @@ set(AGV_TESTS_server
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
-  server/api/test_site_maps.cpp server/api/test_route_preview.cpp
+  server/api/test_site_maps.cpp server/api/test_route_preview.cpp server/api/test_zones_api.cpp
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)

@@ -54,6 +54,10 @@ const api::Router& router() {
       {"GET", "/alarms/{id}", Auth::none, api::get_alarm},
       {"POST", "/alarms/{id}/acknowledgement", Auth::bearer, api::acknowledge_alarm},
       {"POST", "/stop", Auth::bearer, api::stop_all},
+      {"GET", "/zones", Auth::none, api::list_zones},
+      {"GET", "/zones/{name}", Auth::none, api::get_zone},
+      {"PUT", "/zones/{name}", Auth::bearer, api::put_zone},
+      {"DELETE", "/zones/{name}", Auth::bearer, api::delete_zone},
   });
   return r;
 }

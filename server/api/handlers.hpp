@@ -3,7 +3,7 @@
 // of finished runs) and every handler, one per (method, path) of the route table in api.cpp. Each
 // resource's handlers are in its own file (service.cpp, vehicles.cpp, scenarios.cpp, missions.cpp,
 // runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp, alarms.cpp,
-// stop.cpp). Private to
+// stop.cpp, zones.cpp). Private to
 // server/api/.
 #include <cstddef>
 #include <cstdint>
@@ -88,5 +88,10 @@ ApiResponse get_alarm(const ApiServices& api, const RequestContext& request);
 ApiResponse acknowledge_alarm(const ApiServices& api, const RequestContext& request);
 // stop.cpp
 ApiResponse stop_all(const ApiServices& api, const RequestContext& request);
+// zones.cpp
+ApiResponse list_zones(const ApiServices& api, const RequestContext& request);
+ApiResponse get_zone(const ApiServices& api, const RequestContext& request);
+ApiResponse put_zone(const ApiServices& api, const RequestContext& request);
+ApiResponse delete_zone(const ApiServices& api, const RequestContext& request);
 
 }  // namespace agv::api

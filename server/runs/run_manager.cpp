@@ -5,6 +5,7 @@
 
 #include "server/core/clock.hpp"
 #include "server/runs/active_run.hpp"
+#include "server/runs/run_zones.hpp"
 #include "sim/map_geometry.hpp"
 
 namespace agv {
@@ -167,13 +168,20 @@ Result<StationScenario> RunManager::resolve_mission(const json& mission,
   Result<StationScenario> l = parse_scenario_json(doc, &*base);
   for (const Issue& i : issues_of(l))
     issues.push_back({mission_pointer(prefix, i.pointer), i.detail});
+  Result<std::vector<Zone>> zones = stored_zones(store_, name, prefix + "/scenario");
+  for (const Issue& i : issues_of(zones)) issues.push_back(i);
   if (!issues.empty()) return invalid_scenario(std::move(issues));
+  merge_zones(l->world, std::move(*zones));
   return l;
 }
 
 DispatchResult RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
                                     const std::optional<std::string>& key) {
   Result<StationScenario> l = resolve_mission(mission, pointer_prefix);
+  if (l) {
+    Status route = check_route_against_zones(*l, pointer_prefix);
+    if (!route) l = std::move(route).take_problem();
+  }
   if (!l) {
     DispatchResult r;
     r.kind = DispatchResult::Kind::invalid;

@@ -13,9 +13,9 @@
 // reported as false / nullopt / an error string.
 //
 // The sources: store_database.cpp (connections, migrations, opening), store_runs.cpp (runs),
-// store_catalog.cpp (missions, scenarios, grids), store_alarms.cpp (alarms), store_samples.cpp
-// (sample and event rows and their reads), sample_writer.cpp; store_detail.hpp holds what they
-// share.
+// store_catalog.cpp (missions, scenarios, grids), store_zones.cpp (zones), store_alarms.cpp
+// (alarms), store_samples.cpp (sample and event rows and their reads), sample_writer.cpp;
+// store_detail.hpp holds what they share.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -140,6 +140,15 @@ struct ScenarioRecord {
   std::int64_t updated_at_ms = 0;
 };
 
+/// An operator zone (migrations/0004_zones.sql): its name, the scenario it belongs to and its
+/// definition as the API validated it (server/scenario/zone_json.hpp).
+struct ZoneRecord {
+  std::string name;
+  std::string scenario;
+  nlohmann::json definition;
+  std::int64_t updated_at_ms = 0;
+};
+
 /// A run's final occupancy grid. The store does not interpret `cells`; `encoding` says how to.
 struct GridRecord {
   std::string run_id;
@@ -241,6 +250,14 @@ class RunStore {
   std::optional<ScenarioRecord> get_scenario(const std::string& name);
   std::vector<ScenarioRecord> list_scenarios();  ///< by name
   bool delete_scenario(const std::string& name);
+
+  // Zones (store_zones.cpp), by name.
+  bool put_zone(const std::string& name, const std::string& scenario,
+                const nlohmann::json& definition);  ///< upsert
+  std::optional<ZoneRecord> get_zone(const std::string& name);
+  std::vector<ZoneRecord> list_zones();                             ///< by name
+  std::vector<ZoneRecord> list_zones(const std::string& scenario);  ///< that scenario's, by name
+  bool delete_zone(const std::string& name);
 
   bool store_grid(const GridRecord& grid);  ///< replaces the run's grid; false: unknown run
   std::optional<GridRecord> get_grid(const std::string& run_id);

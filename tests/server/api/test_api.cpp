@@ -47,8 +47,8 @@ TEST(ApiRoutes, RouteTableEqualsOpenApiPathsAndMethods) {
   const std::set<std::pair<std::string, std::string>> routed(table.begin(), table.end());
   EXPECT_EQ(routed.size(), table.size()) << "duplicate route";
   EXPECT_EQ(routed, documented);
-  EXPECT_EQ(routed.size(),
-            33U);  // 24 + four alarm and stop routes + four site map routes + the route preview
+  // 24 + four alarm and stop routes + four site map routes + the route preview + four zone routes
+  EXPECT_EQ(routed.size(), 37U);
 }
 
 TEST(ApiHelpers, PercentDecodeAndConstantTimeEqual) {
