@@ -15,7 +15,7 @@
 
 namespace agv {
 
-/// What needs the operator. Append new kinds (e.g. a zone breach) here and in kAlarmKinds.
+/// What needs the operator. Append new kinds here and in kAlarmKinds.
 enum class AlarmKind {
   link_stale,         ///< a vehicle silent for the watchdog's stale time
   link_lost,          ///< a vehicle silent for the watchdog's lost time (the run pauses)
@@ -25,6 +25,8 @@ enum class AlarmKind {
   engage_refused,     ///< an external vehicle refused engagement or was not heard in time
   store_error,        ///< samples dropped or a store write failed
   stop_all,           ///< the operator stopped every run (POST /stop)
+  zone_breach,        ///< a vehicle's body overlaps a keep-out zone (control/zones.hpp)
+  zone_overspeed,     ///< a vehicle in a slow zone is faster than its limit
 };
 
 enum class AlarmSeverity { info, warning, critical };
@@ -45,7 +47,7 @@ struct AlarmKindInfo {
 // Severity: critical = a vehicle may be out of control or was stopped (the operator must act);
 // warning = degraded but under control; info = for the record. Blocking: the kinds after which
 // driving on needs a person's decision (a vehicle vanished, touched something, or was stopped by
-// the operator).
+// the operator, or entered ground it must never enter).
 inline constexpr AlarmKindInfo kAlarmKinds[] = {
     {AlarmKind::link_stale, "link_stale", AlarmSeverity::warning, false},
     {AlarmKind::link_lost, "link_lost", AlarmSeverity::critical, true},
@@ -55,6 +57,8 @@ inline constexpr AlarmKindInfo kAlarmKinds[] = {
     {AlarmKind::engage_refused, "engage_refused", AlarmSeverity::critical, false},
     {AlarmKind::store_error, "store_error", AlarmSeverity::warning, false},
     {AlarmKind::stop_all, "stop_all", AlarmSeverity::critical, true},
+    {AlarmKind::zone_breach, "zone_breach", AlarmSeverity::critical, true},
+    {AlarmKind::zone_overspeed, "zone_overspeed", AlarmSeverity::warning, false},
 };
 
 inline constexpr EnumName<AlarmSeverity> kAlarmSeverityNames[] = {
@@ -82,6 +86,10 @@ struct AlarmParams {
   /// "blocked") before a no_free_direction alarm is raised. Default 3 s: a vehicle turning in
   /// place out of a dead end takes 1–2 s at the paper's turn rate; longer is stuck.
   double no_free_direction_s = 3.0;
+  /// m/s a vehicle in a slow zone may exceed the zone's limit before zone_overspeed is raised: a
+  /// measured speed is noisy, and a simulated vehicle entering at the limit may be over it by
+  /// the one control period of acceleration the cap acts after. Our choice: 0.05 m/s.
+  double zone_speed_tolerance_mps = 0.05;
 };
 
 /// The transitions of one alarm. Pure: no clock, no I/O.

@@ -20,6 +20,13 @@
 
 namespace agv {
 
+/// One vehicle's zone conditions as the run's breach alarms track them (server/runs/run_zones.cpp).
+struct ZoneBreach {
+  bool keep_out = false;   ///< its zone_breach alarm is raised
+  bool overspeed = false;  ///< its zone_overspeed alarm is raised
+  bool held = false;       ///< stop_vehicle: commanded to stop until its alarm is acknowledged
+};
+
 struct ActiveRun {
   std::string id;
   std::optional<std::string> key;         ///< Idempotency-Key of its dispatch
@@ -45,6 +52,10 @@ struct ActiveRun {
   /// Per vehicle (as the simulator orders them), how long guidance has had no free direction
   /// (the no_free_direction alarm). Run thread only (real-time runs: under the loop's mutex).
   ConditionTimer blocked{AlarmParams{}.no_free_direction_s};
+  /// Per vehicle, its zone conditions. Run thread only (real-time runs: under the loop's mutex,
+  /// which the live loop's command sender also holds when it reads `held`).
+  std::vector<ZoneBreach> zone_breach;
+  bool held(std::size_t i) const { return i < zone_breach.size() && zone_breach[i].held; }
 
   /// Whether the grid shown (last_grid) is to be quantised again from `grid` at wall time `t_ms`.
   /// Quantising costs a pass over every cell: at most every 200 ms of wall time, and for grids

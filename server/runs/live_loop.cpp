@@ -306,7 +306,10 @@ void LiveLoop::send_commands(const Simulator& s, Clock::time_point now, bool ste
   for (std::size_t i : external_) {
     if ((fresh_[i] && step_due) || now - last_cmd_[i] >= command_period_) {
       const Twist& c = s.vehicles()[i].command;
-      fleet_.command(vehicle_id(i), {c.v_mps, c.omega_radps, 0.5});
+      if (run_.held(i))  // a zone's stop_vehicle action (server/runs/run_zones.cpp)
+        fleet_.stop(vehicle_id(i));
+      else
+        fleet_.command(vehicle_id(i), {c.v_mps, c.omega_radps, 0.5});
       last_cmd_[i] = now;
     }
   }

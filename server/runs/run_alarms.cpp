@@ -64,6 +64,7 @@ void RunManager::step_alarms(const Simulator& sim, ActiveRun& run) {
         break;
     }
   }
+  zone_alarms(sim, run);
 }
 
 void RunManager::end_alarms(const std::string& run_id, RunStatus status, const std::string& why) {

@@ -192,6 +192,16 @@ class RunManager {
   /// The alarms of the last step's events (collisions) and of the vehicles' guidance (no free
   /// direction for longer than options_.alarms says).
   void step_alarms(const Simulator& sim, ActiveRun& run);
+  // Zones (server/runs/run_zones.cpp).
+  /// The zone alarms of the vehicles' poses and speeds after a step, and their breach actions.
+  void zone_alarms(const Simulator& sim, ActiveRun& run);
+  /// Raises (zone set, first time) or clears (zone null) vehicle i's alarm of `kind`; a raise
+  /// takes the zone's breach action for an external vehicle.
+  void update_zone_alarm(const Simulator& sim, ActiveRun& run, std::size_t i, AlarmKind kind,
+                         const Zone* zone, const std::string& message);
+  void take_breach_action(const Simulator& sim, ActiveRun& run, std::size_t i, const Zone& zone);
+  /// Held vehicles whose zone alarms are all acknowledged are commanded again.
+  void release_held_vehicles(ActiveRun& run, const std::vector<VehicleState>& vs);
   /// The simulated time of the run's world as last published (0 before its first snapshot).
   double shown_sim_time(const ActiveRun& run) const;
   /// The end of a run: its alarms cleared; failed: a run_failed alarm (raised, then cleared).

@@ -1,6 +1,7 @@
 #pragma once
 // The station's zones around a run: the stored zones a dispatched scenario drives with, and the
-// check that the leader's route never crosses a keep-out zone (docs/zones.md).
+// check that the leader's route never crosses a keep-out zone (docs/zones.md). The breach
+// alarms and actions of a running run are RunManager members (run_zones.cpp).
 #include <string>
 #include <vector>
 

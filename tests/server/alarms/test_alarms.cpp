@@ -20,7 +20,9 @@ TEST(AlarmKinds, EveryKindHasANameThatParsesBack) {
     EXPECT_STREQ(to_string(k.kind), k.name);
     EXPECT_EQ(severity_of(k.kind), k.severity);
   }
-  EXPECT_FALSE(parse_alarm_kind("zone_breach"));
+  EXPECT_FALSE(parse_alarm_kind("zone"));
+  EXPECT_TRUE(blocks_resume(AlarmKind::zone_breach));
+  EXPECT_FALSE(blocks_resume(AlarmKind::zone_overspeed));
   EXPECT_TRUE(blocks_resume(AlarmKind::link_lost));
   EXPECT_TRUE(blocks_resume(AlarmKind::collision));
   EXPECT_TRUE(blocks_resume(AlarmKind::stop_all));

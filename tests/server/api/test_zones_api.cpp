@@ -150,6 +150,32 @@ TEST(ZonesApi, ADispatchWhoseLegCrossesAKeepOutZoneIsA422NamingWaypointAndZone) 
   EXPECT_EQ(r.status, 202) << r.body;
 }
 
+// A simulated run: a follower that starts inside a keep-out zone (the leader's legs are clear)
+// raises one critical zone_breach alarm naming it and the zone (cleared by the end of the run).
+TEST(ZonesApi, ASimulatedRunRaisesZoneBreachForAVehicleInside) {
+  ApiEnv env(0.0);
+  const json pit = json::parse(R"({"scenario": "paper", "kind": "keep_out",
+    "shape": {"type": "circle", "center": [-5, 5], "radius_m": 0.5}})");
+  ASSERT_EQ(env.call("PUT", "/api/v1/zones/pit", pit.dump()).status, 201);
+  auto r = env.call("POST", "/api/v1/runs", json{{"mission", test::smallest_mission()}}.dump());
+  ASSERT_EQ(r.status, 202) << r.body;
+  const std::string id = json::parse(r.body)["id"];
+  env.wait_final(id);
+  const Result<AlarmPage> page = env.store->list_alarms(100, "");
+  ASSERT_TRUE(page.ok());
+  int breaches = 0;
+  for (const AlarmRecord& a : page->alarms) {
+    if (a.kind != AlarmKind::zone_breach) continue;
+    ++breaches;
+    EXPECT_EQ(a.source.run_id, id);
+    EXPECT_EQ(a.source.vehicle_id, "agv2");  // (-5, 5): inside the pit
+    EXPECT_NE(a.message.find("'pit'"), std::string::npos) << a.message;
+    EXPECT_EQ(a.severity, AlarmSeverity::critical);
+    EXPECT_TRUE(a.cleared_at_ms.has_value());
+  }
+  EXPECT_EQ(breaches, 1);
+}
+
 /// The warehouse leader alone along the staging area (footprint: its body radius, 0.15 m).
 json warehouse_leader_alone() {
   return {{"scenario", "warehouse"},

@@ -628,6 +628,68 @@ TEST(FleetRuns, StopAllStopsEveryVehicleAndPausesUntilItsAlarmIsAcknowledged) {
   env.wait_final(id);
 }
 
+/// near_slots_doc with a keep-out disc of radius 0.3 m around `vehicle`'s start.
+json zone_doc(const std::string& name, const std::string& vehicle, const std::string& action) {
+  json d = near_slots_doc(name);
+  const Pose2 p = kNearSlots.at(vehicle);
+  d["world"]["zones"] = {
+      {{"name", "pit"},
+       {"kind", "keep_out"},
+       {"breach_action", action},
+       {"shape", {{"type", "circle"}, {"center", {p.x, p.y}}, {"radius_m", 0.3}}}}};
+  return d;
+}
+
+/// The open zone_breach alarms of `vehicle` in run `id`.
+std::vector<AlarmRecord> zone_alarms(const FleetEnv& env, const std::string& id,
+                                     const std::string& vehicle) {
+  std::vector<AlarmRecord> out;
+  for (const AlarmRecord& a : env.runs->alarms().open_alarms())
+    if (a.kind == AlarmKind::zone_breach && a.source == AlarmSource{id, vehicle}) out.push_back(a);
+  return out;
+}
+
+// A real vehicle inside a keep-out zone whose action is stop_formation: the alarm is raised, the
+// run pauses with every vehicle stopped, and resumption waits for the alarm's acknowledgement.
+TEST(FleetRuns, ZoneBreachStopsTheFormationUntilItsAlarmIsAcknowledged) {
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
+  const std::string id = env.dispatch(zone_doc("zone_formation", "agv2", "stop_formation"));
+  ASSERT_TRUE(wait_until([&] { return env.runs->paused(id); }, 5s));
+  ASSERT_EQ(zone_alarms(env, id, "agv2").size(), 1u);
+  EXPECT_EQ(zone_alarms(env, id, "agv2")[0].severity, AlarmSeverity::critical);
+  EXPECT_GE(fake.get("agv1").stops, 1);
+  EXPECT_GE(fake.get("agv3").stops, 1);
+  const auto a1 = fake.get("agv1");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(fake.get("agv1").velocity_cmds, a1.velocity_cmds);  // stopped, not commanded
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 409);
+  EXPECT_GE(env.acknowledge_alarms(id), 1);
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/resumption").status, 202);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "resumed").empty(); }, 2s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  env.wait_final(id);
+}
+
+// stop_vehicle: only the breaching vehicle is held (stops instead of commands) until its alarm is
+// acknowledged; the run is not paused and the others are commanded on.
+TEST(FleetRuns, ZoneBreachStopVehicleHoldsOnlyThatVehicle) {
+  FakeFleetEnv env;
+  FakeVehicles& fake = env.fake;
+  const std::string id = env.dispatch(zone_doc("zone_vehicle", "agv3", "stop_vehicle"));
+  ASSERT_TRUE(wait_until([&] { return !zone_alarms(env, id, "agv3").empty(); }, 5s));
+  EXPECT_FALSE(env.runs->paused(id));
+  const auto a1 = fake.get("agv1"), a3 = fake.get("agv3");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_GT(fake.get("agv1").velocity_cmds, a1.velocity_cmds);
+  EXPECT_EQ(fake.get("agv3").velocity_cmds, a3.velocity_cmds);
+  EXPECT_GT(fake.get("agv3").stops, a3.stops);
+  EXPECT_GE(env.acknowledge_alarms(id), 1);
+  EXPECT_TRUE(wait_until([&] { return fake.get("agv3").velocity_cmds > a3.velocity_cmds; }, 2s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  env.wait_final(id);
+}
+
 // Relay mode: a pause stops every vehicle (a MAVLink leader goes to HOLD); the resumption tells
 // each to go on with its mission (Commander::resume_mission), once.
 TEST(FleetRuns, RelayResumeTellsTheVehiclesToGoOnWithTheirMission) {
