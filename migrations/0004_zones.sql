@@ -6,7 +6,7 @@
 CREATE TABLE zones (
   name            TEXT PRIMARY KEY NOT NULL CHECK (length(name) BETWEEN 1 AND 64),
   scenario        TEXT NOT NULL CHECK (length(scenario) > 0),
-  definition_json TEXT NOT NULL,
+  definition_json TEXT NOT NULL CHECK (json_valid(definition_json)),
   updated_at_ms   INTEGER NOT NULL
 ) WITHOUT ROWID;
 -- A dispatch reads the zones of its scenario.
