@@ -7,11 +7,12 @@ set(AGV_TESTS_control
   control/test_formation.cpp control/test_guidance.cpp control/test_kinematics.cpp
   control/test_neighbour_grid.cpp control/test_repulsion.cpp control/test_smc.cpp
   control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp
-  control/test_route_planner.cpp control/test_recovery.cpp control/test_latency.cpp)
+  control/test_route_planner.cpp control/test_recovery.cpp control/test_latency.cpp
+  control/test_zones.cpp)
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
-  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp)
+  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp sim/test_sim_zones.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_errors.cpp
@@ -32,7 +33,7 @@ set(AGV_TESTS_server
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
-  server/api/test_site_maps.cpp server/api/test_route_preview.cpp
+  server/api/test_site_maps.cpp server/api/test_route_preview.cpp server/api/test_zones_api.cpp
   server/http/test_http_e2e.cpp server/http/test_http_limits.cpp
   server/cli/test_cli.cpp server/cli/test_cli_sweep.cpp server/cli/test_vfh_cases.cpp
   server/vda5050/test_vda5050_messages.cpp server/vda5050/test_mqtt_client.cpp

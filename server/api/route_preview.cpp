@@ -1,5 +1,6 @@
 // POST /routes/preview: the leader's route (server/scenario/leader_route.hpp) through a mission
-// body's waypoints on its scenario's site map, kept the route clearance from every obstacle. It
+// body's waypoints on its scenario's site map, kept the route clearance from every obstacle and
+// around the scenario's keep-out zones; without a map, its straight legs checked against them. It
 // changes nothing, so it needs no token. Reading the body resolves the mission as a dispatch does
 // (the loader plans the route then, so an unreachable waypoint is the same 422 at
 // /waypoints/<k>); the plan here is that same plan, on the same prepared map.
@@ -7,6 +8,7 @@
 
 #include "server/api/handlers.hpp"
 #include "server/api/mission_body.hpp"
+#include "server/runs/run_zones.hpp"
 #include "server/scenario/leader_route.hpp"
 
 namespace agv::api {
@@ -27,6 +29,8 @@ ApiResponse preview_route(const ApiServices& api, const RequestContext& request)
   const Result<MissionBody> mission = read_mission_body(api, request);
   if (!mission) return respond(mission.problem());
   const StationScenario& s = mission->scenario;
+  // As a dispatch checks: straight legs against the keep-out zones (a map's route avoids them).
+  if (Status legs = check_route_against_zones(s, ""); !legs) return respond(legs.problem());
   if (!s.world.map)
     return unprocessable({Issue{
         "/scenario", "scenario '" + s.name + "' has no site map (\"world\": {\"map\": ...})"}});

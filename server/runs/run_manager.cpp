@@ -1,10 +1,13 @@
 #include "server/runs/run_manager.hpp"
 
+#include "server/scenario/leader_route.hpp"
+
 #include <algorithm>
 #include <filesystem>
 
 #include "server/core/clock.hpp"
 #include "server/runs/active_run.hpp"
+#include "server/runs/run_zones.hpp"
 #include "sim/map_geometry.hpp"
 
 namespace agv {
@@ -168,7 +171,19 @@ Result<StationScenario> RunManager::resolve_mission(const json& mission,
   Result<StationScenario> l = parse_scenario_json(doc, &*base);
   for (const Issue& i : issues_of(l))
     issues.push_back({mission_pointer(prefix, i.pointer), i.detail});
+  Result<std::vector<Zone>> zones = stored_zones(store_, name, prefix + "/scenario");
+  for (const Issue& i : issues_of(zones)) issues.push_back(i);
   if (!issues.empty()) return invalid_scenario(std::move(issues));
+  const bool more_zones = !zones->empty();
+  merge_zones(l->world, std::move(*zones));
+  // The loader planned the route around the file's zones; the stored ones change the plan.
+  if (more_zones && l->world.map)
+    if (Status planned = attach_leader_route(*l); !planned) {
+      for (const Issue& i : planned.problem().issues)
+        issues.push_back({mission_pointer(prefix, i.pointer), i.detail});
+      if (issues.empty()) return std::move(planned).take_problem();
+      return invalid_scenario(std::move(issues));
+    }
   return l;
 }
 
@@ -176,6 +191,8 @@ Result<DispatchedRun> RunManager::dispatch(const json& mission, const std::strin
                                            const std::optional<std::string>& key) {
   Result<StationScenario> l = resolve_mission(mission, pointer_prefix);
   if (!l) return std::move(l).take_problem();
+  if (Status route = check_route_against_zones(*l, pointer_prefix); !route)
+    return std::move(route).take_problem();
   json config;
   config["scenario"] = scenario_to_json(*l);
   config["mission"] = mission;
