@@ -117,11 +117,12 @@ struct Parameters {
 };
 
 /// Where a vehicle's pose comes from and where its commands go.
-enum class VehicleSource { sim, mavlink, json };
+enum class VehicleSource { sim, mavlink, json, vda5050 };
 inline constexpr EnumName<VehicleSource> kVehicleSourceNames[] = {
     {VehicleSource::sim, "sim"},
     {VehicleSource::mavlink, "mavlink"},
-    {VehicleSource::json, "json"}};
+    {VehicleSource::json, "json"},
+    {VehicleSource::vda5050, "vda5050"}};
 /// A vehicle as the simulator sees it. How the station reaches an external one (MAVLink system
 /// id, JSON body name, ...) is the station's business (server/scenario/station_scenario.hpp).
 struct VehicleSpec {
@@ -178,7 +179,7 @@ std::vector<Vec2> mission_follower_slots(const Scenario& sc);
 /// or the shape's slots for the followers in order (slot k for follower k).
 std::vector<Vec2> mission_shape_slots(const MissionSpec& m);
 
-const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json"
+const char* to_string(VehicleSource s);  ///< "sim" | "mavlink" | "json" | "vda5050"
 const char* to_string(RunMode m);        ///< "control" | "relay"
 std::optional<VehicleSource> parse_vehicle_source(std::string_view text);
 std::optional<RunMode> parse_run_mode(std::string_view text);

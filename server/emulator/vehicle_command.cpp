@@ -60,6 +60,10 @@ int run_vehicle(const VehicleOptions& options) {
       return run_mavlink_vehicle(options);
     case VehicleSource::json:
       return run_json_vehicle(options);
+    case VehicleSource::vda5050:
+      std::cerr << "agv-station vehicle: VDA 5050 vehicles are not emulated here; run a VDA 5050 "
+                   "vehicle of its own (tests/vda5050 uses npm vda-5050-lib's VirtualAgvAdapter)\n";
+      return 2;
     case VehicleSource::sim:
       break;
   }

@@ -365,7 +365,7 @@ void parse_vehicles(const json& j, Problems& p, StationScenario& s) {
     VehicleLink l;
     if (read_object(j[i], vp, p,
                     {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot",
-                     "gps_origin"})) {
+                     "gps_origin", "manufacturer", "serial_number"})) {
       if (const json* m = required(j[i], vp, "id", p)) read_string(*m, vp + "/id", p, v.id);
       if (const json* m = required(j[i], vp, "pose", p))
         read_pose(*m, vp + "/pose", p, v.initial_pose);
@@ -387,6 +387,11 @@ void parse_vehicles(const json& j, Problems& p, StationScenario& s) {
         read_enum(*m, vp + "/autopilot", p, "autopilot", kAutopilotNames, l.autopilot);
       if (const json* m = member(j[i], "gps_origin"))
         parse_gps_origin(*m, vp + "/gps_origin", p, l.gps_origin);
+      const bool vda = source_ok && v.source == VehicleSource::vda5050;
+      for (auto [key, field] : {std::pair{"manufacturer", &l.manufacturer},
+                                std::pair{"serial_number", &l.serial_number}})
+        if (const json* m = vda ? required(j[i], vp, key, p) : member(j[i], key))
+          read_string(*m, vp + "/" + key, p, *field);
       if (!source_ok)
         p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
       // Canonical form: a JSON vehicle's body is spelled out (default: the id).

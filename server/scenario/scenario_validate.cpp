@@ -233,15 +233,47 @@ void only_for_source(const VehicleSpec& v, const std::string& vp, const char* ke
         vp + "/source");
 }
 
-/// A MAVLink vehicle is keyed by its system id, a JSON vehicle by its body name: both unique.
+/// A VDA 5050 vehicle's topic level (manufacturer, serial_number): non-empty, and none of the
+/// characters MQTT reserves in a topic ('/' separates levels, '+' and '#' are wildcards).
+void check_topic_level(const std::string& value, const std::string& pointer, Problems& p) {
+  if (value.empty())
+    p.add(pointer, "must be a non-empty string (a level of the vehicle's MQTT topics)");
+  else if (value.find_first_of(std::string_view("/+#\0", 4)) != std::string::npos)
+    p.add(pointer,
+          "must not contain '/', '+', '#' or NUL (MQTT topic level), got " + in_quotes(value));
+}
+
+/// A VDA 5050 vehicle: manufacturer and serial number valid topic levels, the pair unique; other
+/// sources must not carry them.
+void check_vda5050(const VehicleSpec& v, const VehicleLink& l, const std::string& vp,
+                   std::map<std::string, std::size_t>& addresses, std::size_t i, Problems& p) {
+  if (v.source != VehicleSource::vda5050) {
+    if (!l.manufacturer.empty()) only_for_source(v, vp, "manufacturer", "vda5050", p);
+    if (!l.serial_number.empty()) only_for_source(v, vp, "serial_number", "vda5050", p);
+    return;
+  }
+  check_topic_level(l.manufacturer, vp + "/manufacturer", p);
+  check_topic_level(l.serial_number, vp + "/serial_number", p);
+  const std::string address = l.manufacturer + "/" + l.serial_number;
+  if (const auto [it, fresh] = addresses.emplace(address, i); !fresh)
+    p.add(vp + "/serial_number",
+          "duplicate VDA 5050 vehicle " + in_quotes(address) + " (also used by " +
+              at_index("/vehicles", it->second) + ")",
+          at_index("/vehicles", it->second));
+}
+
+/// A MAVLink vehicle is keyed by its system id, a JSON vehicle by its body name, a VDA 5050
+/// vehicle by its manufacturer and serial number: each unique.
 void check_sources(const StationScenario& s, Problems& p) {
   const std::vector<VehicleSpec>& vs = s.vehicles;
   std::map<int, std::size_t> system_ids;
   std::map<std::string, std::size_t> bodies;
+  std::map<std::string, std::size_t> vda_addresses;
   for (std::size_t i = 0; i < vs.size(); ++i) {
     const std::string vp = at_index("/vehicles", i);
     const VehicleSpec& v = vs[i];
     const VehicleLink l = s.link_of(v.id);
+    check_vda5050(v, l, vp, vda_addresses, i, p);
     if (v.source == VehicleSource::mavlink) {
       if (l.system_id < 1 || l.system_id > 255) {
         p.add(vp + "/system_id",

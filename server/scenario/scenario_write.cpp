@@ -83,6 +83,10 @@ json vehicle_to_json(const VehicleSpec& v, const VehicleLink& l) {
                           {"alt_m", l.gps_origin->alt_m}};
   }
   if (v.source == VehicleSource::json) jv["body"] = l.body.empty() ? v.id : l.body;
+  if (v.source == VehicleSource::vda5050) {
+    jv["manufacturer"] = l.manufacturer;
+    jv["serial_number"] = l.serial_number;
+  }
   return jv;
 }
 

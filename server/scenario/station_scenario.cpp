@@ -8,6 +8,11 @@ std::optional<Autopilot> parse_autopilot(std::string_view t) {
   return enum_parse(kAutopilotNames, t);
 }
 
+std::string ExternalVehicle::body_name() const {
+  if (spec.source == VehicleSource::vda5050) return link.manufacturer + "/" + link.serial_number;
+  return link.body.empty() ? spec.id : link.body;
+}
+
 VehicleLink StationScenario::link_of(std::string_view id) const {
   const auto it = links.find(id);
   return it == links.end() ? VehicleLink{} : it->second;
@@ -16,7 +21,7 @@ VehicleLink StationScenario::link_of(std::string_view id) const {
 std::vector<ExternalVehicle> StationScenario::external_vehicles() const {
   std::vector<ExternalVehicle> out;
   for (const VehicleSpec& v : vehicles)
-    if (v.source != VehicleSource::sim) out.push_back({v, link_of(v.id)});
+    if (v.source != VehicleSource::sim) out.push_back({v, link_of(v.id), world.map_name});
   return out;
 }
 

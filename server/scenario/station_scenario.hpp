@@ -1,7 +1,8 @@
 #pragma once
 // The scenario as the station runs it: the simulator's Scenario (sim/scenario.hpp: the world, the
 // vehicles, the mission, the parameters) plus how the station reaches each vehicle it does not
-// simulate (its MAVLink system id and autopilot, its JSON body name, its EKF origin). sim/ knows
+// simulate (its MAVLink system id and autopilot, its JSON body name, its EKF origin, its VDA 5050
+// manufacturer and serial number). sim/ knows
 // only that a vehicle's pose comes from outside (VehicleSource); the link facts live here, in
 // the station, so that the simulator does not depend on the protocols.
 #include <map>
@@ -38,6 +39,10 @@ struct VehicleLink {
   /// mavlink only: the EKF origin the station sets (SET_GPS_GLOBAL_ORIGIN) before a mission upload
   /// when the vehicle reports none (indoors, no GPS). Unset: the vehicle's own origin is required.
   std::optional<GpsOrigin> gps_origin{};
+  /// vda5050 only: the `manufacturer` and `serialNumber` levels of the vehicle's MQTT topics
+  /// (`uagv/v2/{manufacturer}/{serial_number}/state`); both required, non-empty, no '/', '+', '#'.
+  std::string manufacturer{};
+  std::string serial_number{};
   bool operator==(const VehicleLink&) const = default;
 };
 
@@ -45,8 +50,12 @@ struct VehicleLink {
 struct ExternalVehicle {
   VehicleSpec spec;
   VehicleLink link;
-  /// The name its JSON pose packets carry: link.body, or the id when that is empty.
-  const std::string& body_name() const { return link.body.empty() ? spec.id : link.body; }
+  /// The scenario world's map name (World::map_name, "" = none): the map the vehicle's reported
+  /// positions must be on (VDA 5050 `mapId`, docs/vda5050.md "Positions and maps").
+  std::string map_name{};
+  /// The name its JSON pose packets carry: link.body, or the id when that is empty; for a VDA 5050
+  /// vehicle "{manufacturer}/{serial_number}" (its topic levels, unique per broker).
+  std::string body_name() const;
 };
 
 struct StationScenario : Scenario {

@@ -1,6 +1,6 @@
-// StationScenario fields of external vehicles: per-vehicle sources (sim / mavlink / json) with
-// their keys, and the mission's run mode. Every mistake at its JSON Pointer; the canonical dump
-// round-trips.
+// StationScenario fields of external vehicles: per-vehicle sources (sim / mavlink / json / vda5050)
+// with their keys, and the mission's run mode. Every mistake at its JSON Pointer; the canonical
+// dump round-trips.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -181,7 +181,7 @@ TEST(ScenarioSources, UnknownSourceIsOneProblem) {
   j["vehicles"][0]["source"] = "ros";
   j["vehicles"][0].erase("system_id");
   expect_only(parse_scenario(j.dump()), "/vehicles/0/source",
-              "unknown vehicle source 'ros' (expected one of: sim, mavlink, json)");
+              "unknown vehicle source 'ros' (expected one of: sim, mavlink, json, vda5050)");
 }
 
 TEST(ScenarioSources, JsonBodiesAreUniqueAndOnlyOnJsonVehicles) {
@@ -226,6 +226,60 @@ TEST(ScenarioSources, ValidateOfBuiltScenario) {
   const auto problems = issues_of(validate_scenario(s));
   ASSERT_EQ(problems.size(), 1u) << format_problems(problems);
   EXPECT_EQ(problems[0].pointer, "/vehicles/0/system_id");
+}
+
+TEST(ScenarioSources, Vda5050ManufacturerAndSerialReadWrittenAndRoundTripped) {
+  const Result<StationScenario> l = load_scenario_file(scenario_path("paper_vda5050"));
+  ASSERT_TRUE(l.ok()) << problems_of(l);
+  ASSERT_EQ(l->vehicles.size(), 3u);
+  for (const VehicleSpec& v : l->vehicles) {
+    EXPECT_EQ(v.source, VehicleSource::vda5050);
+    EXPECT_EQ(l->link_of(v.id).manufacturer, "agv-station");
+    EXPECT_EQ(l->link_of(v.id).serial_number, v.id);
+  }
+  const std::vector<ExternalVehicle> ext = l->external_vehicles();
+  ASSERT_EQ(ext.size(), 3u);
+  EXPECT_EQ(ext[1].body_name(), "agv-station/agv2");  // the Fleet's key: its topic levels
+  const json dump = scenario_to_json(*l);
+  EXPECT_EQ(dump["vehicles"][2]["source"], "vda5050");
+  EXPECT_EQ(dump["vehicles"][2]["manufacturer"], "agv-station");
+  EXPECT_EQ(dump["vehicles"][2]["serial_number"], "agv3");
+  EXPECT_FALSE(dump["vehicles"][2].contains("body"));
+  const Result<StationScenario> again = parse_scenario(dump.dump());
+  ASSERT_TRUE(again.ok()) << problems_of(again);
+  EXPECT_EQ(scenario_to_json(*again).dump(), dump.dump());
+  // Same world and mission route as paper_json: only the sources and the mode differ.
+  const Result<StationScenario> j = load_scenario_file(scenario_path("paper_json"));
+  ASSERT_TRUE(j.ok()) << problems_of(j);
+  EXPECT_EQ(dump["world"], scenario_to_json(*j)["world"]);
+  EXPECT_EQ(dump["mission"]["waypoints"], scenario_to_json(*j)["mission"]["waypoints"]);
+}
+
+TEST(ScenarioSources, Vda5050KeysRequiredTopicSafeAndUnique) {
+  const json m = load_json("paper_vda5050");
+  for (const char* key : {"manufacturer", "serial_number"}) {
+    json without = m;
+    without["vehicles"][1].erase(key);
+    expect_only(parse_scenario(without.dump()), "/vehicles/1",
+                std::string("missing required key '") + key + "'");
+    const std::string at = std::string("/vehicles/1/") + key;
+    expect_only(with(m, at, ""), at, "must be a non-empty string");
+    for (const char* bad : {"a/b", "a+", "#", "x+y/z"})
+      expect_only(with(m, at, bad), at, "must not contain '/', '+', '#'");
+    expect_only(with(m, at, 7), at, "expected a string");
+  }
+  expect_only(with(m, "/vehicles/2/serial_number", "agv1"), "/vehicles/2/serial_number",
+              "duplicate VDA 5050 vehicle 'agv-station/agv1' (also used by /vehicles/0)");
+  // Another manufacturer with the same serial number is another vehicle.
+  json other = m;
+  other["vehicles"][2]["serial_number"] = "agv1";
+  other["vehicles"][2]["manufacturer"] = "other";
+  EXPECT_TRUE(parse_scenario(other.dump()).ok());
+  // Only for vda5050 vehicles.
+  expect_only(with(load_json("paper"), "/vehicles/0/manufacturer", "KIT"),
+              "/vehicles/0/manufacturer", "only used with source 'vda5050' (source is 'sim')");
+  expect_only(with(load_json("paper_json"), "/vehicles/0/serial_number", "1"),
+              "/vehicles/0/serial_number", "only used with source 'vda5050' (source is 'json')");
 }
 
 }  // namespace
