@@ -87,7 +87,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 agv_server_part(NAME vda5050
   SOURCES json_reader.cpp message_read.cpp message_write.cpp topics.cpp mqtt_client.cpp
-          rolling_order.cpp
+          rolling_order.cpp formation_orders.cpp
   DEPENDS core LINK nlohmann_json::nlohmann_json PkgConfig::MOSQUITTO Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
