@@ -81,14 +81,16 @@ agv_server_part(NAME link
   DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 
 # vda5050: VDA 5050 2.0 over MQTT: the messages (structs, parse, write), the topics and headers,
-# the MQTT client.
+# the MQTT client, and the source that feeds the Fleet and commands VDA 5050 vehicles (as the
+# UDP sources of link/ do; hence link and scenario).
 # The MQTT client is Eclipse Mosquitto's C library (libmosquitto), found through pkg-config.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 agv_server_part(NAME vda5050
   SOURCES json_reader.cpp message_read.cpp message_write.cpp topics.cpp mqtt_client.cpp
-          rolling_order.cpp formation_orders.cpp
-  DEPENDS core LINK nlohmann_json::nlohmann_json PkgConfig::MOSQUITTO Threads::Threads)
+          rolling_order.cpp formation_orders.cpp vda5050_source.cpp
+  DEPENDS core scenario link
+  LINK nlohmann_json::nlohmann_json PkgConfig::MOSQUITTO spdlog::spdlog Threads::Threads)
 
 # runs: the run manager, the live loop, snapshots, the event log.
 agv_server_part(NAME runs
@@ -138,7 +140,7 @@ agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlin
 
 # cli: the sub-commands; the executable is main.cpp alone.
 agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp export_command.cpp
-  DEPENDS core telemetry scenario store foxglove link runs api http emulator)
+  DEPENDS core telemetry scenario store foxglove link vda5050 runs api http emulator)
 target_compile_definitions(agv_server_cli PRIVATE AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Everything at once, for tests and tools.

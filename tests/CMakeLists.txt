@@ -34,7 +34,8 @@ set(AGV_TESTS_server
   server/http/test_http_e2e.cpp
   server/cli/test_cli.cpp server/cli/test_vfh_cases.cpp
   server/vda5050/test_vda5050_messages.cpp server/vda5050/test_mqtt_client.cpp
-  server/vda5050/test_rolling_order.cpp server/vda5050/test_formation_orders.cpp
+  server/vda5050/test_rolling_order.cpp server/vda5050/test_vda5050_source.cpp
+  server/vda5050/test_formation_orders.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
 # Test data lives in the repository (tests/data/): a clone alone builds and passes.
 foreach(area control sim server)

@@ -112,6 +112,10 @@ struct ServeArgs {
     c->add_option("--json-udp", opt.json_udp,
                   "JSON-over-UDP vehicles and pose streams: bind UDP HOST:PORT (off: none)")
         ->capture_default_str();
+    c->add_option("--mqtt", opt.mqtt,
+                  "VDA 5050 vehicles: the MQTT broker, mqtt://HOST:PORT or mqtts://HOST:PORT "
+                  "(credentials from AGV_MQTT_USERNAME / AGV_MQTT_PASSWORD; off: none)")
+        ->capture_default_str();
     c->add_option("--foxglove", opt.foxglove,
                   "Live Foxglove WebSocket endpoint (foxglove.websocket.v1): listen on "
                   "HOST:PORT, e.g. 127.0.0.1:8765 (port 0: any free port; off: none)")

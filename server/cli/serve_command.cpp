@@ -28,6 +28,7 @@
 #include "server/link/mavlink/mavlink_source.hpp"
 #include "server/runs/run_manager.hpp"
 #include "server/store/run_store.hpp"
+#include "server/vda5050/vda5050_source.hpp"
 
 namespace agv {
 
@@ -81,6 +82,28 @@ bool start_udp_source(const char* flag, const std::string& bind, Fleet& fleet,
   return false;
 }
 
+/// The VDA 5050 source on the broker `url` ("off": none), feeding `fleet`. False, with *error
+/// naming the flag, when the URL is not one (a broker not there yet is retried, not an error).
+bool start_vda5050_source(const std::string& url, Fleet& fleet,
+                          std::unique_ptr<vda5050::Vda5050Source>& source, std::string* error) {
+  if (url == "off") return true;
+  vda5050::Vda5050SourceOptions options;
+  Result<vda5050::MqttUrl> parsed = vda5050::parse_mqtt_url(url);
+  if (!parsed.ok()) {
+    if (error) *error = "--mqtt " + url + ": " + parsed.problem().detail;
+    return false;
+  }
+  options.mqtt.url = *parsed;
+  vda5050::apply_environment_credentials(options.mqtt);
+  auto started = vda5050::Vda5050Source::start(std::move(options), fleet);
+  if (!started.ok()) {
+    if (error) *error = "--mqtt " + url + ": " + started.problem().detail;
+    return false;
+  }
+  source = std::move(*started);
+  return true;
+}
+
 }  // namespace
 
 double parse_speed(const std::string& text) {
@@ -101,6 +124,7 @@ struct Station::Impl {
   std::unique_ptr<Fleet> fleet;            // before runs: outlives the run manager that uses it
   std::unique_ptr<MavlinkSource> mavlink;  // before runs: the run's final stops go through them
   std::unique_ptr<JsonSource> json;
+  std::unique_ptr<vda5050::Vda5050Source> vda5050;  // before runs, as the UDP sources
   std::unique_ptr<RunManager> runs;
   std::unique_ptr<Api> api;
   std::unique_ptr<HttpServer> http;
@@ -166,6 +190,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
       !start_udp_source<JsonSourceOptions>("--json-udp", o.json_udp, *impl->fleet, impl->json,
                                            error))
     return nullptr;
+  if (!start_vda5050_source(o.mqtt, *impl->fleet, impl->vda5050, error)) return nullptr;
   install_stored_map_lookup(impl->store->path());  // before the stored scenarios are loaded
   impl->runs = RunManager::create(ro, *impl->store, *impl->writer, &err);
   if (!impl->runs) {
@@ -218,6 +243,7 @@ void Station::stop() {
       ->stop();  // the active run ends as aborted (its vehicles told to stop), samples flushed
   if (impl_->mavlink) impl_->mavlink->stop();  // after the run's stop commands went out
   if (impl_->json) impl_->json->stop();
+  if (impl_->vda5050) impl_->vda5050->stop();
   impl_->writer->stop();  // drain and close the writer's connection
   impl_->foxglove.reset();
   impl_->http.reset();
@@ -266,6 +292,7 @@ int run_serve(const ServeOptions& options) {
                station->json_port()
                    ? options.json_udp + " (port " + std::to_string(station->json_port()) + ")"
                    : "off");
+  if (options.mqtt != "off") spdlog::info("VDA 5050 over MQTT, broker {}", options.mqtt);
   if (station->foxglove_port() != 0)
     spdlog::info("Foxglove WebSocket ws://{}:{} (foxglove.websocket.v1)",
                  options.foxglove.substr(0, options.foxglove.rfind(':')), station->foxglove_port());

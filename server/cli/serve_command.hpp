@@ -27,6 +27,10 @@ struct ServeOptions {
   /// The live Foxglove WebSocket endpoint (docs/foxglove.md): HOST:PORT, port 0 = any free
   /// port, "off" (the default) = none.
   std::string foxglove = "off";
+  /// VDA 5050 vehicles over MQTT (docs/vda5050.md): the broker, `mqtt://HOST:PORT` or
+  /// `mqtts://HOST:PORT` (TLS); credentials from AGV_MQTT_USERNAME / AGV_MQTT_PASSWORD; "off"
+  /// (the default) = none.
+  std::string mqtt = "off";
 };
 
 /// "max" → 0, a number >= 0 → itself; nullopt-like -1 for anything else.

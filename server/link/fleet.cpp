@@ -55,6 +55,7 @@ void Fleet::register_vehicles(const std::vector<ExternalVehicle>& vehicles) {
     e.status.body = x.body_name();
     e.autopilot = x.link.autopilot;
     e.gps_origin = x.link.gps_origin;
+    e.map_name = x.map_name;
     next.emplace(v.id, std::move(e));
   }
   vehicles_ = std::move(next);
@@ -65,6 +66,12 @@ std::optional<GpsOrigin> Fleet::gps_origin(const std::string& vehicle_id) const 
   auto it = vehicles_.find(vehicle_id);
   if (it == vehicles_.end()) return std::nullopt;
   return it->second.gps_origin;
+}
+
+std::string Fleet::map_name(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  return it == vehicles_.end() ? std::string() : it->second.map_name;
 }
 
 void Fleet::set_commander(VehicleSource source, Commander* commander) {

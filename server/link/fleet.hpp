@@ -211,6 +211,9 @@ class Fleet {
   /// The configured EKF origin of a registered vehicle (VehicleLink::gps_origin); nullopt when it
   /// has none or is not registered.
   std::optional<GpsOrigin> gps_origin(const std::string& vehicle_id) const;
+  /// The map a registered vehicle's positions must be on (ExternalVehicle::map_name; "" = none
+  /// named, or not registered).
+  std::string map_name(const std::string& vehicle_id) const;
 
   // --- status (REST / stream) ---
   std::vector<ExternalVehicleStatus> vehicles(Clock::time_point now = Clock::now()) const;
@@ -228,6 +231,7 @@ class Fleet {
     ExternalVehicleStatus status;
     Autopilot autopilot = Autopilot::ardupilot;
     std::optional<GpsOrigin> gps_origin;
+    std::string map_name;
   };
   Commander* commander_for(const std::string& vehicle_id) const;  // lock held
   /// Lock held: commander_for, counted as a call in flight (null: nothing counted). Each non-null
