@@ -236,8 +236,9 @@ void Vda5050Source::set_paused(const std::string& vehicle_id, bool paused) {
     std::lock_guard lock(mutex_);
     if (peer(address).paused == paused) return;  // sent once per change
   }
-  // Not sent (broker away): tried again at the next stop / command.
-  if (!send_instant_action(vehicle_id, paused ? "stopPause" : "startPause")) return;
+  // 2.0: startPause activates the pause mode, stopPause deactivates it. Not sent (broker away):
+  // tried again at the next stop / command.
+  if (!send_instant_action(vehicle_id, paused ? "startPause" : "stopPause")) return;
   std::lock_guard lock(mutex_);
   peer(address).paused = paused;
 }

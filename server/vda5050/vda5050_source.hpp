@@ -3,7 +3,8 @@
 // vehicle's `state`, `visualization` and `connection` (wildcards under the interface name), feeds
 // the Fleet with the positions of the registered vehicles (as the UDP sources of server/link do)
 // and is the Fleet's Commander for `"source": "vda5050"` vehicles: a stop is the instant action
-// `stopPause`, a resume `startPause`, a cancel `cancelOrder`. The rules (which mapId is accepted,
+// `startPause` (2.0: it activates the pause mode), a resume `stopPause` (it deactivates it), a
+// cancel `cancelOrder`. The rules (which mapId is accepted,
 // what a connection state does to the watchdog) are in docs/vda5050.md "The station as master
 // control".
 //
@@ -68,9 +69,9 @@ class Vda5050Source final : public Commander {
 
   // --- Commander (VDA 5050 vehicles drive orders, not velocities) ---
   /// A velocity is not sent (VDA 5050 has none); the first one after a stop resumes the vehicle
-  /// with `startPause`, as the run resumed.
+  /// with `stopPause`, as the run resumed.
   void send_velocity(const std::string& vehicle_id, const VelocityCommand& cmd) override;
-  /// `stopPause`, once per pause (the run repeats its stops at the command rate).
+  /// `startPause` (pause mode on), once per pause (the run repeats its stops at the command rate).
   void send_stop(const std::string& vehicle_id) override;
   /// A VDA 5050 vehicle needs no arming: engaged at once.
   void engage(const std::string& vehicle_id) override;
@@ -81,7 +82,7 @@ class Vda5050Source final : public Commander {
   /// Relay mode: the leader's route order, or a follower's first rolling order (its slot from
   /// mission.formation.offsets, which the run resolved).
   void send_mission(const std::string& vehicle_id, const MissionSpec& mission) override;
-  /// `startPause` when the vehicle was paused by a stop.
+  /// `stopPause` (pause mode off) when the vehicle was paused by a stop.
   void resume_mission(const std::string& vehicle_id) override;
   /// `cancelOrder`.
   void cancel_order(const std::string& vehicle_id);
@@ -94,7 +95,7 @@ class Vda5050Source final : public Commander {
   struct Peer {
     std::unique_ptr<HeaderCounter> headers;
     bool online = true;   ///< last connection message ONLINE (or none yet)
-    bool paused = false;  ///< a stopPause went out and no startPause since
+    bool paused = false;  ///< a startPause went out and no stopPause since
     std::string last_errors;
   };
   Vda5050Source(Vda5050SourceOptions options, Fleet& fleet);
@@ -112,7 +113,7 @@ class Vda5050Source final : public Commander {
   HeaderCounter& headers_of(const std::string& address, const VehicleAddress& a);  // mutex_ held
   /// Stamps the header and publishes; false when it could not be sent.
   bool publish_order(const std::string& vehicle_id, Order order);
-  /// stopPause / startPause when the vehicle's paused state changes.
+  /// startPause / stopPause when the vehicle's paused state changes.
   void set_paused(const std::string& vehicle_id, bool paused);
 
   Vda5050SourceOptions options_;

@@ -1,8 +1,8 @@
 // The VDA 5050 source (server/vda5050/vda5050_source) against a real broker: positions of the
 // registered vehicles into the Fleet (state and visualization), the mapId rule, refused and
 // unregistered messages, a connection OFFLINE silencing the vehicle for the watchdog, and the
-// Commander: stop = one stopPause, resume = one startPause, cancel = cancelOrder, sent with the
-// 2.0 key `actions`.
+// Commander: stop = one startPause (2.0: pause mode on), resume = one stopPause (off), cancel =
+// cancelOrder, sent with the 2.0 key `actions`.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -168,11 +168,11 @@ TEST_F(Vda5050SourceTest, OfflineSilencesTheVehicleUntilOnline) {
   ASSERT_TRUE(wait_until([&] { return fleet_.pose("agv1").has_value(); }));
 }
 
-TEST_F(Vda5050SourceTest, StopPausesOnceResumeOnceCancelOrder) {
+TEST_F(Vda5050SourceTest, StopStartsPauseOnceResumeStopsItOnceCancelOrder) {
   EXPECT_TRUE(fleet_.stop("agv1"));
   EXPECT_TRUE(fleet_.stop("agv1"));  // repeated while paused: not sent again
   ASSERT_TRUE(inbox_.wait_count(1));
-  EXPECT_TRUE(fleet_.command("agv1", {0.3, 0.0, 0.5}));  // the run goes on: startPause
+  EXPECT_TRUE(fleet_.command("agv1", {0.3, 0.0, 0.5}));  // the run goes on: stopPause
   EXPECT_TRUE(fleet_.command("agv1", {0.3, 0.0, 0.5}));
   ASSERT_TRUE(inbox_.wait_count(2));
   source_->cancel_order("agv1");
@@ -180,7 +180,7 @@ TEST_F(Vda5050SourceTest, StopPausesOnceResumeOnceCancelOrder) {
   std::this_thread::sleep_for(100ms);
   std::lock_guard lock(inbox_.m);
   ASSERT_EQ(inbox_.actions.size(), 3u);
-  const char* types[] = {"stopPause", "startPause", "cancelOrder"};
+  const char* types[] = {"startPause", "stopPause", "cancelOrder"};
   for (std::size_t i = 0; i < 3; ++i) {
     const json& m = inbox_.actions[i];
     EXPECT_EQ(m["headerId"], i);  // counts per topic from 0
