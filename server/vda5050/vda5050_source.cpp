@@ -181,6 +181,10 @@ void Vda5050Source::feed_pose(const std::string& id, const std::string& address,
     ++stats_.off_map;
     return;
   }
+  {
+    std::lock_guard lock(mutex_);
+    peer(address).map_id = p.mapId;
+  }
   ExternalPose pose;
   pose.pose = {p.x, p.y, p.theta};
   if (v && v->vx && v->omega) {
@@ -258,10 +262,12 @@ void Vda5050Source::engage(const std::string& vehicle_id) {
 void Vda5050Source::send_mission(const std::string& vehicle_id, const MissionSpec& mission) {
   const std::optional<ExternalPose> own = fleet_.pose(vehicle_id);
   const std::optional<ExternalPose> leader = fleet_.pose(mission.leader);
-  const std::string map_id = fleet_.map_name(vehicle_id);
+  const std::string address = address_of(vehicle_id);
+  std::string map_id = fleet_.map_name(vehicle_id);
   std::optional<Order> order;
   {
     std::lock_guard lock(mutex_);
+    if (map_id.empty()) map_id = peer(address).map_id;  // no map named: the vehicle's own
     if (vehicle_id == mission.leader) {
       leader_ = mission.leader;
       order = formation_.leader_order(vehicle_id, leader ? leader->pose : Pose2{NAN, 0, 0}, mission,

@@ -80,7 +80,8 @@ class Vda5050Source final : public Commander {
   void forward_state(const std::string& to, const std::string& from,
                      const ExternalPose& state) override;
   /// Relay mode: the leader's route order, or a follower's first rolling order (its slot from
-  /// mission.formation.offsets, which the run resolved).
+  /// mission.formation.offsets, which the run resolved). The nodes' mapId is the scenario's map,
+  /// or, when it names none, the mapId of the vehicle's last position.
   void send_mission(const std::string& vehicle_id, const MissionSpec& mission) override;
   /// `stopPause` (pause mode off) when the vehicle was paused by a stop.
   void resume_mission(const std::string& vehicle_id) override;
@@ -97,6 +98,7 @@ class Vda5050Source final : public Commander {
     bool online = true;   ///< last connection message ONLINE (or none yet)
     bool paused = false;  ///< a startPause went out and no stopPause since
     std::string last_errors;
+    std::string map_id;  ///< the mapId of its last accepted position
   };
   Vda5050Source(Vda5050SourceOptions options, Fleet& fleet);
   void on_state(const std::string& id, const std::string& address, const State& s);

@@ -220,6 +220,8 @@ TEST_F(Vda5050SourceTest, RelayLeaderRouteOrderAndFollowerRollingUpdates) {
   const json& update = inbox_.actions[2];
   EXPECT_EQ(first["serialNumber"], "agv2");
   EXPECT_EQ(first["orderUpdateId"], 0);
+  // agv2's scenario names no map: its nodes are on the map its positions are on.
+  EXPECT_EQ(first["nodes"][0]["nodePosition"]["mapId"], "site");
   EXPECT_EQ(update["orderId"], first["orderId"]);
   EXPECT_EQ(update["orderUpdateId"], 1);
   EXPECT_EQ(update["headerId"], 1);  // the second order message to agv2
