@@ -124,6 +124,13 @@ add_test(NAME vda5050.interop
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(vda5050.interop PROPERTIES LABELS vda5050 TIMEOUT 60
   ENVIRONMENT "AGV_VDA5050_TOOL=$<TARGET_FILE:vda5050_tool>")
+# The station as master control: three vda-5050-lib vehicles driven by `serve --mqtt` in the
+# paper's triangle over orders (about 17 s).
+add_test(NAME vda5050.formation
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_formation.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vda5050.formation PROPERTIES LABELS vda5050 TIMEOUT 90
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's
 # schemas (npm @foxglove/schemas); label interop.

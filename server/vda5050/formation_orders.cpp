@@ -43,12 +43,12 @@ std::optional<Order> FormationOrders::follower_order(const std::string& follower
   OrderOptions o;
   o.mapId = map_id;
   o.allowed_deviation_xy_m = params_.allowed_deviation_xy_m;
-  o.horizon_nodes = 1;  // the newest slot point; the slot's future is not known
+  o.horizon_nodes = 0;  // the slot's future is not known; see the header
   const Vec2 target = slot_position(leader_pose, slot);
   Follower f{RollingOrder(next_order_id(follower), o), slot, target};
   const RoutePoint points[] = {{follower_pose.x, follower_pose.y}, {target.x, target.y}};
   if (!f.order.append(points).ok()) return std::nullopt;
-  std::optional<Order> first = f.order.next(1);
+  std::optional<Order> first = f.order.next(2);
   followers_.insert_or_assign(follower, std::move(f));
   return first;
 }
@@ -64,7 +64,7 @@ std::optional<Order> FormationOrders::on_leader_pose(const std::string& follower
   const RoutePoint point[] = {{target.x, target.y}};
   if (!f.order.append(point).ok()) return std::nullopt;
   f.last_point = target;
-  return f.order.next(f.order.size() - 1);  // up to the previous slot point; the newest: horizon
+  return f.order.next(f.order.size());
 }
 
 }  // namespace agv::vda5050

@@ -260,6 +260,7 @@ void Vda5050Source::engage(const std::string& vehicle_id) {
 }
 
 void Vda5050Source::send_mission(const std::string& vehicle_id, const MissionSpec& mission) {
+  set_paused(vehicle_id, false);  // a vehicle the last run left paused would not drive the order
   const std::optional<ExternalPose> own = fleet_.pose(vehicle_id);
   const std::optional<ExternalPose> leader = fleet_.pose(mission.leader);
   const std::string address = address_of(vehicle_id);

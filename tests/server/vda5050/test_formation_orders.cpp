@@ -1,6 +1,6 @@
 // FormationOrders (server/vda5050/formation_orders): the leader's route order, a follower's first
 // rolling order at its slot, and its updates as the leader advances (orderUpdateId + 1, stitched
-// at the last base node, the newest slot point as the horizon).
+// at the last base node, released up to the newest slot point).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,7 +41,7 @@ TEST(FormationOrders, FollowerRollsAlongItsSlotAsTheLeaderAdvances) {
   ASSERT_TRUE(first);
   ASSERT_EQ(first->nodes.size(), 2u);
   EXPECT_TRUE(first->nodes[0].released);
-  EXPECT_FALSE(first->nodes[1].released);  // the slot point: horizon
+  EXPECT_TRUE(first->nodes[1].released);  // the slot point
   EXPECT_DOUBLE_EQ(first->nodes[1].nodePosition->x, -1.5);
   EXPECT_DOUBLE_EQ(first->nodes[1].nodePosition->y, 1.5);
   // Less than a step: nothing.
@@ -50,12 +50,10 @@ TEST(FormationOrders, FollowerRollsAlongItsSlotAsTheLeaderAdvances) {
   ASSERT_TRUE(u);
   EXPECT_EQ(u->orderId, first->orderId);
   EXPECT_EQ(u->orderUpdateId, 1u);
-  ASSERT_EQ(u->nodes.size(), 3u);
-  EXPECT_EQ(u->nodes[0].nodeId, first->nodes[0].nodeId);  // stitched at the last base node
-  EXPECT_EQ(u->nodes[1].nodeId, first->nodes[1].nodeId);  // the old horizon, now released
-  EXPECT_TRUE(u->nodes[1].released);
-  EXPECT_FALSE(u->nodes[2].released);  // the newest slot point
-  EXPECT_DOUBLE_EQ(u->nodes[2].nodePosition->x, -0.5);
+  ASSERT_EQ(u->nodes.size(), 2u);
+  EXPECT_EQ(u->nodes[0].nodeId, first->nodes[1].nodeId);  // stitched at the last base node
+  EXPECT_TRUE(u->nodes[1].released);                      // the newest slot point
+  EXPECT_DOUBLE_EQ(u->nodes[1].nodePosition->x, -0.5);
   // The leader turned: the slot turns with it (leader body frame).
   const std::optional<Order> turned = f.on_leader_pose("agv2", {1.0, 0.0, M_PI / 2});
   ASSERT_TRUE(turned);
