@@ -104,6 +104,18 @@ bool start_vda5050_source(const std::string& url, Fleet& fleet,
   return true;
 }
 
+/// What the VDA 5050 source did, at shutdown: the figures of docs/benchmarks.md come from here.
+void log_vda5050_stats(const vda5050::Vda5050SourceStats& s) {
+  const double mean_us = s.order_updates ? static_cast<double>(s.order_latency_ns_sum) / 1e3 /
+                                               static_cast<double>(s.order_updates)
+                                         : 0.0;
+  spdlog::info(
+      "vda5050: {} messages, {} poses, {} malformed, {} off map, {} orders, {} instant actions, "
+      "{} follower order updates (leader pose in -> update out: mean {:.0f} us, max {:.0f} us)",
+      s.messages, s.poses, s.malformed, s.off_map, s.orders, s.instant_actions, s.order_updates,
+      mean_us, static_cast<double>(s.order_latency_ns_max) / 1e3);
+}
+
 }  // namespace
 
 double parse_speed(const std::string& text) {
@@ -243,7 +255,10 @@ void Station::stop() {
       ->stop();  // the active run ends as aborted (its vehicles told to stop), samples flushed
   if (impl_->mavlink) impl_->mavlink->stop();  // after the run's stop commands went out
   if (impl_->json) impl_->json->stop();
-  if (impl_->vda5050) impl_->vda5050->stop();
+  if (impl_->vda5050) {
+    impl_->vda5050->stop();
+    log_vda5050_stats(impl_->vda5050->stats());
+  }
   impl_->writer->stop();  // drain and close the writer's connection
   impl_->foxglove.reset();
   impl_->http.reset();

@@ -52,6 +52,8 @@ test('three vda-5050-lib vehicles in the paper triangle reach the goal over orde
   } finally {
     for (const c of cars) await c.stop();
     assert.equal(await stop(station.proc), 0, 'station exits 0 on SIGTERM');
+    const figures = /vda5050: .*follower order updates.*/.exec(station.log());
+    if (figures) console.log(figures[0]);
     await broker.close();
   }
 });
