@@ -37,7 +37,8 @@ set(AGV_TESTS_server
   server/http/test_http_e2e.cpp server/http/test_http_limits.cpp
   server/cli/test_cli.cpp server/cli/test_cli_sweep.cpp server/cli/test_vfh_cases.cpp
   server/vda5050/test_vda5050_messages.cpp server/vda5050/test_mqtt_client.cpp
-  server/vda5050/test_rolling_order.cpp
+  server/vda5050/test_rolling_order.cpp server/vda5050/test_vda5050_source.cpp
+  server/vda5050/test_formation_orders.cpp
   server/test_layers.cpp server/test_hostile_inputs.cpp)
 # Test data lives in the repository (tests/data/): a clone alone builds and passes.
 foreach(area control sim server)
@@ -132,6 +133,13 @@ add_test(NAME vda5050.interop
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(vda5050.interop PROPERTIES LABELS vda5050 TIMEOUT 60
   ENVIRONMENT "AGV_VDA5050_TOOL=$<TARGET_FILE:vda5050_tool>")
+# The station as master control: three vda-5050-lib vehicles driven by `serve --mqtt` in the
+# paper's triangle over orders (about 17 s).
+add_test(NAME vda5050.formation
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_formation.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vda5050.formation PROPERTIES LABELS vda5050 TIMEOUT 90
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's
 # schemas (npm @foxglove/schemas); label interop.
