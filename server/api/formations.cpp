@@ -6,20 +6,11 @@
 // one offset per follower), so an exception from sim/ here is a programming error.
 #include "server/api/handlers.hpp"
 #include "server/api/mission_body.hpp"
+#include "server/api/views.hpp"
 
 namespace agv::api {
 
 using json = nlohmann::json;
-
-namespace {
-
-json points_json(const std::vector<Vec2>& points) {
-  json out = json::array();
-  for (const Vec2& p : points) out.push_back({p.x, p.y});
-  return out;
-}
-
-}  // namespace
 
 ApiResponse preview_formation(const ApiServices& api, const RequestContext& request) {
   const Result<MissionBody> mission = read_mission_body(api, request);

@@ -13,6 +13,12 @@ json opt_json(const std::optional<std::int64_t>& v) { return v ? json(*v) : json
 json opt_json(const std::optional<std::string>& v) { return v ? json(*v) : json(); }
 json null_if_empty(const std::string& s) { return s.empty() ? json() : json(s); }
 
+json points_json(const std::vector<Vec2>& points) {
+  json out = json::array();
+  for (const Vec2& p : points) out.push_back({p.x, p.y});
+  return out;
+}
+
 json run_json(const RunRecord& r) {
   json v = json::array();
   for (const auto& x : r.vehicles)

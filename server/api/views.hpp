@@ -5,9 +5,11 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "control/geometry.hpp"
 #include "server/store/run_store.hpp"
 
 namespace agv {
@@ -22,6 +24,8 @@ nlohmann::json opt_json(const std::optional<std::int64_t>& v);
 nlohmann::json opt_json(const std::optional<std::string>& v);
 /// The string, or null when it is empty (page tokens, optional event fields).
 nlohmann::json null_if_empty(const std::string& s);
+/// Points as [[x, y], ...] (slots, a route).
+nlohmann::json points_json(const std::vector<Vec2>& points);
 
 /// A run with its vehicles and the links to itself, its telemetry and its events.
 nlohmann::json run_json(const RunRecord& r);
