@@ -5,7 +5,6 @@
 // validation and in `simulate`.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 #include <chrono>
 #include <cstdio>
@@ -18,6 +17,7 @@
 #include "server/scenario/scenario_loader.hpp"
 #include "sim/site_map.hpp"
 #include "tests/server/server_test_env.hpp"
+#include "tests/server/shell_command.hpp"
 
 namespace agv {
 namespace {
@@ -116,15 +116,10 @@ TEST(HostileInput, SimulateOnAWorldTooLargeExitsTwoWithAProblem) {
     "mission":{"leader":"a","followers":[],"waypoints":[[1,0]]}})";
   const std::string cmd =
       std::string(AGV_BINARY) + " simulate --no-progress --scenario " + file.string() + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = pclose(p);
-  ASSERT_TRUE(WIFEXITED(status)) << "ended by a signal: " << out;
-  EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+  const test::CommandOutcome ran = test::run_shell(cmd);
+  const std::string& out = ran.output;
+  ASSERT_TRUE(ran.exited) << "ended by a signal: " << out;
+  EXPECT_EQ(ran.code, 2) << out;
   EXPECT_NE(out.find("/world/bounds"), std::string::npos) << out;
   EXPECT_EQ(out.find("terminate called"), std::string::npos) << out;
   std::filesystem::remove_all(dir);

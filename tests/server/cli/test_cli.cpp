@@ -1,6 +1,5 @@
 // The agv-station executable end to end: simulate's summary line and exit codes, vfh's output.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -10,6 +9,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/server/shell_command.hpp"
+
 namespace {
 
 struct Result {
@@ -17,19 +18,11 @@ struct Result {
   std::string out;
 };
 
-// Runs a shell command line, capturing stdout (stderr to stdout when merge_stderr).
+// Runs agv-station with `args`, capturing stdout (stderr to stdout when merge_stderr).
 Result run(const std::string& args, bool merge_stderr = false) {
-  std::string cmd =
-      std::string(AGV_BINARY) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  const agv::test::CommandOutcome o = agv::test::run_shell(
+      std::string(AGV_BINARY) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null"));
+  return Result{o.code, o.output};
 }
 
 std::string last_line(const std::string& s) {

@@ -5,7 +5,6 @@
 // is bounded by timeout(1)); inputs are left as they were.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -14,31 +13,18 @@
 #include <vector>
 
 #include "tests/server/server_test_env.hpp"
+#include "tests/server/shell_command.hpp"
 
 namespace agv {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Outcome {
-  bool exited = false;  ///< ended by exit(), not by a signal
-  int code = -1;
-  std::string output;  ///< stdout and stderr
-};
+using Outcome = test::CommandOutcome;
 
 Outcome run_station(const fs::path& cwd, const std::string& args) {
-  const std::string cmd = "cd '" + cwd.string() + "' && timeout -s KILL 20 " + AGV_BINARY + " " +
-                          args + " </dev/null 2>&1";
-  Outcome o;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return o;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) o.output.append(buf, n);
-  const int status = pclose(p);
-  o.exited = WIFEXITED(status);
-  o.code = o.exited ? WEXITSTATUS(status) : -1;
-  return o;
+  return test::run_shell("cd '" + cwd.string() + "' && timeout -s KILL 20 " + AGV_BINARY + " " +
+                         args + " </dev/null 2>&1");
 }
 
 /// The inputs, in a temporary directory that is the commands' working directory.
