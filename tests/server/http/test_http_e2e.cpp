@@ -22,6 +22,7 @@
 #include "server/cli/serve_command.hpp"
 #include "server/http/beast.hpp"
 #include "server/http/http_server.hpp"
+#include "tests/server/http/station_env.hpp"
 #include "tests/server/server_test_env.hpp"
 
 namespace agv {
@@ -30,7 +31,8 @@ namespace {
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
-constexpr const char* kTok = "e2e-token-abcdef";
+using test::kTok;
+using test::StationEnv;
 
 struct HttpClient {
   net::io_context ioc;
@@ -106,34 +108,6 @@ struct WsClient {
     ADD_FAILURE() << "no matching message in " << n;
     return {};
   }
-};
-
-struct StationEnv {
-  std::filesystem::path dir = test::make_temp_dir("e2e");
-  std::unique_ptr<Station> station;
-  explicit StationEnv(double speed, std::string foxglove = "off") {
-    std::filesystem::create_directories(dir / "web");
-    std::ofstream(dir / "web" / "index.html") << "<!doctype html><title>dash</title>";
-    std::ofstream(dir / "web" / "app.js") << "console.log(1);";
-    std::ofstream(dir / "secret.txt") << "secret";
-    ServeOptions o;
-    o.http = "127.0.0.1:0";
-    o.db = (dir / "station.db").string();
-    o.web = (dir / "web").string();
-    o.scenario = std::string(AGV_SCENARIO_DIR) + "/paper.json";
-    o.token = kTok;
-    o.speed = speed;
-    o.foxglove = std::move(foxglove);
-    std::string err;
-    station = Station::start(o, &err);
-    EXPECT_TRUE(station) << err;
-  }
-  ~StationEnv() {
-    station.reset();
-    std::error_code ec;
-    std::filesystem::remove_all(dir, ec);
-  }
-  unsigned short port() const { return station->port(); }
 };
 
 json wait_run(HttpClient& c, const std::string& id, const std::string& want,

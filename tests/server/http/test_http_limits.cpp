@@ -15,6 +15,7 @@
 
 #include "server/cli/serve_command.hpp"
 #include "server/http/beast.hpp"
+#include "tests/server/http/station_env.hpp"
 #include "tests/server/server_test_env.hpp"
 
 namespace agv {
@@ -23,29 +24,7 @@ namespace {
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
-struct LimitsStation {
-  std::filesystem::path dir = test::make_temp_dir("http-limits");
-  std::unique_ptr<Station> station;
-  LimitsStation() {
-    std::filesystem::create_directories(dir / "web");
-    std::ofstream(dir / "web" / "index.html") << "<!doctype html><title>dash</title>";
-    ServeOptions o;
-    o.http = "127.0.0.1:0";
-    o.db = (dir / "station.db").string();
-    o.web = (dir / "web").string();
-    o.scenario = std::string(AGV_SCENARIO_DIR) + "/paper.json";
-    o.token = "limits-token";
-    o.speed = 0.0;
-    std::string err;
-    station = Station::start(o, &err);
-    EXPECT_TRUE(station) << err;
-  }
-  ~LimitsStation() {
-    station.reset();
-    std::error_code ec;
-    std::filesystem::remove_all(dir, ec);
-  }
-};
+using test::StationEnv;
 
 /// Writes `raw` on a new connection and reads one response (bounded by a 10 s timeout).
 http::response<http::string_body> exchange(unsigned short port, const std::string& raw) {
@@ -74,7 +53,7 @@ void expect_problem(const http::response<http::string_body>& res, int status) {
 }
 
 TEST(HttpLimits, AHundredKilobyteHeaderIs431) {
-  LimitsStation env;
+  StationEnv env(0.0);
   ASSERT_TRUE(env.station);
   const auto res =
       exchange(env.station->port(),
@@ -86,7 +65,7 @@ TEST(HttpLimits, AHundredKilobyteHeaderIs431) {
 }
 
 TEST(HttpLimits, TenThousandHeadersOrAHundredAndOneSmallOnesAre431) {
-  LimitsStation env;
+  StationEnv env(0.0);
   ASSERT_TRUE(env.station);
   std::string many, some;
   for (int i = 0; i < 10'000; ++i) many += "X-H" + std::to_string(i) + ": v\r\n";
@@ -103,7 +82,7 @@ TEST(HttpLimits, TenThousandHeadersOrAHundredAndOneSmallOnesAre431) {
 }
 
 TEST(HttpLimits, ARequestLineOverItsLimitIs414) {
-  LimitsStation env;
+  StationEnv env(0.0);
   ASSERT_TRUE(env.station);
   // Longer than the whole header limit (Beast stops reading) and between the two limits.
   for (const std::size_t n : {std::size_t{40'000}, std::size_t{10'000}}) {
