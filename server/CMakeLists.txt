@@ -43,9 +43,10 @@ function(agv_server_part)
   set(AGV_SERVER_PARTS ${AGV_SERVER_PARTS} ${P_NAME} CACHE INTERNAL "")
 endfunction()
 
-# core: the vocabulary every part shares (clock, base64, the problem/result type). No sim.
+# core: the vocabulary every part shares (clock, base64, the problem/result type, multipart
+# form data). No sim.
 agv_server_part(NAME core SOURCES base64.cpp file_paths.cpp json_depth.cpp json_parse.cpp
-  LINK nlohmann_json::nlohmann_json)
+  multipart.cpp LINK nlohmann_json::nlohmann_json)
 
 # alarms: the one alarm model (kinds, severities, the state machine) and the registry of the open
 # alarms; the store keeps them, the runs raise and clear them.

@@ -15,6 +15,7 @@ set(AGV_TESTS_sim
   sim/test_site_map_octomap.cpp sim/test_sim_map.cpp sim/test_sim_zones.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
+  server/core/test_multipart.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_errors.cpp
   server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
