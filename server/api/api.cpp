@@ -2,6 +2,8 @@
 // Api::handle, which decodes a request, matches it against the table and calls the handler.
 #include "server/api/api.hpp"
 
+#include <algorithm>
+
 #include "server/api/handlers.hpp"
 #include "server/api/route_preview.hpp"
 #include "server/api/router.hpp"
@@ -13,6 +15,7 @@ namespace agv {
 namespace {
 
 using api::Auth;
+using api::BodySize;
 
 // A route that changes state needs the bearer token; one that only reads or computes does not:
 // every GET, and POST /formations/preview and /routes/preview (POSTs only because their input
@@ -44,7 +47,7 @@ const api::Router& router() {
       // grid (PUT refuses it as a map name).
       {"GET", "/maps", Auth::none, api::list_maps},
       {"GET", "/maps/{name}", Auth::none, api::get_map},
-      {"PUT", "/maps/{name}", Auth::bearer, api::put_map},
+      {"PUT", "/maps/{name}", Auth::bearer, api::put_map, BodySize::upload},
       {"GET", "/maps/{name}/image.pgm", Auth::none, api::get_map_image},
       {"GET", "/maps/occupancy", Auth::none, api::get_occupancy},
       {"GET", "/openapi.json", Auth::none, api::get_openapi},
@@ -94,8 +97,8 @@ ApiResponse Api::handle(const ApiRequest& request) const {
     api::RouteMatch m = router().match(request.method, target->segments);
     if (m.allow.empty()) return api::not_found("no such resource: " + target->path);
     if (m.route == nullptr) return api::method_not_allowed(request.method, m.allow);
-    if (request.body.size() > options_.body_limit)
-      return api::content_too_large(options_.body_limit);
+    const std::size_t limit = limit_of(*m.route);
+    if (request.body.size() > limit) return api::content_too_large(limit);
     if (m.route->auth == Auth::bearer)
       if (auto refusal = api::refuse_unauthorized(request, options_.token)) return *refusal;
     const api::RequestContext context{request, std::move(m.params), std::move(target->query)};
@@ -103,6 +106,21 @@ ApiResponse Api::handle(const ApiRequest& request) const {
   } catch (const std::exception& e) {
     return api::internal_error(e.what());
   }
+}
+
+std::size_t Api::limit_of(const api::Route& route) const {
+  return route.body == api::BodySize::upload ? options_.upload_body_limit : options_.body_limit;
+}
+
+std::size_t Api::body_limit(std::string_view method, std::string_view target) const {
+  Result<api::DecodedTarget> decoded = api::decode_target(target);
+  if (!decoded) return options_.body_limit;
+  const api::RouteMatch m = router().match(method, decoded->segments);
+  return m.route == nullptr ? options_.body_limit : limit_of(*m.route);
+}
+
+std::size_t Api::largest_body_limit() const {
+  return std::max(options_.body_limit, options_.upload_body_limit);
 }
 
 }  // namespace agv

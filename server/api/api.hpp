@@ -41,16 +41,20 @@ struct ApiResponse {
 };
 
 struct ApiOptions {
-  std::string token;                        ///< Bearer token of every mutating route
-  std::size_t body_limit = 1024 * 1024;     ///< bytes; more → 413
+  std::string token;                     ///< Bearer token of every mutating route
+  std::size_t body_limit = 1024 * 1024;  ///< bytes; more → 413
   std::string session_id;                   ///< shown by /health
   std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
   std::string token_name = "operator";      ///< who holds the token: an alarm's acknowledger
+  /// bytes, for the routes that take files (PUT /maps/{name}); more → 413. A 300 m × 200 m site
+  /// at 5 cm is 24 M cells: 24 MB as a PGM, 32 MB once base64-encoded in JSON.
+  std::size_t upload_body_limit = 64 * 1024 * 1024;
 };
 
 namespace api {
 struct ApiServices;  // server/api/handlers.hpp
-}
+struct Route;        // server/api/router.hpp
+}  // namespace api
 
 class Api {
  public:
@@ -60,6 +64,11 @@ class Api {
   Api& operator=(const Api&) = delete;
   /// Routes the request (server/api/api.cpp holds the route table) and answers it.
   ApiResponse handle(const ApiRequest& request) const;
+  /// The largest body the route of `method` `target` takes (ApiOptions::body_limit for a target
+  /// no route matches): the HTTP server reads the header, asks, then reads at most this much.
+  std::size_t body_limit(std::string_view method, std::string_view target) const;
+  /// The largest body any route takes.
+  std::size_t largest_body_limit() const;
   const ApiOptions& options() const { return options_; }
   /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
   std::uint64_t run_cache_hits() const;
@@ -69,6 +78,8 @@ class Api {
   void add_health_section(std::string name, std::function<nlohmann::json()> section);
 
  private:
+  std::size_t limit_of(const api::Route& route) const;
+
   ApiOptions options_;
   std::unique_ptr<api::ApiServices> services_;  ///< what the handlers use
 };

@@ -40,6 +40,10 @@ using Handler = ApiResponse (*)(const ApiServices& api, const RequestContext& re
 /// Who may call a route: anyone, or only a request with `Authorization: Bearer <token>`.
 enum class Auth { none, bearer };
 
+/// How large a body a route takes: ApiOptions::body_limit, or ApiOptions::upload_body_limit for
+/// the routes that take files (a site map's image).
+enum class BodySize { normal, upload };
+
 /// One row of the route table. `path` is relative to kApiPrefix; "{x}" matches one non-empty
 /// segment and becomes a RequestContext::params entry.
 struct Route {
@@ -47,6 +51,7 @@ struct Route {
   std::string_view path;
   Auth auth;
   Handler handler;
+  BodySize body = BodySize::normal;
 };
 
 /// The outcome of matching a path: `allow` lists the methods of every route whose path matches

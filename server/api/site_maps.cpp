@@ -10,6 +10,7 @@
 
 #include "server/api/handlers.hpp"
 #include "server/core/base64.hpp"
+#include "server/core/multipart.hpp"
 #include "server/scenario/map_catalog.hpp"
 #include "server/store/run_store.hpp"
 
@@ -19,8 +20,10 @@ using json = nlohmann::json;
 
 namespace {
 
-/// The map's facts as the list and GET /maps/{name} answer them.
-json map_json(const std::string& name, const SiteMap& m, const std::string& source) {
+/// The map's facts as the list and GET /maps/{name} answer them, from a SiteMap or a stored
+/// MapRecord (the same member names).
+template <class Map>
+json map_json(const std::string& name, const Map& m, const std::string& source) {
   return {{"name", name},
           {"source", source},
           {"width", m.width},
@@ -44,10 +47,59 @@ Result<std::string> string_member(const json& body, const char* key) {
   return it->get<std::string>();
 }
 
+/// What an upload carries, from either body form: `{"yaml", "image_base64"}` JSON, or
+/// multipart/form-data with the parts `yaml` and `image` (the image's raw bytes).
+struct MapUpload {
+  std::string yaml;
+  std::string image;
+  std::string image_pointer;  ///< where the image's problems are named: /image_base64 or /image
+};
+
+Result<MapUpload> json_upload(const std::string& text) {
+  Result<json> body = parse_body(text);
+  if (!body) return body.problem();
+  if (!body->is_object())
+    return Problem::of(Problem::Kind::invalid, "bad map upload",
+                       {Issue{"", "must be an object {yaml, image_base64}"}});
+  Result<std::string> yaml = string_member(*body, "yaml");
+  if (!yaml) return yaml.problem();
+  Result<std::string> encoded = string_member(*body, "image_base64");
+  if (!encoded) return encoded.problem();
+  std::optional<std::string> image = base64_decode(*encoded);
+  if (!image)
+    return Problem::of(Problem::Kind::invalid, "bad map upload",
+                       {Issue{"/image_base64", "is not base64 (RFC 4648 section 4)"}});
+  return MapUpload{std::move(yaml).value(), std::move(*image), "/image_base64"};
+}
+
+Result<MapUpload> multipart_upload(const std::string& content_type, const std::string& text) {
+  Result<std::string> boundary = multipart_boundary(content_type);
+  if (!boundary) return boundary.problem();
+  Result<std::vector<FormPart>> parts = parse_multipart(text, *boundary);
+  if (!parts) return parts.problem();
+  std::vector<Issue> issues;
+  for (const FormPart& p : *parts)
+    if (p.name != "yaml" && p.name != "image")
+      issues.push_back({"/" + p.name, "unknown part (a map upload has 'yaml' and 'image')"});
+  const FormPart* yaml = find_part(*parts, "yaml");
+  const FormPart* image = find_part(*parts, "image");
+  if (yaml == nullptr) issues.push_back({"/yaml", "the part is missing"});
+  if (image == nullptr) issues.push_back({"/image", "the part is missing"});
+  if (!issues.empty()) return Problem::of(Problem::Kind::invalid, "bad map upload", issues);
+  return MapUpload{std::string(yaml->data), std::string(image->data), "/image"};
+}
+
+Result<MapUpload> read_upload(const RequestContext& request) {
+  const std::string content_type = request.header("content-type").value_or("");
+  if (content_type.rfind("multipart/", 0) == 0)
+    return multipart_upload(content_type, request.body());
+  return json_upload(request.body());
+}
+
 /// Where a reader's MapError lies in the upload: a YAML key at /yaml/<key> (the YAML as a whole
-/// at /yaml), the image's bytes at /image_base64.
-std::string upload_pointer(const MapError& e, bool image_stage) {
-  if (image_stage && e.field == "/image") return "/image_base64";
+/// at /yaml), the image's bytes at the upload's image pointer.
+std::string upload_pointer(const MapError& e, const MapUpload& upload, bool image_stage) {
+  if (image_stage && e.field == "/image") return upload.image_pointer;
   return "/yaml" + e.field;
 }
 
@@ -71,25 +123,19 @@ ApiResponse put_map(const ApiServices& api, const RequestContext& request) {
   if (!valid_map_name(name) || name == "occupancy")
     return invalid_at(
         "", "'" + name + "' is not a map name (1 to 64 of A-Z a-z 0-9 _ -, not 'occupancy')");
-  Result<json> body = parse_body(request.body());
-  if (!body) return respond(body.problem());
-  if (!body->is_object()) return invalid_at("", "must be an object {yaml, image_base64}");
-  Result<std::string> yaml = string_member(*body, "yaml");
-  if (!yaml) return respond(yaml.problem());
-  Result<std::string> encoded = string_member(*body, "image_base64");
-  if (!encoded) return respond(encoded.problem());
-  const std::optional<std::string> image = base64_decode(*encoded);
-  if (!image) return invalid_at("/image_base64", "is not base64 (RFC 4648 section 4)");
-  const auto* bytes = reinterpret_cast<const std::uint8_t*>(image->data());
-  const MapResult<MapMetadata> meta = parse_map_metadata(*yaml);
-  if (!meta.ok()) return invalid_at(upload_pointer(meta.error(), false), meta.error().message);
-  const MapResult<SiteMap> map = decode_map_image(meta.value(), {bytes, image->size()});
-  if (!map.ok()) return invalid_at(upload_pointer(map.error(), true), map.error().message);
+  Result<MapUpload> upload = read_upload(request);
+  if (!upload) return respond(upload.problem());
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(upload->image.data());
+  const MapResult<MapMetadata> meta = parse_map_metadata(upload->yaml);
+  if (!meta.ok())
+    return invalid_at(upload_pointer(meta.error(), *upload, false), meta.error().message);
+  const MapResult<SiteMap> map = decode_map_image(meta.value(), {bytes, upload->image.size()});
+  if (!map.ok()) return invalid_at(upload_pointer(map.error(), *upload, true), map.error().message);
   const SiteMap& m = map.value();
   MapRecord rec;
   rec.name = name;
-  rec.yaml = *yaml;
-  rec.image.assign(bytes, bytes + image->size());
+  rec.yaml = upload->yaml;
+  rec.image.assign(bytes, bytes + upload->image.size());
   rec.width = m.width;
   rec.height = m.height;
   rec.resolution_m = m.resolution_m;
@@ -110,14 +156,7 @@ ApiResponse list_maps(const ApiServices& api, const RequestContext&) {
   if (!stored) return respond(stored.problem());
   for (const MapRecord& m : *stored) {
     seen.push_back(m.name);
-    list.push_back({{"name", m.name},
-                    {"source", "stored"},
-                    {"width", m.width},
-                    {"height", m.height},
-                    {"resolution_m", m.resolution_m},
-                    {"origin", {m.origin_x_m, m.origin_y_m}},
-                    {"size_m", {m.width * m.resolution_m, m.height * m.resolution_m}},
-                    {"image", std::string(kApiPrefix) + "/maps/" + m.name + "/image.pgm"}});
+    list.push_back(map_json(m.name, m, "stored"));
   }
   for (const std::string& name : map_catalog().file_map_names()) {
     if (std::find(seen.begin(), seen.end(), name) != seen.end()) continue;  // stored wins

@@ -22,7 +22,7 @@ namespace agv {
 
 namespace {
 
-// Limits of one HTTP connection (the body limit is HttpServerOptions::body_limit; all of them are
+// Limits of one HTTP connection (the body limit is the route's, Api::body_limit; all of them are
 // listed in docs/server.md). The request line and the header fields together may take
 // kHeaderLimitBytes; the request line alone kRequestLineLimitBytes (414 beyond); at most
 // kMaxHeaderFields fields (431 beyond, as for a header over its byte limit).
@@ -60,26 +60,41 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   net::any_io_executor executor() { return stream_.get_executor(); }
 
  private:
+  // The header first, then the body up to the limit of the route it names (Api::body_limit):
+  // a site map upload may be larger than any other request.
   void do_read() {
     if (server_->stopping) return close();
     parser_.emplace();
-    parser_->body_limit(server_->options.body_limit);
+    parser_->body_limit(server_->api.largest_body_limit());
     parser_->header_limit(kHeaderLimitBytes);
     stream_.expires_after(kRequestTimeout);
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+  }
+
+  void on_header(beast::error_code ec, std::size_t) {
+    if (ec) return on_read(ec, 0);
+    const auto& req = parser_->get();
+    body_limit_ = server_->api.body_limit(req.method_string(), req.target());
+    const boost::optional<std::uint64_t> length = parser_->content_length();
+    if (length && *length > body_limit_) return refuse_body();
+    parser_->body_limit(body_limit_);  // a chunked body is counted as it arrives
     http::async_read(stream_, buffer_, *parser_,
                      beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
   }
 
+  // 413; the client is still sending the body: read it away so it sees the response.
+  void refuse_body() {
+    ApiResponse r = problem_response(413, "Content Too Large",
+                                     "the body exceeds " + std::to_string(body_limit_) + " bytes");
+    keep_alive_ = false;
+    linger_ = true;
+    send(r, 11, false);
+  }
+
   void on_read(beast::error_code ec, std::size_t) {
     if (ec == http::error::end_of_stream) return close();
-    if (ec == http::error::body_limit) {
-      ApiResponse r = problem_response(
-          413, "Content Too Large",
-          "the body exceeds " + std::to_string(server_->options.body_limit) + " bytes");
-      keep_alive_ = false;
-      linger_ = true;  // the client is still sending the body: read it away so it sees the 413
-      return send(r, 11, false);
-    }
+    if (ec == http::error::body_limit) return refuse_body();
     if (ec == http::error::header_limit) return refuse_header(request_line_too_long());
     if (ec) return close();
     server_->http_requests++;
@@ -266,6 +281,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::optional<http::request_parser<http::string_body>> parser_;
   bool keep_alive_ = true;
   bool linger_ = false;
+  std::size_t body_limit_ = 0;  ///< of the request being read (Api::body_limit)
   std::vector<char> drain_;
   std::size_t drained_ = 0;
   ChunkSource source_;

@@ -3,7 +3,10 @@
 // naming a stored map.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "server/core/base64.hpp"
 #include "tests/server/server_test_env.hpp"
@@ -98,6 +101,76 @@ TEST(SiteMapRoutes, BadUploadsNameTheFieldAndStoreNothing) {
   EXPECT_EQ(env.call("PUT", "/api/v1/maps/a.b", upload(kYaml, tiny_pgm()), true).status, 422);
   EXPECT_EQ(env.call("PUT", "/api/v1/maps/occupancy", upload(kYaml, tiny_pgm()), true).status, 422);
   EXPECT_EQ(env.call("GET", "/api/v1/maps/bad", "", false).status, 404);
+}
+
+/// A multipart/form-data body with one part per (name, bytes), as `curl -F` sends it.
+std::string form(const std::vector<std::pair<std::string, std::string>>& parts) {
+  std::string body;
+  for (const auto& [name, bytes] : parts)
+    body += "--b0undary\r\nContent-Disposition: form-data; name=\"" + name + "\"; filename=\"" +
+            name + ".bin\"\r\nContent-Type: application/octet-stream\r\n\r\n" + bytes + "\r\n";
+  return body + "--b0undary--\r\n";
+}
+
+const std::map<std::string, std::string> kFormHeaders = {
+    {"content-type", "multipart/form-data; boundary=b0undary"}};
+
+TEST(SiteMapRoutes, MultipartUploadStoresTheSameMap) {
+  ApiEnv env(0.0);
+  auto r = env.call("PUT", "/api/v1/maps/tiny", form({{"yaml", kYaml}, {"image", tiny_pgm()}}),
+                    true, kFormHeaders);
+  ASSERT_EQ(r.status, 201) << r.body;
+  EXPECT_EQ(json::parse(r.body)["width"], 4);
+  r = env.call("GET", "/api/v1/maps/tiny/image.pgm", "", false);
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, tiny_pgm());  // the reader's colours are the PGM's own
+}
+
+TEST(SiteMapRoutes, BadMultipartUploadsNameThePartAndStoreNothing) {
+  ApiEnv env(0.0);
+  struct Case {
+    std::string body;
+    std::string pointer;
+  };
+  const Case cases[] = {
+      {form({{"yaml", kYaml}, {"image", "not an image"}}), "/image"},
+      {form({{"yaml", "image: t.pgm\norigin: [0, 0, 0]\n"}, {"image", tiny_pgm()}}),
+       "/yaml/resolution"},
+      {form({{"yaml", kYaml}}), "/image"},
+      {form({{"image", tiny_pgm()}}), "/yaml"},
+      {form({{"yaml", kYaml}, {"image", tiny_pgm()}, {"extra", "x"}}), "/extra"},
+  };
+  for (const Case& c : cases) {
+    const auto r = env.call("PUT", "/api/v1/maps/bad", c.body, true, kFormHeaders);
+    EXPECT_EQ(r.status, 422) << c.body << "\n" << r.body;
+    EXPECT_EQ(first_pointer(r.body), c.pointer) << r.body;
+  }
+  // Not multipart at all, or no boundary: 400 naming the byte or the header.
+  auto r = env.call("PUT", "/api/v1/maps/bad", "garbage", true, kFormHeaders);
+  EXPECT_EQ(r.status, 400) << r.body;
+  EXPECT_EQ(json::parse(r.body)["position"], 1) << r.body;
+  r = env.call("PUT", "/api/v1/maps/bad", form({{"yaml", kYaml}}), true,
+               {{"content-type", "multipart/form-data"}});
+  EXPECT_EQ(r.status, 400) << r.body;
+  EXPECT_EQ(env.call("GET", "/api/v1/maps/bad", "", false).status, 404);
+}
+
+// An upload route takes ApiOptions::upload_body_limit; every other route the body limit.
+TEST(SiteMapRoutes, UploadsTakeTheLargerBodyLimit) {
+  ApiEnv env(0.0);
+  const ApiOptions& o = env.api->options();
+  ASSERT_GT(o.upload_body_limit, o.body_limit);
+  EXPECT_EQ(env.api->body_limit("PUT", "/api/v1/maps/site"), o.upload_body_limit);
+  EXPECT_EQ(env.api->body_limit("PUT", "/api/v1/scenarios/site"), o.body_limit);
+  EXPECT_EQ(env.api->body_limit("GET", "/index.html"), o.body_limit);
+  EXPECT_EQ(env.api->body_limit("PUT", "/api/v1/maps/%zz"), o.body_limit);
+  EXPECT_EQ(env.api->largest_body_limit(), o.upload_body_limit);
+  // Over the normal limit: a scenario is refused, a map is read (and refused only as no map).
+  const std::string big(o.body_limit + 1, 'x');
+  EXPECT_EQ(env.call("PUT", "/api/v1/scenarios/big", big).status, 413);
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/big", big).status, 400);
+  EXPECT_EQ(env.call("PUT", "/api/v1/maps/big", std::string(o.upload_body_limit + 1, 'x')).status,
+            413);
 }
 
 TEST(SiteMapRoutes, AScenarioNamesAStoredMap) {

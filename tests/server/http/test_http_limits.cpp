@@ -1,6 +1,7 @@
 // The HTTP request limits over a real socket on 127.0.0.1 (docs/server.md, "HTTP"): a header over
 // its byte or field limit is answered 431, a request line over its limit 414, both as
-// problem+json, and the server goes on answering other connections.
+// problem+json, and the server goes on answering other connections; a site map upload takes the
+// larger upload limit.
 // GCC 12 with -fsanitize=address,undefined -O2 reports -Wmaybe-uninitialized inside Beast's
 // response parser (boost::optional<std::uint64_t> content length, inlined here): a known false
 // positive; silenced for this file only.
@@ -94,6 +95,33 @@ TEST(HttpLimits, ARequestLineOverItsLimitIs414) {
   const auto ok =
       exchange(env.station->port(), request_with("/api/v1/runs?x=" + std::string(4'000, 'a'), ""));
   EXPECT_EQ(ok.result_int(), 200u) << ok.body().substr(0, 200);
+}
+
+// A site map may be larger than any other request: its route takes the upload limit, read after
+// the header names the route; another route refuses the same size with 413 before its body.
+TEST(HttpLimits, AMapUploadTakesMoreThanTheBodyLimit) {
+  StationEnv env(0.0);
+  ASSERT_TRUE(env.station);
+  const int w = 2000, h = 1500;  // 3 MB of PGM, free but for a wall on the left column
+  std::string pgm = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n255\n";
+  for (int y = 0; y < h; ++y) pgm += std::string(1, '\x00') + std::string(w - 1, '\xfe');
+  const std::string yaml =
+      "image: big.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+      "occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  const std::string body =
+      "--bnd\r\nContent-Disposition: form-data; name=\"yaml\"\r\n\r\n" + yaml +
+      "\r\n--bnd\r\nContent-Disposition: form-data; name=\"image\"; filename=\"big.pgm\"\r\n\r\n" +
+      pgm + "\r\n--bnd--\r\n";
+  auto put = [&](const std::string& target) {
+    return exchange(env.station->port(),
+                    "PUT " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
+                        test::kTok + "\r\nContent-Type: multipart/form-data; boundary=bnd\r\n" +
+                        "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body);
+  };
+  const auto stored = put("/api/v1/maps/big");
+  ASSERT_EQ(stored.result_int(), 201u) << stored.body().substr(0, 300);
+  EXPECT_EQ(json::parse(stored.body())["width"], w);
+  expect_problem(put("/api/v1/scenarios/big"), 413);
 }
 
 }  // namespace
