@@ -23,7 +23,7 @@ set(AGV_TESTS_server
   server/scenario/test_scenario_map.cpp server/scenario/test_leader_route.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp
   server/store/test_sample_writer.cpp server/store/test_sample_cursor.cpp server/store/test_store_alarms.cpp
-  server/store/test_store_permissions.cpp
+  server/store/test_store_permissions.cpp server/store/test_store_crash.cpp
   server/telemetry/test_run_summary.cpp
   server/foxglove/test_mcap_writer.cpp server/foxglove/test_live.cpp
   server/link/test_fleet.cpp server/link/test_json_source.cpp server/link/test_json_udp.cpp
