@@ -178,10 +178,7 @@ std::optional<GridRecord> RunStore::get_grid(const std::string& run_id) {
     g.width = st.getColumn(3).getInt();
     g.height = st.getColumn(4).getInt();
     g.encoding = st.getColumn(5).getString();
-    const SQLite::Column cells = st.getColumn(6);
-    const auto* p = static_cast<const std::uint8_t*>(cells.getBlob());
-    const int size = cells.getBytes();
-    if (p && size > 0) g.cells.assign(p, p + size);
+    g.cells = read_blob(st, 6);
     g.stored_at_ms = st.getColumn(7).getInt64();
     return g;
   });

@@ -133,6 +133,14 @@ std::optional<std::int64_t> opt_int64(const SQLite::Statement& st, int i) {
   return st.getColumn(i).getInt64();
 }
 
+std::vector<std::uint8_t> read_blob(const SQLite::Statement& st, int i) {
+  const SQLite::Column c = st.getColumn(i);
+  const auto* p = static_cast<const std::uint8_t*>(c.getBlob());
+  const int size = c.getBytes();
+  if (p == nullptr || size <= 0) return {};
+  return {p, p + size};
+}
+
 nlohmann::json parse_json(const SQLite::Statement& st, int i) {
   if (st.isColumnNull(i)) return nullptr;
   // The CHECK (json_valid(...)) constraints keep these parseable; a parse failure would mean

@@ -108,6 +108,8 @@ auto select_all(SQLite::Database& db, const std::string& sql, Read read)
 
 std::optional<std::string> opt_text(const SQLite::Statement& st, int i);
 std::optional<std::int64_t> opt_int64(const SQLite::Statement& st, int i);
+/// A BLOB column's bytes (empty for NULL or an empty blob).
+std::vector<std::uint8_t> read_blob(const SQLite::Statement& st, int i);
 /// A JSON column: null for NULL, and null for text that does not parse (a hand-edited file).
 nlohmann::json parse_json(const SQLite::Statement& st, int i);
 

@@ -30,9 +30,7 @@ MapRecord read_map_info(const SQLite::Statement& st) {
 MapRecord read_map(const SQLite::Statement& st) {
   MapRecord m = read_map_info(st);
   m.yaml = st.getColumn(8).getString();
-  const SQLite::Column image = st.getColumn(9);
-  const auto* p = static_cast<const std::uint8_t*>(image.getBlob());
-  if (p != nullptr && image.getBytes() > 0) m.image.assign(p, p + image.getBytes());
+  m.image = read_blob(st, 9);
   return m;
 }
 
