@@ -76,7 +76,7 @@ agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 agv_server_part(NAME link
   SOURCES fleet.cpp mavlink/mavlink.cpp mavlink/mavlink_messages.cpp mavlink/mavlink_signing.cpp
           mavlink/mavlink_mission.cpp mavlink/command_sender.cpp
-          mavlink/mission_upload.cpp mavlink/source_conversions.cpp mavlink/mavlink_source.cpp
+          mavlink/mission_upload.cpp mavlink/fence_upload.cpp mavlink/source_conversions.cpp mavlink/mavlink_source.cpp
           json/json_udp.cpp json/json_source.cpp
   DEPENDS core scenario LINK agv::sim Boost::headers spdlog::spdlog Threads::Threads)
 

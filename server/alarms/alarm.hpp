@@ -27,6 +27,8 @@ enum class AlarmKind {
   stop_all,           ///< the operator stopped every run (POST /stop)
   zone_breach,        ///< a vehicle's body overlaps a keep-out zone (control/zones.hpp)
   zone_overspeed,     ///< a vehicle in a slow zone is faster than its limit
+  /// a MAVLink vehicle did not take the keep-out zones as its own fence
+  fence_upload_failed,
 };
 
 enum class AlarmSeverity { info, warning, critical };
@@ -59,6 +61,7 @@ inline constexpr AlarmKindInfo kAlarmKinds[] = {
     {AlarmKind::stop_all, "stop_all", AlarmSeverity::critical, true},
     {AlarmKind::zone_breach, "zone_breach", AlarmSeverity::critical, true},
     {AlarmKind::zone_overspeed, "zone_overspeed", AlarmSeverity::warning, false},
+    {AlarmKind::fence_upload_failed, "fence_upload_failed", AlarmSeverity::warning, false},
 };
 
 inline constexpr EnumName<AlarmSeverity> kAlarmSeverityNames[] = {

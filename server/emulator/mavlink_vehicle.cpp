@@ -83,9 +83,16 @@ Rover initial_rover(const VehicleOptions& options, std::uint8_t sysid) {
 }
 
 /// Why a mission item is refused (a MAV_MISSION_RESULT), or ACCEPTED. As ArduPilot Rover and PX4:
-/// NAV_WAYPOINT in a global frame only (LOCAL_NED is refused), DO_CHANGE_SPEED, nothing else.
+/// NAV_WAYPOINT in a global frame only (LOCAL_NED is refused), DO_CHANGE_SPEED, nothing else; a
+/// fence (mission_type 1) takes the exclusion polygon vertices and circles in a global frame.
 std::uint8_t item_refusal(const ml::MissionItemInt& it) {
   namespace result = ml::mission_result;
+  if (it.mission_type == ml::mission_type::kFence) {
+    if (it.command != ml::cmd::kNavFencePolygonVertexExclusion &&
+        it.command != ml::cmd::kNavFenceCircleExclusion)
+      return result::kUnsupported;
+    return ml::is_global_frame(it.frame) ? result::kAccepted : result::kUnsupportedFrame;
+  }
   if (it.command == ml::cmd::kNavWaypoint)
     return ml::is_global_frame(it.frame) ? result::kAccepted : result::kUnsupportedFrame;
   return it.command == ml::cmd::kDoChangeSpeed ? result::kAccepted : result::kUnsupported;
@@ -140,8 +147,8 @@ class RoverEmulator {
   // Out: every send is one datagram, frames from sysid/compid N/1.
   void send(std::initializer_list<ml::Message> msgs);
   void ack(std::uint16_t cmd, std::uint8_t result, const ml::FrameHeader& to);
-  void mission_ack(std::uint8_t result);
-  void request_item(double t);
+  void mission_ack(std::uint8_t type, std::uint8_t result);
+  void request_item(std::uint8_t type, double t);
   void send_origin();
   void send_heartbeat();
   void send_pose(double t);
@@ -161,7 +168,7 @@ class RoverEmulator {
   void on_relayed_state(const ml::FrameHeader& from);
   void on_mission_count(const ml::MissionCount& mc, const ml::FrameHeader& from, double t);
   void on_mission_item(const ml::MissionItemInt& it, double t);
-  void accept_mission();
+  void accept_mission(std::uint8_t type);
 
   // Each loop turn, after the datagrams.
   void step(double t);
@@ -171,8 +178,8 @@ class RoverEmulator {
   const VehicleOptions& options_;
   const std::string gcs_;  // HOST:PORT
   Rover rover_;
-  MissionTransfer transfer_;
-  const double period_s_;  // of the pose stream
+  std::array<MissionTransfer, 2> transfers_;  // by mission_type: 0 mission, 1 fence
+  const double period_s_;                     // of the pose stream
   int fd_ = -1;
   std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
   std::uint8_t seq_ = 0;  // of our frames
@@ -235,7 +242,8 @@ void RoverEmulator::run() {
 /// Until the next periodic frame, or the next re-request of a mission item.
 double RoverEmulator::wait_s(double t) const {
   double wait = std::min(next_pose_s_, next_hb_s_) - t;
-  if (transfer_.active) wait = std::min(wait, transfer_.next_request_s - t);
+  for (const MissionTransfer& tr : transfers_)
+    if (tr.active) wait = std::min(wait, tr.next_request_s - t);
   return wait;
 }
 
@@ -261,21 +269,23 @@ void RoverEmulator::ack(std::uint16_t cmd, std::uint8_t result, const ml::FrameH
 }
 
 /// MISSION_ACK to the station of the current transfer; a refusal is counted by its name.
-void RoverEmulator::mission_ack(std::uint8_t result) {
+void RoverEmulator::mission_ack(std::uint8_t type, std::uint8_t result) {
   ml::MissionAck a;
-  a.target_system = transfer_.gcs_sys;
-  a.target_component = transfer_.gcs_comp;
+  a.target_system = transfers_[type].gcs_sys;
+  a.target_component = transfers_[type].gcs_comp;
   a.type = result;
+  a.mission_type = type;
   if (result != ml::mission_result::kAccepted)
     ++rover_.mission_nacks[ml::mission_result_name(result)];
   send({a});
 }
 
 /// (Re)requests the item the transfer waits for, and arms its timeout.
-void RoverEmulator::request_item(double t) {
-  auto& tr = transfer_;
+void RoverEmulator::request_item(std::uint8_t type, double t) {
+  auto& tr = transfers_[type];
   ml::MissionRequestInt q;
   q.seq = tr.next;
+  q.mission_type = type;
   q.target_system = tr.gcs_sys;
   q.target_component = tr.gcs_comp;
   ++tr.requests;
@@ -470,61 +480,68 @@ void RoverEmulator::on_relayed_state(const ml::FrameHeader& from) {
   if (from.sysid != rover_.sysid) ++rover_.states[std::to_string(from.sysid)];
 }
 
-/// MISSION_COUNT (mission_type 0, to our sysid) starts an upload from its sender; a new one
-/// restarts it. Too many items: NO_SPACE; none: the mission is cleared.
+/// MISSION_COUNT (mission_type 0 mission or 1 fence, to our sysid) starts an upload of that type
+/// from its sender; a new one restarts it. Too many items: NO_SPACE; none: it is cleared.
 void RoverEmulator::on_mission_count(const ml::MissionCount& mc, const ml::FrameHeader& from,
                                      double t) {
-  if (mc.target_system != rover_.sysid || mc.mission_type != 0) return;
-  auto& tr = transfer_;
+  const std::uint8_t type = mc.mission_type;
+  if (mc.target_system != rover_.sysid || type >= transfers_.size()) return;
+  auto& tr = transfers_[type];
   tr = {};
   tr.gcs_sys = from.sysid;
   tr.gcs_comp = from.compid;
   if (mc.count > kMaxMissionItems) {
-    mission_ack(ml::mission_result::kNoSpace);
+    mission_ack(type, ml::mission_result::kNoSpace);
   } else if (mc.count == 0) {
-    rover_.mission.clear();
-    ++rover_.missions_received;
-    mission_ack(ml::mission_result::kAccepted);
+    accept_mission(type);
   } else {
     tr.active = true;
     tr.count = mc.count;
-    request_item(t);
+    request_item(type, t);
   }
 }
 
 /// MISSION_ITEM_INT of the transfer: the item requested is taken and the next one requested.
 void RoverEmulator::on_mission_item(const ml::MissionItemInt& it, double t) {
-  auto& tr = transfer_;
-  if (it.target_system != rover_.sysid || it.mission_type != 0 || !tr.active) return;
+  const std::uint8_t type = it.mission_type;
+  if (it.target_system != rover_.sysid || type >= transfers_.size()) return;
+  auto& tr = transfers_[type];
+  if (!tr.active) return;
   if (it.seq != tr.next) {
     // Out of order (a late duplicate or a skipped item): said so; the transfer goes on and
     // the item wanted is requested again on its timeout (ArduPilot does the same).
-    mission_ack(ml::mission_result::kInvalidSequence);
+    mission_ack(type, ml::mission_result::kInvalidSequence);
     return;
   }
   if (const std::uint8_t refusal = item_refusal(it); refusal != ml::mission_result::kAccepted) {
     tr.active = false;  // a refused item ends the transfer
-    mission_ack(refusal);
+    mission_ack(type, refusal);
     return;
   }
   tr.items.push_back(it);
   ++tr.next;
   if (tr.next == tr.count) {
-    accept_mission();
+    accept_mission(type);
   } else {
     tr.requests = 0;
-    request_item(t);
+    request_item(type, t);
   }
 }
 
-/// The last item came: the upload replaces the mission (started at once when in AUTO).
-void RoverEmulator::accept_mission() {
-  auto& tr = transfer_;
+/// The last item came: the upload replaces the mission (started at once when in AUTO) or the
+/// fence (kept and reported; the emulator does not enforce it).
+void RoverEmulator::accept_mission(std::uint8_t type) {
+  auto& tr = transfers_[type];
   tr.active = false;
-  rover_.mission = std::move(tr.items);
-  ++rover_.missions_received;
-  if (rover_.in_auto()) rover_.start_route();
-  mission_ack(ml::mission_result::kAccepted);
+  if (type == ml::mission_type::kFence) {
+    rover_.fence = std::move(tr.items);
+    ++rover_.fences_received;
+  } else {
+    rover_.mission = std::move(tr.items);
+    ++rover_.missions_received;
+    if (rover_.in_auto()) rover_.start_route();
+  }
+  mission_ack(type, ml::mission_result::kAccepted);
 }
 
 // ---- Each loop turn -------------------------------------------------------------------------
@@ -551,13 +568,15 @@ void RoverEmulator::step(double t) {
 
 /// An item not received in time is requested again; after the retries the transfer is cancelled.
 void RoverEmulator::retry_mission_request(double t) {
-  auto& tr = transfer_;
-  if (!tr.active || t < tr.next_request_s) return;
-  if (tr.requests > kMissionRequestRetries) {  // the station is gone: give up
-    tr.active = false;
-    mission_ack(ml::mission_result::kOperationCancelled);
-  } else {
-    request_item(t);
+  for (std::uint8_t type = 0; type < transfers_.size(); ++type) {
+    auto& tr = transfers_[type];
+    if (!tr.active || t < tr.next_request_s) continue;
+    if (tr.requests > kMissionRequestRetries) {  // the station is gone: give up
+      tr.active = false;
+      mission_ack(type, ml::mission_result::kOperationCancelled);
+    } else {
+      request_item(type, t);
+    }
   }
 }
 
@@ -596,6 +615,8 @@ nlohmann::json RoverEmulator::report() const {
       {"mission_requests_sent", r.mission_requests},
       {"mission_nacks_sent", r.mission_nacks},
       {"mission", mission_report(r)},
+      {"fences_received", r.fences_received},
+      {"fence", fence_report(r)},
       {"origin", origin_json(r.origin)},
       {"origin_sets_taken", r.origin_sets_taken},
       {"origin_sets_ignored", r.origin_sets_ignored},

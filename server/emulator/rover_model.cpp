@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "server/link/mavlink/fence_upload.hpp"
+
 namespace agv::emulator {
 
 namespace ml = mavlink;
@@ -22,6 +24,7 @@ constexpr double kHeadingLookahead_s = 0.5;  // LOCAL_NED velocity: turn to its 
 nlohmann::json item_json(const ml::MissionItemInt& it) {
   return {{"seq", it.seq},
           {"command", it.command},
+          {"mission_type", it.mission_type},
           {"frame", it.frame},
           {"x", it.x},
           {"y", it.y},
@@ -142,6 +145,18 @@ nlohmann::json mission_report(const Rover& r) {
           {"speed_mps", speed},
           {"reached", r.reached},
           {"complete", r.mission_complete && !r.route.empty()}};
+}
+
+nlohmann::json fence_report(const Rover& r) {
+  if (r.fences_received == 0) return nullptr;
+  nlohmann::json items = nlohmann::json::array(), points = nlohmann::json::array();
+  for (const auto& it : r.fence) {
+    items.push_back(item_json(it));
+    if (!r.origin) continue;
+    if (auto enu = ml::fence_item_enu(it, *r.origin))
+      points.push_back({{"x", enu->x}, {"y", enu->y}});
+  }
+  return {{"items", items}, {"points", points}};
 }
 
 }  // namespace agv::emulator

@@ -52,6 +52,8 @@ struct Rover {
   std::map<std::string, std::uint64_t> states;  // relay: LOCAL_POSITION_NED by sender sysid
   nlohmann::json history = nlohmann::json::array();
   std::vector<mavlink::MissionItemInt> mission;  // the last accepted upload
+  std::vector<mavlink::MissionItemInt> fence;    // the last accepted fence upload (kept, reported)
+  std::uint64_t fences_received = 0;
   // EKF origin: where local NED (0, 0, 0) is; global mission items are placed from it
   std::optional<mavlink::GeoOrigin> origin;
   std::uint64_t origin_sets_taken = 0;    // SET_GPS_GLOBAL_ORIGIN taken (we had none)
@@ -91,5 +93,7 @@ std::string mode_name(bool px4, std::uint32_t custom);
 
 /// The last accepted mission: its items and the ENU points of its waypoints; null if none.
 nlohmann::json mission_report(const Rover& r);
+/// The last accepted fence: its items and their points in ENU from the origin; null if none.
+nlohmann::json fence_report(const Rover& r);
 
 }  // namespace agv::emulator

@@ -18,6 +18,8 @@ const char* to_string(LinkState s) { return enum_name(kLinkStateNames, s); }
 
 const char* to_string(Engagement e) { return enum_name(kEngagementNames, e); }
 
+const char* to_string(FenceState f) { return enum_name(kFenceStateNames, f); }
+
 bool TokenBucket::admit(double now_s) {
   if (last_s_ >= 0.0 && now_s > last_s_)
     tokens_ = std::min(burst_, tokens_ + (now_s - last_s_) * rate_);
@@ -244,6 +246,12 @@ void Fleet::set_engagement(const std::string& vehicle_id, Engagement e, std::str
   }
 }
 
+void Fleet::set_fence(const std::string& vehicle_id, FenceStatus fence) {
+  std::lock_guard lock(mutex_);
+  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end())
+    it->second.status.fence = std::move(fence);
+}
+
 SourceCounters* Fleet::counter_for(VehicleSource source, const std::string& endpoint) {
   const std::string k = std::string(to_string(source)) + "/" + endpoint;
   auto it = counters_.find(k);
@@ -385,6 +393,18 @@ bool Fleet::resume_mission(const std::string& vehicle_id) {
   return through_commander(
       vehicle_id, [](ExternalVehicleStatus&) {},
       [&](Commander& c) { c.resume_mission(vehicle_id); });
+}
+
+bool Fleet::send_fence(const std::string& vehicle_id, const std::vector<Zone>& zones) {
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus&) {},
+      [&](Commander& c) { c.send_fence(vehicle_id, zones); });
+}
+
+FenceStatus Fleet::fence(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  return it == vehicles_.end() ? FenceStatus{} : it->second.status.fence;
 }
 
 Engagement Fleet::engagement(const std::string& vehicle_id) const {

@@ -66,6 +66,19 @@ inline constexpr EnumName<Engagement> kEngagementNames[] = {{Engagement::idle, "
 /// The engagement's name ("?" for a value outside the table).
 const char* to_string(Engagement e);
 
+/// The station's keep-out zones as the vehicle's own fence (MAVLink: the mission protocol with
+/// mission_type FENCE), so that a vehicle that loses its link still keeps out of them.
+enum class FenceState { none, uploading, uploaded, failed };
+inline constexpr EnumName<FenceState> kFenceStateNames[] = {{FenceState::none, "none"},
+                                                            {FenceState::uploading, "uploading"},
+                                                            {FenceState::uploaded, "uploaded"},
+                                                            {FenceState::failed, "failed"}};
+const char* to_string(FenceState f);
+struct FenceStatus {
+  FenceState state = FenceState::none;
+  std::string detail;  ///< "fence uploaded (7 items)", "fence upload failed: …"
+};
+
 /// Who sent a datagram, within its protocol.
 struct SenderKey {
   VehicleSource source = VehicleSource::mavlink;
@@ -92,6 +105,13 @@ class Commander {
   /// it stopped. Default: nothing (a vehicle that drives its mission on its own once the stop
   /// commands end).
   virtual void resume_mission(const std::string& vehicle_id) { (void)vehicle_id; }
+  /// The keep-out zones of `zones` (slow zones are no fence and are left out) as the vehicle's
+  /// own fence; reports progress with Fleet::set_fence. Asynchronous. Default: the protocol has
+  /// no fence (the state stays `none`).
+  virtual void send_fence(const std::string& vehicle_id, const std::vector<Zone>& zones) {
+    (void)vehicle_id;
+    (void)zones;
+  }
 };
 
 /// One registered external vehicle, for REST / the stream.
@@ -107,6 +127,7 @@ struct ExternalVehicleStatus {
   Engagement engagement = Engagement::idle;
   std::string detail;  ///< protocol state, e.g. "GUIDED armed", last ack error
   std::uint64_t commands_sent = 0;
+  FenceStatus fence;  ///< the last fence upload's state
 };
 
 /// A sender that is not registered: listed, never commanded.
@@ -180,6 +201,7 @@ class Fleet {
   void update_poses(std::vector<std::pair<std::string, ExternalPose>> poses);
   void set_detail(const std::string& vehicle_id, std::string detail);
   void set_engagement(const std::string& vehicle_id, Engagement e, std::string detail = {});
+  void set_fence(const std::string& vehicle_id, FenceStatus fence);
   void count_datagram(VehicleSource source, const std::string& endpoint);
   void count_malformed(VehicleSource source, const std::string& endpoint, std::string why);
   void count_rate_limited(VehicleSource source, const std::string& endpoint);
@@ -207,7 +229,11 @@ class Fleet {
   bool engage(const std::string& vehicle_id);
   bool send_mission(const std::string& vehicle_id, const MissionSpec& mission);
   bool resume_mission(const std::string& vehicle_id);
+  /// Hands the zones to the vehicle's commander (which reports with set_fence); false when the
+  /// vehicle has no commander or is not registered.
+  bool send_fence(const std::string& vehicle_id, const std::vector<Zone>& zones);
   Engagement engagement(const std::string& vehicle_id) const;
+  FenceStatus fence(const std::string& vehicle_id) const;
   /// The configured EKF origin of a registered vehicle (VehicleLink::gps_origin); nullopt when it
   /// has none or is not registered.
   std::optional<GpsOrigin> gps_origin(const std::string& vehicle_id) const;

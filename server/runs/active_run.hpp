@@ -46,6 +46,9 @@ struct ActiveRun {
   std::thread thread;
   // The grid shown. Run thread only (real-time runs: under the live loop's mutex).
   std::shared_ptr<const GridSnapshot> last_grid;
+  /// The world's zones as every snapshot shows them (set by the first publish, on the run thread
+  /// before any other thread publishes).
+  std::shared_ptr<const std::vector<Zone>> zones_shown;
   std::int64_t last_grid_ms = 0;  ///< wall ms when last_grid was quantised
   std::vector<float>
       grid_copy;  ///< real-time runs: the cells, copied to be quantised outside the mutex

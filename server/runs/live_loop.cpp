@@ -74,6 +74,7 @@ LiveLoop::LiveLoop(Simulator& sim, ActiveRun& run, Fleet& fleet,
 
 void LiveLoop::run() {
   if (relay_) start_relay();
+  start_fences();
   // No listener yet: the loop state is this thread's alone until add_pose_listener.
   last_relay_ = Clock::now() - period_;
   for (std::size_t i : external_)
@@ -127,6 +128,35 @@ void LiveLoop::start_relay() {
        "mission sent to the leader and the external followers; forwarding " + text);
 }
 
+void LiveLoop::start_fences() {
+  const std::vector<Zone>& zones = sim_.scenario().world.zones;
+  if (std::none_of(zones.begin(), zones.end(),
+                   [](const Zone& z) { return z.kind == ZoneKind::keep_out; }))
+    return;  // slow zones are no fence
+  std::string ids;
+  for (const ExternalVehicle& x : run_.external) {
+    if (x.spec.source != VehicleSource::mavlink || !fleet_.send_fence(x.spec.id, zones)) continue;
+    fences_.emplace_back(x.spec.id, FenceState::none);
+    ids += (ids.empty() ? "" : ", ") + x.spec.id;
+  }
+  if (!ids.empty()) emit("fence", "", "keep-out zones sent as the autopilot fence of " + ids);
+}
+
+void LiveLoop::watch_fences() {
+  for (auto& [id, seen] : fences_) {
+    if (seen == FenceState::uploaded || seen == FenceState::failed) continue;
+    const FenceStatus f = fleet_.fence(id);
+    if (f.state == seen) continue;
+    seen = f.state;
+    if (f.state == FenceState::uploaded) emit("fence_uploaded", id, f.detail);
+    if (f.state != FenceState::failed) continue;
+    emit("fence_upload_failed", id, f.detail);
+    hooks_.raise_alarm(AlarmKind::fence_upload_failed, id,
+                       "vehicle " + id + ": " + f.detail +
+                           "; the run goes on, guarded by the station's own zone check");
+  }
+}
+
 bool LiveLoop::on_poses(const std::vector<std::string>& vehicle_ids) {
   const auto ours = [&](const std::string& v) { return own_ids_.count(v) > 0; };
   if (std::none_of(vehicle_ids.begin(), vehicle_ids.end(), ours)) return false;
@@ -176,6 +206,7 @@ bool LiveLoop::iterate() {
   const auto now = Clock::now();
   if (sim_.finished() || run_.cancel || abort_requested_) return false;
   const std::uint64_t updates_at_start = fleet_.pose_updates();
+  watch_fences();
   pause_or_resume(now, watch_links(now));
   if (run_.paused) {
     keep_stopped(now);

@@ -81,6 +81,8 @@ class LiveLoop {
  private:
   // Run thread, before the loop: relay edges set, the mission sent to the external vehicles.
   void start_relay();
+  // Run thread, before the loop: the keep-out zones sent as the fence of each MAVLink vehicle.
+  void start_fences();
   // Receiving thread (the Fleet's pose listener): true when it iterated for these poses.
   bool on_poses(const std::vector<std::string>& vehicle_ids);
   // Run thread, mu_ held: when to wake up when no pose comes.
@@ -100,6 +102,7 @@ class LiveLoop {
   void send_commands(const Simulator& s, Clock::time_point now, bool step_due);
   void after_step(Clock::time_point now);  ///< relay states, recording, snapshot
   void relay_sim_states(Clock::time_point now);
+  void watch_fences();  ///< a fence upload's outcome: an event; a failure an alarm too
 
   void emit(const std::string& kind, const std::string& vehicle, const std::string& detail);
   const std::string& vehicle_id(std::size_t i) const { return sim_.vehicles()[i].id; }
@@ -134,6 +137,8 @@ class LiveLoop {
   Clock::time_point last_stop_;              ///< paused: the last stop, on the stop_period_ grid
   Clock::time_point last_publish_;           ///< snapshots at the control rate, not every pose
   Clock::time_point last_relay_;             ///< relay: the last send of the sim_senders_' states
+  /// The vehicles sent a fence and the state of it last reported (uploaded / failed are final).
+  std::vector<std::pair<std::string, FenceState>> fences_;
 };
 
 }  // namespace agv

@@ -469,7 +469,8 @@ void RunManager::publish_idle(const StationScenario& s) {
     snap->grid = std::make_shared<GridSnapshot>();
   }
   if (options_.fleet) snap->external = options_.fleet->vehicles();
-  snap->runs.push_back({"", "idle", s.name, 0.0, false, 0, snap->vehicles.size()});
+  snap->runs.push_back({"", "idle", s.name, 0.0, false, 0, snap->vehicles.size(),
+                        std::make_shared<const std::vector<Zone>>(s.world.zones)});
   std::lock_guard lock(snapshot_mutex_);
   ended_part_ = snap;
   compose_locked(snap);
@@ -496,8 +497,10 @@ void RunManager::publish(const Simulator& sim, ActiveRun& run, const std::string
   snap->grid = last;
   snap->paused = run.paused.load();
   if (options_.fleet) snap->external = options_.fleet->vehicles();
-  snap->runs.push_back(
-      {run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0, snap->vehicles.size()});
+  if (!run.zones_shown)
+    run.zones_shown = std::make_shared<const std::vector<Zone>>(sim.scenario().world.zones);
+  snap->runs.push_back({run.id, status, snap->scenario, snap->sim_time_s, snap->paused, 0,
+                        snap->vehicles.size(), run.zones_shown});
   std::lock_guard lock(snapshot_mutex_);
   if (final) {
     parts_.erase(run.order);

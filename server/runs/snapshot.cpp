@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "server/core/base64.hpp"
+#include "server/scenario/zone_json.hpp"
 
 namespace agv {
 
@@ -171,7 +172,8 @@ json runs_json(const Snapshot& s) {
                    {"scenario", r.scenario},
                    {"sim_time_s", r.sim_time_s},
                    {"paused", r.paused},
-                   {"vehicle_ids", std::move(ids)}});
+                   {"vehicle_ids", std::move(ids)},
+                   {"zones", r.zones ? zones_to_json(*r.zones) : json::array()}});
   }
   return out;
 }

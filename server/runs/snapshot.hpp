@@ -54,6 +54,9 @@ struct RunView {
   bool paused = false;
   std::size_t first_vehicle = 0;
   std::size_t vehicle_count = 0;
+  /// The zones the world drives with (the scenario's, stored ones merged at dispatch); null =
+  /// none. Shared by every snapshot of the run.
+  std::shared_ptr<const std::vector<Zone>> zones;
 };
 
 /// What the worlds look like after one step (or idle). Immutable once published. Each run
@@ -104,7 +107,7 @@ nlohmann::json vehicle_json(const VehicleState& v, std::int64_t last_seen_ms,
 /// Every vehicle of a snapshot with its external status (REST /vehicles and the stream).
 nlohmann::json snapshot_vehicles_json(const Snapshot& s);
 /// The worlds of a snapshot (Snapshot::runs): run_id (null = idle), status, scenario, sim time,
-/// paused and the ids of its vehicles.
+/// paused, the ids of its vehicles and its zones (the zone JSON of docs/zones.md).
 nlohmann::json runs_json(const Snapshot& s);
 
 }  // namespace agv

@@ -225,3 +225,38 @@ test('mission upload exchange: node-mavlink plays the vehicle for our frames and
   assert.equal(ours.frames[1].fields.type, 0);
   assert.equal(ours.frames[1].fields.targetComponent, 190);
 });
+
+test('fence upload: node-mavlink reads our fence items and serializes the same bytes', async () => {
+  // FenceUpload's MISSION_COUNT and items (a square keep-out, a slow zone that is no fence, a
+  // keep-out circle) from the emulator's default origin (CMAC); node-mavlink names the ids.
+  const [{ frames }] = tool([{ op: 'fence', origin: [-353632610, 1491652300, 584000],
+    zones: [{ polygon: [[2, 1], [4, 1], [4, 3], [2, 3]] }, { polygon: [[0, 0], [1, 0], [0, 1]], slow: true },
+      { circle: [-5, 7, 1.5] }] }]);
+  assert.equal(frames.length, 6);
+  const packets = await nodeDecode(Buffer.from(frames.join(''), 'hex'));
+  assert.equal(packets.length, 6);
+  const [count, ...items] = packets;
+  assert.equal(count.header.msgid, common.MissionCount.MSG_ID);
+  assert.equal(count.data.count, 5);
+  assert.equal(count.data.missionType, common.MavMissionType.FENCE);
+  items.forEach((it, i) => {
+    assert.equal(it.header.msgid, common.MissionItemInt.MSG_ID);
+    assert.equal(it.data.seq, i);
+    assert.equal(it.data.missionType, common.MavMissionType.FENCE);
+    assert.equal(it.data.frame, common.MavFrame.GLOBAL);
+    assert.equal(it.data.command, i < 4 ? common.MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+      : common.MavCmd.NAV_FENCE_CIRCLE_EXCLUSION);
+    assert.equal(it.data.param1, i < 4 ? 4 : 1.5);  // vertex count; radius in metres
+    assert.equal(it.data.targetSystem, 1);
+  });
+  // (2 E, 1 N) and (4 E, 1 N): the same latitude, further east a larger longitude.
+  assert.equal(items[0].data.x, items[1].data.x);
+  assert.ok(items[1].data.y > items[0].data.y);
+  // Byte for byte: node-mavlink serializes the decoded messages (same sysid/compid/seq) to ours.
+  const proto = new MavLinkProtocolV2(255, 190);
+  packets.forEach((p, i) => {
+    const m = new p.clazz();
+    Object.assign(m, p.data);
+    assert.equal(proto.serialize(m, p.header.seq).toString('hex'), frames[i], `frame ${i}`);
+  });
+});

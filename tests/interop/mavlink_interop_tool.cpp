@@ -28,6 +28,7 @@
 #include <variant>
 #include <vector>
 
+#include "server/link/mavlink/fence_upload.hpp"
 #include "server/link/mavlink/mavlink.hpp"
 
 namespace ml = agv::mavlink;
@@ -312,6 +313,40 @@ json decode_request(const json& in) {
   return out;
 }
 
+/// {"op":"fence","origin":[lat_e7, lon_e7, alt_mm],"zones":[{"polygon":[[x,y],...]} |
+/// {"circle":[x,y,r]}, "slow": true?]} -> {"frames":[hex...]}: MISSION_COUNT and every item as
+/// FenceUpload sends them to vehicle 1/1 (each requested in turn), from 255/190, seq 0, 1, ...
+json fence_request(const json& in) {
+  std::vector<agv::Zone> zones;
+  for (const auto& z : in.at("zones")) {
+    agv::Zone zone;
+    zone.name = "z" + std::to_string(zones.size());
+    if (z.value("slow", false)) zone.kind = agv::ZoneKind::slow;
+    if (z.contains("circle")) {
+      zone.shape = agv::ZoneCircle{{z["circle"][0], z["circle"][1]}, z["circle"][2]};
+    } else {
+      agv::ZonePolygon poly;
+      for (const auto& p : z.at("polygon")) poly.vertices.push_back({p[0], p[1]});
+      zone.shape = poly;
+    }
+    zones.push_back(std::move(zone));
+  }
+  const auto& o = in.at("origin");
+  const ml::GeoOrigin origin{o[0], o[1], o[2]};
+  std::vector<ml::Message> sent;
+  const auto send = [&](const ml::Message& m) { sent.push_back(m); };
+  agv::FenceUpload upload({}, {});
+  const agv::MavlinkTarget to{1, 1};
+  upload.start(zones, origin, std::nullopt, to, 0, send);
+  if (sent.empty()) throw std::runtime_error(upload.status().detail);
+  const auto n = std::get<ml::MissionCount>(sent.front()).count;
+  for (std::uint16_t seq = 0; seq < n; ++seq) upload.on_request(seq, 255, 1, to, 0, send);
+  json frames = json::array();
+  std::uint8_t seq = 0;
+  for (const auto& m : sent) frames.push_back(to_hex(ml::encode(m, 255, 190, seq++)));
+  return {{"frames", frames}};
+}
+
 }  // namespace
 
 int main() {
@@ -321,7 +356,10 @@ int main() {
     json out;
     try {
       const json in = json::parse(line);
-      out = in.at("op") == "encode" ? encode_request(in) : decode_request(in);
+      const std::string op = in.at("op");
+      out = op == "encode"  ? encode_request(in)
+            : op == "fence" ? fence_request(in)
+                            : decode_request(in);
     } catch (const std::exception& e) {
       out = {{"error", e.what()}};
     }

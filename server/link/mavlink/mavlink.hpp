@@ -457,7 +457,14 @@ inline constexpr std::uint16_t kVelocity = 3559;    // 0x0DE7: vx, vy, vz used
 namespace cmd {  // MAV_CMD values used in missions
 inline constexpr std::uint16_t kNavWaypoint = 16;
 inline constexpr std::uint16_t kDoChangeSpeed = 178;
+// Fence items (mission_type FENCE): x/y = latitude/longitude; common.xml MAV_CMD 5002, 5004
+inline constexpr std::uint16_t kNavFencePolygonVertexExclusion = 5002;  // param1 = vertex count
+inline constexpr std::uint16_t kNavFenceCircleExclusion = 5004;         // param1 = radius [m]
 }  // namespace cmd
+namespace mission_type {  // MAV_MISSION_TYPE
+inline constexpr std::uint8_t kMission = 0;
+inline constexpr std::uint8_t kFence = 1;
+}  // namespace mission_type
 
 /// MISSION_ITEM_INT x / y of local frames: [m] · 1e4 (common.xml).
 inline constexpr double kLocalItemScale = 1e4;

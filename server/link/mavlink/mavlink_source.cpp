@@ -22,6 +22,7 @@
 
 #include "server/core/clock.hpp"
 #include "server/link/mavlink/command_sender.hpp"
+#include "server/link/mavlink/fence_upload.hpp"
 #include "server/link/mavlink/mavlink.hpp"
 #include "server/link/mavlink/mavlink_source.hpp"
 #include "server/link/mavlink/mission_upload.hpp"
@@ -59,10 +60,10 @@ struct MavlinkSource::Impl : Commander {
     Link(std::uint8_t system_id, const MavlinkSourceOptions& o)
         : sysid(system_id),
           engage_command(command_options(o)),
-          upload(
-              {o.mission_timeout_s, o.mission_retries, static_cast<std::uint8_t>(o.gcs_system_id)}),
+          upload(upload_options(o)),
           origin_wait(command_options(o)),
-          mode_req(command_options(o)) {}
+          mode_req(command_options(o)),
+          fence(upload_options(o), command_options(o)) {}
     std::uint8_t sysid;
     std::string vehicle_id;
     udp::endpoint ep;
@@ -112,7 +113,8 @@ struct MavlinkSource::Impl : Commander {
     bool in_auto = false;        // our DO_SET_MODE(AUTO) was accepted: a stop must ask for HOLD
     bool mission_ready = false;  // the last upload was accepted (resume: AUTO again)
     std::optional<MissionSpec>
-        last_mission;  // what send_mission was last given (resume: upload again)
+        last_mission;   // what send_mission was last given (resume: upload again)
+    FenceUpload fence;  // the keep-out zones as the vehicle's fence (any run, fence_upload.hpp)
     bool px4() const { return heartbeat && is_px4(*heartbeat); }
     bool engaging() const { return engage_command.active(); }
     MavlinkTarget target() const { return {sysid, compid}; }
@@ -124,6 +126,9 @@ struct MavlinkSource::Impl : Commander {
 
   static CommandSenderOptions command_options(const MavlinkSourceOptions& o) {
     return {o.command_timeout_s, o.command_retries};
+  }
+  static MissionUploadOptions upload_options(const MavlinkSourceOptions& o) {
+    return {o.mission_timeout_s, o.mission_retries, static_cast<std::uint8_t>(o.gcs_system_id)};
   }
 
   Impl(const MavlinkSourceOptions& o, Fleet& f)
@@ -196,7 +201,14 @@ struct MavlinkSource::Impl : Commander {
     std::string d = l.heartbeat ? heartbeat_detail(*l.heartbeat) : std::string("no HEARTBEAT yet");
     if (!l.error.empty()) d += "; " + l.error;
     if (!l.mission.empty()) d += "; " + l.mission;
+    if (!l.fence.status().detail.empty()) d += "; " + l.fence.status().detail;
     fleet.set_detail(l.vehicle_id, std::move(d));
+  }
+  /// A change of the fence upload's state goes to the Fleet and the detail (lock held).
+  void sync_fence(Link& l) {
+    if (!l.fence.take_changed()) return;
+    fleet.set_fence(l.vehicle_id, l.fence.status());
+    refresh_detail(l);
   }
 
   void fail(Link& l, std::string why) {  // lock held
@@ -310,20 +322,30 @@ struct MavlinkSource::Impl : Commander {
     } else if (const auto* od = std::get_if<ml::Odometry>(&m)) {
       poses.emplace_back(l.vehicle_id, pose_from_odometry(*od));
     } else if (const auto* rq = std::get_if<ml::MissionRequestInt>(&m)) {
-      l.upload.on_request(rq->seq, rq->target_system, rq->mission_type, l.target(), now,
-                          mission_out(l));
+      on_mission_request(l, rq->seq, rq->target_system, rq->mission_type, now);
     } else if (const auto* rq1 = std::get_if<ml::MissionRequest>(&m)) {
       // The deprecated float form: answered with MISSION_ITEM_INT all the same (what QGC and
       // MAVSDK do; a vehicle that sends it still takes the _INT item).
-      l.upload.on_request(rq1->seq, rq1->target_system, rq1->mission_type, l.target(), now,
-                          mission_out(l));
+      on_mission_request(l, rq1->seq, rq1->target_system, rq1->mission_type, now);
     } else if (const auto* mack = std::get_if<ml::MissionAck>(&m)) {
       on_mission_ack(l, *mack);
+      l.fence.on_ack(*mack);
+      sync_fence(l);
     } else if (const auto* go = std::get_if<ml::GpsGlobalOrigin>(&m)) {
       on_origin(l, ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, now);
+      l.fence.on_origin(ml::GeoOrigin{go->latitude, go->longitude, go->altitude}, l.target(), now,
+                        mission_out(l));
+      sync_fence(l);
     } else if (const auto* ack = std::get_if<ml::CommandAck>(&m)) {
       on_command_ack(l, *ack, now);
     }
+  }
+
+  /// A request of the mission's or the fence's transfer (each ignores the other mission_type).
+  void on_mission_request(Link& l, std::uint16_t item, std::uint8_t target, std::uint8_t type,
+                          double now) {
+    l.upload.on_request(item, target, type, l.target(), now, mission_out(l));
+    l.fence.on_request(item, target, type, l.target(), now, mission_out(l));
   }
 
   /// A COMMAND_ACK goes to the command it answers: the origin request (only noted), the mode
@@ -372,6 +394,8 @@ struct MavlinkSource::Impl : Commander {
         if (auto done = l.upload.poll(now, l.target(), mission_out(l)))
           mission_failed(l, done->failure);
         poll_mode_request(l, now);
+        l.fence.poll(now, l.target(), mission_out(l));
+        sync_fence(l);
         stream_setpoints(l, now, streaming);
       }
     }
@@ -517,6 +541,21 @@ struct MavlinkSource::Impl : Commander {
       }
     }
     if (again) send_mission(id, *again);
+  }
+
+  /// Any run with keep-out zones: they go up as the vehicle's fence, from its EKF origin.
+  void send_fence(const std::string& id, const std::vector<Zone>& zones) override {
+    std::lock_guard lock(mu);
+    Link* l = link_by_id(id);
+    if (!l || !l->heartbeat) {
+      fleet.set_fence(id, {FenceState::failed,
+                           "fence not uploaded: no MAVLink HEARTBEAT heard from this vehicle yet"});
+      return;
+    }
+    const auto g = fleet.gps_origin(id);
+    l->fence.start(zones, l->origin, g ? std::optional(geo_origin_of(*g)) : std::nullopt,
+                   l->target(), now_s(), mission_out(*l));
+    sync_fence(*l);
   }
 
   /// Relay: the leader gets the route as a global mission, once its EKF origin is known; a

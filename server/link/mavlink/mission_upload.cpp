@@ -6,14 +6,11 @@
 
 namespace agv {
 
-namespace {
-constexpr std::uint8_t kMissionTypeMission = 0;  // MAV_MISSION_TYPE_MISSION
-}  // namespace
-
 void MissionUpload::start(std::vector<mavlink::MissionItemInt> items, MavlinkTarget to, double now,
                           const Send& send) {
   active_ = true;
   items_ = std::move(items);
+  for (auto& it : items_) it.mission_type = options_.mission_type;
   last_sent_ = -1;
   attempts_ = 0;
   highest_requested_ = -1;
@@ -21,7 +18,7 @@ void MissionUpload::start(std::vector<mavlink::MissionItemInt> items, MavlinkTar
 }
 
 bool MissionUpload::ours(std::uint8_t target_system, std::uint8_t mission_type) const {
-  return active_ && mission_type == kMissionTypeMission &&
+  return active_ && mission_type == options_.mission_type &&
          (target_system == 0 || target_system == options_.gcs_system_id);
 }
 
@@ -34,7 +31,7 @@ void MissionUpload::send_last(MavlinkTarget to, double now, const Send& send) {
     c.count = static_cast<std::uint16_t>(items_.size());
     c.target_system = to.system;
     c.target_component = to.component;
-    c.mission_type = kMissionTypeMission;
+    c.mission_type = options_.mission_type;
     send(c);
   } else {
     send(items_[static_cast<std::size_t>(last_sent_)]);

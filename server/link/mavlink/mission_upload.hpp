@@ -20,6 +20,9 @@ struct MissionUploadOptions {
   double timeout_s = 1.0;  ///< [s] resend MISSION_COUNT / the last item after this silence
   int retries = 2;         ///< resends of one message after the first; then the upload fails
   std::uint8_t gcs_system_id = 255;  ///< requests and ACKs addressed to another system are not ours
+  /// MAV_MISSION_TYPE of the transfer (0 mission, 1 fence): requests and ACKs of another are not
+  /// ours; it is set in MISSION_COUNT and in every item.
+  std::uint8_t mission_type = mavlink::mission_type::kMission;
 };
 
 class MissionUpload {
@@ -33,7 +36,8 @@ class MissionUpload {
 
   explicit MissionUpload(MissionUploadOptions options = {}) : options_(options) {}
 
-  /// Replaces any upload in flight with `items` (seq 0..n-1) and sends MISSION_COUNT to `to`.
+  /// Replaces any upload in flight with `items` (seq 0..n-1, their mission_type set to ours) and
+  /// sends MISSION_COUNT to `to`.
   void start(std::vector<mavlink::MissionItemInt> items, MavlinkTarget to, double now,
              const Send& send);
   /// Forgets the upload in flight: no more sends, no outcome.

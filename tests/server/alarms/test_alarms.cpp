@@ -23,6 +23,8 @@ TEST(AlarmKinds, EveryKindHasANameThatParsesBack) {
   EXPECT_FALSE(parse_alarm_kind("zone"));
   EXPECT_TRUE(blocks_resume(AlarmKind::zone_breach));
   EXPECT_FALSE(blocks_resume(AlarmKind::zone_overspeed));
+  EXPECT_FALSE(blocks_resume(AlarmKind::fence_upload_failed));  // the station's zone check guards
+  EXPECT_EQ(severity_of(AlarmKind::fence_upload_failed), AlarmSeverity::warning);
   EXPECT_TRUE(blocks_resume(AlarmKind::link_lost));
   EXPECT_TRUE(blocks_resume(AlarmKind::collision));
   EXPECT_TRUE(blocks_resume(AlarmKind::stop_all));

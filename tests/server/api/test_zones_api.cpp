@@ -174,6 +174,17 @@ TEST(ZonesApi, ASimulatedRunRaisesZoneBreachForAVehicleInside) {
     EXPECT_TRUE(a.cleared_at_ms.has_value());
   }
   EXPECT_EQ(breaches, 1);
+  // The live view (GET /vehicles, as the stream's vehicles topic) shows the run's world with the
+  // zone it drove with.
+  r = env.call("GET", "/api/v1/vehicles", "", false);
+  ASSERT_EQ(r.status, 200);
+  const json runs = json::parse(r.body)["runs"];
+  ASSERT_EQ(runs.size(), 1U) << r.body;
+  EXPECT_EQ(runs[0]["run_id"], id);
+  ASSERT_EQ(runs[0]["zones"].size(), 1U) << r.body;
+  EXPECT_EQ(runs[0]["zones"][0]["name"], "pit");
+  EXPECT_EQ(runs[0]["zones"][0]["kind"], "keep_out");
+  EXPECT_EQ(runs[0]["zones"][0]["shape"]["radius_m"], 0.5);
 }
 
 /// The warehouse leader alone along the staging area (footprint: its body radius, 0.15 m).

@@ -367,3 +367,59 @@ TEST_F(SourceFixture, EmulatorWithoutOriginAndNoneConfiguredFailsTheUploadNamed)
 
 }  // namespace
 }  // namespace agv
+
+namespace agv {
+namespace {
+
+using namespace mavlink_source_test;
+
+TEST_F(SourceFixture, EmulatorTakesTheFenceBesideTheMission) {
+  fleet.register_vehicles({mav("agv7", 7)});
+  start();
+  Emulator emu(source->port(), "agv7", "ardupilot");  // starts at (1, 2)
+  ASSERT_TRUE(eventually([&] { return fleet.pose("agv7").has_value(); }, 5000ms));
+  Zone bay;  // keep-out: a fence polygon of 3 vertices
+  bay.name = "bay";
+  bay.shape = ZonePolygon{{{5, 5}, {7, 5}, {6, 7}}};
+  Zone pit;  // keep-out: a fence circle
+  pit.name = "pit";
+  pit.shape = ZoneCircle{{-3, 1}, 0.75};
+  Zone aisle = bay;  // slow: no fence
+  aisle.name = "aisle";
+  aisle.kind = ZoneKind::slow;
+  // The mission's upload and the fence's run side by side (mission_type 0 and 1).
+  ASSERT_NO_FATAL_FAILURE(engage_agv7_and_send_mission(fleet, {{3.0, 2.0}}));
+  ASSERT_TRUE(fleet.send_fence("agv7", {bay, aisle, pit}));
+  ASSERT_TRUE(eventually([&] { return fleet.fence("agv7").state == FenceState::uploaded; }, 4000ms))
+      << fleet.fence("agv7").detail;
+  EXPECT_EQ(fleet.fence("agv7").detail, "fence uploaded (4 items)");
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv7", "fence uploaded (4 items)", 2000ms));
+  ASSERT_TRUE(detail_comes_to_have(fleet, "agv7", "mission uploaded (3 items)", 2000ms));
+  EXPECT_EQ(emu.terminate(), 0);
+  const auto r = emu.vehicle_report();
+  EXPECT_EQ(r["fences_received"], 1);
+  EXPECT_EQ(r["missions_received"], 1);
+  EXPECT_TRUE(r["mission_nacks_sent"].empty());
+  const auto& f = r["fence"];
+  ASSERT_EQ(f["items"].size(), 4U);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(f["items"][i]["command"], 5002);
+    EXPECT_EQ(f["items"][i]["param1"], 3.0);
+  }
+  EXPECT_EQ(f["items"][3]["command"], 5004);
+  EXPECT_EQ(f["items"][3]["param1"], 0.75);
+  for (const auto& it : f["items"]) {
+    EXPECT_EQ(it["frame"], 0);
+    EXPECT_EQ(it["mission_type"], 1);
+  }
+  const std::vector<Vec2> at{{5, 5}, {7, 5}, {6, 7}, {-3, 1}};
+  ASSERT_EQ(f["points"].size(), 4U);
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    EXPECT_NEAR(f["points"][i]["x"].get<double>(), at[i].x, 0.006);
+    EXPECT_NEAR(f["points"][i]["y"].get<double>(), at[i].y, 0.006);
+  }
+  EXPECT_EQ(r["mission"]["items"].size(), 3U);  // the mission was not disturbed
+}
+
+}  // namespace
+}  // namespace agv

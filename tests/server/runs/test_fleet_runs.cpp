@@ -42,6 +42,8 @@ class FakeVehicles : public Commander {
     int stops = 0;
     int missions = 0;
     int resumes = 0;
+    int fences = 0;                             ///< send_fence calls
+    std::size_t fence_zones = 0;                ///< zones the last one was given
     std::map<std::string, int> forwarded_from;  ///< relay: states received, by sender
     Fleet::Clock::time_point pose_at{};         ///< when its last pose went into the Fleet
     bool awaiting_command = false;              ///< no command since that pose yet
@@ -107,6 +109,19 @@ class FakeVehicles : public Commander {
     v.goal = m.waypoints.back();
   }
 
+  /// Takes the fence at once, or refuses it for the vehicle fail_fence_.
+  void send_fence(const std::string& id, const std::vector<Zone>& zones) override {
+    {
+      std::lock_guard lock(mutex_);
+      ++vehicles_[id].fences;
+      vehicles_[id].fence_zones = zones.size();
+    }
+    fleet_.set_fence(id, id == fail_fence_ ? FenceStatus{FenceState::failed,
+                                                         "fence upload failed: refused: "
+                                                         "MAV_MISSION_NO_SPACE (4)"}
+                                           : FenceStatus{FenceState::uploaded, "fence uploaded"});
+  }
+
   void resume_mission(const std::string& id) override {
     std::lock_guard lock(mutex_);
     ++vehicles_[id].resumes;
@@ -132,6 +147,7 @@ class FakeVehicles : public Commander {
     return {answered_inline_, answered_elsewhere_};
   }
   std::string fail_engage_;
+  std::string fail_fence_;
 
  private:
   void loop() {
@@ -676,6 +692,56 @@ TEST(FleetRuns, ZoneBreachStopVehicleHoldsOnlyThatVehicle) {
   EXPECT_GT(fake.get("agv3").stops, a3.stops);
   EXPECT_GE(env.acknowledge_alarms(id), 1);
   EXPECT_TRUE(wait_until([&] { return fake.get("agv3").velocity_cmds > a3.velocity_cmds; }, 2s));
+  EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
+  env.wait_final(id);
+}
+
+// MAVLink vehicles of a run with keep-out zones get them as their fence at the start (slow zones
+// too go to the commander, which leaves them out); a vehicle that refuses it is an event and a
+// warning alarm, and the run drives on.
+TEST(FleetRuns, KeepOutZonesGoUpAsTheFenceOfEachMavlinkVehicleAFailureIsAnAlarm) {
+  FleetEnv env;
+  FakeVehicles fake(env.fleet, VehicleSource::mavlink, kNearSlots);
+  fake.fail_fence_ = "agv3";
+  env.fleet.set_commander(VehicleSource::mavlink, &fake);
+  fake.start_thread();
+  json d = near_slots_doc("fence");
+  int sys = 1;
+  for (auto& v : d["vehicles"]) {
+    v["source"] = "mavlink";
+    v.erase("body");
+    v["system_id"] = sys++;
+  }
+  d["world"]["zones"] = {
+      {{"name", "pit"},
+       {"kind", "keep_out"},
+       {"shape", {{"type", "circle"}, {"center", {-20.0, 20.0}}, {"radius_m", 0.5}}}},
+      {{"name", "aisle"},
+       {"kind", "slow"},
+       {"shape", {{"type", "circle"}, {"center", {-20.0, -20.0}}, {"radius_m", 0.5}}}}};
+  const std::string id = env.dispatch(d);
+  ASSERT_TRUE(wait_until([&] { return !env.events(id, "fence_upload_failed").empty(); }, 5s));
+  ASSERT_TRUE(wait_until([&] { return env.events(id, "fence_uploaded").size() == 2; }, 2s));
+  EXPECT_EQ(env.events(id, "fence").size(), 1u);
+  for (const char* v : {"agv1", "agv2", "agv3"}) {
+    EXPECT_EQ(fake.get(v).fences, 1) << v;
+    EXPECT_EQ(fake.get(v).fence_zones, 2u) << v;
+  }
+  const auto failed = env.events(id, "fence_upload_failed");
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0].vehicle_id, "agv3");
+  std::vector<AlarmRecord> alarms;
+  for (const AlarmRecord& a : env.runs->alarms().open_alarms())
+    if (a.kind == AlarmKind::fence_upload_failed) alarms.push_back(a);
+  ASSERT_EQ(alarms.size(), 1u);
+  EXPECT_EQ(alarms[0].source, (AlarmSource{id, "agv3"}));
+  EXPECT_EQ(alarms[0].severity, AlarmSeverity::warning);
+  EXPECT_NE(alarms[0].message.find("MAV_MISSION_NO_SPACE"), std::string::npos) << alarms[0].message;
+  // The run goes on: not paused, every vehicle still commanded.
+  EXPECT_FALSE(env.runs->paused(id));
+  const auto a3 = fake.get("agv3");
+  ASSERT_TRUE(
+      wait_until([&] { return fake.get("agv3").velocity_cmds > a3.velocity_cmds + 3; }, 2s));
   EXPECT_EQ(env.call("POST", "/api/v1/runs/" + id + "/cancellation").status, 202);
   env.wait_final(id);
 }
