@@ -107,6 +107,13 @@ add_test(NAME web.site
 set_tests_properties(web.site PROPERTIES LABELS web TIMEOUT 60 RUN_SERIAL TRUE
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
 
+# The zones on the dashboard: drawn, saved, listed, edited, streamed and deleted.
+add_test(NAME web.zones
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/zones.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.zones PROPERTIES LABELS web TIMEOUT 90 RUN_SERIAL TRUE
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
+
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
 # interop. The tool is test-only: it drives server/link/mavlink/mavlink.cpp with JSON lines.
 # Load client for tests/load/udp_latency.sh CLIENT=cpp (not a test).

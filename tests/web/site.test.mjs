@@ -8,17 +8,11 @@
 //   node --test tests/web/site.test.mjs            (binary from $AGV_BINARY or build/agv-station)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { ART, openStation, closeStation, pixelsAt as pixelsOn, clickWorld as clickOn } from './harness.mjs';
 
-const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../..');
-const BIN = process.env.AGV_BINARY || path.join(ROOT, 'build/agv-station');
-const CHROMIUM = process.env.AGV_CHROMIUM || '/usr/bin/chromium';
-const ART = process.env.AGV_WEB_ARTIFACTS || path.join(ROOT, 'build/web-artifacts');
 const TOKEN = 'web-site-token-0123456789';
 const TMP = fs.mkdtempSync(path.join(os.tmpdir(), 'agv-web-site-'));
 fs.mkdirSync(ART, { recursive: true });
@@ -43,17 +37,10 @@ const SCENARIO = {
   mission: { leader: 's1', followers: ['s2', 's3'], formation: { shape: 'column', spacing_m: 1.2 }, waypoints: [[6, 3]], speed_mps: 0.6 },
 };
 
-let proc, url, context, page;
-const consoleErrors = [], pageErrors = [];
+let proc, url, rest, context, page, consoleErrors, pageErrors;
 const shot = (name) => page.screenshot({ path: path.join(ART, `${name}.png`) });
-
-async function rest(method, p, body) {
-  const res = await fetch(`${url}/api/v1${p}`, {
-    method, headers: { Authorization: `Bearer ${TOKEN}`, 'Content-Type': 'application/json' },
-    body: body === undefined ? undefined : JSON.stringify(body),
-  });
-  return { status: res.status, body: await res.json().catch(() => null) };
-}
+const pixelsAt = (x, y, c) => pixelsOn(page, x, y, c);
+const clickWorld = (x, y) => clickOn(page, x, y);
 
 // Distance from p to the polyline pts.
 function toPolyline(p, pts) {
@@ -66,50 +53,12 @@ function toPolyline(p, pts) {
   return best;
 }
 
-// Canvas pixels of colour c (within a tolerance) in a 24 px square around world point (x, y).
-const pixelsAt = (x, y, c) => page.evaluate(([x, y, c]) => {
-  const map = window.__agv.live.map, [sx, sy] = map.toScreen(x, y), d = map.dpr, half = 12;
-  const img = map.canvas.getContext('2d').getImageData(Math.round((sx - half) * d), Math.round((sy - half) * d), Math.round(2 * half * d), Math.round(2 * half * d)).data;
-  let n = 0;
-  for (let i = 0; i < img.length; i += 4) if (Math.abs(img[i] - c[0]) + Math.abs(img[i + 1] - c[1]) + Math.abs(img[i + 2] - c[2]) < 30) n++;
-  return n;
-}, [x, y, c]);
-
-const clickWorld = async (x, y) => {
-  const [sx, sy] = await page.evaluate(([x, y]) => window.__agv.live.map.toScreen(x, y), [x, y]);
-  const box = await page.locator('#live-map').boundingBox();
-  await page.mouse.click(box.x + sx, box.y + sy);
-};
-
+let station;
 before(async () => {
-  assert.ok(fs.existsSync(BIN), `agv-station binary not found at ${BIN} (set AGV_BINARY)`);
-  assert.ok(fs.existsSync(CHROMIUM), `chromium not found at ${CHROMIUM} (apt-get install chromium)`);
-  proc = spawn(BIN, ['serve', '--http', '127.0.0.1:0', '--db', path.join(TMP, 'runs.db'), '--token', TOKEN, '--speed', '8',
-    '--web', path.join(ROOT, 'web'), '--mavlink-udp', '127.0.0.1:0', '--json-udp', '127.0.0.1:0'], { stdio: ['ignore', 'pipe', 'pipe'] });
-  let err = '';
-  proc.stderr.on('data', (d) => { err += d; });
-  url = await new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not print its address in 10 s:\n${err}`)), 10000);
-    let out = '';
-    proc.stdout.on('data', (d) => { out += d; const m = /listening on (http:\/\/[\d.]+:\d+)/.exec(out); if (m) { clearTimeout(timer); resolve(m[1]); } });
-    proc.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited with ${code}:\n${err}`)); });
-  });
-  context = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(TMP, 'profile-')), {
-    executablePath: CHROMIUM, headless: true,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--disable-quic'],
-    viewport: { width: 1400, height: 900 },
-  });
-  page = context.pages()[0] || await context.newPage();
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
-  page.on('pageerror', (e) => pageErrors.push(String(e)));
+  station = await openStation(TMP, TOKEN);
+  ({ proc, url, rest, context, page, consoleErrors, pageErrors } = station);
 });
-
-after(async () => {
-  if (context) await context.close().catch(() => {});
-  if (proc && proc.exitCode === null) proc.kill('SIGKILL');
-  fs.rmSync(TMP, { recursive: true, force: true });
-});
+after(() => closeStation(station, TMP));
 
 test('an uploaded site map: route previewed, waypoints clicked anew, the run drives the route', async () => {
   let r = await rest('PUT', '/maps/web_site', { yaml: YAML, image_base64: sitePgm().toString('base64') });

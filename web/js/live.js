@@ -7,6 +7,7 @@ import { Plot } from './plot.js';
 import { drawVfh } from './vfh.js';
 import { get, post, ApiError } from './api.js';
 import { siteMap, RoutePreview } from './site.js';
+import { ZoneEditor } from './zones.js';
 import { el, fmt, slotsInWorld, topologyEdges, SERIES_COLORS, dynamicPosition } from './util.js';
 
 const $ = (id) => document.getElementById(id);
@@ -41,6 +42,7 @@ export class LiveView {
       $(`opt-${k}`).addEventListener('change', (e) => { this.map.layers[k] = e.target.checked; this.map.invalidate(); });
     }
     $('fit-live').addEventListener('click', () => this.map.fit());
+    this.zones = new ZoneEditor(this.map, { scenario: () => $('f-scenario').value, notice: (t) => app.notice(t) });
     $('veh-table').addEventListener('click', (e) => { const tr = e.target.closest('tr[data-id]'); if (tr) this.select(tr.dataset.id); });
     this.initForm();
     const body = $('live-plots-body');
@@ -166,6 +168,7 @@ export class LiveView {
     $('sim-time').textContent = `t = ${fmt(d.sim_time_s, 1)} s`;
     $('cancel-btn').hidden = !(this.runId && (d.run_status === 'running' || d.run_status === 'queued'));
     this.renderOtherRuns(d.runs || []);
+    this.zones.setStreamZones(d.runs);
     this.renderAlarm(d);
     if ((!this.selected || !this.vehicles.has(this.selected)) && d.vehicles.length) this.select(d.vehicles[0].id);
     this.updateScene();

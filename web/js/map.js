@@ -1,7 +1,9 @@
 // The 2D map renderer shared by the live view and the replay: world frame ENU in metres, pan
 // (drag) and zoom (wheel, around the cursor), axes labelled in metres. Drawing happens in one
 // requestAnimationFrame after invalidate(), so 20 Hz updates for 100 vehicles cost one frame each.
-// Under the live grid: the site map (js/site.js); over it the leader's planned route.
+// Under the live grid: the site map (js/site.js); over it the leader's planned route. An overlay
+// (js/zones.js: the operator zones and their editor) draws over the obstacles and, while it
+// takes a press (down() true), gets the pointer before the map.
 import { ROLE_COLORS, niceStep, fmt } from './util.js';
 
 const MARGIN_L = 46, MARGIN_B = 24;
@@ -24,6 +26,7 @@ export class MapView {
     this.route = null;             // [[x, y]] the leader's planned route (null: straight legs)
     this.invalidWaypoints = new Set();
     this.editing = false;
+    this.overlay = null;           // {down, move, up, draw}: js/zones.js
     this.layers = { trails: true, links: true, slots: true, grid: true, rings: false, beams: true };
     this.frameTimes = [];          // ms spent in draw(), last 600 frames (read by the browser test)
     this.onWorldClick = onWorldClick; this.onWaypointsChanged = onWaypointsChanged; this.onPick = onPick;
@@ -154,6 +157,7 @@ export class MapView {
     c.addEventListener('pointerdown', (e) => {
       if (e.button !== 0) return;
       const [px, py] = pos(e);
+      if (this.overlay && this.overlay.down(px, py)) { this._overlayPress = true; c.setPointerCapture(e.pointerId); this.invalidate(); return; }
       const wp = this.editing ? this._hitWaypoint(px, py) : -1;
       const slot = wp < 0 && this.onSlotDragged ? this._hitSlot(px, py) : -1;
       this._drag = { px, py, moved: false, wp, slot, cx: this.view.cx, cy: this.view.cy };
@@ -162,6 +166,7 @@ export class MapView {
     c.addEventListener('pointermove', (e) => {
       const [px, py] = pos(e);
       if (this.onCursor) this.onCursor(this.wx(px), this.wy(py));
+      if (this._overlayPress) { this.overlay.move(px, py); this.invalidate(); return; }
       const d = this._drag;
       if (!d) return;
       if (Math.hypot(px - d.px, py - d.py) > 4) d.moved = true;
@@ -178,6 +183,7 @@ export class MapView {
       this.invalidate();
     });
     c.addEventListener('pointerup', (e) => {
+      if (this._overlayPress) { this._overlayPress = false; const [px, py] = pos(e); this.overlay.up(px, py, e); this.invalidate(); return; }
       const d = this._drag; this._drag = null;
       if (!d || d.moved) return;
       const [px, py] = pos(e);
@@ -253,6 +259,7 @@ export class MapView {
         g.size.width * res * s, g.size.height * res * s);
     }
     this._drawObstacles();
+    if (this.overlay) this.overlay.draw(ctx, this);
     const sc = this.scene;
     if (this.layers.trails) this._drawTrails();
     for (const gh of sc.ghosts) this._drawGhost(gh);
