@@ -568,8 +568,9 @@ void RoverEmulator::step(double t) {
 
 /// An item not received in time is requested again; after the retries the transfer is cancelled.
 void RoverEmulator::retry_mission_request(double t) {
-  for (std::uint8_t type = 0; type < transfers_.size(); ++type) {
-    auto& tr = transfers_[type];
+  for (std::size_t i = 0; i < transfers_.size(); ++i) {
+    const auto type = static_cast<std::uint8_t>(i);
+    auto& tr = transfers_[i];
     if (!tr.active || t < tr.next_request_s) continue;
     if (tr.requests > kMissionRequestRetries) {  // the station is gone: give up
       tr.active = false;
