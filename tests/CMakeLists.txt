@@ -31,6 +31,7 @@ set(AGV_TESTS_server
   server/link/test_mavlink_source.cpp
   server/link/test_mavlink_source_missions.cpp server/link/test_mavlink_source_emulator.cpp
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
+  server/link/test_fence_upload.cpp
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
@@ -105,6 +106,13 @@ add_test(NAME web.site
   COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/site.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(web.site PROPERTIES LABELS web TIMEOUT 60 RUN_SERIAL TRUE
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
+
+# The zones on the dashboard: drawn, saved, listed, edited, streamed and deleted.
+add_test(NAME web.zones
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/zones.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.zones PROPERTIES LABELS web TIMEOUT 90 RUN_SERIAL TRUE
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>;AGV_WEB_ARTIFACTS=${PROJECT_BINARY_DIR}/web-artifacts")
 
 # Cross-check of our MAVLink codec against node-mavlink (npm ci from package-lock.json), label
