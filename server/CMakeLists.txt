@@ -44,7 +44,7 @@ function(agv_server_part)
 endfunction()
 
 # core: the vocabulary every part shares (clock, base64, the problem/result type). No sim.
-agv_server_part(NAME core SOURCES base64.cpp file_paths.cpp json_depth.cpp json_parse.cpp
+agv_server_part(NAME core SOURCES base64.cpp file_paths.cpp json_depth.cpp json_parse.cpp role.cpp
   LINK nlohmann_json::nlohmann_json)
 
 # alarms: the one alarm model (kinds, severities, the state machine) and the registry of the open
@@ -63,11 +63,13 @@ agv_server_part(NAME scenario
           station_scenario.cpp map_catalog.cpp leader_route.cpp zone_json.cpp
   DEPENDS core LINK agv::sim)
 
-# store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples.
+# store: SQLite (open, pragmas, migrations), runs, missions, scenarios, grids, samples, the
+# named API tokens (their SHA-256 by OpenSSL's libcrypto, which libmosquitto loads anyway).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 agv_server_part(NAME store
   SOURCES store_database.cpp store_runs.cpp store_catalog.cpp store_samples.cpp sample_writer.cpp
-          sample_cursor.cpp store_alarms.cpp store_maps.cpp store_zones.cpp
-  DEPENDS core telemetry alarms LINK SQLiteCpp)
+          sample_cursor.cpp store_alarms.cpp store_maps.cpp store_zones.cpp token_store.cpp
+  DEPENDS core telemetry alarms LINK SQLiteCpp OpenSSL::Crypto)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store/migrations_embed.cmake)
 agv_embed_migrations(agv_server_store ${PROJECT_SOURCE_DIR}/migrations)
 
@@ -116,7 +118,7 @@ target_sources(agv_server_foxglove PRIVATE ${_schemas_cpp})
 # api: the REST API as a pure function (request in, response out), OpenAPI compiled in.
 agv_server_part(NAME api SOURCES api.cpp router.cpp views.cpp service.cpp vehicles.cpp scenarios.cpp
   missions.cpp runs.cpp telemetry.cpp events.cpp export.cpp formations.cpp maps.cpp diagnostics.cpp
-  alarms.cpp stop.cpp site_maps.cpp route_preview.cpp zones.cpp
+  alarms.cpp stop.cpp site_maps.cpp route_preview.cpp zones.cpp auth.cpp
   DEPENDS core alarms telemetry scenario store foxglove runs)
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_embedded.cpp)
 add_custom_command(
@@ -141,6 +143,7 @@ agv_server_part(NAME emulator SOURCES vehicle_command.cpp rover_model.cpp mavlin
 
 # cli: the sub-commands; the executable is main.cpp alone.
 agv_server_part(NAME cli SOURCES serve_command.cpp simulate_command.cpp vfh_cases.cpp export_command.cpp
+  token_command.cpp
   DEPENDS core telemetry scenario store foxglove link vda5050 runs api http emulator)
 target_compile_definitions(agv_server_cli PRIVATE AGV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -32,7 +32,7 @@ set(AGV_TESTS_server
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
   server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
-  server/api/test_alarms_api.cpp
+  server/api/test_alarms_api.cpp server/api/test_roles_api.cpp
   server/api/test_site_maps.cpp server/api/test_route_preview.cpp server/api/test_zones_api.cpp
   server/http/test_http_e2e.cpp server/http/test_http_limits.cpp
   server/cli/test_cli.cpp server/cli/test_cli_sweep.cpp server/cli/test_vfh_cases.cpp

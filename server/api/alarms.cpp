@@ -1,5 +1,5 @@
 // Alarms: list (newest first, cursor-paginated, filtered by state), read one, acknowledge one
-// (the token holder's name, --token-name, is recorded as the acknowledger).
+// (the name of the token that acknowledges it is recorded as the acknowledger).
 #include <charconv>
 
 #include "server/alarms/alarm_json.hpp"
@@ -60,7 +60,7 @@ ApiResponse get_alarm(const ApiServices& api, const RequestContext& request) {
 ApiResponse acknowledge_alarm(const ApiServices& api, const RequestContext& request) {
   const std::optional<std::int64_t> id = alarm_id(request);
   if (!id) return no_alarm(request);
-  const AckOutcome r = api.runs.acknowledge_alarm(*id, api.options.token_name);
+  const AckOutcome r = api.runs.acknowledge_alarm(*id, request.principal.name);
   switch (r.kind) {
     case AckOutcome::Kind::acknowledged:
       return json_response(200, alarm_json(*r.alarm));

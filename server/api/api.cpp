@@ -1,5 +1,6 @@
-// The route table (every (method, path) of the API with who may call it and its handler) and
-// Api::handle, which decodes a request, matches it against the table and calls the handler.
+// The route table (every (method, path) of the API with the role it needs and its handler),
+// Api::authenticate, and Api::handle, which decodes a request, matches it against the table,
+// checks the token's role and calls the handler.
 #include "server/api/api.hpp"
 
 #include "server/api/handlers.hpp"
@@ -7,57 +8,64 @@
 #include "server/api/router.hpp"
 #include "server/api/site_maps.hpp"
 #include "server/store/run_store.hpp"
+#include "server/store/token_store.hpp"
 
 namespace agv {
 
 namespace {
 
-using api::Auth;
+constexpr Role kViewer = Role::viewer;
+constexpr Role kOperator = Role::operator_;
+constexpr Role kAdmin = Role::admin;
 
-// A route that changes state needs the bearer token; one that only reads or computes does not:
-// every GET, and POST /formations/preview and /routes/preview (POSTs only because their input
-// is a mission body).
+// The one place that says who may call what (docs/server.md "Roles and tokens"). viewer (anyone,
+// no token): every GET, and POST /formations/preview and /routes/preview (POSTs only because
+// their input is a mission body; they change nothing). operator: what drives the vehicles
+// (dispatch, cancel, resume, stop-all, acknowledge) and the saved missions it dispatches. admin:
+// what the station runs on (scenarios, site maps, zones) and deleting a run's record.
 const api::Router& router() {
   static const api::Router r({
-      {"GET", "/health", Auth::none, api::get_health},
-      {"GET", "/vehicles", Auth::none, api::list_vehicles},
-      {"GET", "/scenarios", Auth::none, api::list_scenarios},
-      {"GET", "/scenarios/{name}", Auth::none, api::get_scenario},
-      {"PUT", "/scenarios/{name}", Auth::bearer, api::put_scenario},
-      {"GET", "/missions", Auth::none, api::list_missions},
-      {"POST", "/missions", Auth::bearer, api::create_mission},
-      {"GET", "/missions/{id}", Auth::none, api::get_mission},
-      {"PUT", "/missions/{id}", Auth::bearer, api::replace_mission},
-      {"DELETE", "/missions/{id}", Auth::bearer, api::delete_mission},
-      {"GET", "/runs", Auth::none, api::list_runs},
-      {"POST", "/runs", Auth::bearer, api::create_run},
-      {"GET", "/runs/{id}", Auth::none, api::get_run},
-      {"DELETE", "/runs/{id}", Auth::bearer, api::delete_run},
-      {"POST", "/runs/{id}/cancellation", Auth::bearer, api::cancel_run},
-      {"POST", "/runs/{id}/resumption", Auth::bearer, api::resume_run},
-      {"GET", "/runs/{id}/telemetry", Auth::none, api::get_telemetry},
-      {"GET", "/runs/{id}/events", Auth::none, api::list_events},
-      {"GET", "/runs/{id}/export.mcap", Auth::none, api::get_run_mcap},
-      {"POST", "/formations/preview", Auth::none, api::preview_formation},
-      {"POST", "/routes/preview", Auth::none, api::preview_route},
+      {"GET", "/health", kViewer, api::get_health},
+      {"GET", "/whoami", kViewer, api::get_whoami},
+      {"GET", "/vehicles", kViewer, api::list_vehicles},
+      {"GET", "/scenarios", kViewer, api::list_scenarios},
+      {"GET", "/scenarios/{name}", kViewer, api::get_scenario},
+      {"PUT", "/scenarios/{name}", kAdmin, api::put_scenario},
+      {"GET", "/missions", kViewer, api::list_missions},
+      {"POST", "/missions", kOperator, api::create_mission},
+      {"GET", "/missions/{id}", kViewer, api::get_mission},
+      {"PUT", "/missions/{id}", kOperator, api::replace_mission},
+      {"DELETE", "/missions/{id}", kOperator, api::delete_mission},
+      {"GET", "/runs", kViewer, api::list_runs},
+      {"POST", "/runs", kOperator, api::create_run},
+      {"GET", "/runs/{id}", kViewer, api::get_run},
+      {"DELETE", "/runs/{id}", kAdmin, api::delete_run},
+      {"POST", "/runs/{id}/cancellation", kOperator, api::cancel_run},
+      {"POST", "/runs/{id}/resumption", kOperator, api::resume_run},
+      {"GET", "/runs/{id}/telemetry", kViewer, api::get_telemetry},
+      {"GET", "/runs/{id}/events", kViewer, api::list_events},
+      {"GET", "/runs/{id}/export.mcap", kViewer, api::get_run_mcap},
+      {"POST", "/formations/preview", kViewer, api::preview_formation},
+      {"POST", "/routes/preview", kViewer, api::preview_route},
       // Before /maps/occupancy: of two matching routes the later wins, so "occupancy" stays the
       // grid (PUT refuses it as a map name).
-      {"GET", "/maps", Auth::none, api::list_maps},
-      {"GET", "/maps/{name}", Auth::none, api::get_map},
-      {"PUT", "/maps/{name}", Auth::bearer, api::put_map},
-      {"GET", "/maps/{name}/image.pgm", Auth::none, api::get_map_image},
-      {"GET", "/maps/occupancy", Auth::none, api::get_occupancy},
-      {"GET", "/openapi.json", Auth::none, api::get_openapi},
-      {"GET", "/stream", Auth::none, api::get_stream},
-      {"GET", "/diagnostics/udp", Auth::none, api::get_udp_diagnostics},
-      {"GET", "/alarms", Auth::none, api::list_alarms},
-      {"GET", "/alarms/{id}", Auth::none, api::get_alarm},
-      {"POST", "/alarms/{id}/acknowledgement", Auth::bearer, api::acknowledge_alarm},
-      {"POST", "/stop", Auth::bearer, api::stop_all},
-      {"GET", "/zones", Auth::none, api::list_zones},
-      {"GET", "/zones/{name}", Auth::none, api::get_zone},
-      {"PUT", "/zones/{name}", Auth::bearer, api::put_zone},
-      {"DELETE", "/zones/{name}", Auth::bearer, api::delete_zone},
+      {"GET", "/maps", kViewer, api::list_maps},
+      {"GET", "/maps/{name}", kViewer, api::get_map},
+      {"PUT", "/maps/{name}", kAdmin, api::put_map},
+      {"GET", "/maps/{name}/image.pgm", kViewer, api::get_map_image},
+      {"GET", "/maps/occupancy", kViewer, api::get_occupancy},
+      {"GET", "/openapi.json", kViewer, api::get_openapi},
+      // The stream's subscriptions are a viewer's; its commands need kStreamCommandRole.
+      {"GET", "/stream", kViewer, api::get_stream},
+      {"GET", "/diagnostics/udp", kViewer, api::get_udp_diagnostics},
+      {"GET", "/alarms", kViewer, api::list_alarms},
+      {"GET", "/alarms/{id}", kViewer, api::get_alarm},
+      {"POST", "/alarms/{id}/acknowledgement", kOperator, api::acknowledge_alarm},
+      {"POST", "/stop", kOperator, api::stop_all},
+      {"GET", "/zones", kViewer, api::list_zones},
+      {"GET", "/zones/{name}", kViewer, api::get_zone},
+      {"PUT", "/zones/{name}", kAdmin, api::put_zone},
+      {"DELETE", "/zones/{name}", kAdmin, api::delete_zone},
   });
   return r;
 }
@@ -70,10 +78,23 @@ std::vector<std::pair<std::string, std::string>> api_routes() {
   return out;
 }
 
+std::vector<ApiRouteRole> api_route_roles() {
+  std::vector<ApiRouteRole> out;
+  for (const api::Route& r : router().routes())
+    out.push_back({std::string(r.method), std::string(r.path), r.role});
+  return out;
+}
+
 Api::Api(RunManager& runs, RunStore& store, ApiOptions options)
-    : options_(std::move(options)), services_(new api::ApiServices{runs, store, options_, {}, {}}) {
+    : options_(std::move(options)),
+      services_(new api::ApiServices{runs, store, options_, {}, {}, {}, {}}) {
   // Scenarios (REST and files alike) then find the maps stored in this database.
   install_stored_map_lookup(store);
+  services_->open_tokens();
+}
+
+Result<std::optional<Principal>> Api::authenticate(std::string_view token) const {
+  return api::authenticate(*services_, token);
 }
 
 Api::~Api() { clear_stored_map_lookup(); }
@@ -84,9 +105,35 @@ void Api::add_health_section(std::string name, std::function<nlohmann::json()> s
   services_->health.add(std::move(name), std::move(section));
 }
 
+namespace {
+
+// Who the request acts as on a route that needs `route.role` (anonymous on a viewer route),
+// or the refusal: 401 without a valid token, 403 with a token whose role is too low, 503 when the
+// token store failed.
+Result<Principal> authorize(const api::ApiServices& services, const ApiRequest& request,
+                            const api::Route& route, ApiResponse& refusal) {
+  if (route.role == Role::viewer) return Principal{};
+  const std::optional<std::string> token = api::bearer_token(request);
+  Result<std::optional<Principal>> who =
+      token ? api::authenticate(services, *token) : std::optional<Principal>();
+  if (!who) {
+    refusal = api::respond(who.problem());
+  } else if (!*who) {
+    refusal = api::unauthorized(!token, route.role);
+  } else if (!allows((*who)->role, route.role)) {
+    refusal = api::forbidden(**who, route.role,
+                             std::string(route.method) + " " + std::string(route.path));
+  } else {
+    return **who;
+  }
+  return Problem{};
+}
+
+}  // namespace
+
 // Decode the target (404 outside the API, 400 on a bad escape), match it (404 no such path, 405
-// with Allow), check the body limit (413) and the token (401), then the route's handler. An
-// exception anywhere is 500 naming it.
+// with Allow), check the body limit (413) and the token's role (401, 403), then the route's
+// handler. An exception anywhere is 500 naming it.
 ApiResponse Api::handle(const ApiRequest& request) const {
   try {
     Result<api::DecodedTarget> target = api::decode_target(request.target);
@@ -96,9 +143,11 @@ ApiResponse Api::handle(const ApiRequest& request) const {
     if (m.route == nullptr) return api::method_not_allowed(request.method, m.allow);
     if (request.body.size() > options_.body_limit)
       return api::content_too_large(options_.body_limit);
-    if (m.route->auth == Auth::bearer)
-      if (auto refusal = api::refuse_unauthorized(request, options_.token)) return *refusal;
-    const api::RequestContext context{request, std::move(m.params), std::move(target->query)};
+    ApiResponse refusal;
+    Result<Principal> who = authorize(*services_, request, *m.route, refusal);
+    if (!who) return refusal;
+    const api::RequestContext context{request, std::move(m.params), std::move(target->query),
+                                      std::move(*who)};
     return m.route->handler(*services_, context);
   } catch (const std::exception& e) {
     return api::internal_error(e.what());

@@ -16,6 +16,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/core/result.hpp"
+#include "server/core/role.hpp"
+
 namespace agv {
 
 class RunManager;
@@ -41,11 +44,14 @@ struct ApiResponse {
 };
 
 struct ApiOptions {
-  std::string token;                        ///< Bearer token of every mutating route
+  /// The station's own token (--token, $AGV_STATION_TOKEN or the token file): an admin token
+  /// named `token_name`, beside the named tokens of the database (server/store/token_store.hpp).
+  /// "" = none.
+  std::string token;
   std::size_t body_limit = 1024 * 1024;     ///< bytes; more → 413
   std::string session_id;                   ///< shown by /health
   std::size_t telemetry_chunk_rows = 2000;  ///< rows per streamed chunk
-  std::string token_name = "operator";      ///< who holds the token: an alarm's acknowledger
+  std::string token_name = "operator";      ///< the name `token` acts as (--token-name)
 };
 
 namespace api {
@@ -61,6 +67,10 @@ class Api {
   /// Routes the request (server/api/api.cpp holds the route table) and answers it.
   ApiResponse handle(const ApiRequest& request) const;
   const ApiOptions& options() const { return options_; }
+  /// Who presents `token`: the station's own token (admin, named options().token_name), else a
+  /// valid named token of the database; nullopt for none (wrong or revoked). Problem:
+  /// unavailable (the token store failed). For the WebSocket's auth message too.
+  Result<std::optional<Principal>> authenticate(std::string_view token) const;
   /// How many GET /runs/{id} were answered from the cache of finished runs (tests, /health).
   std::uint64_t run_cache_hits() const;
   /// Adds the member `name` to GET /health, filled by `section` at each request, for a part
@@ -76,6 +86,16 @@ class Api {
 /// Every (method, path template) the router answers, paths relative to /api/v1
 /// (e.g. {"GET", "/runs/{id}"}).
 std::vector<std::pair<std::string, std::string>> api_routes();
+/// One row of the route table as the tests and the OpenAPI check see it.
+struct ApiRouteRole {
+  std::string method;
+  std::string path;  ///< relative to /api/v1
+  Role role;         ///< the least role that may call it (viewer: no token needed)
+};
+/// Every route with the role it needs, in table order.
+std::vector<ApiRouteRole> api_route_roles();
+/// The role the WebSocket stream's commands (cancel) need; subscribing needs none (viewer).
+inline constexpr Role kStreamCommandRole = Role::operator_;
 /// Makes scenarios (server/scenario/map_catalog.hpp) find the site maps stored in `store`
 /// (PUT /maps/{name}) before the map files, until clear_stored_map_lookup(). `store` must outlive
 /// the lookup: Api's constructor installs it and its destructor clears it; a station installs it

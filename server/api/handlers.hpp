@@ -1,10 +1,9 @@
 #pragma once
 // What the route handlers share (ApiServices: the run manager, the store, the options, the cache
 // of finished runs) and every handler, one per (method, path) of the route table in api.cpp. Each
-// resource's handlers are in its own file (service.cpp, vehicles.cpp, scenarios.cpp, missions.cpp,
-// runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp, alarms.cpp,
-// stop.cpp, zones.cpp). Private to
-// server/api/.
+// resource's handlers are in its own file (service.cpp, auth.cpp, vehicles.cpp, scenarios.cpp,
+// missions.cpp, runs.cpp, telemetry.cpp, events.cpp, formations.cpp, maps.cpp, diagnostics.cpp,
+// alarms.cpp, stop.cpp, zones.cpp). Private to server/api/.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -21,6 +20,7 @@
 namespace agv {
 class RunManager;
 class RunStore;
+class TokenStore;
 }  // namespace agv
 
 namespace agv::api {
@@ -66,7 +66,15 @@ struct ApiServices {
   const ApiOptions& options;
   mutable FinishedRunCache finished_runs;
   HealthSections health;
+  std::shared_ptr<TokenStore> tokens;  ///< the named tokens; null: open_tokens failed
+  std::string tokens_error;            ///< why open_tokens failed
+  void open_tokens();                  ///< auth.cpp
 };
+
+// auth.cpp
+/// The station's own token (admin, options.token_name) or a valid named token; nullopt: none.
+Result<std::optional<Principal>> authenticate(const ApiServices& api, std::string_view token);
+ApiResponse get_whoami(const ApiServices& api, const RequestContext& request);
 
 // service.cpp
 ApiResponse get_health(const ApiServices& api, const RequestContext& request);

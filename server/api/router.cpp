@@ -1,6 +1,6 @@
-// The router's matching and decoding, the bearer check, and the shared response and parsing
-// helpers (see router.hpp); also the public helpers of api.hpp (problem_response,
-// constant_time_equal, percent_decode, ApiResponse::header).
+// The router's matching and decoding, the bearer token and its refusals (401, 403), and the
+// shared response and parsing helpers (see router.hpp); also the public helpers of api.hpp
+// (problem_response, constant_time_equal, percent_decode, ApiResponse::header).
 #include "server/api/router.hpp"
 
 #include <algorithm>
@@ -188,19 +188,40 @@ Result<DecodedTarget> decode_target(std::string_view target) {
   return out;
 }
 
-std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request,
-                                               const std::string& token) {
+std::optional<std::string> bearer_token(const ApiRequest& request) {
   auto it = request.headers.find("authorization");
+  if (it == request.headers.end()) return std::nullopt;
   const std::string prefix = "Bearer ";
-  const bool ok = it != request.headers.end() && it->second.size() > prefix.size() &&
-                  it->second.compare(0, prefix.size(), prefix) == 0 && !token.empty() &&
-                  constant_time_equal(std::string_view(it->second).substr(prefix.size()), token);
-  if (ok) return std::nullopt;
-  const bool missing = it == request.headers.end();
+  if (it->second.size() <= prefix.size() || it->second.compare(0, prefix.size(), prefix) != 0)
+    return std::string();
+  return it->second.substr(prefix.size());
+}
+
+ApiResponse unauthorized(bool missing, Role needed) {
+  const std::string role = to_string(needed);
+  const std::string why = missing ? "this route needs a token of the role " + role +
+                                        ": send Authorization: Bearer <token>"
+                                  : "the bearer token is wrong or revoked";
   ApiResponse r = problem_response(
       401, "Unauthorized",
-      missing ? "this route needs Authorization: Bearer <token>" : "the bearer token is wrong");
+      why +
+          (!missing && needed != Role::viewer ? " (this route needs the role " + role + ")" : ""));
   r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"agv-station\"");
+  if (needed == Role::viewer) return r;
+  json j = json::parse(r.body);
+  j["required_role"] = role;
+  r.body = j.dump();
+  return r;
+}
+
+ApiResponse forbidden(const Principal& who, Role needed, const std::string& what) {
+  ApiResponse r = problem_response(403, "Forbidden",
+                                   what + " needs the role " + to_string(needed) + "; the token " +
+                                       who.name + " has the role " + to_string(who.role));
+  json j = json::parse(r.body);
+  j["required_role"] = to_string(needed);
+  j["role"] = to_string(who.role);
+  r.body = j.dump();
   return r;
 }
 

@@ -1,8 +1,9 @@
 #pragma once
 // The REST router and what every handler shares: the route table's row type (method, path
-// template, authorization, handler), matching a decoded path against the table, decoding a
-// request target (path segments and query, percent-decoded), the bearer check, and the building
-// blocks of responses (JSON, problem+json, parsed bodies). Private to server/api/.
+// template, the role it needs, handler), matching a decoded path against the table, decoding a
+// request target (path segments and query, percent-decoded), the bearer token and its refusals
+// (401, 403), and the building blocks of responses (JSON, problem+json, parsed bodies). Private
+// to server/api/.
 #include <cstddef>
 #include <map>
 #include <optional>
@@ -14,6 +15,7 @@
 
 #include "server/api/api.hpp"
 #include "server/core/result.hpp"
+#include "server/core/role.hpp"
 
 namespace agv::api {
 
@@ -26,6 +28,9 @@ struct RequestContext {
   const ApiRequest& request;
   std::vector<std::string> params;           ///< the path's "{x}" segments, decoded, in order
   std::map<std::string, std::string> query;  ///< decoded; a repeated key keeps its last value
+  /// Who it acts as: the token's holder on a route that needs operator or admin (its name is
+  /// recorded with the operator actions); on a viewer route, anonymous (name "", viewer).
+  Principal principal;
 
   const std::string& param(std::size_t i) const { return params.at(i); }
   std::optional<std::string> query_value(const std::string& key) const;
@@ -37,15 +42,13 @@ struct RequestContext {
 struct ApiServices;  // server/api/handlers.hpp
 using Handler = ApiResponse (*)(const ApiServices& api, const RequestContext& request);
 
-/// Who may call a route: anyone, or only a request with `Authorization: Bearer <token>`.
-enum class Auth { none, bearer };
-
 /// One row of the route table. `path` is relative to kApiPrefix; "{x}" matches one non-empty
-/// segment and becomes a RequestContext::params entry.
+/// segment and becomes a RequestContext::params entry. `role`: the least role that may call it;
+/// viewer = anyone, no token (server/core/role.hpp).
 struct Route {
   std::string_view method;
   std::string_view path;
-  Auth auth;
+  Role role;
   Handler handler;
 };
 
@@ -80,8 +83,13 @@ struct DecodedTarget {
 /// Decodes a target; not_found outside kApiPrefix, bad_request on a malformed escape.
 Result<DecodedTarget> decode_target(std::string_view target);
 
-/// nullopt when the request carries `Authorization: Bearer <token>`; otherwise the 401 to send.
-std::optional<ApiResponse> refuse_unauthorized(const ApiRequest& request, const std::string& token);
+/// The token of `Authorization: Bearer <token>`; nullopt without the header, "" when it is not a
+/// bearer one.
+std::optional<std::string> bearer_token(const ApiRequest& request);
+/// 401 with `WWW-Authenticate: Bearer`: no token (`missing`), or one that is wrong or revoked.
+ApiResponse unauthorized(bool missing, Role needed);
+/// 403: the token `who` holds is valid but its role is below `needed`; the problem names both.
+ApiResponse forbidden(const Principal& who, Role needed, const std::string& what);
 
 // Responses.
 ApiResponse json_response(int status, const nlohmann::json& body);

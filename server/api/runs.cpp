@@ -88,12 +88,12 @@ struct Dispatched {
 };
 
 Result<Dispatched> dispatch(const ApiServices& api, const json& body,
-                            const std::optional<std::string>& key) {
+                            const std::optional<std::string>& key, const std::string& by) {
   Dispatched d;
   if (body.contains("rerun_of")) {
     const json& of = body.at("rerun_of");
     if (!of.is_string()) return invalid({{"/rerun_of", "must be a run id (string)"}});
-    d.result = api.runs.rerun(of.get<std::string>(), key);
+    d.result = api.runs.rerun(of.get<std::string>(), key, by);
     if (!d.result && d.result.problem().kind == Problem::Kind::not_found)
       return invalid({{"/rerun_of", d.result.problem().detail}});
     d.same_as = {{"rerun_of", of}};
@@ -103,10 +103,10 @@ Result<Dispatched> dispatch(const ApiServices& api, const json& body,
     auto rec = api.store.get_mission(id.get<std::string>());
     if (!rec) return invalid({{"/mission_id", "no mission " + id.get<std::string>()}});
     d.same_as = {{"mission", rec->definition}};
-    d.result = api.runs.dispatch(rec->definition, "/mission_id", key);
+    d.result = api.runs.dispatch(rec->definition, "/mission_id", key, by);
   } else {
     d.same_as = {{"mission", body.at("mission")}};
-    d.result = api.runs.dispatch(body.at("mission"), "/mission", key);
+    d.result = api.runs.dispatch(body.at("mission"), "/mission", key, by);
   }
   return d;
 }
@@ -162,7 +162,7 @@ ApiResponse create_run(const ApiServices& api, const RequestContext& request) {
   if (Status shape = check_run_body(*body); !shape) return respond(shape.problem());
   Result<std::optional<std::string>> key = read_idempotency_key(request);
   if (!key) return respond(key.problem());
-  Result<Dispatched> d = dispatch(api, *body, *key);
+  Result<Dispatched> d = dispatch(api, *body, *key, request.principal.name);
   if (!d) return respond(d.problem());
   if (!d->result) return respond(d->result.problem());
   const DispatchedRun& run = *d->result;
@@ -206,7 +206,8 @@ ApiResponse cancel_run(const ApiServices& api, const RequestContext& request) {
   auto run = api.store.get_run(request.param(0));
   if (!run) return no_run(request.param(0));
   if (is_terminal(run->status)) return already_ended(*run);
-  if (!api.runs.cancel(run->id)) return conflict("run " + run->id + " is not active");
+  if (!api.runs.cancel(run->id, request.principal.name))
+    return conflict("run " + run->id + " is not active");
   return json_response(202, run_json(*run));
 }
 
@@ -214,7 +215,8 @@ ApiResponse resume_run(const ApiServices& api, const RequestContext& request) {
   auto run = api.store.get_run(request.param(0));
   if (!run) return no_run(request.param(0));
   if (is_terminal(run->status)) return already_ended(*run);
-  if (Status resumed = api.runs.resume(run->id); !resumed) return respond(resumed.problem());
+  if (Status resumed = api.runs.resume(run->id, request.principal.name); !resumed)
+    return respond(resumed.problem());
   json j = run_json(*run);
   j["paused"] = true;  // until the run thread takes the request (at once: it is woken)
   return json_response(202, j);

@@ -1,7 +1,6 @@
 // `agv-station export --db FILE --run ID --out run.mcap`.
 #include "server/cli/export_command.hpp"
 
-#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <ostream>
@@ -34,14 +33,6 @@ bool write_file(foxglove::RunMcapExport& exporter, const std::string& path, std:
   else if (!file)
     error = "write failed on " + path;
   return error.empty();
-}
-
-// SQLite's file header: the 16 bytes every database file starts with.
-bool is_sqlite_file(const std::string& path) {
-  static constexpr char kHeader[] = "SQLite format 3";  // and its NUL
-  char head[sizeof kHeader] = {};
-  std::ifstream in(path, std::ios::binary);
-  return in.read(head, sizeof head) && std::equal(head, head + sizeof head, kHeader);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "server/cli/export_command.hpp"
 #include "server/cli/serve_command.hpp"
 #include "server/cli/simulate_command.hpp"
+#include "server/cli/token_command.hpp"
 #include "server/cli/vfh_cases.hpp"
 #include "server/core/file_paths.hpp"
 #include "server/emulator/vehicle_command.hpp"
@@ -249,6 +250,32 @@ struct ExportArgs {
   }
 };
 
+struct TokenArgs {
+  agv::TokenCommandOptions opt;
+  CLI::App *add_cmd = nullptr, *list_cmd = nullptr, *revoke_cmd = nullptr;
+
+  CLI::App* add(CLI::App& app) {
+    auto* c = app.add_subcommand(
+        "token", "Named API tokens with roles (viewer, operator, admin): add, list, revoke");
+    c->require_subcommand(1);
+    add_cmd = c->add_subcommand("add", "Make a token; prints it once (only its SHA-256 is kept)");
+    add_cmd->add_option("--role", opt.role, "viewer | operator | admin")->required();
+    add_cmd->add_option("--name", opt.name, "Its holder's name (1..64 of A-Z a-z 0-9 . _ -)")
+        ->required();
+    list_cmd = c->add_subcommand("list", "Names, roles, created and revoked times (never a hash)");
+    revoke_cmd = c->add_subcommand("revoke", "Revoke a token at once (its name is never reused)");
+    revoke_cmd->add_option("--name", opt.name, "The token's name")->required();
+    for (CLI::App* s : {add_cmd, list_cmd, revoke_cmd})
+      s->add_option("--db", opt.db_path, "The station's database file")->capture_default_str();
+    return c;
+  }
+  int run() {
+    using Action = agv::TokenCommandOptions::Action;
+    opt.action = *add_cmd ? Action::add : *revoke_cmd ? Action::revoke : Action::list;
+    return agv::run_token(opt, std::cout, std::cerr);
+  }
+};
+
 }  // namespace
 
 /// Exit codes: 0 done, 2 the command line or an input is wrong (a message says which), 1 the work
@@ -264,11 +291,13 @@ int main(int argc, char** argv) {
   ServeArgs serve;
   VehicleArgs vehicle;
   ExportArgs exporter;
+  TokenArgs tokens;
   CLI::App* simulate_cmd = simulate.add(app);
   CLI::App* vfh_cmd = vfh.add(app);
   CLI::App* serve_cmd = serve.add(app);
   CLI::App* vehicle_cmd = vehicle.add(app);
   CLI::App* export_cmd = exporter.add(app);
+  CLI::App* token_cmd = tokens.add(app);
 
   try {
     if (argc > 1 && argv[1][0] != '-') app.get_subcommand(argv[1]);
@@ -287,6 +316,7 @@ int main(int argc, char** argv) {
     if (*simulate_cmd) return simulate.run();
     if (*vfh_cmd) return vfh.run();
     if (*export_cmd) return exporter.run();
+    if (*token_cmd) return tokens.run();
   } catch (const std::exception& e) {
     std::cerr << "agv-station: internal error: " << e.what() << "\n";
     return 1;

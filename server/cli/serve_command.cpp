@@ -236,7 +236,6 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
   ho.port = static_cast<unsigned short>(port);
   ho.web_root = o.web.empty() ? std::string(AGV_SOURCE_DIR) + "/web" : o.web;
   ho.allow_origins = o.allow_origins;
-  ho.token = impl->token;
   ho.session_id = session_id;
   impl->http = std::make_unique<HttpServer>(ho, *impl->api, *impl->runs);
   if (!impl->http->start(&err)) {

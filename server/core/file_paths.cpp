@@ -1,10 +1,12 @@
 // check_input_file / check_output_file: std::filesystem status queries and access(2), no I/O on
-// the files themselves.
+// the files themselves; is_sqlite_file reads the first 16 bytes.
 #include "server/core/file_paths.hpp"
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 
 namespace agv {
 
@@ -40,6 +42,13 @@ Status check_output_file(const std::string& path) {
     return path_problem(path,
                         "cannot be written: the folder " + folder.string() + " is not writable");
   return Ok{};
+}
+
+bool is_sqlite_file(const std::string& path) {
+  static constexpr char kHeader[] = "SQLite format 3";  // and its NUL
+  char head[sizeof kHeader] = {};
+  std::ifstream in(path, std::ios::binary);
+  return in.read(head, sizeof head) && std::equal(head, head + sizeof head, kHeader);
 }
 
 }  // namespace agv

@@ -16,4 +16,9 @@ Status check_input_file(const std::string& path);
 /// ("is a directory", "folder ... does not exist"). The file is neither created nor changed.
 Status check_output_file(const std::string& path);
 
+/// True when `path` starts with SQLite's 16-byte file header: a station database, or another
+/// SQLite file (opening a store migrates it, so a file that is neither empty nor SQLite's is
+/// never opened as one).
+bool is_sqlite_file(const std::string& path);
+
 }  // namespace agv

@@ -24,7 +24,6 @@ struct HttpServerOptions {
   std::size_t ws_event_queue = 256;      ///< per-connection queue of never-dropped messages
   double pump_hz = 50.0;                 ///< how often snapshots/events are fanned out
   int ws_send_buffer_bytes = 0;          ///< SO_SNDBUF of WebSocket sockets; 0 = OS default (tests)
-  std::string token;                     ///< for WebSocket commands (auth message)
   std::string session_id;                ///< in the hello
 };
 

@@ -167,21 +167,30 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       error_reply("auth_not_first", "the auth message must be the first message of the connection");
       return;
     }
-    if (server_->options.token.empty() || !constant_time_equal(m.token, server_->options.token)) {
-      error_reply("unauthorized", "wrong token");
+    Result<std::optional<Principal>> who = server_->api.authenticate(m.token);
+    if (!who || !*who) {
+      error_reply("unauthorized", who ? "wrong or revoked token" : who.problem().detail);
       return;
     }
-    authed_ = true;
-    push_reliable({{"type", "auth_ok"}});
+    principal_ = **who;
+    push_reliable(
+        {{"type", "auth_ok"}, {"name", principal_->name}, {"role", to_string(principal_->role)}});
   }
 
   void cancel(const ClientMessage& m) {
-    if (!authed_) {
+    if (!principal_) {
       error_reply("unauthorized",
                   "commands need {\"type\":\"auth\",\"token\":...} as the first message");
       return;
     }
-    if (!server_->runs.cancel(m.run_id)) {
+    if (!allows(principal_->role, kStreamCommandRole)) {
+      error_reply("forbidden", std::string("cancel needs the role ") +
+                                   to_string(kStreamCommandRole) + "; the token " +
+                                   principal_->name + " has the role " +
+                                   to_string(principal_->role));
+      return;
+    }
+    if (!server_->runs.cancel(m.run_id, principal_->name)) {
       error_reply("conflict", "run " + m.run_id + " is not active");
       return;
     }
@@ -349,7 +358,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   bool writing_ = false;
   bool closing_ = false;
   bool close_started_ = false;
-  bool authed_ = false;
+  std::optional<Principal> principal_;  ///< set by a valid auth message
   bool first_message_ = true;
   websocket::close_reason close_reason_;
 };

@@ -43,6 +43,19 @@ struct ActiveRun {
   std::atomic<bool> paused{false};
   std::atomic<bool> resume{false};    ///< the operator asked to resume; the run thread takes it
   std::atomic<bool> stop_all{false};  ///< a stop-all paused it; the run thread records the pause
+  /// Who asked for the cancellation and the resumption (a token's name), for the operator_action
+  /// events the run thread records when it takes them. Written before the flag, under the mutex.
+  struct Requesters {
+    std::string cancel_by, resume_by;
+  };
+  void set_requester(std::string Requesters::*which, const std::string& name) {
+    std::lock_guard lock(requesters_mutex_);
+    requesters_.*which = name;
+  }
+  std::string requester(std::string Requesters::*which) const {
+    std::lock_guard lock(requesters_mutex_);
+    return requesters_.*which;
+  }
   std::thread thread;
   // The grid shown. Run thread only (real-time runs: under the live loop's mutex).
   std::shared_ptr<const GridSnapshot> last_grid;
@@ -67,6 +80,10 @@ struct ActiveRun {
     return !last_grid ||
            (grid.revision() != last_grid->revision && t_ms - last_grid_ms >= period_ms);
   }
+
+ private:
+  mutable std::mutex requesters_mutex_;
+  Requesters requesters_;
 };
 
 }  // namespace agv

@@ -253,7 +253,8 @@ void LiveLoop::pause_or_resume(Clock::time_point now, const std::string& lost) {
   }
   set_paused(false);
   t_last_ = now;  // the pause is not simulated time
-  emit("operator_action", "", "resume");
+  hooks_.emit({0, run_.id, sim_.time(), 0, "operator_action", "",
+               run_.requester(&ActiveRun::Requesters::resume_by), "resume"});
   emit("resumed", "", "");
   // Relay: the leader runs its own mission and went to HOLD at the pause; it goes on.
   if (relay_)

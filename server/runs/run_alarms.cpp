@@ -93,7 +93,7 @@ double RunManager::shown_sim_time(const ActiveRun& run) const {
   return it == parts_.end() ? 0.0 : it->second->sim_time_s;
 }
 
-StopAllResult RunManager::stop_all() {
+StopAllResult RunManager::stop_all(const std::string& by) {
   const auto t0 = std::chrono::steady_clock::now();
   StopAllResult out;
   std::vector<RunPtr> runs;
@@ -122,7 +122,7 @@ StopAllResult RunManager::stop_all() {
                 out.external_vehicles, out.stop_ms);
   for (const RunPtr& run : runs) {
     out.runs.push_back(run->id);
-    emit(run->id, shown_sim_time(*run), "operator_action", "", detail);
+    emit_action(run->id, shown_sim_time(*run), detail, by);
     AlarmRegistry::Raised a = alarms_->raise(
         AlarmKind::stop_all, {run->id, ""},
         "stop-all: every vehicle of run " + run->id + " stopped by the operator", wall_ms());

@@ -193,7 +193,7 @@ std::chrono::steady_clock::duration RunManager::hold_paused(const Simulator& sim
       std::lock_guard control(run.control_mutex);
       run.paused = false;
     }
-    emit(run.id, sim.time(), "operator_action", "", "resume");
+    emit_action(run.id, sim.time(), "resume", run.requester(&ActiveRun::Requesters::resume_by));
     emit(run.id, sim.time(), "resumed", "", "");
   }
   return clock_type::now() - from;
@@ -250,6 +250,8 @@ void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
   const RunStatus st = abort_requested_ ? RunStatus::aborted
                        : canceled       ? RunStatus::canceled
                                         : RunStatus::failed;
+  if (canceled)
+    emit_action(run->id, 0.0, "cancel", run->requester(&ActiveRun::Requesters::cancel_by));
   const LiveEvent ended{0, run->id, 0.0, 0, "state_change", "", "", to_string(st)};  // see emit()
   writer_.enqueue(event_row(ended));
   writer_.flush(std::chrono::seconds(2));
@@ -263,7 +265,8 @@ void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wal
   ActiveRun& run = *run_ptr;
   const std::string& id = run.id;
   const Outcome out = outcome_of(sim, abort_requested_, run.cancel);
-  if (out.status == RunStatus::canceled) emit(id, sim.time(), "operator_action", "", "cancel");
+  if (out.status == RunStatus::canceled)
+    emit_action(id, sim.time(), "cancel", run.requester(&ActiveRun::Requesters::cancel_by));
   const LiveEvent ended{0,  id, sim.time(),           0, "state_change",
                         "", "", to_string(out.status)};  // see emit()
   writer_.enqueue(event_row(ended));

@@ -188,7 +188,8 @@ Result<StationScenario> RunManager::resolve_mission(const json& mission,
 }
 
 Result<DispatchedRun> RunManager::dispatch(const json& mission, const std::string& pointer_prefix,
-                                           const std::optional<std::string>& key) {
+                                           const std::optional<std::string>& key,
+                                           const std::string& by) {
   Result<StationScenario> l = resolve_mission(mission, pointer_prefix);
   if (!l) return std::move(l).take_problem();
   if (Status route = check_route_against_zones(*l, pointer_prefix); !route)
@@ -206,11 +207,12 @@ Result<DispatchedRun> RunManager::dispatch(const json& mission, const std::strin
   config["code_version"] = AGV_VERSION;
   // Real vehicles move in real time: a run with any is stepped at speed 1 whatever --speed says.
   config["speed"] = has_external(*l) ? 1.0 : options_.speed;
-  return start(std::move(*l), std::move(config), key, std::nullopt);
+  return start(std::move(*l), std::move(config), key, std::nullopt, by);
 }
 
 Result<DispatchedRun> RunManager::rerun(const std::string& run_id,
-                                        const std::optional<std::string>& key) {
+                                        const std::optional<std::string>& key,
+                                        const std::string& by) {
   std::optional<RunRecord> old = store_.get_run(run_id);
   if (!old) return Problem::of(Problem::Kind::not_found, "no run " + run_id);
   const json* sc = old->config.is_object() && old->config.contains("scenario")
@@ -234,7 +236,7 @@ Result<DispatchedRun> RunManager::rerun(const std::string& run_id,
   json config = old->config;
   config["code_version"] = AGV_VERSION;
   config["rerun_of"] = run_id;
-  return start(std::move(*l), std::move(config), key, run_id);
+  return start(std::move(*l), std::move(config), key, run_id, by);
 }
 
 std::string RunManager::conflict_with_active(const StationScenario& scenario, RunPtr* with) const {
@@ -273,7 +275,8 @@ std::string RunManager::conflict_with_active(const StationScenario& scenario, Ru
 
 Result<DispatchedRun> RunManager::start(StationScenario scenario, json config,
                                         const std::optional<std::string>& key,
-                                        const std::optional<std::string>& rerun_of) {
+                                        const std::optional<std::string>& rerun_of,
+                                        const std::string& by) {
   auto unavailable = [](std::string detail) {
     return Problem::of(Problem::Kind::unavailable, std::move(detail));
   };
@@ -301,7 +304,7 @@ Result<DispatchedRun> RunManager::start(StationScenario scenario, json config,
   run->external = scenario.external_vehicles();
   // The operator action is recorded before the thread can see the run (event order = seq order).
   const std::string action = rerun_of ? "rerun of " + *rerun_of : "dispatch";
-  emit(run->id, 0.0, "operator_action", "", action);
+  emit_action(run->id, 0.0, action, by);
   runs_[run->id] = run;
   update_fleet_locked();
   try {
@@ -349,11 +352,12 @@ void RunManager::reap_finished() {
     if (r->thread.joinable() && r->thread.get_id() != std::this_thread::get_id()) r->thread.join();
 }
 
-bool RunManager::cancel(const std::string& run_id) {
+bool RunManager::cancel(const std::string& run_id, const std::string& by) {
   {
     std::lock_guard lock(job_mutex_);
     auto it = runs_.find(run_id);
     if (it == runs_.end()) return false;
+    it->second->set_requester(&ActiveRun::Requesters::cancel_by, by);
     it->second->cancel = true;
   }
   job_cv_.notify_all();
@@ -367,7 +371,7 @@ bool RunManager::paused(const std::string& run_id) const {
   return it != runs_.end() && it->second->paused.load();
 }
 
-Status RunManager::resume(const std::string& run_id) {
+Status RunManager::resume(const std::string& run_id, const std::string& by) {
   auto refused = [](std::string detail) {
     return Problem::of(Problem::Kind::conflict, std::move(detail));
   };
@@ -398,6 +402,7 @@ Status RunManager::resume(const std::string& run_id) {
     return p;
   }
   clear_alarm(AlarmKind::stop_all, run_id, "");
+  run->set_requester(&ActiveRun::Requesters::resume_by, by);
   run->resume = true;
   job_cv_.notify_all();  // a headless run waits on it
   if (options_.fleet) options_.fleet->interrupt();
@@ -551,6 +556,11 @@ void RunManager::emit(LiveEvent e) {
 void RunManager::emit(const std::string& run_id, double t_s, const std::string& kind,
                       const std::string& vehicle, const std::string& detail) {
   emit({0, run_id, t_s, 0, kind, vehicle, "", detail});
+}
+
+void RunManager::emit_action(const std::string& run_id, double t_s, const std::string& action,
+                             const std::string& by) {
+  emit({0, run_id, t_s, 0, "operator_action", "", by, action});
 }
 
 void RunManager::emit_step_events(const Simulator& sim, const std::string& run_id) {

@@ -100,13 +100,16 @@ class RunManager {
   /// Dispatch of an inline mission / a stored run's config again. Problems: invalid (the mission,
   /// at pointers under pointer_prefix; a rerun: at /rerun_of), not_found (no such run to rerun),
   /// conflict (a vehicle or the run slots are taken; a rerun of real vehicles), unavailable
-  /// (shutting down, the store failed, no thread).
+  /// (shutting down, the store failed, no thread). `by`: who asked (the token's name), recorded
+  /// as the `other` of the run's operator_action event, as for cancel, resume and stop_all.
   Result<DispatchedRun> dispatch(const nlohmann::json& mission, const std::string& pointer_prefix,
-                                 const std::optional<std::string>& idempotency_key);
+                                 const std::optional<std::string>& idempotency_key,
+                                 const std::string& by);
   Result<DispatchedRun> rerun(const std::string& run_id,
-                              const std::optional<std::string>& idempotency_key);
+                              const std::optional<std::string>& idempotency_key,
+                              const std::string& by);
   /// Asks an active run to stop as canceled. False when `run_id` is not active.
-  bool cancel(const std::string& run_id);
+  bool cancel(const std::string& run_id, const std::string& by);
   /// The newest active run (nullopt: none).
   std::optional<std::string> active_run() const;
   /// Every active run, oldest first.
@@ -118,12 +121,12 @@ class RunManager {
   /// Resumes a paused run; the run's stop_all alarm is cleared. Refused (conflict) when the run
   /// is not active or not paused, while a vehicle is lost (naming it), and while an alarm of a
   /// blocking kind of the run is not acknowledged (naming them, and in Problem::alarm_ids).
-  Status resume(const std::string& run_id);
+  Status resume(const std::string& run_id, const std::string& by);
   /// Stops every vehicle of every active run at once and pauses the runs: each external vehicle
   /// gets its stop command on this thread, before it returns (a run thread keeps repeating it as
   /// in the watchdog's pause); a simulated world is frozen before its next step. Raises one
   /// stop_all alarm per run (which blocks its resumption until acknowledged).
-  StopAllResult stop_all();
+  StopAllResult stop_all(const std::string& by);
   /// The alarms (open ones; the store keeps every one).
   AlarmRegistry& alarms() { return *alarms_; }
   const AlarmRegistry& alarms() const { return *alarms_; }
@@ -143,7 +146,7 @@ class RunManager {
   RunManager(const RunManagerOptions& options, RunStore& store, SampleWriter& writer);
   Result<DispatchedRun> start(StationScenario scenario, nlohmann::json config,
                               const std::optional<std::string>& key,
-                              const std::optional<std::string>& rerun_of);
+                              const std::optional<std::string>& rerun_of, const std::string& by);
   /// Why `scenario` cannot run beside the active runs ("" = it can). job_mutex_ held.
   std::string conflict_with_active(const StationScenario& scenario, RunPtr* with) const;
   /// The run leaves the active set (free for the next dispatch on its vehicles).
@@ -212,6 +215,9 @@ class RunManager {
   void emit(LiveEvent e);
   void emit(const std::string& run_id, double t_s, const std::string& kind,
             const std::string& vehicle, const std::string& detail);
+  /// An operator_action event: `action` as its detail, `by` (who asked) as its other party.
+  void emit_action(const std::string& run_id, double t_s, const std::string& action,
+                   const std::string& by);
   /// The events of the simulator's last step.
   void emit_step_events(const Simulator& sim, const std::string& run_id);
   void publish_idle(const StationScenario& s);

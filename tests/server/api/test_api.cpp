@@ -50,7 +50,8 @@ TEST(ApiRoutes, RouteTableEqualsOpenApiPathsAndMethods) {
   EXPECT_EQ(routed.size(), table.size()) << "duplicate route";
   EXPECT_EQ(routed, documented);
   // 24 + four alarm and stop routes + four site map routes + the route preview + four zone routes
-  EXPECT_EQ(routed.size(), 37U);
+  // + GET /whoami
+  EXPECT_EQ(routed.size(), 38U);
 }
 
 TEST(ApiHelpers, PercentDecodeAndConstantTimeEqual) {

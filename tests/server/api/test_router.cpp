@@ -17,10 +17,10 @@ ApiResponse answer_b(const api::ApiServices&, const api::RequestContext&) {
 }
 
 TEST(Router, MatchesTemplatesAndListsAllowedMethodsInTableOrder) {
-  const api::Router router({{"GET", "/runs", api::Auth::none, answer_a},
-                            {"POST", "/runs", api::Auth::bearer, answer_b},
-                            {"GET", "/runs/{id}", api::Auth::none, answer_a},
-                            {"DELETE", "/runs/{id}", api::Auth::bearer, answer_b}});
+  const api::Router router({{"GET", "/runs", Role::viewer, answer_a},
+                            {"POST", "/runs", Role::operator_, answer_b},
+                            {"GET", "/runs/{id}", Role::viewer, answer_a},
+                            {"DELETE", "/runs/{id}", Role::admin, answer_b}});
   api::RouteMatch m = router.match("DELETE", {"runs", "r 1"});
   ASSERT_NE(m.route, nullptr);
   EXPECT_EQ(m.route->handler, &answer_b);
@@ -68,31 +68,51 @@ TEST(Router, RespondsToEachProblemKindWithItsStatusAndTitle) {
   EXPECT_EQ(j["errors"][0], (nlohmann::json{{"pointer", "/a"}, {"detail", "must be > 0"}}));
 }
 
-TEST(Router, BearerCheck) {
+TEST(Router, BearerTokenAndItsRefusals) {
   ApiRequest r;
-  EXPECT_EQ(api::refuse_unauthorized(r, "t0k").value().status, 401);
+  EXPECT_FALSE(api::bearer_token(r));
   r.headers["authorization"] = "Bearer t0k";
-  EXPECT_FALSE(api::refuse_unauthorized(r, "t0k"));
-  EXPECT_TRUE(api::refuse_unauthorized(r, ""));  // no token configured: nothing is authorized
-  r.headers["authorization"] = "Bearer t0K";
-  EXPECT_EQ(api::refuse_unauthorized(r, "t0k").value().header("WWW-Authenticate").value_or(""),
-            "Bearer realm=\"agv-station\"");
+  EXPECT_EQ(api::bearer_token(r).value(), "t0k");
+  r.headers["authorization"] = "Basic dTpw";
+  EXPECT_EQ(api::bearer_token(r).value(), "");  // present, not a bearer token
+  const ApiResponse missing = api::unauthorized(true, Role::operator_);
+  EXPECT_EQ(missing.status, 401);
+  EXPECT_EQ(missing.header("WWW-Authenticate").value_or(""), "Bearer realm=\"agv-station\"");
+  EXPECT_EQ(nlohmann::json::parse(missing.body)["required_role"], "operator");
+  const ApiResponse low = api::forbidden({"ann", Role::viewer}, Role::admin, "PUT /maps/{name}");
+  const auto j = nlohmann::json::parse(low.body);
+  EXPECT_EQ(low.status, 403);
+  EXPECT_EQ(low.header("Content-Type").value_or(""), "application/problem+json");
+  EXPECT_EQ(j["required_role"], "admin");
+  EXPECT_EQ(j["role"], "viewer");
+  EXPECT_NE(j["detail"].get<std::string>().find("PUT /maps/{name} needs the role admin"),
+            std::string::npos);
 }
 
-// A route needs the token exactly when the OpenAPI document marks its operation `security:
-// bearer` (every route that changes state).
-TEST(Router, TheRoutesThatNeedTheTokenAreTheDocumentedOnes) {
+TEST(Roles, OrderAndNames) {
+  EXPECT_TRUE(allows(Role::admin, Role::operator_));
+  EXPECT_TRUE(allows(Role::operator_, Role::operator_));
+  EXPECT_FALSE(allows(Role::operator_, Role::admin));
+  EXPECT_FALSE(allows(Role::viewer, Role::operator_));
+  for (Role r : {Role::viewer, Role::operator_, Role::admin})
+    EXPECT_EQ(parse_role(to_string(r)), r);
+  EXPECT_FALSE(parse_role("Admin"));
+  EXPECT_FALSE(parse_role(""));
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Every route's role is the one its OpenAPI operation states (`x-required-role`), and exactly the
+// routes above viewer carry `security: bearer`.
+TEST(Router, EveryRouteStatesItsRoleInTheDocument) {
   const nlohmann::json doc = nlohmann::json::parse(openapi_document());
-  test::ApiEnv env(0.0);
-  for (const auto& [method, path] : api_routes()) {
-    std::string op = method;
-    for (char& c : op) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    const bool documented = doc["paths"][path][op].contains("security");
-    std::string target = "/api/v1" + path;
-    for (std::size_t open; (open = target.find('{')) != std::string::npos;)
-      target.replace(open, target.find('}', open) - open + 1, "x");
-    const int status = env.call(method, target, "{}", false).status;
-    EXPECT_EQ(status == 401, documented) << method << " " << path << ": " << status;
+  for (const ApiRouteRole& r : api_route_roles()) {
+    const nlohmann::json& op = doc.at("paths").at(r.path).at(lower(r.method));
+    EXPECT_EQ(op.value("x-required-role", ""), to_string(r.role)) << r.method << " " << r.path;
+    EXPECT_EQ(op.contains("security"), r.role != Role::viewer) << r.method << " " << r.path;
   }
 }
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -146,6 +147,51 @@ TEST(Cli, VfhCasesPrintsOneLinePerCase) {
   const Result usage = run("vfh", true);
   EXPECT_NE(usage.exit_code, 0);
   EXPECT_NE(usage.out.find("--cases"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// token add prints the token alone, once (43 base64url characters, 32 random bytes); the database
+// keeps its SHA-256 only; token list shows names, roles and times, never a token or a hash.
+TEST(Cli, TokenAddListRevoke) {
+  const auto dir = temp_dir();
+  const std::string db = " --db " + (dir / "t.db").string();
+  const Result a = run("token add --role operator --name otto" + db);
+  const Result b = run("token add --role admin --name ada" + db);
+  ASSERT_EQ(a.exit_code, 0);
+  ASSERT_EQ(b.exit_code, 0);
+  const std::string token = last_line(a.out);
+  EXPECT_EQ(a.out, token + "\n") << "stdout is the token alone";
+  EXPECT_EQ(token.size(), 43u);
+  EXPECT_EQ(
+      token.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_"),
+      std::string::npos);
+  EXPECT_NE(token, last_line(b.out));
+  EXPECT_EQ(run("token revoke --name otto" + db).exit_code, 0);
+  const Result list = run("token list" + db);
+  ASSERT_EQ(list.exit_code, 0);
+  std::istringstream lines(list.out);
+  std::string header, first, second, extra;
+  std::getline(lines, header);
+  std::getline(lines, first);
+  std::getline(lines, second);
+  EXPECT_FALSE(std::getline(lines, extra));
+  EXPECT_EQ(header.substr(0, 4), "NAME");
+  EXPECT_EQ(first.substr(0, 3), "ada");  // by name
+  EXPECT_NE(first.find("admin"), std::string::npos);
+  EXPECT_EQ(first.substr(first.size() - 1), "-") << "not revoked: " << first;
+  EXPECT_EQ(second.substr(0, 4), "otto");
+  EXPECT_EQ(second.substr(second.size() - 1), "Z") << "revoked at an ISO time: " << second;
+  EXPECT_EQ(list.out.find(token), std::string::npos);
+  // The stored hash is the token's SHA-256, which the list never shows.
+  const agv::test::CommandOutcome hash =
+      agv::test::run_shell("printf %s '" + token + "' | sha256sum | cut -c1-64");
+  ASSERT_EQ(hash.code, 0);
+  const std::string h = last_line(hash.output);
+  EXPECT_EQ(h.size(), 64u);
+  std::ifstream file(dir / "t.db", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(list.out.find(h), std::string::npos);
+  EXPECT_EQ(bytes.find(token), std::string::npos) << "the token itself is never stored";
   std::filesystem::remove_all(dir);
 }
 

@@ -165,6 +165,50 @@ TEST(CliSweep, VehicleRefusesBadAddressesPosesAndReportPaths) {
                      });
 }
 
+TEST(CliSweep, TokenRefusesBadRolesNamesDatabasesAndUnknownTokens) {
+  Inputs in;
+  // A real database with one valid and one revoked token, made by the command itself.
+  ASSERT_EQ(run_station(in.dir, "token add --role operator --name otto --db t.db").code, 0);
+  ASSERT_EQ(run_station(in.dir, "token add --role viewer --name rex --db t.db").code, 0);
+  ASSERT_EQ(run_station(in.dir, "token revoke --name rex --db t.db").code, 0);
+  const std::string long_name(65, 'a');
+  expect_refused(in,
+                 {
+                     {"token", "A subcommand is required"},
+                     {"token add --name n --db t.db", "--role is required"},
+                     {"token add --role operator --db t.db", "--name is required"},
+                     {"token add --role boss --name n --db t.db", "--role must be"},
+                     {"token add --role Admin --name n --db t.db", "--role must be"},
+                     {"token add --role admin --name 'a b' --db t.db", "--name"},
+                     {"token add --role admin --name '' --db t.db", "--name"},
+                     {"token add --role admin --name " + long_name + " --db t.db", "1..64"},
+                     {"token add --role admin --name 'x;rm' --db t.db", "may hold only"},
+                     {"token add --role admin --name otto --db t.db", "exists already"},
+                     {"token add --role admin --name rex --db t.db", "never reused"},
+                     {"token revoke --name rex --db t.db", "already revoked"},
+                     {"token revoke --name nobody --db t.db", "no token named nobody"},
+                     {"token revoke --db t.db", "--name is required"},
+                     {"token list --db missing.db", "no database there"},
+                     {"token revoke --name otto --db missing.db", "no database there"},
+                     {"token list --db adir", "adir"},
+                     {"token add --role admin --name n --db adir", "adir"},
+                     {"token list --db garbage.bin", "not a station database"},
+                     {"token add --role admin --name n --db garbage.bin", "not a station database"},
+                     {"token list --db empty.db", "not a station database"},
+                     {"token list --db unreadable.json", "unreadable.json"},
+                     {"token add --role admin --name n --db no/such/dir/t.db", "no/such/dir"},
+                     {"token list --bogus", "--bogus"},
+                 });
+  EXPECT_EQ(fs::file_size(in.dir / "garbage.bin"), 4096u) << "never written";
+  EXPECT_EQ(fs::file_size(in.dir / "empty.db"), 0u) << "list does not make a database";
+  EXPECT_FALSE(fs::exists(in.dir / "missing.db"));
+  // Nothing refused changed the tokens: otto still valid, rex revoked, no "n".
+  const Outcome list = run_station(in.dir, "token list --db t.db");
+  ASSERT_EQ(list.code, 0) << list.output;
+  EXPECT_NE(list.output.find("otto"), std::string::npos);
+  EXPECT_EQ(list.output.find(" n "), std::string::npos) << list.output;
+}
+
 TEST(CliSweep, UnknownCommandsAndOptionsExitTwoAndHelpExitsZero) {
   Inputs in;
   expect_refused(in, {
@@ -173,8 +217,9 @@ TEST(CliSweep, UnknownCommandsAndOptionsExitTwoAndHelpExitsZero) {
                          {"--bogus", "A subcommand is required"},
                          {"simulate --scenario x --bogus", "--bogus"},
                      });
-  for (const std::string help : {"--help", "simulate --help", "serve --help", "vfh --help",
-                                 "vehicle --help", "export --help", "--version"}) {
+  for (const std::string help :
+       {"--help", "simulate --help", "serve --help", "vfh --help", "vehicle --help",
+        "export --help", "token --help", "token add --help", "--version"}) {
     const Outcome o = run_station(in.dir, help);
     EXPECT_TRUE(o.exited && o.code == 0) << help << "\n" << o.output;
     EXPECT_NE(o.output.find("agv-station"), std::string::npos) << help << "\n" << o.output;

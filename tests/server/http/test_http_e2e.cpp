@@ -22,6 +22,7 @@
 #include "server/cli/serve_command.hpp"
 #include "server/http/beast.hpp"
 #include "server/http/http_server.hpp"
+#include "server/store/token_store.hpp"
 #include "tests/server/http/station_env.hpp"
 #include "tests/server/server_test_env.hpp"
 
@@ -124,6 +125,53 @@ json wait_run(HttpClient& c, const std::string& id, const std::string& want,
 }
 
 std::string mission_body() { return json{{"mission", test::smallest_mission()}}.dump(); }
+
+// The stream's auth message takes named tokens too: auth_ok names the holder and role; a viewer's
+// cancel is refused as forbidden, an operator's reaches the run manager (here: no such active
+// run), a revoked token is unauthorized. Over REST, the same tokens get 403 and 401.
+TEST(HttpE2E, StreamCommandsAndRestNeedTheOperatorRole) {
+  StationEnv env(0.0);
+  std::string err;
+  auto store = RunStore::open((env.dir / "station.db").string(), &err);
+  ASSERT_TRUE(store) << err;
+  auto tokens = TokenStore::open(*store);
+  ASSERT_TRUE(tokens);
+  const std::string viewer = (*tokens)->add("vera", Role::viewer).value().token;
+  const std::string oper = (*tokens)->add("otto", Role::operator_).value().token;
+  const std::string gone = (*tokens)->add("rex", Role::admin).value().token;
+  ASSERT_TRUE((*tokens)->revoke("rex"));
+  auto session = [&](const std::string& token) {
+    auto ws = std::make_unique<WsClient>(env.port());
+    EXPECT_EQ(ws->read()["type"], "hello");
+    ws->send(json{{"type", "auth"}, {"token", token}}.dump());
+    return ws;
+  };
+  auto as_viewer = session(viewer);
+  const json ok = as_viewer->read();
+  EXPECT_EQ(ok["type"], "auth_ok");
+  EXPECT_EQ(ok["name"], "vera");
+  EXPECT_EQ(ok["role"], "viewer");
+  as_viewer->send(R"({"type":"cancel","run_id":"r-x"})");
+  json e = as_viewer->read_until([](const json& x) { return x["type"] == "error"; });
+  EXPECT_EQ(e["code"], "forbidden");
+  EXPECT_NE(e["detail"].get<std::string>().find("needs the role operator"), std::string::npos);
+  auto as_operator = session(oper);
+  EXPECT_EQ(as_operator->read()["role"], "operator");
+  as_operator->send(R"({"type":"cancel","run_id":"r-x"})");
+  e = as_operator->read_until([](const json& x) { return x["type"] == "error"; });
+  EXPECT_EQ(e["code"], "conflict") << "past the role check: r-x is simply not active";
+  auto revoked = session(gone);
+  EXPECT_EQ(revoked->read()["code"], "unauthorized");
+
+  HttpClient c(env.port());
+  auto stop_as = [&](const std::string& token) {
+    return c.request(http::verb::post, "/api/v1/stop", "", false,
+                     {{"Authorization", "Bearer " + token}});
+  };
+  EXPECT_EQ(stop_as(viewer).result_int(), 403);
+  EXPECT_EQ(stop_as(gone).result_int(), 401);
+  EXPECT_EQ(stop_as(oper).result_int(), 202);
+}
 
 // /health shows the Foxglove server's counters when it runs, and nothing of it when it is off.
 TEST(HttpE2E, HealthShowsTheFoxgloveServerWhenItRuns) {
@@ -533,7 +581,6 @@ TEST(HttpE2E, SlowWebSocketClientDoesNotDisturbANormalOne) {
   HttpServerOptions o;
   o.host = "127.0.0.1";
   o.port = 0;
-  o.token = kTok;
   o.session_id = "slowtest";
   o.ws_event_queue = 4;
   o.ws_send_buffer_bytes = 4096;
