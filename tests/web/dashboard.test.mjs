@@ -6,7 +6,7 @@
 //   node --test tests/web/dashboard.test.mjs            (binary from $AGV_BINARY or build/agv-station)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -438,6 +438,25 @@ test('the alarm counter, the Stop-all button (and Shift+S) and Acknowledge work 
   await shot('14b-stopped-by-shortcut');
   assert.equal((await rest(server, 'POST', `/runs/${id}/cancellation`)).status, 202);
   await waitFor(async () => (await rest(server, 'GET', `/runs/${id}`)).body.status === 'canceled', 10000, 'canceled');
+});
+
+test('the Token button names the role held; a viewer\'s token hides what a viewer may not do', async () => {
+  const display = (sel) => page.$eval(sel, (e) => getComputedStyle(e).display);
+  const hold = (t) => page.evaluate((t) => { localStorage.setItem('agv-station.token', t); return window.__agv.showRole(); }, t);
+  if (!page.url().startsWith(server.url)) await page.goto(`${server.url}/#/live`);  // run alone
+  await page.waitForFunction(() => window.__agv && document.body.dataset.role);
+  await hold(TOKEN);
+  assert.equal(await page.textContent('#token-btn'), 'operator · admin', 'the station\'s own token: admin, named --token-name');
+  const viewer = execFileSync(BIN, ['token', 'add', '--role', 'viewer', '--name', 'vera', '--db', path.join(TMP, 'runs.db')], { stdio: ['ignore', 'pipe', 'ignore'] }).toString().trim();
+  await hold(viewer);
+  assert.equal(await page.textContent('#token-btn'), 'vera · viewer');
+  for (const sel of ['#stop-all', '#dispatch-btn', '#save-btn']) assert.equal(await display(sel), 'none', `${sel} hidden from a viewer`);
+  await shot('12b-viewer');
+  await hold('not-a-token');
+  assert.equal(await page.textContent('#token-btn'), 'Token (refused)');
+  assert.notEqual(await display('#stop-all'), 'none', 'a refused token hides nothing: an action asks for a token');
+  await hold(TOKEN);
+  assert.notEqual(await display('#stop-all'), 'none');
 });
 
 test('the page reconnects after a server restart and notices the new session', async () => {

@@ -1,6 +1,7 @@
 // Alarms and stop-all, on every view: the open-alarm counter in the header, the alarm list (a
 // drawer opened from the counter) with severity colours and an Acknowledge button per alarm, and
-// the red Stop-all button (fixed position, never hidden; keyboard: Shift+S outside text fields).
+// the red Stop-all button (fixed position, hidden only while a viewer's token is held, like every
+// data-needs="operator" control; keyboard: Shift+S outside text fields).
 // Kept up to date from the WebSocket alarms topic (a snapshot of the open alarms, then one
 // message per change); acknowledging and stopping go through REST with the bearer token.
 import { ApiError, post } from './api.js';
@@ -72,7 +73,7 @@ export class AlarmsView {
         <div>${escapeHtml(a.message)}</div>
         <div class="muted mono">${escapeHtml(src)} · ${new Date(a.raised_at_ms).toLocaleTimeString()}</div>
         ${acked ? `<div class="muted">acknowledged by ${escapeHtml(a.acknowledged_by || '?')}</div>`
-          : `<button class="btn btn-small" type="button" data-ack="${a.id}">Acknowledge</button>`}
+          : `<button class="btn btn-small" type="button" data-ack="${a.id}" data-needs="operator">Acknowledge</button>`}
       </li>`;
     }).join('');
   }
@@ -82,7 +83,7 @@ export class AlarmsView {
     try {
       return await post(path);
     } catch (e) {
-      if (e instanceof ApiError && e.status === 401 && await this.app.askToken()) return post(path);
+      if (e instanceof ApiError && (e.status === 401 || e.status === 403) && await this.app.askToken()) return post(path);
       throw e;
     }
   }

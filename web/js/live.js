@@ -600,7 +600,7 @@ export class LiveView {
 
   async authed(fn) {
     try { return await fn(); } catch (e) {
-      if (e instanceof ApiError && e.status === 401 && await this.app.askToken()) return fn();
+      if (e instanceof ApiError && (e.status === 401 || e.status === 403) && await this.app.askToken()) return fn();
       throw e;
     }
   }

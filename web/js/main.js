@@ -2,7 +2,7 @@
 // token dialog. Live view and review live in live.js and review.js; the alarms and the Stop-all
 // button (on every view) in alarms.js.
 import { Stream } from './stream.js';
-import { token } from './api.js';
+import { token, whoami } from './api.js';
 import { AlarmsView } from './alarms.js';
 import { LiveView } from './live.js';
 import { RunsList, RunPage } from './review.js';
@@ -16,13 +16,23 @@ const app = {
     return new Promise((resolve) => {
       const d = $('token-dialog');
       $('token-input').value = token.get();
-      d.onclose = () => {
+      d.onclose = async () => {
         if (d.returnValue === 'ok') token.set($('token-input').value.trim());
+        await app.showRole();
         resolve(d.returnValue === 'ok' && !!token.get());
       };
       d.showModal();
       $('token-input').focus();
     });
+  },
+  // The role the stored token holds, on the Token button and as body[data-role]: app.css hides
+  // what a viewer (data-needs="operator") or an operator (data-needs="admin") may not do. With no
+  // token (or a refused one) nothing is hidden: an action asks for a token.
+  async showRole() {
+    let w = { name: null, role: 'none' };
+    try { w = await whoami(); } catch { /* offline: keep what is shown */ return; }
+    document.body.dataset.role = w.role;
+    $('token-btn').textContent = w.name ? `${w.name} · ${w.role}` : w.role === 'refused' ? 'Token (refused)' : 'Token';
   },
   notice(text, sticky = false) {
     const n = $('notice');
@@ -73,6 +83,7 @@ app.stream = new Stream({
 });
 
 $('token-btn').addEventListener('click', () => app.askToken());
+app.showRole();
 
 let current = null;
 function route() {
