@@ -95,11 +95,12 @@ struct ServeArgs {
                   "Scenario shown idle at start and default for missions (default: "
                   "sim/scenarios/paper.json); every *.json beside it is registered too");
     c->add_option("--token", opt.token,
-                  "Bearer token for mutating routes (default: $AGV_STATION_TOKEN, else generated "
-                  "once and stored 0600 as agv-station.token beside the database)");
+                  "The station's own bearer token, an admin token beside the named ones of "
+                  "`agv-station token` (default: $AGV_STATION_TOKEN, else generated once and "
+                  "stored 0600 as agv-station.token beside the database)");
     c->add_option("--token-name", opt.token_name,
-                  "Name recorded as the acknowledger of alarms by whoever holds the token "
-                  "(default: operator)");
+                  "Name the station's own token acts as, recorded with its operator actions and "
+                  "acknowledgements (default: operator)");
     c->add_option("--speed", speed_text,
                   "Simulation speed: real time x SPEED; 0 or max = as fast as possible")
         ->capture_default_str();

@@ -13,8 +13,10 @@ struct ServeOptions {
   std::string web;           ///< "" = AGV_SOURCE_DIR/web
   std::string scenario;      ///< "" = AGV_SOURCE_DIR/sim/scenarios/paper.json
   std::string scenario_dir;  ///< "" = the default scenario's directory
-  std::string token;         ///< "" = $AGV_STATION_TOKEN, else the token file
-  /// Who holds the token, as alarm acknowledgements record it (one token, one name today).
+  /// The station's own token, an admin token beside the named ones of the database
+  /// (`agv-station token`); "" = $AGV_STATION_TOKEN, else the token file.
+  std::string token;
+  /// The name the station's own token acts as: recorded with its operator actions.
   std::string token_name = "operator";
   double speed = 1.0;        ///< real time × speed; 0 = as fast as possible
   std::size_t max_runs = 4;  ///< runs at once (disjoint vehicle sets), >= 1
