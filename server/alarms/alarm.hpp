@@ -27,6 +27,7 @@ enum class AlarmKind {
   stop_all,           ///< the operator stopped every run (POST /stop)
   zone_breach,        ///< a vehicle's body overlaps a keep-out zone (control/zones.hpp)
   zone_overspeed,     ///< a vehicle in a slow zone is faster than its limit
+  vehicle_error,      ///< a vehicle reports an error of its own (VDA 5050 state.errors)
 };
 
 enum class AlarmSeverity { info, warning, critical };
@@ -59,6 +60,8 @@ inline constexpr AlarmKindInfo kAlarmKinds[] = {
     {AlarmKind::stop_all, "stop_all", AlarmSeverity::critical, true},
     {AlarmKind::zone_breach, "zone_breach", AlarmSeverity::critical, true},
     {AlarmKind::zone_overspeed, "zone_overspeed", AlarmSeverity::warning, false},
+    // The kind's severity is that of a WARNING; a FATAL error is raised critical (its level).
+    {AlarmKind::vehicle_error, "vehicle_error", AlarmSeverity::warning, false},
 };
 
 inline constexpr EnumName<AlarmSeverity> kAlarmSeverityNames[] = {
@@ -137,6 +140,10 @@ struct AlarmRecord {
   std::optional<std::string> acknowledged_by;  ///< the acknowledger's name (--token-name)
   std::optional<std::int64_t> acknowledged_at_ms;
   std::optional<std::int64_t> cleared_at_ms;
+  /// Which of its source's conditions of this kind it is ("" = the kind alone; a vehicle_error:
+  /// the vehicle's errorType). It tells alarms apart in memory only: not stored (the message
+  /// names it), and the alarms of runs are cleared at a restart anyway.
+  std::string condition;
   bool operator==(const AlarmRecord&) const = default;
 };
 

@@ -41,27 +41,30 @@ bool AlarmRegistry::changed_locked(AlarmChange::What what, const AlarmRecord& a)
   return !save_ || save_(a);
 }
 
-AlarmRecord* AlarmRegistry::present_locked(AlarmKind kind, const AlarmSource& source) {
+AlarmRecord* AlarmRegistry::present_locked(AlarmKind kind, const AlarmSource& source,
+                                           const std::string& condition) {
   for (auto& [id, a] : open_)
-    if (a.kind == kind && a.source == source && AlarmStateMachine(a.state).condition_present())
+    if (a.kind == kind && a.source == source && a.condition == condition &&
+        AlarmStateMachine(a.state).condition_present())
       return &a;
   return nullptr;
 }
 
 AlarmRegistry::Raised AlarmRegistry::raise(AlarmKind kind, AlarmSource source, std::string message,
-                                           std::int64_t now_ms) {
+                                           std::int64_t now_ms, const Detail& detail) {
   Raised r;
   bool ok = true;
   {
     std::lock_guard lock(mutex_);
-    if (AlarmRecord* present = present_locked(kind, source)) {
+    if (AlarmRecord* present = present_locked(kind, source, detail.condition)) {
       r.alarm = *present;
       return r;
     }
     AlarmRecord a;
     a.id = next_id_++;
     a.kind = kind;
-    a.severity = severity_of(kind);
+    a.severity = detail.severity.value_or(severity_of(kind));
+    a.condition = detail.condition;
     a.source = std::move(source);
     a.message = std::move(message);
     a.raised_at_ms = now_ms;
@@ -87,12 +90,12 @@ AlarmRecord AlarmRegistry::clear_locked(std::map<std::int64_t, AlarmRecord>::ite
 }
 
 std::optional<AlarmRecord> AlarmRegistry::clear(AlarmKind kind, const AlarmSource& source,
-                                                std::int64_t now_ms) {
+                                                std::int64_t now_ms, const std::string& condition) {
   std::optional<AlarmRecord> out;
   bool ok = true;
   {
     std::lock_guard lock(mutex_);
-    AlarmRecord* present = present_locked(kind, source);
+    AlarmRecord* present = present_locked(kind, source, condition);
     if (present == nullptr) return std::nullopt;
     out = clear_locked(open_.find(present->id), now_ms, ok);
   }

@@ -51,9 +51,18 @@ class AlarmRegistry {
     AlarmRecord alarm;
     bool created = false;  ///< false: the condition was already present (that alarm)
   };
-  Raised raise(AlarmKind kind, AlarmSource source, std::string message, std::int64_t now_ms);
-  /// The condition of (kind, source) is over: its present alarm is cleared (nullopt: none).
-  std::optional<AlarmRecord> clear(AlarmKind kind, const AlarmSource& source, std::int64_t now_ms);
+  /// Of two conditions of one kind and source, which one (AlarmRecord::condition), and the
+  /// severity when not the kind's.
+  struct Detail {
+    std::string condition;
+    std::optional<AlarmSeverity> severity;
+  };
+  Raised raise(AlarmKind kind, AlarmSource source, std::string message, std::int64_t now_ms,
+               const Detail& detail = {});
+  /// The condition of (kind, source, condition) is over: its present alarm is cleared (nullopt:
+  /// none).
+  std::optional<AlarmRecord> clear(AlarmKind kind, const AlarmSource& source, std::int64_t now_ms,
+                                   const std::string& condition = {});
   /// Every present alarm of `run_id` (or, with "", of every run) is cleared: the run ended.
   std::vector<AlarmRecord> clear_run(const std::string& run_id, std::int64_t now_ms);
   /// `by` acknowledges the open alarm `id`. not_open: no open alarm has that id (the caller may
@@ -72,8 +81,9 @@ class AlarmRegistry {
  private:
   /// mutex_ held: records the change (ring, store); false when the save failed.
   bool changed_locked(AlarmChange::What what, const AlarmRecord& a);
-  /// mutex_ held: the open alarm of (kind, source) whose condition is present, or null.
-  AlarmRecord* present_locked(AlarmKind kind, const AlarmSource& source);
+  /// mutex_ held: the open alarm of (kind, source, condition) whose condition is present, or null.
+  AlarmRecord* present_locked(AlarmKind kind, const AlarmSource& source,
+                              const std::string& condition);
   /// mutex_ held: clears the alarm at `it` (state, time), records the change and drops it when
   /// it is closed; returns it as it now is. `save_ok` becomes false when the save failed.
   AlarmRecord clear_locked(std::map<std::int64_t, AlarmRecord>::iterator it, std::int64_t now_ms,

@@ -113,6 +113,28 @@ TEST(AlarmRegistry, ClearedThenRaisedAgainIsANewAlarm) {
   EXPECT_EQ(reg.open_count(), 2u);
 }
 
+TEST(AlarmRegistry, ConditionsOfOneKindAndSourceAreAlarmsOfTheirOwnWithTheirSeverity) {
+  AlarmRegistry reg({}, 1, {});
+  const AlarmSource agv2{"r1", "agv2"};
+  const auto a = reg.raise(AlarmKind::vehicle_error, agv2, "WARNING orderError", 1,
+                           {"orderError", std::nullopt});
+  const auto b = reg.raise(AlarmKind::vehicle_error, agv2, "FATAL batteryLowError", 2,
+                           {"batteryLowError", AlarmSeverity::critical});
+  EXPECT_TRUE(a.created);
+  EXPECT_TRUE(b.created);
+  EXPECT_NE(a.alarm.id, b.alarm.id);
+  EXPECT_EQ(a.alarm.severity, AlarmSeverity::warning);  // the kind's
+  EXPECT_EQ(b.alarm.severity, AlarmSeverity::critical);
+  EXPECT_EQ(b.alarm.condition, "batteryLowError");
+  EXPECT_FALSE(
+      reg.raise(AlarmKind::vehicle_error, agv2, "again", 3, {"orderError", std::nullopt}).created);
+  EXPECT_FALSE(reg.clear(AlarmKind::vehicle_error, agv2, 4));  // no alarm of the kind alone
+  ASSERT_TRUE(reg.clear(AlarmKind::vehicle_error, agv2, 4, "orderError"));
+  EXPECT_FALSE(reg.clear(AlarmKind::vehicle_error, agv2, 5, "orderError"));
+  EXPECT_EQ(reg.blocking("r1").size(), 0u);  // vehicle_error does not block a resumption
+  ASSERT_TRUE(reg.clear(AlarmKind::vehicle_error, agv2, 6, "batteryLowError"));
+}
+
 TEST(AlarmRegistry, AcknowledgeRecordsWhoAndWhenAndRefusesTwice) {
   AlarmRegistry reg({}, 1, {});
   reg.raise(AlarmKind::stop_all, {"r-1", ""}, "", 1);
