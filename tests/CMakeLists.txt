@@ -30,7 +30,8 @@ set(AGV_TESTS_server
   server/link/test_mavlink_source.cpp
   server/link/test_mavlink_source_missions.cpp server/link/test_mavlink_source_emulator.cpp
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
-  server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
+  server/runs/test_fleet_runs.cpp server/runs/test_run_vehicle_errors.cpp
+  server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp
   server/api/test_site_maps.cpp server/api/test_route_preview.cpp server/api/test_zones_api.cpp

@@ -236,6 +236,18 @@ void Fleet::set_detail(const std::string& vehicle_id, std::string detail) {
     it->second.status.detail = std::move(detail);
 }
 
+void Fleet::set_errors(const std::string& vehicle_id, std::vector<VehicleError> errors) {
+  std::lock_guard lock(mutex_);
+  if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end())
+    it->second.errors = std::move(errors);
+}
+
+std::vector<VehicleError> Fleet::errors(const std::string& vehicle_id) const {
+  std::lock_guard lock(mutex_);
+  auto it = vehicles_.find(vehicle_id);
+  return it == vehicles_.end() ? std::vector<VehicleError>{} : it->second.errors;
+}
+
 void Fleet::set_engagement(const std::string& vehicle_id, Engagement e, std::string detail) {
   std::lock_guard lock(mutex_);
   if (auto it = vehicles_.find(vehicle_id); it != vehicles_.end()) {
@@ -385,6 +397,12 @@ bool Fleet::resume_mission(const std::string& vehicle_id) {
   return through_commander(
       vehicle_id, [](ExternalVehicleStatus&) {},
       [&](Commander& c) { c.resume_mission(vehicle_id); });
+}
+
+bool Fleet::cancel_order(const std::string& vehicle_id) {
+  return through_commander(
+      vehicle_id, [](ExternalVehicleStatus& s) { ++s.commands_sent; },
+      [&](Commander& c) { c.cancel_order(vehicle_id); });
 }
 
 Engagement Fleet::engagement(const std::string& vehicle_id) const {

@@ -92,6 +92,20 @@ class Commander {
   /// it stopped. Default: nothing (a vehicle that drives its mission on its own once the stop
   /// commands end).
   virtual void resume_mission(const std::string& vehicle_id) { (void)vehicle_id; }
+  /// The run that gave the vehicle its mission ended without success (canceled, failed,
+  /// aborted): its mission is dropped (VDA 5050: `cancelOrder`). Called after the run's stop.
+  /// Default: nothing (the stop holds the vehicle; MAVLink and JSON vehicles keep no order).
+  virtual void cancel_order(const std::string& vehicle_id) { (void)vehicle_id; }
+};
+
+/// One error a vehicle reports about itself (VDA 5050 `state.errors`), in its own words.
+struct VehicleError {
+  std::string type;              ///< errorType, e.g. "orderError"
+  bool fatal = false;            ///< errorLevel FATAL (else WARNING)
+  std::string description;       ///< errorDescription ("" = none given)
+  std::string references;        ///< errorReferences as "key=value, ..." ("" = none)
+  bool order_rejection = false;  ///< it refuses an order or order update the station sent
+  bool operator==(const VehicleError&) const = default;
 };
 
 /// One registered external vehicle, for REST / the stream.
@@ -179,6 +193,8 @@ class Fleet {
   /// and forwarded one by one, offered to the listeners and woken once for all.
   void update_poses(std::vector<std::pair<std::string, ExternalPose>> poses);
   void set_detail(const std::string& vehicle_id, std::string detail);
+  /// The errors the vehicle reports now (all of them, replacing the last list; empty = none).
+  void set_errors(const std::string& vehicle_id, std::vector<VehicleError> errors);
   void set_engagement(const std::string& vehicle_id, Engagement e, std::string detail = {});
   void count_datagram(VehicleSource source, const std::string& endpoint);
   void count_malformed(VehicleSource source, const std::string& endpoint, std::string why);
@@ -207,6 +223,9 @@ class Fleet {
   bool engage(const std::string& vehicle_id);
   bool send_mission(const std::string& vehicle_id, const MissionSpec& mission);
   bool resume_mission(const std::string& vehicle_id);
+  bool cancel_order(const std::string& vehicle_id);
+  /// The errors the vehicle last reported (set_errors; empty for one not registered).
+  std::vector<VehicleError> errors(const std::string& vehicle_id) const;
   Engagement engagement(const std::string& vehicle_id) const;
   /// The configured EKF origin of a registered vehicle (VehicleLink::gps_origin); nullopt when it
   /// has none or is not registered.
@@ -232,6 +251,7 @@ class Fleet {
     Autopilot autopilot = Autopilot::ardupilot;
     std::optional<GpsOrigin> gps_origin;
     std::string map_name;
+    std::vector<VehicleError> errors;
   };
   Commander* commander_for(const std::string& vehicle_id) const;  // lock held
   /// Lock held: commander_for, counted as a call in flight (null: nothing counted). Each non-null

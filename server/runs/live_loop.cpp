@@ -37,6 +37,15 @@ std::vector<std::pair<std::string, std::string>> mission_edges(const MissionSpec
   return edges;
 }
 
+/// A vehicle's error in its own words: "FATAL orderError: edge e3 not reachable (topic=order,
+/// orderId=o1)".
+std::string error_words(const VehicleError& e) {
+  std::string out = std::string(e.fatal ? "FATAL " : "WARNING ") + e.type;
+  if (!e.description.empty()) out += ": " + e.description;
+  if (!e.references.empty()) out += " (" + e.references + ")";
+  return out;
+}
+
 }  // namespace
 
 LiveLoop::LiveLoop(Simulator& sim, ActiveRun& run, Fleet& fleet,
@@ -58,6 +67,7 @@ LiveLoop::LiveLoop(Simulator& sim, ActiveRun& run, Fleet& fleet,
   for (std::size_t i : external_) own_ids_.insert(vehicle_id(i));
   last_seq_.assign(n, 0);
   link_.assign(n, LinkState::ok);
+  errors_.assign(n, {});
   last_cmd_.assign(n, Clock::time_point{});
   fresh_.assign(n, 0);
   if (!relay_) return;
@@ -176,6 +186,7 @@ bool LiveLoop::iterate() {
   const auto now = Clock::now();
   if (sim_.finished() || run_.cancel || abort_requested_) return false;
   const std::uint64_t updates_at_start = fleet_.pose_updates();
+  watch_errors();
   pause_or_resume(now, watch_links(now));
   if (run_.paused) {
     keep_stopped(now);
@@ -213,16 +224,39 @@ void LiveLoop::link_alarms(std::size_t i, LinkState from, LinkState to) {
   const std::string& v = vehicle_id(i);
   const WatchdogParams& w = fleet_.watchdog();
   if (to == LinkState::stale) {
-    hooks_.raise_alarm(AlarmKind::link_stale, v,
-                       "vehicle " + v + " not heard for " + fmt_seconds(w.stale_after_s));
+    hooks_.raise_alarm({AlarmKind::link_stale, v,
+                        "vehicle " + v + " not heard for " + fmt_seconds(w.stale_after_s), "",
+                        std::nullopt});
   } else if (to == LinkState::lost) {
-    hooks_.raise_alarm(AlarmKind::link_lost, v,
-                       "vehicle " + v + " lost (not heard for " + fmt_seconds(w.lost_after_s) +
-                           "); the run is paused");
+    hooks_.raise_alarm({AlarmKind::link_lost, v,
+                        "vehicle " + v + " lost (not heard for " + fmt_seconds(w.lost_after_s) +
+                            "); the run is paused",
+                        "", std::nullopt});
   }
   if (to != LinkState::stale && from == LinkState::stale)
-    hooks_.clear_alarm(AlarmKind::link_stale, v);
-  if (to == LinkState::ok) hooks_.clear_alarm(AlarmKind::link_lost, v);
+    hooks_.clear_alarm(AlarmKind::link_stale, v, "");
+  if (to == LinkState::ok) hooks_.clear_alarm(AlarmKind::link_lost, v, "");
+}
+
+void LiveLoop::watch_errors() {
+  for (std::size_t i : external_) {
+    const std::string& v = vehicle_id(i);
+    std::map<std::string, VehicleError> now;
+    for (const VehicleError& e : fleet_.errors(v)) now.try_emplace(e.type, e);
+    for (const auto& [type, e] : now) {
+      if (errors_[i].count(type) > 0) continue;
+      const std::string words = error_words(e);
+      emit(e.order_rejection ? "order_rejected" : "vehicle_error", v, words);
+      hooks_.raise_alarm({AlarmKind::vehicle_error, v, "vehicle " + v + " reports " + words, type,
+                          e.fatal ? AlarmSeverity::critical : AlarmSeverity::warning});
+    }
+    for (const auto& [type, e] : errors_[i]) {
+      if (now.count(type) > 0) continue;
+      emit("vehicle_error_cleared", v, type);
+      hooks_.clear_alarm(AlarmKind::vehicle_error, v, type);
+    }
+    errors_[i] = std::move(now);
+  }
 }
 
 void LiveLoop::set_paused(bool paused) {

@@ -25,7 +25,9 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
@@ -47,6 +49,15 @@ struct LiveLoopTiming {
   double max_step_s = 0.2;     ///< a longer gap between steps is stepped as this
 };
 
+/// An alarm the loop raises about one of the run's vehicles.
+struct VehicleAlarm {
+  AlarmKind kind = AlarmKind::link_stale;
+  std::string vehicle;
+  std::string message;
+  std::string condition;                  ///< AlarmRecord::condition ("" = the kind alone)
+  std::optional<AlarmSeverity> severity;  ///< nullopt = the kind's
+};
+
 /// What the loop asks of the run manager; each is called under the loop's mutex.
 struct LiveLoopHooks {
   /// Records the vehicles' samples and the events of the last step (store + live log).
@@ -57,10 +68,11 @@ struct LiveLoopHooks {
   std::function<void(LiveEvent)> emit;
   /// Relay mode: the run's relay edges, (to, from), into the Fleet.
   std::function<void(std::vector<std::pair<std::string, std::string>>)> set_relay_edges;
-  /// The alarm of `kind` about one of the run's vehicles is raised / its condition is over.
-  std::function<void(AlarmKind kind, const std::string& vehicle, const std::string& message)>
-      raise_alarm;
-  std::function<void(AlarmKind kind, const std::string& vehicle)> clear_alarm;
+  /// An alarm about one of the run's vehicles is raised / the condition of (kind, vehicle,
+  /// condition) is over.
+  std::function<void(const VehicleAlarm&)> raise_alarm;
+  std::function<void(AlarmKind kind, const std::string& vehicle, const std::string& condition)>
+      clear_alarm;
 };
 
 class LiveLoop {
@@ -92,6 +104,10 @@ class LiveLoop {
   bool iterate();
   std::string watch_links(Clock::time_point now);  ///< link transitions; returns the lost vehicles
   void link_alarms(std::size_t i, LinkState from, LinkState to);  ///< the link's alarms follow it
+  /// The errors the vehicles report (Fleet::errors): each new errorType of a vehicle is an event
+  /// (`vehicle_error` or `order_rejected`) and a vehicle_error alarm, each one gone an event
+  /// `vehicle_error_cleared` and the alarm cleared.
+  void watch_errors();
   void pause_or_resume(Clock::time_point now, const std::string& lost);
   void set_paused(bool paused);              ///< under the run's control_mutex
   void keep_stopped(Clock::time_point now);  ///< paused: stop repeated, the world published
@@ -125,9 +141,11 @@ class LiveLoop {
 
   mutable std::mutex mu_;
   // Loop state (under mu_; per-vehicle vectors are indexed like sim_.vehicles()).
-  bool done_ = false;                        ///< the loop is over (no more iterations)
-  std::vector<std::uint64_t> last_seq_;      ///< seq of the last pose fed to the sim
-  std::vector<LinkState> link_;              ///< link state at the last watchdog pass
+  bool done_ = false;                    ///< the loop is over (no more iterations)
+  std::vector<std::uint64_t> last_seq_;  ///< seq of the last pose fed to the sim
+  std::vector<LinkState> link_;          ///< link state at the last watchdog pass
+  /// The errors each vehicle reported at the last pass, by errorType (the first of each type).
+  std::vector<std::map<std::string, VehicleError>> errors_;
   std::vector<Clock::time_point> last_cmd_;  ///< when it was last commanded
   std::vector<std::uint8_t> fresh_;          ///< a new pose came in this iteration
   Clock::time_point t_last_;                 ///< the last step (the pause is not simulated time)

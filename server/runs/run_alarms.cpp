@@ -31,13 +31,14 @@ void RunManager::open_alarms() {
 }
 
 void RunManager::raise_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle,
-                             const std::string& message) {
-  alarms_->raise(kind, {run_id, vehicle}, message, wall_ms());
+                             const std::string& message, const std::string& condition,
+                             std::optional<AlarmSeverity> severity) {
+  alarms_->raise(kind, {run_id, vehicle}, message, wall_ms(), {condition, severity});
 }
 
-void RunManager::clear_alarm(AlarmKind kind, const std::string& run_id,
-                             const std::string& vehicle) {
-  alarms_->clear(kind, {run_id, vehicle}, wall_ms());
+void RunManager::clear_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle,
+                             const std::string& condition) {
+  alarms_->clear(kind, {run_id, vehicle}, wall_ms(), condition);
 }
 
 void RunManager::step_alarms(const Simulator& sim, ActiveRun& run) {

@@ -74,9 +74,10 @@ void RunManager::run_job(const RunPtr& run_ptr, StationScenario scenario) {
   else
     run_headless(*sim, run, t0);
   const double wall_s = std::chrono::duration<double>(clock_type::now() - t0).count();
-  stop_external(run);
+  const Outcome out = outcome_of(*sim, abort_requested_, run.cancel);
+  stop_external(run, out.status != RunStatus::succeeded);
   run.paused = false;
-  end_run(run_ptr, *sim, wall_s);
+  end_run(run_ptr, *sim, wall_s, out.status, out.why);
 }
 
 std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, StationScenario scenario,
@@ -213,11 +214,12 @@ void RunManager::run_live(Simulator& sim, ActiveRun& run) {
     run.relay_edges = std::move(edges);
     update_fleet_locked();
   };
-  hooks.raise_alarm = [&](AlarmKind kind, const std::string& vehicle, const std::string& message) {
-    raise_alarm(kind, run.id, vehicle, message);
+  hooks.raise_alarm = [&](const VehicleAlarm& a) {
+    raise_alarm(a.kind, run.id, a.vehicle, a.message, a.condition, a.severity);
   };
-  hooks.clear_alarm = [&](AlarmKind kind, const std::string& vehicle) {
-    clear_alarm(kind, run.id, vehicle);
+  hooks.clear_alarm = [&](AlarmKind kind, const std::string& vehicle,
+                          const std::string& condition) {
+    clear_alarm(kind, run.id, vehicle, condition);
   };
   const LiveLoopTiming timing{options_.command_period_s, options_.stop_period_s,
                               options_.max_step_s};
@@ -233,7 +235,7 @@ void RunManager::record_samples(const Simulator& sim, const std::string& run_id)
                 "telemetry samples dropped: the database writer's queue is full");
 }
 
-void RunManager::stop_external(ActiveRun& run) {
+void RunManager::stop_external(ActiveRun& run, bool cancel_orders) {
   Fleet* fleet = options_.fleet;
   if (!fleet) return;
   {
@@ -242,10 +244,12 @@ void RunManager::stop_external(ActiveRun& run) {
     update_fleet_locked();
   }
   for (const ExternalVehicle& v : run.external) fleet->stop(v.spec.id);
+  if (cancel_orders)
+    for (const ExternalVehicle& v : run.external) fleet->cancel_order(v.spec.id);
 }
 
 void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
-  stop_external(*run);
+  stop_external(*run, false);  // no mission was sent yet
   const bool canceled = run->cancel && !abort_requested_;
   const RunStatus st = abort_requested_ ? RunStatus::aborted
                        : canceled       ? RunStatus::canceled
@@ -259,10 +263,11 @@ void RunManager::end_unstarted(const RunPtr& run, const std::string& why) {
   events_.push(ended);
 }
 
-void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wall_s) {
+void RunManager::end_run(const RunPtr& run_ptr, const Simulator& sim, double wall_s,
+                         RunStatus status, const std::optional<std::string>& why) {
   ActiveRun& run = *run_ptr;
   const std::string& id = run.id;
-  const Outcome out = outcome_of(sim, abort_requested_, run.cancel);
+  const Outcome out{status, why};
   if (out.status == RunStatus::canceled) emit(id, sim.time(), "operator_action", "", "cancel");
   const LiveEvent ended{0,  id, sim.time(),           0, "state_change",
                         "", "", to_string(out.status)};  // see emit()

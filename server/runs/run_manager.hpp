@@ -175,9 +175,12 @@ class RunManager {
 
   // Alarms (server/runs/run_alarms.cpp).
   void open_alarms();  ///< at create(): the store's open alarms; those of runs are cleared
+  /// `condition`: AlarmRecord::condition ("" = the kind alone); `severity`: nullopt = the kind's.
   void raise_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle,
-                   const std::string& message);
-  void clear_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle);
+                   const std::string& message, const std::string& condition = {},
+                   std::optional<AlarmSeverity> severity = std::nullopt);
+  void clear_alarm(AlarmKind kind, const std::string& run_id, const std::string& vehicle,
+                   const std::string& condition = {});
   /// The alarms of the last step's events (collisions) and of the vehicles' guidance (no free
   /// direction for longer than options_.alarms says).
   void step_alarms(const Simulator& sim, ActiveRun& run);
@@ -195,13 +198,15 @@ class RunManager {
   double shown_sim_time(const ActiveRun& run) const;
   /// The end of a run: its alarms cleared; failed: a run_failed alarm (raised, then cleared).
   void end_alarms(const std::string& run_id, RunStatus status, const std::string& why);
-  /// End of a run, whatever its status: no relay edges, every external vehicle told to stop.
-  void stop_external(ActiveRun& run);
+  /// End of a run, whatever its status: no relay edges, every external vehicle told to stop;
+  /// `cancel_orders` (a run that did not succeed): then told to drop its mission (cancelOrder).
+  void stop_external(ActiveRun& run, bool cancel_orders);
   /// A run that failed (or was canceled) before its simulator ran: status and event.
   void end_unstarted(const RunPtr& run, const std::string& why);
   /// A run that ran: its outcome, summary, final grid and status, in the order a client relies
   /// on (samples, then the run released, then the status, then the live event).
-  void end_run(const RunPtr& run, const Simulator& sim, double wall_s);
+  void end_run(const RunPtr& run, const Simulator& sim, double wall_s, RunStatus status,
+               const std::optional<std::string>& why);
   /// The final grid quantised, stored with the run, and returned to be shown.
   std::shared_ptr<const GridSnapshot> store_final_grid(const Simulator& sim,
                                                        const std::string& run_id);

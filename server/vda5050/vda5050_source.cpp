@@ -25,6 +25,31 @@ std::string errors_text(const std::vector<Error>& errors) {
   return out;
 }
 
+/// Whether an error refuses an order of ours: it refers to the `order` topic (vda-5050-lib and
+/// the 2.0 text's errorReferences), or its errorType is one of 2.0's order errors.
+bool refuses_order(const Error& e) {
+  for (const Reference& r : e.errorReferences)
+    if (r.referenceKey == "topic") return r.referenceValue == "order";
+  return e.errorType == "orderError" || e.errorType == "orderUpdateError" ||
+         e.errorType == "noRouteError";
+}
+
+/// The vehicle's errors as the Fleet keeps them (server/link/fleet.hpp VehicleError).
+std::vector<VehicleError> fleet_errors(const std::vector<Error>& errors) {
+  std::vector<VehicleError> out;
+  for (const Error& e : errors) {
+    VehicleError v;
+    v.type = e.errorType;
+    v.fatal = e.errorLevel == ErrorLevel::FATAL;
+    v.description = e.errorDescription.value_or("");
+    for (const Reference& r : e.errorReferences)
+      v.references += (v.references.empty() ? "" : ", ") + r.referenceKey + "=" + r.referenceValue;
+    v.order_rejection = refuses_order(e);
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
 /// The first issue of a refused message, for the Fleet's counters.
 std::string problem_text(const Problem& p) {
   std::string out = p.detail;
@@ -139,15 +164,19 @@ void Vda5050Source::on_message(const std::string& topic, std::string_view payloa
 }
 
 void Vda5050Source::on_state(const std::string& id, const std::string& address, const State& s) {
-  const std::string errors = errors_text(s.errors);
+  std::vector<VehicleError> errors = fleet_errors(s.errors);
   bool changed = false;
   {
     std::lock_guard lock(mutex_);
     Peer& p = peer(address);
     changed = p.last_errors != errors;
-    p.last_errors = errors;
+    if (changed) p.last_errors = errors;
   }
-  if (changed) fleet_.set_detail(id, errors.empty() ? "no errors" : errors);
+  if (changed) {
+    const std::string text = errors_text(s.errors);
+    fleet_.set_detail(id, text.empty() ? "no errors" : text);
+    fleet_.set_errors(id, std::move(errors));  // the run's events and alarms (LiveLoop)
+  }
   if (s.agvPosition) feed_pose(id, address, *s.agvPosition, s.velocity);
 }
 
@@ -161,7 +190,11 @@ void Vda5050Source::on_connection(const std::string& id, const std::string& addr
   const bool online = c.connectionState == ConnectionState::ONLINE;
   {
     std::lock_guard lock(mutex_);
-    peer(address).online = online;
+    Peer& p = peer(address);
+    // Back after a broken connection (a clean session: what was sent meanwhile is lost): its
+    // pause mode is not known, so the next stop sends startPause again.
+    if (online && !p.online) p.paused = false;
+    p.online = online;
   }
   fleet_.set_detail(id, "connection " + std::string(name_of(c.connectionState)));
 }
@@ -286,10 +319,18 @@ void Vda5050Source::send_mission(const std::string& vehicle_id, const MissionSpe
 
 void Vda5050Source::forward_state(const std::string& to, const std::string& from,
                                   const ExternalPose& state) {
-  std::optional<Order> update;
   {
     std::lock_guard lock(mutex_);
     if (from != leader_) return;  // the slots are the leader's: other edges carry nothing here
+  }
+  const std::string address = address_of(to);
+  std::optional<Order> update;
+  {
+    std::lock_guard lock(mutex_);
+    // An update sent to a vehicle that is away is lost, and the next one would stitch on a base
+    // it never got (vda-5050-lib: "stitching order base not extending active order base"):
+    // its order grows again when it is back, from the last base it received.
+    if (auto it = peers_.find(address); it != peers_.end() && !it->second.online) return;
     update = formation_.on_leader_pose(to, state.pose);
   }
   if (!update || !publish_order(to, std::move(*update))) return;

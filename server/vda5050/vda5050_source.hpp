@@ -16,6 +16,7 @@
 #include <mutex>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "server/core/result.hpp"
 #include "server/link/fleet.hpp"
@@ -76,7 +77,8 @@ class Vda5050Source final : public Commander {
   /// A VDA 5050 vehicle needs no arming: engaged at once.
   void engage(const std::string& vehicle_id) override;
   /// Relay mode: a pose of the leader extends follower `to`'s rolling order along its slot
-  /// (FormationOrders); poses of other vehicles carry nothing.
+  /// (FormationOrders); poses of other vehicles carry nothing, nor do they while `to` is not
+  /// ONLINE (an update it misses would break the stitching of the next one).
   void forward_state(const std::string& to, const std::string& from,
                      const ExternalPose& state) override;
   /// Relay mode: the leader's route order, or a follower's first rolling order (its slot from
@@ -85,8 +87,8 @@ class Vda5050Source final : public Commander {
   void send_mission(const std::string& vehicle_id, const MissionSpec& mission) override;
   /// `stopPause` (pause mode off) when the vehicle was paused by a stop.
   void resume_mission(const std::string& vehicle_id) override;
-  /// `cancelOrder`.
-  void cancel_order(const std::string& vehicle_id);
+  /// `cancelOrder` (the run that sent the order ended without success).
+  void cancel_order(const std::string& vehicle_id) override;
 
   /// Messages arrive here from the client's network thread (public for the tests).
   void on_message(const std::string& topic, std::string_view payload);
@@ -96,9 +98,9 @@ class Vda5050Source final : public Commander {
   struct Peer {
     std::unique_ptr<HeaderCounter> headers;
     bool online = true;   ///< last connection message ONLINE (or none yet)
-    bool paused = false;  ///< a startPause went out and no stopPause since
-    std::string last_errors;
-    std::string map_id;  ///< the mapId of its last accepted position
+    bool paused = false;  ///< a startPause went out and no stopPause since (nor a reconnection)
+    std::vector<VehicleError> last_errors;  ///< as last handed to the Fleet
+    std::string map_id;                     ///< the mapId of its last accepted position
   };
   Vda5050Source(Vda5050SourceOptions options, Fleet& fleet);
   void on_state(const std::string& id, const std::string& address, const State& s);

@@ -1,8 +1,9 @@
 // The VDA 5050 source (server/vda5050/vda5050_source) against a real broker: positions of the
 // registered vehicles into the Fleet (state and visualization), the mapId rule, refused and
-// unregistered messages, a connection OFFLINE silencing the vehicle for the watchdog, and the
-// Commander: stop = one startPause (2.0: pause mode on), resume = one stopPause (off), cancel =
-// cancelOrder, sent with the 2.0 key `actions`.
+// unregistered messages, the vehicle's errors for the run, a connection OFFLINE silencing the
+// vehicle for the watchdog, and the Commander: stop = one startPause (2.0: pause mode on), resume
+// = one stopPause (off), cancel = cancelOrder, sent with the 2.0 key `actions`; no order update
+// to a vehicle that is away.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -144,6 +145,23 @@ TEST_F(Vda5050SourceTest, ErrorsInTheVehiclesWordsMalformedAndUnregistered) {
         return true;
     return false;
   }));
+  // The errors as the run reads them (Fleet::errors, the run's events and alarms): an order
+  // error refuses an order; an error referring to another topic does not.
+  ASSERT_EQ(fleet_.errors("agv1").size(), 1u);
+  EXPECT_EQ(fleet_.errors("agv1")[0],
+            (VehicleError{"orderError", false, "edge e3 not reachable", "", true}));
+  publish("state", state_json(1.0, "site",
+                              R"([{"errorType":"validationError","errorLevel":"FATAL",
+                                  "errorReferences":[{"referenceKey":"topic","referenceValue":
+                                  "instantActions"},{"referenceKey":"headerId","referenceValue":"4"}]}])"));
+  ASSERT_TRUE(wait_until([&] {
+    const auto e = fleet_.errors("agv1");
+    return e.size() == 1 && e[0].type == "validationError";
+  }));
+  EXPECT_EQ(fleet_.errors("agv1")[0],
+            (VehicleError{"validationError", true, "", "topic=instantActions, headerId=4", false}));
+  publish("state", state_json(1.0, "site"));
+  ASSERT_TRUE(wait_until([&] { return fleet_.errors("agv1").empty(); }));
   publish("state", R"({"headerId":"one"})");
   ASSERT_TRUE(wait_until([&] { return source_->stats().malformed == 1; }));
   ASSERT_TRUE(vehicle_->publish("uagv/v2/acme/ghost/state", state_json(0, "site"), 0, false).ok());
@@ -166,6 +184,23 @@ TEST_F(Vda5050SourceTest, OfflineSilencesTheVehicleUntilOnline) {
   publish("connection", connection_json("ONLINE"));
   publish("state", state_json(2.0, "site"));
   ASSERT_TRUE(wait_until([&] { return fleet_.pose("agv1").has_value(); }));
+}
+
+TEST_F(Vda5050SourceTest, BackAfterABrokenConnectionTheNextStopPausesAgain) {
+  // While away it missed what was sent (a clean session): its pause mode is not known.
+  EXPECT_TRUE(fleet_.stop("agv1"));
+  ASSERT_TRUE(inbox_.wait_count(1));
+  publish("connection", connection_json("CONNECTIONBROKEN"));
+  publish("connection", connection_json("ONLINE"));
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& v : fleet_.vehicles())
+      if (v.id == "agv1" && v.detail == "connection ONLINE") return true;
+    return false;
+  }));
+  EXPECT_TRUE(fleet_.stop("agv1"));
+  ASSERT_TRUE(inbox_.wait_count(2));
+  std::lock_guard lock(inbox_.m);
+  EXPECT_EQ(inbox_.actions[1]["actions"][0]["actionType"], "startPause");
 }
 
 TEST_F(Vda5050SourceTest, StopStartsPauseOnceResumeStopsItOnceCancelOrder) {
@@ -211,7 +246,29 @@ TEST_F(Vda5050SourceTest, RelayLeaderRouteOrderAndFollowerRollingUpdates) {
   ASSERT_TRUE(inbox_.wait_count(3));
   ASSERT_TRUE(wait_until([&] { return source_->stats().order_updates == 1; }));
   EXPECT_GT(source_->stats().order_latency_ns_max, 0u);
+  // The follower away: no update (it would miss it and refuse the next); back, one update
+  // stitched on the last base it received.
+  publish("connection", connection_json("CONNECTIONBROKEN"), "agv2");
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& v : fleet_.vehicles())
+      if (v.id == "agv2" && v.detail == "connection CONNECTIONBROKEN") return true;
+    return false;
+  }));
+  publish("state", state_json(2.0, "site"), "agv1");
+  ASSERT_TRUE(wait_until([&] { return std::abs(fleet_.pose("agv1")->pose.x - 2.0) < 1e-9; }));
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(source_->stats().order_updates, 1u);
+  publish("connection", connection_json("ONLINE"), "agv2");
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& v : fleet_.vehicles())
+      if (v.id == "agv2" && v.detail == "connection ONLINE") return true;
+    return false;
+  }));
+  publish("state", state_json(3.0, "site"), "agv1");
+  ASSERT_TRUE(inbox_.wait_count(4));
   std::lock_guard lock(inbox_.m);
+  EXPECT_EQ(inbox_.actions[3]["orderUpdateId"], 2);
+  EXPECT_EQ(inbox_.actions[3]["nodes"][0], inbox_.actions[2]["nodes"].back());  // the stitch
   const json& leader = inbox_.actions[0];
   EXPECT_EQ(leader["serialNumber"], "agv1");
   ASSERT_EQ(leader["nodes"].size(), 2u);  // its pose, the waypoint
