@@ -375,7 +375,7 @@ void parse_vehicles(const json& j, Problems& p, StationScenario& s) {
     VehicleLink l;
     if (read_object(j[i], vp, p,
                     {"id", "pose", "body_radius_m", "source", "system_id", "body", "autopilot",
-                     "gps_origin", "manufacturer", "serial_number"})) {
+                     "gps_origin", "manufacturer", "serial_number", "map_id"})) {
       if (const json* m = required(j[i], vp, "id", p)) read_string(*m, vp + "/id", p, v.id);
       if (const json* m = required(j[i], vp, "pose", p))
         read_pose(*m, vp + "/pose", p, v.initial_pose);
@@ -402,6 +402,10 @@ void parse_vehicles(const json& j, Problems& p, StationScenario& s) {
                                 std::pair{"serial_number", &l.serial_number}})
         if (const json* m = vda ? required(j[i], vp, key, p) : member(j[i], key))
           read_string(*m, vp + "/" + key, p, *field);
+      if (const json* m = member(j[i], "map_id")) {
+        if (read_string(*m, vp + "/map_id", p, l.map_id) && l.map_id.empty())
+          p.fail(vp + "/map_id", "must be a non-empty string (or left out: the world's map)");
+      }
       if (!source_ok)
         p.broken.push_back(vp);  // source unknown: its dependent checks would only echo it
       // Canonical form: a JSON vehicle's body is spelled out (default: the id).

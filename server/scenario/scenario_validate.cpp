@@ -250,6 +250,7 @@ void check_vda5050(const VehicleSpec& v, const VehicleLink& l, const std::string
   if (v.source != VehicleSource::vda5050) {
     if (!l.manufacturer.empty()) only_for_source(v, vp, "manufacturer", "vda5050", p);
     if (!l.serial_number.empty()) only_for_source(v, vp, "serial_number", "vda5050", p);
+    if (!l.map_id.empty()) only_for_source(v, vp, "map_id", "vda5050", p);
     return;
   }
   check_topic_level(l.manufacturer, vp + "/manufacturer", p);

@@ -88,6 +88,7 @@ json vehicle_to_json(const VehicleSpec& v, const VehicleLink& l) {
   if (v.source == VehicleSource::vda5050) {
     jv["manufacturer"] = l.manufacturer;
     jv["serial_number"] = l.serial_number;
+    if (!l.map_id.empty()) jv["map_id"] = l.map_id;
   }
   return jv;
 }

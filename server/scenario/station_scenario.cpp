@@ -21,7 +21,11 @@ VehicleLink StationScenario::link_of(std::string_view id) const {
 std::vector<ExternalVehicle> StationScenario::external_vehicles() const {
   std::vector<ExternalVehicle> out;
   for (const VehicleSpec& v : vehicles)
-    if (v.source != VehicleSource::sim) out.push_back({v, link_of(v.id), world.map_name});
+    if (v.source != VehicleSource::sim) {
+      VehicleLink l = link_of(v.id);
+      std::string map = l.map_id.empty() ? world.map_name : l.map_id;
+      out.push_back({v, std::move(l), std::move(map)});
+    }
   return out;
 }
 

@@ -43,6 +43,9 @@ struct VehicleLink {
   /// (`uagv/v2/{manufacturer}/{serial_number}/state`); both required, non-empty, no '/', '+', '#'.
   std::string manufacturer{};
   std::string serial_number{};
+  /// vda5050 only: the VDA 5050 `mapId` the vehicle drives on ("" = the world's map name): its
+  /// positions must be on it and the nodes of its orders carry it (docs/vda5050.md).
+  std::string map_id{};
   bool operator==(const VehicleLink&) const = default;
 };
 
@@ -50,8 +53,9 @@ struct VehicleLink {
 struct ExternalVehicle {
   VehicleSpec spec;
   VehicleLink link;
-  /// The scenario world's map name (World::map_name, "" = none): the map the vehicle's reported
-  /// positions must be on (VDA 5050 `mapId`, docs/vda5050.md "Positions and maps").
+  /// The map the vehicle's reported positions must be on and its orders' nodes name (VDA 5050
+  /// `mapId`, docs/vda5050.md): its link's map_id, else the scenario world's map name
+  /// (World::map_name); "" = none named.
   std::string map_name{};
   /// The name its JSON pose packets carry: link.body, or the id when that is empty; for a VDA 5050
   /// vehicle "{manufacturer}/{serial_number}" (its topic levels, unique per broker).

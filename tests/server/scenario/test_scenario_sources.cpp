@@ -266,5 +266,26 @@ TEST(ScenarioSources, Vda5050KeysRequiredTopicSafeAndUnique) {
               "/vehicles/0/serial_number", "only used with source 'vda5050' (source is 'json')");
 }
 
+TEST(ScenarioSources, Vda5050MapIdPerVehicleOrTheWorldsMap) {
+  const json m = scenario_json("paper_vda5050");
+  const Result<StationScenario> own = with(m, "/vehicles/1/map_id", "hall-2");
+  ASSERT_TRUE(own.ok()) << problems_of(own);
+  EXPECT_EQ(own->link_of("agv2").map_id, "hall-2");
+  const std::vector<ExternalVehicle> ext = own->external_vehicles();
+  EXPECT_EQ(ext[1].map_name, "hall-2");             // its own
+  EXPECT_EQ(ext[0].map_name, own->world.map_name);  // the world's (none here)
+  const json dump = scenario_to_json(*own);
+  EXPECT_EQ(dump["vehicles"][1]["map_id"], "hall-2");
+  EXPECT_FALSE(dump["vehicles"][0].contains("map_id"));  // left out: written as left out
+  const Result<StationScenario> again = parse_scenario(dump.dump());
+  ASSERT_TRUE(again.ok()) << problems_of(again);
+  EXPECT_EQ(scenario_to_json(*again).dump(), dump.dump());
+  expect_only(with(m, "/vehicles/1/map_id", ""), "/vehicles/1/map_id",
+              "must be a non-empty string");
+  expect_only(with(m, "/vehicles/1/map_id", 3), "/vehicles/1/map_id", "expected a string");
+  expect_only(with(scenario_json("paper_json"), "/vehicles/0/map_id", "hall-2"),
+              "/vehicles/0/map_id", "only used with source 'vda5050' (source is 'json')");
+}
+
 }  // namespace
 }  // namespace agv
