@@ -141,6 +141,13 @@ add_test(NAME vda5050.formation
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(vda5050.formation PROPERTIES LABELS vda5050 TIMEOUT 90
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
+# One vehicle's broker connection lost mid-run: stale, lost, the others paused, the alarm
+# acknowledged, the run resumed and completed (about 25 s).
+add_test(NAME vda5050.link_loss
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_link_loss.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vda5050.link_loss PROPERTIES LABELS vda5050 TIMEOUT 120
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's
 # schemas (npm @foxglove/schemas); label interop.
