@@ -247,7 +247,10 @@ void LiveLoop::watch_errors() {
       if (errors_[i].count(type) > 0) continue;
       const std::string words = error_words(e);
       emit(e.order_rejection ? "order_rejected" : "vehicle_error", v, words);
-      hooks_.raise_alarm({AlarmKind::vehicle_error, v, "vehicle " + v + " reports " + words, type,
+      std::string message = "vehicle " + v;
+      message += " reports ";
+      message += words;
+      hooks_.raise_alarm({AlarmKind::vehicle_error, v, std::move(message), type,
                           e.fatal ? AlarmSeverity::critical : AlarmSeverity::warning});
     }
     for (const auto& [type, e] : errors_[i]) {
