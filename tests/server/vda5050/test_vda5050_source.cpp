@@ -110,6 +110,14 @@ class Vda5050SourceTest : public ::testing::Test {
     }
     return true;
   }
+  /// Waits until the vehicle's detail in the Fleet is `detail`.
+  bool wait_detail(const std::string& id, const std::string& detail) {
+    return wait_until([&] {
+      for (const auto& v : fleet_.vehicles())
+        if (v.id == id && v.detail == detail) return true;
+      return false;
+    });
+  }
   void publish(const std::string& subtopic, const std::string& payload,
                const std::string& serial = "agv1") {
     ASSERT_TRUE(
@@ -171,11 +179,7 @@ TEST_F(Vda5050SourceTest, ErrorsInTheVehiclesWordsMalformedAndUnregistered) {
 
 TEST_F(Vda5050SourceTest, OfflineSilencesTheVehicleUntilOnline) {
   publish("connection", connection_json("CONNECTIONBROKEN"));
-  ASSERT_TRUE(wait_until([&] {
-    for (const auto& v : fleet_.vehicles())
-      if (v.id == "agv1" && v.detail == "connection CONNECTIONBROKEN") return true;
-    return false;
-  }));
+  ASSERT_TRUE(wait_detail("agv1", "connection CONNECTIONBROKEN"));
   publish("visualization", R"({"headerId":3,"timestamp":"2026-01-01T00:00:00.000Z",
     "version":"2.0.0","manufacturer":"acme","serialNumber":"agv1",
     "agvPosition":{"x":4,"y":0,"theta":0,"mapId":"site","positionInitialized":true}})");
@@ -192,11 +196,7 @@ TEST_F(Vda5050SourceTest, BackAfterABrokenConnectionTheNextStopPausesAgain) {
   ASSERT_TRUE(inbox_.wait_count(1));
   publish("connection", connection_json("CONNECTIONBROKEN"));
   publish("connection", connection_json("ONLINE"));
-  ASSERT_TRUE(wait_until([&] {
-    for (const auto& v : fleet_.vehicles())
-      if (v.id == "agv1" && v.detail == "connection ONLINE") return true;
-    return false;
-  }));
+  ASSERT_TRUE(wait_detail("agv1", "connection ONLINE"));
   EXPECT_TRUE(fleet_.stop("agv1"));
   ASSERT_TRUE(inbox_.wait_count(2));
   std::lock_guard lock(inbox_.m);
@@ -249,21 +249,13 @@ TEST_F(Vda5050SourceTest, RelayLeaderRouteOrderAndFollowerRollingUpdates) {
   // The follower away: no update (it would miss it and refuse the next); back, one update
   // stitched on the last base it received.
   publish("connection", connection_json("CONNECTIONBROKEN"), "agv2");
-  ASSERT_TRUE(wait_until([&] {
-    for (const auto& v : fleet_.vehicles())
-      if (v.id == "agv2" && v.detail == "connection CONNECTIONBROKEN") return true;
-    return false;
-  }));
+  ASSERT_TRUE(wait_detail("agv2", "connection CONNECTIONBROKEN"));
   publish("state", state_json(2.0, "site"), "agv1");
   ASSERT_TRUE(wait_until([&] { return std::abs(fleet_.pose("agv1")->pose.x - 2.0) < 1e-9; }));
   std::this_thread::sleep_for(100ms);
   EXPECT_EQ(source_->stats().order_updates, 1u);
   publish("connection", connection_json("ONLINE"), "agv2");
-  ASSERT_TRUE(wait_until([&] {
-    for (const auto& v : fleet_.vehicles())
-      if (v.id == "agv2" && v.detail == "connection ONLINE") return true;
-    return false;
-  }));
+  ASSERT_TRUE(wait_detail("agv2", "connection ONLINE"));
   publish("state", state_json(3.0, "site"), "agv1");
   ASSERT_TRUE(inbox_.wait_count(4));
   std::lock_guard lock(inbox_.m);
