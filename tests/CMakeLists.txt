@@ -32,7 +32,8 @@ set(AGV_TESTS_server
   server/link/test_mavlink_source_missions.cpp server/link/test_mavlink_source_emulator.cpp
   server/link/test_command_sender.cpp server/link/test_mission_upload.cpp
   server/link/test_fence_upload.cpp
-  server/runs/test_fleet_runs.cpp server/runs/test_event_log.cpp
+  server/runs/test_fleet_runs.cpp server/runs/test_run_vehicle_errors.cpp
+  server/runs/test_event_log.cpp
   server/api/test_api.cpp server/api/test_router.cpp server/api/test_formations.cpp
   server/api/test_alarms_api.cpp server/api/test_roles_api.cpp
   server/api/test_site_maps.cpp server/api/test_route_preview.cpp server/api/test_zones_api.cpp
@@ -148,6 +149,13 @@ add_test(NAME vda5050.formation
   COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_formation.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(vda5050.formation PROPERTIES LABELS vda5050 TIMEOUT 90
+  ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
+# One vehicle's broker connection lost mid-run: stale, lost, the others paused, the alarm
+# acknowledged, the run resumed and completed (about 25 s).
+add_test(NAME vda5050.link_loss
+  COMMAND ${AGV_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/vda5050/vda5050_link_loss.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(vda5050.link_loss PROPERTIES LABELS vda5050 TIMEOUT 120
   ENVIRONMENT "AGV_BINARY=$<TARGET_FILE:agv-station>")
 
 # A stored run exported as MCAP, read back by npm @mcap/core and validated against Foxglove's

@@ -29,6 +29,7 @@ enum class AlarmKind {
   zone_overspeed,     ///< a vehicle in a slow zone is faster than its limit
   /// a MAVLink vehicle did not take the keep-out zones as its own fence
   fence_upload_failed,
+  vehicle_error,      ///< a vehicle reports an error of its own (VDA 5050 state.errors)
 };
 
 enum class AlarmSeverity { info, warning, critical };
@@ -62,6 +63,8 @@ inline constexpr AlarmKindInfo kAlarmKinds[] = {
     {AlarmKind::zone_breach, "zone_breach", AlarmSeverity::critical, true},
     {AlarmKind::zone_overspeed, "zone_overspeed", AlarmSeverity::warning, false},
     {AlarmKind::fence_upload_failed, "fence_upload_failed", AlarmSeverity::warning, false},
+    // The kind's severity is that of a WARNING; a FATAL error is raised critical (its level).
+    {AlarmKind::vehicle_error, "vehicle_error", AlarmSeverity::warning, false},
 };
 
 inline constexpr EnumName<AlarmSeverity> kAlarmSeverityNames[] = {
@@ -140,6 +143,10 @@ struct AlarmRecord {
   std::optional<std::string> acknowledged_by;  ///< the acknowledger's name (--token-name)
   std::optional<std::int64_t> acknowledged_at_ms;
   std::optional<std::int64_t> cleared_at_ms;
+  /// Which of its source's conditions of this kind it is ("" = the kind alone; a vehicle_error:
+  /// the vehicle's errorType). It tells alarms apart in memory only: not stored (the message
+  /// names it), and the alarms of runs are cleared at a restart anyway.
+  std::string condition;
   bool operator==(const AlarmRecord&) const = default;
 };
 
