@@ -2,6 +2,7 @@
 #include "control/latency.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "control/kinematics.hpp"
 
@@ -34,6 +35,26 @@ Pose2 predict_pose(const Pose2& pose, double pose_s, double act_s, const DelayLi
     while (next < n && starts(next) <= t + kLatencyTimeSlack) acting = items[next++].value;
   }
   return p;
+}
+
+void scan_in_frame(const Pose2& scan_pose, const Pose2& frame, std::span<const double> ranges,
+                   std::span<const double> angles, FrameScan& out) {
+  const std::size_t n = std::min(ranges.size(), angles.size());
+  out.ranges.resize(n);
+  out.angles.resize(n);
+  const Vec2 offset = scan_pose.position() - frame.position();
+  const double turn = scan_pose.theta - frame.theta;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = scan_pose.theta + angles[k];
+    if (std::isnan(ranges[k])) {
+      out.ranges[k] = ranges[k];
+      out.angles[k] = wrap_angle(angles[k] + turn);
+      continue;
+    }
+    const Vec2 d = offset + ranges[k] * Vec2{std::cos(a), std::sin(a)};
+    out.ranges[k] = norm(d);
+    out.angles[k] = wrap_angle(std::atan2(d.y, d.x) - frame.theta);
+  }
 }
 
 }  // namespace agv

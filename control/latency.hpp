@@ -5,6 +5,8 @@
 // "Latency"). Pure: no I/O.
 #include <cstddef>
 #include <deque>
+#include <span>
+#include <vector>
 
 #include "control/geometry.hpp"
 
@@ -65,5 +67,19 @@ Twist acting_command(const DelayLine<Twist>& sent, double t, double command_late
 /// returns `pose`.
 Pose2 predict_pose(const Pose2& pose, double pose_s, double act_s, const DelayLine<Twist>& sent,
                    double command_latency_s, const Twist& before = {});
+
+/// A lidar scan re-expressed in another robot frame (scan_in_frame).
+struct FrameScan {
+  std::vector<double> ranges;  ///< metres from the frame's origin; NaN = no return
+  std::vector<double> angles;  ///< robot frame of `frame`, (-pi, pi]
+};
+
+/// The scan (`ranges` at `angles`, robot frame of `scan_pose`; NaN = no return) as seen from
+/// `frame`: every return's world point p_s + r·(cos(θ_s + a), sin(θ_s + a)) in polar
+/// coordinates about `frame`; a beam without a return keeps NaN at its direction turned by
+/// θ_s − θ_frame. With latency the decision reads the scan in the frame of its (predicted) pose,
+/// not the one the scan was taken at. The extra entries of the longer span are ignored.
+void scan_in_frame(const Pose2& scan_pose, const Pose2& frame, std::span<const double> ranges,
+                   std::span<const double> angles, FrameScan& out);
 
 }  // namespace agv

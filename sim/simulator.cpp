@@ -126,6 +126,8 @@ Simulator::Simulator(Scenario scenario)
     rng_.emplace_back(splitmix64(scenario_.seed ^ splitmix64(i)));
   }
   scans_.resize(n);
+  scan_pose_.resize(n);
+  decision_scan_.resize(n);
   motion_.resize(n);
   graph_node_.assign(n, -1);
 
@@ -238,6 +240,7 @@ void Simulator::sense(const std::vector<std::uint8_t>& due) {
       if (j != i) near_vehicles.push_back({pos[j], states_[j].body_radius_m});
     });
     auto& rng = rng_[i];
+    scan_pose_[i] = states_[i].pose;
     lidar_.scan(
         states_[i].pose, w, statics, near_moving, near_vehicles,
         [&rng] { return standard_normal(rng); }, scans_[i]);
@@ -384,6 +387,12 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   in.speed_mps = scenario_.mission.speed_mps;
   in.vfh.ranges = scans_[i].vfh_ranges;
   in.vfh.angles = lidar_.angles();
+  if (has_latency()) {  // the scan as seen from the decision pose (docs/algorithms.md, Latency)
+    scan_in_frame(scan_pose_[i], decision_pose_[i], in.vfh.ranges, in.vfh.angles,
+                  decision_scan_[i]);
+    in.vfh.ranges = decision_scan_[i].ranges;
+    in.vfh.angles = decision_scan_[i].angles;
+  }
   in.vfh.grid = ctx.view;
   in.time_s = time_s_;
   if (!in.is_leader) {

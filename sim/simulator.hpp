@@ -228,6 +228,8 @@ class Simulator {
   std::vector<VehicleState> states_;
   std::vector<Guidance> guidance_;
   std::vector<LidarScan> scans_;
+  std::vector<Pose2> scan_pose_;          ///< per vehicle: the pose its last scan was taken at
+  std::vector<FrameScan> decision_scan_;  ///< per vehicle, with latency: scan_in_frame's result
   std::vector<std::mt19937_64> rng_;
   std::vector<std::size_t> mission_index_;  ///< vehicle index of [leader, followers...]
   std::vector<int> graph_node_;             ///< vehicle → graph node or -1

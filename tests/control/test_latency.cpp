@@ -1,5 +1,5 @@
 // Latency (control/latency.hpp): the delay line, the command acting at a time, and the pose
-// dead-reckoned over the latency.
+// dead-reckoned over the latency, a scan seen from another frame.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -76,6 +76,44 @@ TEST(Latency, NoHorizonNoChange) {
   EXPECT_DOUBLE_EQ(q.x, p.x);
   EXPECT_DOUBLE_EQ(q.y, p.y);
   EXPECT_DOUBLE_EQ(q.theta, p.theta);
+}
+
+TEST(ScanInFrame, ReturnsLandOnTheSameWorldPoints) {
+  // A vehicle at (1, 2) heading 90° sees a wall point 2 m ahead (world (1, 4)) and one 1 m to
+  // its left (world (0, 2)); from the frame at (1, 3) heading 0 they are 1 m at +90° and
+  // sqrt(2) m at −135° (behind on its right).
+  const Pose2 scan{1.0, 2.0, kPi / 2};
+  const Pose2 frame{1.0, 3.0, 0.0};
+  const double ranges[] = {2.0, 1.0, std::nan("")};
+  const double angles[] = {0.0, kPi / 2, -kPi / 2};
+  FrameScan out;
+  scan_in_frame(scan, frame, ranges, angles, out);
+  ASSERT_EQ(out.ranges.size(), 3u);
+  EXPECT_NEAR(out.ranges[0], 1.0, 1e-12);
+  EXPECT_NEAR(out.angles[0], kPi / 2, 1e-12);
+  EXPECT_NEAR(out.ranges[1], std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(out.angles[1], -3 * kPi / 4, 1e-12);
+  // No return: still none, its direction turned by the heading difference (world +x: ahead).
+  EXPECT_TRUE(std::isnan(out.ranges[2]));
+  EXPECT_NEAR(out.angles[2], 0.0, 1e-12);
+}
+
+TEST(ScanInFrame, SameFrameChangesNothingAndAnglesStayWrapped) {
+  const Pose2 pose{-3.0, 0.5, 3.0};
+  const double ranges[] = {0.7, 1.3, 2.2};
+  const double angles[] = {-3.1, 0.4, 3.1};
+  FrameScan out;
+  scan_in_frame(pose, pose, ranges, angles, out);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_NEAR(out.ranges[k], ranges[k], 1e-12);
+    EXPECT_NEAR(std::remainder(out.angles[k] - angles[k], 2 * kPi), 0.0, 1e-12);
+    EXPECT_GT(out.angles[k], -kPi);
+    EXPECT_LE(out.angles[k], kPi);
+  }
+  // Spans of different lengths: the extra entries are ignored.
+  scan_in_frame(pose, pose, std::span<const double>(ranges, 2), angles, out);
+  EXPECT_EQ(out.ranges.size(), 2u);
+  EXPECT_EQ(out.angles.size(), 2u);
 }
 
 }  // namespace

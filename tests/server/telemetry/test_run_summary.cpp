@@ -147,7 +147,7 @@ TEST(Latency, ZeroLatencyIsTheInstantRunAndPredictionHelps) {
   });
   EXPECT_EQ(instant->state_hash(), zero->state_hash());
   // 100 ms + 100 ms: with the prediction the paper run keeps its figures, with less chatter
-  // than without it (without: one collision, 270 turn reversals against 110).
+  // than without it (without: one collision, 232 turn reversals against 43).
   const auto predicted = run_file("paper", [](Scenario& sc) {
     sc.params.sim.pose_latency_s = 0.1;
     sc.params.sim.command_latency_s = 0.1;
@@ -162,6 +162,26 @@ TEST(Latency, ZeroLatencyIsTheInstantRunAndPredictionHelps) {
   EXPECT_LE(predicted->metrics().final_formation_error_m, 0.05);
   EXPECT_LT(predicted->motion_total().turn_reversals, raw->motion_total().turn_reversals);
   EXPECT_LT(predicted->motion_total().mode_changes, raw->motion_total().mode_changes);
+}
+
+TEST(Latency, TheScanIsReadFromTheDecisionPose) {
+  // Seeds 14 and 43 of tests/load/latency_sweep.sh (100 + 100 ms, prediction, lidar noise
+  // 0.01 m) collided while VFH+ read the scan in the frame it was taken in and steered from the
+  // predicted pose (scan_in_frame, control/latency.hpp).
+  for (const std::uint64_t seed : {14u, 43u}) {
+    Result<StationScenario> l = load_scenario_file(std::string(AGV_SCENARIO_DIR) + "/paper.json");
+    ASSERT_TRUE(l.ok());
+    Scenario sc = *l;
+    sc.seed = seed;
+    sc.params.lidar.noise_stddev_m = 0.01;
+    sc.params.sim.pose_latency_s = 0.1;
+    sc.params.sim.command_latency_s = 0.1;
+    Simulator sim(sc);
+    while (!sim.finished()) sim.step();
+    EXPECT_EQ(sim.metrics().collisions, 0) << "seed " << seed;
+    EXPECT_TRUE(sim.metrics().goal_reached) << "seed " << seed;
+    EXPECT_LE(sim.metrics().final_formation_error_m, 0.05) << "seed " << seed;
+  }
 }
 
 }  // namespace
