@@ -51,6 +51,7 @@ Fields<SmcParams> smc_fields() { return kSmcFields; }
 Fields<VfhParams> vfh_fields() { return kVfhFields; }
 Fields<RepulsionParams> repulsion_fields() { return kRepulsionFields; }
 Fields<GuidanceParams> guidance_fields() { return kGuidanceFields; }
+Fields<RecoveryParams> recovery_fields() { return kRecoveryFields; }
 Fields<LidarParams> lidar_fields() { return kLidarFields; }
 Fields<GridParams> grid_fields() { return kGridFields; }
 Fields<SimParams> sim_fields() { return kSimFields; }

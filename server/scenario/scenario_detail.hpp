@@ -101,6 +101,7 @@ Fields<SmcParams> smc_fields();
 Fields<VfhParams> vfh_fields();
 Fields<RepulsionParams> repulsion_fields();
 Fields<GuidanceParams> guidance_fields();
+Fields<RecoveryParams> recovery_fields();
 Fields<LidarParams> lidar_fields();
 Fields<GridParams> grid_fields();
 Fields<SimParams> sim_fields();

@@ -534,8 +534,9 @@ void parse_mission(const json& j, bool have_base, const std::vector<VehicleSpec>
 
 void parse_params(const json& j, Problems& p, Parameters& q) {
   const std::string path = "/params";
-  if (!read_object(j, path, p,
-                   {"drive", "smc", "vfh", "repulsion", "guidance", "lidar", "grid", "sim"}))
+  if (!read_object(
+          j, path, p,
+          {"drive", "smc", "vfh", "repulsion", "guidance", "recovery", "lidar", "grid", "sim"}))
     return;
   if (const json* m = member(j, "drive");
       m && read_group_object(*m, path + "/drive", p, drive_fields()))
@@ -558,6 +559,9 @@ void parse_params(const json& j, Problems& p, Parameters& q) {
   if (const json* m = member(j, "guidance");
       m && read_group_object(*m, path + "/guidance", p, guidance_fields()))
     read_fields(*m, path + "/guidance", p, guidance_fields(), q.guidance);
+  if (const json* m = member(j, "recovery");
+      m && read_group_object(*m, path + "/recovery", p, recovery_fields()))
+    read_fields(*m, path + "/recovery", p, recovery_fields(), q.recovery);
   if (const json* m = member(j, "lidar");
       m && read_group_object(*m, path + "/lidar", p, lidar_fields()))
     read_fields(*m, path + "/lidar", p, lidar_fields(), q.lidar);

@@ -529,6 +529,7 @@ void validate_params(const Parameters& q, Problems& p) {
   check_fields("/params/vfh", vfh_fields(), q.vfh, p);
   check_fields("/params/repulsion", repulsion_fields(), q.repulsion, p);
   check_fields("/params/guidance", guidance_fields(), q.guidance, p);
+  check_fields("/params/recovery", recovery_fields(), q.recovery, p);
   check_fields("/params/lidar", lidar_fields(), q.lidar, p);
   check_fields("/params/grid", grid_fields(), q.grid, p);
   check_fields("/params/sim", sim_fields(), q.sim, p);

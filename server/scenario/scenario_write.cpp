@@ -101,6 +101,7 @@ json params_to_json(const Parameters& q) {
   params["vfh"]["variant"] = enum_name(kVfhVariantNames, q.vfh.variant);
   write_fields(params["repulsion"], repulsion_fields(), q.repulsion);
   write_fields(params["guidance"], guidance_fields(), q.guidance);
+  write_fields(params["recovery"], recovery_fields(), q.recovery);
   write_fields(params["lidar"], lidar_fields(), q.lidar);
   write_fields(params["grid"], grid_fields(), q.grid);
   write_fields(params["sim"], sim_fields(), q.sim);

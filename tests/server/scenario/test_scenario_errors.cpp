@@ -38,9 +38,10 @@ TEST(ScenarioErrors, UnknownKeysAtEveryLevel) {
   j["mission"]["topology"]["weights"] = 1;
   j["params"]["smc"]["k3"] = 1;
   j["params"]["gravity"] = {};
+  j["params"]["recovery"]["spin_s"] = 1;
   j["a/b~c"] = 1;  // escaped per RFC 6901
   const Result<StationScenario> l = parse_scenario(j.dump());
-  EXPECT_EQ(issues_of(l).size(), 9u) << format_problems(issues_of(l));
+  EXPECT_EQ(issues_of(l).size(), 10u) << format_problems(issues_of(l));
   EXPECT_TRUE(has_problem(l, "/colour", "unknown key 'colour'"));
   EXPECT_TRUE(has_problem(l, "/world/bounds/min_z_m", "unknown key 'min_z_m'"));
   EXPECT_TRUE(has_problem(l, "/world/obstacles/1/height_m", "unknown key"));
@@ -49,6 +50,7 @@ TEST(ScenarioErrors, UnknownKeysAtEveryLevel) {
   EXPECT_TRUE(has_problem(l, "/mission/topology/weights", "unknown key"));
   EXPECT_TRUE(has_problem(l, "/params/smc/k3", "unknown key 'k3'"));
   EXPECT_TRUE(has_problem(l, "/params/gravity", "unknown key"));
+  EXPECT_TRUE(has_problem(l, "/params/recovery/spin_s", "unknown key 'spin_s'"));
   EXPECT_TRUE(has_problem(l, "/a~1b~0c", "unknown key 'a/b~c'"));
 }
 
@@ -100,6 +102,12 @@ TEST(ScenarioErrors, OutOfRangeParameters) {
       {"/params/grid/prob_hit", 0.4, "/params/grid/prob_hit",
        "must be a finite number in (0.5, 1)"},
       {"/params/lidar/beams", 0, "/params/lidar/beams", "must be an integer > 0"},
+      {"/params/recovery/wait_s", -1, "/params/recovery/wait_s", "must be a finite number >= 0"},
+      {"/params/recovery/max_attempts", 0, "/params/recovery/max_attempts",
+       "must be an integer > 0"},
+      {"/params/recovery/max_attempts", 1.5, "/params/recovery/max_attempts", "integer"},
+      {"/params/recovery/occupied_certainty", 1, "/params/recovery/occupied_certainty",
+       "must be a finite number in [0, 1)"},
       {"/params/lidar/range_min_m", 5.0, "/params/lidar/range_max_m", "must be > range_min_m (5)"},
       {"/params/repulsion/r_out_m", 0.2, "/params/repulsion/r_out_m", "must be >= 2·r_in_m (0.3)"},
       {"/mission/speed_mps", 1.5, "/mission/speed_mps", "must be <= max_speed_mps (1)"},

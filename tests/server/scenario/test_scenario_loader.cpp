@@ -130,6 +130,8 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
   s.params.drive.max_wheel_speed_radps = 25.0;
   s.params.guidance.follower_speed_margin = 1.25;
   s.params.repulsion.k = -3.0;
+  s.params.recovery.wait_s = 2.5;
+  s.params.recovery.max_attempts = 5;
   s.mission.formation.shape = FormationShape::custom;
   s.mission.formation.offsets = {{-1.0, 1.0}, {-1.0, -1.0}};
   s.world.obstacles.push_back({"p1", Polygon{{{10.0, 5.0}, {11.0, 5.0}, {10.5, 6.0}}}});
@@ -153,6 +155,8 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
   EXPECT_EQ(b->params.smc.law, SwitchingLaw::sign);
   EXPECT_EQ(b->params.vfh.variant, VfhVariant::classic);
   EXPECT_EQ(b->params.vfh.window_cells, 17);
+  EXPECT_EQ(b->params.recovery.wait_s, 2.5);
+  EXPECT_EQ(b->params.recovery.max_attempts, 5);
   EXPECT_EQ(b->mission.formation.offsets[1], (Vec2{-1.0, -1.0}));
   EXPECT_TRUE(b->world.dynamic_obstacles[0].loop);
   EXPECT_EQ(b->world.dynamic_obstacles[0].path.size(), 3u);
@@ -165,14 +169,16 @@ TEST(ScenarioJson, RoundTripKeepsNonDefaultValuesOfEveryKind) {
 TEST(ScenarioJson, SnapshotWritesEveryParameterOfEveryGroup) {
   const json p = scenario_to_json(StationScenario{})["params"];
   // Member counts of the structs (methods excluded), so that a new member without a JSON key
-  // fails here: drive 5, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 12,
-  // lidar 6, grid 9, sim 7 (incl. the latencies, formation tolerance, latency prediction).
-  EXPECT_EQ(p.size(), 8u);
+  // fails here: drive 7, smc 7 (incl. law), vfh 15 (incl. variant), repulsion 3, guidance 14,
+  // recovery 11, lidar 6, grid 9, sim 7 (incl. the latencies, formation tolerance, latency
+  // prediction).
+  EXPECT_EQ(p.size(), 9u);
   EXPECT_EQ(p["drive"].size(), 7u);
   EXPECT_EQ(p["smc"].size(), 7u);
   EXPECT_EQ(p["vfh"].size(), 15u);
   EXPECT_EQ(p["repulsion"].size(), 3u);
   EXPECT_EQ(p["guidance"].size(), 14u);
+  EXPECT_EQ(p["recovery"].size(), 11u);
   EXPECT_EQ(p["lidar"].size(), 6u);
   EXPECT_EQ(p["grid"].size(), 9u);
   EXPECT_EQ(p["sim"].size(), 7u);
