@@ -282,6 +282,10 @@ TEST(Api, DispatchRunsToSuccessAndRecordsEverything) {
   EXPECT_EQ(got["status"], "succeeded");
   EXPECT_EQ(got["summary"]["goal_reached"], true);
   EXPECT_EQ(got["summary"]["collisions"], 0);
+  // The motion-quality metrics (docs/algorithms.md): the total and one object per vehicle.
+  EXPECT_TRUE(got["summary"]["motion"]["total"]["turn_rate_reversals"].is_number());
+  EXPECT_TRUE(got["summary"]["motion"]["total"]["mode_changes"].is_number());
+  EXPECT_EQ(got["summary"]["motion"]["vehicles"].size(), 3U);
   EXPECT_EQ(got["config"]["code_version"], AGV_VERSION);
   EXPECT_EQ(got["config"]["seed"], 1);
   EXPECT_EQ(got["config"]["scenario"]["mission"]["waypoints"],
