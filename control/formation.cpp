@@ -1,5 +1,7 @@
 #include "control/formation.hpp"
 
+#include "control/assignment.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -100,15 +102,20 @@ std::vector<Vec2> optimal_slot_assignment(const std::vector<Vec2>& slots, const 
   if (slots.size() != follower_positions.size())
     throw std::invalid_argument("optimal_slot_assignment: one position per slot needed");
   if (slots.empty()) return slots;
-  std::vector<std::vector<double>> cost(slots.size(), std::vector<double>(slots.size()));
-  for (std::size_t m = 0; m < slots.size(); ++m) {
-    const Vec2 goal = slot_position(leader, slots[m]);
-    for (std::size_t k = 0; k < slots.size(); ++k) {
-      const Vec2 d = follower_positions[k] - goal;
-      cost[k][m] = d.x * d.x + d.y * d.y;
-    }
+  std::vector<Vec2> goals(slots.size());
+  for (std::size_t m = 0; m < slots.size(); ++m) goals[m] = slot_position(leader, slots[m]);
+  std::vector<std::size_t> col;
+  if (slots.size() <= kExactAssignmentMaxFollowers) {
+    std::vector<std::vector<double>> cost(slots.size(), std::vector<double>(slots.size()));
+    for (std::size_t m = 0; m < slots.size(); ++m)
+      for (std::size_t k = 0; k < slots.size(); ++k) {
+        const Vec2 d = follower_positions[k] - goals[m];
+        cost[k][m] = d.x * d.x + d.y * d.y;
+      }
+    col = min_cost_assignment(cost);
+  } else {
+    col = auction_assignment(follower_positions, goals);
   }
-  const std::vector<std::size_t> col = min_cost_assignment(cost);
   std::vector<Vec2> out(slots.size());
   for (std::size_t k = 0; k < slots.size(); ++k) out[k] = slots[col[k]];
   return out;

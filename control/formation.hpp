@@ -51,9 +51,16 @@ std::optional<SlotAssignment> parse_slot_assignment(const std::string& s);
 /// matrix gives an empty result.
 std::vector<std::size_t> min_cost_assignment(const std::vector<std::vector<double>>& cost);
 
+/// Up to this many followers `optimal` is exact (min_cost_assignment, O(n³): 30 ms at 299);
+/// above it, auction_assignment (control/assignment.hpp: within n·ε of the optimum and
+/// swap-stable, the property the CAPT separation bound needs).
+inline constexpr std::size_t kExactAssignmentMaxFollowers = 300;
+
 /// Follower slots reordered so that follower k's slot is the one `optimal` assignment gives it:
-/// cost(k, m) = |follower_positions[k] − (leader + R(θ_L)·slots[m])|². Returns `slots` unchanged
-/// when it is empty. Throws std::invalid_argument unless both have the same size.
+/// cost(k, m) = |follower_positions[k] − (leader + R(θ_L)·slots[m])|², minimised exactly up to
+/// kExactAssignmentMaxFollowers followers, by the auction above. Returns `slots` unchanged
+/// when it is empty. Throws std::invalid_argument unless both have the same size (or a
+/// coordinate is not finite, above the exact range).
 std::vector<Vec2> optimal_slot_assignment(const std::vector<Vec2>& slots, const Pose2& leader,
                                           const std::vector<Vec2>& follower_positions);
 

@@ -8,7 +8,7 @@ set(AGV_TESTS_control
   control/test_neighbour_grid.cpp control/test_repulsion.cpp control/test_smc.cpp
   control/test_vfh.cpp control/test_param_range.cpp control/test_motion_quality.cpp
   control/test_route_planner.cpp control/test_recovery.cpp control/test_latency.cpp
-  control/test_zones.cpp)
+  control/test_zones.cpp control/test_assignment.cpp)
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
