@@ -46,32 +46,33 @@ void NeighbourGrid::build(std::span<const Vec2> points, double cell_m) {
   }
   for (std::size_t b = 0; b < table; ++b) start_[b + 1] += start_[b];
   entries_.resize(start_[table]);
-  // Ascending i, so each bucket's list is ascending. found_ serves as the fill cursor here.
-  found_.assign(start_.begin(), start_.end() - 1);
+  // Ascending i, so each bucket's list is ascending.
+  cursor_.assign(start_.begin(), start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    if (bucket_of_[i] != kNone) entries_[found_[bucket_of_[i]]++] = i;
-  found_.clear();
+    if (bucket_of_[i] != kNone) entries_[cursor_[bucket_of_[i]]++] = i;
 }
 
-void NeighbourGrid::gather(Vec2 p, std::int64_t reach) const {
-  found_.clear();
+void NeighbourGrid::gather(Vec2 p, std::int64_t reach, Scratch& s) const {
+  std::vector<std::size_t>& found = s.found;
+  std::vector<std::size_t>& buckets = s.buckets;
+  found.clear();
   if (entries_.empty() || !(std::isfinite(p.x) && std::isfinite(p.y))) return;
   if (reach == kAll) {
-    found_ = entries_;
-    std::sort(found_.begin(), found_.end());
+    found = entries_;
+    std::sort(found.begin(), found.end());
     return;
   }
   const std::int64_t cx = cell_coord(p.x), cy = cell_coord(p.y);
   // Cells may share buckets: visit each bucket once so that no point is reported twice.
-  buckets_.clear();
+  buckets.clear();
   for (std::int64_t dx = -reach; dx <= reach; ++dx)
-    for (std::int64_t dy = -reach; dy <= reach; ++dy) buckets_.push_back(bucket(cx + dx, cy + dy));
-  std::sort(buckets_.begin(), buckets_.end());
-  buckets_.erase(std::unique(buckets_.begin(), buckets_.end()), buckets_.end());
-  for (const std::size_t b : buckets_)
-    found_.insert(found_.end(), entries_.begin() + static_cast<std::ptrdiff_t>(start_[b]),
-                  entries_.begin() + static_cast<std::ptrdiff_t>(start_[b + 1]));
-  std::sort(found_.begin(), found_.end());
+    for (std::int64_t dy = -reach; dy <= reach; ++dy) buckets.push_back(bucket(cx + dx, cy + dy));
+  std::sort(buckets.begin(), buckets.end());
+  buckets.erase(std::unique(buckets.begin(), buckets.end()), buckets.end());
+  for (const std::size_t b : buckets)
+    found.insert(found.end(), entries_.begin() + static_cast<std::ptrdiff_t>(start_[b]),
+                 entries_.begin() + static_cast<std::ptrdiff_t>(start_[b + 1]));
+  std::sort(found.begin(), found.end());
 }
 
 }  // namespace agv

@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "sim/worker_pool.hpp"
+
 namespace agv {
 
 namespace {
@@ -82,6 +84,22 @@ constexpr long kKeyCentre = 32768;  // OcTree (16 levels): key = floor(x / res) 
   return n;
 }
 
+// The same for a scan that reaches beyond its thread's band of rows (insert_scans): only cells
+// with linear index in [lo, lo + span) are collected.
+[[gnu::always_inline]] inline std::size_t collect_free_run_in(
+    const std::int32_t* off, const std::int32_t* end, std::uint32_t* stamp, std::int64_t base,
+    std::uint32_t tag, std::uint32_t* touched, std::size_t n, std::uint32_t lo,
+    std::uint32_t span) {
+  for (; off != end; ++off) {
+    const auto c = static_cast<std::uint32_t>(base + *off);
+    if (c - lo < span && stamp[c] < tag) {
+      stamp[c] = tag;
+      touched[n++] = c;
+    }
+  }
+  return n;
+}
+
 }  // namespace
 
 std::vector<std::string> GridParams::validate() const {
@@ -139,7 +157,20 @@ struct OccupancyGrid::Impl {
   std::vector<std::uint32_t> touched;  // cells + 1 slots; the first n_touched are this scan's
   std::uint32_t epoch = 0;             // < 2^31 - 1, so that tag | 1 < kSaturated
 
-  bool changed = false;  // any cell changed during the current insert_scan
+  // What an update writes besides the cell: the grid's own lists in a serial insert, a band's
+  // in insert_scans (merged afterwards).
+  struct Tally {
+    std::vector<std::uint32_t>* dirty = nullptr;
+    std::size_t known = 0;  // cells observed for the first time
+    bool changed = false;   // any cell changed
+  };
+  // A band of rows for insert_scans: its cells are [lo, lo + span) of the linear index.
+  struct Band {
+    std::vector<std::uint32_t> touched, dirty;
+    std::vector<std::uint8_t> changed;  // per scan of the batch
+    std::size_t known = 0;
+  };
+  std::vector<Band> bands;
 
   // Ray templates (GridParams::ray_templates): for direction k·2π/kTemplates, the cells a ray
   // from a cell centre crosses before it reaches distance `template_len` (cells), as linear
@@ -195,7 +226,7 @@ struct OccupancyGrid::Impl {
            static_cast<std::uint32_t>(ix);
   }
 
-  [[gnu::always_inline]] inline void update(std::uint32_t c, float delta) {
+  [[gnu::always_inline]] inline void update(std::uint32_t c, float delta, Tally& t) {
     std::uint8_t& f = flags[c];
     const bool was_known = (f & kKnown) != 0;
     const float old = was_known ? log_odds[c] : 0.f;  // OctoMap creates nodes at log-odds 0
@@ -206,10 +237,10 @@ struct OccupancyGrid::Impl {
     if (v == lo_min && !stamp.empty()) stamp[c] = kSaturated;
     // certainty_of() is 0 for p <= 0.5, i.e. log-odds <= 0: most updates (misses) need no exp().
     certainty[c] = v > 0.f ? static_cast<float>(certainty_of(to_probability(v))) : 0.f;
-    if (!was_known) ++known;
-    if ((f & kDirty) == 0) dirty.push_back(c);
+    if (!was_known) ++t.known;
+    if ((f & kDirty) == 0) t.dirty->push_back(c);
     f = static_cast<std::uint8_t>(f | kKnown | kDirty);
-    changed = true;
+    t.changed = true;
   }
 
   // A new scan's stamp epoch; when the counter wraps, every stamp but saturation is forgotten.
@@ -220,12 +251,18 @@ struct OccupancyGrid::Impl {
   }
 
   // The dedupe collector's cells of one scan, each updated once: hit if any beam ended there.
-  void apply_collected(std::size_t n_touched) {
+  void apply_collected(const std::uint32_t* cells, std::size_t n_touched, Tally& t) {
     for (std::size_t k = 0; k < n_touched; ++k) {
-      const std::uint32_t c = touched[k];
-      update(c, (stamp[c] & 1u) != 0 ? hit : miss);
+      const std::uint32_t c = cells[k];
+      update(c, (stamp[c] & 1u) != 0 ? hit : miss, t);
     }
   }
+
+  // One scan (insert_scan's work) with the scan's tag, restricted to the cells [lo, lo + span)
+  // when kBand; `out` receives the collected cells (room for every cell the scan can reach).
+  template <bool kBand>
+  void insert(const ScanInsert& scan, Vec2 origin, double res, std::uint32_t tag, std::uint32_t lo,
+              std::uint32_t span, std::uint32_t* out, Tally& t);
 
   // One beam from s to e in grid coordinates (cell units, origin at the grid's lower-left
   // corner); calls visit(cell, occupied) for each cell. `is_hit`: the end is a real return.
@@ -368,7 +405,7 @@ OccupancyGrid::~OccupancyGrid() = default;
 void OccupancyGrid::seed_prior(const SiteGridView& map) {
   Impl& m = *impl_;
   if (map.width <= 0 || map.height <= 0 || !(map.resolution_m > 0.0)) return;
-  m.changed = false;
+  Impl::Tally t{&m.dirty};
   const double res = params_.resolution_m;
   for (int iy = 0; iy < height_; ++iy) {
     const double fy = (origin_.y + (iy + 0.5) * res - map.origin_m.y) / map.resolution_m;
@@ -378,39 +415,59 @@ void OccupancyGrid::seed_prior(const SiteGridView& map) {
       const double fx = (origin_.x + (ix + 0.5) * res - map.origin_m.x) / map.resolution_m;
       if (!(fx >= 0.0 && fx < map.width)) continue;
       const SiteCell cell = map.cells[row + static_cast<std::size_t>(fx)];
-      if (cell == SiteCell::occupied) m.update(m.index(ix, iy), m.lo_max - m.lo_min);
-      if (cell == SiteCell::free) m.update(m.index(ix, iy), m.miss);
+      if (cell == SiteCell::occupied) m.update(m.index(ix, iy), m.lo_max - m.lo_min, t);
+      if (cell == SiteCell::free) m.update(m.index(ix, iy), m.miss, t);
     }
   }
-  if (m.changed) ++revision_;
+  m.known += t.known;
+  if (t.changed) ++revision_;
 }
+
+namespace {
+
+bool usable(const ScanInsert& scan) {
+  return finite(scan.origin) && std::isfinite(scan.heading_rad) &&
+         std::isfinite(scan.max_range_m) && scan.max_range_m > 0.0;
+}
+
+}  // namespace
 
 void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   Impl& m = *impl_;
-  if (!finite(scan.origin) || !std::isfinite(scan.heading_rad) ||
-      !(std::isfinite(scan.max_range_m) && scan.max_range_m > 0.0))
-    return;
+  if (!usable(scan)) return;
   if (m.dedupe) m.next_epoch();
-  m.changed = false;
+  Impl::Tally t{&m.dirty};
+  m.insert<false>(scan, origin_, params_.resolution_m, m.epoch << 1, 0, 0, m.touched.data(), t);
+  m.known += t.known;
+  if (t.changed) ++revision_;
+}
 
-  // The dedupe collector works on locals so that the compiler keeps them in registers.
-  const std::uint32_t tag = m.epoch << 1;
-  std::uint32_t* const stamp = m.stamp.data();
-  std::uint32_t* const touched = m.touched.data();
+// A free visit does something only for a cell neither collected in this scan nor saturated
+// (stamp < tag, see Impl::stamp): after the first few scans of an area that is most cells, so
+// the hot loop is a load, a compare and a well-predicted branch. Occupied wins over free, as in
+// OctoMap's computeUpdate; a saturated cell that is hit is collected like a new one. The start
+// cell divides by the resolution (not multiplies by 1/res), so it is the one cell_of() and a
+// GridView reader compute, to the last bit.
+template <bool kBand>
+void OccupancyGrid::Impl::insert(const ScanInsert& scan, Vec2 origin, double res, std::uint32_t tag,
+                                 std::uint32_t lo, std::uint32_t span, std::uint32_t* out,
+                                 Tally& t) {
+  Impl& m = *this;
+  // The dedupe collector works on locals so that the compiler keeps them in registers; `out`
+  // collects the scan's cells.
+  std::uint32_t* const stamps = m.stamp.data();
   std::size_t n_touched = 0;
-  // A free visit does something only for a cell neither collected in this scan nor saturated
-  // (stamp < tag, see Impl::stamp): after the first few scans of an area that is most cells, so
-  // the hot loop is a load, a compare and a well-predicted branch. Occupied wins over free, as in
-  // OctoMap's computeUpdate; a saturated cell that is hit is collected like a new one.
+  const auto mine = [lo, span](std::uint32_t c) { return !kBand || c - lo < span; };
   const auto collect_free = [&](std::uint32_t c) {
-    if (stamp[c] >= tag) return;
-    stamp[c] = tag;
-    touched[n_touched++] = c;
+    if (!mine(c) || stamps[c] >= tag) return;
+    stamps[c] = tag;
+    out[n_touched++] = c;
   };
   const auto collect_hit = [&](std::uint32_t c) {
-    const std::uint32_t old = stamp[c];
-    if (old != tag && old != (tag | 1u)) touched[n_touched++] = c;
-    stamp[c] = tag | 1u;
+    if (!mine(c)) return;
+    const std::uint32_t old = stamps[c];
+    if (old != tag && old != (tag | 1u)) out[n_touched++] = c;
+    stamps[c] = tag | 1u;
   };
   const auto collect = [&](std::uint32_t c, bool occupied) {
     if (occupied)
@@ -418,15 +475,12 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     else
       collect_free(c);
   };
-  const auto apply = [&m](std::uint32_t c, bool occupied) {
-    m.update(c, occupied ? m.hit : m.miss);
+  const auto apply = [&m, &t, &mine](std::uint32_t c, bool occupied) {
+    if (mine(c)) m.update(c, occupied ? m.hit : m.miss, t);
   };
 
-  // Divide (not multiply by 1/res) so the start cell is the one cell_of() and a GridView
-  // reader compute, to the last bit.
-  const double res = params_.resolution_m;
-  const double sx = (scan.origin.x - origin_.x) / res;
-  const double sy = (scan.origin.y - origin_.y) / res;
+  const double sx = (scan.origin.x - origin.x) / res;
+  const double sy = (scan.origin.y - origin.y) / res;
   const std::size_t n = std::min(scan.ranges.size(), scan.angles.size());
 
   // Template fast path: the origin cell must be inside the grid and each beam's template box
@@ -435,9 +489,9 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
   const bool fast = m.dedupe && m.use_templates && sx >= 0.0 && sy >= 0.0 && sx < m.w && sy < m.h &&
                     max_cells <= 4096.0;
   const int ox = fast ? static_cast<int>(sx) : 0, oy = fast ? static_cast<int>(sy) : 0;
-  if (fast && m.template_len != max_cells) m.build_templates(max_cells);
+  if (fast && m.template_len != max_cells) m.build_templates(max_cells);  // serial callers only
   const std::int64_t base = static_cast<std::int64_t>(oy) * m.w + ox;
-  const auto templated_beam = [&](double th, double l, bool hit, double ex, double ey) {
+  const auto templated_beam = [&](double th, double l, bool is_hit, double ex, double ey) {
     double u = th * (Impl::kTemplates / (2.0 * kPi));
     u -= std::floor(u / Impl::kTemplates) * Impl::kTemplates;
     auto k = static_cast<std::uint32_t>(std::lround(u)) % Impl::kTemplates;
@@ -451,11 +505,21 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     // along a template, so they are a prefix of it).
     const float* const exits = m.tpl_exit.data();
     const std::uint32_t b = m.tpl_begin[k];
-    const auto e = static_cast<std::uint32_t>(
-        std::upper_bound(exits + b, exits + m.tpl_begin[k + 1], lf) - exits);
-    n_touched = collect_free_run(m.tpl_off.data() + b, m.tpl_off.data() + e, stamp, base, tag,
-                                 touched, n_touched);
-    if (hit) collect_hit(m.index(static_cast<int>(ex), static_cast<int>(ey)));
+    const std::uint32_t last = m.tpl_begin[k + 1] - 1;
+    // A full-length beam (no return: the common case) has every cell but the last one behind
+    // it, since only the last exits beyond the template's length; one compare on the last gives
+    // what the search would. The search's probes miss the cache (the exits are megabytes).
+    const auto e =
+        l == m.template_len
+            ? (exits[last] <= lf ? last + 1 : last)
+            : static_cast<std::uint32_t>(std::upper_bound(exits + b, exits + last + 1, lf) - exits);
+    if constexpr (kBand)
+      n_touched = collect_free_run_in(m.tpl_off.data() + b, m.tpl_off.data() + e, stamps, base, tag,
+                                      out, n_touched, lo, span);
+    else
+      n_touched = collect_free_run(m.tpl_off.data() + b, m.tpl_off.data() + e, stamps, base, tag,
+                                   out, n_touched);
+    if (is_hit) collect_hit(m.index(static_cast<int>(ex), static_cast<int>(ey)));
     return true;
   };
   for (std::size_t i = 0; i < n; ++i) {
@@ -463,10 +527,10 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     const double a = scan.angles[i];
     const double r = scan.ranges[i];
     if (!std::isfinite(a)) continue;
-    bool hit = true;
+    bool returned = true;
     double len = r;
     if (std::isnan(r) || r > scan.max_range_m) {  // no return (+inf included): free only
-      hit = false;
+      returned = false;
       len = scan.max_range_m;
     } else if (!(r > 0.0)) {
       continue;  // zero / negative range: an invalid reading, not evidence of free space
@@ -474,15 +538,85 @@ void OccupancyGrid::insert_scan(const ScanInsert& scan) {
     const double th = scan.heading_rad + a;
     const double l = len / res;
     const double ex = sx + l * std::cos(th), ey = sy + l * std::sin(th);
-    if (fast && templated_beam(th, l, hit, ex, ey)) continue;
+    if (fast && templated_beam(th, l, returned, ex, ey)) continue;
     if (m.dedupe)
-      m.trace(sx, sy, ex, ey, hit, collect);
+      m.trace(sx, sy, ex, ey, returned, collect);
     else
-      m.trace(sx, sy, ex, ey, hit, apply);
+      m.trace(sx, sy, ex, ey, returned, apply);
   }
 
-  if (m.dedupe) m.apply_collected(n_touched);
-  if (m.changed) ++revision_;
+  if (m.dedupe) m.apply_collected(out, n_touched, t);
+}
+
+void OccupancyGrid::insert_scans(std::span<const ScanInsert> scans, WorkerPool* pool) {
+  Impl& m = *impl_;
+  const double res = params_.resolution_m;
+  const bool same_range = std::all_of(scans.begin(), scans.end(), [&](const ScanInsert& s) {
+    return s.max_range_m == scans.front().max_range_m;
+  });
+  if (pool == nullptr || pool->size() < 2 || scans.size() < 2 || !same_range) {
+    for (const ScanInsert& s : scans) insert_scan(s);
+    return;
+  }
+  const double max_cells = scans.front().max_range_m / res;
+  if (!std::isfinite(max_cells) || !(max_cells > 0.0)) return;  // every scan would be ignored
+  // What a thread must not do: build the shared templates, or wrap the epoch (insert_scan's).
+  if (m.dedupe && m.use_templates && max_cells <= 4096.0 && m.template_len != max_cells)
+    m.build_templates(max_cells);
+  if (m.dedupe && m.epoch + scans.size() + 1 >= (1u << 31) - 1) {
+    for (std::uint32_t& st : m.stamp) st = st == Impl::kSaturated ? st : 0u;
+    m.epoch = 0;
+  }
+  std::vector<std::uint32_t> tags(scans.size(), 0);
+  std::vector<int> row(scans.size(), 0);  // origin row, in cells (may lie outside the grid)
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    if (!usable(scans[i])) continue;
+    if (m.dedupe) m.next_epoch();
+    tags[i] = m.epoch << 1;
+    row[i] =
+        static_cast<int>(std::clamp(std::floor((scans[i].origin.y - origin_.y) / res), -1e9, 1e9));
+  }
+  // Bands of rows cut at quantiles of the scans' rows, so that each holds about as many scans;
+  // where they are cut changes which thread does a cell, never its value.
+  const unsigned k = pool->size();
+  std::vector<int> sorted = row;
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<int> cut(k + 1, 0);
+  cut[k] = m.h;
+  for (unsigned b = 1; b < k; ++b)
+    cut[b] = std::clamp(sorted[sorted.size() * b / k], cut[b - 1], m.h);
+  const int reach = static_cast<int>(std::ceil(max_cells)) + 2;  // a beam's rows beyond its origin
+  const std::size_t side = 2 * static_cast<std::size_t>(reach) + 1;
+  m.bands.resize(k);
+  pool->for_blocks(k, 1, [&](std::size_t b, std::size_t, unsigned) {
+    Impl::Band& band = m.bands[b];
+    band.dirty.clear();
+    band.known = 0;
+    band.changed.assign(scans.size(), 0);
+    band.touched.resize(std::min(side * side, m.touched.size()));
+    const int r0 = cut[b], r1 = cut[b + 1];
+    if (r0 >= r1) return;
+    const auto lo = static_cast<std::uint32_t>(r0) * static_cast<std::uint32_t>(m.w);
+    const auto span = static_cast<std::uint32_t>(r1 - r0) * static_cast<std::uint32_t>(m.w);
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      if (!usable(scans[i]) || row[i] + reach < r0 || row[i] - reach >= r1) continue;
+      Impl::Tally t{&band.dirty};
+      if (row[i] - reach >= r0 && row[i] + reach < r1)  // wholly inside: the unchecked loop
+        m.insert<false>(scans[i], origin_, res, tags[i], 0, 0, band.touched.data(), t);
+      else
+        m.insert<true>(scans[i], origin_, res, tags[i], lo, span, band.touched.data(), t);
+      band.known += t.known;
+      band.changed[i] = t.changed ? 1 : 0;
+    }
+  });
+  for (const Impl::Band& band : m.bands) {
+    m.dirty.insert(m.dirty.end(), band.dirty.begin(), band.dirty.end());
+    m.known += band.known;
+  }
+  for (std::size_t i = 0; i < scans.size(); ++i)
+    if (std::any_of(m.bands.begin(), m.bands.end(),
+                    [i](const Impl::Band& b) { return b.changed[i] != 0; }))
+      ++revision_;
 }
 
 void OccupancyGrid::sync_octomap() {

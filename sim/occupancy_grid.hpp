@@ -34,6 +34,8 @@
 
 namespace agv {
 
+class WorkerPool;
+
 struct GridParams {
   double resolution_m = 0.05;  ///< cell edge; OctoMap resolution too (our choice)
   double prob_hit = 0.7;       ///< OctoMap default
@@ -134,6 +136,13 @@ class OccupancyGrid {
   void seed_prior(const SiteGridView& map);
   /// Integrates one scan into the dense grid (ray traversal, hit and miss log-odds updates).
   void insert_scan(const ScanInsert& scan);
+  /// The same as insert_scan for each scan in order, on `pool`'s threads (null or one thread:
+  /// on the caller): each thread owns a band of grid rows and applies every scan that reaches
+  /// its band, in order, to its band's cells only. Every cell therefore sees the same updates in
+  /// the same order as in the serial loop, and ends with the same value, bit for bit; only the
+  /// order of the cells waiting for the OctoMap sync differs (docs/algorithms.md "Parallel
+  /// stepping").
+  void insert_scans(std::span<const ScanInsert> scans, WorkerPool* pool);
   /// Pushes the cells changed since the last sync into OctoMap (the map of record), with
   /// setNodeValue(dense log-odds), so OctoMap then holds exactly the dense value. The caller
   /// (the stepper) calls it every params().octomap_sync_period_s.

@@ -9,6 +9,7 @@
 
 #include "control/neighbour_grid.hpp"
 #include "sim/map_geometry.hpp"
+#include "sim/worker_pool.hpp"
 
 namespace agv {
 
@@ -38,37 +39,6 @@ void hash_double(std::uint64_t& h, double v) {
 
 double steps_ratio(double a, double b) { return std::max(1.0, std::round(a / b)); }
 
-/// The nearest obstacle to a body of `radius` at p: clearance of its surface (negative in
-/// contact) and the obstacle's id ("map" for a map cell). Map cells count within `reach` of the
-/// body (the lidar's range: nothing farther matters to a decision); +inf when nothing is near.
-std::pair<double, std::string> nearest_obstacle(const World& w, const std::vector<Disc>& moving,
-                                                Vec2 p, double radius, double reach) {
-  double best = kInf;
-  std::string best_id;
-  for (const auto& o : w.obstacles) {
-    const double c = clearance(o.shape, p) - radius;
-    if (c < best) {
-      best = c;
-      best_id = o.id;
-    }
-  }
-  if (w.map) {
-    const double c = map_clearance(*w.map, p, radius + reach).distance_m - radius;
-    if (c < best) {
-      best = c;
-      best_id = "map";
-    }
-  }
-  for (std::size_t k = 0; k < moving.size(); ++k) {
-    const double c = norm(moving[k].center - p) - moving[k].radius_m - radius;
-    if (c < best) {
-      best = c;
-      best_id = w.dynamic_obstacles[k].id;
-    }
-  }
-  return {best, best_id};
-}
-
 /// The leader's path: from where it is, then the planned route (past its start) or, without one,
 /// the waypoints.
 WaypointPath build_leader_path(Vec2 start, const MissionSpec& m) {
@@ -95,8 +65,11 @@ const char* to_string(VehicleRole r) { return enum_name(kVehicleRoleNames, r, "i
 
 const char* to_string(EventKind k) { return enum_name(kEventKindNames, k, "finished"); }
 
-Simulator::Simulator(Scenario scenario)
-    : scenario_(std::move(scenario)), lidar_(scenario_.params.lidar) {
+Simulator::Simulator(Scenario scenario, unsigned threads)
+    : scenario_(std::move(scenario)),
+      lidar_(scenario_.params.lidar),
+      pool_(std::make_unique<WorkerPool>(threads)) {
+  scan_scratch_.resize(pool_->size());
   const Parameters& prm = scenario_.params;
   if (auto problems = prm.validate(); !problems.empty())
     throw std::invalid_argument("invalid parameters: " + problems.front());
@@ -206,44 +179,45 @@ void Simulator::dynamic_obstacles(std::vector<Disc>& out) const {
     out.push_back({d.position_at(time_s_), d.radius_m});
 }
 
+void Simulator::scan_vehicle(std::size_t i, ScanScratch& scratch) {
+  const World& w = scenario_.world;
+  const double range = scenario_.params.lidar.range_max_m;
+  const std::vector<Vec2>& pos = pos_;
+  const Vec2 o = pos[i];
+  std::vector<std::size_t>& statics = scratch.statics;
+  statics.clear();
+  for (std::size_t k = 0; k < w.obstacles.size(); ++k) {
+    const Circle bc = bounding_circle(w.obstacles[k].shape);
+    if (norm(bc.center - o) <= range + bc.radius_m) statics.push_back(k);
+  }
+  std::vector<Disc>& near_moving = scratch.near_moving;
+  near_moving.clear();
+  for (const Disc& d : moving_)
+    if (norm(d.center - o) <= range + d.radius_m) near_moving.push_back(d);
+  std::vector<Disc>& near_vehicles = scratch.near_vehicles;
+  near_vehicles.clear();
+  neighbours_.query(o, range + max_body_radius_m_, scratch.query, [&](std::size_t j) {
+    if (j != i) near_vehicles.push_back({pos[j], states_[j].body_radius_m});
+  });
+  auto& rng = rng_[i];
+  lidar_.scan(
+      states_[i].pose, w, statics, near_moving, near_vehicles,
+      [&rng] { return standard_normal(rng); }, scans_[i]);
+}
+
 void Simulator::sense(const std::vector<std::uint8_t>& due) {
   if (std::find(due.begin(), due.end(), std::uint8_t{1}) == due.end()) return;
   const std::size_t n = states_.size();
-  const World& w = scenario_.world;
   const double range = scenario_.params.lidar.range_max_m;
-  std::vector<Disc>& moving = moving_;
-  dynamic_obstacles(moving);
+  dynamic_obstacles(moving_);
 
   const std::vector<Vec2>& pos = refresh_positions();
-  const double max_radius = max_body_radius_m_;
-  NeighbourGrid& grid = neighbours_;
-  grid.build(pos, range + max_radius);
+  neighbours_.build(pos, range + max_body_radius_m_);
 
-  std::vector<std::size_t>& statics = statics_;
-  std::vector<Disc>& near_moving = near_moving_;
-  std::vector<Disc>& near_vehicles = near_vehicles_;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!due[i]) continue;
-    const Vec2 o = pos[i];
-    statics.clear();
-    for (std::size_t k = 0; k < w.obstacles.size(); ++k) {
-      const Circle bc = bounding_circle(w.obstacles[k].shape);
-      if (norm(bc.center - o) <= range + bc.radius_m) statics.push_back(k);
-    }
-    near_moving.clear();
-    for (const Disc& d : moving)
-      if (norm(d.center - o) <= range + d.radius_m) near_moving.push_back(d);
-    near_vehicles.clear();
-    grid.query(o, range + max_radius, [&](std::size_t j) {
-      if (j != i) near_vehicles.push_back({pos[j], states_[j].body_radius_m});
-    });
-    auto& rng = rng_[i];
-    lidar_.scan(
-        states_[i].pose, w, statics, near_moving, near_vehicles,
-        [&rng] { return standard_normal(rng); }, scans_[i]);
-  }
+  scan_vehicles(due);
   // All scans come from one snapshot; they enter the shared grid in vehicle order. Returns on
   // fleet vehicles are skipped: vehicles are handled by repulsion, and would smear the map.
+  inserts_.clear();
   for (std::size_t i = 0; i < n; ++i) {
     if (!due[i]) continue;
     ScanInsert ins;
@@ -253,8 +227,9 @@ void Simulator::sense(const std::vector<std::uint8_t>& due) {
     ins.angles = lidar_.angles();
     ins.max_range_m = range;
     ins.skip = scans_[i].vehicle_mask;
-    grid_->insert_scan(ins);
+    inserts_.push_back(ins);
   }
+  grid_->insert_scans(inserts_, pool_.get());
 }
 
 bool Simulator::set_external_pose(std::size_t i, const Pose2& pose, const Twist& velocity) {
@@ -358,10 +333,11 @@ void Simulator::decide_all(double dt) {
                             Vec2{std::cos(lead_pose.theta), std::sin(lead_pose.theta)}};
   // 2. Decide (all from the snapshot).
   commands_.assign(n, Twist{});
-  for (std::size_t i = 0; i < n; ++i) decide(i, ctx, dt);
+  decide_vehicles(ctx, dt);
 }
 
-void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
+void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt,
+                       std::vector<SimEvent>& events) {
   const Pose2& lead_pose = ctx.lead_pose;
   const Twist& lead_command = ctx.lead_command;
   const std::vector<Vec2>& pos = ctx.pos;
@@ -410,8 +386,8 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   GuidanceOutput out;
   guidance_[i].step(in, out);
   if (out.mode != s.mode && s.mode != GuidanceMode::idle)
-    step_events_.push_back({time_s_, EventKind::mode_change, s.id, "",
-                            std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
+    events.push_back({time_s_, EventKind::mode_change, s.id, "",
+                      std::string(to_string(s.mode)) + "->" + to_string(out.mode)});
   s.mode = out.mode;
   if (!in.is_leader) s.slot = out.target;  // the slot, or its free point (slot_free_point)
   s.vfh_target_rad = out.target_rad;
@@ -419,15 +395,13 @@ void Simulator::decide(std::size_t i, const DecisionContext& ctx, double dt) {
   // What a platform can follow: the command changes by at most the acceleration limits. External
   // vehicles are sent this same command (the live loop sends vehicles()[i].command).
   commands[i] = zone_limited(i, out.command, dt);
-  if (out.no_free_direction && !blocked_[i]) {
-    step_events_.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
-    ++metrics_.no_free_direction_events;
-  }
+  if (out.no_free_direction && !blocked_[i])  // counted in decide_vehicles, in order
+    events.push_back({time_s_, EventKind::no_free_direction, s.id, "", ""});
   blocked_[i] = out.no_free_direction ? 1 : 0;
   if (in.is_leader && out.goal_reached && !metrics_.goal_reached) {
     metrics_.goal_reached = true;
     goal_time_s_ = time_s_;
-    step_events_.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
+    events.push_back({time_s_, EventKind::goal_reached, s.id, "", ""});
   }
 }
 
@@ -569,16 +543,13 @@ void Simulator::finish_if_done() {
 
 void Simulator::update_metrics_and_events() {
   const std::size_t n = states_.size();
-  const World& w = scenario_.world;
-  std::vector<Disc>& moving = moving_;
-  dynamic_obstacles(moving);
+  dynamic_obstacles(moving_);
 
   // Obstacle clearance and collisions with obstacles.
+  find_nearest_obstacles();
   for (std::size_t i = 0; i < n; ++i) {
     VehicleState& s = states_[i];
-    const Vec2 p = s.pose.position();
-    const auto [best, best_id] =
-        nearest_obstacle(w, moving, p, s.body_radius_m, scenario_.params.lidar.range_max_m);
+    const auto& [best, best_id] = nearest_[i];
     s.nearest_obstacle_m = best;
     metrics_.min_obstacle_clearance_m = std::min(metrics_.min_obstacle_clearance_m, best);
     const bool contact = best < 0.0;
@@ -592,18 +563,10 @@ void Simulator::update_metrics_and_events() {
   // Vehicle–vehicle distances and collisions (hash grid, not all pairs).
   const std::vector<Vec2>& pos = refresh_positions();
   const double reach = std::max(2.0 * max_body_radius_m_, scenario_.params.repulsion.r_out_m);
-  NeighbourGrid& grid = neighbours_;
-  grid.build(pos, reach);
+  neighbours_.build(pos, reach);
+  metrics_.min_inter_agv_distance_m =
+      std::min(metrics_.min_inter_agv_distance_m, find_vehicle_contacts(reach));
   std::vector<std::pair<std::size_t, std::size_t>>& contacts = contacts_;
-  contacts.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    grid.query(pos[i], reach, [&](std::size_t j) {
-      if (j <= i) return;
-      const double d = norm(pos[i] - pos[j]);
-      metrics_.min_inter_agv_distance_m = std::min(metrics_.min_inter_agv_distance_m, d);
-      if (d < states_[i].body_radius_m + states_[j].body_radius_m) contacts.emplace_back(i, j);
-    });
-  }
   for (const auto& c : contacts) {
     if (std::find(vehicle_contacts_.begin(), vehicle_contacts_.end(), c) ==
         vehicle_contacts_.end()) {

@@ -23,6 +23,8 @@
 
 namespace agv {
 
+class WorkerPool;
+
 enum class VehicleRole { leader, follower, idle };
 inline constexpr EnumName<VehicleRole> kVehicleRoleNames[] = {{VehicleRole::leader, "leader"},
                                                               {VehicleRole::follower, "follower"},
@@ -99,8 +101,9 @@ struct RunMetrics {
 class Simulator {
  public:
   /// The scenario must be valid (server/scenario_loader validates files); throws
-  /// std::invalid_argument with the reason otherwise.
-  explicit Simulator(Scenario scenario);
+  /// std::invalid_argument with the reason otherwise. `threads`: how many threads a step uses
+  /// (sim/worker_pool.hpp; 0 = every core); the run is bit for bit the same for any count.
+  explicit Simulator(Scenario scenario, unsigned threads = 1);
   ~Simulator();
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
@@ -162,6 +165,8 @@ class Simulator {
   const LidarScan& scan(std::size_t i) const { return scans_[i]; }
   const VfhResult& vfh(std::size_t i) const { return guidance_[i].vfh_result(); }
   const FormationGraph& graph() const { return *graph_; }
+  /// Threads a step uses (the constructor's `threads`, 0 resolved to the core count).
+  unsigned threads() const;
 
  private:
   /// First phase of a step of dt: decide_all, integrate_all, schedule_sensing. `fixed`: time =
@@ -184,7 +189,10 @@ class Simulator {
   /// Repulsion for all, then each vehicle's guidance and command (commands_) from one snapshot;
   /// the commands are acceleration-limited over dt against the ones applied last.
   void decide_all(double dt);
-  void decide(std::size_t i, const DecisionContext& ctx, double dt);
+  /// Vehicle i's decision; its events go to `events` (its block's, merged in vehicle order).
+  void decide(std::size_t i, const DecisionContext& ctx, double dt, std::vector<SimEvent>& events);
+  /// Every vehicle's decide() on the pool (sim/parallel_step.cpp), then the events in order.
+  void decide_vehicles(const DecisionContext& ctx, double dt);
   /// Guidance's command for vehicle i made one a platform follows: acceleration-limited against
   /// the one applied last, and capped in and before the world's slow zones.
   Twist zone_limited(std::size_t i, const Twist& wanted, double dt) const;
@@ -216,6 +224,22 @@ class Simulator {
   /// Lidar scans (then grid inserts, in vehicle order) of the vehicles with due[i] != 0; the
   /// first scan before any decision passes all ones.
   void sense(const std::vector<std::uint8_t>& due);
+  /// What one thread's scans reuse (the culled obstacles and discs near the vehicle).
+  struct ScanScratch {
+    std::vector<std::size_t> statics;
+    std::vector<Disc> near_moving, near_vehicles;
+    NeighbourGrid::Scratch query;  ///< for neighbours_ (also the contact search's)
+  };
+  /// Vehicle i's lidar scan into scans_[i], from the positions in pos_ (neighbours_ built over
+  /// them), the dynamic obstacles in moving_.
+  void scan_vehicle(std::size_t i, ScanScratch& scratch);
+  /// scan_vehicle for every vehicle with due[i] != 0, on the pool (sim/parallel_step.cpp).
+  void scan_vehicles(const std::vector<std::uint8_t>& due);
+  /// Every vehicle's nearest obstacle (nearest_[i]), on the pool, from moving_.
+  void find_nearest_obstacles();
+  /// Pairs of vehicles in contact (contacts_, ordered by i then query order) and the least
+  /// centre distance among pairs within `reach`, on the pool; neighbours_ built over pos_.
+  double find_vehicle_contacts(double reach);
   /// Every vehicle's position now, in pos_.
   const std::vector<Vec2>& refresh_positions();
   void update_metrics_and_events();
@@ -265,10 +289,17 @@ class Simulator {
   // Scratch buffers reused every step (no allocation in the steady state).
   std::vector<Vec2> pos_, node_pos_;
   std::vector<Twist> commands_;
-  std::vector<Disc> moving_, near_moving_, near_vehicles_;
-  std::vector<std::size_t> statics_;
+  std::vector<Disc> moving_;
   std::vector<std::pair<std::size_t, std::size_t>> contacts_;
   NeighbourGrid neighbours_;
+  // Parallel stepping (sim/parallel_step.cpp): the pool, per-thread scratch, per-block results.
+  std::unique_ptr<WorkerPool> pool_;
+  std::vector<ScanScratch> scan_scratch_;                ///< per thread
+  std::vector<std::vector<SimEvent>> block_events_;      ///< per block of vehicles
+  std::vector<ScanInsert> inserts_;                      ///< this step's scans, in order
+  std::vector<std::pair<double, std::string>> nearest_;  ///< per vehicle
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> block_contacts_;
+  std::vector<double> block_min_distance_;
 };
 
 /// FNV-1a over raw bytes, continued from `h` (the state hash's primitive).

@@ -12,12 +12,14 @@ set(AGV_TESTS_control
 set(AGV_TESTS_sim
   sim/test_occupancy_grid.cpp sim/test_simulator.cpp sim/test_simulator_external.cpp
   sim/test_world.cpp sim/test_site_map.cpp sim/test_site_map_errors.cpp
-  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp sim/test_sim_zones.cpp)
+  sim/test_site_map_octomap.cpp sim/test_sim_map.cpp sim/test_sim_zones.cpp
+  sim/test_worker_pool.cpp sim/test_grid_parallel.cpp)
 set(AGV_TESTS_server
   server/core/test_base64.cpp server/core/test_result.cpp server/core/test_json_depth.cpp
   server/scenario/test_scenario_loader.cpp server/scenario/test_scenario_errors.cpp
   server/scenario/test_scenario_sources.cpp
   server/scenario/test_scenarios.cpp server/scenario/test_scenario_placement.cpp
+  server/scenario/test_thread_count.cpp
   server/alarms/test_alarms.cpp
   server/scenario/test_scenario_map.cpp server/scenario/test_leader_route.cpp
   server/store/test_store_database.cpp server/store/test_run_store.cpp

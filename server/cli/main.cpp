@@ -39,6 +39,10 @@ struct SimulateArgs {
     noise_opt = c->add_option("--noise", noise, "Lidar range noise standard deviation, m")
                     ->check(CLI::NonNegativeNumber);
     c->add_flag("--no-progress", no_progress, "Never print the progress line");
+    c->add_option("--threads", sim.threads,
+                  "Threads a step uses (0: every core); the result is the same for any count")
+        ->check(CLI::Range(0, 256))
+        ->capture_default_str();
     return c;
   }
   int run() {
@@ -106,6 +110,11 @@ struct ServeArgs {
                   "Runs at once, each its own simulated world on its own vehicles (a dispatch on a "
                   "vehicle an active run holds, or one over this number, is 409)")
         ->check(CLI::Range(1, 64))
+        ->capture_default_str();
+    c->add_option("--threads", opt.threads,
+                  "Threads each run's simulation step uses (0: every core); a run's result is the "
+                  "same for any count")
+        ->check(CLI::Range(0, 256))
         ->capture_default_str();
     c->add_option("--allow-origin", opt.allow_origins,
                   "WebSocket Origin accepted besides the server's own host (repeatable; * = any)");

@@ -210,6 +210,7 @@ std::unique_ptr<Station> Station::start(const ServeOptions& o, std::string* erro
                         : o.scenario_dir;
   ro.speed = o.speed;
   ro.max_active_runs = o.max_runs;
+  ro.sim_threads = o.threads;
   // The external vehicles' table; the UDP sources (server/link/udp_source.hpp) plug into it.
   impl->fleet = std::make_unique<Fleet>();
   ro.fleet = impl->fleet.get();

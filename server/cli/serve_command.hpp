@@ -18,6 +18,7 @@ struct ServeOptions {
   std::string token_name = "operator";
   double speed = 1.0;        ///< real time × speed; 0 = as fast as possible
   std::size_t max_runs = 4;  ///< runs at once (disjoint vehicle sets), >= 1
+  unsigned threads = 0;      ///< threads per run's simulation step; 0 = every core
   std::vector<std::string> allow_origins;
   /// UDP vehicle sources (docs/mavlink.md, docs/udp-protocol.md): HOST:PORT to bind, port 0 = any
   /// free port, "off" = none. The struct defaults to off (in-process tests); the serve flags

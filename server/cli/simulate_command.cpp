@@ -52,7 +52,7 @@ int run_simulate(const SimulateOptions& opt, std::ostream& out, std::ostream& er
   // Simulator's own refusal still ends the command with a message, never an abort.
   std::unique_ptr<Simulator> made;
   try {
-    made = std::make_unique<Simulator>(std::move(sc));
+    made = std::make_unique<Simulator>(std::move(sc), opt.threads);
   } catch (const std::exception& e) {
     err << "agv-station simulate: cannot simulate " << opt.scenario_path << ": " << e.what()
         << "\n";

@@ -18,6 +18,7 @@ struct SimulateOptions {
   std::optional<double> duration_s;      ///< overrides params.sim.duration_s
   std::optional<double> noise_stddev_m;  ///< overrides params.lidar.noise_stddev_m
   bool progress = false;                 ///< progress line on stderr (a terminal)
+  unsigned threads = 0;                  ///< threads a step uses; 0 = every core
 };
 
 /// Returns the process exit code: 0 run completed, 2 bad scenario/options, 1 I/O failure.

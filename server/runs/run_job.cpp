@@ -95,7 +95,7 @@ std::unique_ptr<Simulator> RunManager::make_simulator(ActiveRun& run, StationSce
     return nullptr;
   }
   try {
-    return std::make_unique<Simulator>(std::move(scenario));
+    return std::make_unique<Simulator>(std::move(scenario), options_.sim_threads);
   } catch (const std::exception& e) {
     fail = std::string("the simulator refused the scenario: ") + e.what();
     return nullptr;

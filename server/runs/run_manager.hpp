@@ -37,7 +37,10 @@ struct RunManagerOptions {
   std::string default_scenario_path;  ///< shown idle at start; its name is the default
   std::string scenario_dir;           ///< every *.json here is registered too ("" = none)
   double speed = 1.0;                 ///< real time × speed; 0 = as fast as possible
-  std::size_t event_ring = 4096;      ///< live events kept for the stream
+  /// Threads each run's Simulator steps with (sim/worker_pool.hpp; 0 = every core, 1 = its run
+  /// thread only). A run's result does not depend on it.
+  unsigned sim_threads = 1;
+  std::size_t event_ring = 4096;  ///< live events kept for the stream
   /// The external vehicles' table (server/link/fleet.hpp); nullptr = simulation only (a run with
   /// external vehicles then fails at engagement). Not owned; must outlive the manager.
   Fleet* fleet = nullptr;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -54,18 +55,73 @@ Scenario fleet(int n) {
   return s;
 }
 
+// The large-fleet layout of sim/scenarios/make_fleet.py (ten_thousand_vehicles.json): N AGVs on
+// a square grid at 1.3 m pitch, the leader at the front, forming a triangle at 1.1 m spacing
+// (slots by optimal assignment) on the way to a goal 60 m ahead; bounds as tight as the script's,
+// so that 10,000 vehicles fit the grid's 2^24 cells.
+Scenario triangle_fleet(int n) {
+  Scenario s;
+  s.name = "triangle" + std::to_string(n);
+  const int cols = static_cast<int>(std::ceil(std::sqrt(n)));
+  std::vector<Vec2> at;
+  for (int k = 0; k < n; ++k) at.push_back({-1.3 * (k / cols), 1.3 * (k % cols - cols / 2)});
+  std::rotate(at.begin(), at.begin() + cols / 2, at.begin() + cols / 2 + 1);  // leader first
+  int rows = 0;
+  for (int placed = 0; placed < n - 1; placed += rows + 1) ++rows;
+  double half_width = 0.55 * rows, back = 60.0 - 1.1 * rows * std::sqrt(3.0) / 2.0;
+  for (const Vec2& p : at) {
+    half_width = std::max(half_width, std::abs(p.y));
+    back = std::min(back, p.x);
+  }
+  s.world.bounds = {back - 8.0, -half_width - 8.0, 68.0, half_width + 8.0};
+  for (int k = 0; k < n; ++k)
+    s.vehicles.push_back({"v" + std::to_string(k), {at[k].x, at[k].y, 0.0}, 0.15});
+  s.world.obstacles.push_back({"o1", Circle{{30.0, half_width + 4.0}, 1.0}});
+  s.world.obstacles.push_back({"o2", Circle{{45.0, -half_width - 4.0}, 1.0}});
+  s.mission.leader = "v0";
+  for (int k = 1; k < n; ++k) s.mission.followers.push_back("v" + std::to_string(k));
+  s.mission.formation.shape = FormationShape::triangle;
+  s.mission.formation.spacing_m = 1.1;
+  s.mission.formation.assignment = SlotAssignment::optimal;
+  s.mission.waypoints = {{60, 0}};
+  s.params.sim.duration_s = 1e4;
+  return s;
+}
+
+// One step of a triangle fleet of N (arg 0) with T threads (arg 1): wall time per step, the
+// real-time factor and the cost per vehicle-step; CPU time is the calling thread's only (Google
+// Benchmark's), so the process CPU is reported as a counter too.
 void BM_SimStepFleet(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  Simulator sim(fleet(n));
+  Simulator sim(triangle_fleet(n), static_cast<unsigned>(state.range(1)));
   for (int k = 0; k < 20; ++k) sim.step();  // warm up: first scans, grid allocated
+  const std::clock_t c0 = std::clock();
   for (auto _ : state) sim.step();
+  const double cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const double dt = sim.scenario().params.sim.control_period_s;
   state.counters["vehicles"] = n;
   state.counters["rtf"] = benchmark::Counter(dt, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["us_per_vehicle"] = benchmark::Counter(
       n * 1e-6, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["process_cpu_ms_per_step"] = 1e3 * cpu_s / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_SimStepFleet)
+    ->ArgsProduct({{100, 1000, 10000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The line-abreast fleet of the older table (docs/benchmarks.md), one thread.
+void BM_SimStepLineFleet(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  Simulator sim(fleet(n));
+  for (int k = 0; k < 20; ++k) sim.step();
+  for (auto _ : state) sim.step();
+  const double dt = sim.scenario().params.sim.control_period_s;
+  state.counters["rtf"] = benchmark::Counter(dt, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["us_per_vehicle"] = benchmark::Counter(
+      n * 1e-6, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_SimStepLineFleet)
     ->Arg(3)
     ->Arg(10)
     ->Arg(30)
