@@ -4,8 +4,13 @@
 // period against the control period) and the site map's (vehicles and waypoints clear of its
 // occupied cells, the grid covering it). Every problem is reported at the JSON Pointer the value
 // has in a scenario file.
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <string>
+#include <vector>
 
+#include "control/neighbour_grid.hpp"
 #include "server/scenario/scenario_detail.hpp"
 #include "sim/map_geometry.hpp"
 #include "sim/occupancy_grid.hpp"
@@ -306,13 +311,26 @@ void check_sources(const StationScenario& s, Problems& p) {
   }
 }
 
-/// Pairwise; O(N²) is 4950 pairs for 100 vehicles, negligible next to loading.
+/// Every pair closer than the sum of its radii, j ascending and i < j ascending, found through
+/// a hash grid of the placed vehicles (all pairs would be 5·10⁷ at 10,000 vehicles).
 void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vector<bool>& placed,
                             Problems& p) {
+  constexpr double kFar = std::numeric_limits<double>::quiet_NaN();  // not placed: in no cell
+  std::vector<Vec2> at(vs.size());
+  double max_radius = 0.0;
+  for (std::size_t i = 0; i < vs.size(); ++i) {
+    at[i] = placed[i] ? vs[i].initial_pose.position() : Vec2{kFar, kFar};
+    if (placed[i] && std::isfinite(vs[i].body_radius_m))
+      max_radius = std::max(max_radius, vs[i].body_radius_m);
+  }
+  const double reach = 2.0 * max_radius;
+  if (!(reach > 0.0)) return;  // no body can overlap another
+  NeighbourGrid grid;
+  grid.build(at, reach);
   for (std::size_t j = 1; j < vs.size(); ++j) {
     if (!placed[j]) continue;
-    for (std::size_t i = 0; i < j; ++i) {
-      if (!placed[i]) continue;
+    grid.query(at[j], reach, [&](std::size_t i) {
+      if (i >= j) return;
       const double dist = norm(vs[j].initial_pose.position() - vs[i].initial_pose.position());
       const double need = vs[i].body_radius_m + vs[j].body_radius_m;
       if (dist < need)
@@ -320,7 +338,7 @@ void check_vehicle_overlaps(const std::vector<VehicleSpec>& vs, const std::vecto
               "vehicle overlaps vehicle " + in_quotes(vs[i].id) + " (centre distance " + fmt(dist) +
                   " m < " + fmt(need) + " m, the sum of body radii)",
               at_index("/vehicles", i) + "/pose");
-    }
+    });
   }
 }
 
