@@ -554,7 +554,9 @@ void OccupancyGrid::insert_scans(std::span<const ScanInsert> scans, WorkerPool* 
   const bool same_range = std::all_of(scans.begin(), scans.end(), [&](const ScanInsert& s) {
     return s.max_range_m == scans.front().max_range_m;
   });
-  if (pool == nullptr || pool->size() < 2 || scans.size() < 2 || !same_range) {
+  // Bands pay two barriers and the scans reaching across a cut twice: not worth it for a few.
+  constexpr std::size_t kMinBandedScans = 16;
+  if (pool == nullptr || pool->size() < 2 || scans.size() < kMinBandedScans || !same_range) {
     for (const ScanInsert& s : scans) insert_scan(s);
     return;
   }
