@@ -98,13 +98,16 @@ std::vector<double> vfh_sector_angles(int sectors) {
     m[0] = 0.0;
     return m;
   }
-  // MATLAB rule 6: m_k = d·((2k − (N−1))/(N−1)), d = π − π/N. The fraction first, then the
-  // product, as MATLAB's symmetric linspace does: both ends are exactly ∓d and m is symmetric.
+  // MATLAB rule 6: m_k = (2k − (N−1))·(d/(N−1)), d = π − π/N: the step d/(N−1) first, then
+  // times the odd integer, in the order of the symmetric linspace that MATLAB Coder generates
+  // (the generated C the 180-sector golden cases come from). Both ends are exactly ∓d and m is
+  // symmetric. The order decides the last bit, and a reading on a midpoint compares against it:
+  // d·((2k − (N−1))/(N−1)) fails the first two steps of matlab-n180-extra.jsonl.
   const double n = static_cast<double>(sectors);
   const double d = kPi - kPi / n;
   const double n1 = n - 1.0;
   for (int k = 0; k < sectors; ++k) {
-    m[static_cast<std::size_t>(k)] = d * ((2.0 * k - n1) / n1);
+    m[static_cast<std::size_t>(k)] = (2.0 * k - n1) * (d / n1);
   }
   if (sectors % 2 == 1) m[static_cast<std::size_t>(sectors / 2)] = 0.0;
   m.front() = -d;

@@ -48,7 +48,7 @@ std::vector<double> numbers(const json& a) {
 TEST(VfhGolden, MatlabVariantMatchesEveryGoldenStep) {
   int cases = 0, steps = 0, failures = 0;
   constexpr int kMaxReported = 20;
-  for (const char* name : {"matlab-n180.jsonl", "matlab-n360.jsonl"}) {
+  for (const char* name : {"matlab-n180.jsonl", "matlab-n360.jsonl", "matlab-n180-extra.jsonl"}) {
     const std::string path = std::string(AGV_TEST_DATA_DIR) + "/vfh-golden/" + name;
     std::ifstream f(path);
     ASSERT_TRUE(f.good()) << "cannot open " << path;
@@ -118,8 +118,8 @@ TEST(VfhGolden, MatlabVariantMatchesEveryGoldenStep) {
     }
   }
   EXPECT_EQ(failures, 0) << "failing steps";
-  EXPECT_EQ(cases, 254);
-  EXPECT_EQ(steps, 853);
+  EXPECT_EQ(cases, 255);
+  EXPECT_EQ(steps, 858);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -57,8 +57,9 @@ TEST(MotionQuality, WithoutDwellAndLimitsThePaperRunIsUnchanged) {
   const auto run = run_paper(true);
   const Simulator& sim = *run;
   // 88416a29cab22145 (agv2: 35 changes, 11 quick) before the slot's free point
-  // (control/recovery.hpp): near o1 a follower's slot lies in the obstacle and is pulled back.
-  EXPECT_EQ(hash_hex(sim.state_hash()), "58a837e5ba7467ad");
+  // (control/recovery.hpp): near o1 a follower's slot lies in the obstacle and is pulled back;
+  // 58a837e5ba7467ad before VFH+'s sector midpoints took MATLAB Coder's rounding order.
+  EXPECT_EQ(hash_hex(sim.state_hash()), "1470e9b227c5533b");
   EXPECT_EQ(sim.motion(1).mode_changes, 37);  // agv2, chattering
   EXPECT_EQ(sim.motion(1).quick_mode_changes, 13);
 }
@@ -95,8 +96,10 @@ std::unique_ptr<Simulator> run_file(const std::string& name, void (*edit)(Scenar
 
 TEST(RunOutcome, PaperRunStateHash) {
   // Changed from 72aaaf976db479bd with the slot's free point (control/recovery.hpp): near o1 a
-  // follower's slot lies in the obstacle and is pulled back towards the leader.
-  EXPECT_EQ(hash_hex(run_file("paper")->state_hash()), "85cc3bd86d7248ce");
+  // follower's slot lies in the obstacle and is pulled back towards the leader; from
+  // 85cc3bd86d7248ce when VFH+'s sector midpoints took MATLAB Coder's rounding order (the
+  // steering directions built from them moved by an ulp).
+  EXPECT_EQ(hash_hex(run_file("paper")->state_hash()), "b9787bb486d1d6fd");
 }
 
 TEST(RunOutcome, AFollowerWhoseSlotEndsInAnObstacleIsNamed) {
