@@ -126,6 +126,7 @@ Vfh::Vfh(const VfhParams& params) : params_(params) {
   const double n1 = static_cast<double>(params_.sectors - 1);
   half_span_ = sector_angles_.back();
   index_scale_ = 0.5 * n1;
+  index_per_rad_ = index_scale_ / half_span_;
   angular_difference_ = std::abs(matlab_wrap_to_pi(sector_angles_[1] - sector_angles_[0]));
   asin_max_ = std::asin(1.0 - kEps);  // MATLAB rule 7: γ = asin(min((R + d_s)/r, 1 − eps))
   reset();
@@ -163,8 +164,10 @@ int Vfh::first_sector_at_or_above(double x) const {
   const int n = params_.sectors;
   // Invert m_k ≈ d·(2k − (N−1))/(N−1) for a guess, then settle on the exact comparison, so the
   // answer is the same as a linear scan with `m_k >= x`.
-  const double guess = std::ceil((x / half_span_ + 1.0) * index_scale_);
-  int k = !(guess > 0.0) ? 0 : guess >= n ? n : static_cast<int>(guess);  // NaN → 0, no UB
+  // The guess ⌈u⌉ (u = x·index_per_rad_ + index_scale_, multiplied rather than divided) may be
+  // one off; truncation + 1 is ⌈u⌉ except at integers, which the settling absorbs.
+  const double u = x * index_per_rad_ + index_scale_;
+  int k = !(u > -1.0) ? 0 : u >= n ? n : static_cast<int>(u) + 1;  // NaN → 0, no UB
   const double* m = sector_angles_.data();
   while (k > 0 && m[k - 1] >= x) --k;
   while (k < n && m[k] < x) ++k;
@@ -173,8 +176,8 @@ int Vfh::first_sector_at_or_above(double x) const {
 
 int Vfh::first_sector_above(double x) const {
   const int n = params_.sectors;
-  const double guess = std::floor((x / half_span_ + 1.0) * index_scale_) + 1.0;
-  int k = !(guess > 0.0) ? 0 : guess >= n ? n : static_cast<int>(guess);  // NaN → 0, no UB
+  const double u = x * index_per_rad_ + index_scale_;  // guess ⌊u⌋ + 1, settled below
+  int k = !(u > -1.0) ? 0 : u >= n ? n : static_cast<int>(u) + 1;  // NaN → 0, no UB
   const double* m = sector_angles_.data();
   while (k > 0 && m[k - 1] > x) --k;
   while (k < n && m[k] <= x) ++k;
@@ -236,9 +239,15 @@ void Vfh::turning_mask(VfhResult& out) const {
     phi_l = m[n - 1];
   else if (phi_l >= m[n - 1])
     phi_l = m[n - 2];
-  for (std::size_t k = 0; k < n; ++k) {
-    out.masked[k] = (out.binary[k] != 0 || m[k] < phi_r || m[k] > phi_l) ? 1 : 0;
-  }
+  // m is strictly increasing: m_k < φ_R holds exactly for k < k_r and m_k > φ_L for k ≥ k_l.
+  const auto k_r = static_cast<std::size_t>(first_sector_at_or_above(phi_r));
+  const auto k_l = std::max(k_r, static_cast<std::size_t>(first_sector_above(phi_l)));
+  std::fill_n(out.masked.begin(), k_r, std::uint8_t{1});
+  std::copy(out.binary.begin() + static_cast<std::ptrdiff_t>(k_r),
+            out.binary.begin() + static_cast<std::ptrdiff_t>(k_l),
+            out.masked.begin() + static_cast<std::ptrdiff_t>(k_r));
+  std::fill(out.masked.begin() + static_cast<std::ptrdiff_t>(k_l), out.masked.end(),
+            std::uint8_t{1});
 }
 
 void Vfh::hysteresis(VfhResult& out) const {
@@ -246,7 +255,8 @@ void Vfh::hysteresis(VfhResult& out) const {
   const double lo = params_.threshold_low, hi = params_.threshold_high;
   for (std::size_t k = 0; k < out.polar.size(); ++k) {
     const double h = out.polar[k];
-    out.binary[k] = h > hi ? 1 : h < lo ? 0 : previous_binary_[k];
+    // Branch-free form of: > hi → 1, < lo → 0, else the previous value (0 or 1).
+    out.binary[k] = static_cast<std::uint8_t>((h > hi) | (!(h < lo) & (previous_binary_[k] != 0)));
   }
 }
 
@@ -409,8 +419,12 @@ void Vfh::step_paper(const VfhInput& in, VfhResult& out) {
   // Step 1: l = round(α/f), α ∈ [0, 2π); D_l = the sector's minimum range.
   for (std::size_t j = 0; j < kept_; ++j) {
     const double alpha = wrap_two_pi(scratch_t_[j]);
-    auto l = std::lround(alpha / f) % n;  // α just below 2π rounds to sector n ≡ 0
-    if (l < 0) l += n;
+    // round(α/f) with α/f ∈ [0, N]: std::lround without its library call (same halves away
+    // from zero); α just below 2π rounds to sector N ≡ 0.
+    const double x = alpha / f;
+    int l = static_cast<int>(x);
+    if (x - l >= 0.5) ++l;
+    if (l >= n) l -= n;
     const auto ul = static_cast<std::size_t>(l);
     if (scratch_r_[j] < paper_dist_[ul]) {
       paper_dist_[ul] = scratch_r_[j];
@@ -425,8 +439,8 @@ void Vfh::step_paper(const VfhInput& in, VfhResult& out) {
   const int shift = n / 2;  // paper sector l → output index (l + ⌊N/2⌋) mod N, see docs
   for (int l = 0; l < n; ++l) {
     const auto ul = static_cast<std::size_t>(l);
-    const auto k = static_cast<std::size_t>((l + shift) % n);
     if (paper_reading_[ul] < 0) continue;  // no obstacle seen: m_l = 0
+    const auto k = static_cast<std::size_t>(l + shift < n ? l + shift : l + shift - n);
     const auto j = static_cast<std::size_t>(paper_reading_[ul]);
     const double d = paper_dist_[ul];
     double cv = 1.0;
@@ -439,7 +453,8 @@ void Vfh::step_paper(const VfhInput& in, VfhResult& out) {
       const double ux = std::cos(t), uy = std::sin(t);
       const double wx = in.pose.x + d * ux, wy = in.pose.y + d * uy;
       const double ex = 0.5 * in.grid.resolution_m * ux, ey = 0.5 * in.grid.resolution_m * uy;
-      cv = std::max(grid_certainty(in.grid, wx, wy), grid_certainty(in.grid, wx + ex, wy + ey));
+      cv = grid_certainty(in.grid, wx, wy);  // ≤ 1: at 1 the second cell cannot raise it
+      if (cv < 1.0) cv = std::max(cv, grid_certainty(in.grid, wx + ex, wy + ey));
     }
     const double ml = cv * cv * (a - d * d);
     out.polar[k] = ml;
@@ -452,7 +467,7 @@ void Vfh::step_paper(const VfhInput& in, VfhResult& out) {
   costs_.clear();
   double best_cost = std::numeric_limits<double>::infinity();
   for (int l = 0; l < n; ++l) {
-    const auto k = static_cast<std::size_t>((l + shift) % n);
+    const auto k = static_cast<std::size_t>(l + shift < n ? l + shift : l + shift - n);
     if (out.masked[k] != 0) continue;
     const double c = paper_sector_centre(l);
     candidates_.push_back(c);

@@ -170,6 +170,7 @@ class Vfh {
   std::vector<long> paper_reading_;
   double half_span_ = 0.0;           // d = π − π/N, the last midpoint
   double index_scale_ = 0.0;         // (N − 1)/2
+  double index_per_rad_ = 0.0;       // (N − 1)/(2d): sector indices per radian
   double angular_difference_ = 0.0;  // |m_1 − m_0|, MATLAB's AngularDifference
   double asin_max_ = 0.0;            // asin(1 − eps)
 
