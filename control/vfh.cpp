@@ -43,6 +43,19 @@ double wrap_two_pi(double a) {
   return m;
 }
 
+/// The sector searches' shortcut. u is a position in midpoint-index units (m_k sits at u = k).
+/// The midpoints and u carry rounding errors below 1e-11 index units for N ≤ kMaxSectors (a few
+/// ulps of values up to N), so when u lies more than kIndexSlack from every integer, m_⌊u⌋ < x <
+/// m_⌊u⌋+1 and both "first k with m_k ≥ x" and "first k with m_k > x" are ⌊u⌋ + 1, no midpoint
+/// read. Returns −1 otherwise (near a midpoint, outside (0, N), NaN): the caller compares.
+constexpr double kIndexSlack = 1e-6;
+int clear_sector_bound(double u, int n) {
+  if (!(u > 0.0 && u < n)) return -1;
+  const int f = static_cast<int>(u);
+  const double frac = u - f;
+  return frac > kIndexSlack && frac < 1.0 - kIndexSlack ? f + 1 : -1;
+}
+
 bool valid_grid(const GridView& g) {
   return g.certainty != nullptr && g.width > 0 && g.height > 0 && g.resolution_m > 0.0 &&
          std::isfinite(g.resolution_m);
@@ -162,11 +175,11 @@ void Vfh::step(const VfhInput& in, VfhResult& out) {
 
 int Vfh::first_sector_at_or_above(double x) const {
   const int n = params_.sectors;
-  // Invert m_k ≈ d·(2k − (N−1))/(N−1) for a guess, then settle on the exact comparison, so the
-  // answer is the same as a linear scan with `m_k >= x`.
-  // The guess ⌈u⌉ (u = x·index_per_rad_ + index_scale_, multiplied rather than divided) may be
-  // one off; truncation + 1 is ⌈u⌉ except at integers, which the settling absorbs.
+  // Invert m_k ≈ (2k − (N−1))·d/(N−1): u = x·index_per_rad_ + index_scale_ is x's position in
+  // index units. Clear of every integer the answer is ⌊u⌋ + 1; otherwise the guess is settled on
+  // the exact comparison, so the answer is always that of a linear scan with `m_k >= x`.
   const double u = x * index_per_rad_ + index_scale_;
+  if (const int clear = clear_sector_bound(u, n); clear >= 0) return clear;
   int k = !(u > -1.0) ? 0 : u >= n ? n : static_cast<int>(u) + 1;  // NaN → 0, no UB
   const double* m = sector_angles_.data();
   while (k > 0 && m[k - 1] >= x) --k;
@@ -176,7 +189,8 @@ int Vfh::first_sector_at_or_above(double x) const {
 
 int Vfh::first_sector_above(double x) const {
   const int n = params_.sectors;
-  const double u = x * index_per_rad_ + index_scale_;  // guess ⌊u⌋ + 1, settled below
+  const double u = x * index_per_rad_ + index_scale_;  // as in first_sector_at_or_above
+  if (const int clear = clear_sector_bound(u, n); clear >= 0) return clear;
   int k = !(u > -1.0) ? 0 : u >= n ? n : static_cast<int>(u) + 1;  // NaN → 0, no UB
   const double* m = sector_angles_.data();
   while (k > 0 && m[k - 1] > x) --k;
@@ -294,13 +308,23 @@ void Vfh::step_matlab(const VfhInput& in, VfhResult& out) {
     // inclusive and on the circle: MATLAB's cross-product test wraps around ±π (the golden cases
     // near ±π need it). The covered sectors are one index range (two when it wraps), found by
     // index arithmetic and settled with the exact comparisons, O(covered) per reading.
+    // Most spans lie inside [−π, π] with both ends clear of every midpoint: their index range
+    // comes straight from clear_sector_bound, the rest go through add_circular's comparisons.
+    double* p = out.polar.data();
     for (std::size_t j = 0; j < kept_; ++j) {
       const double r = scratch_r_[j];
       const double t = scratch_t_[j];
       const double s = enlarge / r;
       const double g = s >= 1.0 ? asin_max_ : std::asin(s);
       const double w = dmax - r;
-      add_circular(t - g, t + g, w, out);
+      const double lo = t - g, hi = t + g;
+      const int k0 = clear_sector_bound(lo * index_per_rad_ + index_scale_, n);
+      const int k1 = clear_sector_bound(hi * index_per_rad_ + index_scale_, n);
+      if (k0 >= 0 && k1 >= 0 && lo >= -kPi && hi <= kPi) {
+        for (int k = k0; k < k1; ++k) p[k] += w;
+      } else {
+        add_circular(lo, hi, w, out);
+      }
     }
   }
 
