@@ -1,5 +1,5 @@
-// VFH+ step() cost per call for each variant. Target (docs/algorithms.md): matlab variant,
-// 360 readings × 360 sectors, ≤ 20 µs per call on one core.
+// VFH+ step() cost per call for each variant. Goal: matlab variant, 360 readings × 360 sectors,
+// ≤ 3 µs per call on one core; figures and load in docs/benchmarks.md ("VFH+ step per call").
 #include <benchmark/benchmark.h>
 
 #include <cmath>
