@@ -161,9 +161,10 @@ void LiveLoop::watch_fences() {
     if (f.state == FenceState::uploaded) emit("fence_uploaded", id, f.detail);
     if (f.state != FenceState::failed) continue;
     emit("fence_upload_failed", id, f.detail);
-    hooks_.raise_alarm(AlarmKind::fence_upload_failed, id,
-                       "vehicle " + id + ": " + f.detail +
-                           "; the run goes on, guarded by the station's own zone check");
+    hooks_.raise_alarm({AlarmKind::fence_upload_failed, id,
+                        "vehicle " + id + ": " + f.detail +
+                            "; the run goes on, guarded by the station's own zone check",
+                        "", std::nullopt});
   }
 }
 
@@ -225,8 +226,7 @@ bool LiveLoop::iterate() {
   }
   const bool any_fresh = take_poses();
   if (any_fresh || now >= t_last_ + period_) {
-    step(now, updates_at_start);
-    after_step(now);
+    after_step(now, step(now, updates_at_start));
   } else {
     send_commands(sim_, now, false);  // the >= 10 Hz keep-alive between poses
   }
@@ -351,19 +351,22 @@ bool LiveLoop::take_poses() {
   return any_fresh;
 }
 
-void LiveLoop::step(Clock::time_point now, std::uint64_t updates_at_start) {
+bool LiveLoop::step(Clock::time_point now, std::uint64_t updates_at_start) {
   // Commands go out as soon as they are decided (Simulator::step_decide), before the step's
   // lidar scans, grid update and OctoMap sync (step_sense): those are not on the pose-in →
   // command-out path. Another pose arrived meanwhile: its decision goes first, this step's lidar
   // scans and OctoMap sync follow on a later step (Simulator::kMaxDeferredSteps at most).
   const double dt = std::min(std::chrono::duration<double>(now - t_last_).count(), max_step_s_);
+  bool advanced = false;
   if (dt <= 0.0) {
     send_commands(sim_, now, true);
   } else if (sim_.step_decide(dt)) {
+    advanced = true;
     send_commands(sim_, now, true);
     sim_.step_sense(fleet_.pose_updates() != updates_at_start);
   }
   t_last_ = now;
+  return advanced;
 }
 
 void LiveLoop::send_commands(const Simulator& s, Clock::time_point now, bool step_due) {
@@ -384,9 +387,12 @@ void LiveLoop::send_commands(const Simulator& s, Clock::time_point now, bool ste
   }
 }
 
-void LiveLoop::after_step(Clock::time_point now) {
+void LiveLoop::after_step(Clock::time_point now, bool advanced) {
   if (!sim_senders_.empty() && now - last_relay_ >= period_) relay_sim_states(now);
-  hooks_.record_step();
+  // A step that did not advance the simulation (the first one after a resume: no time has
+  // passed) records nothing: its tick is recorded already, and a second copy of its samples
+  // would make the stored telemetry longer than the run.
+  if (advanced) hooks_.record_step();
   // Snapshots at the control rate, not at every pose: publishing (and now and then quantising
   // the grid) would add to the next pose's latency.
   if (now - last_publish_ >= period_) {

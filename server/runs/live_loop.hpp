@@ -114,9 +114,11 @@ class LiveLoop {
   void set_paused(bool paused);              ///< under the run's control_mutex
   void keep_stopped(Clock::time_point now);  ///< paused: stop repeated, the world published
   bool take_poses();                         ///< new poses into the sim; true if any
-  void step(Clock::time_point now, std::uint64_t updates_at_start);
+  /// True when the simulation advanced (false: no time passed since the last step).
+  bool step(Clock::time_point now, std::uint64_t updates_at_start);
   void send_commands(const Simulator& s, Clock::time_point now, bool step_due);
-  void after_step(Clock::time_point now);  ///< relay states, recording, snapshot
+  /// Relay states, recording (only a step that `advanced`), snapshot.
+  void after_step(Clock::time_point now, bool advanced);
   void relay_sim_states(Clock::time_point now);
   void watch_fences();  ///< a fence upload's outcome: an event; a failure an alarm too
 

@@ -292,6 +292,11 @@ TEST(FleetRuns, LostVehiclePausesTheRunUntilResumed) {
   }
   EXPECT_EQ(kinds,
             (std::vector<std::string>{"link_stale", "link_lost", "paused", "link_ok", "resumed"}));
+  // One sample per vehicle per step, the pause and the resume included: the first step after
+  // the resume has no time to simulate and records nothing twice.
+  const json summary = body_json(env.call("GET", "/api/v1/runs/" + id))["summary"];
+  ASSERT_TRUE(summary["steps"].is_number()) << summary.dump();
+  EXPECT_EQ(env.store->count_samples(id), 3 * (summary["steps"].get<std::int64_t>() + 1));
 }
 
 // The watchdog's alarms: stale then lost raise one alarm each (lost replaces stale); the link's

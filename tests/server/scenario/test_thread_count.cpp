@@ -62,7 +62,7 @@ void expect_same(const Outcome& a, const Outcome& b, unsigned threads) {
 TEST(ThreadCount, PaperRunIsTheSameWithOneTwoAndFourThreads) {
   const Scenario sc = load("paper");
   const Outcome one = run(sc, 1);
-  EXPECT_EQ(hash_hex(one.hash), "85cc3bd86d7248ce");  // tests/server/telemetry's paper hash
+  EXPECT_EQ(hash_hex(one.hash), "b9787bb486d1d6fd");  // tests/server/telemetry's paper hash
   EXPECT_FALSE(one.events.empty());
   for (unsigned t : {2u, 4u}) expect_same(one, run(sc, t), t);
 }
