@@ -29,7 +29,7 @@ enum class AlarmKind {
   zone_overspeed,     ///< a vehicle in a slow zone is faster than its limit
   /// a MAVLink vehicle did not take the keep-out zones as its own fence
   fence_upload_failed,
-  vehicle_error,      ///< a vehicle reports an error of its own (VDA 5050 state.errors)
+  vehicle_error,  ///< a vehicle reports an error of its own (VDA 5050 state.errors)
 };
 
 enum class AlarmSeverity { info, warning, critical };

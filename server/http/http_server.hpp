@@ -18,12 +18,12 @@ struct HttpServerOptions {
   unsigned short port = 8080;  ///< 0 = any free port (see HttpServer::port())
   std::string web_root;        ///< "" or missing = a built-in placeholder page at /
   std::vector<std::string>
-      allow_origins;  ///< WebSocket Origins accepted besides same-host; "*" = any
-  std::size_t ws_read_max = 64 * 1024;   ///< largest WebSocket message a client may send
-  std::size_t ws_event_queue = 256;      ///< per-connection queue of never-dropped messages
-  double pump_hz = 50.0;                 ///< how often snapshots/events are fanned out
-  int ws_send_buffer_bytes = 0;          ///< SO_SNDBUF of WebSocket sockets; 0 = OS default (tests)
-  std::string session_id;                ///< in the hello
+      allow_origins;                    ///< WebSocket Origins accepted besides same-host; "*" = any
+  std::size_t ws_read_max = 64 * 1024;  ///< largest WebSocket message a client may send
+  std::size_t ws_event_queue = 256;     ///< per-connection queue of never-dropped messages
+  double pump_hz = 50.0;                ///< how often snapshots/events are fanned out
+  int ws_send_buffer_bytes = 0;         ///< SO_SNDBUF of WebSocket sockets; 0 = OS default (tests)
+  std::string session_id;               ///< in the hello
 };
 
 struct HttpServerStats {
