@@ -4,7 +4,9 @@
 // free 254, unknown 205, map_server's colours, row 0 = the top). Names resolve as a scenario's
 // "world": {"map": ...} does (server/scenario/map_catalog.hpp).
 #include <algorithm>
+#include <cstdint>
 #include <utility>
+#include <vector>
 
 #include "server/api/site_maps.hpp"
 
@@ -51,7 +53,7 @@ Result<std::string> string_member(const json& body, const char* key) {
 /// multipart/form-data with the parts `yaml` and `image` (the image's raw bytes).
 struct MapUpload {
   std::string yaml;
-  std::string image;
+  std::vector<std::uint8_t> image;  ///< moved into the stored record: one copy of the bytes
   std::string image_pointer;  ///< where the image's problems are named: /image_base64 or /image
 };
 
@@ -69,7 +71,7 @@ Result<MapUpload> json_upload(const std::string& text) {
   if (!image)
     return Problem::of(Problem::Kind::invalid, "bad map upload",
                        {Issue{"/image_base64", "is not base64 (RFC 4648 section 4)"}});
-  return MapUpload{std::move(yaml).value(), std::move(*image), "/image_base64"};
+  return MapUpload{std::move(yaml).value(), {image->begin(), image->end()}, "/image_base64"};
 }
 
 Result<MapUpload> multipart_upload(const std::string& content_type, const std::string& text) {
@@ -86,7 +88,7 @@ Result<MapUpload> multipart_upload(const std::string& content_type, const std::s
   if (yaml == nullptr) issues.push_back({"/yaml", "the part is missing"});
   if (image == nullptr) issues.push_back({"/image", "the part is missing"});
   if (!issues.empty()) return Problem::of(Problem::Kind::invalid, "bad map upload", issues);
-  return MapUpload{std::string(yaml->data), std::string(image->data), "/image"};
+  return MapUpload{std::string(yaml->data), {image->data.begin(), image->data.end()}, "/image"};
 }
 
 Result<MapUpload> read_upload(const RequestContext& request) {
@@ -125,17 +127,16 @@ ApiResponse put_map(const ApiServices& api, const RequestContext& request) {
         "", "'" + name + "' is not a map name (1 to 64 of A-Z a-z 0-9 _ -, not 'occupancy')");
   Result<MapUpload> upload = read_upload(request);
   if (!upload) return respond(upload.problem());
-  const auto* bytes = reinterpret_cast<const std::uint8_t*>(upload->image.data());
   const MapResult<MapMetadata> meta = parse_map_metadata(upload->yaml);
   if (!meta.ok())
     return invalid_at(upload_pointer(meta.error(), *upload, false), meta.error().message);
-  const MapResult<SiteMap> map = decode_map_image(meta.value(), {bytes, upload->image.size()});
+  const MapResult<SiteMap> map = decode_map_image(meta.value(), upload->image);
   if (!map.ok()) return invalid_at(upload_pointer(map.error(), *upload, true), map.error().message);
   const SiteMap& m = map.value();
   MapRecord rec;
   rec.name = name;
-  rec.yaml = upload->yaml;
-  rec.image.assign(bytes, bytes + upload->image.size());
+  rec.yaml = std::move(upload->yaml);
+  rec.image = std::move(upload->image);
   rec.width = m.width;
   rec.height = m.height;
   rec.resolution_m = m.resolution_m;

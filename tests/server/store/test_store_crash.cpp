@@ -31,77 +31,70 @@ constexpr int kVehiclesPerRun = 3;
 constexpr int kBatchRows = 500;
 constexpr int kRounds = 4;  // kills per kind, each on the database the previous one left
 
-StoreOptions quiet_store() {
-  StoreOptions o;
-  o.log = [](const std::string&) {};
-  return o;
-}
-
 /// Padding that makes each write span several pages, so that a kill can land inside it.
 std::string pad() { return std::string(12'000, 'p'); }
 
-[[noreturn]] void write_runs(const std::string& path) {
-  auto store = RunStore::open(path, nullptr, quiet_store());
-  for (int i = 0;; ++i) {
-    NewRun r;
-    r.config = {{"i", i}, {"pad", pad()}};
-    for (int v = 0; v < kVehiclesPerRun; ++v)
-      r.vehicles.push_back({"agv" + std::to_string(v), v == 0 ? "leader" : "follower", "sim"});
-    (void)store->create_run(r);
-  }
-}
-
-[[noreturn]] void write_missions(const std::string& path) {
-  auto store = RunStore::open(path, nullptr, quiet_store());
-  for (int i = 0;; ++i) {
-    const auto m = store->create_mission("m" + std::to_string(i), {{"i", i}, {"pad", pad()}});
-    if (m)
-      (void)store->update_mission(m->id, "u" + std::to_string(i),
-                                  {{"i", i}, {"updated", true}, {"pad", pad()}});
-  }
-}
-
-[[noreturn]] void write_scenarios(const std::string& path) {
-  auto store = RunStore::open(path, nullptr, quiet_store());
-  for (int i = 0;; ++i) {
-    const std::string name = "s" + std::to_string(i % 7);
-    (void)store->put_scenario(name, {{"name", name}, {"i", i}, {"pad", pad()}});
-  }
-}
-
-[[noreturn]] void write_maps(const std::string& path) {
-  auto store = RunStore::open(path, nullptr, quiet_store());
-  for (int i = 0;; ++i) {
-    MapRecord m;
-    m.name = "map" + std::to_string(i % 5);
-    m.width = 100 + i % 50;
-    m.height = 200;
-    m.yaml = "resolution: 0.05\n";
-    m.image.assign(static_cast<std::size_t>(m.width * m.height), static_cast<std::uint8_t>(i));
-    m.resolution_m = 0.05;
-    (void)store->put_map(m);
-  }
-}
-
-[[noreturn]] void write_samples(const std::string& path) {
-  auto store = RunStore::open(path, nullptr, quiet_store());
-  NewRun run;
-  run.config = {{"scenario", "crash"}};
-  const std::string id = store->create_run(run).run.id;
-  WriterOptions o;
-  o.batch_rows = kBatchRows;
-  o.max_batch_delay = std::chrono::milliseconds(60'000);  // only whole batches commit
-  o.log = [](const std::string&) {};
-  auto writer = SampleWriter::start(path, nullptr, o);
-  for (int batch = 0;; ++batch) {
-    for (int k = 0; k < kBatchRows; ++k)
-      (void)writer->enqueue(full_sample(id, "agv" + std::to_string(k % 3), batch + k * 1e-3));
-    (void)writer->flush();
-  }
-}
-
 class StoreCrashTest : public RunStoreTest {
  protected:
+  // The writers, each run in a forked child until it is killed.
+  [[noreturn]] static void write_runs(const std::string& path) {
+    auto store = RunStore::open(path, nullptr, quiet());
+    for (int i = 0;; ++i) {
+      NewRun r;
+      r.config = {{"i", i}, {"pad", pad()}};
+      for (int v = 0; v < kVehiclesPerRun; ++v)
+        r.vehicles.push_back({"agv" + std::to_string(v), v == 0 ? "leader" : "follower", "sim"});
+      (void)store->create_run(r);
+    }
+  }
+
+  [[noreturn]] static void write_missions(const std::string& path) {
+    auto store = RunStore::open(path, nullptr, quiet());
+    for (int i = 0;; ++i) {
+      const auto m = store->create_mission("m" + std::to_string(i), {{"i", i}, {"pad", pad()}});
+      if (m)
+        (void)store->update_mission(m->id, "u" + std::to_string(i),
+                                    {{"i", i}, {"updated", true}, {"pad", pad()}});
+    }
+  }
+
+  [[noreturn]] static void write_scenarios(const std::string& path) {
+    auto store = RunStore::open(path, nullptr, quiet());
+    for (int i = 0;; ++i) {
+      const std::string name = "s" + std::to_string(i % 7);
+      (void)store->put_scenario(name, {{"name", name}, {"i", i}, {"pad", pad()}});
+    }
+  }
+
+  [[noreturn]] static void write_maps(const std::string& path) {
+    auto store = RunStore::open(path, nullptr, quiet());
+    for (int i = 0;; ++i) {
+      MapRecord m;
+      m.name = "map" + std::to_string(i % 5);
+      m.width = 100 + i % 50;
+      m.height = 200;
+      m.yaml = "resolution: 0.05\n";
+      m.image.assign(static_cast<std::size_t>(m.width * m.height), static_cast<std::uint8_t>(i));
+      m.resolution_m = 0.05;
+      (void)store->put_map(m);
+    }
+  }
+
+  [[noreturn]] static void write_samples(const std::string& path) {
+    auto store = RunStore::open(path, nullptr, quiet());
+    const std::string id = store->create_run(new_run()).run.id;
+    WriterOptions o;
+    o.batch_rows = kBatchRows;
+    o.max_batch_delay = std::chrono::milliseconds(60'000);  // only whole batches commit
+    o.log = [](const std::string&) {};
+    auto writer = SampleWriter::start(path, nullptr, o);
+    for (int batch = 0;; ++batch) {
+      for (int k = 0; k < kBatchRows; ++k)
+        (void)writer->enqueue(full_sample(id, "agv" + std::to_string(k % 3), batch + k * 1e-3));
+      (void)writer->flush();
+    }
+  }
+
   /// Runs `writer` in a child until `committed` (a count or time that grows with each commit)
   /// grows, then SIGKILLs it after `delay`; false when the child died by itself or never
   /// committed within 20 s.
